@@ -1,0 +1,209 @@
+//! Hidden-layer activations with their first and second derivatives.
+//!
+//! The second derivative is what Hessian-vector products (second-order MAML) need. Each function
+//! matches PyTorch's definition and autograd: `relu'(0) = 0`; softplus is torch's default
+//! (`beta = 1`, `threshold = 20`: the identity, with derivative exactly 1, above the threshold).
+
+/// Activation applied after every hidden layer (the output layer is linear).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+pub enum Activation {
+    /// `max(z, 0)`, the authors' choice.
+    #[default]
+    Relu,
+    /// `tanh(z)`.
+    Tanh,
+    /// `z * sigmoid(z)` (SiLU, also called Swish).
+    Silu,
+    /// `ln(1 + e^z)` (identity above 20, as torch).
+    Softplus,
+}
+
+const SOFTPLUS_THRESHOLD: f64 = 20.0;
+
+fn sigmoid(z: f64) -> f64 {
+    1.0 / (1.0 + (-z).exp())
+}
+
+impl Activation {
+    /// The name used in files and in Python (`"relu"`, `"tanh"`, `"silu"`, `"softplus"`).
+    pub fn name(self) -> &'static str {
+        match self {
+            Activation::Relu => "relu",
+            Activation::Tanh => "tanh",
+            Activation::Silu => "silu",
+            Activation::Softplus => "softplus",
+        }
+    }
+
+    /// Parses a name written by [`Activation::name`] (`"swish"` is accepted for SiLU).
+    pub fn from_name(name: &str) -> Option<Self> {
+        match name.to_ascii_lowercase().as_str() {
+            "relu" => Some(Activation::Relu),
+            "tanh" => Some(Activation::Tanh),
+            "silu" | "swish" => Some(Activation::Silu),
+            "softplus" => Some(Activation::Softplus),
+            _ => None,
+        }
+    }
+
+    /// `sigma(z)`.
+    #[inline]
+    pub fn value(self, z: f64) -> f64 {
+        match self {
+            Activation::Relu => {
+                if z > 0.0 {
+                    z
+                } else {
+                    0.0
+                }
+            }
+            Activation::Tanh => z.tanh(),
+            Activation::Silu => z * sigmoid(z),
+            Activation::Softplus => {
+                if z > SOFTPLUS_THRESHOLD {
+                    z
+                } else {
+                    z.exp().ln_1p()
+                }
+            }
+        }
+    }
+
+    /// `sigma'(z)`.
+    #[inline]
+    pub fn derivative(self, z: f64) -> f64 {
+        match self {
+            Activation::Relu => {
+                if z > 0.0 {
+                    1.0
+                } else {
+                    0.0
+                }
+            }
+            Activation::Tanh => {
+                let t = z.tanh();
+                1.0 - t * t
+            }
+            Activation::Silu => {
+                let s = sigmoid(z);
+                s * (1.0 + z * (1.0 - s))
+            }
+            Activation::Softplus => {
+                if z > SOFTPLUS_THRESHOLD {
+                    1.0
+                } else {
+                    sigmoid(z)
+                }
+            }
+        }
+    }
+
+    /// `sigma''(z)` (zero almost everywhere for ReLU).
+    #[inline]
+    pub fn second_derivative(self, z: f64) -> f64 {
+        match self {
+            Activation::Relu => 0.0,
+            Activation::Tanh => {
+                let t = z.tanh();
+                -2.0 * t * (1.0 - t * t)
+            }
+            Activation::Silu => {
+                let s = sigmoid(z);
+                s * (1.0 - s) * (2.0 + z * (1.0 - 2.0 * s))
+            }
+            Activation::Softplus => {
+                if z > SOFTPLUS_THRESHOLD {
+                    0.0
+                } else {
+                    let s = sigmoid(z);
+                    s * (1.0 - s)
+                }
+            }
+        }
+    }
+
+    /// True when `sigma''` vanishes identically, so Hessian-vector products can skip its term.
+    pub fn is_piecewise_linear(self) -> bool {
+        matches!(self, Activation::Relu)
+    }
+
+    /// Applies `sigma` elementwise: `out[i] = sigma(z[i])`.
+    pub(crate) fn apply(self, z: &[f64], out: &mut [f64]) {
+        match self {
+            Activation::Relu => {
+                for (o, &v) in out.iter_mut().zip(z) {
+                    *o = v.max(0.0);
+                }
+            }
+            _ => {
+                for (o, &v) in out.iter_mut().zip(z) {
+                    *o = self.value(v);
+                }
+            }
+        }
+    }
+
+    /// Multiplies `values` elementwise by `sigma'(z)`.
+    pub(crate) fn scale_by_derivative(self, z: &[f64], values: &mut [f64]) {
+        match self {
+            Activation::Relu => {
+                for (v, &zi) in values.iter_mut().zip(z) {
+                    if zi <= 0.0 {
+                        *v = 0.0;
+                    }
+                }
+            }
+            _ => {
+                for (v, &zi) in values.iter_mut().zip(z) {
+                    *v *= self.derivative(zi);
+                }
+            }
+        }
+    }
+}
+
+impl std::fmt::Display for Activation {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn derivatives_match_finite_differences() {
+        let h = 1e-6;
+        for act in [
+            Activation::Tanh,
+            Activation::Silu,
+            Activation::Softplus,
+            Activation::Relu,
+        ] {
+            for &z in &[-3.1, -0.7, 0.3, 1.9, 4.2] {
+                let d1 = (act.value(z + h) - act.value(z - h)) / (2.0 * h);
+                let d2 = (act.derivative(z + h) - act.derivative(z - h)) / (2.0 * h);
+                assert!((d1 - act.derivative(z)).abs() < 1e-8, "{act} first at {z}");
+                assert!(
+                    (d2 - act.second_derivative(z)).abs() < 1e-8,
+                    "{act} second at {z}"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn names_round_trip() {
+        for act in [
+            Activation::Relu,
+            Activation::Tanh,
+            Activation::Silu,
+            Activation::Softplus,
+        ] {
+            assert_eq!(Activation::from_name(act.name()), Some(act));
+        }
+        assert_eq!(Activation::from_name("swish"), Some(Activation::Silu));
+        assert_eq!(Activation::from_name("gelu"), None);
+    }
+}

@@ -1,0 +1,260 @@
+//! Weights on disk as safetensors, readable by `safetensors.torch.load_file`.
+//!
+//! Tensors are named as the `state_dict` of torch's `nn.Sequential(Linear, act, Linear, ...)`:
+//! the `l`-th linear layer is module `2 l`, so its tensors are `"{2l}.weight"` (`out x in`) and
+//! `"{2l}.bias"`; a loaded dict goes straight into `model.load_state_dict`. The header metadata
+//! records `format` (`metampc-mlp/1`), `layer_sizes` (a JSON array), `activation` and `checksum`
+//! (FNV-1a over the parameters' little-endian bytes), plus any caller metadata.
+//!
+//! Loading checks everything it can: the safetensors header (a truncated file fails here), the
+//! dtype (f64, or f32 from torch, widened), every shape against `layer_sizes`, the checksum (a
+//! corrupted payload fails here), finiteness of every weight, and, with [`load_into`], that the
+//! file's architecture is the one expected.
+
+use std::collections::HashMap;
+use std::path::Path;
+
+use safetensors::tensor::{Dtype, SafeTensors, TensorView};
+
+use crate::activation::Activation;
+use crate::error::{NnError, Result, check_finite};
+use crate::mlp::{Architecture, Mlp};
+
+/// Value of the `format` metadata key.
+pub const FORMAT: &str = "metampc-mlp/1";
+
+const RESERVED: [&str; 4] = ["format", "layer_sizes", "activation", "checksum"];
+
+fn invalid(msg: impl Into<String>) -> NnError {
+    NnError::InvalidWeights(msg.into())
+}
+
+/// FNV-1a (64-bit) of the parameters' little-endian bytes.
+pub fn checksum(params: &[f64]) -> u64 {
+    let mut hash: u64 = 0xcbf2_9ce4_8422_2325;
+    for p in params {
+        for byte in p.to_le_bytes() {
+            hash ^= u64::from(byte);
+            hash = hash.wrapping_mul(0x0000_0100_0000_01b3);
+        }
+    }
+    hash
+}
+
+/// Serializes `mlp` with optional extra metadata (keys other than the reserved four).
+pub fn to_bytes(mlp: &Mlp, extra: &HashMap<String, String>) -> Result<Vec<u8>> {
+    let arch = mlp.architecture();
+    let params = mlp.params();
+    let mut metadata: HashMap<String, String> = extra
+        .iter()
+        .filter(|(k, _)| !RESERVED.contains(&k.as_str()))
+        .map(|(k, v)| (k.clone(), v.clone()))
+        .collect();
+    metadata.insert("format".into(), FORMAT.into());
+    metadata.insert(
+        "layer_sizes".into(),
+        serde_json::to_string(arch.sizes()).map_err(|e| invalid(e.to_string()))?,
+    );
+    metadata.insert("activation".into(), arch.activation().name().into());
+    metadata.insert("checksum".into(), format!("{:016x}", checksum(params)));
+    let mut buffers: Vec<(String, Vec<usize>, Vec<u8>)> = Vec::with_capacity(2 * arch.num_layers());
+    for l in 0..arch.num_layers() {
+        let (fan_in, fan_out) = (arch.sizes()[l], arch.sizes()[l + 1]);
+        buffers.push((
+            format!("{}.weight", 2 * l),
+            vec![fan_out, fan_in],
+            le_bytes(&params[arch.weight_range(l)]),
+        ));
+        buffers.push((
+            format!("{}.bias", 2 * l),
+            vec![fan_out],
+            le_bytes(&params[arch.bias_range(l)]),
+        ));
+    }
+    let mut views = Vec::with_capacity(buffers.len());
+    for (name, shape, bytes) in &buffers {
+        views.push((
+            name.clone(),
+            TensorView::new(Dtype::F64, shape.clone(), bytes)
+                .map_err(|e| invalid(e.to_string()))?,
+        ));
+    }
+    safetensors::serialize(views, Some(metadata)).map_err(|e| invalid(e.to_string()))
+}
+
+fn le_bytes(values: &[f64]) -> Vec<u8> {
+    values.iter().flat_map(|v| v.to_le_bytes()).collect()
+}
+
+/// Reads an MLP and the file's extra metadata from safetensors bytes.
+pub fn from_bytes(bytes: &[u8]) -> Result<(Mlp, HashMap<String, String>)> {
+    let (_, header) = SafeTensors::read_metadata(bytes).map_err(|e| invalid(format!("unreadable safetensors header ({e}); the file may be truncated or not a safetensors file")))?;
+    let tensors = SafeTensors::deserialize(bytes)
+        .map_err(|e| invalid(format!("{e}; the file may be truncated")))?;
+    let metadata = header.metadata().clone().unwrap_or_default();
+    let activation = match metadata.get("activation") {
+        Some(name) => Activation::from_name(name)
+            .ok_or_else(|| invalid(format!("unknown activation {name:?}")))?,
+        None => {
+            return Err(invalid(
+                "no `activation` in the metadata (torch users: pass metadata={'activation': 'relu', ...} to save_file)",
+            ));
+        }
+    };
+    let sizes: Vec<usize> = match metadata.get("layer_sizes") {
+        Some(text) => serde_json::from_str(text)
+            .map_err(|e| invalid(format!("bad layer_sizes {text:?}: {e}")))?,
+        None => infer_sizes(&tensors)?,
+    };
+    let arch = Architecture::new(&sizes, activation)?;
+    let expected_tensors = 2 * arch.num_layers();
+    if tensors.len() != expected_tensors {
+        return Err(invalid(format!(
+            "{} tensors for layer sizes {sizes:?}, which need {expected_tensors}",
+            tensors.len()
+        )));
+    }
+    let mut params = vec![0.0; arch.num_params()];
+    for l in 0..arch.num_layers() {
+        let (fan_in, fan_out) = (sizes[l], sizes[l + 1]);
+        read_tensor(
+            &tensors,
+            &format!("{}.weight", 2 * l),
+            &[fan_out, fan_in],
+            &mut params[arch.weight_range(l)],
+        )?;
+        read_tensor(
+            &tensors,
+            &format!("{}.bias", 2 * l),
+            &[fan_out],
+            &mut params[arch.bias_range(l)],
+        )?;
+    }
+    if let Some(stored) = metadata.get("checksum") {
+        let actual = format!("{:016x}", checksum(&params));
+        if *stored != actual {
+            return Err(invalid(format!(
+                "checksum mismatch (stored {stored}, computed {actual}): the file is corrupted"
+            )));
+        }
+    }
+    check_finite("weights in file", &params)?;
+    let extra = metadata
+        .into_iter()
+        .filter(|(k, _)| !RESERVED.contains(&k.as_str()))
+        .collect();
+    Ok((Mlp::from_params(arch, params)?, extra))
+}
+
+fn infer_sizes(tensors: &SafeTensors<'_>) -> Result<Vec<usize>> {
+    let mut sizes = Vec::new();
+    for l in 0.. {
+        let Ok(w) = tensors.tensor(&format!("{}.weight", 2 * l)) else {
+            break;
+        };
+        let shape = w.shape();
+        if shape.len() != 2 {
+            return Err(invalid(format!(
+                "tensor {}.weight has shape {shape:?}, expected 2-D",
+                2 * l
+            )));
+        }
+        if l == 0 {
+            sizes.push(shape[1]);
+        }
+        sizes.push(shape[0]);
+    }
+    if sizes.is_empty() {
+        return Err(invalid("no tensor named 0.weight"));
+    }
+    Ok(sizes)
+}
+
+fn read_tensor(
+    tensors: &SafeTensors<'_>,
+    name: &str,
+    shape: &[usize],
+    out: &mut [f64],
+) -> Result<()> {
+    let view = tensors
+        .tensor(name)
+        .map_err(|_| invalid(format!("missing tensor {name}")))?;
+    if view.shape() != shape {
+        return Err(NnError::ArchitectureMismatch {
+            expected: format!("{name} of shape {shape:?}"),
+            actual: format!("{:?}", view.shape()),
+        });
+    }
+    let data = view.data();
+    match view.dtype() {
+        Dtype::F64 => {
+            for (o, chunk) in out.iter_mut().zip(data.chunks_exact(8)) {
+                *o = f64::from_le_bytes(chunk.try_into().map_err(|_| invalid("short tensor"))?);
+            }
+        }
+        Dtype::F32 => {
+            for (o, chunk) in out.iter_mut().zip(data.chunks_exact(4)) {
+                *o = f64::from(f32::from_le_bytes(
+                    chunk.try_into().map_err(|_| invalid("short tensor"))?,
+                ));
+            }
+        }
+        other => {
+            return Err(invalid(format!(
+                "tensor {name} has dtype {other:?}; expected F64 or F32"
+            )));
+        }
+    }
+    Ok(())
+}
+
+/// Saves `mlp` to `path` (written to a sibling temporary file, then renamed into place).
+pub fn save(mlp: &Mlp, path: impl AsRef<Path>) -> Result<()> {
+    save_with_metadata(mlp, path, &HashMap::new())
+}
+
+/// Saves `mlp` with extra metadata.
+pub fn save_with_metadata(
+    mlp: &Mlp,
+    path: impl AsRef<Path>,
+    extra: &HashMap<String, String>,
+) -> Result<()> {
+    let path = path.as_ref();
+    let bytes = to_bytes(mlp, extra)?;
+    let io_err = |source| NnError::Io {
+        path: path.display().to_string(),
+        source,
+    };
+    let mut tmp = path.as_os_str().to_owned();
+    tmp.push(".tmp");
+    std::fs::write(&tmp, &bytes).map_err(io_err)?;
+    std::fs::rename(&tmp, path).map_err(io_err)
+}
+
+/// Loads an MLP (any architecture) from `path`.
+pub fn load(path: impl AsRef<Path>) -> Result<Mlp> {
+    Ok(load_with_metadata(path)?.0)
+}
+
+/// Loads an MLP and its extra metadata from `path`.
+pub fn load_with_metadata(path: impl AsRef<Path>) -> Result<(Mlp, HashMap<String, String>)> {
+    let path = path.as_ref();
+    let bytes = std::fs::read(path).map_err(|source| NnError::Io {
+        path: path.display().to_string(),
+        source,
+    })?;
+    from_bytes(&bytes)
+}
+
+/// Loads weights from `path` into `mlp`, which must have the file's architecture; on any error
+/// `mlp` keeps its weights.
+pub fn load_into(mlp: &mut Mlp, path: impl AsRef<Path>) -> Result<()> {
+    let loaded = load(path)?;
+    if loaded.architecture() != mlp.architecture() {
+        return Err(NnError::ArchitectureMismatch {
+            expected: mlp.architecture().describe(),
+            actual: loaded.architecture().describe(),
+        });
+    }
+    mlp.set_params(loaded.params())
+}

@@ -1,0 +1,31 @@
+//! metampc's neural core: the residual network of the adaptive MPC and everything that trains it.
+//!
+//! - [`Mlp`]: multilayer perceptrons whose parameters are one flat vector in the layout of torch's
+//!   `nn.Sequential` state_dict; batch forward, backward (parameter and input gradients), the input
+//!   Jacobian of one sample, and exact Hessian-vector products, all in preallocated [`Workspace`]s.
+//! - [`Loss`]: MSE, L1 and Huber, mean-reduced as torch.
+//! - [`Optimizer`]s [`Sgd`] and [`Adam`] with torch's exact update rules and a refusal to take a
+//!   non-finite step.
+//! - [`Maml`]: exact second-order (or first-order) MAML with an Adam outer loop, tasks in parallel
+//!   with thread-count-independent results; [`FineTuner`] for the online few-step adaptation.
+//! - [`io`]: weights as safetensors with the architecture in the metadata.
+//!
+//! The crate knows nothing about control or simulation.
+
+mod activation;
+mod error;
+pub mod io;
+mod kernels;
+mod loss;
+mod maml;
+mod mlp;
+mod optim;
+
+pub use activation::Activation;
+pub use error::{NnError, Result, Shape};
+pub use loss::Loss;
+pub use maml::{
+    FineTuner, FitReport, Maml, MamlConfig, MamlOrder, MetaStepReport, Samples, SupportQuery,
+};
+pub use mlp::{Architecture, Mlp, Workspace};
+pub use optim::{Adam, AdamConfig, AdamConfigBuilder, Optimizer, Sgd, SgdConfig, SgdConfigBuilder};

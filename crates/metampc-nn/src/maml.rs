@@ -1,0 +1,772 @@
+//! Model-agnostic meta-learning (MAML, Finn et al. 2017) for regression.
+//!
+//! For tasks `i` with support set `S_i` and query set `Q_i`, the inner loop takes `J >= 1` SGD
+//! steps from the meta-parameters, `theta_0 = theta`, `theta_{j+1} = theta_j - alpha grad L_S(theta_j)`,
+//! and the meta-objective is `F(theta) = mean_i L_Q(theta_J^i)`. Its exact gradient follows by
+//! backpropagating through the inner steps:
+//!
+//! `lambda_J = grad L_Q(theta_J)`, `lambda_j = lambda_{j+1} - alpha H_S(theta_j) lambda_{j+1}`,
+//! `grad F = mean_i lambda_0^i`,
+//!
+//! where `H_S(theta_j) lambda` is a Hessian-vector product computed exactly by the R-operator
+//! (see [`crate::mlp`]); first-order MAML drops the Hessian terms (`grad F ~ mean_i lambda_J^i`).
+//! The meta-parameters are then updated by Adam with learning rate `beta`.
+//!
+//! Each task of a meta-batch is computed in its own preallocated slot, in parallel on rayon's
+//! pool; the per-task gradients are then summed in task order, so results are bitwise identical
+//! whatever the thread count. Random choices (which tasks, which disjoint K + K split of each
+//! task's samples) come from streams named by (seed, iteration, slot), not by threads.
+
+use metampc_core::Rng;
+use rayon::prelude::*;
+
+use crate::error::{NnError, Result, Shape, check_finite};
+use crate::loss::Loss;
+use crate::mlp::{Architecture, Mlp, Workspace};
+use crate::optim::{Adam, AdamConfig, Optimizer};
+
+/// A set of samples: row-major `inputs` (`(n, n_in)`) and `targets` (`(n, n_out)`).
+#[derive(Clone, Copy, Debug)]
+pub struct Samples<'a> {
+    /// Network inputs, one row per sample.
+    pub inputs: &'a [f64],
+    /// Regression targets, one row per sample.
+    pub targets: &'a [f64],
+}
+
+impl<'a> Samples<'a> {
+    /// A view of `inputs` and `targets`.
+    pub fn new(inputs: &'a [f64], targets: &'a [f64]) -> Self {
+        Self { inputs, targets }
+    }
+
+    /// Checks the shapes against `arch` and returns the number of samples.
+    pub fn len_for(&self, arch: &Architecture, what: &'static str) -> Result<usize> {
+        let (n_in, n_out) = (arch.input_dim(), arch.output_dim());
+        if self.inputs.len() % n_in != 0 {
+            return Err(NnError::RaggedBatch {
+                what,
+                len: self.inputs.len(),
+                width: n_in,
+            });
+        }
+        let n = self.inputs.len() / n_in;
+        if n == 0 {
+            return Err(NnError::EmptyBatch { what });
+        }
+        if self.targets.len() != n * n_out {
+            return Err(NnError::ShapeMismatch {
+                what,
+                expected: Shape(vec![n, n_out]),
+                actual: Shape(vec![self.targets.len() / n_out.max(1), n_out]),
+            });
+        }
+        Ok(n)
+    }
+}
+
+/// One task's explicit support and query sets.
+#[derive(Clone, Copy, Debug)]
+pub struct SupportQuery<'a> {
+    /// Samples of the inner (adaptation) steps.
+    pub support: Samples<'a>,
+    /// Samples of the outer (meta) loss.
+    pub query: Samples<'a>,
+}
+
+/// Whether the meta-gradient differentiates through the inner gradient.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum MamlOrder {
+    /// Exact: Hessian-vector products through the network.
+    #[default]
+    Second,
+    /// First-order approximation (FOMAML): the query gradient at the adapted weights.
+    First,
+}
+
+/// Settings of [`Maml`]. Defaults follow the paper's Table I (Van der Pol) except `K`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct MamlConfig {
+    /// Inner-loop SGD learning rate (alpha).
+    pub inner_lr: f64,
+    /// Inner SGD steps per task (at least 1).
+    pub inner_steps: usize,
+    /// Second-order (exact) or first-order meta-gradient.
+    pub order: MamlOrder,
+    /// Loss of both loops.
+    pub loss: Loss,
+    /// Support samples per task (K).
+    pub support_size: usize,
+    /// Query samples per task (K).
+    pub query_size: usize,
+    /// Tasks per meta-batch; 0 means every task each iteration.
+    pub tasks_per_batch: usize,
+    /// Outer optimizer (its `lr` is the meta learning rate beta).
+    pub outer: AdamConfig,
+    /// Seed of the task and split sampling.
+    pub seed: u64,
+    /// Threads for the tasks of a meta-batch: 0 uses rayon's global pool, 1 runs in the calling
+    /// thread, n > 1 a dedicated pool of n threads. The results do not depend on it.
+    pub threads: usize,
+}
+
+impl Default for MamlConfig {
+    fn default() -> Self {
+        Self {
+            inner_lr: 1e-2,
+            inner_steps: 1,
+            order: MamlOrder::Second,
+            loss: Loss::Mse,
+            support_size: 20,
+            query_size: 20,
+            tasks_per_batch: 0,
+            outer: AdamConfig::with_lr(1e-3),
+            seed: 0,
+            threads: 0,
+        }
+    }
+}
+
+impl MamlConfig {
+    /// Checks every setting.
+    pub fn validate(&self) -> Result<()> {
+        if !(self.inner_lr.is_finite() && self.inner_lr >= 0.0) {
+            return Err(NnError::InvalidSetting {
+                name: "inner_lr",
+                value: self.inner_lr.to_string(),
+                reason: "must be finite and >= 0",
+            });
+        }
+        if self.inner_steps == 0 {
+            return Err(NnError::InvalidSetting {
+                name: "inner_steps",
+                value: "0".into(),
+                reason: "must be at least 1",
+            });
+        }
+        if self.support_size == 0 || self.query_size == 0 {
+            return Err(NnError::InvalidSetting {
+                name: "support_size/query_size",
+                value: format!("{}/{}", self.support_size, self.query_size),
+                reason: "must be at least 1",
+            });
+        }
+        self.loss.validate()?;
+        self.outer.validate()
+    }
+}
+
+/// What one meta-step did.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct MetaStepReport {
+    /// Meta-iterations done, this one included.
+    pub iteration: u64,
+    /// Mean query loss after adaptation: the meta-objective at the old meta-parameters.
+    pub query_loss: f64,
+    /// Mean support loss before adaptation.
+    pub support_loss: f64,
+    /// Euclidean norm of the meta-gradient.
+    pub grad_norm: f64,
+    /// Tasks in the meta-batch.
+    pub tasks: usize,
+}
+
+/// A task's support and query samples gathered into contiguous buffers.
+#[derive(Clone, Debug, Default)]
+struct Split {
+    support_x: Vec<f64>,
+    support_y: Vec<f64>,
+    query_x: Vec<f64>,
+    query_y: Vec<f64>,
+    index_scratch: Vec<usize>,
+    picked: Vec<usize>,
+    non_finite: bool,
+}
+
+impl Split {
+    /// Draws a disjoint support/query split of `task` (`n` samples) and gathers it.
+    fn draw(
+        &mut self,
+        arch: &Architecture,
+        task: Samples<'_>,
+        n: usize,
+        ks: usize,
+        kq: usize,
+        rng: &mut Rng,
+    ) {
+        let (n_in, n_out) = (arch.input_dim(), arch.output_dim());
+        self.index_scratch.resize(n, 0);
+        self.picked.resize(ks + kq, 0);
+        rng.sample_distinct(n, ks + kq, &mut self.index_scratch, &mut self.picked);
+        let gather = |idx: &[usize], x: &mut Vec<f64>, y: &mut Vec<f64>| {
+            x.clear();
+            y.clear();
+            for &i in idx {
+                x.extend_from_slice(&task.inputs[i * n_in..(i + 1) * n_in]);
+                y.extend_from_slice(&task.targets[i * n_out..(i + 1) * n_out]);
+            }
+        };
+        gather(&self.picked[..ks], &mut self.support_x, &mut self.support_y);
+        gather(&self.picked[ks..], &mut self.query_x, &mut self.query_y);
+        self.non_finite = [
+            &self.support_x,
+            &self.support_y,
+            &self.query_x,
+            &self.query_y,
+        ]
+        .iter()
+        .any(|v| v.iter().any(|x| !x.is_finite()));
+    }
+
+    fn sets(&self) -> SupportQuery<'_> {
+        SupportQuery {
+            support: Samples::new(&self.support_x, &self.support_y),
+            query: Samples::new(&self.query_x, &self.query_y),
+        }
+    }
+}
+
+/// One task's buffers for the inner and outer passes.
+#[derive(Clone, Debug)]
+struct TaskState {
+    support_ws: Workspace,
+    query_ws: Workspace,
+    trajectory: Vec<f64>,
+    grad: Vec<f64>,
+    scratch: Vec<f64>,
+    support_loss: f64,
+    query_loss: f64,
+}
+
+impl TaskState {
+    fn new(arch: &Architecture, cfg: &MamlConfig, support_cap: usize, query_cap: usize) -> Self {
+        let p = arch.num_params();
+        Self {
+            support_ws: Workspace::new(arch, support_cap),
+            query_ws: Workspace::new(arch, query_cap),
+            trajectory: vec![0.0; (cfg.inner_steps + 1) * p],
+            grad: vec![0.0; p],
+            scratch: vec![0.0; p],
+            support_loss: 0.0,
+            query_loss: 0.0,
+        }
+    }
+
+    fn fits(&self, support: usize, query: usize) -> bool {
+        self.support_ws.capacity() >= support && self.query_ws.capacity() >= query
+    }
+
+    /// Meta-gradient of this task at `theta` into `self.grad` (see the module docs).
+    fn meta_gradient(
+        &mut self,
+        arch: &Architecture,
+        cfg: &MamlConfig,
+        theta: &[f64],
+        sq: SupportQuery<'_>,
+    ) {
+        let p = arch.num_params();
+        let ks = sq.support.inputs.len() / arch.input_dim();
+        let kq = sq.query.inputs.len() / arch.input_dim();
+        let steps = cfg.inner_steps;
+        self.trajectory[..p].copy_from_slice(theta);
+        for j in 0..steps {
+            let (done, next) = self.trajectory.split_at_mut((j + 1) * p);
+            let current = &done[j * p..];
+            let loss = arch.loss_and_gradient_unchecked(
+                current,
+                &mut self.support_ws,
+                sq.support.inputs,
+                sq.support.targets,
+                ks,
+                cfg.loss,
+                &mut self.scratch,
+            );
+            if j == 0 {
+                self.support_loss = loss;
+            }
+            for ((nx, &c), &g) in next[..p].iter_mut().zip(current).zip(&self.scratch) {
+                *nx = c - cfg.inner_lr * g;
+            }
+        }
+        let adapted = &self.trajectory[steps * p..];
+        self.query_loss = arch.loss_and_gradient_unchecked(
+            adapted,
+            &mut self.query_ws,
+            sq.query.inputs,
+            sq.query.targets,
+            kq,
+            cfg.loss,
+            &mut self.grad,
+        );
+        if cfg.order == MamlOrder::First {
+            return;
+        }
+        for j in (0..steps).rev() {
+            let theta_j = &self.trajectory[j * p..(j + 1) * p];
+            if j + 1 != steps {
+                // The support workspace holds the passes at theta_{steps-1}; recompute at theta_j.
+                arch.loss_and_gradient_unchecked(
+                    theta_j,
+                    &mut self.support_ws,
+                    sq.support.inputs,
+                    sq.support.targets,
+                    ks,
+                    cfg.loss,
+                    &mut self.scratch,
+                );
+            }
+            arch.hvp_after_gradient(
+                theta_j,
+                &mut self.support_ws,
+                sq.support.targets,
+                ks,
+                cfg.loss,
+                &self.grad,
+                &mut self.scratch,
+            );
+            for (l, &h) in self.grad.iter_mut().zip(&self.scratch) {
+                *l -= cfg.inner_lr * h;
+            }
+        }
+    }
+}
+
+/// Per-task buffers, built once and reused every iteration.
+#[derive(Clone, Debug)]
+struct TaskSlot {
+    split: Split,
+    state: TaskState,
+}
+
+/// Runs `work` on every slot, sequentially or on rayon's pool; the work of a slot never depends
+/// on which thread runs it.
+fn run_slots<F>(slots: &mut [TaskSlot], pool: Option<&rayon::ThreadPool>, threads: usize, work: F)
+where
+    F: Fn((usize, &mut TaskSlot)) + Sync + Send,
+{
+    match (pool, threads) {
+        (_, 1) => slots.iter_mut().enumerate().for_each(work),
+        (Some(pool), _) => pool.install(|| slots.par_iter_mut().enumerate().for_each(work)),
+        (None, _) => slots.par_iter_mut().enumerate().for_each(work),
+    }
+}
+
+/// A MAML meta-learner: the outer Adam state, the sampling stream and per-task buffers.
+#[derive(Debug)]
+pub struct Maml {
+    config: MamlConfig,
+    arch: Architecture,
+    outer: Adam,
+    slots: Vec<TaskSlot>,
+    meta_grad: Vec<f64>,
+    iteration: u64,
+    pool: Option<rayon::ThreadPool>,
+}
+
+impl Maml {
+    /// A meta-learner for networks of architecture `arch`. Allocates the buffers of a full
+    /// meta-batch up front.
+    pub fn new(arch: &Architecture, config: MamlConfig) -> Result<Self> {
+        config.validate()?;
+        let pool = if config.threads > 1 {
+            Some(
+                rayon::ThreadPoolBuilder::new()
+                    .num_threads(config.threads)
+                    .build()
+                    .map_err(|_| NnError::InvalidSetting {
+                        name: "threads",
+                        value: config.threads.to_string(),
+                        reason: "the thread pool could not be built",
+                    })?,
+            )
+        } else {
+            None
+        };
+        let slots = (0..config.tasks_per_batch)
+            .map(|_| TaskSlot {
+                split: Split::default(),
+                state: TaskState::new(arch, &config, config.support_size, config.query_size),
+            })
+            .collect();
+        Ok(Self {
+            config,
+            arch: arch.clone(),
+            outer: Adam::with_capacity(config.outer, arch.num_params()),
+            slots,
+            meta_grad: vec![0.0; arch.num_params()],
+            iteration: 0,
+            pool,
+        })
+    }
+
+    /// The settings.
+    pub fn config(&self) -> &MamlConfig {
+        &self.config
+    }
+    /// Meta-iterations done.
+    pub fn iteration(&self) -> u64 {
+        self.iteration
+    }
+    /// The meta-gradient of the last step.
+    pub fn last_meta_gradient(&self) -> &[f64] {
+        &self.meta_grad
+    }
+    /// The outer optimizer (its moments and step count).
+    pub fn outer_optimizer(&self) -> &Adam {
+        &self.outer
+    }
+    /// Forgets the outer Adam state and restarts the iteration count (and thus the sampling).
+    pub fn reset(&mut self) {
+        self.outer.reset();
+        self.iteration = 0;
+    }
+
+    fn check_mlp(&self, mlp: &Mlp) -> Result<()> {
+        if mlp.architecture() != &self.arch {
+            return Err(NnError::ArchitectureMismatch {
+                expected: self.arch.describe(),
+                actual: mlp.architecture().describe(),
+            });
+        }
+        Ok(())
+    }
+
+    /// Makes sure `count` slots exist with room for the given set sizes (allocates only when a
+    /// meta-batch is larger than any before).
+    fn ensure_slots(&mut self, count: usize, support: usize, query: usize) {
+        for slot in self.slots.iter_mut().take(count) {
+            if !slot.state.fits(support, query) {
+                let (s, q) = (
+                    support.max(slot.state.support_ws.capacity()),
+                    query.max(slot.state.query_ws.capacity()),
+                );
+                slot.state = TaskState::new(&self.arch, &self.config, s, q);
+            }
+        }
+        while self.slots.len() < count {
+            self.slots.push(TaskSlot {
+                split: Split::default(),
+                state: TaskState::new(&self.arch, &self.config, support, query),
+            });
+        }
+    }
+
+    /// One meta-iteration over `tasks` (each a pool of samples): picks the meta-batch and each
+    /// task's disjoint K + K split at random, computes the meta-gradient and takes an outer Adam
+    /// step on `mlp`'s parameters.
+    pub fn meta_step(&mut self, mlp: &mut Mlp, tasks: &[Samples<'_>]) -> Result<MetaStepReport> {
+        self.check_mlp(mlp)?;
+        if tasks.is_empty() {
+            return Err(NnError::EmptyBatch {
+                what: "meta-batch tasks",
+            });
+        }
+        let (ks, kq) = (self.config.support_size, self.config.query_size);
+        let mut sizes = Vec::with_capacity(tasks.len());
+        for (t, task) in tasks.iter().enumerate() {
+            let n = task.len_for(&self.arch, "task samples")?;
+            if n < ks + kq {
+                return Err(NnError::NotEnoughSamples {
+                    task: t,
+                    needed: ks + kq,
+                    available: n,
+                });
+            }
+            sizes.push(n);
+        }
+        let batch = if self.config.tasks_per_batch == 0 {
+            tasks.len()
+        } else {
+            self.config.tasks_per_batch.min(tasks.len())
+        };
+        let mut chosen: Vec<usize> = (0..tasks.len()).collect();
+        if batch < tasks.len() {
+            let mut rng = Rng::from_stream(self.config.seed, &[self.iteration, u64::MAX]);
+            let mut scratch = vec![0; tasks.len()];
+            rng.sample_distinct(tasks.len(), batch, &mut scratch, &mut chosen);
+            chosen.truncate(batch);
+        }
+        self.ensure_slots(batch, ks, kq);
+        let (arch, config, iteration) = (&self.arch, self.config, self.iteration);
+        let theta = mlp.params();
+        let work = |(s, slot): (usize, &mut TaskSlot)| {
+            let t = chosen[s];
+            let mut rng = Rng::from_stream(config.seed, &[iteration, s as u64]);
+            slot.split.draw(arch, tasks[t], sizes[t], ks, kq, &mut rng);
+            if !slot.split.non_finite {
+                slot.state
+                    .meta_gradient(arch, &config, theta, slot.split.sets());
+            }
+        };
+        run_slots(
+            &mut self.slots[..batch],
+            self.pool.as_ref(),
+            config.threads,
+            work,
+        );
+        if let Some(s) = self.slots[..batch]
+            .iter()
+            .position(|slot| slot.split.non_finite)
+        {
+            return Err(NnError::NonFinite {
+                what: "task samples (of the task at this index)",
+                index: chosen[s],
+            });
+        }
+        self.finish_step(mlp, batch)
+    }
+
+    /// One meta-iteration with explicit support and query sets (one per task, any sizes): the
+    /// deterministic form used to compare against a reference implementation.
+    pub fn meta_step_with_sets(
+        &mut self,
+        mlp: &mut Mlp,
+        sets: &[SupportQuery<'_>],
+    ) -> Result<MetaStepReport> {
+        self.check_mlp(mlp)?;
+        self.compute_meta_gradient(mlp.params(), sets)?;
+        self.finish_step(mlp, sets.len())
+    }
+
+    /// The meta-gradient at `params` for explicit sets, without an optimizer step; returns the
+    /// mean query loss after adaptation (the meta-objective).
+    pub fn meta_gradient(
+        &mut self,
+        params: &[f64],
+        sets: &[SupportQuery<'_>],
+        grad: &mut [f64],
+    ) -> Result<f64> {
+        self.arch.check_params(params)?;
+        self.arch.check_params(grad)?;
+        self.compute_meta_gradient(params, sets)?;
+        let (query_loss, _) = self.reduce(sets.len());
+        grad.copy_from_slice(&self.meta_grad);
+        Ok(query_loss)
+    }
+
+    /// The meta-objective `mean_i L_Q(theta_J^i)` at `params` (no gradient), e.g. for checks.
+    pub fn meta_objective(&self, params: &[f64], sets: &[SupportQuery<'_>]) -> Result<f64> {
+        self.arch.check_params(params)?;
+        let mut total = 0.0;
+        for set in sets {
+            let ks = set.support.len_for(&self.arch, "support")?;
+            let kq = set.query.len_for(&self.arch, "query")?;
+            let mut ws = Workspace::new(&self.arch, ks.max(kq));
+            let mut theta = params.to_vec();
+            let mut grad = vec![0.0; params.len()];
+            for _ in 0..self.config.inner_steps {
+                self.arch.loss_and_gradient(
+                    &theta,
+                    &mut ws,
+                    set.support.inputs,
+                    set.support.targets,
+                    self.config.loss,
+                    &mut grad,
+                )?;
+                for (t, g) in theta.iter_mut().zip(&grad) {
+                    *t -= self.config.inner_lr * g;
+                }
+            }
+            total += self.arch.loss(
+                &theta,
+                &mut ws,
+                set.query.inputs,
+                set.query.targets,
+                self.config.loss,
+            )?;
+        }
+        Ok(total / sets.len() as f64)
+    }
+
+    fn compute_meta_gradient(&mut self, params: &[f64], sets: &[SupportQuery<'_>]) -> Result<()> {
+        if sets.is_empty() {
+            return Err(NnError::EmptyBatch {
+                what: "meta-batch tasks",
+            });
+        }
+        let (mut max_s, mut max_q) = (0, 0);
+        for set in sets {
+            max_s = max_s.max(set.support.len_for(&self.arch, "support")?);
+            max_q = max_q.max(set.query.len_for(&self.arch, "query")?);
+            for (what, values) in [
+                ("support inputs", set.support.inputs),
+                ("support targets", set.support.targets),
+                ("query inputs", set.query.inputs),
+                ("query targets", set.query.targets),
+            ] {
+                check_finite(what, values)?;
+            }
+        }
+        check_finite("parameters", params)?;
+        self.ensure_slots(sets.len(), max_s, max_q);
+        let (arch, config) = (&self.arch, self.config);
+        let work = |(s, slot): (usize, &mut TaskSlot)| {
+            slot.state.meta_gradient(arch, &config, params, sets[s])
+        };
+        run_slots(
+            &mut self.slots[..sets.len()],
+            self.pool.as_ref(),
+            config.threads,
+            work,
+        );
+        Ok(())
+    }
+
+    /// Sums the per-task gradients in task order into `meta_grad`; returns the mean losses.
+    fn reduce(&mut self, count: usize) -> (f64, f64) {
+        let scale = 1.0 / count as f64;
+        self.meta_grad.fill(0.0);
+        let (mut query, mut support) = (0.0, 0.0);
+        for slot in &self.slots[..count] {
+            for (m, g) in self.meta_grad.iter_mut().zip(&slot.state.grad) {
+                *m += g;
+            }
+            query += slot.state.query_loss;
+            support += slot.state.support_loss;
+        }
+        for m in &mut self.meta_grad {
+            *m *= scale;
+        }
+        (query * scale, support * scale)
+    }
+
+    fn finish_step(&mut self, mlp: &mut Mlp, count: usize) -> Result<MetaStepReport> {
+        let (query_loss, support_loss) = self.reduce(count);
+        self.outer.step(mlp.params_mut(), &self.meta_grad)?;
+        self.iteration += 1;
+        let grad_norm = self.meta_grad.iter().map(|g| g * g).sum::<f64>().sqrt();
+        Ok(MetaStepReport {
+            iteration: self.iteration,
+            query_loss,
+            support_loss,
+            grad_norm,
+            tasks: count,
+        })
+    }
+}
+
+/// Outcome of a fine-tuning run.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FitReport {
+    /// Loss on the batch before the first step.
+    pub loss_before: f64,
+    /// Loss on the batch after the last step.
+    pub loss_after: f64,
+    /// Optimizer steps taken.
+    pub steps: usize,
+}
+
+/// Full-batch fine-tuning: `steps` optimizer steps on one batch, with preallocated buffers.
+///
+/// This is the online adaptation update of the paper (`E` Adam steps on the last `K` samples);
+/// the optimizer's state persists between calls because the optimizer is the caller's.
+#[derive(Clone, Debug)]
+pub struct FineTuner {
+    ws: Workspace,
+    grads: Vec<f64>,
+    loss: Loss,
+}
+
+impl FineTuner {
+    /// Buffers for `arch`, batches of up to `capacity` samples and loss `loss`.
+    pub fn new(arch: &Architecture, capacity: usize, loss: Loss) -> Self {
+        Self {
+            ws: Workspace::new(arch, capacity),
+            grads: vec![0.0; arch.num_params()],
+            loss,
+        }
+    }
+
+    /// The loss being minimized.
+    pub fn loss(&self) -> Loss {
+        self.loss
+    }
+
+    /// Takes `steps` steps of `optimizer` on `mlp` over `samples`. On an error (bad samples or a
+    /// refused step) the parameters are those of the last successful step.
+    pub fn fit(
+        &mut self,
+        mlp: &mut Mlp,
+        optimizer: &mut dyn Optimizer,
+        samples: Samples<'_>,
+        steps: usize,
+    ) -> Result<FitReport> {
+        let arch = mlp.architecture().clone();
+        self.fit_params(&arch, mlp.params_mut(), optimizer, samples, steps)
+    }
+
+    /// As [`FineTuner::fit`], on a bare parameter vector of architecture `arch`.
+    pub fn fit_params(
+        &mut self,
+        arch: &Architecture,
+        params: &mut [f64],
+        optimizer: &mut dyn Optimizer,
+        samples: Samples<'_>,
+        steps: usize,
+    ) -> Result<FitReport> {
+        let loss_before = arch.loss_and_gradient(
+            params,
+            &mut self.ws,
+            samples.inputs,
+            samples.targets,
+            self.loss,
+            &mut self.grads,
+        )?;
+        let batch = samples.inputs.len() / arch.input_dim();
+        for step in 0..steps {
+            if step > 0 {
+                arch.loss_and_gradient_unchecked(
+                    params,
+                    &mut self.ws,
+                    samples.inputs,
+                    samples.targets,
+                    batch,
+                    self.loss,
+                    &mut self.grads,
+                );
+            }
+            optimizer.step(params, &self.grads)?;
+        }
+        arch.forward_pass(params, &mut self.ws, samples.inputs, batch);
+        let loss_after = arch.loss_unchecked(&mut self.ws, samples.targets, batch, self.loss);
+        Ok(FitReport {
+            loss_before,
+            loss_after,
+            steps,
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn config_validation() {
+        assert!(
+            MamlConfig {
+                inner_steps: 0,
+                ..MamlConfig::default()
+            }
+            .validate()
+            .is_err()
+        );
+        assert!(
+            MamlConfig {
+                support_size: 0,
+                ..MamlConfig::default()
+            }
+            .validate()
+            .is_err()
+        );
+        assert!(
+            MamlConfig {
+                inner_lr: f64::NAN,
+                ..MamlConfig::default()
+            }
+            .validate()
+            .is_err()
+        );
+        assert!(MamlConfig::default().validate().is_ok());
+    }
+}

@@ -1,0 +1,971 @@
+//! Multilayer perceptrons: layout, initialization, and the exact passes through them.
+//!
+//! An MLP with layer sizes `[n_0, n_1, ..., n_L]` maps `a_0 = x` through
+//! `z_l = W_l a_{l-1} + b_l`, `a_l = sigma(z_l)` for hidden layers and `y = z_L` (linear output).
+//! Its parameters are ONE flat vector laid out exactly as the `state_dict` of torch's
+//! `nn.Sequential(nn.Linear, act, ..., nn.Linear)`: for each layer, `W_l` (`n_l x n_{l-1}`,
+//! row-major) followed by `b_l`. Weights therefore move to and from torch without reshuffling.
+//!
+//! Batches are row-major `(batch, features)` arrays, like numpy and torch, and stay so inside:
+//! a layer is `Z = A W^T + 1 b^T`, its gradients `dW = D^T A`, `db = D^T 1` and `E = D W`, each one
+//! matrix product with unit stride along the features (see `kernels`).
+//!
+//! With `d_l = dL/dz_l` and `e_{l-1} = W_l^T d_l`, the backward pass is
+//! `dL/dW_l = d_l a_{l-1}^T`, `dL/db_l = d_l 1`, `d_{l-1} = e_{l-1} * sigma'(z_{l-1})`, and
+//! `dL/dx = e_0`. The input Jacobian of one sample is
+//! `J = W_L diag(sigma'(z_{L-1})) W_{L-1} ... diag(sigma'(z_1)) W_1`, built from the output side
+//! because the outputs are few.
+//!
+//! Hessian-vector products `H v = d/dr grad L(theta + r v)` at `r = 0` use Pearlmutter's
+//! R-operator (forward-mode differentiation of the backward pass): with `R{.}` the directional
+//! derivative along `v = (V_l, v_l)`,
+//! `R{z_l} = V_l a_{l-1} + W_l R{a_{l-1}} + v_l`, `R{a_l} = sigma'(z_l) R{z_l}`,
+//! `R{d_L} = L''(y) R{y}`, `R{dL/dW_l} = R{d_l} a_{l-1}^T + d_l R{a_{l-1}}^T`,
+//! `R{e_{l-1}} = V_l^T d_l + W_l^T R{d_l}` and
+//! `R{d_{l-1}} = R{e_{l-1}} sigma'(z_{l-1}) + e_{l-1} sigma''(z_{l-1}) R{z_{l-1}}`.
+//! It costs about two gradients and is exact: no finite differences anywhere.
+
+use std::ops::Range;
+
+use metampc_core::Rng;
+
+use crate::activation::Activation;
+use crate::error::{NnError, Result, Shape, check_finite};
+use crate::kernels::{MatA, gemm, transpose};
+use crate::loss::Loss;
+
+/// Offsets of one layer's weight and bias inside the flat parameter vector.
+#[derive(Clone, Debug, PartialEq, Eq)]
+struct LayerLayout {
+    fan_in: usize,
+    fan_out: usize,
+    weight: usize,
+    bias: usize,
+}
+
+/// The shape of an MLP: layer sizes, hidden activation, and the parameter layout they imply.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Architecture {
+    sizes: Vec<usize>,
+    activation: Activation,
+    layers: Vec<LayerLayout>,
+    num_params: usize,
+}
+
+impl Architecture {
+    /// An architecture with layer sizes `sizes` (input first, output last) and hidden activation.
+    ///
+    /// Needs at least two sizes (one linear layer), all positive.
+    pub fn new(sizes: &[usize], activation: Activation) -> Result<Self> {
+        if sizes.len() < 2 {
+            return Err(NnError::InvalidArchitecture {
+                sizes: sizes.to_vec(),
+                reason: "needs at least an input and an output size",
+            });
+        }
+        if sizes.contains(&0) {
+            return Err(NnError::InvalidArchitecture {
+                sizes: sizes.to_vec(),
+                reason: "every layer must have at least one unit",
+            });
+        }
+        let mut layers = Vec::with_capacity(sizes.len() - 1);
+        let mut offset = 0;
+        for pair in sizes.windows(2) {
+            let (fan_in, fan_out) = (pair[0], pair[1]);
+            let weight = offset;
+            let bias = weight + fan_in * fan_out;
+            offset = bias + fan_out;
+            layers.push(LayerLayout {
+                fan_in,
+                fan_out,
+                weight,
+                bias,
+            });
+        }
+        Ok(Self {
+            sizes: sizes.to_vec(),
+            activation,
+            layers,
+            num_params: offset,
+        })
+    }
+
+    /// Layer sizes, input first.
+    pub fn sizes(&self) -> &[usize] {
+        &self.sizes
+    }
+    /// Hidden activation.
+    pub fn activation(&self) -> Activation {
+        self.activation
+    }
+    /// Input width.
+    pub fn input_dim(&self) -> usize {
+        self.sizes[0]
+    }
+    /// Output width.
+    pub fn output_dim(&self) -> usize {
+        self.sizes[self.sizes.len() - 1]
+    }
+    /// Number of linear layers.
+    pub fn num_layers(&self) -> usize {
+        self.layers.len()
+    }
+    /// Length of the flat parameter vector.
+    pub fn num_params(&self) -> usize {
+        self.num_params
+    }
+    /// Range of layer `layer`'s weight (`fan_out x fan_in`, row-major) in the parameter vector.
+    pub fn weight_range(&self, layer: usize) -> Range<usize> {
+        let l = &self.layers[layer];
+        l.weight..l.bias
+    }
+    /// Range of layer `layer`'s bias in the parameter vector.
+    pub fn bias_range(&self, layer: usize) -> Range<usize> {
+        let l = &self.layers[layer];
+        l.bias..l.bias + l.fan_out
+    }
+    fn widest(&self) -> usize {
+        self.sizes.iter().copied().max().unwrap_or(1)
+    }
+
+    /// Writes torch's default `nn.Linear` initialization into `params`: every weight and bias of
+    /// a layer uniform in `[-1/sqrt(fan_in), 1/sqrt(fan_in))`, drawn layer by layer (weights
+    /// row-major, then biases) from the stream of `seed`.
+    pub fn init_params(&self, seed: u64, params: &mut [f64]) -> Result<()> {
+        self.check_params(params)?;
+        let mut rng = Rng::new(seed);
+        for l in &self.layers {
+            let bound = 1.0 / (l.fan_in as f64).sqrt();
+            for p in &mut params[l.weight..l.bias + l.fan_out] {
+                *p = rng.uniform_in(-bound, bound);
+            }
+        }
+        Ok(())
+    }
+
+    /// A short description such as `[8, 64, 64, 64, 3] relu`.
+    pub fn describe(&self) -> String {
+        format!("{:?} {}", self.sizes, self.activation)
+    }
+
+    pub(crate) fn check_params(&self, params: &[f64]) -> Result<()> {
+        if params.len() != self.num_params {
+            return Err(NnError::ShapeMismatch {
+                what: "parameters",
+                expected: Shape(vec![self.num_params]),
+                actual: Shape(vec![params.len()]),
+            });
+        }
+        Ok(())
+    }
+
+    fn check_workspace(&self, ws: &Workspace) -> Result<()> {
+        if ws.sizes != self.sizes {
+            return Err(NnError::ArchitectureMismatch {
+                expected: format!("{:?}", self.sizes),
+                actual: format!("workspace for {:?}", ws.sizes),
+            });
+        }
+        Ok(())
+    }
+
+    /// Validates a row-major `(batch, width)` array and returns its batch size.
+    fn batch_of(
+        &self,
+        what: &'static str,
+        data: &[f64],
+        width: usize,
+        ws: &Workspace,
+    ) -> Result<usize> {
+        if data.is_empty() {
+            return Err(NnError::EmptyBatch { what });
+        }
+        if data.len() % width != 0 {
+            return Err(NnError::RaggedBatch {
+                what,
+                len: data.len(),
+                width,
+            });
+        }
+        let batch = data.len() / width;
+        if batch > ws.capacity {
+            return Err(NnError::BatchTooLarge {
+                what,
+                actual: batch,
+                capacity: ws.capacity,
+            });
+        }
+        Ok(batch)
+    }
+
+    fn check_len(what: &'static str, data: &[f64], batch: usize, width: usize) -> Result<()> {
+        if data.len() != batch * width {
+            return Err(NnError::ShapeMismatch {
+                what,
+                expected: Shape(vec![batch, width]),
+                actual: shape_of(data.len(), width),
+            });
+        }
+        Ok(())
+    }
+
+    /// Forward pass of `inputs` (`(batch, n_0)`) with `params`, outputs to `outputs`
+    /// (`(batch, n_L)`). Keeps the activations in `ws` for a following backward pass.
+    pub fn forward(
+        &self,
+        params: &[f64],
+        ws: &mut Workspace,
+        inputs: &[f64],
+        outputs: &mut [f64],
+    ) -> Result<()> {
+        self.check_params(params)?;
+        self.check_workspace(ws)?;
+        let batch = self.batch_of("inputs", inputs, self.input_dim(), ws)?;
+        Self::check_len("outputs", outputs, batch, self.output_dim())?;
+        check_finite("inputs", inputs)?;
+        self.forward_pass(params, ws, inputs, batch);
+        outputs.copy_from_slice(&ws.z[self.num_layers() - 1][..batch * self.output_dim()]);
+        Ok(())
+    }
+
+    /// Backward pass for the last forward pass in `ws`: given `dL/dy` (`(batch, n_L)`), writes
+    /// `dL/dtheta` to `param_grads` and, if asked, `dL/dx` (`(batch, n_0)`) to `input_grads`.
+    /// `params` must be the ones the forward pass used.
+    pub fn backward(
+        &self,
+        params: &[f64],
+        ws: &mut Workspace,
+        grad_outputs: &[f64],
+        param_grads: &mut [f64],
+        input_grads: Option<&mut [f64]>,
+    ) -> Result<()> {
+        self.check_params(params)?;
+        self.check_workspace(ws)?;
+        self.check_params(param_grads)
+            .map_err(|_| NnError::ShapeMismatch {
+                what: "parameter gradients",
+                expected: Shape(vec![self.num_params]),
+                actual: Shape(vec![param_grads.len()]),
+            })?;
+        let batch = ws.batch;
+        if batch == 0 {
+            return Err(NnError::EmptyBatch {
+                what: "backward (no forward pass in this workspace)",
+            });
+        }
+        Self::check_len("output gradients", grad_outputs, batch, self.output_dim())?;
+        if let Some(g) = input_grads.as_deref() {
+            Self::check_len("input gradients", g, batch, self.input_dim())?;
+        }
+        check_finite("output gradients", grad_outputs)?;
+        let last = self.num_layers() - 1;
+        ws.delta[last][..grad_outputs.len()].copy_from_slice(grad_outputs);
+        self.backward_pass(params, ws, batch, param_grads, input_grads);
+        Ok(())
+    }
+
+    /// Mean loss of the network's predictions on `inputs` against `targets`, with its gradient
+    /// with respect to the parameters written to `param_grads`. Fused: no intermediate copies.
+    pub fn loss_and_gradient(
+        &self,
+        params: &[f64],
+        ws: &mut Workspace,
+        inputs: &[f64],
+        targets: &[f64],
+        loss: Loss,
+        param_grads: &mut [f64],
+    ) -> Result<f64> {
+        self.check_params(params)?;
+        self.check_params(param_grads)
+            .map_err(|_| NnError::ShapeMismatch {
+                what: "parameter gradients",
+                expected: Shape(vec![self.num_params]),
+                actual: Shape(vec![param_grads.len()]),
+            })?;
+        let batch = self.check_supervised(ws, inputs, targets, loss)?;
+        Ok(self.loss_and_gradient_unchecked(params, ws, inputs, targets, batch, loss, param_grads))
+    }
+
+    /// Mean loss only (a forward pass).
+    pub fn loss(
+        &self,
+        params: &[f64],
+        ws: &mut Workspace,
+        inputs: &[f64],
+        targets: &[f64],
+        loss: Loss,
+    ) -> Result<f64> {
+        self.check_params(params)?;
+        let batch = self.check_supervised(ws, inputs, targets, loss)?;
+        self.forward_pass(params, ws, inputs, batch);
+        Ok(self.output_loss(ws, targets, batch, loss, false))
+    }
+
+    /// Hessian-vector product `H v` of the mean loss on (`inputs`, `targets`) with respect to the
+    /// parameters, written to `out`; returns the loss. Leaves the gradient's passes in `ws`.
+    pub fn hessian_vector_product(
+        &self,
+        params: &[f64],
+        ws: &mut Workspace,
+        inputs: &[f64],
+        targets: &[f64],
+        loss: Loss,
+        direction: &[f64],
+        out: &mut [f64],
+    ) -> Result<f64> {
+        self.check_params(params)?;
+        self.check_params(direction)
+            .map_err(|_| NnError::ShapeMismatch {
+                what: "direction",
+                expected: Shape(vec![self.num_params]),
+                actual: Shape(vec![direction.len()]),
+            })?;
+        self.check_params(out).map_err(|_| NnError::ShapeMismatch {
+            what: "Hessian-vector product",
+            expected: Shape(vec![self.num_params]),
+            actual: Shape(vec![out.len()]),
+        })?;
+        check_finite("direction", direction)?;
+        let batch = self.check_supervised(ws, inputs, targets, loss)?;
+        let value = self.loss_and_gradient_unchecked(params, ws, inputs, targets, batch, loss, out);
+        self.hvp_pass(params, ws, targets, batch, loss, direction, out);
+        Ok(value)
+    }
+
+    /// Input Jacobian `dy/dx` (`(n_L, n_0)`, row-major) of one sample `x`; the output `y` is
+    /// written too when asked.
+    pub fn input_jacobian(
+        &self,
+        params: &[f64],
+        ws: &mut Workspace,
+        x: &[f64],
+        y: Option<&mut [f64]>,
+        jacobian: &mut [f64],
+    ) -> Result<()> {
+        self.check_params(params)?;
+        self.check_workspace(ws)?;
+        let (n_in, n_out) = (self.input_dim(), self.output_dim());
+        if x.len() != n_in {
+            return Err(NnError::ShapeMismatch {
+                what: "x",
+                expected: Shape(vec![n_in]),
+                actual: Shape(vec![x.len()]),
+            });
+        }
+        if jacobian.len() != n_out * n_in {
+            return Err(NnError::ShapeMismatch {
+                what: "jacobian",
+                expected: Shape(vec![n_out, n_in]),
+                actual: shape_of(jacobian.len(), n_in),
+            });
+        }
+        if let Some(y) = y.as_deref() {
+            if y.len() != n_out {
+                return Err(NnError::ShapeMismatch {
+                    what: "y",
+                    expected: Shape(vec![n_out]),
+                    actual: Shape(vec![y.len()]),
+                });
+            }
+        }
+        check_finite("x", x)?;
+        self.forward_pass(params, ws, x, 1);
+        if let Some(y) = y {
+            y.copy_from_slice(&ws.z[self.num_layers() - 1][..n_out]);
+        }
+        self.jacobian_pass(params, ws, jacobian);
+        Ok(())
+    }
+
+    fn check_supervised(
+        &self,
+        ws: &Workspace,
+        inputs: &[f64],
+        targets: &[f64],
+        loss: Loss,
+    ) -> Result<usize> {
+        self.check_workspace(ws)?;
+        loss.validate()?;
+        let batch = self.batch_of("inputs", inputs, self.input_dim(), ws)?;
+        Self::check_len("targets", targets, batch, self.output_dim())?;
+        check_finite("inputs", inputs)?;
+        check_finite("targets", targets)?;
+        Ok(batch)
+    }
+
+    /// Loss and parameter gradient without validation (callers have validated).
+    pub(crate) fn loss_and_gradient_unchecked(
+        &self,
+        params: &[f64],
+        ws: &mut Workspace,
+        inputs: &[f64],
+        targets: &[f64],
+        batch: usize,
+        loss: Loss,
+        param_grads: &mut [f64],
+    ) -> f64 {
+        self.forward_pass(params, ws, inputs, batch);
+        let value = self.output_loss(ws, targets, batch, loss, true);
+        self.backward_pass(params, ws, batch, param_grads, None);
+        value
+    }
+
+    /// Loss of the last forward pass in `ws` against `targets` (no validation).
+    pub(crate) fn loss_unchecked(
+        &self,
+        ws: &mut Workspace,
+        targets: &[f64],
+        batch: usize,
+        loss: Loss,
+    ) -> f64 {
+        self.output_loss(ws, targets, batch, loss, false)
+    }
+
+    /// Hessian-vector product after [`Architecture::loss_and_gradient_unchecked`] on the same
+    /// workspace, parameters and targets (no validation).
+    pub(crate) fn hvp_after_gradient(
+        &self,
+        params: &[f64],
+        ws: &mut Workspace,
+        targets: &[f64],
+        batch: usize,
+        loss: Loss,
+        direction: &[f64],
+        out: &mut [f64],
+    ) {
+        self.hvp_pass(params, ws, targets, batch, loss, direction, out);
+    }
+
+    /// Mean loss of the output layer in `ws` against `targets` (same layout); with `grad`, also
+    /// writes `dL/dy` into the last layer's delta.
+    fn output_loss(
+        &self,
+        ws: &mut Workspace,
+        targets: &[f64],
+        batch: usize,
+        loss: Loss,
+        grad: bool,
+    ) -> f64 {
+        let last = self.num_layers() - 1;
+        let count = batch * self.output_dim();
+        let scale = 1.0 / count as f64;
+        let (z, delta) = (&ws.z[last][..count], &mut ws.delta[last][..count]);
+        let mut sum = 0.0;
+        if grad {
+            for ((d, &y), &t) in delta.iter_mut().zip(z).zip(&targets[..count]) {
+                let (v, d1, _) = loss.pointwise(y - t);
+                sum += v;
+                *d = d1 * scale;
+            }
+        } else {
+            for (&y, &t) in z.iter().zip(&targets[..count]) {
+                sum += loss.pointwise(y - t).0;
+            }
+        }
+        sum * scale
+    }
+
+    /// The forward pass proper: `ws.a`, `ws.z` and the packed `W^T` of every layer.
+    pub(crate) fn forward_pass(
+        &self,
+        params: &[f64],
+        ws: &mut Workspace,
+        inputs: &[f64],
+        batch: usize,
+    ) {
+        ws.batch = batch;
+        ws.packed = batch > 1;
+        let n_in = self.input_dim();
+        ws.a[0][..batch * n_in].copy_from_slice(&inputs[..batch * n_in]);
+        let last = self.num_layers() - 1;
+        for (l, layer) in self.layers.iter().enumerate() {
+            let (fan_in, fan_out) = (layer.fan_in, layer.fan_out);
+            let weight = &params[layer.weight..layer.bias];
+            let bias = &params[layer.bias..layer.bias + fan_out];
+            let z = &mut ws.z[l][..batch * fan_out];
+            for row in z.chunks_exact_mut(fan_out) {
+                row.copy_from_slice(bias);
+            }
+            if batch == 1 {
+                // z^T = W a^T: dot products with the rows of W, no packing.
+                gemm(
+                    true,
+                    fan_out,
+                    1,
+                    fan_in,
+                    MatA::rows(weight, fan_in),
+                    &ws.a[l],
+                    1,
+                    z,
+                    1,
+                );
+            } else {
+                transpose(weight, fan_out, fan_in, &mut ws.wt[l]);
+                gemm(
+                    true,
+                    batch,
+                    fan_out,
+                    fan_in,
+                    MatA::rows(&ws.a[l], fan_in),
+                    &ws.wt[l],
+                    fan_out,
+                    z,
+                    fan_out,
+                );
+            }
+            if l < last {
+                self.activation
+                    .apply(z, &mut ws.a[l + 1][..batch * fan_out]);
+            }
+        }
+    }
+
+    /// The backward pass proper, from `ws.delta[last]` (already holding `dL/dy`).
+    fn backward_pass(
+        &self,
+        params: &[f64],
+        ws: &mut Workspace,
+        batch: usize,
+        param_grads: &mut [f64],
+        input_grads: Option<&mut [f64]>,
+    ) {
+        for (l, layer) in self.layers.iter().enumerate().rev() {
+            let (fan_in, fan_out) = (layer.fan_in, layer.fan_out);
+            let weight = &params[layer.weight..layer.bias];
+            let (lower, upper) = ws.delta.split_at_mut(l);
+            let delta = &upper[0][..batch * fan_out];
+            gemm(
+                false,
+                fan_out,
+                fan_in,
+                batch,
+                MatA::transposed(delta, fan_out),
+                &ws.a[l],
+                fan_in,
+                &mut param_grads[layer.weight..layer.bias],
+                fan_in,
+            );
+            column_sums(
+                delta,
+                fan_out,
+                &mut param_grads[layer.bias..layer.bias + fan_out],
+            );
+            if l > 0 {
+                // E = D W, then D_{l-1} = E sigma'(Z_{l-1}); E itself is kept only where the
+                // Hessian-vector product needs it (activations with curvature).
+                let d = &mut lower[l - 1][..batch * fan_in];
+                gemm(
+                    false,
+                    batch,
+                    fan_in,
+                    fan_out,
+                    MatA::rows(delta, fan_out),
+                    weight,
+                    fan_in,
+                    d,
+                    fan_in,
+                );
+                if !self.activation.is_piecewise_linear() {
+                    ws.err[l - 1][..batch * fan_in].copy_from_slice(d);
+                }
+                self.activation
+                    .scale_by_derivative(&ws.z[l - 1][..batch * fan_in], d);
+            } else if let Some(input_grads) = input_grads {
+                gemm(
+                    false,
+                    batch,
+                    fan_in,
+                    fan_out,
+                    MatA::rows(delta, fan_out),
+                    weight,
+                    fan_in,
+                    input_grads,
+                    fan_in,
+                );
+                return;
+            }
+        }
+    }
+
+    /// R-operator passes (see the module docs); needs the gradient's passes in `ws`. Writes `H v`.
+    fn hvp_pass(
+        &self,
+        params: &[f64],
+        ws: &mut Workspace,
+        targets: &[f64],
+        batch: usize,
+        loss: Loss,
+        v: &[f64],
+        out: &mut [f64],
+    ) {
+        let last = self.num_layers() - 1;
+        // R-forward: R{Z} = A V^T + R{A} W^T + 1 v_b^T, R{A} = sigma'(Z) R{Z}.
+        for (l, layer) in self.layers.iter().enumerate() {
+            let (fan_in, fan_out) = (layer.fan_in, layer.fan_out);
+            let rz = &mut ws.rz[l][..batch * fan_out];
+            for row in rz.chunks_exact_mut(fan_out) {
+                row.copy_from_slice(&v[layer.bias..layer.bias + fan_out]);
+            }
+            transpose(&v[layer.weight..layer.bias], fan_out, fan_in, &mut ws.vt);
+            gemm(
+                true,
+                batch,
+                fan_out,
+                fan_in,
+                MatA::rows(&ws.a[l], fan_in),
+                &ws.vt,
+                fan_out,
+                rz,
+                fan_out,
+            );
+            if l > 0 {
+                if !ws.packed {
+                    transpose(
+                        &params[layer.weight..layer.bias],
+                        fan_out,
+                        fan_in,
+                        &mut ws.wt[l],
+                    );
+                }
+                gemm(
+                    true,
+                    batch,
+                    fan_out,
+                    fan_in,
+                    MatA::rows(&ws.ra[l], fan_in),
+                    &ws.wt[l],
+                    fan_out,
+                    rz,
+                    fan_out,
+                );
+            }
+            if l < last {
+                let ra = &mut ws.ra[l + 1][..batch * fan_out];
+                ra.copy_from_slice(rz);
+                self.activation
+                    .scale_by_derivative(&ws.z[l][..batch * fan_out], ra);
+            }
+        }
+        // R{D_L} = L''(Y) R{Y}.
+        let count = batch * self.output_dim();
+        let scale = 1.0 / count as f64;
+        for (((rd, &rz), &y), &t) in ws.rdelta[last][..count]
+            .iter_mut()
+            .zip(&ws.rz[last][..count])
+            .zip(&ws.z[last][..count])
+            .zip(&targets[..count])
+        {
+            *rd = loss.curvature(y - t) * scale * rz;
+        }
+        // R-backward.
+        let curved = !self.activation.is_piecewise_linear();
+        for (l, layer) in self.layers.iter().enumerate().rev() {
+            let (fan_in, fan_out) = (layer.fan_in, layer.fan_out);
+            let (lower, upper) = ws.rdelta.split_at_mut(l);
+            let rdelta = &upper[0][..batch * fan_out];
+            let delta = &ws.delta[l][..batch * fan_out];
+            let out_w = &mut out[layer.weight..layer.bias];
+            gemm(
+                false,
+                fan_out,
+                fan_in,
+                batch,
+                MatA::transposed(rdelta, fan_out),
+                &ws.a[l],
+                fan_in,
+                out_w,
+                fan_in,
+            );
+            if l > 0 {
+                gemm(
+                    true,
+                    fan_out,
+                    fan_in,
+                    batch,
+                    MatA::transposed(delta, fan_out),
+                    &ws.ra[l],
+                    fan_in,
+                    out_w,
+                    fan_in,
+                );
+            }
+            column_sums(rdelta, fan_out, &mut out[layer.bias..layer.bias + fan_out]);
+            if l > 0 {
+                let rd = &mut lower[l - 1][..batch * fan_in];
+                gemm(
+                    false,
+                    batch,
+                    fan_in,
+                    fan_out,
+                    MatA::rows(delta, fan_out),
+                    &v[layer.weight..layer.bias],
+                    fan_in,
+                    rd,
+                    fan_in,
+                );
+                gemm(
+                    true,
+                    batch,
+                    fan_in,
+                    fan_out,
+                    MatA::rows(rdelta, fan_out),
+                    &params[layer.weight..layer.bias],
+                    fan_in,
+                    rd,
+                    fan_in,
+                );
+                let z = &ws.z[l - 1][..batch * fan_in];
+                self.activation.scale_by_derivative(z, rd);
+                if curved {
+                    for ((r, &e), (&zi, &rzi)) in rd
+                        .iter_mut()
+                        .zip(&ws.err[l - 1])
+                        .zip(z.iter().zip(&ws.rz[l - 1]))
+                    {
+                        *r += e * self.activation.second_derivative(zi) * rzi;
+                    }
+                }
+            }
+        }
+    }
+
+    /// Builds the input Jacobian from the output side after a single-sample forward pass.
+    fn jacobian_pass(&self, params: &[f64], ws: &mut Workspace, jacobian: &mut [f64]) {
+        let n_out = self.output_dim();
+        let last = self.num_layers() - 1;
+        let top = &self.layers[last];
+        // M = W_L (n_out x n_{L-1}).
+        ws.jac_a[..n_out * top.fan_in].copy_from_slice(&params[top.weight..top.bias]);
+        let mut width = top.fan_in;
+        for l in (0..last).rev() {
+            let layer = &self.layers[l];
+            // M <- (M diag(sigma'(z_l))) W_l.
+            let z = &ws.z[l];
+            for row in ws.jac_a[..n_out * width].chunks_exact_mut(width) {
+                self.activation.scale_by_derivative(&z[..width], row);
+            }
+            let target: &mut [f64] = if l == 0 {
+                &mut *jacobian
+            } else {
+                &mut ws.jac_b[..n_out * layer.fan_in]
+            };
+            gemm(
+                false,
+                n_out,
+                layer.fan_in,
+                layer.fan_out,
+                MatA::rows(&ws.jac_a, width),
+                &params[layer.weight..layer.bias],
+                layer.fan_in,
+                target,
+                layer.fan_in,
+            );
+            if l == 0 {
+                return;
+            }
+            std::mem::swap(&mut ws.jac_a, &mut ws.jac_b);
+            width = layer.fan_in;
+        }
+        // A single linear layer: the Jacobian is W_1 itself.
+        jacobian.copy_from_slice(&ws.jac_a[..n_out * width]);
+    }
+}
+
+/// `out = sum over rows of m` (`m` row-major with rows of `width`), rows added in order.
+fn column_sums(m: &[f64], width: usize, out: &mut [f64]) {
+    let mut rows = m.chunks_exact(width);
+    if let Some(first) = rows.next() {
+        out.copy_from_slice(first);
+    }
+    for row in rows {
+        for (o, &v) in out.iter_mut().zip(row) {
+            *o += v;
+        }
+    }
+}
+
+fn shape_of(len: usize, width: usize) -> Shape {
+    if width > 0 && len % width == 0 {
+        Shape(vec![len / width, width])
+    } else {
+        Shape(vec![len])
+    }
+}
+
+/// Preallocated buffers for every pass of one architecture, up to `capacity` samples per batch.
+///
+/// Built once; no pass allocates. A backward pass, Hessian-vector product or Jacobian uses the
+/// activations the last forward pass left here.
+#[derive(Clone, Debug)]
+pub struct Workspace {
+    sizes: Vec<usize>,
+    capacity: usize,
+    batch: usize,
+    /// Whether `wt` holds the `W^T` of the last forward pass (batches of one skip packing).
+    packed: bool,
+    a: Vec<Vec<f64>>,
+    z: Vec<Vec<f64>>,
+    delta: Vec<Vec<f64>>,
+    err: Vec<Vec<f64>>,
+    wt: Vec<Vec<f64>>,
+    vt: Vec<f64>,
+    ra: Vec<Vec<f64>>,
+    rz: Vec<Vec<f64>>,
+    rdelta: Vec<Vec<f64>>,
+    jac_a: Vec<f64>,
+    jac_b: Vec<f64>,
+}
+
+impl Workspace {
+    /// Buffers for `arch` and batches of up to `capacity` samples (at least 1).
+    pub fn new(arch: &Architecture, capacity: usize) -> Self {
+        let capacity = capacity.max(1);
+        let s = &arch.sizes;
+        let n = arch.num_layers();
+        let per = |width: usize| vec![0.0; width * capacity];
+        let widest = arch.widest();
+        let largest_weight = arch
+            .layers
+            .iter()
+            .map(|l| l.fan_in * l.fan_out)
+            .max()
+            .unwrap_or(0);
+        Self {
+            sizes: s.clone(),
+            capacity,
+            batch: 0,
+            packed: false,
+            a: (0..n).map(|l| per(s[l])).collect(),
+            z: (0..n).map(|l| per(s[l + 1])).collect(),
+            delta: (0..n).map(|l| per(s[l + 1])).collect(),
+            err: (0..n.saturating_sub(1)).map(|l| per(s[l + 1])).collect(),
+            wt: arch
+                .layers
+                .iter()
+                .map(|l| vec![0.0; l.fan_in * l.fan_out])
+                .collect(),
+            vt: vec![0.0; largest_weight],
+            ra: (0..n).map(|l| per(s[l])).collect(),
+            rz: (0..n).map(|l| per(s[l + 1])).collect(),
+            rdelta: (0..n).map(|l| per(s[l + 1])).collect(),
+            jac_a: vec![0.0; arch.output_dim() * widest],
+            jac_b: vec![0.0; arch.output_dim() * widest],
+        }
+    }
+
+    /// Largest batch the workspace holds.
+    pub fn capacity(&self) -> usize {
+        self.capacity
+    }
+}
+
+/// A multilayer perceptron: an [`Architecture`] and its flat parameter vector (torch layout).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Mlp {
+    arch: Architecture,
+    params: Vec<f64>,
+}
+
+impl Mlp {
+    /// An MLP with layer sizes `sizes`, initialized like torch's `nn.Linear` from `seed`.
+    pub fn new(sizes: &[usize], activation: Activation, seed: u64) -> Result<Self> {
+        let arch = Architecture::new(sizes, activation)?;
+        let mut params = vec![0.0; arch.num_params()];
+        arch.init_params(seed, &mut params)?;
+        Ok(Self { arch, params })
+    }
+
+    /// An MLP with the given parameters (length and finiteness checked).
+    pub fn from_params(arch: Architecture, params: Vec<f64>) -> Result<Self> {
+        arch.check_params(&params)?;
+        check_finite("parameters", &params)?;
+        Ok(Self { arch, params })
+    }
+
+    /// The architecture.
+    pub fn architecture(&self) -> &Architecture {
+        &self.arch
+    }
+    /// The flat parameter vector.
+    pub fn params(&self) -> &[f64] {
+        &self.params
+    }
+    /// Mutable access to the parameters, e.g. for `Optimizer::step(mlp.params_mut(), &grads)`.
+    pub fn params_mut(&mut self) -> &mut [f64] {
+        &mut self.params
+    }
+    /// Copies `params` into the existing vector (no reallocation); refuses wrong lengths and
+    /// non-finite values, leaving the current weights in place.
+    pub fn set_params(&mut self, params: &[f64]) -> Result<()> {
+        self.arch.check_params(params)?;
+        check_finite("parameters", params)?;
+        self.params.copy_from_slice(params);
+        Ok(())
+    }
+    /// A workspace for batches of up to `capacity` samples.
+    pub fn workspace(&self, capacity: usize) -> Workspace {
+        Workspace::new(&self.arch, capacity)
+    }
+
+    /// Forward pass; see [`Architecture::forward`].
+    pub fn forward(&self, ws: &mut Workspace, inputs: &[f64], outputs: &mut [f64]) -> Result<()> {
+        self.arch.forward(&self.params, ws, inputs, outputs)
+    }
+    /// Backward pass after [`Mlp::forward`]; see [`Architecture::backward`].
+    pub fn backward(
+        &self,
+        ws: &mut Workspace,
+        grad_outputs: &[f64],
+        param_grads: &mut [f64],
+        input_grads: Option<&mut [f64]>,
+    ) -> Result<()> {
+        self.arch
+            .backward(&self.params, ws, grad_outputs, param_grads, input_grads)
+    }
+    /// Loss and parameter gradient; see [`Architecture::loss_and_gradient`].
+    pub fn loss_and_gradient(
+        &self,
+        ws: &mut Workspace,
+        inputs: &[f64],
+        targets: &[f64],
+        loss: Loss,
+        param_grads: &mut [f64],
+    ) -> Result<f64> {
+        self.arch
+            .loss_and_gradient(&self.params, ws, inputs, targets, loss, param_grads)
+    }
+    /// Loss only; see [`Architecture::loss`].
+    pub fn loss(
+        &self,
+        ws: &mut Workspace,
+        inputs: &[f64],
+        targets: &[f64],
+        loss: Loss,
+    ) -> Result<f64> {
+        self.arch.loss(&self.params, ws, inputs, targets, loss)
+    }
+    /// Hessian-vector product; see [`Architecture::hessian_vector_product`].
+    pub fn hessian_vector_product(
+        &self,
+        ws: &mut Workspace,
+        inputs: &[f64],
+        targets: &[f64],
+        loss: Loss,
+        direction: &[f64],
+        out: &mut [f64],
+    ) -> Result<f64> {
+        self.arch
+            .hessian_vector_product(&self.params, ws, inputs, targets, loss, direction, out)
+    }
+    /// Input Jacobian of one sample; see [`Architecture::input_jacobian`].
+    pub fn input_jacobian(
+        &self,
+        ws: &mut Workspace,
+        x: &[f64],
+        y: Option<&mut [f64]>,
+        jacobian: &mut [f64],
+    ) -> Result<()> {
+        self.arch.input_jacobian(&self.params, ws, x, y, jacobian)
+    }
+}

@@ -1,0 +1,597 @@
+//! First-order optimizers with PyTorch's exact update rules.
+//!
+//! Both follow torch's single-tensor implementations operation by operation, so a run of steps
+//! reproduces `torch.optim` to rounding. With gradient `g`, parameters `p` and step count `t`:
+//!
+//! **SGD** (`torch.optim.SGD`): `g += wd p`; with momentum `mu`, `buf = g` on the first step and
+//! `buf = mu buf + (1 - dampening) g` after; the step direction is `g + mu buf` (Nesterov) or `buf`;
+//! `p -= lr * direction`.
+//!
+//! **Adam** (`torch.optim.Adam`, or AdamW with decoupled weight decay): `g += wd p` (Adam) or
+//! `p *= 1 - lr wd` (AdamW); `m = lerp(m, g, 1 - beta1)`, `v = beta2 v + (1 - beta2) g^2`;
+//! `p -= (lr / (1 - beta1^t)) m / (sqrt(v) / sqrt(1 - beta2^t) + eps)`, the division by
+//! `sqrt(1 - beta2^t)` taken as a product with its reciprocal (one rounding of difference).
+//!
+//! A step whose gradient (or current parameters) contain a NaN or infinity is refused with an
+//! error, leaving parameters and optimizer state exactly as they were: a bad batch can never put
+//! NaN into the weights. The state (momentum buffer, Adam moments and step count) persists across
+//! calls until [`Optimizer::reset`].
+
+use crate::error::{NnError, Result, Shape, all_finite, check_finite};
+
+/// An optimizer updating a flat parameter vector in place.
+pub trait Optimizer {
+    /// One update of `params` with `grads` (same length). Refuses non-finite input.
+    fn step(&mut self, params: &mut [f64], grads: &[f64]) -> Result<()>;
+    /// Forgets all state, as if newly constructed.
+    fn reset(&mut self);
+    /// Current learning rate.
+    fn learning_rate(&self) -> f64;
+    /// Changes the learning rate, keeping the state (as editing torch's `param_groups`).
+    fn set_learning_rate(&mut self, lr: f64) -> Result<()>;
+}
+
+fn check_step(params: &[f64], grads: &[f64], state_len: Option<usize>) -> Result<()> {
+    if grads.len() != params.len() {
+        return Err(NnError::ShapeMismatch {
+            what: "gradient",
+            expected: Shape(vec![params.len()]),
+            actual: Shape(vec![grads.len()]),
+        });
+    }
+    if let Some(n) = state_len {
+        if n != params.len() {
+            return Err(NnError::ShapeMismatch {
+                what: "parameters (optimizer state was built for another size; reset it)",
+                expected: Shape(vec![n]),
+                actual: Shape(vec![params.len()]),
+            });
+        }
+    }
+    if !all_finite(grads) {
+        let index = grads.iter().position(|g| !g.is_finite()).unwrap_or(0);
+        return Err(NnError::NonFiniteGradient { index });
+    }
+    check_finite("parameters", params)
+}
+
+fn check_lr(lr: f64) -> Result<()> {
+    if lr.is_finite() && lr >= 0.0 {
+        Ok(())
+    } else {
+        Err(NnError::InvalidSetting {
+            name: "lr",
+            value: lr.to_string(),
+            reason: "must be finite and >= 0",
+        })
+    }
+}
+
+fn check_nonneg(name: &'static str, value: f64) -> Result<()> {
+    if value.is_finite() && value >= 0.0 {
+        Ok(())
+    } else {
+        Err(NnError::InvalidSetting {
+            name,
+            value: value.to_string(),
+            reason: "must be finite and >= 0",
+        })
+    }
+}
+
+/// Settings of [`Sgd`]; defaults are torch's (`lr = 1e-3`, everything else off).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SgdConfig {
+    /// Learning rate.
+    pub lr: f64,
+    /// Momentum factor (0 disables the buffer).
+    pub momentum: f64,
+    /// Dampening of the momentum update.
+    pub dampening: f64,
+    /// L2 penalty added to the gradient.
+    pub weight_decay: f64,
+    /// Nesterov momentum (needs `momentum > 0` and `dampening = 0`).
+    pub nesterov: bool,
+}
+
+impl Default for SgdConfig {
+    fn default() -> Self {
+        Self {
+            lr: 1e-3,
+            momentum: 0.0,
+            dampening: 0.0,
+            weight_decay: 0.0,
+            nesterov: false,
+        }
+    }
+}
+
+impl SgdConfig {
+    /// A validated builder starting from the defaults.
+    pub fn builder() -> SgdConfigBuilder {
+        SgdConfigBuilder(Self::default())
+    }
+    /// Checks every setting.
+    pub fn validate(&self) -> Result<()> {
+        check_lr(self.lr)?;
+        check_nonneg("momentum", self.momentum)?;
+        check_nonneg("dampening", self.dampening)?;
+        check_nonneg("weight_decay", self.weight_decay)?;
+        if self.nesterov && (self.momentum <= 0.0 || self.dampening != 0.0) {
+            return Err(NnError::InvalidSetting {
+                name: "nesterov",
+                value: "true".into(),
+                reason: "requires momentum > 0 and dampening = 0",
+            });
+        }
+        Ok(())
+    }
+}
+
+/// Builder of [`SgdConfig`]; `build` validates.
+#[derive(Clone, Copy, Debug)]
+pub struct SgdConfigBuilder(SgdConfig);
+
+impl SgdConfigBuilder {
+    /// Learning rate.
+    pub fn lr(mut self, lr: f64) -> Self {
+        self.0.lr = lr;
+        self
+    }
+    /// Momentum factor.
+    pub fn momentum(mut self, momentum: f64) -> Self {
+        self.0.momentum = momentum;
+        self
+    }
+    /// Dampening.
+    pub fn dampening(mut self, dampening: f64) -> Self {
+        self.0.dampening = dampening;
+        self
+    }
+    /// L2 weight decay.
+    pub fn weight_decay(mut self, weight_decay: f64) -> Self {
+        self.0.weight_decay = weight_decay;
+        self
+    }
+    /// Nesterov momentum.
+    pub fn nesterov(mut self, nesterov: bool) -> Self {
+        self.0.nesterov = nesterov;
+        self
+    }
+    /// The validated settings.
+    pub fn build(self) -> Result<SgdConfig> {
+        self.0.validate()?;
+        Ok(self.0)
+    }
+}
+
+/// Stochastic gradient descent, as `torch.optim.SGD`.
+#[derive(Clone, Debug)]
+pub struct Sgd {
+    config: SgdConfig,
+    buffer: Vec<f64>,
+    has_buffer: bool,
+}
+
+impl Sgd {
+    /// An optimizer with `config` (validated at every step).
+    pub fn new(config: SgdConfig) -> Self {
+        Self {
+            config,
+            buffer: Vec::new(),
+            has_buffer: false,
+        }
+    }
+    /// The settings.
+    pub fn config(&self) -> &SgdConfig {
+        &self.config
+    }
+}
+
+impl Optimizer for Sgd {
+    fn step(&mut self, params: &mut [f64], grads: &[f64]) -> Result<()> {
+        self.config.validate()?;
+        check_step(params, grads, self.has_buffer.then_some(self.buffer.len()))?;
+        let SgdConfig {
+            lr,
+            momentum,
+            dampening,
+            weight_decay,
+            nesterov,
+        } = self.config;
+        if momentum != 0.0 && !self.has_buffer {
+            self.buffer.resize(params.len(), 0.0);
+        }
+        for (i, (p, &g)) in params.iter_mut().zip(grads).enumerate() {
+            let mut d = if weight_decay != 0.0 {
+                g + weight_decay * *p
+            } else {
+                g
+            };
+            if momentum != 0.0 {
+                let buf = &mut self.buffer[i];
+                *buf = if self.has_buffer {
+                    *buf * momentum + (1.0 - dampening) * d
+                } else {
+                    d
+                };
+                d = if nesterov { d + momentum * *buf } else { *buf };
+            }
+            *p += -lr * d;
+        }
+        if momentum != 0.0 {
+            self.has_buffer = true;
+        }
+        Ok(())
+    }
+
+    fn reset(&mut self) {
+        self.buffer.clear();
+        self.has_buffer = false;
+    }
+
+    fn learning_rate(&self) -> f64 {
+        self.config.lr
+    }
+
+    fn set_learning_rate(&mut self, lr: f64) -> Result<()> {
+        check_lr(lr)?;
+        self.config.lr = lr;
+        Ok(())
+    }
+}
+
+/// Settings of [`Adam`]; defaults are torch's (`lr = 1e-3`, betas `(0.9, 0.999)`, `eps = 1e-8`).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct AdamConfig {
+    /// Learning rate.
+    pub lr: f64,
+    /// Decay of the first moment.
+    pub beta1: f64,
+    /// Decay of the second moment.
+    pub beta2: f64,
+    /// Added to the denominator for stability.
+    pub eps: f64,
+    /// Weight decay (L2 in the gradient for Adam, decoupled for AdamW).
+    pub weight_decay: f64,
+    /// Decoupled weight decay (`torch.optim.AdamW`).
+    pub decoupled_weight_decay: bool,
+}
+
+impl Default for AdamConfig {
+    fn default() -> Self {
+        Self {
+            lr: 1e-3,
+            beta1: 0.9,
+            beta2: 0.999,
+            eps: 1e-8,
+            weight_decay: 0.0,
+            decoupled_weight_decay: false,
+        }
+    }
+}
+
+impl AdamConfig {
+    /// A validated builder starting from the defaults.
+    pub fn builder() -> AdamConfigBuilder {
+        AdamConfigBuilder(Self::default())
+    }
+    /// The defaults with learning rate `lr` (not validated; `step` validates).
+    pub fn with_lr(lr: f64) -> Self {
+        Self {
+            lr,
+            ..Self::default()
+        }
+    }
+    /// Checks every setting.
+    pub fn validate(&self) -> Result<()> {
+        check_lr(self.lr)?;
+        for (name, beta) in [("beta1", self.beta1), ("beta2", self.beta2)] {
+            if !(0.0..1.0).contains(&beta) {
+                return Err(NnError::InvalidSetting {
+                    name,
+                    value: beta.to_string(),
+                    reason: "must be in [0, 1)",
+                });
+            }
+        }
+        if !(self.eps.is_finite() && self.eps > 0.0) {
+            return Err(NnError::InvalidSetting {
+                name: "eps",
+                value: self.eps.to_string(),
+                reason: "must be finite and > 0",
+            });
+        }
+        check_nonneg("weight_decay", self.weight_decay)
+    }
+}
+
+/// Builder of [`AdamConfig`]; `build` validates.
+#[derive(Clone, Copy, Debug)]
+pub struct AdamConfigBuilder(AdamConfig);
+
+impl AdamConfigBuilder {
+    /// Learning rate.
+    pub fn lr(mut self, lr: f64) -> Self {
+        self.0.lr = lr;
+        self
+    }
+    /// Moment decays.
+    pub fn betas(mut self, beta1: f64, beta2: f64) -> Self {
+        self.0.beta1 = beta1;
+        self.0.beta2 = beta2;
+        self
+    }
+    /// Denominator epsilon.
+    pub fn eps(mut self, eps: f64) -> Self {
+        self.0.eps = eps;
+        self
+    }
+    /// Weight decay.
+    pub fn weight_decay(mut self, weight_decay: f64) -> Self {
+        self.0.weight_decay = weight_decay;
+        self
+    }
+    /// Decoupled weight decay (AdamW).
+    pub fn decoupled_weight_decay(mut self, decoupled: bool) -> Self {
+        self.0.decoupled_weight_decay = decoupled;
+        self
+    }
+    /// The validated settings.
+    pub fn build(self) -> Result<AdamConfig> {
+        self.0.validate()?;
+        Ok(self.0)
+    }
+}
+
+/// The per-step constants of Adam and its elementwise update, specialized on the two branches
+/// of torch's kernel (L2 weight decay, and which form of `lerp`) so the loop is branch-free and
+/// vectorizes.
+struct AdamStep {
+    lerp_weight: f64,
+    beta2: f64,
+    step_size: f64,
+    inv_bias_correction2_sqrt: f64,
+    eps: f64,
+    weight_decay: f64,
+}
+
+impl AdamStep {
+    #[inline(always)]
+    fn apply<const L2: bool, const LOW_WEIGHT: bool>(
+        &self,
+        params: &mut [f64],
+        grads: &[f64],
+        exp_avg: &mut [f64],
+        exp_avg_sq: &mut [f64],
+    ) {
+        let n = params.len();
+        let (grads, exp_avg, exp_avg_sq) = (&grads[..n], &mut exp_avg[..n], &mut exp_avg_sq[..n]);
+        let w = self.lerp_weight;
+        for i in 0..n {
+            let p = params[i];
+            let g = if L2 {
+                grads[i] + self.weight_decay * p
+            } else {
+                grads[i]
+            };
+            let m = exp_avg[i];
+            // torch's lerp: start + w (end - start) for w < 0.5, else end - (end - start)(1 - w).
+            let m = if LOW_WEIGHT {
+                m + w * (g - m)
+            } else {
+                g - (g - m) * (1.0 - w)
+            };
+            let v = exp_avg_sq[i] * self.beta2 + (1.0 - self.beta2) * g * g;
+            // torch divides by sqrt(1 - beta2^t); multiplying by its reciprocal differs by at most
+            // one rounding and saves a division per parameter.
+            let denom = v.sqrt() * self.inv_bias_correction2_sqrt + self.eps;
+            params[i] = p + -self.step_size * m / denom;
+            exp_avg[i] = m;
+            exp_avg_sq[i] = v;
+        }
+    }
+}
+
+/// Adam (or AdamW), as `torch.optim.Adam` / `torch.optim.AdamW`.
+#[derive(Clone, Debug)]
+pub struct Adam {
+    config: AdamConfig,
+    exp_avg: Vec<f64>,
+    exp_avg_sq: Vec<f64>,
+    steps: u64,
+}
+
+impl Adam {
+    /// An optimizer with `config` (validated at every step). The moments are allocated at the
+    /// first step, or up front with [`Adam::with_capacity`].
+    pub fn new(config: AdamConfig) -> Self {
+        Self {
+            config,
+            exp_avg: Vec::new(),
+            exp_avg_sq: Vec::new(),
+            steps: 0,
+        }
+    }
+    /// An optimizer whose state for `num_params` parameters is allocated now, so that no step
+    /// ever allocates.
+    pub fn with_capacity(config: AdamConfig, num_params: usize) -> Self {
+        Self {
+            config,
+            exp_avg: Vec::with_capacity(num_params),
+            exp_avg_sq: Vec::with_capacity(num_params),
+            steps: 0,
+        }
+    }
+    /// The settings.
+    pub fn config(&self) -> &AdamConfig {
+        &self.config
+    }
+    /// Steps taken since construction or the last reset.
+    pub fn steps(&self) -> u64 {
+        self.steps
+    }
+    /// The first and second moment estimates (empty before the first step).
+    pub fn moments(&self) -> (&[f64], &[f64]) {
+        (&self.exp_avg, &self.exp_avg_sq)
+    }
+    /// Restores a state saved from [`Adam::moments`] and [`Adam::steps`].
+    pub fn set_state(&mut self, exp_avg: &[f64], exp_avg_sq: &[f64], steps: u64) -> Result<()> {
+        if exp_avg.len() != exp_avg_sq.len() {
+            return Err(NnError::ShapeMismatch {
+                what: "exp_avg_sq",
+                expected: Shape(vec![exp_avg.len()]),
+                actual: Shape(vec![exp_avg_sq.len()]),
+            });
+        }
+        check_finite("exp_avg", exp_avg)?;
+        check_finite("exp_avg_sq", exp_avg_sq)?;
+        self.exp_avg.clear();
+        self.exp_avg.extend_from_slice(exp_avg);
+        self.exp_avg_sq.clear();
+        self.exp_avg_sq.extend_from_slice(exp_avg_sq);
+        self.steps = steps;
+        Ok(())
+    }
+}
+
+impl Optimizer for Adam {
+    fn step(&mut self, params: &mut [f64], grads: &[f64]) -> Result<()> {
+        self.config.validate()?;
+        check_step(
+            params,
+            grads,
+            (self.steps > 0).then_some(self.exp_avg.len()),
+        )?;
+        if self.steps == 0 {
+            self.exp_avg.clear();
+            self.exp_avg.resize(params.len(), 0.0);
+            self.exp_avg_sq.clear();
+            self.exp_avg_sq.resize(params.len(), 0.0);
+        }
+        self.steps += 1;
+        let AdamConfig {
+            lr,
+            beta1,
+            beta2,
+            eps,
+            weight_decay,
+            decoupled_weight_decay,
+        } = self.config;
+        let t = self.steps as f64;
+        let step_size = lr / (1.0 - beta1.powf(t));
+        let bias_correction2_sqrt = (1.0 - beta2.powf(t)).sqrt();
+        let constants = AdamStep {
+            lerp_weight: 1.0 - beta1,
+            beta2,
+            step_size,
+            inv_bias_correction2_sqrt: 1.0 / bias_correction2_sqrt,
+            eps,
+            weight_decay,
+        };
+        if weight_decay != 0.0 && decoupled_weight_decay {
+            let decay = 1.0 - lr * weight_decay;
+            for p in params.iter_mut() {
+                *p *= decay;
+            }
+        }
+        let (m, v) = (&mut self.exp_avg[..], &mut self.exp_avg_sq[..]);
+        match (
+            weight_decay != 0.0 && !decoupled_weight_decay,
+            constants.lerp_weight < 0.5,
+        ) {
+            (false, true) => constants.apply::<false, true>(params, grads, m, v),
+            (false, false) => constants.apply::<false, false>(params, grads, m, v),
+            (true, true) => constants.apply::<true, true>(params, grads, m, v),
+            (true, false) => constants.apply::<true, false>(params, grads, m, v),
+        }
+        Ok(())
+    }
+
+    fn reset(&mut self) {
+        self.exp_avg.clear();
+        self.exp_avg_sq.clear();
+        self.steps = 0;
+    }
+
+    fn learning_rate(&self) -> f64 {
+        self.config.lr
+    }
+
+    fn set_learning_rate(&mut self, lr: f64) -> Result<()> {
+        check_lr(lr)?;
+        self.config.lr = lr;
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn adam_first_step_moves_each_parameter_by_lr() {
+        // After one step m/sqrt(v) = sign(g) with bias correction, so |dp| = lr (up to eps).
+        let mut adam = Adam::new(AdamConfig::with_lr(0.01));
+        let mut p = vec![1.0, -2.0, 0.5];
+        adam.step(&mut p, &[3.0, -0.1, 7.0]).unwrap();
+        assert!(
+            (p[0] - 0.99).abs() < 1e-9 && (p[1] + 1.99).abs() < 1e-9 && (p[2] - 0.49).abs() < 1e-9,
+            "{p:?}"
+        );
+    }
+
+    #[test]
+    fn non_finite_gradients_are_refused_and_leave_everything_unchanged() {
+        let mut adam = Adam::new(AdamConfig::default());
+        let mut p = vec![1.0, 2.0];
+        adam.step(&mut p, &[0.1, 0.2]).unwrap();
+        let (before_p, before_state) = (p.clone(), adam.clone());
+        assert!(matches!(
+            adam.step(&mut p, &[f64::NAN, 0.2]),
+            Err(NnError::NonFiniteGradient { index: 0 })
+        ));
+        assert!(matches!(
+            adam.step(&mut p, &[0.1, f64::INFINITY]),
+            Err(NnError::NonFiniteGradient { index: 1 })
+        ));
+        assert_eq!(p, before_p);
+        assert_eq!(adam.moments(), before_state.moments());
+        assert_eq!(adam.steps(), 1);
+        let mut sgd = Sgd::new(SgdConfig::default());
+        assert!(sgd.step(&mut p, &[f64::NAN, 0.0]).is_err());
+        assert_eq!(p, before_p);
+    }
+
+    #[test]
+    fn configs_are_validated() {
+        assert!(AdamConfig::builder().lr(-1.0).build().is_err());
+        assert!(AdamConfig::builder().betas(0.9, 1.0).build().is_err());
+        assert!(AdamConfig::builder().eps(0.0).build().is_err());
+        assert!(SgdConfig::builder().nesterov(true).build().is_err());
+        assert!(
+            SgdConfig::builder()
+                .momentum(0.9)
+                .nesterov(true)
+                .build()
+                .is_ok()
+        );
+        let mut bad = Adam::new(AdamConfig {
+            lr: f64::NAN,
+            ..AdamConfig::default()
+        });
+        assert!(bad.step(&mut [0.0], &[1.0]).is_err());
+    }
+
+    #[test]
+    fn sgd_momentum_matches_hand_computation() {
+        let mut sgd = Sgd::new(SgdConfig::builder().lr(0.1).momentum(0.9).build().unwrap());
+        let mut p = vec![1.0];
+        sgd.step(&mut p, &[1.0]).unwrap(); // buf = 1, p = 0.9
+        sgd.step(&mut p, &[1.0]).unwrap(); // buf = 1.9, p = 0.71
+        assert!((p[0] - 0.71).abs() < 1e-15);
+        sgd.reset();
+        sgd.step(&mut p, &[1.0]).unwrap(); // buf = 1 again
+        assert!((p[0] - 0.61).abs() < 1e-15);
+    }
+}

@@ -1,0 +1,19 @@
+//! # metampc
+//!
+//! Fast online adaptive neural model predictive control via meta-learning: a nominal physics model
+//! plus a small neural network that learns the residual dynamics online, its initial weights
+//! meta-learned (MAML) so that a few gradient steps on a few samples adapt it to a new system.
+//!
+//! This facade re-exports the member crates; most users want the [`prelude`].
+
+pub use metampc_core as core;
+pub use metampc_nn as nn;
+
+/// The types most programs need.
+pub mod prelude {
+    pub use metampc_core::Rng;
+    pub use metampc_nn::{
+        Activation, Adam, AdamConfig, Architecture, FineTuner, Loss, Maml, MamlConfig, MamlOrder,
+        Mlp, NnError, Optimizer, Samples, Sgd, SgdConfig, SupportQuery, Workspace,
+    };
+}
