@@ -20,16 +20,11 @@ fn bench_nn(c: &mut Criterion) {
     let x = random_rows(&mut rng, 1, 8);
     let mut ws = mlp.workspace(1);
     let mut y = vec![0.0; 3];
-    group.bench_function("forward_1", |b| {
-        b.iter(|| mlp.forward(&mut ws, black_box(&x), &mut y).unwrap())
-    });
+    group.bench_function("forward_1", |b| b.iter(|| mlp.forward(&mut ws, black_box(&x), &mut y).unwrap()));
 
     let mut jac = vec![0.0; 3 * 8];
     group.bench_function("jacobian_1", |b| {
-        b.iter(|| {
-            mlp.input_jacobian(&mut ws, black_box(&x), Some(&mut y), &mut jac)
-                .unwrap()
-        })
+        b.iter(|| mlp.input_jacobian(&mut ws, black_box(&x), Some(&mut y), &mut jac).unwrap())
     });
 
     // 20 full-batch Adam steps on K = 20 samples (MSE): one online adaptation update.
@@ -42,9 +37,7 @@ fn bench_nn(c: &mut Criterion) {
         b.iter(|| {
             net.set_params(mlp.params()).unwrap();
             adam.reset();
-            tuner
-                .fit(&mut net, &mut adam, Samples::new(&inputs, &targets), 20)
-                .unwrap()
+            tuner.fit(&mut net, &mut adam, Samples::new(&inputs, &targets), 20).unwrap()
         })
     });
 
@@ -61,24 +54,12 @@ fn bench_nn(c: &mut Criterion) {
         .collect();
     let sets: Vec<SupportQuery<'_>> = sets_data
         .iter()
-        .map(|[sx, sy, qx, qy]| SupportQuery {
-            support: Samples::new(sx, sy),
-            query: Samples::new(qx, qy),
-        })
+        .map(|[sx, sy, qx, qy]| SupportQuery { support: Samples::new(sx, sy), query: Samples::new(qx, qy) })
         .collect();
-    let config = MamlConfig {
-        threads: 1,
-        tasks_per_batch: 10,
-        ..MamlConfig::default()
-    };
+    let config = MamlConfig { threads: 1, tasks_per_batch: 10, ..MamlConfig::default() };
     let mut maml = Maml::new(mlp.architecture(), config).unwrap();
     let mut meta = mlp.clone();
-    group.bench_function("maml_step", |b| {
-        b.iter(|| {
-            maml.meta_step_with_sets(&mut meta, black_box(&sets))
-                .unwrap()
-        })
-    });
+    group.bench_function("maml_step", |b| b.iter(|| maml.meta_step_with_sets(&mut meta, black_box(&sets)).unwrap()));
     group.finish();
 }
 

@@ -13,7 +13,7 @@ pub use metampc_nn as nn;
 pub mod prelude {
     pub use metampc_core::Rng;
     pub use metampc_nn::{
-        Activation, Adam, AdamConfig, Architecture, FineTuner, Loss, Maml, MamlConfig, MamlOrder,
-        Mlp, NnError, Optimizer, Samples, Sgd, SgdConfig, SupportQuery, Workspace,
+        Activation, Adam, AdamConfig, Architecture, FineTuner, Loss, Maml, MamlConfig, MamlOrder, Mlp, NnError,
+        Optimizer, Samples, Sgd, SgdConfig, SupportQuery, Workspace,
     };
 }

@@ -46,16 +46,8 @@ impl Rng {
     /// A generator seeded with `seed` (any value, zero included).
     pub fn new(seed: u64) -> Self {
         let mut state = seed;
-        let s = [
-            splitmix64(&mut state),
-            splitmix64(&mut state),
-            splitmix64(&mut state),
-            splitmix64(&mut state),
-        ];
-        Self {
-            s,
-            spare_normal: None,
-        }
+        let s = [splitmix64(&mut state), splitmix64(&mut state), splitmix64(&mut state), splitmix64(&mut state)];
+        Self { s, spare_normal: None }
     }
 
     /// A generator for the stream `path` under `seed` (see [`derive_seed`]).
@@ -124,13 +116,7 @@ impl Rng {
     /// Fills `out[..k]` with `k` distinct indices drawn uniformly from `0..n` (in random order),
     /// using `scratch` (length `n`) for a partial Fisher-Yates shuffle. Returns `false` (and leaves
     /// `out` untouched) when `k > n` or a buffer is too short.
-    pub fn sample_distinct(
-        &mut self,
-        n: usize,
-        k: usize,
-        scratch: &mut [usize],
-        out: &mut [usize],
-    ) -> bool {
+    pub fn sample_distinct(&mut self, n: usize, k: usize, scratch: &mut [usize], out: &mut [usize]) -> bool {
         if k > n || scratch.len() < n || out.len() < k {
             return false;
         }

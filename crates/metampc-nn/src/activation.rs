@@ -175,32 +175,19 @@ mod tests {
     #[test]
     fn derivatives_match_finite_differences() {
         let h = 1e-6;
-        for act in [
-            Activation::Tanh,
-            Activation::Silu,
-            Activation::Softplus,
-            Activation::Relu,
-        ] {
+        for act in [Activation::Tanh, Activation::Silu, Activation::Softplus, Activation::Relu] {
             for &z in &[-3.1, -0.7, 0.3, 1.9, 4.2] {
                 let d1 = (act.value(z + h) - act.value(z - h)) / (2.0 * h);
                 let d2 = (act.derivative(z + h) - act.derivative(z - h)) / (2.0 * h);
                 assert!((d1 - act.derivative(z)).abs() < 1e-8, "{act} first at {z}");
-                assert!(
-                    (d2 - act.second_derivative(z)).abs() < 1e-8,
-                    "{act} second at {z}"
-                );
+                assert!((d2 - act.second_derivative(z)).abs() < 1e-8, "{act} second at {z}");
             }
         }
     }
 
     #[test]
     fn names_round_trip() {
-        for act in [
-            Activation::Relu,
-            Activation::Tanh,
-            Activation::Silu,
-            Activation::Softplus,
-        ] {
+        for act in [Activation::Relu, Activation::Tanh, Activation::Silu, Activation::Softplus] {
             assert_eq!(Activation::from_name(act.name()), Some(act));
         }
         assert_eq!(Activation::from_name("swish"), Some(Activation::Silu));

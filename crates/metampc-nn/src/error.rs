@@ -42,9 +42,7 @@ pub enum NnError {
         actual: Shape,
     },
     /// A flat batch whose length is not a whole number of rows.
-    #[error(
-        "{what}: flat length {len} is not a multiple of the row width {width} (expected shape (batch, {width}))"
-    )]
+    #[error("{what}: flat length {len} is not a multiple of the row width {width} (expected shape (batch, {width}))")]
     RaggedBatch {
         /// Which argument.
         what: &'static str,

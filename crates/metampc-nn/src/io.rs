@@ -45,38 +45,23 @@ pub fn checksum(params: &[f64]) -> u64 {
 pub fn to_bytes(mlp: &Mlp, extra: &HashMap<String, String>) -> Result<Vec<u8>> {
     let arch = mlp.architecture();
     let params = mlp.params();
-    let mut metadata: HashMap<String, String> = extra
-        .iter()
-        .filter(|(k, _)| !RESERVED.contains(&k.as_str()))
-        .map(|(k, v)| (k.clone(), v.clone()))
-        .collect();
+    let mut metadata: HashMap<String, String> =
+        extra.iter().filter(|(k, _)| !RESERVED.contains(&k.as_str())).map(|(k, v)| (k.clone(), v.clone())).collect();
     metadata.insert("format".into(), FORMAT.into());
-    metadata.insert(
-        "layer_sizes".into(),
-        serde_json::to_string(arch.sizes()).map_err(|e| invalid(e.to_string()))?,
-    );
+    metadata.insert("layer_sizes".into(), serde_json::to_string(arch.sizes()).map_err(|e| invalid(e.to_string()))?);
     metadata.insert("activation".into(), arch.activation().name().into());
     metadata.insert("checksum".into(), format!("{:016x}", checksum(params)));
     let mut buffers: Vec<(String, Vec<usize>, Vec<u8>)> = Vec::with_capacity(2 * arch.num_layers());
     for l in 0..arch.num_layers() {
         let (fan_in, fan_out) = (arch.sizes()[l], arch.sizes()[l + 1]);
-        buffers.push((
-            format!("{}.weight", 2 * l),
-            vec![fan_out, fan_in],
-            le_bytes(&params[arch.weight_range(l)]),
-        ));
-        buffers.push((
-            format!("{}.bias", 2 * l),
-            vec![fan_out],
-            le_bytes(&params[arch.bias_range(l)]),
-        ));
+        buffers.push((format!("{}.weight", 2 * l), vec![fan_out, fan_in], le_bytes(&params[arch.weight_range(l)])));
+        buffers.push((format!("{}.bias", 2 * l), vec![fan_out], le_bytes(&params[arch.bias_range(l)])));
     }
     let mut views = Vec::with_capacity(buffers.len());
     for (name, shape, bytes) in &buffers {
         views.push((
             name.clone(),
-            TensorView::new(Dtype::F64, shape.clone(), bytes)
-                .map_err(|e| invalid(e.to_string()))?,
+            TensorView::new(Dtype::F64, shape.clone(), bytes).map_err(|e| invalid(e.to_string()))?,
         ));
     }
     safetensors::serialize(views, Some(metadata)).map_err(|e| invalid(e.to_string()))
@@ -88,13 +73,13 @@ fn le_bytes(values: &[f64]) -> Vec<u8> {
 
 /// Reads an MLP and the file's extra metadata from safetensors bytes.
 pub fn from_bytes(bytes: &[u8]) -> Result<(Mlp, HashMap<String, String>)> {
-    let (_, header) = SafeTensors::read_metadata(bytes).map_err(|e| invalid(format!("unreadable safetensors header ({e}); the file may be truncated or not a safetensors file")))?;
-    let tensors = SafeTensors::deserialize(bytes)
-        .map_err(|e| invalid(format!("{e}; the file may be truncated")))?;
+    let (_, header) = SafeTensors::read_metadata(bytes).map_err(|e| {
+        invalid(format!("unreadable safetensors header ({e}); the file may be truncated or not a safetensors file"))
+    })?;
+    let tensors = SafeTensors::deserialize(bytes).map_err(|e| invalid(format!("{e}; the file may be truncated")))?;
     let metadata = header.metadata().clone().unwrap_or_default();
     let activation = match metadata.get("activation") {
-        Some(name) => Activation::from_name(name)
-            .ok_or_else(|| invalid(format!("unknown activation {name:?}")))?,
+        Some(name) => Activation::from_name(name).ok_or_else(|| invalid(format!("unknown activation {name:?}")))?,
         None => {
             return Err(invalid(
                 "no `activation` in the metadata (torch users: pass metadata={'activation': 'relu', ...} to save_file)",
@@ -102,8 +87,7 @@ pub fn from_bytes(bytes: &[u8]) -> Result<(Mlp, HashMap<String, String>)> {
         }
     };
     let sizes: Vec<usize> = match metadata.get("layer_sizes") {
-        Some(text) => serde_json::from_str(text)
-            .map_err(|e| invalid(format!("bad layer_sizes {text:?}: {e}")))?,
+        Some(text) => serde_json::from_str(text).map_err(|e| invalid(format!("bad layer_sizes {text:?}: {e}")))?,
         None => infer_sizes(&tensors)?,
     };
     let arch = Architecture::new(&sizes, activation)?;
@@ -117,18 +101,8 @@ pub fn from_bytes(bytes: &[u8]) -> Result<(Mlp, HashMap<String, String>)> {
     let mut params = vec![0.0; arch.num_params()];
     for l in 0..arch.num_layers() {
         let (fan_in, fan_out) = (sizes[l], sizes[l + 1]);
-        read_tensor(
-            &tensors,
-            &format!("{}.weight", 2 * l),
-            &[fan_out, fan_in],
-            &mut params[arch.weight_range(l)],
-        )?;
-        read_tensor(
-            &tensors,
-            &format!("{}.bias", 2 * l),
-            &[fan_out],
-            &mut params[arch.bias_range(l)],
-        )?;
+        read_tensor(&tensors, &format!("{}.weight", 2 * l), &[fan_out, fan_in], &mut params[arch.weight_range(l)])?;
+        read_tensor(&tensors, &format!("{}.bias", 2 * l), &[fan_out], &mut params[arch.bias_range(l)])?;
     }
     if let Some(stored) = metadata.get("checksum") {
         let actual = format!("{:016x}", checksum(&params));
@@ -139,10 +113,7 @@ pub fn from_bytes(bytes: &[u8]) -> Result<(Mlp, HashMap<String, String>)> {
         }
     }
     check_finite("weights in file", &params)?;
-    let extra = metadata
-        .into_iter()
-        .filter(|(k, _)| !RESERVED.contains(&k.as_str()))
-        .collect();
+    let extra = metadata.into_iter().filter(|(k, _)| !RESERVED.contains(&k.as_str())).collect();
     Ok((Mlp::from_params(arch, params)?, extra))
 }
 
@@ -154,10 +125,7 @@ fn infer_sizes(tensors: &SafeTensors<'_>) -> Result<Vec<usize>> {
         };
         let shape = w.shape();
         if shape.len() != 2 {
-            return Err(invalid(format!(
-                "tensor {}.weight has shape {shape:?}, expected 2-D",
-                2 * l
-            )));
+            return Err(invalid(format!("tensor {}.weight has shape {shape:?}, expected 2-D", 2 * l)));
         }
         if l == 0 {
             sizes.push(shape[1]);
@@ -170,15 +138,8 @@ fn infer_sizes(tensors: &SafeTensors<'_>) -> Result<Vec<usize>> {
     Ok(sizes)
 }
 
-fn read_tensor(
-    tensors: &SafeTensors<'_>,
-    name: &str,
-    shape: &[usize],
-    out: &mut [f64],
-) -> Result<()> {
-    let view = tensors
-        .tensor(name)
-        .map_err(|_| invalid(format!("missing tensor {name}")))?;
+fn read_tensor(tensors: &SafeTensors<'_>, name: &str, shape: &[usize], out: &mut [f64]) -> Result<()> {
+    let view = tensors.tensor(name).map_err(|_| invalid(format!("missing tensor {name}")))?;
     if view.shape() != shape {
         return Err(NnError::ArchitectureMismatch {
             expected: format!("{name} of shape {shape:?}"),
@@ -194,15 +155,11 @@ fn read_tensor(
         }
         Dtype::F32 => {
             for (o, chunk) in out.iter_mut().zip(data.chunks_exact(4)) {
-                *o = f64::from(f32::from_le_bytes(
-                    chunk.try_into().map_err(|_| invalid("short tensor"))?,
-                ));
+                *o = f64::from(f32::from_le_bytes(chunk.try_into().map_err(|_| invalid("short tensor"))?));
             }
         }
         other => {
-            return Err(invalid(format!(
-                "tensor {name} has dtype {other:?}; expected F64 or F32"
-            )));
+            return Err(invalid(format!("tensor {name} has dtype {other:?}; expected F64 or F32")));
         }
     }
     Ok(())
@@ -214,17 +171,10 @@ pub fn save(mlp: &Mlp, path: impl AsRef<Path>) -> Result<()> {
 }
 
 /// Saves `mlp` with extra metadata.
-pub fn save_with_metadata(
-    mlp: &Mlp,
-    path: impl AsRef<Path>,
-    extra: &HashMap<String, String>,
-) -> Result<()> {
+pub fn save_with_metadata(mlp: &Mlp, path: impl AsRef<Path>, extra: &HashMap<String, String>) -> Result<()> {
     let path = path.as_ref();
     let bytes = to_bytes(mlp, extra)?;
-    let io_err = |source| NnError::Io {
-        path: path.display().to_string(),
-        source,
-    };
+    let io_err = |source| NnError::Io { path: path.display().to_string(), source };
     let mut tmp = path.as_os_str().to_owned();
     tmp.push(".tmp");
     std::fs::write(&tmp, &bytes).map_err(io_err)?;
@@ -239,10 +189,7 @@ pub fn load(path: impl AsRef<Path>) -> Result<Mlp> {
 /// Loads an MLP and its extra metadata from `path`.
 pub fn load_with_metadata(path: impl AsRef<Path>) -> Result<(Mlp, HashMap<String, String>)> {
     let path = path.as_ref();
-    let bytes = std::fs::read(path).map_err(|source| NnError::Io {
-        path: path.display().to_string(),
-        source,
-    })?;
+    let bytes = std::fs::read(path).map_err(|source| NnError::Io { path: path.display().to_string(), source })?;
     from_bytes(&bytes)
 }
 

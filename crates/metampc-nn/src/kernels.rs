@@ -32,19 +32,11 @@ pub(crate) struct MatA<'a> {
 impl<'a> MatA<'a> {
     /// Row-major `A` with leading dimension `ld`.
     pub fn rows(data: &'a [f64], ld: usize) -> Self {
-        Self {
-            data,
-            ld,
-            layout: Layout::RowMajor,
-        }
+        Self { data, ld, layout: Layout::RowMajor }
     }
     /// `A` is the transpose of a row-major matrix with leading dimension `ld`.
     pub fn transposed(data: &'a [f64], ld: usize) -> Self {
-        Self {
-            data,
-            ld,
-            layout: Layout::ColMajor,
-        }
+        Self { data, ld, layout: Layout::ColMajor }
     }
 }
 
@@ -159,8 +151,7 @@ fn tile<const R: usize, const C: usize>(
 ) {
     let acc = match a.layout {
         Layout::RowMajor => {
-            let rows: [&[f64]; R] =
-                std::array::from_fn(|r| &a.data[(i0 + r) * a.ld..(i0 + r) * a.ld + k]);
+            let rows: [&[f64]; R] = std::array::from_fn(|r| &a.data[(i0 + r) * a.ld..(i0 + r) * a.ld + k]);
             micro::<R, C>(k, |p| std::array::from_fn(|r| rows[r][p]), b, ldb, j0)
         }
         Layout::ColMajor => micro::<R, C>(
@@ -197,9 +188,7 @@ fn micro<const R: usize, const C: usize>(
 ) -> [[f64; C]; R] {
     let mut acc = [[0.0f64; C]; R];
     for p in 0..k {
-        let row: &[f64; C] = b[p * ldb + j0..p * ldb + j0 + C]
-            .try_into()
-            .expect("tile width");
+        let row: &[f64; C] = b[p * ldb + j0..p * ldb + j0 + C].try_into().expect("tile width");
         let av = a_at(p);
         for r in 0..R {
             for j in 0..C {
@@ -211,24 +200,13 @@ fn micro<const R: usize, const C: usize>(
 }
 
 /// `n = 1`, row-major `A`: each output is a dot product of a row of `A` with `b`.
-fn gemv_dot(
-    accumulate: bool,
-    m: usize,
-    k: usize,
-    a: MatA<'_>,
-    b: &[f64],
-    ldb: usize,
-    c: &mut [f64],
-    ldc: usize,
-) {
+fn gemv_dot(accumulate: bool, m: usize, k: usize, a: MatA<'_>, b: &[f64], ldb: usize, c: &mut [f64], ldc: usize) {
     for i in 0..m {
         let row = &a.data[i * a.ld..i * a.ld + k];
         let value = if ldb == 1 {
             dot(row, &b[..k])
         } else {
-            row.iter()
-                .enumerate()
-                .fold(0.0, |s, (p, &x)| x.mul_add(b[p * ldb], s))
+            row.iter().enumerate().fold(0.0, |s, (p, &x)| x.mul_add(b[p * ldb], s))
         };
         if accumulate {
             c[i * ldc] += value;
@@ -315,14 +293,7 @@ mod tests {
     use super::*;
     use metampc_core::Rng;
 
-    fn naive(
-        m: usize,
-        n: usize,
-        k: usize,
-        a: &dyn Fn(usize, usize) -> f64,
-        b: &[f64],
-        ldb: usize,
-    ) -> Vec<f64> {
+    fn naive(m: usize, n: usize, k: usize, a: &dyn Fn(usize, usize) -> f64, b: &[f64], ldb: usize) -> Vec<f64> {
         let mut c = vec![0.0; m * n];
         for i in 0..m {
             for j in 0..n {
@@ -335,16 +306,9 @@ mod tests {
     #[test]
     fn gemm_matches_naive_for_all_edge_shapes() {
         let mut rng = Rng::new(1);
-        for &(m, n, k) in &[
-            (1, 1, 1),
-            (3, 1, 5),
-            (4, 8, 3),
-            (5, 9, 7),
-            (64, 20, 64),
-            (3, 64, 64),
-            (7, 13, 1),
-            (2, 3, 0),
-        ] {
+        for &(m, n, k) in
+            &[(1, 1, 1), (3, 1, 5), (4, 8, 3), (5, 9, 7), (64, 20, 64), (3, 64, 64), (7, 13, 1), (2, 3, 0)]
+        {
             let a: Vec<f64> = (0..m * k).map(|_| rng.normal()).collect();
             let b: Vec<f64> = (0..k * n).map(|_| rng.normal()).collect();
             for layout in [Layout::RowMajor, Layout::ColMajor] {
@@ -360,10 +324,7 @@ mod tests {
                 }
                 gemm(true, m, n, k, view, &b, n, &mut c, n);
                 for (x, y) in c.iter().zip(&expected) {
-                    assert!(
-                        (x - 2.0 * y).abs() < 1e-12,
-                        "accumulate {m}x{n}x{k} {layout:?}"
-                    );
+                    assert!((x - 2.0 * y).abs() < 1e-12, "accumulate {m}x{n}x{k} {layout:?}");
                 }
             }
         }

@@ -71,11 +71,7 @@ impl Loss {
             }
             Loss::Huber { delta } => {
                 let a = d.abs();
-                if a < delta {
-                    (0.5 * d * d, d, 1.0)
-                } else {
-                    (delta * (a - 0.5 * delta), delta * d.signum(), 0.0)
-                }
+                if a < delta { (0.5 * d * d, d, 1.0) } else { (delta * (a - 0.5 * delta), delta * d.signum(), 0.0) }
             }
         }
     }
@@ -97,12 +93,7 @@ impl Loss {
     }
 
     /// The mean loss, with its gradient with respect to the predictions written to `grad`.
-    pub fn value_and_grad(
-        &self,
-        predictions: &[f64],
-        targets: &[f64],
-        grad: &mut [f64],
-    ) -> Result<f64> {
+    pub fn value_and_grad(&self, predictions: &[f64], targets: &[f64], grad: &mut [f64]) -> Result<f64> {
         self.check(predictions, targets)?;
         if grad.len() != predictions.len() {
             return Err(NnError::ShapeMismatch {
@@ -124,9 +115,7 @@ impl Loss {
     fn check(&self, predictions: &[f64], targets: &[f64]) -> Result<()> {
         self.validate()?;
         if predictions.is_empty() {
-            return Err(NnError::EmptyBatch {
-                what: "loss predictions",
-            });
+            return Err(NnError::EmptyBatch { what: "loss predictions" });
         }
         if predictions.len() != targets.len() {
             return Err(NnError::ShapeMismatch {
@@ -157,14 +146,8 @@ mod tests {
                 let mut down = preds;
                 up[i] += h;
                 down[i] -= h;
-                let fd = (loss.value(&up, &targets).unwrap()
-                    - loss.value(&down, &targets).unwrap())
-                    / (2.0 * h);
-                assert!(
-                    (fd - grad[i]).abs() < 1e-8,
-                    "{loss:?} entry {i}: {fd} vs {}",
-                    grad[i]
-                );
+                let fd = (loss.value(&up, &targets).unwrap() - loss.value(&down, &targets).unwrap()) / (2.0 * h);
+                assert!((fd - grad[i]).abs() < 1e-8, "{loss:?} entry {i}: {fd} vs {}", grad[i]);
             }
         }
     }
@@ -172,21 +155,12 @@ mod tests {
     #[test]
     fn bad_inputs_are_errors() {
         let mut g = [0.0; 2];
-        assert!(matches!(
-            Loss::Mse.value(&[], &[]),
-            Err(NnError::EmptyBatch { .. })
-        ));
-        assert!(matches!(
-            Loss::Mse.value(&[1.0], &[1.0, 2.0]),
-            Err(NnError::ShapeMismatch { .. })
-        ));
+        assert!(matches!(Loss::Mse.value(&[], &[]), Err(NnError::EmptyBatch { .. })));
+        assert!(matches!(Loss::Mse.value(&[1.0], &[1.0, 2.0]), Err(NnError::ShapeMismatch { .. })));
         assert!(matches!(
             Loss::L1.value_and_grad(&[f64::NAN, 1.0], &[0.0, 0.0], &mut g),
             Err(NnError::NonFinite { .. })
         ));
-        assert!(matches!(
-            Loss::Huber { delta: -1.0 }.value(&[1.0], &[0.0]),
-            Err(NnError::InvalidSetting { .. })
-        ));
+        assert!(matches!(Loss::Huber { delta: -1.0 }.value(&[1.0], &[0.0]), Err(NnError::InvalidSetting { .. })));
     }
 }

@@ -44,11 +44,7 @@ impl<'a> Samples<'a> {
     pub fn len_for(&self, arch: &Architecture, what: &'static str) -> Result<usize> {
         let (n_in, n_out) = (arch.input_dim(), arch.output_dim());
         if self.inputs.len() % n_in != 0 {
-            return Err(NnError::RaggedBatch {
-                what,
-                len: self.inputs.len(),
-                width: n_in,
-            });
+            return Err(NnError::RaggedBatch { what, len: self.inputs.len(), width: n_in });
         }
         let n = self.inputs.len() / n_in;
         if n == 0 {
@@ -185,15 +181,7 @@ struct Split {
 
 impl Split {
     /// Draws a disjoint support/query split of `task` (`n` samples) and gathers it.
-    fn draw(
-        &mut self,
-        arch: &Architecture,
-        task: Samples<'_>,
-        n: usize,
-        ks: usize,
-        kq: usize,
-        rng: &mut Rng,
-    ) {
+    fn draw(&mut self, arch: &Architecture, task: Samples<'_>, n: usize, ks: usize, kq: usize, rng: &mut Rng) {
         let (n_in, n_out) = (arch.input_dim(), arch.output_dim());
         self.index_scratch.resize(n, 0);
         self.picked.resize(ks + kq, 0);
@@ -208,14 +196,9 @@ impl Split {
         };
         gather(&self.picked[..ks], &mut self.support_x, &mut self.support_y);
         gather(&self.picked[ks..], &mut self.query_x, &mut self.query_y);
-        self.non_finite = [
-            &self.support_x,
-            &self.support_y,
-            &self.query_x,
-            &self.query_y,
-        ]
-        .iter()
-        .any(|v| v.iter().any(|x| !x.is_finite()));
+        self.non_finite = [&self.support_x, &self.support_y, &self.query_x, &self.query_y]
+            .iter()
+            .any(|v| v.iter().any(|x| !x.is_finite()));
     }
 
     fn sets(&self) -> SupportQuery<'_> {
@@ -257,13 +240,7 @@ impl TaskState {
     }
 
     /// Meta-gradient of this task at `theta` into `self.grad` (see the module docs).
-    fn meta_gradient(
-        &mut self,
-        arch: &Architecture,
-        cfg: &MamlConfig,
-        theta: &[f64],
-        sq: SupportQuery<'_>,
-    ) {
+    fn meta_gradient(&mut self, arch: &Architecture, cfg: &MamlConfig, theta: &[f64], sq: SupportQuery<'_>) {
         let p = arch.num_params();
         let ks = sq.support.inputs.len() / arch.input_dim();
         let kq = sq.query.inputs.len() / arch.input_dim();
@@ -369,16 +346,13 @@ impl Maml {
     pub fn new(arch: &Architecture, config: MamlConfig) -> Result<Self> {
         config.validate()?;
         let pool = if config.threads > 1 {
-            Some(
-                rayon::ThreadPoolBuilder::new()
-                    .num_threads(config.threads)
-                    .build()
-                    .map_err(|_| NnError::InvalidSetting {
-                        name: "threads",
-                        value: config.threads.to_string(),
-                        reason: "the thread pool could not be built",
-                    })?,
-            )
+            Some(rayon::ThreadPoolBuilder::new().num_threads(config.threads).build().map_err(|_| {
+                NnError::InvalidSetting {
+                    name: "threads",
+                    value: config.threads.to_string(),
+                    reason: "the thread pool could not be built",
+                }
+            })?)
         } else {
             None
         };
@@ -436,10 +410,7 @@ impl Maml {
     fn ensure_slots(&mut self, count: usize, support: usize, query: usize) {
         for slot in self.slots.iter_mut().take(count) {
             if !slot.state.fits(support, query) {
-                let (s, q) = (
-                    support.max(slot.state.support_ws.capacity()),
-                    query.max(slot.state.query_ws.capacity()),
-                );
+                let (s, q) = (support.max(slot.state.support_ws.capacity()), query.max(slot.state.query_ws.capacity()));
                 slot.state = TaskState::new(&self.arch, &self.config, s, q);
             }
         }
@@ -457,28 +428,19 @@ impl Maml {
     pub fn meta_step(&mut self, mlp: &mut Mlp, tasks: &[Samples<'_>]) -> Result<MetaStepReport> {
         self.check_mlp(mlp)?;
         if tasks.is_empty() {
-            return Err(NnError::EmptyBatch {
-                what: "meta-batch tasks",
-            });
+            return Err(NnError::EmptyBatch { what: "meta-batch tasks" });
         }
         let (ks, kq) = (self.config.support_size, self.config.query_size);
         let mut sizes = Vec::with_capacity(tasks.len());
         for (t, task) in tasks.iter().enumerate() {
             let n = task.len_for(&self.arch, "task samples")?;
             if n < ks + kq {
-                return Err(NnError::NotEnoughSamples {
-                    task: t,
-                    needed: ks + kq,
-                    available: n,
-                });
+                return Err(NnError::NotEnoughSamples { task: t, needed: ks + kq, available: n });
             }
             sizes.push(n);
         }
-        let batch = if self.config.tasks_per_batch == 0 {
-            tasks.len()
-        } else {
-            self.config.tasks_per_batch.min(tasks.len())
-        };
+        let batch =
+            if self.config.tasks_per_batch == 0 { tasks.len() } else { self.config.tasks_per_batch.min(tasks.len()) };
         let mut chosen: Vec<usize> = (0..tasks.len()).collect();
         if batch < tasks.len() {
             let mut rng = Rng::from_stream(self.config.seed, &[self.iteration, u64::MAX]);
@@ -494,35 +456,19 @@ impl Maml {
             let mut rng = Rng::from_stream(config.seed, &[iteration, s as u64]);
             slot.split.draw(arch, tasks[t], sizes[t], ks, kq, &mut rng);
             if !slot.split.non_finite {
-                slot.state
-                    .meta_gradient(arch, &config, theta, slot.split.sets());
+                slot.state.meta_gradient(arch, &config, theta, slot.split.sets());
             }
         };
-        run_slots(
-            &mut self.slots[..batch],
-            self.pool.as_ref(),
-            config.threads,
-            work,
-        );
-        if let Some(s) = self.slots[..batch]
-            .iter()
-            .position(|slot| slot.split.non_finite)
-        {
-            return Err(NnError::NonFinite {
-                what: "task samples (of the task at this index)",
-                index: chosen[s],
-            });
+        run_slots(&mut self.slots[..batch], self.pool.as_ref(), config.threads, work);
+        if let Some(s) = self.slots[..batch].iter().position(|slot| slot.split.non_finite) {
+            return Err(NnError::NonFinite { what: "task samples (of the task at this index)", index: chosen[s] });
         }
         self.finish_step(mlp, batch)
     }
 
     /// One meta-iteration with explicit support and query sets (one per task, any sizes): the
     /// deterministic form used to compare against a reference implementation.
-    pub fn meta_step_with_sets(
-        &mut self,
-        mlp: &mut Mlp,
-        sets: &[SupportQuery<'_>],
-    ) -> Result<MetaStepReport> {
+    pub fn meta_step_with_sets(&mut self, mlp: &mut Mlp, sets: &[SupportQuery<'_>]) -> Result<MetaStepReport> {
         self.check_mlp(mlp)?;
         self.compute_meta_gradient(mlp.params(), sets)?;
         self.finish_step(mlp, sets.len())
@@ -530,12 +476,7 @@ impl Maml {
 
     /// The meta-gradient at `params` for explicit sets, without an optimizer step; returns the
     /// mean query loss after adaptation (the meta-objective).
-    pub fn meta_gradient(
-        &mut self,
-        params: &[f64],
-        sets: &[SupportQuery<'_>],
-        grad: &mut [f64],
-    ) -> Result<f64> {
+    pub fn meta_gradient(&mut self, params: &[f64], sets: &[SupportQuery<'_>], grad: &mut [f64]) -> Result<f64> {
         self.arch.check_params(params)?;
         self.arch.check_params(grad)?;
         self.compute_meta_gradient(params, sets)?;
@@ -567,22 +508,14 @@ impl Maml {
                     *t -= self.config.inner_lr * g;
                 }
             }
-            total += self.arch.loss(
-                &theta,
-                &mut ws,
-                set.query.inputs,
-                set.query.targets,
-                self.config.loss,
-            )?;
+            total += self.arch.loss(&theta, &mut ws, set.query.inputs, set.query.targets, self.config.loss)?;
         }
         Ok(total / sets.len() as f64)
     }
 
     fn compute_meta_gradient(&mut self, params: &[f64], sets: &[SupportQuery<'_>]) -> Result<()> {
         if sets.is_empty() {
-            return Err(NnError::EmptyBatch {
-                what: "meta-batch tasks",
-            });
+            return Err(NnError::EmptyBatch { what: "meta-batch tasks" });
         }
         let (mut max_s, mut max_q) = (0, 0);
         for set in sets {
@@ -600,15 +533,8 @@ impl Maml {
         check_finite("parameters", params)?;
         self.ensure_slots(sets.len(), max_s, max_q);
         let (arch, config) = (&self.arch, self.config);
-        let work = |(s, slot): (usize, &mut TaskSlot)| {
-            slot.state.meta_gradient(arch, &config, params, sets[s])
-        };
-        run_slots(
-            &mut self.slots[..sets.len()],
-            self.pool.as_ref(),
-            config.threads,
-            work,
-        );
+        let work = |(s, slot): (usize, &mut TaskSlot)| slot.state.meta_gradient(arch, &config, params, sets[s]);
+        run_slots(&mut self.slots[..sets.len()], self.pool.as_ref(), config.threads, work);
         Ok(())
     }
 
@@ -635,13 +561,7 @@ impl Maml {
         self.outer.step(mlp.params_mut(), &self.meta_grad)?;
         self.iteration += 1;
         let grad_norm = self.meta_grad.iter().map(|g| g * g).sum::<f64>().sqrt();
-        Ok(MetaStepReport {
-            iteration: self.iteration,
-            query_loss,
-            support_loss,
-            grad_norm,
-            tasks: count,
-        })
+        Ok(MetaStepReport { iteration: self.iteration, query_loss, support_loss, grad_norm, tasks: count })
     }
 }
 
@@ -670,11 +590,7 @@ pub struct FineTuner {
 impl FineTuner {
     /// Buffers for `arch`, batches of up to `capacity` samples and loss `loss`.
     pub fn new(arch: &Architecture, capacity: usize, loss: Loss) -> Self {
-        Self {
-            ws: Workspace::new(arch, capacity),
-            grads: vec![0.0; arch.num_params()],
-            loss,
-        }
+        Self { ws: Workspace::new(arch, capacity), grads: vec![0.0; arch.num_params()], loss }
     }
 
     /// The loss being minimized.
@@ -704,14 +620,8 @@ impl FineTuner {
         samples: Samples<'_>,
         steps: usize,
     ) -> Result<FitReport> {
-        let loss_before = arch.loss_and_gradient(
-            params,
-            &mut self.ws,
-            samples.inputs,
-            samples.targets,
-            self.loss,
-            &mut self.grads,
-        )?;
+        let loss_before =
+            arch.loss_and_gradient(params, &mut self.ws, samples.inputs, samples.targets, self.loss, &mut self.grads)?;
         let batch = samples.inputs.len() / arch.input_dim();
         for step in 0..steps {
             if step > 0 {
@@ -729,11 +639,7 @@ impl FineTuner {
         }
         arch.forward_pass(params, &mut self.ws, samples.inputs, batch);
         let loss_after = arch.loss_unchecked(&mut self.ws, samples.targets, batch, self.loss);
-        Ok(FitReport {
-            loss_before,
-            loss_after,
-            steps,
-        })
+        Ok(FitReport { loss_before, loss_after, steps })
     }
 }
 
@@ -743,30 +649,9 @@ mod tests {
 
     #[test]
     fn config_validation() {
-        assert!(
-            MamlConfig {
-                inner_steps: 0,
-                ..MamlConfig::default()
-            }
-            .validate()
-            .is_err()
-        );
-        assert!(
-            MamlConfig {
-                support_size: 0,
-                ..MamlConfig::default()
-            }
-            .validate()
-            .is_err()
-        );
-        assert!(
-            MamlConfig {
-                inner_lr: f64::NAN,
-                ..MamlConfig::default()
-            }
-            .validate()
-            .is_err()
-        );
+        assert!(MamlConfig { inner_steps: 0, ..MamlConfig::default() }.validate().is_err());
+        assert!(MamlConfig { support_size: 0, ..MamlConfig::default() }.validate().is_err());
+        assert!(MamlConfig { inner_lr: f64::NAN, ..MamlConfig::default() }.validate().is_err());
         assert!(MamlConfig::default().validate().is_ok());
     }
 }

@@ -76,19 +76,9 @@ impl Architecture {
             let weight = offset;
             let bias = weight + fan_in * fan_out;
             offset = bias + fan_out;
-            layers.push(LayerLayout {
-                fan_in,
-                fan_out,
-                weight,
-                bias,
-            });
+            layers.push(LayerLayout { fan_in, fan_out, weight, bias });
         }
-        Ok(Self {
-            sizes: sizes.to_vec(),
-            activation,
-            layers,
-            num_params: offset,
-        })
+        Ok(Self { sizes: sizes.to_vec(), activation, layers, num_params: offset })
     }
 
     /// Layer sizes, input first.
@@ -171,30 +161,16 @@ impl Architecture {
     }
 
     /// Validates a row-major `(batch, width)` array and returns its batch size.
-    fn batch_of(
-        &self,
-        what: &'static str,
-        data: &[f64],
-        width: usize,
-        ws: &Workspace,
-    ) -> Result<usize> {
+    fn batch_of(&self, what: &'static str, data: &[f64], width: usize, ws: &Workspace) -> Result<usize> {
         if data.is_empty() {
             return Err(NnError::EmptyBatch { what });
         }
         if data.len() % width != 0 {
-            return Err(NnError::RaggedBatch {
-                what,
-                len: data.len(),
-                width,
-            });
+            return Err(NnError::RaggedBatch { what, len: data.len(), width });
         }
         let batch = data.len() / width;
         if batch > ws.capacity {
-            return Err(NnError::BatchTooLarge {
-                what,
-                actual: batch,
-                capacity: ws.capacity,
-            });
+            return Err(NnError::BatchTooLarge { what, actual: batch, capacity: ws.capacity });
         }
         Ok(batch)
     }
@@ -212,13 +188,7 @@ impl Architecture {
 
     /// Forward pass of `inputs` (`(batch, n_0)`) with `params`, outputs to `outputs`
     /// (`(batch, n_L)`). Keeps the activations in `ws` for a following backward pass.
-    pub fn forward(
-        &self,
-        params: &[f64],
-        ws: &mut Workspace,
-        inputs: &[f64],
-        outputs: &mut [f64],
-    ) -> Result<()> {
+    pub fn forward(&self, params: &[f64], ws: &mut Workspace, inputs: &[f64], outputs: &mut [f64]) -> Result<()> {
         self.check_params(params)?;
         self.check_workspace(ws)?;
         let batch = self.batch_of("inputs", inputs, self.input_dim(), ws)?;
@@ -242,17 +212,14 @@ impl Architecture {
     ) -> Result<()> {
         self.check_params(params)?;
         self.check_workspace(ws)?;
-        self.check_params(param_grads)
-            .map_err(|_| NnError::ShapeMismatch {
-                what: "parameter gradients",
-                expected: Shape(vec![self.num_params]),
-                actual: Shape(vec![param_grads.len()]),
-            })?;
+        self.check_params(param_grads).map_err(|_| NnError::ShapeMismatch {
+            what: "parameter gradients",
+            expected: Shape(vec![self.num_params]),
+            actual: Shape(vec![param_grads.len()]),
+        })?;
         let batch = ws.batch;
         if batch == 0 {
-            return Err(NnError::EmptyBatch {
-                what: "backward (no forward pass in this workspace)",
-            });
+            return Err(NnError::EmptyBatch { what: "backward (no forward pass in this workspace)" });
         }
         Self::check_len("output gradients", grad_outputs, batch, self.output_dim())?;
         if let Some(g) = input_grads.as_deref() {
@@ -277,25 +244,17 @@ impl Architecture {
         param_grads: &mut [f64],
     ) -> Result<f64> {
         self.check_params(params)?;
-        self.check_params(param_grads)
-            .map_err(|_| NnError::ShapeMismatch {
-                what: "parameter gradients",
-                expected: Shape(vec![self.num_params]),
-                actual: Shape(vec![param_grads.len()]),
-            })?;
+        self.check_params(param_grads).map_err(|_| NnError::ShapeMismatch {
+            what: "parameter gradients",
+            expected: Shape(vec![self.num_params]),
+            actual: Shape(vec![param_grads.len()]),
+        })?;
         let batch = self.check_supervised(ws, inputs, targets, loss)?;
         Ok(self.loss_and_gradient_unchecked(params, ws, inputs, targets, batch, loss, param_grads))
     }
 
     /// Mean loss only (a forward pass).
-    pub fn loss(
-        &self,
-        params: &[f64],
-        ws: &mut Workspace,
-        inputs: &[f64],
-        targets: &[f64],
-        loss: Loss,
-    ) -> Result<f64> {
+    pub fn loss(&self, params: &[f64], ws: &mut Workspace, inputs: &[f64], targets: &[f64], loss: Loss) -> Result<f64> {
         self.check_params(params)?;
         let batch = self.check_supervised(ws, inputs, targets, loss)?;
         self.forward_pass(params, ws, inputs, batch);
@@ -315,12 +274,11 @@ impl Architecture {
         out: &mut [f64],
     ) -> Result<f64> {
         self.check_params(params)?;
-        self.check_params(direction)
-            .map_err(|_| NnError::ShapeMismatch {
-                what: "direction",
-                expected: Shape(vec![self.num_params]),
-                actual: Shape(vec![direction.len()]),
-            })?;
+        self.check_params(direction).map_err(|_| NnError::ShapeMismatch {
+            what: "direction",
+            expected: Shape(vec![self.num_params]),
+            actual: Shape(vec![direction.len()]),
+        })?;
         self.check_params(out).map_err(|_| NnError::ShapeMismatch {
             what: "Hessian-vector product",
             expected: Shape(vec![self.num_params]),
@@ -378,13 +336,7 @@ impl Architecture {
         Ok(())
     }
 
-    fn check_supervised(
-        &self,
-        ws: &Workspace,
-        inputs: &[f64],
-        targets: &[f64],
-        loss: Loss,
-    ) -> Result<usize> {
+    fn check_supervised(&self, ws: &Workspace, inputs: &[f64], targets: &[f64], loss: Loss) -> Result<usize> {
         self.check_workspace(ws)?;
         loss.validate()?;
         let batch = self.batch_of("inputs", inputs, self.input_dim(), ws)?;
@@ -412,13 +364,7 @@ impl Architecture {
     }
 
     /// Loss of the last forward pass in `ws` against `targets` (no validation).
-    pub(crate) fn loss_unchecked(
-        &self,
-        ws: &mut Workspace,
-        targets: &[f64],
-        batch: usize,
-        loss: Loss,
-    ) -> f64 {
+    pub(crate) fn loss_unchecked(&self, ws: &mut Workspace, targets: &[f64], batch: usize, loss: Loss) -> f64 {
         self.output_loss(ws, targets, batch, loss, false)
     }
 
@@ -439,14 +385,7 @@ impl Architecture {
 
     /// Mean loss of the output layer in `ws` against `targets` (same layout); with `grad`, also
     /// writes `dL/dy` into the last layer's delta.
-    fn output_loss(
-        &self,
-        ws: &mut Workspace,
-        targets: &[f64],
-        batch: usize,
-        loss: Loss,
-        grad: bool,
-    ) -> f64 {
+    fn output_loss(&self, ws: &mut Workspace, targets: &[f64], batch: usize, loss: Loss, grad: bool) -> f64 {
         let last = self.num_layers() - 1;
         let count = batch * self.output_dim();
         let scale = 1.0 / count as f64;
@@ -467,13 +406,7 @@ impl Architecture {
     }
 
     /// The forward pass proper: `ws.a`, `ws.z` and the packed `W^T` of every layer.
-    pub(crate) fn forward_pass(
-        &self,
-        params: &[f64],
-        ws: &mut Workspace,
-        inputs: &[f64],
-        batch: usize,
-    ) {
+    pub(crate) fn forward_pass(&self, params: &[f64], ws: &mut Workspace, inputs: &[f64], batch: usize) {
         ws.batch = batch;
         ws.packed = batch > 1;
         let n_in = self.input_dim();
@@ -489,34 +422,13 @@ impl Architecture {
             }
             if batch == 1 {
                 // z^T = W a^T: dot products with the rows of W, no packing.
-                gemm(
-                    true,
-                    fan_out,
-                    1,
-                    fan_in,
-                    MatA::rows(weight, fan_in),
-                    &ws.a[l],
-                    1,
-                    z,
-                    1,
-                );
+                gemm(true, fan_out, 1, fan_in, MatA::rows(weight, fan_in), &ws.a[l], 1, z, 1);
             } else {
                 transpose(weight, fan_out, fan_in, &mut ws.wt[l]);
-                gemm(
-                    true,
-                    batch,
-                    fan_out,
-                    fan_in,
-                    MatA::rows(&ws.a[l], fan_in),
-                    &ws.wt[l],
-                    fan_out,
-                    z,
-                    fan_out,
-                );
+                gemm(true, batch, fan_out, fan_in, MatA::rows(&ws.a[l], fan_in), &ws.wt[l], fan_out, z, fan_out);
             }
             if l < last {
-                self.activation
-                    .apply(z, &mut ws.a[l + 1][..batch * fan_out]);
+                self.activation.apply(z, &mut ws.a[l + 1][..batch * fan_out]);
             }
         }
     }
@@ -546,43 +458,18 @@ impl Architecture {
                 &mut param_grads[layer.weight..layer.bias],
                 fan_in,
             );
-            column_sums(
-                delta,
-                fan_out,
-                &mut param_grads[layer.bias..layer.bias + fan_out],
-            );
+            column_sums(delta, fan_out, &mut param_grads[layer.bias..layer.bias + fan_out]);
             if l > 0 {
                 // E = D W, then D_{l-1} = E sigma'(Z_{l-1}); E itself is kept only where the
                 // Hessian-vector product needs it (activations with curvature).
                 let d = &mut lower[l - 1][..batch * fan_in];
-                gemm(
-                    false,
-                    batch,
-                    fan_in,
-                    fan_out,
-                    MatA::rows(delta, fan_out),
-                    weight,
-                    fan_in,
-                    d,
-                    fan_in,
-                );
+                gemm(false, batch, fan_in, fan_out, MatA::rows(delta, fan_out), weight, fan_in, d, fan_in);
                 if !self.activation.is_piecewise_linear() {
                     ws.err[l - 1][..batch * fan_in].copy_from_slice(d);
                 }
-                self.activation
-                    .scale_by_derivative(&ws.z[l - 1][..batch * fan_in], d);
+                self.activation.scale_by_derivative(&ws.z[l - 1][..batch * fan_in], d);
             } else if let Some(input_grads) = input_grads {
-                gemm(
-                    false,
-                    batch,
-                    fan_in,
-                    fan_out,
-                    MatA::rows(delta, fan_out),
-                    weight,
-                    fan_in,
-                    input_grads,
-                    fan_in,
-                );
+                gemm(false, batch, fan_in, fan_out, MatA::rows(delta, fan_out), weight, fan_in, input_grads, fan_in);
                 return;
             }
         }
@@ -608,43 +495,17 @@ impl Architecture {
                 row.copy_from_slice(&v[layer.bias..layer.bias + fan_out]);
             }
             transpose(&v[layer.weight..layer.bias], fan_out, fan_in, &mut ws.vt);
-            gemm(
-                true,
-                batch,
-                fan_out,
-                fan_in,
-                MatA::rows(&ws.a[l], fan_in),
-                &ws.vt,
-                fan_out,
-                rz,
-                fan_out,
-            );
+            gemm(true, batch, fan_out, fan_in, MatA::rows(&ws.a[l], fan_in), &ws.vt, fan_out, rz, fan_out);
             if l > 0 {
                 if !ws.packed {
-                    transpose(
-                        &params[layer.weight..layer.bias],
-                        fan_out,
-                        fan_in,
-                        &mut ws.wt[l],
-                    );
+                    transpose(&params[layer.weight..layer.bias], fan_out, fan_in, &mut ws.wt[l]);
                 }
-                gemm(
-                    true,
-                    batch,
-                    fan_out,
-                    fan_in,
-                    MatA::rows(&ws.ra[l], fan_in),
-                    &ws.wt[l],
-                    fan_out,
-                    rz,
-                    fan_out,
-                );
+                gemm(true, batch, fan_out, fan_in, MatA::rows(&ws.ra[l], fan_in), &ws.wt[l], fan_out, rz, fan_out);
             }
             if l < last {
                 let ra = &mut ws.ra[l + 1][..batch * fan_out];
                 ra.copy_from_slice(rz);
-                self.activation
-                    .scale_by_derivative(&ws.z[l][..batch * fan_out], ra);
+                self.activation.scale_by_derivative(&ws.z[l][..batch * fan_out], ra);
             }
         }
         // R{D_L} = L''(Y) R{Y}.
@@ -666,29 +527,9 @@ impl Architecture {
             let rdelta = &upper[0][..batch * fan_out];
             let delta = &ws.delta[l][..batch * fan_out];
             let out_w = &mut out[layer.weight..layer.bias];
-            gemm(
-                false,
-                fan_out,
-                fan_in,
-                batch,
-                MatA::transposed(rdelta, fan_out),
-                &ws.a[l],
-                fan_in,
-                out_w,
-                fan_in,
-            );
+            gemm(false, fan_out, fan_in, batch, MatA::transposed(rdelta, fan_out), &ws.a[l], fan_in, out_w, fan_in);
             if l > 0 {
-                gemm(
-                    true,
-                    fan_out,
-                    fan_in,
-                    batch,
-                    MatA::transposed(delta, fan_out),
-                    &ws.ra[l],
-                    fan_in,
-                    out_w,
-                    fan_in,
-                );
+                gemm(true, fan_out, fan_in, batch, MatA::transposed(delta, fan_out), &ws.ra[l], fan_in, out_w, fan_in);
             }
             column_sums(rdelta, fan_out, &mut out[layer.bias..layer.bias + fan_out]);
             if l > 0 {
@@ -718,11 +559,7 @@ impl Architecture {
                 let z = &ws.z[l - 1][..batch * fan_in];
                 self.activation.scale_by_derivative(z, rd);
                 if curved {
-                    for ((r, &e), (&zi, &rzi)) in rd
-                        .iter_mut()
-                        .zip(&ws.err[l - 1])
-                        .zip(z.iter().zip(&ws.rz[l - 1]))
-                    {
+                    for ((r, &e), (&zi, &rzi)) in rd.iter_mut().zip(&ws.err[l - 1]).zip(z.iter().zip(&ws.rz[l - 1])) {
                         *r += e * self.activation.second_derivative(zi) * rzi;
                     }
                 }
@@ -745,11 +582,7 @@ impl Architecture {
             for row in ws.jac_a[..n_out * width].chunks_exact_mut(width) {
                 self.activation.scale_by_derivative(&z[..width], row);
             }
-            let target: &mut [f64] = if l == 0 {
-                &mut *jacobian
-            } else {
-                &mut ws.jac_b[..n_out * layer.fan_in]
-            };
+            let target: &mut [f64] = if l == 0 { &mut *jacobian } else { &mut ws.jac_b[..n_out * layer.fan_in] };
             gemm(
                 false,
                 n_out,
@@ -786,11 +619,7 @@ fn column_sums(m: &[f64], width: usize, out: &mut [f64]) {
 }
 
 fn shape_of(len: usize, width: usize) -> Shape {
-    if width > 0 && len % width == 0 {
-        Shape(vec![len / width, width])
-    } else {
-        Shape(vec![len])
-    }
+    if width > 0 && len % width == 0 { Shape(vec![len / width, width]) } else { Shape(vec![len]) }
 }
 
 /// Preallocated buffers for every pass of one architecture, up to `capacity` samples per batch.
@@ -825,12 +654,7 @@ impl Workspace {
         let n = arch.num_layers();
         let per = |width: usize| vec![0.0; width * capacity];
         let widest = arch.widest();
-        let largest_weight = arch
-            .layers
-            .iter()
-            .map(|l| l.fan_in * l.fan_out)
-            .max()
-            .unwrap_or(0);
+        let largest_weight = arch.layers.iter().map(|l| l.fan_in * l.fan_out).max().unwrap_or(0);
         Self {
             sizes: s.clone(),
             capacity,
@@ -840,11 +664,7 @@ impl Workspace {
             z: (0..n).map(|l| per(s[l + 1])).collect(),
             delta: (0..n).map(|l| per(s[l + 1])).collect(),
             err: (0..n.saturating_sub(1)).map(|l| per(s[l + 1])).collect(),
-            wt: arch
-                .layers
-                .iter()
-                .map(|l| vec![0.0; l.fan_in * l.fan_out])
-                .collect(),
+            wt: arch.layers.iter().map(|l| vec![0.0; l.fan_in * l.fan_out]).collect(),
             vt: vec![0.0; largest_weight],
             ra: (0..n).map(|l| per(s[l])).collect(),
             rz: (0..n).map(|l| per(s[l + 1])).collect(),
@@ -920,8 +740,7 @@ impl Mlp {
         param_grads: &mut [f64],
         input_grads: Option<&mut [f64]>,
     ) -> Result<()> {
-        self.arch
-            .backward(&self.params, ws, grad_outputs, param_grads, input_grads)
+        self.arch.backward(&self.params, ws, grad_outputs, param_grads, input_grads)
     }
     /// Loss and parameter gradient; see [`Architecture::loss_and_gradient`].
     pub fn loss_and_gradient(
@@ -932,17 +751,10 @@ impl Mlp {
         loss: Loss,
         param_grads: &mut [f64],
     ) -> Result<f64> {
-        self.arch
-            .loss_and_gradient(&self.params, ws, inputs, targets, loss, param_grads)
+        self.arch.loss_and_gradient(&self.params, ws, inputs, targets, loss, param_grads)
     }
     /// Loss only; see [`Architecture::loss`].
-    pub fn loss(
-        &self,
-        ws: &mut Workspace,
-        inputs: &[f64],
-        targets: &[f64],
-        loss: Loss,
-    ) -> Result<f64> {
+    pub fn loss(&self, ws: &mut Workspace, inputs: &[f64], targets: &[f64], loss: Loss) -> Result<f64> {
         self.arch.loss(&self.params, ws, inputs, targets, loss)
     }
     /// Hessian-vector product; see [`Architecture::hessian_vector_product`].
@@ -955,8 +767,7 @@ impl Mlp {
         direction: &[f64],
         out: &mut [f64],
     ) -> Result<f64> {
-        self.arch
-            .hessian_vector_product(&self.params, ws, inputs, targets, loss, direction, out)
+        self.arch.hessian_vector_product(&self.params, ws, inputs, targets, loss, direction, out)
     }
     /// Input Jacobian of one sample; see [`Architecture::input_jacobian`].
     pub fn input_jacobian(

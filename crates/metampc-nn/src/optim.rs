@@ -59,11 +59,7 @@ fn check_lr(lr: f64) -> Result<()> {
     if lr.is_finite() && lr >= 0.0 {
         Ok(())
     } else {
-        Err(NnError::InvalidSetting {
-            name: "lr",
-            value: lr.to_string(),
-            reason: "must be finite and >= 0",
-        })
+        Err(NnError::InvalidSetting { name: "lr", value: lr.to_string(), reason: "must be finite and >= 0" })
     }
 }
 
@@ -71,11 +67,7 @@ fn check_nonneg(name: &'static str, value: f64) -> Result<()> {
     if value.is_finite() && value >= 0.0 {
         Ok(())
     } else {
-        Err(NnError::InvalidSetting {
-            name,
-            value: value.to_string(),
-            reason: "must be finite and >= 0",
-        })
+        Err(NnError::InvalidSetting { name, value: value.to_string(), reason: "must be finite and >= 0" })
     }
 }
 
@@ -96,13 +88,7 @@ pub struct SgdConfig {
 
 impl Default for SgdConfig {
     fn default() -> Self {
-        Self {
-            lr: 1e-3,
-            momentum: 0.0,
-            dampening: 0.0,
-            weight_decay: 0.0,
-            nesterov: false,
-        }
+        Self { lr: 1e-3, momentum: 0.0, dampening: 0.0, weight_decay: 0.0, nesterov: false }
     }
 }
 
@@ -176,11 +162,7 @@ pub struct Sgd {
 impl Sgd {
     /// An optimizer with `config` (validated at every step).
     pub fn new(config: SgdConfig) -> Self {
-        Self {
-            config,
-            buffer: Vec::new(),
-            has_buffer: false,
-        }
+        Self { config, buffer: Vec::new(), has_buffer: false }
     }
     /// The settings.
     pub fn config(&self) -> &SgdConfig {
@@ -192,29 +174,15 @@ impl Optimizer for Sgd {
     fn step(&mut self, params: &mut [f64], grads: &[f64]) -> Result<()> {
         self.config.validate()?;
         check_step(params, grads, self.has_buffer.then_some(self.buffer.len()))?;
-        let SgdConfig {
-            lr,
-            momentum,
-            dampening,
-            weight_decay,
-            nesterov,
-        } = self.config;
+        let SgdConfig { lr, momentum, dampening, weight_decay, nesterov } = self.config;
         if momentum != 0.0 && !self.has_buffer {
             self.buffer.resize(params.len(), 0.0);
         }
         for (i, (p, &g)) in params.iter_mut().zip(grads).enumerate() {
-            let mut d = if weight_decay != 0.0 {
-                g + weight_decay * *p
-            } else {
-                g
-            };
+            let mut d = if weight_decay != 0.0 { g + weight_decay * *p } else { g };
             if momentum != 0.0 {
                 let buf = &mut self.buffer[i];
-                *buf = if self.has_buffer {
-                    *buf * momentum + (1.0 - dampening) * d
-                } else {
-                    d
-                };
+                *buf = if self.has_buffer { *buf * momentum + (1.0 - dampening) * d } else { d };
                 d = if nesterov { d + momentum * *buf } else { *buf };
             }
             *p += -lr * d;
@@ -260,14 +228,7 @@ pub struct AdamConfig {
 
 impl Default for AdamConfig {
     fn default() -> Self {
-        Self {
-            lr: 1e-3,
-            beta1: 0.9,
-            beta2: 0.999,
-            eps: 1e-8,
-            weight_decay: 0.0,
-            decoupled_weight_decay: false,
-        }
+        Self { lr: 1e-3, beta1: 0.9, beta2: 0.999, eps: 1e-8, weight_decay: 0.0, decoupled_weight_decay: false }
     }
 }
 
@@ -278,21 +239,14 @@ impl AdamConfig {
     }
     /// The defaults with learning rate `lr` (not validated; `step` validates).
     pub fn with_lr(lr: f64) -> Self {
-        Self {
-            lr,
-            ..Self::default()
-        }
+        Self { lr, ..Self::default() }
     }
     /// Checks every setting.
     pub fn validate(&self) -> Result<()> {
         check_lr(self.lr)?;
         for (name, beta) in [("beta1", self.beta1), ("beta2", self.beta2)] {
             if !(0.0..1.0).contains(&beta) {
-                return Err(NnError::InvalidSetting {
-                    name,
-                    value: beta.to_string(),
-                    reason: "must be in [0, 1)",
-                });
+                return Err(NnError::InvalidSetting { name, value: beta.to_string(), reason: "must be in [0, 1)" });
             }
         }
         if !(self.eps.is_finite() && self.eps > 0.0) {
@@ -370,18 +324,10 @@ impl AdamStep {
         let w = self.lerp_weight;
         for i in 0..n {
             let p = params[i];
-            let g = if L2 {
-                grads[i] + self.weight_decay * p
-            } else {
-                grads[i]
-            };
+            let g = if L2 { grads[i] + self.weight_decay * p } else { grads[i] };
             let m = exp_avg[i];
             // torch's lerp: start + w (end - start) for w < 0.5, else end - (end - start)(1 - w).
-            let m = if LOW_WEIGHT {
-                m + w * (g - m)
-            } else {
-                g - (g - m) * (1.0 - w)
-            };
+            let m = if LOW_WEIGHT { m + w * (g - m) } else { g - (g - m) * (1.0 - w) };
             let v = exp_avg_sq[i] * self.beta2 + (1.0 - self.beta2) * g * g;
             // torch divides by sqrt(1 - beta2^t); multiplying by its reciprocal differs by at most
             // one rounding and saves a division per parameter.
@@ -406,22 +352,12 @@ impl Adam {
     /// An optimizer with `config` (validated at every step). The moments are allocated at the
     /// first step, or up front with [`Adam::with_capacity`].
     pub fn new(config: AdamConfig) -> Self {
-        Self {
-            config,
-            exp_avg: Vec::new(),
-            exp_avg_sq: Vec::new(),
-            steps: 0,
-        }
+        Self { config, exp_avg: Vec::new(), exp_avg_sq: Vec::new(), steps: 0 }
     }
     /// An optimizer whose state for `num_params` parameters is allocated now, so that no step
     /// ever allocates.
     pub fn with_capacity(config: AdamConfig, num_params: usize) -> Self {
-        Self {
-            config,
-            exp_avg: Vec::with_capacity(num_params),
-            exp_avg_sq: Vec::with_capacity(num_params),
-            steps: 0,
-        }
+        Self { config, exp_avg: Vec::with_capacity(num_params), exp_avg_sq: Vec::with_capacity(num_params), steps: 0 }
     }
     /// The settings.
     pub fn config(&self) -> &AdamConfig {
@@ -458,11 +394,7 @@ impl Adam {
 impl Optimizer for Adam {
     fn step(&mut self, params: &mut [f64], grads: &[f64]) -> Result<()> {
         self.config.validate()?;
-        check_step(
-            params,
-            grads,
-            (self.steps > 0).then_some(self.exp_avg.len()),
-        )?;
+        check_step(params, grads, (self.steps > 0).then_some(self.exp_avg.len()))?;
         if self.steps == 0 {
             self.exp_avg.clear();
             self.exp_avg.resize(params.len(), 0.0);
@@ -470,14 +402,7 @@ impl Optimizer for Adam {
             self.exp_avg_sq.resize(params.len(), 0.0);
         }
         self.steps += 1;
-        let AdamConfig {
-            lr,
-            beta1,
-            beta2,
-            eps,
-            weight_decay,
-            decoupled_weight_decay,
-        } = self.config;
+        let AdamConfig { lr, beta1, beta2, eps, weight_decay, decoupled_weight_decay } = self.config;
         let t = self.steps as f64;
         let step_size = lr / (1.0 - beta1.powf(t));
         let bias_correction2_sqrt = (1.0 - beta2.powf(t)).sqrt();
@@ -496,10 +421,7 @@ impl Optimizer for Adam {
             }
         }
         let (m, v) = (&mut self.exp_avg[..], &mut self.exp_avg_sq[..]);
-        match (
-            weight_decay != 0.0 && !decoupled_weight_decay,
-            constants.lerp_weight < 0.5,
-        ) {
+        match (weight_decay != 0.0 && !decoupled_weight_decay, constants.lerp_weight < 0.5) {
             (false, true) => constants.apply::<false, true>(params, grads, m, v),
             (false, false) => constants.apply::<false, false>(params, grads, m, v),
             (true, true) => constants.apply::<true, true>(params, grads, m, v),
@@ -535,10 +457,7 @@ mod tests {
         let mut adam = Adam::new(AdamConfig::with_lr(0.01));
         let mut p = vec![1.0, -2.0, 0.5];
         adam.step(&mut p, &[3.0, -0.1, 7.0]).unwrap();
-        assert!(
-            (p[0] - 0.99).abs() < 1e-9 && (p[1] + 1.99).abs() < 1e-9 && (p[2] - 0.49).abs() < 1e-9,
-            "{p:?}"
-        );
+        assert!((p[0] - 0.99).abs() < 1e-9 && (p[1] + 1.99).abs() < 1e-9 && (p[2] - 0.49).abs() < 1e-9, "{p:?}");
     }
 
     #[test]
@@ -547,14 +466,8 @@ mod tests {
         let mut p = vec![1.0, 2.0];
         adam.step(&mut p, &[0.1, 0.2]).unwrap();
         let (before_p, before_state) = (p.clone(), adam.clone());
-        assert!(matches!(
-            adam.step(&mut p, &[f64::NAN, 0.2]),
-            Err(NnError::NonFiniteGradient { index: 0 })
-        ));
-        assert!(matches!(
-            adam.step(&mut p, &[0.1, f64::INFINITY]),
-            Err(NnError::NonFiniteGradient { index: 1 })
-        ));
+        assert!(matches!(adam.step(&mut p, &[f64::NAN, 0.2]), Err(NnError::NonFiniteGradient { index: 0 })));
+        assert!(matches!(adam.step(&mut p, &[0.1, f64::INFINITY]), Err(NnError::NonFiniteGradient { index: 1 })));
         assert_eq!(p, before_p);
         assert_eq!(adam.moments(), before_state.moments());
         assert_eq!(adam.steps(), 1);
@@ -569,17 +482,8 @@ mod tests {
         assert!(AdamConfig::builder().betas(0.9, 1.0).build().is_err());
         assert!(AdamConfig::builder().eps(0.0).build().is_err());
         assert!(SgdConfig::builder().nesterov(true).build().is_err());
-        assert!(
-            SgdConfig::builder()
-                .momentum(0.9)
-                .nesterov(true)
-                .build()
-                .is_ok()
-        );
-        let mut bad = Adam::new(AdamConfig {
-            lr: f64::NAN,
-            ..AdamConfig::default()
-        });
+        assert!(SgdConfig::builder().momentum(0.9).nesterov(true).build().is_ok());
+        let mut bad = Adam::new(AdamConfig { lr: f64::NAN, ..AdamConfig::default() });
         assert!(bad.step(&mut [0.0], &[1.0]).is_err());
     }
 

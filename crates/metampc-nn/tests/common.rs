@@ -33,12 +33,7 @@ pub fn random_vec(rng: &mut Rng, n: usize, scale: f64) -> Vec<f64> {
     (0..n).map(|_| scale * rng.normal()).collect()
 }
 
-pub const ACTIVATIONS: [Activation; 4] = [
-    Activation::Relu,
-    Activation::Tanh,
-    Activation::Silu,
-    Activation::Softplus,
-];
+pub const ACTIVATIONS: [Activation; 4] = [Activation::Relu, Activation::Tanh, Activation::Silu, Activation::Softplus];
 
 /// Relative agreement: |a - b| <= tol * max(1, |b|).
 pub fn close(a: f64, b: f64, tol: f64) -> bool {

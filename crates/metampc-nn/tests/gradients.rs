@@ -24,25 +24,14 @@ struct Case {
 }
 
 fn case() -> impl Strategy<Value = Case> {
-    (
-        1usize..6,
-        prop::collection::vec(1usize..9, 0..4),
-        1usize..5,
-        0usize..4,
-        1usize..7,
-        any::<u64>(),
-    )
-        .prop_map(|(n_in, hidden, n_out, act, batch, seed)| {
+    (1usize..6, prop::collection::vec(1usize..9, 0..4), 1usize..5, 0usize..4, 1usize..7, any::<u64>()).prop_map(
+        |(n_in, hidden, n_out, act, batch, seed)| {
             let mut sizes = vec![n_in];
             sizes.extend(hidden);
             sizes.push(n_out);
-            Case {
-                sizes,
-                activation: ACTIVATIONS[act],
-                batch,
-                seed,
-            }
-        })
+            Case { sizes, activation: ACTIVATIONS[act], batch, seed }
+        },
+    )
 }
 
 struct Setup {
@@ -63,18 +52,10 @@ fn setup(c: &Case) -> Setup {
 
 fn near_kink(arch: &Architecture, params: &[f64], x: &[f64]) -> bool {
     arch.activation() == Activation::Relu
-        && x.chunks(arch.input_dim())
-            .any(|row| naive_forward(arch, params, row).1 < KINK_MARGIN)
+        && x.chunks(arch.input_dim()).any(|row| naive_forward(arch, params, row).1 < KINK_MARGIN)
 }
 
-fn loss_at(
-    arch: &Architecture,
-    ws: &mut Workspace,
-    params: &[f64],
-    x: &[f64],
-    y: &[f64],
-    loss: Loss,
-) -> f64 {
+fn loss_at(arch: &Architecture, ws: &mut Workspace, params: &[f64], x: &[f64], y: &[f64], loss: Loss) -> f64 {
     arch.loss(params, ws, x, y, loss).unwrap()
 }
 
@@ -228,8 +209,7 @@ fn l1_gradient_matches_finite_differences_on_a_fixed_network() {
     let y = random_vec(&mut rng, 8, 1.0);
     let mut ws = mlp.workspace(4);
     let mut grad = vec![0.0; mlp.architecture().num_params()];
-    mlp.loss_and_gradient(&mut ws, &x, &y, Loss::L1, &mut grad)
-        .unwrap();
+    mlp.loss_and_gradient(&mut ws, &x, &y, Loss::L1, &mut grad).unwrap();
     let arch = mlp.architecture().clone();
     let mut p = mlp.params().to_vec();
     for i in 0..p.len() {
@@ -253,9 +233,7 @@ fn parameter_layout_is_torch_state_dict_order() {
     assert_eq!(arch.weight_range(1), 9..12);
     assert_eq!(arch.bias_range(1), 12..13);
     // y = W1 relu(W0 x + b0) + b1 with W0 rows [1, 0], [0, 1], [1, 1].
-    let params = vec![
-        1.0, 0.0, 0.0, 1.0, 1.0, 1.0, 0.0, 0.0, -10.0, 1.0, 2.0, 3.0, 0.5,
-    ];
+    let params = vec![1.0, 0.0, 0.0, 1.0, 1.0, 1.0, 0.0, 0.0, -10.0, 1.0, 2.0, 3.0, 0.5];
     let mlp = Mlp::from_params(arch, params).unwrap();
     let mut ws = mlp.workspace(1);
     let mut y = [0.0];
@@ -278,10 +256,6 @@ fn initialization_is_seeded_and_bounded_like_nn_linear() {
         assert!(w.iter().all(|v| v.abs() <= bound));
         // Uniform on [-bound, bound]: the largest magnitude is close to the bound.
         assert!(w.iter().fold(0.0f64, |m, v| m.max(v.abs())) > 0.9 * bound);
-        assert!(
-            a.params()[arch.bias_range(l)]
-                .iter()
-                .all(|v| v.abs() <= bound)
-        );
+        assert!(a.params()[arch.bias_range(l)].iter().all(|v| v.abs() <= bound));
     }
 }
