@@ -1,6 +1,6 @@
 //! Shared test helpers: a naive reference MLP and random data.
 
-#![allow(dead_code)]
+#![allow(dead_code, missing_docs)]
 
 use metampc_core::Rng;
 use metampc_nn::{Activation, Architecture};

@@ -1,0 +1,70 @@
+//! Bad input never panics and never produces NaN weights: each case is a typed error.
+
+use metampc_nn::{
+    Activation, Adam, AdamConfig, Architecture, FineTuner, Loss, Mlp, NnError, Optimizer, Samples, Sgd, SgdConfig,
+};
+
+#[test]
+fn architectures_need_two_positive_sizes() {
+    assert!(matches!(Architecture::new(&[3], Activation::Relu), Err(NnError::InvalidArchitecture { .. })));
+    assert!(matches!(Architecture::new(&[], Activation::Relu), Err(NnError::InvalidArchitecture { .. })));
+    assert!(matches!(Architecture::new(&[3, 0, 2], Activation::Relu), Err(NnError::InvalidArchitecture { .. })));
+}
+
+#[test]
+fn shapes_and_values_are_checked_with_messages_naming_both_shapes() {
+    let mlp = Mlp::new(&[8, 16, 3], Activation::Relu, 0).unwrap();
+    let mut ws = mlp.workspace(4);
+    let mut out = vec![0.0; 6];
+    let err = mlp.forward(&mut ws, &[0.0; 15], &mut out).unwrap_err();
+    assert!(matches!(err, NnError::RaggedBatch { len: 15, width: 8, .. }));
+    let err = mlp.forward(&mut ws, &[0.0; 16], &mut [0.0; 5]).unwrap_err();
+    assert_eq!(err.to_string(), "outputs: expected shape (2, 3), got (5,)");
+    assert!(matches!(mlp.forward(&mut ws, &[], &mut []), Err(NnError::EmptyBatch { .. })));
+    assert!(matches!(
+        mlp.forward(&mut ws, &[0.0; 40], &mut [0.0; 15]),
+        Err(NnError::BatchTooLarge { actual: 5, capacity: 4, .. })
+    ));
+    let mut x = vec![0.0; 16];
+    x[9] = f64::INFINITY;
+    assert!(matches!(mlp.forward(&mut ws, &x, &mut out), Err(NnError::NonFinite { index: 9, .. })));
+    let mut grads = vec![0.0; mlp.architecture().num_params()];
+    let mut y = vec![0.0; 6];
+    y[0] = f64::NAN;
+    assert!(matches!(
+        mlp.loss_and_gradient(&mut ws, &[0.0; 16], &y, Loss::Mse, &mut grads),
+        Err(NnError::NonFinite { what: "targets", .. })
+    ));
+    let mut jac = vec![0.0; 3 * 8];
+    assert!(matches!(mlp.input_jacobian(&mut ws, &[0.0; 7], None, &mut jac), Err(NnError::ShapeMismatch { .. })));
+    let other = Architecture::new(&[8, 17, 3], Activation::Relu).unwrap();
+    let mut other_ws = metampc_nn::Workspace::new(&other, 4);
+    assert!(matches!(mlp.forward(&mut other_ws, &[0.0; 8], &mut [0.0; 3]), Err(NnError::ArchitectureMismatch { .. })));
+    let mut fresh = mlp.workspace(2);
+    assert!(matches!(mlp.backward(&mut fresh, &[0.0; 3], &mut grads, None), Err(NnError::EmptyBatch { .. })));
+}
+
+#[test]
+fn weights_never_become_non_finite() {
+    let mut mlp = Mlp::new(&[2, 4, 1], Activation::Relu, 0).unwrap();
+    let before = mlp.params().to_vec();
+    let mut bad = before.clone();
+    bad[0] = f64::NAN;
+    assert!(mlp.set_params(&bad).is_err());
+    assert!(Mlp::from_params(mlp.architecture().clone(), bad).is_err());
+    assert!(mlp.set_params(&before[..3]).is_err());
+    assert_eq!(mlp.params(), &before[..]);
+    let mut grads = vec![0.0; before.len()];
+    grads[2] = f64::NAN;
+    let mut adam = Adam::new(AdamConfig::default());
+    assert!(matches!(adam.step(mlp.params_mut(), &grads), Err(NnError::NonFiniteGradient { index: 2 })));
+    let mut sgd = Sgd::new(SgdConfig::default());
+    assert!(sgd.step(mlp.params_mut(), &grads).is_err());
+    assert!(adam.step(mlp.params_mut(), &grads[..3]).is_err());
+    assert_eq!(mlp.params(), &before[..]);
+    // A fine-tuning run on a NaN batch is refused before any step.
+    let mut tuner = FineTuner::new(mlp.architecture(), 4, Loss::Mse);
+    let x = [0.0, f64::NAN, 1.0, 1.0];
+    assert!(tuner.fit(&mut mlp, &mut adam, Samples::new(&x, &[0.0, 0.0]), 5).is_err());
+    assert_eq!(mlp.params(), &before[..]);
+}
