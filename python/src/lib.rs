@@ -1,1 +1,17 @@
-//! placeholder
+//! The extension module `metampc._metampc`: conversion between Python and the Rust crates, and
+//! nothing else. Every call that does real work releases the GIL; every Rust error becomes an
+//! exception of the tree rooted at `metampc.MetampcError`.
+
+mod convert;
+mod errors;
+mod nn;
+
+use pyo3::prelude::*;
+
+#[pymodule]
+fn _metampc(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    errors::register(m)?;
+    nn::register(m)?;
+    Ok(())
+}

@@ -1,0 +1,101 @@
+//! The exception tree under `metampc.MetampcError`, and the mapping of Rust errors onto it.
+//!
+//! ```text
+//! MetampcError(Exception)
+//! +-- BadInputError(MetampcError, ValueError)       wrong shapes, dtypes, NaN/inf, empty batches
+//! +-- ConfigurationError(MetampcError, ValueError)  settings out of range, invalid architectures
+//! +-- SolverError(MetampcError, RuntimeError)       a solve that could not produce a result
+//! +-- WeightsFileError(MetampcError, ValueError)    unreadable, corrupted or mismatched weights
+//! +-- MetampcIOError(MetampcError, OSError)         the file system said no
+//! ```
+//! The classes are made with `type(name, bases, ns)` at import so that each is both a
+//! `MetampcError` and the matching builtin (`except ValueError` keeps working).
+
+use metampc::nn::NnError;
+use pyo3::exceptions::{PyException, PyOSError, PyRuntimeError, PyValueError};
+use pyo3::prelude::*;
+use pyo3::sync::PyOnceLock;
+use pyo3::types::{PyDict, PyTuple, PyType};
+
+/// Which class of the tree an error belongs to.
+#[derive(Clone, Copy, Debug)]
+pub(crate) enum Kind {
+    BadInput,
+    Configuration,
+    Solver,
+    WeightsFile,
+    Io,
+}
+
+static CLASSES: PyOnceLock<[Py<PyType>; 6]> = PyOnceLock::new();
+
+fn classes<'py>(py: Python<'py>) -> PyResult<&'py [Py<PyType>; 6]> {
+    CLASSES.get_or_try_init(py, || {
+        let builtins = py.import("builtins")?;
+        let type_fn = builtins.getattr("type")?;
+        let make = |name: &str, bases: Bound<'_, PyTuple>, doc: &str| -> PyResult<Py<PyType>> {
+            let ns = PyDict::new(py);
+            ns.set_item("__module__", "metampc")?;
+            ns.set_item("__doc__", doc)?;
+            Ok(type_fn.call1((name, bases, ns))?.cast_into::<PyType>()?.unbind())
+        };
+        let base =
+            make("MetampcError", PyTuple::new(py, [py.get_type::<PyException>()])?, "Base of every metampc error.")?;
+        let with = |other: Bound<'py, PyType>| PyTuple::new(py, [base.bind(py).clone(), other]);
+        Ok([
+            make("BadInputError", with(py.get_type::<PyValueError>())?, "Input of the wrong shape, dtype or value.")?,
+            make("ConfigurationError", with(py.get_type::<PyValueError>())?, "A setting out of its valid range.")?,
+            make("SolverError", with(py.get_type::<PyRuntimeError>())?, "A solve that could not produce a result.")?,
+            make("WeightsFileError", with(py.get_type::<PyValueError>())?, "Weights that cannot be read or used.")?,
+            make("MetampcIOError", with(py.get_type::<PyOSError>())?, "A file-system failure.")?,
+            base,
+        ])
+    })
+}
+
+/// Adds the classes to the extension module.
+pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    let py = m.py();
+    let c = classes(py)?;
+    for (name, class) in
+        ["BadInputError", "ConfigurationError", "SolverError", "WeightsFileError", "MetampcIOError", "MetampcError"]
+            .iter()
+            .zip(c.iter())
+    {
+        m.add(*name, class.bind(py))?;
+    }
+    Ok(())
+}
+
+/// A Python exception of `kind` with `message`.
+pub(crate) fn error(kind: Kind, message: impl Into<String>) -> PyErr {
+    let message = message.into();
+    Python::attach(|py| match classes(py) {
+        Ok(c) => {
+            let index = kind as usize;
+            PyErr::from_type(c[index].bind(py).clone(), message)
+        }
+        Err(e) => e,
+    })
+}
+
+/// Shorthand for a [`Kind::BadInput`] error.
+pub(crate) fn bad_input(message: impl Into<String>) -> PyErr {
+    error(Kind::BadInput, message)
+}
+
+/// Shorthand for a [`Kind::Configuration`] error.
+pub(crate) fn config_error(message: impl Into<String>) -> PyErr {
+    error(Kind::Configuration, message)
+}
+
+/// Maps the neural core's errors onto the tree.
+pub(crate) fn nn_error(e: NnError) -> PyErr {
+    let kind = match &e {
+        NnError::InvalidArchitecture { .. } | NnError::InvalidSetting { .. } => Kind::Configuration,
+        NnError::InvalidWeights(_) => Kind::WeightsFile,
+        NnError::Io { .. } => Kind::Io,
+        _ => Kind::BadInput,
+    };
+    error(kind, e.to_string())
+}

@@ -1,0 +1,752 @@
+//! Bindings of the neural core: `Mlp`, `Loss`, `Adam`, `Sgd`, `Maml` and their reports.
+
+use metampc::nn::{
+    self as nn, Activation, Adam, AdamConfig, Architecture, FineTuner, Loss, Maml, MamlConfig, MamlOrder, Mlp,
+    Optimizer, Samples, Sgd, SgdConfig, SupportQuery, Workspace,
+};
+use numpy::{PyArray1, PyArrayMethods, PyReadwriteArray1};
+use pyo3::prelude::*;
+use pyo3::types::{PyDict, PyTuple};
+
+use crate::convert::{Matrix, expect_rows, matrix, to_matrix, to_vector, vector};
+use crate::errors::{bad_input, config_error, nn_error};
+
+/// Hidden-layer activation.
+#[pyclass(module = "metampc._metampc", name = "Activation", eq, eq_int, hash, frozen, from_py_object)]
+#[derive(Clone, Copy, PartialEq, Eq, Hash)]
+pub enum PyActivation {
+    /// max(z, 0).
+    RELU,
+    /// tanh(z).
+    TANH,
+    /// z * sigmoid(z).
+    SILU,
+    /// ln(1 + e^z).
+    SOFTPLUS,
+}
+
+impl From<PyActivation> for Activation {
+    fn from(a: PyActivation) -> Self {
+        match a {
+            PyActivation::RELU => Activation::Relu,
+            PyActivation::TANH => Activation::Tanh,
+            PyActivation::SILU => Activation::Silu,
+            PyActivation::SOFTPLUS => Activation::Softplus,
+        }
+    }
+}
+
+/// An `Activation` or its name.
+pub(crate) fn activation_arg(obj: &Bound<'_, PyAny>) -> PyResult<Activation> {
+    if let Ok(a) = obj.extract::<PyActivation>() {
+        return Ok(a.into());
+    }
+    let name: String = obj.extract().map_err(|_| config_error("activation: expected an Activation or a name"))?;
+    Activation::from_name(&name)
+        .ok_or_else(|| config_error(format!("activation: expected one of relu, tanh, silu, softplus; got {name:?}")))
+}
+
+/// Order of the MAML meta-gradient.
+#[pyclass(module = "metampc._metampc", name = "MamlOrder", eq, eq_int, hash, frozen, from_py_object)]
+#[derive(Clone, Copy, PartialEq, Eq, Hash)]
+pub enum PyMamlOrder {
+    /// Exact: differentiates through the inner gradient (Hessian-vector products).
+    SECOND,
+    /// First-order approximation.
+    FIRST,
+}
+
+fn order_arg(obj: &Bound<'_, PyAny>) -> PyResult<MamlOrder> {
+    if let Ok(o) = obj.extract::<PyMamlOrder>() {
+        return Ok(match o {
+            PyMamlOrder::SECOND => MamlOrder::Second,
+            PyMamlOrder::FIRST => MamlOrder::First,
+        });
+    }
+    match obj.extract::<String>().ok().as_deref() {
+        Some("second") => Ok(MamlOrder::Second),
+        Some("first") => Ok(MamlOrder::First),
+        _ => Err(config_error("order: expected MamlOrder.SECOND/FIRST or 'second'/'first'")),
+    }
+}
+
+/// A mean-reduced regression loss: `Loss.mse()`, `Loss.l1()` or `Loss.huber(delta)`.
+#[pyclass(module = "metampc._metampc", name = "Loss", frozen, from_py_object)]
+#[derive(Clone, Copy)]
+pub struct PyLoss {
+    pub(crate) inner: Loss,
+}
+
+#[pymethods]
+impl PyLoss {
+    /// Mean squared error.
+    #[staticmethod]
+    fn mse() -> Self {
+        Self { inner: Loss::Mse }
+    }
+    /// Mean absolute error.
+    #[staticmethod]
+    fn l1() -> Self {
+        Self { inner: Loss::L1 }
+    }
+    /// Huber loss with threshold `delta`.
+    #[staticmethod]
+    #[pyo3(signature = (delta = 1.0))]
+    fn huber(delta: f64) -> PyResult<Self> {
+        let inner = Loss::Huber { delta };
+        inner.validate().map_err(nn_error)?;
+        Ok(Self { inner })
+    }
+    /// The loss's name.
+    #[getter]
+    fn name(&self) -> &'static str {
+        self.inner.name()
+    }
+    /// Mean loss of `predictions` against `targets` (arrays of one shape).
+    fn __call__(&self, predictions: &Bound<'_, PyAny>, targets: &Bound<'_, PyAny>) -> PyResult<f64> {
+        let p = matrix(predictions, "predictions", None)?;
+        let t = matrix(targets, "targets", Some(p.cols))?;
+        expect_rows(&t, "targets", p.rows)?;
+        self.inner.value(&p.data, &t.data).map_err(nn_error)
+    }
+    fn __repr__(&self) -> String {
+        match self.inner {
+            Loss::Huber { delta } => format!("Loss.huber({delta})"),
+            other => format!("Loss.{}()", other.name()),
+        }
+    }
+}
+
+/// A `Loss` or one of the names `"mse"`, `"l1"` (or `"mae"`), `"huber"`.
+pub(crate) fn loss_arg(obj: &Bound<'_, PyAny>) -> PyResult<Loss> {
+    if let Ok(l) = obj.extract::<PyLoss>() {
+        return Ok(l.inner);
+    }
+    match obj.extract::<String>().ok().as_deref() {
+        Some("mse") => Ok(Loss::Mse),
+        Some("l1") | Some("mae") => Ok(Loss::L1),
+        Some("huber") => Ok(Loss::Huber { delta: 1.0 }),
+        _ => Err(config_error("loss: expected a Loss or one of 'mse', 'l1', 'huber'")),
+    }
+}
+
+/// A multilayer perceptron whose parameters are one flat float64 vector in the layout of torch's
+/// `nn.Sequential(Linear, act, ..., Linear)` state_dict.
+#[pyclass(module = "metampc._metampc", name = "Mlp")]
+pub struct PyMlp {
+    pub(crate) inner: Mlp,
+    ws: Workspace,
+}
+
+impl PyMlp {
+    pub(crate) fn wrap(inner: Mlp) -> Self {
+        let ws = inner.workspace(1);
+        Self { inner, ws }
+    }
+
+    fn ensure_capacity(&mut self, batch: usize) {
+        if self.ws.capacity() < batch {
+            self.ws = self.inner.workspace(batch);
+        }
+    }
+
+    fn inputs(&self, x: &Bound<'_, PyAny>) -> PyResult<Matrix> {
+        matrix(x, "x", Some(self.inner.architecture().input_dim()))
+    }
+
+    fn supervised(&self, x: &Bound<'_, PyAny>, y: &Bound<'_, PyAny>) -> PyResult<(Matrix, Matrix)> {
+        let xm = self.inputs(x)?;
+        let ym = matrix(y, "y", Some(self.inner.architecture().output_dim()))?;
+        expect_rows(&ym, "y", xm.rows)?;
+        Ok((xm, ym))
+    }
+}
+
+#[pymethods]
+impl PyMlp {
+    /// An MLP with layer sizes `layer_sizes` (input first), initialized like torch's `nn.Linear`
+    /// from `seed`.
+    #[new]
+    #[pyo3(signature = (layer_sizes, activation = None, seed = 0))]
+    fn new(layer_sizes: Vec<usize>, activation: Option<&Bound<'_, PyAny>>, seed: u64) -> PyResult<Self> {
+        let act = activation.map(activation_arg).transpose()?.unwrap_or_default();
+        Ok(Self::wrap(Mlp::new(&layer_sizes, act, seed).map_err(nn_error)?))
+    }
+
+    /// An MLP with the given flat parameter vector.
+    #[staticmethod]
+    #[pyo3(signature = (layer_sizes, params, activation = None))]
+    fn from_params(
+        layer_sizes: Vec<usize>,
+        params: &Bound<'_, PyAny>,
+        activation: Option<&Bound<'_, PyAny>>,
+    ) -> PyResult<Self> {
+        let act = activation.map(activation_arg).transpose()?.unwrap_or_default();
+        let arch = Architecture::new(&layer_sizes, act).map_err(nn_error)?;
+        let p = vector(params, "params", Some(arch.num_params()))?;
+        Ok(Self::wrap(Mlp::from_params(arch, p).map_err(nn_error)?))
+    }
+
+    /// Layer sizes, input first.
+    #[getter]
+    fn layer_sizes(&self) -> Vec<usize> {
+        self.inner.architecture().sizes().to_vec()
+    }
+    /// Hidden activation.
+    #[getter]
+    fn activation(&self) -> PyActivation {
+        match self.inner.architecture().activation() {
+            Activation::Relu => PyActivation::RELU,
+            Activation::Tanh => PyActivation::TANH,
+            Activation::Silu => PyActivation::SILU,
+            Activation::Softplus => PyActivation::SOFTPLUS,
+        }
+    }
+    /// Length of the parameter vector.
+    #[getter]
+    fn num_params(&self) -> usize {
+        self.inner.architecture().num_params()
+    }
+    /// Input width.
+    #[getter]
+    fn input_dim(&self) -> usize {
+        self.inner.architecture().input_dim()
+    }
+    /// Output width.
+    #[getter]
+    fn output_dim(&self) -> usize {
+        self.inner.architecture().output_dim()
+    }
+    /// A copy of the flat parameter vector.
+    #[getter]
+    fn params<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        to_vector(py, self.inner.params().to_vec())
+    }
+    /// Copies `params` in (length and finiteness checked; on error the weights stay).
+    fn set_params(&mut self, params: &Bound<'_, PyAny>) -> PyResult<()> {
+        let p = vector(params, "params", Some(self.num_params()))?;
+        self.inner.set_params(&p).map_err(nn_error)
+    }
+
+    /// The parameters as a torch-style state_dict: `{"0.weight": (out, in), "0.bias": (out,), ...}`.
+    fn state_dict<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let arch = self.inner.architecture();
+        let dict = PyDict::new(py);
+        for l in 0..arch.num_layers() {
+            let (fan_in, fan_out) = (arch.sizes()[l], arch.sizes()[l + 1]);
+            let w = self.inner.params()[arch.weight_range(l)].to_vec();
+            dict.set_item(format!("{}.weight", 2 * l), to_matrix(py, w, fan_out, fan_in)?)?;
+            dict.set_item(format!("{}.bias", 2 * l), to_vector(py, self.inner.params()[arch.bias_range(l)].to_vec()))?;
+        }
+        Ok(dict)
+    }
+
+    /// Outputs `(batch, n_out)` for inputs `x` `(batch, n_in)`.
+    fn forward<'py>(&mut self, py: Python<'py>, x: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyAny>> {
+        let xm = self.inputs(x)?;
+        self.ensure_capacity(xm.rows);
+        let n_out = self.output_dim();
+        let mut out = vec![0.0; xm.rows * n_out];
+        let Self { inner, ws } = self;
+        py.detach(|| inner.forward(ws, &xm.data, &mut out)).map_err(nn_error)?;
+        to_matrix(py, out, xm.rows, n_out)
+    }
+
+    /// `__call__` is `forward`.
+    fn __call__<'py>(&mut self, py: Python<'py>, x: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyAny>> {
+        self.forward(py, x)
+    }
+
+    /// After `forward`: given `dL/dy` `(batch, n_out)`, returns `(dL/dparams, dL/dx)`.
+    fn backward<'py>(&mut self, py: Python<'py>, grad_output: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyTuple>> {
+        let g = matrix(grad_output, "grad_output", Some(self.output_dim()))?;
+        let mut param_grad = vec![0.0; self.num_params()];
+        let mut input_grad = vec![0.0; g.rows * self.input_dim()];
+        let Self { inner, ws } = self;
+        py.detach(|| inner.backward(ws, &g.data, &mut param_grad, Some(&mut input_grad))).map_err(nn_error)?;
+        let n_in = self.input_dim();
+        PyTuple::new(py, [to_vector(py, param_grad).into_any(), to_matrix(py, input_grad, g.rows, n_in)?])
+    }
+
+    /// Mean loss of the predictions on `x` against `y`.
+    #[pyo3(signature = (x, y, loss = None))]
+    fn loss(
+        &mut self,
+        py: Python<'_>,
+        x: &Bound<'_, PyAny>,
+        y: &Bound<'_, PyAny>,
+        loss: Option<&Bound<'_, PyAny>>,
+    ) -> PyResult<f64> {
+        let loss = loss.map(loss_arg).transpose()?.unwrap_or_default();
+        let (xm, ym) = self.supervised(x, y)?;
+        self.ensure_capacity(xm.rows);
+        let Self { inner, ws } = self;
+        py.detach(|| inner.loss(ws, &xm.data, &ym.data, loss)).map_err(nn_error)
+    }
+
+    /// `(loss, dloss/dparams)` on `x`, `y`.
+    #[pyo3(signature = (x, y, loss = None))]
+    fn loss_and_gradient<'py>(
+        &mut self,
+        py: Python<'py>,
+        x: &Bound<'py, PyAny>,
+        y: &Bound<'py, PyAny>,
+        loss: Option<&Bound<'py, PyAny>>,
+    ) -> PyResult<(f64, Bound<'py, PyArray1<f64>>)> {
+        let loss = loss.map(loss_arg).transpose()?.unwrap_or_default();
+        let (xm, ym) = self.supervised(x, y)?;
+        self.ensure_capacity(xm.rows);
+        let mut grad = vec![0.0; self.num_params()];
+        let Self { inner, ws } = self;
+        let value = py.detach(|| inner.loss_and_gradient(ws, &xm.data, &ym.data, loss, &mut grad)).map_err(nn_error)?;
+        Ok((value, to_vector(py, grad)))
+    }
+
+    /// `(loss, H v)`: the Hessian of the loss on `x`, `y` times `direction`, exactly.
+    #[pyo3(signature = (x, y, direction, loss = None))]
+    fn hessian_vector_product<'py>(
+        &mut self,
+        py: Python<'py>,
+        x: &Bound<'py, PyAny>,
+        y: &Bound<'py, PyAny>,
+        direction: &Bound<'py, PyAny>,
+        loss: Option<&Bound<'py, PyAny>>,
+    ) -> PyResult<(f64, Bound<'py, PyArray1<f64>>)> {
+        let loss = loss.map(loss_arg).transpose()?.unwrap_or_default();
+        let (xm, ym) = self.supervised(x, y)?;
+        let v = vector(direction, "direction", Some(self.num_params()))?;
+        self.ensure_capacity(xm.rows);
+        let mut out = vec![0.0; self.num_params()];
+        let Self { inner, ws } = self;
+        let value =
+            py.detach(|| inner.hessian_vector_product(ws, &xm.data, &ym.data, loss, &v, &mut out)).map_err(nn_error)?;
+        Ok((value, to_vector(py, out)))
+    }
+
+    /// `(y, J)` for one sample `x` `(n_in,)`: the output `(n_out,)` and `dy/dx` `(n_out, n_in)`.
+    fn input_jacobian<'py>(&mut self, py: Python<'py>, x: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyTuple>> {
+        let (n_in, n_out) = (self.input_dim(), self.output_dim());
+        let xv = vector(x, "x", Some(n_in))?;
+        let mut y = vec![0.0; n_out];
+        let mut jac = vec![0.0; n_out * n_in];
+        let Self { inner, ws } = self;
+        py.detach(|| inner.input_jacobian(ws, &xv, Some(&mut y), &mut jac)).map_err(nn_error)?;
+        PyTuple::new(py, [to_vector(py, y).into_any(), to_matrix(py, jac, n_out, n_in)?])
+    }
+
+    /// Takes `steps` full-batch steps of `optimizer` on `x`, `y`; the optimizer keeps its state.
+    #[pyo3(signature = (optimizer, x, y, steps, loss = None))]
+    fn fit(
+        &mut self,
+        py: Python<'_>,
+        optimizer: &Bound<'_, PyAny>,
+        x: &Bound<'_, PyAny>,
+        y: &Bound<'_, PyAny>,
+        steps: usize,
+        loss: Option<&Bound<'_, PyAny>>,
+    ) -> PyResult<FitReport> {
+        let loss = loss.map(loss_arg).transpose()?.unwrap_or_default();
+        let (xm, ym) = self.supervised(x, y)?;
+        let mut tuner = FineTuner::new(self.inner.architecture(), xm.rows, loss);
+        let inner = &mut self.inner;
+        let report = with_optimizer(optimizer, |opt| {
+            py.detach(|| tuner.fit(inner, opt, Samples::new(&xm.data, &ym.data), steps)).map_err(nn_error)
+        })?;
+        Ok(FitReport { loss_before: report.loss_before, loss_after: report.loss_after, steps: report.steps })
+    }
+
+    /// Saves the weights as safetensors (torch-compatible names, architecture in the metadata).
+    fn save(&self, path: std::path::PathBuf) -> PyResult<()> {
+        nn::io::save(&self.inner, path).map_err(nn_error)
+    }
+
+    /// Loads an MLP saved by `save`.
+    #[staticmethod]
+    fn load(path: std::path::PathBuf) -> PyResult<Self> {
+        Ok(Self::wrap(nn::io::load(path).map_err(nn_error)?))
+    }
+
+    /// Loads weights into this MLP (the file's architecture must match; on error the weights stay).
+    fn load_weights(&mut self, path: std::path::PathBuf) -> PyResult<()> {
+        nn::io::load_into(&mut self.inner, path).map_err(nn_error)
+    }
+
+    /// An independent copy.
+    fn copy(&self) -> Self {
+        Self::wrap(self.inner.clone())
+    }
+
+    fn __copy__(&self) -> Self {
+        self.copy()
+    }
+
+    fn __deepcopy__(&self, _memo: &Bound<'_, PyAny>) -> Self {
+        self.copy()
+    }
+
+    fn __repr__(&self) -> String {
+        format!("Mlp({:?}, activation='{}')", self.inner.architecture().sizes(), self.inner.architecture().activation())
+    }
+}
+
+/// Runs `f` with the Rust optimizer behind a Python `Adam` or `Sgd`.
+pub(crate) fn with_optimizer<T>(
+    optimizer: &Bound<'_, PyAny>,
+    f: impl FnOnce(&mut (dyn Optimizer + Send)) -> PyResult<T>,
+) -> PyResult<T> {
+    if let Ok(adam) = optimizer.cast::<PyAdam>() {
+        return f(&mut adam.borrow_mut().inner);
+    }
+    if let Ok(sgd) = optimizer.cast::<PySgd>() {
+        return f(&mut sgd.borrow_mut().inner);
+    }
+    Err(bad_input(format!("optimizer: expected Adam or Sgd, got {}", optimizer.get_type().name()?)))
+}
+
+/// One optimizer step on an `Mlp` (in place) or a writable float64 vector (in place).
+fn step_target(optimizer: &mut dyn Optimizer, target: &Bound<'_, PyAny>, grads: &Bound<'_, PyAny>) -> PyResult<()> {
+    if let Ok(mlp) = target.cast::<PyMlp>() {
+        let mut mlp = mlp.borrow_mut();
+        let g = vector(grads, "grads", Some(mlp.num_params()))?;
+        return optimizer.step(mlp.inner.params_mut(), &g).map_err(nn_error);
+    }
+    let array = target
+        .cast::<PyArray1<f64>>()
+        .map_err(|_| bad_input("params: expected an Mlp or a 1-D float64 numpy array"))?;
+    let mut rw: PyReadwriteArray1<'_, f64> =
+        array.try_readwrite().map_err(|e| bad_input(format!("params: not writable ({e})")))?;
+    let params = rw.as_slice_mut().map_err(|_| bad_input("params: must be contiguous"))?;
+    let g = vector(grads, "grads", Some(params.len()))?;
+    optimizer.step(params, &g).map_err(nn_error)
+}
+
+/// Adam with torch's exact semantics (AdamW with `decoupled_weight_decay=True`).
+#[pyclass(module = "metampc._metampc", name = "Adam")]
+pub struct PyAdam {
+    pub(crate) inner: Adam,
+}
+
+#[pymethods]
+impl PyAdam {
+    #[new]
+    #[pyo3(signature = (lr = 1e-3, betas = (0.9, 0.999), eps = 1e-8, weight_decay = 0.0, decoupled_weight_decay = false))]
+    fn new(lr: f64, betas: (f64, f64), eps: f64, weight_decay: f64, decoupled_weight_decay: bool) -> PyResult<Self> {
+        let config = AdamConfig::builder()
+            .lr(lr)
+            .betas(betas.0, betas.1)
+            .eps(eps)
+            .weight_decay(weight_decay)
+            .decoupled_weight_decay(decoupled_weight_decay)
+            .build()
+            .map_err(nn_error)?;
+        Ok(Self { inner: Adam::new(config) })
+    }
+    /// One step on `params` (an `Mlp` or a 1-D float64 array, updated in place) with `grads`. A
+    /// non-finite gradient is refused and nothing changes.
+    fn step(&mut self, params: &Bound<'_, PyAny>, grads: &Bound<'_, PyAny>) -> PyResult<()> {
+        step_target(&mut self.inner, params, grads)
+    }
+    /// Forgets the moments and the step count.
+    fn reset(&mut self) {
+        self.inner.reset();
+    }
+    /// Steps taken since construction or reset.
+    #[getter]
+    fn steps(&self) -> u64 {
+        self.inner.steps()
+    }
+    /// Learning rate.
+    #[getter]
+    fn get_lr(&self) -> f64 {
+        self.inner.learning_rate()
+    }
+    #[setter]
+    fn set_lr(&mut self, lr: f64) -> PyResult<()> {
+        self.inner.set_learning_rate(lr).map_err(nn_error)
+    }
+    /// `(exp_avg, exp_avg_sq)` (empty before the first step).
+    fn moments<'py>(&self, py: Python<'py>) -> (Bound<'py, PyArray1<f64>>, Bound<'py, PyArray1<f64>>) {
+        let (m, v) = self.inner.moments();
+        (to_vector(py, m.to_vec()), to_vector(py, v.to_vec()))
+    }
+    fn __repr__(&self) -> String {
+        let c = self.inner.config();
+        format!("Adam(lr={}, betas=({}, {}), eps={}, weight_decay={})", c.lr, c.beta1, c.beta2, c.eps, c.weight_decay)
+    }
+}
+
+/// Stochastic gradient descent with torch's exact semantics.
+#[pyclass(module = "metampc._metampc", name = "Sgd")]
+pub struct PySgd {
+    pub(crate) inner: Sgd,
+}
+
+#[pymethods]
+impl PySgd {
+    #[new]
+    #[pyo3(signature = (lr = 1e-3, momentum = 0.0, dampening = 0.0, weight_decay = 0.0, nesterov = false))]
+    fn new(lr: f64, momentum: f64, dampening: f64, weight_decay: f64, nesterov: bool) -> PyResult<Self> {
+        let config = SgdConfig::builder()
+            .lr(lr)
+            .momentum(momentum)
+            .dampening(dampening)
+            .weight_decay(weight_decay)
+            .nesterov(nesterov)
+            .build()
+            .map_err(nn_error)?;
+        Ok(Self { inner: Sgd::new(config) })
+    }
+    /// One step on `params` (an `Mlp` or a 1-D float64 array, in place) with `grads`.
+    fn step(&mut self, params: &Bound<'_, PyAny>, grads: &Bound<'_, PyAny>) -> PyResult<()> {
+        step_target(&mut self.inner, params, grads)
+    }
+    /// Forgets the momentum buffer.
+    fn reset(&mut self) {
+        self.inner.reset();
+    }
+    /// Learning rate.
+    #[getter]
+    fn get_lr(&self) -> f64 {
+        self.inner.learning_rate()
+    }
+    #[setter]
+    fn set_lr(&mut self, lr: f64) -> PyResult<()> {
+        self.inner.set_learning_rate(lr).map_err(nn_error)
+    }
+    fn __repr__(&self) -> String {
+        let c = self.inner.config();
+        format!("Sgd(lr={}, momentum={}, nesterov={})", c.lr, c.momentum, c.nesterov)
+    }
+}
+
+/// What `Mlp.fit` did.
+#[pyclass(module = "metampc._metampc", name = "FitReport", frozen, get_all)]
+#[derive(Clone, Copy)]
+pub struct FitReport {
+    /// Loss before the first step.
+    pub loss_before: f64,
+    /// Loss after the last step.
+    pub loss_after: f64,
+    /// Steps taken.
+    pub steps: usize,
+}
+
+#[pymethods]
+impl FitReport {
+    fn __repr__(&self) -> String {
+        format!(
+            "FitReport(loss_before={:.6e}, loss_after={:.6e}, steps={})",
+            self.loss_before, self.loss_after, self.steps
+        )
+    }
+}
+
+/// What one MAML meta-step did.
+#[pyclass(module = "metampc._metampc", name = "MetaStepReport", frozen, get_all)]
+#[derive(Clone, Copy)]
+pub struct MetaStepReport {
+    /// Meta-iterations done, this one included.
+    pub iteration: u64,
+    /// Mean query loss after adaptation (the meta-objective before the step).
+    pub query_loss: f64,
+    /// Mean support loss before adaptation.
+    pub support_loss: f64,
+    /// Norm of the meta-gradient.
+    pub grad_norm: f64,
+    /// Tasks in the meta-batch.
+    pub tasks: usize,
+}
+
+#[pymethods]
+impl MetaStepReport {
+    fn __repr__(&self) -> String {
+        format!(
+            "MetaStepReport(iteration={}, query_loss={:.6e}, support_loss={:.6e}, grad_norm={:.3e}, tasks={})",
+            self.iteration, self.query_loss, self.support_loss, self.grad_norm, self.tasks
+        )
+    }
+}
+
+impl From<nn::MetaStepReport> for MetaStepReport {
+    fn from(r: nn::MetaStepReport) -> Self {
+        Self {
+            iteration: r.iteration,
+            query_loss: r.query_loss,
+            support_loss: r.support_loss,
+            grad_norm: r.grad_norm,
+            tasks: r.tasks,
+        }
+    }
+}
+
+/// Model-agnostic meta-learning with an Adam outer loop (exact second order by default).
+#[pyclass(module = "metampc._metampc", name = "Maml")]
+pub struct PyMaml {
+    inner: Maml,
+    arch: Architecture,
+}
+
+type SetArrays = (Vec<f64>, Vec<f64>, Vec<f64>, Vec<f64>);
+
+impl PyMaml {
+    fn sets(&self, sets: &Bound<'_, PyAny>) -> PyResult<Vec<SetArrays>> {
+        let (n_in, n_out) = (self.arch.input_dim(), self.arch.output_dim());
+        let mut out = Vec::new();
+        for (i, item) in sets.try_iter()?.enumerate() {
+            let item = item?;
+            let parts: Vec<Bound<'_, PyAny>> = item.try_iter()?.collect::<PyResult<_>>()?;
+            if parts.len() != 4 {
+                return Err(bad_input(format!("sets[{i}]: expected (support_x, support_y, query_x, query_y)")));
+            }
+            let sx = matrix(&parts[0], "support_x", Some(n_in))?;
+            let sy = matrix(&parts[1], "support_y", Some(n_out))?;
+            expect_rows(&sy, "support_y", sx.rows)?;
+            let qx = matrix(&parts[2], "query_x", Some(n_in))?;
+            let qy = matrix(&parts[3], "query_y", Some(n_out))?;
+            expect_rows(&qy, "query_y", qx.rows)?;
+            out.push((sx.data, sy.data, qx.data, qy.data));
+        }
+        Ok(out)
+    }
+
+    fn check(&self, mlp: &PyMlp) -> PyResult<()> {
+        if mlp.inner.architecture() != &self.arch {
+            return Err(bad_input(format!(
+                "mlp: expected architecture {}, got {}",
+                self.arch.describe(),
+                mlp.inner.architecture().describe()
+            )));
+        }
+        Ok(())
+    }
+}
+
+fn views(sets: &[SetArrays]) -> Vec<SupportQuery<'_>> {
+    sets.iter()
+        .map(|(sx, sy, qx, qy)| SupportQuery { support: Samples::new(sx, sy), query: Samples::new(qx, qy) })
+        .collect()
+}
+
+#[pymethods]
+impl PyMaml {
+    /// A meta-learner for networks shaped like `mlp`. `outer_lr` is the meta learning rate beta,
+    /// `inner_lr` the adaptation learning rate alpha.
+    #[new]
+    #[pyo3(signature = (
+        mlp, inner_lr = 1e-2, inner_steps = 1, order = None, loss = None, support_size = 20, query_size = 20,
+        tasks_per_batch = 0, outer_lr = 1e-3, seed = 0, threads = 0
+    ))]
+    fn new(
+        mlp: PyRef<'_, PyMlp>,
+        inner_lr: f64,
+        inner_steps: usize,
+        order: Option<&Bound<'_, PyAny>>,
+        loss: Option<&Bound<'_, PyAny>>,
+        support_size: usize,
+        query_size: usize,
+        tasks_per_batch: usize,
+        outer_lr: f64,
+        seed: u64,
+        threads: usize,
+    ) -> PyResult<Self> {
+        let config = MamlConfig {
+            inner_lr,
+            inner_steps,
+            order: order.map(order_arg).transpose()?.unwrap_or_default(),
+            loss: loss.map(loss_arg).transpose()?.unwrap_or_default(),
+            support_size,
+            query_size,
+            tasks_per_batch,
+            outer: AdamConfig::with_lr(outer_lr),
+            seed,
+            threads,
+        };
+        let arch = mlp.inner.architecture().clone();
+        Ok(Self { inner: Maml::new(&arch, config).map_err(nn_error)?, arch })
+    }
+
+    /// One meta-iteration over task pools `[(x, y), ...]`: random meta-batch and K + K splits.
+    fn meta_step(
+        &mut self,
+        py: Python<'_>,
+        mlp: &Bound<'_, PyMlp>,
+        tasks: &Bound<'_, PyAny>,
+    ) -> PyResult<MetaStepReport> {
+        let mut mlp = mlp.borrow_mut();
+        self.check(&mlp)?;
+        let (n_in, n_out) = (self.arch.input_dim(), self.arch.output_dim());
+        let mut pools = Vec::new();
+        for (i, item) in tasks.try_iter()?.enumerate() {
+            let item = item?;
+            let parts: Vec<Bound<'_, PyAny>> = item.try_iter()?.collect::<PyResult<_>>()?;
+            if parts.len() != 2 {
+                return Err(bad_input(format!("tasks[{i}]: expected (x, y)")));
+            }
+            let x = matrix(&parts[0], "task x", Some(n_in))?;
+            let y = matrix(&parts[1], "task y", Some(n_out))?;
+            expect_rows(&y, "task y", x.rows)?;
+            pools.push((x.data, y.data));
+        }
+        let samples: Vec<Samples<'_>> = pools.iter().map(|(x, y)| Samples::new(x, y)).collect();
+        let inner = &mut self.inner;
+        let net = &mut mlp.inner;
+        Ok(py.detach(|| inner.meta_step(net, &samples)).map_err(nn_error)?.into())
+    }
+
+    /// One meta-iteration with explicit sets `[(support_x, support_y, query_x, query_y), ...]`.
+    fn meta_step_with_sets(
+        &mut self,
+        py: Python<'_>,
+        mlp: &Bound<'_, PyMlp>,
+        sets: &Bound<'_, PyAny>,
+    ) -> PyResult<MetaStepReport> {
+        let mut mlp = mlp.borrow_mut();
+        self.check(&mlp)?;
+        let data = self.sets(sets)?;
+        let sets = views(&data);
+        let inner = &mut self.inner;
+        let net = &mut mlp.inner;
+        Ok(py.detach(|| inner.meta_step_with_sets(net, &sets)).map_err(nn_error)?.into())
+    }
+
+    /// `(meta_objective, meta_gradient)` at `params` for explicit sets, without a step.
+    fn meta_gradient<'py>(
+        &mut self,
+        py: Python<'py>,
+        params: &Bound<'py, PyAny>,
+        sets: &Bound<'py, PyAny>,
+    ) -> PyResult<(f64, Bound<'py, PyArray1<f64>>)> {
+        let p = vector(params, "params", Some(self.arch.num_params()))?;
+        let data = self.sets(sets)?;
+        let sets = views(&data);
+        let mut grad = vec![0.0; p.len()];
+        let inner = &mut self.inner;
+        let value = py.detach(|| inner.meta_gradient(&p, &sets, &mut grad)).map_err(nn_error)?;
+        Ok((value, to_vector(py, grad)))
+    }
+
+    /// Meta-iterations done.
+    #[getter]
+    fn iteration(&self) -> u64 {
+        self.inner.iteration()
+    }
+
+    /// Forgets the outer optimizer state and restarts the sampling.
+    fn reset(&mut self) {
+        self.inner.reset();
+    }
+}
+
+/// Registers the classes of this module.
+pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_class::<PyActivation>()?;
+    m.add_class::<PyMamlOrder>()?;
+    m.add_class::<PyLoss>()?;
+    m.add_class::<PyMlp>()?;
+    m.add_class::<PyAdam>()?;
+    m.add_class::<PySgd>()?;
+    m.add_class::<PyMaml>()?;
+    m.add_class::<FitReport>()?;
+    m.add_class::<MetaStepReport>()?;
+    Ok(())
+}

@@ -1,0 +1,14 @@
+#!/usr/bin/env bash
+# Creates .venv (once) and installs what the Python side needs; builds and installs the extension.
+# Idempotent: a second run only rebuilds what changed.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+PYTHON=${PYTHON:-python3}
+if [ ! -x .venv/bin/python ]; then
+  "$PYTHON" -m venv .venv
+fi
+# torch is the reference the Rust is checked against (the normal PyPI wheel; CPU use only).
+.venv/bin/python -m pip install --quiet --disable-pip-version-check \
+  "maturin>=1.8,<2" pytest numpy torch safetensors mypy
+export VIRTUAL_ENV="$PWD/.venv" PATH="$PWD/.venv/bin:$PATH"
+(cd python && maturin develop --release --quiet)
