@@ -301,38 +301,48 @@ impl Architecture {
         y: Option<&mut [f64]>,
         jacobian: &mut [f64],
     ) -> Result<()> {
-        self.check_params(params)?;
-        self.check_workspace(ws)?;
-        let (n_in, n_out) = (self.input_dim(), self.output_dim());
-        if x.len() != n_in {
+        if x.len() != self.input_dim() {
             return Err(NnError::ShapeMismatch {
                 what: "x",
-                expected: Shape(vec![n_in]),
+                expected: Shape(vec![self.input_dim()]),
                 actual: Shape(vec![x.len()]),
             });
         }
-        if jacobian.len() != n_out * n_in {
+        self.input_jacobians(params, ws, x, y, jacobian)
+    }
+
+    /// Input Jacobians of a batch: for `inputs` `(batch, n_0)`, writes `dy_b/dx_b` for every
+    /// sample to `jacobians` (`(batch, n_L, n_0)`, row-major) and, when asked, the outputs
+    /// `(batch, n_L)`. The samples share the weights, so the whole batch is one matrix product per
+    /// layer: the stacked `(batch n_L, n_l)` partial Jacobians times `W_l`.
+    pub fn input_jacobians(
+        &self,
+        params: &[f64],
+        ws: &mut Workspace,
+        inputs: &[f64],
+        outputs: Option<&mut [f64]>,
+        jacobians: &mut [f64],
+    ) -> Result<()> {
+        self.check_params(params)?;
+        self.check_workspace(ws)?;
+        let (n_in, n_out) = (self.input_dim(), self.output_dim());
+        let batch = self.batch_of("inputs", inputs, n_in, ws)?;
+        if jacobians.len() != batch * n_out * n_in {
             return Err(NnError::ShapeMismatch {
-                what: "jacobian",
-                expected: Shape(vec![n_out, n_in]),
-                actual: shape_of(jacobian.len(), n_in),
+                what: "jacobians",
+                expected: Shape(vec![batch, n_out, n_in]),
+                actual: Shape(vec![jacobians.len()]),
             });
         }
-        if let Some(y) = y.as_deref() {
-            if y.len() != n_out {
-                return Err(NnError::ShapeMismatch {
-                    what: "y",
-                    expected: Shape(vec![n_out]),
-                    actual: Shape(vec![y.len()]),
-                });
-            }
+        if let Some(y) = outputs.as_deref() {
+            Self::check_len("outputs", y, batch, n_out)?;
         }
-        check_finite("x", x)?;
-        self.forward_pass(params, ws, x, 1);
-        if let Some(y) = y {
-            y.copy_from_slice(&ws.z[self.num_layers() - 1][..n_out]);
+        check_finite("inputs", inputs)?;
+        self.forward_pass(params, ws, inputs, batch);
+        if let Some(y) = outputs {
+            y.copy_from_slice(&ws.z[self.num_layers() - 1][..batch * n_out]);
         }
-        self.jacobian_pass(params, ws, jacobian);
+        self.jacobian_pass(params, ws, batch, jacobians);
         Ok(())
     }
 
@@ -567,25 +577,32 @@ impl Architecture {
         }
     }
 
-    /// Builds the input Jacobian from the output side after a single-sample forward pass.
-    fn jacobian_pass(&self, params: &[f64], ws: &mut Workspace, jacobian: &mut [f64]) {
+    /// Builds the input Jacobians from the output side after a forward pass of `batch` samples:
+    /// `M_b = W_L`, then `M_b <- (M_b diag(sigma'(z_{l,b}))) W_l` for every layer below, all
+    /// samples stacked into one `(batch n_L, n_l)` matrix.
+    fn jacobian_pass(&self, params: &[f64], ws: &mut Workspace, batch: usize, jacobians: &mut [f64]) {
         let n_out = self.output_dim();
         let last = self.num_layers() - 1;
         let top = &self.layers[last];
-        // M = W_L (n_out x n_{L-1}).
-        ws.jac_a[..n_out * top.fan_in].copy_from_slice(&params[top.weight..top.bias]);
+        let rows = batch * n_out;
+        for m in ws.jac_a[..rows * top.fan_in].chunks_exact_mut(n_out * top.fan_in) {
+            m.copy_from_slice(&params[top.weight..top.bias]);
+        }
         let mut width = top.fan_in;
         for l in (0..last).rev() {
             let layer = &self.layers[l];
-            // M <- (M diag(sigma'(z_l))) W_l.
             let z = &ws.z[l];
-            for row in ws.jac_a[..n_out * width].chunks_exact_mut(width) {
-                self.activation.scale_by_derivative(&z[..width], row);
+            for (b, m) in ws.jac_a[..rows * width].chunks_exact_mut(n_out * width).enumerate() {
+                let z_b = &z[b * width..(b + 1) * width];
+                for row in m.chunks_exact_mut(width) {
+                    self.activation.scale_by_derivative(z_b, row);
+                }
             }
-            let target: &mut [f64] = if l == 0 { &mut *jacobian } else { &mut ws.jac_b[..n_out * layer.fan_in] };
+            let target: &mut [f64] =
+                if l == 0 { &mut *jacobians } else { &mut ws.jac_b[..rows * layer.fan_in] };
             gemm(
                 false,
-                n_out,
+                rows,
                 layer.fan_in,
                 layer.fan_out,
                 MatA::rows(&ws.jac_a, width),
@@ -600,8 +617,8 @@ impl Architecture {
             std::mem::swap(&mut ws.jac_a, &mut ws.jac_b);
             width = layer.fan_in;
         }
-        // A single linear layer: the Jacobian is W_1 itself.
-        jacobian.copy_from_slice(&ws.jac_a[..n_out * width]);
+        // A single linear layer: every Jacobian is W_1 itself.
+        jacobians.copy_from_slice(&ws.jac_a[..rows * width]);
     }
 }
 
@@ -669,8 +686,8 @@ impl Workspace {
             ra: (0..n).map(|l| per(s[l])).collect(),
             rz: (0..n).map(|l| per(s[l + 1])).collect(),
             rdelta: (0..n).map(|l| per(s[l + 1])).collect(),
-            jac_a: vec![0.0; arch.output_dim() * widest],
-            jac_b: vec![0.0; arch.output_dim() * widest],
+            jac_a: vec![0.0; capacity * arch.output_dim() * widest],
+            jac_b: vec![0.0; capacity * arch.output_dim() * widest],
         }
     }
 
@@ -768,6 +785,16 @@ impl Mlp {
         out: &mut [f64],
     ) -> Result<f64> {
         self.arch.hessian_vector_product(&self.params, ws, inputs, targets, loss, direction, out)
+    }
+    /// Input Jacobians of a batch; see [`Architecture::input_jacobians`].
+    pub fn input_jacobians(
+        &self,
+        ws: &mut Workspace,
+        inputs: &[f64],
+        outputs: Option<&mut [f64]>,
+        jacobians: &mut [f64],
+    ) -> Result<()> {
+        self.arch.input_jacobians(&self.params, ws, inputs, outputs, jacobians)
     }
     /// Input Jacobian of one sample; see [`Architecture::input_jacobian`].
     pub fn input_jacobian(

@@ -168,6 +168,27 @@ proptest! {
     }
 
     #[test]
+    fn batched_input_jacobians_equal_the_single_sample_ones(c in case()) {
+        let Setup { mlp, mut ws, x, .. } = setup(&c);
+        let arch = mlp.architecture().clone();
+        let (n_in, n_out) = (arch.input_dim(), arch.output_dim());
+        let mut jacs = vec![0.0; c.batch * n_out * n_in];
+        let mut ys = vec![0.0; c.batch * n_out];
+        mlp.input_jacobians(&mut ws, &x, Some(&mut ys), &mut jacs).unwrap();
+        for b in 0..c.batch {
+            let mut jac = vec![0.0; n_out * n_in];
+            let mut y = vec![0.0; n_out];
+            mlp.input_jacobian(&mut ws, &x[b * n_in..(b + 1) * n_in], Some(&mut y), &mut jac).unwrap();
+            for (single, batched) in jac.iter().zip(&jacs[b * n_out * n_in..(b + 1) * n_out * n_in]) {
+                prop_assert!(close(*single, *batched, 1e-12));
+            }
+            for o in 0..n_out {
+                prop_assert!(close(y[o], ys[b * n_out + o], 1e-12));
+            }
+        }
+    }
+
+    #[test]
     fn hessian_vector_product_matches_finite_differences(c in case(), huber in any::<bool>()) {
         let Setup { mlp, mut ws, x, y } = setup(&c);
         let arch = mlp.architecture().clone();
