@@ -598,8 +598,7 @@ impl Architecture {
                     self.activation.scale_by_derivative(z_b, row);
                 }
             }
-            let target: &mut [f64] =
-                if l == 0 { &mut *jacobians } else { &mut ws.jac_b[..rows * layer.fan_in] };
+            let target: &mut [f64] = if l == 0 { &mut *jacobians } else { &mut ws.jac_b[..rows * layer.fan_in] };
             gemm(
                 false,
                 rows,
