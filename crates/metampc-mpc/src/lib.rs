@@ -1,0 +1,20 @@
+//! Nonlinear model predictive control by real-time iteration.
+//!
+//! - [`Ocp`]: horizon, shooting step, quadratic tracking cost, input box, optional hard and soft
+//!   state boxes, optional user path constraints ([`PathConstraint`]).
+//! - [`RtiSolver`]: Gauss-Newton SQP on the multiple-shooting formulation with RK4; split into
+//!   `prepare()` / `feedback(x0)` as acados' SQP_RTI, plus `solve(x0)` to convergence. Each QP is
+//!   condensed and solved by Clarabel with a fixed sparsity pattern updated in place.
+//!
+//! The solver sees the model only through [`metampc_dynamics::Dynamics`]: a nominal model, a
+//! nominal model with a learned residual, or any user model.
+
+mod error;
+mod ocp;
+mod qp;
+mod rti;
+
+pub use error::{MpcError, Result};
+pub use ocp::{Ocp, OcpBuilder, PathConstraint, SlackPenalty, SoftStateBox, StateBox, diag};
+pub use qp::{QpFailure, QpSettings};
+pub use rti::{RtiSettings, RtiSolver, SolverStatus, SqpReport, SqpStatus, StepReport, Timings, WarmStart};

@@ -1,0 +1,643 @@
+//! Real-time iteration: one Gauss-Newton SQP step per control step, split acados-style into
+//! `prepare()` (shift the previous solution, linearize along it, condense, fill the QP) and
+//! `feedback(x0)` (embed the measured state, solve the QP, return `u0`), so that the expensive
+//! part runs before the measurement arrives. [`RtiSolver::solve`] iterates the same step to
+//! convergence for offline use.
+//!
+//! Warm start shifts the previous primal solution by one stage (`xb_k = x_{k+1}`,
+//! `ub_k = u_{k+1}`) and repeats the last stage. When a QP fails, the plan returned is that
+//! shifted previous plan with its inputs clamped to the box, and the status says why: a
+//! controller always gets a finite input.
+
+use std::time::Instant;
+
+use metampc_dynamics::{Dynamics, Rk4};
+
+use crate::error::{MpcError, Result, check_finite, check_len};
+use crate::ocp::{Ocp, PathConstraint};
+use crate::qp::{CondensedQp, Linearization, QpFailure, QpSettings};
+
+/// How the next linearization point is obtained from the last solution.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum WarmStart {
+    /// Shift by one stage, repeating the last (the receding-horizon default).
+    #[default]
+    Shift,
+    /// Keep the solution as it is (iterating RTI on a fixed problem).
+    Keep,
+}
+
+/// Settings of [`RtiSolver`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RtiSettings {
+    /// QP settings of real-time iterations.
+    pub qp: QpSettings,
+    /// QP settings of [`RtiSolver::solve`].
+    pub offline_qp: QpSettings,
+    /// Warm-start policy between control steps.
+    pub warm_start: WarmStart,
+    /// Convergence tolerance of [`RtiSolver::solve`] on the step `max(|dx|, |du|)`.
+    pub sqp_tolerance: f64,
+    /// Iteration limit of [`RtiSolver::solve`].
+    pub sqp_max_iterations: usize,
+}
+
+impl Default for RtiSettings {
+    fn default() -> Self {
+        Self {
+            qp: QpSettings::real_time(),
+            offline_qp: QpSettings::accurate(),
+            warm_start: WarmStart::Shift,
+            sqp_tolerance: 1e-9,
+            sqp_max_iterations: 50,
+        }
+    }
+}
+
+impl RtiSettings {
+    fn validate(&self) -> Result<()> {
+        self.qp.validate()?;
+        self.offline_qp.validate()?;
+        if !(self.sqp_tolerance.is_finite() && self.sqp_tolerance > 0.0) {
+            return Err(MpcError::InvalidSetting { name: "sqp_tolerance", reason: "must be positive".into() });
+        }
+        if self.sqp_max_iterations == 0 {
+            return Err(MpcError::InvalidSetting { name: "sqp_max_iterations", reason: "must be at least 1".into() });
+        }
+        Ok(())
+    }
+}
+
+/// Outcome of a control step.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum SolverStatus {
+    /// The QP was solved to tolerance.
+    Solved,
+    /// The QP was solved to reduced accuracy; the step was taken.
+    SolvedInaccurate,
+    /// No usable QP step: the shifted previous plan (inputs clamped) was returned instead.
+    Fallback(QpFailure),
+}
+
+impl SolverStatus {
+    /// Whether the returned plan is a fresh QP solution.
+    pub fn is_solved(&self) -> bool {
+        matches!(self, SolverStatus::Solved | SolverStatus::SolvedInaccurate)
+    }
+}
+
+/// Wall-clock times of one control step, in microseconds.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Timings {
+    /// RK4 with sensitivities along the horizon (dynamics and network evaluations).
+    pub linearization_us: f64,
+    /// Condensing and filling the QP matrices.
+    pub condensing_us: f64,
+    /// Forming the initial-state terms and solving the QP.
+    pub qp_us: f64,
+    /// `prepare()` plus `feedback()`.
+    pub total_us: f64,
+}
+
+/// What a control step did.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct StepReport {
+    /// Outcome.
+    pub status: SolverStatus,
+    /// Interior-point iterations of the QP.
+    pub qp_iterations: u32,
+    /// Timings.
+    pub timings: Timings,
+    /// Cost of the returned plan (stage, terminal and slack terms).
+    pub cost: f64,
+}
+
+/// Why [`RtiSolver::solve`] stopped.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum SqpStatus {
+    /// The step fell below the tolerance.
+    Converged,
+    /// The iteration limit was reached first.
+    MaxIterations,
+    /// A QP failed; the iterate before it is kept.
+    QpFailed(QpFailure),
+}
+
+/// What [`RtiSolver::solve`] did.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SqpReport {
+    /// Why it stopped.
+    pub status: SqpStatus,
+    /// SQP iterations.
+    pub iterations: usize,
+    /// Interior-point iterations over all QPs.
+    pub qp_iterations: u32,
+    /// Infinity norm of the last step.
+    pub step_norm: f64,
+    /// Cost of the final plan.
+    pub cost: f64,
+}
+
+/// The RTI solver over dynamics `D` (see the module docs). Construction allocates everything;
+/// no control step allocates.
+pub struct RtiSolver<D: Dynamics> {
+    ocp: Ocp,
+    settings: RtiSettings,
+    dynamics: D,
+    constraint: Option<Box<dyn PathConstraint>>,
+    rk4: Rk4,
+    xb: Vec<f64>,
+    ub: Vec<f64>,
+    xs: Vec<f64>,
+    us: Vec<f64>,
+    slacks: Vec<f64>,
+    x_ref: Vec<f64>,
+    u_ref: Vec<f64>,
+    phi: Vec<f64>,
+    a: Vec<f64>,
+    b: Vec<f64>,
+    defects: Vec<f64>,
+    g: Vec<f64>,
+    gx: Vec<f64>,
+    gu: Vec<f64>,
+    qp: CondensedQp,
+    dx0: Vec<f64>,
+    prepared: bool,
+    prepare_failed: bool,
+    has_solution: bool,
+    prepare_timings: Timings,
+    last: Option<StepReport>,
+}
+
+impl<D: Dynamics> RtiSolver<D> {
+    /// A solver for `ocp` over `dynamics`.
+    pub fn new(ocp: Ocp, dynamics: D, settings: RtiSettings) -> Result<Self> {
+        Self::build(ocp, dynamics, None, settings)
+    }
+
+    /// A solver with user path constraints `g(x, u) <= 0` on stages `0..N`.
+    pub fn with_constraint(
+        ocp: Ocp,
+        dynamics: D,
+        constraint: Box<dyn PathConstraint>,
+        settings: RtiSettings,
+    ) -> Result<Self> {
+        Self::build(ocp, dynamics, Some(constraint), settings)
+    }
+
+    fn build(
+        ocp: Ocp,
+        mut dynamics: D,
+        constraint: Option<Box<dyn PathConstraint>>,
+        settings: RtiSettings,
+    ) -> Result<Self> {
+        settings.validate()?;
+        let (n, m, horizon) = (ocp.n, ocp.m, ocp.horizon);
+        if dynamics.state_dim() != n || dynamics.input_dim() != m {
+            return Err(MpcError::InvalidOcp(format!(
+                "the dynamics have (n, m) = ({}, {}), the problem ({n}, {m})",
+                dynamics.state_dim(),
+                dynamics.input_dim()
+            )));
+        }
+        dynamics.reserve_batch(horizon);
+        let nc = constraint.as_ref().map_or(0, |c| c.dim());
+        let qp = CondensedQp::new(&ocp, nc, settings.qp)?;
+        let ns = qp.num_slacks();
+        let mut ub = vec![0.0; horizon * m];
+        for k in 0..horizon {
+            ocp.clamp_input(&mut ub[k * m..(k + 1) * m]);
+        }
+        Ok(Self {
+            rk4: Rk4::new(n, m, ocp.rk4_substeps, horizon)?,
+            xb: vec![0.0; (horizon + 1) * n],
+            us: ub.clone(),
+            ub,
+            xs: vec![0.0; (horizon + 1) * n],
+            slacks: vec![0.0; ns],
+            x_ref: vec![0.0; (horizon + 1) * n],
+            u_ref: vec![0.0; horizon * m],
+            phi: vec![0.0; horizon * n],
+            a: vec![0.0; horizon * n * n],
+            b: vec![0.0; horizon * n * m],
+            defects: vec![0.0; horizon * n],
+            g: vec![0.0; horizon * nc],
+            gx: vec![0.0; horizon * nc * n],
+            gu: vec![0.0; horizon * nc * m],
+            qp,
+            dx0: vec![0.0; n],
+            prepared: false,
+            prepare_failed: false,
+            has_solution: false,
+            prepare_timings: Timings::default(),
+            last: None,
+            ocp,
+            settings,
+            dynamics,
+            constraint,
+        })
+    }
+
+    /// The problem.
+    pub fn ocp(&self) -> &Ocp {
+        &self.ocp
+    }
+    /// The settings.
+    pub fn settings(&self) -> &RtiSettings {
+        &self.settings
+    }
+    /// The dynamics.
+    pub fn dynamics(&self) -> &D {
+        &self.dynamics
+    }
+    /// The dynamics, mutably: e.g. to copy new residual weights in between steps. The next
+    /// `prepare()` linearizes with them.
+    pub fn dynamics_mut(&mut self) -> &mut D {
+        self.prepared = false;
+        &mut self.dynamics
+    }
+    /// Predicted states of the last plan (`(N + 1) x n`).
+    pub fn predicted_states(&self) -> &[f64] {
+        &self.xs
+    }
+    /// Inputs of the last plan (`N x m`).
+    pub fn predicted_inputs(&self) -> &[f64] {
+        &self.us
+    }
+    /// State components that have a soft bound (the columns of [`RtiSolver::slacks`]).
+    pub fn soft_components(&self) -> &[usize] {
+        self.qp.soft_components()
+    }
+    /// Slacks of the soft state box (`N x soft components`).
+    pub fn slacks(&self) -> &[f64] {
+        &self.slacks
+    }
+    /// Report of the last control step.
+    pub fn last_report(&self) -> Option<&StepReport> {
+        self.last.as_ref()
+    }
+    /// State reference (`(N + 1) x n`).
+    pub fn state_reference(&self) -> &[f64] {
+        &self.x_ref
+    }
+    /// Input reference (`N x m`).
+    pub fn input_reference(&self) -> &[f64] {
+        &self.u_ref
+    }
+
+    /// Sets the state reference of every stage (`(N + 1) x n`, tracking) .
+    pub fn set_state_reference(&mut self, x_ref: &[f64]) -> Result<()> {
+        check_len("state reference", x_ref, self.x_ref.len())?;
+        check_finite("state reference", x_ref)?;
+        self.x_ref.copy_from_slice(x_ref);
+        self.prepared = false;
+        Ok(())
+    }
+    /// Sets the input reference of every stage (`N x m`).
+    pub fn set_input_reference(&mut self, u_ref: &[f64]) -> Result<()> {
+        check_len("input reference", u_ref, self.u_ref.len())?;
+        check_finite("input reference", u_ref)?;
+        self.u_ref.copy_from_slice(u_ref);
+        self.prepared = false;
+        Ok(())
+    }
+    /// Sets the same state and input reference on every stage (stabilization).
+    pub fn set_constant_reference(&mut self, x_ref: &[f64], u_ref: &[f64]) -> Result<()> {
+        let (n, m) = (self.ocp.n, self.ocp.m);
+        check_len("state reference", x_ref, n)?;
+        check_len("input reference", u_ref, m)?;
+        check_finite("state reference", x_ref)?;
+        check_finite("input reference", u_ref)?;
+        for row in self.x_ref.chunks_exact_mut(n) {
+            row.copy_from_slice(x_ref);
+        }
+        for row in self.u_ref.chunks_exact_mut(m.max(1)).take(self.ocp.horizon) {
+            row[..m].copy_from_slice(u_ref);
+        }
+        self.prepared = false;
+        Ok(())
+    }
+
+    /// Sets the linearization point: states `(N + 1) x n` and inputs `N x m`.
+    pub fn set_initial_guess(&mut self, states: &[f64], inputs: &[f64]) -> Result<()> {
+        check_len("initial guess states", states, self.xb.len())?;
+        check_len("initial guess inputs", inputs, self.ub.len())?;
+        check_finite("initial guess states", states)?;
+        check_finite("initial guess inputs", inputs)?;
+        self.xb.copy_from_slice(states);
+        self.ub.copy_from_slice(inputs);
+        self.xs.copy_from_slice(states);
+        self.us.copy_from_slice(inputs);
+        self.has_solution = false;
+        self.prepared = false;
+        Ok(())
+    }
+
+    /// Initializes the guess by simulating the model from `x0` with the constant input `u`
+    /// (clamped to the box).
+    pub fn initialize(&mut self, x0: &[f64], u: &[f64]) -> Result<()> {
+        let (n, m) = (self.ocp.n, self.ocp.m);
+        check_len("x0", x0, n)?;
+        check_len("u", u, m)?;
+        check_finite("x0", x0)?;
+        check_finite("u", u)?;
+        let mut uc = u.to_vec();
+        self.ocp.clamp_input(&mut uc);
+        self.xb[..n].copy_from_slice(x0);
+        for k in 0..self.ocp.horizon {
+            self.ub[k * m..(k + 1) * m].copy_from_slice(&uc);
+            let (done, rest) = self.xb.split_at_mut((k + 1) * n);
+            self.rk4.step(&mut self.dynamics, &done[k * n..], &uc, self.ocp.dt, &mut rest[..n])?;
+        }
+        let guess = (self.xb.clone(), self.ub.clone());
+        self.set_initial_guess(&guess.0, &guess.1)
+    }
+
+    fn shift(&mut self) {
+        let (n, m, horizon) = (self.ocp.n, self.ocp.m, self.ocp.horizon);
+        self.xb[..horizon * n].copy_from_slice(&self.xs[n..]);
+        self.xb[horizon * n..].copy_from_slice(&self.xs[horizon * n..]);
+        if horizon > 1 {
+            self.ub[..(horizon - 1) * m].copy_from_slice(&self.us[m..]);
+        }
+        self.ub[(horizon - 1) * m..].copy_from_slice(&self.us[(horizon - 1) * m..]);
+    }
+
+    /// Preparation phase: shift the last plan (per the warm-start policy), linearize along it
+    /// and condense the QP. On a linearization failure the error is returned and the next
+    /// `feedback` falls back.
+    pub fn prepare(&mut self) -> Result<()> {
+        if self.has_solution {
+            match self.settings.warm_start {
+                WarmStart::Shift => self.shift(),
+                WarmStart::Keep => {
+                    self.xb.copy_from_slice(&self.xs);
+                    self.ub.copy_from_slice(&self.us);
+                }
+            }
+            self.has_solution = false;
+        }
+        self.linearize_and_condense()
+    }
+
+    fn linearize_and_condense(&mut self) -> Result<()> {
+        self.prepared = false;
+        self.prepare_failed = true;
+        let (n, m, horizon, nc) = (self.ocp.n, self.ocp.m, self.ocp.horizon, self.g.len() / self.ocp.horizon.max(1));
+        let t0 = Instant::now();
+        self.rk4.step_batch_with_sensitivities(
+            &mut self.dynamics,
+            &self.xb[..horizon * n],
+            &self.ub,
+            self.ocp.dt,
+            &mut self.phi,
+            &mut self.a,
+            &mut self.b,
+        )?;
+        for i in 0..horizon * n {
+            self.defects[i] = self.phi[i] - self.xb[n + i];
+        }
+        if let Some(c) = self.constraint.as_mut() {
+            for k in 0..horizon {
+                c.eval(
+                    &self.xb[k * n..(k + 1) * n],
+                    &self.ub[k * m..(k + 1) * m],
+                    &mut self.g[k * nc..(k + 1) * nc],
+                    &mut self.gx[k * nc * n..(k + 1) * nc * n],
+                    &mut self.gu[k * nc * m..(k + 1) * nc * m],
+                )?;
+            }
+            check_finite("path constraint values", &self.g)?;
+            check_finite("path constraint Jacobians", &self.gx)?;
+            check_finite("path constraint Jacobians", &self.gu)?;
+        }
+        let t1 = Instant::now();
+        let lin = Linearization {
+            a: &self.a,
+            b: &self.b,
+            defects: &self.defects,
+            xb: &self.xb,
+            ub: &self.ub,
+            x_ref: &self.x_ref,
+            u_ref: &self.u_ref,
+            g: &self.g,
+            gx: &self.gx,
+            gu: &self.gu,
+        };
+        self.qp.build(&self.ocp, &lin)?;
+        let t2 = Instant::now();
+        self.prepare_timings = Timings {
+            linearization_us: (t1 - t0).as_secs_f64() * 1e6,
+            condensing_us: (t2 - t1).as_secs_f64() * 1e6,
+            qp_us: 0.0,
+            total_us: (t2 - t0).as_secs_f64() * 1e6,
+        };
+        self.prepared = true;
+        self.prepare_failed = false;
+        Ok(())
+    }
+
+    /// Feedback phase: embeds the measured state `x0`, solves the QP and writes the first input
+    /// of the plan to `u0`. A NaN or infinite `x0` is an error (nothing is solved); a failing QP
+    /// is not: the status is [`SolverStatus::Fallback`] and `u0` comes from the shifted previous
+    /// plan, clamped to the input box.
+    pub fn feedback(&mut self, x0: &[f64], u0: &mut [f64]) -> Result<StepReport> {
+        let (n, m) = (self.ocp.n, self.ocp.m);
+        check_len("x0", x0, n)?;
+        check_len("u0", u0, m)?;
+        check_finite("x0", x0)?;
+        let t0 = Instant::now();
+        let (status, iterations) = if self.prepared {
+            for i in 0..n {
+                self.dx0[i] = x0[i] - self.xb[i];
+            }
+            let outcome = self.qp.solve(&self.dx0);
+            match outcome.failure {
+                None => {
+                    self.take_step(x0);
+                    (
+                        if outcome.inaccurate { SolverStatus::SolvedInaccurate } else { SolverStatus::Solved },
+                        outcome.iterations,
+                    )
+                }
+                Some(f) => {
+                    self.fallback();
+                    (SolverStatus::Fallback(f), outcome.iterations)
+                }
+            }
+        } else {
+            self.fallback();
+            let why = if self.prepare_failed { QpFailure::LinearizationFailed } else { QpFailure::NotPrepared };
+            (SolverStatus::Fallback(why), 0)
+        };
+        u0.copy_from_slice(&self.us[..m]);
+        self.ocp.clamp_input(u0);
+        self.prepared = false;
+        self.has_solution = true;
+        let qp_us = t0.elapsed().as_secs_f64() * 1e6;
+        let mut timings = self.prepare_timings;
+        timings.qp_us = qp_us;
+        timings.total_us += qp_us;
+        let report = StepReport { status, qp_iterations: iterations, timings, cost: self.plan_cost() };
+        self.last = Some(report);
+        Ok(report)
+    }
+
+    /// `prepare()` then `feedback(x0)`: one control step. A preparation failure is reported as
+    /// a fallback, not as an error (only bad input is an error).
+    pub fn step(&mut self, x0: &[f64], u0: &mut [f64]) -> Result<StepReport> {
+        match self.prepare() {
+            Ok(()) | Err(MpcError::Dynamics(_) | MpcError::NonFinite { .. } | MpcError::Constraint(_)) => {
+                self.feedback(x0, u0)
+            }
+            Err(e) => Err(e),
+        }
+    }
+
+    /// The full Gauss-Newton step from the QP solution: `x = xb + dx`, `u = ub + du`, with `dx`
+    /// from the linearized dynamics (`dx_0 = x0 - xb_0`).
+    fn take_step(&mut self, x0: &[f64]) {
+        let (n, m, horizon) = (self.ocp.n, self.ocp.m, self.ocp.horizon);
+        let nu = horizon * m;
+        self.xs[..n].copy_from_slice(x0);
+        for k in 0..horizon {
+            let a = &self.a[k * n * n..(k + 1) * n * n];
+            let b = &self.b[k * n * m..(k + 1) * n * m];
+            let du = &self.qp.z[k * m..(k + 1) * m];
+            for i in 0..n {
+                let mut dx = self.defects[k * n + i];
+                for p in 0..n {
+                    dx += a[i * n + p] * (self.xs[k * n + p] - self.xb[k * n + p]);
+                }
+                for j in 0..m {
+                    dx += b[i * m + j] * du[j];
+                }
+                self.xs[(k + 1) * n + i] = self.xb[(k + 1) * n + i] + dx;
+            }
+        }
+        for i in 0..nu {
+            self.us[i] = self.ub[i] + self.qp.z[i];
+        }
+        self.slacks.copy_from_slice(&self.qp.z[nu..]);
+    }
+
+    fn fallback(&mut self) {
+        let m = self.ocp.m;
+        self.xs.copy_from_slice(&self.xb);
+        self.us.copy_from_slice(&self.ub);
+        for k in 0..self.ocp.horizon {
+            self.ocp.clamp_input(&mut self.us[k * m..(k + 1) * m]);
+        }
+        self.slacks.fill(0.0);
+    }
+
+    /// Cost of the current plan.
+    fn plan_cost(&self) -> f64 {
+        let (n, m, horizon) = (self.ocp.n, self.ocp.m, self.ocp.horizon);
+        let quad = |w: &[f64], v: &dyn Fn(usize) -> f64, d: usize| {
+            let mut s = 0.0;
+            for i in 0..d {
+                for j in 0..d {
+                    s += v(i) * w[i * d + j] * v(j);
+                }
+            }
+            s
+        };
+        let mut cost = 0.0;
+        for k in 0..=horizon {
+            let w = if k == horizon { &self.ocp.q_terminal } else { &self.ocp.q };
+            cost += quad(w, &|i| self.xs[k * n + i] - self.x_ref[k * n + i], n);
+            if k < horizon {
+                cost += quad(&self.ocp.r, &|i| self.us[k * m + i] - self.u_ref[k * m + i], m);
+            }
+        }
+        if let Some(sb) = &self.ocp.soft_box {
+            cost += self.slacks.iter().map(|s| sb.penalty.linear * s + sb.penalty.quadratic * s * s).sum::<f64>();
+        }
+        cost
+    }
+
+    /// Sequential quadratic programming to convergence from the current guess (offline use and
+    /// tests): full Gauss-Newton steps with the accurate QP settings until the step is below
+    /// `sqp_tolerance`. The plan is then available as after a control step, and the next
+    /// `prepare()` shifts it.
+    pub fn solve(&mut self, x0: &[f64]) -> Result<SqpReport> {
+        let n = self.ocp.n;
+        check_len("x0", x0, n)?;
+        check_finite("x0", x0)?;
+        let rti_qp = self.qp.settings();
+        self.qp.set_settings(self.settings.offline_qp)?;
+        if self.has_solution {
+            self.xb.copy_from_slice(&self.xs);
+            self.ub.copy_from_slice(&self.us);
+            self.has_solution = false;
+        }
+        let mut report = SqpReport {
+            status: SqpStatus::MaxIterations,
+            iterations: 0,
+            qp_iterations: 0,
+            step_norm: f64::INFINITY,
+            cost: 0.0,
+        };
+        let result = (|| -> Result<()> {
+            for it in 0..self.settings.sqp_max_iterations {
+                self.linearize_and_condense()?;
+                for i in 0..n {
+                    self.dx0[i] = x0[i] - self.xb[i];
+                }
+                let outcome = self.qp.solve(&self.dx0);
+                report.qp_iterations += outcome.iterations;
+                report.iterations = it + 1;
+                if let Some(f) = outcome.failure {
+                    report.status = SqpStatus::QpFailed(f);
+                    self.xs.copy_from_slice(&self.xb);
+                    self.us.copy_from_slice(&self.ub);
+                    return Ok(());
+                }
+                self.take_step(x0);
+                let step = self
+                    .xs
+                    .iter()
+                    .zip(&self.xb)
+                    .chain(self.us.iter().zip(&self.ub))
+                    .map(|(a, b)| (a - b).abs())
+                    .fold(0.0, f64::max);
+                report.step_norm = step;
+                self.xb.copy_from_slice(&self.xs);
+                self.ub.copy_from_slice(&self.us);
+                if step <= self.settings.sqp_tolerance {
+                    report.status = SqpStatus::Converged;
+                    return Ok(());
+                }
+            }
+            Ok(())
+        })();
+        self.qp.set_settings(rti_qp)?;
+        result?;
+        self.has_solution = true;
+        self.prepared = false;
+        report.cost = self.plan_cost();
+        Ok(report)
+    }
+
+    /// Multipliers of the input bounds of the last QP, `(upper, lower)`, each `N x m`.
+    pub fn input_bound_multipliers(&self, upper: &mut [f64], lower: &mut [f64]) -> Result<()> {
+        check_len("upper multipliers", upper, self.us.len())?;
+        check_len("lower multipliers", lower, self.us.len())?;
+        self.qp.input_bound_duals(upper, lower);
+        Ok(())
+    }
+
+    /// Multipliers of the hard state bounds of the last QP, `(upper, lower)`, each `(N + 1) x n`.
+    pub fn state_bound_multipliers(&self, upper: &mut [f64], lower: &mut [f64]) -> Result<()> {
+        check_len("upper multipliers", upper, self.xs.len())?;
+        check_len("lower multipliers", lower, self.xs.len())?;
+        self.qp.state_bound_duals(upper, lower);
+        Ok(())
+    }
+
+    /// The RK4 discretization the solver uses (for checks on its plans).
+    pub fn integrator(&mut self) -> (&mut Rk4, &mut D) {
+        (&mut self.rk4, &mut self.dynamics)
+    }
+}
