@@ -3,8 +3,9 @@
 //! - [`Ocp`]: horizon, shooting step, quadratic tracking cost, input box, optional hard and soft
 //!   state boxes, optional user path constraints ([`PathConstraint`]).
 //! - [`RtiSolver`]: Gauss-Newton SQP on the multiple-shooting formulation with RK4; split into
-//!   `prepare()` / `feedback(x0)` as acados' SQP_RTI, plus `solve(x0)` to convergence. Each QP is
-//!   condensed and solved by Clarabel with a fixed sparsity pattern updated in place.
+//!   `prepare()` / `feedback(x0)` as acados' SQP_RTI, plus `solve(x0)` to convergence. Each QP,
+//!   sparse or condensed ([`QpForm`]), is solved by Clarabel with a fixed sparsity pattern
+//!   updated in place.
 //!
 //! The solver sees the model only through [`metampc_dynamics::Dynamics`]: a nominal model, a
 //! nominal model with a learned residual, or any user model.
@@ -13,8 +14,9 @@ mod error;
 mod ocp;
 mod qp;
 mod rti;
+mod sparse;
 
 pub use error::{MpcError, Result};
 pub use ocp::{Ocp, OcpBuilder, PathConstraint, SlackPenalty, SoftStateBox, StateBox, diag};
 pub use qp::{QpFailure, QpSettings};
-pub use rti::{RtiSettings, RtiSolver, SolverStatus, SqpReport, SqpStatus, StepReport, Timings, WarmStart};
+pub use rti::{QpForm, RtiSettings, RtiSolver, SolverStatus, SqpReport, SqpStatus, StepReport, Timings, WarmStart};

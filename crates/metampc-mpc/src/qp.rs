@@ -41,9 +41,10 @@ pub struct QpSettings {
 }
 
 impl QpSettings {
-    /// Tuned for real-time iteration: tolerance 1e-6, no iterative refinement.
+    /// Tuned for real-time iteration: tolerance 1e-5, no iterative refinement. (The RTI step is
+    /// itself inexact; tighter QPs cost iterations without changing the closed loop.)
     pub fn real_time() -> Self {
-        Self { tolerance: 1e-6, max_iterations: 50, iterative_refinement: false, time_limit: f64::INFINITY }
+        Self { tolerance: 1e-5, max_iterations: 50, iterative_refinement: false, time_limit: f64::INFINITY }
     }
     /// For offline SQP to convergence: tolerance 1e-10 with iterative refinement.
     pub fn accurate() -> Self {
@@ -137,6 +138,36 @@ pub(crate) struct QpOutcome {
     pub failure: Option<QpFailure>,
     pub inaccurate: bool,
     pub iterations: u32,
+}
+
+/// Maps Clarabel's status onto [`QpFailure`] and copies a usable solution into `z` and `duals`.
+pub(crate) fn clarabel_outcome(
+    sol: &clarabel::solver::DefaultSolution<f64>,
+    z: &mut [f64],
+    duals: &mut [f64],
+) -> QpOutcome {
+    let (mut failure, inaccurate) = match sol.status {
+        ClarabelStatus::Solved => (None, false),
+        ClarabelStatus::AlmostSolved => (None, true),
+        ClarabelStatus::PrimalInfeasible | ClarabelStatus::AlmostPrimalInfeasible => {
+            (Some(QpFailure::PrimalInfeasible), false)
+        }
+        ClarabelStatus::DualInfeasible | ClarabelStatus::AlmostDualInfeasible => {
+            (Some(QpFailure::DualInfeasible), false)
+        }
+        ClarabelStatus::MaxIterations => (Some(QpFailure::MaxIterations), false),
+        ClarabelStatus::MaxTime => (Some(QpFailure::MaxTime), false),
+        _ => (Some(QpFailure::Numerical), false),
+    };
+    if failure.is_none() {
+        if sol.x.iter().chain(&sol.z).all(|v| v.is_finite()) {
+            z.copy_from_slice(&sol.x);
+            duals.copy_from_slice(&sol.z);
+        } else {
+            failure = Some(QpFailure::NonFiniteStep);
+        }
+    }
+    QpOutcome { failure, inaccurate, iterations: sol.iterations }
 }
 
 /// The condensed QP with its buffers and the Clarabel solver.
@@ -547,30 +578,38 @@ impl CondensedQp {
             return QpOutcome { failure: Some(QpFailure::Numerical), inaccurate: false, iterations: 0 };
         }
         solver.solve();
-        let sol = &solver.solution;
-        let (failure, inaccurate) = match sol.status {
-            ClarabelStatus::Solved => (None, false),
-            ClarabelStatus::AlmostSolved => (None, true),
-            ClarabelStatus::PrimalInfeasible | ClarabelStatus::AlmostPrimalInfeasible => {
-                (Some(QpFailure::PrimalInfeasible), false)
-            }
-            ClarabelStatus::DualInfeasible | ClarabelStatus::AlmostDualInfeasible => {
-                (Some(QpFailure::DualInfeasible), false)
-            }
-            ClarabelStatus::MaxIterations => (Some(QpFailure::MaxIterations), false),
-            ClarabelStatus::MaxTime => (Some(QpFailure::MaxTime), false),
-            _ => (Some(QpFailure::Numerical), false),
-        };
-        let mut failure = failure;
-        if failure.is_none() {
-            if sol.x.iter().chain(&sol.z).all(|v| v.is_finite()) {
-                self.z.copy_from_slice(&sol.x);
-                self.duals.copy_from_slice(&sol.z);
-            } else {
-                failure = Some(QpFailure::NonFiniteStep);
+        clarabel_outcome(&solver.solution, &mut self.z, &mut self.duals)
+    }
+
+    /// The step from the last solution: inputs and slacks from `z`, states by the linearized
+    /// dynamics from `dx0`.
+    pub fn step(
+        &self,
+        a: &[f64],
+        b: &[f64],
+        defects: &[f64],
+        dx0: &[f64],
+        dx: &mut [f64],
+        du: &mut [f64],
+        slacks: &mut [f64],
+    ) {
+        let (n, m, nu) = (self.n, self.m, self.nu);
+        du.copy_from_slice(&self.z[..nu]);
+        slacks.copy_from_slice(&self.z[nu..]);
+        dx[..n].copy_from_slice(dx0);
+        for k in 0..self.horizon {
+            let (ak, bk) = (&a[k * n * n..(k + 1) * n * n], &b[k * n * m..(k + 1) * n * m]);
+            for i in 0..n {
+                let mut v = defects[k * n + i];
+                for p in 0..n {
+                    v += ak[i * n + p] * dx[k * n + p];
+                }
+                for j in 0..m {
+                    v += bk[i * m + j] * du[k * m + j];
+                }
+                dx[(k + 1) * n + i] = v;
             }
         }
-        QpOutcome { failure, inaccurate, iterations: sol.iterations }
     }
 
     /// Replaces the QP settings (used by the offline SQP, which wants tighter tolerances).

@@ -15,7 +15,8 @@ use metampc_dynamics::{Dynamics, Rk4};
 
 use crate::error::{MpcError, Result, check_finite, check_len};
 use crate::ocp::{Ocp, PathConstraint};
-use crate::qp::{CondensedQp, Linearization, QpFailure, QpSettings};
+use crate::qp::{CondensedQp, Linearization, QpFailure, QpOutcome, QpSettings};
+use crate::sparse::SparseQp;
 
 /// How the next linearization point is obtained from the last solution.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -27,6 +28,94 @@ pub enum WarmStart {
     Keep,
 }
 
+/// How the QP of an SQP iteration is posed.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum QpForm {
+    /// The form with the smaller estimated KKT factorization cost: condensed when
+    /// `(N m)^3 <= N (2 n + m)^3`, sparse otherwise. At the paper's sizes this picks condensed
+    /// for the cart-pole (`N m = 20`) and sparse for the quadrotor (`N m = 40`), which are the
+    /// faster ones measured for each (see `benches/mpc.rs`).
+    #[default]
+    Auto,
+    /// States eliminated: `N m` input variables and a dense Hessian; the KKT system is small
+    /// but its dense block factorizes in `(N m)^3 / 3`.
+    Condensed,
+    /// States and inputs as variables, dynamics as equality rows: a banded KKT system whose
+    /// factorization grows as `N (2 n + m)^3 / 3` (long horizons, many inputs).
+    Sparse,
+}
+
+impl QpForm {
+    /// The concrete form for a problem of `n` states, `m` inputs and `horizon` intervals.
+    pub fn resolve(self, n: usize, m: usize, horizon: usize) -> QpForm {
+        match self {
+            QpForm::Auto => {
+                let condensed = ((horizon * m) as f64).powi(3);
+                let sparse = horizon as f64 * ((2 * n + m) as f64).powi(3);
+                if condensed <= sparse { QpForm::Condensed } else { QpForm::Sparse }
+            }
+            other => other,
+        }
+    }
+}
+
+/// The QP of either form behind one interface.
+enum Qp {
+    Sparse(SparseQp),
+    Condensed(CondensedQp),
+}
+
+impl Qp {
+    fn build(&mut self, ocp: &Ocp, lin: &Linearization<'_>) -> Result<()> {
+        match self {
+            Qp::Sparse(q) => q.build(ocp, lin),
+            Qp::Condensed(q) => q.build(ocp, lin),
+        }
+    }
+    fn solve(&mut self, dx0: &[f64]) -> QpOutcome {
+        match self {
+            Qp::Sparse(q) => q.solve(dx0),
+            Qp::Condensed(q) => q.solve(dx0),
+        }
+    }
+    fn settings(&self) -> QpSettings {
+        match self {
+            Qp::Sparse(q) => q.settings(),
+            Qp::Condensed(q) => q.settings(),
+        }
+    }
+    fn set_settings(&mut self, settings: QpSettings) -> Result<()> {
+        match self {
+            Qp::Sparse(q) => q.set_settings(settings),
+            Qp::Condensed(q) => q.set_settings(settings),
+        }
+    }
+    fn num_slacks(&self) -> usize {
+        match self {
+            Qp::Sparse(q) => q.num_slacks(),
+            Qp::Condensed(q) => q.num_slacks(),
+        }
+    }
+    fn soft_components(&self) -> &[usize] {
+        match self {
+            Qp::Sparse(q) => q.soft_components(),
+            Qp::Condensed(q) => q.soft_components(),
+        }
+    }
+    fn input_bound_duals(&self, upper: &mut [f64], lower: &mut [f64]) {
+        match self {
+            Qp::Sparse(q) => q.input_bound_duals(upper, lower),
+            Qp::Condensed(q) => q.input_bound_duals(upper, lower),
+        }
+    }
+    fn state_bound_duals(&self, upper: &mut [f64], lower: &mut [f64]) {
+        match self {
+            Qp::Sparse(q) => q.state_bound_duals(upper, lower),
+            Qp::Condensed(q) => q.state_bound_duals(upper, lower),
+        }
+    }
+}
+
 /// Settings of [`RtiSolver`].
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct RtiSettings {
@@ -36,6 +125,8 @@ pub struct RtiSettings {
     pub offline_qp: QpSettings,
     /// Warm-start policy between control steps.
     pub warm_start: WarmStart,
+    /// Sparse or condensed QP.
+    pub qp_form: QpForm,
     /// Convergence tolerance of [`RtiSolver::solve`] on the step `max(|dx|, |du|)`.
     pub sqp_tolerance: f64,
     /// Iteration limit of [`RtiSolver::solve`].
@@ -48,6 +139,7 @@ impl Default for RtiSettings {
             qp: QpSettings::real_time(),
             offline_qp: QpSettings::accurate(),
             warm_start: WarmStart::Shift,
+            qp_form: QpForm::Auto,
             sqp_tolerance: 1e-9,
             sqp_max_iterations: 50,
         }
@@ -91,8 +183,8 @@ impl SolverStatus {
 pub struct Timings {
     /// RK4 with sensitivities along the horizon (dynamics and network evaluations).
     pub linearization_us: f64,
-    /// Condensing and filling the QP matrices.
-    pub condensing_us: f64,
+    /// Building the QP: condensing (condensed form) or filling the stage blocks (sparse form).
+    pub qp_build_us: f64,
     /// Forming the initial-state terms and solving the QP.
     pub qp_us: f64,
     /// `prepare()` plus `feedback()`.
@@ -160,8 +252,10 @@ pub struct RtiSolver<D: Dynamics> {
     g: Vec<f64>,
     gx: Vec<f64>,
     gu: Vec<f64>,
-    qp: CondensedQp,
+    qp: Qp,
     dx0: Vec<f64>,
+    dx: Vec<f64>,
+    du: Vec<f64>,
     prepared: bool,
     prepare_failed: bool,
     has_solution: bool,
@@ -202,7 +296,10 @@ impl<D: Dynamics> RtiSolver<D> {
         }
         dynamics.reserve_batch(horizon);
         let nc = constraint.as_ref().map_or(0, |c| c.dim());
-        let qp = CondensedQp::new(&ocp, nc, settings.qp)?;
+        let qp = match settings.qp_form.resolve(n, m, horizon) {
+            QpForm::Sparse => Qp::Sparse(SparseQp::new(&ocp, nc, settings.qp)?),
+            _ => Qp::Condensed(CondensedQp::new(&ocp, nc, settings.qp)?),
+        };
         let ns = qp.num_slacks();
         let mut ub = vec![0.0; horizon * m];
         for k in 0..horizon {
@@ -226,6 +323,8 @@ impl<D: Dynamics> RtiSolver<D> {
             gu: vec![0.0; horizon * nc * m],
             qp,
             dx0: vec![0.0; n],
+            dx: vec![0.0; (horizon + 1) * n],
+            du: vec![0.0; horizon * m],
             prepared: false,
             prepare_failed: false,
             has_solution: false,
@@ -245,6 +344,13 @@ impl<D: Dynamics> RtiSolver<D> {
     /// The settings.
     pub fn settings(&self) -> &RtiSettings {
         &self.settings
+    }
+    /// The QP form in use ([`QpForm::Auto`] resolved).
+    pub fn qp_form(&self) -> QpForm {
+        match self.qp {
+            Qp::Sparse(_) => QpForm::Sparse,
+            Qp::Condensed(_) => QpForm::Condensed,
+        }
     }
     /// The dynamics.
     pub fn dynamics(&self) -> &D {
@@ -428,7 +534,7 @@ impl<D: Dynamics> RtiSolver<D> {
         let t2 = Instant::now();
         self.prepare_timings = Timings {
             linearization_us: (t1 - t0).as_secs_f64() * 1e6,
-            condensing_us: (t2 - t1).as_secs_f64() * 1e6,
+            qp_build_us: (t2 - t1).as_secs_f64() * 1e6,
             qp_us: 0.0,
             total_us: (t2 - t0).as_secs_f64() * 1e6,
         };
@@ -494,31 +600,23 @@ impl<D: Dynamics> RtiSolver<D> {
         }
     }
 
-    /// The full Gauss-Newton step from the QP solution: `x = xb + dx`, `u = ub + du`, with `dx`
-    /// from the linearized dynamics (`dx_0 = x0 - xb_0`).
+    /// The full Gauss-Newton step from the QP solution: `x = xb + dx`, `u = ub + du`, with
+    /// `dx_0 = x0 - xb_0`.
     fn take_step(&mut self, x0: &[f64]) {
-        let (n, m, horizon) = (self.ocp.n, self.ocp.m, self.ocp.horizon);
-        let nu = horizon * m;
-        self.xs[..n].copy_from_slice(x0);
-        for k in 0..horizon {
-            let a = &self.a[k * n * n..(k + 1) * n * n];
-            let b = &self.b[k * n * m..(k + 1) * n * m];
-            let du = &self.qp.z[k * m..(k + 1) * m];
-            for i in 0..n {
-                let mut dx = self.defects[k * n + i];
-                for p in 0..n {
-                    dx += a[i * n + p] * (self.xs[k * n + p] - self.xb[k * n + p]);
-                }
-                for j in 0..m {
-                    dx += b[i * m + j] * du[j];
-                }
-                self.xs[(k + 1) * n + i] = self.xb[(k + 1) * n + i] + dx;
+        match &self.qp {
+            Qp::Sparse(q) => q.step(&mut self.dx, &mut self.du, &mut self.slacks),
+            Qp::Condensed(q) => {
+                q.step(&self.a, &self.b, &self.defects, &self.dx0, &mut self.dx, &mut self.du, &mut self.slacks)
             }
         }
-        for i in 0..nu {
-            self.us[i] = self.ub[i] + self.qp.z[i];
+        for ((x, xb), dx) in self.xs.iter_mut().zip(&self.xb).zip(&self.dx) {
+            *x = xb + dx;
         }
-        self.slacks.copy_from_slice(&self.qp.z[nu..]);
+        for ((u, ub), du) in self.us.iter_mut().zip(&self.ub).zip(&self.du) {
+            *u = ub + du;
+        }
+        let n = self.ocp.n;
+        self.xs[..n].copy_from_slice(x0);
     }
 
     fn fallback(&mut self) {

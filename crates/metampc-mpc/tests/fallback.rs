@@ -5,7 +5,7 @@ mod common;
 
 use common::*;
 use metampc_dynamics::{CartPole, CartPoleParams, Dynamics, DynamicsError};
-use metampc_mpc::{MpcError, Ocp, QpFailure, QpSettings, RtiSettings, RtiSolver, SolverStatus};
+use metampc_mpc::{MpcError, Ocp, QpFailure, QpForm, QpSettings, RtiSettings, RtiSolver, SolverStatus};
 
 fn bounded_solver(settings: RtiSettings) -> RtiSolver<CartPole> {
     // A hard bound on the cart velocity: a measured velocity far beyond it is infeasible.
@@ -26,33 +26,35 @@ fn bounded_solver(settings: RtiSettings) -> RtiSolver<CartPole> {
 
 #[test]
 fn an_infeasible_qp_returns_the_shifted_plan_clamped() {
-    let mut s = bounded_solver(RtiSettings::default());
-    let x0 = [0.5, 0.0, 0.1, 0.0];
-    s.initialize(&x0, &[0.0]).unwrap();
-    let mut u = [0.0];
-    let good = s.step(&x0, &mut u).unwrap();
-    assert!(good.status.is_solved());
-    let plan = s.predicted_inputs().to_vec();
-    // Now the measured velocity is 5 m/s: stage 1 cannot get back below 1 m/s.
-    let report = s.step(&[0.5, 5.0, 0.1, 0.0], &mut u).unwrap();
-    assert_eq!(report.status, SolverStatus::Fallback(QpFailure::PrimalInfeasible));
-    let mut expected: Vec<f64> = plan[1..].to_vec();
-    expected.push(plan[19]);
-    for v in &mut expected {
-        *v = v.clamp(-10.0, 10.0);
+    for form in [QpForm::Condensed, QpForm::Sparse] {
+        let mut s = bounded_solver(RtiSettings { qp_form: form, ..RtiSettings::default() });
+        let x0 = [0.5, 0.0, 0.1, 0.0];
+        s.initialize(&x0, &[0.0]).unwrap();
+        let mut u = [0.0];
+        let good = s.step(&x0, &mut u).unwrap();
+        assert!(good.status.is_solved());
+        let plan = s.predicted_inputs().to_vec();
+        // Now the measured velocity is 5 m/s: stage 1 cannot get back below 1 m/s.
+        let report = s.step(&[0.5, 5.0, 0.1, 0.0], &mut u).unwrap();
+        assert_eq!(report.status, SolverStatus::Fallback(QpFailure::PrimalInfeasible));
+        let mut expected: Vec<f64> = plan[1..].to_vec();
+        expected.push(plan[19]);
+        for v in &mut expected {
+            *v = v.clamp(-10.0, 10.0);
+        }
+        assert_eq!(s.predicted_inputs(), &expected[..]);
+        assert_eq!(u[0], expected[0]);
+        assert!(u[0].is_finite() && (-10.0..=10.0).contains(&u[0]));
+        // The controller recovers once the state is feasible again.
+        let back = s.step(&[0.5, 0.2, 0.1, 0.0], &mut u).unwrap();
+        assert!(back.status.is_solved(), "{back:?}");
     }
-    assert_eq!(s.predicted_inputs(), &expected[..]);
-    assert_eq!(u[0], expected[0]);
-    assert!(u[0].is_finite() && (-10.0..=10.0).contains(&u[0]));
-    // The controller recovers once the state is feasible again.
-    let back = s.step(&[0.5, 0.2, 0.1, 0.0], &mut u).unwrap();
-    assert!(back.status.is_solved(), "{back:?}");
 }
 
 #[test]
 fn a_qp_out_of_iterations_falls_back() {
     let qp = QpSettings { max_iterations: 1, ..QpSettings::real_time() };
-    let mut s = cartpole_solver(RtiSettings { qp, ..RtiSettings::default() });
+    let mut s = cartpole_solver(RtiSettings { qp, qp_form: QpForm::Sparse, ..RtiSettings::default() });
     let x0 = [1.0, 0.0, 0.15, 0.0];
     s.initialize(&x0, &[0.0]).unwrap();
     let mut u = [f64::NAN];

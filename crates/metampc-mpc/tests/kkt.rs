@@ -11,7 +11,7 @@ mod common;
 
 use common::*;
 use metampc_dynamics::Dynamics;
-use metampc_mpc::{QpSettings, RtiSettings, RtiSolver, SolverStatus, SqpStatus, WarmStart};
+use metampc_mpc::{QpForm, QpSettings, RtiSettings, RtiSolver, SolverStatus, SqpStatus, WarmStart};
 
 struct Kkt {
     stationarity: f64,
@@ -84,7 +84,21 @@ fn check_problem<D: Dynamics>(
     u_guess: &[f64],
     expect_active: bool,
 ) {
-    let mut sqp = make(RtiSettings::default());
+    for form in [QpForm::Condensed, QpForm::Sparse] {
+        check_form(&format!("{name} ({form:?})"), &mut make, form, x0, u_guess, expect_active);
+    }
+}
+
+fn check_form<D: Dynamics>(
+    name: &str,
+    make: &mut impl FnMut(RtiSettings) -> RtiSolver<D>,
+    form: QpForm,
+    x0: &[f64],
+    u_guess: &[f64],
+    expect_active: bool,
+) {
+    let mut sqp = make(RtiSettings { qp_form: form, ..RtiSettings::default() });
+    assert_eq!(sqp.qp_form(), form);
     sqp.initialize(x0, u_guess).unwrap();
     let report = sqp.solve(x0).unwrap();
     assert_eq!(report.status, SqpStatus::Converged, "{name}: {report:?}");
@@ -97,8 +111,12 @@ fn check_problem<D: Dynamics>(
     }
     // RTI (one SQP step per call, no shift) iterated on the same problem reaches the same point.
     // The same QP accuracy as the SQP, so that the two fixed points are comparable.
-    let mut rti =
-        make(RtiSettings { warm_start: WarmStart::Keep, qp: QpSettings::accurate(), ..RtiSettings::default() });
+    let mut rti = make(RtiSettings {
+        warm_start: WarmStart::Keep,
+        qp: QpSettings::accurate(),
+        qp_form: form,
+        ..RtiSettings::default()
+    });
     rti.initialize(x0, u_guess).unwrap();
     let mut u0 = vec![0.0; u_guess.len()];
     let mut iterations = 0;

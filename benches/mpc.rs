@@ -1,0 +1,159 @@
+//! RTI benchmarks: one `prepare()` + `feedback()` per iteration, N = 20, dt = 0.05, along a
+//! recorded closed-loop trajectory (the state changes every call, the warm start is the real one).
+//! Ids: `mpc/quadrotor_nominal_step`, `mpc/quadrotor_mlp_step` (residual [8, 64, 64, 64, 3]),
+//! `mpc/cartpole_mlp_step` ([5, 64, 64, 64, 2]). After each, the medians of the solver's own
+//! timings (linearization, condensing, QP) over the measured steps are printed.
+
+use std::hint::black_box;
+
+use criterion::{Criterion, criterion_group, criterion_main};
+use metampc::dynamics::{CartPole, CartPoleParams, Dynamics, Quadrotor, QuadrotorParams, ResidualDynamics, Rk4};
+use metampc::mpc::{Ocp, RtiSettings, RtiSolver, Timings};
+use metampc::prelude::*;
+
+fn quadrotor_ocp() -> Ocp {
+    let p = QuadrotorParams::default();
+    Ocp::builder(6, 2)
+        .horizon(20)
+        .dt(0.05)
+        .state_weight_diag(&[5.0, 0.1, 5.0, 0.1, 0.1, 0.1])
+        .input_weight_diag(&[0.1, 0.1])
+        .input_bounds(&[p.thrust_min; 2], &[p.thrust_max; 2])
+        .build()
+        .unwrap()
+}
+
+fn cartpole_ocp() -> Ocp {
+    Ocp::builder(4, 1)
+        .horizon(20)
+        .dt(0.05)
+        .state_weight_diag(&[5.0, 0.1, 5.0, 0.1])
+        .input_weight_diag(&[0.1])
+        .input_bounds(&[-10.0], &[10.0])
+        .build()
+        .unwrap()
+}
+
+/// Runs the closed loop for `steps` control periods on a plant and records the measured states.
+fn record<D: Dynamics, P: Dynamics>(
+    solver: &mut RtiSolver<D>,
+    plant: &mut P,
+    x0: &[f64],
+    steps: usize,
+) -> Vec<Vec<f64>> {
+    let (n, m) = (plant.state_dim(), plant.input_dim());
+    let mut rk4 = Rk4::new(n, m, 5, 1).unwrap();
+    let mut x = x0.to_vec();
+    let mut u = vec![0.0; m];
+    let mut next = vec![0.0; n];
+    let mut states = Vec::with_capacity(steps);
+    for _ in 0..steps {
+        states.push(x.clone());
+        solver.step(&x, &mut u).unwrap();
+        rk4.step(plant, &x, &u, 0.02, &mut next).unwrap();
+        x.copy_from_slice(&next);
+    }
+    states
+}
+
+/// A random residual network whose output layer is scaled down, so that the closed loop it sits
+/// in behaves like one with a trained residual (the arithmetic is the same).
+fn small_residual(sizes: &[usize], seed: u64) -> Mlp {
+    let mut mlp = Mlp::new(sizes, Activation::Relu, seed).unwrap();
+    let arch = mlp.architecture().clone();
+    let last = arch.num_layers() - 1;
+    for p in &mut mlp.params_mut()[arch.weight_range(last).start..] {
+        *p *= 0.01;
+    }
+    mlp
+}
+
+fn median(v: &mut [f64]) -> f64 {
+    v.sort_by(f64::total_cmp);
+    v[v.len() / 2]
+}
+
+fn bench_solver<D: Dynamics>(c: &mut Criterion, id: &str, mut solver: RtiSolver<D>, states: &[Vec<f64>]) {
+    let m = solver.ocp().input_dim();
+    let mut u = vec![0.0; m];
+    let mut i = 0;
+    let mut timings: Vec<Timings> = Vec::new();
+    let mut solved = 0usize;
+    c.bench_function(id, |b| {
+        b.iter(|| {
+            let report = solver.step(black_box(&states[i % states.len()]), &mut u).unwrap();
+            i += 1;
+            if timings.len() < 200_000 {
+                timings.push(report.timings);
+                solved += usize::from(report.status.is_solved());
+            }
+            report
+        })
+    });
+    assert!(solved * 100 >= timings.len() * 99, "{id}: only {solved} of {} steps solved", timings.len());
+    let mut lin: Vec<f64> = timings.iter().map(|t| t.linearization_us).collect();
+    let mut cond: Vec<f64> = timings.iter().map(|t| t.qp_build_us).collect();
+    let mut qp: Vec<f64> = timings.iter().map(|t| t.qp_us).collect();
+    let mut tot: Vec<f64> = timings.iter().map(|t| t.total_us).collect();
+    println!(
+        "{id}: {solved} of {} steps solved; medians: linearization {:.1} us, QP build {:.1} us, QP {:.1} us, total {:.1} us",
+        timings.len(),
+        median(&mut lin),
+        median(&mut cond),
+        median(&mut qp),
+        median(&mut tot)
+    );
+}
+
+fn benches(c: &mut Criterion) {
+    let qp = QuadrotorParams::default();
+    let hover_nominal = QuadrotorParams::nominal().hover_thrust();
+    let x0 = [0.8, 0.05, 0.6, -0.05, 0.15, 0.0];
+    let target = [0.0, 0.0, 1.0, 0.0, 0.0, 0.0];
+
+    let nominal = || {
+        let mut s = RtiSolver::new(
+            quadrotor_ocp(),
+            Quadrotor::new(QuadrotorParams::nominal()).unwrap(),
+            RtiSettings::default(),
+        )
+        .unwrap();
+        s.set_constant_reference(&target, &[hover_nominal; 2]).unwrap();
+        s.initialize(&x0, &[hover_nominal; 2]).unwrap();
+        s
+    };
+    let states = record(&mut nominal(), &mut Quadrotor::new(qp).unwrap(), &x0, 500);
+    bench_solver(c, "mpc/quadrotor_nominal_step", nominal(), &states);
+
+    let mlp = small_residual(&[8, 64, 64, 64, 3], 7);
+    let with_mlp = || {
+        let model =
+            ResidualDynamics::on_velocity_rows(Quadrotor::new(QuadrotorParams::nominal()).unwrap(), mlp.clone())
+                .unwrap();
+        let mut s = RtiSolver::new(quadrotor_ocp(), model, RtiSettings::default()).unwrap();
+        s.set_constant_reference(&target, &[hover_nominal; 2]).unwrap();
+        s.initialize(&x0, &[hover_nominal; 2]).unwrap();
+        s
+    };
+    let states = record(&mut with_mlp(), &mut Quadrotor::new(qp).unwrap(), &x0, 500);
+    bench_solver(c, "mpc/quadrotor_mlp_step", with_mlp(), &states);
+
+    let cart_mlp = small_residual(&[5, 64, 64, 64, 2], 8);
+    let cx0 = [1.2, 0.05, 0.15, -0.05];
+    let cart = || {
+        let model =
+            ResidualDynamics::on_velocity_rows(CartPole::new(CartPoleParams::nominal()).unwrap(), cart_mlp.clone())
+                .unwrap();
+        let mut s = RtiSolver::new(cartpole_ocp(), model, RtiSettings::default()).unwrap();
+        s.set_constant_reference(&[0.0; 4], &[0.0]).unwrap();
+        s.initialize(&cx0, &[0.0]).unwrap();
+        s
+    };
+    // The nominal model is 0.66 x the plant, so the cart-pole runs against its own nominal
+    // parameters here, as after adaptation.
+    let states = record(&mut cart(), &mut CartPole::new(CartPoleParams::nominal()).unwrap(), &cx0, 500);
+    bench_solver(c, "mpc/cartpole_mlp_step", cart(), &states);
+}
+
+criterion_group!(mpc, benches);
+criterion_main!(mpc);

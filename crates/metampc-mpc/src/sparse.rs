@@ -1,0 +1,418 @@
+//! The sparse (non-condensed) QP of one Gauss-Newton SQP iteration.
+//!
+//! The steps of every stage stay variables, ordered stage by stage,
+//! `z = [dx_0, du_0, dx_1, du_1, ..., dx_{N-1}, du_{N-1}, dx_N, slacks]`, and the linearized
+//! dynamics are equality rows: `dx_0 = x(t) - xb_0` and `A_k dx_k + B_k du_k - dx_{k+1} = -d_k`.
+//! The cost Hessian is block diagonal, `P = 2 blkdiag(Q, R, ..., Q, R, Q_N)` (`2 w2` on the
+//! slacks), with `q = 2 [Q (xb_k - xr_k); R (ub_k - ur_k); ...]`. Inequalities are single-stage
+//! rows (input and state boxes, soft boxes with their slack, linearized path constraints), so
+//! the KKT matrix is banded and its factorization costs `O(N (n + m)^3)` instead of the
+//! `O((N m)^3)` of the dense condensed Hessian.
+//!
+//! Only the first `n` entries of `b` depend on the measured state, so `feedback()` changes
+//! nothing else. The multipliers of the equality rows are the NLP's dynamics multipliers.
+
+use clarabel::algebra::CscMatrix;
+use clarabel::solver::{DefaultSolver, IPSolver, SupportedConeT};
+
+use crate::error::{MpcError, Result};
+use crate::ocp::Ocp;
+use crate::qp::{Linearization, QpFailure, QpOutcome, QpSettings, clarabel_outcome};
+
+/// Where a constraint-matrix entry's value comes from.
+#[derive(Clone, Copy, Debug)]
+enum ASource {
+    One,
+    MinusOne,
+    A { k: usize, p: usize, i: usize },
+    B { k: usize, p: usize, j: usize },
+    Gx { k: usize, r: usize, i: usize },
+    Gu { k: usize, r: usize, j: usize },
+}
+
+/// Where a cost-Hessian entry's value comes from.
+#[derive(Clone, Copy, Debug)]
+enum PSource {
+    Q { i: usize, j: usize },
+    R { i: usize, j: usize },
+    Terminal { i: usize, j: usize },
+    Slack,
+}
+
+/// What sets the right-hand side of an inequality row.
+#[derive(Clone, Copy, Debug)]
+enum Rhs {
+    InputUpper { k: usize, j: usize },
+    InputLower { k: usize, j: usize },
+    StateUpper { k: usize, i: usize },
+    StateLower { k: usize, i: usize },
+    SoftUpper { k: usize, i: usize },
+    SoftLower { k: usize, i: usize },
+    Zero,
+    Path { k: usize, r: usize },
+}
+
+pub(crate) struct SparseQp {
+    n: usize,
+    m: usize,
+    horizon: usize,
+    nc: usize,
+    num_slacks: usize,
+    soft_components: Vec<usize>,
+    equalities: usize,
+    rhs: Vec<Rhs>,
+    p_csc: CscMatrix<f64>,
+    p_src: Vec<PSource>,
+    a_csc: CscMatrix<f64>,
+    a_src: Vec<ASource>,
+    q: Vec<f64>,
+    b: Vec<f64>,
+    cones: Vec<SupportedConeT<f64>>,
+    solver: Option<DefaultSolver<f64>>,
+    settings: QpSettings,
+    slack_linear: f64,
+    slack_quadratic: f64,
+    pub z: Vec<f64>,
+    pub duals: Vec<f64>,
+}
+
+impl SparseQp {
+    fn xcol(&self, k: usize, i: usize) -> usize {
+        k * (self.n + self.m) + i
+    }
+    fn ucol(&self, k: usize, j: usize) -> usize {
+        k * (self.n + self.m) + self.n + j
+    }
+    fn scol(&self, s: usize) -> usize {
+        self.horizon * (self.n + self.m) + self.n + s
+    }
+
+    pub fn new(ocp: &Ocp, path_dim: usize, settings: QpSettings) -> Result<Self> {
+        settings.validate()?;
+        let (n, m, horizon) = (ocp.n, ocp.m, ocp.horizon);
+        let soft_components: Vec<usize> = match &ocp.soft_box {
+            Some(s) => (0..n).filter(|&i| s.bounds.lower[i].is_finite() || s.bounds.upper[i].is_finite()).collect(),
+            None => Vec::new(),
+        };
+        let num_slacks = horizon * soft_components.len();
+        let nvars = horizon * (n + m) + n + num_slacks;
+        let (slack_linear, slack_quadratic) =
+            ocp.soft_box.as_ref().map_or((0.0, 0.0), |s| (s.penalty.linear, s.penalty.quadratic));
+        let mut qp = Self {
+            n,
+            m,
+            horizon,
+            nc: path_dim,
+            num_slacks,
+            soft_components: soft_components.clone(),
+            equalities: (horizon + 1) * n,
+            rhs: Vec::new(),
+            p_csc: CscMatrix::new(0, 0, vec![0], vec![], vec![]),
+            p_src: Vec::new(),
+            a_csc: CscMatrix::new(0, 0, vec![0], vec![], vec![]),
+            a_src: Vec::new(),
+            q: vec![0.0; nvars],
+            b: Vec::new(),
+            cones: Vec::new(),
+            solver: None,
+            settings,
+            slack_linear,
+            slack_quadratic,
+            z: vec![0.0; nvars],
+            duals: Vec::new(),
+        };
+        // Constraint entries as (row, column, source).
+        let mut entries: Vec<(usize, usize, ASource)> = Vec::new();
+        for i in 0..n {
+            entries.push((i, qp.xcol(0, i), ASource::One));
+        }
+        for k in 0..horizon {
+            for p in 0..n {
+                let row = n + k * n + p;
+                for i in 0..n {
+                    entries.push((row, qp.xcol(k, i), ASource::A { k, p, i }));
+                }
+                for j in 0..m {
+                    entries.push((row, qp.ucol(k, j), ASource::B { k, p, j }));
+                }
+                entries.push((row, qp.xcol(k + 1, p), ASource::MinusOne));
+            }
+        }
+        let mut row = qp.equalities;
+        let mut rhs = Vec::new();
+        let mut push = |entries: &mut Vec<(usize, usize, ASource)>, cols: &[(usize, ASource)], r: Rhs| {
+            for &(c, s) in cols {
+                entries.push((row, c, s));
+            }
+            rhs.push(r);
+            row += 1;
+        };
+        for k in 0..horizon {
+            for j in 0..m {
+                if ocp.u_max[j].is_finite() {
+                    push(&mut entries, &[(qp.ucol(k, j), ASource::One)], Rhs::InputUpper { k, j });
+                }
+                if ocp.u_min[j].is_finite() {
+                    push(&mut entries, &[(qp.ucol(k, j), ASource::MinusOne)], Rhs::InputLower { k, j });
+                }
+            }
+        }
+        if let Some(bx) = &ocp.state_box {
+            for k in 1..=horizon {
+                for i in 0..n {
+                    if bx.upper[i].is_finite() {
+                        push(&mut entries, &[(qp.xcol(k, i), ASource::One)], Rhs::StateUpper { k, i });
+                    }
+                    if bx.lower[i].is_finite() {
+                        push(&mut entries, &[(qp.xcol(k, i), ASource::MinusOne)], Rhs::StateLower { k, i });
+                    }
+                }
+            }
+        }
+        if let Some(sb) = &ocp.soft_box {
+            for k in 1..=horizon {
+                for (c, &i) in soft_components.iter().enumerate() {
+                    let s = qp.scol((k - 1) * soft_components.len() + c);
+                    if sb.bounds.upper[i].is_finite() {
+                        push(
+                            &mut entries,
+                            &[(qp.xcol(k, i), ASource::One), (s, ASource::MinusOne)],
+                            Rhs::SoftUpper { k, i },
+                        );
+                    }
+                    if sb.bounds.lower[i].is_finite() {
+                        push(
+                            &mut entries,
+                            &[(qp.xcol(k, i), ASource::MinusOne), (s, ASource::MinusOne)],
+                            Rhs::SoftLower { k, i },
+                        );
+                    }
+                }
+            }
+            for s in 0..num_slacks {
+                push(&mut entries, &[(qp.scol(s), ASource::MinusOne)], Rhs::Zero);
+            }
+        }
+        for k in 0..horizon {
+            for r in 0..path_dim {
+                let mut cols: Vec<(usize, ASource)> =
+                    (0..n).map(|i| (qp.xcol(k, i), ASource::Gx { k, r, i })).collect();
+                cols.extend((0..m).map(|j| (qp.ucol(k, j), ASource::Gu { k, r, j })));
+                push(&mut entries, &cols, Rhs::Path { k, r });
+            }
+        }
+        let rows = row;
+        entries.sort_by_key(|&(r, c, _)| (c, r));
+        let (a_csc, a_src) = csc(rows, nvars, &entries);
+        // Cost Hessian: the upper triangles of every stage block, then the slack diagonal. The
+        // weights are fixed, so only their nonzeros (and the diagonal) are stored: Clarabel
+        // evaluates x^T P x several times per iteration.
+        let mut p_entries: Vec<(usize, usize, PSource)> = Vec::new();
+        let stored = |w: &[f64], d: usize, i: usize, j: usize| i == j || w[i * d + j] != 0.0;
+        for k in 0..=horizon {
+            let w = if k == horizon { &ocp.q_terminal } else { &ocp.q };
+            for j in 0..n {
+                for i in (0..=j).filter(|&i| stored(w, n, i, j)) {
+                    let src = if k == horizon { PSource::Terminal { i, j } } else { PSource::Q { i, j } };
+                    p_entries.push((qp.xcol(k, i), qp.xcol(k, j), src));
+                }
+            }
+            if k < horizon {
+                for j in 0..m {
+                    for i in (0..=j).filter(|&i| stored(&ocp.r, m, i, j)) {
+                        p_entries.push((qp.ucol(k, i), qp.ucol(k, j), PSource::R { i, j }));
+                    }
+                }
+            }
+        }
+        for s in 0..num_slacks {
+            p_entries.push((qp.scol(s), qp.scol(s), PSource::Slack));
+        }
+        p_entries.sort_by_key(|&(r, c, _)| (c, r));
+        let (p_csc, p_src) = csc(nvars, nvars, &p_entries);
+        qp.cones =
+            vec![SupportedConeT::ZeroConeT(qp.equalities), SupportedConeT::NonnegativeConeT(rows - qp.equalities)];
+        qp.rhs = rhs;
+        qp.b = vec![0.0; rows];
+        qp.duals = vec![0.0; rows];
+        qp.p_csc = p_csc;
+        qp.p_src = p_src;
+        qp.a_csc = a_csc;
+        qp.a_src = a_src;
+        Ok(qp)
+    }
+
+    pub fn num_slacks(&self) -> usize {
+        self.num_slacks
+    }
+
+    pub fn soft_components(&self) -> &[usize] {
+        &self.soft_components
+    }
+
+    /// Fills `P`, `q`, `A` and every entry of `b` except the initial-state rows.
+    pub fn build(&mut self, ocp: &Ocp, lin: &Linearization<'_>) -> Result<()> {
+        let (n, m, nc) = (self.n, self.m, self.nc);
+        for (dst, src) in self.p_csc.nzval.iter_mut().zip(&self.p_src) {
+            *dst = match *src {
+                PSource::Q { i, j } => 2.0 * ocp.q[i * n + j],
+                PSource::R { i, j } => 2.0 * ocp.r[i * m + j],
+                PSource::Terminal { i, j } => 2.0 * ocp.q_terminal[i * n + j],
+                PSource::Slack => 2.0 * self.slack_quadratic,
+            };
+        }
+        for (dst, src) in self.a_csc.nzval.iter_mut().zip(&self.a_src) {
+            *dst = match *src {
+                ASource::One => 1.0,
+                ASource::MinusOne => -1.0,
+                ASource::A { k, p, i } => lin.a[k * n * n + p * n + i],
+                ASource::B { k, p, j } => lin.b[k * n * m + p * m + j],
+                ASource::Gx { k, r, i } => lin.gx[(k * nc + r) * n + i],
+                ASource::Gu { k, r, j } => lin.gu[(k * nc + r) * m + j],
+            };
+        }
+        for k in 0..=self.horizon {
+            let w = if k == self.horizon { &ocp.q_terminal } else { &ocp.q };
+            for i in 0..n {
+                let g: f64 = (0..n).map(|j| w[i * n + j] * (lin.xb[k * n + j] - lin.x_ref[k * n + j])).sum();
+                let col = self.xcol(k, i);
+                self.q[col] = 2.0 * g;
+            }
+            if k < self.horizon {
+                for i in 0..m {
+                    let g: f64 = (0..m).map(|j| ocp.r[i * m + j] * (lin.ub[k * m + j] - lin.u_ref[k * m + j])).sum();
+                    let col = self.ucol(k, i);
+                    self.q[col] = 2.0 * g;
+                }
+            }
+        }
+        let first_slack = self.scol(0);
+        for v in &mut self.q[first_slack..] {
+            *v = self.slack_linear;
+        }
+        for k in 0..self.horizon {
+            for i in 0..n {
+                self.b[n + k * n + i] = -lin.defects[k * n + i];
+            }
+        }
+        let soft = ocp.soft_box.as_ref().map(|s| &s.bounds);
+        for (r, rhs) in self.rhs.iter().enumerate() {
+            let xb = |k: usize, i: usize| lin.xb[k * n + i];
+            self.b[self.equalities + r] = match *rhs {
+                Rhs::InputUpper { k, j } => ocp.u_max[j] - lin.ub[k * m + j],
+                Rhs::InputLower { k, j } => lin.ub[k * m + j] - ocp.u_min[j],
+                Rhs::StateUpper { k, i } => ocp.state_box.as_ref().map_or(0.0, |b| b.upper[i]) - xb(k, i),
+                Rhs::StateLower { k, i } => xb(k, i) - ocp.state_box.as_ref().map_or(0.0, |b| b.lower[i]),
+                Rhs::SoftUpper { k, i } => soft.map_or(0.0, |b| b.upper[i]) - xb(k, i),
+                Rhs::SoftLower { k, i } => xb(k, i) - soft.map_or(0.0, |b| b.lower[i]),
+                Rhs::Zero => 0.0,
+                Rhs::Path { k, r } => -lin.g[k * nc + r],
+            };
+        }
+        let finite =
+            self.p_csc.nzval.iter().chain(&self.a_csc.nzval).chain(&self.q).chain(&self.b[n..]).all(|v| v.is_finite());
+        if !finite {
+            return Err(MpcError::NonFinite { what: "sparse QP data", index: 0 });
+        }
+        match &mut self.solver {
+            Some(solver) => {
+                solver.update_P(&self.p_csc.nzval).map_err(|e| MpcError::QpSetup(e.to_string()))?;
+                solver.update_A(&self.a_csc.nzval).map_err(|e| MpcError::QpSetup(e.to_string()))?;
+                solver.update_q(&self.q).map_err(|e| MpcError::QpSetup(e.to_string()))?;
+            }
+            None => {
+                self.b[..n].fill(0.0);
+                let solver = DefaultSolver::new(
+                    &self.p_csc,
+                    &self.q,
+                    &self.a_csc,
+                    &self.b,
+                    &self.cones,
+                    self.settings.clarabel(),
+                )
+                .map_err(|e| MpcError::QpSetup(e.to_string()))?;
+                self.solver = Some(solver);
+            }
+        }
+        Ok(())
+    }
+
+    pub fn solve(&mut self, dx0: &[f64]) -> QpOutcome {
+        let n = self.n;
+        self.b[..n].copy_from_slice(dx0);
+        let Some(solver) = self.solver.as_mut() else {
+            return QpOutcome { failure: Some(QpFailure::NotPrepared), inaccurate: false, iterations: 0 };
+        };
+        if solver.update_b(&self.b).is_err() {
+            return QpOutcome { failure: Some(QpFailure::Numerical), inaccurate: false, iterations: 0 };
+        }
+        solver.solve();
+        clarabel_outcome(&solver.solution, &mut self.z, &mut self.duals)
+    }
+
+    /// The step: states `(N + 1) x n`, inputs `N x m`, slacks.
+    pub fn step(&self, dx: &mut [f64], du: &mut [f64], slacks: &mut [f64]) {
+        let (n, m) = (self.n, self.m);
+        for k in 0..=self.horizon {
+            let c = self.xcol(k, 0);
+            dx[k * n..(k + 1) * n].copy_from_slice(&self.z[c..c + n]);
+            if k < self.horizon {
+                let c = self.ucol(k, 0);
+                du[k * m..(k + 1) * m].copy_from_slice(&self.z[c..c + m]);
+            }
+        }
+        let s0 = self.scol(0);
+        slacks.copy_from_slice(&self.z[s0..]);
+    }
+
+    pub fn set_settings(&mut self, settings: QpSettings) -> Result<()> {
+        settings.validate()?;
+        self.settings = settings;
+        if let Some(solver) = self.solver.as_mut() {
+            solver.update_settings(settings.clarabel()).map_err(|e| MpcError::QpSetup(e.to_string()))?;
+        }
+        Ok(())
+    }
+
+    pub fn settings(&self) -> QpSettings {
+        self.settings
+    }
+
+    pub fn input_bound_duals(&self, upper: &mut [f64], lower: &mut [f64]) {
+        upper.fill(0.0);
+        lower.fill(0.0);
+        for (rhs, &dual) in self.rhs.iter().zip(&self.duals[self.equalities..]) {
+            match *rhs {
+                Rhs::InputUpper { k, j } => upper[k * self.m + j] = dual,
+                Rhs::InputLower { k, j } => lower[k * self.m + j] = dual,
+                _ => {}
+            }
+        }
+    }
+
+    pub fn state_bound_duals(&self, upper: &mut [f64], lower: &mut [f64]) {
+        upper.fill(0.0);
+        lower.fill(0.0);
+        for (rhs, &dual) in self.rhs.iter().zip(&self.duals[self.equalities..]) {
+            match *rhs {
+                Rhs::StateUpper { k, i } => upper[k * self.n + i] = dual,
+                Rhs::StateLower { k, i } => lower[k * self.n + i] = dual,
+                _ => {}
+            }
+        }
+    }
+}
+
+/// A CSC matrix from entries sorted by (column, row), and the source of each stored value.
+fn csc<S: Copy>(rows: usize, cols: usize, entries: &[(usize, usize, S)]) -> (CscMatrix<f64>, Vec<S>) {
+    let mut colptr = vec![0; cols + 1];
+    for &(_, c, _) in entries {
+        colptr[c + 1] += 1;
+    }
+    for c in 0..cols {
+        colptr[c + 1] += colptr[c];
+    }
+    let rowval = entries.iter().map(|&(r, _, _)| r).collect();
+    let src = entries.iter().map(|&(_, _, s)| s).collect();
+    (CscMatrix::new(rows, cols, colptr, rowval, vec![0.0; entries.len()]), src)
+}
