@@ -10,6 +10,7 @@ pub use metampc_core as core;
 pub use metampc_dynamics as dynamics;
 pub use metampc_mpc as mpc;
 pub use metampc_nn as nn;
+pub use metampc_sim as sim;
 
 /// The types most programs need.
 pub mod prelude {

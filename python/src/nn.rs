@@ -11,7 +11,8 @@ use pyo3::types::{PyDict, PyTuple};
 use crate::convert::{Matrix, expect_rows, matrix, to_matrix, to_vector, vector};
 use crate::errors::{bad_input, config_error, nn_error};
 
-/// Hidden-layer activation.
+/// Hidden-layer activation (members in Python's upper-case enum style).
+#[allow(clippy::upper_case_acronyms)]
 #[pyclass(module = "metampc._metampc", name = "Activation", eq, eq_int, hash, frozen, from_py_object)]
 #[derive(Clone, Copy, PartialEq, Eq, Hash)]
 pub enum PyActivation {

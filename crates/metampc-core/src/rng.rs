@@ -149,6 +149,17 @@ mod tests {
         assert_ne!(derive_seed(7, &[1, 2]), derive_seed(7, &[2, 1]));
     }
 
+    /// Reference outputs of xoshiro256++ seeded by SplitMix64 from 1, computed by an independent
+    /// Python implementation of the two algorithms: the stream is fixed on every machine.
+    #[test]
+    fn stream_matches_the_reference_algorithm() {
+        let mut rng = Rng::new(1);
+        assert_eq!(
+            [rng.next_u64(), rng.next_u64(), rng.next_u64()],
+            [0xcfc5d07f6f03c29b, 0xbf424132963fe08d, 0x19a37d5757aaf520]
+        );
+    }
+
     #[test]
     fn uniform_and_normal_moments() {
         let mut rng = Rng::new(42);

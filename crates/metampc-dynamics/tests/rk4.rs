@@ -147,7 +147,7 @@ fn bad_settings_are_errors() {
     assert!(rk4.step(&mut cart, &[0.0; 4], &[0.0], -0.1, &mut out).is_err());
     assert!(rk4.step(&mut cart, &[0.0; 4], &[f64::NAN], 0.1, &mut out).is_err());
     let mut quad = Quadrotor::new(QuadrotorParams::default()).unwrap();
-    assert!(rk4.step(&mut quad, &[0.0; 6], &[0.0; 2], 0.1, &mut vec![0.0; 6]).is_err());
+    assert!(rk4.step(&mut quad, &[0.0; 6], &[0.0; 2], 0.1, &mut [0.0; 6]).is_err());
     let mut big = vec![0.0; 12];
     assert!(rk4.step_batch(&mut cart, &[0.0; 12], &[0.0; 3], 0.1, &mut big).is_err(), "over capacity");
 }

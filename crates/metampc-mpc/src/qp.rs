@@ -66,20 +66,21 @@ impl QpSettings {
         Ok(())
     }
     pub(crate) fn clarabel(&self) -> DefaultSettings<f64> {
-        let mut s = DefaultSettings::<f64>::default();
-        s.verbose = false;
-        s.presolve_enable = false;
-        s.input_sparse_dropzeros = false;
-        s.max_iter = self.max_iterations;
-        s.time_limit = self.time_limit;
-        s.tol_gap_abs = self.tolerance;
-        s.tol_gap_rel = self.tolerance;
-        s.tol_feas = self.tolerance;
-        s.tol_ktratio = self.tolerance.min(1e-6);
-        s.tol_infeas_abs = self.tolerance;
-        s.tol_infeas_rel = self.tolerance;
-        s.iterative_refinement_enable = self.iterative_refinement;
-        s
+        DefaultSettings::<f64> {
+            verbose: false,
+            presolve_enable: false,
+            input_sparse_dropzeros: false,
+            max_iter: self.max_iterations,
+            time_limit: self.time_limit,
+            tol_gap_abs: self.tolerance,
+            tol_gap_rel: self.tolerance,
+            tol_feas: self.tolerance,
+            tol_ktratio: self.tolerance.min(1e-6),
+            tol_infeas_abs: self.tolerance,
+            tol_infeas_rel: self.tolerance,
+            iterative_refinement_enable: self.iterative_refinement,
+            ..DefaultSettings::default()
+        }
     }
 }
 

@@ -61,8 +61,8 @@ impl QpForm {
 
 /// The QP of either form behind one interface.
 enum Qp {
-    Sparse(SparseQp),
-    Condensed(CondensedQp),
+    Sparse(Box<SparseQp>),
+    Condensed(Box<CondensedQp>),
 }
 
 impl Qp {
@@ -297,8 +297,8 @@ impl<D: Dynamics> RtiSolver<D> {
         dynamics.reserve_batch(horizon);
         let nc = constraint.as_ref().map_or(0, |c| c.dim());
         let qp = match settings.qp_form.resolve(n, m, horizon) {
-            QpForm::Sparse => Qp::Sparse(SparseQp::new(&ocp, nc, settings.qp)?),
-            _ => Qp::Condensed(CondensedQp::new(&ocp, nc, settings.qp)?),
+            QpForm::Sparse => Qp::Sparse(Box::new(SparseQp::new(&ocp, nc, settings.qp)?)),
+            _ => Qp::Condensed(Box::new(CondensedQp::new(&ocp, nc, settings.qp)?)),
         };
         let ns = qp.num_slacks();
         let mut ub = vec![0.0; horizon * m];

@@ -101,7 +101,8 @@ impl Dynamics for Flaky {
         b: &mut [f64],
     ) -> Result<(), DynamicsError> {
         if self.fail {
-            return Ok(f.fill(f64::NAN));
+            f.fill(f64::NAN);
+            return Ok(());
         }
         self.inner.eval_with_jacobians(x, u, f, a, b)
     }

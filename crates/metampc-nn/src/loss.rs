@@ -11,9 +11,10 @@
 use crate::error::{NnError, Result, Shape, check_finite};
 
 /// A mean-reduced regression loss.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub enum Loss {
     /// Mean squared error.
+    #[default]
     Mse,
     /// Mean absolute error.
     L1,
@@ -22,12 +23,6 @@ pub enum Loss {
         /// Where the loss turns from quadratic to linear.
         delta: f64,
     },
-}
-
-impl Default for Loss {
-    fn default() -> Self {
-        Loss::Mse
-    }
 }
 
 impl Loss {

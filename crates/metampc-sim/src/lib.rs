@@ -1,0 +1,24 @@
+//! Simulated plants for metampc and the task distributions of meta-learning.
+//!
+//! - [`Plant`]: zero-order-hold control steps over finer physics substeps, saturation, seeded
+//!   measurement noise, episode limits.
+//! - [`RapierCartPole`] and [`RapierQuadrotor`] on rapier2d-f64 (double precision: the
+//!   quadrotor's inertia is 1.4e-5 kg m^2).
+//! - [`AnalyticPlant`]: the SPEC's equations integrated by RK4 at the physics rate (the rapier
+//!   plants' analytic twins, and the Van der Pol plant).
+//! - [`tasks`]: parameter families, initial-state distributions and trial seeds of SPEC section 3.
+//!
+//! Plants know nothing about controllers.
+
+mod analytic;
+mod cartpole;
+mod error;
+mod plant;
+mod quadrotor;
+pub mod tasks;
+
+pub use analytic::AnalyticPlant;
+pub use cartpole::{CartPoleConfig, RapierCartPole, cartpole_energy};
+pub use error::{Result, SimError};
+pub use plant::{EpisodeStatus, Plant, PlantSettings, StepOutcome};
+pub use quadrotor::RapierQuadrotor;
