@@ -6,10 +6,13 @@
 //!
 //! This facade re-exports the member crates; most users want the [`prelude`].
 
+pub use metampc_adapt as adapt;
 pub use metampc_core as core;
 pub use metampc_dynamics as dynamics;
+pub use metampc_experiments as experiments;
 pub use metampc_mpc as mpc;
 pub use metampc_nn as nn;
+pub use metampc_record as record;
 pub use metampc_sim as sim;
 
 /// The types most programs need.

@@ -1,0 +1,242 @@
+//! One closed-loop episode: a plant, an adaptive controller, the reference, optional recording.
+
+use std::time::Instant;
+
+use metampc_adapt::{AdapterConfig, AdapterStats, AdaptiveController, UpdateOutcome, Variant};
+use metampc_mpc::{RtiSettings, SolverStatus};
+use metampc_nn::{Activation, Mlp};
+use metampc_record::{AdaptationMsg, Recorder, StatusMsg};
+use metampc_sim::{EpisodeStatus, Plant};
+use serde::Serialize;
+
+use crate::error::{ExperimentError, Result};
+use crate::systems::{HORIZON, Robot, SHOOTING_DT};
+
+/// How to build one controller.
+#[derive(Clone, Debug)]
+pub struct ControllerSpec<'a> {
+    /// Which variant.
+    pub variant: Variant,
+    /// The meta-learned initialization (needed for [`Variant::MetaMlp`]).
+    pub meta_init: Option<&'a Mlp>,
+    /// Seed of a fresh initialization ([`Variant::Mlp`]).
+    pub network_seed: u64,
+    /// Online adaptation settings.
+    pub adapter: AdapterConfig,
+    /// MPC settings.
+    pub rti: RtiSettings,
+}
+
+/// The adaptive controller of `spec` for `robot`.
+pub fn build_controller<R: Robot>(
+    robot: &R,
+    spec: &ControllerSpec<'_>,
+    control_period: f64,
+) -> Result<AdaptiveController<R::Model>> {
+    let mlp = match (spec.variant, spec.meta_init) {
+        (Variant::MetaMlp, Some(m)) => m.clone(),
+        (Variant::MetaMlp, None) => {
+            return Err(ExperimentError::InvalidSetting {
+                name: "meta_init",
+                reason: "the MetaMLP variant needs meta-learned weights".into(),
+            });
+        }
+        _ => Mlp::new(&robot.mlp_sizes(), Activation::Relu, spec.network_seed)?,
+    };
+    let nominal = robot.model(&robot.nominal_params())?;
+    Ok(AdaptiveController::new(spec.variant, robot.ocp()?, nominal, mlp, spec.adapter, spec.rti, control_period)?)
+}
+
+/// Counts of the adapter, in a serializable form.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
+pub struct AdaptationSummary {
+    /// Updates that finished.
+    pub updates: u64,
+    /// Updates kept.
+    pub accepted: u64,
+    /// Updates discarded (non-finite or worse).
+    pub rejected: u64,
+    /// Mean wall time of an inline update (us; 0 without updates).
+    pub mean_update_us: f64,
+}
+
+/// What happened in one episode.
+#[derive(Clone, Debug, Serialize)]
+pub struct EpisodeLog {
+    /// Control period (s).
+    pub control_period: f64,
+    /// True states at `t_0 .. t_K` (the last one after the last step).
+    pub states: Vec<Vec<f64>>,
+    /// The reference at each of those times.
+    pub references: Vec<Vec<f64>>,
+    /// Inputs applied at `t_0 .. t_{K-1}`.
+    pub inputs: Vec<Vec<f64>>,
+    /// Steps whose QP was solved.
+    pub solved_steps: usize,
+    /// Steps that fell back to the shifted plan.
+    pub fallback_steps: usize,
+    /// Adaptation counts (none for the nominal controller).
+    pub adaptation: Option<AdaptationSummary>,
+    /// Why the episode ended early, if it did.
+    pub ended_early: Option<String>,
+    /// Mean wall time of a control step, adaptation included (us).
+    pub mean_step_us: f64,
+    /// Longest control step (us).
+    pub max_step_us: f64,
+}
+
+impl EpisodeLog {
+    /// Times of the logged states.
+    pub fn times(&self) -> Vec<f64> {
+        (0..self.states.len()).map(|k| k as f64 * self.control_period).collect()
+    }
+}
+
+/// Runs `controller` on `plant` from `x0` for `duration` seconds (the reference of `robot`
+/// over the horizon at every step), recording to `recorder` if given. The plant's measurement
+/// is what the controller sees; the log holds the true states.
+pub fn run_episode<R: Robot>(
+    robot: &R,
+    controller: &mut AdaptiveController<R::Model>,
+    plant: &mut dyn Plant,
+    x0: &[f64],
+    duration: f64,
+    mut recorder: Option<&mut Recorder>,
+) -> Result<EpisodeLog> {
+    let (n, m) = (plant.state_dim(), plant.input_dim());
+    let dt = plant.settings().control_period();
+    let steps = (duration / dt).round() as usize;
+    plant.reset(x0)?;
+    let mut y = vec![0.0; n];
+    plant.measure(&mut y)?;
+    controller.start_episode(&y, &robot.input_reference())?;
+    let mut stage_ref = vec![0.0; n];
+    let mut horizon_ref = vec![0.0; (HORIZON + 1) * n];
+    for k in 0..=HORIZON {
+        robot.reference(k as f64 * SHOOTING_DT, &mut horizon_ref[k * n..(k + 1) * n]);
+    }
+    controller.solver_mut().set_state_reference(&horizon_ref)?;
+    let u_ref = robot.input_reference();
+    let u_refs: Vec<f64> = (0..HORIZON).flat_map(|_| u_ref.iter().copied()).collect();
+    controller.solver_mut().set_input_reference(&u_refs)?;
+    let mut log = EpisodeLog {
+        control_period: dt,
+        states: vec![plant.state().to_vec()],
+        references: Vec::with_capacity(steps + 1),
+        inputs: Vec::with_capacity(steps),
+        solved_steps: 0,
+        fallback_steps: 0,
+        adaptation: None,
+        ended_early: None,
+        mean_step_us: 0.0,
+        max_step_us: 0.0,
+    };
+    robot.reference(0.0, &mut stage_ref);
+    log.references.push(stage_ref.clone());
+    let mut u = vec![0.0; m];
+    let (mut total_us, mut update_us, mut updates) = (0.0, 0.0, 0u64);
+    for k in 0..steps {
+        let t = k as f64 * dt;
+        if robot.is_tracking() {
+            for j in 0..=HORIZON {
+                robot.reference(t + j as f64 * SHOOTING_DT, &mut horizon_ref[j * n..(j + 1) * n]);
+            }
+            controller.solver_mut().set_state_reference(&horizon_ref)?;
+        }
+        let started = Instant::now();
+        let report = controller.step(&y, &mut u)?;
+        let step_us = started.elapsed().as_secs_f64() * 1e6;
+        total_us += step_us;
+        log.max_step_us = log.max_step_us.max(step_us);
+        if report.adaptation.update.is_some() {
+            update_us += (step_us - report.mpc.timings.total_us).max(0.0);
+            updates += 1;
+        }
+        if report.mpc.status.is_solved() {
+            log.solved_steps += 1;
+        } else {
+            log.fallback_steps += 1;
+        }
+        let outcome = plant.step(&u)?;
+        if let Some(rec) = recorder.as_deref_mut() {
+            rec.state(t, &log.states[k])?;
+            rec.measurement(t, &y)?;
+            rec.control(t, &u, outcome.saturated)?;
+            rec.reference(t, &horizon_ref, n)?;
+            rec.prediction(t, controller.solver().predicted_states(), n, controller.solver().predicted_inputs(), m)?;
+            let timings = report.mpc.timings;
+            rec.status(&StatusMsg {
+                t,
+                status: status_name(&report.mpc.status),
+                qp_iterations: report.mpc.qp_iterations,
+                linearization_us: timings.linearization_us,
+                qp_build_us: timings.qp_build_us,
+                qp_us: timings.qp_us,
+                total_us: timings.total_us,
+                cost: report.mpc.cost,
+            })?;
+            let a = report.adaptation;
+            if a.weights_arrived || a.update_started || a.update.is_some() {
+                let finite = |v: f64| v.is_finite().then_some(v);
+                rec.adaptation(&AdaptationMsg {
+                    t,
+                    weights_arrived: a.weights_arrived,
+                    update_started: a.update_started,
+                    loss_before: a.update.and_then(|r| finite(r.loss_before)),
+                    loss_after: a.update.and_then(|r| finite(r.loss_after)),
+                    samples: a.update.map(|r| r.samples),
+                    outcome: a.update.map(|r| outcome_name(r.outcome).to_string()),
+                })?;
+            }
+        }
+        log.inputs.push(u.clone());
+        log.states.push(plant.state().to_vec());
+        robot.reference(t + dt, &mut stage_ref);
+        log.references.push(stage_ref.clone());
+        if !outcome.status.is_running() {
+            log.ended_early = Some(episode_end(&outcome.status));
+            break;
+        }
+        plant.measure(&mut y)?;
+    }
+    let done = log.inputs.len().max(1) as f64;
+    log.mean_step_us = total_us / done;
+    if let Some(a) = controller.adapter() {
+        let AdapterStats { updates: total, accepted, rejected_non_finite, rejected_worse, .. } = *a.stats();
+        log.adaptation = Some(AdaptationSummary {
+            updates: total,
+            accepted,
+            rejected: rejected_non_finite + rejected_worse,
+            mean_update_us: if updates > 0 { update_us / updates as f64 } else { 0.0 },
+        });
+    }
+    Ok(log)
+}
+
+/// `"solved"`, `"solved_inaccurate"` or `"fallback:<reason>"`.
+pub fn status_name(status: &SolverStatus) -> String {
+    match status {
+        SolverStatus::Solved => "solved".into(),
+        SolverStatus::SolvedInaccurate => "solved_inaccurate".into(),
+        SolverStatus::Fallback(why) => format!("fallback:{why:?}"),
+    }
+}
+
+/// `"accepted"`, `"rejected_non_finite"` or `"rejected_worse"`.
+pub fn outcome_name(outcome: UpdateOutcome) -> &'static str {
+    match outcome {
+        UpdateOutcome::Accepted => "accepted",
+        UpdateOutcome::RejectedNonFinite => "rejected_non_finite",
+        UpdateOutcome::RejectedWorse => "rejected_worse",
+    }
+}
+
+fn episode_end(status: &EpisodeStatus) -> String {
+    match status {
+        EpisodeStatus::Running => "running".into(),
+        EpisodeStatus::NonFinite { component } => format!("state {component} became non-finite"),
+        EpisodeStatus::OutOfBounds { component, value } => {
+            format!("state {component} left the episode box ({value:.3})")
+        }
+    }
+}

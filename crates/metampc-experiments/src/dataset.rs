@@ -1,0 +1,346 @@
+//! Meta-training data: per task, closed-loop episodes of the plant driven by the nominal MPC,
+//! labelled exactly as online (see [`metampc_adapt::Labeler`]).
+//!
+//! # File format
+//!
+//! A dataset is one safetensors file (readable with `safetensors.numpy.load_file`):
+//! - tensors `task{i:03}.inputs` (`samples x input_dim`, F64; rows `[x_k; u_k]`) and
+//!   `task{i:03}.targets` (`samples x target_dim`, F64; the residual accelerations);
+//! - metadata `format = "metampc-dataset/1"`, `system`, `input_dim`, `target_dim`, `tasks` (a
+//!   JSON array with one description per task, e.g. its physical parameters) and `config` (the
+//!   collection settings, JSON).
+
+use std::collections::HashMap;
+use std::path::Path;
+
+use metampc_adapt::{Labeler, Variant};
+use metampc_core::derive_seed;
+use metampc_dynamics::{Dynamics, MechanicalSystem, VanDerPol, VanDerPolParams};
+use metampc_sim::tasks::{InitialStateDistribution, Trial};
+use metampc_sim::{AnalyticPlant, Plant, PlantSettings};
+use rayon::prelude::*;
+use safetensors::tensor::{Dtype, SafeTensors, TensorView};
+use serde::{Deserialize, Serialize};
+
+use crate::closed_loop::{ControllerSpec, build_controller};
+use crate::error::{ExperimentError, Result, io_error};
+use crate::systems::{HORIZON, Robot, SHOOTING_DT};
+
+/// Value of the `format` metadata key.
+pub const DATASET_FORMAT: &str = "metampc-dataset/1";
+
+/// The samples of one task.
+#[derive(Clone, Debug, PartialEq)]
+pub struct TaskSamples {
+    /// What the task is (e.g. its physical parameters as JSON).
+    pub description: String,
+    /// Network inputs, row-major `samples x input_dim`.
+    pub inputs: Vec<f64>,
+    /// Residual targets, row-major `samples x target_dim`.
+    pub targets: Vec<f64>,
+}
+
+/// A meta-training dataset (see the module docs for the file format).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Dataset {
+    /// Which system.
+    pub system: String,
+    /// Width of an input row.
+    pub input_dim: usize,
+    /// Width of a target row.
+    pub target_dim: usize,
+    /// One entry per task.
+    pub tasks: Vec<TaskSamples>,
+    /// The collection settings, JSON.
+    pub config: String,
+}
+
+impl Dataset {
+    /// Samples of task `i`.
+    pub fn samples(&self, i: usize) -> usize {
+        self.tasks[i].inputs.len() / self.input_dim
+    }
+    /// Total samples.
+    pub fn total_samples(&self) -> usize {
+        (0..self.tasks.len()).map(|i| self.samples(i)).sum()
+    }
+
+    /// FNV-1a over the dimensions and every value: what the meta-training cache keys on.
+    pub fn fingerprint(&self) -> u64 {
+        let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+        let mut eat = |bytes: &[u8]| {
+            for b in bytes {
+                h ^= u64::from(*b);
+                h = h.wrapping_mul(0x0000_0100_0000_01b3);
+            }
+        };
+        eat(self.system.as_bytes());
+        eat(&(self.input_dim as u64).to_le_bytes());
+        eat(&(self.target_dim as u64).to_le_bytes());
+        for t in &self.tasks {
+            eat(&(t.inputs.len() as u64).to_le_bytes());
+            for v in t.inputs.iter().chain(&t.targets) {
+                eat(&v.to_le_bytes());
+            }
+        }
+        h
+    }
+
+    /// Writes the dataset to `path` (atomically: a temporary file renamed into place).
+    pub fn save(&self, path: &Path) -> Result<()> {
+        let le = |v: &[f64]| v.iter().flat_map(|x| x.to_le_bytes()).collect::<Vec<u8>>();
+        let buffers: Vec<(String, Vec<usize>, Vec<u8>)> = self
+            .tasks
+            .iter()
+            .enumerate()
+            .flat_map(|(i, t)| {
+                let rows = t.inputs.len() / self.input_dim;
+                [
+                    (format!("task{i:03}.inputs"), vec![rows, self.input_dim], le(&t.inputs)),
+                    (format!("task{i:03}.targets"), vec![rows, self.target_dim], le(&t.targets)),
+                ]
+            })
+            .collect();
+        let mut views = Vec::with_capacity(buffers.len());
+        for (name, shape, bytes) in &buffers {
+            views.push((
+                name.clone(),
+                TensorView::new(Dtype::F64, shape.clone(), bytes).map_err(|e| ExperimentError::Data(e.to_string()))?,
+            ));
+        }
+        let descriptions: Vec<&str> = self.tasks.iter().map(|t| t.description.as_str()).collect();
+        let metadata = HashMap::from([
+            ("format".to_string(), DATASET_FORMAT.to_string()),
+            ("system".to_string(), self.system.clone()),
+            ("input_dim".to_string(), self.input_dim.to_string()),
+            ("target_dim".to_string(), self.target_dim.to_string()),
+            ("tasks".to_string(), serde_json::to_string(&descriptions)?),
+            ("config".to_string(), self.config.clone()),
+        ]);
+        let bytes = safetensors::serialize(views, Some(metadata)).map_err(|e| ExperimentError::Data(e.to_string()))?;
+        if let Some(parent) = path.parent().filter(|p| !p.as_os_str().is_empty()) {
+            std::fs::create_dir_all(parent).map_err(io_error(parent))?;
+        }
+        let tmp = path.with_extension("tmp");
+        std::fs::write(&tmp, bytes).map_err(io_error(&tmp))?;
+        std::fs::rename(&tmp, path).map_err(io_error(path))
+    }
+
+    /// Reads a dataset written by [`Dataset::save`].
+    pub fn load(path: &Path) -> Result<Self> {
+        let bytes = std::fs::read(path).map_err(io_error(path))?;
+        let bad = |what: String| ExperimentError::Data(format!("{}: {what}", path.display()));
+        let (_, header) = SafeTensors::read_metadata(&bytes).map_err(|e| bad(e.to_string()))?;
+        let meta = header.metadata().clone().unwrap_or_default();
+        if meta.get("format").map(String::as_str) != Some(DATASET_FORMAT) {
+            return Err(bad(format!("not a {DATASET_FORMAT} file")));
+        }
+        let get = |k: &str| meta.get(k).cloned().ok_or_else(|| bad(format!("missing metadata `{k}`")));
+        let input_dim: usize = get("input_dim")?.parse().map_err(|_| bad("bad input_dim".into()))?;
+        let target_dim: usize = get("target_dim")?.parse().map_err(|_| bad("bad target_dim".into()))?;
+        let descriptions: Vec<String> = serde_json::from_str(&get("tasks")?)?;
+        let tensors = SafeTensors::deserialize(&bytes).map_err(|e| bad(e.to_string()))?;
+        let read = |name: &str, width: usize| -> Result<Vec<f64>> {
+            let view = tensors.tensor(name).map_err(|_| bad(format!("missing tensor {name}")))?;
+            if view.dtype() != Dtype::F64 || view.shape().len() != 2 || view.shape()[1] != width {
+                return Err(bad(format!("tensor {name} has dtype {:?} and shape {:?}", view.dtype(), view.shape())));
+            }
+            Ok(view.data().chunks_exact(8).map(|c| f64::from_le_bytes(c.try_into().unwrap_or([0; 8]))).collect())
+        };
+        let mut tasks = Vec::with_capacity(descriptions.len());
+        for (i, description) in descriptions.into_iter().enumerate() {
+            let inputs = read(&format!("task{i:03}.inputs"), input_dim)?;
+            let targets = read(&format!("task{i:03}.targets"), target_dim)?;
+            if inputs.len() / input_dim != targets.len() / target_dim {
+                return Err(bad(format!("task {i}: inputs and targets have different row counts")));
+            }
+            tasks.push(TaskSamples { description, inputs, targets });
+        }
+        Ok(Self { system: get("system")?, input_dim, target_dim, tasks, config: get("config")? })
+    }
+}
+
+/// Settings of a robot data collection (SPEC section 3).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct CollectionConfig {
+    /// Episodes per task (cart-pole 5, quadrotor 3).
+    pub episodes_per_task: usize,
+    /// Length of an episode (s).
+    pub duration: f64,
+    /// Seed of the initial states and noise.
+    pub seed: u64,
+    /// Measurement noise per state component (empty: none).
+    pub noise_std: Vec<f64>,
+}
+
+/// Collects a robot dataset: for every task, `episodes_per_task` closed-loop episodes of the
+/// rapier plant with the task's parameters, driven by the nominal MPC from the experiment's
+/// initial-state distribution; every step becomes a sample labelled against the nominal model.
+/// Tasks run in parallel; the result does not depend on the thread count.
+pub fn collect_robot<R: Robot>(robot: &R, tasks: &[R::Params], config: &CollectionConfig) -> Result<Dataset> {
+    let nominal = robot.model(&robot.nominal_params())?;
+    let (n, m) = (nominal.state_dim(), nominal.input_dim());
+    let rows = nominal.velocity_rows().to_vec();
+    let collected: Vec<Result<TaskSamples>> = tasks
+        .par_iter()
+        .enumerate()
+        .map(|(t, params)| {
+            let (mut inputs, mut targets) = (Vec::new(), Vec::new());
+            for e in 0..config.episodes_per_task {
+                let trial = Trial::new(derive_seed(config.seed, &[t as u64, e as u64]));
+                let x0 = trial.initial_state(&robot.initial_states());
+                let (lower, upper) = robot.episode_box();
+                let settings = PlantSettings {
+                    noise_std: config.noise_std.clone(),
+                    noise_seed: trial.noise_seed(),
+                    state_lower: lower,
+                    state_upper: upper,
+                    ..PlantSettings::default()
+                };
+                let mut plant = robot.plant(params, settings)?;
+                episode_samples(robot, plant.as_mut(), &x0, config.duration, &rows, &mut inputs, &mut targets)?;
+            }
+            Ok(TaskSamples { description: serde_json::to_string(params)?, inputs, targets })
+        })
+        .collect();
+    let tasks = collected.into_iter().collect::<Result<Vec<_>>>()?;
+    Ok(Dataset {
+        system: robot.name().into(),
+        input_dim: n + m,
+        target_dim: rows.len(),
+        tasks,
+        config: serde_json::to_string(config)?,
+    })
+}
+
+/// One nominal-MPC episode, its samples appended to `inputs`/`targets`.
+fn episode_samples<R: Robot>(
+    robot: &R,
+    plant: &mut dyn Plant,
+    x0: &[f64],
+    duration: f64,
+    rows: &[usize],
+    inputs: &mut Vec<f64>,
+    targets: &mut Vec<f64>,
+) -> Result<()> {
+    let dt = plant.settings().control_period();
+    let spec = ControllerSpec {
+        variant: Variant::Nominal,
+        meta_init: None,
+        network_seed: 0,
+        adapter: Default::default(),
+        rti: Default::default(),
+    };
+    let mut controller = build_controller(robot, &spec, dt)?;
+    let mut labeler = Labeler::new(robot.model(&robot.nominal_params())?, rows, dt)?;
+    let (n, m) = (plant.state_dim(), plant.input_dim());
+    plant.reset(x0)?;
+    let mut y = vec![0.0; n];
+    plant.measure(&mut y)?;
+    controller.start_episode(&y, &robot.input_reference())?;
+    let mut horizon_ref = vec![0.0; (HORIZON + 1) * n];
+    let u_ref = robot.input_reference();
+    let u_refs: Vec<f64> = (0..HORIZON).flat_map(|_| u_ref.iter().copied()).collect();
+    controller.solver_mut().set_input_reference(&u_refs)?;
+    let (mut u, mut label, mut y_next) = (vec![0.0; m], vec![0.0; rows.len()], vec![0.0; n]);
+    for k in 0..(duration / dt).round() as usize {
+        let t = k as f64 * dt;
+        for j in 0..=HORIZON {
+            robot.reference(t + j as f64 * SHOOTING_DT, &mut horizon_ref[j * n..(j + 1) * n]);
+        }
+        controller.solver_mut().set_state_reference(&horizon_ref)?;
+        controller.step(&y, &mut u)?;
+        let outcome = plant.step(&u)?;
+        if !outcome.status.is_running() {
+            break;
+        }
+        plant.measure(&mut y_next)?;
+        labeler.label(&y, &u, &y_next, &mut label)?;
+        if label.iter().all(|v| v.is_finite()) {
+            inputs.extend_from_slice(&y);
+            inputs.extend_from_slice(&u);
+            targets.extend_from_slice(&label);
+        }
+        y.copy_from_slice(&y_next);
+    }
+    Ok(())
+}
+
+/// Settings of the Van der Pol data collection (SPEC section 3, experiment 1).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct VanDerPolCollection {
+    /// The tasks' damping coefficients.
+    pub mus: Vec<f64>,
+    /// The nominal model's `mu`: labels are residuals against it (0.7; the authors' scripts used
+    /// 0.2, which leaves the test system outside the training range).
+    pub mu_nominal: f64,
+    /// Trajectories per task.
+    pub trajectories: usize,
+    /// Length of a trajectory (s).
+    pub duration: f64,
+    /// Sampling period (s).
+    pub dt: f64,
+    /// Measurement noise on the states the labels come from. Default 0: the samples are
+    /// labelled as online, and the online labels of experiment 1 come from noise-free states (as
+    /// in the authors' prediction code). Their collection script adds N(0, 0.025^2) here, which
+    /// through the backward difference puts noise of about 1.8 on every label.
+    pub noise_std: f64,
+    /// Seed of the initial states and noise.
+    pub seed: u64,
+}
+
+impl Default for VanDerPolCollection {
+    fn default() -> Self {
+        Self {
+            mus: (0..=10).map(|i| i as f64 / 10.0).collect(),
+            mu_nominal: 0.7,
+            trajectories: 1,
+            duration: 10.0,
+            dt: 0.02,
+            noise_std: 0.0,
+            seed: 0,
+        }
+    }
+}
+
+/// Collects the Van der Pol dataset: per task `mu`, trajectories from `x0 ~ U(-2, 2)^2`
+/// integrated by RK4 at `dt`, measured with noise, labelled against the nominal `mu`.
+pub fn collect_van_der_pol(config: &VanDerPolCollection) -> Result<Dataset> {
+    let dist = InitialStateDistribution::van_der_pol_training();
+    let nominal = VanDerPol::new(VanDerPolParams { mu: config.mu_nominal, with_input: false })?;
+    let mut tasks = Vec::with_capacity(config.mus.len());
+    for (t, &mu) in config.mus.iter().enumerate() {
+        let (mut inputs, mut targets) = (Vec::new(), Vec::new());
+        for e in 0..config.trajectories {
+            let trial = Trial::new(derive_seed(config.seed, &[t as u64, e as u64]));
+            let settings = PlantSettings {
+                control_rate: 1.0 / config.dt,
+                substeps: 1,
+                noise_std: vec![config.noise_std; 2],
+                noise_seed: trial.noise_seed(),
+                ..PlantSettings::default()
+            };
+            let mut plant = AnalyticPlant::van_der_pol(mu, settings)?;
+            plant.reset(&trial.initial_state(&dist))?;
+            let mut labeler = Labeler::new(nominal.clone(), &[1], config.dt)?;
+            let (mut y, mut y_next, mut label) = ([0.0; 2], [0.0; 2], [0.0]);
+            plant.measure(&mut y)?;
+            for _ in 0..(config.duration / config.dt).round() as usize {
+                plant.step(&[])?;
+                plant.measure(&mut y_next)?;
+                labeler.label(&y, &[], &y_next, &mut label)?;
+                inputs.extend_from_slice(&y);
+                targets.push(label[0]);
+                y = y_next;
+            }
+        }
+        tasks.push(TaskSamples { description: format!("{{\"mu\":{mu}}}"), inputs, targets });
+    }
+    Ok(Dataset {
+        system: "vanderpol".into(),
+        input_dim: 2,
+        target_dim: 1,
+        tasks,
+        config: serde_json::to_string(config)?,
+    })
+}

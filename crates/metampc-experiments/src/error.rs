@@ -1,0 +1,53 @@
+//! The crate's error type.
+
+/// Everything that can stop an experiment.
+#[derive(Debug, thiserror::Error)]
+pub enum ExperimentError {
+    /// A setting outside its range.
+    #[error("invalid experiment setting `{name}`: {reason}")]
+    InvalidSetting {
+        /// Name.
+        name: &'static str,
+        /// Why.
+        reason: String,
+    },
+    /// A dataset or cache file that cannot be used.
+    #[error("dataset/cache error: {0}")]
+    Data(String),
+    /// File-system failure.
+    #[error("i/o error on {path}: {source}")]
+    Io {
+        /// The file.
+        path: String,
+        /// The cause.
+        source: std::io::Error,
+    },
+    /// The neural core.
+    #[error(transparent)]
+    Nn(#[from] metampc_nn::NnError),
+    /// The dynamics.
+    #[error(transparent)]
+    Dynamics(#[from] metampc_dynamics::DynamicsError),
+    /// The MPC.
+    #[error(transparent)]
+    Mpc(#[from] metampc_mpc::MpcError),
+    /// A plant.
+    #[error(transparent)]
+    Sim(#[from] metampc_sim::SimError),
+    /// The adapter.
+    #[error(transparent)]
+    Adapt(#[from] metampc_adapt::AdaptError),
+    /// A recording.
+    #[error(transparent)]
+    Record(#[from] metampc_record::RecordError),
+    /// JSON encoding.
+    #[error(transparent)]
+    Json(#[from] serde_json::Error),
+}
+
+/// Result alias of the crate.
+pub type Result<T> = std::result::Result<T, ExperimentError>;
+
+pub(crate) fn io_error(path: &std::path::Path) -> impl FnOnce(std::io::Error) -> ExperimentError + '_ {
+    move |source| ExperimentError::Io { path: path.display().to_string(), source }
+}

@@ -1,0 +1,22 @@
+//! The paper's pipeline, end to end.
+//!
+//! - [`systems`]: the cart-pole and the quadrotor as experiment systems (models, plants, MPC
+//!   problems, references, initial states).
+//! - [`closed_loop`]: one closed-loop episode of a plant and an adaptive controller, optionally
+//!   recorded to MCAP.
+//! - [`dataset`]: meta-training data collected as the paper does, in a documented file format.
+//! - [`metatrain`]: MAML over a dataset with a progress bar, checkpoints and a cache.
+//! - [`vanderpol`] and [`robots`]: the four experiments; [`paper`]: all of them, the claims
+//!   checked, and the table beside the paper's numbers.
+
+pub mod closed_loop;
+pub mod dataset;
+mod error;
+pub mod metatrain;
+pub mod paper;
+pub mod report;
+pub mod robots;
+pub mod systems;
+pub mod vanderpol;
+
+pub use error::{ExperimentError, Result};

@@ -1,0 +1,513 @@
+//! The whole study: data collection and meta-training (cached) for the three systems, the four
+//! experiments, the paper's claims checked, and one table beside the paper's numbers.
+
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use metampc_nn::Mlp;
+use metampc_sim::tasks::{TaskSampling, cartpole_tasks, quadrotor_tasks};
+use serde::{Deserialize, Serialize};
+
+use crate::dataset::{CollectionConfig, VanDerPolCollection, collect_robot, collect_van_der_pol};
+use crate::error::Result;
+use crate::metatrain::{MetaTrainingConfig, MetaTrainingOutcome, cached_dataset, meta_train};
+use crate::report::{MeanStd, paper};
+use crate::robots::{
+    self, AdaptationSettings, ControllerChoice, RobotExperimentConfig, RobotExperimentResult, VariantName,
+};
+use crate::systems::{CartPoleRobot, QuadrotorRobot, QuadrotorTask};
+use crate::vanderpol::{self, VanDerPolConfig, VanDerPolResult};
+
+/// Every setting of the study; [`PaperConfig::default`] is SPEC section 3.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct PaperConfig {
+    /// Van der Pol data.
+    pub vdp_data: VanDerPolCollection,
+    /// Van der Pol meta-training.
+    pub vdp_meta: MetaTrainingConfig,
+    /// Van der Pol experiment.
+    pub vdp: VanDerPolConfig,
+    /// Cart-pole data (per task of the grid).
+    pub cartpole_data: CollectionConfig,
+    /// Cart-pole meta-training.
+    pub cartpole_meta: MetaTrainingConfig,
+    /// Cart-pole experiment.
+    pub cartpole: RobotExperimentConfig,
+    /// Quadrotor data (per task of the grid; stabilization episodes).
+    pub quadrotor_data: CollectionConfig,
+    /// Quadrotor meta-training (one initialization for both quadrotor tasks).
+    pub quadrotor_meta: MetaTrainingConfig,
+    /// Quadrotor stabilization experiment.
+    pub quadrotor_stabilization: RobotExperimentConfig,
+    /// Quadrotor circle-tracking experiment.
+    pub quadrotor_tracking: RobotExperimentConfig,
+}
+
+fn robot_config(trials: usize, duration: f64, adaptation: AdaptationSettings) -> RobotExperimentConfig {
+    RobotExperimentConfig {
+        trials,
+        first_seed: 1,
+        duration,
+        controllers: ControllerChoice::paper(),
+        adaptation,
+        noise_std: Vec::new(),
+        success_norm: 0.05,
+        settle_threshold: 0.05,
+        record_dir: None,
+    }
+}
+
+impl Default for PaperConfig {
+    fn default() -> Self {
+        let cart_adapt = AdaptationSettings {
+            period: 0.2,
+            every_step: false,
+            epochs: 20,
+            batch_size: 20,
+            lr: 1e-3,
+            background: false,
+        };
+        let quad_adapt = AdaptationSettings { period: 0.5, batch_size: 32, ..cart_adapt };
+        Self {
+            vdp_data: VanDerPolCollection::default(),
+            vdp_meta: MetaTrainingConfig {
+                layer_sizes: vec![2, 64, 64, 1],
+                inner_lr: 1e-2,
+                outer_lr: 1e-3,
+                iterations: 20_000,
+                k: 50,
+                tasks_per_batch: 0,
+                inner_steps: 1,
+                second_order: true,
+                seed: 0,
+            },
+            vdp: VanDerPolConfig::default(),
+            cartpole_data: CollectionConfig { episodes_per_task: 5, duration: 10.0, seed: 0, noise_std: Vec::new() },
+            cartpole_meta: MetaTrainingConfig {
+                layer_sizes: vec![5, 64, 64, 64, 2],
+                inner_lr: 1e-3,
+                outer_lr: 1e-4,
+                iterations: 10_000,
+                k: 20,
+                tasks_per_batch: 0,
+                inner_steps: 1,
+                second_order: true,
+                seed: 0,
+            },
+            cartpole: robot_config(100, 10.0, cart_adapt),
+            quadrotor_data: CollectionConfig { episodes_per_task: 3, duration: 10.0, seed: 0, noise_std: Vec::new() },
+            // The SPEC gives no meta-training settings for the quadrotor: these are the authors'
+            // code's (Quadrotor_2D_Stabilization/MetaLearning), with the SPEC's network.
+            quadrotor_meta: MetaTrainingConfig {
+                layer_sizes: vec![8, 64, 64, 64, 3],
+                inner_lr: 5e-3,
+                outer_lr: 5e-4,
+                iterations: 30_000,
+                k: 32,
+                tasks_per_batch: 10,
+                inner_steps: 1,
+                second_order: true,
+                seed: 0,
+            },
+            quadrotor_stabilization: robot_config(20, 10.0, quad_adapt),
+            quadrotor_tracking: robot_config(20, 15.0, quad_adapt),
+        }
+    }
+}
+
+impl PaperConfig {
+    /// Adds the every-step variants of the two adaptive controllers to the robot experiments.
+    pub fn with_every_step(mut self) -> Self {
+        for c in [&mut self.cartpole, &mut self.quadrotor_stabilization, &mut self.quadrotor_tracking] {
+            for variant in [VariantName::Mlp, VariantName::MetaMlp] {
+                c.controllers.push(ControllerChoice { variant, every_step: true });
+            }
+        }
+        self
+    }
+    /// Records the first trial of every controller of every robot experiment into `dir`.
+    pub fn with_recordings(mut self, dir: &Path) -> Self {
+        for c in [&mut self.cartpole, &mut self.quadrotor_stabilization, &mut self.quadrotor_tracking] {
+            c.record_dir = Some(dir.to_path_buf());
+        }
+        self
+    }
+}
+
+/// How one meta-training went.
+#[derive(Clone, Debug, Serialize)]
+pub struct MetaSummary {
+    /// Whether the data came from the cache.
+    pub data_cached: bool,
+    /// Samples in the dataset.
+    pub samples: usize,
+    /// Whether the weights came from the cache.
+    pub weights_cached: bool,
+    /// Where they are.
+    pub path: PathBuf,
+    /// Training time (0 if cached).
+    pub seconds: f64,
+    /// Final mean post-adaptation query loss (NaN if cached).
+    pub final_meta_loss: f64,
+}
+
+impl MetaSummary {
+    fn new(samples: usize, data_cached: bool, m: &MetaTrainingOutcome) -> Self {
+        Self {
+            data_cached,
+            samples,
+            weights_cached: m.cached,
+            path: m.path.clone(),
+            seconds: m.seconds,
+            final_meta_loss: m.final_meta_loss,
+        }
+    }
+}
+
+/// One of the paper's claims, checked.
+#[derive(Clone, Debug, Serialize)]
+pub struct Claim {
+    /// What is claimed.
+    pub claim: String,
+    /// Whether our run shows it.
+    pub holds: bool,
+    /// The numbers behind it.
+    pub detail: String,
+}
+
+/// Everything the study produced.
+#[derive(Clone, Debug, Serialize)]
+pub struct PaperResults {
+    /// Settings used.
+    pub config: PaperConfig,
+    /// Meta-training of each system.
+    pub meta: Vec<(String, MetaSummary)>,
+    /// Experiment 1.
+    pub vanderpol: VanDerPolResult,
+    /// Experiment 2.
+    pub cartpole: RobotExperimentResult,
+    /// Experiment 3.
+    pub quadrotor_stabilization: RobotExperimentResult,
+    /// Experiment 4.
+    pub quadrotor_tracking: RobotExperimentResult,
+    /// The paper's claims.
+    pub claims: Vec<Claim>,
+    /// Wall time per phase (s).
+    pub timings: Vec<(String, f64)>,
+    /// Total wall time (s).
+    pub total_seconds: f64,
+}
+
+/// The meta-learned initializations of the three systems, trained or loaded from the cache.
+pub struct MetaInits {
+    /// Van der Pol.
+    pub vanderpol: Mlp,
+    /// Cart-pole.
+    pub cartpole: Mlp,
+    /// Quadrotor.
+    pub quadrotor: Mlp,
+    /// How each was obtained.
+    pub summaries: Vec<(String, MetaSummary)>,
+    /// Wall time per phase.
+    pub timings: Vec<(String, f64)>,
+}
+
+/// The Van der Pol meta-learned initialization (data and weights cached in `cache_dir`).
+pub fn vanderpol_init(config: &PaperConfig, cache_dir: &Path, progress: bool) -> Result<(Mlp, MetaSummary)> {
+    let (data, cached) =
+        cached_dataset("vanderpol", &serde_json::to_string(&config.vdp_data)?, cache_dir, progress, || {
+            collect_van_der_pol(&config.vdp_data)
+        })?;
+    let m = meta_train("vanderpol", &data, &config.vdp_meta, cache_dir, progress)?;
+    let summary = MetaSummary::new(data.total_samples(), cached, &m);
+    Ok((m.mlp, summary))
+}
+
+/// The cart-pole meta-learned initialization (data and weights cached in `cache_dir`).
+pub fn cartpole_init(config: &PaperConfig, cache_dir: &Path, progress: bool) -> Result<(Mlp, MetaSummary)> {
+    let tasks = cartpole_tasks(TaskSampling::Grid);
+    let key = format!("{}|{:?}", serde_json::to_string(&config.cartpole_data)?, tasks);
+    let (data, cached) = cached_dataset("cartpole", &key, cache_dir, progress, || {
+        let mut d = collect_robot(&CartPoleRobot, &tasks, &config.cartpole_data)?;
+        d.config = key.clone();
+        Ok(d)
+    })?;
+    let m = meta_train("cartpole", &data, &config.cartpole_meta, cache_dir, progress)?;
+    let summary = MetaSummary::new(data.total_samples(), cached, &m);
+    Ok((m.mlp, summary))
+}
+
+/// The quadrotor meta-learned initialization, used by both quadrotor tasks (data from
+/// stabilization episodes; data and weights cached in `cache_dir`).
+pub fn quadrotor_init(config: &PaperConfig, cache_dir: &Path, progress: bool) -> Result<(Mlp, MetaSummary)> {
+    let tasks = quadrotor_tasks(TaskSampling::Grid);
+    let key = format!("{}|{:?}", serde_json::to_string(&config.quadrotor_data)?, tasks);
+    let robot = QuadrotorRobot { task: QuadrotorTask::Stabilize };
+    let (data, cached) = cached_dataset("quadrotor", &key, cache_dir, progress, || {
+        let mut d = collect_robot(&robot, &tasks, &config.quadrotor_data)?;
+        d.config = key.clone();
+        Ok(d)
+    })?;
+    let m = meta_train("quadrotor", &data, &config.quadrotor_meta, cache_dir, progress)?;
+    let summary = MetaSummary::new(data.total_samples(), cached, &m);
+    Ok((m.mlp, summary))
+}
+
+/// Collects the data and meta-trains the three systems (each step cached in `cache_dir`).
+pub fn meta_inits(config: &PaperConfig, cache_dir: &Path, progress: bool) -> Result<MetaInits> {
+    let mut timings = Vec::new();
+    let mut summaries = Vec::new();
+    let clock = Instant::now();
+    let (vanderpol, s) = vanderpol_init(config, cache_dir, progress)?;
+    summaries.push(("vanderpol".to_string(), s));
+    timings.push(("vanderpol data + meta-training".to_string(), clock.elapsed().as_secs_f64()));
+    let clock = Instant::now();
+    let (cartpole, s) = cartpole_init(config, cache_dir, progress)?;
+    summaries.push(("cartpole".to_string(), s));
+    timings.push(("cartpole data + meta-training".to_string(), clock.elapsed().as_secs_f64()));
+    let clock = Instant::now();
+    let (quadrotor, s) = quadrotor_init(config, cache_dir, progress)?;
+    summaries.push(("quadrotor".to_string(), s));
+    timings.push(("quadrotor data + meta-training".to_string(), clock.elapsed().as_secs_f64()));
+    Ok(MetaInits { vanderpol, cartpole, quadrotor, summaries, timings })
+}
+
+/// Runs the whole study.
+pub fn run(config: &PaperConfig, cache_dir: &Path, progress: bool) -> Result<PaperResults> {
+    let started = Instant::now();
+    let inits = meta_inits(config, cache_dir, progress)?;
+    let mut timings = inits.timings.clone();
+    let phase = |name: &str, timings: &mut Vec<(String, f64)>, clock: Instant| {
+        let s = clock.elapsed().as_secs_f64();
+        if progress {
+            eprintln!("{name}: {s:.1} s");
+        }
+        timings.push((name.to_string(), s));
+    };
+    let clock = Instant::now();
+    let vdp = vanderpol::run(&config.vdp, &inits.vanderpol)?;
+    phase("experiment 1 (Van der Pol)", &mut timings, clock);
+    let clock = Instant::now();
+    let cart = robots::run(&CartPoleRobot, "cartpole", &config.cartpole, &inits.cartpole)?;
+    phase("experiment 2 (cart-pole)", &mut timings, clock);
+    let clock = Instant::now();
+    let stab = robots::run(
+        &QuadrotorRobot { task: QuadrotorTask::Stabilize },
+        "quadrotor_stabilization",
+        &config.quadrotor_stabilization,
+        &inits.quadrotor,
+    )?;
+    phase("experiment 3 (quadrotor stabilization)", &mut timings, clock);
+    let clock = Instant::now();
+    let track = robots::run(
+        &QuadrotorRobot { task: QuadrotorTask::Track },
+        "quadrotor_tracking",
+        &config.quadrotor_tracking,
+        &inits.quadrotor,
+    )?;
+    phase("experiment 4 (quadrotor tracking)", &mut timings, clock);
+    let claims = claims(&vdp, &cart, &stab, &track);
+    Ok(PaperResults {
+        config: config.clone(),
+        meta: inits.summaries,
+        vanderpol: vdp,
+        cartpole: cart,
+        quadrotor_stabilization: stab,
+        quadrotor_tracking: track,
+        claims,
+        timings,
+        total_seconds: started.elapsed().as_secs_f64(),
+    })
+}
+
+fn find<'a>(r: &'a RobotExperimentResult, label: &str) -> Option<&'a robots::ControllerResult> {
+    r.controllers.iter().find(|c| c.controller == label)
+}
+
+/// The paper's claims, checked on our results (SPEC: "what the results must show").
+pub fn claims(
+    vdp: &VanDerPolResult,
+    cart: &RobotExperimentResult,
+    stab: &RobotExperimentResult,
+    track: &RobotExperimentResult,
+) -> Vec<Claim> {
+    let mut out = Vec::new();
+    let rmse = |i: usize| vdp.variants[i].rmse.mean;
+    out.push(Claim {
+        claim: "Van der Pol RMSE: MetaMLP < MLP < nominal".into(),
+        holds: rmse(2) < rmse(1) && rmse(1) < rmse(0),
+        detail: format!("{:.4} < {:.4} < {:.4}", rmse(2), rmse(1), rmse(0)),
+    });
+    if let (Some(n), Some(m), Some(mm)) = (find(cart, "nominal"), find(cart, "mlp"), find(cart, "meta_mlp")) {
+        out.push(Claim {
+            claim: "cart-pole success: MetaMLP >= MLP > nominal".into(),
+            holds: mm.success_rate >= m.success_rate && m.success_rate > n.success_rate,
+            detail: format!(
+                "{:.0} % >= {:.0} % > {:.0} %",
+                100.0 * mm.success_rate,
+                100.0 * m.success_rate,
+                100.0 * n.success_rate
+            ),
+        });
+        out.push(Claim {
+            claim: "cart-pole: MetaMLP stabilizes faster than MLP".into(),
+            holds: mm.time_to_stabilize.mean < m.time_to_stabilize.mean,
+            detail: format!("{:.2} s < {:.2} s", mm.time_to_stabilize.mean, m.time_to_stabilize.mean),
+        });
+    }
+    for (name, r) in [("stabilization", stab), ("tracking", track)] {
+        if let (Some(n), Some(m), Some(mm)) = (find(r, "nominal"), find(r, "mlp"), find(r, "meta_mlp")) {
+            let e = |c: &robots::ControllerResult| c.mean_position_error.mean;
+            out.push(Claim {
+                claim: format!("quadrotor {name}: mean x-z error MetaMLP < MLP < nominal"),
+                holds: e(mm) < e(m) && e(m) < e(n),
+                detail: format!("{:.4} < {:.4} < {:.4} m", e(mm), e(m), e(n)),
+            });
+        }
+    }
+    if let (Some(n), Some(mm)) = (find(stab, "nominal"), find(stab, "meta_mlp")) {
+        out.push(Claim {
+            claim: "quadrotor stabilization: the nominal MPC keeps a steady-state z error".into(),
+            holds: n.steady_z_error.mean > 5.0 * mm.steady_z_error.mean && n.steady_z_error.mean > 0.01,
+            detail: format!(
+                "nominal {:.4} m vs MetaMLP {:.4} m over the last 2 s",
+                n.steady_z_error.mean, mm.steady_z_error.mean
+            ),
+        });
+    }
+    out
+}
+
+/// The table beside the paper's numbers.
+pub fn table(r: &PaperResults) -> String {
+    let mut s = String::new();
+    let line = |s: &mut String, text: String| {
+        s.push_str(&text);
+        s.push('\n');
+    };
+    line(
+        &mut s,
+        "metampc reproduction of \"Fast Online Adaptive Neural MPC via Meta-Learning\" (paper in brackets)".into(),
+    );
+    line(&mut s, String::new());
+    line(
+        &mut s,
+        format!(
+            "1. Van der Pol prediction RMSE ({} trials x {} one-second segments)",
+            r.config.vdp.trials,
+            r.vanderpol.variants[0].segment_rmse.first().map_or(0, Vec::len)
+        ),
+    );
+    for (i, v) in r.vanderpol.variants.iter().enumerate() {
+        let (pm, ps) = paper::VDP_RMSE[i];
+        line(&mut s, format!("   {:<24} {:<20} [{pm:.4} +- {ps:.4}]", v.variant, v.rmse.display(4)));
+    }
+    line(&mut s, String::new());
+    line(
+        &mut s,
+        format!("2. Cart-pole stabilization ({} trials, {} s)", r.config.cartpole.trials, r.config.cartpole.duration),
+    );
+    line(
+        &mut s,
+        format!(
+            "   {:<24} {:>8}  {:<20} {}",
+            "controller", "success", "time to stabilize (s)", "[paper success, time]"
+        ),
+    );
+    for c in &r.cartpole.controllers {
+        let i = paper_index(&c.controller);
+        let reference =
+            i.map_or(String::new(), |i| format!("[{}, {}]", paper::CARTPOLE_SUCCESS[i], paper::CARTPOLE_TIME[i]));
+        line(
+            &mut s,
+            format!(
+                "   {:<24} {:>7.0}%  {:<20} {reference}",
+                c.controller,
+                100.0 * c.success_rate,
+                c.time_to_stabilize.display(2)
+            ),
+        );
+    }
+    for (title, res, refs, settle) in [
+        ("3. Quadrotor stabilization", &r.quadrotor_stabilization, paper::QUAD_STABILIZE, true),
+        ("4. Quadrotor circle tracking", &r.quadrotor_tracking, paper::QUAD_TRACK, false),
+    ] {
+        line(&mut s, String::new());
+        line(&mut s, format!("{title} ({} trials, {} s)", res.config.trials, res.config.duration));
+        if settle {
+            line(
+                &mut s,
+                format!(
+                    "   {:<24} {:<18} {:<16} {:<18} {}",
+                    "controller", "mean x-z err (m)", "settled (s)", "steady z err (m)", "[paper err, settling]"
+                ),
+            );
+        } else {
+            line(&mut s, format!("   {:<24} {:<18} {}", "controller", "mean x-z err (m)", "[paper err]"));
+        }
+        for c in &res.controllers {
+            let i = paper_index(&c.controller);
+            if settle {
+                let settled = format!("{} ({}/{})", c.settling_time.display(1), c.settled_trials, res.config.trials);
+                let reference = i.map_or(String::new(), |i| format!("[{:.3}, {}]", refs[i], paper::QUAD_SETTLING[i]));
+                line(
+                    &mut s,
+                    format!(
+                        "   {:<24} {:<18} {:<16} {:<18} {reference}",
+                        c.controller,
+                        c.mean_position_error.display(4),
+                        settled,
+                        c.steady_z_error.display(4)
+                    ),
+                );
+            } else {
+                let reference = i.map_or(String::new(), |i| format!("[{:.3}]", refs[i]));
+                line(&mut s, format!("   {:<24} {:<18} {reference}", c.controller, c.mean_position_error.display(4)));
+            }
+        }
+    }
+    line(&mut s, String::new());
+    line(&mut s, "Claims of the paper:".into());
+    for c in &r.claims {
+        line(&mut s, format!("   [{}] {} ({})", if c.holds { "holds" } else { "FAILS" }, c.claim, c.detail));
+    }
+    line(&mut s, String::new());
+    line(&mut s, "Meta-training:".into());
+    for (name, m) in &r.meta {
+        let how = if m.weights_cached {
+            "cached".to_string()
+        } else {
+            format!("trained in {:.1} s, final meta-loss {:.3e}", m.seconds, m.final_meta_loss)
+        };
+        line(
+            &mut s,
+            format!(
+                "   {name:<10} {} samples{}; weights {how}",
+                m.samples,
+                if m.data_cached { " (cached)" } else { "" }
+            ),
+        );
+    }
+    line(&mut s, "Controller step time (mean, us):".into());
+    for res in [&r.cartpole, &r.quadrotor_stabilization, &r.quadrotor_tracking] {
+        let times: Vec<String> =
+            res.controllers.iter().map(|c| format!("{} {:.0}", c.controller, c.mean_step_us)).collect();
+        line(&mut s, format!("   {:<24} {}", res.system, times.join(", ")));
+    }
+    line(&mut s, format!("Total time: {:.1} s", r.total_seconds));
+    s
+}
+
+fn paper_index(label: &str) -> Option<usize> {
+    match label {
+        "nominal" => Some(0),
+        "mlp" => Some(1),
+        "meta_mlp" => Some(2),
+        _ => None,
+    }
+}
+
+/// Mean and std helper re-exported for the examples.
+pub fn mean_std(values: &[f64]) -> MeanStd {
+    MeanStd::of(values)
+}

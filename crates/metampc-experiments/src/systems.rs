@@ -1,0 +1,191 @@
+//! The paper's two robots as experiment systems: nominal and true models, plants, the MPC
+//! problem of SPEC section 3, references, and initial-state distributions.
+
+use metampc_dynamics::{CartPole, CartPoleParams, MechanicalSystem, Quadrotor, QuadrotorParams};
+use metampc_mpc::Ocp;
+use metampc_sim::tasks::InitialStateDistribution;
+use metampc_sim::{CartPoleConfig, Plant, PlantSettings, RapierCartPole, RapierQuadrotor};
+use serde::Serialize;
+
+use crate::error::Result;
+
+/// MPC horizon of both robots (N = 20 intervals of 0.05 s: t_f = 1 s).
+pub const HORIZON: usize = 20;
+/// Shooting interval.
+pub const SHOOTING_DT: f64 = 0.05;
+
+/// What an experiment needs to know about a robot.
+pub trait Robot: Sync + Send {
+    /// The model type (nominal and true share it, with different parameters).
+    type Model: MechanicalSystem + Clone + Send + 'static;
+    /// Physical parameters of one task.
+    type Params: Copy + Send + Sync + std::fmt::Debug + Serialize;
+    /// A short name (`"cartpole"`, `"quadrotor"`).
+    fn name(&self) -> &'static str;
+    /// The nominal parameters the controllers assume.
+    fn nominal_params(&self) -> Self::Params;
+    /// The true parameters of the test plant.
+    fn true_params(&self) -> Self::Params;
+    /// The model with `params`.
+    fn model(&self, params: &Self::Params) -> Result<Self::Model>;
+    /// The rapier plant with `params`.
+    fn plant(&self, params: &Self::Params, settings: PlantSettings) -> Result<Box<dyn Plant>>;
+    /// The MPC problem.
+    fn ocp(&self) -> Result<Ocp>;
+    /// The input reference (and the initial input guess).
+    fn input_reference(&self) -> Vec<f64>;
+    /// The state reference at time `t`.
+    fn reference(&self, t: f64, x_ref: &mut [f64]);
+    /// Whether the reference moves (tracking) or not (stabilization).
+    fn is_tracking(&self) -> bool;
+    /// Layer sizes of the residual network.
+    fn mlp_sizes(&self) -> Vec<usize>;
+    /// Initial states of the experiment's trials.
+    fn initial_states(&self) -> InitialStateDistribution;
+    /// The episode box: a state outside it ends an episode.
+    fn episode_box(&self) -> (Vec<f64>, Vec<f64>);
+}
+
+/// The cart-pole of SPEC section 2 and experiment 2.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct CartPoleRobot;
+
+impl Robot for CartPoleRobot {
+    type Model = CartPole;
+    type Params = CartPoleParams;
+
+    fn name(&self) -> &'static str {
+        "cartpole"
+    }
+    fn nominal_params(&self) -> CartPoleParams {
+        CartPoleParams::nominal()
+    }
+    fn true_params(&self) -> CartPoleParams {
+        CartPoleParams::default()
+    }
+    fn model(&self, params: &CartPoleParams) -> Result<CartPole> {
+        Ok(CartPole::new(*params)?)
+    }
+    fn plant(&self, params: &CartPoleParams, settings: PlantSettings) -> Result<Box<dyn Plant>> {
+        let config = CartPoleConfig { params: *params, ..CartPoleConfig::default() };
+        Ok(Box::new(RapierCartPole::new(config, settings)?))
+    }
+    fn ocp(&self) -> Result<Ocp> {
+        Ok(Ocp::builder(4, 1)
+            .horizon(HORIZON)
+            .dt(SHOOTING_DT)
+            .state_weight_diag(&[5.0, 0.1, 5.0, 0.1])
+            .input_weight_diag(&[0.1])
+            .input_bounds(&[-10.0], &[10.0])
+            .build()?)
+    }
+    fn input_reference(&self) -> Vec<f64> {
+        vec![0.0]
+    }
+    fn reference(&self, _t: f64, x_ref: &mut [f64]) {
+        x_ref.fill(0.0);
+    }
+    fn is_tracking(&self) -> bool {
+        false
+    }
+    fn mlp_sizes(&self) -> Vec<usize> {
+        vec![5, 64, 64, 64, 2]
+    }
+    fn initial_states(&self) -> InitialStateDistribution {
+        InitialStateDistribution::cartpole_stabilization()
+    }
+    fn episode_box(&self) -> (Vec<f64>, Vec<f64>) {
+        (vec![-10.0, -50.0, -100.0, -100.0], vec![10.0, 50.0, 100.0, 100.0])
+    }
+}
+
+/// The quadrotor's two tasks.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+pub enum QuadrotorTask {
+    /// Hold `[0, 0, 1, 0, 0, 0]` (experiment 3).
+    Stabilize,
+    /// Follow the circle of centre (0, 1), radius 0.5 m, period 15 s (experiment 4).
+    Track,
+}
+
+/// The 2D quadrotor of SPEC section 2 and experiments 3 and 4.
+#[derive(Clone, Copy, Debug)]
+pub struct QuadrotorRobot {
+    /// Which task.
+    pub task: QuadrotorTask,
+}
+
+/// Radius of the circle (m).
+pub const CIRCLE_RADIUS: f64 = 0.5;
+/// Period of the circle (s).
+pub const CIRCLE_PERIOD: f64 = 15.0;
+
+/// The circle reference at time `t`: position and velocity on the circle, angles zero.
+pub fn circle_reference(t: f64, x_ref: &mut [f64]) {
+    let w = 2.0 * std::f64::consts::PI / CIRCLE_PERIOD;
+    let (s, c) = (w * t).sin_cos();
+    x_ref.copy_from_slice(&[
+        CIRCLE_RADIUS * c,
+        -CIRCLE_RADIUS * w * s,
+        1.0 + CIRCLE_RADIUS * s,
+        CIRCLE_RADIUS * w * c,
+        0.0,
+        0.0,
+    ]);
+}
+
+impl Robot for QuadrotorRobot {
+    type Model = Quadrotor;
+    type Params = QuadrotorParams;
+
+    fn name(&self) -> &'static str {
+        "quadrotor"
+    }
+    fn nominal_params(&self) -> QuadrotorParams {
+        QuadrotorParams::nominal()
+    }
+    fn true_params(&self) -> QuadrotorParams {
+        QuadrotorParams::default()
+    }
+    fn model(&self, params: &QuadrotorParams) -> Result<Quadrotor> {
+        Ok(Quadrotor::new(*params)?)
+    }
+    fn plant(&self, params: &QuadrotorParams, settings: PlantSettings) -> Result<Box<dyn Plant>> {
+        Ok(Box::new(RapierQuadrotor::new(*params, settings)?))
+    }
+    fn ocp(&self) -> Result<Ocp> {
+        let p = QuadrotorParams::default();
+        Ok(Ocp::builder(6, 2)
+            .horizon(HORIZON)
+            .dt(SHOOTING_DT)
+            .state_weight_diag(&[5.0, 0.1, 5.0, 0.1, 0.1, 0.1])
+            .input_weight_diag(&[0.1, 0.1])
+            .input_bounds(&[p.thrust_min; 2], &[p.thrust_max; 2])
+            .build()?)
+    }
+    /// The nominal model's hover thrust (the SPEC's code uses 0; hover is the better choice).
+    fn input_reference(&self) -> Vec<f64> {
+        vec![QuadrotorParams::nominal().hover_thrust(); 2]
+    }
+    fn reference(&self, t: f64, x_ref: &mut [f64]) {
+        match self.task {
+            QuadrotorTask::Stabilize => x_ref.copy_from_slice(&[0.0, 0.0, 1.0, 0.0, 0.0, 0.0]),
+            QuadrotorTask::Track => circle_reference(t, x_ref),
+        }
+    }
+    fn is_tracking(&self) -> bool {
+        self.task == QuadrotorTask::Track
+    }
+    fn mlp_sizes(&self) -> Vec<usize> {
+        vec![8, 64, 64, 64, 3]
+    }
+    fn initial_states(&self) -> InitialStateDistribution {
+        match self.task {
+            QuadrotorTask::Stabilize => InitialStateDistribution::quadrotor_stabilization(),
+            QuadrotorTask::Track => InitialStateDistribution::quadrotor_tracking(),
+        }
+    }
+    fn episode_box(&self) -> (Vec<f64>, Vec<f64>) {
+        (vec![-20.0, -50.0, -20.0, -50.0, -50.0, -500.0], vec![20.0, 50.0, 20.0, 50.0, 50.0, 500.0])
+    }
+}

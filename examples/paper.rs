@@ -1,0 +1,74 @@
+//! Reproduces the whole paper: data collection and MAML meta-training for the three systems
+//! (cached), the four experiments with every controller, one table beside the paper's
+//! numbers, the paper's claims checked, and the results as JSON.
+//!
+//! `cargo run --release --example paper -- [--every-step] [--record DIR] [--json PATH]`
+
+use std::path::PathBuf;
+use std::time::Instant;
+
+use clap::Parser;
+use metampc::experiments::paper::{self, PaperConfig};
+
+#[derive(Parser, Debug)]
+#[command(about = "Reproduce the paper's four experiments")]
+struct Args {
+    /// Where datasets and meta-learned weights are cached.
+    #[arg(long, default_value = "results/cache")]
+    cache_dir: PathBuf,
+    /// Where the results go (JSON).
+    #[arg(long, default_value = "results/paper.json")]
+    json: PathBuf,
+    /// Also run the adaptive controllers with an update at every control step.
+    #[arg(long)]
+    every_step: bool,
+    /// Record the first trial of every controller as MCAP files into this folder.
+    #[arg(long)]
+    record: Option<PathBuf>,
+    /// Worker threads (default: all cores). The results do not depend on it.
+    #[arg(long)]
+    threads: Option<usize>,
+    /// A small run (few trials and iterations) to check the pipeline, not to reproduce numbers.
+    #[arg(long)]
+    quick: bool,
+}
+
+fn main() -> Result<(), Box<dyn std::error::Error>> {
+    let args = Args::parse();
+    let started = Instant::now();
+    if let Some(t) = args.threads {
+        rayon::ThreadPoolBuilder::new().num_threads(t).build_global()?;
+    }
+    let mut config = PaperConfig::default();
+    if args.quick {
+        config = quick(config);
+    }
+    if args.every_step {
+        config = config.with_every_step();
+    }
+    if let Some(dir) = &args.record {
+        config = config.with_recordings(dir);
+    }
+    let results = paper::run(&config, &args.cache_dir, true)?;
+    println!("{}", paper::table(&results));
+    if let Some(parent) = args.json.parent().filter(|p| !p.as_os_str().is_empty()) {
+        std::fs::create_dir_all(parent)?;
+    }
+    std::fs::write(&args.json, serde_json::to_string(&results)?)?;
+    println!("Results written to {}; finished in {:.1} s.", args.json.display(), started.elapsed().as_secs_f64());
+    Ok(())
+}
+
+/// Few trials and iterations: checks the pipeline end to end in seconds.
+fn quick(mut c: PaperConfig) -> PaperConfig {
+    c.vdp_meta.iterations = 200;
+    c.vdp.trials = 2;
+    c.cartpole_data.episodes_per_task = 1;
+    c.cartpole_meta.iterations = 100;
+    c.cartpole.trials = 4;
+    c.quadrotor_data.episodes_per_task = 1;
+    c.quadrotor_meta.iterations = 100;
+    c.quadrotor_stabilization.trials = 2;
+    c.quadrotor_tracking.trials = 2;
+    c
+}
