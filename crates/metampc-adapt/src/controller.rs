@@ -68,10 +68,10 @@ impl<N: MechanicalSystem + Clone + 'static> AdaptiveController<N> {
         rti: RtiSettings,
         control_period: f64,
     ) -> Result<Self> {
-        let rows = nominal.velocity_rows();
+        let rows = nominal.velocity_rows().to_vec();
         let adapter = match variant {
             Variant::Nominal => None,
-            _ => Some(Adapter::new(nominal.clone(), rows, &mlp, adapter, control_period)?),
+            _ => Some(Adapter::new(nominal.clone(), &rows, &mlp, adapter, control_period)?),
         };
         let mut model = ResidualDynamics::on_velocity_rows(nominal, mlp)?;
         model.set_residual_enabled(variant != Variant::Nominal);

@@ -87,7 +87,7 @@ pub fn batch_size(xs: &[f64], us: &[f64], n: usize, m: usize) -> Result<usize> {
 /// that are accelerations are where a learned residual goes.
 pub trait MechanicalSystem: Dynamics {
     /// Indices of the velocity components of the state (the acceleration rows of `f`).
-    fn velocity_rows(&self) -> &'static [usize];
+    fn velocity_rows(&self) -> &[usize];
 }
 
 impl<D: Dynamics + ?Sized> Dynamics for Box<D> {

@@ -98,7 +98,7 @@ impl Dynamics for VanDerPol {
 }
 
 impl MechanicalSystem for VanDerPol {
-    fn velocity_rows(&self) -> &'static [usize] {
+    fn velocity_rows(&self) -> &[usize] {
         &[1]
     }
 }
@@ -235,7 +235,7 @@ impl Dynamics for CartPole {
 }
 
 impl MechanicalSystem for CartPole {
-    fn velocity_rows(&self) -> &'static [usize] {
+    fn velocity_rows(&self) -> &[usize] {
         &[1, 3]
     }
 }
@@ -383,7 +383,7 @@ impl Dynamics for Quadrotor {
 }
 
 impl MechanicalSystem for Quadrotor {
-    fn velocity_rows(&self) -> &'static [usize] {
+    fn velocity_rows(&self) -> &[usize] {
         &[1, 3, 5]
     }
 }

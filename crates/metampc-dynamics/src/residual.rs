@@ -120,8 +120,8 @@ impl<N: Dynamics> ResidualDynamics<N> {
 impl<N: MechanicalSystem> ResidualDynamics<N> {
     /// `nominal + [0; mlp(x, u)]`: the residual on the velocity (acceleration) rows.
     pub fn on_velocity_rows(nominal: N, mlp: Mlp) -> Result<Self> {
-        let rows = nominal.velocity_rows();
-        Self::new(nominal, mlp, rows)
+        let rows = nominal.velocity_rows().to_vec();
+        Self::new(nominal, mlp, &rows)
     }
 }
 

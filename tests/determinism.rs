@@ -1,0 +1,59 @@
+//! The same seeds give the same numbers on any thread count: an experiment table computed on
+//! one thread and on two is bitwise identical, meta-training included.
+
+use metampc::experiments::dataset::{CollectionConfig, collect_robot};
+use metampc::experiments::metatrain::{MetaTrainingConfig, meta_train};
+use metampc::experiments::robots::{self, AdaptationSettings, ControllerChoice, RobotExperimentConfig};
+use metampc::experiments::systems::CartPoleRobot;
+use metampc::sim::tasks::{TaskSampling, cartpole_tasks};
+
+fn run_on(threads: usize, cache: &std::path::Path) -> (Vec<u64>, String) {
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+    pool.install(|| {
+        let tasks: Vec<_> = cartpole_tasks(TaskSampling::Grid).into_iter().take(4).collect();
+        let data = collect_robot(&CartPoleRobot, &tasks, &CollectionConfig { episodes_per_task: 1, duration: 4.0, seed: 3, noise_std: vec![] }).unwrap();
+        let meta = MetaTrainingConfig {
+            layer_sizes: vec![5, 64, 64, 64, 2],
+            inner_lr: 1e-3,
+            outer_lr: 1e-3,
+            iterations: 50,
+            k: 10,
+            tasks_per_batch: 3,
+            inner_steps: 1,
+            second_order: true,
+            seed: 1,
+        };
+        let dir = cache.join(format!("threads-{threads}"));
+        let trained = meta_train("determinism", &data, &meta, &dir, false).unwrap();
+        let config = RobotExperimentConfig {
+            trials: 4,
+            first_seed: 1,
+            duration: 3.0,
+            controllers: ControllerChoice::paper(),
+            adaptation: AdaptationSettings { period: 0.2, every_step: false, epochs: 5, batch_size: 10, lr: 1e-3, background: false },
+            noise_std: vec![0.001; 4],
+            success_norm: 0.05,
+            settle_threshold: 0.05,
+            record_dir: None,
+        };
+        let r = robots::run(&CartPoleRobot, "cartpole", &config, &trained.mlp).unwrap();
+        let mut bits: Vec<u64> = trained.mlp.params().iter().map(|v| v.to_bits()).collect();
+        for c in &r.controllers {
+            for s in &c.example_states {
+                bits.extend(s.iter().map(|v| v.to_bits()));
+            }
+            bits.extend(c.error_curve_mean.iter().map(|v| v.to_bits()));
+        }
+        (bits, serde_json::to_string(&r.controllers.iter().map(|c| (c.success_rate, c.time_to_stabilize.mean)).collect::<Vec<_>>()).unwrap())
+    })
+}
+
+#[test]
+fn one_and_two_threads_give_the_same_bits() {
+    let cache = std::path::PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join(format!("determinism-{}", std::process::id()));
+    let (a, ta) = run_on(1, &cache);
+    let (b, tb) = run_on(2, &cache);
+    assert_eq!(ta, tb);
+    assert!(a == b, "results differ between 1 and 2 threads");
+    let _ = std::fs::remove_dir_all(&cache);
+}
