@@ -11,7 +11,12 @@ fn run_on(threads: usize, cache: &std::path::Path) -> (Vec<u64>, String) {
     let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
     pool.install(|| {
         let tasks: Vec<_> = cartpole_tasks(TaskSampling::Grid).into_iter().take(4).collect();
-        let data = collect_robot(&CartPoleRobot, &tasks, &CollectionConfig { episodes_per_task: 1, duration: 4.0, seed: 3, noise_std: vec![] }).unwrap();
+        let data = collect_robot(
+            &CartPoleRobot,
+            &tasks,
+            &CollectionConfig { episodes_per_task: 1, duration: 4.0, seed: 3, noise_std: vec![] },
+        )
+        .unwrap();
         let meta = MetaTrainingConfig {
             layer_sizes: vec![5, 64, 64, 64, 2],
             inner_lr: 1e-3,
@@ -30,7 +35,14 @@ fn run_on(threads: usize, cache: &std::path::Path) -> (Vec<u64>, String) {
             first_seed: 1,
             duration: 3.0,
             controllers: ControllerChoice::paper(),
-            adaptation: AdaptationSettings { period: 0.2, every_step: false, epochs: 5, batch_size: 10, lr: 1e-3, background: false },
+            adaptation: AdaptationSettings {
+                period: 0.2,
+                every_step: false,
+                epochs: 5,
+                batch_size: 10,
+                lr: 1e-3,
+                background: false,
+            },
             noise_std: vec![0.001; 4],
             success_norm: 0.05,
             settle_threshold: 0.05,
@@ -44,13 +56,20 @@ fn run_on(threads: usize, cache: &std::path::Path) -> (Vec<u64>, String) {
             }
             bits.extend(c.error_curve_mean.iter().map(|v| v.to_bits()));
         }
-        (bits, serde_json::to_string(&r.controllers.iter().map(|c| (c.success_rate, c.time_to_stabilize.mean)).collect::<Vec<_>>()).unwrap())
+        (
+            bits,
+            serde_json::to_string(
+                &r.controllers.iter().map(|c| (c.success_rate, c.time_to_stabilize.mean)).collect::<Vec<_>>(),
+            )
+            .unwrap(),
+        )
     })
 }
 
 #[test]
 fn one_and_two_threads_give_the_same_bits() {
-    let cache = std::path::PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join(format!("determinism-{}", std::process::id()));
+    let cache =
+        std::path::PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join(format!("determinism-{}", std::process::id()));
     let (a, ta) = run_on(1, &cache);
     let (b, tb) = run_on(2, &cache);
     assert_eq!(ta, tb);

@@ -44,11 +44,29 @@ fn cartpole_meta_mlp_stabilizes_most_and_fastest() {
 fn quadrotor_adaptive_controllers_beat_the_nominal_one() {
     let config = common::reduced();
     let (meta, _) = paper::quadrotor_init(&config, &common::cache_dir(), false).unwrap();
-    let stab = robots::run(&QuadrotorRobot { task: QuadrotorTask::Stabilize }, "quadrotor_stabilization", &config.quadrotor_stabilization, &meta).unwrap();
-    let track = robots::run(&QuadrotorRobot { task: QuadrotorTask::Track }, "quadrotor_tracking", &config.quadrotor_tracking, &meta).unwrap();
+    let stab = robots::run(
+        &QuadrotorRobot { task: QuadrotorTask::Stabilize },
+        "quadrotor_stabilization",
+        &config.quadrotor_stabilization,
+        &meta,
+    )
+    .unwrap();
+    let track = robots::run(
+        &QuadrotorRobot { task: QuadrotorTask::Track },
+        "quadrotor_tracking",
+        &config.quadrotor_tracking,
+        &meta,
+    )
+    .unwrap();
     for r in [&stab, &track] {
         let e = |name| get(r, name).mean_position_error.mean;
-        println!("{}: mean x-z error nominal {:.4}, mlp {:.4}, meta_mlp {:.4}", r.system, e("nominal"), e("mlp"), e("meta_mlp"));
+        println!(
+            "{}: mean x-z error nominal {:.4}, mlp {:.4}, meta_mlp {:.4}",
+            r.system,
+            e("nominal"),
+            e("mlp"),
+            e("meta_mlp")
+        );
         assert!(e("mlp") < e("nominal"), "{}", r.system);
     }
     let z = |name| get(&stab, name).steady_z_error.mean;

@@ -12,8 +12,15 @@ use metampc::record::{Recorder, TOPICS, read_recording, read_summary};
 use metampc::sim::PlantSettings;
 
 fn spec() -> ControllerSpec<'static> {
-    let adaptation = AdaptationSettings { period: 0.2, every_step: false, epochs: 5, batch_size: 10, lr: 1e-3, background: false };
-    ControllerSpec { variant: Variant::Mlp, meta_init: None, network_seed: 3, adapter: adaptation.adapter(), rti: RtiSettings::default() }
+    let adaptation =
+        AdaptationSettings { period: 0.2, every_step: false, epochs: 5, batch_size: 10, lr: 1e-3, background: false };
+    ControllerSpec {
+        variant: Variant::Mlp,
+        meta_init: None,
+        network_seed: 3,
+        adapter: adaptation.adapter(),
+        rti: RtiSettings::default(),
+    }
 }
 
 #[test]
@@ -42,7 +49,10 @@ fn a_recording_holds_every_channel() {
         match topic {
             "/plant/state" => assert_eq!(first["x"].as_array().unwrap().len(), 6),
             "/plant/measurement" => {
-                let (x, y) = (&on[10].value["x"], &messages.iter().filter(|m| m.topic == "/plant/state").nth(10).unwrap().value["x"]);
+                let (x, y) = (
+                    &on[10].value["x"],
+                    &messages.iter().filter(|m| m.topic == "/plant/state").nth(10).unwrap().value["x"],
+                );
                 assert_ne!(x, y, "measurements carry noise");
             }
             "/control" => assert_eq!(first["u"].as_array().unwrap().len(), 2),
@@ -78,7 +88,8 @@ fn a_run_that_stops_early_still_leaves_a_complete_file() {
         let mut plant = robot.plant(&robot.true_params(), PlantSettings::default()).unwrap();
         let mut controller = build_controller(&robot, &spec(), 0.02).unwrap();
         let mut recorder = Recorder::create(&path, &BTreeMap::new()).unwrap();
-        run_episode(&robot, &mut controller, plant.as_mut(), &[0.0, 0.0, 1.0, 0.0, 0.0, 0.0], 0.5, Some(&mut recorder)).unwrap();
+        run_episode(&robot, &mut controller, plant.as_mut(), &[0.0, 0.0, 1.0, 0.0, 0.0, 0.0], 0.5, Some(&mut recorder))
+            .unwrap();
         // The run fails: an initial state with a NaN is an error...
         let err = run_episode(&robot, &mut controller, plant.as_mut(), &[f64::NAN; 6], 0.5, Some(&mut recorder));
         assert!(err.is_err());

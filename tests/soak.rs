@@ -22,10 +22,17 @@ fn rss_kb() -> u64 {
 #[ignore]
 fn one_hour_of_control_with_an_update_every_step() {
     let robot = CartPoleRobot;
-    let adaptation = AdaptationSettings { period: 0.02, every_step: true, epochs: 20, batch_size: 20, lr: 1e-3, background: false };
+    let adaptation =
+        AdaptationSettings { period: 0.02, every_step: true, epochs: 20, batch_size: 20, lr: 1e-3, background: false };
     let mut adapter = adaptation.adapter();
     adapter.mode = UpdateMode::Inline;
-    let spec = ControllerSpec { variant: Variant::Mlp, meta_init: None, network_seed: 1, adapter, rti: RtiSettings::default() };
+    let spec = ControllerSpec {
+        variant: Variant::Mlp,
+        meta_init: None,
+        network_seed: 1,
+        adapter,
+        rti: RtiSettings::default(),
+    };
     let mut controller = build_controller(&robot, &spec, 0.02).unwrap();
     let settings = PlantSettings { noise_std: vec![1e-3; 4], noise_seed: 2, ..PlantSettings::default() };
     let mut plant = robot.plant(&robot.true_params(), settings).unwrap();
@@ -53,7 +60,11 @@ fn one_hour_of_control_with_an_update_every_step() {
         assert!(controller.solver().dynamics().mlp().params().iter().all(|v| v.is_finite()), "non-finite weights");
         if e % 36 == 35 {
             rss.push(rss_kb());
-            println!("{:>5.1} min simulated, {updates} updates, rss {} kB", (e + 1) as f64 * 10.0 / 60.0, rss.last().unwrap());
+            println!(
+                "{:>5.1} min simulated, {updates} updates, rss {} kB",
+                (e + 1) as f64 * 10.0 / 60.0,
+                rss.last().unwrap()
+            );
         }
     }
     let (first, last) = (rss[1], *rss.last().unwrap());

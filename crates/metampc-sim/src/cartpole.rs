@@ -85,10 +85,22 @@ impl RapierCartPole {
         config.validate()?;
         let f = config.force_limit;
         let core = PlantCore::new(settings, 4, vec![-f], vec![f])?;
+        let (world, cart, pole, joint) = Self::build_world(&config, core.settings.physics_step())?;
+        let mut plant = Self { config, core, world, cart, pole, joint };
+        plant.reset(&[0.0; 4])?;
+        Ok(plant)
+    }
+
+    /// A fresh rapier world with the cart on its prismatic joint and the pole on its revolute
+    /// joint, upright at the origin, joint damping zeroed (then the pole's set).
+    fn build_world(
+        config: &CartPoleConfig,
+        physics_step: f64,
+    ) -> Result<(PhysicsWorld, RigidBodyHandle, RigidBodyHandle, MultibodyJointHandle)> {
         let CartPoleParams { cart_mass, pole_mass, half_length: l, gravity } = config.params;
         let mut world = PhysicsWorld::new();
         world.gravity = Vector::new(0.0, -gravity);
-        world.integration_parameters.dt = core.settings.physics_step();
+        world.integration_parameters.dt = physics_step;
         world.integration_parameters.num_solver_iterations = 1;
         let ground = world.insert_body(RigidBodyBuilder::fixed());
         // The cart's rotation is locked by the prismatic joint; its inertia only needs to be
@@ -119,15 +131,14 @@ impl RapierCartPole {
                 name: "multibody",
                 reason: "rapier refused the pole joint".into(),
             })?;
-        let mut plant = Self { config, core, world, cart, pole, joint };
-        {
-            let (multibody, _) = plant.multibody_mut()?;
-            let damping = multibody.damping_mut();
-            damping.fill(0.0);
-            damping[1] = config.pole_damping;
-        }
-        plant.reset(&[0.0; 4])?;
-        Ok(plant)
+        let (multibody, _) = world
+            .multibody_joints
+            .get_mut(joint)
+            .ok_or_else(|| SimError::InvalidSetting { name: "multibody", reason: "the pole joint is gone".into() })?;
+        let damping = multibody.damping_mut();
+        damping.fill(0.0);
+        damping[1] = config.pole_damping;
+        Ok((world, cart, pole, joint))
     }
 
     /// The configuration.
@@ -178,6 +189,11 @@ impl Plant for RapierCartPole {
 
     fn reset(&mut self, x0: &[f64]) -> Result<()> {
         self.core.start(x0)?;
+        // A fresh world, so that an episode does not depend on the ones before it, to the bit
+        // (rapier adds displacements to the current coordinates, which rounds differently
+        // from different starting points).
+        (self.world, self.cart, self.pole, self.joint) =
+            Self::build_world(&self.config, self.core.settings.physics_step())?;
         let (p, pdot, th, thdot) = (x0[0], x0[1], x0[2], x0[3]);
         let cart_link = self.world.multibody_joints.rigid_body_link(self.cart).map(|l| l.id).unwrap_or(1);
         let world = &mut self.world;

@@ -154,3 +154,42 @@ fn bad_input_is_an_error() {
     let mut quad = RapierQuadrotor::new(QuadrotorParams::default(), PlantSettings::default()).unwrap();
     assert!(quad.step(&[0.1, f64::NEG_INFINITY]).is_err());
 }
+
+/// An episode after a reset is bitwise the same whatever ran before it (the gymnasium
+/// determinism contract, and what makes data collection independent of episode order).
+#[test]
+fn reset_forgets_the_previous_episode_to_the_bit() {
+    let plants: Vec<(Box<dyn Plant>, Vec<f64>, Vec<f64>)> = vec![
+        (
+            Box::new(RapierCartPole::new(CartPoleConfig::default(), PlantSettings::default()).unwrap()),
+            vec![0.7123, 0.0131, 0.1377, -0.0291],
+            vec![3.0],
+        ),
+        (
+            Box::new(RapierQuadrotor::new(QuadrotorParams::default(), PlantSettings::default()).unwrap()),
+            vec![0.31, -0.02, 0.87, 0.05, 0.113, -0.04],
+            vec![0.15, 0.13],
+        ),
+    ];
+    for (mut plant, x0, u) in plants {
+        let run = |plant: &mut Box<dyn Plant>| {
+            plant.reset(&x0).unwrap();
+            let mut trace = Vec::new();
+            for _ in 0..20 {
+                plant.step(&u).unwrap();
+                trace.extend_from_slice(plant.state());
+            }
+            trace
+        };
+        let first = run(&mut plant);
+        // A different history in between.
+        let other: Vec<f64> = x0.iter().map(|v| v * 0.37 + 0.01).collect();
+        plant.reset(&other).unwrap();
+        for _ in 0..37 {
+            plant.step(&u.iter().map(|v| v * 0.5).collect::<Vec<_>>()).unwrap();
+        }
+        let second = run(&mut plant);
+        let bits = |t: &[f64]| t.iter().map(|v| v.to_bits()).collect::<Vec<_>>();
+        assert_eq!(bits(&first), bits(&second));
+    }
+}
