@@ -34,16 +34,31 @@ struct Args {
     /// Cache of the meta-training.
     #[arg(long, default_value = "results/cache")]
     cache_dir: PathBuf,
+    /// Episode length in seconds (default: the experiment's).
+    #[arg(long)]
+    duration: Option<f64>,
+    /// Use this meta-learned initialization (safetensors) instead of the cached meta-training.
+    #[arg(long)]
+    meta_init: Option<PathBuf>,
+    /// Write the results as JSON here.
+    #[arg(long)]
+    json: Option<PathBuf>,
 }
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let args = Args::parse();
     let started = std::time::Instant::now();
     let config = PaperConfig::default();
-    let (meta, _) = paper::cartpole_init(&config, &args.cache_dir, true)?;
+    let meta = match &args.meta_init {
+        Some(path) => metampc::nn::io::load(path)?,
+        None => paper::cartpole_init(&config, &args.cache_dir, true)?.0,
+    };
     let mut exp = config.cartpole.clone();
     exp.trials = args.trials;
     exp.first_seed = args.first_seed;
+    if let Some(d) = args.duration {
+        exp.duration = d;
+    }
     exp.adaptation.background = args.background;
     exp.record_dir = args.record.clone();
     exp.controllers = ControllerChoice::paper()
@@ -73,6 +88,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         if let Some(p) = &c.recording {
             println!("    recorded first trial to {}", p.display());
         }
+    }
+    if let Some(path) = &args.json {
+        std::fs::write(path, serde_json::to_string(&result)?)?;
+        println!("results written to {}", path.display());
     }
     println!("finished in {:.1} s", started.elapsed().as_secs_f64());
     Ok(())

@@ -82,7 +82,8 @@ impl Default for AdapterConfig {
 }
 
 impl AdapterConfig {
-    fn validate(&self) -> Result<()> {
+    /// Checks every setting (also done by [`Adapter::new`]).
+    pub fn validate(&self) -> Result<()> {
         let bad = |name, reason: String| Err(AdaptError::InvalidSetting { name, reason });
         if let UpdateSchedule::Period(t) = self.schedule {
             if !(t.is_finite() && t > 0.0) {

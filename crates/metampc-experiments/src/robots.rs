@@ -177,6 +177,9 @@ pub struct ControllerResult {
     pub error_curve_mean: Vec<f64>,
     /// Position error over time, std over trials.
     pub error_curve_std: Vec<f64>,
+    /// Trials the error curve averages at each step: those still running (an episode that
+    /// ends early drops out from then on).
+    pub error_curve_trials: Vec<usize>,
     /// Mean control-step wall time over trials (us).
     pub mean_step_us: f64,
     /// Every trial.
@@ -239,8 +242,9 @@ pub fn run<R: Robot>(
             }
             curves.push(errors);
         }
-        let steps = curves.iter().map(Vec::len).min().unwrap_or(0);
-        let column = |k: usize| MeanStd::of(&curves.iter().map(|c| c[k]).collect::<Vec<_>>());
+        let steps = curves.iter().map(Vec::len).max().unwrap_or(0);
+        let running = |k: usize| curves.iter().filter_map(move |c| c.get(k).copied());
+        let column = |k: usize| MeanStd::of(&running(k).collect::<Vec<_>>());
         let stabilized: Vec<f64> = trials.iter().filter_map(|t| t.stabilized_at).collect();
         let settled: Vec<f64> = trials.iter().filter_map(|t| t.settled_at).collect();
         controllers.push(ControllerResult {
@@ -253,6 +257,7 @@ pub fn run<R: Robot>(
             steady_z_error: MeanStd::of(&trials.iter().map(|t| t.steady_z_error).collect::<Vec<_>>()),
             error_curve_mean: (0..steps).map(|k| column(k).mean).collect(),
             error_curve_std: (0..steps).map(|k| column(k).std).collect(),
+            error_curve_trials: (0..steps).map(|k| running(k).count()).collect(),
             mean_step_us: trials.iter().map(|t| t.mean_step_us).sum::<f64>() / trials.len().max(1) as f64,
             trials,
             example_states,

@@ -50,7 +50,8 @@ impl QpSettings {
     pub fn accurate() -> Self {
         Self { tolerance: 1e-10, max_iterations: 100, iterative_refinement: true, time_limit: f64::INFINITY }
     }
-    pub(crate) fn validate(&self) -> Result<()> {
+    /// Checks every setting.
+    pub fn validate(&self) -> Result<()> {
         if !(self.tolerance.is_finite() && self.tolerance > 0.0) {
             return Err(MpcError::InvalidSetting {
                 name: "qp tolerance",

@@ -147,7 +147,8 @@ impl Default for RtiSettings {
 }
 
 impl RtiSettings {
-    fn validate(&self) -> Result<()> {
+    /// Checks every setting (also done by [`RtiSolver::new`]).
+    pub fn validate(&self) -> Result<()> {
         self.qp.validate()?;
         self.offline_qp.validate()?;
         if !(self.sqp_tolerance.is_finite() && self.sqp_tolerance > 0.0) {
