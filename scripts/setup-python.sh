@@ -7,8 +7,10 @@ PYTHON=${PYTHON:-python3}
 if [ ! -x .venv/bin/python ]; then
   "$PYTHON" -m venv .venv
 fi
-# torch is the reference the Rust is checked against (the normal PyPI wheel; CPU use only).
+# torch is the reference the Rust is checked against (the normal PyPI wheel; CPU use only);
+# gymnasium, matplotlib and casadi are what the environments, the figures and the side-by-side
+# comparison use.
 .venv/bin/python -m pip install --quiet --disable-pip-version-check \
-  "maturin>=1.8,<2" pytest numpy torch safetensors mypy
+  "maturin>=1.8,<2" pytest numpy torch safetensors mypy gymnasium matplotlib casadi
 export VIRTUAL_ENV="$PWD/.venv" PATH="$PWD/.venv/bin:$PATH"
 (cd python && maturin develop --release --quiet)

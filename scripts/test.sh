@@ -7,3 +7,6 @@ scripts/setup-python.sh
 export PYO3_PYTHON="$PWD/.venv/bin/python"
 cargo test --workspace --release
 .venv/bin/python -m pytest -q python/tests
+# The stubs against the built module, and the package's own type hints.
+(cd python && ../.venv/bin/python -m mypy.stubtest metampc._metampc \
+  && ../.venv/bin/python -m mypy --strict metampc && ../.venv/bin/python -m mypy benches examples)

@@ -58,7 +58,10 @@ def main() -> None:
     x1t = torch.from_numpy(x1)
     xs, ys = rng.normal(size=(20, 8)), rng.normal(size=(20, 3))
     xst, yst = torch.from_numpy(xs), torch.from_numpy(ys)
-    sets = [tuple(rng.normal(size=(20, d)) for d in (8, 3, 8, 3)) for _ in range(10)]
+    sets = [
+        (rng.normal(size=(20, 8)), rng.normal(size=(20, 3)), rng.normal(size=(20, 8)), rng.normal(size=(20, 3)))
+        for _ in range(10)
+    ]
     sets_t = [tuple(torch.from_numpy(a) for a in s) for s in sets]
 
     rows = []

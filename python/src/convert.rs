@@ -89,3 +89,38 @@ pub(crate) fn to_vector<'py>(py: Python<'py>, data: Vec<f64>) -> Bound<'py, PyAr
 pub(crate) fn to_matrix<'py>(py: Python<'py>, data: Vec<f64>, rows: usize, cols: usize) -> PyResult<Bound<'py, PyAny>> {
     Ok(PyArray1::from_vec(py, data).reshape([rows, cols])?.into_any())
 }
+
+/// A per-stage array: `(cols,)` (the same on every stage, repeated) or `(rows, cols)`.
+pub(crate) fn per_stage(obj: &Bound<'_, PyAny>, rows: usize, cols: usize, name: &str) -> PyResult<Vec<f64>> {
+    let ndim: usize = obj.getattr("ndim").and_then(|d| d.extract()).unwrap_or(1);
+    if ndim == 2 {
+        let m = matrix(obj, name, Some(cols))?;
+        if m.rows != rows {
+            return Err(bad_input(format!(
+                "{name}: expected shape ({cols},) or ({rows}, {cols}), got ({}, {})",
+                m.rows, m.cols
+            )));
+        }
+        Ok(m.data)
+    } else {
+        Ok(vector(obj, name, Some(cols))?.repeat(rows))
+    }
+}
+
+/// `True` / `False`, for reprs.
+pub(crate) fn py_bool(b: bool) -> &'static str {
+    if b { "True" } else { "False" }
+}
+
+/// A value or `None`, for reprs.
+pub(crate) fn py_opt<T: std::fmt::Display>(v: Option<T>) -> String {
+    v.map_or_else(|| "None".to_string(), |v| v.to_string())
+}
+
+/// Refuses NaN and infinities, naming the first offending entry.
+pub(crate) fn finite(v: Vec<f64>, name: &str) -> PyResult<Vec<f64>> {
+    match v.iter().position(|x| !x.is_finite()) {
+        Some(i) => Err(bad_input(format!("{name}: entry {i} is not finite ({})", v[i]))),
+        None => Ok(v),
+    }
+}

@@ -89,6 +89,67 @@ pub(crate) fn config_error(message: impl Into<String>) -> PyErr {
     error(Kind::Configuration, message)
 }
 
+/// Maps the dynamics errors onto the tree.
+pub(crate) fn dynamics_error(e: metampc::dynamics::DynamicsError) -> PyErr {
+    use metampc::dynamics::DynamicsError as E;
+    match e {
+        E::Nn(e) => nn_error(e),
+        E::InvalidParameter { .. } | E::InvalidSetting { .. } => error(Kind::Configuration, e.to_string()),
+        E::Model(_) => error(Kind::Solver, e.to_string()),
+        _ => error(Kind::BadInput, e.to_string()),
+    }
+}
+
+/// Maps the MPC errors onto the tree.
+pub(crate) fn mpc_error(e: metampc::mpc::MpcError) -> PyErr {
+    use metampc::mpc::MpcError as E;
+    match e {
+        E::Dynamics(e) => dynamics_error(e),
+        E::InvalidOcp(_) | E::InvalidSetting { .. } => error(Kind::Configuration, e.to_string()),
+        E::QpSetup(_) | E::Constraint(_) => error(Kind::Solver, e.to_string()),
+        _ => error(Kind::BadInput, e.to_string()),
+    }
+}
+
+/// Maps the plant errors onto the tree.
+pub(crate) fn sim_error(e: metampc::sim::SimError) -> PyErr {
+    use metampc::sim::SimError as E;
+    match e {
+        E::Dynamics(e) => dynamics_error(e),
+        E::InvalidSetting { .. } => error(Kind::Configuration, e.to_string()),
+        E::EpisodeOver(_) => error(Kind::Solver, e.to_string()),
+        _ => error(Kind::BadInput, e.to_string()),
+    }
+}
+
+/// Maps the adapter errors onto the tree.
+pub(crate) fn adapt_error(e: metampc::adapt::AdaptError) -> PyErr {
+    use metampc::adapt::AdaptError as E;
+    match e {
+        E::Nn(e) => nn_error(e),
+        E::Dynamics(e) => dynamics_error(e),
+        E::Mpc(e) => mpc_error(e),
+        E::InvalidSetting { .. } => error(Kind::Configuration, e.to_string()),
+        E::WorkerStopped => error(Kind::Solver, e.to_string()),
+        _ => error(Kind::BadInput, e.to_string()),
+    }
+}
+
+/// Maps the experiment errors onto the tree.
+pub(crate) fn experiment_error(e: metampc::experiments::ExperimentError) -> PyErr {
+    use metampc::experiments::ExperimentError as E;
+    match e {
+        E::Nn(e) => nn_error(e),
+        E::Dynamics(e) => dynamics_error(e),
+        E::Mpc(e) => mpc_error(e),
+        E::Sim(e) => sim_error(e),
+        E::Adapt(e) => adapt_error(e),
+        E::InvalidSetting { .. } | E::Json(_) => error(Kind::Configuration, e.to_string()),
+        E::Io { .. } | E::Record(_) => error(Kind::Io, e.to_string()),
+        E::Data(_) => error(Kind::WeightsFile, e.to_string()),
+    }
+}
+
 /// Maps the neural core's errors onto the tree.
 pub(crate) fn nn_error(e: NnError) -> PyErr {
     let kind = match &e {

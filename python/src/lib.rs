@@ -2,9 +2,14 @@
 //! nothing else. Every call that does real work releases the GIL; every Rust error becomes an
 //! exception of the tree rooted at `metampc.MetampcError`.
 
+mod adapt;
 mod convert;
 mod errors;
+mod experiments;
+mod models;
+mod mpc;
 mod nn;
+mod sim;
 
 use pyo3::prelude::*;
 
@@ -13,5 +18,10 @@ fn _metampc(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     errors::register(m)?;
     nn::register(m)?;
+    models::register(m)?;
+    mpc::register(m)?;
+    sim::register(m)?;
+    adapt::register(m)?;
+    experiments::register(m)?;
     Ok(())
 }

@@ -1,0 +1,603 @@
+//! Bindings of online adaptation: `AdapterConfig`, `Adapter`, and `AdaptiveController` in the
+//! paper's three variants.
+
+// Enum members are named in Python's UPPER_CASE style.
+#![allow(non_camel_case_types)]
+
+use std::sync::Mutex;
+
+use metampc::adapt::{
+    self as adapt, AdaptationEvent, Adapter, AdapterConfig, AdaptiveController, UpdateMode, UpdateOutcome,
+    UpdateSchedule, Variant,
+};
+use metampc::dynamics::{Dynamics, MechanicalSystem};
+use metampc::nn::{AdamConfig, Loss};
+use numpy::{PyArray1, PyArrayMethods, PyUntypedArrayMethods};
+use pyo3::prelude::*;
+
+use crate::convert::{per_stage, py_bool, to_matrix, to_vector, vector};
+use crate::errors::{adapt_error, bad_input, config_error, nn_error};
+use crate::models::{Model, PyDynamics};
+use crate::mpc::{PyOcp, PyRtiSettings, PyStepReport};
+use crate::nn::{PyLoss, PyMlp, loss_arg};
+
+/// Where updates run.
+#[pyclass(module = "metampc._metampc", name = "UpdateMode", eq, eq_int, hash, frozen, from_py_object)]
+#[derive(Clone, Copy, PartialEq, Eq, Hash)]
+pub enum PyUpdateMode {
+    /// Inside the control step that triggers it (deterministic).
+    INLINE,
+    /// On a worker thread while control continues.
+    BACKGROUND,
+}
+
+/// How an update ended.
+#[pyclass(module = "metampc._metampc", name = "UpdateOutcome", eq, eq_int, hash, frozen, from_py_object)]
+#[derive(Clone, Copy, PartialEq, Eq, Hash)]
+pub enum PyUpdateOutcome {
+    /// The new weights were kept.
+    ACCEPTED,
+    /// A loss or gradient was not finite; the last good weights were kept.
+    REJECTED_NON_FINITE,
+    /// The batch loss grew by more than `max_loss_ratio`; the last good weights were kept.
+    REJECTED_WORSE,
+}
+
+/// The three controllers the paper compares.
+#[pyclass(module = "metampc._metampc", name = "Variant", eq, eq_int, hash, frozen, from_py_object)]
+#[derive(Clone, Copy, PartialEq, Eq, Hash)]
+pub enum PyVariant {
+    /// Nominal MPC, no residual, no adaptation.
+    NOMINAL,
+    /// Nominal plus a freshly initialized MLP, fine-tuned online.
+    MLP,
+    /// Nominal plus the meta-learned MLP, fine-tuned online (the method).
+    META_MLP,
+}
+
+impl From<PyVariant> for Variant {
+    fn from(v: PyVariant) -> Self {
+        match v {
+            PyVariant::NOMINAL => Variant::Nominal,
+            PyVariant::MLP => Variant::Mlp,
+            PyVariant::META_MLP => Variant::MetaMlp,
+        }
+    }
+}
+
+/// When updates run: `UpdateSchedule.period(seconds)` (the paper's `T_update`),
+/// `UpdateSchedule.every_step()` or `UpdateSchedule.manual()` (only `Adapter.update_now`).
+#[pyclass(module = "metampc._metampc", name = "UpdateSchedule", frozen, from_py_object)]
+#[derive(Clone, Copy)]
+pub struct PyUpdateSchedule {
+    inner: UpdateSchedule,
+}
+
+#[pymethods]
+impl PyUpdateSchedule {
+    /// Every `seconds` of controller time.
+    #[staticmethod]
+    fn period(seconds: f64) -> PyResult<Self> {
+        if !(seconds.is_finite() && seconds > 0.0) {
+            return Err(config_error(format!("period: {seconds} must be positive")));
+        }
+        Ok(Self { inner: UpdateSchedule::Period(seconds) })
+    }
+    /// At every control step.
+    #[staticmethod]
+    fn every_step() -> Self {
+        Self { inner: UpdateSchedule::EveryStep }
+    }
+    /// Only when asked.
+    #[staticmethod]
+    fn manual() -> Self {
+        Self { inner: UpdateSchedule::Manual }
+    }
+    fn __repr__(&self) -> String {
+        match self.inner {
+            UpdateSchedule::Period(t) => format!("UpdateSchedule.period({t})"),
+            UpdateSchedule::EveryStep => "UpdateSchedule.every_step()".into(),
+            UpdateSchedule::Manual => "UpdateSchedule.manual()".into(),
+        }
+    }
+}
+
+/// Settings of the online adapter. Defaults are the SPEC's cart-pole values: an update every
+/// 0.2 s of 20 full-batch Adam steps (lr 1e-3) on the newest 20 samples, MSE, inline, updates
+/// that make their batch loss more than 2x worse discarded.
+#[pyclass(module = "metampc._metampc", name = "AdapterConfig", frozen, from_py_object)]
+#[derive(Clone, Copy)]
+pub struct PyAdapterConfig {
+    pub(crate) inner: AdapterConfig,
+}
+
+#[pymethods]
+impl PyAdapterConfig {
+    #[new]
+    #[pyo3(signature = (*, schedule = None, epochs = 20, batch_size = 20, buffer_capacity = 200, lr = 1e-3,
+        betas = (0.9, 0.999), eps = 1e-8, weight_decay = 0.0, loss = None, mode = PyUpdateMode::INLINE,
+        max_loss_ratio = 2.0))]
+    #[allow(clippy::too_many_arguments)]
+    fn new(
+        schedule: Option<PyUpdateSchedule>,
+        epochs: usize,
+        batch_size: usize,
+        buffer_capacity: usize,
+        lr: f64,
+        betas: (f64, f64),
+        eps: f64,
+        weight_decay: f64,
+        loss: Option<&Bound<'_, PyAny>>,
+        mode: PyUpdateMode,
+        max_loss_ratio: f64,
+    ) -> PyResult<Self> {
+        let optimizer = AdamConfig::builder()
+            .lr(lr)
+            .betas(betas.0, betas.1)
+            .eps(eps)
+            .weight_decay(weight_decay)
+            .build()
+            .map_err(nn_error)?;
+        let inner = AdapterConfig {
+            schedule: schedule.map_or(UpdateSchedule::Period(0.2), |s| s.inner),
+            epochs,
+            batch_size,
+            buffer_capacity,
+            optimizer,
+            loss: loss.map(loss_arg).transpose()?.unwrap_or(Loss::Mse),
+            mode: match mode {
+                PyUpdateMode::INLINE => UpdateMode::Inline,
+                PyUpdateMode::BACKGROUND => UpdateMode::Background,
+            },
+            max_loss_ratio,
+        };
+        inner.validate().map_err(adapt_error)?;
+        Ok(Self { inner })
+    }
+    /// When updates run.
+    #[getter]
+    fn schedule(&self) -> PyUpdateSchedule {
+        PyUpdateSchedule { inner: self.inner.schedule }
+    }
+    /// Adam steps per update.
+    #[getter]
+    fn epochs(&self) -> usize {
+        self.inner.epochs
+    }
+    /// Samples per update (the newest).
+    #[getter]
+    fn batch_size(&self) -> usize {
+        self.inner.batch_size
+    }
+    /// Samples kept.
+    #[getter]
+    fn buffer_capacity(&self) -> usize {
+        self.inner.buffer_capacity
+    }
+    /// Adam's learning rate.
+    #[getter]
+    fn lr(&self) -> f64 {
+        self.inner.optimizer.lr
+    }
+    /// The fine-tuning loss.
+    #[getter]
+    fn loss(&self) -> PyLoss {
+        PyLoss { inner: self.inner.loss }
+    }
+    /// Inline or background.
+    #[getter]
+    fn mode(&self) -> PyUpdateMode {
+        match self.inner.mode {
+            UpdateMode::Inline => PyUpdateMode::INLINE,
+            UpdateMode::Background => PyUpdateMode::BACKGROUND,
+        }
+    }
+    /// Largest accepted ratio of final to initial batch loss.
+    #[getter]
+    fn max_loss_ratio(&self) -> f64 {
+        self.inner.max_loss_ratio
+    }
+    fn __repr__(&self) -> String {
+        format!(
+            "AdapterConfig(schedule={}, epochs={}, batch_size={}, lr={})",
+            self.schedule().__repr__(),
+            self.inner.epochs,
+            self.inner.batch_size,
+            self.inner.optimizer.lr
+        )
+    }
+}
+
+/// One fine-tuning update.
+#[pyclass(module = "metampc._metampc", name = "UpdateReport", frozen, get_all, from_py_object)]
+#[derive(Clone, Copy)]
+pub struct PyUpdateReport {
+    /// Batch loss before the update.
+    pub loss_before: f64,
+    /// Batch loss after it.
+    pub loss_after: f64,
+    /// Samples in the batch.
+    pub samples: usize,
+    /// Adam steps taken.
+    pub epochs: usize,
+    /// How it ended.
+    pub outcome: PyUpdateOutcome,
+    /// Controller time (s) of the step whose samples it used.
+    pub time: f64,
+}
+
+#[pymethods]
+impl PyUpdateReport {
+    fn __repr__(&self) -> String {
+        format!(
+            "UpdateReport(loss_before={:.4e}, loss_after={:.4e}, samples={}, accepted={})",
+            self.loss_before,
+            self.loss_after,
+            self.samples,
+            py_bool(self.outcome == PyUpdateOutcome::ACCEPTED)
+        )
+    }
+}
+
+impl From<adapt::UpdateReport> for PyUpdateReport {
+    fn from(r: adapt::UpdateReport) -> Self {
+        Self {
+            loss_before: r.loss_before,
+            loss_after: r.loss_after,
+            samples: r.samples,
+            epochs: r.epochs,
+            outcome: match r.outcome {
+                UpdateOutcome::Accepted => PyUpdateOutcome::ACCEPTED,
+                UpdateOutcome::RejectedNonFinite => PyUpdateOutcome::REJECTED_NON_FINITE,
+                UpdateOutcome::RejectedWorse => PyUpdateOutcome::REJECTED_WORSE,
+            },
+            time: r.time,
+        }
+    }
+}
+
+/// What the adapter did in one control step.
+#[pyclass(module = "metampc._metampc", name = "AdaptationEvent", frozen, get_all, from_py_object)]
+#[derive(Clone, Copy)]
+pub struct PyAdaptationEvent {
+    /// New weights reached the controller at the start of this step.
+    pub weights_arrived: bool,
+    /// An update that finished this step.
+    pub update: Option<PyUpdateReport>,
+    /// A background update started this step.
+    pub update_started: bool,
+}
+
+#[pymethods]
+impl PyAdaptationEvent {
+    fn __repr__(&self) -> String {
+        format!(
+            "AdaptationEvent(weights_arrived={}, update={}, update_started={})",
+            py_bool(self.weights_arrived),
+            self.update.map_or("None".into(), |u| u.__repr__()),
+            py_bool(self.update_started)
+        )
+    }
+}
+
+impl From<AdaptationEvent> for PyAdaptationEvent {
+    fn from(e: AdaptationEvent) -> Self {
+        Self { weights_arrived: e.weights_arrived, update: e.update.map(Into::into), update_started: e.update_started }
+    }
+}
+
+/// Counts of an adapter's updates.
+#[pyclass(module = "metampc._metampc", name = "AdapterStats", frozen, get_all, from_py_object)]
+#[derive(Clone, Copy)]
+pub struct PyAdapterStats {
+    /// Updates that finished.
+    pub updates: u64,
+    /// Updates kept.
+    pub accepted: u64,
+    /// Updates discarded for a non-finite loss or gradient.
+    pub rejected_non_finite: u64,
+    /// Updates discarded for making the loss worse.
+    pub rejected_worse: u64,
+    /// Due updates not started because the worker was busy.
+    pub skipped_busy: u64,
+    /// New weights handed over.
+    pub weights_delivered: u64,
+}
+
+#[pymethods]
+impl PyAdapterStats {
+    fn __repr__(&self) -> String {
+        format!(
+            "AdapterStats(updates={}, accepted={}, rejected_non_finite={}, rejected_worse={}, skipped_busy={})",
+            self.updates, self.accepted, self.rejected_non_finite, self.rejected_worse, self.skipped_busy
+        )
+    }
+}
+
+impl From<adapt::AdapterStats> for PyAdapterStats {
+    fn from(s: adapt::AdapterStats) -> Self {
+        Self {
+            updates: s.updates,
+            accepted: s.accepted,
+            rejected_non_finite: s.rejected_non_finite,
+            rejected_worse: s.rejected_worse,
+            skipped_busy: s.skipped_busy,
+            weights_delivered: s.weights_delivered,
+        }
+    }
+}
+
+/// The online adapter on its own: labels `(x_k, u_k)` with the backward-difference
+/// acceleration minus the nominal one, keeps a ring buffer, and fine-tunes a copy of `mlp` on
+/// the newest samples when due. Use it with your own controller: call `observe(x, u)` after
+/// each applied input and `poll()` to collect new weights.
+#[pyclass(module = "metampc._metampc", name = "Adapter")]
+pub struct PyAdapter {
+    inner: Mutex<Adapter<Model>>,
+    n: usize,
+    m: usize,
+}
+
+impl PyAdapter {
+    fn adapter(&mut self) -> &mut Adapter<Model> {
+        self.inner.get_mut().unwrap_or_else(|p| p.into_inner())
+    }
+}
+
+#[pymethods]
+impl PyAdapter {
+    /// An adapter for `nominal` (control period `dt`) starting from `mlp`'s weights, with the
+    /// residual on `rows` (default: the nominal model's velocity rows).
+    #[new]
+    #[pyo3(signature = (nominal, mlp, dt, config = None, rows = None))]
+    fn new(
+        nominal: &PyDynamics,
+        mlp: &PyMlp,
+        dt: f64,
+        config: Option<PyAdapterConfig>,
+        rows: Option<Vec<usize>>,
+    ) -> PyResult<Self> {
+        let model = nominal.model.clone();
+        let rows = rows.unwrap_or_else(|| model.velocity_rows().to_vec());
+        let (n, m) = (model.state_dim(), model.input_dim());
+        let config = config.map_or_else(AdapterConfig::default, |c| c.inner);
+        let inner = Adapter::new(model, &rows, &mlp.inner, config, dt).map_err(adapt_error)?;
+        Ok(Self { inner: Mutex::new(inner), n, m })
+    }
+    /// Records that `u` was applied at measured state `x`; runs (inline) or starts
+    /// (background) an update if one is due.
+    fn observe(&mut self, py: Python<'_>, x: &Bound<'_, PyAny>, u: &Bound<'_, PyAny>) -> PyResult<PyAdaptationEvent> {
+        let (xv, uv) = (vector(x, "x", Some(self.n))?, vector(u, "u", Some(self.m))?);
+        let adapter = self.adapter();
+        Ok(py.detach(|| adapter.observe(&xv, &uv)).map_err(adapt_error)?.into())
+    }
+    /// Runs or starts an update on the newest samples now (nothing until enough exist).
+    fn update_now(&mut self, py: Python<'_>) -> PyAdaptationEvent {
+        let adapter = self.adapter();
+        py.detach(|| adapter.update_now()).into()
+    }
+    /// Collects finished work without waiting: `(report or None, new weights or None)`.
+    fn poll<'py>(&mut self, py: Python<'py>) -> (Option<PyUpdateReport>, Option<Bound<'py, PyArray1<f64>>>) {
+        let (report, weights) = self.adapter().poll();
+        let weights = weights.map(|w| w.to_vec());
+        (report.map(Into::into), weights.map(|w| to_vector(py, w)))
+    }
+    /// Forgets the previous sample (no label spans two episodes); keeps weights and buffer.
+    fn start_episode(&mut self) {
+        self.adapter().start_episode();
+    }
+    /// Blocks until a background update has finished (returns at once inline).
+    fn wait_idle(&mut self, py: Python<'_>) {
+        let adapter = self.adapter();
+        py.detach(|| adapter.wait_idle());
+    }
+    /// Update counts.
+    #[getter]
+    fn stats(&mut self) -> PyAdapterStats {
+        (*self.adapter().stats()).into()
+    }
+    /// Samples in the buffer.
+    #[getter]
+    fn buffered_samples(&mut self) -> usize {
+        self.adapter().buffer().len()
+    }
+    /// The newest `k` samples as `(inputs (k, n + m), targets (k, rows))`.
+    fn newest_samples<'py>(&mut self, py: Python<'py>, k: usize) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyAny>)> {
+        let r = self.adapter().labeler().rows().len();
+        let w = self.n + self.m;
+        let (mut x, mut y) = (vec![0.0; k * w], vec![0.0; k * r]);
+        let got = self.adapter().buffer().newest(k, &mut x, &mut y);
+        x.truncate(got * w);
+        y.truncate(got * r);
+        Ok((to_matrix(py, x, got, w)?, to_matrix(py, y, got, r)?))
+    }
+    /// Controller time (s): observed steps times the period.
+    #[getter]
+    fn time(&mut self) -> f64 {
+        self.adapter().time()
+    }
+    /// The settings.
+    #[getter]
+    fn config(&mut self) -> PyAdapterConfig {
+        PyAdapterConfig { inner: *self.adapter().config() }
+    }
+}
+
+/// What one step of an `AdaptiveController` did.
+#[pyclass(module = "metampc._metampc", name = "ControlReport", frozen, get_all, from_py_object)]
+#[derive(Clone, Copy)]
+pub struct PyControlReport {
+    /// The MPC step.
+    pub mpc: PyStepReport,
+    /// The adaptation.
+    pub adaptation: PyAdaptationEvent,
+}
+
+#[pymethods]
+impl PyControlReport {
+    fn __repr__(&self) -> String {
+        format!("ControlReport(mpc={}, adaptation={})", self.mpc.__repr__(), self.adaptation.__repr__())
+    }
+}
+
+/// The adaptive MPC of the paper: an RTI solver over `nominal + MLP residual` and an adapter
+/// that keeps the residual up to date, as `Variant.NOMINAL`, `MLP` (give a fresh `Mlp`) or
+/// `META_MLP` (give the meta-learned one). Each `step(x)` picks up new weights, solves, and
+/// feeds the adapter; the GIL is released throughout.
+#[pyclass(module = "metampc._metampc", name = "AdaptiveController")]
+pub struct PyAdaptiveController {
+    inner: Mutex<AdaptiveController<Model>>,
+    n: usize,
+    m: usize,
+    horizon: usize,
+    last: Option<PyControlReport>,
+}
+
+impl PyAdaptiveController {
+    fn controller(&mut self) -> &mut AdaptiveController<Model> {
+        self.inner.get_mut().unwrap_or_else(|p| p.into_inner())
+    }
+}
+
+#[pymethods]
+impl PyAdaptiveController {
+    #[new]
+    #[pyo3(signature = (variant, ocp, nominal, mlp, adapter = None, settings = None, control_period = 0.02))]
+    fn new(
+        variant: PyVariant,
+        ocp: &PyOcp,
+        nominal: &PyDynamics,
+        mlp: &PyMlp,
+        adapter: Option<PyAdapterConfig>,
+        settings: Option<PyRtiSettings>,
+        control_period: f64,
+    ) -> PyResult<Self> {
+        if !(control_period.is_finite() && control_period > 0.0) {
+            return Err(config_error(format!("control_period: {control_period} must be positive")));
+        }
+        let inner = AdaptiveController::new(
+            variant.into(),
+            ocp.inner.clone(),
+            nominal.model.clone(),
+            mlp.inner.clone(),
+            adapter.map_or_else(AdapterConfig::default, |c| c.inner),
+            settings.unwrap_or_default().to_rust(),
+            control_period,
+        )
+        .map_err(adapt_error)?;
+        let (n, m, horizon) = (ocp.inner.state_dim(), ocp.inner.input_dim(), ocp.inner.horizon());
+        Ok(Self { inner: Mutex::new(inner), n, m, horizon, last: None })
+    }
+    /// Starts an episode from `x0`, the plan initialized by simulating the model under the
+    /// constant input `u_guess` (weights, optimizer and buffer persist).
+    fn start_episode(&mut self, x0: &Bound<'_, PyAny>, u_guess: &Bound<'_, PyAny>) -> PyResult<()> {
+        let (x, u) = (vector(x0, "x0", Some(self.n))?, vector(u_guess, "u_guess", Some(self.m))?);
+        self.controller().start_episode(&x, &u).map_err(adapt_error)
+    }
+    /// One control step from the measured state `x`; returns the input (into `out` if given).
+    /// The step's report is `last_report`.
+    #[pyo3(signature = (x, out = None))]
+    fn step<'py>(
+        &mut self,
+        py: Python<'py>,
+        x: &Bound<'py, PyAny>,
+        out: Option<Bound<'py, PyArray1<f64>>>,
+    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        let xv = vector(x, "x", Some(self.n))?;
+        let array = match out {
+            Some(o) if o.len() == self.m => o,
+            Some(o) => return Err(bad_input(format!("out: expected shape ({},), got ({},)", self.m, o.len()))),
+            None => PyArray1::zeros(py, self.m, false),
+        };
+        let report = {
+            let mut rw = array.try_readwrite().map_err(|e| bad_input(format!("out: {e}")))?;
+            let u = rw.as_slice_mut().map_err(|_| bad_input("out: expected a contiguous array"))?;
+            let controller = self.controller();
+            py.detach(|| controller.step(&xv, u)).map_err(adapt_error)?
+        };
+        self.last = Some(PyControlReport { mpc: report.mpc.into(), adaptation: report.adaptation.into() });
+        Ok(array)
+    }
+    /// Report of the last step.
+    #[getter]
+    fn last_report(&self) -> Option<PyControlReport> {
+        self.last
+    }
+    /// The variant.
+    #[getter]
+    fn variant(&mut self) -> PyVariant {
+        match self.controller().variant() {
+            Variant::Nominal => PyVariant::NOMINAL,
+            Variant::Mlp => PyVariant::MLP,
+            Variant::MetaMlp => PyVariant::META_MLP,
+        }
+    }
+    /// Sets the reference: `x_ref` (n,) or (N+1, n), `u_ref` (m,) or (N, m).
+    #[pyo3(signature = (x_ref, u_ref = None))]
+    fn set_reference(&mut self, x_ref: &Bound<'_, PyAny>, u_ref: Option<&Bound<'_, PyAny>>) -> PyResult<()> {
+        let (n, m, h) = (self.n, self.m, self.horizon);
+        let x = per_stage(x_ref, h + 1, n, "x_ref")?;
+        let u = u_ref.map(|u| per_stage(u, h, m, "u_ref")).transpose()?;
+        let solver = self.controller().solver_mut();
+        solver.set_state_reference(&x).map_err(crate::errors::mpc_error)?;
+        if let Some(u) = u {
+            solver.set_input_reference(&u).map_err(crate::errors::mpc_error)?;
+        }
+        Ok(())
+    }
+    /// Predicted states of the last plan (N+1, n).
+    #[getter]
+    fn predicted_states<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        let (n, h) = (self.n, self.horizon);
+        let data = self.controller().solver().predicted_states().to_vec();
+        to_matrix(py, data, h + 1, n)
+    }
+    /// Inputs of the last plan (N, m).
+    #[getter]
+    fn predicted_inputs<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        let (m, h) = (self.m, self.horizon);
+        let data = self.controller().solver().predicted_inputs().to_vec();
+        to_matrix(py, data, h, m)
+    }
+    /// The residual network's current weights (what the MPC uses).
+    #[getter]
+    fn weights<'py>(&mut self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        to_vector(py, self.controller().solver().dynamics().mlp().params().to_vec())
+    }
+    /// The residual network as the MPC uses it (a copy).
+    #[getter]
+    fn mlp(&mut self) -> PyMlp {
+        PyMlp::wrap(self.controller().solver().dynamics().mlp().clone())
+    }
+    /// Update counts (`None` for the nominal variant).
+    #[getter]
+    fn adapter_stats(&mut self) -> Option<PyAdapterStats> {
+        self.controller().adapter().map(|a| (*a.stats()).into())
+    }
+    /// Blocks until a background update has finished.
+    fn wait_idle(&mut self, py: Python<'_>) {
+        let controller = self.controller();
+        if let Some(a) = controller.adapter() {
+            py.detach(|| a.wait_idle());
+        }
+    }
+    fn __repr__(&mut self) -> String {
+        format!("AdaptiveController(variant={}, n={}, m={})", self.controller().variant().name(), self.n, self.m)
+    }
+}
+
+/// Registers the classes of this module.
+pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_class::<PyUpdateMode>()?;
+    m.add_class::<PyUpdateOutcome>()?;
+    m.add_class::<PyVariant>()?;
+    m.add_class::<PyUpdateSchedule>()?;
+    m.add_class::<PyAdapterConfig>()?;
+    m.add_class::<PyUpdateReport>()?;
+    m.add_class::<PyAdaptationEvent>()?;
+    m.add_class::<PyAdapterStats>()?;
+    m.add_class::<PyAdapter>()?;
+    m.add_class::<PyControlReport>()?;
+    m.add_class::<PyAdaptiveController>()?;
+    Ok(())
+}

@@ -1,0 +1,478 @@
+//! Bindings of the experiment pipeline: configurations and results as plain dicts (the JSON
+//! the Rust examples write), datasets, data collection, cached meta-training, and the four
+//! experiments.
+//!
+//! A configuration argument is a dict that may give only some keys: it is merged onto the
+//! defaults (SPEC section 3), and an unknown key is a `ConfigurationError`.
+
+// Enum members are named in Python's UPPER_CASE style.
+#![allow(non_camel_case_types)]
+
+use std::path::PathBuf;
+
+use metampc::dynamics::{CartPoleParams, QuadrotorParams};
+use metampc::experiments::dataset::{self, CollectionConfig, Dataset, TaskSamples, VanDerPolCollection};
+use metampc::experiments::metatrain::{self, MetaTrainingConfig};
+use metampc::experiments::paper::{self, PaperConfig};
+use metampc::experiments::robots::{self, RobotExperimentConfig};
+use metampc::experiments::systems::{self, CartPoleRobot, QuadrotorRobot, QuadrotorTask};
+use metampc::experiments::vanderpol::{self, VanDerPolConfig};
+use metampc::sim::tasks::{self, TaskSampling};
+use numpy::PyArray1;
+use pyo3::prelude::*;
+use pyo3::types::{PyDict, PyTuple};
+use serde::Serialize;
+use serde::de::DeserializeOwned;
+use serde_json::Value;
+
+use crate::convert::{expect_rows, matrix, to_matrix, to_vector};
+use crate::errors::{bad_input, config_error, experiment_error};
+use crate::nn::PyMlp;
+
+/// `value` as Python objects (through `json.loads`, so dicts, lists, floats, ints, None).
+fn to_python<'py, T: Serialize>(py: Python<'py>, value: &T) -> PyResult<Bound<'py, PyAny>> {
+    let text = serde_json::to_string(value).map_err(|e| config_error(e.to_string()))?;
+    py.import("json")?.call_method1("loads", (text,))
+}
+
+/// Python objects as JSON (through `json.dumps`).
+fn from_python(obj: &Bound<'_, PyAny>) -> PyResult<Value> {
+    let text: String = obj
+        .py()
+        .import("json")?
+        .call_method1("dumps", (obj,))
+        .map_err(|e| config_error(format!("config: not JSON-serializable ({e})")))?
+        .extract()?;
+    serde_json::from_str(&text).map_err(|e| config_error(e.to_string()))
+}
+
+/// Overlays `update` onto `base`, refusing keys `base` does not have.
+fn merge(base: &mut Value, update: Value, path: &str) -> PyResult<()> {
+    match (base, update) {
+        (Value::Object(b), Value::Object(u)) => {
+            for (k, v) in u {
+                let here = if path.is_empty() { k.clone() } else { format!("{path}.{k}") };
+                match b.get_mut(&k) {
+                    Some(slot) => merge(slot, v, &here)?,
+                    None => {
+                        let known: Vec<&String> = b.keys().collect();
+                        return Err(config_error(format!("unknown configuration key `{here}` (known: {known:?})")));
+                    }
+                }
+            }
+            Ok(())
+        }
+        (slot, v) => {
+            *slot = v;
+            Ok(())
+        }
+    }
+}
+
+/// `defaults` with the keys of `overrides` replaced.
+fn configure<T: Serialize + DeserializeOwned>(defaults: T, overrides: Option<&Bound<'_, PyAny>>) -> PyResult<T> {
+    let Some(overrides) = overrides.filter(|o| !o.is_none()) else {
+        return Ok(defaults);
+    };
+    let mut base = serde_json::to_value(&defaults).map_err(|e| config_error(e.to_string()))?;
+    merge(&mut base, from_python(overrides)?, "")?;
+    serde_json::from_value(base).map_err(|e| config_error(format!("config: {e}")))
+}
+
+fn path_or(dir: Option<PathBuf>) -> PathBuf {
+    dir.unwrap_or_else(|| PathBuf::from("results/cache"))
+}
+
+/// The quadrotor's two tasks.
+#[pyclass(module = "metampc._metampc", name = "QuadrotorTask", eq, eq_int, hash, frozen, from_py_object)]
+#[derive(Clone, Copy, PartialEq, Eq, Hash)]
+pub enum PyQuadrotorTask {
+    /// Hold `[0, 0, 1, 0, 0, 0]` (experiment 3).
+    STABILIZE,
+    /// Follow the circle of centre (0, 1), radius 0.5 m, period 15 s (experiment 4).
+    TRACK,
+}
+
+/// Every setting of the study (SPEC section 3) as a dict; edit it and pass it (or part of it)
+/// to `run_paper`.
+#[pyfunction]
+fn paper_config(py: Python<'_>) -> PyResult<Bound<'_, PyAny>> {
+    to_python(py, &PaperConfig::default())
+}
+
+/// Runs the whole study: data collection and meta-training (cached in `cache_dir`), the four
+/// experiments, the claims. Returns the results as a dict (the JSON the `paper` example
+/// writes) with the printed table under `"table"`; writes the JSON to `output` if given.
+/// `every_step` adds the adaptive controllers updating at every control step; `record_dir`
+/// records the first trial of every robot controller as MCAP.
+#[pyfunction]
+#[pyo3(signature = (config = None, cache_dir = None, progress = true, output = None, every_step = false, record_dir = None))]
+fn run_paper<'py>(
+    py: Python<'py>,
+    config: Option<&Bound<'py, PyAny>>,
+    cache_dir: Option<PathBuf>,
+    progress: bool,
+    output: Option<PathBuf>,
+    every_step: bool,
+    record_dir: Option<PathBuf>,
+) -> PyResult<Bound<'py, PyAny>> {
+    let mut config = configure(PaperConfig::default(), config)?;
+    if every_step {
+        config = config.with_every_step();
+    }
+    if let Some(dir) = &record_dir {
+        config = config.with_recordings(dir);
+    }
+    let cache = path_or(cache_dir);
+    let (results, table) = py
+        .detach(|| {
+            paper::run(&config, &cache, progress).map(|r| {
+                let t = paper::table(&r);
+                (r, t)
+            })
+        })
+        .map_err(experiment_error)?;
+    if let Some(path) = output {
+        let text = serde_json::to_string(&results).map_err(|e| config_error(e.to_string()))?;
+        if let Some(parent) = path.parent().filter(|p| !p.as_os_str().is_empty()) {
+            std::fs::create_dir_all(parent)
+                .map_err(|e| crate::errors::error(crate::errors::Kind::Io, e.to_string()))?;
+        }
+        std::fs::write(&path, text)
+            .map_err(|e| crate::errors::error(crate::errors::Kind::Io, format!("{}: {e}", path.display())))?;
+    }
+    let out = to_python(py, &results)?;
+    out.set_item("table", table)?;
+    Ok(out)
+}
+
+/// The three meta-learned initializations of the study (data and weights cached in
+/// `cache_dir`): `{"vanderpol": Mlp, "cartpole": Mlp, "quadrotor": Mlp, "summaries": {...}}`.
+#[pyfunction]
+#[pyo3(signature = (config = None, cache_dir = None, progress = false))]
+fn meta_inits<'py>(
+    py: Python<'py>,
+    config: Option<&Bound<'py, PyAny>>,
+    cache_dir: Option<PathBuf>,
+    progress: bool,
+) -> PyResult<Bound<'py, PyDict>> {
+    let config = configure(PaperConfig::default(), config)?;
+    let cache = path_or(cache_dir);
+    let inits = py.detach(|| paper::meta_inits(&config, &cache, progress)).map_err(experiment_error)?;
+    let d = PyDict::new(py);
+    d.set_item("vanderpol", PyMlp::wrap(inits.vanderpol))?;
+    d.set_item("cartpole", PyMlp::wrap(inits.cartpole))?;
+    d.set_item("quadrotor", PyMlp::wrap(inits.quadrotor))?;
+    let summaries = PyDict::new(py);
+    for (name, s) in &inits.summaries {
+        summaries.set_item(name, to_python(py, s)?)?;
+    }
+    d.set_item("summaries", summaries)?;
+    Ok(d)
+}
+
+/// Experiment 1, Van der Pol prediction, with `meta_init` for the MetaMLP; `config` overrides
+/// `paper_config()["vdp"]`.
+#[pyfunction]
+#[pyo3(signature = (meta_init, config = None))]
+fn run_vanderpol<'py>(
+    py: Python<'py>,
+    meta_init: &PyMlp,
+    config: Option<&Bound<'py, PyAny>>,
+) -> PyResult<Bound<'py, PyAny>> {
+    let config = configure(VanDerPolConfig::default(), config)?;
+    let mlp = meta_init.inner.clone();
+    let r = py.detach(|| vanderpol::run(&config, &mlp)).map_err(experiment_error)?;
+    to_python(py, &r)
+}
+
+/// Experiment 2, cart-pole stabilization, with `meta_init` for the MetaMLP; `config`
+/// overrides `paper_config()["cartpole"]` (e.g. `{"trials": 10}`).
+#[pyfunction]
+#[pyo3(signature = (meta_init, config = None))]
+fn run_cartpole<'py>(
+    py: Python<'py>,
+    meta_init: &PyMlp,
+    config: Option<&Bound<'py, PyAny>>,
+) -> PyResult<Bound<'py, PyAny>> {
+    let config = configure(PaperConfig::default().cartpole, config)?;
+    let mlp = meta_init.inner.clone();
+    let r = py.detach(|| robots::run(&CartPoleRobot, "cartpole", &config, &mlp)).map_err(experiment_error)?;
+    to_python(py, &r)
+}
+
+/// Experiments 3 and 4, quadrotor stabilization or circle tracking, with `meta_init` for the
+/// MetaMLP; `config` overrides `paper_config()["quadrotor_stabilization"]` (or `_tracking`).
+#[pyfunction]
+#[pyo3(signature = (task, meta_init, config = None))]
+fn run_quadrotor<'py>(
+    py: Python<'py>,
+    task: PyQuadrotorTask,
+    meta_init: &PyMlp,
+    config: Option<&Bound<'py, PyAny>>,
+) -> PyResult<Bound<'py, PyAny>> {
+    let defaults = PaperConfig::default();
+    let (task, name, base): (QuadrotorTask, &str, RobotExperimentConfig) = match task {
+        PyQuadrotorTask::STABILIZE => {
+            (QuadrotorTask::Stabilize, "quadrotor_stabilization", defaults.quadrotor_stabilization)
+        }
+        PyQuadrotorTask::TRACK => (QuadrotorTask::Track, "quadrotor_tracking", defaults.quadrotor_tracking),
+    };
+    let config = configure(base, config)?;
+    let mlp = meta_init.inner.clone();
+    let r = py.detach(|| robots::run(&QuadrotorRobot { task }, name, &config, &mlp)).map_err(experiment_error)?;
+    to_python(py, &r)
+}
+
+/// The circle reference of experiment 4 at time `t`: `[x, x', z, z', th, th']`.
+#[pyfunction]
+fn circle_reference(py: Python<'_>, t: f64) -> Bound<'_, PyArray1<f64>> {
+    let mut x = vec![0.0; 6];
+    systems::circle_reference(t, &mut x);
+    to_vector(py, x)
+}
+
+/// A meta-training dataset: per task, network inputs `[x; u]` and residual targets. Stored as
+/// one safetensors file (format `metampc-dataset/1`, readable with
+/// `safetensors.numpy.load_file`).
+#[pyclass(module = "metampc._metampc", name = "Dataset")]
+pub struct PyDataset {
+    inner: Dataset,
+}
+
+#[pymethods]
+impl PyDataset {
+    /// A dataset from `tasks`, a list of `(inputs (k, input_dim), targets (k, target_dim))`
+    /// pairs, with optional per-task descriptions.
+    #[new]
+    #[pyo3(signature = (system, tasks, descriptions = None))]
+    fn new(system: String, tasks: &Bound<'_, PyAny>, descriptions: Option<Vec<String>>) -> PyResult<Self> {
+        let mut out = Vec::new();
+        let (mut input_dim, mut target_dim) = (None, None);
+        for (i, item) in tasks.try_iter()?.enumerate() {
+            let (x, y): (Bound<'_, PyAny>, Bound<'_, PyAny>) =
+                item?.extract().map_err(|_| bad_input(format!("tasks[{i}]: expected (inputs, targets)")))?;
+            let xm = matrix(&x, &format!("tasks[{i}] inputs"), input_dim)?;
+            let ym = matrix(&y, &format!("tasks[{i}] targets"), target_dim)?;
+            expect_rows(&ym, &format!("tasks[{i}] targets"), xm.rows)?;
+            if xm.rows == 0 {
+                return Err(bad_input(format!("tasks[{i}]: no samples")));
+            }
+            input_dim = Some(xm.cols);
+            target_dim = Some(ym.cols);
+            let description = descriptions.as_ref().and_then(|d| d.get(i).cloned()).unwrap_or_default();
+            out.push(TaskSamples { description, inputs: xm.data, targets: ym.data });
+        }
+        if out.is_empty() {
+            return Err(bad_input("tasks: expected at least one task"));
+        }
+        Ok(Self {
+            inner: Dataset {
+                system,
+                input_dim: input_dim.unwrap_or(0),
+                target_dim: target_dim.unwrap_or(0),
+                tasks: out,
+                config: String::new(),
+            },
+        })
+    }
+    /// Reads a dataset file.
+    #[staticmethod]
+    fn load(py: Python<'_>, path: PathBuf) -> PyResult<Self> {
+        Ok(Self { inner: py.detach(|| Dataset::load(&path)).map_err(experiment_error)? })
+    }
+    /// Writes the dataset file.
+    fn save(&self, py: Python<'_>, path: PathBuf) -> PyResult<()> {
+        py.detach(|| self.inner.save(&path)).map_err(experiment_error)
+    }
+    /// Which system.
+    #[getter]
+    fn system(&self) -> &str {
+        &self.inner.system
+    }
+    /// Width of an input row.
+    #[getter]
+    fn input_dim(&self) -> usize {
+        self.inner.input_dim
+    }
+    /// Width of a target row.
+    #[getter]
+    fn target_dim(&self) -> usize {
+        self.inner.target_dim
+    }
+    /// Number of tasks.
+    fn __len__(&self) -> usize {
+        self.inner.tasks.len()
+    }
+    /// Samples over all tasks.
+    #[getter]
+    fn total_samples(&self) -> usize {
+        self.inner.total_samples()
+    }
+    /// Task `i` as `(inputs, targets)`.
+    fn task<'py>(&self, py: Python<'py>, i: usize) -> PyResult<Bound<'py, PyTuple>> {
+        let t = self
+            .inner
+            .tasks
+            .get(i)
+            .ok_or_else(|| bad_input(format!("task {i}: the dataset has {}", self.inner.tasks.len())))?;
+        let k = self.inner.samples(i);
+        PyTuple::new(
+            py,
+            [
+                to_matrix(py, t.inputs.clone(), k, self.inner.input_dim)?,
+                to_matrix(py, t.targets.clone(), k, self.inner.target_dim)?,
+            ],
+        )
+    }
+    /// Description of task `i` (e.g. its physical parameters as JSON).
+    fn description(&self, i: usize) -> PyResult<String> {
+        self.inner
+            .tasks
+            .get(i)
+            .map(|t| t.description.clone())
+            .ok_or_else(|| bad_input(format!("task {i} does not exist")))
+    }
+    /// The collection settings (JSON text).
+    #[getter]
+    fn config(&self) -> &str {
+        &self.inner.config
+    }
+    /// What the meta-training cache keys on.
+    #[getter]
+    fn fingerprint(&self) -> u64 {
+        self.inner.fingerprint()
+    }
+    fn __repr__(&self) -> String {
+        format!(
+            "Dataset(system={:?}, tasks={}, samples={}, input_dim={}, target_dim={})",
+            self.inner.system,
+            self.inner.tasks.len(),
+            self.inner.total_samples(),
+            self.inner.input_dim,
+            self.inner.target_dim
+        )
+    }
+}
+
+fn params_from<T: DeserializeOwned>(list: Option<&Bound<'_, PyAny>>) -> PyResult<Option<Vec<T>>> {
+    match list {
+        None => Ok(None),
+        Some(l) => serde_json::from_value(from_python(l)?).map(Some).map_err(|e| config_error(format!("tasks: {e}"))),
+    }
+}
+
+/// Collects cart-pole meta-training data: for each task (default: the SPEC's grid; else a list
+/// of dicts as `cartpole_tasks()` returns), episodes of the rapier plant under the nominal MPC.
+/// `config` overrides `paper_config()["cartpole_data"]`.
+#[pyfunction]
+#[pyo3(signature = (config = None, tasks = None))]
+fn collect_cartpole_dataset(
+    py: Python<'_>,
+    config: Option<&Bound<'_, PyAny>>,
+    tasks: Option<&Bound<'_, PyAny>>,
+) -> PyResult<PyDataset> {
+    let config: CollectionConfig = configure(PaperConfig::default().cartpole_data, config)?;
+    let tasks: Vec<CartPoleParams> = params_from(tasks)?.unwrap_or_else(|| tasks::cartpole_tasks(TaskSampling::Grid));
+    let d = py.detach(|| dataset::collect_robot(&CartPoleRobot, &tasks, &config)).map_err(experiment_error)?;
+    Ok(PyDataset { inner: d })
+}
+
+/// Collects quadrotor meta-training data (stabilization episodes) for each task (default: the
+/// SPEC's 10 x 10 grid). `config` overrides `paper_config()["quadrotor_data"]`.
+#[pyfunction]
+#[pyo3(signature = (config = None, tasks = None))]
+fn collect_quadrotor_dataset(
+    py: Python<'_>,
+    config: Option<&Bound<'_, PyAny>>,
+    tasks: Option<&Bound<'_, PyAny>>,
+) -> PyResult<PyDataset> {
+    let config: CollectionConfig = configure(PaperConfig::default().quadrotor_data, config)?;
+    let tasks: Vec<QuadrotorParams> = params_from(tasks)?.unwrap_or_else(|| tasks::quadrotor_tasks(TaskSampling::Grid));
+    let robot = QuadrotorRobot { task: QuadrotorTask::Stabilize };
+    let d = py.detach(|| dataset::collect_robot(&robot, &tasks, &config)).map_err(experiment_error)?;
+    Ok(PyDataset { inner: d })
+}
+
+/// Collects the Van der Pol data; `config` overrides `paper_config()["vdp_data"]`.
+#[pyfunction]
+#[pyo3(signature = (config = None))]
+fn collect_van_der_pol_dataset(py: Python<'_>, config: Option<&Bound<'_, PyAny>>) -> PyResult<PyDataset> {
+    let config: VanDerPolCollection = configure(VanDerPolCollection::default(), config)?;
+    let d = py.detach(|| dataset::collect_van_der_pol(&config)).map_err(experiment_error)?;
+    Ok(PyDataset { inner: d })
+}
+
+/// MAML over `dataset` with a progress bar (stderr) and a cache: the weights are stored in
+/// `cache_dir` under `name` and a key of the dataset and settings, and re-running with
+/// unchanged inputs loads them instead of training. `config` overrides the study's settings
+/// for the dataset's system (`paper_config()["cartpole_meta"]`, ...). Returns
+/// `(mlp, {"cached", "path", "final_meta_loss", "seconds"})`.
+#[pyfunction]
+#[pyo3(signature = (name, dataset, config = None, cache_dir = None, progress = false))]
+fn meta_train<'py>(
+    py: Python<'py>,
+    name: &str,
+    dataset: &PyDataset,
+    config: Option<&Bound<'py, PyAny>>,
+    cache_dir: Option<PathBuf>,
+    progress: bool,
+) -> PyResult<(PyMlp, Bound<'py, PyDict>)> {
+    let defaults = PaperConfig::default();
+    let base: MetaTrainingConfig = match dataset.inner.system.as_str() {
+        "quadrotor" => defaults.quadrotor_meta,
+        "vanderpol" => defaults.vdp_meta,
+        _ => defaults.cartpole_meta,
+    };
+    let config = configure(base, config)?;
+    let cache = path_or(cache_dir);
+    let data = &dataset.inner;
+    let out = py.detach(|| metatrain::meta_train(name, data, &config, &cache, progress)).map_err(experiment_error)?;
+    let d = PyDict::new(py);
+    d.set_item("cached", out.cached)?;
+    d.set_item("path", out.path.display().to_string())?;
+    d.set_item("final_meta_loss", out.final_meta_loss)?;
+    d.set_item("seconds", out.seconds)?;
+    Ok((PyMlp::wrap(out.mlp), d))
+}
+
+/// Reads an MCAP recording: `{topic: [message, ...]}`, each message the decoded JSON dict
+/// (its time under `"t"`), in log order.
+#[pyfunction]
+fn read_recording(py: Python<'_>, path: PathBuf) -> PyResult<Bound<'_, PyDict>> {
+    let messages = py
+        .detach(|| metampc::record::read_recording(&path))
+        .map_err(|e| crate::errors::error(crate::errors::Kind::Io, format!("{}: {e}", path.display())))?;
+    let out = PyDict::new(py);
+    for message in &messages {
+        let list = match out.get_item(&message.topic)? {
+            Some(l) => l,
+            None => {
+                let l = pyo3::types::PyList::empty(py).into_any();
+                out.set_item(&message.topic, &l)?;
+                l
+            }
+        };
+        list.call_method1("append", (to_python(py, &message.value)?,))?;
+    }
+    Ok(out)
+}
+
+/// Registers the classes and functions of this module.
+pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_class::<PyQuadrotorTask>()?;
+    m.add_class::<PyDataset>()?;
+    m.add_function(wrap_pyfunction!(paper_config, m)?)?;
+    m.add_function(wrap_pyfunction!(run_paper, m)?)?;
+    m.add_function(wrap_pyfunction!(meta_inits, m)?)?;
+    m.add_function(wrap_pyfunction!(run_vanderpol, m)?)?;
+    m.add_function(wrap_pyfunction!(run_cartpole, m)?)?;
+    m.add_function(wrap_pyfunction!(run_quadrotor, m)?)?;
+    m.add_function(wrap_pyfunction!(circle_reference, m)?)?;
+    m.add_function(wrap_pyfunction!(collect_cartpole_dataset, m)?)?;
+    m.add_function(wrap_pyfunction!(collect_quadrotor_dataset, m)?)?;
+    m.add_function(wrap_pyfunction!(collect_van_der_pol_dataset, m)?)?;
+    m.add_function(wrap_pyfunction!(meta_train, m)?)?;
+    m.add_function(wrap_pyfunction!(read_recording, m)?)?;
+    Ok(())
+}

@@ -1,0 +1,450 @@
+//! Bindings of the dynamics: the built-in nominal models, models given as Python callables, and
+//! residual composition with an `Mlp`.
+
+use std::sync::Arc;
+
+use metampc::dynamics::{
+    CartPole, CartPoleParams, Dynamics, DynamicsError, MechanicalSystem, Quadrotor, QuadrotorParams, ResidualDynamics,
+    Rk4, VanDerPol, VanDerPolParams,
+};
+use numpy::PyArray1;
+use pyo3::prelude::*;
+use pyo3::types::PyTuple;
+
+use crate::convert::{finite, matrix, to_matrix, to_vector, vector};
+use crate::errors::{bad_input, config_error, dynamics_error};
+use crate::nn::PyMlp;
+
+/// A model given as Python callables: `f(x, u) -> xdot` and optionally
+/// `jacobian(x, u) -> (df/dx, df/du)`; without it the Jacobians come from central differences.
+#[derive(Clone)]
+pub(crate) struct CallableModel {
+    f: Arc<Py<PyAny>>,
+    jacobian: Option<Arc<Py<PyAny>>>,
+    n: usize,
+    m: usize,
+    rows: Vec<usize>,
+}
+
+impl CallableModel {
+    fn call_f(&self, x: &[f64], u: &[f64], out: &mut [f64]) -> Result<(), DynamicsError> {
+        Python::attach(|py| {
+            let r = self
+                .f
+                .call1(py, (to_vector(py, x.to_vec()), to_vector(py, u.to_vec())))
+                .map_err(|e| DynamicsError::Model(format!("f(x, u) raised: {e}")))?;
+            let v = vector(r.bind(py), "f(x, u)", Some(self.n)).map_err(|e| DynamicsError::Model(e.to_string()))?;
+            out.copy_from_slice(&v);
+            Ok(())
+        })
+    }
+
+    fn call_jacobian(
+        &self,
+        jac: &Py<PyAny>,
+        x: &[f64],
+        u: &[f64],
+        a: &mut [f64],
+        b: &mut [f64],
+    ) -> Result<(), DynamicsError> {
+        Python::attach(|py| {
+            let r = jac
+                .call1(py, (to_vector(py, x.to_vec()), to_vector(py, u.to_vec())))
+                .map_err(|e| DynamicsError::Model(format!("jacobian(x, u) raised: {e}")))?;
+            let pair: (Bound<'_, PyAny>, Bound<'_, PyAny>) =
+                r.extract(py).map_err(|_| DynamicsError::Model("jacobian(x, u) must return (df/dx, df/du)".into()))?;
+            let da = matrix(&pair.0, "df/dx", Some(self.n)).map_err(|e| DynamicsError::Model(e.to_string()))?;
+            if da.rows != self.n {
+                return Err(DynamicsError::Model(format!(
+                    "df/dx: expected shape ({}, {}), got ({}, {})",
+                    self.n, self.n, da.rows, da.cols
+                )));
+            }
+            a.copy_from_slice(&da.data);
+            if self.m > 0 {
+                let db = matrix(&pair.1, "df/du", Some(self.m)).map_err(|e| DynamicsError::Model(e.to_string()))?;
+                if db.rows != self.n {
+                    return Err(DynamicsError::Model(format!(
+                        "df/du: expected shape ({}, {}), got ({}, {})",
+                        self.n, self.m, db.rows, db.cols
+                    )));
+                }
+                b.copy_from_slice(&db.data);
+            }
+            Ok(())
+        })
+    }
+}
+
+/// Every model the Python side can build.
+#[derive(Clone)]
+pub(crate) enum Model {
+    VanDerPol(VanDerPol),
+    CartPole(CartPole),
+    Quadrotor(Quadrotor),
+    Callable(CallableModel),
+}
+
+macro_rules! each {
+    ($self:expr, $m:ident => $e:expr) => {
+        match $self {
+            Model::VanDerPol($m) => $e,
+            Model::CartPole($m) => $e,
+            Model::Quadrotor($m) => $e,
+            Model::Callable(_) => unreachable!(),
+        }
+    };
+}
+
+impl Dynamics for Model {
+    fn state_dim(&self) -> usize {
+        match self {
+            Model::Callable(c) => c.n,
+            other => each!(other, m => m.state_dim()),
+        }
+    }
+    fn input_dim(&self) -> usize {
+        match self {
+            Model::Callable(c) => c.m,
+            other => each!(other, m => m.input_dim()),
+        }
+    }
+    fn eval(&mut self, x: &[f64], u: &[f64], xdot: &mut [f64]) -> Result<(), DynamicsError> {
+        match self {
+            Model::Callable(c) => c.call_f(x, u, xdot),
+            other => each!(other, m => m.eval(x, u, xdot)),
+        }
+    }
+    fn eval_with_jacobians(
+        &mut self,
+        x: &[f64],
+        u: &[f64],
+        xdot: &mut [f64],
+        a: &mut [f64],
+        b: &mut [f64],
+    ) -> Result<(), DynamicsError> {
+        match self {
+            Model::Callable(c) => {
+                c.call_f(x, u, xdot)?;
+                if let Some(j) = c.jacobian.clone() {
+                    return c.call_jacobian(&j, x, u, a, b);
+                }
+                // Central differences, step scaled to each coordinate.
+                let (n, m) = (c.n, c.m);
+                let (mut up, mut down) = (vec![0.0; n], vec![0.0; n]);
+                let mut xs = x.to_vec();
+                for j in 0..n {
+                    let h = 1e-6 * x[j].abs().max(1.0);
+                    xs[j] = x[j] + h;
+                    c.call_f(&xs, u, &mut up)?;
+                    xs[j] = x[j] - h;
+                    c.call_f(&xs, u, &mut down)?;
+                    xs[j] = x[j];
+                    for i in 0..n {
+                        a[i * n + j] = (up[i] - down[i]) / (2.0 * h);
+                    }
+                }
+                let mut us = u.to_vec();
+                for j in 0..m {
+                    let h = 1e-6 * u[j].abs().max(1.0);
+                    us[j] = u[j] + h;
+                    c.call_f(x, &us, &mut up)?;
+                    us[j] = u[j] - h;
+                    c.call_f(x, &us, &mut down)?;
+                    us[j] = u[j];
+                    for i in 0..n {
+                        b[i * m + j] = (up[i] - down[i]) / (2.0 * h);
+                    }
+                }
+                Ok(())
+            }
+            other => each!(other, m => m.eval_with_jacobians(x, u, xdot, a, b)),
+        }
+    }
+}
+
+impl MechanicalSystem for Model {
+    fn velocity_rows(&self) -> &[usize] {
+        match self {
+            Model::Callable(c) => &c.rows,
+            other => each!(other, m => m.velocity_rows()),
+        }
+    }
+}
+
+/// Continuous-time dynamics `xdot = f(x, u)`: a built-in nominal model of the paper, or your
+/// own as Python callables. Build one with the static constructors.
+#[pyclass(module = "metampc._metampc", name = "Dynamics")]
+#[derive(Clone)]
+pub struct PyDynamics {
+    pub(crate) model: Model,
+}
+
+#[pymethods]
+impl PyDynamics {
+    /// The Van der Pol oscillator `x1' = x2`, `x2' = mu (1 - x1^2) x2 - x1 (+ u)`.
+    #[staticmethod]
+    #[pyo3(signature = (mu = 0.2, with_input = false))]
+    fn van_der_pol(mu: f64, with_input: bool) -> PyResult<Self> {
+        let model = VanDerPol::new(VanDerPolParams { mu, with_input }).map_err(dynamics_error)?;
+        Ok(Self { model: Model::VanDerPol(model) })
+    }
+    /// The cart-pole (`[p, p', th, th']`, force input); defaults are the paper's true system.
+    #[staticmethod]
+    #[pyo3(signature = (cart_mass = 1.0, pole_mass = 0.1, half_length = 0.5, gravity = 9.81))]
+    fn cartpole(cart_mass: f64, pole_mass: f64, half_length: f64, gravity: f64) -> PyResult<Self> {
+        let model =
+            CartPole::new(CartPoleParams { cart_mass, pole_mass, half_length, gravity }).map_err(dynamics_error)?;
+        Ok(Self { model: Model::CartPole(model) })
+    }
+    /// The paper's nominal cart-pole (every parameter times 0.66).
+    #[staticmethod]
+    fn cartpole_nominal() -> PyResult<Self> {
+        Ok(Self { model: Model::CartPole(CartPole::new(CartPoleParams::nominal()).map_err(dynamics_error)?) })
+    }
+    /// The 2D quadrotor (`[x, x', z, z', th, th']`, thrusts `[T1, T2]`); defaults are the paper's
+    /// true system.
+    #[staticmethod]
+    #[pyo3(signature = (mass = 0.027, inertia = 1.4e-5, arm_length = 0.0397, gravity = 9.81, thrust_min = 0.05632, thrust_max = 0.29668))]
+    fn quadrotor(
+        mass: f64,
+        inertia: f64,
+        arm_length: f64,
+        gravity: f64,
+        thrust_min: f64,
+        thrust_max: f64,
+    ) -> PyResult<Self> {
+        let params = QuadrotorParams { mass, inertia, arm_length, gravity, thrust_min, thrust_max };
+        Ok(Self { model: Model::Quadrotor(Quadrotor::new(params).map_err(dynamics_error)?) })
+    }
+    /// The paper's nominal quadrotor (mass times 0.66, inertia times 0.8).
+    #[staticmethod]
+    fn quadrotor_nominal() -> PyResult<Self> {
+        Ok(Self { model: Model::Quadrotor(Quadrotor::new(QuadrotorParams::nominal()).map_err(dynamics_error)?) })
+    }
+    /// Your own model: `f(x, u) -> xdot` (1-D float64 arrays in and out) and optionally
+    /// `jacobian(x, u) -> (df/dx (n, n), df/du (n, m))`. Without a Jacobian, each linearization
+    /// costs `2 (n + m) + 1` calls of `f` (central differences). `velocity_rows` are the rows a
+    /// residual network corrects (default: the second half of the state). Python callables run
+    /// with the GIL held, so such a model is much slower than a built-in one: about 5 us per
+    /// call of `f` on top of what `f` does.
+    #[staticmethod]
+    #[pyo3(signature = (f, state_dim, input_dim, jacobian = None, velocity_rows = None))]
+    fn from_callable(
+        f: Py<PyAny>,
+        state_dim: usize,
+        input_dim: usize,
+        jacobian: Option<Py<PyAny>>,
+        velocity_rows: Option<Vec<usize>>,
+    ) -> PyResult<Self> {
+        if state_dim == 0 {
+            return Err(config_error("state_dim must be positive"));
+        }
+        let rows = velocity_rows.unwrap_or_else(|| (state_dim / 2..state_dim).collect());
+        if rows.is_empty() || rows.iter().any(|&r| r >= state_dim) {
+            return Err(config_error(format!("velocity_rows {rows:?} must be state indices below {state_dim}")));
+        }
+        Ok(Self {
+            model: Model::Callable(CallableModel {
+                f: Arc::new(f),
+                jacobian: jacobian.map(Arc::new),
+                n: state_dim,
+                m: input_dim,
+                rows,
+            }),
+        })
+    }
+
+    /// State dimension.
+    #[getter]
+    fn state_dim(&self) -> usize {
+        self.model.state_dim()
+    }
+    /// Input dimension.
+    #[getter]
+    fn input_dim(&self) -> usize {
+        self.model.input_dim()
+    }
+    /// Rows of `f` a residual network corrects (the accelerations).
+    #[getter]
+    fn velocity_rows(&self) -> Vec<usize> {
+        self.model.velocity_rows().to_vec()
+    }
+    /// `f(x, u)`.
+    #[pyo3(signature = (x, u = None))]
+    fn __call__<'py>(
+        &mut self,
+        py: Python<'py>,
+        x: &Bound<'py, PyAny>,
+        u: Option<&Bound<'py, PyAny>>,
+    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        let (xv, uv) = xu(&self.model, x, u)?;
+        let mut out = vec![0.0; xv.len()];
+        self.model.eval(&xv, &uv, &mut out).map_err(dynamics_error)?;
+        Ok(to_vector(py, out))
+    }
+    /// `(f, df/dx, df/du)`.
+    #[pyo3(signature = (x, u = None))]
+    fn jacobians<'py>(
+        &mut self,
+        py: Python<'py>,
+        x: &Bound<'py, PyAny>,
+        u: Option<&Bound<'py, PyAny>>,
+    ) -> PyResult<Bound<'py, PyTuple>> {
+        jacobians_of(&mut self.model, py, x, u)
+    }
+    /// One RK4 step of `dt` (`substeps` RK4 steps), with its sensitivities `(x+, A, B)`.
+    #[pyo3(signature = (x, u, dt, substeps = 1))]
+    fn rk4_step<'py>(
+        &mut self,
+        py: Python<'py>,
+        x: &Bound<'py, PyAny>,
+        u: &Bound<'py, PyAny>,
+        dt: f64,
+        substeps: usize,
+    ) -> PyResult<Bound<'py, PyTuple>> {
+        rk4_of(&mut self.model, py, x, Some(u), dt, substeps)
+    }
+    fn __repr__(&self) -> String {
+        let kind = match &self.model {
+            Model::VanDerPol(_) => "van_der_pol",
+            Model::CartPole(_) => "cartpole",
+            Model::Quadrotor(_) => "quadrotor",
+            Model::Callable(_) => "callable",
+        };
+        format!("Dynamics.{kind}(n={}, m={})", self.model.state_dim(), self.model.input_dim())
+    }
+}
+
+fn xu(model: &dyn Dynamics, x: &Bound<'_, PyAny>, u: Option<&Bound<'_, PyAny>>) -> PyResult<(Vec<f64>, Vec<f64>)> {
+    let xv = finite(vector(x, "x", Some(model.state_dim()))?, "x")?;
+    let uv = match u {
+        Some(u) => finite(vector(u, "u", Some(model.input_dim()))?, "u")?,
+        None if model.input_dim() == 0 => Vec::new(),
+        None => return Err(bad_input(format!("u: expected shape ({},), got None", model.input_dim()))),
+    };
+    Ok((xv, uv))
+}
+
+fn jacobians_of<'py, D: Dynamics>(
+    model: &mut D,
+    py: Python<'py>,
+    x: &Bound<'py, PyAny>,
+    u: Option<&Bound<'py, PyAny>>,
+) -> PyResult<Bound<'py, PyTuple>> {
+    let (xv, uv) = xu(model, x, u)?;
+    let (n, m) = (model.state_dim(), model.input_dim());
+    let (mut f, mut a, mut b) = (vec![0.0; n], vec![0.0; n * n], vec![0.0; n * m]);
+    model.eval_with_jacobians(&xv, &uv, &mut f, &mut a, &mut b).map_err(dynamics_error)?;
+    PyTuple::new(py, [to_vector(py, f).into_any(), to_matrix(py, a, n, n)?, to_matrix(py, b, n, m)?])
+}
+
+fn rk4_of<'py, D: Dynamics>(
+    model: &mut D,
+    py: Python<'py>,
+    x: &Bound<'py, PyAny>,
+    u: Option<&Bound<'py, PyAny>>,
+    dt: f64,
+    substeps: usize,
+) -> PyResult<Bound<'py, PyTuple>> {
+    let (xv, uv) = xu(model, x, u)?;
+    let (n, m) = (model.state_dim(), model.input_dim());
+    let mut rk4 = Rk4::new(n, m, substeps, 1).map_err(dynamics_error)?;
+    let (mut next, mut a, mut b) = (vec![0.0; n], vec![0.0; n * n], vec![0.0; n * m]);
+    rk4.step_with_sensitivities(model, &xv, &uv, dt, &mut next, &mut a, &mut b).map_err(dynamics_error)?;
+    PyTuple::new(py, [to_vector(py, next).into_any(), to_matrix(py, a, n, n)?, to_matrix(py, b, n, m)?])
+}
+
+/// `nominal + [0; mlp(x, u)]` on the nominal model's velocity rows (or the rows given): the
+/// residual model of the paper. New weights are copied in place with `set_weights`.
+#[pyclass(module = "metampc._metampc", name = "ResidualDynamics")]
+pub struct PyResidualDynamics {
+    pub(crate) model: ResidualDynamics<Model>,
+}
+
+#[pymethods]
+impl PyResidualDynamics {
+    #[new]
+    #[pyo3(signature = (nominal, mlp, rows = None))]
+    fn new(nominal: &PyDynamics, mlp: &PyMlp, rows: Option<Vec<usize>>) -> PyResult<Self> {
+        let rows = rows.unwrap_or_else(|| nominal.model.velocity_rows().to_vec());
+        let model = ResidualDynamics::new(nominal.model.clone(), mlp.inner.clone(), &rows).map_err(dynamics_error)?;
+        Ok(Self { model })
+    }
+    /// Copies new weights into the network (no reallocation).
+    fn set_weights(&mut self, params: &Bound<'_, PyAny>) -> PyResult<()> {
+        let p = vector(params, "params", Some(self.model.mlp().architecture().num_params()))?;
+        self.model.set_weights(&p).map_err(dynamics_error)
+    }
+    /// A copy of the residual network.
+    #[getter]
+    fn mlp(&self) -> PyMlp {
+        PyMlp::wrap(self.model.mlp().clone())
+    }
+    /// Rows that receive the network's outputs.
+    #[getter]
+    fn rows(&self) -> Vec<usize> {
+        self.model.rows().to_vec()
+    }
+    /// Whether the residual is on.
+    #[getter]
+    fn get_residual_enabled(&self) -> bool {
+        self.model.residual_enabled()
+    }
+    #[setter]
+    fn set_residual_enabled(&mut self, on: bool) {
+        self.model.set_residual_enabled(on);
+    }
+    /// State dimension.
+    #[getter]
+    fn state_dim(&self) -> usize {
+        self.model.state_dim()
+    }
+    /// Input dimension.
+    #[getter]
+    fn input_dim(&self) -> usize {
+        self.model.input_dim()
+    }
+    /// `f(x, u)`.
+    #[pyo3(signature = (x, u = None))]
+    fn __call__<'py>(
+        &mut self,
+        py: Python<'py>,
+        x: &Bound<'py, PyAny>,
+        u: Option<&Bound<'py, PyAny>>,
+    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        let (xv, uv) = xu(&self.model, x, u)?;
+        let mut out = vec![0.0; xv.len()];
+        self.model.eval(&xv, &uv, &mut out).map_err(dynamics_error)?;
+        Ok(to_vector(py, out))
+    }
+    /// `(f, df/dx, df/du)` through the network's input Jacobian.
+    #[pyo3(signature = (x, u = None))]
+    fn jacobians<'py>(
+        &mut self,
+        py: Python<'py>,
+        x: &Bound<'py, PyAny>,
+        u: Option<&Bound<'py, PyAny>>,
+    ) -> PyResult<Bound<'py, PyTuple>> {
+        jacobians_of(&mut self.model, py, x, u)
+    }
+    /// One RK4 step with its sensitivities `(x+, A, B)`.
+    #[pyo3(signature = (x, u, dt, substeps = 1))]
+    fn rk4_step<'py>(
+        &mut self,
+        py: Python<'py>,
+        x: &Bound<'py, PyAny>,
+        u: &Bound<'py, PyAny>,
+        dt: f64,
+        substeps: usize,
+    ) -> PyResult<Bound<'py, PyTuple>> {
+        rk4_of(&mut self.model, py, x, Some(u), dt, substeps)
+    }
+}
+
+/// Registers the classes of this module.
+pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_class::<PyDynamics>()?;
+    m.add_class::<PyResidualDynamics>()?;
+    Ok(())
+}

@@ -1,0 +1,900 @@
+//! Bindings of the MPC: `Ocp`, `RtiSettings`, `RtiSolver` with `prepare` / `feedback` /
+//! `step` / `solve`, and the typed reports.
+
+// Enum members are named in Python's UPPER_CASE style.
+#![allow(non_camel_case_types)]
+
+use std::sync::Mutex;
+
+use metampc::dynamics::{Dynamics, ResidualDynamics};
+use metampc::mpc::{
+    self as mpc, MpcError, Ocp, PathConstraint, QpFailure, QpForm, QpSettings, RtiSettings, RtiSolver, SlackPenalty,
+    SolverStatus, SqpStatus, WarmStart,
+};
+use numpy::{PyArray1, PyArrayMethods, PyUntypedArrayMethods};
+use pyo3::prelude::*;
+
+use crate::convert::{matrix, per_stage, to_matrix, to_vector, vector};
+use crate::errors::{bad_input, mpc_error};
+use crate::models::{Model, PyDynamics, PyResidualDynamics};
+
+/// Outcome class of a control step.
+#[pyclass(module = "metampc._metampc", name = "SolverStatus", eq, eq_int, hash, frozen, from_py_object)]
+#[derive(Clone, Copy, PartialEq, Eq, Hash)]
+pub enum PySolverStatus {
+    /// The QP was solved to tolerance.
+    SOLVED,
+    /// The QP was solved to reduced accuracy; the step was taken.
+    SOLVED_INACCURATE,
+    /// No usable QP step: the shifted previous plan (inputs clamped) was returned.
+    FALLBACK,
+}
+
+/// Why a QP gave no usable step.
+#[pyclass(module = "metampc._metampc", name = "QpFailure", eq, eq_int, hash, frozen, from_py_object)]
+#[derive(Clone, Copy, PartialEq, Eq, Hash)]
+pub enum PyQpFailure {
+    /// The linearized constraints have no solution.
+    PRIMAL_INFEASIBLE,
+    /// The QP is unbounded below.
+    DUAL_INFEASIBLE,
+    /// The interior-point iteration limit was reached.
+    MAX_ITERATIONS,
+    /// The time limit was reached.
+    MAX_TIME,
+    /// Clarabel stopped on a numerical error.
+    NUMERICAL,
+    /// The step contained a NaN or infinity.
+    NON_FINITE_STEP,
+    /// The dynamics or constraints could not be linearized.
+    LINEARIZATION_FAILED,
+    /// `feedback` was called without a successful `prepare`.
+    NOT_PREPARED,
+}
+
+impl From<QpFailure> for PyQpFailure {
+    fn from(f: QpFailure) -> Self {
+        match f {
+            QpFailure::PrimalInfeasible => Self::PRIMAL_INFEASIBLE,
+            QpFailure::DualInfeasible => Self::DUAL_INFEASIBLE,
+            QpFailure::MaxIterations => Self::MAX_ITERATIONS,
+            QpFailure::MaxTime => Self::MAX_TIME,
+            QpFailure::Numerical => Self::NUMERICAL,
+            QpFailure::NonFiniteStep => Self::NON_FINITE_STEP,
+            QpFailure::LinearizationFailed => Self::LINEARIZATION_FAILED,
+            QpFailure::NotPrepared => Self::NOT_PREPARED,
+        }
+    }
+}
+
+/// Why `RtiSolver.solve` stopped.
+#[pyclass(module = "metampc._metampc", name = "SqpStatus", eq, eq_int, hash, frozen, from_py_object)]
+#[derive(Clone, Copy, PartialEq, Eq, Hash)]
+pub enum PySqpStatus {
+    /// The step fell below the tolerance.
+    CONVERGED,
+    /// The iteration limit was reached first.
+    MAX_ITERATIONS,
+    /// A QP failed; the iterate before it is kept.
+    QP_FAILED,
+}
+
+/// How the QP is posed.
+#[pyclass(module = "metampc._metampc", name = "QpForm", eq, eq_int, hash, frozen, from_py_object)]
+#[derive(Clone, Copy, PartialEq, Eq, Hash)]
+pub enum PyQpForm {
+    /// The form with the smaller estimated factorization cost.
+    AUTO,
+    /// States eliminated: `N m` variables, dense Hessian.
+    CONDENSED,
+    /// States and inputs as variables, banded KKT system.
+    SPARSE,
+}
+
+impl From<PyQpForm> for QpForm {
+    fn from(f: PyQpForm) -> Self {
+        match f {
+            PyQpForm::AUTO => QpForm::Auto,
+            PyQpForm::CONDENSED => QpForm::Condensed,
+            PyQpForm::SPARSE => QpForm::Sparse,
+        }
+    }
+}
+
+impl From<QpForm> for PyQpForm {
+    fn from(f: QpForm) -> Self {
+        match f {
+            QpForm::Auto => PyQpForm::AUTO,
+            QpForm::Condensed => PyQpForm::CONDENSED,
+            QpForm::Sparse => PyQpForm::SPARSE,
+        }
+    }
+}
+
+/// How the next linearization point comes from the last solution.
+#[pyclass(module = "metampc._metampc", name = "WarmStart", eq, eq_int, hash, frozen, from_py_object)]
+#[derive(Clone, Copy, PartialEq, Eq, Hash)]
+pub enum PyWarmStart {
+    /// Shift by one stage, repeating the last (receding horizon).
+    SHIFT,
+    /// Keep the solution as it is (RTI iterated on a fixed problem).
+    KEEP,
+}
+
+/// Wall-clock times of one control step, in microseconds.
+#[pyclass(module = "metampc._metampc", name = "Timings", frozen, get_all, from_py_object)]
+#[derive(Clone, Copy)]
+pub struct PyTimings {
+    /// RK4 with sensitivities along the horizon.
+    pub linearization_us: f64,
+    /// Condensing or filling the QP blocks.
+    pub qp_build_us: f64,
+    /// Initial-state terms and the QP solve.
+    pub qp_us: f64,
+    /// `prepare()` plus `feedback()`.
+    pub total_us: f64,
+}
+
+#[pymethods]
+impl PyTimings {
+    fn __repr__(&self) -> String {
+        format!(
+            "Timings(linearization_us={:.1}, qp_build_us={:.1}, qp_us={:.1}, total_us={:.1})",
+            self.linearization_us, self.qp_build_us, self.qp_us, self.total_us
+        )
+    }
+}
+
+/// What a control step did.
+#[pyclass(module = "metampc._metampc", name = "StepReport", frozen, get_all, from_py_object)]
+#[derive(Clone, Copy)]
+pub struct PyStepReport {
+    /// Outcome class.
+    pub status: PySolverStatus,
+    /// Why the QP failed, for a fallback.
+    pub failure: Option<PyQpFailure>,
+    /// Interior-point iterations.
+    pub qp_iterations: u32,
+    /// Timings.
+    pub timings: PyTimings,
+    /// Cost of the returned plan.
+    pub cost: f64,
+}
+
+#[pymethods]
+impl PyStepReport {
+    /// Whether the plan is a fresh QP solution.
+    #[getter]
+    fn solved(&self) -> bool {
+        self.status != PySolverStatus::FALLBACK
+    }
+    pub(crate) fn __repr__(&self) -> String {
+        format!(
+            "StepReport(status={}, qp_iterations={}, cost={:.6e}, total_us={:.1})",
+            status_name(self.status),
+            self.qp_iterations,
+            self.cost,
+            self.timings.total_us
+        )
+    }
+}
+
+fn status_name(s: PySolverStatus) -> &'static str {
+    match s {
+        PySolverStatus::SOLVED => "SOLVED",
+        PySolverStatus::SOLVED_INACCURATE => "SOLVED_INACCURATE",
+        PySolverStatus::FALLBACK => "FALLBACK",
+    }
+}
+
+impl From<mpc::StepReport> for PyStepReport {
+    fn from(r: mpc::StepReport) -> Self {
+        let (status, failure) = match r.status {
+            SolverStatus::Solved => (PySolverStatus::SOLVED, None),
+            SolverStatus::SolvedInaccurate => (PySolverStatus::SOLVED_INACCURATE, None),
+            SolverStatus::Fallback(f) => (PySolverStatus::FALLBACK, Some(f.into())),
+        };
+        let t = r.timings;
+        Self {
+            status,
+            failure,
+            qp_iterations: r.qp_iterations,
+            timings: PyTimings {
+                linearization_us: t.linearization_us,
+                qp_build_us: t.qp_build_us,
+                qp_us: t.qp_us,
+                total_us: t.total_us,
+            },
+            cost: r.cost,
+        }
+    }
+}
+
+/// What `RtiSolver.solve` did.
+#[pyclass(module = "metampc._metampc", name = "SqpReport", frozen, get_all, from_py_object)]
+#[derive(Clone, Copy)]
+pub struct PySqpReport {
+    /// Why it stopped.
+    pub status: PySqpStatus,
+    /// The QP failure, if that is why.
+    pub failure: Option<PyQpFailure>,
+    /// SQP iterations.
+    pub iterations: usize,
+    /// Interior-point iterations over all QPs.
+    pub qp_iterations: u32,
+    /// Infinity norm of the last step.
+    pub step_norm: f64,
+    /// Cost of the final plan.
+    pub cost: f64,
+}
+
+#[pymethods]
+impl PySqpReport {
+    fn __repr__(&self) -> String {
+        let status = match self.status {
+            PySqpStatus::CONVERGED => "CONVERGED",
+            PySqpStatus::MAX_ITERATIONS => "MAX_ITERATIONS",
+            PySqpStatus::QP_FAILED => "QP_FAILED",
+        };
+        format!(
+            "SqpReport(status={status}, iterations={}, qp_iterations={}, step_norm={:.3e}, cost={:.6e})",
+            self.iterations, self.qp_iterations, self.step_norm, self.cost
+        )
+    }
+}
+
+impl From<mpc::SqpReport> for PySqpReport {
+    fn from(r: mpc::SqpReport) -> Self {
+        let (status, failure) = match r.status {
+            SqpStatus::Converged => (PySqpStatus::CONVERGED, None),
+            SqpStatus::MaxIterations => (PySqpStatus::MAX_ITERATIONS, None),
+            SqpStatus::QpFailed(f) => (PySqpStatus::QP_FAILED, Some(f.into())),
+        };
+        Self {
+            status,
+            failure,
+            iterations: r.iterations,
+            qp_iterations: r.qp_iterations,
+            step_norm: r.step_norm,
+            cost: r.cost,
+        }
+    }
+}
+
+/// Settings of the RTI solver: the real-time QP (`qp_*`), the offline QP of `solve`
+/// (`offline_qp_*`), the warm start, the QP form and the SQP stopping rule. Checked when a
+/// solver is built (and by `validate()`).
+#[pyclass(module = "metampc._metampc", name = "RtiSettings", get_all, set_all, from_py_object)]
+#[derive(Clone)]
+pub struct PyRtiSettings {
+    /// Tolerance of the real-time QPs.
+    pub qp_tolerance: f64,
+    /// Interior-point iteration limit of the real-time QPs.
+    pub qp_max_iterations: u32,
+    /// Iterative refinement of the real-time KKT solves.
+    pub qp_iterative_refinement: bool,
+    /// Time limit of one real-time QP in seconds (`inf` for none).
+    pub qp_time_limit: f64,
+    /// Tolerance of the QPs of `solve`.
+    pub offline_qp_tolerance: f64,
+    /// Iteration limit of the QPs of `solve`.
+    pub offline_qp_max_iterations: u32,
+    /// Warm-start policy.
+    pub warm_start: PyWarmStart,
+    /// QP form.
+    pub qp_form: PyQpForm,
+    /// Step tolerance of `solve`.
+    pub sqp_tolerance: f64,
+    /// Iteration limit of `solve`.
+    pub sqp_max_iterations: usize,
+}
+
+impl PyRtiSettings {
+    pub(crate) fn to_rust(&self) -> RtiSettings {
+        let default = RtiSettings::default();
+        RtiSettings {
+            qp: QpSettings {
+                tolerance: self.qp_tolerance,
+                max_iterations: self.qp_max_iterations,
+                iterative_refinement: self.qp_iterative_refinement,
+                time_limit: self.qp_time_limit,
+            },
+            offline_qp: QpSettings {
+                tolerance: self.offline_qp_tolerance,
+                max_iterations: self.offline_qp_max_iterations,
+                ..default.offline_qp
+            },
+            warm_start: match self.warm_start {
+                PyWarmStart::SHIFT => WarmStart::Shift,
+                PyWarmStart::KEEP => WarmStart::Keep,
+            },
+            qp_form: self.qp_form.into(),
+            sqp_tolerance: self.sqp_tolerance,
+            sqp_max_iterations: self.sqp_max_iterations,
+        }
+    }
+}
+
+impl Default for PyRtiSettings {
+    fn default() -> Self {
+        let d = RtiSettings::default();
+        Self {
+            qp_tolerance: d.qp.tolerance,
+            qp_max_iterations: d.qp.max_iterations,
+            qp_iterative_refinement: d.qp.iterative_refinement,
+            qp_time_limit: d.qp.time_limit,
+            offline_qp_tolerance: d.offline_qp.tolerance,
+            offline_qp_max_iterations: d.offline_qp.max_iterations,
+            warm_start: PyWarmStart::SHIFT,
+            qp_form: d.qp_form.into(),
+            sqp_tolerance: d.sqp_tolerance,
+            sqp_max_iterations: d.sqp_max_iterations,
+        }
+    }
+}
+
+#[pymethods]
+impl PyRtiSettings {
+    #[new]
+    #[pyo3(signature = (*, qp_tolerance = None, qp_max_iterations = None, qp_iterative_refinement = None,
+        qp_time_limit = None, offline_qp_tolerance = None, offline_qp_max_iterations = None, warm_start = None,
+        qp_form = None, sqp_tolerance = None, sqp_max_iterations = None))]
+    #[allow(clippy::too_many_arguments)]
+    fn new(
+        qp_tolerance: Option<f64>,
+        qp_max_iterations: Option<u32>,
+        qp_iterative_refinement: Option<bool>,
+        qp_time_limit: Option<f64>,
+        offline_qp_tolerance: Option<f64>,
+        offline_qp_max_iterations: Option<u32>,
+        warm_start: Option<PyWarmStart>,
+        qp_form: Option<PyQpForm>,
+        sqp_tolerance: Option<f64>,
+        sqp_max_iterations: Option<usize>,
+    ) -> PyResult<Self> {
+        let d = Self::default();
+        let s = Self {
+            qp_tolerance: qp_tolerance.unwrap_or(d.qp_tolerance),
+            qp_max_iterations: qp_max_iterations.unwrap_or(d.qp_max_iterations),
+            qp_iterative_refinement: qp_iterative_refinement.unwrap_or(d.qp_iterative_refinement),
+            qp_time_limit: qp_time_limit.unwrap_or(d.qp_time_limit),
+            offline_qp_tolerance: offline_qp_tolerance.unwrap_or(d.offline_qp_tolerance),
+            offline_qp_max_iterations: offline_qp_max_iterations.unwrap_or(d.offline_qp_max_iterations),
+            warm_start: warm_start.unwrap_or(d.warm_start),
+            qp_form: qp_form.unwrap_or(d.qp_form),
+            sqp_tolerance: sqp_tolerance.unwrap_or(d.sqp_tolerance),
+            sqp_max_iterations: sqp_max_iterations.unwrap_or(d.sqp_max_iterations),
+        };
+        s.validate()?;
+        Ok(s)
+    }
+    /// Raises `ConfigurationError` if a setting is out of range.
+    fn validate(&self) -> PyResult<()> {
+        self.to_rust().validate().map_err(mpc_error)
+    }
+    fn __repr__(&self) -> String {
+        format!(
+            "RtiSettings(qp_tolerance={:e}, qp_max_iterations={}, sqp_tolerance={:e}, sqp_max_iterations={})",
+            self.qp_tolerance, self.qp_max_iterations, self.sqp_tolerance, self.sqp_max_iterations
+        )
+    }
+}
+
+/// A square weight given as its diagonal (1-D) or in full (2-D), as row-major data.
+fn weight(obj: &Bound<'_, PyAny>, name: &str, dim: usize) -> PyResult<Vec<f64>> {
+    let ndim: usize = obj.getattr("ndim").and_then(|d| d.extract()).unwrap_or(1);
+    if ndim == 2 {
+        let w = matrix(obj, name, Some(dim))?;
+        if w.rows != dim {
+            return Err(bad_input(format!("{name}: expected shape ({dim}, {dim}), got ({}, {})", w.rows, w.cols)));
+        }
+        Ok(w.data)
+    } else {
+        Ok(mpc::diag(&vector(obj, name, Some(dim))?))
+    }
+}
+
+/// A box given as two vectors of `dim` entries (`None` for unbounded).
+fn bounds(
+    lower: Option<&Bound<'_, PyAny>>,
+    upper: Option<&Bound<'_, PyAny>>,
+    name: &str,
+    dim: usize,
+) -> PyResult<(Vec<f64>, Vec<f64>)> {
+    let lo = match lower {
+        Some(l) => vector(l, &format!("{name}_lower"), Some(dim))?,
+        None => vec![f64::NEG_INFINITY; dim],
+    };
+    let hi = match upper {
+        Some(u) => vector(u, &format!("{name}_upper"), Some(dim))?,
+        None => vec![f64::INFINITY; dim],
+    };
+    Ok((lo, hi))
+}
+
+/// The optimal control problem: horizon `N` of intervals `dt`, quadratic tracking cost with
+/// stage weights `state_weight` (`Q`), `input_weight` (`R`) and `terminal_weight` (`Q_N`,
+/// default `Q`), each given as a diagonal (1-D) or a full matrix; an input box; optional hard
+/// and soft state boxes on stages `1..N` (the soft one with penalty
+/// `slack_linear * sum(s) + slack_quadratic * sum(s^2)`).
+#[pyclass(module = "metampc._metampc", name = "Ocp", frozen, from_py_object)]
+#[derive(Clone)]
+pub struct PyOcp {
+    pub(crate) inner: Ocp,
+}
+
+#[pymethods]
+impl PyOcp {
+    #[new]
+    #[pyo3(signature = (state_dim, input_dim, state_weight, input_weight, *, horizon = 20, dt = 0.05,
+        rk4_substeps = 1, terminal_weight = None, input_lower = None, input_upper = None, state_lower = None,
+        state_upper = None, soft_state_lower = None, soft_state_upper = None, slack_linear = 1e3,
+        slack_quadratic = 1e3))]
+    #[allow(clippy::too_many_arguments)]
+    fn new(
+        state_dim: usize,
+        input_dim: usize,
+        state_weight: &Bound<'_, PyAny>,
+        input_weight: &Bound<'_, PyAny>,
+        horizon: usize,
+        dt: f64,
+        rk4_substeps: usize,
+        terminal_weight: Option<&Bound<'_, PyAny>>,
+        input_lower: Option<&Bound<'_, PyAny>>,
+        input_upper: Option<&Bound<'_, PyAny>>,
+        state_lower: Option<&Bound<'_, PyAny>>,
+        state_upper: Option<&Bound<'_, PyAny>>,
+        soft_state_lower: Option<&Bound<'_, PyAny>>,
+        soft_state_upper: Option<&Bound<'_, PyAny>>,
+        slack_linear: f64,
+        slack_quadratic: f64,
+    ) -> PyResult<Self> {
+        let (n, m) = (state_dim, input_dim);
+        let (u_lo, u_hi) = bounds(input_lower, input_upper, "input", m)?;
+        let mut b = Ocp::builder(n, m)
+            .horizon(horizon)
+            .dt(dt)
+            .rk4_substeps(rk4_substeps)
+            .state_weight(&weight(state_weight, "state_weight", n)?)
+            .input_weight(&weight(input_weight, "input_weight", m)?)
+            .input_bounds(&u_lo, &u_hi);
+        if let Some(t) = terminal_weight {
+            b = b.terminal_weight(&weight(t, "terminal_weight", n)?);
+        }
+        if state_lower.is_some() || state_upper.is_some() {
+            let (lo, hi) = bounds(state_lower, state_upper, "state", n)?;
+            b = b.state_bounds(&lo, &hi);
+        }
+        if soft_state_lower.is_some() || soft_state_upper.is_some() {
+            let (lo, hi) = bounds(soft_state_lower, soft_state_upper, "soft_state", n)?;
+            b = b.soft_state_bounds(&lo, &hi, SlackPenalty { linear: slack_linear, quadratic: slack_quadratic });
+        }
+        Ok(Self { inner: b.build().map_err(mpc_error)? })
+    }
+
+    /// The paper's cart-pole problem (SPEC section 3).
+    #[staticmethod]
+    fn paper_cartpole() -> PyResult<Self> {
+        use metampc::experiments::systems::{CartPoleRobot, Robot};
+        Ok(Self { inner: CartPoleRobot.ocp().map_err(crate::errors::experiment_error)? })
+    }
+    /// The paper's quadrotor problem (SPEC section 3; stabilization and tracking share it).
+    #[staticmethod]
+    fn paper_quadrotor() -> PyResult<Self> {
+        use metampc::experiments::systems::{QuadrotorRobot, QuadrotorTask, Robot};
+        let robot = QuadrotorRobot { task: QuadrotorTask::Stabilize };
+        Ok(Self { inner: robot.ocp().map_err(crate::errors::experiment_error)? })
+    }
+
+    /// State dimension `n`.
+    #[getter]
+    fn state_dim(&self) -> usize {
+        self.inner.state_dim()
+    }
+    /// Input dimension `m`.
+    #[getter]
+    fn input_dim(&self) -> usize {
+        self.inner.input_dim()
+    }
+    /// Shooting intervals `N`.
+    #[getter]
+    fn horizon(&self) -> usize {
+        self.inner.horizon()
+    }
+    /// Interval length in seconds.
+    #[getter]
+    fn dt(&self) -> f64 {
+        self.inner.dt()
+    }
+    /// RK4 substeps per interval.
+    #[getter]
+    fn rk4_substeps(&self) -> usize {
+        self.inner.rk4_substeps()
+    }
+    /// `Q` (n, n).
+    #[getter]
+    fn state_weight<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        let n = self.inner.state_dim();
+        to_matrix(py, self.inner.state_weight().to_vec(), n, n)
+    }
+    /// `R` (m, m).
+    #[getter]
+    fn input_weight<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        let m = self.inner.input_dim();
+        to_matrix(py, self.inner.input_weight().to_vec(), m, m)
+    }
+    /// `Q_N` (n, n).
+    #[getter]
+    fn terminal_weight<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        let n = self.inner.state_dim();
+        to_matrix(py, self.inner.terminal_weight().to_vec(), n, n)
+    }
+    /// Lower input bounds.
+    #[getter]
+    fn input_lower<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        to_vector(py, self.inner.input_lower().to_vec())
+    }
+    /// Upper input bounds.
+    #[getter]
+    fn input_upper<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        to_vector(py, self.inner.input_upper().to_vec())
+    }
+    fn __repr__(&self) -> String {
+        format!(
+            "Ocp(state_dim={}, input_dim={}, horizon={}, dt={})",
+            self.inner.state_dim(),
+            self.inner.input_dim(),
+            self.inner.horizon(),
+            self.inner.dt()
+        )
+    }
+}
+
+/// User path constraints `g(x, u) <= 0` as a Python callable returning `(g, dg/dx, dg/du)`.
+struct CallableConstraint {
+    g: Py<PyAny>,
+    dim: usize,
+    n: usize,
+    m: usize,
+}
+
+impl PathConstraint for CallableConstraint {
+    fn dim(&self) -> usize {
+        self.dim
+    }
+    fn eval(&mut self, x: &[f64], u: &[f64], g: &mut [f64], dgdx: &mut [f64], dgdu: &mut [f64]) -> mpc::Result<()> {
+        Python::attach(|py| {
+            let fail = |e: PyErr| MpcError::Constraint(e.to_string());
+            let r = self.g.call1(py, (to_vector(py, x.to_vec()), to_vector(py, u.to_vec()))).map_err(fail)?;
+            let (gv, gx, gu): (Bound<'_, PyAny>, Bound<'_, PyAny>, Bound<'_, PyAny>) = r
+                .extract(py)
+                .map_err(|_| MpcError::Constraint("the constraint must return (g, dg/dx, dg/du)".into()))?;
+            g.copy_from_slice(&vector(&gv, "g", Some(self.dim)).map_err(fail)?);
+            let gxm = matrix(&gx, "dg/dx", Some(self.n)).map_err(fail)?;
+            if gxm.rows != self.dim {
+                return Err(MpcError::Constraint(format!("dg/dx: expected ({}, {}) rows", self.dim, self.n)));
+            }
+            dgdx.copy_from_slice(&gxm.data);
+            if self.m > 0 {
+                let gum = matrix(&gu, "dg/du", Some(self.m)).map_err(fail)?;
+                if gum.rows != self.dim {
+                    return Err(MpcError::Constraint(format!("dg/du: expected ({}, {}) rows", self.dim, self.m)));
+                }
+                dgdu.copy_from_slice(&gum.data);
+            }
+            Ok(())
+        })
+    }
+}
+
+/// A solver over a nominal model or over a residual model.
+pub(crate) enum AnySolver {
+    Nominal(RtiSolver<Model>),
+    Residual(RtiSolver<ResidualDynamics<Model>>),
+}
+
+macro_rules! with_solver {
+    ($s:expr, $v:ident => $e:expr) => {
+        match $s {
+            AnySolver::Nominal($v) => $e,
+            AnySolver::Residual($v) => $e,
+        }
+    };
+}
+
+/// The real-time-iteration MPC solver (Gauss-Newton SQP, one QP per control step, Clarabel).
+///
+/// Per control step either `step(x)`, or `prepare()` before the measurement arrives and
+/// `feedback(x)` after it. Construction allocates everything; the steps allocate nothing but
+/// the returned arrays (pass `out=` to `feedback`/`step` to avoid even that). A QP failure is
+/// never an exception: the shifted previous plan is returned, clamped to the bounds, and
+/// `last_report.status` is `FALLBACK`. The GIL is released while the solver works.
+#[pyclass(module = "metampc._metampc", name = "RtiSolver")]
+pub struct PyRtiSolver {
+    inner: Mutex<AnySolver>,
+    n: usize,
+    m: usize,
+    horizon: usize,
+}
+
+impl PyRtiSolver {
+    fn solver(&mut self) -> &mut AnySolver {
+        self.inner.get_mut().unwrap_or_else(|p| p.into_inner())
+    }
+    /// `out` checked to hold `m` values, or a new array.
+    fn input_array<'py>(
+        &self,
+        py: Python<'py>,
+        out: Option<Bound<'py, PyArray1<f64>>>,
+    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        match out {
+            Some(o) if o.len() == self.m => Ok(o),
+            Some(o) => Err(bad_input(format!("out: expected shape ({},), got ({},)", self.m, o.len()))),
+            None => Ok(PyArray1::zeros(py, self.m, false)),
+        }
+    }
+
+    /// Runs `f` with the GIL released on the solver and a writable view of `array`.
+    fn with_input<'py, T: Send>(
+        &mut self,
+        py: Python<'py>,
+        array: &Bound<'py, PyArray1<f64>>,
+        f: impl FnOnce(&mut AnySolver, &mut [f64]) -> mpc::Result<T> + Send,
+    ) -> PyResult<T> {
+        let mut rw = array.try_readwrite().map_err(|e| bad_input(format!("out: {e}")))?;
+        let u = rw.as_slice_mut().map_err(|_| bad_input("out: expected a contiguous array"))?;
+        let solver = self.solver();
+        py.detach(|| f(solver, u)).map_err(mpc_error)
+    }
+}
+
+fn build_solver(
+    ocp: &PyOcp,
+    dynamics: &Bound<'_, PyAny>,
+    constraint: Option<(Py<PyAny>, usize)>,
+    settings: RtiSettings,
+) -> PyResult<AnySolver> {
+    let (n, m) = (ocp.inner.state_dim(), ocp.inner.input_dim());
+    let constraint =
+        constraint.map(|(g, dim)| -> Box<dyn PathConstraint> { Box::new(CallableConstraint { g, dim, n, m }) });
+    let ocp = ocp.inner.clone();
+    if let Ok(d) = dynamics.cast::<PyDynamics>() {
+        let model = d.borrow().model.clone();
+        let solver = match constraint {
+            Some(c) => RtiSolver::with_constraint(ocp, model, c, settings),
+            None => RtiSolver::new(ocp, model, settings),
+        };
+        return Ok(AnySolver::Nominal(solver.map_err(mpc_error)?));
+    }
+    if let Ok(d) = dynamics.cast::<PyResidualDynamics>() {
+        let model = d.borrow().model.clone();
+        let solver = match constraint {
+            Some(c) => RtiSolver::with_constraint(ocp, model, c, settings),
+            None => RtiSolver::new(ocp, model, settings),
+        };
+        return Ok(AnySolver::Residual(solver.map_err(mpc_error)?));
+    }
+    Err(bad_input(format!("dynamics: expected Dynamics or ResidualDynamics, got {}", dynamics.get_type().name()?)))
+}
+
+#[pymethods]
+impl PyRtiSolver {
+    /// A solver for `ocp` over `dynamics` (a `Dynamics` or a `ResidualDynamics`, copied in).
+    /// `constraint`, if given, is `g(x, u) -> (g (c,), dg/dx (c, n), dg/du (c, m))` with
+    /// `g <= 0` imposed on stages `0..N-1` and `constraint_dim = c`.
+    #[new]
+    #[pyo3(signature = (ocp, dynamics, settings = None, constraint = None, constraint_dim = None))]
+    fn new(
+        ocp: &PyOcp,
+        dynamics: &Bound<'_, PyAny>,
+        settings: Option<PyRtiSettings>,
+        constraint: Option<Py<PyAny>>,
+        constraint_dim: Option<usize>,
+    ) -> PyResult<Self> {
+        let settings = settings.unwrap_or_default().to_rust();
+        let constraint = match (constraint, constraint_dim) {
+            (Some(g), Some(dim)) if dim > 0 => Some((g, dim)),
+            (Some(_), _) => {
+                return Err(crate::errors::config_error("constraint_dim: a positive count is needed with constraint"));
+            }
+            (None, _) => None,
+        };
+        let inner = build_solver(ocp, dynamics, constraint, settings)?;
+        Ok(Self {
+            inner: Mutex::new(inner),
+            n: ocp.inner.state_dim(),
+            m: ocp.inner.input_dim(),
+            horizon: ocp.inner.horizon(),
+        })
+    }
+
+    /// The problem.
+    #[getter]
+    fn ocp(&mut self) -> PyOcp {
+        PyOcp { inner: with_solver!(self.solver(), s => s.ocp().clone()) }
+    }
+    /// The QP form in use (`AUTO` resolved).
+    #[getter]
+    fn qp_form(&mut self) -> PyQpForm {
+        with_solver!(self.solver(), s => s.qp_form()).into()
+    }
+    /// Whether the model has a residual network.
+    #[getter]
+    fn has_residual(&mut self) -> bool {
+        matches!(self.solver(), AnySolver::Residual(_))
+    }
+
+    /// Preparation phase: shift the last plan, linearize along it, build the QP.
+    fn prepare(&mut self, py: Python<'_>) -> PyResult<()> {
+        let solver = self.solver();
+        py.detach(|| with_solver!(solver, s => s.prepare())).map_err(mpc_error)
+    }
+    /// Feedback phase: embed the measured state `x0`, solve the QP, return `u0` (into `out`
+    /// if given).
+    #[pyo3(signature = (x0, out = None))]
+    fn feedback<'py>(
+        &mut self,
+        py: Python<'py>,
+        x0: &Bound<'py, PyAny>,
+        out: Option<Bound<'py, PyArray1<f64>>>,
+    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        let x = vector(x0, "x0", Some(self.n))?;
+        let array = self.input_array(py, out)?;
+        self.with_input(py, &array, |solver, u| with_solver!(solver, s => s.feedback(&x, u)))?;
+        Ok(array)
+    }
+    /// `prepare()` then `feedback(x0)`.
+    #[pyo3(signature = (x0, out = None))]
+    fn step<'py>(
+        &mut self,
+        py: Python<'py>,
+        x0: &Bound<'py, PyAny>,
+        out: Option<Bound<'py, PyArray1<f64>>>,
+    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        let x = vector(x0, "x0", Some(self.n))?;
+        let array = self.input_array(py, out)?;
+        self.with_input(py, &array, |solver, u| with_solver!(solver, s => s.step(&x, u)))?;
+        Ok(array)
+    }
+    /// SQP to convergence from `x0` (offline use): the plan is left in `predicted_states` /
+    /// `predicted_inputs`.
+    fn solve(&mut self, py: Python<'_>, x0: &Bound<'_, PyAny>) -> PyResult<PySqpReport> {
+        let x = vector(x0, "x0", Some(self.n))?;
+        let solver = self.solver();
+        Ok(py.detach(|| with_solver!(solver, s => s.solve(&x))).map_err(mpc_error)?.into())
+    }
+    /// Initializes the plan by simulating the model from `x0` under the constant input `u`.
+    fn initialize(&mut self, x0: &Bound<'_, PyAny>, u: &Bound<'_, PyAny>) -> PyResult<()> {
+        let (x, uv) = (vector(x0, "x0", Some(self.n))?, vector(u, "u", Some(self.m))?);
+        with_solver!(self.solver(), s => s.initialize(&x, &uv)).map_err(mpc_error)
+    }
+    /// Sets the linearization point: states (N+1, n) and inputs (N, m).
+    fn set_initial_guess(&mut self, states: &Bound<'_, PyAny>, inputs: &Bound<'_, PyAny>) -> PyResult<()> {
+        let (n, m, h) = (self.n, self.m, self.horizon);
+        let xs = matrix(states, "states", Some(n))?;
+        crate::convert::expect_rows(&xs, "states", h + 1)?;
+        let us = matrix(inputs, "inputs", Some(m))?;
+        crate::convert::expect_rows(&us, "inputs", h)?;
+        with_solver!(self.solver(), s => s.set_initial_guess(&xs.data, &us.data)).map_err(mpc_error)
+    }
+    /// Sets the reference: `x_ref` of shape (n,) (every stage) or (N+1, n), `u_ref` of shape
+    /// (m,) or (N, m) (default: unchanged).
+    #[pyo3(signature = (x_ref, u_ref = None))]
+    fn set_reference(&mut self, x_ref: &Bound<'_, PyAny>, u_ref: Option<&Bound<'_, PyAny>>) -> PyResult<()> {
+        let (n, m, h) = (self.n, self.m, self.horizon);
+        let x = per_stage(x_ref, h + 1, n, "x_ref")?;
+        let u = u_ref.map(|u| per_stage(u, h, m, "u_ref")).transpose()?;
+        with_solver!(self.solver(), s => {
+            s.set_state_reference(&x).map_err(mpc_error)?;
+            if let Some(u) = u {
+                s.set_input_reference(&u).map_err(mpc_error)?;
+            }
+            Ok(())
+        })
+    }
+    /// State reference (N+1, n).
+    #[getter]
+    fn state_reference<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        let (n, h) = (self.n, self.horizon);
+        let data = with_solver!(self.solver(), s => s.state_reference().to_vec());
+        to_matrix(py, data, h + 1, n)
+    }
+    /// Input reference (N, m).
+    #[getter]
+    fn input_reference<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        let (m, h) = (self.m, self.horizon);
+        let data = with_solver!(self.solver(), s => s.input_reference().to_vec());
+        to_matrix(py, data, h, m)
+    }
+    /// Predicted states of the last plan (N+1, n).
+    #[getter]
+    fn predicted_states<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        let (n, h) = (self.n, self.horizon);
+        let data = with_solver!(self.solver(), s => s.predicted_states().to_vec());
+        to_matrix(py, data, h + 1, n)
+    }
+    /// Inputs of the last plan (N, m).
+    #[getter]
+    fn predicted_inputs<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        let (m, h) = (self.m, self.horizon);
+        let data = with_solver!(self.solver(), s => s.predicted_inputs().to_vec());
+        to_matrix(py, data, h, m)
+    }
+    /// Slacks of the soft state box (N, number of soft components).
+    #[getter]
+    fn slacks<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        let h = self.horizon;
+        let (data, cols) = with_solver!(self.solver(), s => (s.slacks().to_vec(), s.soft_components().len()));
+        to_matrix(py, data, h, cols)
+    }
+    /// Report of the last control step (`None` before the first).
+    #[getter]
+    fn last_report(&mut self) -> Option<PyStepReport> {
+        with_solver!(self.solver(), s => s.last_report().copied()).map(Into::into)
+    }
+    /// Multipliers of the input box of the last QP: `(upper, lower)`, each (N, m).
+    fn input_bound_multipliers<'py>(&mut self, py: Python<'py>) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyAny>)> {
+        let (m, h) = (self.m, self.horizon);
+        let (mut up, mut lo) = (vec![0.0; h * m], vec![0.0; h * m]);
+        with_solver!(self.solver(), s => s.input_bound_multipliers(&mut up, &mut lo)).map_err(mpc_error)?;
+        Ok((to_matrix(py, up, h, m)?, to_matrix(py, lo, h, m)?))
+    }
+    /// Copies new residual weights into the solver's network (residual models only); the next
+    /// `prepare()` linearizes with them.
+    fn set_weights(&mut self, params: &Bound<'_, PyAny>) -> PyResult<()> {
+        match self.solver() {
+            AnySolver::Residual(s) => {
+                let p = vector(params, "params", Some(s.dynamics().mlp().architecture().num_params()))?;
+                s.dynamics_mut().set_weights(&p).map_err(crate::errors::dynamics_error)
+            }
+            AnySolver::Nominal(_) => {
+                Err(crate::errors::config_error("set_weights: this solver's model has no residual network"))
+            }
+        }
+    }
+    /// Turns the residual network on or off (residual models only).
+    fn set_residual_enabled(&mut self, on: bool) -> PyResult<()> {
+        match self.solver() {
+            AnySolver::Residual(s) => {
+                s.dynamics_mut().set_residual_enabled(on);
+                Ok(())
+            }
+            AnySolver::Nominal(_) => {
+                Err(crate::errors::config_error("set_residual_enabled: this solver's model has no residual network"))
+            }
+        }
+    }
+    /// `f(x, u)` of the solver's model.
+    fn model_derivative<'py>(
+        &mut self,
+        py: Python<'py>,
+        x: &Bound<'py, PyAny>,
+        u: &Bound<'py, PyAny>,
+    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        let (xv, uv) = (vector(x, "x", Some(self.n))?, vector(u, "u", Some(self.m))?);
+        let mut out = vec![0.0; self.n];
+        with_solver!(self.solver(), s => s.dynamics_mut().eval(&xv, &uv, &mut out))
+            .map_err(crate::errors::dynamics_error)?;
+        Ok(to_vector(py, out))
+    }
+    fn __repr__(&mut self) -> String {
+        let kind = if self.has_residual() { "residual" } else { "nominal" };
+        format!("RtiSolver(n={}, m={}, horizon={}, model={kind})", self.n, self.m, self.horizon)
+    }
+}
+
+/// Registers the classes of this module.
+pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_class::<PySolverStatus>()?;
+    m.add_class::<PyQpFailure>()?;
+    m.add_class::<PySqpStatus>()?;
+    m.add_class::<PyQpForm>()?;
+    m.add_class::<PyWarmStart>()?;
+    m.add_class::<PyTimings>()?;
+    m.add_class::<PyStepReport>()?;
+    m.add_class::<PySqpReport>()?;
+    m.add_class::<PyRtiSettings>()?;
+    m.add_class::<PyOcp>()?;
+    m.add_class::<PyRtiSolver>()?;
+    Ok(())
+}

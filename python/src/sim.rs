@@ -1,0 +1,553 @@
+//! Bindings of the plants (rapier and analytic), their settings, and the task and initial-state
+//! distributions of the paper.
+
+// Enum members are named in Python's UPPER_CASE style.
+#![allow(non_camel_case_types)]
+
+use std::sync::Mutex;
+
+use metampc::dynamics::{CartPoleParams, QuadrotorParams};
+use metampc::sim::tasks::{self, InitialStateDistribution, TaskSampling, Trial};
+use metampc::sim::{
+    AnalyticPlant, CartPoleConfig, EpisodeStatus, Plant, PlantSettings, RapierCartPole, RapierQuadrotor,
+};
+use numpy::PyArray1;
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+
+use crate::convert::{py_bool, py_opt, to_vector, vector};
+use crate::errors::{bad_input, sim_error};
+use crate::models::PyDynamics;
+
+/// Timing, noise and episode limits of a plant: control rate (Hz), physics substeps per control
+/// period, per-component measurement noise standard deviations (empty for none) and its seed,
+/// and an episode box (empty for none) whose exit ends the episode.
+#[pyclass(module = "metampc._metampc", name = "PlantSettings", get_all, set_all, from_py_object)]
+#[derive(Clone)]
+pub struct PyPlantSettings {
+    /// Control rate in Hz.
+    pub control_rate: f64,
+    /// Physics steps per control period.
+    pub substeps: usize,
+    /// Measurement noise standard deviation per state component (empty: none).
+    pub noise_std: Vec<f64>,
+    /// Seed of the measurement noise.
+    pub noise_seed: u64,
+    /// Lower corner of the episode box (empty: none).
+    pub state_lower: Vec<f64>,
+    /// Upper corner of the episode box.
+    pub state_upper: Vec<f64>,
+}
+
+impl PyPlantSettings {
+    fn to_rust(&self) -> PlantSettings {
+        PlantSettings {
+            control_rate: self.control_rate,
+            substeps: self.substeps,
+            noise_std: self.noise_std.clone(),
+            noise_seed: self.noise_seed,
+            state_lower: self.state_lower.clone(),
+            state_upper: self.state_upper.clone(),
+        }
+    }
+}
+
+#[pymethods]
+impl PyPlantSettings {
+    /// Defaults: 50 Hz control, 5 physics substeps (250 Hz), no noise, no episode box.
+    #[new]
+    #[pyo3(signature = (*, control_rate = 50.0, substeps = 5, noise_std = None, noise_seed = 0, state_lower = None, state_upper = None))]
+    fn new(
+        control_rate: f64,
+        substeps: usize,
+        noise_std: Option<Vec<f64>>,
+        noise_seed: u64,
+        state_lower: Option<Vec<f64>>,
+        state_upper: Option<Vec<f64>>,
+    ) -> Self {
+        Self {
+            control_rate,
+            substeps,
+            noise_std: noise_std.unwrap_or_default(),
+            noise_seed,
+            state_lower: state_lower.unwrap_or_default(),
+            state_upper: state_upper.unwrap_or_default(),
+        }
+    }
+    /// Control period in seconds.
+    #[getter]
+    fn control_period(&self) -> f64 {
+        1.0 / self.control_rate
+    }
+    fn __repr__(&self) -> String {
+        format!(
+            "PlantSettings(control_rate={}, substeps={}, noise_std={:?}, noise_seed={})",
+            self.control_rate, self.substeps, self.noise_std, self.noise_seed
+        )
+    }
+}
+
+/// Why an episode ended (or `RUNNING`).
+#[pyclass(module = "metampc._metampc", name = "EpisodeStatus", eq, eq_int, hash, frozen, from_py_object)]
+#[derive(Clone, Copy, PartialEq, Eq, Hash)]
+pub enum PyEpisodeStatus {
+    /// Still running.
+    RUNNING,
+    /// A state component became NaN or infinite.
+    NON_FINITE,
+    /// A state component left the episode box.
+    OUT_OF_BOUNDS,
+}
+
+/// What one plant step did.
+#[pyclass(module = "metampc._metampc", name = "StepOutcome", frozen, get_all, from_py_object)]
+#[derive(Clone, Copy)]
+pub struct PyStepOutcome {
+    /// Whether the input was saturated to the actuator limits.
+    pub saturated: bool,
+    /// The episode's status after the step.
+    pub status: PyEpisodeStatus,
+    /// The offending state component, if the episode ended.
+    pub component: Option<usize>,
+    /// Its value, if it left the box.
+    pub value: Option<f64>,
+}
+
+#[pymethods]
+impl PyStepOutcome {
+    /// Whether the episode goes on.
+    #[getter]
+    fn running(&self) -> bool {
+        self.status == PyEpisodeStatus::RUNNING
+    }
+    fn __repr__(&self) -> String {
+        let status = match self.status {
+            PyEpisodeStatus::RUNNING => "RUNNING",
+            PyEpisodeStatus::NON_FINITE => "NON_FINITE",
+            PyEpisodeStatus::OUT_OF_BOUNDS => "OUT_OF_BOUNDS",
+        };
+        format!(
+            "StepOutcome(saturated={}, status={status}, component={})",
+            py_bool(self.saturated),
+            py_opt(self.component)
+        )
+    }
+}
+
+fn outcome(saturated: bool, status: EpisodeStatus) -> PyStepOutcome {
+    let (status, component, value) = match status {
+        EpisodeStatus::Running => (PyEpisodeStatus::RUNNING, None, None),
+        EpisodeStatus::NonFinite { component } => (PyEpisodeStatus::NON_FINITE, Some(component), None),
+        EpisodeStatus::OutOfBounds { component, value } => {
+            (PyEpisodeStatus::OUT_OF_BOUNDS, Some(component), Some(value))
+        }
+    };
+    PyStepOutcome { saturated, status, component, value }
+}
+
+/// A simulated system stepped at the control rate (zero-order hold over `substeps` physics
+/// steps): the rapier cart-pole and quadrotor of the paper, their analytic twins, the Van der
+/// Pol oscillator, or any `Dynamics` integrated by RK4. Build one with the static constructors.
+#[pyclass(module = "metampc._metampc", name = "Plant")]
+pub struct PyPlant {
+    inner: Mutex<Box<dyn Plant>>,
+    kind: &'static str,
+}
+
+impl PyPlant {
+    fn wrap(plant: Box<dyn Plant>, kind: &'static str) -> Self {
+        Self { inner: Mutex::new(plant), kind }
+    }
+    fn plant(&mut self) -> &mut Box<dyn Plant> {
+        self.inner.get_mut().unwrap_or_else(|p| p.into_inner())
+    }
+}
+
+fn settings_or_default(settings: Option<PyPlantSettings>) -> PlantSettings {
+    settings.map(|s| s.to_rust()).unwrap_or_default()
+}
+
+#[pymethods]
+impl PyPlant {
+    /// The rapier2d cart-pole (a prismatic-revolute multibody). Defaults are the paper's true
+    /// system with a 10 N force limit and no friction.
+    #[staticmethod]
+    #[pyo3(signature = (*, cart_mass = 1.0, pole_mass = 0.1, half_length = 0.5, gravity = 9.81, force_limit = 10.0,
+        cart_friction = 0.0, pole_damping = 0.0, settings = None))]
+    #[allow(clippy::too_many_arguments)]
+    fn rapier_cartpole(
+        cart_mass: f64,
+        pole_mass: f64,
+        half_length: f64,
+        gravity: f64,
+        force_limit: f64,
+        cart_friction: f64,
+        pole_damping: f64,
+        settings: Option<PyPlantSettings>,
+    ) -> PyResult<Self> {
+        let config = CartPoleConfig {
+            params: CartPoleParams { cart_mass, pole_mass, half_length, gravity },
+            force_limit,
+            cart_friction,
+            pole_damping,
+        };
+        let plant = RapierCartPole::new(config, settings_or_default(settings)).map_err(sim_error)?;
+        Ok(Self::wrap(Box::new(plant), "rapier_cartpole"))
+    }
+    /// The rapier2d quadrotor (a rigid body with two rotor forces). Defaults are the paper's
+    /// true system.
+    #[staticmethod]
+    #[pyo3(signature = (*, mass = 0.027, inertia = 1.4e-5, arm_length = 0.0397, gravity = 9.81, thrust_min = 0.05632,
+        thrust_max = 0.29668, settings = None))]
+    #[allow(clippy::too_many_arguments)]
+    fn rapier_quadrotor(
+        mass: f64,
+        inertia: f64,
+        arm_length: f64,
+        gravity: f64,
+        thrust_min: f64,
+        thrust_max: f64,
+        settings: Option<PyPlantSettings>,
+    ) -> PyResult<Self> {
+        let params = QuadrotorParams { mass, inertia, arm_length, gravity, thrust_min, thrust_max };
+        let plant = RapierQuadrotor::new(params, settings_or_default(settings)).map_err(sim_error)?;
+        Ok(Self::wrap(Box::new(plant), "rapier_quadrotor"))
+    }
+    /// The analytic twin of `rapier_cartpole` (the SPEC's equations by RK4 at the physics rate).
+    #[staticmethod]
+    #[pyo3(signature = (*, cart_mass = 1.0, pole_mass = 0.1, half_length = 0.5, gravity = 9.81, force_limit = 10.0,
+        settings = None))]
+    fn analytic_cartpole(
+        cart_mass: f64,
+        pole_mass: f64,
+        half_length: f64,
+        gravity: f64,
+        force_limit: f64,
+        settings: Option<PyPlantSettings>,
+    ) -> PyResult<Self> {
+        let config = CartPoleConfig {
+            params: CartPoleParams { cart_mass, pole_mass, half_length, gravity },
+            force_limit,
+            ..CartPoleConfig::default()
+        };
+        let plant = AnalyticPlant::cartpole(&config, settings_or_default(settings)).map_err(sim_error)?;
+        Ok(Self::wrap(Box::new(plant), "analytic_cartpole"))
+    }
+    /// The analytic twin of `rapier_quadrotor`.
+    #[staticmethod]
+    #[pyo3(signature = (*, mass = 0.027, inertia = 1.4e-5, arm_length = 0.0397, gravity = 9.81, thrust_min = 0.05632,
+        thrust_max = 0.29668, settings = None))]
+    #[allow(clippy::too_many_arguments)]
+    fn analytic_quadrotor(
+        mass: f64,
+        inertia: f64,
+        arm_length: f64,
+        gravity: f64,
+        thrust_min: f64,
+        thrust_max: f64,
+        settings: Option<PyPlantSettings>,
+    ) -> PyResult<Self> {
+        let params = QuadrotorParams { mass, inertia, arm_length, gravity, thrust_min, thrust_max };
+        let plant = AnalyticPlant::quadrotor(params, settings_or_default(settings)).map_err(sim_error)?;
+        Ok(Self::wrap(Box::new(plant), "analytic_quadrotor"))
+    }
+    /// The Van der Pol oscillator with damping `mu` (no input).
+    #[staticmethod]
+    #[pyo3(signature = (mu = 0.3, settings = None))]
+    fn van_der_pol(mu: f64, settings: Option<PyPlantSettings>) -> PyResult<Self> {
+        let plant = AnalyticPlant::van_der_pol(mu, settings_or_default(settings)).map_err(sim_error)?;
+        Ok(Self::wrap(Box::new(plant), "van_der_pol"))
+    }
+    /// Any `Dynamics` (built-in or a Python callable) integrated by RK4 at the physics rate,
+    /// with actuator limits `input_lower` / `input_upper` (default: none).
+    #[staticmethod]
+    #[pyo3(signature = (dynamics, input_lower = None, input_upper = None, settings = None))]
+    fn from_dynamics(
+        dynamics: &PyDynamics,
+        input_lower: Option<Vec<f64>>,
+        input_upper: Option<Vec<f64>>,
+        settings: Option<PyPlantSettings>,
+    ) -> PyResult<Self> {
+        use metampc::dynamics::Dynamics;
+        let m = dynamics.model.input_dim();
+        let lower = input_lower.unwrap_or_else(|| vec![f64::NEG_INFINITY; m]);
+        let upper = input_upper.unwrap_or_else(|| vec![f64::INFINITY; m]);
+        let plant = AnalyticPlant::new(dynamics.model.clone(), lower, upper, settings_or_default(settings))
+            .map_err(sim_error)?;
+        Ok(Self::wrap(Box::new(plant), "analytic"))
+    }
+
+    /// State dimension.
+    #[getter]
+    fn state_dim(&mut self) -> usize {
+        self.plant().state_dim()
+    }
+    /// Input dimension.
+    #[getter]
+    fn input_dim(&mut self) -> usize {
+        self.plant().input_dim()
+    }
+    /// Actuator limits `(lower, upper)`.
+    #[getter]
+    fn input_bounds<'py>(&mut self, py: Python<'py>) -> (Bound<'py, PyArray1<f64>>, Bound<'py, PyArray1<f64>>) {
+        let (lo, hi) = self.plant().input_bounds();
+        let (lo, hi) = (lo.to_vec(), hi.to_vec());
+        (to_vector(py, lo), to_vector(py, hi))
+    }
+    /// The plant's settings (a copy).
+    #[getter]
+    fn settings(&mut self) -> PyPlantSettings {
+        let s = self.plant().settings().clone();
+        PyPlantSettings {
+            control_rate: s.control_rate,
+            substeps: s.substeps,
+            noise_std: s.noise_std,
+            noise_seed: s.noise_seed,
+            state_lower: s.state_lower,
+            state_upper: s.state_upper,
+        }
+    }
+    /// Puts the plant in state `x0` at time zero.
+    fn reset(&mut self, x0: &Bound<'_, PyAny>) -> PyResult<()> {
+        let n = self.plant().state_dim();
+        let x = vector(x0, "x0", Some(n))?;
+        self.plant().reset(&x).map_err(sim_error)
+    }
+    /// Holds `u` (saturated to the limits) for one control period.
+    fn step(&mut self, py: Python<'_>, u: &Bound<'_, PyAny>) -> PyResult<PyStepOutcome> {
+        let m = self.plant().input_dim();
+        let uv = vector(u, "u", Some(m))?;
+        let plant = self.plant();
+        let o = py.detach(|| plant.step(&uv)).map_err(sim_error)?;
+        Ok(outcome(o.saturated, o.status))
+    }
+    /// Holds each row of `inputs` (steps, m) for one control period in turn and returns the
+    /// true states after each step (steps, n); stops early (fewer rows) if the episode ends.
+    fn rollout<'py>(&mut self, py: Python<'py>, inputs: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyAny>> {
+        let (n, m) = (self.plant().state_dim(), self.plant().input_dim());
+        let us = crate::convert::matrix(inputs, "inputs", Some(m))?;
+        let plant = self.plant();
+        let states = py
+            .detach(|| {
+                let mut states = Vec::with_capacity(us.rows * n);
+                for row in us.data.chunks(m.max(1)).take(us.rows) {
+                    let o = plant.step(&row[..m])?;
+                    states.extend_from_slice(plant.state());
+                    if !o.status.is_running() {
+                        break;
+                    }
+                }
+                Ok::<_, metampc::sim::SimError>(states)
+            })
+            .map_err(sim_error)?;
+        let rows = states.len() / n;
+        crate::convert::to_matrix(py, states, rows, n)
+    }
+    /// The true state.
+    #[getter]
+    fn state<'py>(&mut self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        to_vector(py, self.plant().state().to_vec())
+    }
+    /// The state plus the seeded measurement noise.
+    fn measure<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        let n = self.plant().state_dim();
+        let mut y = vec![0.0; n];
+        self.plant().measure(&mut y).map_err(sim_error)?;
+        Ok(to_vector(py, y))
+    }
+    /// Time since the last reset (s).
+    #[getter]
+    fn time(&mut self) -> f64 {
+        self.plant().time()
+    }
+    /// The episode's status.
+    #[getter]
+    fn status(&mut self) -> PyStepOutcome {
+        outcome(false, self.plant().status())
+    }
+    /// Restarts the measurement noise from `seed`.
+    fn reseed_noise(&mut self, seed: u64) {
+        self.plant().reseed_noise(seed);
+    }
+    fn __repr__(&mut self) -> String {
+        let kind = self.kind;
+        format!("Plant.{kind}(n={}, m={})", self.plant().state_dim(), self.plant().input_dim())
+    }
+}
+
+/// A uniform distribution over a box of initial states (`lower == upper` in a component for a
+/// fixed value), with the presets of the paper's experiments.
+#[pyclass(module = "metampc._metampc", name = "InitialStateDistribution", frozen, from_py_object)]
+#[derive(Clone)]
+pub struct PyInitialStateDistribution {
+    pub(crate) inner: InitialStateDistribution,
+}
+
+#[pymethods]
+impl PyInitialStateDistribution {
+    #[new]
+    fn new(lower: Vec<f64>, upper: Vec<f64>) -> PyResult<Self> {
+        if lower.len() != upper.len() {
+            return Err(bad_input(format!("upper: expected shape ({},), got ({},)", lower.len(), upper.len())));
+        }
+        if lower.iter().zip(&upper).any(|(l, u)| !(l.is_finite() && u.is_finite() && l <= u)) {
+            return Err(crate::errors::config_error("each component needs finite lower <= upper"));
+        }
+        Ok(Self { inner: InitialStateDistribution { lower, upper } })
+    }
+    /// Cart-pole stabilization (SPEC section 3).
+    #[staticmethod]
+    fn cartpole_stabilization() -> Self {
+        Self { inner: InitialStateDistribution::cartpole_stabilization() }
+    }
+    /// Quadrotor stabilization (SPEC section 3).
+    #[staticmethod]
+    fn quadrotor_stabilization() -> Self {
+        Self { inner: InitialStateDistribution::quadrotor_stabilization() }
+    }
+    /// Quadrotor circle tracking: near the circle's first point (the SPEC gives none).
+    #[staticmethod]
+    fn quadrotor_tracking() -> Self {
+        Self { inner: InitialStateDistribution::quadrotor_tracking() }
+    }
+    /// Van der Pol meta-training episodes.
+    #[staticmethod]
+    fn van_der_pol_training() -> Self {
+        Self { inner: InitialStateDistribution::van_der_pol_training() }
+    }
+    /// Van der Pol prediction test (fixed `[0.5, 0.5]`).
+    #[staticmethod]
+    fn van_der_pol_test() -> Self {
+        Self { inner: InitialStateDistribution::van_der_pol_test() }
+    }
+    /// Lower corner.
+    #[getter]
+    fn lower<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        to_vector(py, self.inner.lower.clone())
+    }
+    /// Upper corner.
+    #[getter]
+    fn upper<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        to_vector(py, self.inner.upper.clone())
+    }
+    /// The initial state of trial `seed` (what the experiments use).
+    fn sample<'py>(&self, py: Python<'py>, seed: u64) -> Bound<'py, PyArray1<f64>> {
+        to_vector(py, Trial::new(seed).initial_state(&self.inner))
+    }
+    fn __repr__(&self) -> String {
+        format!("InitialStateDistribution(lower={:?}, upper={:?})", self.inner.lower, self.inner.upper)
+    }
+}
+
+/// Everything random about one trial, derived from its seed.
+#[pyclass(module = "metampc._metampc", name = "Trial", frozen, from_py_object)]
+#[derive(Clone, Copy)]
+pub struct PyTrial {
+    inner: Trial,
+}
+
+#[pymethods]
+impl PyTrial {
+    #[new]
+    fn new(seed: u64) -> Self {
+        Self { inner: Trial::new(seed) }
+    }
+    /// The trial's seed.
+    #[getter]
+    fn seed(&self) -> u64 {
+        self.inner.seed
+    }
+    /// The trial's initial state.
+    fn initial_state<'py>(
+        &self,
+        py: Python<'py>,
+        distribution: &PyInitialStateDistribution,
+    ) -> Bound<'py, PyArray1<f64>> {
+        to_vector(py, self.inner.initial_state(&distribution.inner))
+    }
+    /// Seed of the trial's measurement noise.
+    #[getter]
+    fn noise_seed(&self) -> u64 {
+        self.inner.noise_seed()
+    }
+    /// Seed of the trial's freshly initialized network.
+    #[getter]
+    fn network_seed(&self) -> u64 {
+        self.inner.network_seed()
+    }
+    /// Seed of the trial's sampled task.
+    #[getter]
+    fn task_seed(&self) -> u64 {
+        self.inner.task_seed()
+    }
+    fn __repr__(&self) -> String {
+        format!("Trial({})", self.inner.seed)
+    }
+}
+
+fn sampling(count: Option<usize>, seed: u64) -> TaskSampling {
+    match count {
+        None => TaskSampling::Grid,
+        Some(count) => TaskSampling::Uniform { count, seed },
+    }
+}
+
+/// The cart-pole task family: the SPEC's grid of 10 ratios (default), or `count` tasks drawn
+/// uniformly with `seed`. Each task is a dict of keyword arguments for `Dynamics.cartpole` and
+/// `Plant.rapier_cartpole`.
+#[pyfunction]
+#[pyo3(signature = (count = None, seed = 0))]
+fn cartpole_tasks(py: Python<'_>, count: Option<usize>, seed: u64) -> PyResult<Vec<Bound<'_, PyDict>>> {
+    tasks::cartpole_tasks(sampling(count, seed))
+        .into_iter()
+        .map(|p| {
+            let d = PyDict::new(py);
+            d.set_item("cart_mass", p.cart_mass)?;
+            d.set_item("pole_mass", p.pole_mass)?;
+            d.set_item("half_length", p.half_length)?;
+            d.set_item("gravity", p.gravity)?;
+            Ok(d)
+        })
+        .collect()
+}
+
+/// The quadrotor task family: the SPEC's 10 x 10 grid of mass and inertia ratios (default), or
+/// `count` uniform draws. Each task is a dict for `Dynamics.quadrotor` / `Plant.rapier_quadrotor`.
+#[pyfunction]
+#[pyo3(signature = (count = None, seed = 0))]
+fn quadrotor_tasks(py: Python<'_>, count: Option<usize>, seed: u64) -> PyResult<Vec<Bound<'_, PyDict>>> {
+    tasks::quadrotor_tasks(sampling(count, seed))
+        .into_iter()
+        .map(|p| {
+            let d = PyDict::new(py);
+            d.set_item("mass", p.mass)?;
+            d.set_item("inertia", p.inertia)?;
+            d.set_item("arm_length", p.arm_length)?;
+            d.set_item("gravity", p.gravity)?;
+            d.set_item("thrust_min", p.thrust_min)?;
+            d.set_item("thrust_max", p.thrust_max)?;
+            Ok(d)
+        })
+        .collect()
+}
+
+/// The Van der Pol family: `mu in {0.0, 0.1, ..., 1.0}` (default) or `count` uniform draws.
+#[pyfunction]
+#[pyo3(signature = (count = None, seed = 0))]
+fn van_der_pol_tasks(count: Option<usize>, seed: u64) -> Vec<f64> {
+    tasks::van_der_pol_tasks(sampling(count, seed))
+}
+
+/// Registers the classes and functions of this module.
+pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_class::<PyPlantSettings>()?;
+    m.add_class::<PyEpisodeStatus>()?;
+    m.add_class::<PyStepOutcome>()?;
+    m.add_class::<PyPlant>()?;
+    m.add_class::<PyInitialStateDistribution>()?;
+    m.add_class::<PyTrial>()?;
+    m.add_function(wrap_pyfunction!(cartpole_tasks, m)?)?;
+    m.add_function(wrap_pyfunction!(quadrotor_tasks, m)?)?;
+    m.add_function(wrap_pyfunction!(van_der_pol_tasks, m)?)?;
+    Ok(())
+}
