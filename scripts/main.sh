@@ -1,6 +1,8 @@
 #!/usr/bin/env bash
-# The main job: meta-learn a residual network on a family of residual dynamics and compare
-# few-shot adaptation from the meta-learned and from a fresh initialization.
+# The main job: reproduce the paper. Collects the meta-training data, meta-trains the three
+# residual networks (both cached in results/cache), runs the four experiments with the three
+# controllers, prints the table beside the paper's numbers with the claims checked, and writes
+# results/paper.json. Extra arguments go to the example (e.g. --every-step, --record DIR).
 set -euo pipefail
 cd "$(dirname "$0")/.."
-cargo run --release --example meta_residual -- "$@"
+cargo run --release --example paper -- "$@"

@@ -6,7 +6,7 @@
 //! defaults (SPEC section 3), and an unknown key is a `ConfigurationError`.
 
 // Enum members are named in Python's UPPER_CASE style.
-#![allow(non_camel_case_types)]
+#![allow(non_camel_case_types, clippy::upper_case_acronyms)]
 
 use std::path::PathBuf;
 

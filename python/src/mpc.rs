@@ -2,7 +2,7 @@
 //! `step` / `solve`, and the typed reports.
 
 // Enum members are named in Python's UPPER_CASE style.
-#![allow(non_camel_case_types)]
+#![allow(non_camel_case_types, clippy::upper_case_acronyms)]
 
 use std::sync::Mutex;
 
@@ -589,8 +589,8 @@ impl PathConstraint for CallableConstraint {
 
 /// A solver over a nominal model or over a residual model.
 pub(crate) enum AnySolver {
-    Nominal(RtiSolver<Model>),
-    Residual(RtiSolver<ResidualDynamics<Model>>),
+    Nominal(Box<RtiSolver<Model>>),
+    Residual(Box<RtiSolver<ResidualDynamics<Model>>>),
 }
 
 macro_rules! with_solver {
@@ -664,7 +664,7 @@ fn build_solver(
             Some(c) => RtiSolver::with_constraint(ocp, model, c, settings),
             None => RtiSolver::new(ocp, model, settings),
         };
-        return Ok(AnySolver::Nominal(solver.map_err(mpc_error)?));
+        return Ok(AnySolver::Nominal(Box::new(solver.map_err(mpc_error)?)));
     }
     if let Ok(d) = dynamics.cast::<PyResidualDynamics>() {
         let model = d.borrow().model.clone();
@@ -672,7 +672,7 @@ fn build_solver(
             Some(c) => RtiSolver::with_constraint(ocp, model, c, settings),
             None => RtiSolver::new(ocp, model, settings),
         };
-        return Ok(AnySolver::Residual(solver.map_err(mpc_error)?));
+        return Ok(AnySolver::Residual(Box::new(solver.map_err(mpc_error)?)));
     }
     Err(bad_input(format!("dynamics: expected Dynamics or ResidualDynamics, got {}", dynamics.get_type().name()?)))
 }

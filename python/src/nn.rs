@@ -48,6 +48,7 @@ pub(crate) fn activation_arg(obj: &Bound<'_, PyAny>) -> PyResult<Activation> {
 }
 
 /// Order of the MAML meta-gradient.
+#[allow(clippy::upper_case_acronyms)]
 #[pyclass(module = "metampc._metampc", name = "MamlOrder", eq, eq_int, hash, frozen, from_py_object)]
 #[derive(Clone, Copy, PartialEq, Eq, Hash)]
 pub enum PyMamlOrder {

@@ -2,7 +2,7 @@
 //! distributions of the paper.
 
 // Enum members are named in Python's UPPER_CASE style.
-#![allow(non_camel_case_types)]
+#![allow(non_camel_case_types, clippy::upper_case_acronyms)]
 
 use std::sync::Mutex;
 

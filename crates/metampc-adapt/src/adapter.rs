@@ -218,9 +218,8 @@ impl Trainer {
         };
         if outcome != UpdateOutcome::Accepted {
             self.params.copy_from_slice(&self.backup_params);
-            if steps == 0 {
-                self.adam.reset();
-            } else if self.adam.set_state(&self.backup_m, &self.backup_v, steps).is_err() {
+            // Before the first accepted update there is no state to go back to.
+            if steps == 0 || self.adam.set_state(&self.backup_m, &self.backup_v, steps).is_err() {
                 self.adam.reset();
             }
         }

@@ -365,13 +365,13 @@ pub fn claims(
             });
         }
     }
-    if let (Some(n), Some(mm)) = (find(stab, "nominal"), find(stab, "meta_mlp")) {
+    if let (Some(n), Some(m), Some(mm)) = (find(stab, "nominal"), find(stab, "mlp"), find(stab, "meta_mlp")) {
         out.push(Claim {
-            claim: "quadrotor stabilization: the nominal MPC keeps a steady-state z error".into(),
+            claim: "quadrotor stabilization: the nominal MPC keeps a steady-state z error (MetaMLP removes it)".into(),
             holds: n.steady_z_error.mean > 5.0 * mm.steady_z_error.mean && n.steady_z_error.mean > 0.01,
             detail: format!(
-                "nominal {:.4} m vs MetaMLP {:.4} m over the last 2 s",
-                n.steady_z_error.mean, mm.steady_z_error.mean
+                "nominal {:.4} m vs MetaMLP {:.4} m (MLP {:.4} m) over the last 2 s",
+                n.steady_z_error.mean, mm.steady_z_error.mean, m.steady_z_error.mean
             ),
         });
     }

@@ -118,11 +118,14 @@ fn model(mu: f64) -> Result<VanDerPol> {
     Ok(VanDerPol::new(VanDerPolParams { mu, with_input: false })?)
 }
 
+/// One trial's segment RMSEs, its segments, and the true trajectory (`[t, x1, x2]` rows).
+type TrialOutcome = (Vec<f64>, Vec<Segment>, Vec<[f64; 3]>);
+
 /// Runs the experiment with the meta-learned initialization `meta_init` ([2, 64, 64, 1]).
 pub fn run(config: &VanDerPolConfig, meta_init: &Mlp) -> Result<VanDerPolResult> {
     let jobs: Vec<(Variant, usize)> =
         Variant::ALL.iter().flat_map(|&v| (0..config.trials).map(move |t| (v, t))).collect();
-    let outcomes: Vec<Result<(Vec<f64>, Vec<Segment>, Vec<[f64; 3]>)>> =
+    let outcomes: Vec<Result<TrialOutcome>> =
         jobs.par_iter().map(|&(variant, t)| trial(config, variant, config.first_seed + t as u64, meta_init)).collect();
     let mut outcomes = outcomes.into_iter();
     let mut variants = Vec::new();
@@ -150,12 +153,7 @@ pub fn run(config: &VanDerPolConfig, meta_init: &Mlp) -> Result<VanDerPolResult>
 }
 
 /// One trial of one model: segment RMSEs, segments, and the true trajectory.
-fn trial(
-    config: &VanDerPolConfig,
-    variant: Variant,
-    seed: u64,
-    meta_init: &Mlp,
-) -> Result<(Vec<f64>, Vec<Segment>, Vec<[f64; 3]>)> {
+fn trial(config: &VanDerPolConfig, variant: Variant, seed: u64, meta_init: &Mlp) -> Result<TrialOutcome> {
     let trial = Trial::new(seed);
     let steps = (config.duration / config.dt).round() as usize;
     let settings = PlantSettings { control_rate: 1.0 / config.dt, substeps: 1, ..PlantSettings::default() };

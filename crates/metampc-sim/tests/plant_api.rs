@@ -159,7 +159,8 @@ fn bad_input_is_an_error() {
 /// determinism contract, and what makes data collection independent of episode order).
 #[test]
 fn reset_forgets_the_previous_episode_to_the_bit() {
-    let plants: Vec<(Box<dyn Plant>, Vec<f64>, Vec<f64>)> = vec![
+    type Case = (Box<dyn Plant>, Vec<f64>, Vec<f64>);
+    let plants: Vec<Case> = vec![
         (
             Box::new(RapierCartPole::new(CartPoleConfig::default(), PlantSettings::default()).unwrap()),
             vec![0.7123, 0.0131, 0.1377, -0.0291],
