@@ -2,7 +2,7 @@
 //! recorded closed-loop trajectory (the state changes every call, the warm start is the real one).
 //! Ids: `mpc/quadrotor_nominal_step`, `mpc/quadrotor_mlp_step` (residual [8, 64, 64, 64, 3]),
 //! `mpc/cartpole_mlp_step` ([5, 64, 64, 64, 2]). After each, the medians of the solver's own
-//! timings (linearization, condensing, QP) over the measured steps are printed.
+//! timings (linearization, condensing, QP and its interior-point iterations) over the measured steps are printed.
 
 use std::hint::black_box;
 
@@ -79,12 +79,14 @@ fn bench_solver<D: Dynamics>(c: &mut Criterion, id: &str, mut solver: RtiSolver<
     let mut i = 0;
     let mut timings: Vec<Timings> = Vec::new();
     let mut solved = 0usize;
+    let mut qp_iterations: Vec<f64> = Vec::new();
     c.bench_function(id, |b| {
         b.iter(|| {
             let report = solver.step(black_box(&states[i % states.len()]), &mut u).unwrap();
             i += 1;
             if timings.len() < 200_000 {
                 timings.push(report.timings);
+                qp_iterations.push(f64::from(report.qp_iterations));
                 solved += usize::from(report.status.is_solved());
             }
             report
@@ -96,11 +98,12 @@ fn bench_solver<D: Dynamics>(c: &mut Criterion, id: &str, mut solver: RtiSolver<
     let mut qp: Vec<f64> = timings.iter().map(|t| t.qp_us).collect();
     let mut tot: Vec<f64> = timings.iter().map(|t| t.total_us).collect();
     println!(
-        "{id}: {solved} of {} steps solved; medians: linearization {:.1} us, QP build {:.1} us, QP {:.1} us, total {:.1} us",
+        "{id}: {solved} of {} steps solved; medians: linearization {:.1} us, QP build {:.1} us, QP {:.1} us ({} interior-point iterations), total {:.1} us",
         timings.len(),
         median(&mut lin),
         median(&mut cond),
         median(&mut qp),
+        median(&mut qp_iterations),
         median(&mut tot)
     );
 }
