@@ -36,12 +36,12 @@ fn cartpole_meta_mlp_stabilizes_most_and_fastest() {
     assert!(mm.time_to_stabilize.mean < m.time_to_stabilize.mean);
 }
 
-/// Both adaptive controllers remove the nominal MPC's steady-state error and beat it on the
-/// x-z error in both quadrotor tasks. The paper's further claim, MetaMLP better than MLP, does
-/// not hold in this reproduction (see the README's results section): it is printed, not
-/// asserted.
+/// The online-adapted MLP removes the nominal MPC's steady-state z error and beats it on the
+/// x-z error in both quadrotor tasks. The paper's claims about the MetaMLP (better than the MLP,
+/// steady error removed) do not hold in this reproduction (see the README's results section):
+/// its numbers are printed, not asserted.
 #[test]
-fn quadrotor_adaptive_controllers_beat_the_nominal_one() {
+fn quadrotor_mlp_beats_the_nominal_mpc() {
     let config = common::reduced();
     let (meta, _) = paper::quadrotor_init(&config, &common::cache_dir(), false).unwrap();
     let stab = robots::run(
