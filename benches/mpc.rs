@@ -1,14 +1,16 @@
 //! RTI benchmarks: one `prepare()` + `feedback()` per iteration, N = 20, dt = 0.05, along a
 //! recorded closed-loop trajectory (the state changes every call, the warm start is the real one).
 //! Ids: `mpc/quadrotor_nominal_step`, `mpc/quadrotor_mlp_step` (residual [8, 64, 64, 64, 3]),
-//! `mpc/cartpole_mlp_step` ([5, 64, 64, 64, 2]). After each, the medians of the solver's own
-//! timings (linearization, condensing, QP and its interior-point iterations) over the measured steps are printed.
+//! `mpc/cartpole_mlp_step` ([5, 64, 64, 64, 2]), and
+//! `mpc/quadrotor_nominal_step_unequilibrated` (condensed QPs without equilibration: faster, less
+//! robust). After each, the medians of the solver's own timings (linearization, condensing, QP
+//! and its interior-point iterations) over the measured steps are printed.
 
 use std::hint::black_box;
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use metampc::dynamics::{CartPole, CartPoleParams, Dynamics, Quadrotor, QuadrotorParams, ResidualDynamics, Rk4};
-use metampc::mpc::{Ocp, RtiSettings, RtiSolver, Timings};
+use metampc::mpc::{Ocp, QpForm, QpSettings, RtiSettings, RtiSolver, Timings};
 use metampc::prelude::*;
 
 fn quadrotor_ocp() -> Ocp {
@@ -92,6 +94,9 @@ fn bench_solver<D: Dynamics>(c: &mut Criterion, id: &str, mut solver: RtiSolver<
             report
         })
     });
+    if timings.is_empty() {
+        return; // filtered out by the command line
+    }
     assert!(solved * 100 >= timings.len() * 99, "{id}: only {solved} of {} steps solved", timings.len());
     let mut lin: Vec<f64> = timings.iter().map(|t| t.linearization_us).collect();
     let mut cond: Vec<f64> = timings.iter().map(|t| t.qp_build_us).collect();
@@ -114,19 +119,24 @@ fn benches(c: &mut Criterion) {
     let x0 = [0.8, 0.05, 0.6, -0.05, 0.15, 0.0];
     let target = [0.0, 0.0, 1.0, 0.0, 0.0, 0.0];
 
-    let nominal = || {
-        let mut s = RtiSolver::new(
-            quadrotor_ocp(),
-            Quadrotor::new(QuadrotorParams::nominal()).unwrap(),
-            RtiSettings::default(),
-        )
-        .unwrap();
+    let nominal_with = |settings: RtiSettings| {
+        let mut s =
+            RtiSolver::new(quadrotor_ocp(), Quadrotor::new(QuadrotorParams::nominal()).unwrap(), settings).unwrap();
         s.set_constant_reference(&target, &[hover_nominal; 2]).unwrap();
         s.initialize(&x0, &[hover_nominal; 2]).unwrap();
         s
     };
+    let nominal = || nominal_with(RtiSettings::default());
     let states = record(&mut nominal(), &mut Quadrotor::new(qp).unwrap(), &x0, 500);
     bench_solver(c, "mpc/quadrotor_nominal_step", nominal(), &states);
+    // The faster, less robust choice: QPs without equilibration, condensed (see `QpSettings`).
+    let unscaled = RtiSettings {
+        qp: QpSettings { equilibrate: false, ..QpSettings::real_time() },
+        offline_qp: QpSettings { equilibrate: false, ..QpSettings::accurate() },
+        qp_form: QpForm::Condensed,
+        ..RtiSettings::default()
+    };
+    bench_solver(c, "mpc/quadrotor_nominal_step_unequilibrated", nominal_with(unscaled), &states);
 
     let mlp = small_residual(&[8, 64, 64, 64, 3], 7);
     let with_mlp = || {

@@ -371,6 +371,7 @@ class RtiSettings:
     qp_max_iterations: int
     qp_iterative_refinement: bool
     qp_time_limit: float
+    qp_equilibrate: bool
     offline_qp_tolerance: float
     offline_qp_max_iterations: int
     warm_start: WarmStart
@@ -384,6 +385,7 @@ class RtiSettings:
         qp_max_iterations: int | None = None,
         qp_iterative_refinement: bool | None = None,
         qp_time_limit: float | None = None,
+        qp_equilibrate: bool | None = None,
         offline_qp_tolerance: float | None = None,
         offline_qp_max_iterations: int | None = None,
         warm_start: WarmStart | None = None,

@@ -275,6 +275,9 @@ pub struct PyRtiSettings {
     pub qp_iterative_refinement: bool,
     /// Time limit of one real-time QP in seconds (`inf` for none).
     pub qp_time_limit: f64,
+    /// Ruiz equilibration of every QP, real-time and offline (on by default; off is about a
+    /// third faster on the quadrotor but less robust to badly scaled learned models).
+    pub qp_equilibrate: bool,
     /// Tolerance of the QPs of `solve`.
     pub offline_qp_tolerance: f64,
     /// Iteration limit of the QPs of `solve`.
@@ -298,10 +301,12 @@ impl PyRtiSettings {
                 max_iterations: self.qp_max_iterations,
                 iterative_refinement: self.qp_iterative_refinement,
                 time_limit: self.qp_time_limit,
+                equilibrate: self.qp_equilibrate,
             },
             offline_qp: QpSettings {
                 tolerance: self.offline_qp_tolerance,
                 max_iterations: self.offline_qp_max_iterations,
+                equilibrate: self.qp_equilibrate,
                 ..default.offline_qp
             },
             warm_start: match self.warm_start {
@@ -323,6 +328,7 @@ impl Default for PyRtiSettings {
             qp_max_iterations: d.qp.max_iterations,
             qp_iterative_refinement: d.qp.iterative_refinement,
             qp_time_limit: d.qp.time_limit,
+            qp_equilibrate: d.qp.equilibrate,
             offline_qp_tolerance: d.offline_qp.tolerance,
             offline_qp_max_iterations: d.offline_qp.max_iterations,
             warm_start: PyWarmStart::SHIFT,
@@ -337,7 +343,7 @@ impl Default for PyRtiSettings {
 impl PyRtiSettings {
     #[new]
     #[pyo3(signature = (*, qp_tolerance = None, qp_max_iterations = None, qp_iterative_refinement = None,
-        qp_time_limit = None, offline_qp_tolerance = None, offline_qp_max_iterations = None, warm_start = None,
+        qp_time_limit = None, qp_equilibrate = None, offline_qp_tolerance = None, offline_qp_max_iterations = None, warm_start = None,
         qp_form = None, sqp_tolerance = None, sqp_max_iterations = None))]
     #[allow(clippy::too_many_arguments)]
     fn new(
@@ -345,6 +351,7 @@ impl PyRtiSettings {
         qp_max_iterations: Option<u32>,
         qp_iterative_refinement: Option<bool>,
         qp_time_limit: Option<f64>,
+        qp_equilibrate: Option<bool>,
         offline_qp_tolerance: Option<f64>,
         offline_qp_max_iterations: Option<u32>,
         warm_start: Option<PyWarmStart>,
@@ -358,6 +365,7 @@ impl PyRtiSettings {
             qp_max_iterations: qp_max_iterations.unwrap_or(d.qp_max_iterations),
             qp_iterative_refinement: qp_iterative_refinement.unwrap_or(d.qp_iterative_refinement),
             qp_time_limit: qp_time_limit.unwrap_or(d.qp_time_limit),
+            qp_equilibrate: qp_equilibrate.unwrap_or(d.qp_equilibrate),
             offline_qp_tolerance: offline_qp_tolerance.unwrap_or(d.offline_qp_tolerance),
             offline_qp_max_iterations: offline_qp_max_iterations.unwrap_or(d.offline_qp_max_iterations),
             warm_start: warm_start.unwrap_or(d.warm_start),

@@ -201,8 +201,8 @@ pub fn meta_train(
     Ok(MetaTrainingOutcome { mlp, cached: false, path, final_meta_loss: last_window, seconds })
 }
 
-/// Loads a dataset from `cache_dir` under `key`, or builds it with `collect` and stores it.
-/// Returns the dataset and whether it came from the cache.
+/// Loads a dataset from `cache_dir` under `key` (and [`PIPELINE_VERSION`]), or builds it with
+/// `collect` and stores it. Returns the dataset and whether it came from the cache.
 pub fn cached_dataset(
     name: &str,
     key: &str,
@@ -210,7 +210,8 @@ pub fn cached_dataset(
     progress: bool,
     collect: impl FnOnce() -> Result<Dataset>,
 ) -> Result<(Dataset, bool)> {
-    let path = cache_dir.join(format!("{name}-data-{:016x}.safetensors", fnv(key.as_bytes())));
+    let versioned = format!("{PIPELINE_VERSION}|{key}");
+    let path = cache_dir.join(format!("{name}-data-{:016x}.safetensors", fnv(versioned.as_bytes())));
     if let Ok(d) = Dataset::load(&path) {
         if d.config == key {
             if progress {

@@ -38,17 +38,37 @@ pub struct QpSettings {
     pub iterative_refinement: bool,
     /// Time limit of one QP solve in seconds (`f64::INFINITY` for none).
     pub time_limit: f64,
+    /// Ruiz equilibration of the QP data (on by default). Clarabel computes the scaling once,
+    /// from the first QP, and keeps it across the in-place updates. Off, the real-time quadrotor
+    /// QPs take 5 interior-point iterations instead of 7 (sparse) or 10 (condensed), about 0.4 ms
+    /// a step instead of 0.6 ms, but the QPs of a badly scaled learned model can fail
+    /// numerically (the unadapted quadrotor MetaMLP: hundreds of fallback steps over 20 trials,
+    /// none with equilibration). Fixed once the solver is built.
+    pub equilibrate: bool,
 }
 
 impl QpSettings {
     /// Tuned for real-time iteration: tolerance 1e-5, no iterative refinement. (The RTI step is
     /// itself inexact; tighter QPs cost iterations without changing the closed loop.)
     pub fn real_time() -> Self {
-        Self { tolerance: 1e-5, max_iterations: 50, iterative_refinement: false, time_limit: f64::INFINITY }
+        Self {
+            tolerance: 1e-5,
+            max_iterations: 50,
+            iterative_refinement: false,
+            time_limit: f64::INFINITY,
+            equilibrate: true,
+        }
     }
-    /// For offline SQP to convergence: tolerance 1e-10 with iterative refinement.
+    /// For offline SQP to convergence: tolerance 1e-10 with iterative refinement (equilibrated
+    /// like [`QpSettings::real_time`], so one solver can switch between the two).
     pub fn accurate() -> Self {
-        Self { tolerance: 1e-10, max_iterations: 100, iterative_refinement: true, time_limit: f64::INFINITY }
+        Self {
+            tolerance: 1e-10,
+            max_iterations: 100,
+            iterative_refinement: true,
+            time_limit: f64::INFINITY,
+            equilibrate: true,
+        }
     }
     /// Checks every setting.
     pub fn validate(&self) -> Result<()> {
@@ -80,6 +100,7 @@ impl QpSettings {
             tol_infeas_abs: self.tolerance,
             tol_infeas_rel: self.tolerance,
             iterative_refinement_enable: self.iterative_refinement,
+            equilibrate_enable: self.equilibrate,
             ..DefaultSettings::default()
         }
     }
@@ -617,10 +638,16 @@ impl CondensedQp {
     /// Replaces the QP settings (used by the offline SQP, which wants tighter tolerances).
     pub fn set_settings(&mut self, settings: QpSettings) -> Result<()> {
         settings.validate()?;
-        self.settings = settings;
         if let Some(solver) = self.solver.as_mut() {
+            if settings.equilibrate != self.settings.equilibrate {
+                return Err(MpcError::InvalidSetting {
+                    name: "qp equilibrate",
+                    reason: "cannot change once the QP solver is built".into(),
+                });
+            }
             solver.update_settings(settings.clarabel()).map_err(|e| MpcError::QpSetup(e.to_string()))?;
         }
+        self.settings = settings;
         Ok(())
     }
 

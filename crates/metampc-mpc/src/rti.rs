@@ -34,7 +34,8 @@ pub enum QpForm {
     /// The form with the smaller estimated KKT factorization cost: condensed when
     /// `(N m)^3 <= N (2 n + m)^3`, sparse otherwise. At the paper's sizes this picks condensed
     /// for the cart-pole (`N m = 20`) and sparse for the quadrotor (`N m = 40`), which are the
-    /// faster ones measured for each (see `benches/mpc.rs`).
+    /// faster ones measured for each with the default, equilibrated QPs (`benches/mpc.rs`;
+    /// without equilibration the condensed quadrotor QP is the faster one).
     #[default]
     Auto,
     /// States eliminated: `N m` input variables and a dense Hessian; the KKT system is small
@@ -151,6 +152,13 @@ impl RtiSettings {
     pub fn validate(&self) -> Result<()> {
         self.qp.validate()?;
         self.offline_qp.validate()?;
+        if self.qp.equilibrate != self.offline_qp.equilibrate {
+            // Clarabel fixes the scaling when the solver is built; one solver serves both.
+            return Err(MpcError::InvalidSetting {
+                name: "qp equilibrate",
+                reason: "qp and offline_qp must agree (one Clarabel solver serves both)".into(),
+            });
+        }
         if !(self.sqp_tolerance.is_finite() && self.sqp_tolerance > 0.0) {
             return Err(MpcError::InvalidSetting { name: "sqp_tolerance", reason: "must be positive".into() });
         }

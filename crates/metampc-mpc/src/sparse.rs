@@ -367,10 +367,16 @@ impl SparseQp {
 
     pub fn set_settings(&mut self, settings: QpSettings) -> Result<()> {
         settings.validate()?;
-        self.settings = settings;
         if let Some(solver) = self.solver.as_mut() {
+            if settings.equilibrate != self.settings.equilibrate {
+                return Err(MpcError::InvalidSetting {
+                    name: "qp equilibrate",
+                    reason: "cannot change once the QP solver is built".into(),
+                });
+            }
             solver.update_settings(settings.clarabel()).map_err(|e| MpcError::QpSetup(e.to_string()))?;
         }
+        self.settings = settings;
         Ok(())
     }
 
