@@ -2,15 +2,15 @@
 //! recorded closed-loop trajectory (the state changes every call, the warm start is the real one).
 //! Ids: `mpc/quadrotor_nominal_step`, `mpc/quadrotor_mlp_step` (residual [8, 64, 64, 64, 3]),
 //! `mpc/cartpole_mlp_step` ([5, 64, 64, 64, 2]), and
-//! `mpc/quadrotor_nominal_step_unequilibrated` (condensed QPs without equilibration: faster, less
-//! robust). After each, the medians of the solver's own timings (linearization, condensing, QP
+//! `mpc/quadrotor_nominal_step_equilibrated` (the default sparse QPs with Clarabel's equilibration,
+//! which goes stale along the trajectory). After each, the medians of the solver's own timings (linearization, condensing, QP
 //! and its interior-point iterations) over the measured steps are printed.
 
 use std::hint::black_box;
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use metampc::dynamics::{CartPole, CartPoleParams, Dynamics, Quadrotor, QuadrotorParams, ResidualDynamics, Rk4};
-use metampc::mpc::{Ocp, QpForm, QpSettings, RtiSettings, RtiSolver, Timings};
+use metampc::mpc::{Ocp, QpSettings, RtiSettings, RtiSolver, Timings};
 use metampc::prelude::*;
 
 fn quadrotor_ocp() -> Ocp {
@@ -129,14 +129,13 @@ fn benches(c: &mut Criterion) {
     let nominal = || nominal_with(RtiSettings::default());
     let states = record(&mut nominal(), &mut Quadrotor::new(qp).unwrap(), &x0, 500);
     bench_solver(c, "mpc/quadrotor_nominal_step", nominal(), &states);
-    // The faster, less robust choice: QPs without equilibration, condensed (see `QpSettings`).
-    let unscaled = RtiSettings {
-        qp: QpSettings { equilibrate: false, ..QpSettings::real_time() },
-        offline_qp: QpSettings { equilibrate: false, ..QpSettings::accurate() },
-        qp_form: QpForm::Condensed,
+    // The same QPs with Clarabel's equilibration, computed from the first QP (see `QpSettings`).
+    let equilibrated = RtiSettings {
+        qp: QpSettings { equilibrate: true, ..QpSettings::real_time() },
+        offline_qp: QpSettings { equilibrate: true, ..QpSettings::accurate() },
         ..RtiSettings::default()
     };
-    bench_solver(c, "mpc/quadrotor_nominal_step_unequilibrated", nominal_with(unscaled), &states);
+    bench_solver(c, "mpc/quadrotor_nominal_step_equilibrated", nominal_with(equilibrated), &states);
 
     let mlp = small_residual(&[8, 64, 64, 64, 3], 7);
     let with_mlp = || {

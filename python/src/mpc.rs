@@ -275,8 +275,9 @@ pub struct PyRtiSettings {
     pub qp_iterative_refinement: bool,
     /// Time limit of one real-time QP in seconds (`inf` for none).
     pub qp_time_limit: f64,
-    /// Ruiz equilibration of every QP, real-time and offline (on by default; off is about a
-    /// third faster on the quadrotor but less robust to badly scaled learned models).
+    /// Ruiz equilibration of every QP, real-time and offline (off by default: Clarabel keeps
+    /// the first QP's scaling across the in-place updates, where it goes stale and costs
+    /// interior-point iterations).
     pub qp_equilibrate: bool,
     /// Tolerance of the QPs of `solve`.
     pub offline_qp_tolerance: f64,

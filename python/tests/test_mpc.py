@@ -185,10 +185,10 @@ def test_settings_and_bad_input():
         metampc.RtiSettings(qp_tolerance=-1.0)
     s = metampc.RtiSettings(qp_form=metampc.QpForm.SPARSE)
     assert cartpole_solver(settings=s).qp_form == metampc.QpForm.SPARSE
-    assert metampc.RtiSettings().qp_equilibrate
+    assert not metampc.RtiSettings().qp_equilibrate
     # Solved tightly, the scaled and the unscaled QP give the same step.
-    scaled = cartpole_solver(settings=metampc.RtiSettings(qp_tolerance=1e-10))
-    plain = cartpole_solver(settings=metampc.RtiSettings(qp_tolerance=1e-10, qp_equilibrate=False))
+    scaled = cartpole_solver(settings=metampc.RtiSettings(qp_tolerance=1e-10, qp_equilibrate=True))
+    plain = cartpole_solver(settings=metampc.RtiSettings(qp_tolerance=1e-10))
     np.testing.assert_allclose(scaled.step(X0), plain.step(X0), rtol=0, atol=1e-8)
     assert scaled.last_report.solved and plain.last_report.solved
     solver = cartpole_solver()

@@ -20,7 +20,8 @@ use crate::error::{ExperimentError, Result, io_error};
 
 /// Bumped whenever the pipeline changes what it computes, so that old cache entries are not
 /// reused.
-pub const PIPELINE_VERSION: u32 = 1;
+/// 2: the MPC's QPs without equilibration (the data-collecting controller changed).
+pub const PIPELINE_VERSION: u32 = 2;
 
 /// MAML settings of one system (SPEC section 3).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]

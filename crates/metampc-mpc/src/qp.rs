@@ -38,12 +38,13 @@ pub struct QpSettings {
     pub iterative_refinement: bool,
     /// Time limit of one QP solve in seconds (`f64::INFINITY` for none).
     pub time_limit: f64,
-    /// Ruiz equilibration of the QP data (on by default). Clarabel computes the scaling once,
-    /// from the first QP, and keeps it across the in-place updates. Off, the real-time quadrotor
-    /// QPs take 5 interior-point iterations instead of 7 (sparse) or 10 (condensed), about 0.4 ms
-    /// a step instead of 0.6 ms, but the QPs of a badly scaled learned model can fail
-    /// numerically (the unadapted quadrotor MetaMLP: hundreds of fallback steps over 20 trials,
-    /// none with equilibration). Fixed once the solver is built.
+    /// Ruiz equilibration of the QP data (off by default). Clarabel computes the scaling once,
+    /// from the first QP, and keeps it across the in-place updates, where it goes stale: on,
+    /// the real-time quadrotor QPs take 7 interior-point iterations (sparse) or 10 (condensed)
+    /// instead of 5, and the solution depends on the first QP the solver saw. Off, the
+    /// condensed form of a badly scaled problem can fail numerically (the quadrotor with an
+    /// unadapted learned model); [`QpForm::Auto`](crate::QpForm::Auto) poses that one sparse,
+    /// which does not. Fixed once the solver is built.
     pub equilibrate: bool,
 }
 
@@ -56,18 +57,18 @@ impl QpSettings {
             max_iterations: 50,
             iterative_refinement: false,
             time_limit: f64::INFINITY,
-            equilibrate: true,
+            equilibrate: false,
         }
     }
-    /// For offline SQP to convergence: tolerance 1e-10 with iterative refinement (equilibrated
-    /// like [`QpSettings::real_time`], so one solver can switch between the two).
+    /// For offline SQP to convergence: tolerance 1e-10 with iterative refinement (unscaled like
+    /// [`QpSettings::real_time`], so one solver can switch between the two).
     pub fn accurate() -> Self {
         Self {
             tolerance: 1e-10,
             max_iterations: 100,
             iterative_refinement: true,
             time_limit: f64::INFINITY,
-            equilibrate: true,
+            equilibrate: false,
         }
     }
     /// Checks every setting.

@@ -1,5 +1,6 @@
-//! Solver settings: the automatic QP form, validation, and equilibration (on by default; off is
-//! faster, and must agree between the real-time and the offline QPs).
+//! Solver settings: the automatic QP form, validation, and equilibration (off by default: Clarabel
+//! would keep the first QP's scaling across every in-place update; the real-time and the offline
+//! QPs must agree on it).
 
 mod common;
 
@@ -35,14 +36,14 @@ fn bad_settings_are_errors() {
     assert_eq!(bad(RtiSettings { sqp_tolerance: f64::NAN, ..RtiSettings::default() }), "sqp_tolerance");
     // One Clarabel solver serves the real-time and the offline QPs; its scaling is fixed when built.
     assert_eq!(
-        bad(RtiSettings { qp: QpSettings { equilibrate: false, ..rt }, ..RtiSettings::default() }),
+        bad(RtiSettings { qp: QpSettings { equilibrate: true, ..rt }, ..RtiSettings::default() }),
         "qp equilibrate"
     );
     let params = metampc_dynamics::QuadrotorParams::default();
     let err = metampc_mpc::RtiSolver::new(
         quadrotor_ocp(&params),
         metampc_dynamics::Quadrotor::new(params).unwrap(),
-        RtiSettings { qp: QpSettings { equilibrate: false, ..rt }, ..RtiSettings::default() },
+        RtiSettings { qp: QpSettings { equilibrate: true, ..rt }, ..RtiSettings::default() },
     )
     .err()
     .expect("mismatched equilibration must be refused");
@@ -51,14 +52,14 @@ fn bad_settings_are_errors() {
 
 #[test]
 fn equilibrated_and_unscaled_qps_reach_the_same_solution() {
-    let unscaled = RtiSettings {
-        qp: QpSettings { equilibrate: false, ..QpSettings::real_time() },
-        offline_qp: QpSettings { equilibrate: false, ..QpSettings::accurate() },
+    let equilibrated = RtiSettings {
+        qp: QpSettings { equilibrate: true, ..QpSettings::real_time() },
+        offline_qp: QpSettings { equilibrate: true, ..QpSettings::accurate() },
         ..RtiSettings::default()
     };
     let x0 = [0.8, 0.05, 0.6, -0.05, 0.15, 0.0]; // the KKT test's state
     let mut plans = Vec::new();
-    for settings in [RtiSettings::default(), unscaled] {
+    for settings in [RtiSettings::default(), equilibrated] {
         for form in [QpForm::Condensed, QpForm::Sparse] {
             let mut s = quadrotor_solver(RtiSettings { qp_form: form, ..settings });
             let report = s.solve(&x0).unwrap();
