@@ -450,7 +450,9 @@ impl<D: Dynamics> RtiSolver<D> {
     }
 
     /// Initializes the guess by simulating the model from `x0` with the constant input `u`
-    /// (clamped to the box).
+    /// (clamped to the box). Where the simulation fails or leaves the finite numbers (a learned
+    /// model that has gone wild), the guess holds the last finite state instead: a poor guess
+    /// that the next steps improve or fall back from, rather than an error between episodes.
     pub fn initialize(&mut self, x0: &[f64], u: &[f64]) -> Result<()> {
         let (n, m) = (self.ocp.n, self.ocp.m);
         check_len("x0", x0, n)?;
@@ -460,10 +462,17 @@ impl<D: Dynamics> RtiSolver<D> {
         let mut uc = u.to_vec();
         self.ocp.clamp_input(&mut uc);
         self.xb[..n].copy_from_slice(x0);
+        let mut diverged = false;
         for k in 0..self.ocp.horizon {
             self.ub[k * m..(k + 1) * m].copy_from_slice(&uc);
             let (done, rest) = self.xb.split_at_mut((k + 1) * n);
-            self.rk4.step(&mut self.dynamics, &done[k * n..], &uc, self.ocp.dt, &mut rest[..n])?;
+            let (previous, next) = (&done[k * n..], &mut rest[..n]);
+            diverged = diverged
+                || self.rk4.step(&mut self.dynamics, previous, &uc, self.ocp.dt, next).is_err()
+                || next.iter().any(|v| !v.is_finite());
+            if diverged {
+                next.copy_from_slice(previous);
+            }
         }
         let guess = (self.xb.clone(), self.ub.clone());
         self.set_initial_guess(&guess.0, &guess.1)

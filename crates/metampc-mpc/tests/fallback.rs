@@ -125,6 +125,28 @@ fn a_failing_model_gives_a_fallback_not_a_crash() {
 }
 
 #[test]
+fn initializing_with_a_failing_model_holds_the_state_instead_of_erring() {
+    // A learned model gone wild between episodes: the rollout of the initial guess fails.
+    let model = Flaky { inner: CartPole::new(CartPoleParams::default()).unwrap(), fail: true };
+    let mut s = RtiSolver::new(cartpole_ocp(), model, RtiSettings::default()).unwrap();
+    s.set_constant_reference(&[0.0; 4], &[0.0]).unwrap();
+    let x0 = [0.3, 0.0, 0.05, 0.0];
+    s.initialize(&x0, &[0.5]).unwrap();
+    for k in 0..=20 {
+        assert_eq!(&s.predicted_states()[k * 4..(k + 1) * 4], &x0, "stage {k}");
+    }
+    assert!(s.predicted_inputs().iter().all(|&v| v == 0.5));
+    let mut u = [0.0];
+    let r = s.step(&x0, &mut u).unwrap();
+    assert_eq!(r.status, SolverStatus::Fallback(QpFailure::LinearizationFailed));
+    assert!(u[0].is_finite());
+    // Once the model works again, so does the controller, from the held guess.
+    s.dynamics_mut().fail = false;
+    s.initialize(&x0, &[0.0]).unwrap();
+    assert!(s.step(&x0, &mut u).unwrap().status.is_solved());
+}
+
+#[test]
 fn non_finite_measurements_and_references_are_errors() {
     let mut s = cartpole_solver(RtiSettings::default());
     s.initialize(&[0.1, 0.0, 0.0, 0.0], &[0.0]).unwrap();
