@@ -280,10 +280,7 @@ impl PyDynamics {
         x: &Bound<'py, PyAny>,
         u: Option<&Bound<'py, PyAny>>,
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
-        let (xv, uv) = xu(&self.model, x, u)?;
-        let mut out = vec![0.0; xv.len()];
-        self.model.eval(&xv, &uv, &mut out).map_err(dynamics_error)?;
-        Ok(to_vector(py, out))
+        eval_of(&mut self.model, py, x, u)
     }
     /// `(f, df/dx, df/du)`.
     #[pyo3(signature = (x, u = None))]
@@ -326,6 +323,19 @@ fn xu(model: &dyn Dynamics, x: &Bound<'_, PyAny>, u: Option<&Bound<'_, PyAny>>) 
         None => return Err(bad_input(format!("u: expected shape ({},), got None", model.input_dim()))),
     };
     Ok((xv, uv))
+}
+
+/// `f(x, u)` as a numpy vector.
+fn eval_of<'py, D: Dynamics>(
+    model: &mut D,
+    py: Python<'py>,
+    x: &Bound<'py, PyAny>,
+    u: Option<&Bound<'py, PyAny>>,
+) -> PyResult<Bound<'py, PyArray1<f64>>> {
+    let (xv, uv) = xu(model, x, u)?;
+    let mut out = vec![0.0; xv.len()];
+    model.eval(&xv, &uv, &mut out).map_err(dynamics_error)?;
+    Ok(to_vector(py, out))
 }
 
 fn jacobians_of<'py, D: Dynamics>(
@@ -415,10 +425,7 @@ impl PyResidualDynamics {
         x: &Bound<'py, PyAny>,
         u: Option<&Bound<'py, PyAny>>,
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
-        let (xv, uv) = xu(&self.model, x, u)?;
-        let mut out = vec![0.0; xv.len()];
-        self.model.eval(&xv, &uv, &mut out).map_err(dynamics_error)?;
-        Ok(to_vector(py, out))
+        eval_of(&mut self.model, py, x, u)
     }
     /// `(f, df/dx, df/du)` through the network's input Jacobian.
     #[pyo3(signature = (x, u = None))]
