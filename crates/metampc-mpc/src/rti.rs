@@ -459,23 +459,28 @@ impl<D: Dynamics> RtiSolver<D> {
         check_len("u", u, m)?;
         check_finite("x0", x0)?;
         check_finite("u", u)?;
-        let mut uc = u.to_vec();
-        self.ocp.clamp_input(&mut uc);
+        self.ub[..m].copy_from_slice(u);
+        self.ocp.clamp_input(&mut self.ub[..m]);
         self.xb[..n].copy_from_slice(x0);
         let mut diverged = false;
         for k in 0..self.ocp.horizon {
-            self.ub[k * m..(k + 1) * m].copy_from_slice(&uc);
+            self.ub.copy_within(..m, k * m);
+            let uc = &self.ub[..m];
             let (done, rest) = self.xb.split_at_mut((k + 1) * n);
             let (previous, next) = (&done[k * n..], &mut rest[..n]);
             diverged = diverged
-                || self.rk4.step(&mut self.dynamics, previous, &uc, self.ocp.dt, next).is_err()
+                || self.rk4.step(&mut self.dynamics, previous, uc, self.ocp.dt, next).is_err()
                 || next.iter().any(|v| !v.is_finite());
             if diverged {
                 next.copy_from_slice(previous);
             }
         }
-        let guess = (self.xb.clone(), self.ub.clone());
-        self.set_initial_guess(&guess.0, &guess.1)
+        // The guess is finite by construction: use it as the plan, as `set_initial_guess` would.
+        self.xs.copy_from_slice(&self.xb);
+        self.us.copy_from_slice(&self.ub);
+        self.has_solution = false;
+        self.prepared = false;
+        Ok(())
     }
 
     fn shift(&mut self) {
