@@ -54,7 +54,7 @@ class Run:
 def casadi_dynamics(mlp: metampc.Mlp, nominal: metampc.Dynamics) -> ca.Function:
     """``f(x, u) = nominal(x, u) + [0, r1, 0, r2, 0, r3]`` with ``r = mlp([x; u])`` as CasADi MX."""
     x, u = ca.MX.sym("x", 6), ca.MX.sym("u", 2)
-    # The nominal quadrotor of SPEC section 2, parameters read off metampc's model.
+    # The nominal quadrotor of docs/protocol.md (systems), parameters read off metampc's model.
     _, _, dfdu = nominal.jacobians(np.array([0.0, 0.0, 1.0, 0.0, 0.0, 0.0]), np.zeros(2))
     inv_mass, arm_over_inertia = dfdu[3, 0], dfdu[5, 1]
     gravity = -nominal(np.zeros(6), np.zeros(2))[3]

@@ -23,7 +23,7 @@ Every step holds the action for one control period (50 Hz by default) while the 
 an episode terminates when the state leaves it (the cart off its track, the quadrotor far away) and is truncated by the
 registered step limit. Physical parameters are keyword arguments (a task of
 ``metampc.cartpole_tasks()`` can be passed as ``**task``); ``noise_std`` adds seeded
-measurement noise; ``analytic=True`` integrates the SPEC's equations instead of rapier.
+measurement noise; ``analytic=True`` integrates the paper's equations instead of rapier.
 
 ``reset(seed=...)`` draws the initial state from the experiment's distribution with the
 environment's generator; ``reset(options={"trial": k})`` uses trial ``k``'s initial state

@@ -102,7 +102,7 @@ impl PyUpdateSchedule {
     }
 }
 
-/// Settings of the online adapter. Defaults are the SPEC's cart-pole values: an update every
+/// Settings of the online adapter. Defaults are the paper's cart-pole values: an update every
 /// 0.2 s of 20 full-batch Adam steps (lr 1e-3) on the newest 20 samples, MSE, inline, updates
 /// that make their batch loss more than 2x worse discarded.
 #[pyclass(module = "metampc._metampc", name = "AdapterConfig", frozen, from_py_object)]

@@ -3,7 +3,7 @@
 //! experiments.
 //!
 //! A configuration argument is a dict that may give only some keys: it is merged onto the
-//! defaults (SPEC section 3), and an unknown key is a `ConfigurationError`.
+//! defaults (docs/protocol.md (experiments)), and an unknown key is a `ConfigurationError`.
 
 // Enum members are named in Python's UPPER_CASE style.
 #![allow(non_camel_case_types, clippy::upper_case_acronyms)]
@@ -93,7 +93,7 @@ pub enum PyQuadrotorTask {
     TRACK,
 }
 
-/// Every setting of the study (SPEC section 3) as a dict; edit it and pass it (or part of it)
+/// Every setting of the study (docs/protocol.md (experiments)) as a dict; edit it and pass it (or part of it)
 /// to `run_paper`.
 #[pyfunction]
 fn paper_config(py: Python<'_>) -> PyResult<Bound<'_, PyAny>> {
@@ -362,7 +362,7 @@ fn params_from<T: DeserializeOwned>(list: Option<&Bound<'_, PyAny>>) -> PyResult
     }
 }
 
-/// Collects cart-pole meta-training data: for each task (default: the SPEC's grid; else a list
+/// Collects cart-pole meta-training data: for each task (default: the paper's grid; else a list
 /// of dicts as `cartpole_tasks()` returns), episodes of the rapier plant under the nominal MPC.
 /// `config` overrides `paper_config()["cartpole_data"]`.
 #[pyfunction]
@@ -379,7 +379,7 @@ fn collect_cartpole_dataset(
 }
 
 /// Collects quadrotor meta-training data (stabilization episodes) for each task (default: the
-/// SPEC's 10 x 10 grid). `config` overrides `paper_config()["quadrotor_data"]`.
+/// paper's 10 x 10 grid). `config` overrides `paper_config()["quadrotor_data"]`.
 #[pyfunction]
 #[pyo3(signature = (config = None, tasks = None))]
 fn collect_quadrotor_dataset(

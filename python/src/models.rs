@@ -226,10 +226,9 @@ impl PyDynamics {
     /// `jacobian(x, u) -> (df/dx (n, n), df/du (n, m))`. Without a Jacobian, each linearization
     /// costs `2 (n + m) + 1` calls of `f` (central differences). `velocity_rows` are the rows a
     /// residual network corrects (default: the second half of the state). Python callables run
-    /// with the GIL held and cost a few microseconds per call on top of what they compute: on
-    /// the paper's cart-pole MPC (20 stages, RK4) a control step takes about 0.15 ms with the
-    /// built-in model, 0.8 ms with a callable and its Jacobian, and 3 to 6 ms with finite
-    /// differences.
+    /// with the GIL held and cost a few microseconds per call on top of what they compute, so
+    /// they are several times slower than a built-in model (measurements: docs/decisions.md,
+    /// "Python").
     #[staticmethod]
     #[pyo3(signature = (f, state_dim, input_dim, jacobian = None, velocity_rows = None))]
     fn from_callable(

@@ -481,13 +481,13 @@ impl PyOcp {
         Ok(Self { inner: b.build().map_err(mpc_error)? })
     }
 
-    /// The paper's cart-pole problem (SPEC section 3).
+    /// The paper's cart-pole problem (docs/protocol.md (experiments)).
     #[staticmethod]
     fn paper_cartpole() -> PyResult<Self> {
         use metampc::experiments::systems::{CartPoleRobot, Robot};
         Ok(Self { inner: CartPoleRobot.ocp().map_err(crate::errors::experiment_error)? })
     }
-    /// The paper's quadrotor problem (SPEC section 3; stabilization and tracking share it).
+    /// The paper's quadrotor problem (docs/protocol.md (experiments); stabilization and tracking share it).
     #[staticmethod]
     fn paper_quadrotor() -> PyResult<Self> {
         use metampc::experiments::systems::{QuadrotorRobot, QuadrotorTask, Robot};

@@ -213,7 +213,7 @@ impl PyPlant {
         let plant = RapierQuadrotor::new(params, settings_or_default(settings)).map_err(sim_error)?;
         Ok(Self::wrap(Box::new(plant), "rapier_quadrotor"))
     }
-    /// The analytic twin of `rapier_cartpole` (the SPEC's equations by RK4 at the physics rate).
+    /// The analytic twin of `rapier_cartpole` (the paper's equations by RK4 at the physics rate).
     #[staticmethod]
     #[pyo3(signature = (*, cart_mass = 1.0, pole_mass = 0.1, half_length = 0.5, gravity = 9.81, force_limit = 10.0,
         settings = None))]
@@ -395,17 +395,17 @@ impl PyInitialStateDistribution {
         }
         Ok(Self { inner: InitialStateDistribution { lower, upper } })
     }
-    /// Cart-pole stabilization (SPEC section 3).
+    /// Cart-pole stabilization (docs/protocol.md (experiments)).
     #[staticmethod]
     fn cartpole_stabilization() -> Self {
         Self { inner: InitialStateDistribution::cartpole_stabilization() }
     }
-    /// Quadrotor stabilization (SPEC section 3).
+    /// Quadrotor stabilization (docs/protocol.md (experiments)).
     #[staticmethod]
     fn quadrotor_stabilization() -> Self {
         Self { inner: InitialStateDistribution::quadrotor_stabilization() }
     }
-    /// Quadrotor circle tracking: near the circle's first point (the SPEC gives none).
+    /// Quadrotor circle tracking: near the circle's first point (the paper gives none).
     #[staticmethod]
     fn quadrotor_tracking() -> Self {
         Self { inner: InitialStateDistribution::quadrotor_tracking() }
@@ -492,7 +492,7 @@ fn sampling(count: Option<usize>, seed: u64) -> TaskSampling {
     }
 }
 
-/// The cart-pole task family: the SPEC's grid of 10 ratios (default), or `count` tasks drawn
+/// The cart-pole task family: the paper's grid of 10 ratios (default), or `count` tasks drawn
 /// uniformly with `seed`. Each task is a dict of keyword arguments for `Dynamics.cartpole` and
 /// `Plant.rapier_cartpole`.
 #[pyfunction]
@@ -511,7 +511,7 @@ fn cartpole_tasks(py: Python<'_>, count: Option<usize>, seed: u64) -> PyResult<V
         .collect()
 }
 
-/// The quadrotor task family: the SPEC's 10 x 10 grid of mass and inertia ratios (default), or
+/// The quadrotor task family: the paper's 10 x 10 grid of mass and inertia ratios (default), or
 /// `count` uniform draws. Each task is a dict for `Dynamics.quadrotor` / `Plant.rapier_quadrotor`.
 #[pyfunction]
 #[pyo3(signature = (count = None, seed = 0))]

@@ -45,7 +45,7 @@ pub enum UpdateMode {
     Background,
 }
 
-/// Settings of the [`Adapter`]. Defaults are the SPEC's cart-pole values.
+/// Settings of the [`Adapter`]. Defaults are the paper's cart-pole values.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct AdapterConfig {
     /// When updates run (`T_update = 0.2 s`).

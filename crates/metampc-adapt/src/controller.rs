@@ -4,8 +4,8 @@
 //! Each control step: (1) pick up new weights, if an update finished, by copying them into the
 //! solver's residual network (no reallocation, nothing rebuilt); (2) one RTI step from the
 //! measured state; (3) label the previous step and, when due, run or start an update. The MPC
-//! therefore uses new weights from the control step after the one that produced them (SPEC
-//! section 1), in both modes.
+//! therefore uses new weights from the control step after the one that produced them (docs/protocol.md,
+//! method), in both modes.
 
 use metampc_dynamics::{MechanicalSystem, ResidualDynamics};
 use metampc_mpc::{Ocp, RtiSettings, RtiSolver, StepReport};

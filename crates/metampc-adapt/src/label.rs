@@ -2,7 +2,7 @@
 //!
 //! For the control step from `x_k` (measured) with input `u_k` to `x_{k+1}` (measured), the
 //! label of the sample `([x_k; u_k])` is the backward-difference acceleration minus the nominal
-//! one, on the velocity rows `v` (SPEC section 1):
+//! one, on the velocity rows `v` (docs/protocol.md (method)):
 //!
 //! `label_k = (v_{k+1} - v_k) / dt - a_nom(x_k, u_k)`,
 //!

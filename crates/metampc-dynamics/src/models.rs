@@ -1,4 +1,4 @@
-//! The nominal models of the paper (SPEC section 2), every physical parameter settable, with
+//! The nominal models of the paper (docs/protocol.md (systems)), every physical parameter settable, with
 //! analytic Jacobians.
 //!
 //! **Van der Pol** (`x = [x1, x2]`, optional input `u` added to the acceleration):

@@ -1,8 +1,8 @@
 //! Nominal dynamics plus a learned residual on chosen rows.
 //!
 //! `f(x, u) = f_nom(x, u) + S mlp([x; u])`, where `S` scatters the network's outputs into the
-//! rows `rows` of `f` (the acceleration rows by default: `f_res = [0; mlp(x, u)]`, SPEC
-//! section 1). The Jacobians follow from the network's input Jacobian `J = d mlp / d[x; u]`:
+//! rows `rows` of `f` (the acceleration rows by default: `f_res = [0; mlp(x, u)]`, see
+//! docs/protocol.md, method). The Jacobians follow from the network's input Jacobian `J = d mlp / d[x; u]`:
 //! `df/dx = df_nom/dx + S J[:, :n]` and `df/du = df_nom/du + S J[:, n:]`.
 //!
 //! New weights are copied into the network's existing parameter vector ([`ResidualDynamics::set_weights`]):

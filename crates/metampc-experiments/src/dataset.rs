@@ -160,7 +160,7 @@ impl Dataset {
     }
 }
 
-/// Settings of a robot data collection (SPEC section 3).
+/// Settings of a robot data collection (docs/protocol.md (experiments)).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct CollectionConfig {
     /// Episodes per task (cart-pole 5, quadrotor 3).
@@ -266,7 +266,7 @@ fn episode_samples<R: Robot>(
     Ok(())
 }
 
-/// Settings of the Van der Pol data collection (SPEC section 3, experiment 1).
+/// Settings of the Van der Pol data collection (docs/protocol.md, experiment 1).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct VanDerPolCollection {
     /// The tasks' damping coefficients.

@@ -23,7 +23,7 @@ use crate::error::{ExperimentError, Result, io_error};
 /// 2: the MPC's QPs without equilibration (the data-collecting controller changed).
 pub const PIPELINE_VERSION: u32 = 2;
 
-/// MAML settings of one system (SPEC section 3).
+/// MAML settings of one system (docs/protocol.md (experiments)).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct MetaTrainingConfig {
     /// Layer sizes of the residual network.

@@ -18,7 +18,7 @@ use crate::robots::{
 use crate::systems::{CartPoleRobot, QuadrotorRobot, QuadrotorTask};
 use crate::vanderpol::{self, VanDerPolConfig, VanDerPolResult};
 
-/// Every setting of the study; [`PaperConfig::default`] is SPEC section 3.
+/// Every setting of the study; [`PaperConfig::default`] is docs/protocol.md (experiments).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct PaperConfig {
     /// Van der Pol data.
@@ -96,8 +96,8 @@ impl Default for PaperConfig {
             },
             cartpole: robot_config(100, 10.0, cart_adapt),
             quadrotor_data: CollectionConfig { episodes_per_task: 3, duration: 10.0, seed: 0, noise_std: Vec::new() },
-            // The SPEC gives no meta-training settings for the quadrotor: these are the authors'
-            // code's (Quadrotor_2D_Stabilization/MetaLearning), with the SPEC's network.
+            // The paper gives no meta-training settings for the quadrotor: these are the authors'
+            // code's (Quadrotor_2D_Stabilization/MetaLearning), with the paper's network.
             quadrotor_meta: MetaTrainingConfig {
                 layer_sizes: vec![8, 64, 64, 64, 3],
                 inner_lr: 5e-3,
@@ -324,7 +324,7 @@ fn find<'a>(r: &'a RobotExperimentResult, label: &str) -> Option<&'a robots::Con
     r.controllers.iter().find(|c| c.controller == label)
 }
 
-/// The paper's claims, checked on our results (SPEC: "what the results must show").
+/// The paper's claims, checked on our results (docs/protocol.md).
 pub fn claims(
     vdp: &VanDerPolResult,
     cart: &RobotExperimentResult,

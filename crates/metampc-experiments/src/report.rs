@@ -33,7 +33,7 @@ impl MeanStd {
     }
 }
 
-/// What the paper reports (SPEC section 3), for the tables.
+/// What the paper reports (docs/protocol.md (experiments)), for the tables.
 pub mod paper {
     /// Van der Pol RMSE (mean, std): nominal, MLP, MetaMLP.
     pub const VDP_RMSE: [(f64, f64); 3] = [(0.0963, 0.0772), (0.0495, 0.0245), (0.0377, 0.0144)];

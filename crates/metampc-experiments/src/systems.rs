@@ -1,5 +1,5 @@
 //! The paper's two robots as experiment systems: nominal and true models, plants, the MPC
-//! problem of SPEC section 3, references, and initial-state distributions.
+//! problem of docs/protocol.md (experiments), references, and initial-state distributions.
 
 use metampc_dynamics::{CartPole, CartPoleParams, MechanicalSystem, Quadrotor, QuadrotorParams};
 use metampc_mpc::Ocp;
@@ -46,7 +46,7 @@ pub trait Robot: Sync + Send {
     fn episode_box(&self) -> (Vec<f64>, Vec<f64>);
 }
 
-/// The cart-pole of SPEC section 2 and experiment 2.
+/// The cart-pole of docs/protocol.md (systems) and experiment 2.
 #[derive(Clone, Copy, Debug, Default)]
 pub struct CartPoleRobot;
 
@@ -108,7 +108,7 @@ pub enum QuadrotorTask {
     Track,
 }
 
-/// The 2D quadrotor of SPEC section 2 and experiments 3 and 4.
+/// The 2D quadrotor of docs/protocol.md (systems) and experiments 3 and 4.
 #[derive(Clone, Copy, Debug)]
 pub struct QuadrotorRobot {
     /// Which task.
@@ -163,7 +163,7 @@ impl Robot for QuadrotorRobot {
             .input_bounds(&[p.thrust_min; 2], &[p.thrust_max; 2])
             .build()?)
     }
-    /// The nominal model's hover thrust (the SPEC's code uses 0; hover is the better choice).
+    /// The nominal model's hover thrust (the authors' code uses 0; hover is the better choice).
     fn input_reference(&self) -> Vec<f64> {
         vec![QuadrotorParams::nominal().hover_thrust(); 2]
     }

@@ -25,7 +25,7 @@ use serde::{Deserialize, Serialize};
 use crate::error::Result;
 use crate::report::MeanStd;
 
-/// Settings of the Van der Pol experiment (SPEC section 3, experiment 1).
+/// Settings of the Van der Pol experiment (docs/protocol.md, experiment 1).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct VanDerPolConfig {
     /// Damping of the true oscillator.

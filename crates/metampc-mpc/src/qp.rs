@@ -39,12 +39,11 @@ pub struct QpSettings {
     /// Time limit of one QP solve in seconds (`f64::INFINITY` for none).
     pub time_limit: f64,
     /// Ruiz equilibration of the QP data (off by default). Clarabel computes the scaling once,
-    /// from the first QP, and keeps it across the in-place updates, where it goes stale: on,
-    /// the real-time quadrotor QPs take 7 interior-point iterations (sparse) or 10 (condensed)
-    /// instead of 5, and the solution depends on the first QP the solver saw. Off, the
-    /// condensed form of a badly scaled problem can fail numerically (the quadrotor with an
-    /// unadapted learned model); [`QpForm::Auto`](crate::QpForm::Auto) poses that one sparse,
-    /// which does not. Fixed once the solver is built.
+    /// from the first QP, and keeps it across the in-place updates, where it goes stale and
+    /// costs interior-point iterations; the solution then also depends on the first QP the
+    /// solver saw. Off, the condensed form of a badly scaled problem can fail numerically, which
+    /// is why [`QpForm::Auto`](crate::QpForm::Auto) poses the quadrotor sparse. Fixed once the
+    /// solver is built. Measurements: docs/decisions.md, "No equilibration by default".
     pub equilibrate: bool,
 }
 

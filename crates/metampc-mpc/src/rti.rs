@@ -33,10 +33,9 @@ pub enum WarmStart {
 pub enum QpForm {
     /// The form with the smaller estimated KKT factorization cost: condensed when
     /// `(N m)^3 <= N (2 n + m)^3`, sparse otherwise. At the paper's sizes this picks condensed
-    /// for the cart-pole (`N m = 20`) and sparse for the quadrotor (`N m = 40`). The condensed
-    /// quadrotor QP is faster (310 us against 400 us, `benches/mpc.rs`) but its dense Hessian
-    /// is so badly scaled that without equilibration it fails numerically once a learned model
-    /// goes wild (hundreds of fallback steps over the paper's 20 MetaMLP trials; none sparse).
+    /// for the cart-pole (`N m = 20`) and sparse for the quadrotor (`N m = 40`), whose unscaled
+    /// dense condensed Hessian is fragile with a learned model far from the data (why, with the
+    /// measurements: docs/decisions.md, "The QP form").
     #[default]
     Auto,
     /// States eliminated: `N m` input variables and a dense Hessian; the KKT system is small

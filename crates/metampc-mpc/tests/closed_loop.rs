@@ -1,7 +1,7 @@
 //! Closed loop with the nominal model equal to the true dynamics (plant: RK4 at 250 Hz, inputs
-//! held over the 20 ms control period): the cart-pole is stabilized from the SPEC's initial-state
+//! held over the 20 ms control period): the cart-pole is stabilized from the paper's initial-state
 //! distribution in 100 of 100 seeded trials; the quadrotor is stabilized at [0, 0, 1, 0, 0, 0]
-//! and tracks the SPEC's circle with a mean position error below 2 cm after the first period.
+//! and tracks the paper's circle with a mean position error below 2 cm after the first period.
 
 mod common;
 
@@ -80,7 +80,7 @@ fn quadrotor_is_stabilized_at_the_hover_point() {
     }
 }
 
-/// The circle of SPEC section 3: centre (0, 1), radius 0.5 m, period 15 s; position and velocity
+/// The circle of docs/protocol.md (experiments): centre (0, 1), radius 0.5 m, period 15 s; position and velocity
 /// on the circle, angles zero.
 fn circle(t: f64) -> [f64; 6] {
     let w = 2.0 * std::f64::consts::PI / 15.0;

@@ -1,4 +1,4 @@
-//! The converged `solve(x0)` satisfies the KKT conditions of the NLP on the SPEC's cart-pole and
+//! The converged `solve(x0)` satisfies the KKT conditions of the NLP on the paper's cart-pole and
 //! quadrotor problems, and RTI iterated to convergence reaches the same solution.
 //!
 //! The check is independent of the QP: the dynamics multipliers come from the NLP's adjoint

@@ -2,7 +2,7 @@
 //! der Pol oscillator.
 //!
 //! [`AnalyticPlant`] integrates any [`Dynamics`] by RK4 at the physics rate, inputs held over the
-//! control period: with the SPEC's models and the rapier plants' parameters it is their analytic
+//! control period: with the paper's models and the rapier plants' parameters it is their analytic
 //! twin (the same system up to the integrator), and with [`metampc_dynamics::VanDerPol`] it is
 //! the Van der Pol plant of the paper's first experiment.
 
@@ -42,7 +42,7 @@ impl<D: Dynamics> AnalyticPlant<D> {
 
 impl AnalyticPlant<CartPole> {
     /// The analytic twin of [`crate::RapierCartPole`] with `config` (friction must be off: the
-    /// SPEC's model is frictionless).
+    /// paper's model is frictionless).
     pub fn cartpole(config: &CartPoleConfig, settings: PlantSettings) -> Result<Self> {
         if config.cart_friction != 0.0 || config.pole_damping != 0.0 {
             return Err(crate::SimError::InvalidSetting {

@@ -7,7 +7,7 @@
 //! zero. The bodies have no colliders: nothing touches.
 //!
 //! State `[p, p', th, th']` with `th` unwrapped and measured from upright, positive when the pole
-//! leans toward `+x` (the convention of the nominal model in SPEC section 2): rapier's
+//! leans toward `+x` (the convention of the nominal model in docs/protocol.md (systems)): rapier's
 //! counter-clockwise joint angle is `-th`. The force acts on the cart along `+x`. Optional
 //! viscous cart friction (`-c p'` on the cart) and pole damping (`-d th'` on the joint), both off
 //! by default.

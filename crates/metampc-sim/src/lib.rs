@@ -4,9 +4,9 @@
 //!   measurement noise, episode limits.
 //! - [`RapierCartPole`] and [`RapierQuadrotor`] on rapier2d-f64 (double precision: the
 //!   quadrotor's inertia is 1.4e-5 kg m^2).
-//! - [`AnalyticPlant`]: the SPEC's equations integrated by RK4 at the physics rate (the rapier
+//! - [`AnalyticPlant`]: the paper's equations integrated by RK4 at the physics rate (the rapier
 //!   plants' analytic twins, and the Van der Pol plant).
-//! - [`tasks`]: parameter families, initial-state distributions and trial seeds of SPEC section 3.
+//! - [`tasks`]: parameter families, initial-state distributions and trial seeds of docs/protocol.md (experiments).
 //!
 //! Plants know nothing about controllers.
 

@@ -5,7 +5,7 @@
 //! the body's lateral axis. User forces persist in rapier until reset, so they are reset and
 //! re-applied every physics substep. Thrusts are saturated to `[thrust_min, thrust_max]`.
 //!
-//! State `[x, x', z, z', th, th']` in the SPEC's convention: rapier's `y` is `z`, and `th` turns
+//! State `[x, x', z, z', th, th']` in the convention of docs/protocol.md: rapier's `y` is `z`, and `th` turns
 //! the up axis from `+z` toward `+x` (`(sin th, cos th)`), which is rapier's clockwise
 //! direction, so rapier's angle is `-th`. `T2 > T1` accelerates `th` positively, so `T1` acts at
 //! body `+d` and `T2` at body `-d` (with `th = -phi`, `th'' = (T2 - T1) d / I_yy`).

@@ -1,4 +1,4 @@
-//! Task distributions and initial-state distributions of SPEC section 3, and trial seeds.
+//! Task distributions and initial-state distributions of docs/protocol.md (experiments), and trial seeds.
 //!
 //! A *task* is a plant with particular physical parameters. The families are:
 //! - cart-pole: all three parameters (`m_c`, `m_p`, `l`) scaled together by a ratio in
@@ -27,7 +27,7 @@ pub fn linspace(start: f64, end: f64, count: usize) -> Vec<f64> {
 /// How a family's tasks are chosen.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum TaskSampling {
-    /// The SPEC's grid.
+    /// The paper's grid.
     Grid,
     /// `count` tasks with ratios drawn uniformly from the family's range.
     Uniform {
@@ -121,7 +121,7 @@ impl InitialStateDistribution {
         Self { lower: vec![-1.0, -0.1, 0.5, -0.1, -0.2, -0.1], upper: vec![1.0, 0.1, 1.5, 0.1, 0.2, 0.1] }
     }
 
-    /// Quadrotor circle tracking: the SPEC gives no initial-state distribution, so metampc
+    /// Quadrotor circle tracking: the paper gives no initial-state distribution, so metampc
     /// starts each trial near the circle's first point `(0.5, 1)`: positions `+-0.1`, angle
     /// `+-0.1`, velocities `+-0.1`.
     pub fn quadrotor_tracking() -> Self {
@@ -154,7 +154,7 @@ pub mod streams {
 /// Everything random about one trial, named by its seed.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub struct Trial {
-    /// The trial's seed (the SPEC's trials use seeds `1..=count`).
+    /// The trial's seed (the paper's trials use seeds `1..=count`).
     pub seed: u64,
 }
 

@@ -1,4 +1,4 @@
-//! The rapier plants against their analytic twins (the SPEC equations, RK4 at the physics rate)
+//! The rapier plants against their analytic twins (the paper's equations, RK4 at the physics rate)
 //! under an open-loop input that excites the dynamics, for 2 s: they agree within 2e-2 at 250 Hz
 //! and the difference halves when the physics step halves (rapier's integrator is first order,
 //! RK4's error is negligible beside it): the same systems up to the integrator. The cart-pole's

@@ -1,4 +1,4 @@
-//! The SPEC's MPC problems and a fine-step RK4 simulator of the true dynamics.
+//! The paper's MPC problems and a fine-step RK4 simulator of the true dynamics.
 
 #![allow(dead_code, missing_docs)]
 
