@@ -10,13 +10,16 @@
 //! The solver sees the model only through [`metampc_dynamics::Dynamics`]: a nominal model, a
 //! nominal model with a learned residual, or any user model.
 
+mod condensed;
 mod error;
 mod ocp;
 mod qp;
+mod report;
 mod rti;
 mod sparse;
 
 pub use error::{MpcError, Result};
 pub use ocp::{Ocp, OcpBuilder, PathConstraint, SlackPenalty, SoftStateBox, StateBox, diag};
-pub use qp::{QpFailure, QpSettings};
-pub use rti::{QpForm, RtiSettings, RtiSolver, SolverStatus, SqpReport, SqpStatus, StepReport, Timings, WarmStart};
+pub use qp::QpSettings;
+pub use report::{QpFailure, SolverStatus, SqpReport, SqpStatus, StepReport, Timings};
+pub use rti::{QpForm, RtiSettings, RtiSolver, WarmStart};

@@ -13,9 +13,11 @@ use std::time::Instant;
 
 use metampc_dynamics::{Dynamics, Rk4};
 
+use crate::condensed::CondensedQp;
 use crate::error::{MpcError, Result, check_finite, check_len};
 use crate::ocp::{Ocp, PathConstraint};
-use crate::qp::{CondensedQp, Linearization, QpFailure, QpOutcome, QpSettings};
+use crate::qp::{Linearization, QpBackend, QpSettings};
+use crate::report::{QpFailure, SolverStatus, SqpReport, SqpStatus, StepReport, Timings};
 use crate::sparse::SparseQp;
 
 /// How the next linearization point is obtained from the last solution.
@@ -60,61 +62,23 @@ impl QpForm {
     }
 }
 
-/// The QP of either form behind one interface.
-enum Qp {
-    Sparse(Box<SparseQp>),
-    Condensed(Box<CondensedQp>),
-}
-
-impl Qp {
-    fn build(&mut self, ocp: &Ocp, lin: &Linearization<'_>) -> Result<()> {
-        match self {
-            Qp::Sparse(q) => q.build(ocp, lin),
-            Qp::Condensed(q) => q.build(ocp, lin),
+/// The linearization of the last `prepare()` as the QP sees it: a macro rather than a method so
+/// that it borrows only the fields it names (the step writes into others meanwhile).
+macro_rules! linearization {
+    ($solver:expr) => {
+        Linearization {
+            a: &$solver.a,
+            b: &$solver.b,
+            defects: &$solver.defects,
+            xb: &$solver.xb,
+            ub: &$solver.ub,
+            x_ref: &$solver.x_ref,
+            u_ref: &$solver.u_ref,
+            g: &$solver.g,
+            gx: &$solver.gx,
+            gu: &$solver.gu,
         }
-    }
-    fn solve(&mut self, dx0: &[f64]) -> QpOutcome {
-        match self {
-            Qp::Sparse(q) => q.solve(dx0),
-            Qp::Condensed(q) => q.solve(dx0),
-        }
-    }
-    fn settings(&self) -> QpSettings {
-        match self {
-            Qp::Sparse(q) => q.settings(),
-            Qp::Condensed(q) => q.settings(),
-        }
-    }
-    fn set_settings(&mut self, settings: QpSettings) -> Result<()> {
-        match self {
-            Qp::Sparse(q) => q.set_settings(settings),
-            Qp::Condensed(q) => q.set_settings(settings),
-        }
-    }
-    fn num_slacks(&self) -> usize {
-        match self {
-            Qp::Sparse(q) => q.num_slacks(),
-            Qp::Condensed(q) => q.num_slacks(),
-        }
-    }
-    fn soft_components(&self) -> &[usize] {
-        match self {
-            Qp::Sparse(q) => q.soft_components(),
-            Qp::Condensed(q) => q.soft_components(),
-        }
-    }
-    fn input_bound_duals(&self, upper: &mut [f64], lower: &mut [f64]) {
-        match self {
-            Qp::Sparse(q) => q.input_bound_duals(upper, lower),
-            Qp::Condensed(q) => q.input_bound_duals(upper, lower),
-        }
-    }
-    fn state_bound_duals(&self, upper: &mut [f64], lower: &mut [f64]) {
-        match self {
-            Qp::Sparse(q) => q.state_bound_duals(upper, lower),
-            Qp::Condensed(q) => q.state_bound_duals(upper, lower),
-        }
-    }
+    };
 }
 
 /// Settings of [`RtiSolver`].
@@ -169,76 +133,6 @@ impl RtiSettings {
     }
 }
 
-/// Outcome of a control step.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum SolverStatus {
-    /// The QP was solved to tolerance.
-    Solved,
-    /// The QP was solved to reduced accuracy; the step was taken.
-    SolvedInaccurate,
-    /// No usable QP step: the shifted previous plan (inputs clamped) was returned instead.
-    Fallback(QpFailure),
-}
-
-impl SolverStatus {
-    /// Whether the returned plan is a fresh QP solution.
-    pub fn is_solved(&self) -> bool {
-        matches!(self, SolverStatus::Solved | SolverStatus::SolvedInaccurate)
-    }
-}
-
-/// Wall-clock times of one control step, in microseconds.
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub struct Timings {
-    /// RK4 with sensitivities along the horizon (dynamics and network evaluations).
-    pub linearization_us: f64,
-    /// Building the QP: condensing (condensed form) or filling the stage blocks (sparse form).
-    pub qp_build_us: f64,
-    /// Forming the initial-state terms and solving the QP.
-    pub qp_us: f64,
-    /// `prepare()` plus `feedback()`.
-    pub total_us: f64,
-}
-
-/// What a control step did.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct StepReport {
-    /// Outcome.
-    pub status: SolverStatus,
-    /// Interior-point iterations of the QP.
-    pub qp_iterations: u32,
-    /// Timings.
-    pub timings: Timings,
-    /// Cost of the returned plan (stage, terminal and slack terms).
-    pub cost: f64,
-}
-
-/// Why [`RtiSolver::solve`] stopped.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum SqpStatus {
-    /// The step fell below the tolerance.
-    Converged,
-    /// The iteration limit was reached first.
-    MaxIterations,
-    /// A QP failed; the iterate before it is kept.
-    QpFailed(QpFailure),
-}
-
-/// What [`RtiSolver::solve`] did.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct SqpReport {
-    /// Why it stopped.
-    pub status: SqpStatus,
-    /// SQP iterations.
-    pub iterations: usize,
-    /// Interior-point iterations over all QPs.
-    pub qp_iterations: u32,
-    /// Infinity norm of the last step.
-    pub step_norm: f64,
-    /// Cost of the final plan.
-    pub cost: f64,
-}
-
 /// The RTI solver over dynamics `D` (see the module docs). Construction allocates everything;
 /// no control step allocates.
 pub struct RtiSolver<D: Dynamics> {
@@ -261,7 +155,7 @@ pub struct RtiSolver<D: Dynamics> {
     g: Vec<f64>,
     gx: Vec<f64>,
     gu: Vec<f64>,
-    qp: Qp,
+    qp: Box<dyn QpBackend>,
     dx0: Vec<f64>,
     dx: Vec<f64>,
     du: Vec<f64>,
@@ -305,9 +199,9 @@ impl<D: Dynamics> RtiSolver<D> {
         }
         dynamics.reserve_batch(horizon);
         let nc = constraint.as_ref().map_or(0, |c| c.dim());
-        let qp = match settings.qp_form.resolve(n, m, horizon) {
-            QpForm::Sparse => Qp::Sparse(Box::new(SparseQp::new(&ocp, nc, settings.qp)?)),
-            _ => Qp::Condensed(Box::new(CondensedQp::new(&ocp, nc, settings.qp)?)),
+        let qp: Box<dyn QpBackend> = match settings.qp_form.resolve(n, m, horizon) {
+            QpForm::Sparse => Box::new(SparseQp::new(&ocp, nc, settings.qp)?),
+            _ => Box::new(CondensedQp::new(&ocp, nc, settings.qp)?),
         };
         let ns = qp.num_slacks();
         let mut ub = vec![0.0; horizon * m];
@@ -356,10 +250,7 @@ impl<D: Dynamics> RtiSolver<D> {
     }
     /// The QP form in use ([`QpForm::Auto`] resolved).
     pub fn qp_form(&self) -> QpForm {
-        match self.qp {
-            Qp::Sparse(_) => QpForm::Sparse,
-            Qp::Condensed(_) => QpForm::Condensed,
-        }
+        self.qp.form()
     }
     /// The dynamics.
     pub fn dynamics(&self) -> &D {
@@ -541,19 +432,7 @@ impl<D: Dynamics> RtiSolver<D> {
             check_finite("path constraint Jacobians", &self.gu)?;
         }
         let t1 = Instant::now();
-        let lin = Linearization {
-            a: &self.a,
-            b: &self.b,
-            defects: &self.defects,
-            xb: &self.xb,
-            ub: &self.ub,
-            x_ref: &self.x_ref,
-            u_ref: &self.u_ref,
-            g: &self.g,
-            gx: &self.gx,
-            gu: &self.gu,
-        };
-        self.qp.build(&self.ocp, &lin)?;
+        self.qp.build(&self.ocp, &linearization!(self))?;
         let t2 = Instant::now();
         self.prepare_timings = Timings {
             linearization_us: (t1 - t0).as_secs_f64() * 1e6,
@@ -626,12 +505,7 @@ impl<D: Dynamics> RtiSolver<D> {
     /// The full Gauss-Newton step from the QP solution: `x = xb + dx`, `u = ub + du`, with
     /// `dx_0 = x0 - xb_0`.
     fn take_step(&mut self, x0: &[f64]) {
-        match &self.qp {
-            Qp::Sparse(q) => q.step(&mut self.dx, &mut self.du, &mut self.slacks),
-            Qp::Condensed(q) => {
-                q.step(&self.a, &self.b, &self.defects, &self.dx0, &mut self.dx, &mut self.du, &mut self.slacks)
-            }
-        }
+        self.qp.step(&linearization!(self), &self.dx0, &mut self.dx, &mut self.du, &mut self.slacks);
         for ((x, xb), dx) in self.xs.iter_mut().zip(&self.xb).zip(&self.dx) {
             *x = xb + dx;
         }

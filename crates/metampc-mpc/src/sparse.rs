@@ -17,7 +17,11 @@ use clarabel::solver::{DefaultSolver, IPSolver, SupportedConeT};
 
 use crate::error::{MpcError, Result};
 use crate::ocp::Ocp;
-use crate::qp::{Linearization, QpFailure, QpOutcome, QpSettings, clarabel_outcome};
+use crate::qp::{
+    ClarabelData, Linearization, QpBackend, QpOutcome, QpSettings, clarabel_outcome, load_solver, update_settings,
+};
+use crate::report::QpFailure;
+use crate::rti::QpForm;
 
 /// Where a constraint-matrix entry's value comes from.
 #[derive(Clone, Copy, Debug)]
@@ -87,7 +91,7 @@ impl SparseQp {
         self.horizon * (self.n + self.m) + self.n + s
     }
 
-    pub fn new(ocp: &Ocp, path_dim: usize, settings: QpSettings) -> Result<Self> {
+    pub(crate) fn new(ocp: &Ocp, path_dim: usize, settings: QpSettings) -> Result<Self> {
         settings.validate()?;
         let (n, m, horizon) = (ocp.n, ocp.m, ocp.horizon);
         let soft_components: Vec<usize> = match &ocp.soft_box {
@@ -241,17 +245,15 @@ impl SparseQp {
         qp.a_src = a_src;
         Ok(qp)
     }
+}
 
-    pub fn num_slacks(&self) -> usize {
-        self.num_slacks
-    }
-
-    pub fn soft_components(&self) -> &[usize] {
-        &self.soft_components
+impl QpBackend for SparseQp {
+    fn form(&self) -> QpForm {
+        QpForm::Sparse
     }
 
     /// Fills `P`, `q`, `A` and every entry of `b` except the initial-state rows.
-    pub fn build(&mut self, ocp: &Ocp, lin: &Linearization<'_>) -> Result<()> {
+    fn build(&mut self, ocp: &Ocp, lin: &Linearization<'_>) -> Result<()> {
         let (n, m, nc) = (self.n, self.m, self.nc);
         for (dst, src) in self.p_csc.nzval.iter_mut().zip(&self.p_src) {
             *dst = match *src {
@@ -314,30 +316,15 @@ impl SparseQp {
         if !finite {
             return Err(MpcError::NonFinite { what: "sparse QP data", index: 0 });
         }
-        match &mut self.solver {
-            Some(solver) => {
-                solver.update_P(&self.p_csc.nzval).map_err(|e| MpcError::QpSetup(e.to_string()))?;
-                solver.update_A(&self.a_csc.nzval).map_err(|e| MpcError::QpSetup(e.to_string()))?;
-                solver.update_q(&self.q).map_err(|e| MpcError::QpSetup(e.to_string()))?;
-            }
-            None => {
-                self.b[..n].fill(0.0);
-                let solver = DefaultSolver::new(
-                    &self.p_csc,
-                    &self.q,
-                    &self.a_csc,
-                    &self.b,
-                    &self.cones,
-                    self.settings.clarabel(),
-                )
-                .map_err(|e| MpcError::QpSetup(e.to_string()))?;
-                self.solver = Some(solver);
-            }
+        if self.solver.is_none() {
+            self.b[..n].fill(0.0);
         }
+        let data = ClarabelData { p: &self.p_csc, q: &self.q, a: &self.a_csc, b: &self.b, cones: &self.cones };
+        load_solver(&mut self.solver, data, &self.settings, true)?;
         Ok(())
     }
 
-    pub fn solve(&mut self, dx0: &[f64]) -> QpOutcome {
+    fn solve(&mut self, dx0: &[f64]) -> QpOutcome {
         let n = self.n;
         self.b[..n].copy_from_slice(dx0);
         let Some(solver) = self.solver.as_mut() else {
@@ -351,7 +338,7 @@ impl SparseQp {
     }
 
     /// The step: states `(N + 1) x n`, inputs `N x m`, slacks.
-    pub fn step(&self, dx: &mut [f64], du: &mut [f64], slacks: &mut [f64]) {
+    fn step(&self, _lin: &Linearization<'_>, _dx0: &[f64], dx: &mut [f64], du: &mut [f64], slacks: &mut [f64]) {
         let (n, m) = (self.n, self.m);
         for k in 0..=self.horizon {
             let c = self.xcol(k, 0);
@@ -365,26 +352,23 @@ impl SparseQp {
         slacks.copy_from_slice(&self.z[s0..]);
     }
 
-    pub fn set_settings(&mut self, settings: QpSettings) -> Result<()> {
-        settings.validate()?;
-        if let Some(solver) = self.solver.as_mut() {
-            if settings.equilibrate != self.settings.equilibrate {
-                return Err(MpcError::InvalidSetting {
-                    name: "qp equilibrate",
-                    reason: "cannot change once the QP solver is built".into(),
-                });
-            }
-            solver.update_settings(settings.clarabel()).map_err(|e| MpcError::QpSetup(e.to_string()))?;
-        }
-        self.settings = settings;
-        Ok(())
-    }
-
-    pub fn settings(&self) -> QpSettings {
+    fn settings(&self) -> QpSettings {
         self.settings
     }
 
-    pub fn input_bound_duals(&self, upper: &mut [f64], lower: &mut [f64]) {
+    fn set_settings(&mut self, settings: QpSettings) -> Result<()> {
+        update_settings(self.solver.as_mut(), &mut self.settings, settings)
+    }
+
+    fn num_slacks(&self) -> usize {
+        self.num_slacks
+    }
+
+    fn soft_components(&self) -> &[usize] {
+        &self.soft_components
+    }
+
+    fn input_bound_duals(&self, upper: &mut [f64], lower: &mut [f64]) {
         upper.fill(0.0);
         lower.fill(0.0);
         for (rhs, &dual) in self.rhs.iter().zip(&self.duals[self.equalities..]) {
@@ -396,7 +380,7 @@ impl SparseQp {
         }
     }
 
-    pub fn state_bound_duals(&self, upper: &mut [f64], lower: &mut [f64]) {
+    fn state_bound_duals(&self, upper: &mut [f64], lower: &mut [f64]) {
         upper.fill(0.0);
         lower.fill(0.0);
         for (rhs, &dual) in self.rhs.iter().zip(&self.duals[self.equalities..]) {

@@ -1,0 +1,92 @@
+//! What a control step and an offline solve report: typed statuses, iteration counts, timings
+//! and the cost of the returned plan.
+
+/// Why a QP did not give a usable step.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum QpFailure {
+    /// The linearized constraints have no solution.
+    PrimalInfeasible,
+    /// The QP is unbounded below.
+    DualInfeasible,
+    /// The interior-point iteration limit was reached.
+    MaxIterations,
+    /// The time limit was reached.
+    MaxTime,
+    /// Clarabel stopped on a numerical error or lack of progress.
+    Numerical,
+    /// The step contained a NaN or infinity.
+    NonFiniteStep,
+    /// The linearization (dynamics or constraints) failed, so there was no QP to solve.
+    LinearizationFailed,
+    /// `feedback` was called without a successful `prepare`.
+    NotPrepared,
+}
+/// Outcome of a control step.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum SolverStatus {
+    /// The QP was solved to tolerance.
+    Solved,
+    /// The QP was solved to reduced accuracy; the step was taken.
+    SolvedInaccurate,
+    /// No usable QP step: the shifted previous plan (inputs clamped) was returned instead.
+    Fallback(QpFailure),
+}
+
+impl SolverStatus {
+    /// Whether the returned plan is a fresh QP solution.
+    pub fn is_solved(&self) -> bool {
+        matches!(self, SolverStatus::Solved | SolverStatus::SolvedInaccurate)
+    }
+}
+
+/// Wall-clock times of one control step, in microseconds.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Timings {
+    /// RK4 with sensitivities along the horizon (dynamics and network evaluations).
+    pub linearization_us: f64,
+    /// Building the QP: condensing (condensed form) or filling the stage blocks (sparse form).
+    pub qp_build_us: f64,
+    /// Forming the initial-state terms and solving the QP.
+    pub qp_us: f64,
+    /// `prepare()` plus `feedback()`.
+    pub total_us: f64,
+}
+
+/// What a control step did.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct StepReport {
+    /// Outcome.
+    pub status: SolverStatus,
+    /// Interior-point iterations of the QP.
+    pub qp_iterations: u32,
+    /// Timings.
+    pub timings: Timings,
+    /// Cost of the returned plan (stage, terminal and slack terms).
+    pub cost: f64,
+}
+
+/// Why [`RtiSolver::solve`] stopped.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum SqpStatus {
+    /// The step fell below the tolerance.
+    Converged,
+    /// The iteration limit was reached first.
+    MaxIterations,
+    /// A QP failed; the iterate before it is kept.
+    QpFailed(QpFailure),
+}
+
+/// What [`RtiSolver::solve`] did.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SqpReport {
+    /// Why it stopped.
+    pub status: SqpStatus,
+    /// SQP iterations.
+    pub iterations: usize,
+    /// Interior-point iterations over all QPs.
+    pub qp_iterations: u32,
+    /// Infinity norm of the last step.
+    pub step_norm: f64,
+    /// Cost of the final plan.
+    pub cost: f64,
+}
