@@ -76,44 +76,15 @@ impl CallableModel {
     }
 }
 
-/// Every model the Python side can build.
-#[derive(Clone)]
-pub(crate) enum Model {
-    VanDerPol(VanDerPol),
-    CartPole(CartPole),
-    Quadrotor(Quadrotor),
-    Callable(CallableModel),
-}
-
-macro_rules! each {
-    ($self:expr, $m:ident => $e:expr) => {
-        match $self {
-            Model::VanDerPol($m) => $e,
-            Model::CartPole($m) => $e,
-            Model::Quadrotor($m) => $e,
-            Model::Callable(_) => unreachable!(),
-        }
-    };
-}
-
-impl Dynamics for Model {
+impl Dynamics for CallableModel {
     fn state_dim(&self) -> usize {
-        match self {
-            Model::Callable(c) => c.n,
-            other => each!(other, m => m.state_dim()),
-        }
+        self.n
     }
     fn input_dim(&self) -> usize {
-        match self {
-            Model::Callable(c) => c.m,
-            other => each!(other, m => m.input_dim()),
-        }
+        self.m
     }
     fn eval(&mut self, x: &[f64], u: &[f64], xdot: &mut [f64]) -> Result<(), DynamicsError> {
-        match self {
-            Model::Callable(c) => c.call_f(x, u, xdot),
-            other => each!(other, m => m.eval(x, u, xdot)),
-        }
+        self.call_f(x, u, xdot)
     }
     fn eval_with_jacobians(
         &mut self,
@@ -123,52 +94,175 @@ impl Dynamics for Model {
         a: &mut [f64],
         b: &mut [f64],
     ) -> Result<(), DynamicsError> {
-        match self {
-            Model::Callable(c) => {
-                c.call_f(x, u, xdot)?;
-                if let Some(j) = c.jacobian.clone() {
-                    return c.call_jacobian(&j, x, u, a, b);
-                }
-                // Central differences, step scaled to each coordinate.
-                let (n, m) = (c.n, c.m);
-                let (mut up, mut down) = (vec![0.0; n], vec![0.0; n]);
-                let mut xs = x.to_vec();
-                for j in 0..n {
-                    let h = 1e-6 * x[j].abs().max(1.0);
-                    xs[j] = x[j] + h;
-                    c.call_f(&xs, u, &mut up)?;
-                    xs[j] = x[j] - h;
-                    c.call_f(&xs, u, &mut down)?;
-                    xs[j] = x[j];
-                    for i in 0..n {
-                        a[i * n + j] = (up[i] - down[i]) / (2.0 * h);
-                    }
-                }
-                let mut us = u.to_vec();
-                for j in 0..m {
-                    let h = 1e-6 * u[j].abs().max(1.0);
-                    us[j] = u[j] + h;
-                    c.call_f(x, &us, &mut up)?;
-                    us[j] = u[j] - h;
-                    c.call_f(x, &us, &mut down)?;
-                    us[j] = u[j];
-                    for i in 0..n {
-                        b[i * m + j] = (up[i] - down[i]) / (2.0 * h);
-                    }
-                }
-                Ok(())
-            }
-            other => each!(other, m => m.eval_with_jacobians(x, u, xdot, a, b)),
+        self.call_f(x, u, xdot)?;
+        if let Some(j) = self.jacobian.clone() {
+            return self.call_jacobian(&j, x, u, a, b);
         }
+        // Central differences, step scaled to each coordinate.
+        let (n, m) = (self.n, self.m);
+        let (mut up, mut down) = (vec![0.0; n], vec![0.0; n]);
+        let mut xs = x.to_vec();
+        for j in 0..n {
+            let h = 1e-6 * x[j].abs().max(1.0);
+            xs[j] = x[j] + h;
+            self.call_f(&xs, u, &mut up)?;
+            xs[j] = x[j] - h;
+            self.call_f(&xs, u, &mut down)?;
+            xs[j] = x[j];
+            for i in 0..n {
+                a[i * n + j] = (up[i] - down[i]) / (2.0 * h);
+            }
+        }
+        let mut us = u.to_vec();
+        for j in 0..m {
+            let h = 1e-6 * u[j].abs().max(1.0);
+            us[j] = u[j] + h;
+            self.call_f(x, &us, &mut up)?;
+            us[j] = u[j] - h;
+            self.call_f(x, &us, &mut down)?;
+            us[j] = u[j];
+            for i in 0..n {
+                b[i * m + j] = (up[i] - down[i]) / (2.0 * h);
+            }
+        }
+        Ok(())
+    }
+}
+
+impl MechanicalSystem for CallableModel {
+    fn velocity_rows(&self) -> &[usize] {
+        &self.rows
+    }
+}
+
+/// Every model the Python side can build.
+#[derive(Clone)]
+pub(crate) enum Model {
+    VanDerPol(VanDerPol),
+    CartPole(CartPole),
+    Quadrotor(Quadrotor),
+    Callable(CallableModel),
+}
+
+/// Runs `$e` on the model inside whichever variant `$self` is.
+macro_rules! each {
+    ($self:expr, $m:ident => $e:expr) => {
+        match $self {
+            Model::VanDerPol($m) => $e,
+            Model::CartPole($m) => $e,
+            Model::Quadrotor($m) => $e,
+            Model::Callable($m) => $e,
+        }
+    };
+}
+
+impl Dynamics for Model {
+    fn state_dim(&self) -> usize {
+        each!(self, m => m.state_dim())
+    }
+    fn input_dim(&self) -> usize {
+        each!(self, m => m.input_dim())
+    }
+    fn eval(&mut self, x: &[f64], u: &[f64], xdot: &mut [f64]) -> Result<(), DynamicsError> {
+        each!(self, m => m.eval(x, u, xdot))
+    }
+    fn eval_with_jacobians(
+        &mut self,
+        x: &[f64],
+        u: &[f64],
+        xdot: &mut [f64],
+        a: &mut [f64],
+        b: &mut [f64],
+    ) -> Result<(), DynamicsError> {
+        each!(self, m => m.eval_with_jacobians(x, u, xdot, a, b))
+    }
+    fn reserve_batch(&mut self, batch: usize) {
+        each!(self, m => m.reserve_batch(batch))
+    }
+    fn eval_batch(&mut self, xs: &[f64], us: &[f64], xdots: &mut [f64]) -> Result<(), DynamicsError> {
+        each!(self, m => m.eval_batch(xs, us, xdots))
+    }
+    fn eval_batch_with_jacobians(
+        &mut self,
+        xs: &[f64],
+        us: &[f64],
+        xdots: &mut [f64],
+        dfdxs: &mut [f64],
+        dfdus: &mut [f64],
+    ) -> Result<(), DynamicsError> {
+        each!(self, m => m.eval_batch_with_jacobians(xs, us, xdots, dfdxs, dfdus))
     }
 }
 
 impl MechanicalSystem for Model {
     fn velocity_rows(&self) -> &[usize] {
+        each!(self, m => m.velocity_rows())
+    }
+}
+
+/// The model a Python-built solver runs on: a nominal model alone, or with a residual network.
+/// One type, so that a solver is one `RtiSolver<SolverModel>` whatever it was built from.
+#[derive(Clone)]
+pub(crate) enum SolverModel {
+    Nominal(Model),
+    Residual(ResidualDynamics<Model>),
+}
+
+impl SolverModel {
+    /// The residual model, if there is one.
+    pub(crate) fn residual_mut(&mut self) -> Option<&mut ResidualDynamics<Model>> {
         match self {
-            Model::Callable(c) => &c.rows,
-            other => each!(other, m => m.velocity_rows()),
+            SolverModel::Residual(r) => Some(r),
+            SolverModel::Nominal(_) => None,
         }
+    }
+}
+
+/// Runs `$e` on the model inside whichever variant `$self` is.
+macro_rules! either {
+    ($self:expr, $m:ident => $e:expr) => {
+        match $self {
+            SolverModel::Nominal($m) => $e,
+            SolverModel::Residual($m) => $e,
+        }
+    };
+}
+
+impl Dynamics for SolverModel {
+    fn state_dim(&self) -> usize {
+        either!(self, m => m.state_dim())
+    }
+    fn input_dim(&self) -> usize {
+        either!(self, m => m.input_dim())
+    }
+    fn eval(&mut self, x: &[f64], u: &[f64], xdot: &mut [f64]) -> Result<(), DynamicsError> {
+        either!(self, m => m.eval(x, u, xdot))
+    }
+    fn eval_with_jacobians(
+        &mut self,
+        x: &[f64],
+        u: &[f64],
+        xdot: &mut [f64],
+        a: &mut [f64],
+        b: &mut [f64],
+    ) -> Result<(), DynamicsError> {
+        either!(self, m => m.eval_with_jacobians(x, u, xdot, a, b))
+    }
+    fn reserve_batch(&mut self, batch: usize) {
+        either!(self, m => m.reserve_batch(batch))
+    }
+    fn eval_batch(&mut self, xs: &[f64], us: &[f64], xdots: &mut [f64]) -> Result<(), DynamicsError> {
+        either!(self, m => m.eval_batch(xs, us, xdots))
+    }
+    fn eval_batch_with_jacobians(
+        &mut self,
+        xs: &[f64],
+        us: &[f64],
+        xdots: &mut [f64],
+        dfdxs: &mut [f64],
+        dfdus: &mut [f64],
+    ) -> Result<(), DynamicsError> {
+        either!(self, m => m.eval_batch_with_jacobians(xs, us, xdots, dfdxs, dfdus))
     }
 }
 

@@ -6,7 +6,7 @@
 
 use std::sync::Mutex;
 
-use metampc::dynamics::{Dynamics, ResidualDynamics};
+use metampc::dynamics::Dynamics;
 use metampc::mpc::{
     self as mpc, MpcError, Ocp, PathConstraint, QpFailure, QpForm, QpSettings, RtiSettings, RtiSolver, SlackPenalty,
     SolverStatus, SqpStatus, WarmStart,
@@ -16,7 +16,7 @@ use pyo3::prelude::*;
 
 use crate::convert::{matrix, per_stage, to_matrix, to_vector, vector};
 use crate::errors::{bad_input, mpc_error};
-use crate::models::{Model, PyDynamics, PyResidualDynamics};
+use crate::models::{PyDynamics, PyResidualDynamics, SolverModel};
 
 /// Outcome class of a control step.
 #[pyclass(module = "metampc._metampc", name = "SolverStatus", eq, eq_int, hash, frozen, from_py_object)]
@@ -596,21 +596,6 @@ impl PathConstraint for CallableConstraint {
     }
 }
 
-/// A solver over a nominal model or over a residual model.
-pub(crate) enum AnySolver {
-    Nominal(Box<RtiSolver<Model>>),
-    Residual(Box<RtiSolver<ResidualDynamics<Model>>>),
-}
-
-macro_rules! with_solver {
-    ($s:expr, $v:ident => $e:expr) => {
-        match $s {
-            AnySolver::Nominal($v) => $e,
-            AnySolver::Residual($v) => $e,
-        }
-    };
-}
-
 /// The real-time-iteration MPC solver (Gauss-Newton SQP, one QP per control step, Clarabel).
 ///
 /// Per control step either `step(x)`, or `prepare()` before the measurement arrives and
@@ -620,14 +605,14 @@ macro_rules! with_solver {
 /// `last_report.status` is `FALLBACK`. The GIL is released while the solver works.
 #[pyclass(module = "metampc._metampc", name = "RtiSolver")]
 pub struct PyRtiSolver {
-    inner: Mutex<AnySolver>,
+    inner: Mutex<RtiSolver<SolverModel>>,
     n: usize,
     m: usize,
     horizon: usize,
 }
 
 impl PyRtiSolver {
-    fn solver(&mut self) -> &mut AnySolver {
+    fn solver(&mut self) -> &mut RtiSolver<SolverModel> {
         self.inner.get_mut().unwrap_or_else(|p| p.into_inner())
     }
     /// `out` checked to hold `m` values, or a new array.
@@ -648,7 +633,7 @@ impl PyRtiSolver {
         &mut self,
         py: Python<'py>,
         array: &Bound<'py, PyArray1<f64>>,
-        f: impl FnOnce(&mut AnySolver, &mut [f64]) -> mpc::Result<T> + Send,
+        f: impl FnOnce(&mut RtiSolver<SolverModel>, &mut [f64]) -> mpc::Result<T> + Send,
     ) -> PyResult<T> {
         let mut rw = array.try_readwrite().map_err(|e| bad_input(format!("out: {e}")))?;
         let u = rw.as_slice_mut().map_err(|_| bad_input("out: expected a contiguous array"))?;
@@ -662,28 +647,24 @@ fn build_solver(
     dynamics: &Bound<'_, PyAny>,
     constraint: Option<(Py<PyAny>, usize)>,
     settings: RtiSettings,
-) -> PyResult<AnySolver> {
+) -> PyResult<RtiSolver<SolverModel>> {
     let (n, m) = (ocp.inner.state_dim(), ocp.inner.input_dim());
-    let constraint =
-        constraint.map(|(g, dim)| -> Box<dyn PathConstraint> { Box::new(CallableConstraint { g, dim, n, m }) });
+    let model = if let Ok(d) = dynamics.cast::<PyDynamics>() {
+        SolverModel::Nominal(d.borrow().model.clone())
+    } else if let Ok(d) = dynamics.cast::<PyResidualDynamics>() {
+        SolverModel::Residual(d.borrow().model.clone())
+    } else {
+        let got = dynamics.get_type().name()?;
+        return Err(bad_input(format!("dynamics: expected Dynamics or ResidualDynamics, got {got}")));
+    };
     let ocp = ocp.inner.clone();
-    if let Ok(d) = dynamics.cast::<PyDynamics>() {
-        let model = d.borrow().model.clone();
-        let solver = match constraint {
-            Some(c) => RtiSolver::with_constraint(ocp, model, c, settings),
-            None => RtiSolver::new(ocp, model, settings),
-        };
-        return Ok(AnySolver::Nominal(Box::new(solver.map_err(mpc_error)?)));
-    }
-    if let Ok(d) = dynamics.cast::<PyResidualDynamics>() {
-        let model = d.borrow().model.clone();
-        let solver = match constraint {
-            Some(c) => RtiSolver::with_constraint(ocp, model, c, settings),
-            None => RtiSolver::new(ocp, model, settings),
-        };
-        return Ok(AnySolver::Residual(Box::new(solver.map_err(mpc_error)?)));
-    }
-    Err(bad_input(format!("dynamics: expected Dynamics or ResidualDynamics, got {}", dynamics.get_type().name()?)))
+    let solver = match constraint {
+        Some((g, dim)) => {
+            RtiSolver::with_constraint(ocp, model, Box::new(CallableConstraint { g, dim, n, m }), settings)
+        }
+        None => RtiSolver::new(ocp, model, settings),
+    };
+    solver.map_err(mpc_error)
 }
 
 #[pymethods]
@@ -720,23 +701,23 @@ impl PyRtiSolver {
     /// The problem.
     #[getter]
     fn ocp(&mut self) -> PyOcp {
-        PyOcp { inner: with_solver!(self.solver(), s => s.ocp().clone()) }
+        PyOcp { inner: self.solver().ocp().clone() }
     }
     /// The QP form in use (`AUTO` resolved).
     #[getter]
     fn qp_form(&mut self) -> PyQpForm {
-        with_solver!(self.solver(), s => s.qp_form()).into()
+        self.solver().qp_form().into()
     }
     /// Whether the model has a residual network.
     #[getter]
     fn has_residual(&mut self) -> bool {
-        matches!(self.solver(), AnySolver::Residual(_))
+        matches!(self.solver().dynamics(), SolverModel::Residual(_))
     }
 
     /// Preparation phase: shift the last plan, linearize along it, build the QP.
     fn prepare(&mut self, py: Python<'_>) -> PyResult<()> {
         let solver = self.solver();
-        py.detach(|| with_solver!(solver, s => s.prepare())).map_err(mpc_error)
+        py.detach(|| solver.prepare()).map_err(mpc_error)
     }
     /// Feedback phase: embed the measured state `x0`, solve the QP, return `u0` (into `out`
     /// if given).
@@ -749,7 +730,7 @@ impl PyRtiSolver {
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
         let x = vector(x0, "x0", Some(self.n))?;
         let array = self.input_array(py, out)?;
-        self.with_input(py, &array, |solver, u| with_solver!(solver, s => s.feedback(&x, u)))?;
+        self.with_input(py, &array, |solver, u| solver.feedback(&x, u))?;
         Ok(array)
     }
     /// `prepare()` then `feedback(x0)`.
@@ -762,7 +743,7 @@ impl PyRtiSolver {
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
         let x = vector(x0, "x0", Some(self.n))?;
         let array = self.input_array(py, out)?;
-        self.with_input(py, &array, |solver, u| with_solver!(solver, s => s.step(&x, u)))?;
+        self.with_input(py, &array, |solver, u| solver.step(&x, u))?;
         Ok(array)
     }
     /// SQP to convergence from `x0` (offline use): the plan is left in `predicted_states` /
@@ -770,12 +751,12 @@ impl PyRtiSolver {
     fn solve(&mut self, py: Python<'_>, x0: &Bound<'_, PyAny>) -> PyResult<PySqpReport> {
         let x = vector(x0, "x0", Some(self.n))?;
         let solver = self.solver();
-        Ok(py.detach(|| with_solver!(solver, s => s.solve(&x))).map_err(mpc_error)?.into())
+        Ok(py.detach(|| solver.solve(&x)).map_err(mpc_error)?.into())
     }
     /// Initializes the plan by simulating the model from `x0` under the constant input `u`.
     fn initialize(&mut self, x0: &Bound<'_, PyAny>, u: &Bound<'_, PyAny>) -> PyResult<()> {
         let (x, uv) = (vector(x0, "x0", Some(self.n))?, vector(u, "u", Some(self.m))?);
-        with_solver!(self.solver(), s => s.initialize(&x, &uv)).map_err(mpc_error)
+        self.solver().initialize(&x, &uv).map_err(mpc_error)
     }
     /// Sets the linearization point: states (N+1, n) and inputs (N, m).
     fn set_initial_guess(&mut self, states: &Bound<'_, PyAny>, inputs: &Bound<'_, PyAny>) -> PyResult<()> {
@@ -784,7 +765,7 @@ impl PyRtiSolver {
         crate::convert::expect_rows(&xs, "states", h + 1)?;
         let us = matrix(inputs, "inputs", Some(m))?;
         crate::convert::expect_rows(&us, "inputs", h)?;
-        with_solver!(self.solver(), s => s.set_initial_guess(&xs.data, &us.data)).map_err(mpc_error)
+        self.solver().set_initial_guess(&xs.data, &us.data).map_err(mpc_error)
     }
     /// Sets the reference: `x_ref` of shape (n,) (every stage) or (N+1, n), `u_ref` of shape
     /// (m,) or (N, m) (default: unchanged).
@@ -793,85 +774,81 @@ impl PyRtiSolver {
         let (n, m, h) = (self.n, self.m, self.horizon);
         let x = per_stage(x_ref, h + 1, n, "x_ref")?;
         let u = u_ref.map(|u| per_stage(u, h, m, "u_ref")).transpose()?;
-        with_solver!(self.solver(), s => {
-            s.set_state_reference(&x).map_err(mpc_error)?;
-            if let Some(u) = u {
-                s.set_input_reference(&u).map_err(mpc_error)?;
-            }
-            Ok(())
-        })
+        let s = self.solver();
+        s.set_state_reference(&x).map_err(mpc_error)?;
+        if let Some(u) = u {
+            s.set_input_reference(&u).map_err(mpc_error)?;
+        }
+        Ok(())
     }
     /// State reference (N+1, n).
     #[getter]
     fn state_reference<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
         let (n, h) = (self.n, self.horizon);
-        let data = with_solver!(self.solver(), s => s.state_reference().to_vec());
+        let data = self.solver().state_reference().to_vec();
         to_matrix(py, data, h + 1, n)
     }
     /// Input reference (N, m).
     #[getter]
     fn input_reference<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
         let (m, h) = (self.m, self.horizon);
-        let data = with_solver!(self.solver(), s => s.input_reference().to_vec());
+        let data = self.solver().input_reference().to_vec();
         to_matrix(py, data, h, m)
     }
     /// Predicted states of the last plan (N+1, n).
     #[getter]
     fn predicted_states<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
         let (n, h) = (self.n, self.horizon);
-        let data = with_solver!(self.solver(), s => s.predicted_states().to_vec());
+        let data = self.solver().predicted_states().to_vec();
         to_matrix(py, data, h + 1, n)
     }
     /// Inputs of the last plan (N, m).
     #[getter]
     fn predicted_inputs<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
         let (m, h) = (self.m, self.horizon);
-        let data = with_solver!(self.solver(), s => s.predicted_inputs().to_vec());
+        let data = self.solver().predicted_inputs().to_vec();
         to_matrix(py, data, h, m)
     }
     /// Slacks of the soft state box (N, number of soft components).
     #[getter]
     fn slacks<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
         let h = self.horizon;
-        let (data, cols) = with_solver!(self.solver(), s => (s.slacks().to_vec(), s.soft_components().len()));
+        let (data, cols) = {
+            let s = self.solver();
+            (s.slacks().to_vec(), s.soft_components().len())
+        };
         to_matrix(py, data, h, cols)
     }
     /// Report of the last control step (`None` before the first).
     #[getter]
     fn last_report(&mut self) -> Option<PyStepReport> {
-        with_solver!(self.solver(), s => s.last_report().copied()).map(Into::into)
+        self.solver().last_report().copied().map(Into::into)
     }
     /// Multipliers of the input box of the last QP: `(upper, lower)`, each (N, m).
     fn input_bound_multipliers<'py>(&mut self, py: Python<'py>) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyAny>)> {
         let (m, h) = (self.m, self.horizon);
         let (mut up, mut lo) = (vec![0.0; h * m], vec![0.0; h * m]);
-        with_solver!(self.solver(), s => s.input_bound_multipliers(&mut up, &mut lo)).map_err(mpc_error)?;
+        self.solver().input_bound_multipliers(&mut up, &mut lo).map_err(mpc_error)?;
         Ok((to_matrix(py, up, h, m)?, to_matrix(py, lo, h, m)?))
     }
     /// Copies new residual weights into the solver's network (residual models only); the next
     /// `prepare()` linearizes with them.
     fn set_weights(&mut self, params: &Bound<'_, PyAny>) -> PyResult<()> {
-        match self.solver() {
-            AnySolver::Residual(s) => {
-                let p = vector(params, "params", Some(s.dynamics().mlp().architecture().num_params()))?;
-                s.dynamics_mut().set_weights(&p).map_err(crate::errors::dynamics_error)
-            }
-            AnySolver::Nominal(_) => {
-                Err(crate::errors::config_error("set_weights: this solver's model has no residual network"))
-            }
-        }
+        let Some(residual) = self.solver().dynamics_mut().residual_mut() else {
+            return Err(crate::errors::config_error("set_weights: this solver's model has no residual network"));
+        };
+        let p = vector(params, "params", Some(residual.mlp().architecture().num_params()))?;
+        residual.set_weights(&p).map_err(crate::errors::dynamics_error)
     }
     /// Turns the residual network on or off (residual models only).
     fn set_residual_enabled(&mut self, on: bool) -> PyResult<()> {
-        match self.solver() {
-            AnySolver::Residual(s) => {
-                s.dynamics_mut().set_residual_enabled(on);
-                Ok(())
-            }
-            AnySolver::Nominal(_) => {
-                Err(crate::errors::config_error("set_residual_enabled: this solver's model has no residual network"))
-            }
-        }
+        let Some(residual) = self.solver().dynamics_mut().residual_mut() else {
+            return Err(crate::errors::config_error(
+                "set_residual_enabled: this solver's model has no residual network",
+            ));
+        };
+        residual.set_residual_enabled(on);
+        Ok(())
     }
     /// `f(x, u)` of the solver's model.
     fn model_derivative<'py>(
@@ -882,8 +859,7 @@ impl PyRtiSolver {
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
         let (xv, uv) = (vector(x, "x", Some(self.n))?, vector(u, "u", Some(self.m))?);
         let mut out = vec![0.0; self.n];
-        with_solver!(self.solver(), s => s.dynamics_mut().eval(&xv, &uv, &mut out))
-            .map_err(crate::errors::dynamics_error)?;
+        self.solver().dynamics_mut().eval(&xv, &uv, &mut out).map_err(crate::errors::dynamics_error)?;
         Ok(to_vector(py, out))
     }
     fn __repr__(&mut self) -> String {
