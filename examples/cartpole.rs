@@ -24,7 +24,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let meta = args.meta_init(|cache| Ok(paper::cartpole_init(&config, cache, true)?.0))?;
     let mut exp = config.cartpole.clone();
     args.apply(&mut exp);
-    let result = robots::run(&CartPoleRobot, "cartpole", &exp, &meta)?;
+    let result = robots::run(&CartPoleRobot, &exp, &meta)?;
     println!(
         "Cart-pole stabilization, {} trials of {} s (success: |x| < {})",
         exp.trials, exp.duration, exp.success_norm

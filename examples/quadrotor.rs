@@ -31,15 +31,13 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let started = std::time::Instant::now();
     let config = PaperConfig::default();
     let meta = args.meta_init(|cache| Ok(paper::quadrotor_init(&config, cache, true)?.0))?;
-    let (task, mut exp, name) = match task {
-        Task::Stabilize => {
-            (QuadrotorTask::Stabilize, config.quadrotor_stabilization.clone(), "quadrotor_stabilization")
-        }
-        Task::Track => (QuadrotorTask::Track, config.quadrotor_tracking.clone(), "quadrotor_tracking"),
+    let (task, mut exp) = match task {
+        Task::Stabilize => (QuadrotorTask::Stabilize, config.quadrotor_stabilization.clone()),
+        Task::Track => (QuadrotorTask::Track, config.quadrotor_tracking.clone()),
     };
     args.apply(&mut exp);
-    let result = robots::run(&QuadrotorRobot { task }, name, &exp, &meta)?;
-    println!("{name}, {} trials of {} s", exp.trials, exp.duration);
+    let result = robots::run(&QuadrotorRobot { task }, &exp, &meta)?;
+    println!("{}, {} trials of {} s", result.system, exp.trials, exp.duration);
     println!(
         "{:<24} {:<18} {:<20} {:<18} {:>10}",
         "controller", "mean x-z err (m)", "settled (s)", "steady z err (m)", "step (us)"

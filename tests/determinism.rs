@@ -1,9 +1,10 @@
 //! The same seeds give the same numbers on any thread count: an experiment table computed on
 //! one thread and on two is bitwise identical, meta-training included.
 
+use metampc::adapt::{AdapterConfig, UpdateSchedule};
 use metampc::experiments::dataset::{CollectionConfig, collect_robot};
 use metampc::experiments::metatrain::{MetaTrainingConfig, meta_train};
-use metampc::experiments::robots::{self, AdaptationSettings, ControllerChoice, RobotExperimentConfig};
+use metampc::experiments::robots::{self, ControllerChoice, RobotExperimentConfig};
 use metampc::experiments::systems::CartPoleRobot;
 use metampc::sim::tasks::{TaskSampling, cartpole_tasks};
 
@@ -35,20 +36,18 @@ fn run_on(threads: usize, cache: &std::path::Path) -> (Vec<u64>, String) {
             first_seed: 1,
             duration: 3.0,
             controllers: ControllerChoice::paper(),
-            adaptation: AdaptationSettings {
-                period: 0.2,
-                every_step: false,
+            adaptation: AdapterConfig {
+                schedule: UpdateSchedule::Period(0.2),
                 epochs: 5,
                 batch_size: 10,
-                lr: 1e-3,
-                background: false,
+                ..AdapterConfig::default()
             },
             noise_std: vec![0.001; 4],
             success_norm: 0.05,
             settle_threshold: 0.05,
             record_dir: None,
         };
-        let r = robots::run(&CartPoleRobot, "cartpole", &config, &trained.mlp).unwrap();
+        let r = robots::run(&CartPoleRobot, &config, &trained.mlp).unwrap();
         let mut bits: Vec<u64> = trained.mlp.params().iter().map(|v| v.to_bits()).collect();
         for c in &r.controllers {
             for s in &c.example_states {

@@ -26,7 +26,7 @@ fn van_der_pol_meta_mlp_predicts_best() {
 fn cartpole_meta_mlp_stabilizes_most_and_fastest() {
     let config = common::reduced();
     let (meta, _) = paper::cartpole_init(&config, &common::cache_dir(), false).unwrap();
-    let r = robots::run(&CartPoleRobot, "cartpole", &config.cartpole, &meta).unwrap();
+    let r = robots::run(&CartPoleRobot, &config.cartpole, &meta).unwrap();
     let (n, m, mm) = (get(&r, "nominal"), get(&r, "mlp"), get(&r, "meta_mlp"));
     println!(
         "cart-pole success nominal/mlp/meta: {:.2} {:.2} {:.2}, times mlp {:?} meta {:?}",
@@ -44,20 +44,9 @@ fn cartpole_meta_mlp_stabilizes_most_and_fastest() {
 fn quadrotor_mlp_beats_the_nominal_mpc() {
     let config = common::reduced();
     let (meta, _) = paper::quadrotor_init(&config, &common::cache_dir(), false).unwrap();
-    let stab = robots::run(
-        &QuadrotorRobot { task: QuadrotorTask::Stabilize },
-        "quadrotor_stabilization",
-        &config.quadrotor_stabilization,
-        &meta,
-    )
-    .unwrap();
-    let track = robots::run(
-        &QuadrotorRobot { task: QuadrotorTask::Track },
-        "quadrotor_tracking",
-        &config.quadrotor_tracking,
-        &meta,
-    )
-    .unwrap();
+    let stab = robots::run(&QuadrotorRobot { task: QuadrotorTask::Stabilize }, &config.quadrotor_stabilization, &meta)
+        .unwrap();
+    let track = robots::run(&QuadrotorRobot { task: QuadrotorTask::Track }, &config.quadrotor_tracking, &meta).unwrap();
     for r in [&stab, &track] {
         let e = |name| get(r, name).mean_position_error.mean;
         println!(

@@ -3,22 +3,24 @@
 
 use std::collections::BTreeMap;
 
-use metampc::adapt::Variant;
+use metampc::adapt::{AdapterConfig, UpdateSchedule, Variant};
 use metampc::experiments::closed_loop::{ControllerSpec, build_controller, run_episode};
-use metampc::experiments::robots::AdaptationSettings;
 use metampc::experiments::systems::{QuadrotorRobot, QuadrotorTask, Robot};
 use metampc::mpc::RtiSettings;
 use metampc::record::{Recorder, TOPICS, read_recording, read_summary};
 use metampc::sim::PlantSettings;
 
 fn spec() -> ControllerSpec<'static> {
-    let adaptation =
-        AdaptationSettings { period: 0.2, every_step: false, epochs: 5, batch_size: 10, lr: 1e-3, background: false };
     ControllerSpec {
         variant: Variant::Mlp,
         meta_init: None,
         network_seed: 3,
-        adapter: adaptation.adapter(),
+        adapter: AdapterConfig {
+            schedule: UpdateSchedule::Period(0.2),
+            epochs: 5,
+            batch_size: 10,
+            ..AdapterConfig::default()
+        },
         rti: RtiSettings::default(),
     }
 }

@@ -3,9 +3,8 @@
 //! that memory stays flat. Ignored by default (about ten minutes):
 //! `cargo test --release --test soak -- --ignored --nocapture`.
 
-use metampc::adapt::{UpdateMode, Variant};
+use metampc::adapt::{AdapterConfig, UpdateMode, UpdateSchedule, Variant};
 use metampc::experiments::closed_loop::{ControllerSpec, build_controller};
-use metampc::experiments::robots::AdaptationSettings;
 use metampc::experiments::systems::{CartPoleRobot, Robot};
 use metampc::mpc::RtiSettings;
 use metampc::sim::PlantSettings;
@@ -22,10 +21,8 @@ fn rss_kb() -> u64 {
 #[ignore]
 fn one_hour_of_control_with_an_update_every_step() {
     let robot = CartPoleRobot;
-    let adaptation =
-        AdaptationSettings { period: 0.02, every_step: true, epochs: 20, batch_size: 20, lr: 1e-3, background: false };
-    let mut adapter = adaptation.adapter();
-    adapter.mode = UpdateMode::Inline;
+    let adapter =
+        AdapterConfig { schedule: UpdateSchedule::EveryStep, mode: UpdateMode::Inline, ..AdapterConfig::default() };
     let spec = ControllerSpec {
         variant: Variant::Mlp,
         meta_init: None,

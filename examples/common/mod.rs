@@ -3,7 +3,8 @@
 use std::path::{Path, PathBuf};
 
 use clap::{Args, ValueEnum};
-use metampc::experiments::robots::{ControllerChoice, RobotExperimentConfig, VariantName};
+use metampc::adapt::{UpdateMode, Variant};
+use metampc::experiments::robots::{ControllerChoice, RobotExperimentConfig};
 use metampc::nn::Mlp;
 use serde::Serialize;
 
@@ -16,12 +17,12 @@ pub enum Controller {
     MetaMlp,
 }
 
-impl From<Controller> for VariantName {
+impl From<Controller> for Variant {
     fn from(c: Controller) -> Self {
         match c {
-            Controller::Nominal => VariantName::Nominal,
-            Controller::Mlp => VariantName::Mlp,
-            Controller::MetaMlp => VariantName::MetaMlp,
+            Controller::Nominal => Variant::Nominal,
+            Controller::Mlp => Variant::Mlp,
+            Controller::MetaMlp => Variant::MetaMlp,
         }
     }
 }
@@ -82,7 +83,7 @@ impl ExperimentArgs {
         if let Some(d) = self.duration {
             exp.duration = d;
         }
-        exp.adaptation.background = self.background;
+        exp.adaptation.mode = if self.background { UpdateMode::Background } else { UpdateMode::Inline };
         exp.record_dir = self.record.clone();
         exp.controllers = ControllerChoice::paper()
             .into_iter()

@@ -197,7 +197,7 @@ fn run_cartpole<'py>(
 ) -> PyResult<Bound<'py, PyAny>> {
     let config = configure(PaperConfig::default().cartpole, config)?;
     let mlp = meta_init.inner.clone();
-    let r = py.detach(|| robots::run(&CartPoleRobot, "cartpole", &config, &mlp)).map_err(experiment_error)?;
+    let r = py.detach(|| robots::run(&CartPoleRobot, &config, &mlp)).map_err(experiment_error)?;
     to_python(py, &r)
 }
 
@@ -212,15 +212,13 @@ fn run_quadrotor<'py>(
     config: Option<&Bound<'py, PyAny>>,
 ) -> PyResult<Bound<'py, PyAny>> {
     let defaults = PaperConfig::default();
-    let (task, name, base): (QuadrotorTask, &str, RobotExperimentConfig) = match task {
-        PyQuadrotorTask::STABILIZE => {
-            (QuadrotorTask::Stabilize, "quadrotor_stabilization", defaults.quadrotor_stabilization)
-        }
-        PyQuadrotorTask::TRACK => (QuadrotorTask::Track, "quadrotor_tracking", defaults.quadrotor_tracking),
+    let (task, base): (QuadrotorTask, RobotExperimentConfig) = match task {
+        PyQuadrotorTask::STABILIZE => (QuadrotorTask::Stabilize, defaults.quadrotor_stabilization),
+        PyQuadrotorTask::TRACK => (QuadrotorTask::Track, defaults.quadrotor_tracking),
     };
     let config = configure(base, config)?;
     let mlp = meta_init.inner.clone();
-    let r = py.detach(|| robots::run(&QuadrotorRobot { task }, name, &config, &mlp)).map_err(experiment_error)?;
+    let r = py.detach(|| robots::run(&QuadrotorRobot { task }, &config, &mlp)).map_err(experiment_error)?;
     to_python(py, &r)
 }
 

@@ -25,6 +25,8 @@ use crate::label::{Labeler, SampleBuffer};
 
 /// When updates run.
 #[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(rename_all = "snake_case"))]
 pub enum UpdateSchedule {
     /// Every `T_update` seconds (the paper's scheme).
     Period(f64),
@@ -37,6 +39,8 @@ pub enum UpdateSchedule {
 
 /// Where updates run.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(rename_all = "snake_case"))]
 pub enum UpdateMode {
     /// Inside the control step that triggers the update (deterministic).
     #[default]
@@ -47,6 +51,7 @@ pub enum UpdateMode {
 
 /// Settings of the [`Adapter`]. Defaults are the paper's cart-pole values.
 #[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct AdapterConfig {
     /// When updates run (`T_update = 0.2 s`).
     pub schedule: UpdateSchedule,
@@ -107,6 +112,8 @@ impl AdapterConfig {
 
 /// How an update ended.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(rename_all = "snake_case"))]
 pub enum UpdateOutcome {
     /// The new weights were kept.
     Accepted,
@@ -118,6 +125,7 @@ pub enum UpdateOutcome {
 
 /// One fine-tuning update.
 #[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct UpdateReport {
     /// Loss on the batch before the update.
     pub loss_before: f64,
@@ -135,6 +143,7 @@ pub struct UpdateReport {
 
 /// Counts of the adapter's updates.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct AdapterStats {
     /// Updates that finished.
     pub updates: u64,

@@ -16,6 +16,8 @@ use crate::error::Result;
 
 /// The three controllers the paper compares.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(rename_all = "snake_case"))]
 pub enum Variant {
     /// Nominal MPC: no residual, no adaptation.
     Nominal,
@@ -36,6 +38,12 @@ impl Variant {
     }
     /// All three, in the paper's order.
     pub const ALL: [Variant; 3] = [Variant::Nominal, Variant::Mlp, Variant::MetaMlp];
+}
+
+impl std::fmt::Display for Variant {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.pad(self.name())
+    }
 }
 
 /// What one control step did.

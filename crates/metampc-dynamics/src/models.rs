@@ -31,7 +31,8 @@ fn check_jac(dfdx: &[f64], dfdu: &[f64], n: usize, m: usize) -> Result<()> {
 }
 
 /// Parameters of the Van der Pol oscillator.
-#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct VanDerPolParams {
     /// Damping coefficient (any finite value).
     pub mu: f64,
@@ -104,7 +105,8 @@ impl MechanicalSystem for VanDerPol {
 }
 
 /// Parameters of the cart-pole.
-#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct CartPoleParams {
     /// Cart mass `m_c` (kg).
     pub cart_mass: f64,
@@ -241,7 +243,8 @@ impl MechanicalSystem for CartPole {
 }
 
 /// Parameters of the 2D quadrotor.
-#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct QuadrotorParams {
     /// Mass `m` (kg).
     pub mass: f64,

@@ -47,19 +47,6 @@ pub fn build_controller<R: Robot>(
     Ok(AdaptiveController::new(spec.variant, robot.ocp()?, nominal, mlp, spec.adapter, spec.rti, control_period)?)
 }
 
-/// Counts of the adapter, in a serializable form.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
-pub struct AdaptationSummary {
-    /// Updates that finished.
-    pub updates: u64,
-    /// Updates kept.
-    pub accepted: u64,
-    /// Updates discarded (non-finite or worse).
-    pub rejected: u64,
-    /// Mean wall time of an inline update (us; 0 without updates).
-    pub mean_update_us: f64,
-}
-
 /// What happened in one episode.
 #[derive(Clone, Debug, Serialize)]
 pub struct EpisodeLog {
@@ -76,7 +63,9 @@ pub struct EpisodeLog {
     /// Steps that fell back to the shifted plan.
     pub fallback_steps: usize,
     /// Adaptation counts (none for the nominal controller).
-    pub adaptation: Option<AdaptationSummary>,
+    pub adaptation: Option<AdapterStats>,
+    /// Mean wall time of an inline update (us; 0 without updates).
+    pub mean_update_us: f64,
     /// Why the episode ended early, if it did.
     pub ended_early: Option<String>,
     /// Mean wall time of a control step, adaptation included (us).
@@ -127,6 +116,7 @@ pub fn run_episode<R: Robot>(
         solved_steps: 0,
         fallback_steps: 0,
         adaptation: None,
+        mean_update_us: 0.0,
         ended_early: None,
         mean_step_us: 0.0,
         max_step_us: 0.0,
@@ -201,15 +191,8 @@ pub fn run_episode<R: Robot>(
     }
     let done = log.inputs.len().max(1) as f64;
     log.mean_step_us = total_us / done;
-    if let Some(a) = controller.adapter() {
-        let AdapterStats { updates: total, accepted, rejected_non_finite, rejected_worse, .. } = *a.stats();
-        log.adaptation = Some(AdaptationSummary {
-            updates: total,
-            accepted,
-            rejected: rejected_non_finite + rejected_worse,
-            mean_update_us: if updates > 0 { update_us / updates as f64 } else { 0.0 },
-        });
-    }
+    log.adaptation = controller.adapter().map(|a| *a.stats());
+    log.mean_update_us = if updates > 0 { update_us / updates as f64 } else { 0.0 };
     Ok(log)
 }
 

@@ -4,7 +4,8 @@
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-use metampc_nn::Mlp;
+use metampc_adapt::{AdapterConfig, UpdateSchedule, Variant};
+use metampc_nn::{AdamConfig, Mlp};
 use metampc_sim::tasks::{TaskSampling, cartpole_tasks, quadrotor_tasks};
 use serde::{Deserialize, Serialize};
 
@@ -12,9 +13,7 @@ use crate::dataset::{CollectionConfig, VanDerPolCollection, collect_robot, colle
 use crate::error::Result;
 use crate::metatrain::{MetaTrainingConfig, MetaTrainingOutcome, cached_dataset, meta_train};
 use crate::report::{MeanStd, paper};
-use crate::robots::{
-    self, AdaptationSettings, ControllerChoice, RobotExperimentConfig, RobotExperimentResult, VariantName,
-};
+use crate::robots::{self, ControllerChoice, ControllerResult, RobotExperimentConfig, RobotExperimentResult};
 use crate::systems::{CartPoleRobot, QuadrotorRobot, QuadrotorTask};
 use crate::vanderpol::{self, VanDerPolConfig, VanDerPolResult};
 
@@ -43,7 +42,7 @@ pub struct PaperConfig {
     pub quadrotor_tracking: RobotExperimentConfig,
 }
 
-fn robot_config(trials: usize, duration: f64, adaptation: AdaptationSettings) -> RobotExperimentConfig {
+fn robot_config(trials: usize, duration: f64, adaptation: AdapterConfig) -> RobotExperimentConfig {
     RobotExperimentConfig {
         trials,
         first_seed: 1,
@@ -59,15 +58,18 @@ fn robot_config(trials: usize, duration: f64, adaptation: AdaptationSettings) ->
 
 impl Default for PaperConfig {
     fn default() -> Self {
-        let cart_adapt = AdaptationSettings {
-            period: 0.2,
-            every_step: false,
+        // Fine-tuning: E = 20 Adam steps (lr 1e-3) on the newest K samples every T_update, from a
+        // buffer of max(10 K, 200) samples.
+        let cart_adapt = AdapterConfig {
+            schedule: UpdateSchedule::Period(0.2),
             epochs: 20,
             batch_size: 20,
-            lr: 1e-3,
-            background: false,
+            buffer_capacity: 200,
+            optimizer: AdamConfig::with_lr(1e-3),
+            ..AdapterConfig::default()
         };
-        let quad_adapt = AdaptationSettings { period: 0.5, batch_size: 32, ..cart_adapt };
+        let quad_adapt =
+            AdapterConfig { schedule: UpdateSchedule::Period(0.5), batch_size: 32, buffer_capacity: 320, ..cart_adapt };
         Self {
             vdp_data: VanDerPolCollection::default(),
             vdp_meta: MetaTrainingConfig {
@@ -119,7 +121,7 @@ impl PaperConfig {
     /// Adds the every-step variants of the two adaptive controllers to the robot experiments.
     pub fn with_every_step(mut self) -> Self {
         for c in [&mut self.cartpole, &mut self.quadrotor_stabilization, &mut self.quadrotor_tracking] {
-            for variant in [VariantName::Mlp, VariantName::MetaMlp] {
+            for variant in [Variant::Mlp, Variant::MetaMlp] {
                 c.controllers.push(ControllerChoice { variant, every_step: true });
             }
         }
@@ -288,23 +290,18 @@ pub fn run(config: &PaperConfig, cache_dir: &Path, progress: bool) -> Result<Pap
     let vdp = vanderpol::run(&config.vdp, &inits.vanderpol)?;
     phase("experiment 1 (Van der Pol)", &mut timings, clock);
     let clock = Instant::now();
-    let cart = robots::run(&CartPoleRobot, "cartpole", &config.cartpole, &inits.cartpole)?;
+    let cart = robots::run(&CartPoleRobot, &config.cartpole, &inits.cartpole)?;
     phase("experiment 2 (cart-pole)", &mut timings, clock);
     let clock = Instant::now();
     let stab = robots::run(
         &QuadrotorRobot { task: QuadrotorTask::Stabilize },
-        "quadrotor_stabilization",
         &config.quadrotor_stabilization,
         &inits.quadrotor,
     )?;
     phase("experiment 3 (quadrotor stabilization)", &mut timings, clock);
     let clock = Instant::now();
-    let track = robots::run(
-        &QuadrotorRobot { task: QuadrotorTask::Track },
-        "quadrotor_tracking",
-        &config.quadrotor_tracking,
-        &inits.quadrotor,
-    )?;
+    let track =
+        robots::run(&QuadrotorRobot { task: QuadrotorTask::Track }, &config.quadrotor_tracking, &inits.quadrotor)?;
     phase("experiment 4 (quadrotor tracking)", &mut timings, clock);
     let claims = claims(&vdp, &cart, &stab, &track);
     Ok(PaperResults {
@@ -320,11 +317,38 @@ pub fn run(config: &PaperConfig, cache_dir: &Path, progress: bool) -> Result<Pap
     })
 }
 
-fn find<'a>(r: &'a RobotExperimentResult, label: &str) -> Option<&'a robots::ControllerResult> {
-    r.controllers.iter().find(|c| c.controller == label)
+/// The paper's three controllers (periodic updates) of one experiment, looked up by variant, or
+/// the variants that are missing.
+fn paper_controllers(r: &RobotExperimentResult) -> std::result::Result<[&ControllerResult; 3], String> {
+    let find = |v: Variant| {
+        r.controllers.iter().find(|c| c.controller == ControllerChoice { variant: v, every_step: false }.label())
+    };
+    match Variant::ALL.map(find) {
+        [Some(n), Some(m), Some(mm)] => Ok([n, m, mm]),
+        found => {
+            let missing: Vec<&str> =
+                Variant::ALL.iter().zip(found).filter(|(_, f)| f.is_none()).map(|(v, _)| v.name()).collect();
+            Err(format!("not run: {}", missing.join(", ")))
+        }
+    }
 }
 
-/// The paper's claims, checked on our results (docs/protocol.md).
+/// A claim over the three controllers of `r`; a controller that was not run fails it.
+fn claim_over(
+    claims: &mut Vec<Claim>,
+    claim: String,
+    r: &RobotExperimentResult,
+    check: impl Fn([&ControllerResult; 3]) -> (bool, String),
+) {
+    let (holds, detail) = match paper_controllers(r) {
+        Ok(c) => check(c),
+        Err(missing) => (false, missing),
+    };
+    claims.push(Claim { claim, holds, detail });
+}
+
+/// The paper's claims, checked on our results (docs/protocol.md). A claim about a controller
+/// that was not run fails.
 pub fn claims(
     vdp: &VanDerPolResult,
     cart: &RobotExperimentResult,
@@ -332,49 +356,46 @@ pub fn claims(
     track: &RobotExperimentResult,
 ) -> Vec<Claim> {
     let mut out = Vec::new();
-    let rmse = |i: usize| vdp.variants[i].rmse.mean;
-    out.push(Claim {
-        claim: "Van der Pol RMSE: MetaMLP < MLP < nominal".into(),
-        holds: rmse(2) < rmse(1) && rmse(1) < rmse(0),
-        detail: format!("{:.4} < {:.4} < {:.4}", rmse(2), rmse(1), rmse(0)),
-    });
-    if let (Some(n), Some(m), Some(mm)) = (find(cart, "nominal"), find(cart, "mlp"), find(cart, "meta_mlp")) {
-        out.push(Claim {
-            claim: "cart-pole success: MetaMLP >= MLP > nominal".into(),
-            holds: mm.success_rate >= m.success_rate && m.success_rate > n.success_rate,
-            detail: format!(
+    let rmse = |v: Variant| vdp.variants.iter().find(|r| r.variant == v).map(|r| r.rmse.mean);
+    let (holds, detail) = match Variant::ALL.map(rmse) {
+        [Some(n), Some(m), Some(mm)] => (mm < m && m < n, format!("{mm:.4} < {m:.4} < {n:.4}")),
+        _ => (false, "not run: a Van der Pol model".into()),
+    };
+    out.push(Claim { claim: "Van der Pol RMSE: MetaMLP < MLP < nominal".into(), holds, detail });
+    claim_over(&mut out, "cart-pole success: MetaMLP >= MLP > nominal".into(), cart, |[n, m, mm]| {
+        (
+            mm.success_rate >= m.success_rate && m.success_rate > n.success_rate,
+            format!(
                 "{:.0} % >= {:.0} % > {:.0} %",
                 100.0 * mm.success_rate,
                 100.0 * m.success_rate,
                 100.0 * n.success_rate
             ),
-        });
-        out.push(Claim {
-            claim: "cart-pole: MetaMLP stabilizes faster than MLP".into(),
-            holds: mm.time_to_stabilize.mean < m.time_to_stabilize.mean,
-            detail: format!("{:.2} s < {:.2} s", mm.time_to_stabilize.mean, m.time_to_stabilize.mean),
-        });
-    }
+        )
+    });
+    claim_over(&mut out, "cart-pole: MetaMLP stabilizes faster than MLP".into(), cart, |[_, m, mm]| {
+        (
+            mm.time_to_stabilize.mean < m.time_to_stabilize.mean,
+            format!("{:.2} s < {:.2} s", mm.time_to_stabilize.mean, m.time_to_stabilize.mean),
+        )
+    });
     for (name, r) in [("stabilization", stab), ("tracking", track)] {
-        if let (Some(n), Some(m), Some(mm)) = (find(r, "nominal"), find(r, "mlp"), find(r, "meta_mlp")) {
-            let e = |c: &robots::ControllerResult| c.mean_position_error.mean;
-            out.push(Claim {
-                claim: format!("quadrotor {name}: mean x-z error MetaMLP < MLP < nominal"),
-                holds: e(mm) < e(m) && e(m) < e(n),
-                detail: format!("{:.4} < {:.4} < {:.4} m", e(mm), e(m), e(n)),
-            });
-        }
+        let claim = format!("quadrotor {name}: mean x-z error MetaMLP < MLP < nominal");
+        claim_over(&mut out, claim, r, |[n, m, mm]| {
+            let e = |c: &ControllerResult| c.mean_position_error.mean;
+            (e(mm) < e(m) && e(m) < e(n), format!("{:.4} < {:.4} < {:.4} m", e(mm), e(m), e(n)))
+        });
     }
-    if let (Some(n), Some(m), Some(mm)) = (find(stab, "nominal"), find(stab, "mlp"), find(stab, "meta_mlp")) {
-        out.push(Claim {
-            claim: "quadrotor stabilization: the nominal MPC keeps a steady-state z error (MetaMLP removes it)".into(),
-            holds: n.steady_z_error.mean > 5.0 * mm.steady_z_error.mean && n.steady_z_error.mean > 0.01,
-            detail: format!(
+    let claim = "quadrotor stabilization: the nominal MPC keeps a steady-state z error (MetaMLP removes it)";
+    claim_over(&mut out, claim.into(), stab, |[n, m, mm]| {
+        (
+            n.steady_z_error.mean > 5.0 * mm.steady_z_error.mean && n.steady_z_error.mean > 0.01,
+            format!(
                 "nominal {:.4} m vs MetaMLP {:.4} m (MLP {:.4} m) over the last 2 s",
                 n.steady_z_error.mean, mm.steady_z_error.mean, m.steady_z_error.mean
             ),
-        });
-    }
+        )
+    });
     out
 }
 
@@ -498,13 +519,9 @@ pub fn table(r: &PaperResults) -> String {
     s
 }
 
+/// Where a controller's numbers stand in the paper's tables (the periodic-update controllers).
 fn paper_index(label: &str) -> Option<usize> {
-    match label {
-        "nominal" => Some(0),
-        "mlp" => Some(1),
-        "meta_mlp" => Some(2),
-        _ => None,
-    }
+    Variant::ALL.iter().position(|v| v.name() == label)
 }
 
 /// Mean and std helper re-exported for the examples.

@@ -5,8 +5,10 @@
 //! trials with the true parameters. Trials run in parallel and are deterministic (the adapter
 //! runs inline), so the same seeds give the same table on any thread count.
 //!
-//! - Cart-pole (experiment 2): success when the state norm falls below 0.05 within the run;
-//!   time to stabilize is the first such time.
+//! Each robot says how a trial is scored ([`Robot::error`], [`Robot::success_rule`],
+//! [`Robot::steady_error`]):
+//! - Cart-pole (experiment 2): the error is the full state norm; success when it falls below
+//!   `success_norm` within the run, and the time to stabilize is the first such time.
 //! - Quadrotor stabilization (experiment 3): the x-z position error over time (mean +- std over
 //!   trials), its mean over the run, the settling time (from when the error stays below
 //!   `settle_threshold`), and the steady-state z error (mean |z - 1| over the last 2 s).
@@ -14,95 +16,38 @@
 
 use std::path::{Path, PathBuf};
 
-use metampc_adapt::{AdapterConfig, UpdateMode, UpdateSchedule, Variant};
+use metampc_adapt::{AdapterConfig, AdapterStats, UpdateSchedule, Variant};
 use metampc_mpc::RtiSettings;
-use metampc_nn::{AdamConfig, Mlp};
+use metampc_nn::Mlp;
 use metampc_record::Recorder;
 use metampc_sim::PlantSettings;
 use metampc_sim::tasks::Trial;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
-use crate::closed_loop::{AdaptationSummary, ControllerSpec, EpisodeLog, build_controller, run_episode};
+use crate::closed_loop::{ControllerSpec, EpisodeLog, build_controller, run_episode};
 use crate::error::Result;
 use crate::report::MeanStd;
-use crate::systems::Robot;
-
-/// Online adaptation settings in a serializable form.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-pub struct AdaptationSettings {
-    /// `T_update` (s); ignored when `every_step`.
-    pub period: f64,
-    /// Update every control step instead.
-    pub every_step: bool,
-    /// Adam steps per update (`E`).
-    pub epochs: usize,
-    /// Samples per update (`K`).
-    pub batch_size: usize,
-    /// Fine-tuning learning rate.
-    pub lr: f64,
-    /// Run updates on a background thread (results then depend on timing).
-    pub background: bool,
-}
-
-impl AdaptationSettings {
-    /// The adapter's settings.
-    pub fn adapter(&self) -> AdapterConfig {
-        AdapterConfig {
-            schedule: if self.every_step { UpdateSchedule::EveryStep } else { UpdateSchedule::Period(self.period) },
-            epochs: self.epochs,
-            batch_size: self.batch_size,
-            buffer_capacity: (10 * self.batch_size).max(200),
-            optimizer: AdamConfig::with_lr(self.lr),
-            mode: if self.background { UpdateMode::Background } else { UpdateMode::Inline },
-            ..AdapterConfig::default()
-        }
-    }
-}
+use crate::systems::{Robot, SuccessRule};
 
 /// One controller to evaluate.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct ControllerChoice {
     /// Which variant.
-    pub variant: VariantName,
+    pub variant: Variant,
     /// Update every control step (the paper's pipeline could not).
     pub every_step: bool,
-}
-
-/// [`Variant`] in a serializable form.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum VariantName {
-    /// Nominal MPC.
-    Nominal,
-    /// Fresh MLP.
-    Mlp,
-    /// Meta-learned MLP.
-    MetaMlp,
-}
-
-impl VariantName {
-    /// The adaptive controller's variant.
-    pub fn variant(self) -> Variant {
-        match self {
-            VariantName::Nominal => Variant::Nominal,
-            VariantName::Mlp => Variant::Mlp,
-            VariantName::MetaMlp => Variant::MetaMlp,
-        }
-    }
 }
 
 impl ControllerChoice {
     /// The paper's three controllers.
     pub fn paper() -> Vec<ControllerChoice> {
-        [VariantName::Nominal, VariantName::Mlp, VariantName::MetaMlp]
-            .map(|variant| ControllerChoice { variant, every_step: false })
-            .to_vec()
+        Variant::ALL.map(|variant| ControllerChoice { variant, every_step: false }).to_vec()
     }
     /// The label in tables (`"meta_mlp"`, `"meta_mlp (every step)"`).
     pub fn label(&self) -> String {
-        let base = self.variant.variant().name();
-        if self.every_step && self.variant != VariantName::Nominal {
+        let base = self.variant.name();
+        if self.every_step && self.variant != Variant::Nominal {
             format!("{base} (every step)")
         } else {
             base.to_string()
@@ -121,8 +66,8 @@ pub struct RobotExperimentConfig {
     pub duration: f64,
     /// The controllers.
     pub controllers: Vec<ControllerChoice>,
-    /// Online adaptation.
-    pub adaptation: AdaptationSettings,
+    /// Online adaptation (a controller choice with `every_step` overrides the schedule).
+    pub adaptation: AdapterConfig,
     /// Measurement noise per state component (empty: none).
     pub noise_std: Vec<f64>,
     /// Cart-pole: success threshold on the state norm.
@@ -144,14 +89,17 @@ pub struct TrialResult {
     pub mean_position_error: f64,
     /// Time from which the error stays below the threshold (quadrotor).
     pub settled_at: Option<f64>,
-    /// Mean |z - z_ref| over the last 2 s (quadrotor).
+    /// The robot's steady-state error ([`Robot::steady_error`]) over the last 2 s: `|z - z_ref|`
+    /// for the quadrotor.
     pub steady_z_error: f64,
     /// Steps that fell back.
     pub fallback_steps: usize,
     /// Why the run ended early, if it did.
     pub ended_early: Option<String>,
-    /// Adaptation counts.
-    pub adaptation: Option<AdaptationSummary>,
+    /// Adaptation counts (none for the nominal controller).
+    pub adaptation: Option<AdapterStats>,
+    /// Mean wall time of an inline update (us; 0 without updates).
+    pub mean_update_us: f64,
     /// Mean control-step wall time (us).
     pub mean_step_us: f64,
 }
@@ -206,19 +154,13 @@ pub struct RobotExperimentResult {
 }
 
 /// Runs every controller of `config` on every trial, with `meta_init` for the MetaMLP.
-pub fn run<R: Robot>(
-    robot: &R,
-    system: &str,
-    config: &RobotExperimentConfig,
-    meta_init: &Mlp,
-) -> Result<RobotExperimentResult> {
+pub fn run<R: Robot>(robot: &R, config: &RobotExperimentConfig, meta_init: &Mlp) -> Result<RobotExperimentResult> {
+    let system = robot.experiment();
     let jobs: Vec<(usize, u64)> = (0..config.controllers.len())
         .flat_map(|c| (0..config.trials as u64).map(move |t| (c, config.first_seed + t)))
         .collect();
-    let logs: Vec<Result<(EpisodeLog, Option<PathBuf>)>> = jobs
-        .par_iter()
-        .map(|&(c, seed)| run_trial(robot, system, config, config.controllers[c], seed, meta_init))
-        .collect();
+    let logs: Vec<Result<(EpisodeLog, Option<PathBuf>)>> =
+        jobs.par_iter().map(|&(c, seed)| run_trial(robot, config, config.controllers[c], seed, meta_init)).collect();
     let mut logs = logs.into_iter();
     let mut controllers = Vec::new();
     let mut control_period = 0.02;
@@ -230,15 +172,16 @@ pub fn run<R: Robot>(
             let (log, path) = logs.next().expect("one log per job")?;
             control_period = log.control_period;
             let seed = config.first_seed + t as u64;
-            let errors: Vec<f64> =
-                log.states.iter().zip(&log.references).map(|(x, r)| position_error(system, x, r)).collect();
-            trials.push(summarize(system, config, seed, &log, &errors));
+            let errors: Vec<f64> = log.states.iter().zip(&log.references).map(|(x, r)| robot.error(x, r)).collect();
+            trials.push(summarize(robot, config, seed, &log, &errors));
             if t == 0 {
                 example_states = log.states.clone();
                 recording = path;
             }
-            if t < 10 && system.starts_with("quadrotor") {
-                example_positions.push(log.states.iter().map(|x| [x[0], x[2]]).collect());
+            if t < 10 {
+                if let Some(positions) = log.states.iter().map(|x| robot.plane_position(x)).collect() {
+                    example_positions.push(positions);
+                }
             }
             curves.push(errors);
         }
@@ -268,38 +211,33 @@ pub fn run<R: Robot>(
     Ok(RobotExperimentResult { system: system.into(), config: config.clone(), control_period, controllers })
 }
 
-/// Cart-pole: the full state norm; quadrotor: the x-z distance to the reference.
-fn position_error(system: &str, x: &[f64], r: &[f64]) -> f64 {
-    if system.starts_with("quadrotor") {
-        ((x[0] - r[0]).powi(2) + (x[2] - r[2]).powi(2)).sqrt()
-    } else {
-        x.iter().map(|v| v * v).sum::<f64>().sqrt()
-    }
-}
-
-fn summarize(system: &str, config: &RobotExperimentConfig, seed: u64, log: &EpisodeLog, errors: &[f64]) -> TrialResult {
+fn summarize<R: Robot>(
+    robot: &R,
+    config: &RobotExperimentConfig,
+    seed: u64,
+    log: &EpisodeLog,
+    errors: &[f64],
+) -> TrialResult {
     let dt = log.control_period;
-    let stabilized_at = if system == "cartpole" {
-        errors.iter().position(|&e| e < config.success_norm).map(|k| k as f64 * dt)
-    } else {
-        None
-    };
-    let complete = log.ended_early.is_none();
-    let settled_at = if system.starts_with("quadrotor") && complete {
-        let last_bad = errors.iter().rposition(|&e| e >= config.settle_threshold);
-        match last_bad {
-            None => Some(0.0),
-            Some(k) if k + 1 < errors.len() => Some((k + 1) as f64 * dt),
-            Some(_) => None,
+    let (mut stabilized_at, mut settled_at) = (None, None);
+    match robot.success_rule() {
+        SuccessRule::FirstBelow => {
+            stabilized_at = errors.iter().position(|&e| e < config.success_norm).map(|k| k as f64 * dt);
         }
-    } else {
-        None
-    };
+        SuccessRule::StaysBelow if log.ended_early.is_none() => {
+            settled_at = match errors.iter().rposition(|&e| e >= config.settle_threshold) {
+                None => Some(0.0),
+                Some(k) if k + 1 < errors.len() => Some((k + 1) as f64 * dt),
+                Some(_) => None,
+            };
+        }
+        SuccessRule::StaysBelow => {}
+    }
     let tail = ((2.0 / dt) as usize).min(log.states.len());
     let steady_z_error = log.states[log.states.len() - tail..]
         .iter()
         .zip(&log.references[log.references.len() - tail..])
-        .map(|(x, r)| if x.len() > 2 { (x[2] - r[2]).abs() } else { 0.0 })
+        .map(|(x, r)| robot.steady_error(x, r))
         .sum::<f64>()
         / tail.max(1) as f64;
     TrialResult {
@@ -311,6 +249,7 @@ fn summarize(system: &str, config: &RobotExperimentConfig, seed: u64, log: &Epis
         fallback_steps: log.fallback_steps,
         ended_early: log.ended_early.clone(),
         adaptation: log.adaptation,
+        mean_update_us: log.mean_update_us,
         mean_step_us: log.mean_step_us,
     }
 }
@@ -318,7 +257,6 @@ fn summarize(system: &str, config: &RobotExperimentConfig, seed: u64, log: &Epis
 /// One trial of one controller (recorded if it is the first trial and recording is on).
 pub fn run_trial<R: Robot>(
     robot: &R,
-    system: &str,
     config: &RobotExperimentConfig,
     choice: ControllerChoice,
     seed: u64,
@@ -335,13 +273,16 @@ pub fn run_trial<R: Robot>(
         ..PlantSettings::default()
     };
     let mut plant = robot.plant(&robot.true_params(), settings)?;
-    let mut adaptation = config.adaptation;
-    adaptation.every_step = choice.every_step;
+    let system = robot.experiment();
+    let mut adapter = config.adaptation;
+    if choice.every_step {
+        adapter.schedule = UpdateSchedule::EveryStep;
+    }
     let spec = ControllerSpec {
-        variant: choice.variant.variant(),
+        variant: choice.variant,
         meta_init: Some(meta_init),
         network_seed: trial.network_seed(),
-        adapter: adaptation.adapter(),
+        adapter,
         rti: RtiSettings::default(),
     };
     let dt = plant.settings().control_period();

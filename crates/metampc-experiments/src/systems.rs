@@ -14,7 +14,18 @@ pub const HORIZON: usize = 20;
 /// Shooting interval.
 pub const SHOOTING_DT: f64 = 0.05;
 
-/// What an experiment needs to know about a robot.
+/// How a trial counts as a success.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum SuccessRule {
+    /// The error falls below `success_norm` at some point; the first such time is the time to
+    /// stabilize (cart-pole).
+    FirstBelow,
+    /// The error stays below `settle_threshold` from some time to the end of a complete run; that
+    /// time is the settling time (quadrotor).
+    StaysBelow,
+}
+
+/// What an experiment needs to know about a robot, including how its trials are scored.
 pub trait Robot: Sync + Send {
     /// The model type (nominal and true share it, with different parameters).
     type Model: MechanicalSystem + Clone + Send + 'static;
@@ -22,6 +33,19 @@ pub trait Robot: Sync + Send {
     type Params: Copy + Send + Sync + std::fmt::Debug + Serialize;
     /// A short name (`"cartpole"`, `"quadrotor"`).
     fn name(&self) -> &'static str;
+    /// The experiment's name in results and recordings (`"cartpole"`,
+    /// `"quadrotor_stabilization"`, `"quadrotor_tracking"`).
+    fn experiment(&self) -> &'static str;
+    /// The error of state `x` to the reference `x_ref` that the experiment reports.
+    fn error(&self, x: &[f64], x_ref: &[f64]) -> f64;
+    /// How a trial counts as a success.
+    fn success_rule(&self) -> SuccessRule;
+    /// The error whose mean over the last 2 s is reported as the steady-state error.
+    fn steady_error(&self, x: &[f64], x_ref: &[f64]) -> f64;
+    /// The position in the plane of motion, for trajectory figures (none for the cart-pole).
+    fn plane_position(&self, _x: &[f64]) -> Option<[f64; 2]> {
+        None
+    }
     /// The nominal parameters the controllers assume.
     fn nominal_params(&self) -> Self::Params;
     /// The true parameters of the test plant.
@@ -56,6 +80,20 @@ impl Robot for CartPoleRobot {
 
     fn name(&self) -> &'static str {
         "cartpole"
+    }
+    fn experiment(&self) -> &'static str {
+        "cartpole"
+    }
+    /// The full state norm `|x - x_ref|`.
+    fn error(&self, x: &[f64], x_ref: &[f64]) -> f64 {
+        x.iter().zip(x_ref).map(|(v, r)| (v - r) * (v - r)).sum::<f64>().sqrt()
+    }
+    fn success_rule(&self) -> SuccessRule {
+        SuccessRule::FirstBelow
+    }
+    /// `|th - th_ref|`.
+    fn steady_error(&self, x: &[f64], x_ref: &[f64]) -> f64 {
+        (x[2] - x_ref[2]).abs()
     }
     fn nominal_params(&self) -> CartPoleParams {
         CartPoleParams::nominal()
@@ -140,6 +178,26 @@ impl Robot for QuadrotorRobot {
 
     fn name(&self) -> &'static str {
         "quadrotor"
+    }
+    fn experiment(&self) -> &'static str {
+        match self.task {
+            QuadrotorTask::Stabilize => "quadrotor_stabilization",
+            QuadrotorTask::Track => "quadrotor_tracking",
+        }
+    }
+    /// The x-z distance to the reference.
+    fn error(&self, x: &[f64], x_ref: &[f64]) -> f64 {
+        ((x[0] - x_ref[0]).powi(2) + (x[2] - x_ref[2]).powi(2)).sqrt()
+    }
+    fn success_rule(&self) -> SuccessRule {
+        SuccessRule::StaysBelow
+    }
+    /// `|z - z_ref|`.
+    fn steady_error(&self, x: &[f64], x_ref: &[f64]) -> f64 {
+        (x[2] - x_ref[2]).abs()
+    }
+    fn plane_position(&self, x: &[f64]) -> Option<[f64; 2]> {
+        Some([x[0], x[2]])
     }
     fn nominal_params(&self) -> QuadrotorParams {
         QuadrotorParams::nominal()

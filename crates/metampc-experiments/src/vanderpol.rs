@@ -94,7 +94,7 @@ pub struct Segment {
 #[derive(Clone, Debug, Serialize)]
 pub struct VanDerPolVariant {
     /// `"nominal"`, `"mlp"` or `"meta_mlp"`.
-    pub variant: String,
+    pub variant: Variant,
     /// RMSE over all segments of all trials.
     pub rmse: MeanStd,
     /// Every segment's RMSE, trial by trial.
@@ -142,12 +142,7 @@ pub fn run(config: &VanDerPolConfig, meta_init: &Mlp) -> Result<VanDerPolResult>
             segment_rmse.push(rmse);
         }
         let all: Vec<f64> = segment_rmse.iter().flatten().copied().collect();
-        variants.push(VanDerPolVariant {
-            variant: variant.name().into(),
-            rmse: MeanStd::of(&all),
-            segment_rmse,
-            example_segments,
-        });
+        variants.push(VanDerPolVariant { variant, rmse: MeanStd::of(&all), segment_rmse, example_segments });
     }
     Ok(VanDerPolResult { config: config.clone(), example_truth, variants })
 }

@@ -18,8 +18,20 @@ use crate::ocp::Ocp;
 use crate::report::QpFailure;
 use crate::rti::QpForm;
 
+/// `f64::INFINITY` ("no limit") as `null`, which JSON can hold where it cannot hold infinity.
+#[cfg(feature = "serde")]
+mod infinite_as_null {
+    pub fn serialize<S: serde::Serializer>(value: &f64, s: S) -> Result<S::Ok, S::Error> {
+        if value.is_finite() { s.serialize_f64(*value) } else { s.serialize_none() }
+    }
+    pub fn deserialize<'de, D: serde::Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
+        Ok(<Option<f64> as serde::Deserialize>::deserialize(d)?.unwrap_or(f64::INFINITY))
+    }
+}
+
 /// Settings of the QP solver.
 #[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct QpSettings {
     /// Feasibility and duality-gap tolerance (absolute and relative).
     pub tolerance: f64,
@@ -28,6 +40,7 @@ pub struct QpSettings {
     /// Iterative refinement of the KKT solves (more accurate, slower).
     pub iterative_refinement: bool,
     /// Time limit of one QP solve in seconds (`f64::INFINITY` for none).
+    #[cfg_attr(feature = "serde", serde(with = "infinite_as_null"))]
     pub time_limit: f64,
     /// Ruiz equilibration of the QP data (off by default). Clarabel computes the scaling once,
     /// from the first QP, and keeps it across the in-place updates, where it goes stale and

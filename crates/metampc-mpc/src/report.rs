@@ -3,6 +3,8 @@
 
 /// Why a QP did not give a usable step.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(rename_all = "snake_case"))]
 pub enum QpFailure {
     /// The linearized constraints have no solution.
     PrimalInfeasible,
@@ -23,6 +25,8 @@ pub enum QpFailure {
 }
 /// Outcome of a control step.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(rename_all = "snake_case"))]
 pub enum SolverStatus {
     /// The QP was solved to tolerance.
     Solved,
@@ -41,6 +45,7 @@ impl SolverStatus {
 
 /// Wall-clock times of one control step, in microseconds.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct Timings {
     /// RK4 with sensitivities along the horizon (dynamics and network evaluations).
     pub linearization_us: f64,
@@ -54,6 +59,7 @@ pub struct Timings {
 
 /// What a control step did.
 #[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct StepReport {
     /// Outcome.
     pub status: SolverStatus,
@@ -67,6 +73,8 @@ pub struct StepReport {
 
 /// Why [`RtiSolver::solve`] stopped.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(rename_all = "snake_case"))]
 pub enum SqpStatus {
     /// The step fell below the tolerance.
     Converged,
@@ -78,6 +86,7 @@ pub enum SqpStatus {
 
 /// What [`RtiSolver::solve`] did.
 #[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct SqpReport {
     /// Why it stopped.
     pub status: SqpStatus,

@@ -22,6 +22,8 @@ use crate::sparse::SparseQp;
 
 /// How the next linearization point is obtained from the last solution.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(rename_all = "snake_case"))]
 pub enum WarmStart {
     /// Shift by one stage, repeating the last (the receding-horizon default).
     #[default]
@@ -32,6 +34,8 @@ pub enum WarmStart {
 
 /// How the QP of an SQP iteration is posed.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(rename_all = "snake_case"))]
 pub enum QpForm {
     /// The form with the smaller estimated KKT factorization cost: condensed when
     /// `(N m)^3 <= N (2 n + m)^3`, sparse otherwise. At the paper's sizes this picks condensed
@@ -83,6 +87,7 @@ macro_rules! linearization {
 
 /// Settings of [`RtiSolver`].
 #[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct RtiSettings {
     /// QP settings of real-time iterations.
     pub qp: QpSettings,

@@ -12,6 +12,8 @@ use crate::error::{NnError, Result, Shape, check_finite};
 
 /// A mean-reduced regression loss.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(rename_all = "snake_case"))]
 pub enum Loss {
     /// Mean squared error.
     #[default]

@@ -211,6 +211,7 @@ impl Optimizer for Sgd {
 
 /// Settings of [`Adam`]; defaults are torch's (`lr = 1e-3`, betas `(0.9, 0.999)`, `eps = 1e-8`).
 #[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct AdamConfig {
     /// Learning rate.
     pub lr: f64,

@@ -20,6 +20,7 @@ use crate::plant::{Plant, PlantCore, PlantSettings, StepOutcome, delegate_core};
 
 /// Configuration of the rapier cart-pole.
 #[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct CartPoleConfig {
     /// Masses, half length and gravity.
     pub params: CartPoleParams,

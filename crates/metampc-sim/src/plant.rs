@@ -13,6 +13,7 @@ use crate::error::{Result, SimError, check_vector};
 
 /// Timing, noise and episode limits of a plant.
 #[derive(Clone, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct PlantSettings {
     /// Control rate in Hz (inputs are held for `1 / control_rate`).
     pub control_rate: f64,
