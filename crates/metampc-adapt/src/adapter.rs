@@ -12,7 +12,9 @@
 //! a snapshot of the newest samples and picks up finished weights at the start of a step. Both
 //! hand-offs use `try_lock` on preallocated buffers, so the control loop never waits on the
 //! worker (when the lock is momentarily taken, the hand-off moves to the next step) and never
-//! allocates.
+//! allocates. A worker that dies (a panic in training) is not hidden: the next
+//! [`Adapter::poll`], [`Adapter::observe`] or [`Adapter::wait_idle`] returns
+//! [`AdaptError::WorkerStopped`], and the weights handed over before stay the last good ones.
 
 use std::sync::{Arc, Condvar, Mutex};
 use std::thread::JoinHandle;
@@ -247,6 +249,8 @@ struct Shared {
     result: Option<UpdateReport>,
     result_params: Vec<f64>,
     shutdown: bool,
+    /// Fault injection for tests: the worker panics in the middle of its next job.
+    fail_next_job: bool,
 }
 
 struct Worker {
@@ -268,6 +272,7 @@ impl Worker {
                 result: None,
                 result_params: vec![0.0; p],
                 shutdown: false,
+                fail_next_job: false,
             }),
             Condvar::new(),
         ));
@@ -278,7 +283,7 @@ impl Worker {
                 let (mut inputs, mut targets) = (vec![0.0; batch * input_dim], vec![0.0; batch * target_dim]);
                 let (lock, cv) = &*theirs;
                 loop {
-                    let (samples, time) = {
+                    let (samples, time, fail) = {
                         let Ok(mut s) = lock.lock() else { return };
                         while !s.job_ready && !s.shutdown {
                             s = match cv.wait(s) {
@@ -293,8 +298,11 @@ impl Worker {
                         std::mem::swap(&mut targets, &mut s.job_targets);
                         s.job_ready = false;
                         s.busy = true;
-                        (s.job_samples, s.job_time)
+                        (s.job_samples, s.job_time, std::mem::take(&mut s.fail_next_job))
                     };
+                    if fail {
+                        panic!("metampc-adapter: fault injected by Adapter::inject_worker_fault");
+                    }
                     let report = trainer.update(&inputs[..samples * input_dim], &targets[..samples * target_dim], time);
                     let Ok(mut s) = lock.lock() else { return };
                     if report.outcome == UpdateOutcome::Accepted {
@@ -306,6 +314,12 @@ impl Worker {
             })
             .expect("spawning the adapter thread");
         Self { shared, thread: Some(thread) }
+    }
+
+    /// Whether the thread still runs (it only ends by itself when it panicked or its lock was
+    /// poisoned; an orderly shutdown happens in `drop`).
+    fn alive(&self) -> bool {
+        self.thread.as_ref().is_some_and(|t| !t.is_finished())
     }
 }
 
@@ -434,19 +448,26 @@ impl<N: Dynamics> Adapter<N> {
     /// Checks for finished work, never waiting on the worker: returns the report of a background
     /// update that finished since the last poll (inline updates are reported by
     /// [`Adapter::observe`] when they run) and, if new weights were accepted, the weights to copy
-    /// into the controller's model.
-    pub fn poll(&mut self) -> (Option<UpdateReport>, Option<&[f64]>) {
+    /// into the controller's model. Once the background worker has died and nothing it finished
+    /// is left to hand over, [`AdaptError::WorkerStopped`].
+    pub fn poll(&mut self) -> Result<(Option<UpdateReport>, Option<&[f64]>)> {
         let mut finished = None;
+        let mut stopped = false;
         if let Engine::Background(worker) = &self.engine {
-            if let Ok(mut s) = worker.shared.0.try_lock() {
-                if let Some(report) = s.result.take() {
-                    if report.outcome == UpdateOutcome::Accepted {
-                        self.pending.copy_from_slice(&s.result_params);
-                        self.has_pending = true;
+            match worker.shared.0.try_lock() {
+                Ok(mut s) => {
+                    if let Some(report) = s.result.take() {
+                        if report.outcome == UpdateOutcome::Accepted {
+                            self.pending.copy_from_slice(&s.result_params);
+                            self.has_pending = true;
+                        }
+                        finished = Some(report);
                     }
-                    finished = Some(report);
                 }
+                Err(std::sync::TryLockError::Poisoned(_)) => stopped = true,
+                Err(std::sync::TryLockError::WouldBlock) => {}
             }
+            stopped |= !worker.alive();
         }
         if let Some(report) = &finished {
             self.stats.count(report);
@@ -454,16 +475,42 @@ impl<N: Dynamics> Adapter<N> {
         if self.has_pending {
             self.has_pending = false;
             self.stats.weights_delivered += 1;
-            return (finished, Some(&self.pending));
+            return Ok((finished, Some(&self.pending)));
         }
-        (finished, None)
+        if stopped && finished.is_none() {
+            return Err(AdaptError::WorkerStopped);
+        }
+        Ok((finished, None))
+    }
+
+    /// [`AdaptError::WorkerStopped`] if the background worker has died.
+    fn check_worker(&self) -> Result<()> {
+        match &self.engine {
+            Engine::Background(worker) if !worker.alive() || worker.shared.0.is_poisoned() => {
+                Err(AdaptError::WorkerStopped)
+            }
+            _ => Ok(()),
+        }
+    }
+
+    /// Fault injection for tests: the background worker panics in the middle of its next update,
+    /// as a defect in training would make it. Does nothing to an inline adapter.
+    #[doc(hidden)]
+    pub fn inject_worker_fault(&mut self) {
+        if let Engine::Background(worker) = &self.engine {
+            if let Ok(mut s) = worker.shared.0.lock() {
+                s.fail_next_job = true;
+            }
+        }
     }
 
     /// Records that input `u` was applied at measured state `x`: labels the previous step with
     /// `x` as its successor, then runs (inline) or starts (background) an update if one is due.
+    /// A dead background worker is [`AdaptError::WorkerStopped`] (nothing is recorded).
     pub fn observe(&mut self, x: &[f64], u: &[f64]) -> Result<AdaptationEvent> {
         check("measured state", x, self.n)?;
         check("input", u, self.m)?;
+        self.check_worker()?;
         if self.has_previous {
             self.labeler.label(&self.previous_x, &self.previous_u, x, &mut self.label)?;
             if self.label.iter().all(|v| v.is_finite()) {
@@ -547,17 +594,20 @@ impl<N: Dynamics> Adapter<N> {
     }
 
     /// Waits until the background worker is idle with no job queued (for tests and orderly
-    /// shutdown; never called by the control loop). Inline adapters return at once.
-    pub fn wait_idle(&self) {
+    /// shutdown; never called by the control loop). Inline adapters return at once; a worker
+    /// that dies before it is idle is [`AdaptError::WorkerStopped`] instead of a wait forever.
+    pub fn wait_idle(&self) -> Result<()> {
         if let Engine::Background(worker) = &self.engine {
             loop {
                 match worker.shared.0.lock() {
-                    Ok(s) if !s.busy && !s.job_ready => return,
+                    Ok(s) if !s.busy && !s.job_ready => return Ok(()),
+                    Ok(_) if !worker.alive() => return Err(AdaptError::WorkerStopped),
                     Ok(_) => {}
-                    Err(_) => return,
+                    Err(_) => return Err(AdaptError::WorkerStopped),
                 }
                 std::thread::sleep(std::time::Duration::from_micros(200));
             }
         }
+        Ok(())
     }
 }

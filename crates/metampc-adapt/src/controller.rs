@@ -119,11 +119,21 @@ impl<N: MechanicalSystem + Clone + 'static> AdaptiveController<N> {
         Ok(())
     }
 
-    /// One control step from the measured state `x`; the input goes to `u`.
+    /// Ends online adaptation: the adapter (and its worker) is dropped and the controller goes on
+    /// with the weights it has, the last good ones. What to do after
+    /// [`AdaptError::WorkerStopped`](crate::AdaptError::WorkerStopped) to keep controlling.
+    pub fn stop_adaptation(&mut self) {
+        self.adapter = None;
+    }
+
+    /// One control step from the measured state `x`; the input goes to `u`. If the background
+    /// worker has died, [`AdaptError::WorkerStopped`](crate::AdaptError::WorkerStopped) before
+    /// anything is solved; the model keeps the last good weights (see
+    /// [`AdaptiveController::stop_adaptation`]).
     pub fn step(&mut self, x: &[f64], u: &mut [f64]) -> Result<ControlReport> {
         let mut adaptation = AdaptationEvent::default();
         if let Some(adapter) = self.adapter.as_mut() {
-            let (finished, weights) = adapter.poll();
+            let (finished, weights) = adapter.poll()?;
             if let Some(w) = weights {
                 self.solver.dynamics_mut().set_weights(w)?;
                 adaptation.weights_arrived = true;

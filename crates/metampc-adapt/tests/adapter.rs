@@ -80,29 +80,29 @@ fn updates_start_once_k_samples_exist_and_keep_the_optimizer_state() {
     let losses: Vec<f64> = events[10..].iter().map(|e| e.update.unwrap().loss_before).collect();
     assert!(losses.last().unwrap() < &losses[0], "fine-tuning should reduce the loss: {losses:?}");
     assert_eq!(a.stats().accepted, 20);
-    let (report, weights) = a.poll();
+    let (report, weights) = a.poll().unwrap();
     assert!(report.is_none(), "inline updates are reported by observe");
     assert!(weights.is_some());
-    assert!(a.poll().1.is_none(), "weights are handed over once");
+    assert!(a.poll().unwrap().1.is_none(), "weights are handed over once");
 }
 
 #[test]
 fn a_poisoned_batch_is_discarded_and_the_last_good_weights_kept() {
     let mut a = adapter(UpdateMode::Inline, 5, 1e-3);
     feed(&mut a, 15, 0);
-    let good = a.poll().1.unwrap().to_vec();
+    let good = a.poll().unwrap().1.unwrap().to_vec();
     // A measurement with an absurd velocity: its label squares to infinity in the loss.
     let event = a.observe(&[0.0, 1e200, 0.0, 0.0], &[0.0]).unwrap();
     let report = event.update.unwrap();
     assert_eq!(report.outcome, UpdateOutcome::RejectedNonFinite, "{report:?}");
-    assert!(a.poll().1.is_none(), "no weights from a rejected update");
+    assert!(a.poll().unwrap().1.is_none(), "no weights from a rejected update");
     assert_eq!(a.stats().rejected_non_finite, 1);
     // The next update (the poisoned sample is still in the batch) is rejected too, and the
     // weights handed over afterwards continue from the last good ones.
     let event = a.observe(&[0.1, 0.9, 0.0, 0.1], &[0.0]).unwrap();
     assert_eq!(event.update.unwrap().outcome, UpdateOutcome::RejectedNonFinite);
     feed(&mut a, 12, 100);
-    let after = a.poll().1.unwrap().to_vec();
+    let after = a.poll().unwrap().1.unwrap().to_vec();
     assert!(after.iter().all(|v| v.is_finite()));
     assert_ne!(after, good);
 }
@@ -115,7 +115,7 @@ fn an_update_that_makes_its_loss_worse_is_discarded_with_its_optimizer_steps() {
     let report = events.iter().find_map(|e| e.update).unwrap();
     assert_eq!(report.outcome, UpdateOutcome::RejectedWorse, "{report:?}");
     assert!(report.loss_after > 2.0 * report.loss_before);
-    assert!(wild.poll().1.is_none());
+    assert!(wild.poll().unwrap().1.is_none());
     assert!(wild.stats().rejected_worse >= 1);
 }
 
@@ -132,13 +132,13 @@ fn background_updates_never_block_the_control_step() {
         let t = (11 + k) as f64 * 0.02;
         let e = a.observe(&[t.sin(), t.cos(), 0.0, 0.0], &[0.0]).unwrap();
         assert!(!e.update_started, "no second update while the first runs");
-        let (report, _) = a.poll();
+        let (report, _) = a.poll().unwrap();
         reports += usize::from(report.is_some());
     }
     assert_eq!(reports, 0, "the loop ran to completion while the worker was busy");
     assert!(a.stats().skipped_busy >= 499, "{:?}", a.stats());
-    a.wait_idle();
-    let (report, weights) = a.poll();
+    a.wait_idle().unwrap();
+    let (report, weights) = a.poll().unwrap();
     assert_eq!(report.map(|r| r.outcome), Some(UpdateOutcome::Accepted));
     assert!(weights.is_some());
 }
@@ -149,10 +149,10 @@ fn background_and_inline_compute_the_same_update() {
     let mut background = adapter(UpdateMode::Background, 5, 1e-3);
     let a = feed(&mut inline, 11, 0);
     feed(&mut background, 11, 0);
-    background.wait_idle();
-    let (report, weights) = background.poll();
+    background.wait_idle().unwrap();
+    let (report, weights) = background.poll().unwrap();
     assert_eq!(report.unwrap().loss_after, a[10].update.unwrap().loss_after);
-    assert_eq!(weights.unwrap(), inline.poll().1.unwrap());
+    assert_eq!(weights.unwrap(), inline.poll().unwrap().1.unwrap());
 }
 
 #[test]

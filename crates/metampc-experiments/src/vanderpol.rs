@@ -197,7 +197,7 @@ fn trial(config: &VanDerPolConfig, variant: Variant, seed: u64, meta_init: &Mlp)
         if k % config.horizon_steps == 0 {
             if let Some(a) = adapter.as_mut() {
                 a.update_now();
-                if let (_, Some(w)) = a.poll() {
+                if let (_, Some(w)) = a.poll()? {
                     predictor.set_weights(w)?;
                 }
             }
