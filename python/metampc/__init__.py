@@ -8,10 +8,10 @@ that does real work releases the GIL); this package re-exports them with type hi
 - neural core: ``Mlp``, ``Adam``, ``Sgd``, ``Maml``, ``Loss``; torch interop in
   ``metampc.interop``
 - dynamics: ``Dynamics`` (built-in models or Python callables), ``ResidualDynamics``
-- MPC: ``Ocp``, ``RtiSolver`` (``prepare`` / ``feedback`` / ``step`` / ``solve``), ``RtiSettings``
+- MPC: ``Ocp``, ``RtiSolver`` (``prepare`` / ``feedback`` / ``step`` / ``solve``), ``RtiSettings`` (with ``QpSettings``)
 - plants and tasks: ``Plant``, ``PlantSettings``, ``InitialStateDistribution``, ``Trial``,
   ``cartpole_tasks``, ...; gymnasium environments in ``metampc.envs``
-- adaptation: ``Adapter``, ``AdapterConfig``, ``AdaptiveController``, ``Variant``
+- adaptation: ``Adapter``, ``AdapterConfig`` (with ``AdamConfig``), ``AdaptiveController``, ``Variant``
 - the paper: ``paper_config``, ``run_paper``, ``meta_inits``, ``run_cartpole``, ...; figures in
   ``metampc.plot``
 """
@@ -21,6 +21,7 @@ from metampc._metampc import (
     Adam,
     AdaptationEvent,
     Adapter,
+    AdamConfig,
     AdapterConfig,
     AdapterStats,
     AdaptiveController,
@@ -44,6 +45,7 @@ from metampc._metampc import (
     PlantSettings,
     QpFailure,
     QpForm,
+    QpSettings,
     QuadrotorTask,
     ResidualDynamics,
     RtiSettings,
@@ -91,6 +93,7 @@ __all__ = [
     "Adam",
     "AdaptationEvent",
     "Adapter",
+    "AdamConfig",
     "AdapterConfig",
     "AdapterStats",
     "AdaptiveController",
@@ -114,6 +117,7 @@ __all__ = [
     "PlantSettings",
     "QpFailure",
     "QpForm",
+    "QpSettings",
     "QuadrotorTask",
     "ResidualDynamics",
     "RtiSettings",

@@ -13,6 +13,7 @@ __all__ = [
     "Adam",
     "AdaptationEvent",
     "Adapter",
+    "AdamConfig",
     "AdapterConfig",
     "AdapterStats",
     "AdaptiveController",
@@ -36,6 +37,7 @@ __all__ = [
     "PlantSettings",
     "QpFailure",
     "QpForm",
+    "QpSettings",
     "QuadrotorTask",
     "ResidualDynamics",
     "RtiSettings",
@@ -366,14 +368,31 @@ class SqpReport:
     def cost(self) -> float: ...
 
 @final
+class QpSettings:
+    tolerance: float
+    max_iterations: int
+    iterative_refinement: bool
+    time_limit: float
+    equilibrate: bool
+    def __new__(
+        cls,
+        *,
+        tolerance: float | None = None,
+        max_iterations: int | None = None,
+        iterative_refinement: bool | None = None,
+        time_limit: float | None = None,
+        equilibrate: bool | None = None,
+    ) -> QpSettings: ...
+    @staticmethod
+    def real_time() -> QpSettings: ...
+    @staticmethod
+    def accurate() -> QpSettings: ...
+    def validate(self) -> None: ...
+
+@final
 class RtiSettings:
-    qp_tolerance: float
-    qp_max_iterations: int
-    qp_iterative_refinement: bool
-    qp_time_limit: float
-    qp_equilibrate: bool
-    offline_qp_tolerance: float
-    offline_qp_max_iterations: int
+    qp: QpSettings
+    offline_qp: QpSettings
     warm_start: WarmStart
     qp_form: QpForm
     sqp_tolerance: float
@@ -381,13 +400,8 @@ class RtiSettings:
     def __new__(
         cls,
         *,
-        qp_tolerance: float | None = None,
-        qp_max_iterations: int | None = None,
-        qp_iterative_refinement: bool | None = None,
-        qp_time_limit: float | None = None,
-        qp_equilibrate: bool | None = None,
-        offline_qp_tolerance: float | None = None,
-        offline_qp_max_iterations: int | None = None,
+        qp: QpSettings | None = None,
+        offline_qp: QpSettings | None = None,
         warm_start: WarmStart | None = None,
         qp_form: QpForm | None = None,
         sqp_tolerance: float | None = None,
@@ -664,21 +678,40 @@ class UpdateSchedule:
     def manual() -> UpdateSchedule: ...
 
 @final
+class AdamConfig:
+    def __new__(
+        cls,
+        *,
+        lr: float | None = None,
+        betas: tuple[float, float] | None = None,
+        eps: float | None = None,
+        weight_decay: float | None = None,
+        decoupled_weight_decay: bool | None = None,
+    ) -> AdamConfig: ...
+    @property
+    def lr(self) -> float: ...
+    @property
+    def betas(self) -> tuple[float, float]: ...
+    @property
+    def eps(self) -> float: ...
+    @property
+    def weight_decay(self) -> float: ...
+    @property
+    def decoupled_weight_decay(self) -> bool: ...
+
+@final
 class AdapterConfig:
     def __new__(
         cls,
         *,
         schedule: UpdateSchedule | None = None,
-        epochs: int = 20,
-        batch_size: int = 20,
-        buffer_capacity: int = 200,
-        lr: float = 1e-3,
-        betas: tuple[float, float] = ...,
-        eps: float = 1e-8,
-        weight_decay: float = 0.0,
+        epochs: int | None = None,
+        batch_size: int | None = None,
+        buffer_capacity: int | None = None,
+        optimizer: AdamConfig | None = None,
         loss: _LossLike | None = None,
-        mode: UpdateMode = ...,
-        max_loss_ratio: float = 2.0,
+        mode: UpdateMode | None = None,
+        max_loss_ratio: float | None = None,
     ) -> AdapterConfig: ...
     @property
     def schedule(self) -> UpdateSchedule: ...
@@ -689,7 +722,7 @@ class AdapterConfig:
     @property
     def buffer_capacity(self) -> int: ...
     @property
-    def lr(self) -> float: ...
+    def optimizer(self) -> AdamConfig: ...
     @property
     def loss(self) -> Loss: ...
     @property
@@ -793,6 +826,7 @@ class AdaptiveController:
     @property
     def adapter_stats(self) -> AdapterStats | None: ...
     def wait_idle(self) -> None: ...
+    def stop_adaptation(self) -> None: ...
 
 # --- experiments ----------------------------------------------------------------------------
 

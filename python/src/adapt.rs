@@ -11,7 +11,7 @@ use metampc::adapt::{
     UpdateSchedule, Variant,
 };
 use metampc::dynamics::{Dynamics, MechanicalSystem};
-use metampc::nn::{AdamConfig, Loss};
+use metampc::nn::AdamConfig;
 use numpy::{PyArray1, PyArrayMethods, PyUntypedArrayMethods};
 use pyo3::prelude::*;
 
@@ -102,9 +102,75 @@ impl PyUpdateSchedule {
     }
 }
 
-/// Settings of the online adapter. Defaults are the paper's cart-pole values: an update every
-/// 0.2 s of 20 full-batch Adam steps (lr 1e-3) on the newest 20 samples, MSE, inline, updates
-/// that make their batch loss more than 2x worse discarded.
+/// Settings of Adam (torch's semantics). Unset arguments take torch's defaults (`lr = 1e-3`,
+/// betas `(0.9, 0.999)`, `eps = 1e-8`, no weight decay).
+#[pyclass(module = "metampc._metampc", name = "AdamConfig", frozen, from_py_object)]
+#[derive(Clone, Copy)]
+pub struct PyAdamConfig {
+    pub(crate) inner: AdamConfig,
+}
+
+#[pymethods]
+impl PyAdamConfig {
+    #[new]
+    #[pyo3(signature = (*, lr = None, betas = None, eps = None, weight_decay = None, decoupled_weight_decay = None))]
+    fn new(
+        lr: Option<f64>,
+        betas: Option<(f64, f64)>,
+        eps: Option<f64>,
+        weight_decay: Option<f64>,
+        decoupled_weight_decay: Option<bool>,
+    ) -> PyResult<Self> {
+        let d = AdamConfig::default();
+        let (beta1, beta2) = betas.unwrap_or((d.beta1, d.beta2));
+        let inner = AdamConfig::builder()
+            .lr(lr.unwrap_or(d.lr))
+            .betas(beta1, beta2)
+            .eps(eps.unwrap_or(d.eps))
+            .weight_decay(weight_decay.unwrap_or(d.weight_decay))
+            .decoupled_weight_decay(decoupled_weight_decay.unwrap_or(d.decoupled_weight_decay))
+            .build()
+            .map_err(nn_error)?;
+        Ok(Self { inner })
+    }
+    /// Learning rate.
+    #[getter]
+    fn lr(&self) -> f64 {
+        self.inner.lr
+    }
+    /// Decays of the two moments.
+    #[getter]
+    fn betas(&self) -> (f64, f64) {
+        (self.inner.beta1, self.inner.beta2)
+    }
+    /// Added to the denominator for stability.
+    #[getter]
+    fn eps(&self) -> f64 {
+        self.inner.eps
+    }
+    /// Weight decay (L2 in the gradient, or decoupled as in AdamW).
+    #[getter]
+    fn weight_decay(&self) -> f64 {
+        self.inner.weight_decay
+    }
+    /// Decoupled weight decay (`torch.optim.AdamW`).
+    #[getter]
+    fn decoupled_weight_decay(&self) -> bool {
+        self.inner.decoupled_weight_decay
+    }
+    fn __repr__(&self) -> String {
+        let c = &self.inner;
+        format!(
+            "AdamConfig(lr={:e}, betas=({}, {}), eps={:e}, weight_decay={})",
+            c.lr, c.beta1, c.beta2, c.eps, c.weight_decay
+        )
+    }
+}
+
+/// Settings of the online adapter. Unset arguments take the Rust defaults, the paper's
+/// cart-pole values: an update every 0.2 s of 20 full-batch Adam steps (lr 1e-3) on the newest
+/// 20 samples of a 200-sample buffer, MSE, inline, updates that make their batch loss more than
+/// 2x worse discarded.
 #[pyclass(module = "metampc._metampc", name = "AdapterConfig", frozen, from_py_object)]
 #[derive(Clone, Copy)]
 pub struct PyAdapterConfig {
@@ -114,42 +180,32 @@ pub struct PyAdapterConfig {
 #[pymethods]
 impl PyAdapterConfig {
     #[new]
-    #[pyo3(signature = (*, schedule = None, epochs = 20, batch_size = 20, buffer_capacity = 200, lr = 1e-3,
-        betas = (0.9, 0.999), eps = 1e-8, weight_decay = 0.0, loss = None, mode = PyUpdateMode::INLINE,
-        max_loss_ratio = 2.0))]
+    #[pyo3(signature = (*, schedule = None, epochs = None, batch_size = None, buffer_capacity = None, optimizer = None,
+        loss = None, mode = None, max_loss_ratio = None))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         schedule: Option<PyUpdateSchedule>,
-        epochs: usize,
-        batch_size: usize,
-        buffer_capacity: usize,
-        lr: f64,
-        betas: (f64, f64),
-        eps: f64,
-        weight_decay: f64,
+        epochs: Option<usize>,
+        batch_size: Option<usize>,
+        buffer_capacity: Option<usize>,
+        optimizer: Option<PyAdamConfig>,
         loss: Option<&Bound<'_, PyAny>>,
-        mode: PyUpdateMode,
-        max_loss_ratio: f64,
+        mode: Option<PyUpdateMode>,
+        max_loss_ratio: Option<f64>,
     ) -> PyResult<Self> {
-        let optimizer = AdamConfig::builder()
-            .lr(lr)
-            .betas(betas.0, betas.1)
-            .eps(eps)
-            .weight_decay(weight_decay)
-            .build()
-            .map_err(nn_error)?;
+        let d = AdapterConfig::default();
         let inner = AdapterConfig {
-            schedule: schedule.map_or(UpdateSchedule::Period(0.2), |s| s.inner),
-            epochs,
-            batch_size,
-            buffer_capacity,
-            optimizer,
-            loss: loss.map(loss_arg).transpose()?.unwrap_or(Loss::Mse),
-            mode: match mode {
+            schedule: schedule.map_or(d.schedule, |s| s.inner),
+            epochs: epochs.unwrap_or(d.epochs),
+            batch_size: batch_size.unwrap_or(d.batch_size),
+            buffer_capacity: buffer_capacity.unwrap_or(d.buffer_capacity),
+            optimizer: optimizer.map_or(d.optimizer, |o| o.inner),
+            loss: loss.map(loss_arg).transpose()?.unwrap_or(d.loss),
+            mode: mode.map_or(d.mode, |m| match m {
                 PyUpdateMode::INLINE => UpdateMode::Inline,
                 PyUpdateMode::BACKGROUND => UpdateMode::Background,
-            },
-            max_loss_ratio,
+            }),
+            max_loss_ratio: max_loss_ratio.unwrap_or(d.max_loss_ratio),
         };
         inner.validate().map_err(adapt_error)?;
         Ok(Self { inner })
@@ -174,10 +230,10 @@ impl PyAdapterConfig {
     fn buffer_capacity(&self) -> usize {
         self.inner.buffer_capacity
     }
-    /// Adam's learning rate.
+    /// The fine-tuning optimizer.
     #[getter]
-    fn lr(&self) -> f64 {
-        self.inner.optimizer.lr
+    fn optimizer(&self) -> PyAdamConfig {
+        PyAdamConfig { inner: self.inner.optimizer }
     }
     /// The fine-tuning loss.
     #[getter]
@@ -377,19 +433,22 @@ impl PyAdapter {
         py.detach(|| adapter.update_now()).into()
     }
     /// Collects finished work without waiting: `(report or None, new weights or None)`.
-    fn poll<'py>(&mut self, py: Python<'py>) -> (Option<PyUpdateReport>, Option<Bound<'py, PyArray1<f64>>>) {
-        let (report, weights) = self.adapter().poll();
+    /// Raises `SolverError` once the background worker has died.
+    #[allow(clippy::type_complexity)]
+    fn poll<'py>(&mut self, py: Python<'py>) -> PyResult<(Option<PyUpdateReport>, Option<Bound<'py, PyArray1<f64>>>)> {
+        let (report, weights) = self.adapter().poll().map_err(adapt_error)?;
         let weights = weights.map(|w| w.to_vec());
-        (report.map(Into::into), weights.map(|w| to_vector(py, w)))
+        Ok((report.map(Into::into), weights.map(|w| to_vector(py, w))))
     }
     /// Forgets the previous sample (no label spans two episodes); keeps weights and buffer.
     fn start_episode(&mut self) {
         self.adapter().start_episode();
     }
-    /// Blocks until a background update has finished (returns at once inline).
-    fn wait_idle(&mut self, py: Python<'_>) {
+    /// Blocks until a background update has finished (returns at once inline); raises
+    /// `SolverError` if the worker died instead.
+    fn wait_idle(&mut self, py: Python<'_>) -> PyResult<()> {
         let adapter = self.adapter();
-        py.detach(|| adapter.wait_idle());
+        py.detach(|| adapter.wait_idle()).map_err(adapt_error)
     }
     /// Update counts.
     #[getter]
@@ -481,7 +540,7 @@ impl PyAdaptiveController {
             nominal.model.clone(),
             mlp.inner.clone(),
             adapter.map_or_else(AdapterConfig::default, |c| c.inner),
-            settings.unwrap_or_default().to_rust(),
+            settings.unwrap_or_default().inner,
             control_period,
         )
         .map_err(adapt_error)?;
@@ -574,12 +633,18 @@ impl PyAdaptiveController {
     fn adapter_stats(&mut self) -> Option<PyAdapterStats> {
         self.controller().adapter().map(|a| (*a.stats()).into())
     }
-    /// Blocks until a background update has finished.
-    fn wait_idle(&mut self, py: Python<'_>) {
+    /// Blocks until a background update has finished; raises `SolverError` if the worker died.
+    fn wait_idle(&mut self, py: Python<'_>) -> PyResult<()> {
         let controller = self.controller();
-        if let Some(a) = controller.adapter() {
-            py.detach(|| a.wait_idle());
+        match controller.adapter() {
+            Some(a) => py.detach(|| a.wait_idle()).map_err(adapt_error),
+            None => Ok(()),
         }
+    }
+    /// Ends online adaptation: the controller goes on with the weights it has (what to do after
+    /// a `SolverError` from a dead background worker).
+    fn stop_adaptation(&mut self) {
+        self.controller().stop_adaptation();
     }
     fn __repr__(&mut self) -> String {
         format!("AdaptiveController(variant={}, n={}, m={})", self.controller().variant().name(), self.n, self.m)
@@ -592,6 +657,7 @@ pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<PyUpdateOutcome>()?;
     m.add_class::<PyVariant>()?;
     m.add_class::<PyUpdateSchedule>()?;
+    m.add_class::<PyAdamConfig>()?;
     m.add_class::<PyAdapterConfig>()?;
     m.add_class::<PyUpdateReport>()?;
     m.add_class::<PyAdaptationEvent>()?;

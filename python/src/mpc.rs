@@ -261,131 +261,253 @@ impl From<mpc::SqpReport> for PySqpReport {
     }
 }
 
-/// Settings of the RTI solver: the real-time QP (`qp_*`), the offline QP of `solve`
-/// (`offline_qp_*`), the warm start, the QP form and the SQP stopping rule. Checked when a
-/// solver is built (and by `validate()`).
-#[pyclass(module = "metampc._metampc", name = "RtiSettings", get_all, set_all, from_py_object)]
-#[derive(Clone)]
+impl From<PyWarmStart> for WarmStart {
+    fn from(w: PyWarmStart) -> Self {
+        match w {
+            PyWarmStart::SHIFT => WarmStart::Shift,
+            PyWarmStart::KEEP => WarmStart::Keep,
+        }
+    }
+}
+
+impl From<WarmStart> for PyWarmStart {
+    fn from(w: WarmStart) -> Self {
+        match w {
+            WarmStart::Shift => PyWarmStart::SHIFT,
+            WarmStart::Keep => PyWarmStart::KEEP,
+        }
+    }
+}
+
+/// Settings of one QP solver (Clarabel). Unset arguments take the real-time defaults
+/// (`QpSettings.real_time()`); `QpSettings.accurate()` are those of the offline SQP.
+#[pyclass(module = "metampc._metampc", name = "QpSettings", from_py_object)]
+#[derive(Clone, Copy)]
+pub struct PyQpSettings {
+    pub(crate) inner: QpSettings,
+}
+
+#[pymethods]
+impl PyQpSettings {
+    #[new]
+    #[pyo3(signature = (*, tolerance = None, max_iterations = None, iterative_refinement = None, time_limit = None,
+        equilibrate = None))]
+    fn new(
+        tolerance: Option<f64>,
+        max_iterations: Option<u32>,
+        iterative_refinement: Option<bool>,
+        time_limit: Option<f64>,
+        equilibrate: Option<bool>,
+    ) -> PyResult<Self> {
+        let d = QpSettings::real_time();
+        let inner = QpSettings {
+            tolerance: tolerance.unwrap_or(d.tolerance),
+            max_iterations: max_iterations.unwrap_or(d.max_iterations),
+            iterative_refinement: iterative_refinement.unwrap_or(d.iterative_refinement),
+            time_limit: time_limit.unwrap_or(d.time_limit),
+            equilibrate: equilibrate.unwrap_or(d.equilibrate),
+        };
+        inner.validate().map_err(mpc_error)?;
+        Ok(Self { inner })
+    }
+    /// For real-time iteration: tolerance 1e-5, no iterative refinement.
+    #[staticmethod]
+    fn real_time() -> Self {
+        Self { inner: QpSettings::real_time() }
+    }
+    /// For offline SQP to convergence: tolerance 1e-10 with iterative refinement.
+    #[staticmethod]
+    fn accurate() -> Self {
+        Self { inner: QpSettings::accurate() }
+    }
+    /// Feasibility and duality-gap tolerance (absolute and relative).
+    #[getter]
+    fn tolerance(&self) -> f64 {
+        self.inner.tolerance
+    }
+    #[setter]
+    fn set_tolerance(&mut self, v: f64) {
+        self.inner.tolerance = v;
+    }
+    /// Interior-point iteration limit.
+    #[getter]
+    fn max_iterations(&self) -> u32 {
+        self.inner.max_iterations
+    }
+    #[setter]
+    fn set_max_iterations(&mut self, v: u32) {
+        self.inner.max_iterations = v;
+    }
+    /// Iterative refinement of the KKT solves (more accurate, slower).
+    #[getter]
+    fn iterative_refinement(&self) -> bool {
+        self.inner.iterative_refinement
+    }
+    #[setter]
+    fn set_iterative_refinement(&mut self, v: bool) {
+        self.inner.iterative_refinement = v;
+    }
+    /// Time limit of one solve in seconds (`inf` for none).
+    #[getter]
+    fn time_limit(&self) -> f64 {
+        self.inner.time_limit
+    }
+    #[setter]
+    fn set_time_limit(&mut self, v: f64) {
+        self.inner.time_limit = v;
+    }
+    /// Ruiz equilibration (off by default: Clarabel keeps the first QP's scaling across the
+    /// in-place updates, where it goes stale). Fixed once a solver is built.
+    #[getter]
+    fn equilibrate(&self) -> bool {
+        self.inner.equilibrate
+    }
+    #[setter]
+    fn set_equilibrate(&mut self, v: bool) {
+        self.inner.equilibrate = v;
+    }
+    /// Raises `ConfigurationError` if a setting is out of range.
+    fn validate(&self) -> PyResult<()> {
+        self.inner.validate().map_err(mpc_error)
+    }
+    fn __repr__(&self) -> String {
+        let q = &self.inner;
+        format!(
+            "QpSettings(tolerance={:e}, max_iterations={}, iterative_refinement={}, time_limit={}, equilibrate={})",
+            q.tolerance,
+            q.max_iterations,
+            py_bool(q.iterative_refinement),
+            q.time_limit,
+            py_bool(q.equilibrate)
+        )
+    }
+}
+
+fn py_bool(v: bool) -> &'static str {
+    if v { "True" } else { "False" }
+}
+
+/// Settings of the RTI solver: the real-time QP (`qp`), the offline QP of `solve`
+/// (`offline_qp`), the warm start, the QP form and the SQP stopping rule. Unset arguments take
+/// the Rust defaults. Checked here and when a solver is built.
+#[pyclass(module = "metampc._metampc", name = "RtiSettings", from_py_object)]
+#[derive(Clone, Copy, Default)]
 pub struct PyRtiSettings {
-    /// Tolerance of the real-time QPs.
-    pub qp_tolerance: f64,
-    /// Interior-point iteration limit of the real-time QPs.
-    pub qp_max_iterations: u32,
-    /// Iterative refinement of the real-time KKT solves.
-    pub qp_iterative_refinement: bool,
-    /// Time limit of one real-time QP in seconds (`inf` for none).
-    pub qp_time_limit: f64,
-    /// Ruiz equilibration of every QP, real-time and offline (off by default: Clarabel keeps
-    /// the first QP's scaling across the in-place updates, where it goes stale and costs
-    /// interior-point iterations).
-    pub qp_equilibrate: bool,
-    /// Tolerance of the QPs of `solve`.
-    pub offline_qp_tolerance: f64,
-    /// Iteration limit of the QPs of `solve`.
-    pub offline_qp_max_iterations: u32,
-    /// Warm-start policy.
-    pub warm_start: PyWarmStart,
-    /// QP form.
-    pub qp_form: PyQpForm,
-    /// Step tolerance of `solve`.
-    pub sqp_tolerance: f64,
-    /// Iteration limit of `solve`.
-    pub sqp_max_iterations: usize,
-}
-
-impl PyRtiSettings {
-    pub(crate) fn to_rust(&self) -> RtiSettings {
-        let default = RtiSettings::default();
-        RtiSettings {
-            qp: QpSettings {
-                tolerance: self.qp_tolerance,
-                max_iterations: self.qp_max_iterations,
-                iterative_refinement: self.qp_iterative_refinement,
-                time_limit: self.qp_time_limit,
-                equilibrate: self.qp_equilibrate,
-            },
-            offline_qp: QpSettings {
-                tolerance: self.offline_qp_tolerance,
-                max_iterations: self.offline_qp_max_iterations,
-                equilibrate: self.qp_equilibrate,
-                ..default.offline_qp
-            },
-            warm_start: match self.warm_start {
-                PyWarmStart::SHIFT => WarmStart::Shift,
-                PyWarmStart::KEEP => WarmStart::Keep,
-            },
-            qp_form: self.qp_form.into(),
-            sqp_tolerance: self.sqp_tolerance,
-            sqp_max_iterations: self.sqp_max_iterations,
-        }
-    }
-}
-
-impl Default for PyRtiSettings {
-    fn default() -> Self {
-        let d = RtiSettings::default();
-        Self {
-            qp_tolerance: d.qp.tolerance,
-            qp_max_iterations: d.qp.max_iterations,
-            qp_iterative_refinement: d.qp.iterative_refinement,
-            qp_time_limit: d.qp.time_limit,
-            qp_equilibrate: d.qp.equilibrate,
-            offline_qp_tolerance: d.offline_qp.tolerance,
-            offline_qp_max_iterations: d.offline_qp.max_iterations,
-            warm_start: PyWarmStart::SHIFT,
-            qp_form: d.qp_form.into(),
-            sqp_tolerance: d.sqp_tolerance,
-            sqp_max_iterations: d.sqp_max_iterations,
-        }
-    }
+    pub(crate) inner: RtiSettings,
 }
 
 #[pymethods]
 impl PyRtiSettings {
     #[new]
-    #[pyo3(signature = (*, qp_tolerance = None, qp_max_iterations = None, qp_iterative_refinement = None,
-        qp_time_limit = None, qp_equilibrate = None, offline_qp_tolerance = None, offline_qp_max_iterations = None, warm_start = None,
-        qp_form = None, sqp_tolerance = None, sqp_max_iterations = None))]
-    #[allow(clippy::too_many_arguments)]
+    #[pyo3(signature = (*, qp = None, offline_qp = None, warm_start = None, qp_form = None, sqp_tolerance = None,
+        sqp_max_iterations = None))]
     fn new(
-        qp_tolerance: Option<f64>,
-        qp_max_iterations: Option<u32>,
-        qp_iterative_refinement: Option<bool>,
-        qp_time_limit: Option<f64>,
-        qp_equilibrate: Option<bool>,
-        offline_qp_tolerance: Option<f64>,
-        offline_qp_max_iterations: Option<u32>,
+        qp: Option<PyQpSettings>,
+        offline_qp: Option<PyQpSettings>,
         warm_start: Option<PyWarmStart>,
         qp_form: Option<PyQpForm>,
         sqp_tolerance: Option<f64>,
         sqp_max_iterations: Option<usize>,
     ) -> PyResult<Self> {
-        let d = Self::default();
-        let s = Self {
-            qp_tolerance: qp_tolerance.unwrap_or(d.qp_tolerance),
-            qp_max_iterations: qp_max_iterations.unwrap_or(d.qp_max_iterations),
-            qp_iterative_refinement: qp_iterative_refinement.unwrap_or(d.qp_iterative_refinement),
-            qp_time_limit: qp_time_limit.unwrap_or(d.qp_time_limit),
-            qp_equilibrate: qp_equilibrate.unwrap_or(d.qp_equilibrate),
-            offline_qp_tolerance: offline_qp_tolerance.unwrap_or(d.offline_qp_tolerance),
-            offline_qp_max_iterations: offline_qp_max_iterations.unwrap_or(d.offline_qp_max_iterations),
-            warm_start: warm_start.unwrap_or(d.warm_start),
-            qp_form: qp_form.unwrap_or(d.qp_form),
+        let d = RtiSettings::default();
+        let mut inner = RtiSettings {
+            qp: qp.map_or(d.qp, |q| q.inner),
+            offline_qp: offline_qp.map_or(d.offline_qp, |q| q.inner),
+            warm_start: warm_start.map_or(d.warm_start, Into::into),
+            qp_form: qp_form.map_or(d.qp_form, Into::into),
             sqp_tolerance: sqp_tolerance.unwrap_or(d.sqp_tolerance),
             sqp_max_iterations: sqp_max_iterations.unwrap_or(d.sqp_max_iterations),
         };
-        s.validate()?;
-        Ok(s)
+        // One Clarabel solver serves both QPs: equilibration set on one applies to both.
+        if offline_qp.is_none() {
+            inner.offline_qp.equilibrate = inner.qp.equilibrate;
+        }
+        inner.validate().map_err(mpc_error)?;
+        Ok(Self { inner })
+    }
+    /// Settings of the real-time QPs.
+    #[getter]
+    fn qp(&self) -> PyQpSettings {
+        PyQpSettings { inner: self.inner.qp }
+    }
+    #[setter]
+    fn set_qp(&mut self, v: PyQpSettings) {
+        self.inner.qp = v.inner;
+    }
+    /// Settings of the QPs of `solve`.
+    #[getter]
+    fn offline_qp(&self) -> PyQpSettings {
+        PyQpSettings { inner: self.inner.offline_qp }
+    }
+    #[setter]
+    fn set_offline_qp(&mut self, v: PyQpSettings) {
+        self.inner.offline_qp = v.inner;
+    }
+    /// Warm-start policy between control steps.
+    #[getter]
+    fn warm_start(&self) -> PyWarmStart {
+        self.inner.warm_start.into()
+    }
+    #[setter]
+    fn set_warm_start(&mut self, v: PyWarmStart) {
+        self.inner.warm_start = v.into();
+    }
+    /// Sparse, condensed or chosen by size.
+    #[getter]
+    fn qp_form(&self) -> PyQpForm {
+        self.inner.qp_form.into()
+    }
+    #[setter]
+    fn set_qp_form(&mut self, v: PyQpForm) {
+        self.inner.qp_form = v.into();
+    }
+    /// Step tolerance of `solve`.
+    #[getter]
+    fn sqp_tolerance(&self) -> f64 {
+        self.inner.sqp_tolerance
+    }
+    #[setter]
+    fn set_sqp_tolerance(&mut self, v: f64) {
+        self.inner.sqp_tolerance = v;
+    }
+    /// Iteration limit of `solve`.
+    #[getter]
+    fn sqp_max_iterations(&self) -> usize {
+        self.inner.sqp_max_iterations
+    }
+    #[setter]
+    fn set_sqp_max_iterations(&mut self, v: usize) {
+        self.inner.sqp_max_iterations = v;
     }
     /// Raises `ConfigurationError` if a setting is out of range.
     fn validate(&self) -> PyResult<()> {
-        self.to_rust().validate().map_err(mpc_error)
+        self.inner.validate().map_err(mpc_error)
     }
     fn __repr__(&self) -> String {
         format!(
-            "RtiSettings(qp_tolerance={:e}, qp_max_iterations={}, sqp_tolerance={:e}, sqp_max_iterations={})",
-            self.qp_tolerance, self.qp_max_iterations, self.sqp_tolerance, self.sqp_max_iterations
+            "RtiSettings(qp={}, offline_qp={}, warm_start={}, qp_form={}, sqp_tolerance={:e}, sqp_max_iterations={})",
+            self.qp().__repr__(),
+            self.offline_qp().__repr__(),
+            warm_start_name(self.inner.warm_start),
+            qp_form_name(self.inner.qp_form),
+            self.inner.sqp_tolerance,
+            self.inner.sqp_max_iterations
         )
+    }
+}
+
+fn warm_start_name(w: WarmStart) -> &'static str {
+    match w {
+        WarmStart::Shift => "WarmStart.SHIFT",
+        WarmStart::Keep => "WarmStart.KEEP",
+    }
+}
+
+fn qp_form_name(f: QpForm) -> &'static str {
+    match f {
+        QpForm::Auto => "QpForm.AUTO",
+        QpForm::Condensed => "QpForm.CONDENSED",
+        QpForm::Sparse => "QpForm.SPARSE",
     }
 }
 
@@ -681,7 +803,7 @@ impl PyRtiSolver {
         constraint: Option<Py<PyAny>>,
         constraint_dim: Option<usize>,
     ) -> PyResult<Self> {
-        let settings = settings.unwrap_or_default().to_rust();
+        let settings = settings.unwrap_or_default().inner;
         let constraint = match (constraint, constraint_dim) {
             (Some(g), Some(dim)) if dim > 0 => Some((g, dim)),
             (Some(_), _) => {
@@ -878,6 +1000,7 @@ pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<PyTimings>()?;
     m.add_class::<PyStepReport>()?;
     m.add_class::<PySqpReport>()?;
+    m.add_class::<PyQpSettings>()?;
     m.add_class::<PyRtiSettings>()?;
     m.add_class::<PyOcp>()?;
     m.add_class::<PyRtiSolver>()?;

@@ -61,7 +61,7 @@ def test_updates_run_on_schedule_reduce_the_loss_and_hand_over_weights():
 
 def test_guard_discards_updates_that_diverge():
     nominal = metampc.Dynamics.cartpole_nominal()
-    config = metampc.AdapterConfig(schedule=metampc.UpdateSchedule.manual(), lr=10.0, max_loss_ratio=1.0)
+    config = metampc.AdapterConfig(schedule=metampc.UpdateSchedule.manual(), optimizer=metampc.AdamConfig(lr=10.0), max_loss_ratio=1.0)
     adapter = metampc.Adapter(nominal, metampc.Mlp([5, 32, 2], seed=3), DT, config)
     plant = metampc.Plant.rapier_cartpole()
     plant.reset(np.array([0.0, 0.0, 0.05, 0.0]))

@@ -23,9 +23,12 @@ def test_paper_config_is_the_spec():
     assert c["vdp"]["trials"] == 10
     assert c["cartpole_meta"]["layer_sizes"] == [5, 64, 64, 64, 2]
     assert c["quadrotor_meta"]["layer_sizes"] == [8, 64, 64, 64, 3]
-    assert c["cartpole"]["adaptation"] == {
-        "period": 0.2, "every_step": False, "epochs": 20, "batch_size": 20, "lr": 1e-3, "background": False
-    }
+    adaptation = c["cartpole"]["adaptation"]
+    assert adaptation["schedule"] == {"period": 0.2} and adaptation["mode"] == "inline"
+    assert (adaptation["epochs"], adaptation["batch_size"], adaptation["buffer_capacity"]) == (20, 20, 200)
+    assert adaptation["optimizer"]["lr"] == 1e-3 and adaptation["loss"] == "mse"
+    assert c["quadrotor_stabilization"]["adaptation"]["schedule"] == {"period": 0.5}
+    assert c["quadrotor_stabilization"]["adaptation"]["batch_size"] == 32
 
 
 def test_partial_configs_merge_and_unknown_keys_are_refused():

@@ -53,7 +53,7 @@ def test_iterated_rti_reaches_the_converged_solution():
     converged = cartpole_solver()
     converged.initialize(X0, np.zeros(1))
     converged.solve(X0)
-    settings = metampc.RtiSettings(warm_start=metampc.WarmStart.KEEP, qp_tolerance=1e-10)
+    settings = metampc.RtiSettings(warm_start=metampc.WarmStart.KEEP, qp=metampc.QpSettings(tolerance=1e-10))
     rti = cartpole_solver(settings=settings)
     rti.initialize(X0, np.zeros(1))
     for _ in range(30):
@@ -182,13 +182,20 @@ def test_residual_solver_swaps_weights():
 
 def test_settings_and_bad_input():
     with pytest.raises(metampc.ConfigurationError, match="tolerance"):
-        metampc.RtiSettings(qp_tolerance=-1.0)
+        metampc.QpSettings(tolerance=-1.0)
     s = metampc.RtiSettings(qp_form=metampc.QpForm.SPARSE)
     assert cartpole_solver(settings=s).qp_form == metampc.QpForm.SPARSE
-    assert not metampc.RtiSettings().qp_equilibrate
+    assert not metampc.RtiSettings().qp.equilibrate
+    # Unset settings are the Rust defaults, nested as in Rust.
+    d = metampc.RtiSettings()
+    assert d.qp.tolerance == metampc.QpSettings.real_time().tolerance == metampc.QpSettings().tolerance
+    assert d.offline_qp.tolerance == metampc.QpSettings.accurate().tolerance
+    assert d.warm_start == metampc.WarmStart.SHIFT and d.qp_form == metampc.QpForm.AUTO
+    with pytest.raises(metampc.ConfigurationError, match="equilibrate"):
+        metampc.RtiSettings(qp=metampc.QpSettings(equilibrate=True), offline_qp=metampc.QpSettings.accurate())
     # Solved tightly, the scaled and the unscaled QP give the same step.
-    scaled = cartpole_solver(settings=metampc.RtiSettings(qp_tolerance=1e-10, qp_equilibrate=True))
-    plain = cartpole_solver(settings=metampc.RtiSettings(qp_tolerance=1e-10))
+    scaled = cartpole_solver(settings=metampc.RtiSettings(qp=metampc.QpSettings(tolerance=1e-10, equilibrate=True)))
+    plain = cartpole_solver(settings=metampc.RtiSettings(qp=metampc.QpSettings(tolerance=1e-10)))
     np.testing.assert_allclose(scaled.step(X0), plain.step(X0), rtol=0, atol=1e-8)
     assert scaled.last_report.solved and plain.last_report.solved
     solver = cartpole_solver()
