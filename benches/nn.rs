@@ -32,7 +32,7 @@ fn bench_nn(c: &mut Criterion) {
     let targets = random_rows(&mut rng, 20, 3);
     let mut tuner = FineTuner::new(mlp.architecture(), 20, Loss::Mse);
     let mut net = mlp.clone();
-    let mut adam = Adam::new(AdamConfig::default());
+    let mut adam = Adam::new(AdamConfig::default()).unwrap();
     group.bench_function("finetune_update", |b| {
         b.iter(|| {
             net.set_params(mlp.params()).unwrap();

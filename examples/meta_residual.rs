@@ -49,7 +49,7 @@ fn adapted_error(init: &Mlp, mu: f64, shots: usize, steps: usize, lr: f64, seed:
     let (sx, sy) = samples(mu, shots, &mut rng);
     let (tx, ty) = samples(mu, 500, &mut rng);
     let mut net = init.clone();
-    let mut sgd = Sgd::new(SgdConfig { lr, ..SgdConfig::default() });
+    let mut sgd = Sgd::new(SgdConfig { lr, ..SgdConfig::default() }).expect("a positive learning rate");
     let mut tuner = FineTuner::new(net.architecture(), shots.max(500), Loss::Mse);
     tuner.fit(&mut net, &mut sgd, Samples::new(&sx, &sy), steps).expect("finite data");
     let mut ws = net.workspace(500);

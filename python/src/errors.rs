@@ -94,7 +94,7 @@ pub(crate) fn dynamics_error(e: metampc::dynamics::DynamicsError) -> PyErr {
     use metampc::dynamics::DynamicsError as E;
     match e {
         E::Nn(e) => nn_error(e),
-        E::InvalidParameter { .. } | E::InvalidSetting { .. } => error(Kind::Configuration, e.to_string()),
+        E::InvalidParameter { .. } | E::InvalidSetting(_) => error(Kind::Configuration, e.to_string()),
         E::Model(_) => error(Kind::Solver, e.to_string()),
         _ => error(Kind::BadInput, e.to_string()),
     }
@@ -105,7 +105,7 @@ pub(crate) fn mpc_error(e: metampc::mpc::MpcError) -> PyErr {
     use metampc::mpc::MpcError as E;
     match e {
         E::Dynamics(e) => dynamics_error(e),
-        E::InvalidOcp(_) | E::InvalidSetting { .. } => error(Kind::Configuration, e.to_string()),
+        E::InvalidOcp(_) | E::InvalidSetting(_) => error(Kind::Configuration, e.to_string()),
         E::QpSetup(_) | E::Constraint(_) => error(Kind::Solver, e.to_string()),
         _ => error(Kind::BadInput, e.to_string()),
     }
@@ -116,7 +116,7 @@ pub(crate) fn sim_error(e: metampc::sim::SimError) -> PyErr {
     use metampc::sim::SimError as E;
     match e {
         E::Dynamics(e) => dynamics_error(e),
-        E::InvalidSetting { .. } => error(Kind::Configuration, e.to_string()),
+        E::InvalidSetting(_) => error(Kind::Configuration, e.to_string()),
         E::EpisodeOver(_) => error(Kind::Solver, e.to_string()),
         _ => error(Kind::BadInput, e.to_string()),
     }
@@ -129,7 +129,7 @@ pub(crate) fn adapt_error(e: metampc::adapt::AdaptError) -> PyErr {
         E::Nn(e) => nn_error(e),
         E::Dynamics(e) => dynamics_error(e),
         E::Mpc(e) => mpc_error(e),
-        E::InvalidSetting { .. } => error(Kind::Configuration, e.to_string()),
+        E::InvalidSetting(_) => error(Kind::Configuration, e.to_string()),
         E::WorkerStopped => error(Kind::Solver, e.to_string()),
         _ => error(Kind::BadInput, e.to_string()),
     }
@@ -144,7 +144,7 @@ pub(crate) fn experiment_error(e: metampc::experiments::ExperimentError) -> PyEr
         E::Mpc(e) => mpc_error(e),
         E::Sim(e) => sim_error(e),
         E::Adapt(e) => adapt_error(e),
-        E::InvalidSetting { .. } | E::Json(_) => error(Kind::Configuration, e.to_string()),
+        E::InvalidSetting(_) | E::Json(_) => error(Kind::Configuration, e.to_string()),
         E::Io { .. } | E::Record(_) => error(Kind::Io, e.to_string()),
         E::Data(_) => error(Kind::WeightsFile, e.to_string()),
     }
@@ -153,7 +153,7 @@ pub(crate) fn experiment_error(e: metampc::experiments::ExperimentError) -> PyEr
 /// Maps the neural core's errors onto the tree.
 pub(crate) fn nn_error(e: NnError) -> PyErr {
     let kind = match &e {
-        NnError::InvalidArchitecture { .. } | NnError::InvalidSetting { .. } => Kind::Configuration,
+        NnError::InvalidArchitecture { .. } | NnError::InvalidSetting(_) => Kind::Configuration,
         NnError::InvalidWeights(_) => Kind::WeightsFile,
         NnError::Io { .. } => Kind::Io,
         _ => Kind::BadInput,

@@ -441,7 +441,7 @@ impl PyAdam {
             .decoupled_weight_decay(decoupled_weight_decay)
             .build()
             .map_err(nn_error)?;
-        Ok(Self { inner: Adam::new(config) })
+        Ok(Self { inner: Adam::new(config).map_err(nn_error)? })
     }
     /// One step on `params` (an `Mlp` or a 1-D float64 array, updated in place) with `grads`. A
     /// non-finite gradient is refused and nothing changes.
@@ -496,7 +496,7 @@ impl PySgd {
             .nesterov(nesterov)
             .build()
             .map_err(nn_error)?;
-        Ok(Self { inner: Sgd::new(config) })
+        Ok(Self { inner: Sgd::new(config).map_err(nn_error)? })
     }
     /// One step on `params` (an `Mlp` or a 1-D float64 array, in place) with `grads`.
     fn step(&mut self, params: &Bound<'_, PyAny>, grads: &Bound<'_, PyAny>) -> PyResult<()> {

@@ -16,6 +16,7 @@
 //! [`Adapter::poll`], [`Adapter::observe`] or [`Adapter::wait_idle`] returns
 //! [`AdaptError::WorkerStopped`], and the weights handed over before stay the last good ones.
 
+use metampc_core::InvalidSetting;
 use std::sync::{Arc, Condvar, Mutex};
 use std::thread::JoinHandle;
 
@@ -91,7 +92,7 @@ impl Default for AdapterConfig {
 impl AdapterConfig {
     /// Checks every setting (also done by [`Adapter::new`]).
     pub fn validate(&self) -> Result<()> {
-        let bad = |name, reason: String| Err(AdaptError::InvalidSetting { name, reason });
+        let bad = |name, reason: String| Err(AdaptError::from(InvalidSetting::new(name, reason)));
         if let UpdateSchedule::Period(t) = self.schedule {
             if !(t.is_finite() && t > 0.0) {
                 return bad("schedule", format!("period {t} must be positive"));
@@ -186,19 +187,19 @@ struct Trainer {
 }
 
 impl Trainer {
-    fn new(mlp: &Mlp, config: &AdapterConfig) -> Self {
+    fn new(mlp: &Mlp, config: &AdapterConfig) -> Result<Self> {
         let p = mlp.architecture().num_params();
-        Self {
+        Ok(Self {
             arch: mlp.architecture().clone(),
             params: mlp.params().to_vec(),
-            adam: Adam::with_capacity(config.optimizer, p),
+            adam: Adam::with_capacity(config.optimizer, p)?,
             tuner: FineTuner::new(mlp.architecture(), config.batch_size, config.loss),
             backup_params: vec![0.0; p],
             backup_m: Vec::with_capacity(p),
             backup_v: Vec::with_capacity(p),
             epochs: config.epochs,
             max_loss_ratio: config.max_loss_ratio,
-        }
+        })
     }
 
     fn update(&mut self, inputs: &[f64], targets: &[f64], time: f64) -> UpdateReport {
@@ -380,19 +381,14 @@ impl<N: Dynamics> Adapter<N> {
         let (n, m) = (nominal.state_dim(), nominal.input_dim());
         let arch = mlp.architecture();
         if arch.input_dim() != n + m || arch.output_dim() != rows.len() {
-            return Err(AdaptError::InvalidSetting {
-                name: "mlp",
-                reason: format!(
-                    "{} does not map [x; u] ({} inputs) to {} residuals",
-                    arch.describe(),
-                    n + m,
-                    rows.len()
-                ),
-            });
+            return Err(AdaptError::from(InvalidSetting::new(
+                "mlp",
+                format!("{} does not map [x; u] ({} inputs) to {} residuals", arch.describe(), n + m, rows.len()),
+            )));
         }
         let labeler = Labeler::new(nominal, rows, dt)?;
         let r = rows.len();
-        let trainer = Trainer::new(mlp, &config);
+        let trainer = Trainer::new(mlp, &config)?;
         let engine = match config.mode {
             UpdateMode::Inline => Engine::Inline(Box::new(trainer)),
             UpdateMode::Background => Engine::Background(Worker::spawn(trainer, n + m, r, config.batch_size)),

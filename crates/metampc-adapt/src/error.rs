@@ -1,5 +1,6 @@
 //! The crate's error type.
 
+use metampc_core::{InvalidSetting, LengthMismatch, NonFinite};
 use metampc_dynamics::DynamicsError;
 use metampc_mpc::MpcError;
 use metampc_nn::NnError;
@@ -9,29 +10,14 @@ use metampc_nn::NnError;
 #[derive(Debug, thiserror::Error)]
 pub enum AdaptError {
     /// A setting outside its range.
-    #[error("invalid adapter setting `{name}`: {reason}")]
-    InvalidSetting {
-        /// Name.
-        name: &'static str,
-        /// Why.
-        reason: String,
-    },
+    #[error(transparent)]
+    InvalidSetting(#[from] InvalidSetting),
     /// A buffer of the wrong length.
-    #[error("{what}: expected length {expected}, got {actual}")]
-    ShapeMismatch {
-        /// Which argument.
-        what: &'static str,
-        /// Length needed.
-        expected: usize,
-        /// Length given.
-        actual: usize,
-    },
+    #[error(transparent)]
+    ShapeMismatch(#[from] LengthMismatch),
     /// A NaN or infinity in a measurement or input.
-    #[error("{what} contains a non-finite value")]
-    NonFinite {
-        /// Which argument.
-        what: &'static str,
-    },
+    #[error(transparent)]
+    NonFinite(#[from] NonFinite),
     /// The neural core refused an operation.
     #[error(transparent)]
     Nn(#[from] NnError),
@@ -50,11 +36,6 @@ pub enum AdaptError {
 pub type Result<T> = std::result::Result<T, AdaptError>;
 
 pub(crate) fn check(what: &'static str, v: &[f64], expected: usize) -> Result<()> {
-    if v.len() != expected {
-        return Err(AdaptError::ShapeMismatch { what, expected, actual: v.len() });
-    }
-    if !v.iter().all(|x| x.is_finite()) {
-        return Err(AdaptError::NonFinite { what });
-    }
-    Ok(())
+    metampc_core::check_len(what, v, expected)?;
+    Ok(metampc_core::check_finite(what, v)?)
 }

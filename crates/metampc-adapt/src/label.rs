@@ -9,6 +9,7 @@
 //! paired with the PRE-step state `x_k` (the authors' online code pairs it with `x_{k+1}`; that
 //! is a bug metampc does not copy).
 
+use metampc_core::InvalidSetting;
 use metampc_dynamics::Dynamics;
 
 use crate::error::{AdaptError, Result};
@@ -27,13 +28,13 @@ impl<N: Dynamics> Labeler<N> {
     pub fn new(nominal: N, rows: &[usize], dt: f64) -> Result<Self> {
         let n = nominal.state_dim();
         if rows.is_empty() || rows.iter().any(|&r| r >= n) {
-            return Err(AdaptError::InvalidSetting {
-                name: "rows",
-                reason: format!("{rows:?} must be state indices below {n}"),
-            });
+            return Err(AdaptError::from(InvalidSetting::new(
+                "rows",
+                format!("{rows:?} must be state indices below {n}"),
+            )));
         }
         if !(dt.is_finite() && dt > 0.0) {
-            return Err(AdaptError::InvalidSetting { name: "dt", reason: format!("{dt} must be positive") });
+            return Err(AdaptError::from(InvalidSetting::new("dt", format!("{dt} must be positive"))));
         }
         Ok(Self { xdot: vec![0.0; n], nominal, rows: rows.to_vec(), dt })
     }

@@ -1,6 +1,7 @@
 //! The continuous-time dynamics interface `xdot = f(x, u)`.
 
 use crate::error::{Result, check_len};
+use metampc_core::LengthMismatch;
 
 /// Continuous-time dynamics `xdot = f(x, u)` with Jacobians, evaluated into caller buffers.
 ///
@@ -76,7 +77,11 @@ pub trait Dynamics: Send {
 /// The batch size implied by `xs` and `us`, checked for consistency.
 pub fn batch_size(xs: &[f64], us: &[f64], n: usize, m: usize) -> Result<usize> {
     if n == 0 || xs.len() % n != 0 {
-        return Err(crate::DynamicsError::ShapeMismatch { what: "xs (rows of n)", expected: n, actual: xs.len() });
+        return Err(crate::DynamicsError::from(LengthMismatch {
+            what: "xs (rows of n)",
+            expected: n,
+            actual: xs.len(),
+        }));
     }
     let batch = xs.len() / n;
     check_len("us", us, batch * m)?;

@@ -1,20 +1,14 @@
 //! The crate's error type.
 
+use metampc_core::{InvalidSetting, LengthMismatch, NonFinite};
 use metampc_nn::NnError;
 
 /// Everything that can go wrong evaluating or building dynamics.
 #[derive(Debug, thiserror::Error)]
 pub enum DynamicsError {
     /// A buffer of the wrong length.
-    #[error("{what}: expected length {expected}, got {actual}")]
-    ShapeMismatch {
-        /// Which argument.
-        what: &'static str,
-        /// Length needed.
-        expected: usize,
-        /// Length given.
-        actual: usize,
-    },
+    #[error(transparent)]
+    ShapeMismatch(#[from] LengthMismatch),
     /// A physical parameter outside its valid range.
     #[error("invalid parameter `{name}` = {value}: {reason}")]
     InvalidParameter {
@@ -26,19 +20,11 @@ pub enum DynamicsError {
         reason: &'static str,
     },
     /// A setting outside its valid range.
-    #[error("invalid setting `{name}`: {reason}")]
-    InvalidSetting {
-        /// Name of the setting.
-        name: &'static str,
-        /// Why.
-        reason: String,
-    },
+    #[error(transparent)]
+    InvalidSetting(#[from] InvalidSetting),
     /// A NaN or infinity in an input or a result.
-    #[error("{what} is not finite")]
-    NonFinite {
-        /// What was not finite.
-        what: &'static str,
-    },
+    #[error(transparent)]
+    NonFinite(#[from] NonFinite),
     /// A user-supplied model reported a failure.
     #[error("model evaluation failed: {0}")]
     Model(String),
@@ -51,10 +37,11 @@ pub enum DynamicsError {
 pub type Result<T> = std::result::Result<T, DynamicsError>;
 
 pub(crate) fn check_len(what: &'static str, buf: &[f64], expected: usize) -> Result<()> {
-    if buf.len() != expected {
-        return Err(DynamicsError::ShapeMismatch { what, expected, actual: buf.len() });
-    }
-    Ok(())
+    Ok(metampc_core::check_len(what, buf, expected)?)
+}
+
+pub(crate) fn check_finite(what: &'static str, buf: &[f64]) -> Result<()> {
+    Ok(metampc_core::check_finite(what, buf)?)
 }
 
 pub(crate) fn check_positive(name: &'static str, value: f64) -> Result<()> {

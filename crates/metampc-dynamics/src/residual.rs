@@ -8,6 +8,7 @@
 //! New weights are copied into the network's existing parameter vector ([`ResidualDynamics::set_weights`]):
 //! nothing is reallocated and nothing downstream (a solver holding this model) is rebuilt.
 
+use metampc_core::InvalidSetting;
 use metampc_nn::{Mlp, Workspace};
 
 use crate::dynamics::{Dynamics, MechanicalSystem, batch_size};
@@ -33,25 +34,25 @@ impl<N: Dynamics> ResidualDynamics<N> {
         let (n, m) = (nominal.state_dim(), nominal.input_dim());
         let arch = mlp.architecture();
         if arch.input_dim() != n + m {
-            return Err(DynamicsError::InvalidSetting {
-                name: "mlp",
-                reason: format!("takes {} inputs; the model needs n + m = {}", arch.input_dim(), n + m),
-            });
+            return Err(DynamicsError::from(InvalidSetting::new(
+                "mlp",
+                format!("takes {} inputs; the model needs n + m = {}", arch.input_dim(), n + m),
+            )));
         }
         if arch.output_dim() != rows.len() {
-            return Err(DynamicsError::InvalidSetting {
-                name: "rows",
-                reason: format!("{} rows for a network with {} outputs", rows.len(), arch.output_dim()),
-            });
+            return Err(DynamicsError::from(InvalidSetting::new(
+                "rows",
+                format!("{} rows for a network with {} outputs", rows.len(), arch.output_dim()),
+            )));
         }
         let mut sorted = rows.to_vec();
         sorted.sort_unstable();
         sorted.dedup();
         if sorted.len() != rows.len() || rows.iter().any(|&r| r >= n) {
-            return Err(DynamicsError::InvalidSetting {
-                name: "rows",
-                reason: format!("{rows:?} must be distinct state indices below {n}"),
-            });
+            return Err(DynamicsError::from(InvalidSetting::new(
+                "rows",
+                format!("{rows:?} must be distinct state indices below {n}"),
+            )));
         }
         let mut model = Self {
             ws: mlp.workspace(1),

@@ -17,7 +17,8 @@
 //! product per layer.
 
 use crate::dynamics::{Dynamics, batch_size};
-use crate::error::{DynamicsError, Result, check_len};
+use crate::error::{DynamicsError, Result, check_finite, check_len};
+use metampc_core::InvalidSetting;
 
 /// `c = a b` for row-major `a` (`r x k`) and `b` (`k x q`).
 fn matmul(a: &[f64], b: &[f64], r: usize, k: usize, q: usize, c: &mut [f64]) {
@@ -59,10 +60,10 @@ impl Rk4 {
     /// batches of up to `capacity` intervals.
     pub fn new(n: usize, m: usize, substeps: usize, capacity: usize) -> Result<Self> {
         if n == 0 {
-            return Err(DynamicsError::InvalidSetting { name: "n", reason: "needs at least one state".into() });
+            return Err(DynamicsError::from(InvalidSetting::new("n", "needs at least one state")));
         }
         if substeps == 0 {
-            return Err(DynamicsError::InvalidSetting { name: "substeps", reason: "must be at least 1".into() });
+            return Err(DynamicsError::from(InvalidSetting::new("substeps", "must be at least 1")));
         }
         let capacity = capacity.max(1);
         let v = |len: usize| vec![0.0; capacity * len];
@@ -97,23 +98,20 @@ impl Rk4 {
 
     fn check(&self, dims: (usize, usize), xs: &[f64], us: &[f64], dt: f64) -> Result<usize> {
         if dims != (self.n, self.m) {
-            return Err(DynamicsError::InvalidSetting {
-                name: "dynamics",
-                reason: format!(
-                    "has (n, m) = ({}, {}); the integrator was built for ({}, {})",
-                    dims.0, dims.1, self.n, self.m
-                ),
-            });
+            return Err(DynamicsError::from(InvalidSetting::new(
+                "dynamics",
+                format!("has (n, m) = ({}, {}); the integrator was built for ({}, {})", dims.0, dims.1, self.n, self.m),
+            )));
         }
         if !(dt.is_finite() && dt > 0.0) {
-            return Err(DynamicsError::InvalidSetting { name: "dt", reason: format!("{dt} must be positive") });
+            return Err(DynamicsError::from(InvalidSetting::new("dt", format!("{dt} must be positive"))));
         }
         let batch = batch_size(xs, us, self.n, self.m)?;
         if batch > self.capacity {
-            return Err(DynamicsError::InvalidSetting {
-                name: "batch",
-                reason: format!("{batch} intervals exceed the capacity {}", self.capacity),
-            });
+            return Err(DynamicsError::from(InvalidSetting::new(
+                "batch",
+                format!("{batch} intervals exceed the capacity {}", self.capacity),
+            )));
         }
         Ok(batch)
     }
@@ -180,9 +178,7 @@ impl Rk4 {
                 self.x[i] += h / 6.0 * (self.k[0][i] + 2.0 * self.k[1][i] + 2.0 * self.k[2][i] + self.k[3][i]);
             }
         }
-        if !self.x[..len].iter().all(|v| v.is_finite()) {
-            return Err(DynamicsError::NonFinite { what: "RK4 state" });
-        }
+        check_finite("RK4 state", &self.x[..len])?;
         x_nexts.copy_from_slice(&self.x[..len]);
         Ok(())
     }
@@ -302,9 +298,8 @@ impl Rk4 {
             a_out.copy_from_slice(&self.acc_a[..batch * n * n]);
             b_out.copy_from_slice(&self.acc_b[..batch * n * m]);
         }
-        if !self.x[..len].iter().all(|v| v.is_finite()) || !a_out.iter().all(|v| v.is_finite()) {
-            return Err(DynamicsError::NonFinite { what: "RK4 state or sensitivity" });
-        }
+        check_finite("RK4 state", &self.x[..len])?;
+        check_finite("RK4 state sensitivity", a_out)?;
         x_nexts.copy_from_slice(&self.x[..len]);
         Ok(())
     }

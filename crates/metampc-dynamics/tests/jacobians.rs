@@ -166,7 +166,7 @@ fn bad_parameters_and_shapes_are_errors() {
     assert!(Quadrotor::new(QuadrotorParams { thrust_min: 1.0, ..QuadrotorParams::default() }).is_err());
     assert!(VanDerPol::new(VanDerPolParams { mu: f64::INFINITY, with_input: false }).is_err());
     let mut cart = CartPole::new(CartPoleParams::default()).unwrap();
-    assert!(matches!(cart.eval(&[0.0; 3], &[0.0], &mut [0.0; 4]), Err(DynamicsError::ShapeMismatch { .. })));
+    assert!(matches!(cart.eval(&[0.0; 3], &[0.0], &mut [0.0; 4]), Err(DynamicsError::ShapeMismatch(_))));
     let wrong_width = Mlp::new(&[4, 8, 2], Activation::Relu, 0).unwrap();
     assert!(ResidualDynamics::on_velocity_rows(cart.clone(), wrong_width).is_err());
     let ok = Mlp::new(&[5, 8, 2], Activation::Relu, 0).unwrap();

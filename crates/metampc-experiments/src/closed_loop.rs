@@ -1,5 +1,6 @@
 //! One closed-loop episode: a plant, an adaptive controller, the reference, optional recording.
 
+use metampc_core::InvalidSetting;
 use std::time::Instant;
 
 use metampc_adapt::{AdapterConfig, AdapterStats, AdaptiveController, UpdateOutcome, Variant};
@@ -36,10 +37,10 @@ pub fn build_controller<R: Robot>(
     let mlp = match (spec.variant, spec.meta_init) {
         (Variant::MetaMlp, Some(m)) => m.clone(),
         (Variant::MetaMlp, None) => {
-            return Err(ExperimentError::InvalidSetting {
-                name: "meta_init",
-                reason: "the MetaMLP variant needs meta-learned weights".into(),
-            });
+            return Err(ExperimentError::from(InvalidSetting::new(
+                "meta_init",
+                "the MetaMLP variant needs meta-learned weights",
+            )));
         }
         _ => Mlp::new(&robot.mlp_sizes(), Activation::Relu, spec.network_seed)?,
     };

@@ -4,13 +4,8 @@
 #[derive(Debug, thiserror::Error)]
 pub enum ExperimentError {
     /// A setting outside its range.
-    #[error("invalid experiment setting `{name}`: {reason}")]
-    InvalidSetting {
-        /// Name.
-        name: &'static str,
-        /// Why.
-        reason: String,
-    },
+    #[error(transparent)]
+    InvalidSetting(#[from] metampc_core::InvalidSetting),
     /// A dataset or cache file that cannot be used.
     #[error("dataset/cache error: {0}")]
     Data(String),

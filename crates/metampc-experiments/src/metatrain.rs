@@ -7,6 +7,7 @@
 //! written every tenth of the run, in the neural core's safetensors format (loadable with
 //! `metampc_nn::io::load` or `safetensors.torch.load_file`).
 
+use metampc_core::InvalidSetting;
 use std::collections::HashMap;
 use std::io::{IsTerminal, Write};
 use std::path::{Path, PathBuf};
@@ -124,13 +125,13 @@ pub fn meta_train(
     }
     std::fs::create_dir_all(cache_dir).map_err(io_error(cache_dir))?;
     if dataset.input_dim != config.layer_sizes[0] || dataset.target_dim != *config.layer_sizes.last().unwrap_or(&0) {
-        return Err(ExperimentError::InvalidSetting {
-            name: "layer_sizes",
-            reason: format!(
+        return Err(ExperimentError::from(InvalidSetting::new(
+            "layer_sizes",
+            format!(
                 "{:?} do not map {} inputs to {} targets",
                 config.layer_sizes, dataset.input_dim, dataset.target_dim
             ),
-        });
+        )));
     }
     let mut mlp = Mlp::new(&config.layer_sizes, Activation::Relu, config.seed)?;
     let mut maml = Maml::new(mlp.architecture(), config.maml())?;

@@ -22,7 +22,7 @@
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{DefaultSolver, IPSolver, SupportedConeT};
 
-use crate::error::{MpcError, Result};
+use crate::error::{Result, check_finite};
 use crate::ocp::Ocp;
 use crate::qp::{
     ClarabelData, Linearization, QpBackend, QpOutcome, QpSettings, clarabel_outcome, load_solver, update_settings,
@@ -412,10 +412,10 @@ impl QpBackend for CondensedQp {
         for (dst, &idx) in self.a_csc.nzval.iter_mut().zip(&self.a_map) {
             *dst = self.a_dense[idx];
         }
-        let all_finite = self.p_csc.nzval.iter().chain(&self.a_csc.nzval).chain(&self.b0).all(|v| v.is_finite());
-        if !all_finite {
-            return Err(MpcError::NonFinite { what: "condensed QP data", index: 0 });
-        }
+        // Indices into the stored nonzeros of P and A, and into b0.
+        check_finite("condensed QP Hessian", &self.p_csc.nzval)?;
+        check_finite("condensed QP constraint matrix", &self.a_csc.nzval)?;
+        check_finite("condensed QP constraint bounds", &self.b0)?;
         if self.solver.is_none() {
             let zeros = vec![0.0; n];
             self.form_vectors(&zeros);

@@ -1,5 +1,6 @@
 //! The crate's error type.
 
+use metampc_core::{InvalidSetting, LengthMismatch, NonFinite};
 use metampc_dynamics::DynamicsError;
 
 /// Errors of problem setup and of bad input to the solver. A QP that fails is *not* an error:
@@ -10,31 +11,15 @@ pub enum MpcError {
     #[error("invalid optimal control problem: {0}")]
     InvalidOcp(String),
     /// A setting of the solver outside its range.
-    #[error("invalid solver setting `{name}`: {reason}")]
-    InvalidSetting {
-        /// Name of the setting.
-        name: &'static str,
-        /// Why.
-        reason: String,
-    },
+    #[error(transparent)]
+    InvalidSetting(#[from] InvalidSetting),
     /// A buffer of the wrong length.
-    #[error("{what}: expected length {expected}, got {actual}")]
-    ShapeMismatch {
-        /// Which argument.
-        what: &'static str,
-        /// Length needed.
-        expected: usize,
-        /// Length given.
-        actual: usize,
-    },
-    /// A NaN or infinity in a measured state, reference or guess.
-    #[error("{what} contains a non-finite value at index {index}")]
-    NonFinite {
-        /// Which argument.
-        what: &'static str,
-        /// Position of the first offending entry.
-        index: usize,
-    },
+    #[error(transparent)]
+    ShapeMismatch(#[from] LengthMismatch),
+    /// A NaN or infinity in a measured state, reference or guess (or in the QP data built from
+    /// them).
+    #[error(transparent)]
+    NonFinite(#[from] NonFinite),
     /// The dynamics could not be evaluated.
     #[error(transparent)]
     Dynamics(#[from] DynamicsError),
@@ -50,15 +35,9 @@ pub enum MpcError {
 pub type Result<T> = std::result::Result<T, MpcError>;
 
 pub(crate) fn check_len(what: &'static str, buf: &[f64], expected: usize) -> Result<()> {
-    if buf.len() != expected {
-        return Err(MpcError::ShapeMismatch { what, expected, actual: buf.len() });
-    }
-    Ok(())
+    Ok(metampc_core::check_len(what, buf, expected)?)
 }
 
 pub(crate) fn check_finite(what: &'static str, buf: &[f64]) -> Result<()> {
-    match buf.iter().position(|v| !v.is_finite()) {
-        Some(index) => Err(MpcError::NonFinite { what, index }),
-        None => Ok(()),
-    }
+    Ok(metampc_core::check_finite(what, buf)?)
 }

@@ -12,6 +12,7 @@ use clarabel::algebra::CscMatrix;
 use clarabel::solver::{
     DefaultSettings, DefaultSolution, DefaultSolver, SolverStatus as ClarabelStatus, SupportedConeT,
 };
+use metampc_core::InvalidSetting;
 
 use crate::error::{MpcError, Result};
 use crate::ocp::Ocp;
@@ -77,16 +78,16 @@ impl QpSettings {
     /// Checks every setting.
     pub fn validate(&self) -> Result<()> {
         if !(self.tolerance.is_finite() && self.tolerance > 0.0) {
-            return Err(MpcError::InvalidSetting {
-                name: "qp tolerance",
-                reason: format!("{} must be positive", self.tolerance),
-            });
+            return Err(MpcError::from(InvalidSetting::new(
+                "qp tolerance",
+                format!("{} must be positive", self.tolerance),
+            )));
         }
         if self.max_iterations == 0 {
-            return Err(MpcError::InvalidSetting { name: "qp max_iterations", reason: "must be at least 1".into() });
+            return Err(MpcError::from(InvalidSetting::new("qp max_iterations", "must be at least 1")));
         }
         if !(self.time_limit > 0.0) {
-            return Err(MpcError::InvalidSetting { name: "qp time_limit", reason: "must be positive".into() });
+            return Err(MpcError::from(InvalidSetting::new("qp time_limit", "must be positive")));
         }
         Ok(())
     }
@@ -231,10 +232,10 @@ pub(crate) fn update_settings(
     settings.validate()?;
     if let Some(solver) = solver {
         if settings.equilibrate != current.equilibrate {
-            return Err(MpcError::InvalidSetting {
-                name: "qp equilibrate",
-                reason: "cannot change once the QP solver is built".into(),
-            });
+            return Err(MpcError::from(InvalidSetting::new(
+                "qp equilibrate",
+                "cannot change once the QP solver is built",
+            )));
         }
         solver.update_settings(settings.clarabel()).map_err(|e| MpcError::QpSetup(e.to_string()))?;
     }

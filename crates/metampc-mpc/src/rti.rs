@@ -9,6 +9,7 @@
 //! shifted previous plan with its inputs clamped to the box, and the status says why: a
 //! controller always gets a finite input.
 
+use metampc_core::InvalidSetting;
 use std::time::Instant;
 
 use metampc_dynamics::{Dynamics, Rk4};
@@ -123,16 +124,16 @@ impl RtiSettings {
         self.offline_qp.validate()?;
         if self.qp.equilibrate != self.offline_qp.equilibrate {
             // Clarabel fixes the scaling when the solver is built; one solver serves both.
-            return Err(MpcError::InvalidSetting {
-                name: "qp equilibrate",
-                reason: "qp and offline_qp must agree (one Clarabel solver serves both)".into(),
-            });
+            return Err(MpcError::from(InvalidSetting::new(
+                "qp equilibrate",
+                "qp and offline_qp must agree (one Clarabel solver serves both)",
+            )));
         }
         if !(self.sqp_tolerance.is_finite() && self.sqp_tolerance > 0.0) {
-            return Err(MpcError::InvalidSetting { name: "sqp_tolerance", reason: "must be positive".into() });
+            return Err(MpcError::from(InvalidSetting::new("sqp_tolerance", "must be positive")));
         }
         if self.sqp_max_iterations == 0 {
-            return Err(MpcError::InvalidSetting { name: "sqp_max_iterations", reason: "must be at least 1".into() });
+            return Err(MpcError::from(InvalidSetting::new("sqp_max_iterations", "must be at least 1")));
         }
         Ok(())
     }
@@ -500,7 +501,7 @@ impl<D: Dynamics> RtiSolver<D> {
     /// a fallback, not as an error (only bad input is an error).
     pub fn step(&mut self, x0: &[f64], u0: &mut [f64]) -> Result<StepReport> {
         match self.prepare() {
-            Ok(()) | Err(MpcError::Dynamics(_) | MpcError::NonFinite { .. } | MpcError::Constraint(_)) => {
+            Ok(()) | Err(MpcError::Dynamics(_) | MpcError::NonFinite(_) | MpcError::Constraint(_)) => {
                 self.feedback(x0, u0)
             }
             Err(e) => Err(e),

@@ -15,7 +15,7 @@
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{DefaultSolver, IPSolver, SupportedConeT};
 
-use crate::error::{MpcError, Result};
+use crate::error::{Result, check_finite};
 use crate::ocp::Ocp;
 use crate::qp::{
     ClarabelData, Linearization, QpBackend, QpOutcome, QpSettings, clarabel_outcome, load_solver, update_settings,
@@ -311,11 +311,12 @@ impl QpBackend for SparseQp {
                 Rhs::Path { k, r } => -lin.g[k * nc + r],
             };
         }
-        let finite =
-            self.p_csc.nzval.iter().chain(&self.a_csc.nzval).chain(&self.q).chain(&self.b[n..]).all(|v| v.is_finite());
-        if !finite {
-            return Err(MpcError::NonFinite { what: "sparse QP data", index: 0 });
-        }
+        // Indices into the stored nonzeros of P and A, into q, and into b past the n rows that
+        // feedback() fills with the measured state.
+        check_finite("sparse QP Hessian", &self.p_csc.nzval)?;
+        check_finite("sparse QP constraint matrix", &self.a_csc.nzval)?;
+        check_finite("sparse QP linear cost", &self.q)?;
+        check_finite("sparse QP constraint bounds", &self.b[n..])?;
         if self.solver.is_none() {
             self.b[..n].fill(0.0);
         }

@@ -4,6 +4,7 @@
 mod common;
 
 use common::*;
+use metampc_core::NonFinite;
 use metampc_dynamics::{CartPole, CartPoleParams, Dynamics, DynamicsError};
 use metampc_mpc::{MpcError, Ocp, QpFailure, QpForm, QpSettings, RtiSettings, RtiSolver, SolverStatus};
 
@@ -154,13 +155,10 @@ fn non_finite_measurements_and_references_are_errors() {
     let mut u = [0.0];
     assert!(matches!(
         s.feedback(&[0.1, f64::NAN, 0.0, 0.0], &mut u),
-        Err(MpcError::NonFinite { what: "x0", index: 1 })
+        Err(MpcError::NonFinite(NonFinite { what: "x0", index: 1 }))
     ));
-    assert!(matches!(s.feedback(&[0.1, 0.0, 0.0], &mut u), Err(MpcError::ShapeMismatch { .. })));
-    assert!(matches!(
-        s.set_constant_reference(&[0.0, f64::INFINITY, 0.0, 0.0], &[0.0]),
-        Err(MpcError::NonFinite { .. })
-    ));
+    assert!(matches!(s.feedback(&[0.1, 0.0, 0.0], &mut u), Err(MpcError::ShapeMismatch(_))));
+    assert!(matches!(s.set_constant_reference(&[0.0, f64::INFINITY, 0.0, 0.0], &[0.0]), Err(MpcError::NonFinite(_))));
     let mut r = vec![0.0; 21 * 4];
     r[17] = f64::NAN;
     assert!(s.set_state_reference(&r).is_err());

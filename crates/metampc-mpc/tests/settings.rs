@@ -24,7 +24,7 @@ fn auto_form_condenses_small_input_horizons_only() {
 #[test]
 fn bad_settings_are_errors() {
     let bad = |settings: RtiSettings| match settings.validate() {
-        Err(MpcError::InvalidSetting { name, .. }) => name,
+        Err(MpcError::InvalidSetting(e)) => e.name,
         other => panic!("expected InvalidSetting, got {other:?}"),
     };
     let rt = QpSettings::real_time();

@@ -2,6 +2,8 @@
 
 use std::fmt;
 
+use metampc_core::{InvalidSetting, NonFinite};
+
 /// A tensor shape, displayed like numpy's `(20, 8)`.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct Shape(pub Vec<usize>);
@@ -67,14 +69,9 @@ pub enum NnError {
         /// Samples the workspace holds.
         capacity: usize,
     },
-    /// A NaN or infinity where only finite numbers make sense.
-    #[error("{what} contains a non-finite value (NaN or inf) at flat index {index}")]
-    NonFinite {
-        /// Which argument.
-        what: &'static str,
-        /// Position of the first non-finite entry.
-        index: usize,
-    },
+    /// A NaN or infinity where only finite numbers make sense (the index is flat).
+    #[error(transparent)]
+    NonFinite(#[from] NonFinite),
     /// An architecture that cannot be built.
     #[error("invalid architecture {sizes:?}: {reason}")]
     InvalidArchitecture {
@@ -102,15 +99,8 @@ pub enum NnError {
         available: usize,
     },
     /// A setting outside its valid range.
-    #[error("invalid setting `{name}` = {value}: {reason}")]
-    InvalidSetting {
-        /// Name of the setting.
-        name: &'static str,
-        /// The offending value, formatted.
-        value: String,
-        /// The valid range.
-        reason: &'static str,
-    },
+    #[error(transparent)]
+    InvalidSetting(#[from] InvalidSetting),
     /// An optimizer step whose gradient was not finite; parameters and state are unchanged.
     #[error("refused optimizer step: gradient entry {index} is not finite; parameters unchanged")]
     NonFiniteGradient {
@@ -133,27 +123,9 @@ pub enum NnError {
 /// Result alias of the crate.
 pub type Result<T> = std::result::Result<T, NnError>;
 
-/// True when every entry is finite. Branch-free so it vectorizes: `x * 0` is 0 for finite `x`
-/// and NaN for NaN or infinity, and NaN survives the sums.
-pub fn all_finite(values: &[f64]) -> bool {
-    let mut acc = [0.0f64; 8];
-    let chunks = values.chunks_exact(8);
-    let tail = chunks.remainder();
-    for chunk in chunks {
-        for j in 0..8 {
-            acc[j] += chunk[j] * 0.0;
-        }
-    }
-    acc.iter().chain(tail).all(|v| v.is_finite())
-}
+pub use metampc_core::all_finite;
 
 /// Returns the first non-finite entry of `values` as an error.
 pub(crate) fn check_finite(what: &'static str, values: &[f64]) -> Result<()> {
-    if all_finite(values) {
-        return Ok(());
-    }
-    match values.iter().position(|v| !v.is_finite()) {
-        Some(index) => Err(NnError::NonFinite { what, index }),
-        None => Ok(()),
-    }
+    Ok(metampc_core::check_finite(what, values)?)
 }

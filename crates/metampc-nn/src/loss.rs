@@ -9,6 +9,7 @@
 //!   `|d| < delta` (torch's `HuberLoss`).
 
 use crate::error::{NnError, Result, Shape, check_finite};
+use metampc_core::InvalidSetting;
 
 /// A mean-reduced regression loss.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -41,11 +42,11 @@ impl Loss {
     pub fn validate(&self) -> Result<()> {
         if let Loss::Huber { delta } = *self {
             if !(delta.is_finite() && delta > 0.0) {
-                return Err(NnError::InvalidSetting {
-                    name: "huber delta",
-                    value: delta.to_string(),
-                    reason: "must be positive and finite",
-                });
+                return Err(NnError::from(InvalidSetting::value(
+                    "huber delta",
+                    delta.to_string(),
+                    "must be positive and finite",
+                )));
             }
         }
         Ok(())
@@ -154,10 +155,7 @@ mod tests {
         let mut g = [0.0; 2];
         assert!(matches!(Loss::Mse.value(&[], &[]), Err(NnError::EmptyBatch { .. })));
         assert!(matches!(Loss::Mse.value(&[1.0], &[1.0, 2.0]), Err(NnError::ShapeMismatch { .. })));
-        assert!(matches!(
-            Loss::L1.value_and_grad(&[f64::NAN, 1.0], &[0.0, 0.0], &mut g),
-            Err(NnError::NonFinite { .. })
-        ));
-        assert!(matches!(Loss::Huber { delta: -1.0 }.value(&[1.0], &[0.0]), Err(NnError::InvalidSetting { .. })));
+        assert!(matches!(Loss::L1.value_and_grad(&[f64::NAN, 1.0], &[0.0, 0.0], &mut g), Err(NnError::NonFinite(_))));
+        assert!(matches!(Loss::Huber { delta: -1.0 }.value(&[1.0], &[0.0]), Err(NnError::InvalidSetting(_))));
     }
 }

@@ -18,6 +18,7 @@
 //! task's samples) come from streams named by (seed, iteration, slot), not by threads.
 
 use metampc_core::Rng;
+use metampc_core::{InvalidSetting, NonFinite};
 use rayon::prelude::*;
 
 use crate::error::{NnError, Result, Shape, check_finite};
@@ -127,25 +128,21 @@ impl MamlConfig {
     /// Checks every setting.
     pub fn validate(&self) -> Result<()> {
         if !(self.inner_lr.is_finite() && self.inner_lr >= 0.0) {
-            return Err(NnError::InvalidSetting {
-                name: "inner_lr",
-                value: self.inner_lr.to_string(),
-                reason: "must be finite and >= 0",
-            });
+            return Err(NnError::from(InvalidSetting::value(
+                "inner_lr",
+                self.inner_lr.to_string(),
+                "must be finite and >= 0",
+            )));
         }
         if self.inner_steps == 0 {
-            return Err(NnError::InvalidSetting {
-                name: "inner_steps",
-                value: "0".into(),
-                reason: "must be at least 1",
-            });
+            return Err(NnError::from(InvalidSetting::value("inner_steps", "0", "must be at least 1")));
         }
         if self.support_size == 0 || self.query_size == 0 {
-            return Err(NnError::InvalidSetting {
-                name: "support_size/query_size",
-                value: format!("{}/{}", self.support_size, self.query_size),
-                reason: "must be at least 1",
-            });
+            return Err(NnError::from(InvalidSetting::value(
+                "support_size/query_size",
+                format!("{}/{}", self.support_size, self.query_size),
+                "must be at least 1",
+            )));
         }
         self.loss.validate()?;
         self.outer.validate()
@@ -347,11 +344,11 @@ impl Maml {
         config.validate()?;
         let pool = if config.threads > 1 {
             Some(rayon::ThreadPoolBuilder::new().num_threads(config.threads).build().map_err(|_| {
-                NnError::InvalidSetting {
-                    name: "threads",
-                    value: config.threads.to_string(),
-                    reason: "the thread pool could not be built",
-                }
+                NnError::from(InvalidSetting::value(
+                    "threads",
+                    config.threads.to_string(),
+                    "the thread pool could not be built",
+                ))
             })?)
         } else {
             None
@@ -365,7 +362,7 @@ impl Maml {
         Ok(Self {
             config,
             arch: arch.clone(),
-            outer: Adam::with_capacity(config.outer, arch.num_params()),
+            outer: Adam::with_capacity(config.outer, arch.num_params())?,
             slots,
             meta_grad: vec![0.0; arch.num_params()],
             iteration: 0,
@@ -461,7 +458,10 @@ impl Maml {
         };
         run_slots(&mut self.slots[..batch], self.pool.as_ref(), config.threads, work);
         if let Some(s) = self.slots[..batch].iter().position(|slot| slot.split.non_finite) {
-            return Err(NnError::NonFinite { what: "task samples (of the task at this index)", index: chosen[s] });
+            return Err(NnError::from(NonFinite {
+                what: "task samples (of the task at this index)",
+                index: chosen[s],
+            }));
         }
         self.finish_step(mlp, batch)
     }

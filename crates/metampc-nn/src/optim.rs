@@ -18,6 +18,7 @@
 //! calls until [`Optimizer::reset`].
 
 use crate::error::{NnError, Result, Shape, all_finite, check_finite};
+use metampc_core::InvalidSetting;
 
 /// An optimizer updating a flat parameter vector in place.
 pub trait Optimizer {
@@ -59,7 +60,7 @@ fn check_lr(lr: f64) -> Result<()> {
     if lr.is_finite() && lr >= 0.0 {
         Ok(())
     } else {
-        Err(NnError::InvalidSetting { name: "lr", value: lr.to_string(), reason: "must be finite and >= 0" })
+        Err(NnError::from(InvalidSetting::value("lr", lr.to_string(), "must be finite and >= 0")))
     }
 }
 
@@ -67,7 +68,7 @@ fn check_nonneg(name: &'static str, value: f64) -> Result<()> {
     if value.is_finite() && value >= 0.0 {
         Ok(())
     } else {
-        Err(NnError::InvalidSetting { name, value: value.to_string(), reason: "must be finite and >= 0" })
+        Err(NnError::from(InvalidSetting::value(name, value.to_string(), "must be finite and >= 0")))
     }
 }
 
@@ -104,11 +105,11 @@ impl SgdConfig {
         check_nonneg("dampening", self.dampening)?;
         check_nonneg("weight_decay", self.weight_decay)?;
         if self.nesterov && (self.momentum <= 0.0 || self.dampening != 0.0) {
-            return Err(NnError::InvalidSetting {
-                name: "nesterov",
-                value: "true".into(),
-                reason: "requires momentum > 0 and dampening = 0",
-            });
+            return Err(NnError::from(InvalidSetting::value(
+                "nesterov",
+                "true",
+                "requires momentum > 0 and dampening = 0",
+            )));
         }
         Ok(())
     }
@@ -160,9 +161,10 @@ pub struct Sgd {
 }
 
 impl Sgd {
-    /// An optimizer with `config` (validated at every step).
-    pub fn new(config: SgdConfig) -> Self {
-        Self { config, buffer: Vec::new(), has_buffer: false }
+    /// An optimizer with `config`, checked here once (the settings cannot change afterwards).
+    pub fn new(config: SgdConfig) -> Result<Self> {
+        config.validate()?;
+        Ok(Self { config, buffer: Vec::new(), has_buffer: false })
     }
     /// The settings.
     pub fn config(&self) -> &SgdConfig {
@@ -172,7 +174,6 @@ impl Sgd {
 
 impl Optimizer for Sgd {
     fn step(&mut self, params: &mut [f64], grads: &[f64]) -> Result<()> {
-        self.config.validate()?;
         check_step(params, grads, self.has_buffer.then_some(self.buffer.len()))?;
         let SgdConfig { lr, momentum, dampening, weight_decay, nesterov } = self.config;
         if momentum != 0.0 && !self.has_buffer {
@@ -247,15 +248,11 @@ impl AdamConfig {
         check_lr(self.lr)?;
         for (name, beta) in [("beta1", self.beta1), ("beta2", self.beta2)] {
             if !(0.0..1.0).contains(&beta) {
-                return Err(NnError::InvalidSetting { name, value: beta.to_string(), reason: "must be in [0, 1)" });
+                return Err(NnError::from(InvalidSetting::value(name, beta.to_string(), "must be in [0, 1)")));
             }
         }
         if !(self.eps.is_finite() && self.eps > 0.0) {
-            return Err(NnError::InvalidSetting {
-                name: "eps",
-                value: self.eps.to_string(),
-                reason: "must be finite and > 0",
-            });
+            return Err(NnError::from(InvalidSetting::value("eps", self.eps.to_string(), "must be finite and > 0")));
         }
         check_nonneg("weight_decay", self.weight_decay)
     }
@@ -350,15 +347,21 @@ pub struct Adam {
 }
 
 impl Adam {
-    /// An optimizer with `config` (validated at every step). The moments are allocated at the
-    /// first step, or up front with [`Adam::with_capacity`].
-    pub fn new(config: AdamConfig) -> Self {
-        Self { config, exp_avg: Vec::new(), exp_avg_sq: Vec::new(), steps: 0 }
+    /// An optimizer with `config`, checked here once (the settings cannot change afterwards).
+    /// The moments are allocated at the first step, or up front with [`Adam::with_capacity`].
+    pub fn new(config: AdamConfig) -> Result<Self> {
+        Self::with_capacity(config, 0)
     }
     /// An optimizer whose state for `num_params` parameters is allocated now, so that no step
     /// ever allocates.
-    pub fn with_capacity(config: AdamConfig, num_params: usize) -> Self {
-        Self { config, exp_avg: Vec::with_capacity(num_params), exp_avg_sq: Vec::with_capacity(num_params), steps: 0 }
+    pub fn with_capacity(config: AdamConfig, num_params: usize) -> Result<Self> {
+        config.validate()?;
+        Ok(Self {
+            config,
+            exp_avg: Vec::with_capacity(num_params),
+            exp_avg_sq: Vec::with_capacity(num_params),
+            steps: 0,
+        })
     }
     /// The settings.
     pub fn config(&self) -> &AdamConfig {
@@ -394,7 +397,6 @@ impl Adam {
 
 impl Optimizer for Adam {
     fn step(&mut self, params: &mut [f64], grads: &[f64]) -> Result<()> {
-        self.config.validate()?;
         check_step(params, grads, (self.steps > 0).then_some(self.exp_avg.len()))?;
         if self.steps == 0 {
             self.exp_avg.clear();
@@ -455,7 +457,7 @@ mod tests {
     #[test]
     fn adam_first_step_moves_each_parameter_by_lr() {
         // After one step m/sqrt(v) = sign(g) with bias correction, so |dp| = lr (up to eps).
-        let mut adam = Adam::new(AdamConfig::with_lr(0.01));
+        let mut adam = Adam::new(AdamConfig::with_lr(0.01)).unwrap();
         let mut p = vec![1.0, -2.0, 0.5];
         adam.step(&mut p, &[3.0, -0.1, 7.0]).unwrap();
         assert!((p[0] - 0.99).abs() < 1e-9 && (p[1] + 1.99).abs() < 1e-9 && (p[2] - 0.49).abs() < 1e-9, "{p:?}");
@@ -463,7 +465,7 @@ mod tests {
 
     #[test]
     fn non_finite_gradients_are_refused_and_leave_everything_unchanged() {
-        let mut adam = Adam::new(AdamConfig::default());
+        let mut adam = Adam::new(AdamConfig::default()).unwrap();
         let mut p = vec![1.0, 2.0];
         adam.step(&mut p, &[0.1, 0.2]).unwrap();
         let (before_p, before_state) = (p.clone(), adam.clone());
@@ -472,7 +474,7 @@ mod tests {
         assert_eq!(p, before_p);
         assert_eq!(adam.moments(), before_state.moments());
         assert_eq!(adam.steps(), 1);
-        let mut sgd = Sgd::new(SgdConfig::default());
+        let mut sgd = Sgd::new(SgdConfig::default()).unwrap();
         assert!(sgd.step(&mut p, &[f64::NAN, 0.0]).is_err());
         assert_eq!(p, before_p);
     }
@@ -484,13 +486,13 @@ mod tests {
         assert!(AdamConfig::builder().eps(0.0).build().is_err());
         assert!(SgdConfig::builder().nesterov(true).build().is_err());
         assert!(SgdConfig::builder().momentum(0.9).nesterov(true).build().is_ok());
-        let mut bad = Adam::new(AdamConfig { lr: f64::NAN, ..AdamConfig::default() });
-        assert!(bad.step(&mut [0.0], &[1.0]).is_err());
+        assert!(Adam::new(AdamConfig { lr: f64::NAN, ..AdamConfig::default() }).is_err());
+        assert!(Sgd::new(SgdConfig { momentum: -1.0, ..SgdConfig::default() }).is_err());
     }
 
     #[test]
     fn sgd_momentum_matches_hand_computation() {
-        let mut sgd = Sgd::new(SgdConfig::builder().lr(0.1).momentum(0.9).build().unwrap());
+        let mut sgd = Sgd::new(SgdConfig::builder().lr(0.1).momentum(0.9).build().unwrap()).unwrap();
         let mut p = vec![1.0];
         sgd.step(&mut p, &[1.0]).unwrap(); // buf = 1, p = 0.9
         sgd.step(&mut p, &[1.0]).unwrap(); // buf = 1.9, p = 0.71

@@ -1,5 +1,6 @@
 //! Bad input never panics and never produces NaN weights: each case is a typed error.
 
+use metampc_core::NonFinite;
 use metampc_nn::{
     Activation, Adam, AdamConfig, Architecture, FineTuner, Loss, Mlp, NnError, Optimizer, Samples, Sgd, SgdConfig,
 };
@@ -27,13 +28,13 @@ fn shapes_and_values_are_checked_with_messages_naming_both_shapes() {
     ));
     let mut x = vec![0.0; 16];
     x[9] = f64::INFINITY;
-    assert!(matches!(mlp.forward(&mut ws, &x, &mut out), Err(NnError::NonFinite { index: 9, .. })));
+    assert!(matches!(mlp.forward(&mut ws, &x, &mut out), Err(NnError::NonFinite(NonFinite { index: 9, .. }))));
     let mut grads = vec![0.0; mlp.architecture().num_params()];
     let mut y = vec![0.0; 6];
     y[0] = f64::NAN;
     assert!(matches!(
         mlp.loss_and_gradient(&mut ws, &[0.0; 16], &y, Loss::Mse, &mut grads),
-        Err(NnError::NonFinite { what: "targets", .. })
+        Err(NnError::NonFinite(metampc_core::NonFinite { what: "targets", .. }))
     ));
     let mut jac = vec![0.0; 3 * 8];
     assert!(matches!(mlp.input_jacobian(&mut ws, &[0.0; 7], None, &mut jac), Err(NnError::ShapeMismatch { .. })));
@@ -56,9 +57,9 @@ fn weights_never_become_non_finite() {
     assert_eq!(mlp.params(), &before[..]);
     let mut grads = vec![0.0; before.len()];
     grads[2] = f64::NAN;
-    let mut adam = Adam::new(AdamConfig::default());
+    let mut adam = Adam::new(AdamConfig::default()).unwrap();
     assert!(matches!(adam.step(mlp.params_mut(), &grads), Err(NnError::NonFiniteGradient { index: 2 })));
-    let mut sgd = Sgd::new(SgdConfig::default());
+    let mut sgd = Sgd::new(SgdConfig::default()).unwrap();
     assert!(sgd.step(mlp.params_mut(), &grads).is_err());
     assert!(adam.step(mlp.params_mut(), &grads[..3]).is_err());
     assert_eq!(mlp.params(), &before[..]);

@@ -1,5 +1,6 @@
 //! Weights on disk: round trip, metadata, and every way a file can be wrong.
 
+use metampc_core::NonFinite;
 use std::collections::HashMap;
 
 use metampc_nn::{Activation, Mlp, NnError, io};
@@ -69,6 +70,6 @@ fn truncated_corrupted_and_nan_files_are_refused() {
     let metadata = HashMap::from([("activation".to_string(), "relu".to_string())]);
     let poisoned = safetensors::serialize(views, Some(metadata)).unwrap();
     let err = io::from_bytes(&poisoned).unwrap_err();
-    assert!(matches!(err, NnError::NonFinite { index: 4, .. }), "{err}");
+    assert!(matches!(err, NnError::NonFinite(NonFinite { index: 4, .. })), "{err}");
     assert!(matches!(io::load(tmp("missing.safetensors")), Err(NnError::Io { .. })));
 }

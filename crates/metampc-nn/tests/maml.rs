@@ -186,7 +186,7 @@ fn bad_maml_input_is_a_typed_error() {
     for _ in 0..20 {
         let before = mlp.params().to_vec();
         if let Err(e) = maml.meta_step(&mut mlp, &[Samples::new(&bad_x, &y12)]) {
-            assert!(matches!(e, NnError::NonFinite { .. }), "{e}");
+            assert!(matches!(e, NnError::NonFinite(_)), "{e}");
             assert_eq!(mlp.params(), &before[..]);
             saw_error = true;
             break;

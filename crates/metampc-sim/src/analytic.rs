@@ -6,6 +6,7 @@
 //! twin (the same system up to the integrator), and with [`metampc_dynamics::VanDerPol`] it is
 //! the Van der Pol plant of the paper's first experiment.
 
+use metampc_core::{InvalidSetting, LengthMismatch};
 use metampc_dynamics::{CartPole, Dynamics, Quadrotor, Rk4, VanDerPol};
 
 use crate::cartpole::CartPoleConfig;
@@ -25,11 +26,11 @@ impl<D: Dynamics> AnalyticPlant<D> {
     pub fn new(model: D, lower: Vec<f64>, upper: Vec<f64>, settings: PlantSettings) -> Result<Self> {
         let (n, m) = (model.state_dim(), model.input_dim());
         if lower.len() != m || upper.len() != m {
-            return Err(crate::SimError::ShapeMismatch {
+            return Err(crate::SimError::from(LengthMismatch {
                 what: "input bounds",
                 expected: m,
                 actual: lower.len().min(upper.len()),
-            });
+            }));
         }
         let core = PlantCore::new(settings, n, lower, upper)?;
         Ok(Self { rk4: Rk4::new(n, m, 1, 1)?, next: vec![0.0; n], model, core })
@@ -45,10 +46,10 @@ impl AnalyticPlant<CartPole> {
     /// paper's model is frictionless).
     pub fn cartpole(config: &CartPoleConfig, settings: PlantSettings) -> Result<Self> {
         if config.cart_friction != 0.0 || config.pole_damping != 0.0 {
-            return Err(crate::SimError::InvalidSetting {
-                name: "friction",
-                reason: "the analytic cart-pole is frictionless".into(),
-            });
+            return Err(crate::SimError::from(InvalidSetting::new(
+                "friction",
+                "the analytic cart-pole is frictionless",
+            )));
         }
         let f = config.force_limit;
         Self::new(CartPole::new(config.params)?, vec![-f], vec![f], settings)
@@ -90,7 +91,7 @@ impl<D: Dynamics> Plant for AnalyticPlant<D> {
         for _ in 0..self.core.settings.substeps {
             if let Err(e) = self.rk4.step(&mut self.model, &self.core.state, &self.core.input, h, &mut self.next) {
                 // A blown-up state ends the episode; anything else is a real error.
-                if matches!(e, metampc_dynamics::DynamicsError::NonFinite { .. }) {
+                if matches!(e, metampc_dynamics::DynamicsError::NonFinite(_)) {
                     self.core.state.fill(f64::NAN);
                     break;
                 }

@@ -12,6 +12,7 @@
 //! viscous cart friction (`-c p'` on the cart) and pole damping (`-d th'` on the joint), both off
 //! by default.
 
+use metampc_core::InvalidSetting;
 use metampc_dynamics::CartPoleParams;
 use rapier2d_f64::prelude::*;
 
@@ -43,14 +44,14 @@ impl CartPoleConfig {
     fn validate(&self) -> Result<()> {
         self.params.validate()?;
         if !(self.force_limit > 0.0) {
-            return Err(SimError::InvalidSetting {
-                name: "force_limit",
-                reason: format!("{} must be positive", self.force_limit),
-            });
+            return Err(SimError::from(InvalidSetting::new(
+                "force_limit",
+                format!("{} must be positive", self.force_limit),
+            )));
         }
         for (name, v) in [("cart_friction", self.cart_friction), ("pole_damping", self.pole_damping)] {
             if !(v.is_finite() && v >= 0.0) {
-                return Err(SimError::InvalidSetting { name, reason: format!("{v} must be finite and >= 0") });
+                return Err(SimError::from(InvalidSetting::new(name, format!("{v} must be finite and >= 0"))));
             }
         }
         Ok(())
@@ -128,14 +129,11 @@ impl RapierCartPole {
                 pole,
                 RevoluteJointBuilder::new().local_anchor1(Vector::ZERO).local_anchor2(Vector::new(0.0, -l)),
             )
-            .ok_or_else(|| SimError::InvalidSetting {
-                name: "multibody",
-                reason: "rapier refused the pole joint".into(),
-            })?;
+            .ok_or_else(|| SimError::from(InvalidSetting::new("multibody", "rapier refused the pole joint")))?;
         let (multibody, _) = world
             .multibody_joints
             .get_mut(joint)
-            .ok_or_else(|| SimError::InvalidSetting { name: "multibody", reason: "the pole joint is gone".into() })?;
+            .ok_or_else(|| SimError::from(InvalidSetting::new("multibody", "the pole joint is gone")))?;
         let damping = multibody.damping_mut();
         damping.fill(0.0);
         damping[1] = config.pole_damping;
@@ -151,7 +149,7 @@ impl RapierCartPole {
         self.world
             .multibody_joints
             .get_mut(self.joint)
-            .ok_or_else(|| SimError::InvalidSetting { name: "multibody", reason: "the pole joint is gone".into() })
+            .ok_or_else(|| SimError::from(InvalidSetting::new("multibody", "the pole joint is gone")))
     }
 
     /// Reads `[p, p', th, th']` from the multibody's generalized coordinates and velocities.
@@ -201,7 +199,7 @@ impl Plant for RapierCartPole {
         let (multibody, pole_link) = world
             .multibody_joints
             .get_mut(self.joint)
-            .ok_or_else(|| SimError::InvalidSetting { name: "multibody", reason: "the pole joint is gone".into() })?;
+            .ok_or_else(|| SimError::from(InvalidSetting::new("multibody", "the pole joint is gone")))?;
         // Until its first step rapier gives the fixed root a free joint; forward kinematics
         // settles the root type so that the generalized coordinates are the two joints'.
         multibody.forward_kinematics(&world.bodies, true);

@@ -8,6 +8,7 @@
 //! non-finite or leaves the episode box ends the episode with a status, never a panic.
 
 use metampc_core::Rng;
+use metampc_core::{InvalidSetting, LengthMismatch};
 
 use crate::error::{Result, SimError, check_vector};
 
@@ -58,29 +59,33 @@ impl PlantSettings {
     }
     pub(crate) fn validate(&self, n: usize) -> Result<()> {
         if !(self.control_rate.is_finite() && self.control_rate > 0.0) {
-            return Err(SimError::InvalidSetting {
-                name: "control_rate",
-                reason: format!("{} must be positive", self.control_rate),
-            });
+            return Err(SimError::from(InvalidSetting::new(
+                "control_rate",
+                format!("{} must be positive", self.control_rate),
+            )));
         }
         if self.substeps == 0 {
-            return Err(SimError::InvalidSetting { name: "substeps", reason: "must be at least 1".into() });
+            return Err(SimError::from(InvalidSetting::new("substeps", "must be at least 1")));
         }
         if !self.noise_std.is_empty() {
             if self.noise_std.len() != n {
-                return Err(SimError::ShapeMismatch { what: "noise_std", expected: n, actual: self.noise_std.len() });
+                return Err(SimError::from(LengthMismatch {
+                    what: "noise_std",
+                    expected: n,
+                    actual: self.noise_std.len(),
+                }));
             }
             if self.noise_std.iter().any(|s| !(s.is_finite() && *s >= 0.0)) {
-                return Err(SimError::InvalidSetting { name: "noise_std", reason: "must be finite and >= 0".into() });
+                return Err(SimError::from(InvalidSetting::new("noise_std", "must be finite and >= 0")));
             }
         }
         if self.state_lower.len() != self.state_upper.len()
             || (!self.state_lower.is_empty() && self.state_lower.len() != n)
         {
-            return Err(SimError::InvalidSetting {
-                name: "state box",
-                reason: format!("needs {n} lower and {n} upper bounds or none"),
-            });
+            return Err(SimError::from(InvalidSetting::new(
+                "state box",
+                format!("needs {n} lower and {n} upper bounds or none"),
+            )));
         }
         Ok(())
     }
@@ -225,7 +230,11 @@ impl PlantCore {
 
     pub fn measure(&mut self, out: &mut [f64]) -> Result<()> {
         if out.len() != self.state.len() {
-            return Err(SimError::ShapeMismatch { what: "measurement", expected: self.state.len(), actual: out.len() });
+            return Err(SimError::from(LengthMismatch {
+                what: "measurement",
+                expected: self.state.len(),
+                actual: out.len(),
+            }));
         }
         out.copy_from_slice(&self.state);
         if !self.settings.noise_std.is_empty() {

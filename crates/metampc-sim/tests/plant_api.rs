@@ -120,10 +120,10 @@ fn a_blown_up_state_ends_the_episode_with_a_status() {
 #[test]
 fn bad_input_is_an_error() {
     let mut cart = RapierCartPole::new(CartPoleConfig::default(), PlantSettings::default()).unwrap();
-    assert!(matches!(cart.step(&[f64::NAN]), Err(SimError::NonFinite { .. })));
-    assert!(matches!(cart.step(&[1.0, 2.0]), Err(SimError::ShapeMismatch { .. })));
-    assert!(matches!(cart.reset(&[0.0; 3]), Err(SimError::ShapeMismatch { .. })));
-    assert!(matches!(cart.reset(&[0.0, f64::INFINITY, 0.0, 0.0]), Err(SimError::NonFinite { .. })));
+    assert!(matches!(cart.step(&[f64::NAN]), Err(SimError::NonFinite(_))));
+    assert!(matches!(cart.step(&[1.0, 2.0]), Err(SimError::ShapeMismatch(_))));
+    assert!(matches!(cart.reset(&[0.0; 3]), Err(SimError::ShapeMismatch(_))));
+    assert!(matches!(cart.reset(&[0.0, f64::INFINITY, 0.0, 0.0]), Err(SimError::NonFinite(_))));
     let mut y = [0.0; 3];
     assert!(cart.measure(&mut y).is_err());
     let bad_mass = CartPoleConfig {
