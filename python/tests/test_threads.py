@@ -1,6 +1,13 @@
-"""The GIL is released during real work: a Python thread keeps running while another thread
-is inside a long metampc call, and two solvers in two threads overlap in time."""
+"""The GIL is released during real work: while ONE long metampc call runs in a thread, another
+Python thread keeps running through the whole of it.
 
+Each test times a single call of a second or so and checks that this thread made progress in
+every tenth of it. A call that held the GIL would block this thread for its whole length: the
+interpreter's switch interval only hands the GIL over between bytecodes, and a call into Rust
+runs none, so every slice but the first and the last would be empty. (Many short calls from a
+Python loop would not tell: the loop itself gives the GIL away between them.)"""
+
+import tempfile
 import threading
 import time
 
@@ -9,58 +16,57 @@ import numpy as np
 import metampc
 
 
-def progress_during(call) -> tuple[int, float]:
-    """Counter increments made by this thread while `call` runs in another one."""
-    started, done = threading.Event(), threading.Event()
+def ticks_during(call) -> tuple[list[float], float, float]:
+    """Times at which this thread ran while `call` ran in another thread, and when `call`
+    started and ended."""
+    interval: dict[str, float] = {}
+    go = threading.Event()
 
-    def worker():
-        started.set()
+    def worker() -> None:
+        go.wait()
+        interval["start"] = time.perf_counter()
         call()
-        done.set()
+        interval["end"] = time.perf_counter()
 
     thread = threading.Thread(target=worker)
     thread.start()
-    started.wait()
-    count, t0 = 0, time.perf_counter()
-    while not done.is_set():
-        count += 1
-    elapsed = time.perf_counter() - t0
+    ticks, n = [], 0
+    go.set()
+    while thread.is_alive():
+        n += 1
+        if n % 256 == 0:
+            ticks.append(time.perf_counter())
     thread.join()
-    return count, elapsed
+    return ticks, interval["start"], interval["end"]
 
 
-def test_python_threads_progress_during_an_experiment():
+def assert_progress_throughout(call, min_seconds: float = 0.5) -> None:
+    ticks, start, end = ticks_during(call)
+    assert end - start > min_seconds, f"the call took {end - start:.3f} s, too short to tell"
+    counts, _ = np.histogram(ticks, np.linspace(start, end, 11))
+    assert (counts[1:-1] > 0).all(), f"ticks per tenth of the call: {counts.tolist()}"
+
+
+def test_an_experiment_releases_the_gil():
     meta = metampc.Mlp([5, 64, 64, 64, 2], seed=0)
-    count, elapsed = progress_during(lambda: metampc.run_cartpole(meta, {"trials": 4, "duration": 2.0}))
-    assert elapsed > 0.05, "the call was too short to tell"
-    # A thread holding the GIL would let this loop run only at the 5 ms switch points of the
-    # interpreter; released, it spins freely (millions of iterations per second).
-    assert count / elapsed > 2e4, f"{count} iterations in {elapsed:.3f} s"
+    assert_progress_throughout(lambda: metampc.run_cartpole(meta, {"trials": 6, "duration": 3.0}))
 
 
-def test_python_threads_progress_during_solver_steps():
-    solver = metampc.RtiSolver(metampc.Ocp.paper_quadrotor(), metampc.ResidualDynamics(
-        metampc.Dynamics.quadrotor_nominal(), metampc.Mlp([8, 64, 64, 64, 3], seed=0)))
+def test_one_long_solve_releases_the_gil():
+    ocp = metampc.Ocp(
+        6, 2, np.array([5, 0.1, 5, 0.1, 0.1, 0.1]), np.array([0.1, 0.1]), horizon=250, dt=0.05,
+        input_lower=np.full(2, 0.05632), input_upper=np.full(2, 0.29668))
+    model = metampc.ResidualDynamics(metampc.Dynamics.quadrotor_nominal(), metampc.Mlp([8, 64, 64, 64, 3], seed=0))
+    solver = metampc.RtiSolver(ocp, model)
     x = np.array([0.3, 0.0, 0.8, 0.0, 0.1, 0.0])
+    solver.set_reference(np.array([0, 0, 1, 0, 0, 0.0]), np.full(2, 0.0874))
     solver.initialize(x, np.full(2, 0.09))
-
-    def steps():
-        for _ in range(200):
-            solver.solve(x)
-
-    count, elapsed = progress_during(steps)
-    assert count / elapsed > 2e4, f"{count} iterations in {elapsed:.3f} s"
+    assert_progress_throughout(lambda: solver.solve(x))
 
 
-def test_maml_releases_the_gil():
-    mlp = metampc.Mlp([8, 64, 64, 64, 3], seed=0)
-    maml = metampc.Maml(mlp, inner_lr=1e-2, support_size=20, query_size=20, threads=1)
-    rng = np.random.default_rng(0)
-    tasks = [(rng.normal(size=(40, 8)), rng.normal(size=(40, 3))) for _ in range(10)]
-
-    def train():
-        for _ in range(100):
-            maml.meta_step(mlp, tasks)
-
-    count, elapsed = progress_during(train)
-    assert count / elapsed > 2e4, f"{count} iterations in {elapsed:.3f} s"
+def test_one_meta_training_releases_the_gil():
+    tasks = metampc.cartpole_tasks()[::4]
+    data = metampc.collect_cartpole_dataset({"episodes_per_task": 1, "duration": 1.0}, tasks)
+    config = {"iterations": 3000, "layer_sizes": [5, 64, 64, 64, 2], "k": 20}
+    with tempfile.TemporaryDirectory() as cache:
+        assert_progress_throughout(lambda: metampc.meta_train("gil", data, config, cache))
