@@ -14,26 +14,11 @@ use metampc::mpc::{Ocp, QpSettings, RtiSettings, RtiSolver, Timings};
 use metampc::prelude::*;
 
 fn quadrotor_ocp() -> Ocp {
-    let p = QuadrotorParams::default();
-    Ocp::builder(6, 2)
-        .horizon(20)
-        .dt(0.05)
-        .state_weight_diag(&[5.0, 0.1, 5.0, 0.1, 0.1, 0.1])
-        .input_weight_diag(&[0.1, 0.1])
-        .input_bounds(&[p.thrust_min; 2], &[p.thrust_max; 2])
-        .build()
-        .unwrap()
+    Ocp::paper_quadrotor(&QuadrotorParams::default()).unwrap()
 }
 
 fn cartpole_ocp() -> Ocp {
-    Ocp::builder(4, 1)
-        .horizon(20)
-        .dt(0.05)
-        .state_weight_diag(&[5.0, 0.1, 5.0, 0.1])
-        .input_weight_diag(&[0.1])
-        .input_bounds(&[-10.0], &[10.0])
-        .build()
-        .unwrap()
+    Ocp::paper_cartpole().unwrap()
 }
 
 /// Runs the closed loop for `steps` control periods on a plant and records the measured states.

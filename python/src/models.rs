@@ -146,7 +146,7 @@ pub(crate) enum Model {
 
 /// Runs `$e` on the model inside whichever variant `$self` is.
 macro_rules! each {
-    ($self:expr, $m:ident => $e:expr) => {
+    ($how:ident $self:expr, $m:ident => $e:expr) => {
         match $self {
             Model::VanDerPol($m) => $e,
             Model::CartPole($m) => $e,
@@ -156,47 +156,11 @@ macro_rules! each {
     };
 }
 
-impl Dynamics for Model {
-    fn state_dim(&self) -> usize {
-        each!(self, m => m.state_dim())
-    }
-    fn input_dim(&self) -> usize {
-        each!(self, m => m.input_dim())
-    }
-    fn eval(&mut self, x: &[f64], u: &[f64], xdot: &mut [f64]) -> Result<(), DynamicsError> {
-        each!(self, m => m.eval(x, u, xdot))
-    }
-    fn eval_with_jacobians(
-        &mut self,
-        x: &[f64],
-        u: &[f64],
-        xdot: &mut [f64],
-        a: &mut [f64],
-        b: &mut [f64],
-    ) -> Result<(), DynamicsError> {
-        each!(self, m => m.eval_with_jacobians(x, u, xdot, a, b))
-    }
-    fn reserve_batch(&mut self, batch: usize) {
-        each!(self, m => m.reserve_batch(batch))
-    }
-    fn eval_batch(&mut self, xs: &[f64], us: &[f64], xdots: &mut [f64]) -> Result<(), DynamicsError> {
-        each!(self, m => m.eval_batch(xs, us, xdots))
-    }
-    fn eval_batch_with_jacobians(
-        &mut self,
-        xs: &[f64],
-        us: &[f64],
-        xdots: &mut [f64],
-        dfdxs: &mut [f64],
-        dfdus: &mut [f64],
-    ) -> Result<(), DynamicsError> {
-        each!(self, m => m.eval_batch_with_jacobians(xs, us, xdots, dfdxs, dfdus))
-    }
-}
+metampc::dynamics::forward_dynamics!(impl[] for Model, each);
 
 impl MechanicalSystem for Model {
     fn velocity_rows(&self) -> &[usize] {
-        each!(self, m => m.velocity_rows())
+        each!(ref self, m => m.velocity_rows())
     }
 }
 
@@ -220,7 +184,7 @@ impl SolverModel {
 
 /// Runs `$e` on the model inside whichever variant `$self` is.
 macro_rules! either {
-    ($self:expr, $m:ident => $e:expr) => {
+    ($how:ident $self:expr, $m:ident => $e:expr) => {
         match $self {
             SolverModel::Nominal($m) => $e,
             SolverModel::Residual($m) => $e,
@@ -228,43 +192,7 @@ macro_rules! either {
     };
 }
 
-impl Dynamics for SolverModel {
-    fn state_dim(&self) -> usize {
-        either!(self, m => m.state_dim())
-    }
-    fn input_dim(&self) -> usize {
-        either!(self, m => m.input_dim())
-    }
-    fn eval(&mut self, x: &[f64], u: &[f64], xdot: &mut [f64]) -> Result<(), DynamicsError> {
-        either!(self, m => m.eval(x, u, xdot))
-    }
-    fn eval_with_jacobians(
-        &mut self,
-        x: &[f64],
-        u: &[f64],
-        xdot: &mut [f64],
-        a: &mut [f64],
-        b: &mut [f64],
-    ) -> Result<(), DynamicsError> {
-        either!(self, m => m.eval_with_jacobians(x, u, xdot, a, b))
-    }
-    fn reserve_batch(&mut self, batch: usize) {
-        either!(self, m => m.reserve_batch(batch))
-    }
-    fn eval_batch(&mut self, xs: &[f64], us: &[f64], xdots: &mut [f64]) -> Result<(), DynamicsError> {
-        either!(self, m => m.eval_batch(xs, us, xdots))
-    }
-    fn eval_batch_with_jacobians(
-        &mut self,
-        xs: &[f64],
-        us: &[f64],
-        xdots: &mut [f64],
-        dfdxs: &mut [f64],
-        dfdus: &mut [f64],
-    ) -> Result<(), DynamicsError> {
-        either!(self, m => m.eval_batch_with_jacobians(xs, us, xdots, dfdxs, dfdus))
-    }
-}
+metampc::dynamics::forward_dynamics!(impl[] for SolverModel, either);
 
 /// Continuous-time dynamics `xdot = f(x, u)`: a built-in nominal model of the paper, or your
 /// own as Python callables. Build one with the static constructors.

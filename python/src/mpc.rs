@@ -6,7 +6,7 @@
 
 use std::sync::Mutex;
 
-use metampc::dynamics::Dynamics;
+use metampc::dynamics::{Dynamics, QuadrotorParams};
 use metampc::mpc::{
     self as mpc, MpcError, Ocp, PathConstraint, QpFailure, QpForm, QpSettings, RtiSettings, RtiSolver, SlackPenalty,
     SolverStatus, SqpStatus, WarmStart,
@@ -606,15 +606,12 @@ impl PyOcp {
     /// The paper's cart-pole problem (docs/protocol.md (experiments)).
     #[staticmethod]
     fn paper_cartpole() -> PyResult<Self> {
-        use metampc::experiments::systems::{CartPoleRobot, Robot};
-        Ok(Self { inner: CartPoleRobot.ocp().map_err(crate::errors::experiment_error)? })
+        Ok(Self { inner: Ocp::paper_cartpole().map_err(mpc_error)? })
     }
     /// The paper's quadrotor problem (docs/protocol.md (experiments); stabilization and tracking share it).
     #[staticmethod]
     fn paper_quadrotor() -> PyResult<Self> {
-        use metampc::experiments::systems::{QuadrotorRobot, QuadrotorTask, Robot};
-        let robot = QuadrotorRobot { task: QuadrotorTask::Stabilize };
-        Ok(Self { inner: robot.ocp().map_err(crate::errors::experiment_error)? })
+        Ok(Self { inner: Ocp::paper_quadrotor(&QuadrotorParams::default()).map_err(mpc_error)? })
     }
 
     /// State dimension `n`.

@@ -16,10 +16,10 @@
 //! [`Adapter::poll`], [`Adapter::observe`] or [`Adapter::wait_idle`] returns
 //! [`AdaptError::WorkerStopped`], and the weights handed over before stay the last good ones.
 
-use metampc_core::InvalidSetting;
 use std::sync::{Arc, Condvar, Mutex};
 use std::thread::JoinHandle;
 
+use metampc_core::InvalidSetting;
 use metampc_dynamics::Dynamics;
 use metampc_nn::{Adam, AdamConfig, Architecture, FineTuner, Loss, Mlp, Optimizer, Samples};
 

@@ -78,14 +78,7 @@ fn a_healthy_worker_is_not_reported() {
 
 #[test]
 fn the_controller_keeps_its_last_good_weights_and_can_go_on_without_adaptation() {
-    let ocp = Ocp::builder(4, 1)
-        .horizon(10)
-        .dt(0.05)
-        .state_weight_diag(&[5.0, 0.1, 5.0, 0.1])
-        .input_weight_diag(&[0.1])
-        .input_bounds(&[-10.0], &[10.0])
-        .build()
-        .unwrap();
+    let ocp = Ocp::paper_cartpole().unwrap();
     let initial = mlp();
     let mut c =
         AdaptiveController::new(Variant::Mlp, ocp, nominal(), initial.clone(), config(), RtiSettings::default(), 0.02)

@@ -95,40 +95,88 @@ pub trait MechanicalSystem: Dynamics {
     fn velocity_rows(&self) -> &[usize];
 }
 
-impl<D: Dynamics + ?Sized> Dynamics for Box<D> {
-    fn state_dim(&self) -> usize {
-        (**self).state_dim()
-    }
-    fn input_dim(&self) -> usize {
-        (**self).input_dim()
-    }
-    fn eval(&mut self, x: &[f64], u: &[f64], xdot: &mut [f64]) -> Result<()> {
-        (**self).eval(x, u, xdot)
-    }
-    fn eval_with_jacobians(
-        &mut self,
-        x: &[f64],
-        u: &[f64],
-        xdot: &mut [f64],
-        dfdx: &mut [f64],
-        dfdu: &mut [f64],
-    ) -> Result<()> {
-        (**self).eval_with_jacobians(x, u, xdot, dfdx, dfdu)
-    }
-    fn reserve_batch(&mut self, batch: usize) {
-        (**self).reserve_batch(batch)
-    }
-    fn eval_batch(&mut self, xs: &[f64], us: &[f64], xdots: &mut [f64]) -> Result<()> {
-        (**self).eval_batch(xs, us, xdots)
-    }
-    fn eval_batch_with_jacobians(
-        &mut self,
-        xs: &[f64],
-        us: &[f64],
-        xdots: &mut [f64],
-        dfdxs: &mut [f64],
-        dfdus: &mut [f64],
-    ) -> Result<()> {
-        (**self).eval_batch_with_jacobians(xs, us, xdots, dfdxs, dfdus)
-    }
+/// Implements [`Dynamics`] by forwarding every method, the batch methods included, to an inner
+/// model: for an enum of models, or a wrapper. `$access` is a macro called as
+/// `$access!(ref self, m => expr)` in `&self` methods and `$access!(mut self, m => expr)` in
+/// `&mut self` methods, which must evaluate `expr` with `m` bound to the inner model, e.g. for
+/// an enum:
+///
+/// ```
+/// use metampc_dynamics::{CartPole, CartPoleParams, Dynamics, VanDerPol, VanDerPolParams};
+///
+/// enum AnyModel {
+///     CartPole(CartPole),
+///     VanDerPol(VanDerPol),
+/// }
+///
+/// macro_rules! each {
+///     ($how:ident $model:expr, $m:ident => $e:expr) => {
+///         match $model {
+///             AnyModel::CartPole($m) => $e,
+///             AnyModel::VanDerPol($m) => $e,
+///         }
+///     };
+/// }
+///
+/// metampc_dynamics::forward_dynamics!(impl[] for AnyModel, each);
+///
+/// let model = AnyModel::VanDerPol(VanDerPol::new(VanDerPolParams::default()).unwrap());
+/// assert_eq!(model.state_dim(), 2);
+/// # let _ = AnyModel::CartPole(CartPole::new(CartPoleParams::default()).unwrap());
+/// ```
+#[macro_export]
+macro_rules! forward_dynamics {
+    (impl[$($generics:tt)*] for $ty:ty, $access:ident) => {
+        impl<$($generics)*> $crate::Dynamics for $ty {
+            fn state_dim(&self) -> usize {
+                $access!(ref self, m => m.state_dim())
+            }
+            fn input_dim(&self) -> usize {
+                $access!(ref self, m => m.input_dim())
+            }
+            fn eval(&mut self, x: &[f64], u: &[f64], xdot: &mut [f64]) -> $crate::Result<()> {
+                $access!(mut self, m => m.eval(x, u, xdot))
+            }
+            fn eval_with_jacobians(
+                &mut self,
+                x: &[f64],
+                u: &[f64],
+                xdot: &mut [f64],
+                dfdx: &mut [f64],
+                dfdu: &mut [f64],
+            ) -> $crate::Result<()> {
+                $access!(mut self, m => m.eval_with_jacobians(x, u, xdot, dfdx, dfdu))
+            }
+            fn reserve_batch(&mut self, batch: usize) {
+                $access!(mut self, m => m.reserve_batch(batch))
+            }
+            fn eval_batch(&mut self, xs: &[f64], us: &[f64], xdots: &mut [f64]) -> $crate::Result<()> {
+                $access!(mut self, m => m.eval_batch(xs, us, xdots))
+            }
+            fn eval_batch_with_jacobians(
+                &mut self,
+                xs: &[f64],
+                us: &[f64],
+                xdots: &mut [f64],
+                dfdxs: &mut [f64],
+                dfdus: &mut [f64],
+            ) -> $crate::Result<()> {
+                $access!(mut self, m => m.eval_batch_with_jacobians(xs, us, xdots, dfdxs, dfdus))
+            }
+        }
+    };
 }
+
+/// The box's content, shared or mutable as the method needs.
+macro_rules! unboxed {
+    (ref $b:expr, $m:ident => $e:expr) => {{
+        let $m = &**$b;
+        $e
+    }};
+    (mut $b:expr, $m:ident => $e:expr) => {{
+        let $m = &mut **$b;
+        $e
+    }};
+}
+
+forward_dynamics!(impl[D: Dynamics + ?Sized] for Box<D>, unboxed);

@@ -18,21 +18,7 @@
 
 use crate::dynamics::{Dynamics, batch_size};
 use crate::error::{DynamicsError, Result, check_finite, check_len};
-use metampc_core::InvalidSetting;
-
-/// `c = a b` for row-major `a` (`r x k`) and `b` (`k x q`).
-fn matmul(a: &[f64], b: &[f64], r: usize, k: usize, q: usize, c: &mut [f64]) {
-    for i in 0..r {
-        let row = &mut c[i * q..(i + 1) * q];
-        row.fill(0.0);
-        for p in 0..k {
-            let aip = a[i * k + p];
-            for (cj, &bj) in row.iter_mut().zip(&b[p * q..(p + 1) * q]) {
-                *cj += aip * bj;
-            }
-        }
-    }
-}
+use metampc_core::{InvalidSetting, matmul};
 
 /// An RK4 integrator with preallocated buffers for batches of up to `capacity` intervals.
 #[derive(Clone, Debug)]

@@ -1,9 +1,9 @@
 //! One closed-loop episode: a plant, an adaptive controller, the reference, optional recording.
 
-use metampc_core::InvalidSetting;
 use std::time::Instant;
 
 use metampc_adapt::{AdapterConfig, AdapterStats, AdaptiveController, UpdateOutcome, Variant};
+use metampc_core::InvalidSetting;
 use metampc_mpc::{RtiSettings, SolverStatus};
 use metampc_nn::{Activation, Mlp};
 use metampc_record::{AdaptationMsg, Recorder, StatusMsg};
@@ -11,7 +11,7 @@ use metampc_sim::{EpisodeStatus, Plant};
 use serde::Serialize;
 
 use crate::error::{ExperimentError, Result};
-use crate::systems::{HORIZON, Robot, SHOOTING_DT};
+use crate::systems::Robot;
 
 /// How to build one controller.
 #[derive(Clone, Debug)]
@@ -100,14 +100,15 @@ pub fn run_episode<R: Robot>(
     let mut y = vec![0.0; n];
     plant.measure(&mut y)?;
     controller.start_episode(&y, &robot.input_reference())?;
+    let (horizon, shooting_dt) = (controller.solver().ocp().horizon(), controller.solver().ocp().dt());
     let mut stage_ref = vec![0.0; n];
-    let mut horizon_ref = vec![0.0; (HORIZON + 1) * n];
-    for k in 0..=HORIZON {
-        robot.reference(k as f64 * SHOOTING_DT, &mut horizon_ref[k * n..(k + 1) * n]);
+    let mut horizon_ref = vec![0.0; (horizon + 1) * n];
+    for k in 0..=horizon {
+        robot.reference(k as f64 * shooting_dt, &mut horizon_ref[k * n..(k + 1) * n]);
     }
     controller.solver_mut().set_state_reference(&horizon_ref)?;
     let u_ref = robot.input_reference();
-    let u_refs: Vec<f64> = (0..HORIZON).flat_map(|_| u_ref.iter().copied()).collect();
+    let u_refs: Vec<f64> = (0..horizon).flat_map(|_| u_ref.iter().copied()).collect();
     controller.solver_mut().set_input_reference(&u_refs)?;
     let mut log = EpisodeLog {
         control_period: dt,
@@ -129,8 +130,8 @@ pub fn run_episode<R: Robot>(
     for k in 0..steps {
         let t = k as f64 * dt;
         if robot.is_tracking() {
-            for j in 0..=HORIZON {
-                robot.reference(t + j as f64 * SHOOTING_DT, &mut horizon_ref[j * n..(j + 1) * n]);
+            for j in 0..=horizon {
+                robot.reference(t + j as f64 * shooting_dt, &mut horizon_ref[j * n..(j + 1) * n]);
             }
             controller.solver_mut().set_state_reference(&horizon_ref)?;
         }

@@ -24,7 +24,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::closed_loop::{ControllerSpec, build_controller};
 use crate::error::{ExperimentError, Result, io_error};
-use crate::systems::{HORIZON, Robot, SHOOTING_DT};
+use crate::systems::Robot;
 
 /// Value of the `format` metadata key.
 pub const DATASET_FORMAT: &str = "metampc-dataset/1";
@@ -189,15 +189,7 @@ pub fn collect_robot<R: Robot>(robot: &R, tasks: &[R::Params], config: &Collecti
             for e in 0..config.episodes_per_task {
                 let trial = Trial::new(derive_seed(config.seed, &[t as u64, e as u64]));
                 let x0 = trial.initial_state(&robot.initial_states());
-                let (lower, upper) = robot.episode_box();
-                let settings = PlantSettings {
-                    noise_std: config.noise_std.clone(),
-                    noise_seed: trial.noise_seed(),
-                    state_lower: lower,
-                    state_upper: upper,
-                    ..PlantSettings::default()
-                };
-                let mut plant = robot.plant(params, settings)?;
+                let mut plant = robot.trial_plant(params, &trial, &config.noise_std)?;
                 episode_samples(robot, plant.as_mut(), &x0, config.duration, &rows, &mut inputs, &mut targets)?;
             }
             Ok(TaskSamples { description: serde_json::to_string(params)?, inputs, targets })
@@ -238,15 +230,16 @@ fn episode_samples<R: Robot>(
     let mut y = vec![0.0; n];
     plant.measure(&mut y)?;
     controller.start_episode(&y, &robot.input_reference())?;
-    let mut horizon_ref = vec![0.0; (HORIZON + 1) * n];
+    let (horizon, shooting_dt) = (controller.solver().ocp().horizon(), controller.solver().ocp().dt());
+    let mut horizon_ref = vec![0.0; (horizon + 1) * n];
     let u_ref = robot.input_reference();
-    let u_refs: Vec<f64> = (0..HORIZON).flat_map(|_| u_ref.iter().copied()).collect();
+    let u_refs: Vec<f64> = (0..horizon).flat_map(|_| u_ref.iter().copied()).collect();
     controller.solver_mut().set_input_reference(&u_refs)?;
     let (mut u, mut label, mut y_next) = (vec![0.0; m], vec![0.0; rows.len()], vec![0.0; n]);
     for k in 0..(duration / dt).round() as usize {
         let t = k as f64 * dt;
-        for j in 0..=HORIZON {
-            robot.reference(t + j as f64 * SHOOTING_DT, &mut horizon_ref[j * n..(j + 1) * n]);
+        for j in 0..=horizon {
+            robot.reference(t + j as f64 * shooting_dt, &mut horizon_ref[j * n..(j + 1) * n]);
         }
         controller.solver_mut().set_state_reference(&horizon_ref)?;
         controller.step(&y, &mut u)?;

@@ -7,12 +7,12 @@
 //! written every tenth of the run, in the neural core's safetensors format (loadable with
 //! `metampc_nn::io::load` or `safetensors.torch.load_file`).
 
-use metampc_core::InvalidSetting;
 use std::collections::HashMap;
 use std::io::{IsTerminal, Write};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
+use metampc_core::InvalidSetting;
 use metampc_nn::{Activation, AdamConfig, Loss, Maml, MamlConfig, MamlOrder, Mlp, Samples, io};
 use serde::{Deserialize, Serialize};
 

@@ -20,7 +20,6 @@ use metampc_adapt::{AdapterConfig, AdapterStats, UpdateSchedule, Variant};
 use metampc_mpc::RtiSettings;
 use metampc_nn::Mlp;
 use metampc_record::Recorder;
-use metampc_sim::PlantSettings;
 use metampc_sim::tasks::Trial;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
@@ -264,15 +263,7 @@ pub fn run_trial<R: Robot>(
 ) -> Result<(EpisodeLog, Option<PathBuf>)> {
     let trial = Trial::new(seed);
     let x0 = trial.initial_state(&robot.initial_states());
-    let (lower, upper) = robot.episode_box();
-    let settings = PlantSettings {
-        noise_std: config.noise_std.clone(),
-        noise_seed: trial.noise_seed(),
-        state_lower: lower,
-        state_upper: upper,
-        ..PlantSettings::default()
-    };
-    let mut plant = robot.plant(&robot.true_params(), settings)?;
+    let mut plant = robot.trial_plant(&robot.true_params(), &trial, &config.noise_std)?;
     let system = robot.experiment();
     let mut adapter = config.adaptation;
     if choice.every_step {

@@ -3,16 +3,11 @@
 
 use metampc_dynamics::{CartPole, CartPoleParams, MechanicalSystem, Quadrotor, QuadrotorParams};
 use metampc_mpc::Ocp;
-use metampc_sim::tasks::InitialStateDistribution;
+use metampc_sim::tasks::{InitialStateDistribution, Trial};
 use metampc_sim::{CartPoleConfig, Plant, PlantSettings, RapierCartPole, RapierQuadrotor};
 use serde::Serialize;
 
 use crate::error::Result;
-
-/// MPC horizon of both robots (N = 20 intervals of 0.05 s: t_f = 1 s).
-pub const HORIZON: usize = 20;
-/// Shooting interval.
-pub const SHOOTING_DT: f64 = 0.05;
 
 /// How a trial counts as a success.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -68,6 +63,19 @@ pub trait Robot: Sync + Send {
     fn initial_states(&self) -> InitialStateDistribution;
     /// The episode box: a state outside it ends an episode.
     fn episode_box(&self) -> (Vec<f64>, Vec<f64>);
+    /// The plant with `params` for one trial: the trial's noise stream with `noise_std` per
+    /// state component (empty: none), and the episode box.
+    fn trial_plant(&self, params: &Self::Params, trial: &Trial, noise_std: &[f64]) -> Result<Box<dyn Plant>> {
+        let (state_lower, state_upper) = self.episode_box();
+        let settings = PlantSettings {
+            noise_std: noise_std.to_vec(),
+            noise_seed: trial.noise_seed(),
+            state_lower,
+            state_upper,
+            ..PlantSettings::default()
+        };
+        self.plant(params, settings)
+    }
 }
 
 /// The cart-pole of docs/protocol.md (systems) and experiment 2.
@@ -109,13 +117,7 @@ impl Robot for CartPoleRobot {
         Ok(Box::new(RapierCartPole::new(config, settings)?))
     }
     fn ocp(&self) -> Result<Ocp> {
-        Ok(Ocp::builder(4, 1)
-            .horizon(HORIZON)
-            .dt(SHOOTING_DT)
-            .state_weight_diag(&[5.0, 0.1, 5.0, 0.1])
-            .input_weight_diag(&[0.1])
-            .input_bounds(&[-10.0], &[10.0])
-            .build()?)
+        Ok(Ocp::paper_cartpole()?)
     }
     fn input_reference(&self) -> Vec<f64> {
         vec![0.0]
@@ -212,14 +214,7 @@ impl Robot for QuadrotorRobot {
         Ok(Box::new(RapierQuadrotor::new(*params, settings)?))
     }
     fn ocp(&self) -> Result<Ocp> {
-        let p = QuadrotorParams::default();
-        Ok(Ocp::builder(6, 2)
-            .horizon(HORIZON)
-            .dt(SHOOTING_DT)
-            .state_weight_diag(&[5.0, 0.1, 5.0, 0.1, 0.1, 0.1])
-            .input_weight_diag(&[0.1, 0.1])
-            .input_bounds(&[p.thrust_min; 2], &[p.thrust_max; 2])
-            .build()?)
+        Ok(Ocp::paper_quadrotor(&QuadrotorParams::default())?)
     }
     /// The nominal model's hover thrust (the authors' code uses 0; hover is the better choice).
     fn input_reference(&self) -> Vec<f64> {

@@ -20,23 +20,19 @@
 //! NLP's multipliers. The sparsity pattern (dense `H`, the block-triangular constraint rows) is
 
 use clarabel::algebra::CscMatrix;
-use clarabel::solver::{DefaultSolver, IPSolver, SupportedConeT};
+use clarabel::solver::SupportedConeT;
+use metampc_core::matmul;
 
 use crate::error::{Result, check_finite};
 use crate::ocp::Ocp;
-use crate::qp::{
-    ClarabelData, Linearization, QpBackend, QpOutcome, QpSettings, clarabel_outcome, load_solver, update_settings,
-};
+use crate::qp::{BoundRow, ClarabelQp, Linearization, QpBackend, QpOutcome, QpSettings};
 use crate::report::QpFailure;
 use crate::rti::QpForm;
 
 /// One constraint row of the condensed QP.
 #[derive(Clone, Copy, Debug)]
 enum Row {
-    InputUpper { k: usize, j: usize },
-    InputLower { k: usize, j: usize },
-    StateUpper { k: usize, i: usize },
-    StateLower { k: usize, i: usize },
+    Bound(BoundRow),
     SoftUpper { k: usize, i: usize, s: usize },
     SoftLower { k: usize, i: usize, s: usize },
     SlackNonneg { s: usize },
@@ -65,18 +61,10 @@ pub(crate) struct CondensedQp {
     a_dense: Vec<f64>,
     b0: Vec<f64>,
     cmat: Vec<f64>,
-    p_csc: CscMatrix<f64>,
     p_map: Vec<PEntry>,
-    a_csc: CscMatrix<f64>,
     a_map: Vec<usize>,
-    q: Vec<f64>,
-    bvec: Vec<f64>,
-    cones: Vec<SupportedConeT<f64>>,
-    solver: Option<DefaultSolver<f64>>,
-    settings: QpSettings,
-    /// The QP's primal solution `z = [du; slacks]` and row duals of the last successful solve.
-    pub z: Vec<f64>,
-    pub duals: Vec<f64>,
+    /// The QP over `z = [du; slacks]`.
+    qp: ClarabelQp,
 }
 
 /// Where an entry of `P` comes from.
@@ -101,10 +89,10 @@ impl CondensedQp {
         for k in 0..horizon {
             for j in 0..m {
                 if ocp.u_max[j].is_finite() {
-                    rows.push(Row::InputUpper { k, j });
+                    rows.push(Row::Bound(BoundRow::InputUpper { k, j }));
                 }
                 if ocp.u_min[j].is_finite() {
-                    rows.push(Row::InputLower { k, j });
+                    rows.push(Row::Bound(BoundRow::InputLower { k, j }));
                 }
             }
         }
@@ -112,10 +100,10 @@ impl CondensedQp {
             for k in 1..=horizon {
                 for i in 0..n {
                     if bx.upper[i].is_finite() {
-                        rows.push(Row::StateUpper { k, i });
+                        rows.push(Row::Bound(BoundRow::StateUpper { k, i }));
                     }
                     if bx.lower[i].is_finite() {
-                        rows.push(Row::StateLower { k, i });
+                        rows.push(Row::Bound(BoundRow::StateLower { k, i }));
                     }
                 }
             }
@@ -145,8 +133,12 @@ impl CondensedQp {
         // Structural columns of each row: the inputs that can reach it, and its slack.
         let row_cols = |row: &Row| -> Vec<usize> {
             match *row {
-                Row::InputUpper { k, j } | Row::InputLower { k, j } => vec![k * m + j],
-                Row::StateUpper { k, .. } | Row::StateLower { k, .. } => (0..k * m).collect(),
+                Row::Bound(BoundRow::InputUpper { k, j }) | Row::Bound(BoundRow::InputLower { k, j }) => {
+                    vec![k * m + j]
+                }
+                Row::Bound(BoundRow::StateUpper { k, .. }) | Row::Bound(BoundRow::StateLower { k, .. }) => {
+                    (0..k * m).collect()
+                }
                 Row::SoftUpper { k, s, .. } | Row::SoftLower { k, s, .. } => {
                     (0..k * m).chain(std::iter::once(nu + s)).collect()
                 }
@@ -206,17 +198,9 @@ impl CondensedQp {
             a_dense: vec![0.0; nrows * nz],
             b0: vec![0.0; nrows],
             cmat: vec![0.0; nrows * n],
-            p_csc,
             p_map,
-            a_csc,
             a_map,
-            q: vec![0.0; nz],
-            bvec: vec![0.0; nrows],
-            cones: vec![SupportedConeT::NonnegativeConeT(nrows)],
-            solver: None,
-            settings,
-            z: vec![0.0; nz],
-            duals: vec![0.0; nrows],
+            qp: ClarabelQp::new(p_csc, a_csc, vec![SupportedConeT::NonnegativeConeT(nrows)], settings),
         })
     }
 
@@ -234,15 +218,15 @@ impl CondensedQp {
             let e_row = |k: usize, i: usize| &e[k * n * n + i * n..k * n * n + (i + 1) * n];
             let base = |k: usize, i: usize| lin.xb[k * n + i] + c[k * n + i];
             self.b0[r] = match *row {
-                Row::InputUpper { k, j } => {
+                Row::Bound(BoundRow::InputUpper { k, j }) => {
                     a_row[k * m + j] = 1.0;
                     ocp.u_max[j] - lin.ub[k * m + j]
                 }
-                Row::InputLower { k, j } => {
+                Row::Bound(BoundRow::InputLower { k, j }) => {
                     a_row[k * m + j] = -1.0;
                     lin.ub[k * m + j] - ocp.u_min[j]
                 }
-                Row::StateUpper { k, i } | Row::SoftUpper { k, i, .. } => {
+                Row::Bound(BoundRow::StateUpper { k, i }) | Row::SoftUpper { k, i, .. } => {
                     a_row[..k * m].copy_from_slice(state_row(k, i));
                     for (cv, &ev) in c_row.iter_mut().zip(e_row(k, i)) {
                         *cv = -ev;
@@ -254,7 +238,7 @@ impl CondensedQp {
                         ocp.state_box.as_ref().map_or(0.0, |b| b.upper[i]) - base(k, i)
                     }
                 }
-                Row::StateLower { k, i } | Row::SoftLower { k, i, .. } => {
+                Row::Bound(BoundRow::StateLower { k, i }) | Row::SoftLower { k, i, .. } => {
                     for (a, &gv) in a_row[..k * m].iter_mut().zip(state_row(k, i)) {
                         *a = -gv;
                     }
@@ -297,12 +281,12 @@ impl CondensedQp {
         let (n, nu) = (self.n, self.nu);
         for i in 0..nu {
             let f_row = &self.f[i * n..(i + 1) * n];
-            self.q[i] = 2.0 * (self.h0[i] + f_row.iter().zip(dx0).map(|(a, b)| a * b).sum::<f64>());
+            self.qp.q[i] = 2.0 * (self.h0[i] + f_row.iter().zip(dx0).map(|(a, b)| a * b).sum::<f64>());
         }
-        for v in &mut self.q[nu..] {
+        for v in &mut self.qp.q[nu..] {
             *v = self.slack_linear;
         }
-        for (r, b) in self.bvec.iter_mut().enumerate() {
+        for (r, b) in self.qp.b.iter_mut().enumerate() {
             let c_row = &self.cmat[r * n..(r + 1) * n];
             *b = self.b0[r] + c_row.iter().zip(dx0).map(|(a, b)| a * b).sum::<f64>();
         }
@@ -403,42 +387,34 @@ impl QpBackend for CondensedQp {
         }
         self.fill_rows(ocp, lin);
         // Values into the fixed patterns.
-        for (dst, entry) in self.p_csc.nzval.iter_mut().zip(&self.p_map) {
+        for (dst, entry) in self.qp.p.nzval.iter_mut().zip(&self.p_map) {
             *dst = match *entry {
                 PEntry::Hessian(idx) => 2.0 * self.h[idx],
                 PEntry::Slack => 2.0 * self.slack_quadratic,
             };
         }
-        for (dst, &idx) in self.a_csc.nzval.iter_mut().zip(&self.a_map) {
+        for (dst, &idx) in self.qp.a.nzval.iter_mut().zip(&self.a_map) {
             *dst = self.a_dense[idx];
         }
         // Indices into the stored nonzeros of P and A, and into b0.
-        check_finite("condensed QP Hessian", &self.p_csc.nzval)?;
-        check_finite("condensed QP constraint matrix", &self.a_csc.nzval)?;
+        check_finite("condensed QP Hessian", &self.qp.p.nzval)?;
+        check_finite("condensed QP constraint matrix", &self.qp.a.nzval)?;
         check_finite("condensed QP constraint bounds", &self.b0)?;
-        if self.solver.is_none() {
+        if !self.qp.is_built() {
             let zeros = vec![0.0; n];
             self.form_vectors(&zeros);
         }
-        let data = ClarabelData { p: &self.p_csc, q: &self.q, a: &self.a_csc, b: &self.bvec, cones: &self.cones };
-        load_solver(&mut self.solver, data, &self.settings, false)?;
+        self.qp.load(false)?;
         Ok(())
     }
 
-    /// Solves for the initial-state step `dx0`; on success the step is in `self.z`.
+    /// Solves for the initial-state step `dx0`; on success the step is in `self.qp.z`.
     fn solve(&mut self, dx0: &[f64]) -> QpOutcome {
         self.form_vectors(dx0);
-        let Some(solver) = self.solver.as_mut() else {
-            return QpOutcome { failure: Some(QpFailure::NotPrepared), inaccurate: false, iterations: 0 };
-        };
-        if !self.q.iter().chain(&self.bvec).all(|v| v.is_finite()) {
+        if self.qp.is_built() && !self.qp.q.iter().chain(&self.qp.b).all(|v| v.is_finite()) {
             return QpOutcome { failure: Some(QpFailure::NonFiniteStep), inaccurate: false, iterations: 0 };
         }
-        if solver.update_q(&self.q).is_err() || solver.update_b(&self.bvec).is_err() {
-            return QpOutcome { failure: Some(QpFailure::Numerical), inaccurate: false, iterations: 0 };
-        }
-        solver.solve();
-        clarabel_outcome(&solver.solution, &mut self.z, &mut self.duals)
+        self.qp.solve(true)
     }
 
     /// The step from the last solution: inputs and slacks from `z`, states by the linearized
@@ -446,8 +422,8 @@ impl QpBackend for CondensedQp {
     fn step(&self, lin: &Linearization<'_>, dx0: &[f64], dx: &mut [f64], du: &mut [f64], slacks: &mut [f64]) {
         let (a, b, defects) = (lin.a, lin.b, lin.defects);
         let (n, m, nu) = (self.n, self.m, self.nu);
-        du.copy_from_slice(&self.z[..nu]);
-        slacks.copy_from_slice(&self.z[nu..]);
+        du.copy_from_slice(&self.qp.z[..nu]);
+        slacks.copy_from_slice(&self.qp.z[nu..]);
         dx[..n].copy_from_slice(dx0);
         for k in 0..self.horizon {
             let (ak, bk) = (&a[k * n * n..(k + 1) * n * n], &b[k * n * m..(k + 1) * n * m]);
@@ -466,12 +442,12 @@ impl QpBackend for CondensedQp {
 
     /// The current settings.
     fn settings(&self) -> QpSettings {
-        self.settings
+        self.qp.settings()
     }
 
     /// Replaces the QP settings (used by the offline SQP, which wants tighter tolerances).
     fn set_settings(&mut self, settings: QpSettings) -> Result<()> {
-        update_settings(self.solver.as_mut(), &mut self.settings, settings)
+        self.qp.set_settings(settings)
     }
 
     /// Number of slack variables.
@@ -484,42 +460,10 @@ impl QpBackend for CondensedQp {
         &self.soft_components
     }
 
-    /// Duals of the input bounds, `(upper, lower)`, each `N x m` (zero where a bound is infinite).
-    fn input_bound_duals(&self, upper: &mut [f64], lower: &mut [f64]) {
-        upper.fill(0.0);
-        lower.fill(0.0);
-        for (row, &dual) in self.rows.iter().zip(&self.duals) {
-            match *row {
-                Row::InputUpper { k, j } => upper[k * self.m + j] = dual,
-                Row::InputLower { k, j } => lower[k * self.m + j] = dual,
-                _ => {}
-            }
-        }
-    }
-
-    /// Duals of the hard state bounds, `(upper, lower)`, each `(N + 1) x n` (stage 0 is zero).
-    fn state_bound_duals(&self, upper: &mut [f64], lower: &mut [f64]) {
-        upper.fill(0.0);
-        lower.fill(0.0);
-        for (row, &dual) in self.rows.iter().zip(&self.duals) {
-            match *row {
-                Row::StateUpper { k, i } => upper[k * self.n + i] = dual,
-                Row::StateLower { k, i } => lower[k * self.n + i] = dual,
-                _ => {}
-            }
-        }
-    }
-}
-
-/// `c = a b` for row-major `a` (`r x k`) and `b` (`k x q`).
-pub(crate) fn matmul(a: &[f64], b: &[f64], r: usize, k: usize, q: usize, c: &mut [f64]) {
-    for i in 0..r {
-        let row = &mut c[i * q..(i + 1) * q];
-        row.fill(0.0);
-        for p in 0..k {
-            let aip = a[i * k + p];
-            for (cj, &bj) in row.iter_mut().zip(&b[p * q..(p + 1) * q]) {
-                *cj += aip * bj;
+    fn bound_duals(&self, f: &mut dyn FnMut(BoundRow, f64)) {
+        for (row, &dual) in self.rows.iter().zip(&self.qp.duals) {
+            if let Row::Bound(bound) = *row {
+                f(bound, dual);
             }
         }
     }

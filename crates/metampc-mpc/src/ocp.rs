@@ -16,6 +16,8 @@
 //! feasible whatever the measured state. Bounds may be infinite component-wise (no row is made
 //! for an infinite bound).
 
+use metampc_dynamics::QuadrotorParams;
+
 use crate::error::{MpcError, Result};
 
 /// Penalty on the slacks of the soft state box: `linear * sum s + quadratic * sum s^2`.
@@ -71,6 +73,32 @@ pub struct Ocp {
 }
 
 impl Ocp {
+    /// The paper's cart-pole problem (docs/protocol.md, experiments): 20 shooting intervals of
+    /// 0.05 s, `Q = diag(5, 0.1, 5, 0.1)` on every stage and at the end, `R = 0.1`,
+    /// `|F| <= 10 N`.
+    pub fn paper_cartpole() -> Result<Self> {
+        Ocp::builder(4, 1)
+            .horizon(20)
+            .dt(0.05)
+            .state_weight_diag(&[5.0, 0.1, 5.0, 0.1])
+            .input_weight_diag(&[0.1])
+            .input_bounds(&[-10.0], &[10.0])
+            .build()
+    }
+
+    /// The paper's quadrotor problem (stabilization and tracking share it): 20 shooting
+    /// intervals of 0.05 s, `Q = diag(5, 0.1, 5, 0.1, 0.1, 0.1)` on every stage and at the end,
+    /// `R = diag(0.1, 0.1)`, each thrust within the limits of `params`.
+    pub fn paper_quadrotor(params: &QuadrotorParams) -> Result<Self> {
+        Ocp::builder(6, 2)
+            .horizon(20)
+            .dt(0.05)
+            .state_weight_diag(&[5.0, 0.1, 5.0, 0.1, 0.1, 0.1])
+            .input_weight_diag(&[0.1, 0.1])
+            .input_bounds(&[params.thrust_min; 2], &[params.thrust_max; 2])
+            .build()
+    }
+
     /// A builder for a problem with `n` states and `m` inputs.
     pub fn builder(n: usize, m: usize) -> OcpBuilder {
         OcpBuilder {

@@ -10,7 +10,7 @@
 
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{
-    DefaultSettings, DefaultSolution, DefaultSolver, SolverStatus as ClarabelStatus, SupportedConeT,
+    DefaultSettings, DefaultSolution, DefaultSolver, IPSolver, SolverStatus as ClarabelStatus, SupportedConeT,
 };
 use metampc_core::InvalidSetting;
 
@@ -135,7 +135,7 @@ pub(crate) struct QpOutcome {
 }
 
 /// Maps Clarabel's status onto [`QpFailure`] and copies a usable solution into `z` and `duals`.
-pub(crate) fn clarabel_outcome(sol: &DefaultSolution<f64>, z: &mut [f64], duals: &mut [f64]) -> QpOutcome {
+fn clarabel_outcome(sol: &DefaultSolution<f64>, z: &mut [f64], duals: &mut [f64]) -> QpOutcome {
     let (mut failure, inaccurate) = match sol.status {
         ClarabelStatus::Solved => (None, false),
         ClarabelStatus::AlmostSolved => (None, true),
@@ -179,66 +179,114 @@ pub(crate) trait QpBackend: Send {
     fn num_slacks(&self) -> usize;
     /// State components that have a soft bound.
     fn soft_components(&self) -> &[usize];
-    /// Duals of the input bounds, `(upper, lower)`, each `N x m` (zero where a bound is infinite).
-    fn input_bound_duals(&self, upper: &mut [f64], lower: &mut [f64]);
-    /// Duals of the hard state bounds, `(upper, lower)`, each `(N + 1) x n` (stage 0 is zero).
-    fn state_bound_duals(&self, upper: &mut [f64], lower: &mut [f64]);
+    /// Calls `f` with every input or hard state bound row of the QP and its dual in the last
+    /// solution (rows of infinite bounds do not exist).
+    fn bound_duals(&self, f: &mut dyn FnMut(BoundRow, f64));
 }
 
-/// The QP data of one form, in the fixed patterns Clarabel is built with.
-pub(crate) struct ClarabelData<'a> {
-    pub p: &'a CscMatrix<f64>,
-    /// A `Vec` because Clarabel's `update_q` takes a sized container.
-    pub q: &'a Vec<f64>,
-    pub a: &'a CscMatrix<f64>,
-    pub b: &'a [f64],
-    pub cones: &'a [SupportedConeT<f64>],
+/// A box-bound row of the QP: which bound, at which stage `k`, on which component.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) enum BoundRow {
+    InputUpper { k: usize, j: usize },
+    InputLower { k: usize, j: usize },
+    StateUpper { k: usize, i: usize },
+    StateLower { k: usize, i: usize },
 }
 
-/// Builds the solver from `data` on the first call (so that any equilibration is computed from
-/// real data), and afterwards overwrites `P`, `A` and, with `with_q`, `q` in place.
-pub(crate) fn load_solver(
-    solver: &mut Option<DefaultSolver<f64>>,
-    data: ClarabelData<'_>,
-    settings: &QpSettings,
-    with_q: bool,
-) -> Result<()> {
-    let setup = |e: &dyn std::fmt::Display| MpcError::QpSetup(e.to_string());
-    match solver {
-        Some(s) => {
-            s.update_P(&data.p.nzval).map_err(|e| setup(&e))?;
-            s.update_A(&data.a.nzval).map_err(|e| setup(&e))?;
-            if with_q {
-                s.update_q(data.q).map_err(|e| setup(&e))?;
+/// One QP in Clarabel's form, `min 1/2 z^T P z + q^T z` s.t. `A z + s = b`, `s` in `cones`,
+/// with the sparsity patterns fixed at construction (explicit zeros kept), the solver built from
+/// the first real data (so that any equilibration is computed from it) and updated in place
+/// afterwards, and the last usable solution. Both QP forms own one.
+pub(crate) struct ClarabelQp {
+    pub p: CscMatrix<f64>,
+    pub q: Vec<f64>,
+    pub a: CscMatrix<f64>,
+    pub b: Vec<f64>,
+    cones: Vec<SupportedConeT<f64>>,
+    solver: Option<DefaultSolver<f64>>,
+    settings: QpSettings,
+    /// Primal solution and row duals of the last successful solve.
+    pub z: Vec<f64>,
+    pub duals: Vec<f64>,
+}
+
+impl ClarabelQp {
+    /// The patterns `p` and `a` (values to be written), zero vectors, no solver yet.
+    pub fn new(p: CscMatrix<f64>, a: CscMatrix<f64>, cones: Vec<SupportedConeT<f64>>, settings: QpSettings) -> Self {
+        let (nz, rows) = (p.n, a.m);
+        Self {
+            p,
+            q: vec![0.0; nz],
+            a,
+            b: vec![0.0; rows],
+            cones,
+            solver: None,
+            settings,
+            z: vec![0.0; nz],
+            duals: vec![0.0; rows],
+        }
+    }
+
+    /// Whether the solver exists (after the first [`ClarabelQp::load`]).
+    pub fn is_built(&self) -> bool {
+        self.solver.is_some()
+    }
+
+    /// Builds the solver from the current data on the first call; afterwards overwrites `P`, `A`
+    /// and, with `with_q`, `q` in place.
+    pub fn load(&mut self, with_q: bool) -> Result<()> {
+        let setup = |e: &dyn std::fmt::Display| MpcError::QpSetup(e.to_string());
+        match &mut self.solver {
+            Some(s) => {
+                s.update_P(&self.p.nzval).map_err(|e| setup(&e))?;
+                s.update_A(&self.a.nzval).map_err(|e| setup(&e))?;
+                if with_q {
+                    s.update_q(&self.q).map_err(|e| setup(&e))?;
+                }
+            }
+            None => {
+                let solver =
+                    DefaultSolver::new(&self.p, &self.q, &self.a, &self.b, &self.cones, self.settings.clarabel())
+                        .map_err(|e| setup(&e))?;
+                self.solver = Some(solver);
             }
         }
-        None => {
-            *solver = Some(
-                DefaultSolver::new(data.p, data.q, data.a, data.b, data.cones, settings.clarabel())
-                    .map_err(|e| setup(&e))?,
-            );
-        }
+        Ok(())
     }
-    Ok(())
-}
 
-/// Checks and applies new settings to a built solver; equilibration cannot change once Clarabel
-/// has computed its scaling.
-pub(crate) fn update_settings(
-    solver: Option<&mut DefaultSolver<f64>>,
-    current: &mut QpSettings,
-    settings: QpSettings,
-) -> Result<()> {
-    settings.validate()?;
-    if let Some(solver) = solver {
-        if settings.equilibrate != current.equilibrate {
-            return Err(MpcError::from(InvalidSetting::new(
-                "qp equilibrate",
-                "cannot change once the QP solver is built",
-            )));
+    /// Writes `b` (and, with `with_q`, `q`) into the solver and solves; a usable solution is
+    /// copied into `z` and `duals`.
+    pub fn solve(&mut self, with_q: bool) -> QpOutcome {
+        let fail = |failure| QpOutcome { failure: Some(failure), inaccurate: false, iterations: 0 };
+        let Some(solver) = self.solver.as_mut() else {
+            return fail(QpFailure::NotPrepared);
+        };
+        if (with_q && solver.update_q(&self.q).is_err()) || solver.update_b(&self.b).is_err() {
+            return fail(QpFailure::Numerical);
         }
-        solver.update_settings(settings.clarabel()).map_err(|e| MpcError::QpSetup(e.to_string()))?;
+        solver.solve();
+        clarabel_outcome(&solver.solution, &mut self.z, &mut self.duals)
     }
-    *current = settings;
-    Ok(())
+
+    /// The current settings.
+    pub fn settings(&self) -> QpSettings {
+        self.settings
+    }
+
+    /// Checks and applies new settings; equilibration cannot change once Clarabel has computed
+    /// its scaling.
+    pub fn set_settings(&mut self, settings: QpSettings) -> Result<()> {
+        settings.validate()?;
+        if let Some(solver) = self.solver.as_mut() {
+            if settings.equilibrate != self.settings.equilibrate {
+                return Err(MpcError::from(InvalidSetting::new(
+                    "qp equilibrate",
+                    "cannot change once the QP solver is built",
+                )));
+            }
+            solver.update_settings(settings.clarabel()).map_err(|e| MpcError::QpSetup(e.to_string()))?;
+        }
+        self.settings = settings;
+        Ok(())
+    }
 }

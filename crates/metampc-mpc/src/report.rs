@@ -71,7 +71,7 @@ pub struct StepReport {
     pub cost: f64,
 }
 
-/// Why [`RtiSolver::solve`] stopped.
+/// Why [`RtiSolver::solve`](crate::RtiSolver::solve) stopped.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 #[cfg_attr(feature = "serde", serde(rename_all = "snake_case"))]
@@ -84,7 +84,7 @@ pub enum SqpStatus {
     QpFailed(QpFailure),
 }
 
-/// What [`RtiSolver::solve`] did.
+/// What [`RtiSolver::solve`](crate::RtiSolver::solve) did.
 #[derive(Clone, Copy, Debug, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct SqpReport {

@@ -9,15 +9,15 @@
 //! shifted previous plan with its inputs clamped to the box, and the status says why: a
 //! controller always gets a finite input.
 
-use metampc_core::InvalidSetting;
 use std::time::Instant;
 
+use metampc_core::InvalidSetting;
 use metampc_dynamics::{Dynamics, Rk4};
 
 use crate::condensed::CondensedQp;
 use crate::error::{MpcError, Result, check_finite, check_len};
 use crate::ocp::{Ocp, PathConstraint};
-use crate::qp::{Linearization, QpBackend, QpSettings};
+use crate::qp::{BoundRow, Linearization, QpBackend, QpSettings};
 use crate::report::{QpFailure, SolverStatus, SqpReport, SqpStatus, StepReport, Timings};
 use crate::sparse::SparseQp;
 
@@ -625,7 +625,7 @@ impl<D: Dynamics> RtiSolver<D> {
     pub fn input_bound_multipliers(&self, upper: &mut [f64], lower: &mut [f64]) -> Result<()> {
         check_len("upper multipliers", upper, self.us.len())?;
         check_len("lower multipliers", lower, self.us.len())?;
-        self.qp.input_bound_duals(upper, lower);
+        self.bound_multipliers(true, upper, lower);
         Ok(())
     }
 
@@ -633,8 +633,23 @@ impl<D: Dynamics> RtiSolver<D> {
     pub fn state_bound_multipliers(&self, upper: &mut [f64], lower: &mut [f64]) -> Result<()> {
         check_len("upper multipliers", upper, self.xs.len())?;
         check_len("lower multipliers", lower, self.xs.len())?;
-        self.qp.state_bound_duals(upper, lower);
+        self.bound_multipliers(false, upper, lower);
         Ok(())
+    }
+
+    /// The duals of the input (`inputs`) or hard state bound rows, stage by stage, zero where a
+    /// bound is infinite.
+    fn bound_multipliers(&self, inputs: bool, upper: &mut [f64], lower: &mut [f64]) {
+        let (n, m) = (self.ocp.n, self.ocp.m);
+        upper.fill(0.0);
+        lower.fill(0.0);
+        self.qp.bound_duals(&mut |row, dual| match (row, inputs) {
+            (BoundRow::InputUpper { k, j }, true) => upper[k * m + j] = dual,
+            (BoundRow::InputLower { k, j }, true) => lower[k * m + j] = dual,
+            (BoundRow::StateUpper { k, i }, false) => upper[k * n + i] = dual,
+            (BoundRow::StateLower { k, i }, false) => lower[k * n + i] = dual,
+            _ => {}
+        });
     }
 
     /// The RK4 discretization the solver uses (for checks on its plans).

@@ -13,14 +13,11 @@
 //! nothing else. The multipliers of the equality rows are the NLP's dynamics multipliers.
 
 use clarabel::algebra::CscMatrix;
-use clarabel::solver::{DefaultSolver, IPSolver, SupportedConeT};
+use clarabel::solver::SupportedConeT;
 
 use crate::error::{Result, check_finite};
 use crate::ocp::Ocp;
-use crate::qp::{
-    ClarabelData, Linearization, QpBackend, QpOutcome, QpSettings, clarabel_outcome, load_solver, update_settings,
-};
-use crate::report::QpFailure;
+use crate::qp::{BoundRow, ClarabelQp, Linearization, QpBackend, QpOutcome, QpSettings};
 use crate::rti::QpForm;
 
 /// Where a constraint-matrix entry's value comes from.
@@ -46,10 +43,7 @@ enum PSource {
 /// What sets the right-hand side of an inequality row.
 #[derive(Clone, Copy, Debug)]
 enum Rhs {
-    InputUpper { k: usize, j: usize },
-    InputLower { k: usize, j: usize },
-    StateUpper { k: usize, i: usize },
-    StateLower { k: usize, i: usize },
+    Bound(BoundRow),
     SoftUpper { k: usize, i: usize },
     SoftLower { k: usize, i: usize },
     Zero,
@@ -65,19 +59,12 @@ pub(crate) struct SparseQp {
     soft_components: Vec<usize>,
     equalities: usize,
     rhs: Vec<Rhs>,
-    p_csc: CscMatrix<f64>,
     p_src: Vec<PSource>,
-    a_csc: CscMatrix<f64>,
     a_src: Vec<ASource>,
-    q: Vec<f64>,
-    b: Vec<f64>,
-    cones: Vec<SupportedConeT<f64>>,
-    solver: Option<DefaultSolver<f64>>,
-    settings: QpSettings,
     slack_linear: f64,
     slack_quadratic: f64,
-    pub z: Vec<f64>,
-    pub duals: Vec<f64>,
+    /// The QP over every stage's steps and the slacks.
+    qp: ClarabelQp,
 }
 
 impl SparseQp {
@@ -102,7 +89,7 @@ impl SparseQp {
         let nvars = horizon * (n + m) + n + num_slacks;
         let (slack_linear, slack_quadratic) =
             ocp.soft_box.as_ref().map_or((0.0, 0.0), |s| (s.penalty.linear, s.penalty.quadratic));
-        let mut qp = Self {
+        let mut sparse = Self {
             n,
             m,
             horizon,
@@ -111,38 +98,30 @@ impl SparseQp {
             soft_components: soft_components.clone(),
             equalities: (horizon + 1) * n,
             rhs: Vec::new(),
-            p_csc: CscMatrix::new(0, 0, vec![0], vec![], vec![]),
             p_src: Vec::new(),
-            a_csc: CscMatrix::new(0, 0, vec![0], vec![], vec![]),
             a_src: Vec::new(),
-            q: vec![0.0; nvars],
-            b: Vec::new(),
-            cones: Vec::new(),
-            solver: None,
-            settings,
             slack_linear,
             slack_quadratic,
-            z: vec![0.0; nvars],
-            duals: Vec::new(),
+            qp: ClarabelQp::new(empty(), empty(), Vec::new(), settings),
         };
         // Constraint entries as (row, column, source).
         let mut entries: Vec<(usize, usize, ASource)> = Vec::new();
         for i in 0..n {
-            entries.push((i, qp.xcol(0, i), ASource::One));
+            entries.push((i, sparse.xcol(0, i), ASource::One));
         }
         for k in 0..horizon {
             for p in 0..n {
                 let row = n + k * n + p;
                 for i in 0..n {
-                    entries.push((row, qp.xcol(k, i), ASource::A { k, p, i }));
+                    entries.push((row, sparse.xcol(k, i), ASource::A { k, p, i }));
                 }
                 for j in 0..m {
-                    entries.push((row, qp.ucol(k, j), ASource::B { k, p, j }));
+                    entries.push((row, sparse.ucol(k, j), ASource::B { k, p, j }));
                 }
-                entries.push((row, qp.xcol(k + 1, p), ASource::MinusOne));
+                entries.push((row, sparse.xcol(k + 1, p), ASource::MinusOne));
             }
         }
-        let mut row = qp.equalities;
+        let mut row = sparse.equalities;
         let mut rhs = Vec::new();
         let mut push = |entries: &mut Vec<(usize, usize, ASource)>, cols: &[(usize, ASource)], r: Rhs| {
             for &(c, s) in cols {
@@ -154,10 +133,14 @@ impl SparseQp {
         for k in 0..horizon {
             for j in 0..m {
                 if ocp.u_max[j].is_finite() {
-                    push(&mut entries, &[(qp.ucol(k, j), ASource::One)], Rhs::InputUpper { k, j });
+                    push(&mut entries, &[(sparse.ucol(k, j), ASource::One)], Rhs::Bound(BoundRow::InputUpper { k, j }));
                 }
                 if ocp.u_min[j].is_finite() {
-                    push(&mut entries, &[(qp.ucol(k, j), ASource::MinusOne)], Rhs::InputLower { k, j });
+                    push(
+                        &mut entries,
+                        &[(sparse.ucol(k, j), ASource::MinusOne)],
+                        Rhs::Bound(BoundRow::InputLower { k, j }),
+                    );
                 }
             }
         }
@@ -165,10 +148,18 @@ impl SparseQp {
             for k in 1..=horizon {
                 for i in 0..n {
                     if bx.upper[i].is_finite() {
-                        push(&mut entries, &[(qp.xcol(k, i), ASource::One)], Rhs::StateUpper { k, i });
+                        push(
+                            &mut entries,
+                            &[(sparse.xcol(k, i), ASource::One)],
+                            Rhs::Bound(BoundRow::StateUpper { k, i }),
+                        );
                     }
                     if bx.lower[i].is_finite() {
-                        push(&mut entries, &[(qp.xcol(k, i), ASource::MinusOne)], Rhs::StateLower { k, i });
+                        push(
+                            &mut entries,
+                            &[(sparse.xcol(k, i), ASource::MinusOne)],
+                            Rhs::Bound(BoundRow::StateLower { k, i }),
+                        );
                     }
                 }
             }
@@ -176,32 +167,32 @@ impl SparseQp {
         if let Some(sb) = &ocp.soft_box {
             for k in 1..=horizon {
                 for (c, &i) in soft_components.iter().enumerate() {
-                    let s = qp.scol((k - 1) * soft_components.len() + c);
+                    let s = sparse.scol((k - 1) * soft_components.len() + c);
                     if sb.bounds.upper[i].is_finite() {
                         push(
                             &mut entries,
-                            &[(qp.xcol(k, i), ASource::One), (s, ASource::MinusOne)],
+                            &[(sparse.xcol(k, i), ASource::One), (s, ASource::MinusOne)],
                             Rhs::SoftUpper { k, i },
                         );
                     }
                     if sb.bounds.lower[i].is_finite() {
                         push(
                             &mut entries,
-                            &[(qp.xcol(k, i), ASource::MinusOne), (s, ASource::MinusOne)],
+                            &[(sparse.xcol(k, i), ASource::MinusOne), (s, ASource::MinusOne)],
                             Rhs::SoftLower { k, i },
                         );
                     }
                 }
             }
             for s in 0..num_slacks {
-                push(&mut entries, &[(qp.scol(s), ASource::MinusOne)], Rhs::Zero);
+                push(&mut entries, &[(sparse.scol(s), ASource::MinusOne)], Rhs::Zero);
             }
         }
         for k in 0..horizon {
             for r in 0..path_dim {
                 let mut cols: Vec<(usize, ASource)> =
-                    (0..n).map(|i| (qp.xcol(k, i), ASource::Gx { k, r, i })).collect();
-                cols.extend((0..m).map(|j| (qp.ucol(k, j), ASource::Gu { k, r, j })));
+                    (0..n).map(|i| (sparse.xcol(k, i), ASource::Gx { k, r, i })).collect();
+                cols.extend((0..m).map(|j| (sparse.ucol(k, j), ASource::Gu { k, r, j })));
                 push(&mut entries, &cols, Rhs::Path { k, r });
             }
         }
@@ -218,32 +209,31 @@ impl SparseQp {
             for j in 0..n {
                 for i in (0..=j).filter(|&i| stored(w, n, i, j)) {
                     let src = if k == horizon { PSource::Terminal { i, j } } else { PSource::Q { i, j } };
-                    p_entries.push((qp.xcol(k, i), qp.xcol(k, j), src));
+                    p_entries.push((sparse.xcol(k, i), sparse.xcol(k, j), src));
                 }
             }
             if k < horizon {
                 for j in 0..m {
                     for i in (0..=j).filter(|&i| stored(&ocp.r, m, i, j)) {
-                        p_entries.push((qp.ucol(k, i), qp.ucol(k, j), PSource::R { i, j }));
+                        p_entries.push((sparse.ucol(k, i), sparse.ucol(k, j), PSource::R { i, j }));
                     }
                 }
             }
         }
         for s in 0..num_slacks {
-            p_entries.push((qp.scol(s), qp.scol(s), PSource::Slack));
+            p_entries.push((sparse.scol(s), sparse.scol(s), PSource::Slack));
         }
         p_entries.sort_by_key(|&(r, c, _)| (c, r));
         let (p_csc, p_src) = csc(nvars, nvars, &p_entries);
-        qp.cones =
-            vec![SupportedConeT::ZeroConeT(qp.equalities), SupportedConeT::NonnegativeConeT(rows - qp.equalities)];
-        qp.rhs = rhs;
-        qp.b = vec![0.0; rows];
-        qp.duals = vec![0.0; rows];
-        qp.p_csc = p_csc;
-        qp.p_src = p_src;
-        qp.a_csc = a_csc;
-        qp.a_src = a_src;
-        Ok(qp)
+        let cones = vec![
+            SupportedConeT::ZeroConeT(sparse.equalities),
+            SupportedConeT::NonnegativeConeT(rows - sparse.equalities),
+        ];
+        sparse.rhs = rhs;
+        sparse.p_src = p_src;
+        sparse.a_src = a_src;
+        sparse.qp = ClarabelQp::new(p_csc, a_csc, cones, settings);
+        Ok(sparse)
     }
 }
 
@@ -255,7 +245,7 @@ impl QpBackend for SparseQp {
     /// Fills `P`, `q`, `A` and every entry of `b` except the initial-state rows.
     fn build(&mut self, ocp: &Ocp, lin: &Linearization<'_>) -> Result<()> {
         let (n, m, nc) = (self.n, self.m, self.nc);
-        for (dst, src) in self.p_csc.nzval.iter_mut().zip(&self.p_src) {
+        for (dst, src) in self.qp.p.nzval.iter_mut().zip(&self.p_src) {
             *dst = match *src {
                 PSource::Q { i, j } => 2.0 * ocp.q[i * n + j],
                 PSource::R { i, j } => 2.0 * ocp.r[i * m + j],
@@ -263,7 +253,7 @@ impl QpBackend for SparseQp {
                 PSource::Slack => 2.0 * self.slack_quadratic,
             };
         }
-        for (dst, src) in self.a_csc.nzval.iter_mut().zip(&self.a_src) {
+        for (dst, src) in self.qp.a.nzval.iter_mut().zip(&self.a_src) {
             *dst = match *src {
                 ASource::One => 1.0,
                 ASource::MinusOne => -1.0,
@@ -278,33 +268,37 @@ impl QpBackend for SparseQp {
             for i in 0..n {
                 let g: f64 = (0..n).map(|j| w[i * n + j] * (lin.xb[k * n + j] - lin.x_ref[k * n + j])).sum();
                 let col = self.xcol(k, i);
-                self.q[col] = 2.0 * g;
+                self.qp.q[col] = 2.0 * g;
             }
             if k < self.horizon {
                 for i in 0..m {
                     let g: f64 = (0..m).map(|j| ocp.r[i * m + j] * (lin.ub[k * m + j] - lin.u_ref[k * m + j])).sum();
                     let col = self.ucol(k, i);
-                    self.q[col] = 2.0 * g;
+                    self.qp.q[col] = 2.0 * g;
                 }
             }
         }
         let first_slack = self.scol(0);
-        for v in &mut self.q[first_slack..] {
+        for v in &mut self.qp.q[first_slack..] {
             *v = self.slack_linear;
         }
         for k in 0..self.horizon {
             for i in 0..n {
-                self.b[n + k * n + i] = -lin.defects[k * n + i];
+                self.qp.b[n + k * n + i] = -lin.defects[k * n + i];
             }
         }
         let soft = ocp.soft_box.as_ref().map(|s| &s.bounds);
         for (r, rhs) in self.rhs.iter().enumerate() {
             let xb = |k: usize, i: usize| lin.xb[k * n + i];
-            self.b[self.equalities + r] = match *rhs {
-                Rhs::InputUpper { k, j } => ocp.u_max[j] - lin.ub[k * m + j],
-                Rhs::InputLower { k, j } => lin.ub[k * m + j] - ocp.u_min[j],
-                Rhs::StateUpper { k, i } => ocp.state_box.as_ref().map_or(0.0, |b| b.upper[i]) - xb(k, i),
-                Rhs::StateLower { k, i } => xb(k, i) - ocp.state_box.as_ref().map_or(0.0, |b| b.lower[i]),
+            self.qp.b[self.equalities + r] = match *rhs {
+                Rhs::Bound(BoundRow::InputUpper { k, j }) => ocp.u_max[j] - lin.ub[k * m + j],
+                Rhs::Bound(BoundRow::InputLower { k, j }) => lin.ub[k * m + j] - ocp.u_min[j],
+                Rhs::Bound(BoundRow::StateUpper { k, i }) => {
+                    ocp.state_box.as_ref().map_or(0.0, |b| b.upper[i]) - xb(k, i)
+                }
+                Rhs::Bound(BoundRow::StateLower { k, i }) => {
+                    xb(k, i) - ocp.state_box.as_ref().map_or(0.0, |b| b.lower[i])
+                }
                 Rhs::SoftUpper { k, i } => soft.map_or(0.0, |b| b.upper[i]) - xb(k, i),
                 Rhs::SoftLower { k, i } => xb(k, i) - soft.map_or(0.0, |b| b.lower[i]),
                 Rhs::Zero => 0.0,
@@ -313,29 +307,20 @@ impl QpBackend for SparseQp {
         }
         // Indices into the stored nonzeros of P and A, into q, and into b past the n rows that
         // feedback() fills with the measured state.
-        check_finite("sparse QP Hessian", &self.p_csc.nzval)?;
-        check_finite("sparse QP constraint matrix", &self.a_csc.nzval)?;
-        check_finite("sparse QP linear cost", &self.q)?;
-        check_finite("sparse QP constraint bounds", &self.b[n..])?;
-        if self.solver.is_none() {
-            self.b[..n].fill(0.0);
+        check_finite("sparse QP Hessian", &self.qp.p.nzval)?;
+        check_finite("sparse QP constraint matrix", &self.qp.a.nzval)?;
+        check_finite("sparse QP linear cost", &self.qp.q)?;
+        check_finite("sparse QP constraint bounds", &self.qp.b[n..])?;
+        if !self.qp.is_built() {
+            self.qp.b[..n].fill(0.0);
         }
-        let data = ClarabelData { p: &self.p_csc, q: &self.q, a: &self.a_csc, b: &self.b, cones: &self.cones };
-        load_solver(&mut self.solver, data, &self.settings, true)?;
-        Ok(())
+        self.qp.load(true)
     }
 
     fn solve(&mut self, dx0: &[f64]) -> QpOutcome {
         let n = self.n;
-        self.b[..n].copy_from_slice(dx0);
-        let Some(solver) = self.solver.as_mut() else {
-            return QpOutcome { failure: Some(QpFailure::NotPrepared), inaccurate: false, iterations: 0 };
-        };
-        if solver.update_b(&self.b).is_err() {
-            return QpOutcome { failure: Some(QpFailure::Numerical), inaccurate: false, iterations: 0 };
-        }
-        solver.solve();
-        clarabel_outcome(&solver.solution, &mut self.z, &mut self.duals)
+        self.qp.b[..n].copy_from_slice(dx0);
+        self.qp.solve(false)
     }
 
     /// The step: states `(N + 1) x n`, inputs `N x m`, slacks.
@@ -343,22 +328,22 @@ impl QpBackend for SparseQp {
         let (n, m) = (self.n, self.m);
         for k in 0..=self.horizon {
             let c = self.xcol(k, 0);
-            dx[k * n..(k + 1) * n].copy_from_slice(&self.z[c..c + n]);
+            dx[k * n..(k + 1) * n].copy_from_slice(&self.qp.z[c..c + n]);
             if k < self.horizon {
                 let c = self.ucol(k, 0);
-                du[k * m..(k + 1) * m].copy_from_slice(&self.z[c..c + m]);
+                du[k * m..(k + 1) * m].copy_from_slice(&self.qp.z[c..c + m]);
             }
         }
         let s0 = self.scol(0);
-        slacks.copy_from_slice(&self.z[s0..]);
+        slacks.copy_from_slice(&self.qp.z[s0..]);
     }
 
     fn settings(&self) -> QpSettings {
-        self.settings
+        self.qp.settings()
     }
 
     fn set_settings(&mut self, settings: QpSettings) -> Result<()> {
-        update_settings(self.solver.as_mut(), &mut self.settings, settings)
+        self.qp.set_settings(settings)
     }
 
     fn num_slacks(&self) -> usize {
@@ -369,29 +354,18 @@ impl QpBackend for SparseQp {
         &self.soft_components
     }
 
-    fn input_bound_duals(&self, upper: &mut [f64], lower: &mut [f64]) {
-        upper.fill(0.0);
-        lower.fill(0.0);
-        for (rhs, &dual) in self.rhs.iter().zip(&self.duals[self.equalities..]) {
-            match *rhs {
-                Rhs::InputUpper { k, j } => upper[k * self.m + j] = dual,
-                Rhs::InputLower { k, j } => lower[k * self.m + j] = dual,
-                _ => {}
+    fn bound_duals(&self, f: &mut dyn FnMut(BoundRow, f64)) {
+        for (row, &dual) in self.rhs.iter().zip(&self.qp.duals[self.equalities..]) {
+            if let Rhs::Bound(bound) = *row {
+                f(bound, dual);
             }
         }
     }
+}
 
-    fn state_bound_duals(&self, upper: &mut [f64], lower: &mut [f64]) {
-        upper.fill(0.0);
-        lower.fill(0.0);
-        for (rhs, &dual) in self.rhs.iter().zip(&self.duals[self.equalities..]) {
-            match *rhs {
-                Rhs::StateUpper { k, i } => upper[k * self.n + i] = dual,
-                Rhs::StateLower { k, i } => lower[k * self.n + i] = dual,
-                _ => {}
-            }
-        }
-    }
+/// A 0 x 0 matrix, the placeholder until the patterns are known.
+fn empty() -> CscMatrix<f64> {
+    CscMatrix::new(0, 0, vec![0], vec![], vec![])
 }
 
 /// A CSC matrix from entries sorted by (column, row), and the source of each stored value.

@@ -1,8 +1,8 @@
 //! Weights on disk: round trip, metadata, and every way a file can be wrong.
 
-use metampc_core::NonFinite;
 use std::collections::HashMap;
 
+use metampc_core::NonFinite;
 use metampc_nn::{Activation, Mlp, NnError, io};
 use safetensors::tensor::{Dtype, TensorView};
 

@@ -6,25 +6,11 @@ use metampc_dynamics::{CartPole, CartPoleParams, Dynamics, Quadrotor, QuadrotorP
 use metampc_mpc::{Ocp, RtiSettings, RtiSolver};
 
 pub fn cartpole_ocp() -> Ocp {
-    Ocp::builder(4, 1)
-        .horizon(20)
-        .dt(0.05)
-        .state_weight_diag(&[5.0, 0.1, 5.0, 0.1])
-        .input_weight_diag(&[0.1])
-        .input_bounds(&[-10.0], &[10.0])
-        .build()
-        .unwrap()
+    Ocp::paper_cartpole().unwrap()
 }
 
 pub fn quadrotor_ocp(params: &QuadrotorParams) -> Ocp {
-    Ocp::builder(6, 2)
-        .horizon(20)
-        .dt(0.05)
-        .state_weight_diag(&[5.0, 0.1, 5.0, 0.1, 0.1, 0.1])
-        .input_weight_diag(&[0.1, 0.1])
-        .input_bounds(&[params.thrust_min; 2], &[params.thrust_max; 2])
-        .build()
-        .unwrap()
+    Ocp::paper_quadrotor(params).unwrap()
 }
 
 pub fn cartpole_solver(settings: RtiSettings) -> RtiSolver<CartPole> {
