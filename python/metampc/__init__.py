@@ -84,7 +84,7 @@ from metampc._metampc import (
     van_der_pol_tasks,
     __version__,
 )
-from metampc.interop import mlp_from_state_dict, mlp_from_torch, mlp_to_torch
+from metampc.interop import load_torch, mlp_from_state_dict, mlp_from_torch, mlp_to_torch
 
 SGD = Sgd
 
@@ -155,6 +155,7 @@ __all__ = [
     "run_vanderpol",
     "van_der_pol_tasks",
     "SGD",
+    "load_torch",
     "mlp_from_state_dict",
     "mlp_from_torch",
     "mlp_to_torch",
