@@ -404,8 +404,9 @@ fn collect_van_der_pol_dataset(py: Python<'_>, config: Option<&Bound<'_, PyAny>>
 /// MAML over `dataset` with a progress bar (stderr) and a cache: the weights are stored in
 /// `cache_dir` under `name` and a key of the dataset and settings, and re-running with
 /// unchanged inputs loads them instead of training. `config` overrides the study's settings
-/// for the dataset's system (`paper_config()["cartpole_meta"]`, ...). Returns
-/// `(mlp, {"cached", "path", "final_meta_loss", "seconds"})`.
+/// for the dataset's system (`paper_config()["cartpole_meta"]`, ...). An interrupted training
+/// resumes from its last checkpoint (every tenth of the run) to the same weights. Returns
+/// `(mlp, {"cached", "path", "final_meta_loss", "seconds", "resumed_from"})`.
 #[pyfunction]
 #[pyo3(signature = (name, dataset, config = None, cache_dir = None, progress = false))]
 fn meta_train<'py>(
@@ -431,6 +432,7 @@ fn meta_train<'py>(
     d.set_item("path", out.path.display().to_string())?;
     d.set_item("final_meta_loss", out.final_meta_loss)?;
     d.set_item("seconds", out.seconds)?;
+    d.set_item("resumed_from", out.resumed_from)?;
     Ok((PyMlp::wrap(out.mlp), d))
 }
 

@@ -3,9 +3,14 @@
 //!
 //! The cache key is a hash of everything the result depends on: the dataset's fingerprint, the
 //! training settings and the pipeline's version. Re-running with the same inputs loads the
-//! cached weights instead of training again (and says so); any change retrains. Checkpoints are
-//! written every tenth of the run, in the neural core's safetensors format (loadable with
-//! `metampc_nn::io::load` or `safetensors.torch.load_file`).
+//! cached weights instead of training again (and says so); any change retrains.
+//!
+//! Every tenth of the run a checkpoint is written beside the cache entry (atomically: a file
+//! that is there is whole): the weights, the outer Adam's moments and step count, the iteration
+//! and the loss window, under the same cache key. The task sampling is a function of the seed
+//! and the iteration, so that is the whole state of the run: an interrupted training started
+//! again resumes from its last checkpoint and ends bitwise equal to an uninterrupted one. A
+//! checkpoint of other inputs, or one that does not read back intact, is reported and ignored.
 
 use std::collections::HashMap;
 use std::io::{IsTerminal, Write};
@@ -14,6 +19,7 @@ use std::time::Instant;
 
 use metampc_core::InvalidSetting;
 use metampc_nn::{Activation, AdamConfig, Loss, Maml, MamlConfig, MamlOrder, Mlp, Samples, io};
+use safetensors::tensor::{Dtype, SafeTensors, TensorView};
 use serde::{Deserialize, Serialize};
 
 use crate::dataset::Dataset;
@@ -92,6 +98,89 @@ pub struct MetaTrainingOutcome {
     pub final_meta_loss: f64,
     /// Wall time of the training (0 if cached).
     pub seconds: f64,
+    /// The iteration a checkpoint of an interrupted run resumed from, if one did.
+    pub resumed_from: Option<usize>,
+}
+
+/// Value of the `format` metadata key of a checkpoint.
+pub const CHECKPOINT_FORMAT: &str = "metampc-maml-checkpoint/1";
+
+/// The state of an unfinished meta-training.
+struct Checkpoint {
+    iteration: usize,
+    params: Vec<f64>,
+    exp_avg: Vec<f64>,
+    exp_avg_sq: Vec<f64>,
+    adam_steps: u64,
+    last_window: f64,
+}
+
+impl Checkpoint {
+    fn save(&self, path: &Path, key: u64, sizes: &[usize]) -> Result<()> {
+        let le = |v: &[f64]| v.iter().flat_map(|x| x.to_le_bytes()).collect::<Vec<u8>>();
+        let buffers =
+            [("params", le(&self.params)), ("exp_avg", le(&self.exp_avg)), ("exp_avg_sq", le(&self.exp_avg_sq))];
+        let bad = |e: safetensors::SafeTensorError| ExperimentError::Data(e.to_string());
+        let mut views = Vec::with_capacity(buffers.len());
+        for (name, bytes) in &buffers {
+            views.push((name.to_string(), TensorView::new(Dtype::F64, vec![bytes.len() / 8], bytes).map_err(bad)?));
+        }
+        let all: Vec<u8> = buffers.iter().flat_map(|(_, b)| b.iter().copied()).collect();
+        let metadata = HashMap::from([
+            ("format".to_string(), CHECKPOINT_FORMAT.to_string()),
+            ("cache_key".to_string(), format!("{key:016x}")),
+            ("layer_sizes".to_string(), serde_json::to_string(sizes)?),
+            ("iteration".to_string(), self.iteration.to_string()),
+            ("adam_steps".to_string(), self.adam_steps.to_string()),
+            ("last_window".to_string(), format!("{:016x}", self.last_window.to_bits())),
+            ("checksum".to_string(), format!("{:016x}", fnv(&all))),
+        ]);
+        let bytes = safetensors::serialize(views, Some(metadata)).map_err(bad)?;
+        let tmp = path.with_extension("tmp");
+        std::fs::write(&tmp, bytes).map_err(io_error(&tmp))?;
+        std::fs::rename(&tmp, path).map_err(io_error(path))
+    }
+
+    /// The checkpoint at `path` if it is one of this run (`key`, `sizes`) and reads back
+    /// intact; otherwise why not.
+    fn load(path: &Path, key: u64, sizes: &[usize]) -> std::result::Result<Self, String> {
+        let bytes = std::fs::read(path).map_err(|e| e.to_string())?;
+        let st = SafeTensors::deserialize(&bytes).map_err(|e| e.to_string())?;
+        let (_, header) = SafeTensors::read_metadata(&bytes).map_err(|e| e.to_string())?;
+        let meta = header.metadata().clone().unwrap_or_default();
+        let get = |k: &str| meta.get(k).cloned().ok_or_else(|| format!("no `{k}` in its metadata"));
+        if get("format")? != CHECKPOINT_FORMAT {
+            return Err("not a meta-training checkpoint".into());
+        }
+        let sizes_json = serde_json::to_string(sizes).map_err(|e| e.to_string())?;
+        if get("cache_key")? != format!("{key:016x}") || get("layer_sizes")? != sizes_json {
+            return Err("a checkpoint of other data or settings".into());
+        }
+        let p: usize = sizes.windows(2).map(|w| w[0] * w[1] + w[1]).sum();
+        let mut all = Vec::with_capacity(3 * 8 * p);
+        let mut tensor = |name: &str| -> std::result::Result<Vec<f64>, String> {
+            let t = st.tensor(name).map_err(|e| format!("{name}: {e}"))?;
+            if t.dtype() != Dtype::F64 || t.shape() != [p] {
+                return Err(format!("{name}: expected {p} f64 values, got {:?} {:?}", t.dtype(), t.shape()));
+            }
+            all.extend_from_slice(t.data());
+            Ok(t.data().chunks_exact(8).map(|c| f64::from_le_bytes(c.try_into().expect("8 bytes"))).collect())
+        };
+        let (params, exp_avg, exp_avg_sq) = (tensor("params")?, tensor("exp_avg")?, tensor("exp_avg_sq")?);
+        if get("checksum")? != format!("{:016x}", fnv(&all)) {
+            return Err("its checksum does not match its contents".into());
+        }
+        let number = |k: &str| get(k)?.parse::<u64>().map_err(|e| format!("{k}: {e}"));
+        let last_window = u64::from_str_radix(&get("last_window")?, 16).map_err(|e| format!("last_window: {e}"))?;
+        Ok(Self {
+            iteration: number("iteration")? as usize,
+            params,
+            exp_avg,
+            exp_avg_sq,
+            adam_steps: number("adam_steps")?,
+            last_window: f64::from_bits(last_window),
+        })
+    }
 }
 
 /// Meta-trains on `dataset`, or loads the cached result from `cache_dir` if the inputs are
@@ -114,7 +203,14 @@ pub fn meta_train(
                 if progress {
                     eprintln!("meta-training {name}: cached, loaded {}", path.display());
                 }
-                return Ok(MetaTrainingOutcome { mlp, cached: true, path, final_meta_loss: f64::NAN, seconds: 0.0 });
+                return Ok(MetaTrainingOutcome {
+                    mlp,
+                    cached: true,
+                    path,
+                    final_meta_loss: f64::NAN,
+                    seconds: 0.0,
+                    resumed_from: None,
+                });
             }
             _ => {
                 if progress {
@@ -150,22 +246,50 @@ pub fn meta_train(
     let mut window = 0.0;
     let mut last_window = f64::NAN;
     let checkpoint = cache_dir.join(format!("{name}-meta-{key:016x}.checkpoint.safetensors"));
-    for it in 1..=config.iterations {
+    let mut resumed_from = None;
+    if checkpoint.exists() {
+        match Checkpoint::load(&checkpoint, key, &config.layer_sizes) {
+            Ok(c) if c.iteration < config.iterations => {
+                mlp.set_params(&c.params)?;
+                maml.resume(c.iteration as u64, &c.exp_avg, &c.exp_avg_sq, c.adam_steps)?;
+                last_window = c.last_window;
+                resumed_from = Some(c.iteration);
+                if progress {
+                    eprintln!("meta-training {name}: resuming from the checkpoint at iteration {}", c.iteration);
+                }
+            }
+            Ok(_) => {}
+            Err(why) => {
+                if progress {
+                    eprintln!("meta-training {name}: ignoring checkpoint {} ({why})", checkpoint.display());
+                }
+            }
+        }
+    }
+    let first = resumed_from.map_or(1, |i| i + 1);
+    for it in first..=config.iterations {
         let report = maml.meta_step(&mut mlp, &tasks)?;
         window += report.query_loss;
         let bar_due = live && (it % 20 == 0 || it == config.iterations);
         if it % tenth == 0 || it == config.iterations {
             last_window = window / ((it - 1) % tenth + 1) as f64;
             window = 0.0;
-            let meta = HashMap::from([
-                ("iteration".to_string(), it.to_string()),
-                ("cache_key".to_string(), format!("{key:016x}")),
-            ]);
-            io::save_with_metadata(&mlp, &checkpoint, &meta)?;
+            if it < config.iterations {
+                let (exp_avg, exp_avg_sq) = maml.outer_optimizer().moments();
+                let state = Checkpoint {
+                    iteration: it,
+                    params: mlp.params().to_vec(),
+                    exp_avg: exp_avg.to_vec(),
+                    exp_avg_sq: exp_avg_sq.to_vec(),
+                    adam_steps: maml.outer_optimizer().steps(),
+                    last_window,
+                };
+                state.save(&checkpoint, key, &config.layer_sizes)?;
+            }
         }
         if progress && (bar_due || (!live && it % tenth == 0)) {
             let elapsed = started.elapsed().as_secs_f64();
-            let eta = elapsed / it as f64 * (config.iterations - it) as f64;
+            let eta = elapsed / (it + 1 - first) as f64 * (config.iterations - it) as f64;
             let filled = it * 30 / config.iterations;
             let line = format!(
                 "meta-training {name} [{}{}] {it}/{} meta-loss {:.3e} elapsed {:.0}s ETA {:.0}s",
@@ -200,7 +324,7 @@ pub fn meta_train(
     if progress {
         eprintln!("meta-training {name}: trained in {seconds:.1} s, saved {}", path.display());
     }
-    Ok(MetaTrainingOutcome { mlp, cached: false, path, final_meta_loss: last_window, seconds })
+    Ok(MetaTrainingOutcome { mlp, cached: false, path, final_meta_loss: last_window, seconds, resumed_from })
 }
 
 /// Loads a dataset from `cache_dir` under `key` (and [`PIPELINE_VERSION`]), or builds it with

@@ -386,6 +386,24 @@ impl Maml {
     pub fn outer_optimizer(&self) -> &Adam {
         &self.outer
     }
+    /// Continues a run from a saved state: after `iteration` meta-iterations, with the outer
+    /// Adam's moments and step count. The task sampling is a function of the seed and the
+    /// iteration, so the next `meta_step` from the same weights is the one the saved run would
+    /// have taken.
+    pub fn resume(&mut self, iteration: u64, exp_avg: &[f64], exp_avg_sq: &[f64], adam_steps: u64) -> Result<()> {
+        let p = self.arch.num_params();
+        if exp_avg.len() != p {
+            return Err(NnError::ShapeMismatch {
+                what: "exp_avg",
+                expected: Shape(vec![p]),
+                actual: Shape(vec![exp_avg.len()]),
+            });
+        }
+        self.outer.set_state(exp_avg, exp_avg_sq, adam_steps)?;
+        self.iteration = iteration;
+        Ok(())
+    }
+
     /// Forgets the outer Adam state and restarts the iteration count (and thus the sampling).
     pub fn reset(&mut self) {
         self.outer.reset();
