@@ -7,6 +7,7 @@ mod common;
 
 use clap::Parser;
 use metampc::experiments::paper::{self, PaperConfig};
+use metampc::experiments::progress::Bars;
 use metampc::experiments::robots;
 use metampc::experiments::systems::CartPoleRobot;
 
@@ -21,10 +22,11 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let args = Args::parse().experiment;
     let started = std::time::Instant::now();
     let config = PaperConfig::default();
-    let meta = args.meta_init(|cache| Ok(paper::cartpole_init(&config, cache, true)?.0))?;
+    let bars = Bars::new();
+    let meta = args.meta_init(|cache| Ok(paper::cartpole_init(&config, cache, &bars)?.0))?;
     let mut exp = config.cartpole.clone();
     args.apply(&mut exp);
-    let result = robots::run(&CartPoleRobot, &exp, &meta)?;
+    let result = robots::run(&CartPoleRobot, &exp, &meta, &bars)?;
     println!(
         "Cart-pole stabilization, {} trials of {} s (success: |x| < {})",
         exp.trials, exp.duration, exp.success_norm

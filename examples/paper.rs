@@ -9,6 +9,7 @@ use std::time::Instant;
 
 use clap::Parser;
 use metampc::experiments::paper::{self, PaperConfig};
+use metampc::experiments::progress::Bars;
 
 #[derive(Parser, Debug)]
 #[command(about = "Reproduce the paper's four experiments")]
@@ -49,7 +50,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     if let Some(dir) = &args.record {
         config = config.with_recordings(dir);
     }
-    let results = paper::run(&config, &args.cache_dir, true)?;
+    let results = paper::run(&config, &args.cache_dir, &Bars::new())?;
     println!("{}", paper::table(&results));
     if let Some(parent) = args.json.parent().filter(|p| !p.as_os_str().is_empty()) {
         std::fs::create_dir_all(parent)?;

@@ -7,6 +7,7 @@ mod common;
 
 use clap::{Parser, ValueEnum};
 use metampc::experiments::paper::{self, PaperConfig};
+use metampc::experiments::progress::Bars;
 use metampc::experiments::robots;
 use metampc::experiments::systems::{QuadrotorRobot, QuadrotorTask};
 
@@ -30,13 +31,14 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let Args { task, experiment: args } = Args::parse();
     let started = std::time::Instant::now();
     let config = PaperConfig::default();
-    let meta = args.meta_init(|cache| Ok(paper::quadrotor_init(&config, cache, true)?.0))?;
+    let bars = Bars::new();
+    let meta = args.meta_init(|cache| Ok(paper::quadrotor_init(&config, cache, &bars)?.0))?;
     let (task, mut exp) = match task {
         Task::Stabilize => (QuadrotorTask::Stabilize, config.quadrotor_stabilization.clone()),
         Task::Track => (QuadrotorTask::Track, config.quadrotor_tracking.clone()),
     };
     args.apply(&mut exp);
-    let result = robots::run(&QuadrotorRobot { task }, &exp, &meta)?;
+    let result = robots::run(&QuadrotorRobot { task }, &exp, &meta, &bars)?;
     println!("{}, {} trials of {} s", result.system, exp.trials, exp.duration);
     println!(
         "{:<24} {:<18} {:<20} {:<18} {:>10}",

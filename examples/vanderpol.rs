@@ -7,6 +7,7 @@ use std::path::PathBuf;
 
 use clap::Parser;
 use metampc::experiments::paper::{self, PaperConfig};
+use metampc::experiments::progress::Bars;
 use metampc::experiments::vanderpol;
 
 #[derive(Parser, Debug)]
@@ -32,7 +33,7 @@ struct Args {
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let args = Args::parse();
     let config = PaperConfig::default();
-    let (meta, _) = paper::vanderpol_init(&config, &args.cache_dir, true)?;
+    let (meta, _) = paper::vanderpol_init(&config, &args.cache_dir, &Bars::new())?;
     let mut exp = config.vdp.clone();
     exp.trials = args.trials;
     exp.first_seed = args.first_seed;

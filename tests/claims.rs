@@ -3,6 +3,7 @@
 
 use metampc::adapt::Variant;
 use metampc::experiments::paper::{self, PaperConfig};
+use metampc::experiments::progress::Quiet;
 use metampc::experiments::robots::{self, ControllerChoice};
 use metampc::experiments::systems::{CartPoleRobot, QuadrotorRobot, QuadrotorTask};
 use metampc::experiments::vanderpol;
@@ -24,11 +25,11 @@ fn a_claim_about_a_controller_that_did_not_run_fails() {
     };
     let quad_init = Mlp::new(&[8, 64, 64, 64, 3], Activation::Relu, 0).unwrap();
     let cart = short(c.cartpole.clone(), &[Variant::Nominal, Variant::Mlp]);
-    let cart = robots::run(&CartPoleRobot, &cart, &Mlp::new(&[5, 64, 64, 64, 2], Activation::Relu, 0).unwrap());
+    let cart = robots::run(&CartPoleRobot, &cart, &Mlp::new(&[5, 64, 64, 64, 2], Activation::Relu, 0).unwrap(), &Quiet);
     let stab = short(c.quadrotor_stabilization.clone(), &Variant::ALL);
-    let stab = robots::run(&QuadrotorRobot { task: QuadrotorTask::Stabilize }, &stab, &quad_init).unwrap();
+    let stab = robots::run(&QuadrotorRobot { task: QuadrotorTask::Stabilize }, &stab, &quad_init, &Quiet).unwrap();
     let track = short(c.quadrotor_tracking.clone(), &[Variant::Nominal]);
-    let track = robots::run(&QuadrotorRobot { task: QuadrotorTask::Track }, &track, &quad_init).unwrap();
+    let track = robots::run(&QuadrotorRobot { task: QuadrotorTask::Track }, &track, &quad_init, &Quiet).unwrap();
     let claims = paper::claims(&v, &cart.unwrap(), &stab, &track);
     assert_eq!(claims.len(), 6, "every claim is reported: {claims:#?}");
     let claim = |text: &str| claims.iter().find(|c| c.claim.contains(text)).unwrap();

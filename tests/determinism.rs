@@ -4,6 +4,7 @@
 use metampc::adapt::{AdapterConfig, UpdateSchedule};
 use metampc::experiments::dataset::{CollectionConfig, collect_robot};
 use metampc::experiments::metatrain::{MetaTrainingConfig, meta_train};
+use metampc::experiments::progress::Quiet;
 use metampc::experiments::robots::{self, ControllerChoice, RobotExperimentConfig};
 use metampc::experiments::systems::CartPoleRobot;
 use metampc::sim::tasks::{TaskSampling, cartpole_tasks};
@@ -16,6 +17,7 @@ fn run_on(threads: usize, cache: &std::path::Path) -> (Vec<u64>, String) {
             &CartPoleRobot,
             &tasks,
             &CollectionConfig { episodes_per_task: 1, duration: 4.0, seed: 3, noise_std: vec![] },
+            &Quiet,
         )
         .unwrap();
         let meta = MetaTrainingConfig {
@@ -30,7 +32,7 @@ fn run_on(threads: usize, cache: &std::path::Path) -> (Vec<u64>, String) {
             seed: 1,
         };
         let dir = cache.join(format!("threads-{threads}"));
-        let trained = meta_train("determinism", &data, &meta, &dir, false).unwrap();
+        let trained = meta_train("determinism", &data, &meta, &dir, &Quiet).unwrap();
         let config = RobotExperimentConfig {
             trials: 4,
             first_seed: 1,
@@ -47,7 +49,7 @@ fn run_on(threads: usize, cache: &std::path::Path) -> (Vec<u64>, String) {
             settle_threshold: 0.05,
             record_dir: None,
         };
-        let r = robots::run(&CartPoleRobot, &config, &trained.mlp).unwrap();
+        let r = robots::run(&CartPoleRobot, &config, &trained.mlp, &Quiet).unwrap();
         let mut bits: Vec<u64> = trained.mlp.params().iter().map(|v| v.to_bits()).collect();
         for c in &r.controllers {
             for s in &c.example_states {

@@ -4,6 +4,7 @@
 mod common;
 
 use metampc::experiments::paper::{self};
+use metampc::experiments::progress::Quiet;
 use metampc::experiments::robots::{self, ControllerResult, RobotExperimentResult};
 use metampc::experiments::systems::{CartPoleRobot, QuadrotorRobot, QuadrotorTask};
 use metampc::experiments::vanderpol;
@@ -15,7 +16,7 @@ fn get<'a>(r: &'a RobotExperimentResult, name: &str) -> &'a ControllerResult {
 #[test]
 fn van_der_pol_meta_mlp_predicts_best() {
     let config = common::reduced();
-    let (meta, _) = paper::vanderpol_init(&config, &common::cache_dir(), false).unwrap();
+    let (meta, _) = paper::vanderpol_init(&config, &common::cache_dir(), &Quiet).unwrap();
     let r = vanderpol::run(&config.vdp, &meta).unwrap();
     let rmse: Vec<f64> = r.variants.iter().map(|v| v.rmse.mean).collect();
     println!("Van der Pol RMSE nominal/mlp/meta: {rmse:?}");
@@ -25,8 +26,8 @@ fn van_der_pol_meta_mlp_predicts_best() {
 #[test]
 fn cartpole_meta_mlp_stabilizes_most_and_fastest() {
     let config = common::reduced();
-    let (meta, _) = paper::cartpole_init(&config, &common::cache_dir(), false).unwrap();
-    let r = robots::run(&CartPoleRobot, &config.cartpole, &meta).unwrap();
+    let (meta, _) = paper::cartpole_init(&config, &common::cache_dir(), &Quiet).unwrap();
+    let r = robots::run(&CartPoleRobot, &config.cartpole, &meta, &Quiet).unwrap();
     let (n, m, mm) = (get(&r, "nominal"), get(&r, "mlp"), get(&r, "meta_mlp"));
     println!(
         "cart-pole success nominal/mlp/meta: {:.2} {:.2} {:.2}, times mlp {:?} meta {:?}",
@@ -43,10 +44,12 @@ fn cartpole_meta_mlp_stabilizes_most_and_fastest() {
 #[test]
 fn quadrotor_mlp_beats_the_nominal_mpc() {
     let config = common::reduced();
-    let (meta, _) = paper::quadrotor_init(&config, &common::cache_dir(), false).unwrap();
-    let stab = robots::run(&QuadrotorRobot { task: QuadrotorTask::Stabilize }, &config.quadrotor_stabilization, &meta)
-        .unwrap();
-    let track = robots::run(&QuadrotorRobot { task: QuadrotorTask::Track }, &config.quadrotor_tracking, &meta).unwrap();
+    let (meta, _) = paper::quadrotor_init(&config, &common::cache_dir(), &Quiet).unwrap();
+    let stab =
+        robots::run(&QuadrotorRobot { task: QuadrotorTask::Stabilize }, &config.quadrotor_stabilization, &meta, &Quiet)
+            .unwrap();
+    let track =
+        robots::run(&QuadrotorRobot { task: QuadrotorTask::Track }, &config.quadrotor_tracking, &meta, &Quiet).unwrap();
     for r in [&stab, &track] {
         let e = |name| get(r, name).mean_position_error.mean;
         println!(

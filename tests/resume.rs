@@ -11,6 +11,7 @@ use std::time::{Duration, Instant};
 
 use metampc::experiments::dataset::{Dataset, VanDerPolCollection, collect_van_der_pol};
 use metampc::experiments::metatrain::{MetaTrainingConfig, MetaTrainingOutcome, meta_train};
+use metampc::experiments::progress::Quiet;
 
 const CHILD_CACHE: &str = "METAMPC_RESUME_CHILD_CACHE";
 
@@ -33,7 +34,7 @@ fn config() -> MetaTrainingConfig {
 }
 
 fn train(cache: &Path) -> MetaTrainingOutcome {
-    meta_train("resume", &data(), &config(), cache, false).unwrap()
+    meta_train("resume", &data(), &config(), cache, &Quiet).unwrap()
 }
 
 fn fresh_dir(name: &str) -> PathBuf {
@@ -111,8 +112,8 @@ fn foreign_or_corrupt_checkpoints_are_ignored() {
     let dir = fresh_dir("foreign");
     let key = shifted.cache_key(&data()).unwrap();
     std::fs::copy(&stale, dir.join(format!("resume-meta-{key:016x}.checkpoint.safetensors"))).unwrap();
-    let out = meta_train("resume", &data(), &shifted, &dir, false).unwrap();
+    let out = meta_train("resume", &data(), &shifted, &dir, &Quiet).unwrap();
     assert!(out.resumed_from.is_none(), "a checkpoint of other settings is not loaded");
-    let reference = meta_train("resume", &data(), &shifted, &fresh_dir("shifted"), false).unwrap();
+    let reference = meta_train("resume", &data(), &shifted, &fresh_dir("shifted"), &Quiet).unwrap();
     assert!(out.mlp.params() == reference.mlp.params());
 }

@@ -14,6 +14,7 @@ use metampc::dynamics::{CartPoleParams, QuadrotorParams};
 use metampc::experiments::dataset::{self, CollectionConfig, Dataset, TaskSamples, VanDerPolCollection};
 use metampc::experiments::metatrain::{self, MetaTrainingConfig};
 use metampc::experiments::paper::{self, PaperConfig};
+use metampc::experiments::progress::Quiet;
 use metampc::experiments::robots::{self, RobotExperimentConfig};
 use metampc::experiments::systems::{self, CartPoleRobot, QuadrotorRobot, QuadrotorTask};
 use metampc::experiments::vanderpol::{self, VanDerPolConfig};
@@ -28,6 +29,7 @@ use serde_json::Value;
 use crate::convert::{expect_rows, matrix, to_matrix, to_vector};
 use crate::errors::{bad_input, config_error, experiment_error};
 use crate::nn::PyMlp;
+use crate::progress::ProgressArg;
 
 /// `value` as Python objects (through `json.loads`, so dicts, lists, floats, ints, None).
 fn to_python<'py, T: Serialize>(py: Python<'py>, value: &T) -> PyResult<Bound<'py, PyAny>> {
@@ -104,14 +106,15 @@ fn paper_config(py: Python<'_>) -> PyResult<Bound<'_, PyAny>> {
 /// experiments, the claims. Returns the results as a dict (the JSON the `paper` example
 /// writes) with the printed table under `"table"`; writes the JSON to `output` if given.
 /// `every_step` adds the adaptive controllers updating at every control step; `record_dir`
-/// records the first trial of every robot controller as MCAP.
+/// records the first trial of every robot controller as MCAP. `progress` (default `True`: tqdm
+/// bars) as in `metampc.progress`.
 #[pyfunction]
-#[pyo3(signature = (config = None, cache_dir = None, progress = true, output = None, every_step = false, record_dir = None))]
+#[pyo3(signature = (config = None, cache_dir = None, progress = None, output = None, every_step = false, record_dir = None))]
 fn run_paper<'py>(
     py: Python<'py>,
     config: Option<&Bound<'py, PyAny>>,
     cache_dir: Option<PathBuf>,
-    progress: bool,
+    progress: Option<&Bound<'py, PyAny>>,
     output: Option<PathBuf>,
     every_step: bool,
     record_dir: Option<PathBuf>,
@@ -124,14 +127,16 @@ fn run_paper<'py>(
         config = config.with_recordings(dir);
     }
     let cache = path_or(cache_dir);
-    let (results, table) = py
-        .detach(|| {
-            paper::run(&config, &cache, progress).map(|r| {
-                let t = paper::table(&r);
-                (r, t)
-            })
+    let progress = ProgressArg::new(py, progress, true)?;
+    let sink = progress.sink();
+    let run = py.detach(|| {
+        paper::run(&config, &cache, sink).map(|r| {
+            let t = paper::table(&r);
+            (r, t)
         })
-        .map_err(experiment_error)?;
+    });
+    progress.finish()?;
+    let (results, table) = run.map_err(experiment_error)?;
     if let Some(path) = output {
         let text = serde_json::to_string(&results).map_err(|e| config_error(e.to_string()))?;
         if let Some(parent) = path.parent().filter(|p| !p.as_os_str().is_empty()) {
@@ -149,16 +154,20 @@ fn run_paper<'py>(
 /// The three meta-learned initializations of the study (data and weights cached in
 /// `cache_dir`): `{"vanderpol": Mlp, "cartpole": Mlp, "quadrotor": Mlp, "summaries": {...}}`.
 #[pyfunction]
-#[pyo3(signature = (config = None, cache_dir = None, progress = false))]
+#[pyo3(signature = (config = None, cache_dir = None, progress = None))]
 fn meta_inits<'py>(
     py: Python<'py>,
     config: Option<&Bound<'py, PyAny>>,
     cache_dir: Option<PathBuf>,
-    progress: bool,
+    progress: Option<&Bound<'py, PyAny>>,
 ) -> PyResult<Bound<'py, PyDict>> {
     let config = configure(PaperConfig::default(), config)?;
     let cache = path_or(cache_dir);
-    let inits = py.detach(|| paper::meta_inits(&config, &cache, progress)).map_err(experiment_error)?;
+    let progress = ProgressArg::new(py, progress, false)?;
+    let sink = progress.sink();
+    let inits = py.detach(|| paper::meta_inits(&config, &cache, sink));
+    progress.finish()?;
+    let inits = inits.map_err(experiment_error)?;
     let d = PyDict::new(py);
     d.set_item("vanderpol", PyMlp::wrap(inits.vanderpol))?;
     d.set_item("cartpole", PyMlp::wrap(inits.cartpole))?;
@@ -189,27 +198,33 @@ fn run_vanderpol<'py>(
 /// Experiment 2, cart-pole stabilization, with `meta_init` for the MetaMLP; `config`
 /// overrides `paper_config()["cartpole"]` (e.g. `{"trials": 10}`).
 #[pyfunction]
-#[pyo3(signature = (meta_init, config = None))]
+#[pyo3(signature = (meta_init, config = None, progress = None))]
 fn run_cartpole<'py>(
     py: Python<'py>,
     meta_init: &PyMlp,
     config: Option<&Bound<'py, PyAny>>,
+    progress: Option<&Bound<'py, PyAny>>,
 ) -> PyResult<Bound<'py, PyAny>> {
     let config = configure(PaperConfig::default().cartpole, config)?;
     let mlp = meta_init.inner.clone();
-    let r = py.detach(|| robots::run(&CartPoleRobot, &config, &mlp)).map_err(experiment_error)?;
+    let progress = ProgressArg::new(py, progress, false)?;
+    let sink = progress.sink();
+    let r = py.detach(|| robots::run(&CartPoleRobot, &config, &mlp, sink));
+    progress.finish()?;
+    let r = r.map_err(experiment_error)?;
     to_python(py, &r)
 }
 
 /// Experiments 3 and 4, quadrotor stabilization or circle tracking, with `meta_init` for the
 /// MetaMLP; `config` overrides `paper_config()["quadrotor_stabilization"]` (or `_tracking`).
 #[pyfunction]
-#[pyo3(signature = (task, meta_init, config = None))]
+#[pyo3(signature = (task, meta_init, config = None, progress = None))]
 fn run_quadrotor<'py>(
     py: Python<'py>,
     task: PyQuadrotorTask,
     meta_init: &PyMlp,
     config: Option<&Bound<'py, PyAny>>,
+    progress: Option<&Bound<'py, PyAny>>,
 ) -> PyResult<Bound<'py, PyAny>> {
     let defaults = PaperConfig::default();
     let (task, base): (QuadrotorTask, RobotExperimentConfig) = match task {
@@ -218,7 +233,11 @@ fn run_quadrotor<'py>(
     };
     let config = configure(base, config)?;
     let mlp = meta_init.inner.clone();
-    let r = py.detach(|| robots::run(&QuadrotorRobot { task }, &config, &mlp)).map_err(experiment_error)?;
+    let progress = ProgressArg::new(py, progress, false)?;
+    let sink = progress.sink();
+    let r = py.detach(|| robots::run(&QuadrotorRobot { task }, &config, &mlp, sink));
+    progress.finish()?;
+    let r = r.map_err(experiment_error)?;
     to_python(py, &r)
 }
 
@@ -372,7 +391,7 @@ fn collect_cartpole_dataset(
 ) -> PyResult<PyDataset> {
     let config: CollectionConfig = configure(PaperConfig::default().cartpole_data, config)?;
     let tasks: Vec<CartPoleParams> = params_from(tasks)?.unwrap_or_else(|| tasks::cartpole_tasks(TaskSampling::Grid));
-    let d = py.detach(|| dataset::collect_robot(&CartPoleRobot, &tasks, &config)).map_err(experiment_error)?;
+    let d = py.detach(|| dataset::collect_robot(&CartPoleRobot, &tasks, &config, &Quiet)).map_err(experiment_error)?;
     Ok(PyDataset { inner: d })
 }
 
@@ -388,7 +407,7 @@ fn collect_quadrotor_dataset(
     let config: CollectionConfig = configure(PaperConfig::default().quadrotor_data, config)?;
     let tasks: Vec<QuadrotorParams> = params_from(tasks)?.unwrap_or_else(|| tasks::quadrotor_tasks(TaskSampling::Grid));
     let robot = QuadrotorRobot { task: QuadrotorTask::Stabilize };
-    let d = py.detach(|| dataset::collect_robot(&robot, &tasks, &config)).map_err(experiment_error)?;
+    let d = py.detach(|| dataset::collect_robot(&robot, &tasks, &config, &Quiet)).map_err(experiment_error)?;
     Ok(PyDataset { inner: d })
 }
 
@@ -408,14 +427,14 @@ fn collect_van_der_pol_dataset(py: Python<'_>, config: Option<&Bound<'_, PyAny>>
 /// resumes from its last checkpoint (every tenth of the run) to the same weights. Returns
 /// `(mlp, {"cached", "path", "final_meta_loss", "seconds", "resumed_from"})`.
 #[pyfunction]
-#[pyo3(signature = (name, dataset, config = None, cache_dir = None, progress = false))]
+#[pyo3(signature = (name, dataset, config = None, cache_dir = None, progress = None))]
 fn meta_train<'py>(
     py: Python<'py>,
     name: &str,
     dataset: &PyDataset,
     config: Option<&Bound<'py, PyAny>>,
     cache_dir: Option<PathBuf>,
-    progress: bool,
+    progress: Option<&Bound<'py, PyAny>>,
 ) -> PyResult<(PyMlp, Bound<'py, PyDict>)> {
     let defaults = PaperConfig::default();
     let base: MetaTrainingConfig = match dataset.inner.system.as_str() {
@@ -426,7 +445,11 @@ fn meta_train<'py>(
     let config = configure(base, config)?;
     let cache = path_or(cache_dir);
     let data = &dataset.inner;
-    let out = py.detach(|| metatrain::meta_train(name, data, &config, &cache, progress)).map_err(experiment_error)?;
+    let progress = ProgressArg::new(py, progress, false)?;
+    let sink = progress.sink();
+    let out = py.detach(|| metatrain::meta_train(name, data, &config, &cache, sink));
+    progress.finish()?;
+    let out = out.map_err(experiment_error)?;
     let d = PyDict::new(py);
     d.set_item("cached", out.cached)?;
     d.set_item("path", out.path.display().to_string())?;

@@ -9,6 +9,7 @@ mod experiments;
 mod models;
 mod mpc;
 mod nn;
+mod progress;
 mod sim;
 
 use pyo3::prelude::*;

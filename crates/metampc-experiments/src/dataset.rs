@@ -12,6 +12,7 @@
 
 use std::collections::HashMap;
 use std::path::Path;
+use std::sync::atomic::{AtomicU64, Ordering};
 
 use metampc_adapt::{Labeler, Variant};
 use metampc_core::derive_seed;
@@ -24,6 +25,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::closed_loop::{ControllerSpec, build_controller};
 use crate::error::{ExperimentError, Result, io_error};
+use crate::progress::Progress;
 use crate::systems::Robot;
 
 /// Value of the `format` metadata key.
@@ -176,8 +178,15 @@ pub struct CollectionConfig {
 /// Collects a robot dataset: for every task, `episodes_per_task` closed-loop episodes of the
 /// rapier plant with the task's parameters, driven by the nominal MPC from the experiment's
 /// initial-state distribution; every step becomes a sample labelled against the nominal model.
-/// Tasks run in parallel; the result does not depend on the thread count.
-pub fn collect_robot<R: Robot>(robot: &R, tasks: &[R::Params], config: &CollectionConfig) -> Result<Dataset> {
+/// Tasks run in parallel; the result does not depend on the thread count. Each finished task
+/// is reported to `progress`.
+pub fn collect_robot<R: Robot>(
+    robot: &R,
+    tasks: &[R::Params],
+    config: &CollectionConfig,
+    progress: &dyn Progress,
+) -> Result<Dataset> {
+    let (stage, done) = (format!("data {}", robot.name()), AtomicU64::new(0));
     let nominal = robot.model(&robot.nominal_params())?;
     let (n, m) = (nominal.state_dim(), nominal.input_dim());
     let rows = nominal.velocity_rows().to_vec();
@@ -192,6 +201,8 @@ pub fn collect_robot<R: Robot>(robot: &R, tasks: &[R::Params], config: &Collecti
                 let mut plant = robot.trial_plant(params, &trial, &config.noise_std)?;
                 episode_samples(robot, plant.as_mut(), &x0, config.duration, &rows, &mut inputs, &mut targets)?;
             }
+            let finished = done.fetch_add(1, Ordering::Relaxed) + 1;
+            progress.update(&stage, finished, tasks.len() as u64, &[]);
             Ok(TaskSamples { description: serde_json::to_string(params)?, inputs, targets })
         })
         .collect();

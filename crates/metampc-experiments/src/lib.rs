@@ -14,6 +14,7 @@ pub mod dataset;
 mod error;
 pub mod metatrain;
 pub mod paper;
+pub mod progress;
 pub mod report;
 pub mod robots;
 pub mod systems;

@@ -13,7 +13,6 @@
 //! checkpoint of other inputs, or one that does not read back intact, is reported and ignored.
 
 use std::collections::HashMap;
-use std::io::{IsTerminal, Write};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
@@ -24,6 +23,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::dataset::Dataset;
 use crate::error::{ExperimentError, Result, io_error};
+use crate::progress::Progress;
 
 /// Bumped whenever the pipeline changes what it computes, so that old cache entries are not
 /// reused.
@@ -184,13 +184,13 @@ impl Checkpoint {
 }
 
 /// Meta-trains on `dataset`, or loads the cached result from `cache_dir` if the inputs are
-/// unchanged. Progress goes to stderr (a live bar on a terminal, a line per tenth otherwise).
+/// unchanged. The iterations and the meta-loss go to `progress` (a hundred updates a run).
 pub fn meta_train(
     name: &str,
     dataset: &Dataset,
     config: &MetaTrainingConfig,
     cache_dir: &Path,
-    progress: bool,
+    progress: &dyn Progress,
 ) -> Result<MetaTrainingOutcome> {
     let key = config.cache_key(dataset)?;
     let path = cache_dir.join(format!("{name}-meta-{key:016x}.safetensors"));
@@ -200,9 +200,7 @@ pub fn meta_train(
                 if meta.get("cache_key") == Some(&format!("{key:016x}"))
                     && mlp.architecture().sizes() == config.layer_sizes =>
             {
-                if progress {
-                    eprintln!("meta-training {name}: cached, loaded {}", path.display());
-                }
+                progress.message(&format!("meta-training {name}: cached, loaded {}", path.display()));
                 return Ok(MetaTrainingOutcome {
                     mlp,
                     cached: true,
@@ -213,9 +211,8 @@ pub fn meta_train(
                 });
             }
             _ => {
-                if progress {
-                    eprintln!("meta-training {name}: cache entry {} unusable, training again", path.display());
-                }
+                progress
+                    .message(&format!("meta-training {name}: cache entry {} unusable, training again", path.display()));
             }
         }
     }
@@ -242,7 +239,6 @@ pub fn meta_train(
     }
     let started = Instant::now();
     let tenth = (config.iterations / 10).max(1);
-    let live = progress && std::io::stderr().is_terminal();
     let mut window = 0.0;
     let mut last_window = f64::NAN;
     let checkpoint = cache_dir.join(format!("{name}-meta-{key:016x}.checkpoint.safetensors"));
@@ -254,23 +250,27 @@ pub fn meta_train(
                 maml.resume(c.iteration as u64, &c.exp_avg, &c.exp_avg_sq, c.adam_steps)?;
                 last_window = c.last_window;
                 resumed_from = Some(c.iteration);
-                if progress {
-                    eprintln!("meta-training {name}: resuming from the checkpoint at iteration {}", c.iteration);
-                }
+                progress.message(&format!(
+                    "meta-training {name}: resuming from the checkpoint at iteration {}",
+                    c.iteration
+                ));
             }
             Ok(_) => {}
             Err(why) => {
-                if progress {
-                    eprintln!("meta-training {name}: ignoring checkpoint {} ({why})", checkpoint.display());
-                }
+                progress
+                    .message(&format!("meta-training {name}: ignoring checkpoint {} ({why})", checkpoint.display()));
             }
         }
     }
-    let first = resumed_from.map_or(1, |i| i + 1);
-    for it in first..=config.iterations {
+    let stage = format!("meta-training {name}");
+    let report_every = (config.iterations / 100).max(1);
+    for it in resumed_from.map_or(1, |i| i + 1)..=config.iterations {
         let report = maml.meta_step(&mut mlp, &tasks)?;
         window += report.query_loss;
-        let bar_due = live && (it % 20 == 0 || it == config.iterations);
+        if it % report_every == 0 || it == config.iterations {
+            let (done, total) = (it as u64, config.iterations as u64);
+            progress.update(&stage, done, total, &[("meta-loss", report.query_loss)]);
+        }
         if it % tenth == 0 || it == config.iterations {
             last_window = window / ((it - 1) % tenth + 1) as f64;
             window = 0.0;
@@ -287,29 +287,6 @@ pub fn meta_train(
                 state.save(&checkpoint, key, &config.layer_sizes)?;
             }
         }
-        if progress && (bar_due || (!live && it % tenth == 0)) {
-            let elapsed = started.elapsed().as_secs_f64();
-            let eta = elapsed / (it + 1 - first) as f64 * (config.iterations - it) as f64;
-            let filled = it * 30 / config.iterations;
-            let line = format!(
-                "meta-training {name} [{}{}] {it}/{} meta-loss {:.3e} elapsed {:.0}s ETA {:.0}s",
-                "#".repeat(filled),
-                "-".repeat(30 - filled),
-                config.iterations,
-                report.query_loss,
-                elapsed,
-                eta
-            );
-            if live {
-                eprint!("\r{line}");
-                let _ = std::io::stderr().flush();
-            } else {
-                eprintln!("{line}");
-            }
-        }
-    }
-    if live {
-        eprintln!();
     }
     let seconds = started.elapsed().as_secs_f64();
     let meta = HashMap::from([
@@ -321,9 +298,7 @@ pub fn meta_train(
     ]);
     io::save_with_metadata(&mlp, &path, &meta)?;
     let _ = std::fs::remove_file(&checkpoint);
-    if progress {
-        eprintln!("meta-training {name}: trained in {seconds:.1} s, saved {}", path.display());
-    }
+    progress.message(&format!("meta-training {name}: trained in {seconds:.1} s, saved {}", path.display()));
     Ok(MetaTrainingOutcome { mlp, cached: false, path, final_meta_loss: last_window, seconds, resumed_from })
 }
 
@@ -333,35 +308,31 @@ pub fn cached_dataset(
     name: &str,
     key: &str,
     cache_dir: &Path,
-    progress: bool,
+    progress: &dyn Progress,
     collect: impl FnOnce() -> Result<Dataset>,
 ) -> Result<(Dataset, bool)> {
     let versioned = format!("{PIPELINE_VERSION}|{key}");
     let path = cache_dir.join(format!("{name}-data-{:016x}.safetensors", fnv(versioned.as_bytes())));
     if let Ok(d) = Dataset::load(&path) {
         if d.config == key {
-            if progress {
-                eprintln!(
-                    "data {name}: cached, loaded {} ({} samples in {} tasks)",
-                    path.display(),
-                    d.total_samples(),
-                    d.tasks.len()
-                );
-            }
+            progress.message(&format!(
+                "data {name}: cached, loaded {} ({} samples in {} tasks)",
+                path.display(),
+                d.total_samples(),
+                d.tasks.len()
+            ));
             return Ok((d, true));
         }
     }
     let started = Instant::now();
     let d = collect()?;
     d.save(&path)?;
-    if progress {
-        eprintln!(
-            "data {name}: collected {} samples in {} tasks in {:.1} s, saved {}",
-            d.total_samples(),
-            d.tasks.len(),
-            started.elapsed().as_secs_f64(),
-            path.display()
-        );
-    }
+    progress.message(&format!(
+        "data {name}: collected {} samples in {} tasks in {:.1} s, saved {}",
+        d.total_samples(),
+        d.tasks.len(),
+        started.elapsed().as_secs_f64(),
+        path.display()
+    ));
     Ok((d, false))
 }

@@ -12,6 +12,7 @@ use serde::{Deserialize, Serialize};
 use crate::dataset::{CollectionConfig, VanDerPolCollection, collect_robot, collect_van_der_pol};
 use crate::error::Result;
 use crate::metatrain::{MetaTrainingConfig, MetaTrainingOutcome, cached_dataset, meta_train};
+use crate::progress::Progress;
 use crate::report::{MeanStd, paper};
 use crate::robots::{self, ControllerChoice, ControllerResult, RobotExperimentConfig, RobotExperimentResult};
 use crate::systems::{CartPoleRobot, QuadrotorRobot, QuadrotorTask};
@@ -215,7 +216,7 @@ pub struct MetaInits {
 }
 
 /// The Van der Pol meta-learned initialization (data and weights cached in `cache_dir`).
-pub fn vanderpol_init(config: &PaperConfig, cache_dir: &Path, progress: bool) -> Result<(Mlp, MetaSummary)> {
+pub fn vanderpol_init(config: &PaperConfig, cache_dir: &Path, progress: &dyn Progress) -> Result<(Mlp, MetaSummary)> {
     let (data, cached) =
         cached_dataset("vanderpol", &serde_json::to_string(&config.vdp_data)?, cache_dir, progress, || {
             collect_van_der_pol(&config.vdp_data)
@@ -226,11 +227,11 @@ pub fn vanderpol_init(config: &PaperConfig, cache_dir: &Path, progress: bool) ->
 }
 
 /// The cart-pole meta-learned initialization (data and weights cached in `cache_dir`).
-pub fn cartpole_init(config: &PaperConfig, cache_dir: &Path, progress: bool) -> Result<(Mlp, MetaSummary)> {
+pub fn cartpole_init(config: &PaperConfig, cache_dir: &Path, progress: &dyn Progress) -> Result<(Mlp, MetaSummary)> {
     let tasks = cartpole_tasks(TaskSampling::Grid);
     let key = format!("{}|{:?}", serde_json::to_string(&config.cartpole_data)?, tasks);
     let (data, cached) = cached_dataset("cartpole", &key, cache_dir, progress, || {
-        let mut d = collect_robot(&CartPoleRobot, &tasks, &config.cartpole_data)?;
+        let mut d = collect_robot(&CartPoleRobot, &tasks, &config.cartpole_data, progress)?;
         d.config = key.clone();
         Ok(d)
     })?;
@@ -241,12 +242,12 @@ pub fn cartpole_init(config: &PaperConfig, cache_dir: &Path, progress: bool) -> 
 
 /// The quadrotor meta-learned initialization, used by both quadrotor tasks (data from
 /// stabilization episodes; data and weights cached in `cache_dir`).
-pub fn quadrotor_init(config: &PaperConfig, cache_dir: &Path, progress: bool) -> Result<(Mlp, MetaSummary)> {
+pub fn quadrotor_init(config: &PaperConfig, cache_dir: &Path, progress: &dyn Progress) -> Result<(Mlp, MetaSummary)> {
     let tasks = quadrotor_tasks(TaskSampling::Grid);
     let key = format!("{}|{:?}", serde_json::to_string(&config.quadrotor_data)?, tasks);
     let robot = QuadrotorRobot { task: QuadrotorTask::Stabilize };
     let (data, cached) = cached_dataset("quadrotor", &key, cache_dir, progress, || {
-        let mut d = collect_robot(&robot, &tasks, &config.quadrotor_data)?;
+        let mut d = collect_robot(&robot, &tasks, &config.quadrotor_data, progress)?;
         d.config = key.clone();
         Ok(d)
     })?;
@@ -256,7 +257,7 @@ pub fn quadrotor_init(config: &PaperConfig, cache_dir: &Path, progress: bool) ->
 }
 
 /// Collects the data and meta-trains the three systems (each step cached in `cache_dir`).
-pub fn meta_inits(config: &PaperConfig, cache_dir: &Path, progress: bool) -> Result<MetaInits> {
+pub fn meta_inits(config: &PaperConfig, cache_dir: &Path, progress: &dyn Progress) -> Result<MetaInits> {
     let mut timings = Vec::new();
     let mut summaries = Vec::new();
     let clock = Instant::now();
@@ -275,33 +276,36 @@ pub fn meta_inits(config: &PaperConfig, cache_dir: &Path, progress: bool) -> Res
 }
 
 /// Runs the whole study.
-pub fn run(config: &PaperConfig, cache_dir: &Path, progress: bool) -> Result<PaperResults> {
+pub fn run(config: &PaperConfig, cache_dir: &Path, progress: &dyn Progress) -> Result<PaperResults> {
     let started = Instant::now();
     let inits = meta_inits(config, cache_dir, progress)?;
     let mut timings = inits.timings.clone();
     let phase = |name: &str, timings: &mut Vec<(String, f64)>, clock: Instant| {
         let s = clock.elapsed().as_secs_f64();
-        if progress {
-            eprintln!("{name}: {s:.1} s");
-        }
+        progress.message(&format!("{name}: {s:.1} s"));
         timings.push((name.to_string(), s));
     };
     let clock = Instant::now();
     let vdp = vanderpol::run(&config.vdp, &inits.vanderpol)?;
     phase("experiment 1 (Van der Pol)", &mut timings, clock);
     let clock = Instant::now();
-    let cart = robots::run(&CartPoleRobot, &config.cartpole, &inits.cartpole)?;
+    let cart = robots::run(&CartPoleRobot, &config.cartpole, &inits.cartpole, progress)?;
     phase("experiment 2 (cart-pole)", &mut timings, clock);
     let clock = Instant::now();
     let stab = robots::run(
         &QuadrotorRobot { task: QuadrotorTask::Stabilize },
         &config.quadrotor_stabilization,
         &inits.quadrotor,
+        progress,
     )?;
     phase("experiment 3 (quadrotor stabilization)", &mut timings, clock);
     let clock = Instant::now();
-    let track =
-        robots::run(&QuadrotorRobot { task: QuadrotorTask::Track }, &config.quadrotor_tracking, &inits.quadrotor)?;
+    let track = robots::run(
+        &QuadrotorRobot { task: QuadrotorTask::Track },
+        &config.quadrotor_tracking,
+        &inits.quadrotor,
+        progress,
+    )?;
     phase("experiment 4 (quadrotor tracking)", &mut timings, clock);
     let claims = claims(&vdp, &cart, &stab, &track);
     Ok(PaperResults {

@@ -15,6 +15,7 @@
 //! - Quadrotor tracking (experiment 4): the mean x-z error to the moving reference.
 
 use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicU64, Ordering};
 
 use metampc_adapt::{AdapterConfig, AdapterStats, UpdateSchedule, Variant};
 use metampc_mpc::RtiSettings;
@@ -26,6 +27,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::closed_loop::{ControllerSpec, EpisodeLog, build_controller, run_episode};
 use crate::error::Result;
+use crate::progress::Progress;
 use crate::report::MeanStd;
 use crate::systems::{Robot, SuccessRule};
 
@@ -152,14 +154,27 @@ pub struct RobotExperimentResult {
     pub controllers: Vec<ControllerResult>,
 }
 
-/// Runs every controller of `config` on every trial, with `meta_init` for the MetaMLP.
-pub fn run<R: Robot>(robot: &R, config: &RobotExperimentConfig, meta_init: &Mlp) -> Result<RobotExperimentResult> {
+/// Runs every controller of `config` on every trial, with `meta_init` for the MetaMLP; each
+/// finished trial is reported to `progress`.
+pub fn run<R: Robot>(
+    robot: &R,
+    config: &RobotExperimentConfig,
+    meta_init: &Mlp,
+    progress: &dyn Progress,
+) -> Result<RobotExperimentResult> {
     let system = robot.experiment();
+    let (stage, done) = (format!("trials {system}"), AtomicU64::new(0));
     let jobs: Vec<(usize, u64)> = (0..config.controllers.len())
         .flat_map(|c| (0..config.trials as u64).map(move |t| (c, config.first_seed + t)))
         .collect();
-    let logs: Vec<Result<(EpisodeLog, Option<PathBuf>)>> =
-        jobs.par_iter().map(|&(c, seed)| run_trial(robot, config, config.controllers[c], seed, meta_init)).collect();
+    let logs: Vec<Result<(EpisodeLog, Option<PathBuf>)>> = jobs
+        .par_iter()
+        .map(|&(c, seed)| {
+            let log = run_trial(robot, config, config.controllers[c], seed, meta_init);
+            progress.update(&stage, done.fetch_add(1, Ordering::Relaxed) + 1, jobs.len() as u64, &[]);
+            log
+        })
+        .collect();
     let mut logs = logs.into_iter();
     let mut controllers = Vec::new();
     let mut control_period = 0.02;
