@@ -72,6 +72,7 @@ from metampc._metampc import (
     collect_cartpole_dataset,
     collect_quadrotor_dataset,
     collect_van_der_pol_dataset,
+    meta_init,
     meta_inits,
     meta_train,
     paper_config,
@@ -85,6 +86,7 @@ from metampc._metampc import (
     __version__,
 )
 from metampc.interop import load_torch, mlp_from_state_dict, mlp_from_torch, mlp_to_torch
+from metampc.sweep import sweep
 
 SGD = Sgd
 
@@ -144,6 +146,7 @@ __all__ = [
     "collect_cartpole_dataset",
     "collect_quadrotor_dataset",
     "collect_van_der_pol_dataset",
+    "meta_init",
     "meta_inits",
     "meta_train",
     "paper_config",
@@ -159,5 +162,6 @@ __all__ = [
     "mlp_from_state_dict",
     "mlp_from_torch",
     "mlp_to_torch",
+    "sweep",
     "__version__",
 ]

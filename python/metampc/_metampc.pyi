@@ -64,6 +64,7 @@ __all__ = [
     "collect_cartpole_dataset",
     "collect_quadrotor_dataset",
     "collect_van_der_pol_dataset",
+    "meta_init",
     "meta_inits",
     "meta_train",
     "paper_config",
@@ -872,6 +873,12 @@ def run_paper(
     every_step: bool = False,
     record_dir: str | os.PathLike[str] | None = None,
 ) -> dict[str, Any]: ...
+def meta_init(
+    system: str,
+    config: _Config | None = None,
+    cache_dir: str | os.PathLike[str] | None = None,
+    progress: _Progress = None,
+) -> tuple[Mlp, dict[str, Any]]: ...
 def meta_inits(
     config: _Config | None = None, cache_dir: str | os.PathLike[str] | None = None, progress: _Progress = None
 ) -> dict[str, Any]: ...

@@ -151,6 +151,38 @@ fn run_paper<'py>(
     Ok(out)
 }
 
+/// The meta-learned initialization of one system (`"vanderpol"`, `"cartpole"` or
+/// `"quadrotor"`), its data and weights cached in `cache_dir` (trained only when the cache has
+/// no entry for these settings): `(mlp, summary)`.
+#[pyfunction]
+#[pyo3(signature = (system, config = None, cache_dir = None, progress = None))]
+fn meta_init<'py>(
+    py: Python<'py>,
+    system: &str,
+    config: Option<&Bound<'py, PyAny>>,
+    cache_dir: Option<PathBuf>,
+    progress: Option<&Bound<'py, PyAny>>,
+) -> PyResult<(PyMlp, Bound<'py, PyAny>)> {
+    let init = match system {
+        "vanderpol" => paper::vanderpol_init,
+        "cartpole" => paper::cartpole_init,
+        "quadrotor" => paper::quadrotor_init,
+        other => {
+            return Err(config_error(format!(
+                "system: expected \"vanderpol\", \"cartpole\" or \"quadrotor\", got {other:?}"
+            )));
+        }
+    };
+    let config = configure(PaperConfig::default(), config)?;
+    let cache = path_or(cache_dir);
+    let progress = ProgressArg::new(py, progress, false)?;
+    let sink = progress.sink();
+    let out = py.detach(|| init(&config, &cache, sink));
+    progress.finish()?;
+    let (mlp, summary) = out.map_err(experiment_error)?;
+    Ok((PyMlp::wrap(mlp), to_python(py, &summary)?))
+}
+
 /// The three meta-learned initializations of the study (data and weights cached in
 /// `cache_dir`): `{"vanderpol": Mlp, "cartpole": Mlp, "quadrotor": Mlp, "summaries": {...}}`.
 #[pyfunction]
@@ -487,6 +519,7 @@ pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<PyDataset>()?;
     m.add_function(wrap_pyfunction!(paper_config, m)?)?;
     m.add_function(wrap_pyfunction!(run_paper, m)?)?;
+    m.add_function(wrap_pyfunction!(meta_init, m)?)?;
     m.add_function(wrap_pyfunction!(meta_inits, m)?)?;
     m.add_function(wrap_pyfunction!(run_vanderpol, m)?)?;
     m.add_function(wrap_pyfunction!(run_cartpole, m)?)?;

@@ -1,0 +1,294 @@
+"""Sweeps over the study's settings, on this machine or on a Ray cluster.
+
+A sweep is a grid over ``paper_config()`` keys in dotted form (any nested key, for example
+``"quadrotor_stabilization.adaptation.optimizer.lr"`` or ``"cartpole.first_seed"``) on top of
+``base`` overrides. Every point runs the chosen experiments with their meta-learned
+initializations, which come from the content-addressed cache: points whose data and MAML
+settings are equal share one training.
+
+- ``backend="local"`` (default): a process pool on this machine, each worker with a rayon pool
+  of its share of the cores. Workers that need the same initialization wait for the one that
+  trains it (a lock file per training in the cache directory).
+- ``backend="ray"``: Ray Tune, one trial per point, each trial reserving ``cpus_per_trial``
+  cores and sizing its rayon pool to them. ``ray.init`` is yours to call (a laptop, or a cluster
+  through ``address="auto"`` / ``RAY_ADDRESS``); if Ray is not initialized, the sweep does it
+  with ``address``. With ``shared_cache=True`` (a directory every node sees) trials train
+  through that cache; otherwise the driver trains each distinct initialization once and passes
+  the cache files to the trials through the object store.
+
+Results are one dict per point, in grid order: ``{"point": {...}, "results": {experiment: the
+dict of run_cartpole / run_quadrotor / run_vanderpol}}``, and, with ``output``, one JSON line
+each. The numbers do not depend on the backend or the number of workers (wall-clock fields such
+as ``mean_step_us`` aside).
+
+Command line: ``python -m metampc.sweep grid.toml [--backend ray] [--ray-address auto]``, where the
+TOML file has ``experiments = [...]``, a ``[base]`` table and a ``[grid]`` table of lists.
+"""
+
+from __future__ import annotations
+
+import argparse
+import concurrent.futures
+import copy
+import hashlib
+import itertools
+import json
+import multiprocessing
+import os
+import sys
+from pathlib import Path
+from typing import Any, Iterable, Mapping, Sequence
+
+EXPERIMENTS = ("vanderpol", "cartpole", "quadrotor_stabilization", "quadrotor_tracking")
+_SYSTEM_OF = {
+    "vanderpol": "vanderpol",
+    "cartpole": "cartpole",
+    "quadrotor_stabilization": "quadrotor",
+    "quadrotor_tracking": "quadrotor",
+}
+_TRAINING_KEYS = {
+    "vanderpol": ("vdp_data", "vdp_meta"),
+    "cartpole": ("cartpole_data", "cartpole_meta"),
+    "quadrotor": ("quadrotor_data", "quadrotor_meta"),
+}
+_EXPERIMENT_KEY = {"vanderpol": "vdp"}
+
+
+def grid(space: Mapping[str, Sequence[Any]]) -> list[dict[str, Any]]:
+    """Every combination of the values of ``space`` (the last key varies fastest)."""
+    keys = list(space)
+    for k in keys:
+        if isinstance(space[k], (str, bytes)) or not isinstance(space[k], Sequence):
+            raise ValueError(f"grid: {k!r} must map to a list of values, got {space[k]!r}")
+    return [dict(zip(keys, values)) for values in itertools.product(*(space[k] for k in keys))]
+
+
+def point_config(point: Mapping[str, Any], base: Mapping[str, Any] | None = None) -> dict[str, Any]:
+    """``paper_config()`` with the dotted keys of ``base``, then of ``point``, set."""
+    from metampc import ConfigurationError, paper_config
+
+    config = paper_config()
+    for key, value in list((base or {}).items()) + list(point.items()):
+        node = config
+        parts = key.split(".")
+        for i, part in enumerate(parts):
+            if not isinstance(node, dict) or part not in node:
+                known = sorted(node) if isinstance(node, dict) else []
+                where = ".".join(parts[: i + 1])
+                raise ConfigurationError(f"unknown configuration key `{where}` (known: {known})")
+            if i + 1 < len(parts):
+                node = node[part]
+        node[parts[-1]] = copy.deepcopy(value)
+    return config
+
+
+def run_point(
+    point: Mapping[str, Any],
+    base: Mapping[str, Any] | None,
+    experiments: Sequence[str],
+    cache_dir: str,
+) -> dict[str, Any]:
+    """One point of a sweep in this process: its initializations (cached) and its experiments."""
+    import metampc
+
+    config = point_config(point, base)
+    inits: dict[str, metampc.Mlp] = {}
+    for experiment in experiments:
+        system = _SYSTEM_OF[experiment]
+        if system not in inits:
+            with _training_lock(cache_dir, system, config):
+                inits[system], _ = metampc.meta_init(system, config, cache_dir)
+    results: dict[str, Any] = {}
+    for experiment in experiments:
+        init = inits[_SYSTEM_OF[experiment]]
+        settings = config[_EXPERIMENT_KEY.get(experiment, experiment)]
+        if experiment == "vanderpol":
+            results[experiment] = metampc.run_vanderpol(init, settings)
+        elif experiment == "cartpole":
+            results[experiment] = metampc.run_cartpole(init, settings)
+        else:
+            stabilize = experiment.endswith("stabilization")
+            task = metampc.QuadrotorTask.STABILIZE if stabilize else metampc.QuadrotorTask.TRACK
+            results[experiment] = metampc.run_quadrotor(task, init, settings)
+    return {"point": dict(point), "results": results}
+
+
+class _training_lock:
+    """An exclusive lock per training (system, data and MAML settings) in the cache directory,
+    so that workers needing the same initialization train it once."""
+
+    def __init__(self, cache_dir: str, system: str, config: Mapping[str, Any]) -> None:
+        data_key, meta_key = _TRAINING_KEYS[system]
+        text = json.dumps([system, config[data_key], config[meta_key]], sort_keys=True)
+        digest = hashlib.sha256(text.encode()).hexdigest()
+        Path(cache_dir).mkdir(parents=True, exist_ok=True)
+        self.path = Path(cache_dir) / f".train-{system}-{digest[:16]}.lock"
+
+    def __enter__(self) -> "_training_lock":
+        self.file = open(self.path, "a+")
+        if sys.platform != "win32":
+            import fcntl
+
+            fcntl.flock(self.file, fcntl.LOCK_EX)
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.file.close()
+
+
+def _worker(
+    point: Mapping[str, Any], base: Mapping[str, Any] | None, experiments: Sequence[str], cache_dir: str, threads: int
+) -> dict[str, Any]:
+    os.environ["RAYON_NUM_THREADS"] = str(threads)
+    return run_point(point, base, experiments, cache_dir)
+
+
+def sweep(
+    space: Mapping[str, Sequence[Any]],
+    *,
+    base: Mapping[str, Any] | None = None,
+    experiments: Sequence[str] = EXPERIMENTS,
+    backend: str = "local",
+    cache_dir: str | os.PathLike[str] = "results/cache",
+    output: str | os.PathLike[str] | None = None,
+    max_workers: int | None = None,
+    address: str | None = None,
+    cpus_per_trial: int = 1,
+    shared_cache: bool = True,
+) -> list[dict[str, Any]]:
+    """Runs ``experiments`` at every point of ``grid(space)`` (see the module docs); returns one
+    result dict per point, in grid order, also written to ``output`` as JSON lines."""
+    unknown = [e for e in experiments if e not in EXPERIMENTS]
+    if unknown or not experiments:
+        raise ValueError(f"experiments: expected some of {list(EXPERIMENTS)}, got {list(experiments)}")
+    points = grid(space)
+    for p in points:  # every key is checked before anything runs
+        point_config(p, base)
+    cache = str(Path(cache_dir).resolve())
+    if backend == "local":
+        results = _local(points, base, experiments, cache, max_workers)
+    elif backend == "ray":
+        results = _ray(points, base, experiments, cache, address, cpus_per_trial, shared_cache)
+    else:
+        raise ValueError(f"backend: expected 'local' or 'ray', got {backend!r}")
+    if output is not None:
+        Path(output).parent.mkdir(parents=True, exist_ok=True)
+        with open(output, "w") as f:
+            for r in results:
+                f.write(json.dumps(r) + "\n")
+    return results
+
+
+def _local(
+    points: list[dict[str, Any]],
+    base: Mapping[str, Any] | None,
+    experiments: Sequence[str],
+    cache: str,
+    max_workers: int | None,
+) -> list[dict[str, Any]]:
+    cores = os.cpu_count() or 1
+    workers = max(1, min(max_workers or cores, len(points)))
+    threads = max(1, cores // workers)
+    # spawn, not fork: the parent may already run rayon threads.
+    context = multiprocessing.get_context("spawn")
+    with concurrent.futures.ProcessPoolExecutor(workers, mp_context=context) as pool:
+        futures = [pool.submit(_worker, p, base, experiments, cache, threads) for p in points]
+        return [f.result() for f in futures]
+
+
+def _cache_files(directory: Path) -> dict[str, bytes]:
+    return {p.name: p.read_bytes() for p in directory.iterdir() if p.is_file() and not p.name.startswith(".")}
+
+
+def _ray(
+    points: list[dict[str, Any]],
+    base: Mapping[str, Any] | None,
+    experiments: Sequence[str],
+    cache: str,
+    address: str | None,
+    cpus_per_trial: int,
+    shared_cache: bool,
+) -> list[dict[str, Any]]:
+    import ray
+    from ray import tune
+
+    if not ray.is_initialized():
+        ray.init(address=address, include_dashboard=False)
+    files_ref = None
+    if not shared_cache:
+        # Train each distinct initialization once, here, and ship the cache files.
+        import metampc
+
+        for p in points:
+            config = point_config(p, base)
+            for system in sorted({_SYSTEM_OF[e] for e in experiments}):
+                metampc.meta_init(system, config, cache)
+        files_ref = ray.put(_cache_files(Path(cache)))
+
+    def trial(tune_config: dict[str, Any]) -> dict[str, Any]:
+        os.environ["RAYON_NUM_THREADS"] = str(cpus_per_trial)
+        local_cache = cache
+        if files_ref is not None:
+            import tempfile
+
+            local_cache = tempfile.mkdtemp(prefix="metampc-cache-")
+            for name, data in ray.get(files_ref).items():
+                (Path(local_cache) / name).write_bytes(data)
+        result = run_point(points[tune_config["index"]], base, experiments, local_cache)
+        return {"result": json.dumps(result)}
+
+    tuner = tune.Tuner(
+        tune.with_resources(trial, {"cpu": cpus_per_trial}),
+        param_space={"index": tune.grid_search(list(range(len(points))))},
+        run_config=tune.RunConfig(verbose=0),
+    )
+    grid_results = tuner.fit()
+    by_index: dict[int, dict[str, Any]] = {}
+    for i in range(len(grid_results)):
+        r = grid_results[i]
+        if r.error is not None or r.config is None or r.metrics is None:
+            raise RuntimeError(f"sweep trial {i} failed: {r.error}")
+        by_index[r.config["index"]] = json.loads(r.metrics["result"])
+    return [by_index[i] for i in range(len(points))]
+
+
+def _load_toml(path: str) -> dict[str, Any]:
+    if sys.version_info >= (3, 11):
+        import tomllib
+    else:  # pragma: no cover - Python 3.10
+        import tomli as tomllib
+    with open(path, "rb") as f:
+        return tomllib.load(f)
+
+
+def main(argv: Iterable[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m metampc.sweep", description="Sweep the study's settings.")
+    parser.add_argument("grid", help="TOML file: experiments = [...], [base] overrides, [grid] lists")
+    parser.add_argument("--backend", choices=["local", "ray"], default=None, help="default: ray if --ray-address is given")
+    parser.add_argument("--ray-address", default=None, help="an existing cluster ('auto' reads RAY_ADDRESS)")
+    parser.add_argument("--cache-dir", default="results/cache")
+    parser.add_argument("--output", default="results/sweep.jsonl")
+    parser.add_argument("--workers", type=int, default=None, help="local backend: processes")
+    parser.add_argument("--cpus-per-trial", type=int, default=1, help="ray backend: cores per trial")
+    parser.add_argument("--no-shared-cache", action="store_true", help="ray backend: ship inits through the object store")
+    args = parser.parse_args(list(argv) if argv is not None else None)
+    spec = _load_toml(args.grid)
+    backend = args.backend or ("ray" if args.ray_address else "local")
+    results = sweep(
+        spec.get("grid", {}),
+        base=spec.get("base"),
+        experiments=spec.get("experiments", list(EXPERIMENTS)),
+        backend=backend,
+        cache_dir=args.cache_dir,
+        output=args.output,
+        max_workers=args.workers,
+        address=args.ray_address,
+        cpus_per_trial=args.cpus_per_trial,
+        shared_cache=not args.no_shared_cache,
+    )
+    print(f"{len(results)} points written to {args.output}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
