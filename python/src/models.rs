@@ -167,6 +167,7 @@ impl MechanicalSystem for Model {
 /// The model a Python-built solver runs on: a nominal model alone, or with a residual network.
 /// One type, so that a solver is one `RtiSolver<SolverModel>` whatever it was built from.
 #[derive(Clone)]
+#[allow(clippy::large_enum_variant)] // One per solver, built once and never moved in a control step.
 pub(crate) enum SolverModel {
     Nominal(Model),
     Residual(ResidualDynamics<Model>),
