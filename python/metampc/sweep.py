@@ -30,6 +30,7 @@ from __future__ import annotations
 import argparse
 import concurrent.futures
 import copy
+import dataclasses
 import hashlib
 import itertools
 import json
@@ -136,11 +137,22 @@ class _training_lock:
         self.file.close()
 
 
-def _worker(
-    point: Mapping[str, Any], base: Mapping[str, Any] | None, experiments: Sequence[str], cache_dir: str, threads: int
-) -> dict[str, Any]:
+@dataclasses.dataclass(frozen=True)
+class _Plan:
+    """What every backend runs: the points, the overrides under them, the experiments, the cache."""
+
+    points: list[dict[str, Any]]
+    base: Mapping[str, Any] | None
+    experiments: Sequence[str]
+    cache: str
+
+    def run(self, index: int, cache: str | None = None) -> dict[str, Any]:
+        return run_point(self.points[index], self.base, self.experiments, cache or self.cache)
+
+
+def _worker(plan: _Plan, index: int, threads: int) -> dict[str, Any]:
     os.environ["RAYON_NUM_THREADS"] = str(threads)
-    return run_point(point, base, experiments, cache_dir)
+    return plan.run(index)
 
 
 def sweep(
@@ -164,11 +176,11 @@ def sweep(
     points = grid(space)
     for p in points:  # every key is checked before anything runs
         point_config(p, base)
-    cache = str(Path(cache_dir).resolve())
+    plan = _Plan(points, base, experiments, str(Path(cache_dir).resolve()))
     if backend == "local":
-        results = _local(points, base, experiments, cache, max_workers)
+        results = _local(plan, max_workers)
     elif backend == "ray":
-        results = _ray(points, base, experiments, cache, address, cpus_per_trial, shared_cache)
+        results = _ray(plan, address, cpus_per_trial, shared_cache)
     else:
         raise ValueError(f"backend: expected 'local' or 'ray', got {backend!r}")
     if output is not None:
@@ -179,20 +191,14 @@ def sweep(
     return results
 
 
-def _local(
-    points: list[dict[str, Any]],
-    base: Mapping[str, Any] | None,
-    experiments: Sequence[str],
-    cache: str,
-    max_workers: int | None,
-) -> list[dict[str, Any]]:
+def _local(plan: _Plan, max_workers: int | None) -> list[dict[str, Any]]:
     cores = os.cpu_count() or 1
-    workers = max(1, min(max_workers or cores, len(points)))
+    workers = max(1, min(max_workers or cores, len(plan.points)))
     threads = max(1, cores // workers)
     # spawn, not fork: the parent may already run rayon threads.
     context = multiprocessing.get_context("spawn")
     with concurrent.futures.ProcessPoolExecutor(workers, mp_context=context) as pool:
-        futures = [pool.submit(_worker, p, base, experiments, cache, threads) for p in points]
+        futures = [pool.submit(_worker, plan, i, threads) for i in range(len(plan.points))]
         return [f.result() for f in futures]
 
 
@@ -200,15 +206,7 @@ def _cache_files(directory: Path) -> dict[str, bytes]:
     return {p.name: p.read_bytes() for p in directory.iterdir() if p.is_file() and not p.name.startswith(".")}
 
 
-def _ray(
-    points: list[dict[str, Any]],
-    base: Mapping[str, Any] | None,
-    experiments: Sequence[str],
-    cache: str,
-    address: str | None,
-    cpus_per_trial: int,
-    shared_cache: bool,
-) -> list[dict[str, Any]]:
+def _ray(plan: _Plan, address: str | None, cpus_per_trial: int, shared_cache: bool) -> list[dict[str, Any]]:
     import ray
     from ray import tune
 
@@ -219,27 +217,26 @@ def _ray(
         # Train each distinct initialization once, here, and ship the cache files.
         import metampc
 
-        for p in points:
-            config = point_config(p, base)
-            for system in sorted({_SYSTEM_OF[e] for e in experiments}):
-                metampc.meta_init(system, config, cache)
-        files_ref = ray.put(_cache_files(Path(cache)))
+        for p in plan.points:
+            config = point_config(p, plan.base)
+            for system in sorted({_SYSTEM_OF[e] for e in plan.experiments}):
+                metampc.meta_init(system, config, plan.cache)
+        files_ref = ray.put(_cache_files(Path(plan.cache)))
 
     def trial(tune_config: dict[str, Any]) -> dict[str, Any]:
         os.environ["RAYON_NUM_THREADS"] = str(cpus_per_trial)
-        local_cache = cache
+        local_cache = None
         if files_ref is not None:
             import tempfile
 
             local_cache = tempfile.mkdtemp(prefix="metampc-cache-")
             for name, data in ray.get(files_ref).items():
                 (Path(local_cache) / name).write_bytes(data)
-        result = run_point(points[tune_config["index"]], base, experiments, local_cache)
-        return {"result": json.dumps(result)}
+        return {"result": json.dumps(plan.run(tune_config["index"], local_cache))}
 
     tuner = tune.Tuner(
         tune.with_resources(trial, {"cpu": cpus_per_trial}),
-        param_space={"index": tune.grid_search(list(range(len(points))))},
+        param_space={"index": tune.grid_search(list(range(len(plan.points))))},
         run_config=tune.RunConfig(verbose=0),
     )
     grid_results = tuner.fit()
@@ -249,7 +246,7 @@ def _ray(
         if r.error is not None or r.config is None or r.metrics is None:
             raise RuntimeError(f"sweep trial {i} failed: {r.error}")
         by_index[r.config["index"]] = json.loads(r.metrics["result"])
-    return [by_index[i] for i in range(len(points))]
+    return [by_index[i] for i in range(len(plan.points))]
 
 
 def _load_toml(path: str) -> dict[str, Any]:
