@@ -9,4 +9,4 @@ cargo test --workspace --release
 .venv/bin/python -m pytest -q python/tests
 # The stubs against the built module, and the package's own type hints.
 (cd python && ../.venv/bin/python -m mypy.stubtest metampc._metampc \
-  && ../.venv/bin/python -m mypy --strict metampc && ../.venv/bin/python -m mypy benches examples)
+  && ../.venv/bin/python -m mypy --strict metampc && ../.venv/bin/python -m mypy benches examples tools)
