@@ -6,15 +6,6 @@ use common::*;
 use metampc_dynamics::{CartPole, CartPoleParams};
 use metampc_mpc::{MpcError, Ocp, PathConstraint, QpForm, RtiSettings, RtiSolver, SlackPenalty, SqpStatus};
 
-fn base() -> metampc_mpc::OcpBuilder {
-    Ocp::builder(4, 1)
-        .horizon(20)
-        .dt(0.05)
-        .state_weight_diag(&[5.0, 0.1, 5.0, 0.1])
-        .input_weight_diag(&[0.1])
-        .input_bounds(&[-10.0], &[10.0])
-}
-
 const FORMS: [QpForm; 2] = [QpForm::Condensed, QpForm::Sparse];
 
 fn solve(ocp: Ocp, x0: &[f64], form: QpForm) -> RtiSolver<CartPole> {
@@ -31,11 +22,11 @@ fn solve(ocp: Ocp, x0: &[f64], form: QpForm) -> RtiSolver<CartPole> {
 fn hard_state_box_holds_on_every_stage() {
     for form in FORMS {
         let x0 = [1.0, 0.0, 0.1, 0.0];
-        let free = solve(base().build().unwrap(), &x0, form);
+        let free = solve(Ocp::paper_cartpole_builder().build().unwrap(), &x0, form);
         let peak = free.predicted_states().chunks(4).map(|x| -x[1]).fold(0.0, f64::max);
         assert!(peak > 0.25, "the unconstrained plan should move faster than the bound ({peak})");
         let bounded = solve(
-            base()
+            Ocp::paper_cartpole_builder()
                 .state_bounds(&[f64::NEG_INFINITY, -0.2, f64::NEG_INFINITY, f64::NEG_INFINITY], &[f64::INFINITY; 4])
                 .build()
                 .unwrap(),
@@ -57,7 +48,11 @@ fn soft_state_box_is_exact_when_feasible_and_keeps_the_qp_feasible_when_not() {
         let x0 = [1.0, 0.0, 0.1, 0.0];
         let penalty = SlackPenalty { linear: 1e3, quadratic: 1.0 };
         let lower = [f64::NEG_INFINITY, -0.2, f64::NEG_INFINITY, f64::NEG_INFINITY];
-        let soft = solve(base().soft_state_bounds(&lower, &[f64::INFINITY; 4], penalty).build().unwrap(), &x0, form);
+        let soft = solve(
+            Ocp::paper_cartpole_builder().soft_state_bounds(&lower, &[f64::INFINITY; 4], penalty).build().unwrap(),
+            &x0,
+            form,
+        );
         assert_eq!(soft.soft_components(), &[1]);
         assert!(soft.slacks().iter().all(|&s| s < 1e-6), "exact penalty: no slack needed ({:?})", soft.slacks());
         for x in soft.predicted_states().chunks(4).skip(1) {
@@ -67,7 +62,11 @@ fn soft_state_box_is_exact_when_feasible_and_keeps_the_qp_feasible_when_not() {
         // Start already beyond the bound: a hard box would be infeasible at stage 1; the soft box
         // returns a plan with positive slack.
         let x0 = [1.0, -2.0, 0.1, 0.0];
-        let soft = solve(base().soft_state_bounds(&lower, &[f64::INFINITY; 4], penalty).build().unwrap(), &x0, form);
+        let soft = solve(
+            Ocp::paper_cartpole_builder().soft_state_bounds(&lower, &[f64::INFINITY; 4], penalty).build().unwrap(),
+            &x0,
+            form,
+        );
         assert!(soft.slacks()[0] > 0.1, "slack at stage 1: {}", soft.slacks()[0]);
     }
 }
@@ -99,7 +98,7 @@ impl PathConstraint for ForceAndPosition {
 fn user_path_constraints_hold() {
     for form in FORMS {
         let mut s = RtiSolver::with_constraint(
-            base().build().unwrap(),
+            Ocp::paper_cartpole_builder().build().unwrap(),
             CartPole::new(CartPoleParams::default()).unwrap(),
             Box::new(ForceAndPosition),
             RtiSettings { qp_form: form, ..RtiSettings::default() },
@@ -125,17 +124,20 @@ fn user_path_constraints_hold() {
 
 #[test]
 fn invalid_problems_are_refused() {
-    assert!(matches!(base().horizon(0).build(), Err(MpcError::InvalidOcp(_))));
-    assert!(base().dt(-0.1).build().is_err());
-    assert!(base().state_weight(&[1.0, 2.0, 3.0, 4.0]).build().is_err(), "wrong size");
-    assert!(base().state_weight_diag(&[1.0, -1.0, 1.0, 1.0]).build().is_err(), "not PSD");
+    assert!(matches!(Ocp::paper_cartpole_builder().horizon(0).build(), Err(MpcError::InvalidOcp(_))));
+    assert!(Ocp::paper_cartpole_builder().dt(-0.1).build().is_err());
+    assert!(Ocp::paper_cartpole_builder().state_weight(&[1.0, 2.0, 3.0, 4.0]).build().is_err(), "wrong size");
+    assert!(Ocp::paper_cartpole_builder().state_weight_diag(&[1.0, -1.0, 1.0, 1.0]).build().is_err(), "not PSD");
     let mut asym = metampc_mpc::diag(&[1.0; 4]);
     asym[1] = 0.5;
-    assert!(base().state_weight(&asym).build().is_err(), "not symmetric");
-    assert!(base().input_bounds(&[1.0], &[-1.0]).build().is_err());
-    assert!(base().input_bounds(&[f64::NAN], &[1.0]).build().is_err());
+    assert!(Ocp::paper_cartpole_builder().state_weight(&asym).build().is_err(), "not symmetric");
+    assert!(Ocp::paper_cartpole_builder().input_bounds(&[1.0], &[-1.0]).build().is_err());
+    assert!(Ocp::paper_cartpole_builder().input_bounds(&[f64::NAN], &[1.0]).build().is_err());
     assert!(
-        base().soft_state_bounds(&[0.0; 4], &[1.0; 4], SlackPenalty { linear: 0.0, quadratic: 0.0 }).build().is_err()
+        Ocp::paper_cartpole_builder()
+            .soft_state_bounds(&[0.0; 4], &[1.0; 4], SlackPenalty { linear: 0.0, quadratic: 0.0 })
+            .build()
+            .is_err()
     );
     let quad = metampc_dynamics::Quadrotor::new(metampc_dynamics::QuadrotorParams::default()).unwrap();
     assert!(RtiSolver::new(cartpole_ocp(), quad, RtiSettings::default()).is_err(), "dimension mismatch");
