@@ -95,7 +95,15 @@ class MetampcIOError(MetampcError, OSError):
 
 @final
 class Activation:
-    """Hidden-layer activation (members in Python's upper-case enum style)."""
+    """Hidden-layer activation of an `Mlp`. Where an activation is expected, its lower-case name
+    (`"relu"`, `"tanh"`, `"silu"`, `"softplus"`) is accepted too.
+
+    Members:
+        RELU: `max(z, 0)`, the default.
+        TANH: `tanh(z)`.
+        SILU: `z * sigmoid(z)`.
+        SOFTPLUS: `ln(1 + e^z)`.
+    """
     RELU: ClassVar[Activation]
     TANH: ClassVar[Activation]
     SILU: ClassVar[Activation]
@@ -103,13 +111,24 @@ class Activation:
 
 @final
 class MamlOrder:
-    """Order of the MAML meta-gradient."""
+    """Order of the MAML meta-gradient. Where an order is expected, `"second"` or `"first"` is
+    accepted too.
+
+    Members:
+        SECOND: Exact: differentiates through the inner gradient steps (Hessian-vector
+            products). The default.
+        FIRST: First-order MAML: the query gradient at the adapted weights, about half the cost.
+    """
     SECOND: ClassVar[MamlOrder]
     FIRST: ClassVar[MamlOrder]
 
 @final
 class Loss:
-    """A mean-reduced regression loss: `Loss.mse()`, `Loss.l1()` or `Loss.huber(delta)`."""
+    """A mean-reduced regression loss: `Loss.mse()`, `Loss.l1()` or `Loss.huber(delta)`. Where a
+    loss is expected, the names `"mse"`, `"l1"` (or `"mae"`) and `"huber"` (delta 1) are accepted
+    too. Calling it, `loss(predictions, targets)`, returns the mean over every element of the two
+    arrays of one shape `(batch, outputs)`.
+    """
     @staticmethod
     def mse() -> Loss:
         """Mean squared error."""
@@ -118,7 +137,14 @@ class Loss:
         """Mean absolute error."""
     @staticmethod
     def huber(delta: float = 1.0) -> Loss:
-        """Huber loss with threshold `delta`."""
+        """Huber loss: quadratic below `delta`, linear above it (torch's `HuberLoss`).
+
+        Arguments:
+            delta: The threshold, > 0. Default 1.0.
+
+        Raises:
+            ConfigurationError: If `delta` is not positive and finite.
+        """
     @property
     def name(self) -> str:
         """The loss's name."""
@@ -161,13 +187,36 @@ class MetaStepReport:
 
 @final
 class Mlp:
-    """A multilayer perceptron whose parameters are one flat float64 vector in the layout of torch's
-    `nn.Sequential(Linear, act, ..., Linear)` state_dict.
+    """A multilayer perceptron `Linear, act, ..., Linear` whose parameters are one flat float64
+    vector in the layout of torch's `nn.Sequential` state_dict (per layer the weight `(out, in)`
+    row-major, then the bias), initialized like torch's `nn.Linear` (uniform in
+    `+-1/sqrt(fan_in)`) from `seed`.
+
+    Arguments:
+        layer_sizes: Widths, input first: `[8, 64, 64, 64, 3]` is three hidden layers of 64.
+            At least two entries, none zero.
+        activation: Hidden activation, an `Activation` or its name. Default `Activation.RELU`.
+        seed: Seed of the initialization; equal seeds give equal weights on any machine.
+            Default 0.
+
+    Raises:
+        ConfigurationError: If `layer_sizes` has fewer than two entries or a zero, or the
+            activation is unknown.
     """
     def __new__(cls, layer_sizes: Sequence[int], activation: _ActivationLike | None = None, seed: int = 0) -> Mlp: ...
     @staticmethod
     def from_params(layer_sizes: Sequence[int], params: _ArrayLike, activation: _ActivationLike | None = None) -> Mlp:
-        """An MLP with the given flat parameter vector."""
+        """An MLP with the given weights.
+
+        Arguments:
+            layer_sizes: Widths, input first, as for the constructor.
+            params: Flat float64 parameters, shape `(num_params,)`, in torch's state_dict order.
+            activation: Hidden activation, an `Activation` or its name. Default `Activation.RELU`.
+
+        Raises:
+            ConfigurationError: If the architecture is invalid.
+            BadInputError: If `params` has the wrong length or dtype or is not finite.
+        """
     @property
     def layer_sizes(self) -> list[int]:
         """Layer sizes, input first."""
@@ -187,33 +236,161 @@ class Mlp:
     def params(self) -> _F64Array:
         """A copy of the flat parameter vector."""
     def set_params(self, params: _ArrayLike) -> None:
-        """Copies `params` in (length and finiteness checked; on error the weights stay)."""
+        """Copies new weights in place; on error the weights stay as they were.
+
+        Arguments:
+            params: Flat float64 parameters, shape `(num_params,)`.
+
+        Raises:
+            BadInputError: If `params` has the wrong length or dtype or is not finite.
+        """
     def state_dict(self) -> dict[str, _F64Array]:
-        """The parameters as a torch-style state_dict: `{"0.weight": (out, in), "0.bias": (out,), ...}`."""
+        """The parameters under torch's names, for `torch.nn.Sequential.load_state_dict` (after
+        `torch.from_numpy`).
+
+        Returns:
+            `{"0.weight": (out, in), "0.bias": (out,), "2.weight": ..., ...}`, copies of the weights.
+        """
     def forward(self, x: _ArrayLike) -> _F64Array:
-        """Outputs `(batch, n_out)` for inputs `x` `(batch, n_in)`."""
+        """The network's outputs for a batch; also what calling the MLP does. Keeps what `backward`
+        needs.
+
+        Arguments:
+            x: Inputs, float64 of shape `(batch, input_dim)`.
+
+        Returns:
+            The outputs, shape `(batch, output_dim)`.
+
+        Raises:
+            BadInputError: If `x` is not a 2-D float64 array with `input_dim` columns, or is not
+                finite.
+        """
     def __call__(self, x: _ArrayLike) -> _F64Array: ...
     def backward(self, grad_output: _ArrayLike) -> tuple[_F64Array, _F64Array]:
-        """After `forward`: given `dL/dy` `(batch, n_out)`, returns `(dL/dparams, dL/dx)`."""
+        """Back-propagates through the last `forward`.
+
+        Arguments:
+            grad_output: `dL/dy`, shape `(batch, output_dim)` with the batch of the last `forward`.
+
+        Returns:
+            `(dL/dparams (num_params,), dL/dx (batch, input_dim))`.
+
+        Raises:
+            BadInputError: If the shape differs from the last forward's output, or no forward ran.
+        """
     def loss(self, x: _ArrayLike, y: _ArrayLike, loss: _LossLike | None = None) -> float:
-        """Mean loss of the predictions on `x` against `y`."""
+        """The loss of the network's predictions.
+
+        Arguments:
+            x: Inputs, shape `(batch, input_dim)`.
+            y: Targets, shape `(batch, output_dim)`.
+            loss: A `Loss` or its name. Default MSE.
+
+        Returns:
+            The mean loss over the batch and the outputs.
+
+        Raises:
+            BadInputError: If a shape or dtype is wrong, the batch is empty or a value is not finite.
+            ConfigurationError: If the loss is unknown.
+        """
     def loss_and_gradient(self, x: _ArrayLike, y: _ArrayLike, loss: _LossLike | None = None) -> tuple[float, _F64Array]:
-        """`(loss, dloss/dparams)` on `x`, `y`."""
+        """The loss and its gradient with respect to the parameters.
+
+        Arguments:
+            x: Inputs, shape `(batch, input_dim)`.
+            y: Targets, shape `(batch, output_dim)`.
+            loss: A `Loss` or its name. Default MSE.
+
+        Returns:
+            `(loss, gradient (num_params,))`.
+
+        Raises:
+            BadInputError: If a shape or dtype is wrong, the batch is empty or a value is not finite.
+            ConfigurationError: If the loss is unknown.
+        """
     def hessian_vector_product(
         self, x: _ArrayLike, y: _ArrayLike, direction: _ArrayLike, loss: _LossLike | None = None
     ) -> tuple[float, _F64Array]:
-        """`(loss, H v)`: the Hessian of the loss on `x`, `y` times `direction`, exactly."""
+        """The exact Hessian-vector product of the loss with respect to the parameters (forward over
+        reverse mode, no finite differences), what second-order MAML needs.
+
+        Arguments:
+            x: Inputs, shape `(batch, input_dim)`.
+            y: Targets, shape `(batch, output_dim)`.
+            direction: The vector `v`, shape `(num_params,)`.
+            loss: A `Loss` or its name. Default MSE.
+
+        Returns:
+            `(loss, H v (num_params,))`.
+
+        Raises:
+            BadInputError: If a shape or dtype is wrong, the batch is empty or a value is not finite.
+            ConfigurationError: If the loss is unknown.
+        """
     def input_jacobian(self, x: _ArrayLike) -> tuple[_F64Array, _F64Array]:
-        """`(y, J)` for one sample `x` `(n_in,)`: the output `(n_out,)` and `dy/dx` `(n_out, n_in)`."""
+        """The output and input Jacobian of one sample, what the MPC's linearization uses.
+
+        Arguments:
+            x: One input, shape `(input_dim,)`.
+
+        Returns:
+            `(y (output_dim,), dy/dx (output_dim, input_dim))`.
+
+        Raises:
+            BadInputError: If `x` has the wrong length or dtype or is not finite.
+        """
     def fit(self, optimizer: Adam | Sgd, x: _ArrayLike, y: _ArrayLike, steps: int, loss: _LossLike | None = None) -> FitReport:
-        """Takes `steps` full-batch steps of `optimizer` on `x`, `y`; the optimizer keeps its state."""
+        """Fine-tunes in place: `steps` full-batch steps of `optimizer` on `(x, y)`. The optimizer
+        keeps its state (moments, step count) across calls.
+
+        Arguments:
+            optimizer: An `Adam` or an `Sgd`.
+            x: Inputs, shape `(batch, input_dim)`.
+            y: Targets, shape `(batch, output_dim)`.
+            steps: Optimizer steps to take.
+            loss: A `Loss` or its name. Default MSE.
+
+        Returns:
+            A `FitReport` with the loss before the first and after the last step.
+
+        Raises:
+            BadInputError: If a shape or dtype is wrong, a value is not finite, a gradient turns
+                non-finite (the weights are then those before that step) or `optimizer` is neither.
+            ConfigurationError: If the loss is unknown.
+        """
     def save(self, path: str | os.PathLike[str]) -> None:
-        """Saves the weights as safetensors (torch-compatible names, architecture in the metadata)."""
+        """Saves the weights as a safetensors file: torch's state_dict names, the architecture in the
+        metadata (`safetensors.torch.load_file` reads it).
+
+        Arguments:
+            path: The file to write.
+
+        Raises:
+            MetampcIOError: If the file cannot be written.
+        """
     @staticmethod
     def load(path: str | os.PathLike[str]) -> Mlp:
-        """Loads an MLP saved by `save`."""
+        """Loads an MLP saved by `save`, architecture and weights.
+
+        Arguments:
+            path: A safetensors file written by `save`.
+
+        Raises:
+            MetampcIOError: If the file cannot be read.
+            WeightsFileError: If it is not a metampc weights file, is corrupted or holds non-finite
+                weights.
+        """
     def load_weights(self, path: str | os.PathLike[str]) -> None:
-        """Loads weights into this MLP (the file's architecture must match; on error the weights stay)."""
+        """Loads the weights of a file written by `save` into this MLP; on error the weights stay.
+
+        Arguments:
+            path: A safetensors file written by `save`.
+
+        Raises:
+            MetampcIOError: If the file cannot be read.
+            WeightsFileError: If the file's architecture differs from this MLP's, or it is corrupted
+                or holds non-finite weights.
+        """
     def copy(self) -> Mlp:
         """An independent copy."""
     def __copy__(self) -> Mlp: ...
@@ -221,7 +398,20 @@ class Mlp:
 
 @final
 class Adam:
-    """Adam with torch's exact semantics (AdamW with `decoupled_weight_decay=True`)."""
+    """Adam with the exact semantics of `torch.optim.Adam` (and of `AdamW` with
+    `decoupled_weight_decay=True`): same update, same bias correction, same results to rounding.
+
+    Arguments:
+        lr: Learning rate, >= 0. Default 1e-3.
+        betas: Decays of the first and second moment, each in [0, 1). Default (0.9, 0.999).
+        eps: Added to the denominator, > 0. Default 1e-8.
+        weight_decay: L2 penalty, >= 0. Default 0.
+        decoupled_weight_decay: Decay the weights directly (AdamW) instead of adding to the
+            gradient. Default False.
+
+    Raises:
+        ConfigurationError: If a setting is out of its range.
+    """
     def __new__(
         cls,
         lr: float = 1e-3,
@@ -231,8 +421,16 @@ class Adam:
         decoupled_weight_decay: bool = False,
     ) -> Adam: ...
     def step(self, params: Mlp | _F64Array, grads: _ArrayLike) -> None:
-        """One step on `params` (an `Mlp` or a 1-D float64 array, updated in place) with `grads`. A
-        non-finite gradient is refused and nothing changes.
+        """One Adam step, in place. A non-finite gradient is refused and nothing changes (weights,
+        moments and step count).
+
+        Arguments:
+            params: An `Mlp`, or a writable contiguous 1-D float64 array.
+            grads: The gradient, float64 of the length of `params`.
+
+        Raises:
+            BadInputError: If `grads` has the wrong length or dtype or is not finite, `params` is
+                not writable, or the length differs from the previous step's.
         """
     def reset(self) -> None:
         """Forgets the moments and the step count."""
@@ -246,16 +444,41 @@ class Adam:
     def lr(self, value: float) -> None:
         """Learning rate."""
     def moments(self) -> tuple[_F64Array, _F64Array]:
-        """`(exp_avg, exp_avg_sq)` (empty before the first step)."""
+        """The moment estimates, as torch's `state["exp_avg"]` and `state["exp_avg_sq"]`.
+
+        Returns:
+            `(exp_avg, exp_avg_sq)`, copies of the length of the parameters (empty before the first
+            step).
+        """
 
 @final
 class Sgd:
-    """Stochastic gradient descent with torch's exact semantics."""
+    """Stochastic gradient descent with the exact semantics of `torch.optim.SGD`.
+
+    Arguments:
+        lr: Learning rate, >= 0. Default 1e-3.
+        momentum: Momentum factor, >= 0. Default 0.
+        dampening: Dampening of the momentum, >= 0. Default 0.
+        weight_decay: L2 penalty, >= 0. Default 0.
+        nesterov: Nesterov momentum (needs momentum > 0 and dampening 0). Default False.
+
+    Raises:
+        ConfigurationError: If a setting is out of its range.
+    """
     def __new__(
         cls, lr: float = 1e-3, momentum: float = 0.0, dampening: float = 0.0, weight_decay: float = 0.0, nesterov: bool = False
     ) -> Sgd: ...
     def step(self, params: Mlp | _F64Array, grads: _ArrayLike) -> None:
-        """One step on `params` (an `Mlp` or a 1-D float64 array, in place) with `grads`."""
+        """One SGD step, in place. A non-finite gradient is refused and nothing changes.
+
+        Arguments:
+            params: An `Mlp`, or a writable contiguous 1-D float64 array.
+            grads: The gradient, float64 of the length of `params`.
+
+        Raises:
+            BadInputError: If `grads` has the wrong length or dtype or is not finite, or `params`
+                is not writable.
+        """
     def reset(self) -> None:
         """Forgets the momentum buffer."""
     @property
@@ -267,7 +490,28 @@ class Sgd:
 
 @final
 class Maml:
-    """Model-agnostic meta-learning with an Adam outer loop (exact second order by default)."""
+    """Model-agnostic meta-learning (Finn et al. 2017) with an Adam outer loop, exact second order by
+    default. Each meta-iteration adapts a copy of the weights to each task's support set with
+    `inner_steps` SGD steps of `inner_lr`, and steps the weights along the gradient of the mean
+    query loss after adaptation. Tasks run in parallel; the result does not depend on the number
+    of threads.
+
+    Arguments:
+        mlp: A network of the architecture to meta-train (its weights are not read here).
+        inner_lr: The adaptation learning rate (alpha), >= 0. Default 1e-2.
+        inner_steps: Adaptation steps per task, >= 1. Default 1.
+        order: `MamlOrder` or its name. Default `MamlOrder.SECOND`.
+        loss: A `Loss` or its name. Default MSE.
+        support_size: Samples per support set (K), >= 1. Default 20.
+        query_size: Samples per query set, >= 1. Default 20.
+        tasks_per_batch: Tasks sampled per meta-iteration; 0 takes every task. Default 0.
+        outer_lr: The meta learning rate (beta) of the outer Adam, >= 0. Default 1e-3.
+        seed: Seed of the task and sample sampling. Default 0.
+        threads: Worker threads; 0 uses rayon's global pool. Default 0.
+
+    Raises:
+        ConfigurationError: If a setting is out of its range or the order or loss is unknown.
+    """
     def __new__(
         cls,
         mlp: Mlp,
@@ -283,15 +527,54 @@ class Maml:
         threads: int = 0,
     ) -> Maml: ...
     def meta_step(self, mlp: Mlp, tasks: Iterable[tuple[_ArrayLike, _ArrayLike]]) -> MetaStepReport:
-        """One meta-iteration over task pools `[(x, y), ...]`: random meta-batch and K + K splits."""
+        """One meta-iteration on task pools: samples the meta-batch and, per task, disjoint support and
+        query sets of `support_size` and `query_size` rows; steps `mlp` in place.
+
+        Arguments:
+            mlp: The network being meta-trained, of the architecture given at construction.
+            tasks: `[(x, y), ...]`, per task inputs `(rows, input_dim)` and targets
+                `(rows, output_dim)` with at least `support_size + query_size` rows.
+
+        Returns:
+            A `MetaStepReport`.
+
+        Raises:
+            BadInputError: If the architecture, a shape or a dtype is wrong, a task has too few
+                rows, or a value or the meta-gradient is not finite (the weights then stay).
+        """
     def meta_step_with_sets(
         self, mlp: Mlp, sets: Iterable[tuple[_ArrayLike, _ArrayLike, _ArrayLike, _ArrayLike]]
     ) -> MetaStepReport:
-        """One meta-iteration with explicit sets `[(support_x, support_y, query_x, query_y), ...]`."""
+        """One meta-iteration on the given support and query sets (no sampling); steps `mlp` in place.
+
+        Arguments:
+            mlp: The network being meta-trained, of the architecture given at construction.
+            sets: `[(support_x, support_y, query_x, query_y), ...]`, one tuple per task, inputs
+                `(rows, input_dim)` and targets `(rows, output_dim)`.
+
+        Returns:
+            A `MetaStepReport`.
+
+        Raises:
+            BadInputError: If the architecture, a shape or a dtype is wrong, or a value or the
+                meta-gradient is not finite (the weights then stay).
+        """
     def meta_gradient(
         self, params: _ArrayLike, sets: Iterable[tuple[_ArrayLike, _ArrayLike, _ArrayLike, _ArrayLike]]
     ) -> tuple[float, _F64Array]:
-        """`(meta_objective, meta_gradient)` at `params` for explicit sets, without a step."""
+        """The meta-objective and its gradient at `params`, without a step (for checking against
+        torch or finite differences).
+
+        Arguments:
+            params: Flat parameters, shape `(num_params,)`.
+            sets: `[(support_x, support_y, query_x, query_y), ...]`, one tuple per task.
+
+        Returns:
+            `(mean query loss after adaptation, its gradient (num_params,))`.
+
+        Raises:
+            BadInputError: If a shape or dtype is wrong or a value is not finite.
+        """
     @property
     def iteration(self) -> int:
         """Meta-iterations done."""
@@ -302,15 +585,38 @@ class Maml:
 
 @final
 class Dynamics:
-    """Continuous-time dynamics `xdot = f(x, u)`: a built-in nominal model of the paper, or your
-    own as Python callables. Build one with the static constructors.
+    """Continuous-time dynamics `xdot = f(x, u)`: a built-in model of the paper (analytic
+    Jacobians), or your own as Python callables. Build one with the static constructors; calling
+    it, `dynamics(x, u)`, returns `f(x, u)` of shape `(state_dim,)` (`u` may be omitted when
+    `input_dim` is 0). SI units throughout: m, kg, s, N, rad.
     """
     @staticmethod
     def van_der_pol(mu: float = 0.2, with_input: bool = False) -> Dynamics:
-        """The Van der Pol oscillator `x1' = x2`, `x2' = mu (1 - x1^2) x2 - x1 (+ u)`."""
+        """The Van der Pol oscillator, state `[x1, x2]`: `x1' = x2`, `x2' = mu (1 - x1^2) x2 - x1`
+        (`+ u` with an input).
+
+        Arguments:
+            mu: Damping parameter. Default 0.2, the paper's true system.
+            with_input: Whether a scalar input enters the second row. Default False (`input_dim` 0).
+
+        Raises:
+            ConfigurationError: If `mu` is not finite.
+        """
     @staticmethod
     def cartpole(cart_mass: float = 1.0, pole_mass: float = 0.1, half_length: float = 0.5, gravity: float = 9.81) -> Dynamics:
-        """The cart-pole (`[p, p', th, th']`, force input); defaults are the paper's true system."""
+        """The cart-pole: state `[p, p', th, th']` (cart position m, its velocity, pole angle rad from
+        upright, its rate), input the horizontal force on the cart (N). The defaults are the paper's
+        true system.
+
+        Arguments:
+            cart_mass: Cart mass (kg), > 0. Default 1.0.
+            pole_mass: Pole mass (kg), > 0. Default 0.1.
+            half_length: Distance from the pivot to the pole's centre of mass (m), > 0. Default 0.5.
+            gravity: Gravitational acceleration (m/s^2), >= 0. Default 9.81.
+
+        Raises:
+            ConfigurationError: If a parameter is out of its range or not finite.
+        """
     @staticmethod
     def cartpole_nominal() -> Dynamics:
         """The paper's nominal cart-pole (every parameter times 0.66)."""
@@ -323,8 +629,21 @@ class Dynamics:
         thrust_min: float = 0.05632,
         thrust_max: float = 0.29668,
     ) -> Dynamics:
-        """The 2D quadrotor (`[x, x', z, z', th, th']`, thrusts `[T1, T2]`); defaults are the paper's
-        true system.
+        """The planar quadrotor: state `[x, x', z, z', th, th']` (horizontal and vertical position m,
+        their velocities, pitch rad, its rate), inputs the two rotor thrusts `[T1, T2]` (N). The
+        defaults are the paper's true system (a Crazyflie).
+
+        Arguments:
+            mass: Mass (kg), > 0. Default 0.027.
+            inertia: Pitch moment of inertia (kg m^2), > 0. Default 1.4e-5.
+            arm_length: Rotor-to-rotor distance (m), > 0; each thrust acts at `arm_length / sqrt(2)`.
+                Default 0.0397.
+            gravity: Gravitational acceleration (m/s^2). Default 9.81.
+            thrust_min: Lower thrust bound per rotor (N). Default 0.05632.
+            thrust_max: Upper thrust bound per rotor (N), >= `thrust_min`. Default 0.29668.
+
+        Raises:
+            ConfigurationError: If a parameter is out of its range or not finite.
         """
     @staticmethod
     def quadrotor_nominal() -> Dynamics:
@@ -337,13 +656,23 @@ class Dynamics:
         jacobian: Callable[[_F64Array, _F64Array], tuple[_ArrayLike, _ArrayLike]] | None = None,
         velocity_rows: Sequence[int] | None = None,
     ) -> Dynamics:
-        """Your own model: `f(x, u) -> xdot` (1-D float64 arrays in and out) and optionally
-        `jacobian(x, u) -> (df/dx (n, n), df/du (n, m))`. Without a Jacobian, each linearization
-        costs `2 (n + m) + 1` calls of `f` (central differences). `velocity_rows` are the rows a
-        residual network corrects (default: the second half of the state). Python callables run
-        with the GIL held and cost a few microseconds per call on top of what they compute, so
-        they are several times slower than a built-in model (measurements: docs/decisions.md,
-        "Python").
+        """Your own model from Python callables. Without a Jacobian, each linearization costs
+        `2 (n + m) + 1` calls of `f` (central differences). Python callables run with the GIL held
+        and cost a few microseconds per call on top of what they compute, so they are several times
+        slower than a built-in model (measurements: docs/decisions.md, "Python"). An exception in a
+        callable, or a result of the wrong shape, surfaces as a `SolverError` where the model is
+        evaluated (a solver's step then reports a fallback instead).
+
+        Arguments:
+            f: `f(x, u) -> xdot`, 1-D float64 arrays `(n,)` and `(m,)` in, `(n,)` out.
+            state_dim: `n`, >= 1.
+            input_dim: `m`, >= 0.
+            jacobian: Optional `jacobian(x, u) -> (df/dx (n, n), df/du (n, m))`. Default None
+                (central differences).
+            velocity_rows: Rows a residual network corrects. Default the second half of the state.
+
+        Raises:
+            ConfigurationError: If `state_dim` is 0 or a velocity row is not below it.
         """
     @property
     def state_dim(self) -> int:
@@ -353,21 +682,68 @@ class Dynamics:
         """Input dimension."""
     @property
     def velocity_rows(self) -> list[int]:
-        """Rows of `f` a residual network corrects (the accelerations)."""
+        """Rows of `f` a residual network corrects by default (the accelerations)."""
     def __call__(self, x: _ArrayLike, u: _ArrayLike | None = None) -> _F64Array: ...
     def jacobians(self, x: _ArrayLike, u: _ArrayLike | None = None) -> tuple[_F64Array, _F64Array, _F64Array]:
-        """`(f, df/dx, df/du)`."""
+        """`f(x, u)` with its Jacobians.
+
+        Arguments:
+            x: State, shape `(state_dim,)`.
+            u: Input, shape `(input_dim,)`; may be omitted when `input_dim` is 0.
+
+        Returns:
+            `(f (n,), df/dx (n, n), df/du (n, m))`.
+
+        Raises:
+            BadInputError: If a shape or dtype is wrong or a value is not finite.
+            SolverError: If a Python callable model raised or returned the wrong shape.
+        """
     def rk4_step(self, x: _ArrayLike, u: _ArrayLike, dt: float, substeps: int = 1) -> tuple[_F64Array, _F64Array, _F64Array]:
-        """One RK4 step of `dt` (`substeps` RK4 steps), with its sensitivities `(x+, A, B)`."""
+        """One interval of the integrator the MPC uses: `substeps` classical RK4 steps of `dt /
+        substeps`, with the sensitivities of the discrete map.
+
+        Arguments:
+            x: State, shape `(state_dim,)`.
+            u: Input, shape `(input_dim,)`, held over the interval.
+            dt: Interval length (s), > 0.
+            substeps: RK4 steps in the interval, >= 1. Default 1.
+
+        Returns:
+            `(x+ (n,), A = dx+/dx (n, n), B = dx+/du (n, m))`.
+
+        Raises:
+            BadInputError: If a shape or dtype is wrong or a value is not finite.
+            ConfigurationError: If `dt` is not positive or `substeps` is 0.
+            SolverError: If a Python callable model raised or returned the wrong shape.
+        """
 
 @final
 class ResidualDynamics:
-    """`nominal + [0; mlp(x, u)]` on the nominal model's velocity rows (or the rows given): the
-    residual model of the paper. New weights are copied in place with `set_weights`.
+    """The residual model of the paper: `f(x, u) = f_nominal(x, u) + P mlp([x; u])`, the network's
+    outputs added on `rows` of the nominal derivative. The network's input is `[x; u]`, so it
+    has `state_dim + input_dim` inputs and `len(rows)` outputs. New weights are copied in place
+    with `set_weights`. Calling it, `residual(x, u)`, returns `f(x, u)` of shape `(state_dim,)`.
+
+    Arguments:
+        nominal: The nominal model (copied in).
+        mlp: The residual network (copied in).
+        rows: Rows that receive the network's outputs, distinct and below `state_dim`. Default
+            the nominal model's `velocity_rows`.
+
+    Raises:
+        ConfigurationError: If the network's input width is not `state_dim + input_dim`, its
+            output width is not `len(rows)`, or a row repeats or is out of range.
     """
     def __new__(cls, nominal: Dynamics, mlp: Mlp, rows: Sequence[int] | None = None) -> ResidualDynamics: ...
     def set_weights(self, params: _ArrayLike) -> None:
-        """Copies new weights into the network (no reallocation)."""
+        """Copies new weights into the network in place (no reallocation).
+
+        Arguments:
+            params: Flat float64 parameters, shape `(num_params,)`.
+
+        Raises:
+            BadInputError: If `params` has the wrong length or dtype or is not finite.
+        """
     @property
     def mlp(self) -> Mlp:
         """A copy of the residual network."""
@@ -376,10 +752,10 @@ class ResidualDynamics:
         """Rows that receive the network's outputs."""
     @property
     def residual_enabled(self) -> bool:
-        """Whether the residual is on."""
+        """Whether the residual is added (off: the model is the nominal one)."""
     @residual_enabled.setter
     def residual_enabled(self, value: bool) -> None:
-        """Whether the residual is on."""
+        """Whether the residual is added (off: the model is the nominal one)."""
     @property
     def state_dim(self) -> int:
         """State dimension."""
@@ -388,22 +764,70 @@ class ResidualDynamics:
         """Input dimension."""
     def __call__(self, x: _ArrayLike, u: _ArrayLike | None = None) -> _F64Array: ...
     def jacobians(self, x: _ArrayLike, u: _ArrayLike | None = None) -> tuple[_F64Array, _F64Array, _F64Array]:
-        """`(f, df/dx, df/du)` through the network's input Jacobian."""
+        """`f(x, u)` with its Jacobians, the network's through its input Jacobian.
+
+        Arguments:
+            x: State, shape `(state_dim,)`.
+            u: Input, shape `(input_dim,)`; may be omitted when `input_dim` is 0.
+
+        Returns:
+            `(f (n,), df/dx (n, n), df/du (n, m))`.
+
+        Raises:
+            BadInputError: If a shape or dtype is wrong or a value is not finite.
+            SolverError: If a Python callable nominal model raised or returned the wrong shape.
+        """
     def rk4_step(self, x: _ArrayLike, u: _ArrayLike, dt: float, substeps: int = 1) -> tuple[_F64Array, _F64Array, _F64Array]:
-        """One RK4 step with its sensitivities `(x+, A, B)`."""
+        """One interval of the integrator the MPC uses: `substeps` classical RK4 steps of `dt /
+        substeps`, with the sensitivities of the discrete map.
+
+        Arguments:
+            x: State, shape `(state_dim,)`.
+            u: Input, shape `(input_dim,)`, held over the interval.
+            dt: Interval length (s), > 0.
+            substeps: RK4 steps in the interval, >= 1. Default 1.
+
+        Returns:
+            `(x+ (n,), A = dx+/dx (n, n), B = dx+/du (n, m))`.
+
+        Raises:
+            BadInputError: If a shape or dtype is wrong or a value is not finite.
+            ConfigurationError: If `dt` is not positive or `substeps` is 0.
+            SolverError: If a Python callable nominal model raised or returned the wrong shape.
+        """
 
 # --- MPC ------------------------------------------------------------------------------------
 
 @final
 class SolverStatus:
-    """Outcome class of a control step."""
+    """Outcome class of a control step (`StepReport.status`).
+
+    Members:
+        SOLVED: The QP was solved to tolerance.
+        SOLVED_INACCURATE: The QP was solved to reduced accuracy; its step was taken.
+        FALLBACK: No usable QP step: the shifted previous plan, inputs clamped to their box, was
+            returned; `StepReport.failure` says why.
+    """
     SOLVED: ClassVar[SolverStatus]
     SOLVED_INACCURATE: ClassVar[SolverStatus]
     FALLBACK: ClassVar[SolverStatus]
 
 @final
 class QpFailure:
-    """Why a QP gave no usable step."""
+    """Why a control step fell back (`StepReport.failure`) or `solve` stopped
+    (`SqpReport.failure`).
+
+    Members:
+        PRIMAL_INFEASIBLE: The linearized constraints have no solution.
+        DUAL_INFEASIBLE: The QP is unbounded below.
+        MAX_ITERATIONS: The interior-point iteration limit was reached.
+        MAX_TIME: The time limit was reached.
+        NUMERICAL: Clarabel stopped on a numerical error.
+        NON_FINITE_STEP: The step contained a NaN or infinity.
+        LINEARIZATION_FAILED: The dynamics or constraints could not be linearized (an error or a
+            non-finite value along the plan).
+        NOT_PREPARED: `feedback` was called without a successful `prepare`.
+    """
     PRIMAL_INFEASIBLE: ClassVar[QpFailure]
     DUAL_INFEASIBLE: ClassVar[QpFailure]
     MAX_ITERATIONS: ClassVar[QpFailure]
@@ -415,21 +839,41 @@ class QpFailure:
 
 @final
 class SqpStatus:
-    """Why `RtiSolver.solve` stopped."""
+    """Why `RtiSolver.solve` stopped (`SqpReport.status`).
+
+    Members:
+        CONVERGED: The step's infinity norm fell below `sqp_tolerance`.
+        MAX_ITERATIONS: `sqp_max_iterations` was reached first.
+        QP_FAILED: A QP failed; the iterate before it is kept.
+    """
     CONVERGED: ClassVar[SqpStatus]
     MAX_ITERATIONS: ClassVar[SqpStatus]
     QP_FAILED: ClassVar[SqpStatus]
 
 @final
 class QpForm:
-    """How the QP is posed."""
+    """How the QP of a control step is posed (`RtiSettings.qp_form`).
+
+    Members:
+        AUTO: The form with the smaller estimated factorization cost, chosen at construction.
+            The default.
+        CONDENSED: States eliminated: `N m` variables and a dense Hessian; best for short
+            horizons and few inputs.
+        SPARSE: States and inputs as variables with a banded KKT system; best for long horizons.
+    """
     AUTO: ClassVar[QpForm]
     CONDENSED: ClassVar[QpForm]
     SPARSE: ClassVar[QpForm]
 
 @final
 class WarmStart:
-    """How the next linearization point comes from the last solution."""
+    """How the next linearization point comes from the last solution (`RtiSettings.warm_start`).
+
+    Members:
+        SHIFT: Shift the plan by one stage, repeating the last stage (receding horizon). The
+            default.
+        KEEP: Keep the plan as it is (RTI iterated on a fixed problem).
+    """
     SHIFT: ClassVar[WarmStart]
     KEEP: ClassVar[WarmStart]
 
@@ -496,7 +940,20 @@ class SqpReport:
 @final
 class QpSettings:
     """Settings of one QP solver (Clarabel). Unset arguments take the real-time defaults
-    (`QpSettings.real_time()`); `QpSettings.accurate()` are those of the offline SQP.
+    (`QpSettings.real_time()`); `QpSettings.accurate()` are those of the offline SQP. The
+    attributes can be set after construction; `validate()` checks them.
+
+    Arguments:
+        tolerance: Feasibility and duality-gap tolerance (absolute and relative), > 0. Default
+            1e-5.
+        max_iterations: Interior-point iteration limit, >= 1. Default 50.
+        iterative_refinement: Refine the KKT solves (more accurate, slower). Default False.
+        time_limit: Time limit of one solve (s), > 0, `inf` for none. Default `inf`.
+        equilibrate: Ruiz equilibration. Default False: Clarabel keeps the first QP's scaling
+            across the in-place updates, where it goes stale. Fixed once a solver is built.
+
+    Raises:
+        ConfigurationError: If a setting is out of its range.
     """
     tolerance: float
     max_iterations: int
@@ -514,18 +971,36 @@ class QpSettings:
     ) -> QpSettings: ...
     @staticmethod
     def real_time() -> QpSettings:
-        """For real-time iteration: tolerance 1e-5, no iterative refinement."""
+        """The real-time defaults: tolerance 1e-5, no iterative refinement, no equilibration."""
     @staticmethod
     def accurate() -> QpSettings:
-        """For offline SQP to convergence: tolerance 1e-10 with iterative refinement."""
+        """The offline defaults, for SQP to convergence: tolerance 1e-10 with iterative refinement."""
     def validate(self) -> None:
-        """Raises `ConfigurationError` if a setting is out of range."""
+        """Checks every setting.
+
+        Raises:
+            ConfigurationError: If a setting is out of its range.
+        """
 
 @final
 class RtiSettings:
-    """Settings of the RTI solver: the real-time QP (`qp`), the offline QP of `solve`
-    (`offline_qp`), the warm start, the QP form and the SQP stopping rule. Unset arguments take
-    the Rust defaults. Checked here and when a solver is built.
+    """Settings of the RTI solver. Unset arguments take the Rust defaults. The attributes can be set
+    after construction; the settings are checked here, by `validate()` and when a solver is built.
+
+    Arguments:
+        qp: Settings of the real-time QP of each control step. Default `QpSettings.real_time()`.
+        offline_qp: Settings of the QPs of `RtiSolver.solve`. Default `QpSettings.accurate()`
+            with the equilibration of `qp` (one Clarabel solver serves both).
+        warm_start: How the next linearization point comes from the last plan. Default
+            `WarmStart.SHIFT`.
+        qp_form: How the QP is posed. Default `QpForm.AUTO`.
+        sqp_tolerance: `solve` stops when the step's infinity norm falls below this, > 0.
+            Default 1e-9.
+        sqp_max_iterations: Iteration limit of `solve`, >= 1. Default 50.
+
+    Raises:
+        ConfigurationError: If a setting is out of its range, or `qp` and `offline_qp` differ in
+            `equilibrate`.
     """
     qp: QpSettings
     offline_qp: QpSettings
@@ -544,15 +1019,47 @@ class RtiSettings:
         sqp_max_iterations: int | None = None,
     ) -> RtiSettings: ...
     def validate(self) -> None:
-        """Raises `ConfigurationError` if a setting is out of range."""
+        """Checks every setting.
+
+        Raises:
+            ConfigurationError: If a setting is out of its range.
+        """
 
 @final
 class Ocp:
-    """The optimal control problem: horizon `N` of intervals `dt`, quadratic tracking cost with
-    stage weights `state_weight` (`Q`), `input_weight` (`R`) and `terminal_weight` (`Q_N`,
-    default `Q`), each given as a diagonal (1-D) or a full matrix; an input box; optional hard
-    and soft state boxes on stages `1..N` (the soft one with penalty
-    `slack_linear * sum(s) + slack_quadratic * sum(s^2)`).
+    """The optimal control problem of the MPC:
+
+        min  sum_{k<N} (|x_k - r_k|_Q^2 + |u_k - v_k|_R^2) + |x_N - r_N|_{Q_N}^2 + slack penalty
+        s.t. x_{k+1} = RK4(x_k, u_k, dt),  x_0 = measured state,
+             u_lo <= u_k <= u_hi,  x_lo <= x_k <= x_hi and the soft box on k = 1..N,
+
+    with references `r`, `v` set on the solver. Weights are given as their diagonal (1-D) or in
+    full (2-D), symmetric positive semi-definite. A bound of `None` or `+-inf` is absent.
+
+    Arguments:
+        state_dim: `n`, >= 1.
+        input_dim: `m`.
+        state_weight: `Q`, shape `(n,)` or `(n, n)`.
+        input_weight: `R`, shape `(m,)` or `(m, m)`.
+        horizon: Shooting intervals `N`, >= 1. Default 20.
+        dt: Interval length (s), > 0. Default 0.05.
+        rk4_substeps: RK4 steps per interval, >= 1. Default 1.
+        terminal_weight: `Q_N`, shape `(n,)` or `(n, n)`. Default `Q`.
+        input_lower: Lower input bounds `(m,)`. Default unbounded.
+        input_upper: Upper input bounds `(m,)`. Default unbounded.
+        state_lower: Hard lower state bounds `(n,)`. Default none.
+        state_upper: Hard upper state bounds `(n,)`. Default none.
+        soft_state_lower: Soft lower state bounds `(n,)`, violated at a price. Default none.
+        soft_state_upper: Soft upper state bounds `(n,)`. Default none.
+        slack_linear: Price per unit of violation (L1, exact for large enough values), >= 0.
+            Default 1e3.
+        slack_quadratic: Price per squared unit of violation, >= 0 (not both zero). Default 1e3.
+
+    Raises:
+        BadInputError: If a weight or bound has the wrong shape or dtype.
+        ConfigurationError: If the problem is not well posed: `n`, `horizon` or `rk4_substeps`
+            of 0, `dt <= 0`, a weight that is not finite, symmetric and positive semi-definite,
+            a lower bound above its upper bound, or both slack prices zero.
     """
     def __new__(
         cls,
@@ -576,10 +1083,16 @@ class Ocp:
     ) -> Ocp: ...
     @staticmethod
     def paper_cartpole() -> Ocp:
-        """The paper's cart-pole problem (docs/protocol.md (experiments))."""
+        """The paper's cart-pole problem: N = 20 intervals of 0.05 s, `Q = diag(5, 0.1, 5, 0.1)` on
+        every stage and at the end, `R = 0.1`, force within +-10 N (docs/protocol.md, "Experiments").
+        """
     @staticmethod
     def paper_quadrotor() -> Ocp:
-        """The paper's quadrotor problem (docs/protocol.md (experiments); stabilization and tracking share it)."""
+        """The paper's quadrotor problem, shared by stabilization and tracking: N = 20 intervals of
+        0.05 s, `Q = diag(5, 0.1, 5, 0.1, 0.1, 0.1)` on every stage and at the end,
+        `R = diag(0.1, 0.1)`, each thrust within [0.05632, 0.29668] N (docs/protocol.md,
+        "Experiments").
+        """
     @property
     def state_dim(self) -> int:
         """State dimension `n`."""
@@ -613,13 +1126,30 @@ class Ocp:
 
 @final
 class RtiSolver:
-    """The real-time-iteration MPC solver (Gauss-Newton SQP, one QP per control step, Clarabel).
+    """The real-time-iteration MPC solver: Gauss-Newton SQP with one QP per control step (Diehl's
+    RTI), solved by Clarabel.
 
     Per control step either `step(x)`, or `prepare()` before the measurement arrives and
     `feedback(x)` after it. Construction allocates everything; the steps allocate nothing but
     the returned arrays (pass `out=` to `feedback`/`step` to avoid even that). A QP failure is
     never an exception: the shifted previous plan is returned, clamped to the bounds, and
-    `last_report.status` is `FALLBACK`. The GIL is released while the solver works.
+    `last_report.status` is `FALLBACK`. The GIL is released while the solver works. Before the
+    first step the plan is all zeros; `initialize` or `set_initial_guess` gives a better start.
+
+    Arguments:
+        ocp: The problem (copied in).
+        dynamics: A `Dynamics` or a `ResidualDynamics` (copied in; change the residual's weights
+            with `set_weights`).
+        settings: Solver settings. Default `RtiSettings()`.
+        constraint: Optional path constraint `g(x, u) -> (g (c,), dg/dx (c, n), dg/du (c, m))`
+            with `g <= 0` imposed on stages `0..N-1`.
+        constraint_dim: `c`, needed with `constraint`.
+
+    Raises:
+        BadInputError: If `dynamics` is neither model type.
+        ConfigurationError: If a setting is out of its range, the model's dimensions differ
+            from the problem's, or `constraint` comes without a positive `constraint_dim`.
+        SolverError: If Clarabel refuses the problem data.
     """
     def __new__(
         cls,
@@ -639,24 +1169,87 @@ class RtiSolver:
     def has_residual(self) -> bool:
         """Whether the model has a residual network."""
     def prepare(self) -> None:
-        """Preparation phase: shift the last plan, linearize along it, build the QP."""
+        """Preparation phase: move the plan by the warm-start policy, linearize the model along it and
+        build the QP. Needs no measurement, so it can run while waiting for one.
+
+        Raises:
+            BadInputError: If the linearization is not finite (the next `feedback` then falls back).
+            SolverError: If the model or path constraint raised (the next `feedback` then falls back).
+        """
     def feedback(self, x0: _ArrayLike, out: _F64Array | None = None) -> _F64Array:
-        """Feedback phase: embed the measured state `x0`, solve the QP, return `u0` (into `out`
-        if given).
+        """Feedback phase: embed the measured state, solve the QP and return the plan's first input.
+        A QP failure is not an error: the step falls back and `last_report` says so.
+
+        Arguments:
+            x0: Measured state, shape `(n,)`.
+            out: Optional float64 array `(m,)` to write the input into (no allocation).
+
+        Returns:
+            The input `u0`, shape `(m,)` (`out` itself if given).
+
+        Raises:
+            BadInputError: If `x0` or `out` has the wrong shape or dtype, or `x0` is not finite
+                (nothing is solved).
         """
     def step(self, x0: _ArrayLike, out: _F64Array | None = None) -> _F64Array:
-        """`prepare()` then `feedback(x0)`."""
+        """One control step, `prepare()` then `feedback(x0)`. A failed preparation is reported as a
+        fallback in `last_report`, not raised.
+
+        Arguments:
+            x0: Measured state, shape `(n,)`.
+            out: Optional float64 array `(m,)` to write the input into (no allocation).
+
+        Returns:
+            The input `u0`, shape `(m,)` (`out` itself if given).
+
+        Raises:
+            BadInputError: If `x0` or `out` has the wrong shape or dtype, or `x0` is not finite.
+        """
     def solve(self, x0: _ArrayLike) -> SqpReport:
-        """SQP to convergence from `x0` (offline use): the plan is left in `predicted_states` /
-        `predicted_inputs`.
+        """Gauss-Newton SQP to convergence from `x0`, with the offline QP settings (for offline use,
+        e.g. a reference solution). The plan is left in `predicted_states` / `predicted_inputs`.
+
+        Arguments:
+            x0: Initial state, shape `(n,)`.
+
+        Returns:
+            An `SqpReport`; a QP failure is its status, not an exception.
+
+        Raises:
+            BadInputError: If `x0` has the wrong shape or dtype or is not finite.
+            SolverError: If the model raised.
         """
     def initialize(self, x0: _ArrayLike, u: _ArrayLike) -> None:
-        """Initializes the plan by simulating the model from `x0` under the constant input `u`."""
+        """Initializes the plan by simulating the solver's model from `x0` under a constant input.
+
+        Arguments:
+            x0: Initial state, shape `(n,)`.
+            u: The constant input, shape `(m,)`.
+
+        Raises:
+            BadInputError: If a shape or dtype is wrong, or a value or the simulated plan is not
+                finite.
+            SolverError: If the model raised.
+        """
     def set_initial_guess(self, states: _ArrayLike, inputs: _ArrayLike) -> None:
-        """Sets the linearization point: states (N+1, n) and inputs (N, m)."""
+        """Sets the plan the next `prepare()` linearizes along.
+
+        Arguments:
+            states: States, shape `(N+1, n)`.
+            inputs: Inputs, shape `(N, m)`.
+
+        Raises:
+            BadInputError: If a shape or dtype is wrong or a value is not finite.
+        """
     def set_reference(self, x_ref: _ArrayLike, u_ref: _ArrayLike | None = None) -> None:
-        """Sets the reference: `x_ref` of shape (n,) (every stage) or (N+1, n), `u_ref` of shape
-        (m,) or (N, m) (default: unchanged).
+        """Sets the references the cost tracks, used from the next `prepare()`.
+
+        Arguments:
+            x_ref: State reference: shape `(n,)` for every stage or `(N+1, n)` per stage.
+            u_ref: Input reference: shape `(m,)` or `(N, m)`. Default unchanged (zeros at first).
+
+        Raises:
+            BadInputError: If a shape or dtype is wrong or a value is not finite.
         """
     @property
     def state_reference(self) -> _F64Array:
@@ -677,23 +1270,66 @@ class RtiSolver:
     def last_report(self) -> StepReport | None:
         """Report of the last control step (`None` before the first)."""
     def input_bound_multipliers(self) -> tuple[_F64Array, _F64Array]:
-        """Multipliers of the input box of the last QP: `(upper, lower)`, each (N, m)."""
+        """The multipliers of the input box in the last QP (>= 0, zero where a bound is inactive).
+
+        Returns:
+            `(upper, lower)`, each of shape `(N, m)`.
+        """
     def set_weights(self, params: _ArrayLike) -> None:
-        """Copies new residual weights into the solver's network (residual models only); the next
-        `prepare()` linearizes with them.
+        """Copies new weights into the solver's residual network in place; the next `prepare()`
+        linearizes with them.
+
+        Arguments:
+            params: Flat float64 parameters, shape `(num_params,)`.
+
+        Raises:
+            ConfigurationError: If the solver's model has no residual network.
+            BadInputError: If `params` has the wrong length or dtype or is not finite.
         """
     def set_residual_enabled(self, on: bool) -> None:
-        """Turns the residual network on or off (residual models only)."""
+        """Turns the residual network on or off (off: the nominal model alone).
+
+        Arguments:
+            on: Whether the residual is added.
+
+        Raises:
+            ConfigurationError: If the solver's model has no residual network.
+        """
     def model_derivative(self, x: _ArrayLike, u: _ArrayLike) -> _F64Array:
-        """`f(x, u)` of the solver's model."""
+        """Evaluates the solver's own copy of the model.
+
+        Arguments:
+            x: State, shape `(n,)`.
+            u: Input, shape `(m,)`.
+
+        Returns:
+            `f(x, u)`, shape `(n,)`.
+
+        Raises:
+            BadInputError: If a shape or dtype is wrong or a value is not finite.
+            SolverError: If a Python callable model raised.
+        """
 
 # --- plants and tasks -----------------------------------------------------------------------
 
 @final
 class PlantSettings:
-    """Timing, noise and episode limits of a plant: control rate (Hz), physics substeps per control
-    period, per-component measurement noise standard deviations (empty for none) and its seed,
-    and an episode box (empty for none) whose exit ends the episode.
+    """Timing, noise and episode limits of a plant. Checked when a plant is built with them. The
+    attributes can be set after construction.
+
+    Arguments:
+        control_rate: Control steps per second (Hz), > 0. Default 50.
+        substeps: Physics steps per control period, >= 1 (physics at `control_rate * substeps`
+            Hz). Default 5 (250 Hz).
+        noise_std: Standard deviation of the Gaussian measurement noise per state component, in
+            the state's units, >= 0. Default none.
+        noise_seed: Seed of the measurement noise. Default 0.
+        state_lower: Lower corner of the episode box; leaving it ends the episode
+            (`OUT_OF_BOUNDS`). Default none.
+        state_upper: Upper corner of the episode box, given with `state_lower`. Default none.
+
+    Raises:
+        TypeError: If an argument has the wrong type.
     """
     control_rate: float
     substeps: int
@@ -717,7 +1353,13 @@ class PlantSettings:
 
 @final
 class EpisodeStatus:
-    """Why an episode ended (or `RUNNING`)."""
+    """Why an episode ended (`StepOutcome.status`, `Plant.status`).
+
+    Members:
+        RUNNING: The episode goes on.
+        NON_FINITE: A state component became NaN or infinite.
+        OUT_OF_BOUNDS: A state component left the episode box of `PlantSettings`.
+    """
     RUNNING: ClassVar[EpisodeStatus]
     NON_FINITE: ClassVar[EpisodeStatus]
     OUT_OF_BOUNDS: ClassVar[EpisodeStatus]
@@ -745,7 +1387,9 @@ class StepOutcome:
 class Plant:
     """A simulated system stepped at the control rate (zero-order hold over `substeps` physics
     steps): the rapier cart-pole and quadrotor of the paper, their analytic twins, the Van der
-    Pol oscillator, or any `Dynamics` integrated by RK4. Build one with the static constructors.
+    Pol oscillator, or any `Dynamics` integrated by RK4. Build one with the static constructors,
+    `reset` it, then `step` it; once the episode has ended (`status` not `RUNNING`), `step`
+    raises until the next `reset`.
     """
     @staticmethod
     def rapier_cartpole(
@@ -759,8 +1403,23 @@ class Plant:
         pole_damping: float = 0.0,
         settings: PlantSettings | None = None,
     ) -> Plant:
-        """The rapier2d cart-pole (a prismatic-revolute multibody). Defaults are the paper's true
-        system with a 10 N force limit and no friction.
+        """The cart-pole simulated by rapier2d, a prismatic-revolute multibody; state
+        `[p, p', th, th']`, input the force on the cart (N). The defaults are the paper's true system
+        with a 10 N force limit and no friction.
+
+        Arguments:
+            cart_mass: Cart mass (kg), > 0. Default 1.0.
+            pole_mass: Pole mass (kg), > 0. Default 0.1.
+            half_length: Pivot to the pole's centre of mass (m), > 0. Default 0.5.
+            gravity: Gravitational acceleration (m/s^2), >= 0. Default 9.81.
+            force_limit: Largest force magnitude (N), > 0; larger inputs are saturated. Default 10.
+            cart_friction: Viscous friction of the cart (N s/m), >= 0. Default 0.
+            pole_damping: Viscous damping of the pole's joint (N m s/rad), >= 0. Default 0.
+            settings: Timing, noise and episode box. Default `PlantSettings()`.
+
+        Raises:
+            ConfigurationError: If a parameter or setting is out of its range.
+            BadInputError: If `settings` has a noise or box of the wrong length.
         """
     @staticmethod
     def rapier_quadrotor(
@@ -773,8 +1432,22 @@ class Plant:
         thrust_max: float = 0.29668,
         settings: PlantSettings | None = None,
     ) -> Plant:
-        """The rapier2d quadrotor (a rigid body with two rotor forces). Defaults are the paper's
-        true system.
+        """The planar quadrotor simulated by rapier2d, a rigid body with two rotor forces; state
+        `[x, x', z, z', th, th']`, inputs the thrusts `[T1, T2]` (N), saturated to their bounds. The
+        defaults are the paper's true system.
+
+        Arguments:
+            mass: Mass (kg), > 0. Default 0.027.
+            inertia: Pitch moment of inertia (kg m^2), > 0. Default 1.4e-5.
+            arm_length: Rotor-to-rotor distance (m), > 0. Default 0.0397.
+            gravity: Gravitational acceleration (m/s^2). Default 9.81.
+            thrust_min: Lower thrust bound per rotor (N). Default 0.05632.
+            thrust_max: Upper thrust bound per rotor (N), >= `thrust_min`. Default 0.29668.
+            settings: Timing, noise and episode box. Default `PlantSettings()`.
+
+        Raises:
+            ConfigurationError: If a parameter or setting is out of its range.
+            BadInputError: If `settings` has a noise or box of the wrong length.
         """
     @staticmethod
     def analytic_cartpole(
@@ -786,7 +1459,21 @@ class Plant:
         force_limit: float = 10.0,
         settings: PlantSettings | None = None,
     ) -> Plant:
-        """The analytic twin of `rapier_cartpole` (the paper's equations by RK4 at the physics rate)."""
+        """The analytic twin of `rapier_cartpole`: the paper's cart-pole equations (no friction)
+        integrated by RK4 at the physics rate. The tests check that the two agree.
+
+        Arguments:
+            cart_mass: Cart mass (kg), > 0. Default 1.0.
+            pole_mass: Pole mass (kg), > 0. Default 0.1.
+            half_length: Pivot to the pole's centre of mass (m), > 0. Default 0.5.
+            gravity: Gravitational acceleration (m/s^2), >= 0. Default 9.81.
+            force_limit: Largest force magnitude (N), > 0. Default 10.
+            settings: Timing, noise and episode box. Default `PlantSettings()`.
+
+        Raises:
+            ConfigurationError: If a parameter or setting is out of its range.
+            BadInputError: If `settings` has a noise or box of the wrong length.
+        """
     @staticmethod
     def analytic_quadrotor(
         *,
@@ -798,10 +1485,35 @@ class Plant:
         thrust_max: float = 0.29668,
         settings: PlantSettings | None = None,
     ) -> Plant:
-        """The analytic twin of `rapier_quadrotor`."""
+        """The analytic twin of `rapier_quadrotor`: the quadrotor equations integrated by RK4 at the
+        physics rate.
+
+        Arguments:
+            mass: Mass (kg), > 0. Default 0.027.
+            inertia: Pitch moment of inertia (kg m^2), > 0. Default 1.4e-5.
+            arm_length: Rotor-to-rotor distance (m), > 0. Default 0.0397.
+            gravity: Gravitational acceleration (m/s^2). Default 9.81.
+            thrust_min: Lower thrust bound per rotor (N). Default 0.05632.
+            thrust_max: Upper thrust bound per rotor (N), >= `thrust_min`. Default 0.29668.
+            settings: Timing, noise and episode box. Default `PlantSettings()`.
+
+        Raises:
+            ConfigurationError: If a parameter or setting is out of its range.
+            BadInputError: If `settings` has a noise or box of the wrong length.
+        """
     @staticmethod
     def van_der_pol(mu: float = 0.3, settings: PlantSettings | None = None) -> Plant:
-        """The Van der Pol oscillator with damping `mu` (no input)."""
+        """The Van der Pol oscillator without input, integrated by RK4 at the physics rate (step it
+        with an empty input).
+
+        Arguments:
+            mu: Damping parameter. Default 0.3.
+            settings: Timing, noise and episode box. Default `PlantSettings()`.
+
+        Raises:
+            ConfigurationError: If `mu` is not finite or a setting is out of its range.
+            BadInputError: If `settings` has a noise or box of the wrong length.
+        """
     @staticmethod
     def from_dynamics(
         dynamics: Dynamics,
@@ -809,8 +1521,17 @@ class Plant:
         input_upper: Sequence[float] | None = None,
         settings: PlantSettings | None = None,
     ) -> Plant:
-        """Any `Dynamics` (built-in or a Python callable) integrated by RK4 at the physics rate,
-        with actuator limits `input_lower` / `input_upper` (default: none).
+        """Any `Dynamics` (built-in or a Python callable) integrated by RK4 at the physics rate.
+
+        Arguments:
+            dynamics: The model (copied in).
+            input_lower: Actuator lower limits, `input_dim` values. Default none.
+            input_upper: Actuator upper limits, `input_dim` values. Default none.
+            settings: Timing, noise and episode box. Default `PlantSettings()`.
+
+        Raises:
+            ConfigurationError: If a setting is out of its range or a lower limit exceeds its upper.
+            BadInputError: If a limit, noise or box has the wrong length.
         """
     @property
     def state_dim(self) -> int:
@@ -825,18 +1546,52 @@ class Plant:
     def settings(self) -> PlantSettings:
         """The plant's settings (a copy)."""
     def reset(self, x0: _ArrayLike) -> None:
-        """Puts the plant in state `x0` at time zero."""
+        """Starts an episode: the plant in state `x0` at time zero, status `RUNNING` (unless `x0` is
+        already outside the episode box).
+
+        Arguments:
+            x0: Initial state, shape `(state_dim,)`.
+
+        Raises:
+            BadInputError: If `x0` has the wrong shape or dtype or is not finite.
+        """
     def step(self, u: _ArrayLike) -> StepOutcome:
-        """Holds `u` (saturated to the limits) for one control period."""
+        """Holds `u`, saturated to the actuator limits, for one control period.
+
+        Arguments:
+            u: Input, shape `(input_dim,)`.
+
+        Returns:
+            A `StepOutcome`: whether `u` was saturated and the episode's status after the step.
+
+        Raises:
+            BadInputError: If `u` has the wrong shape or dtype or is not finite.
+            SolverError: If the episode has already ended (reset first).
+        """
     def rollout(self, inputs: _ArrayLike) -> _F64Array:
-        """Holds each row of `inputs` (steps, m) for one control period in turn and returns the
-        true states after each step (steps, n); stops early (fewer rows) if the episode ends.
+        """Holds each row of `inputs` for one control period in turn, with the GIL released.
+
+        Arguments:
+            inputs: Inputs, shape `(steps, input_dim)`.
+
+        Returns:
+            The true states after each step, shape `(steps, state_dim)`; fewer rows if the episode
+            ended on the way (its last row is the state that ended it).
+
+        Raises:
+            BadInputError: If `inputs` has the wrong shape or dtype or a row is not finite.
+            SolverError: If the episode had already ended.
         """
     @property
     def state(self) -> _F64Array:
         """The true state."""
     def measure(self) -> _F64Array:
-        """The state plus the seeded measurement noise."""
+        """What a sensor reads: the true state plus the seeded Gaussian measurement noise of the
+        settings (none by default). Each call draws new noise.
+
+        Returns:
+            The measurement, shape `(state_dim,)`.
+        """
     @property
     def time(self) -> float:
         """Time since the last reset (s)."""
@@ -844,29 +1599,50 @@ class Plant:
     def status(self) -> StepOutcome:
         """The episode's status."""
     def reseed_noise(self, seed: int) -> None:
-        """Restarts the measurement noise from `seed`."""
+        """Restarts the measurement noise from `seed` (the experiments reseed it per trial).
+
+        Arguments:
+            seed: The new seed.
+
+        Raises:
+            TypeError: If `seed` is not an integer (OverflowError if negative).
+        """
 
 @final
 class InitialStateDistribution:
-    """A uniform distribution over a box of initial states (`lower == upper` in a component for a
-    fixed value), with the presets of the paper's experiments.
+    """A uniform distribution over a box of initial states, with the presets of the paper's
+    experiments. Where `lower == upper` in a component, that component is fixed.
+
+    Arguments:
+        lower: Lower corner, one value per state component.
+        upper: Upper corner, as many values.
+
+    Raises:
+        BadInputError: If the two corners differ in length.
+        ConfigurationError: If a value is not finite or a lower value exceeds its upper.
     """
     def __new__(cls, lower: Sequence[float], upper: Sequence[float]) -> InitialStateDistribution: ...
     @staticmethod
     def cartpole_stabilization() -> InitialStateDistribution:
-        """Cart-pole stabilization (docs/protocol.md (experiments))."""
+        """Cart-pole stabilization: `p ~ U(-2, 2)`, `th ~ U(-0.2, 0.2)`, both rates `~ U(-0.1, 0.1)`
+        (docs/protocol.md, "Experiments").
+        """
     @staticmethod
     def quadrotor_stabilization() -> InitialStateDistribution:
-        """Quadrotor stabilization (docs/protocol.md (experiments))."""
+        """Quadrotor stabilization: `x ~ U(-1, 1)`, `z ~ U(0.5, 1.5)`, `th ~ U(-0.2, 0.2)`,
+        velocities `~ U(-0.1, 0.1)` (docs/protocol.md, "Experiments").
+        """
     @staticmethod
     def quadrotor_tracking() -> InitialStateDistribution:
-        """Quadrotor circle tracking: near the circle's first point (the paper gives none)."""
+        """Quadrotor circle tracking: near the circle's first point `(0.5, 1)`, positions and angle
+        within 0.1 of it, velocities `~ U(-0.1, 0.1)` (the paper gives none).
+        """
     @staticmethod
     def van_der_pol_training() -> InitialStateDistribution:
-        """Van der Pol meta-training episodes."""
+        """Van der Pol meta-training episodes: `x0 ~ U(-2, 2)^2`."""
     @staticmethod
     def van_der_pol_test() -> InitialStateDistribution:
-        """Van der Pol prediction test (fixed `[0.5, 0.5]`)."""
+        """Van der Pol prediction test: fixed `x0 = [0.5, 0.5]`."""
     @property
     def lower(self) -> _F64Array:
         """Lower corner."""
@@ -874,17 +1650,46 @@ class InitialStateDistribution:
     def upper(self) -> _F64Array:
         """Upper corner."""
     def sample(self, seed: int) -> _F64Array:
-        """The initial state of trial `seed` (what the experiments use)."""
+        """The initial state of trial `seed`, as the experiments draw it.
+
+        Arguments:
+            seed: The trial's seed.
+
+        Returns:
+            A state, shape `(len(lower),)`.
+
+        Raises:
+            TypeError: If `seed` is not an integer (OverflowError if negative).
+        """
 
 @final
 class Trial:
-    """Everything random about one trial, derived from its seed."""
+    """Everything random about one trial, derived from its seed: its initial state, measurement
+    noise, fresh network and sampled task, each from an independent stream (so changing one
+    setting does not shift another's draws).
+
+    Arguments:
+        seed: The trial's seed (the experiments use 1, 2, ...).
+
+    Raises:
+        TypeError: If `seed` is not an integer (OverflowError if negative).
+    """
     def __new__(cls, seed: int) -> Trial: ...
     @property
     def seed(self) -> int:
         """The trial's seed."""
     def initial_state(self, distribution: InitialStateDistribution) -> _F64Array:
-        """The trial's initial state."""
+        """The trial's initial state.
+
+        Arguments:
+            distribution: The distribution to draw from.
+
+        Returns:
+            A state, shape `(len(distribution.lower),)`.
+
+        Raises:
+            TypeError: If `distribution` is not an `InitialStateDistribution`.
+        """
     @property
     def noise_seed(self) -> int:
         """Seed of the trial's measurement noise."""
@@ -896,47 +1701,109 @@ class Trial:
         """Seed of the trial's sampled task."""
 
 def cartpole_tasks(count: int | None = None, seed: int = 0) -> list[dict[str, float]]:
-    """The cart-pole task family: the paper's grid of 10 ratios (default), or `count` tasks drawn
-    uniformly with `seed`. Each task is a dict of keyword arguments for `Dynamics.cartpole` and
-    `Plant.rapier_cartpole`.
+    """The cart-pole task family: the nominal parameters (the true ones times 0.66) scaled by a
+    ratio in [0.75, 2.0].
+
+    Arguments:
+        count: Number of tasks drawn uniformly; None (the default) gives the paper's grid of 10
+            evenly spaced ratios.
+        seed: Seed of the uniform draws. Default 0.
+
+    Returns:
+        A list of dicts `{"cart_mass", "pole_mass", "half_length", "gravity"}`, keyword
+        arguments for `Dynamics.cartpole` and `Plant.rapier_cartpole`.
+
+    Raises:
+        TypeError: If an argument is not an integer (OverflowError if negative).
     """
 def quadrotor_tasks(count: int | None = None, seed: int = 0) -> list[dict[str, float]]:
-    """The quadrotor task family: the paper's 10 x 10 grid of mass and inertia ratios (default), or
-    `count` uniform draws. Each task is a dict for `Dynamics.quadrotor` / `Plant.rapier_quadrotor`.
+    """The quadrotor task family: the nominal mass and inertia scaled by ratios in [0.75, 2.0].
+
+    Arguments:
+        count: Number of tasks drawn uniformly; None (the default) gives the paper's 10 x 10 grid
+            of `linspace(0.75, 2.0, 10)` (mass ratio outer, inertia ratio inner).
+        seed: Seed of the uniform draws. Default 0.
+
+    Returns:
+        A list of dicts `{"mass", "inertia", "arm_length", "gravity", "thrust_min",
+        "thrust_max"}`, keyword arguments for `Dynamics.quadrotor` and `Plant.rapier_quadrotor`.
+
+    Raises:
+        TypeError: If an argument is not an integer (OverflowError if negative).
     """
 def van_der_pol_tasks(count: int | None = None, seed: int = 0) -> list[float]:
-    """The Van der Pol family: `mu in {0.0, 0.1, ..., 1.0}` (default) or `count` uniform draws."""
+    """The Van der Pol task family.
+
+    Arguments:
+        count: Number of values drawn uniformly in [0, 1]; None (the default) gives the grid
+            `mu in {0.0, 0.1, ..., 1.0}`.
+        seed: Seed of the uniform draws. Default 0.
+
+    Returns:
+        The values of `mu`, for `Dynamics.van_der_pol` and `Plant.van_der_pol`.
+
+    Raises:
+        TypeError: If an argument is not an integer (OverflowError if negative).
+    """
 
 # --- online adaptation ----------------------------------------------------------------------
 
 @final
 class UpdateMode:
-    """Where updates run."""
+    """Where the adapter's updates run (`AdapterConfig.mode`).
+
+    Members:
+        INLINE: Inside the control step that triggers it: deterministic, and the step takes the
+            update's time. The default.
+        BACKGROUND: On a worker thread while control continues; the new weights reach the
+            controller at the start of a later step.
+    """
     INLINE: ClassVar[UpdateMode]
     BACKGROUND: ClassVar[UpdateMode]
 
 @final
 class UpdateOutcome:
-    """How an update ended."""
+    """How an update ended (`UpdateReport.outcome`).
+
+    Members:
+        ACCEPTED: The new weights were kept.
+        REJECTED_NON_FINITE: A loss or gradient was not finite; the last good weights were kept.
+        REJECTED_WORSE: The batch loss grew by more than `max_loss_ratio`; the last good weights
+            were kept.
+    """
     ACCEPTED: ClassVar[UpdateOutcome]
     REJECTED_NON_FINITE: ClassVar[UpdateOutcome]
     REJECTED_WORSE: ClassVar[UpdateOutcome]
 
 @final
 class Variant:
-    """The three controllers the paper compares."""
+    """The three controllers the paper compares.
+
+    Members:
+        NOMINAL: Nominal MPC: no residual, no adaptation.
+        MLP: Nominal plus a freshly initialized MLP, fine-tuned online.
+        META_MLP: Nominal plus the meta-learned MLP, fine-tuned online (the method).
+    """
     NOMINAL: ClassVar[Variant]
     MLP: ClassVar[Variant]
     META_MLP: ClassVar[Variant]
 
 @final
 class UpdateSchedule:
-    """When updates run: `UpdateSchedule.period(seconds)` (the paper's `T_update`),
+    """When the adapter's updates run: `UpdateSchedule.period(seconds)` (the paper's `T_update`),
     `UpdateSchedule.every_step()` or `UpdateSchedule.manual()` (only `Adapter.update_now`).
     """
     @staticmethod
     def period(seconds: float) -> UpdateSchedule:
-        """Every `seconds` of controller time."""
+        """An update every `seconds` of controller time (observed steps times the control period),
+        the first once that much time has passed.
+
+        Arguments:
+            seconds: The update period `T_update` (s), > 0.
+
+        Raises:
+            ConfigurationError: If `seconds` is not positive and finite.
+        """
     @staticmethod
     def every_step() -> UpdateSchedule:
         """At every control step."""
@@ -946,8 +1813,18 @@ class UpdateSchedule:
 
 @final
 class AdamConfig:
-    """Settings of Adam (torch's semantics). Unset arguments take torch's defaults (`lr = 1e-3`,
-    betas `(0.9, 0.999)`, `eps = 1e-8`, no weight decay).
+    """Settings of Adam with torch's semantics, for the adapter's fine-tuning. Unset arguments take
+    torch's defaults.
+
+    Arguments:
+        lr: Learning rate, >= 0. Default 1e-3.
+        betas: Decays of the first and second moment, each in [0, 1). Default (0.9, 0.999).
+        eps: Added to the denominator, > 0. Default 1e-8.
+        weight_decay: L2 penalty, >= 0. Default 0.
+        decoupled_weight_decay: Decay the weights directly (AdamW). Default False.
+
+    Raises:
+        ConfigurationError: If a setting is out of its range.
     """
     def __new__(
         cls,
@@ -977,9 +1854,22 @@ class AdamConfig:
 @final
 class AdapterConfig:
     """Settings of the online adapter. Unset arguments take the Rust defaults, the paper's
-    cart-pole values: an update every 0.2 s of 20 full-batch Adam steps (lr 1e-3) on the newest
-    20 samples of a 200-sample buffer, MSE, inline, updates that make their batch loss more than
-    2x worse discarded.
+    cart-pole values.
+
+    Arguments:
+        schedule: When updates run. Default `UpdateSchedule.period(0.2)`.
+        epochs: Full-batch Adam steps per update. Default 20.
+        batch_size: Samples per update, the newest in the buffer, >= 1. Default 20.
+        buffer_capacity: Samples kept (a ring buffer), >= `batch_size`. Default 200.
+        optimizer: The fine-tuning Adam; its moments persist across updates. Default
+            `AdamConfig(lr=1e-3)`.
+        loss: The fine-tuning loss, a `Loss` or its name. Default MSE.
+        mode: Inline or background. Default `UpdateMode.INLINE`.
+        max_loss_ratio: Updates whose final batch loss exceeds this times the initial one are
+            discarded, >= 1. Default 2.
+
+    Raises:
+        ConfigurationError: If a setting is out of its range or the loss is unknown.
     """
     def __new__(
         cls,
@@ -1077,29 +1967,68 @@ class AdapterStats:
 
 @final
 class Adapter:
-    """The online adapter on its own: labels `(x_k, u_k)` with the backward-difference
-    acceleration minus the nominal one, keeps a ring buffer, and fine-tunes a copy of `mlp` on
-    the newest samples when due. Use it with your own controller: call `observe(x, u)` after
-    each applied input and `poll()` to collect new weights.
+    """The online adapter on its own. It labels each `(x_k, u_k)` with the backward-difference
+    acceleration `(v_{k+1} - v_k) / dt` minus the nominal model's, keeps the samples in a ring
+    buffer, and fine-tunes a copy of `mlp` on the newest `batch_size` of them when an update is
+    due. Use it with your own controller: call `observe(x, u)` after each applied input, and
+    `poll()` to collect new weights (inline updates deliver them from `observe` too).
+
+    Arguments:
+        nominal: The nominal model (copied in).
+        mlp: The starting residual network, mapping `[x; u]` to `len(rows)` residuals (copied
+            in).
+        dt: The control period (s), the spacing of the observations, > 0.
+        config: Settings. Default `AdapterConfig()`.
+        rows: State rows the residual corrects. Default the nominal model's velocity rows.
+
+    Raises:
+        ConfigurationError: If `dt` or a setting is out of its range, or `mlp` does not map
+            `state_dim + input_dim` inputs to `len(rows)` outputs.
     """
     def __new__(
         cls, nominal: Dynamics, mlp: Mlp, dt: float, config: AdapterConfig | None = None, rows: Sequence[int] | None = None
     ) -> Adapter: ...
     def observe(self, x: _ArrayLike, u: _ArrayLike) -> AdaptationEvent:
-        """Records that `u` was applied at measured state `x`; runs (inline) or starts
-        (background) an update if one is due.
+        """Records that `u` was applied at the measured state `x`; runs (inline) or starts
+        (background) an update if one is due. A sample whose label is not finite is dropped.
+
+        Arguments:
+            x: Measured state, shape `(state_dim,)`.
+            u: Applied input, shape `(input_dim,)`.
+
+        Returns:
+            An `AdaptationEvent`: what the adapter did in this step.
+
+        Raises:
+            BadInputError: If `x` or `u` has the wrong shape or dtype or is not finite.
+            SolverError: If the background worker has died.
         """
     def update_now(self) -> AdaptationEvent:
-        """Runs or starts an update on the newest samples now (nothing until enough exist)."""
+        """Runs (inline) or starts (background) an update on the newest samples now, whatever the
+        schedule; does nothing until `batch_size` samples exist or while the worker is busy.
+
+        Returns:
+            An `AdaptationEvent`.
+        """
     def poll(self) -> tuple[UpdateReport | None, _F64Array | None]:
-        """Collects finished work without waiting: `(report or None, new weights or None)`.
-        Raises `SolverError` once the background worker has died.
+        """Collects finished background work without waiting (inline updates have nothing pending).
+
+        Returns:
+            `(report or None, new weights (num_params,) or None)`: the last finished update and, if
+            it was accepted, its weights.
+
+        Raises:
+            SolverError: If the background worker has died.
         """
     def start_episode(self) -> None:
-        """Forgets the previous sample (no label spans two episodes); keeps weights and buffer."""
+        """Forgets the previous sample, so no label spans two episodes; keeps the weights, optimizer
+        and buffer.
+        """
     def wait_idle(self) -> None:
-        """Blocks until a background update has finished (returns at once inline); raises
-        `SolverError` if the worker died instead.
+        """Blocks until a background update has finished (returns at once inline).
+
+        Raises:
+            SolverError: If the background worker has died.
         """
     @property
     def stats(self) -> AdapterStats:
@@ -1108,7 +2037,17 @@ class Adapter:
     def buffered_samples(self) -> int:
         """Samples in the buffer."""
     def newest_samples(self, k: int) -> tuple[_F64Array, _F64Array]:
-        """The newest `k` samples as `(inputs (k, n + m), targets (k, rows))`."""
+        """The newest samples in the buffer, newest last.
+
+        Arguments:
+            k: How many; fewer are returned if the buffer holds fewer.
+
+        Returns:
+            `(inputs (k, state_dim + input_dim), targets (k, len(rows)))`.
+
+        Raises:
+            TypeError: If `k` is not an integer (OverflowError if negative).
+        """
     @property
     def time(self) -> float:
         """Controller time (s): observed steps times the period."""
@@ -1129,9 +2068,25 @@ class ControlReport:
 @final
 class AdaptiveController:
     """The adaptive MPC of the paper: an RTI solver over `nominal + MLP residual` and an adapter
-    that keeps the residual up to date, as `Variant.NOMINAL`, `MLP` (give a fresh `Mlp`) or
-    `META_MLP` (give the meta-learned one). Each `step(x)` picks up new weights, solves, and
-    feeds the adapter; the GIL is released throughout.
+    that keeps the residual up to date. Each `step(x)` picks up new weights, solves, and feeds
+    the adapter; the GIL is released throughout.
+
+    Arguments:
+        variant: `Variant.NOMINAL` (the network is ignored and nothing adapts), `MLP` (give a
+            fresh `Mlp`) or `META_MLP` (give the meta-learned one).
+        ocp: The problem (copied in).
+        nominal: The nominal model (copied in).
+        mlp: The starting residual network, mapping `[x; u]` to the nominal model's velocity
+            rows (copied in).
+        adapter: Adapter settings. Default `AdapterConfig()`.
+        settings: Solver settings. Default `RtiSettings()`.
+        control_period: Time between steps (s), > 0; the adapter's labels and schedule use it.
+            Default 0.02.
+
+    Raises:
+        ConfigurationError: If `control_period` or a setting is out of its range, or `mlp` or
+            `nominal` does not fit the problem.
+        SolverError: If Clarabel refuses the problem data.
     """
     def __new__(
         cls,
@@ -1144,12 +2099,33 @@ class AdaptiveController:
         control_period: float = 0.02,
     ) -> AdaptiveController: ...
     def start_episode(self, x0: _ArrayLike, u_guess: _ArrayLike) -> None:
-        """Starts an episode from `x0`, the plan initialized by simulating the model under the
-        constant input `u_guess` (weights, optimizer and buffer persist).
+        """Starts an episode from `x0`: the plan is initialized by simulating the model under a
+        constant input, and the adapter forgets its previous sample (weights, optimizer and buffer
+        persist).
+
+        Arguments:
+            x0: Initial state, shape `(state_dim,)`.
+            u_guess: The constant input of the initial plan, shape `(input_dim,)` (e.g. the hover
+                thrust).
+
+        Raises:
+            BadInputError: If a shape or dtype is wrong, or a value or the simulated plan is not
+                finite.
         """
     def step(self, x: _ArrayLike, out: _F64Array | None = None) -> _F64Array:
-        """One control step from the measured state `x`; returns the input (into `out` if given).
-        The step's report is `last_report`.
+        """One control step: picks up new weights, solves the MPC from `x`, feeds the adapter. A QP
+        failure is not an error: the step falls back and `last_report` says so.
+
+        Arguments:
+            x: Measured state, shape `(state_dim,)`.
+            out: Optional float64 array `(input_dim,)` to write the input into (no allocation).
+
+        Returns:
+            The input to apply, shape `(input_dim,)` (`out` itself if given).
+
+        Raises:
+            BadInputError: If `x` or `out` has the wrong shape or dtype, or `x` is not finite.
+            SolverError: If the background worker has died (see `stop_adaptation`).
         """
     @property
     def last_report(self) -> ControlReport | None:
@@ -1158,7 +2134,15 @@ class AdaptiveController:
     def variant(self) -> Variant:
         """The variant."""
     def set_reference(self, x_ref: _ArrayLike, u_ref: _ArrayLike | None = None) -> None:
-        """Sets the reference: `x_ref` (n,) or (N+1, n), `u_ref` (m,) or (N, m)."""
+        """Sets the references the cost tracks, used from the next step.
+
+        Arguments:
+            x_ref: State reference: shape `(n,)` for every stage or `(N+1, n)` per stage.
+            u_ref: Input reference: shape `(m,)` or `(N, m)`. Default unchanged (zeros at first).
+
+        Raises:
+            BadInputError: If a shape or dtype is wrong or a value is not finite.
+        """
     @property
     def predicted_states(self) -> _F64Array:
         """Predicted states of the last plan (N+1, n)."""
@@ -1175,7 +2159,11 @@ class AdaptiveController:
     def adapter_stats(self) -> AdapterStats | None:
         """Update counts (`None` for the nominal variant)."""
     def wait_idle(self) -> None:
-        """Blocks until a background update has finished; raises `SolverError` if the worker died."""
+        """Blocks until a background update has finished (returns at once inline).
+
+        Raises:
+            SolverError: If the background worker has died.
+        """
     def stop_adaptation(self) -> None:
         """Ends online adaptation: the controller goes on with the weights it has (what to do after
         a `SolverError` from a dead background worker).
@@ -1185,7 +2173,13 @@ class AdaptiveController:
 
 @final
 class QuadrotorTask:
-    """The quadrotor's two tasks."""
+    """The quadrotor's two experiments, for `run_quadrotor`.
+
+    Members:
+        STABILIZE: Hold `[0, 0, 1, 0, 0, 0]` (experiment 3).
+        TRACK: Follow the circle of centre (0, 1) and radius 0.5 m with a period of 15 s
+            (experiment 4, `circle_reference`).
+    """
     STABILIZE: ClassVar[QuadrotorTask]
     TRACK: ClassVar[QuadrotorTask]
 
@@ -1193,19 +2187,44 @@ class QuadrotorTask:
 class Dataset:
     """A meta-training dataset: per task, network inputs `[x; u]` and residual targets. Stored as
     one safetensors file (format `metampc-dataset/1`, readable with
-    `safetensors.numpy.load_file`).
+    `safetensors.numpy.load_file`). `len(dataset)` is the number of tasks.
+
+    Arguments:
+        system: Which system the data are of (`"cartpole"`, `"quadrotor"`, `"vanderpol"` pick
+            the study's MAML settings in `meta_train`; any other name is allowed).
+        tasks: `[(inputs (k, input_dim), targets (k, target_dim)), ...]`, at least one task,
+            each with at least one sample and the same widths.
+        descriptions: One text per task (e.g. its parameters as JSON). Default empty.
+
+    Raises:
+        BadInputError: If there is no task, a task has no sample, or a shape or dtype is wrong.
     """
     def __new__(
         cls, system: str, tasks: Iterable[tuple[_ArrayLike, _ArrayLike]], descriptions: Sequence[str] | None = None
     ) -> Dataset: ...
     @staticmethod
     def load(path: str | os.PathLike[str]) -> Dataset:
-        """Reads a dataset file."""
+        """Reads a dataset file written by `save`.
+
+        Arguments:
+            path: The file.
+
+        Raises:
+            MetampcIOError: If the file cannot be read.
+            WeightsFileError: If it is not a metampc dataset or is corrupted.
+        """
     def save(self, path: str | os.PathLike[str]) -> None:
-        """Writes the dataset file."""
+        """Writes the dataset as one safetensors file.
+
+        Arguments:
+            path: The file to write.
+
+        Raises:
+            MetampcIOError: If the file cannot be written.
+        """
     @property
     def system(self) -> str:
-        """Which system."""
+        """Which system the data are of."""
     @property
     def input_dim(self) -> int:
         """Width of an input row."""
@@ -1217,23 +2236,47 @@ class Dataset:
     def total_samples(self) -> int:
         """Samples over all tasks."""
     def task(self, i: int) -> tuple[_F64Array, _F64Array]:
-        """Task `i` as `(inputs, targets)`."""
+        """One task's samples.
+
+        Arguments:
+            i: The task's index, below `len(dataset)`.
+
+        Returns:
+            `(inputs (k, input_dim), targets (k, target_dim))`, copies.
+
+        Raises:
+            BadInputError: If there is no task `i`.
+        """
     def description(self, i: int) -> str:
-        """Description of task `i` (e.g. its physical parameters as JSON)."""
+        """The description of one task (e.g. its physical parameters as JSON).
+
+        Arguments:
+            i: The task's index, below `len(dataset)`.
+
+        Returns:
+            The text (empty if none was given).
+
+        Raises:
+            BadInputError: If there is no task `i`.
+        """
     @property
     def config(self) -> str:
         """The collection settings (JSON text)."""
     @property
     def fingerprint(self) -> int:
-        """What the meta-training cache keys on."""
+        """A hash of the dataset's contents, what the meta-training cache keys on."""
 
 _Config = Mapping[str, Any]
 # False, True (tqdm bars) or progress(stage, done, total, metrics); None: the function's default.
 _Progress = bool | Callable[[str, int, int, dict[str, float]], object] | None
 
 def paper_config() -> dict[str, Any]:
-    """Every setting of the study (docs/protocol.md (experiments)) as a dict; edit it and pass it (or part of it)
-    to `run_paper`.
+    """Every setting of the study (docs/protocol.md), the defaults of `run_paper`.
+
+    Returns:
+        A dict of plain values (JSON types) with one key per stage (`"vdp_data"`, `"vdp_meta"`,
+        `"vdp"`, `"cartpole_data"`, ...); edit it and pass it, or any part of it, to `run_paper`
+        or to the stage's function.
     """
 def run_paper(
     config: _Config | None = None,
@@ -1244,11 +2287,30 @@ def run_paper(
     record_dir: str | os.PathLike[str] | None = None,
 ) -> dict[str, Any]:
     """Runs the whole study: data collection and meta-training (cached in `cache_dir`), the four
-    experiments, the claims. Returns the results as a dict (the JSON the `paper` example
-    writes) with the printed table under `"table"`; writes the JSON to `output` if given.
-    `every_step` adds the adaptive controllers updating at every control step; `record_dir`
-    records the first trial of every robot controller as MCAP. `progress` (default `True`: tqdm
-    bars) as in `metampc.progress`.
+    experiments, the claims. The GIL is released while it runs; trials run in parallel and the
+    results do not depend on the number of threads.
+
+    Arguments:
+        config: Overrides of `paper_config()`, nested like it (e.g.
+            `{"cartpole": {"trials": 10}}`); unknown keys are refused. Default none.
+        cache_dir: Where datasets and meta-learned weights are cached, keyed by everything that
+            determines them. Default `results/cache`.
+        progress: `True` (tqdm bars, the default here), `False`, or a callable
+            `progress(stage, done, total, metrics)` (see `metampc.progress`).
+        output: Also write the results as JSON to this file. Default none.
+        every_step: Add the adaptive controllers that update at every control step. Default
+            False.
+        record_dir: Record the first trial of every robot controller as MCAP files here. Default
+            none.
+
+    Returns:
+        The results as a dict (the JSON the `paper` example writes: config, per-experiment
+        trials and summaries, claims), with the printed table under `"table"`.
+
+    Raises:
+        ConfigurationError: If `config` has an unknown key or a value out of its range.
+        MetampcIOError: If the cache, `output` or `record_dir` cannot be written.
+        WeightsFileError: If a cached file is corrupted (delete it to retrain).
     """
 def meta_init(
     system: str,
@@ -1256,43 +2318,150 @@ def meta_init(
     cache_dir: str | os.PathLike[str] | None = None,
     progress: _Progress = None,
 ) -> tuple[Mlp, dict[str, Any]]:
-    """The meta-learned initialization of one system (`"vanderpol"`, `"cartpole"` or
-    `"quadrotor"`), its data and weights cached in `cache_dir` (trained only when the cache has
-    no entry for these settings): `(mlp, summary)`.
+    """The meta-learned initialization of one system: its data are collected and MAML trained only
+    when the cache has no entry for these settings, else both are loaded.
+
+    Arguments:
+        system: `"vanderpol"`, `"cartpole"` or `"quadrotor"`.
+        config: Overrides of `paper_config()` (its `*_data` and `*_meta` parts matter here).
+            Default none.
+        cache_dir: The cache. Default `results/cache`.
+        progress: `False` (the default here), `True` (tqdm bars) or a callable.
+
+    Returns:
+        `(mlp, summary)`: the initialization and a dict of how it was obtained (cached or not,
+        path, final meta-loss, seconds).
+
+    Raises:
+        ConfigurationError: If `system` is unknown, or `config` has an unknown key or a value
+            out of its range.
+        MetampcIOError: If the cache cannot be read or written.
+        WeightsFileError: If a cached file is corrupted.
     """
 def meta_inits(
     config: _Config | None = None, cache_dir: str | os.PathLike[str] | None = None, progress: _Progress = None
 ) -> dict[str, Any]:
-    """The three meta-learned initializations of the study (data and weights cached in
-    `cache_dir`): `{"vanderpol": Mlp, "cartpole": Mlp, "quadrotor": Mlp, "summaries": {...}}`.
+    """The three meta-learned initializations of the study, each as `meta_init` gives it.
+
+    Arguments:
+        config: Overrides of `paper_config()`. Default none.
+        cache_dir: The cache. Default `results/cache`.
+        progress: `False` (the default here), `True` (tqdm bars) or a callable.
+
+    Returns:
+        `{"vanderpol": Mlp, "cartpole": Mlp, "quadrotor": Mlp, "summaries": {name: dict}}`.
+
+    Raises:
+        ConfigurationError: If `config` has an unknown key or a value out of its range.
+        MetampcIOError: If the cache cannot be read or written.
+        WeightsFileError: If a cached file is corrupted.
     """
 def run_vanderpol(meta_init: Mlp, config: _Config | None = None) -> dict[str, Any]:
-    """Experiment 1, Van der Pol prediction, with `meta_init` for the MetaMLP; `config` overrides
-    `paper_config()["vdp"]`.
+    """Experiment 1, Van der Pol prediction: every second, the nominal model and the nominal model
+    plus a residual MLP (fresh, or the MetaMLP) fine-tuned on the previous second's samples
+    predict the next second of the true oscillator; the error is each segment's RMSE.
+
+    Arguments:
+        meta_init: The meta-learned network for the MetaMLP (e.g. `meta_init("vanderpol")[0]`).
+        config: Overrides of `paper_config()["vdp"]`. Default none.
+
+    Returns:
+        The experiment's results as a dict (per-model segment errors and trajectories).
+
+    Raises:
+        ConfigurationError: If `config` has an unknown key or a value out of its range, or
+            `meta_init` has the wrong architecture.
     """
 def run_cartpole(meta_init: Mlp, config: _Config | None = None, progress: _Progress = None) -> dict[str, Any]:
-    """Experiment 2, cart-pole stabilization, with `meta_init` for the MetaMLP; `config`
-    overrides `paper_config()["cartpole"]` (e.g. `{"trials": 10}`).
+    """Experiment 2, cart-pole stabilization: the nominal MPC, the MLP and the MetaMLP adaptive
+    MPCs on the rapier cart-pole, one trial per seed.
+
+    Arguments:
+        meta_init: The meta-learned network for the MetaMLP.
+        config: Overrides of `paper_config()["cartpole"]` (e.g. `{"trials": 10}`). Default none.
+        progress: `False` (the default here), `True` (tqdm bars) or a callable.
+
+    Returns:
+        The experiment's results as a dict (per-controller trials and summaries).
+
+    Raises:
+        ConfigurationError: If `config` has an unknown key or a value out of its range, or
+            `meta_init` has the wrong architecture.
+        MetampcIOError: If a recording cannot be written.
     """
 def run_quadrotor(
     task: QuadrotorTask, meta_init: Mlp, config: _Config | None = None, progress: _Progress = None
 ) -> dict[str, Any]:
-    """Experiments 3 and 4, quadrotor stabilization or circle tracking, with `meta_init` for the
-    MetaMLP; `config` overrides `paper_config()["quadrotor_stabilization"]` (or `_tracking`).
+    """Experiments 3 and 4, quadrotor stabilization or circle tracking: the three controllers on
+    the rapier quadrotor, one trial per seed.
+
+    Arguments:
+        task: `QuadrotorTask.STABILIZE` or `QuadrotorTask.TRACK`.
+        meta_init: The meta-learned network for the MetaMLP.
+        config: Overrides of `paper_config()["quadrotor_stabilization"]` (or
+            `["quadrotor_tracking"]`). Default none.
+        progress: `False` (the default here), `True` (tqdm bars) or a callable.
+
+    Returns:
+        The experiment's results as a dict (per-controller trials and summaries).
+
+    Raises:
+        ConfigurationError: If `config` has an unknown key or a value out of its range, or
+            `meta_init` has the wrong architecture.
+        MetampcIOError: If a recording cannot be written.
     """
 def circle_reference(t: float) -> _F64Array:
-    """The circle reference of experiment 4 at time `t`: `[x, x', z, z', th, th']`."""
+    """The circle reference of experiment 4: centre (0, 1), radius 0.5 m, period 15 s.
+
+    Arguments:
+        t: Time (s).
+
+    Returns:
+        The reference state `[x, x', z, z', th, th']` at `t` (m, m/s, rad, rad/s).
+
+    Raises:
+        TypeError: If `t` is not a number.
+    """
 def collect_cartpole_dataset(config: _Config | None = None, tasks: Sequence[Mapping[str, float]] | None = None) -> Dataset:
-    """Collects cart-pole meta-training data: for each task (default: the paper's grid; else a list
-    of dicts as `cartpole_tasks()` returns), episodes of the rapier plant under the nominal MPC.
-    `config` overrides `paper_config()["cartpole_data"]`.
+    """Collects cart-pole meta-training data: for each task, episodes of the rapier plant under
+    the nominal MPC from random initial states, labelled as the online adapter labels.
+
+    Arguments:
+        config: Overrides of `paper_config()["cartpole_data"]`. Default none.
+        tasks: A list of dicts as `cartpole_tasks()` returns. Default the paper's grid.
+
+    Returns:
+        The `Dataset`.
+
+    Raises:
+        ConfigurationError: If `config` or `tasks` has an unknown key or a value out of range.
     """
 def collect_quadrotor_dataset(config: _Config | None = None, tasks: Sequence[Mapping[str, float]] | None = None) -> Dataset:
-    """Collects quadrotor meta-training data (stabilization episodes) for each task (default: the
-    paper's 10 x 10 grid). `config` overrides `paper_config()["quadrotor_data"]`.
+    """Collects quadrotor meta-training data: for each task, stabilization episodes of the rapier
+    plant under the nominal MPC from random initial states, labelled as online.
+
+    Arguments:
+        config: Overrides of `paper_config()["quadrotor_data"]`. Default none.
+        tasks: A list of dicts as `quadrotor_tasks()` returns. Default the paper's 10 x 10 grid.
+
+    Returns:
+        The `Dataset`.
+
+    Raises:
+        ConfigurationError: If `config` or `tasks` has an unknown key or a value out of range.
     """
 def collect_van_der_pol_dataset(config: _Config | None = None) -> Dataset:
-    """Collects the Van der Pol data; `config` overrides `paper_config()["vdp_data"]`."""
+    """Collects the Van der Pol meta-training data: trajectories of each `mu` of the task family.
+
+    Arguments:
+        config: Overrides of `paper_config()["vdp_data"]`. Default none.
+
+    Returns:
+        The `Dataset`.
+
+    Raises:
+        ConfigurationError: If `config` has an unknown key or a value out of its range.
+    """
 def meta_train(
     name: str,
     dataset: Dataset,
@@ -1300,14 +2469,40 @@ def meta_train(
     cache_dir: str | os.PathLike[str] | None = None,
     progress: _Progress = None,
 ) -> tuple[Mlp, dict[str, Any]]:
-    """MAML over `dataset` with a progress bar (stderr) and a cache: the weights are stored in
-    `cache_dir` under `name` and a key of the dataset and settings, and re-running with
-    unchanged inputs loads them instead of training. `config` overrides the study's settings
-    for the dataset's system (`paper_config()["cartpole_meta"]`, ...). An interrupted training
-    resumes from its last checkpoint (every tenth of the run) to the same weights. Returns
-    `(mlp, {"cached", "path", "final_meta_loss", "seconds", "resumed_from"})`.
+    """MAML over `dataset`, cached: the weights are stored in `cache_dir` under `name` and a key
+    of the dataset and settings, and re-running with unchanged inputs loads them instead of
+    training. An interrupted training resumes from its last checkpoint (every tenth of the run)
+    to the same weights; a corrupt or foreign checkpoint is reported and ignored.
+
+    Arguments:
+        name: The cache entry's name (a file-name stem).
+        dataset: The tasks to meta-train on.
+        config: Overrides of the study's MAML settings for the dataset's system
+            (`paper_config()["cartpole_meta"]`, `["quadrotor_meta"]` or `["vdp_meta"]`; the
+            cart-pole's for other systems). Default none.
+        cache_dir: The cache. Default `results/cache`.
+        progress: `False` (the default here), `True` (tqdm bars) or a callable.
+
+    Returns:
+        `(mlp, info)` with `info = {"cached", "path", "final_meta_loss", "seconds",
+        "resumed_from"}`.
+
+    Raises:
+        ConfigurationError: If `config` has an unknown key or a value out of its range, or does
+            not fit the dataset's widths.
+        MetampcIOError: If the cache cannot be read or written.
+        WeightsFileError: If a cached weights file is corrupted.
     """
 def read_recording(path: str | os.PathLike[str]) -> dict[str, list[dict[str, Any]]]:
-    """Reads an MCAP recording: `{topic: [message, ...]}`, each message the decoded JSON dict
-    (its time under `"t"`), in log order.
+    """Reads an MCAP recording written with `run_paper(record_dir=...)`.
+
+    Arguments:
+        path: The `.mcap` file.
+
+    Returns:
+        `{topic: [message, ...]}`, each message the decoded JSON dict (its time under `"t"`),
+        in log order.
+
+    Raises:
+        MetampcIOError: If the file cannot be read or is not a metampc recording.
     """

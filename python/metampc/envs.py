@@ -137,7 +137,25 @@ def _settings(box: tuple[list[float], list[float]], noise_std: Any, substeps: in
 
 
 class CartPoleEnv(_PlantEnv):
-    """Cart-pole stabilization (experiment 2); parameters default to the paper's true system."""
+    """Cart-pole stabilization (experiment 2); parameters default to the paper's true system.
+
+    Arguments:
+        cart_mass: Cart mass (kg). Default 1.0.
+        pole_mass: Pole mass (kg). Default 0.1.
+        half_length: Pivot to the pole's centre of mass (m). Default 0.5.
+        gravity: Gravitational acceleration (m/s^2). Default 9.81.
+        force_limit: Largest force magnitude (N), the action space's bound. Default 10.
+        noise_std: Measurement noise standard deviation, one value or one per state
+            component, in the state's units. Default none.
+        substeps: Physics steps per control period. Default 5.
+        control_rate: Control steps per second (Hz). Default 50.
+        analytic: Integrate the paper's equations instead of simulating with rapier. Default
+            False.
+
+    Raises:
+        ConfigurationError: If a parameter or setting is out of its range.
+        BadInputError: If ``noise_std`` has the wrong length.
+    """
 
     def __init__(
         self,
@@ -164,7 +182,26 @@ class CartPoleEnv(_PlantEnv):
 
 
 class QuadrotorEnv(_PlantEnv):
-    """2D quadrotor stabilization at ``[0, 0, 1, 0, 0, 0]`` (experiment 3)."""
+    """2D quadrotor stabilization at ``[0, 0, 1, 0, 0, 0]`` (experiment 3); parameters default
+    to the paper's true system.
+
+    Arguments:
+        mass: Mass (kg). Default 0.027.
+        inertia: Pitch moment of inertia (kg m^2). Default 1.4e-5.
+        arm_length: Rotor-to-rotor distance (m). Default 0.0397.
+        gravity: Gravitational acceleration (m/s^2). Default 9.81.
+        thrust_min: Lower thrust bound per rotor (N), the action space's. Default 0.05632.
+        thrust_max: Upper thrust bound per rotor (N). Default 0.29668.
+        noise_std: Measurement noise standard deviation, one value or one per state
+            component, in the state's units. Default none.
+        substeps: Physics steps per control period. Default 5.
+        control_rate: Control steps per second (Hz). Default 50.
+        analytic: Integrate the equations instead of simulating with rapier. Default False.
+
+    Raises:
+        ConfigurationError: If a parameter or setting is out of its range.
+        BadInputError: If ``noise_std`` has the wrong length.
+    """
 
     def __init__(
         self,
@@ -213,7 +250,20 @@ class QuadrotorTrackEnv(QuadrotorEnv):
 
 
 class VanDerPolEnv(_PlantEnv):
-    """The Van der Pol oscillator with an input on its acceleration, driven to the origin."""
+    """The Van der Pol oscillator with an input on its acceleration, driven to the origin.
+
+    Arguments:
+        mu: Damping parameter. Default 0.3.
+        force_limit: Largest input magnitude, the action space's bound. Default 1.
+        noise_std: Measurement noise standard deviation, one value or one per state
+            component, in the state's units. Default none.
+        substeps: Physics steps per control period. Default 5.
+        control_rate: Control steps per second (Hz). Default 50.
+
+    Raises:
+        ConfigurationError: If a parameter or setting is out of its range.
+        BadInputError: If ``noise_std`` has the wrong length.
+    """
 
     def __init__(
         self,

@@ -30,11 +30,25 @@ def mlp_from_state_dict(
     """An ``Mlp`` from a state_dict of ``nn.Sequential(Linear, act, ..., Linear)``.
 
     Keys are ``"0.weight"``, ``"0.bias"``, ``"2.weight"``, ... (linear layers at even indices),
-    each under ``prefix`` if one is given (``"net."`` for a module that holds the Sequential as
-    ``self.net``). Without ``prefix``, the common prefix of all keys is found and removed when it
-    is one of ``module.`` (DataParallel), ``model.``, ``net.``, ``network.`` or ``mlp.``, nested
-    or not (``module.net.``). A key that does not fit, or a tensor of the wrong shape, is a
-    ``BadInputError`` naming it.
+    each under a module prefix: ``"net."`` for a module that holds the Sequential as
+    ``self.net``.
+
+    Arguments:
+        state_dict: Names to tensors (torch tensors on any device, numpy arrays or nested
+            lists), weights ``(out, in)`` and biases ``(out,)``.
+        activation: The hidden activation the network used (a state_dict does not say).
+            Default ``Activation.RELU``.
+        prefix: The module prefix of every key. Default: the common prefix of all keys when it
+            is a run of ``module.`` (DataParallel), ``model.``, ``net.``, ``network.`` or
+            ``mlp.`` (e.g. ``module.net.``), else none.
+
+    Returns:
+        The ``Mlp``, its weights converted to float64.
+
+    Raises:
+        BadInputError: If a key does not fit (naming it), a layer is missing, or a tensor has
+            the wrong shape (naming its key).
+        ConfigurationError: If ``activation`` is unknown.
     """
     keys = [k for k in state_dict if isinstance(k, str)]
     if len(keys) != len(state_dict):
@@ -84,9 +98,23 @@ def mlp_from_state_dict(
 def load_torch(
     path: str | os.PathLike[str], activation: Activation | str = Activation.RELU, prefix: str | None = None
 ) -> Mlp:
-    """An ``Mlp`` from a ``.pt``/``.pth`` file saved by ``torch.save``: a state_dict, or a dict
-    holding one under ``model_state_dict``, ``state_dict`` or ``model`` (a training checkpoint).
-    Read with ``weights_only=True`` (no code in the file runs). torch is imported here.
+    """An ``Mlp`` from a ``.pt``/``.pth`` file saved by ``torch.save``. The file is read with
+    ``weights_only=True``, so no code in it runs; torch is imported only here.
+
+    Arguments:
+        path: The file: a state_dict, or a dict holding one under ``model_state_dict``,
+            ``state_dict`` or ``model`` (a training checkpoint).
+        activation: The hidden activation the network used. Default ``Activation.RELU``.
+        prefix: The module prefix of the keys, as for ``mlp_from_state_dict``. Default
+            detected.
+
+    Returns:
+        The ``Mlp``.
+
+    Raises:
+        MetampcIOError: If there is no such file.
+        WeightsFileError: If torch cannot read it, or it holds no state_dict.
+        BadInputError: If the state_dict is not that of an ``nn.Sequential`` of Linear layers.
     """
     import torch
 
@@ -120,7 +148,18 @@ def _detect_prefix(keys: list[str]) -> str:
 
 
 def mlp_from_torch(model: "torch.nn.Module") -> Mlp:
-    """An ``Mlp`` from ``nn.Sequential(Linear, act, Linear, act, ..., Linear)`` (one activation type)."""
+    """An ``Mlp`` with the architecture and weights of a torch module.
+
+    Arguments:
+        model: An ``nn.Sequential(Linear, act, Linear, act, ..., Linear)`` with one activation
+            type among ReLU, Tanh, SiLU and Softplus (torch's default beta and threshold).
+
+    Returns:
+        The ``Mlp``, its weights converted to float64.
+
+    Raises:
+        BadInputError: If ``model`` is not such a Sequential.
+    """
     import torch
 
     layers = list(model.children()) if isinstance(model, torch.nn.Sequential) else None
@@ -138,10 +177,23 @@ def mlp_from_torch(model: "torch.nn.Module") -> Mlp:
 
 
 def mlp_to_torch(mlp: Mlp, dtype: "torch.dtype | None" = None) -> "torch.nn.Sequential":
-    """A torch ``nn.Sequential`` with ``mlp``'s weights (float64 unless ``dtype`` says otherwise)."""
+    """A torch ``nn.Sequential(Linear, act, ..., Linear)`` with ``mlp``'s architecture and weights.
+
+    Arguments:
+        mlp: The network.
+        dtype: The module's dtype. Default ``torch.float64`` (bitwise the same weights).
+
+    Returns:
+        The module, on the CPU.
+
+    Raises:
+        TypeError: If ``dtype`` is not a torch floating dtype.
+    """
     import torch
 
     dtype = dtype or torch.float64
+    if not (isinstance(dtype, torch.dtype) and dtype.is_floating_point):
+        raise TypeError(f"dtype: expected a torch floating dtype, got {dtype!r}")
     sizes = mlp.layer_sizes
     modules: list[torch.nn.Module] = []
     for i in range(len(sizes) - 1):

@@ -63,7 +63,17 @@ def _figure(rows: int, cols: int, size: tuple[float, float]) -> tuple[Figure, np
 
 def vanderpol(result: Results) -> Figure:
     """Experiment 1: the true states over time with each model's 1 s predictions (top), and
-    the phase portrait (bottom), for the first trial; RMSE mean +- std in the legend."""
+    the phase portrait (bottom), for the first trial; RMSE mean +- std in the legend.
+
+    Arguments:
+        result: ``run_vanderpol``'s result, or ``run_paper(...)["vanderpol"]``.
+
+    Returns:
+        The matplotlib figure.
+
+    Raises:
+        KeyError: If ``result`` lacks a field of the experiment's result dict.
+    """
     truth = np.asarray(result["example_truth"])
     variants = result["variants"]
     fig, axes = _figure(2, 2, (11, 7))
@@ -104,7 +114,17 @@ def vanderpol(result: Results) -> Figure:
 
 def cartpole(result: Results) -> Figure:
     """Experiment 2: the state trajectories of the first trial under each controller, with the
-    success rate and time to stabilize in the legend."""
+    success rate and time to stabilize in the legend.
+
+    Arguments:
+        result: ``run_cartpole``'s result, or ``run_paper(...)["cartpole"]``.
+
+    Returns:
+        The matplotlib figure.
+
+    Raises:
+        KeyError: If ``result`` lacks a field of the experiment's result dict.
+    """
     dt = float(result["control_period"])
     fig, axes = _figure(2, 2, (11, 7))
     names = ["cart position p (m)", "cart velocity p' (m/s)", "pole angle $\\theta$ (rad)", "pole rate $\\theta'$ (rad/s)"]
@@ -129,7 +149,17 @@ def cartpole(result: Results) -> Figure:
 
 def quadrotor_errors(result: Results) -> Figure:
     """Experiment 3 or 4: the x-z position error over time, mean +- std over the trials still
-    running (a trial that ended early, e.g. by a crash, drops out and is named in the legend)."""
+    running (a trial that ended early, e.g. by a crash, drops out and is named in the legend).
+
+    Arguments:
+        result: ``run_quadrotor``'s result (either task).
+
+    Returns:
+        The matplotlib figure.
+
+    Raises:
+        KeyError: If ``result`` lacks a field of the experiment's result dict.
+    """
     dt = float(result["control_period"])
     fig, axes = _figure(1, 1, (9, 5))
     ax = axes[0, 0]
@@ -157,8 +187,19 @@ def quadrotor_errors(result: Results) -> Figure:
 
 
 def tracking(result: Results, trials: int = 10) -> Figure:
-    """Experiment 4: the x-z paths of the first ``trials`` trials under each controller, with the
-    reference circle."""
+    """Experiment 4: the x-z paths of the first trials under each controller, with the
+    reference circle.
+
+    Arguments:
+        result: ``run_quadrotor(QuadrotorTask.TRACK, ...)``'s result.
+        trials: How many trials to draw (at most those recorded). Default 10.
+
+    Returns:
+        The matplotlib figure.
+
+    Raises:
+        KeyError: If ``result`` lacks a field of the experiment's result dict.
+    """
     controllers = result["controllers"]
     fig, axes = _figure(1, len(controllers), (4.5 * len(controllers), 4.8))
     w = np.linspace(0.0, 2.0 * np.pi, 400)
@@ -180,9 +221,21 @@ def tracking(result: Results, trials: int = 10) -> Figure:
 
 
 def recording(path: str | os.PathLike[str], predictions: int = 6, shooting_dt: float = 0.05) -> Figure:
-    """One recorded closed-loop run (MCAP): true and measured states with ``predictions`` of the
-    MPC's predicted trajectories (shooting interval ``shooting_dt``, the paper's 0.05 s)
-    overlaid, the applied inputs, and the step times."""
+    """One recorded closed-loop run (MCAP): true and measured states with some of the MPC's
+    predicted trajectories overlaid, the applied inputs, and the step times.
+
+    Arguments:
+        path: A recording of ``run_paper(record_dir=...)``.
+        predictions: How many predicted trajectories to overlay, evenly spaced. Default 6.
+        shooting_dt: The shooting interval of the predictions (s). Default 0.05, the paper's.
+
+    Returns:
+        The matplotlib figure.
+
+    Raises:
+        MetampcIOError: If the file cannot be read.
+        ValueError: If it holds no ``/plant/state`` messages.
+    """
     rec = read_recording(path)
     state = rec.get("/plant/state", [])
     if not state:
@@ -227,7 +280,20 @@ def recording(path: str | os.PathLike[str], predictions: int = 6, shooting_dt: f
 
 
 def paper_figures(results: Results, out_dir: str | os.PathLike[str], dpi: int = 130) -> list[Path]:
-    """Writes every figure of a ``run_paper`` result into ``out_dir``; returns the files."""
+    """Writes every figure of a study as PNG files.
+
+    Arguments:
+        results: ``run_paper``'s result.
+        out_dir: The directory (created if missing).
+        dpi: Resolution. Default 130.
+
+    Returns:
+        The files written.
+
+    Raises:
+        KeyError: If ``results`` lacks an experiment.
+        OSError: If a file cannot be written.
+    """
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     figures = [

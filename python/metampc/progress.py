@@ -23,9 +23,19 @@ def _interactive() -> bool:
 
 
 class TqdmProgress:
-    """One tqdm bar per stage (``tqdm.auto``); off when neither a terminal nor a notebook."""
+    """The ``progress=True`` reporter: one tqdm bar per stage (``tqdm.auto``).
+
+    Arguments:
+        enabled: Whether to draw bars. Default: when stderr is a terminal or running in a
+            notebook.
+
+    Raises:
+        TypeError: If ``enabled`` is neither a bool nor None.
+    """
 
     def __init__(self, enabled: bool | None = None) -> None:
+        if enabled is not None and not isinstance(enabled, bool):
+            raise TypeError(f"enabled: expected a bool or None, got {type(enabled).__name__}")
         self.enabled = _interactive() if enabled is None else enabled
         self._bars: dict[str, Any] = {}
         self._lock = threading.Lock()
@@ -47,6 +57,14 @@ class TqdmProgress:
                 bar.close()
 
     def message(self, text: str) -> None:
+        """Prints a one-off line above the bars (to stderr without them).
+
+        Arguments:
+            text: The line.
+
+        Raises:
+            OSError: If stderr cannot be written.
+        """
         if self.enabled:
             from tqdm.auto import tqdm
 

@@ -56,16 +56,40 @@ _EXPERIMENT_KEY = {"vanderpol": "vdp"}
 
 
 def grid(space: Mapping[str, Sequence[Any]]) -> list[dict[str, Any]]:
-    """Every combination of the values of ``space`` (the last key varies fastest)."""
+    """The points of a grid.
+
+    Arguments:
+        space: Dotted ``paper_config()`` keys to lists of values.
+
+    Returns:
+        Every combination of the values as ``{key: value}`` dicts, the last key varying
+        fastest (an empty ``space`` gives one empty point).
+
+    Raises:
+        ConfigurationError: If a value is not a list (or other non-string sequence).
+    """
+    from metampc import ConfigurationError
+
     keys = list(space)
     for k in keys:
         if isinstance(space[k], (str, bytes)) or not isinstance(space[k], Sequence):
-            raise ValueError(f"grid: {k!r} must map to a list of values, got {space[k]!r}")
+            raise ConfigurationError(f"grid: {k!r} must map to a list of values, got {space[k]!r}")
     return [dict(zip(keys, values)) for values in itertools.product(*(space[k] for k in keys))]
 
 
 def point_config(point: Mapping[str, Any], base: Mapping[str, Any] | None = None) -> dict[str, Any]:
-    """``paper_config()`` with the dotted keys of ``base``, then of ``point``, set."""
+    """The full configuration of one point.
+
+    Arguments:
+        point: Dotted keys to values, e.g. ``{"cartpole.trials": 10}``.
+        base: Dotted keys set before ``point``'s. Default none.
+
+    Returns:
+        ``paper_config()`` with the keys of ``base``, then of ``point``, set.
+
+    Raises:
+        ConfigurationError: If a key is not in ``paper_config()`` (naming the known ones).
+    """
     from metampc import ConfigurationError, paper_config
 
     config = paper_config()
@@ -89,7 +113,22 @@ def run_point(
     experiments: Sequence[str],
     cache_dir: str,
 ) -> dict[str, Any]:
-    """One point of a sweep in this process: its initializations (cached) and its experiments."""
+    """One point of a sweep in this process: its initializations (from the cache, trained once
+    under a lock file if missing) and its experiments.
+
+    Arguments:
+        point: Dotted keys to values.
+        base: Dotted keys set before ``point``'s, or None.
+        experiments: Names among ``EXPERIMENTS``.
+        cache_dir: The cache directory.
+
+    Returns:
+        ``{"point": point, "results": {experiment: the run_* result dict}}``.
+
+    Raises:
+        ConfigurationError: If a key or value is invalid.
+        MetampcIOError: If the cache cannot be read or written.
+    """
     import metampc
 
     config = point_config(point, base)
@@ -168,11 +207,39 @@ def sweep(
     cpus_per_trial: int = 1,
     shared_cache: bool = True,
 ) -> list[dict[str, Any]]:
-    """Runs ``experiments`` at every point of ``grid(space)`` (see the module docs); returns one
-    result dict per point, in grid order, also written to ``output`` as JSON lines."""
+    """Runs ``experiments`` at every point of ``grid(space)`` (see the module docs). Every key
+    of every point is checked before anything runs. The results of a point do not depend on
+    the backend or on how many run at once.
+
+    Arguments:
+        space: Dotted ``paper_config()`` keys to lists of values (see ``grid``).
+        base: Dotted keys set on every point before its own. Default none.
+        experiments: Names among ``EXPERIMENTS``. Default all four.
+        backend: ``"local"`` (a process pool here, the default) or ``"ray"`` (Ray Tune).
+        cache_dir: The cache of datasets and initializations. Default ``results/cache``.
+        output: Also write the results here as JSON lines. Default none.
+        max_workers: Local backend: processes. Default one per core (at most one per point).
+        address: Ray backend: the cluster for ``ray.init`` when Ray is not initialized yet
+            (``"auto"`` reads ``RAY_ADDRESS``). Default a local instance.
+        cpus_per_trial: Ray backend: cores reserved per trial, the size of its rayon pool.
+            Default 1.
+        shared_cache: Ray backend: whether every node sees ``cache_dir``. If not, each
+            distinct initialization is trained here once and shipped through the object
+            store. Default True.
+
+    Returns:
+        One ``run_point`` result per point, in grid order.
+
+    Raises:
+        ConfigurationError: If an experiment, the backend, a key or a value is invalid.
+        MetampcIOError: If the cache or ``output`` cannot be written.
+        RuntimeError: If a Ray trial failed (its error attached).
+    """
+    from metampc import ConfigurationError
+
     unknown = [e for e in experiments if e not in EXPERIMENTS]
     if unknown or not experiments:
-        raise ValueError(f"experiments: expected some of {list(EXPERIMENTS)}, got {list(experiments)}")
+        raise ConfigurationError(f"experiments: expected some of {list(EXPERIMENTS)}, got {list(experiments)}")
     points = grid(space)
     for p in points:  # every key is checked before anything runs
         point_config(p, base)
@@ -182,7 +249,7 @@ def sweep(
     elif backend == "ray":
         results = _ray(plan, address, cpus_per_trial, shared_cache)
     else:
-        raise ValueError(f"backend: expected 'local' or 'ray', got {backend!r}")
+        raise ConfigurationError(f"backend: expected 'local' or 'ray', got {backend!r}")
     if output is not None:
         Path(output).parent.mkdir(parents=True, exist_ok=True)
         with open(output, "w") as f:
@@ -259,6 +326,18 @@ def _load_toml(path: str) -> dict[str, Any]:
 
 
 def main(argv: Iterable[str] | None = None) -> int:
+    """The command line, ``python -m metampc.sweep grid.toml [--ray-address auto]``.
+
+    Arguments:
+        argv: The arguments after the program name. Default ``sys.argv[1:]``.
+
+    Returns:
+        The exit status, 0.
+
+    Raises:
+        SystemExit: On a usage error (from argparse).
+        ConfigurationError: If the grid file names an invalid key or value.
+    """
     parser = argparse.ArgumentParser(prog="python -m metampc.sweep", description="Sweep the study's settings.")
     parser.add_argument("grid", help="TOML file: experiments = [...], [base] overrides, [grid] lists")
     parser.add_argument("--backend", choices=["local", "ray"], default=None, help="default: ray if --ray-address is given")

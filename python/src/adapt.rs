@@ -21,7 +21,13 @@ use crate::models::{Model, PyDynamics};
 use crate::mpc::{PyOcp, PyRtiSettings, PyStepReport};
 use crate::nn::{PyLoss, PyMlp, loss_arg};
 
-/// Where updates run.
+/// Where the adapter's updates run (`AdapterConfig.mode`).
+///
+/// Members:
+///     INLINE: Inside the control step that triggers it: deterministic, and the step takes the
+///         update's time. The default.
+///     BACKGROUND: On a worker thread while control continues; the new weights reach the
+///         controller at the start of a later step.
 #[pyclass(module = "metampc._metampc", name = "UpdateMode", eq, eq_int, hash, frozen, from_py_object)]
 #[derive(Clone, Copy, PartialEq, Eq, Hash)]
 pub enum PyUpdateMode {
@@ -31,7 +37,13 @@ pub enum PyUpdateMode {
     BACKGROUND,
 }
 
-/// How an update ended.
+/// How an update ended (`UpdateReport.outcome`).
+///
+/// Members:
+///     ACCEPTED: The new weights were kept.
+///     REJECTED_NON_FINITE: A loss or gradient was not finite; the last good weights were kept.
+///     REJECTED_WORSE: The batch loss grew by more than `max_loss_ratio`; the last good weights
+///         were kept.
 #[pyclass(module = "metampc._metampc", name = "UpdateOutcome", eq, eq_int, hash, frozen, from_py_object)]
 #[derive(Clone, Copy, PartialEq, Eq, Hash)]
 pub enum PyUpdateOutcome {
@@ -44,6 +56,11 @@ pub enum PyUpdateOutcome {
 }
 
 /// The three controllers the paper compares.
+///
+/// Members:
+///     NOMINAL: Nominal MPC: no residual, no adaptation.
+///     MLP: Nominal plus a freshly initialized MLP, fine-tuned online.
+///     META_MLP: Nominal plus the meta-learned MLP, fine-tuned online (the method).
 #[pyclass(module = "metampc._metampc", name = "Variant", eq, eq_int, hash, frozen, from_py_object)]
 #[derive(Clone, Copy, PartialEq, Eq, Hash)]
 pub enum PyVariant {
@@ -65,7 +82,7 @@ impl From<PyVariant> for Variant {
     }
 }
 
-/// When updates run: `UpdateSchedule.period(seconds)` (the paper's `T_update`),
+/// When the adapter's updates run: `UpdateSchedule.period(seconds)` (the paper's `T_update`),
 /// `UpdateSchedule.every_step()` or `UpdateSchedule.manual()` (only `Adapter.update_now`).
 #[pyclass(module = "metampc._metampc", name = "UpdateSchedule", frozen, from_py_object)]
 #[derive(Clone, Copy)]
@@ -75,7 +92,14 @@ pub struct PyUpdateSchedule {
 
 #[pymethods]
 impl PyUpdateSchedule {
-    /// Every `seconds` of controller time.
+    /// An update every `seconds` of controller time (observed steps times the control period),
+    /// the first once that much time has passed.
+    ///
+    /// Arguments:
+    ///     seconds: The update period `T_update` (s), > 0.
+    ///
+    /// Raises:
+    ///     ConfigurationError: If `seconds` is not positive and finite.
     #[staticmethod]
     fn period(seconds: f64) -> PyResult<Self> {
         if !(seconds.is_finite() && seconds > 0.0) {
@@ -102,8 +126,18 @@ impl PyUpdateSchedule {
     }
 }
 
-/// Settings of Adam (torch's semantics). Unset arguments take torch's defaults (`lr = 1e-3`,
-/// betas `(0.9, 0.999)`, `eps = 1e-8`, no weight decay).
+/// Settings of Adam with torch's semantics, for the adapter's fine-tuning. Unset arguments take
+/// torch's defaults.
+///
+/// Arguments:
+///     lr: Learning rate, >= 0. Default 1e-3.
+///     betas: Decays of the first and second moment, each in [0, 1). Default (0.9, 0.999).
+///     eps: Added to the denominator, > 0. Default 1e-8.
+///     weight_decay: L2 penalty, >= 0. Default 0.
+///     decoupled_weight_decay: Decay the weights directly (AdamW). Default False.
+///
+/// Raises:
+///     ConfigurationError: If a setting is out of its range.
 #[pyclass(module = "metampc._metampc", name = "AdamConfig", frozen, from_py_object)]
 #[derive(Clone, Copy)]
 pub struct PyAdamConfig {
@@ -168,9 +202,22 @@ impl PyAdamConfig {
 }
 
 /// Settings of the online adapter. Unset arguments take the Rust defaults, the paper's
-/// cart-pole values: an update every 0.2 s of 20 full-batch Adam steps (lr 1e-3) on the newest
-/// 20 samples of a 200-sample buffer, MSE, inline, updates that make their batch loss more than
-/// 2x worse discarded.
+/// cart-pole values.
+///
+/// Arguments:
+///     schedule: When updates run. Default `UpdateSchedule.period(0.2)`.
+///     epochs: Full-batch Adam steps per update. Default 20.
+///     batch_size: Samples per update, the newest in the buffer, >= 1. Default 20.
+///     buffer_capacity: Samples kept (a ring buffer), >= `batch_size`. Default 200.
+///     optimizer: The fine-tuning Adam; its moments persist across updates. Default
+///         `AdamConfig(lr=1e-3)`.
+///     loss: The fine-tuning loss, a `Loss` or its name. Default MSE.
+///     mode: Inline or background. Default `UpdateMode.INLINE`.
+///     max_loss_ratio: Updates whose final batch loss exceeds this times the initial one are
+///         discarded, >= 1. Default 2.
+///
+/// Raises:
+///     ConfigurationError: If a setting is out of its range or the loss is unknown.
 #[pyclass(module = "metampc._metampc", name = "AdapterConfig", frozen, from_py_object)]
 #[derive(Clone, Copy)]
 pub struct PyAdapterConfig {
@@ -383,10 +430,23 @@ impl From<adapt::AdapterStats> for PyAdapterStats {
     }
 }
 
-/// The online adapter on its own: labels `(x_k, u_k)` with the backward-difference
-/// acceleration minus the nominal one, keeps a ring buffer, and fine-tunes a copy of `mlp` on
-/// the newest samples when due. Use it with your own controller: call `observe(x, u)` after
-/// each applied input and `poll()` to collect new weights.
+/// The online adapter on its own. It labels each `(x_k, u_k)` with the backward-difference
+/// acceleration `(v_{k+1} - v_k) / dt` minus the nominal model's, keeps the samples in a ring
+/// buffer, and fine-tunes a copy of `mlp` on the newest `batch_size` of them when an update is
+/// due. Use it with your own controller: call `observe(x, u)` after each applied input, and
+/// `poll()` to collect new weights (inline updates deliver them from `observe` too).
+///
+/// Arguments:
+///     nominal: The nominal model (copied in).
+///     mlp: The starting residual network, mapping `[x; u]` to `len(rows)` residuals (copied
+///         in).
+///     dt: The control period (s), the spacing of the observations, > 0.
+///     config: Settings. Default `AdapterConfig()`.
+///     rows: State rows the residual corrects. Default the nominal model's velocity rows.
+///
+/// Raises:
+///     ConfigurationError: If `dt` or a setting is out of its range, or `mlp` does not map
+///         `state_dim + input_dim` inputs to `len(rows)` outputs.
 #[pyclass(module = "metampc._metampc", name = "Adapter")]
 pub struct PyAdapter {
     inner: Mutex<Adapter<Model>>,
@@ -402,8 +462,6 @@ impl PyAdapter {
 
 #[pymethods]
 impl PyAdapter {
-    /// An adapter for `nominal` (control period `dt`) starting from `mlp`'s weights, with the
-    /// residual on `rows` (default: the nominal model's velocity rows).
     #[new]
     #[pyo3(signature = (nominal, mlp, dt, config = None, rows = None))]
     fn new(
@@ -420,32 +478,56 @@ impl PyAdapter {
         let inner = Adapter::new(model, &rows, &mlp.inner, config, dt).map_err(adapt_error)?;
         Ok(Self { inner: Mutex::new(inner), n, m })
     }
-    /// Records that `u` was applied at measured state `x`; runs (inline) or starts
-    /// (background) an update if one is due.
+    /// Records that `u` was applied at the measured state `x`; runs (inline) or starts
+    /// (background) an update if one is due. A sample whose label is not finite is dropped.
+    ///
+    /// Arguments:
+    ///     x: Measured state, shape `(state_dim,)`.
+    ///     u: Applied input, shape `(input_dim,)`.
+    ///
+    /// Returns:
+    ///     An `AdaptationEvent`: what the adapter did in this step.
+    ///
+    /// Raises:
+    ///     BadInputError: If `x` or `u` has the wrong shape or dtype or is not finite.
+    ///     SolverError: If the background worker has died.
     fn observe(&mut self, py: Python<'_>, x: &Bound<'_, PyAny>, u: &Bound<'_, PyAny>) -> PyResult<PyAdaptationEvent> {
         let (xv, uv) = (vector(x, "x", Some(self.n))?, vector(u, "u", Some(self.m))?);
         let adapter = self.adapter();
         Ok(py.detach(|| adapter.observe(&xv, &uv)).map_err(adapt_error)?.into())
     }
-    /// Runs or starts an update on the newest samples now (nothing until enough exist).
+    /// Runs (inline) or starts (background) an update on the newest samples now, whatever the
+    /// schedule; does nothing until `batch_size` samples exist or while the worker is busy.
+    ///
+    /// Returns:
+    ///     An `AdaptationEvent`.
     fn update_now(&mut self, py: Python<'_>) -> PyAdaptationEvent {
         let adapter = self.adapter();
         py.detach(|| adapter.update_now()).into()
     }
-    /// Collects finished work without waiting: `(report or None, new weights or None)`.
-    /// Raises `SolverError` once the background worker has died.
+    /// Collects finished background work without waiting (inline updates have nothing pending).
+    ///
+    /// Returns:
+    ///     `(report or None, new weights (num_params,) or None)`: the last finished update and, if
+    ///     it was accepted, its weights.
+    ///
+    /// Raises:
+    ///     SolverError: If the background worker has died.
     #[allow(clippy::type_complexity)]
     fn poll<'py>(&mut self, py: Python<'py>) -> PyResult<(Option<PyUpdateReport>, Option<Bound<'py, PyArray1<f64>>>)> {
         let (report, weights) = self.adapter().poll().map_err(adapt_error)?;
         let weights = weights.map(|w| w.to_vec());
         Ok((report.map(Into::into), weights.map(|w| to_vector(py, w))))
     }
-    /// Forgets the previous sample (no label spans two episodes); keeps weights and buffer.
+    /// Forgets the previous sample, so no label spans two episodes; keeps the weights, optimizer
+    /// and buffer.
     fn start_episode(&mut self) {
         self.adapter().start_episode();
     }
-    /// Blocks until a background update has finished (returns at once inline); raises
-    /// `SolverError` if the worker died instead.
+    /// Blocks until a background update has finished (returns at once inline).
+    ///
+    /// Raises:
+    ///     SolverError: If the background worker has died.
     fn wait_idle(&mut self, py: Python<'_>) -> PyResult<()> {
         let adapter = self.adapter();
         py.detach(|| adapter.wait_idle()).map_err(adapt_error)
@@ -460,7 +542,16 @@ impl PyAdapter {
     fn buffered_samples(&mut self) -> usize {
         self.adapter().buffer().len()
     }
-    /// The newest `k` samples as `(inputs (k, n + m), targets (k, rows))`.
+    /// The newest samples in the buffer, newest last.
+    ///
+    /// Arguments:
+    ///     k: How many; fewer are returned if the buffer holds fewer.
+    ///
+    /// Returns:
+    ///     `(inputs (k, state_dim + input_dim), targets (k, len(rows)))`.
+    ///
+    /// Raises:
+    ///     TypeError: If `k` is not an integer (OverflowError if negative).
     fn newest_samples<'py>(&mut self, py: Python<'py>, k: usize) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyAny>)> {
         let r = self.adapter().labeler().rows().len();
         let w = self.n + self.m;
@@ -500,9 +591,25 @@ impl PyControlReport {
 }
 
 /// The adaptive MPC of the paper: an RTI solver over `nominal + MLP residual` and an adapter
-/// that keeps the residual up to date, as `Variant.NOMINAL`, `MLP` (give a fresh `Mlp`) or
-/// `META_MLP` (give the meta-learned one). Each `step(x)` picks up new weights, solves, and
-/// feeds the adapter; the GIL is released throughout.
+/// that keeps the residual up to date. Each `step(x)` picks up new weights, solves, and feeds
+/// the adapter; the GIL is released throughout.
+///
+/// Arguments:
+///     variant: `Variant.NOMINAL` (the network is ignored and nothing adapts), `MLP` (give a
+///         fresh `Mlp`) or `META_MLP` (give the meta-learned one).
+///     ocp: The problem (copied in).
+///     nominal: The nominal model (copied in).
+///     mlp: The starting residual network, mapping `[x; u]` to the nominal model's velocity
+///         rows (copied in).
+///     adapter: Adapter settings. Default `AdapterConfig()`.
+///     settings: Solver settings. Default `RtiSettings()`.
+///     control_period: Time between steps (s), > 0; the adapter's labels and schedule use it.
+///         Default 0.02.
+///
+/// Raises:
+///     ConfigurationError: If `control_period` or a setting is out of its range, or `mlp` or
+///         `nominal` does not fit the problem.
+///     SolverError: If Clarabel refuses the problem data.
 #[pyclass(module = "metampc._metampc", name = "AdaptiveController")]
 pub struct PyAdaptiveController {
     inner: Mutex<AdaptiveController<Model>>,
@@ -547,14 +654,35 @@ impl PyAdaptiveController {
         let (n, m, horizon) = (ocp.inner.state_dim(), ocp.inner.input_dim(), ocp.inner.horizon());
         Ok(Self { inner: Mutex::new(inner), n, m, horizon, last: None })
     }
-    /// Starts an episode from `x0`, the plan initialized by simulating the model under the
-    /// constant input `u_guess` (weights, optimizer and buffer persist).
+    /// Starts an episode from `x0`: the plan is initialized by simulating the model under a
+    /// constant input, and the adapter forgets its previous sample (weights, optimizer and buffer
+    /// persist).
+    ///
+    /// Arguments:
+    ///     x0: Initial state, shape `(state_dim,)`.
+    ///     u_guess: The constant input of the initial plan, shape `(input_dim,)` (e.g. the hover
+    ///         thrust).
+    ///
+    /// Raises:
+    ///     BadInputError: If a shape or dtype is wrong, or a value or the simulated plan is not
+    ///         finite.
     fn start_episode(&mut self, x0: &Bound<'_, PyAny>, u_guess: &Bound<'_, PyAny>) -> PyResult<()> {
         let (x, u) = (vector(x0, "x0", Some(self.n))?, vector(u_guess, "u_guess", Some(self.m))?);
         self.controller().start_episode(&x, &u).map_err(adapt_error)
     }
-    /// One control step from the measured state `x`; returns the input (into `out` if given).
-    /// The step's report is `last_report`.
+    /// One control step: picks up new weights, solves the MPC from `x`, feeds the adapter. A QP
+    /// failure is not an error: the step falls back and `last_report` says so.
+    ///
+    /// Arguments:
+    ///     x: Measured state, shape `(state_dim,)`.
+    ///     out: Optional float64 array `(input_dim,)` to write the input into (no allocation).
+    ///
+    /// Returns:
+    ///     The input to apply, shape `(input_dim,)` (`out` itself if given).
+    ///
+    /// Raises:
+    ///     BadInputError: If `x` or `out` has the wrong shape or dtype, or `x` is not finite.
+    ///     SolverError: If the background worker has died (see `stop_adaptation`).
     #[pyo3(signature = (x, out = None))]
     fn step<'py>(
         &mut self,
@@ -591,7 +719,14 @@ impl PyAdaptiveController {
             Variant::MetaMlp => PyVariant::META_MLP,
         }
     }
-    /// Sets the reference: `x_ref` (n,) or (N+1, n), `u_ref` (m,) or (N, m).
+    /// Sets the references the cost tracks, used from the next step.
+    ///
+    /// Arguments:
+    ///     x_ref: State reference: shape `(n,)` for every stage or `(N+1, n)` per stage.
+    ///     u_ref: Input reference: shape `(m,)` or `(N, m)`. Default unchanged (zeros at first).
+    ///
+    /// Raises:
+    ///     BadInputError: If a shape or dtype is wrong or a value is not finite.
     #[pyo3(signature = (x_ref, u_ref = None))]
     fn set_reference(&mut self, x_ref: &Bound<'_, PyAny>, u_ref: Option<&Bound<'_, PyAny>>) -> PyResult<()> {
         let (n, m, h) = (self.n, self.m, self.horizon);
@@ -633,7 +768,10 @@ impl PyAdaptiveController {
     fn adapter_stats(&mut self) -> Option<PyAdapterStats> {
         self.controller().adapter().map(|a| (*a.stats()).into())
     }
-    /// Blocks until a background update has finished; raises `SolverError` if the worker died.
+    /// Blocks until a background update has finished (returns at once inline).
+    ///
+    /// Raises:
+    ///     SolverError: If the background worker has died.
     fn wait_idle(&mut self, py: Python<'_>) -> PyResult<()> {
         let controller = self.controller();
         match controller.adapter() {

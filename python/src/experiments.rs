@@ -85,7 +85,12 @@ fn path_or(dir: Option<PathBuf>) -> PathBuf {
     dir.unwrap_or_else(|| PathBuf::from("results/cache"))
 }
 
-/// The quadrotor's two tasks.
+/// The quadrotor's two experiments, for `run_quadrotor`.
+///
+/// Members:
+///     STABILIZE: Hold `[0, 0, 1, 0, 0, 0]` (experiment 3).
+///     TRACK: Follow the circle of centre (0, 1) and radius 0.5 m with a period of 15 s
+///         (experiment 4, `circle_reference`).
 #[pyclass(module = "metampc._metampc", name = "QuadrotorTask", eq, eq_int, hash, frozen, from_py_object)]
 #[derive(Clone, Copy, PartialEq, Eq, Hash)]
 pub enum PyQuadrotorTask {
@@ -95,19 +100,42 @@ pub enum PyQuadrotorTask {
     TRACK,
 }
 
-/// Every setting of the study (docs/protocol.md (experiments)) as a dict; edit it and pass it (or part of it)
-/// to `run_paper`.
+/// Every setting of the study (docs/protocol.md), the defaults of `run_paper`.
+///
+/// Returns:
+///     A dict of plain values (JSON types) with one key per stage (`"vdp_data"`, `"vdp_meta"`,
+///     `"vdp"`, `"cartpole_data"`, ...); edit it and pass it, or any part of it, to `run_paper`
+///     or to the stage's function.
 #[pyfunction]
 fn paper_config(py: Python<'_>) -> PyResult<Bound<'_, PyAny>> {
     to_python(py, &PaperConfig::default())
 }
 
 /// Runs the whole study: data collection and meta-training (cached in `cache_dir`), the four
-/// experiments, the claims. Returns the results as a dict (the JSON the `paper` example
-/// writes) with the printed table under `"table"`; writes the JSON to `output` if given.
-/// `every_step` adds the adaptive controllers updating at every control step; `record_dir`
-/// records the first trial of every robot controller as MCAP. `progress` (default `True`: tqdm
-/// bars) as in `metampc.progress`.
+/// experiments, the claims. The GIL is released while it runs; trials run in parallel and the
+/// results do not depend on the number of threads.
+///
+/// Arguments:
+///     config: Overrides of `paper_config()`, nested like it (e.g.
+///         `{"cartpole": {"trials": 10}}`); unknown keys are refused. Default none.
+///     cache_dir: Where datasets and meta-learned weights are cached, keyed by everything that
+///         determines them. Default `results/cache`.
+///     progress: `True` (tqdm bars, the default here), `False`, or a callable
+///         `progress(stage, done, total, metrics)` (see `metampc.progress`).
+///     output: Also write the results as JSON to this file. Default none.
+///     every_step: Add the adaptive controllers that update at every control step. Default
+///         False.
+///     record_dir: Record the first trial of every robot controller as MCAP files here. Default
+///         none.
+///
+/// Returns:
+///     The results as a dict (the JSON the `paper` example writes: config, per-experiment
+///     trials and summaries, claims), with the printed table under `"table"`.
+///
+/// Raises:
+///     ConfigurationError: If `config` has an unknown key or a value out of its range.
+///     MetampcIOError: If the cache, `output` or `record_dir` cannot be written.
+///     WeightsFileError: If a cached file is corrupted (delete it to retrain).
 #[pyfunction]
 #[pyo3(signature = (config = None, cache_dir = None, progress = None, output = None, every_step = false, record_dir = None))]
 fn run_paper<'py>(
@@ -151,9 +179,25 @@ fn run_paper<'py>(
     Ok(out)
 }
 
-/// The meta-learned initialization of one system (`"vanderpol"`, `"cartpole"` or
-/// `"quadrotor"`), its data and weights cached in `cache_dir` (trained only when the cache has
-/// no entry for these settings): `(mlp, summary)`.
+/// The meta-learned initialization of one system: its data are collected and MAML trained only
+/// when the cache has no entry for these settings, else both are loaded.
+///
+/// Arguments:
+///     system: `"vanderpol"`, `"cartpole"` or `"quadrotor"`.
+///     config: Overrides of `paper_config()` (its `*_data` and `*_meta` parts matter here).
+///         Default none.
+///     cache_dir: The cache. Default `results/cache`.
+///     progress: `False` (the default here), `True` (tqdm bars) or a callable.
+///
+/// Returns:
+///     `(mlp, summary)`: the initialization and a dict of how it was obtained (cached or not,
+///     path, final meta-loss, seconds).
+///
+/// Raises:
+///     ConfigurationError: If `system` is unknown, or `config` has an unknown key or a value
+///         out of its range.
+///     MetampcIOError: If the cache cannot be read or written.
+///     WeightsFileError: If a cached file is corrupted.
 #[pyfunction]
 #[pyo3(signature = (system, config = None, cache_dir = None, progress = None))]
 fn meta_init<'py>(
@@ -183,8 +227,20 @@ fn meta_init<'py>(
     Ok((PyMlp::wrap(mlp), to_python(py, &summary)?))
 }
 
-/// The three meta-learned initializations of the study (data and weights cached in
-/// `cache_dir`): `{"vanderpol": Mlp, "cartpole": Mlp, "quadrotor": Mlp, "summaries": {...}}`.
+/// The three meta-learned initializations of the study, each as `meta_init` gives it.
+///
+/// Arguments:
+///     config: Overrides of `paper_config()`. Default none.
+///     cache_dir: The cache. Default `results/cache`.
+///     progress: `False` (the default here), `True` (tqdm bars) or a callable.
+///
+/// Returns:
+///     `{"vanderpol": Mlp, "cartpole": Mlp, "quadrotor": Mlp, "summaries": {name: dict}}`.
+///
+/// Raises:
+///     ConfigurationError: If `config` has an unknown key or a value out of its range.
+///     MetampcIOError: If the cache cannot be read or written.
+///     WeightsFileError: If a cached file is corrupted.
 #[pyfunction]
 #[pyo3(signature = (config = None, cache_dir = None, progress = None))]
 fn meta_inits<'py>(
@@ -212,8 +268,20 @@ fn meta_inits<'py>(
     Ok(d)
 }
 
-/// Experiment 1, Van der Pol prediction, with `meta_init` for the MetaMLP; `config` overrides
-/// `paper_config()["vdp"]`.
+/// Experiment 1, Van der Pol prediction: every second, the nominal model and the nominal model
+/// plus a residual MLP (fresh, or the MetaMLP) fine-tuned on the previous second's samples
+/// predict the next second of the true oscillator; the error is each segment's RMSE.
+///
+/// Arguments:
+///     meta_init: The meta-learned network for the MetaMLP (e.g. `meta_init("vanderpol")[0]`).
+///     config: Overrides of `paper_config()["vdp"]`. Default none.
+///
+/// Returns:
+///     The experiment's results as a dict (per-model segment errors and trajectories).
+///
+/// Raises:
+///     ConfigurationError: If `config` has an unknown key or a value out of its range, or
+///         `meta_init` has the wrong architecture.
 #[pyfunction]
 #[pyo3(signature = (meta_init, config = None))]
 fn run_vanderpol<'py>(
@@ -227,8 +295,21 @@ fn run_vanderpol<'py>(
     to_python(py, &r)
 }
 
-/// Experiment 2, cart-pole stabilization, with `meta_init` for the MetaMLP; `config`
-/// overrides `paper_config()["cartpole"]` (e.g. `{"trials": 10}`).
+/// Experiment 2, cart-pole stabilization: the nominal MPC, the MLP and the MetaMLP adaptive
+/// MPCs on the rapier cart-pole, one trial per seed.
+///
+/// Arguments:
+///     meta_init: The meta-learned network for the MetaMLP.
+///     config: Overrides of `paper_config()["cartpole"]` (e.g. `{"trials": 10}`). Default none.
+///     progress: `False` (the default here), `True` (tqdm bars) or a callable.
+///
+/// Returns:
+///     The experiment's results as a dict (per-controller trials and summaries).
+///
+/// Raises:
+///     ConfigurationError: If `config` has an unknown key or a value out of its range, or
+///         `meta_init` has the wrong architecture.
+///     MetampcIOError: If a recording cannot be written.
 #[pyfunction]
 #[pyo3(signature = (meta_init, config = None, progress = None))]
 fn run_cartpole<'py>(
@@ -247,8 +328,23 @@ fn run_cartpole<'py>(
     to_python(py, &r)
 }
 
-/// Experiments 3 and 4, quadrotor stabilization or circle tracking, with `meta_init` for the
-/// MetaMLP; `config` overrides `paper_config()["quadrotor_stabilization"]` (or `_tracking`).
+/// Experiments 3 and 4, quadrotor stabilization or circle tracking: the three controllers on
+/// the rapier quadrotor, one trial per seed.
+///
+/// Arguments:
+///     task: `QuadrotorTask.STABILIZE` or `QuadrotorTask.TRACK`.
+///     meta_init: The meta-learned network for the MetaMLP.
+///     config: Overrides of `paper_config()["quadrotor_stabilization"]` (or
+///         `["quadrotor_tracking"]`). Default none.
+///     progress: `False` (the default here), `True` (tqdm bars) or a callable.
+///
+/// Returns:
+///     The experiment's results as a dict (per-controller trials and summaries).
+///
+/// Raises:
+///     ConfigurationError: If `config` has an unknown key or a value out of its range, or
+///         `meta_init` has the wrong architecture.
+///     MetampcIOError: If a recording cannot be written.
 #[pyfunction]
 #[pyo3(signature = (task, meta_init, config = None, progress = None))]
 fn run_quadrotor<'py>(
@@ -273,7 +369,16 @@ fn run_quadrotor<'py>(
     to_python(py, &r)
 }
 
-/// The circle reference of experiment 4 at time `t`: `[x, x', z, z', th, th']`.
+/// The circle reference of experiment 4: centre (0, 1), radius 0.5 m, period 15 s.
+///
+/// Arguments:
+///     t: Time (s).
+///
+/// Returns:
+///     The reference state `[x, x', z, z', th, th']` at `t` (m, m/s, rad, rad/s).
+///
+/// Raises:
+///     TypeError: If `t` is not a number.
 #[pyfunction]
 fn circle_reference(py: Python<'_>, t: f64) -> Bound<'_, PyArray1<f64>> {
     let mut x = vec![0.0; 6];
@@ -283,7 +388,17 @@ fn circle_reference(py: Python<'_>, t: f64) -> Bound<'_, PyArray1<f64>> {
 
 /// A meta-training dataset: per task, network inputs `[x; u]` and residual targets. Stored as
 /// one safetensors file (format `metampc-dataset/1`, readable with
-/// `safetensors.numpy.load_file`).
+/// `safetensors.numpy.load_file`). `len(dataset)` is the number of tasks.
+///
+/// Arguments:
+///     system: Which system the data are of (`"cartpole"`, `"quadrotor"`, `"vanderpol"` pick
+///         the study's MAML settings in `meta_train`; any other name is allowed).
+///     tasks: `[(inputs (k, input_dim), targets (k, target_dim)), ...]`, at least one task,
+///         each with at least one sample and the same widths.
+///     descriptions: One text per task (e.g. its parameters as JSON). Default empty.
+///
+/// Raises:
+///     BadInputError: If there is no task, a task has no sample, or a shape or dtype is wrong.
 #[pyclass(module = "metampc._metampc", name = "Dataset")]
 pub struct PyDataset {
     inner: Dataset,
@@ -291,8 +406,6 @@ pub struct PyDataset {
 
 #[pymethods]
 impl PyDataset {
-    /// A dataset from `tasks`, a list of `(inputs (k, input_dim), targets (k, target_dim))`
-    /// pairs, with optional per-task descriptions.
     #[new]
     #[pyo3(signature = (system, tasks, descriptions = None))]
     fn new(system: String, tasks: &Bound<'_, PyAny>, descriptions: Option<Vec<String>>) -> PyResult<Self> {
@@ -325,16 +438,29 @@ impl PyDataset {
             },
         })
     }
-    /// Reads a dataset file.
+    /// Reads a dataset file written by `save`.
+    ///
+    /// Arguments:
+    ///     path: The file.
+    ///
+    /// Raises:
+    ///     MetampcIOError: If the file cannot be read.
+    ///     WeightsFileError: If it is not a metampc dataset or is corrupted.
     #[staticmethod]
     fn load(py: Python<'_>, path: PathBuf) -> PyResult<Self> {
         Ok(Self { inner: py.detach(|| Dataset::load(&path)).map_err(experiment_error)? })
     }
-    /// Writes the dataset file.
+    /// Writes the dataset as one safetensors file.
+    ///
+    /// Arguments:
+    ///     path: The file to write.
+    ///
+    /// Raises:
+    ///     MetampcIOError: If the file cannot be written.
     fn save(&self, py: Python<'_>, path: PathBuf) -> PyResult<()> {
         py.detach(|| self.inner.save(&path)).map_err(experiment_error)
     }
-    /// Which system.
+    /// Which system the data are of.
     #[getter]
     fn system(&self) -> &str {
         &self.inner.system
@@ -358,7 +484,16 @@ impl PyDataset {
     fn total_samples(&self) -> usize {
         self.inner.total_samples()
     }
-    /// Task `i` as `(inputs, targets)`.
+    /// One task's samples.
+    ///
+    /// Arguments:
+    ///     i: The task's index, below `len(dataset)`.
+    ///
+    /// Returns:
+    ///     `(inputs (k, input_dim), targets (k, target_dim))`, copies.
+    ///
+    /// Raises:
+    ///     BadInputError: If there is no task `i`.
     fn task<'py>(&self, py: Python<'py>, i: usize) -> PyResult<Bound<'py, PyTuple>> {
         let t = self
             .inner
@@ -374,7 +509,16 @@ impl PyDataset {
             ],
         )
     }
-    /// Description of task `i` (e.g. its physical parameters as JSON).
+    /// The description of one task (e.g. its physical parameters as JSON).
+    ///
+    /// Arguments:
+    ///     i: The task's index, below `len(dataset)`.
+    ///
+    /// Returns:
+    ///     The text (empty if none was given).
+    ///
+    /// Raises:
+    ///     BadInputError: If there is no task `i`.
     fn description(&self, i: usize) -> PyResult<String> {
         self.inner
             .tasks
@@ -387,7 +531,7 @@ impl PyDataset {
     fn config(&self) -> &str {
         &self.inner.config
     }
-    /// What the meta-training cache keys on.
+    /// A hash of the dataset's contents, what the meta-training cache keys on.
     #[getter]
     fn fingerprint(&self) -> u64 {
         self.inner.fingerprint()
@@ -411,9 +555,18 @@ fn params_from<T: DeserializeOwned>(list: Option<&Bound<'_, PyAny>>) -> PyResult
     }
 }
 
-/// Collects cart-pole meta-training data: for each task (default: the paper's grid; else a list
-/// of dicts as `cartpole_tasks()` returns), episodes of the rapier plant under the nominal MPC.
-/// `config` overrides `paper_config()["cartpole_data"]`.
+/// Collects cart-pole meta-training data: for each task, episodes of the rapier plant under
+/// the nominal MPC from random initial states, labelled as the online adapter labels.
+///
+/// Arguments:
+///     config: Overrides of `paper_config()["cartpole_data"]`. Default none.
+///     tasks: A list of dicts as `cartpole_tasks()` returns. Default the paper's grid.
+///
+/// Returns:
+///     The `Dataset`.
+///
+/// Raises:
+///     ConfigurationError: If `config` or `tasks` has an unknown key or a value out of range.
 #[pyfunction]
 #[pyo3(signature = (config = None, tasks = None))]
 fn collect_cartpole_dataset(
@@ -427,8 +580,18 @@ fn collect_cartpole_dataset(
     Ok(PyDataset { inner: d })
 }
 
-/// Collects quadrotor meta-training data (stabilization episodes) for each task (default: the
-/// paper's 10 x 10 grid). `config` overrides `paper_config()["quadrotor_data"]`.
+/// Collects quadrotor meta-training data: for each task, stabilization episodes of the rapier
+/// plant under the nominal MPC from random initial states, labelled as online.
+///
+/// Arguments:
+///     config: Overrides of `paper_config()["quadrotor_data"]`. Default none.
+///     tasks: A list of dicts as `quadrotor_tasks()` returns. Default the paper's 10 x 10 grid.
+///
+/// Returns:
+///     The `Dataset`.
+///
+/// Raises:
+///     ConfigurationError: If `config` or `tasks` has an unknown key or a value out of range.
 #[pyfunction]
 #[pyo3(signature = (config = None, tasks = None))]
 fn collect_quadrotor_dataset(
@@ -443,7 +606,16 @@ fn collect_quadrotor_dataset(
     Ok(PyDataset { inner: d })
 }
 
-/// Collects the Van der Pol data; `config` overrides `paper_config()["vdp_data"]`.
+/// Collects the Van der Pol meta-training data: trajectories of each `mu` of the task family.
+///
+/// Arguments:
+///     config: Overrides of `paper_config()["vdp_data"]`. Default none.
+///
+/// Returns:
+///     The `Dataset`.
+///
+/// Raises:
+///     ConfigurationError: If `config` has an unknown key or a value out of its range.
 #[pyfunction]
 #[pyo3(signature = (config = None))]
 fn collect_van_der_pol_dataset(py: Python<'_>, config: Option<&Bound<'_, PyAny>>) -> PyResult<PyDataset> {
@@ -452,12 +624,29 @@ fn collect_van_der_pol_dataset(py: Python<'_>, config: Option<&Bound<'_, PyAny>>
     Ok(PyDataset { inner: d })
 }
 
-/// MAML over `dataset` with a progress bar (stderr) and a cache: the weights are stored in
-/// `cache_dir` under `name` and a key of the dataset and settings, and re-running with
-/// unchanged inputs loads them instead of training. `config` overrides the study's settings
-/// for the dataset's system (`paper_config()["cartpole_meta"]`, ...). An interrupted training
-/// resumes from its last checkpoint (every tenth of the run) to the same weights. Returns
-/// `(mlp, {"cached", "path", "final_meta_loss", "seconds", "resumed_from"})`.
+/// MAML over `dataset`, cached: the weights are stored in `cache_dir` under `name` and a key
+/// of the dataset and settings, and re-running with unchanged inputs loads them instead of
+/// training. An interrupted training resumes from its last checkpoint (every tenth of the run)
+/// to the same weights; a corrupt or foreign checkpoint is reported and ignored.
+///
+/// Arguments:
+///     name: The cache entry's name (a file-name stem).
+///     dataset: The tasks to meta-train on.
+///     config: Overrides of the study's MAML settings for the dataset's system
+///         (`paper_config()["cartpole_meta"]`, `["quadrotor_meta"]` or `["vdp_meta"]`; the
+///         cart-pole's for other systems). Default none.
+///     cache_dir: The cache. Default `results/cache`.
+///     progress: `False` (the default here), `True` (tqdm bars) or a callable.
+///
+/// Returns:
+///     `(mlp, info)` with `info = {"cached", "path", "final_meta_loss", "seconds",
+///     "resumed_from"}`.
+///
+/// Raises:
+///     ConfigurationError: If `config` has an unknown key or a value out of its range, or does
+///         not fit the dataset's widths.
+///     MetampcIOError: If the cache cannot be read or written.
+///     WeightsFileError: If a cached weights file is corrupted.
 #[pyfunction]
 #[pyo3(signature = (name, dataset, config = None, cache_dir = None, progress = None))]
 fn meta_train<'py>(
@@ -491,8 +680,17 @@ fn meta_train<'py>(
     Ok((PyMlp::wrap(out.mlp), d))
 }
 
-/// Reads an MCAP recording: `{topic: [message, ...]}`, each message the decoded JSON dict
-/// (its time under `"t"`), in log order.
+/// Reads an MCAP recording written with `run_paper(record_dir=...)`.
+///
+/// Arguments:
+///     path: The `.mcap` file.
+///
+/// Returns:
+///     `{topic: [message, ...]}`, each message the decoded JSON dict (its time under `"t"`),
+///     in log order.
+///
+/// Raises:
+///     MetampcIOError: If the file cannot be read or is not a metampc recording.
 #[pyfunction]
 fn read_recording(py: Python<'_>, path: PathBuf) -> PyResult<Bound<'_, PyDict>> {
     let messages = py

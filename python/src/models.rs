@@ -195,8 +195,10 @@ macro_rules! either {
 
 metampc::dynamics::forward_dynamics!(impl[] for SolverModel, either);
 
-/// Continuous-time dynamics `xdot = f(x, u)`: a built-in nominal model of the paper, or your
-/// own as Python callables. Build one with the static constructors.
+/// Continuous-time dynamics `xdot = f(x, u)`: a built-in model of the paper (analytic
+/// Jacobians), or your own as Python callables. Build one with the static constructors; calling
+/// it, `dynamics(x, u)`, returns `f(x, u)` of shape `(state_dim,)` (`u` may be omitted when
+/// `input_dim` is 0). SI units throughout: m, kg, s, N, rad.
 #[pyclass(module = "metampc._metampc", name = "Dynamics")]
 #[derive(Clone)]
 pub struct PyDynamics {
@@ -205,14 +207,33 @@ pub struct PyDynamics {
 
 #[pymethods]
 impl PyDynamics {
-    /// The Van der Pol oscillator `x1' = x2`, `x2' = mu (1 - x1^2) x2 - x1 (+ u)`.
+    /// The Van der Pol oscillator, state `[x1, x2]`: `x1' = x2`, `x2' = mu (1 - x1^2) x2 - x1`
+    /// (`+ u` with an input).
+    ///
+    /// Arguments:
+    ///     mu: Damping parameter. Default 0.2, the paper's true system.
+    ///     with_input: Whether a scalar input enters the second row. Default False (`input_dim` 0).
+    ///
+    /// Raises:
+    ///     ConfigurationError: If `mu` is not finite.
     #[staticmethod]
     #[pyo3(signature = (mu = 0.2, with_input = false))]
     fn van_der_pol(mu: f64, with_input: bool) -> PyResult<Self> {
         let model = VanDerPol::new(VanDerPolParams { mu, with_input }).map_err(dynamics_error)?;
         Ok(Self { model: Model::VanDerPol(model) })
     }
-    /// The cart-pole (`[p, p', th, th']`, force input); defaults are the paper's true system.
+    /// The cart-pole: state `[p, p', th, th']` (cart position m, its velocity, pole angle rad from
+    /// upright, its rate), input the horizontal force on the cart (N). The defaults are the paper's
+    /// true system.
+    ///
+    /// Arguments:
+    ///     cart_mass: Cart mass (kg), > 0. Default 1.0.
+    ///     pole_mass: Pole mass (kg), > 0. Default 0.1.
+    ///     half_length: Distance from the pivot to the pole's centre of mass (m), > 0. Default 0.5.
+    ///     gravity: Gravitational acceleration (m/s^2), >= 0. Default 9.81.
+    ///
+    /// Raises:
+    ///     ConfigurationError: If a parameter is out of its range or not finite.
     #[staticmethod]
     #[pyo3(signature = (cart_mass = 1.0, pole_mass = 0.1, half_length = 0.5, gravity = 9.81))]
     fn cartpole(cart_mass: f64, pole_mass: f64, half_length: f64, gravity: f64) -> PyResult<Self> {
@@ -225,8 +246,21 @@ impl PyDynamics {
     fn cartpole_nominal() -> PyResult<Self> {
         Ok(Self { model: Model::CartPole(CartPole::new(CartPoleParams::nominal()).map_err(dynamics_error)?) })
     }
-    /// The 2D quadrotor (`[x, x', z, z', th, th']`, thrusts `[T1, T2]`); defaults are the paper's
-    /// true system.
+    /// The planar quadrotor: state `[x, x', z, z', th, th']` (horizontal and vertical position m,
+    /// their velocities, pitch rad, its rate), inputs the two rotor thrusts `[T1, T2]` (N). The
+    /// defaults are the paper's true system (a Crazyflie).
+    ///
+    /// Arguments:
+    ///     mass: Mass (kg), > 0. Default 0.027.
+    ///     inertia: Pitch moment of inertia (kg m^2), > 0. Default 1.4e-5.
+    ///     arm_length: Rotor-to-rotor distance (m), > 0; each thrust acts at `arm_length / sqrt(2)`.
+    ///         Default 0.0397.
+    ///     gravity: Gravitational acceleration (m/s^2). Default 9.81.
+    ///     thrust_min: Lower thrust bound per rotor (N). Default 0.05632.
+    ///     thrust_max: Upper thrust bound per rotor (N), >= `thrust_min`. Default 0.29668.
+    ///
+    /// Raises:
+    ///     ConfigurationError: If a parameter is out of its range or not finite.
     #[staticmethod]
     #[pyo3(signature = (mass = 0.027, inertia = 1.4e-5, arm_length = 0.0397, gravity = 9.81, thrust_min = 0.05632, thrust_max = 0.29668))]
     fn quadrotor(
@@ -245,13 +279,23 @@ impl PyDynamics {
     fn quadrotor_nominal() -> PyResult<Self> {
         Ok(Self { model: Model::Quadrotor(Quadrotor::new(QuadrotorParams::nominal()).map_err(dynamics_error)?) })
     }
-    /// Your own model: `f(x, u) -> xdot` (1-D float64 arrays in and out) and optionally
-    /// `jacobian(x, u) -> (df/dx (n, n), df/du (n, m))`. Without a Jacobian, each linearization
-    /// costs `2 (n + m) + 1` calls of `f` (central differences). `velocity_rows` are the rows a
-    /// residual network corrects (default: the second half of the state). Python callables run
-    /// with the GIL held and cost a few microseconds per call on top of what they compute, so
-    /// they are several times slower than a built-in model (measurements: docs/decisions.md,
-    /// "Python").
+    /// Your own model from Python callables. Without a Jacobian, each linearization costs
+    /// `2 (n + m) + 1` calls of `f` (central differences). Python callables run with the GIL held
+    /// and cost a few microseconds per call on top of what they compute, so they are several times
+    /// slower than a built-in model (measurements: docs/decisions.md, "Python"). An exception in a
+    /// callable, or a result of the wrong shape, surfaces as a `SolverError` where the model is
+    /// evaluated (a solver's step then reports a fallback instead).
+    ///
+    /// Arguments:
+    ///     f: `f(x, u) -> xdot`, 1-D float64 arrays `(n,)` and `(m,)` in, `(n,)` out.
+    ///     state_dim: `n`, >= 1.
+    ///     input_dim: `m`, >= 0.
+    ///     jacobian: Optional `jacobian(x, u) -> (df/dx (n, n), df/du (n, m))`. Default None
+    ///         (central differences).
+    ///     velocity_rows: Rows a residual network corrects. Default the second half of the state.
+    ///
+    /// Raises:
+    ///     ConfigurationError: If `state_dim` is 0 or a velocity row is not below it.
     #[staticmethod]
     #[pyo3(signature = (f, state_dim, input_dim, jacobian = None, velocity_rows = None))]
     fn from_callable(
@@ -289,7 +333,7 @@ impl PyDynamics {
     fn input_dim(&self) -> usize {
         self.model.input_dim()
     }
-    /// Rows of `f` a residual network corrects (the accelerations).
+    /// Rows of `f` a residual network corrects by default (the accelerations).
     #[getter]
     fn velocity_rows(&self) -> Vec<usize> {
         self.model.velocity_rows().to_vec()
@@ -304,7 +348,18 @@ impl PyDynamics {
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
         eval_of(&mut self.model, py, x, u)
     }
-    /// `(f, df/dx, df/du)`.
+    /// `f(x, u)` with its Jacobians.
+    ///
+    /// Arguments:
+    ///     x: State, shape `(state_dim,)`.
+    ///     u: Input, shape `(input_dim,)`; may be omitted when `input_dim` is 0.
+    ///
+    /// Returns:
+    ///     `(f (n,), df/dx (n, n), df/du (n, m))`.
+    ///
+    /// Raises:
+    ///     BadInputError: If a shape or dtype is wrong or a value is not finite.
+    ///     SolverError: If a Python callable model raised or returned the wrong shape.
     #[pyo3(signature = (x, u = None))]
     fn jacobians<'py>(
         &mut self,
@@ -314,7 +369,22 @@ impl PyDynamics {
     ) -> PyResult<Bound<'py, PyTuple>> {
         jacobians_of(&mut self.model, py, x, u)
     }
-    /// One RK4 step of `dt` (`substeps` RK4 steps), with its sensitivities `(x+, A, B)`.
+    /// One interval of the integrator the MPC uses: `substeps` classical RK4 steps of `dt /
+    /// substeps`, with the sensitivities of the discrete map.
+    ///
+    /// Arguments:
+    ///     x: State, shape `(state_dim,)`.
+    ///     u: Input, shape `(input_dim,)`, held over the interval.
+    ///     dt: Interval length (s), > 0.
+    ///     substeps: RK4 steps in the interval, >= 1. Default 1.
+    ///
+    /// Returns:
+    ///     `(x+ (n,), A = dx+/dx (n, n), B = dx+/du (n, m))`.
+    ///
+    /// Raises:
+    ///     BadInputError: If a shape or dtype is wrong or a value is not finite.
+    ///     ConfigurationError: If `dt` is not positive or `substeps` is 0.
+    ///     SolverError: If a Python callable model raised or returned the wrong shape.
     #[pyo3(signature = (x, u, dt, substeps = 1))]
     fn rk4_step<'py>(
         &mut self,
@@ -389,8 +459,20 @@ fn rk4_of<'py, D: Dynamics>(
     PyTuple::new(py, [to_vector(py, next).into_any(), to_matrix(py, a, n, n)?, to_matrix(py, b, n, m)?])
 }
 
-/// `nominal + [0; mlp(x, u)]` on the nominal model's velocity rows (or the rows given): the
-/// residual model of the paper. New weights are copied in place with `set_weights`.
+/// The residual model of the paper: `f(x, u) = f_nominal(x, u) + P mlp([x; u])`, the network's
+/// outputs added on `rows` of the nominal derivative. The network's input is `[x; u]`, so it
+/// has `state_dim + input_dim` inputs and `len(rows)` outputs. New weights are copied in place
+/// with `set_weights`. Calling it, `residual(x, u)`, returns `f(x, u)` of shape `(state_dim,)`.
+///
+/// Arguments:
+///     nominal: The nominal model (copied in).
+///     mlp: The residual network (copied in).
+///     rows: Rows that receive the network's outputs, distinct and below `state_dim`. Default
+///         the nominal model's `velocity_rows`.
+///
+/// Raises:
+///     ConfigurationError: If the network's input width is not `state_dim + input_dim`, its
+///         output width is not `len(rows)`, or a row repeats or is out of range.
 #[pyclass(module = "metampc._metampc", name = "ResidualDynamics")]
 pub struct PyResidualDynamics {
     pub(crate) model: ResidualDynamics<Model>,
@@ -405,7 +487,13 @@ impl PyResidualDynamics {
         let model = ResidualDynamics::new(nominal.model.clone(), mlp.inner.clone(), &rows).map_err(dynamics_error)?;
         Ok(Self { model })
     }
-    /// Copies new weights into the network (no reallocation).
+    /// Copies new weights into the network in place (no reallocation).
+    ///
+    /// Arguments:
+    ///     params: Flat float64 parameters, shape `(num_params,)`.
+    ///
+    /// Raises:
+    ///     BadInputError: If `params` has the wrong length or dtype or is not finite.
     fn set_weights(&mut self, params: &Bound<'_, PyAny>) -> PyResult<()> {
         let p = vector(params, "params", Some(self.model.mlp().architecture().num_params()))?;
         self.model.set_weights(&p).map_err(dynamics_error)
@@ -420,7 +508,7 @@ impl PyResidualDynamics {
     fn rows(&self) -> Vec<usize> {
         self.model.rows().to_vec()
     }
-    /// Whether the residual is on.
+    /// Whether the residual is added (off: the model is the nominal one).
     #[getter]
     fn get_residual_enabled(&self) -> bool {
         self.model.residual_enabled()
@@ -449,7 +537,18 @@ impl PyResidualDynamics {
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
         eval_of(&mut self.model, py, x, u)
     }
-    /// `(f, df/dx, df/du)` through the network's input Jacobian.
+    /// `f(x, u)` with its Jacobians, the network's through its input Jacobian.
+    ///
+    /// Arguments:
+    ///     x: State, shape `(state_dim,)`.
+    ///     u: Input, shape `(input_dim,)`; may be omitted when `input_dim` is 0.
+    ///
+    /// Returns:
+    ///     `(f (n,), df/dx (n, n), df/du (n, m))`.
+    ///
+    /// Raises:
+    ///     BadInputError: If a shape or dtype is wrong or a value is not finite.
+    ///     SolverError: If a Python callable nominal model raised or returned the wrong shape.
     #[pyo3(signature = (x, u = None))]
     fn jacobians<'py>(
         &mut self,
@@ -459,7 +558,22 @@ impl PyResidualDynamics {
     ) -> PyResult<Bound<'py, PyTuple>> {
         jacobians_of(&mut self.model, py, x, u)
     }
-    /// One RK4 step with its sensitivities `(x+, A, B)`.
+    /// One interval of the integrator the MPC uses: `substeps` classical RK4 steps of `dt /
+    /// substeps`, with the sensitivities of the discrete map.
+    ///
+    /// Arguments:
+    ///     x: State, shape `(state_dim,)`.
+    ///     u: Input, shape `(input_dim,)`, held over the interval.
+    ///     dt: Interval length (s), > 0.
+    ///     substeps: RK4 steps in the interval, >= 1. Default 1.
+    ///
+    /// Returns:
+    ///     `(x+ (n,), A = dx+/dx (n, n), B = dx+/du (n, m))`.
+    ///
+    /// Raises:
+    ///     BadInputError: If a shape or dtype is wrong or a value is not finite.
+    ///     ConfigurationError: If `dt` is not positive or `substeps` is 0.
+    ///     SolverError: If a Python callable nominal model raised or returned the wrong shape.
     #[pyo3(signature = (x, u, dt, substeps = 1))]
     fn rk4_step<'py>(
         &mut self,

@@ -18,7 +18,13 @@ use crate::convert::{matrix, per_stage, to_matrix, to_vector, vector};
 use crate::errors::{bad_input, mpc_error};
 use crate::models::{PyDynamics, PyResidualDynamics, SolverModel};
 
-/// Outcome class of a control step.
+/// Outcome class of a control step (`StepReport.status`).
+///
+/// Members:
+///     SOLVED: The QP was solved to tolerance.
+///     SOLVED_INACCURATE: The QP was solved to reduced accuracy; its step was taken.
+///     FALLBACK: No usable QP step: the shifted previous plan, inputs clamped to their box, was
+///         returned; `StepReport.failure` says why.
 #[pyclass(module = "metampc._metampc", name = "SolverStatus", eq, eq_int, hash, frozen, from_py_object)]
 #[derive(Clone, Copy, PartialEq, Eq, Hash)]
 pub enum PySolverStatus {
@@ -30,7 +36,19 @@ pub enum PySolverStatus {
     FALLBACK,
 }
 
-/// Why a QP gave no usable step.
+/// Why a control step fell back (`StepReport.failure`) or `solve` stopped
+/// (`SqpReport.failure`).
+///
+/// Members:
+///     PRIMAL_INFEASIBLE: The linearized constraints have no solution.
+///     DUAL_INFEASIBLE: The QP is unbounded below.
+///     MAX_ITERATIONS: The interior-point iteration limit was reached.
+///     MAX_TIME: The time limit was reached.
+///     NUMERICAL: Clarabel stopped on a numerical error.
+///     NON_FINITE_STEP: The step contained a NaN or infinity.
+///     LINEARIZATION_FAILED: The dynamics or constraints could not be linearized (an error or a
+///         non-finite value along the plan).
+///     NOT_PREPARED: `feedback` was called without a successful `prepare`.
 #[pyclass(module = "metampc._metampc", name = "QpFailure", eq, eq_int, hash, frozen, from_py_object)]
 #[derive(Clone, Copy, PartialEq, Eq, Hash)]
 pub enum PyQpFailure {
@@ -67,7 +85,12 @@ impl From<QpFailure> for PyQpFailure {
     }
 }
 
-/// Why `RtiSolver.solve` stopped.
+/// Why `RtiSolver.solve` stopped (`SqpReport.status`).
+///
+/// Members:
+///     CONVERGED: The step's infinity norm fell below `sqp_tolerance`.
+///     MAX_ITERATIONS: `sqp_max_iterations` was reached first.
+///     QP_FAILED: A QP failed; the iterate before it is kept.
 #[pyclass(module = "metampc._metampc", name = "SqpStatus", eq, eq_int, hash, frozen, from_py_object)]
 #[derive(Clone, Copy, PartialEq, Eq, Hash)]
 pub enum PySqpStatus {
@@ -79,7 +102,14 @@ pub enum PySqpStatus {
     QP_FAILED,
 }
 
-/// How the QP is posed.
+/// How the QP of a control step is posed (`RtiSettings.qp_form`).
+///
+/// Members:
+///     AUTO: The form with the smaller estimated factorization cost, chosen at construction.
+///         The default.
+///     CONDENSED: States eliminated: `N m` variables and a dense Hessian; best for short
+///         horizons and few inputs.
+///     SPARSE: States and inputs as variables with a banded KKT system; best for long horizons.
 #[pyclass(module = "metampc._metampc", name = "QpForm", eq, eq_int, hash, frozen, from_py_object)]
 #[derive(Clone, Copy, PartialEq, Eq, Hash)]
 pub enum PyQpForm {
@@ -111,7 +141,12 @@ impl From<QpForm> for PyQpForm {
     }
 }
 
-/// How the next linearization point comes from the last solution.
+/// How the next linearization point comes from the last solution (`RtiSettings.warm_start`).
+///
+/// Members:
+///     SHIFT: Shift the plan by one stage, repeating the last stage (receding horizon). The
+///         default.
+///     KEEP: Keep the plan as it is (RTI iterated on a fixed problem).
 #[pyclass(module = "metampc._metampc", name = "WarmStart", eq, eq_int, hash, frozen, from_py_object)]
 #[derive(Clone, Copy, PartialEq, Eq, Hash)]
 pub enum PyWarmStart {
@@ -280,7 +315,20 @@ impl From<WarmStart> for PyWarmStart {
 }
 
 /// Settings of one QP solver (Clarabel). Unset arguments take the real-time defaults
-/// (`QpSettings.real_time()`); `QpSettings.accurate()` are those of the offline SQP.
+/// (`QpSettings.real_time()`); `QpSettings.accurate()` are those of the offline SQP. The
+/// attributes can be set after construction; `validate()` checks them.
+///
+/// Arguments:
+///     tolerance: Feasibility and duality-gap tolerance (absolute and relative), > 0. Default
+///         1e-5.
+///     max_iterations: Interior-point iteration limit, >= 1. Default 50.
+///     iterative_refinement: Refine the KKT solves (more accurate, slower). Default False.
+///     time_limit: Time limit of one solve (s), > 0, `inf` for none. Default `inf`.
+///     equilibrate: Ruiz equilibration. Default False: Clarabel keeps the first QP's scaling
+///         across the in-place updates, where it goes stale. Fixed once a solver is built.
+///
+/// Raises:
+///     ConfigurationError: If a setting is out of its range.
 #[pyclass(module = "metampc._metampc", name = "QpSettings", from_py_object)]
 #[derive(Clone, Copy)]
 pub struct PyQpSettings {
@@ -310,12 +358,12 @@ impl PyQpSettings {
         inner.validate().map_err(mpc_error)?;
         Ok(Self { inner })
     }
-    /// For real-time iteration: tolerance 1e-5, no iterative refinement.
+    /// The real-time defaults: tolerance 1e-5, no iterative refinement, no equilibration.
     #[staticmethod]
     fn real_time() -> Self {
         Self { inner: QpSettings::real_time() }
     }
-    /// For offline SQP to convergence: tolerance 1e-10 with iterative refinement.
+    /// The offline defaults, for SQP to convergence: tolerance 1e-10 with iterative refinement.
     #[staticmethod]
     fn accurate() -> Self {
         Self { inner: QpSettings::accurate() }
@@ -366,7 +414,10 @@ impl PyQpSettings {
     fn set_equilibrate(&mut self, v: bool) {
         self.inner.equilibrate = v;
     }
-    /// Raises `ConfigurationError` if a setting is out of range.
+    /// Checks every setting.
+    ///
+    /// Raises:
+    ///     ConfigurationError: If a setting is out of its range.
     fn validate(&self) -> PyResult<()> {
         self.inner.validate().map_err(mpc_error)
     }
@@ -387,9 +438,23 @@ fn py_bool(v: bool) -> &'static str {
     if v { "True" } else { "False" }
 }
 
-/// Settings of the RTI solver: the real-time QP (`qp`), the offline QP of `solve`
-/// (`offline_qp`), the warm start, the QP form and the SQP stopping rule. Unset arguments take
-/// the Rust defaults. Checked here and when a solver is built.
+/// Settings of the RTI solver. Unset arguments take the Rust defaults. The attributes can be set
+/// after construction; the settings are checked here, by `validate()` and when a solver is built.
+///
+/// Arguments:
+///     qp: Settings of the real-time QP of each control step. Default `QpSettings.real_time()`.
+///     offline_qp: Settings of the QPs of `RtiSolver.solve`. Default `QpSettings.accurate()`
+///         with the equilibration of `qp` (one Clarabel solver serves both).
+///     warm_start: How the next linearization point comes from the last plan. Default
+///         `WarmStart.SHIFT`.
+///     qp_form: How the QP is posed. Default `QpForm.AUTO`.
+///     sqp_tolerance: `solve` stops when the step's infinity norm falls below this, > 0.
+///         Default 1e-9.
+///     sqp_max_iterations: Iteration limit of `solve`, >= 1. Default 50.
+///
+/// Raises:
+///     ConfigurationError: If a setting is out of its range, or `qp` and `offline_qp` differ in
+///         `equilibrate`.
 #[pyclass(module = "metampc._metampc", name = "RtiSettings", from_py_object)]
 #[derive(Clone, Copy, Default)]
 pub struct PyRtiSettings {
@@ -452,7 +517,7 @@ impl PyRtiSettings {
     fn set_warm_start(&mut self, v: PyWarmStart) {
         self.inner.warm_start = v.into();
     }
-    /// Sparse, condensed or chosen by size.
+    /// How the QP is posed.
     #[getter]
     fn qp_form(&self) -> PyQpForm {
         self.inner.qp_form.into()
@@ -479,7 +544,10 @@ impl PyRtiSettings {
     fn set_sqp_max_iterations(&mut self, v: usize) {
         self.inner.sqp_max_iterations = v;
     }
-    /// Raises `ConfigurationError` if a setting is out of range.
+    /// Checks every setting.
+    ///
+    /// Raises:
+    ///     ConfigurationError: If a setting is out of its range.
     fn validate(&self) -> PyResult<()> {
         self.inner.validate().map_err(mpc_error)
     }
@@ -543,11 +611,39 @@ fn bounds(
     Ok((lo, hi))
 }
 
-/// The optimal control problem: horizon `N` of intervals `dt`, quadratic tracking cost with
-/// stage weights `state_weight` (`Q`), `input_weight` (`R`) and `terminal_weight` (`Q_N`,
-/// default `Q`), each given as a diagonal (1-D) or a full matrix; an input box; optional hard
-/// and soft state boxes on stages `1..N` (the soft one with penalty
-/// `slack_linear * sum(s) + slack_quadratic * sum(s^2)`).
+/// The optimal control problem of the MPC:
+///
+///     min  sum_{k<N} (|x_k - r_k|_Q^2 + |u_k - v_k|_R^2) + |x_N - r_N|_{Q_N}^2 + slack penalty
+///     s.t. x_{k+1} = RK4(x_k, u_k, dt),  x_0 = measured state,
+///          u_lo <= u_k <= u_hi,  x_lo <= x_k <= x_hi and the soft box on k = 1..N,
+///
+/// with references `r`, `v` set on the solver. Weights are given as their diagonal (1-D) or in
+/// full (2-D), symmetric positive semi-definite. A bound of `None` or `+-inf` is absent.
+///
+/// Arguments:
+///     state_dim: `n`, >= 1.
+///     input_dim: `m`.
+///     state_weight: `Q`, shape `(n,)` or `(n, n)`.
+///     input_weight: `R`, shape `(m,)` or `(m, m)`.
+///     horizon: Shooting intervals `N`, >= 1. Default 20.
+///     dt: Interval length (s), > 0. Default 0.05.
+///     rk4_substeps: RK4 steps per interval, >= 1. Default 1.
+///     terminal_weight: `Q_N`, shape `(n,)` or `(n, n)`. Default `Q`.
+///     input_lower: Lower input bounds `(m,)`. Default unbounded.
+///     input_upper: Upper input bounds `(m,)`. Default unbounded.
+///     state_lower: Hard lower state bounds `(n,)`. Default none.
+///     state_upper: Hard upper state bounds `(n,)`. Default none.
+///     soft_state_lower: Soft lower state bounds `(n,)`, violated at a price. Default none.
+///     soft_state_upper: Soft upper state bounds `(n,)`. Default none.
+///     slack_linear: Price per unit of violation (L1, exact for large enough values), >= 0.
+///         Default 1e3.
+///     slack_quadratic: Price per squared unit of violation, >= 0 (not both zero). Default 1e3.
+///
+/// Raises:
+///     BadInputError: If a weight or bound has the wrong shape or dtype.
+///     ConfigurationError: If the problem is not well posed: `n`, `horizon` or `rk4_substeps`
+///         of 0, `dt <= 0`, a weight that is not finite, symmetric and positive semi-definite,
+///         a lower bound above its upper bound, or both slack prices zero.
 #[pyclass(module = "metampc._metampc", name = "Ocp", frozen, from_py_object)]
 #[derive(Clone)]
 pub struct PyOcp {
@@ -603,12 +699,16 @@ impl PyOcp {
         Ok(Self { inner: b.build().map_err(mpc_error)? })
     }
 
-    /// The paper's cart-pole problem (docs/protocol.md (experiments)).
+    /// The paper's cart-pole problem: N = 20 intervals of 0.05 s, `Q = diag(5, 0.1, 5, 0.1)` on
+    /// every stage and at the end, `R = 0.1`, force within +-10 N (docs/protocol.md, "Experiments").
     #[staticmethod]
     fn paper_cartpole() -> PyResult<Self> {
         Ok(Self { inner: Ocp::paper_cartpole().map_err(mpc_error)? })
     }
-    /// The paper's quadrotor problem (docs/protocol.md (experiments); stabilization and tracking share it).
+    /// The paper's quadrotor problem, shared by stabilization and tracking: N = 20 intervals of
+    /// 0.05 s, `Q = diag(5, 0.1, 5, 0.1, 0.1, 0.1)` on every stage and at the end,
+    /// `R = diag(0.1, 0.1)`, each thrust within [0.05632, 0.29668] N (docs/protocol.md,
+    /// "Experiments").
     #[staticmethod]
     fn paper_quadrotor() -> PyResult<Self> {
         Ok(Self { inner: Ocp::paper_quadrotor(&QuadrotorParams::default()).map_err(mpc_error)? })
@@ -715,13 +815,30 @@ impl PathConstraint for CallableConstraint {
     }
 }
 
-/// The real-time-iteration MPC solver (Gauss-Newton SQP, one QP per control step, Clarabel).
+/// The real-time-iteration MPC solver: Gauss-Newton SQP with one QP per control step (Diehl's
+/// RTI), solved by Clarabel.
 ///
 /// Per control step either `step(x)`, or `prepare()` before the measurement arrives and
 /// `feedback(x)` after it. Construction allocates everything; the steps allocate nothing but
 /// the returned arrays (pass `out=` to `feedback`/`step` to avoid even that). A QP failure is
 /// never an exception: the shifted previous plan is returned, clamped to the bounds, and
-/// `last_report.status` is `FALLBACK`. The GIL is released while the solver works.
+/// `last_report.status` is `FALLBACK`. The GIL is released while the solver works. Before the
+/// first step the plan is all zeros; `initialize` or `set_initial_guess` gives a better start.
+///
+/// Arguments:
+///     ocp: The problem (copied in).
+///     dynamics: A `Dynamics` or a `ResidualDynamics` (copied in; change the residual's weights
+///         with `set_weights`).
+///     settings: Solver settings. Default `RtiSettings()`.
+///     constraint: Optional path constraint `g(x, u) -> (g (c,), dg/dx (c, n), dg/du (c, m))`
+///         with `g <= 0` imposed on stages `0..N-1`.
+///     constraint_dim: `c`, needed with `constraint`.
+///
+/// Raises:
+///     BadInputError: If `dynamics` is neither model type.
+///     ConfigurationError: If a setting is out of its range, the model's dimensions differ
+///         from the problem's, or `constraint` comes without a positive `constraint_dim`.
+///     SolverError: If Clarabel refuses the problem data.
 #[pyclass(module = "metampc._metampc", name = "RtiSolver")]
 pub struct PyRtiSolver {
     inner: Mutex<RtiSolver<SolverModel>>,
@@ -788,9 +905,6 @@ fn build_solver(
 
 #[pymethods]
 impl PyRtiSolver {
-    /// A solver for `ocp` over `dynamics` (a `Dynamics` or a `ResidualDynamics`, copied in).
-    /// `constraint`, if given, is `g(x, u) -> (g (c,), dg/dx (c, n), dg/du (c, m))` with
-    /// `g <= 0` imposed on stages `0..N-1` and `constraint_dim = c`.
     #[new]
     #[pyo3(signature = (ocp, dynamics, settings = None, constraint = None, constraint_dim = None))]
     fn new(
@@ -833,13 +947,29 @@ impl PyRtiSolver {
         matches!(self.solver().dynamics(), SolverModel::Residual(_))
     }
 
-    /// Preparation phase: shift the last plan, linearize along it, build the QP.
+    /// Preparation phase: move the plan by the warm-start policy, linearize the model along it and
+    /// build the QP. Needs no measurement, so it can run while waiting for one.
+    ///
+    /// Raises:
+    ///     BadInputError: If the linearization is not finite (the next `feedback` then falls back).
+    ///     SolverError: If the model or path constraint raised (the next `feedback` then falls back).
     fn prepare(&mut self, py: Python<'_>) -> PyResult<()> {
         let solver = self.solver();
         py.detach(|| solver.prepare()).map_err(mpc_error)
     }
-    /// Feedback phase: embed the measured state `x0`, solve the QP, return `u0` (into `out`
-    /// if given).
+    /// Feedback phase: embed the measured state, solve the QP and return the plan's first input.
+    /// A QP failure is not an error: the step falls back and `last_report` says so.
+    ///
+    /// Arguments:
+    ///     x0: Measured state, shape `(n,)`.
+    ///     out: Optional float64 array `(m,)` to write the input into (no allocation).
+    ///
+    /// Returns:
+    ///     The input `u0`, shape `(m,)` (`out` itself if given).
+    ///
+    /// Raises:
+    ///     BadInputError: If `x0` or `out` has the wrong shape or dtype, or `x0` is not finite
+    ///         (nothing is solved).
     #[pyo3(signature = (x0, out = None))]
     fn feedback<'py>(
         &mut self,
@@ -852,7 +982,18 @@ impl PyRtiSolver {
         self.with_input(py, &array, |solver, u| solver.feedback(&x, u))?;
         Ok(array)
     }
-    /// `prepare()` then `feedback(x0)`.
+    /// One control step, `prepare()` then `feedback(x0)`. A failed preparation is reported as a
+    /// fallback in `last_report`, not raised.
+    ///
+    /// Arguments:
+    ///     x0: Measured state, shape `(n,)`.
+    ///     out: Optional float64 array `(m,)` to write the input into (no allocation).
+    ///
+    /// Returns:
+    ///     The input `u0`, shape `(m,)` (`out` itself if given).
+    ///
+    /// Raises:
+    ///     BadInputError: If `x0` or `out` has the wrong shape or dtype, or `x0` is not finite.
     #[pyo3(signature = (x0, out = None))]
     fn step<'py>(
         &mut self,
@@ -865,19 +1006,45 @@ impl PyRtiSolver {
         self.with_input(py, &array, |solver, u| solver.step(&x, u))?;
         Ok(array)
     }
-    /// SQP to convergence from `x0` (offline use): the plan is left in `predicted_states` /
-    /// `predicted_inputs`.
+    /// Gauss-Newton SQP to convergence from `x0`, with the offline QP settings (for offline use,
+    /// e.g. a reference solution). The plan is left in `predicted_states` / `predicted_inputs`.
+    ///
+    /// Arguments:
+    ///     x0: Initial state, shape `(n,)`.
+    ///
+    /// Returns:
+    ///     An `SqpReport`; a QP failure is its status, not an exception.
+    ///
+    /// Raises:
+    ///     BadInputError: If `x0` has the wrong shape or dtype or is not finite.
+    ///     SolverError: If the model raised.
     fn solve(&mut self, py: Python<'_>, x0: &Bound<'_, PyAny>) -> PyResult<PySqpReport> {
         let x = vector(x0, "x0", Some(self.n))?;
         let solver = self.solver();
         Ok(py.detach(|| solver.solve(&x)).map_err(mpc_error)?.into())
     }
-    /// Initializes the plan by simulating the model from `x0` under the constant input `u`.
+    /// Initializes the plan by simulating the solver's model from `x0` under a constant input.
+    ///
+    /// Arguments:
+    ///     x0: Initial state, shape `(n,)`.
+    ///     u: The constant input, shape `(m,)`.
+    ///
+    /// Raises:
+    ///     BadInputError: If a shape or dtype is wrong, or a value or the simulated plan is not
+    ///         finite.
+    ///     SolverError: If the model raised.
     fn initialize(&mut self, x0: &Bound<'_, PyAny>, u: &Bound<'_, PyAny>) -> PyResult<()> {
         let (x, uv) = (vector(x0, "x0", Some(self.n))?, vector(u, "u", Some(self.m))?);
         self.solver().initialize(&x, &uv).map_err(mpc_error)
     }
-    /// Sets the linearization point: states (N+1, n) and inputs (N, m).
+    /// Sets the plan the next `prepare()` linearizes along.
+    ///
+    /// Arguments:
+    ///     states: States, shape `(N+1, n)`.
+    ///     inputs: Inputs, shape `(N, m)`.
+    ///
+    /// Raises:
+    ///     BadInputError: If a shape or dtype is wrong or a value is not finite.
     fn set_initial_guess(&mut self, states: &Bound<'_, PyAny>, inputs: &Bound<'_, PyAny>) -> PyResult<()> {
         let (n, m, h) = (self.n, self.m, self.horizon);
         let xs = matrix(states, "states", Some(n))?;
@@ -886,8 +1053,14 @@ impl PyRtiSolver {
         crate::convert::expect_rows(&us, "inputs", h)?;
         self.solver().set_initial_guess(&xs.data, &us.data).map_err(mpc_error)
     }
-    /// Sets the reference: `x_ref` of shape (n,) (every stage) or (N+1, n), `u_ref` of shape
-    /// (m,) or (N, m) (default: unchanged).
+    /// Sets the references the cost tracks, used from the next `prepare()`.
+    ///
+    /// Arguments:
+    ///     x_ref: State reference: shape `(n,)` for every stage or `(N+1, n)` per stage.
+    ///     u_ref: Input reference: shape `(m,)` or `(N, m)`. Default unchanged (zeros at first).
+    ///
+    /// Raises:
+    ///     BadInputError: If a shape or dtype is wrong or a value is not finite.
     #[pyo3(signature = (x_ref, u_ref = None))]
     fn set_reference(&mut self, x_ref: &Bound<'_, PyAny>, u_ref: Option<&Bound<'_, PyAny>>) -> PyResult<()> {
         let (n, m, h) = (self.n, self.m, self.horizon);
@@ -943,15 +1116,25 @@ impl PyRtiSolver {
     fn last_report(&mut self) -> Option<PyStepReport> {
         self.solver().last_report().copied().map(Into::into)
     }
-    /// Multipliers of the input box of the last QP: `(upper, lower)`, each (N, m).
+    /// The multipliers of the input box in the last QP (>= 0, zero where a bound is inactive).
+    ///
+    /// Returns:
+    ///     `(upper, lower)`, each of shape `(N, m)`.
     fn input_bound_multipliers<'py>(&mut self, py: Python<'py>) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyAny>)> {
         let (m, h) = (self.m, self.horizon);
         let (mut up, mut lo) = (vec![0.0; h * m], vec![0.0; h * m]);
         self.solver().input_bound_multipliers(&mut up, &mut lo).map_err(mpc_error)?;
         Ok((to_matrix(py, up, h, m)?, to_matrix(py, lo, h, m)?))
     }
-    /// Copies new residual weights into the solver's network (residual models only); the next
-    /// `prepare()` linearizes with them.
+    /// Copies new weights into the solver's residual network in place; the next `prepare()`
+    /// linearizes with them.
+    ///
+    /// Arguments:
+    ///     params: Flat float64 parameters, shape `(num_params,)`.
+    ///
+    /// Raises:
+    ///     ConfigurationError: If the solver's model has no residual network.
+    ///     BadInputError: If `params` has the wrong length or dtype or is not finite.
     fn set_weights(&mut self, params: &Bound<'_, PyAny>) -> PyResult<()> {
         let Some(residual) = self.solver().dynamics_mut().residual_mut() else {
             return Err(crate::errors::config_error("set_weights: this solver's model has no residual network"));
@@ -959,7 +1142,13 @@ impl PyRtiSolver {
         let p = vector(params, "params", Some(residual.mlp().architecture().num_params()))?;
         residual.set_weights(&p).map_err(crate::errors::dynamics_error)
     }
-    /// Turns the residual network on or off (residual models only).
+    /// Turns the residual network on or off (off: the nominal model alone).
+    ///
+    /// Arguments:
+    ///     on: Whether the residual is added.
+    ///
+    /// Raises:
+    ///     ConfigurationError: If the solver's model has no residual network.
     fn set_residual_enabled(&mut self, on: bool) -> PyResult<()> {
         let Some(residual) = self.solver().dynamics_mut().residual_mut() else {
             return Err(crate::errors::config_error(
@@ -969,7 +1158,18 @@ impl PyRtiSolver {
         residual.set_residual_enabled(on);
         Ok(())
     }
-    /// `f(x, u)` of the solver's model.
+    /// Evaluates the solver's own copy of the model.
+    ///
+    /// Arguments:
+    ///     x: State, shape `(n,)`.
+    ///     u: Input, shape `(m,)`.
+    ///
+    /// Returns:
+    ///     `f(x, u)`, shape `(n,)`.
+    ///
+    /// Raises:
+    ///     BadInputError: If a shape or dtype is wrong or a value is not finite.
+    ///     SolverError: If a Python callable model raised.
     fn model_derivative<'py>(
         &mut self,
         py: Python<'py>,

@@ -11,7 +11,14 @@ use pyo3::types::{PyDict, PyTuple};
 use crate::convert::{Matrix, expect_rows, matrix, to_matrix, to_vector, vector};
 use crate::errors::{bad_input, config_error, nn_error};
 
-/// Hidden-layer activation (members in Python's upper-case enum style).
+/// Hidden-layer activation of an `Mlp`. Where an activation is expected, its lower-case name
+/// (`"relu"`, `"tanh"`, `"silu"`, `"softplus"`) is accepted too.
+///
+/// Members:
+///     RELU: `max(z, 0)`, the default.
+///     TANH: `tanh(z)`.
+///     SILU: `z * sigmoid(z)`.
+///     SOFTPLUS: `ln(1 + e^z)`.
 #[allow(clippy::upper_case_acronyms)]
 #[pyclass(module = "metampc._metampc", name = "Activation", eq, eq_int, hash, frozen, from_py_object)]
 #[derive(Clone, Copy, PartialEq, Eq, Hash)]
@@ -47,7 +54,13 @@ pub(crate) fn activation_arg(obj: &Bound<'_, PyAny>) -> PyResult<Activation> {
         .ok_or_else(|| config_error(format!("activation: expected one of relu, tanh, silu, softplus; got {name:?}")))
 }
 
-/// Order of the MAML meta-gradient.
+/// Order of the MAML meta-gradient. Where an order is expected, `"second"` or `"first"` is
+/// accepted too.
+///
+/// Members:
+///     SECOND: Exact: differentiates through the inner gradient steps (Hessian-vector
+///         products). The default.
+///     FIRST: First-order MAML: the query gradient at the adapted weights, about half the cost.
 #[allow(clippy::upper_case_acronyms)]
 #[pyclass(module = "metampc._metampc", name = "MamlOrder", eq, eq_int, hash, frozen, from_py_object)]
 #[derive(Clone, Copy, PartialEq, Eq, Hash)]
@@ -72,7 +85,10 @@ fn order_arg(obj: &Bound<'_, PyAny>) -> PyResult<MamlOrder> {
     }
 }
 
-/// A mean-reduced regression loss: `Loss.mse()`, `Loss.l1()` or `Loss.huber(delta)`.
+/// A mean-reduced regression loss: `Loss.mse()`, `Loss.l1()` or `Loss.huber(delta)`. Where a
+/// loss is expected, the names `"mse"`, `"l1"` (or `"mae"`) and `"huber"` (delta 1) are accepted
+/// too. Calling it, `loss(predictions, targets)`, returns the mean over every element of the two
+/// arrays of one shape `(batch, outputs)`.
 #[pyclass(module = "metampc._metampc", name = "Loss", frozen, from_py_object)]
 #[derive(Clone, Copy)]
 pub struct PyLoss {
@@ -91,7 +107,13 @@ impl PyLoss {
     fn l1() -> Self {
         Self { inner: Loss::L1 }
     }
-    /// Huber loss with threshold `delta`.
+    /// Huber loss: quadratic below `delta`, linear above it (torch's `HuberLoss`).
+    ///
+    /// Arguments:
+    ///     delta: The threshold, > 0. Default 1.0.
+    ///
+    /// Raises:
+    ///     ConfigurationError: If `delta` is not positive and finite.
     #[staticmethod]
     #[pyo3(signature = (delta = 1.0))]
     fn huber(delta: f64) -> PyResult<Self> {
@@ -132,8 +154,21 @@ pub(crate) fn loss_arg(obj: &Bound<'_, PyAny>) -> PyResult<Loss> {
     }
 }
 
-/// A multilayer perceptron whose parameters are one flat float64 vector in the layout of torch's
-/// `nn.Sequential(Linear, act, ..., Linear)` state_dict.
+/// A multilayer perceptron `Linear, act, ..., Linear` whose parameters are one flat float64
+/// vector in the layout of torch's `nn.Sequential` state_dict (per layer the weight `(out, in)`
+/// row-major, then the bias), initialized like torch's `nn.Linear` (uniform in
+/// `+-1/sqrt(fan_in)`) from `seed`.
+///
+/// Arguments:
+///     layer_sizes: Widths, input first: `[8, 64, 64, 64, 3]` is three hidden layers of 64.
+///         At least two entries, none zero.
+///     activation: Hidden activation, an `Activation` or its name. Default `Activation.RELU`.
+///     seed: Seed of the initialization; equal seeds give equal weights on any machine.
+///         Default 0.
+///
+/// Raises:
+///     ConfigurationError: If `layer_sizes` has fewer than two entries or a zero, or the
+///         activation is unknown.
 #[pyclass(module = "metampc._metampc", name = "Mlp")]
 pub struct PyMlp {
     pub(crate) inner: Mlp,
@@ -166,8 +201,6 @@ impl PyMlp {
 
 #[pymethods]
 impl PyMlp {
-    /// An MLP with layer sizes `layer_sizes` (input first), initialized like torch's `nn.Linear`
-    /// from `seed`.
     #[new]
     #[pyo3(signature = (layer_sizes, activation = None, seed = 0))]
     fn new(layer_sizes: Vec<usize>, activation: Option<&Bound<'_, PyAny>>, seed: u64) -> PyResult<Self> {
@@ -175,7 +208,16 @@ impl PyMlp {
         Ok(Self::wrap(Mlp::new(&layer_sizes, act, seed).map_err(nn_error)?))
     }
 
-    /// An MLP with the given flat parameter vector.
+    /// An MLP with the given weights.
+    ///
+    /// Arguments:
+    ///     layer_sizes: Widths, input first, as for the constructor.
+    ///     params: Flat float64 parameters, shape `(num_params,)`, in torch's state_dict order.
+    ///     activation: Hidden activation, an `Activation` or its name. Default `Activation.RELU`.
+    ///
+    /// Raises:
+    ///     ConfigurationError: If the architecture is invalid.
+    ///     BadInputError: If `params` has the wrong length or dtype or is not finite.
     #[staticmethod]
     #[pyo3(signature = (layer_sizes, params, activation = None))]
     fn from_params(
@@ -224,13 +266,23 @@ impl PyMlp {
     fn params<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
         to_vector(py, self.inner.params().to_vec())
     }
-    /// Copies `params` in (length and finiteness checked; on error the weights stay).
+    /// Copies new weights in place; on error the weights stay as they were.
+    ///
+    /// Arguments:
+    ///     params: Flat float64 parameters, shape `(num_params,)`.
+    ///
+    /// Raises:
+    ///     BadInputError: If `params` has the wrong length or dtype or is not finite.
     fn set_params(&mut self, params: &Bound<'_, PyAny>) -> PyResult<()> {
         let p = vector(params, "params", Some(self.num_params()))?;
         self.inner.set_params(&p).map_err(nn_error)
     }
 
-    /// The parameters as a torch-style state_dict: `{"0.weight": (out, in), "0.bias": (out,), ...}`.
+    /// The parameters under torch's names, for `torch.nn.Sequential.load_state_dict` (after
+    /// `torch.from_numpy`).
+    ///
+    /// Returns:
+    ///     `{"0.weight": (out, in), "0.bias": (out,), "2.weight": ..., ...}`, copies of the weights.
     fn state_dict<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         let arch = self.inner.architecture();
         let dict = PyDict::new(py);
@@ -243,7 +295,18 @@ impl PyMlp {
         Ok(dict)
     }
 
-    /// Outputs `(batch, n_out)` for inputs `x` `(batch, n_in)`.
+    /// The network's outputs for a batch; also what calling the MLP does. Keeps what `backward`
+    /// needs.
+    ///
+    /// Arguments:
+    ///     x: Inputs, float64 of shape `(batch, input_dim)`.
+    ///
+    /// Returns:
+    ///     The outputs, shape `(batch, output_dim)`.
+    ///
+    /// Raises:
+    ///     BadInputError: If `x` is not a 2-D float64 array with `input_dim` columns, or is not
+    ///         finite.
     fn forward<'py>(&mut self, py: Python<'py>, x: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyAny>> {
         let xm = self.inputs(x)?;
         self.ensure_capacity(xm.rows);
@@ -259,7 +322,16 @@ impl PyMlp {
         self.forward(py, x)
     }
 
-    /// After `forward`: given `dL/dy` `(batch, n_out)`, returns `(dL/dparams, dL/dx)`.
+    /// Back-propagates through the last `forward`.
+    ///
+    /// Arguments:
+    ///     grad_output: `dL/dy`, shape `(batch, output_dim)` with the batch of the last `forward`.
+    ///
+    /// Returns:
+    ///     `(dL/dparams (num_params,), dL/dx (batch, input_dim))`.
+    ///
+    /// Raises:
+    ///     BadInputError: If the shape differs from the last forward's output, or no forward ran.
     fn backward<'py>(&mut self, py: Python<'py>, grad_output: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyTuple>> {
         let g = matrix(grad_output, "grad_output", Some(self.output_dim()))?;
         let mut param_grad = vec![0.0; self.num_params()];
@@ -270,7 +342,19 @@ impl PyMlp {
         PyTuple::new(py, [to_vector(py, param_grad).into_any(), to_matrix(py, input_grad, g.rows, n_in)?])
     }
 
-    /// Mean loss of the predictions on `x` against `y`.
+    /// The loss of the network's predictions.
+    ///
+    /// Arguments:
+    ///     x: Inputs, shape `(batch, input_dim)`.
+    ///     y: Targets, shape `(batch, output_dim)`.
+    ///     loss: A `Loss` or its name. Default MSE.
+    ///
+    /// Returns:
+    ///     The mean loss over the batch and the outputs.
+    ///
+    /// Raises:
+    ///     BadInputError: If a shape or dtype is wrong, the batch is empty or a value is not finite.
+    ///     ConfigurationError: If the loss is unknown.
     #[pyo3(signature = (x, y, loss = None))]
     fn loss(
         &mut self,
@@ -286,7 +370,19 @@ impl PyMlp {
         py.detach(|| inner.loss(ws, &xm.data, &ym.data, loss)).map_err(nn_error)
     }
 
-    /// `(loss, dloss/dparams)` on `x`, `y`.
+    /// The loss and its gradient with respect to the parameters.
+    ///
+    /// Arguments:
+    ///     x: Inputs, shape `(batch, input_dim)`.
+    ///     y: Targets, shape `(batch, output_dim)`.
+    ///     loss: A `Loss` or its name. Default MSE.
+    ///
+    /// Returns:
+    ///     `(loss, gradient (num_params,))`.
+    ///
+    /// Raises:
+    ///     BadInputError: If a shape or dtype is wrong, the batch is empty or a value is not finite.
+    ///     ConfigurationError: If the loss is unknown.
     #[pyo3(signature = (x, y, loss = None))]
     fn loss_and_gradient<'py>(
         &mut self,
@@ -304,7 +400,21 @@ impl PyMlp {
         Ok((value, to_vector(py, grad)))
     }
 
-    /// `(loss, H v)`: the Hessian of the loss on `x`, `y` times `direction`, exactly.
+    /// The exact Hessian-vector product of the loss with respect to the parameters (forward over
+    /// reverse mode, no finite differences), what second-order MAML needs.
+    ///
+    /// Arguments:
+    ///     x: Inputs, shape `(batch, input_dim)`.
+    ///     y: Targets, shape `(batch, output_dim)`.
+    ///     direction: The vector `v`, shape `(num_params,)`.
+    ///     loss: A `Loss` or its name. Default MSE.
+    ///
+    /// Returns:
+    ///     `(loss, H v (num_params,))`.
+    ///
+    /// Raises:
+    ///     BadInputError: If a shape or dtype is wrong, the batch is empty or a value is not finite.
+    ///     ConfigurationError: If the loss is unknown.
     #[pyo3(signature = (x, y, direction, loss = None))]
     fn hessian_vector_product<'py>(
         &mut self,
@@ -325,7 +435,16 @@ impl PyMlp {
         Ok((value, to_vector(py, out)))
     }
 
-    /// `(y, J)` for one sample `x` `(n_in,)`: the output `(n_out,)` and `dy/dx` `(n_out, n_in)`.
+    /// The output and input Jacobian of one sample, what the MPC's linearization uses.
+    ///
+    /// Arguments:
+    ///     x: One input, shape `(input_dim,)`.
+    ///
+    /// Returns:
+    ///     `(y (output_dim,), dy/dx (output_dim, input_dim))`.
+    ///
+    /// Raises:
+    ///     BadInputError: If `x` has the wrong length or dtype or is not finite.
     fn input_jacobian<'py>(&mut self, py: Python<'py>, x: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyTuple>> {
         let (n_in, n_out) = (self.input_dim(), self.output_dim());
         let xv = vector(x, "x", Some(n_in))?;
@@ -336,7 +455,23 @@ impl PyMlp {
         PyTuple::new(py, [to_vector(py, y).into_any(), to_matrix(py, jac, n_out, n_in)?])
     }
 
-    /// Takes `steps` full-batch steps of `optimizer` on `x`, `y`; the optimizer keeps its state.
+    /// Fine-tunes in place: `steps` full-batch steps of `optimizer` on `(x, y)`. The optimizer
+    /// keeps its state (moments, step count) across calls.
+    ///
+    /// Arguments:
+    ///     optimizer: An `Adam` or an `Sgd`.
+    ///     x: Inputs, shape `(batch, input_dim)`.
+    ///     y: Targets, shape `(batch, output_dim)`.
+    ///     steps: Optimizer steps to take.
+    ///     loss: A `Loss` or its name. Default MSE.
+    ///
+    /// Returns:
+    ///     A `FitReport` with the loss before the first and after the last step.
+    ///
+    /// Raises:
+    ///     BadInputError: If a shape or dtype is wrong, a value is not finite, a gradient turns
+    ///         non-finite (the weights are then those before that step) or `optimizer` is neither.
+    ///     ConfigurationError: If the loss is unknown.
     #[pyo3(signature = (optimizer, x, y, steps, loss = None))]
     fn fit(
         &mut self,
@@ -357,18 +492,41 @@ impl PyMlp {
         Ok(FitReport { loss_before: report.loss_before, loss_after: report.loss_after, steps: report.steps })
     }
 
-    /// Saves the weights as safetensors (torch-compatible names, architecture in the metadata).
+    /// Saves the weights as a safetensors file: torch's state_dict names, the architecture in the
+    /// metadata (`safetensors.torch.load_file` reads it).
+    ///
+    /// Arguments:
+    ///     path: The file to write.
+    ///
+    /// Raises:
+    ///     MetampcIOError: If the file cannot be written.
     fn save(&self, path: std::path::PathBuf) -> PyResult<()> {
         nn::io::save(&self.inner, path).map_err(nn_error)
     }
 
-    /// Loads an MLP saved by `save`.
+    /// Loads an MLP saved by `save`, architecture and weights.
+    ///
+    /// Arguments:
+    ///     path: A safetensors file written by `save`.
+    ///
+    /// Raises:
+    ///     MetampcIOError: If the file cannot be read.
+    ///     WeightsFileError: If it is not a metampc weights file, is corrupted or holds non-finite
+    ///         weights.
     #[staticmethod]
     fn load(path: std::path::PathBuf) -> PyResult<Self> {
         Ok(Self::wrap(nn::io::load(path).map_err(nn_error)?))
     }
 
-    /// Loads weights into this MLP (the file's architecture must match; on error the weights stay).
+    /// Loads the weights of a file written by `save` into this MLP; on error the weights stay.
+    ///
+    /// Arguments:
+    ///     path: A safetensors file written by `save`.
+    ///
+    /// Raises:
+    ///     MetampcIOError: If the file cannot be read.
+    ///     WeightsFileError: If the file's architecture differs from this MLP's, or it is corrupted
+    ///         or holds non-finite weights.
     fn load_weights(&mut self, path: std::path::PathBuf) -> PyResult<()> {
         nn::io::load_into(&mut self.inner, path).map_err(nn_error)
     }
@@ -422,7 +580,19 @@ fn step_target(optimizer: &mut dyn Optimizer, target: &Bound<'_, PyAny>, grads: 
     optimizer.step(params, &g).map_err(nn_error)
 }
 
-/// Adam with torch's exact semantics (AdamW with `decoupled_weight_decay=True`).
+/// Adam with the exact semantics of `torch.optim.Adam` (and of `AdamW` with
+/// `decoupled_weight_decay=True`): same update, same bias correction, same results to rounding.
+///
+/// Arguments:
+///     lr: Learning rate, >= 0. Default 1e-3.
+///     betas: Decays of the first and second moment, each in [0, 1). Default (0.9, 0.999).
+///     eps: Added to the denominator, > 0. Default 1e-8.
+///     weight_decay: L2 penalty, >= 0. Default 0.
+///     decoupled_weight_decay: Decay the weights directly (AdamW) instead of adding to the
+///         gradient. Default False.
+///
+/// Raises:
+///     ConfigurationError: If a setting is out of its range.
 #[pyclass(module = "metampc._metampc", name = "Adam")]
 pub struct PyAdam {
     pub(crate) inner: Adam,
@@ -443,8 +613,16 @@ impl PyAdam {
             .map_err(nn_error)?;
         Ok(Self { inner: Adam::new(config).map_err(nn_error)? })
     }
-    /// One step on `params` (an `Mlp` or a 1-D float64 array, updated in place) with `grads`. A
-    /// non-finite gradient is refused and nothing changes.
+    /// One Adam step, in place. A non-finite gradient is refused and nothing changes (weights,
+    /// moments and step count).
+    ///
+    /// Arguments:
+    ///     params: An `Mlp`, or a writable contiguous 1-D float64 array.
+    ///     grads: The gradient, float64 of the length of `params`.
+    ///
+    /// Raises:
+    ///     BadInputError: If `grads` has the wrong length or dtype or is not finite, `params` is
+    ///         not writable, or the length differs from the previous step's.
     fn step(&mut self, params: &Bound<'_, PyAny>, grads: &Bound<'_, PyAny>) -> PyResult<()> {
         step_target(&mut self.inner, params, grads)
     }
@@ -466,7 +644,11 @@ impl PyAdam {
     fn set_lr(&mut self, lr: f64) -> PyResult<()> {
         self.inner.set_learning_rate(lr).map_err(nn_error)
     }
-    /// `(exp_avg, exp_avg_sq)` (empty before the first step).
+    /// The moment estimates, as torch's `state["exp_avg"]` and `state["exp_avg_sq"]`.
+    ///
+    /// Returns:
+    ///     `(exp_avg, exp_avg_sq)`, copies of the length of the parameters (empty before the first
+    ///     step).
     fn moments<'py>(&self, py: Python<'py>) -> (Bound<'py, PyArray1<f64>>, Bound<'py, PyArray1<f64>>) {
         let (m, v) = self.inner.moments();
         (to_vector(py, m.to_vec()), to_vector(py, v.to_vec()))
@@ -477,7 +659,17 @@ impl PyAdam {
     }
 }
 
-/// Stochastic gradient descent with torch's exact semantics.
+/// Stochastic gradient descent with the exact semantics of `torch.optim.SGD`.
+///
+/// Arguments:
+///     lr: Learning rate, >= 0. Default 1e-3.
+///     momentum: Momentum factor, >= 0. Default 0.
+///     dampening: Dampening of the momentum, >= 0. Default 0.
+///     weight_decay: L2 penalty, >= 0. Default 0.
+///     nesterov: Nesterov momentum (needs momentum > 0 and dampening 0). Default False.
+///
+/// Raises:
+///     ConfigurationError: If a setting is out of its range.
 #[pyclass(module = "metampc._metampc", name = "Sgd")]
 pub struct PySgd {
     pub(crate) inner: Sgd,
@@ -498,7 +690,15 @@ impl PySgd {
             .map_err(nn_error)?;
         Ok(Self { inner: Sgd::new(config).map_err(nn_error)? })
     }
-    /// One step on `params` (an `Mlp` or a 1-D float64 array, in place) with `grads`.
+    /// One SGD step, in place. A non-finite gradient is refused and nothing changes.
+    ///
+    /// Arguments:
+    ///     params: An `Mlp`, or a writable contiguous 1-D float64 array.
+    ///     grads: The gradient, float64 of the length of `params`.
+    ///
+    /// Raises:
+    ///     BadInputError: If `grads` has the wrong length or dtype or is not finite, or `params`
+    ///         is not writable.
     fn step(&mut self, params: &Bound<'_, PyAny>, grads: &Bound<'_, PyAny>) -> PyResult<()> {
         step_target(&mut self.inner, params, grads)
     }
@@ -581,7 +781,27 @@ impl From<nn::MetaStepReport> for MetaStepReport {
     }
 }
 
-/// Model-agnostic meta-learning with an Adam outer loop (exact second order by default).
+/// Model-agnostic meta-learning (Finn et al. 2017) with an Adam outer loop, exact second order by
+/// default. Each meta-iteration adapts a copy of the weights to each task's support set with
+/// `inner_steps` SGD steps of `inner_lr`, and steps the weights along the gradient of the mean
+/// query loss after adaptation. Tasks run in parallel; the result does not depend on the number
+/// of threads.
+///
+/// Arguments:
+///     mlp: A network of the architecture to meta-train (its weights are not read here).
+///     inner_lr: The adaptation learning rate (alpha), >= 0. Default 1e-2.
+///     inner_steps: Adaptation steps per task, >= 1. Default 1.
+///     order: `MamlOrder` or its name. Default `MamlOrder.SECOND`.
+///     loss: A `Loss` or its name. Default MSE.
+///     support_size: Samples per support set (K), >= 1. Default 20.
+///     query_size: Samples per query set, >= 1. Default 20.
+///     tasks_per_batch: Tasks sampled per meta-iteration; 0 takes every task. Default 0.
+///     outer_lr: The meta learning rate (beta) of the outer Adam, >= 0. Default 1e-3.
+///     seed: Seed of the task and sample sampling. Default 0.
+///     threads: Worker threads; 0 uses rayon's global pool. Default 0.
+///
+/// Raises:
+///     ConfigurationError: If a setting is out of its range or the order or loss is unknown.
 #[pyclass(module = "metampc._metampc", name = "Maml")]
 pub struct PyMaml {
     inner: Maml,
@@ -631,8 +851,6 @@ fn views(sets: &[SetArrays]) -> Vec<SupportQuery<'_>> {
 
 #[pymethods]
 impl PyMaml {
-    /// A meta-learner for networks shaped like `mlp`. `outer_lr` is the meta learning rate beta,
-    /// `inner_lr` the adaptation learning rate alpha.
     #[new]
     #[pyo3(signature = (
         mlp, inner_lr = 1e-2, inner_steps = 1, order = None, loss = None, support_size = 20, query_size = 20,
@@ -667,7 +885,20 @@ impl PyMaml {
         Ok(Self { inner: Maml::new(&arch, config).map_err(nn_error)?, arch })
     }
 
-    /// One meta-iteration over task pools `[(x, y), ...]`: random meta-batch and K + K splits.
+    /// One meta-iteration on task pools: samples the meta-batch and, per task, disjoint support and
+    /// query sets of `support_size` and `query_size` rows; steps `mlp` in place.
+    ///
+    /// Arguments:
+    ///     mlp: The network being meta-trained, of the architecture given at construction.
+    ///     tasks: `[(x, y), ...]`, per task inputs `(rows, input_dim)` and targets
+    ///         `(rows, output_dim)` with at least `support_size + query_size` rows.
+    ///
+    /// Returns:
+    ///     A `MetaStepReport`.
+    ///
+    /// Raises:
+    ///     BadInputError: If the architecture, a shape or a dtype is wrong, a task has too few
+    ///         rows, or a value or the meta-gradient is not finite (the weights then stay).
     fn meta_step(
         &mut self,
         py: Python<'_>,
@@ -695,7 +926,19 @@ impl PyMaml {
         Ok(py.detach(|| inner.meta_step(net, &samples)).map_err(nn_error)?.into())
     }
 
-    /// One meta-iteration with explicit sets `[(support_x, support_y, query_x, query_y), ...]`.
+    /// One meta-iteration on the given support and query sets (no sampling); steps `mlp` in place.
+    ///
+    /// Arguments:
+    ///     mlp: The network being meta-trained, of the architecture given at construction.
+    ///     sets: `[(support_x, support_y, query_x, query_y), ...]`, one tuple per task, inputs
+    ///         `(rows, input_dim)` and targets `(rows, output_dim)`.
+    ///
+    /// Returns:
+    ///     A `MetaStepReport`.
+    ///
+    /// Raises:
+    ///     BadInputError: If the architecture, a shape or a dtype is wrong, or a value or the
+    ///         meta-gradient is not finite (the weights then stay).
     fn meta_step_with_sets(
         &mut self,
         py: Python<'_>,
@@ -711,7 +954,18 @@ impl PyMaml {
         Ok(py.detach(|| inner.meta_step_with_sets(net, &sets)).map_err(nn_error)?.into())
     }
 
-    /// `(meta_objective, meta_gradient)` at `params` for explicit sets, without a step.
+    /// The meta-objective and its gradient at `params`, without a step (for checking against
+    /// torch or finite differences).
+    ///
+    /// Arguments:
+    ///     params: Flat parameters, shape `(num_params,)`.
+    ///     sets: `[(support_x, support_y, query_x, query_y), ...]`, one tuple per task.
+    ///
+    /// Returns:
+    ///     `(mean query loss after adaptation, its gradient (num_params,))`.
+    ///
+    /// Raises:
+    ///     BadInputError: If a shape or dtype is wrong or a value is not finite.
     fn meta_gradient<'py>(
         &mut self,
         py: Python<'py>,

@@ -11,7 +11,7 @@ use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
 /// Progress handed to a Python callable. The first exception it raises stops the reports and
-/// is raised once the computation returns ([`PyProgress::finish`]).
+/// is raised once the computation returns ([`ProgressArg::finish`]).
 pub(crate) struct PyProgress {
     update: Py<PyAny>,
     message: Option<Py<PyAny>>,

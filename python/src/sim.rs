@@ -19,9 +19,22 @@ use crate::convert::{py_bool, py_opt, to_vector, vector};
 use crate::errors::{bad_input, sim_error};
 use crate::models::PyDynamics;
 
-/// Timing, noise and episode limits of a plant: control rate (Hz), physics substeps per control
-/// period, per-component measurement noise standard deviations (empty for none) and its seed,
-/// and an episode box (empty for none) whose exit ends the episode.
+/// Timing, noise and episode limits of a plant. Checked when a plant is built with them. The
+/// attributes can be set after construction.
+///
+/// Arguments:
+///     control_rate: Control steps per second (Hz), > 0. Default 50.
+///     substeps: Physics steps per control period, >= 1 (physics at `control_rate * substeps`
+///         Hz). Default 5 (250 Hz).
+///     noise_std: Standard deviation of the Gaussian measurement noise per state component, in
+///         the state's units, >= 0. Default none.
+///     noise_seed: Seed of the measurement noise. Default 0.
+///     state_lower: Lower corner of the episode box; leaving it ends the episode
+///         (`OUT_OF_BOUNDS`). Default none.
+///     state_upper: Upper corner of the episode box, given with `state_lower`. Default none.
+///
+/// Raises:
+///     TypeError: If an argument has the wrong type.
 #[pyclass(module = "metampc._metampc", name = "PlantSettings", get_all, set_all, from_py_object)]
 #[derive(Clone)]
 pub struct PyPlantSettings {
@@ -54,7 +67,6 @@ impl PyPlantSettings {
 
 #[pymethods]
 impl PyPlantSettings {
-    /// Defaults: 50 Hz control, 5 physics substeps (250 Hz), no noise, no episode box.
     #[new]
     #[pyo3(signature = (*, control_rate = 50.0, substeps = 5, noise_std = None, noise_seed = 0, state_lower = None, state_upper = None))]
     fn new(
@@ -87,7 +99,12 @@ impl PyPlantSettings {
     }
 }
 
-/// Why an episode ended (or `RUNNING`).
+/// Why an episode ended (`StepOutcome.status`, `Plant.status`).
+///
+/// Members:
+///     RUNNING: The episode goes on.
+///     NON_FINITE: A state component became NaN or infinite.
+///     OUT_OF_BOUNDS: A state component left the episode box of `PlantSettings`.
 #[pyclass(module = "metampc._metampc", name = "EpisodeStatus", eq, eq_int, hash, frozen, from_py_object)]
 #[derive(Clone, Copy, PartialEq, Eq, Hash)]
 pub enum PyEpisodeStatus {
@@ -147,7 +164,9 @@ fn outcome(saturated: bool, status: EpisodeStatus) -> PyStepOutcome {
 
 /// A simulated system stepped at the control rate (zero-order hold over `substeps` physics
 /// steps): the rapier cart-pole and quadrotor of the paper, their analytic twins, the Van der
-/// Pol oscillator, or any `Dynamics` integrated by RK4. Build one with the static constructors.
+/// Pol oscillator, or any `Dynamics` integrated by RK4. Build one with the static constructors,
+/// `reset` it, then `step` it; once the episode has ended (`status` not `RUNNING`), `step`
+/// raises until the next `reset`.
 #[pyclass(module = "metampc._metampc", name = "Plant")]
 pub struct PyPlant {
     inner: Mutex<Box<dyn Plant>>,
@@ -169,8 +188,23 @@ fn settings_or_default(settings: Option<PyPlantSettings>) -> PlantSettings {
 
 #[pymethods]
 impl PyPlant {
-    /// The rapier2d cart-pole (a prismatic-revolute multibody). Defaults are the paper's true
-    /// system with a 10 N force limit and no friction.
+    /// The cart-pole simulated by rapier2d, a prismatic-revolute multibody; state
+    /// `[p, p', th, th']`, input the force on the cart (N). The defaults are the paper's true system
+    /// with a 10 N force limit and no friction.
+    ///
+    /// Arguments:
+    ///     cart_mass: Cart mass (kg), > 0. Default 1.0.
+    ///     pole_mass: Pole mass (kg), > 0. Default 0.1.
+    ///     half_length: Pivot to the pole's centre of mass (m), > 0. Default 0.5.
+    ///     gravity: Gravitational acceleration (m/s^2), >= 0. Default 9.81.
+    ///     force_limit: Largest force magnitude (N), > 0; larger inputs are saturated. Default 10.
+    ///     cart_friction: Viscous friction of the cart (N s/m), >= 0. Default 0.
+    ///     pole_damping: Viscous damping of the pole's joint (N m s/rad), >= 0. Default 0.
+    ///     settings: Timing, noise and episode box. Default `PlantSettings()`.
+    ///
+    /// Raises:
+    ///     ConfigurationError: If a parameter or setting is out of its range.
+    ///     BadInputError: If `settings` has a noise or box of the wrong length.
     #[staticmethod]
     #[pyo3(signature = (*, cart_mass = 1.0, pole_mass = 0.1, half_length = 0.5, gravity = 9.81, force_limit = 10.0,
         cart_friction = 0.0, pole_damping = 0.0, settings = None))]
@@ -194,8 +228,22 @@ impl PyPlant {
         let plant = RapierCartPole::new(config, settings_or_default(settings)).map_err(sim_error)?;
         Ok(Self::wrap(Box::new(plant), "rapier_cartpole"))
     }
-    /// The rapier2d quadrotor (a rigid body with two rotor forces). Defaults are the paper's
-    /// true system.
+    /// The planar quadrotor simulated by rapier2d, a rigid body with two rotor forces; state
+    /// `[x, x', z, z', th, th']`, inputs the thrusts `[T1, T2]` (N), saturated to their bounds. The
+    /// defaults are the paper's true system.
+    ///
+    /// Arguments:
+    ///     mass: Mass (kg), > 0. Default 0.027.
+    ///     inertia: Pitch moment of inertia (kg m^2), > 0. Default 1.4e-5.
+    ///     arm_length: Rotor-to-rotor distance (m), > 0. Default 0.0397.
+    ///     gravity: Gravitational acceleration (m/s^2). Default 9.81.
+    ///     thrust_min: Lower thrust bound per rotor (N). Default 0.05632.
+    ///     thrust_max: Upper thrust bound per rotor (N), >= `thrust_min`. Default 0.29668.
+    ///     settings: Timing, noise and episode box. Default `PlantSettings()`.
+    ///
+    /// Raises:
+    ///     ConfigurationError: If a parameter or setting is out of its range.
+    ///     BadInputError: If `settings` has a noise or box of the wrong length.
     #[staticmethod]
     #[pyo3(signature = (*, mass = 0.027, inertia = 1.4e-5, arm_length = 0.0397, gravity = 9.81, thrust_min = 0.05632,
         thrust_max = 0.29668, settings = None))]
@@ -213,7 +261,20 @@ impl PyPlant {
         let plant = RapierQuadrotor::new(params, settings_or_default(settings)).map_err(sim_error)?;
         Ok(Self::wrap(Box::new(plant), "rapier_quadrotor"))
     }
-    /// The analytic twin of `rapier_cartpole` (the paper's equations by RK4 at the physics rate).
+    /// The analytic twin of `rapier_cartpole`: the paper's cart-pole equations (no friction)
+    /// integrated by RK4 at the physics rate. The tests check that the two agree.
+    ///
+    /// Arguments:
+    ///     cart_mass: Cart mass (kg), > 0. Default 1.0.
+    ///     pole_mass: Pole mass (kg), > 0. Default 0.1.
+    ///     half_length: Pivot to the pole's centre of mass (m), > 0. Default 0.5.
+    ///     gravity: Gravitational acceleration (m/s^2), >= 0. Default 9.81.
+    ///     force_limit: Largest force magnitude (N), > 0. Default 10.
+    ///     settings: Timing, noise and episode box. Default `PlantSettings()`.
+    ///
+    /// Raises:
+    ///     ConfigurationError: If a parameter or setting is out of its range.
+    ///     BadInputError: If `settings` has a noise or box of the wrong length.
     #[staticmethod]
     #[pyo3(signature = (*, cart_mass = 1.0, pole_mass = 0.1, half_length = 0.5, gravity = 9.81, force_limit = 10.0,
         settings = None))]
@@ -233,7 +294,21 @@ impl PyPlant {
         let plant = AnalyticPlant::cartpole(&config, settings_or_default(settings)).map_err(sim_error)?;
         Ok(Self::wrap(Box::new(plant), "analytic_cartpole"))
     }
-    /// The analytic twin of `rapier_quadrotor`.
+    /// The analytic twin of `rapier_quadrotor`: the quadrotor equations integrated by RK4 at the
+    /// physics rate.
+    ///
+    /// Arguments:
+    ///     mass: Mass (kg), > 0. Default 0.027.
+    ///     inertia: Pitch moment of inertia (kg m^2), > 0. Default 1.4e-5.
+    ///     arm_length: Rotor-to-rotor distance (m), > 0. Default 0.0397.
+    ///     gravity: Gravitational acceleration (m/s^2). Default 9.81.
+    ///     thrust_min: Lower thrust bound per rotor (N). Default 0.05632.
+    ///     thrust_max: Upper thrust bound per rotor (N), >= `thrust_min`. Default 0.29668.
+    ///     settings: Timing, noise and episode box. Default `PlantSettings()`.
+    ///
+    /// Raises:
+    ///     ConfigurationError: If a parameter or setting is out of its range.
+    ///     BadInputError: If `settings` has a noise or box of the wrong length.
     #[staticmethod]
     #[pyo3(signature = (*, mass = 0.027, inertia = 1.4e-5, arm_length = 0.0397, gravity = 9.81, thrust_min = 0.05632,
         thrust_max = 0.29668, settings = None))]
@@ -251,15 +326,33 @@ impl PyPlant {
         let plant = AnalyticPlant::quadrotor(params, settings_or_default(settings)).map_err(sim_error)?;
         Ok(Self::wrap(Box::new(plant), "analytic_quadrotor"))
     }
-    /// The Van der Pol oscillator with damping `mu` (no input).
+    /// The Van der Pol oscillator without input, integrated by RK4 at the physics rate (step it
+    /// with an empty input).
+    ///
+    /// Arguments:
+    ///     mu: Damping parameter. Default 0.3.
+    ///     settings: Timing, noise and episode box. Default `PlantSettings()`.
+    ///
+    /// Raises:
+    ///     ConfigurationError: If `mu` is not finite or a setting is out of its range.
+    ///     BadInputError: If `settings` has a noise or box of the wrong length.
     #[staticmethod]
     #[pyo3(signature = (mu = 0.3, settings = None))]
     fn van_der_pol(mu: f64, settings: Option<PyPlantSettings>) -> PyResult<Self> {
         let plant = AnalyticPlant::van_der_pol(mu, settings_or_default(settings)).map_err(sim_error)?;
         Ok(Self::wrap(Box::new(plant), "van_der_pol"))
     }
-    /// Any `Dynamics` (built-in or a Python callable) integrated by RK4 at the physics rate,
-    /// with actuator limits `input_lower` / `input_upper` (default: none).
+    /// Any `Dynamics` (built-in or a Python callable) integrated by RK4 at the physics rate.
+    ///
+    /// Arguments:
+    ///     dynamics: The model (copied in).
+    ///     input_lower: Actuator lower limits, `input_dim` values. Default none.
+    ///     input_upper: Actuator upper limits, `input_dim` values. Default none.
+    ///     settings: Timing, noise and episode box. Default `PlantSettings()`.
+    ///
+    /// Raises:
+    ///     ConfigurationError: If a setting is out of its range or a lower limit exceeds its upper.
+    ///     BadInputError: If a limit, noise or box has the wrong length.
     #[staticmethod]
     #[pyo3(signature = (dynamics, input_lower = None, input_upper = None, settings = None))]
     fn from_dynamics(
@@ -307,13 +400,30 @@ impl PyPlant {
             state_upper: s.state_upper,
         }
     }
-    /// Puts the plant in state `x0` at time zero.
+    /// Starts an episode: the plant in state `x0` at time zero, status `RUNNING` (unless `x0` is
+    /// already outside the episode box).
+    ///
+    /// Arguments:
+    ///     x0: Initial state, shape `(state_dim,)`.
+    ///
+    /// Raises:
+    ///     BadInputError: If `x0` has the wrong shape or dtype or is not finite.
     fn reset(&mut self, x0: &Bound<'_, PyAny>) -> PyResult<()> {
         let n = self.plant().state_dim();
         let x = vector(x0, "x0", Some(n))?;
         self.plant().reset(&x).map_err(sim_error)
     }
-    /// Holds `u` (saturated to the limits) for one control period.
+    /// Holds `u`, saturated to the actuator limits, for one control period.
+    ///
+    /// Arguments:
+    ///     u: Input, shape `(input_dim,)`.
+    ///
+    /// Returns:
+    ///     A `StepOutcome`: whether `u` was saturated and the episode's status after the step.
+    ///
+    /// Raises:
+    ///     BadInputError: If `u` has the wrong shape or dtype or is not finite.
+    ///     SolverError: If the episode has already ended (reset first).
     fn step(&mut self, py: Python<'_>, u: &Bound<'_, PyAny>) -> PyResult<PyStepOutcome> {
         let m = self.plant().input_dim();
         let uv = vector(u, "u", Some(m))?;
@@ -321,8 +431,18 @@ impl PyPlant {
         let o = py.detach(|| plant.step(&uv)).map_err(sim_error)?;
         Ok(outcome(o.saturated, o.status))
     }
-    /// Holds each row of `inputs` (steps, m) for one control period in turn and returns the
-    /// true states after each step (steps, n); stops early (fewer rows) if the episode ends.
+    /// Holds each row of `inputs` for one control period in turn, with the GIL released.
+    ///
+    /// Arguments:
+    ///     inputs: Inputs, shape `(steps, input_dim)`.
+    ///
+    /// Returns:
+    ///     The true states after each step, shape `(steps, state_dim)`; fewer rows if the episode
+    ///     ended on the way (its last row is the state that ended it).
+    ///
+    /// Raises:
+    ///     BadInputError: If `inputs` has the wrong shape or dtype or a row is not finite.
+    ///     SolverError: If the episode had already ended.
     fn rollout<'py>(&mut self, py: Python<'py>, inputs: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyAny>> {
         let (n, m) = (self.plant().state_dim(), self.plant().input_dim());
         let us = crate::convert::matrix(inputs, "inputs", Some(m))?;
@@ -348,7 +468,11 @@ impl PyPlant {
     fn state<'py>(&mut self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
         to_vector(py, self.plant().state().to_vec())
     }
-    /// The state plus the seeded measurement noise.
+    /// What a sensor reads: the true state plus the seeded Gaussian measurement noise of the
+    /// settings (none by default). Each call draws new noise.
+    ///
+    /// Returns:
+    ///     The measurement, shape `(state_dim,)`.
     fn measure<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyArray1<f64>>> {
         let n = self.plant().state_dim();
         let mut y = vec![0.0; n];
@@ -365,7 +489,13 @@ impl PyPlant {
     fn status(&mut self) -> PyStepOutcome {
         outcome(false, self.plant().status())
     }
-    /// Restarts the measurement noise from `seed`.
+    /// Restarts the measurement noise from `seed` (the experiments reseed it per trial).
+    ///
+    /// Arguments:
+    ///     seed: The new seed.
+    ///
+    /// Raises:
+    ///     TypeError: If `seed` is not an integer (OverflowError if negative).
     fn reseed_noise(&mut self, seed: u64) {
         self.plant().reseed_noise(seed);
     }
@@ -375,8 +505,16 @@ impl PyPlant {
     }
 }
 
-/// A uniform distribution over a box of initial states (`lower == upper` in a component for a
-/// fixed value), with the presets of the paper's experiments.
+/// A uniform distribution over a box of initial states, with the presets of the paper's
+/// experiments. Where `lower == upper` in a component, that component is fixed.
+///
+/// Arguments:
+///     lower: Lower corner, one value per state component.
+///     upper: Upper corner, as many values.
+///
+/// Raises:
+///     BadInputError: If the two corners differ in length.
+///     ConfigurationError: If a value is not finite or a lower value exceeds its upper.
 #[pyclass(module = "metampc._metampc", name = "InitialStateDistribution", frozen, from_py_object)]
 #[derive(Clone)]
 pub struct PyInitialStateDistribution {
@@ -395,27 +533,30 @@ impl PyInitialStateDistribution {
         }
         Ok(Self { inner: InitialStateDistribution { lower, upper } })
     }
-    /// Cart-pole stabilization (docs/protocol.md (experiments)).
+    /// Cart-pole stabilization: `p ~ U(-2, 2)`, `th ~ U(-0.2, 0.2)`, both rates `~ U(-0.1, 0.1)`
+    /// (docs/protocol.md, "Experiments").
     #[staticmethod]
     fn cartpole_stabilization() -> Self {
         Self { inner: InitialStateDistribution::cartpole_stabilization() }
     }
-    /// Quadrotor stabilization (docs/protocol.md (experiments)).
+    /// Quadrotor stabilization: `x ~ U(-1, 1)`, `z ~ U(0.5, 1.5)`, `th ~ U(-0.2, 0.2)`,
+    /// velocities `~ U(-0.1, 0.1)` (docs/protocol.md, "Experiments").
     #[staticmethod]
     fn quadrotor_stabilization() -> Self {
         Self { inner: InitialStateDistribution::quadrotor_stabilization() }
     }
-    /// Quadrotor circle tracking: near the circle's first point (the paper gives none).
+    /// Quadrotor circle tracking: near the circle's first point `(0.5, 1)`, positions and angle
+    /// within 0.1 of it, velocities `~ U(-0.1, 0.1)` (the paper gives none).
     #[staticmethod]
     fn quadrotor_tracking() -> Self {
         Self { inner: InitialStateDistribution::quadrotor_tracking() }
     }
-    /// Van der Pol meta-training episodes.
+    /// Van der Pol meta-training episodes: `x0 ~ U(-2, 2)^2`.
     #[staticmethod]
     fn van_der_pol_training() -> Self {
         Self { inner: InitialStateDistribution::van_der_pol_training() }
     }
-    /// Van der Pol prediction test (fixed `[0.5, 0.5]`).
+    /// Van der Pol prediction test: fixed `x0 = [0.5, 0.5]`.
     #[staticmethod]
     fn van_der_pol_test() -> Self {
         Self { inner: InitialStateDistribution::van_der_pol_test() }
@@ -430,7 +571,16 @@ impl PyInitialStateDistribution {
     fn upper<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
         to_vector(py, self.inner.upper.clone())
     }
-    /// The initial state of trial `seed` (what the experiments use).
+    /// The initial state of trial `seed`, as the experiments draw it.
+    ///
+    /// Arguments:
+    ///     seed: The trial's seed.
+    ///
+    /// Returns:
+    ///     A state, shape `(len(lower),)`.
+    ///
+    /// Raises:
+    ///     TypeError: If `seed` is not an integer (OverflowError if negative).
     fn sample<'py>(&self, py: Python<'py>, seed: u64) -> Bound<'py, PyArray1<f64>> {
         to_vector(py, Trial::new(seed).initial_state(&self.inner))
     }
@@ -439,7 +589,15 @@ impl PyInitialStateDistribution {
     }
 }
 
-/// Everything random about one trial, derived from its seed.
+/// Everything random about one trial, derived from its seed: its initial state, measurement
+/// noise, fresh network and sampled task, each from an independent stream (so changing one
+/// setting does not shift another's draws).
+///
+/// Arguments:
+///     seed: The trial's seed (the experiments use 1, 2, ...).
+///
+/// Raises:
+///     TypeError: If `seed` is not an integer (OverflowError if negative).
 #[pyclass(module = "metampc._metampc", name = "Trial", frozen, from_py_object)]
 #[derive(Clone, Copy)]
 pub struct PyTrial {
@@ -458,6 +616,15 @@ impl PyTrial {
         self.inner.seed
     }
     /// The trial's initial state.
+    ///
+    /// Arguments:
+    ///     distribution: The distribution to draw from.
+    ///
+    /// Returns:
+    ///     A state, shape `(len(distribution.lower),)`.
+    ///
+    /// Raises:
+    ///     TypeError: If `distribution` is not an `InitialStateDistribution`.
     fn initial_state<'py>(
         &self,
         py: Python<'py>,
@@ -492,9 +659,20 @@ fn sampling(count: Option<usize>, seed: u64) -> TaskSampling {
     }
 }
 
-/// The cart-pole task family: the paper's grid of 10 ratios (default), or `count` tasks drawn
-/// uniformly with `seed`. Each task is a dict of keyword arguments for `Dynamics.cartpole` and
-/// `Plant.rapier_cartpole`.
+/// The cart-pole task family: the nominal parameters (the true ones times 0.66) scaled by a
+/// ratio in [0.75, 2.0].
+///
+/// Arguments:
+///     count: Number of tasks drawn uniformly; None (the default) gives the paper's grid of 10
+///         evenly spaced ratios.
+///     seed: Seed of the uniform draws. Default 0.
+///
+/// Returns:
+///     A list of dicts `{"cart_mass", "pole_mass", "half_length", "gravity"}`, keyword
+///     arguments for `Dynamics.cartpole` and `Plant.rapier_cartpole`.
+///
+/// Raises:
+///     TypeError: If an argument is not an integer (OverflowError if negative).
 #[pyfunction]
 #[pyo3(signature = (count = None, seed = 0))]
 fn cartpole_tasks(py: Python<'_>, count: Option<usize>, seed: u64) -> PyResult<Vec<Bound<'_, PyDict>>> {
@@ -511,8 +689,19 @@ fn cartpole_tasks(py: Python<'_>, count: Option<usize>, seed: u64) -> PyResult<V
         .collect()
 }
 
-/// The quadrotor task family: the paper's 10 x 10 grid of mass and inertia ratios (default), or
-/// `count` uniform draws. Each task is a dict for `Dynamics.quadrotor` / `Plant.rapier_quadrotor`.
+/// The quadrotor task family: the nominal mass and inertia scaled by ratios in [0.75, 2.0].
+///
+/// Arguments:
+///     count: Number of tasks drawn uniformly; None (the default) gives the paper's 10 x 10 grid
+///         of `linspace(0.75, 2.0, 10)` (mass ratio outer, inertia ratio inner).
+///     seed: Seed of the uniform draws. Default 0.
+///
+/// Returns:
+///     A list of dicts `{"mass", "inertia", "arm_length", "gravity", "thrust_min",
+///     "thrust_max"}`, keyword arguments for `Dynamics.quadrotor` and `Plant.rapier_quadrotor`.
+///
+/// Raises:
+///     TypeError: If an argument is not an integer (OverflowError if negative).
 #[pyfunction]
 #[pyo3(signature = (count = None, seed = 0))]
 fn quadrotor_tasks(py: Python<'_>, count: Option<usize>, seed: u64) -> PyResult<Vec<Bound<'_, PyDict>>> {
@@ -531,7 +720,18 @@ fn quadrotor_tasks(py: Python<'_>, count: Option<usize>, seed: u64) -> PyResult<
         .collect()
 }
 
-/// The Van der Pol family: `mu in {0.0, 0.1, ..., 1.0}` (default) or `count` uniform draws.
+/// The Van der Pol task family.
+///
+/// Arguments:
+///     count: Number of values drawn uniformly in [0, 1]; None (the default) gives the grid
+///         `mu in {0.0, 0.1, ..., 1.0}`.
+///     seed: Seed of the uniform draws. Default 0.
+///
+/// Returns:
+///     The values of `mu`, for `Dynamics.van_der_pol` and `Plant.van_der_pol`.
+///
+/// Raises:
+///     TypeError: If an argument is not an integer (OverflowError if negative).
 #[pyfunction]
 #[pyo3(signature = (count = None, seed = 0))]
 fn van_der_pol_tasks(count: Option<usize>, seed: u64) -> Vec<f64> {

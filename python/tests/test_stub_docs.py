@@ -1,6 +1,7 @@
 """Every public class, method and function of the stub has a docstring, and it is the runtime
 one (the Rust doc comment), so IDEs and help() say the same; `python tools/stub_docs.py`
-regenerates them."""
+regenerates them. Every docstring, the stub's and the pure-Python modules', documents its
+arguments, returns, raised errors and members (the tool's module docs say the rules)."""
 
 import importlib.util
 from pathlib import Path
@@ -29,3 +30,33 @@ def test_the_check_fails_on_a_missing_or_changed_docstring():
     stale = text.replace('"""Mean squared error."""', '"""Something else."""', 1)
     assert "Loss.mse: the stub's docstring differs from the runtime one" in tool.problems(module, stale)
     assert tool.rewrite(module, stale) == text
+
+
+def test_every_docstring_is_in_style():
+    tool = load_tool()
+    found = tool.style_problems(tool.STUB.read_text())
+    assert not found, "document these in the Rust source, then run `python tools/stub_docs.py`:\n" + "\n".join(found)
+
+
+def test_the_python_modules_are_in_the_same_style():
+    tool = load_tool()
+    found = tool.package_style_problems()
+    assert not found, "\n".join(found)
+
+
+def test_the_style_check_fails_on_an_undocumented_argument_or_section():
+    tool = load_tool()
+    text = tool.STUB.read_text()
+    # Drop the documentation of Mlp.forward's only argument, and of Mlp.loss's errors.
+    no_arg = text.replace("            x: Inputs, float64 of shape `(batch, input_dim)`.\n", "", 1)
+    assert "Mlp.forward: `Arguments:` does not document x" in tool.style_problems(no_arg)
+    head, sep, tail = text.partition("def loss(self")
+    no_raises = head + sep + tail.replace("        Raises:\n", "        Notes:\n", 1)
+    assert "Mlp.loss: no `Raises:` section" in tool.style_problems(no_raises)
+    # An enumeration must list its members; a class its constructor's arguments.
+    no_member = text.replace("        TANH: `tanh(z)`.\n", "", 1)
+    assert "Activation: `Members:` does not list TANH" in tool.style_problems(no_member)
+    renamed = text.replace("        layer_sizes: Widths, input first: `[8, 64", "        sizes: Widths, input first: `[8, 64", 1)
+    problems = tool.style_problems(renamed)
+    assert "Mlp: `Arguments:` does not document layer_sizes" in problems
+    assert "Mlp: `Arguments:` documents sizes, which the signature lacks" in problems

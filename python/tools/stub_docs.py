@@ -2,13 +2,20 @@
 
 The Rust doc comments are the one source: pyo3 turns them into ``__doc__``, and this script
 copies each into the stub, so IDE hovers and static tools show what ``help()`` shows.
-``python tools/stub_docs.py`` rewrites the stub; ``--check`` only reports what differs (the
-test suite runs that).
+``python tools/stub_docs.py`` rewrites the stub; ``--check`` only reports what differs or what
+falls short of the style (the test suite runs that).
+
+The style is pydantic-core's: a summary, then indented sections. Every callable that takes
+arguments has ``Arguments:`` naming each of them (a class documents its constructor's) and
+``Raises:`` naming the exceptions; every callable that returns something other than ``None``
+or an instance of its own class has ``Returns:``; an enumeration lists its ``Members:``.
 """
 
 from __future__ import annotations
 
 import ast
+import builtins
+import re
 import inspect
 import sys
 from pathlib import Path
@@ -99,13 +106,127 @@ def rewrite(module: Any, text: str) -> str:
     return "\n".join(lines)
 
 
+SECTIONS = ("Arguments", "Returns", "Raises", "Members", "Attributes")
+METAMPC_EXCEPTIONS = {
+    "MetampcError",
+    "BadInputError",
+    "ConfigurationError",
+    "SolverError",
+    "WeightsFileError",
+    "MetampcIOError",
+}
+
+
+def _is_exception(name: str) -> bool:
+    """One of metampc's exceptions, or a builtin one."""
+    builtin = getattr(builtins, name, None)
+    return name in METAMPC_EXCEPTIONS or (isinstance(builtin, type) and issubclass(builtin, BaseException))
+
+
+def sections(doc: str) -> dict[str, list[str]]:
+    """The docstring's sections: header name to the names its entries document (``name:``)."""
+    out: dict[str, list[str]] = {}
+    current: list[str] | None = None
+    for line in doc.split("\n"):
+        header = line.strip()[:-1] if line.strip().endswith(":") else None
+        if header in SECTIONS and not line.startswith(" "):
+            current = out.setdefault(header, [])
+        elif current is not None and line.startswith("    ") and not line.startswith("     "):
+            entry = re.match(r"\s{4}([A-Za-z_][A-Za-z0-9_.]*)(\s*\(.*?\))?:", line)
+            if entry:
+                current.append(entry.group(1))
+        elif line and not line.startswith(" "):
+            current = None
+    return out
+
+
+def _parameters(node: ast.FunctionDef) -> list[str]:
+    args = node.args
+    names = [a.arg for a in args.posonlyargs + args.args + args.kwonlyargs]
+    names += [a.arg for a in (args.vararg, args.kwarg) if a is not None]
+    return [n for n in names if n not in ("self", "cls")]
+
+
+def _is_property(node: ast.FunctionDef) -> bool:
+    return any(
+        (isinstance(d, ast.Name) and d.id == "property") or (isinstance(d, ast.Attribute) and d.attr == "setter")
+        for d in node.decorator_list
+    )
+
+
+def _returns(node: ast.FunctionDef, owner: str | None) -> bool:
+    ret = node.returns
+    if ret is None or (isinstance(ret, ast.Constant) and ret.value is None):
+        return False
+    return not (isinstance(ret, ast.Name) and ret.id == owner)
+
+
+def _check_callable(where: str, doc: str, params: list[str], returns: bool) -> list[str]:
+    found = sections(doc)
+    out = []
+    if params:
+        documented = found.get("Arguments", [])
+        missing = [p for p in params if p not in documented]
+        extra = [p for p in documented if p not in params]
+        if missing:
+            out.append(f"{where}: `Arguments:` does not document {', '.join(missing)}")
+        if extra:
+            out.append(f"{where}: `Arguments:` documents {', '.join(extra)}, which the signature lacks")
+        raises = found.get("Raises", [])
+        if not raises:
+            out.append(f"{where}: no `Raises:` section")
+        unknown = [r for r in raises if not _is_exception(r)]
+        if unknown:
+            out.append(f"{where}: `Raises:` names {', '.join(unknown)}, which is not an exception of the module")
+    if returns and "Returns" not in found:
+        out.append(f"{where}: no `Returns:` section")
+    return out
+
+
+def style_problems(text: str) -> list[str]:
+    """What falls short of the docstring style (see the module docs) in the stub ``text``."""
+    out = []
+    for owner, node in _targets(ast.parse(text)):
+        where = f"{owner}.{node.name}" if owner else node.name
+        doc = _existing(node) or ""
+        if isinstance(node, ast.ClassDef):
+            members = [
+                s.target.id
+                for s in node.body
+                if isinstance(s, ast.AnnAssign)
+                and isinstance(s.target, ast.Name)
+                and isinstance(s.annotation, ast.Subscript)
+                and isinstance(s.annotation.value, ast.Name)
+                and s.annotation.value.id == "ClassVar"
+            ]
+            listed = sections(doc).get("Members", [])
+            missing = [m for m in members if m not in listed]
+            if missing:
+                out.append(f"{where}: `Members:` does not list {', '.join(missing)}")
+            constructors = [s for s in node.body if isinstance(s, ast.FunctionDef) and s.name in ("__new__", "__init__")]
+            new = constructors[0] if constructors else None
+            if new is not None:
+                out += _check_callable(where, doc, _parameters(new), False)
+        elif not _is_property(node):
+            out += _check_callable(where, doc, _parameters(node), _returns(node, owner))
+    return out
+
+
+PACKAGE_MODULES = [STUB.parent / f"{name}.py" for name in ("__init__", "envs", "interop", "plot", "progress", "sweep")]
+
+
+def package_style_problems() -> list[str]:
+    """``style_problems`` of the package's pure-Python modules, their own docstrings."""
+    return [f"{path.stem}.{p}" for path in PACKAGE_MODULES for p in style_problems(path.read_text())]
+
+
 def main() -> int:
     import metampc._metampc as module
 
     text = STUB.read_text()
     if "--check" in sys.argv[1:]:
-        found = problems(module, text)
-        print("\n".join(found) or "stub docstrings are up to date")
+        found = problems(module, text) + style_problems(text) + package_style_problems()
+        print("\n".join(found) or "stub docstrings are up to date and in style")
         return 1 if found else 0
     STUB.write_text(rewrite(module, text))
     return 0
