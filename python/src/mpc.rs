@@ -8,8 +8,8 @@ use std::sync::Mutex;
 
 use metampc::dynamics::{Dynamics, QuadrotorParams};
 use metampc::mpc::{
-    self as mpc, MpcError, Ocp, PathConstraint, QpFailure, QpForm, QpSettings, RtiSettings, RtiSolver, SlackPenalty,
-    SolverStatus, SqpStatus, WarmStart,
+    self as mpc, InitialPlan, MpcError, Ocp, PathConstraint, QpFailure, QpForm, QpSettings, RtiSettings, RtiSolver,
+    SlackPenalty, SolverStatus, SqpStatus, WarmStart,
 };
 use numpy::{PyArray1, PyArrayMethods, PyUntypedArrayMethods};
 use pyo3::prelude::*;
@@ -154,6 +154,42 @@ pub enum PyWarmStart {
     SHIFT,
     /// Keep the solution as it is (RTI iterated on a fixed problem).
     KEEP,
+}
+
+/// How the first plan of an episode is built (`RtiSettings.initial_plan`, used by
+/// `RtiSolver.initialize` and `AdaptiveController.start_episode`).
+///
+/// Members:
+///     HOLD: The measured state at every stage, the input guess at every input (what acados
+///         does at creation). A wrong model cannot spoil it. The default.
+///     ROLLOUT: The model simulated from the measured state under the input guess; right when
+///         the model is trusted over the horizon. From an unadapted learned model it can start
+///         the controller in a bad local solution (docs/decisions.md, "The initial plan").
+#[pyclass(module = "metampc._metampc", name = "InitialPlan", eq, eq_int, hash, frozen, from_py_object)]
+#[derive(Clone, Copy, PartialEq, Eq, Hash)]
+pub enum PyInitialPlan {
+    /// The measured state at every stage.
+    HOLD,
+    /// The model simulated under the input guess.
+    ROLLOUT,
+}
+
+impl From<PyInitialPlan> for InitialPlan {
+    fn from(p: PyInitialPlan) -> Self {
+        match p {
+            PyInitialPlan::HOLD => InitialPlan::Hold,
+            PyInitialPlan::ROLLOUT => InitialPlan::Rollout,
+        }
+    }
+}
+
+impl From<InitialPlan> for PyInitialPlan {
+    fn from(p: InitialPlan) -> Self {
+        match p {
+            InitialPlan::Hold => PyInitialPlan::HOLD,
+            InitialPlan::Rollout => PyInitialPlan::ROLLOUT,
+        }
+    }
 }
 
 /// Wall-clock times of one control step, in microseconds.
@@ -447,6 +483,7 @@ fn py_bool(v: bool) -> &'static str {
 ///         with the equilibration of `qp` (one Clarabel solver serves both).
 ///     warm_start: How the next linearization point comes from the last plan. Default
 ///         `WarmStart.SHIFT`.
+///     initial_plan: How the first plan of an episode is built. Default `InitialPlan.HOLD`.
 ///     qp_form: How the QP is posed. Default `QpForm.AUTO`.
 ///     sqp_tolerance: `solve` stops when the step's infinity norm falls below this, > 0.
 ///         Default 1e-9.
@@ -464,12 +501,13 @@ pub struct PyRtiSettings {
 #[pymethods]
 impl PyRtiSettings {
     #[new]
-    #[pyo3(signature = (*, qp = None, offline_qp = None, warm_start = None, qp_form = None, sqp_tolerance = None,
-        sqp_max_iterations = None))]
+    #[pyo3(signature = (*, qp = None, offline_qp = None, warm_start = None, initial_plan = None, qp_form = None,
+        sqp_tolerance = None, sqp_max_iterations = None))]
     fn new(
         qp: Option<PyQpSettings>,
         offline_qp: Option<PyQpSettings>,
         warm_start: Option<PyWarmStart>,
+        initial_plan: Option<PyInitialPlan>,
         qp_form: Option<PyQpForm>,
         sqp_tolerance: Option<f64>,
         sqp_max_iterations: Option<usize>,
@@ -479,6 +517,7 @@ impl PyRtiSettings {
             qp: qp.map_or(d.qp, |q| q.inner),
             offline_qp: offline_qp.map_or(d.offline_qp, |q| q.inner),
             warm_start: warm_start.map_or(d.warm_start, Into::into),
+            initial_plan: initial_plan.map_or(d.initial_plan, Into::into),
             qp_form: qp_form.map_or(d.qp_form, Into::into),
             sqp_tolerance: sqp_tolerance.unwrap_or(d.sqp_tolerance),
             sqp_max_iterations: sqp_max_iterations.unwrap_or(d.sqp_max_iterations),
@@ -517,6 +556,15 @@ impl PyRtiSettings {
     fn set_warm_start(&mut self, v: PyWarmStart) {
         self.inner.warm_start = v.into();
     }
+    /// How the first plan of an episode is built.
+    #[getter]
+    fn initial_plan(&self) -> PyInitialPlan {
+        self.inner.initial_plan.into()
+    }
+    #[setter]
+    fn set_initial_plan(&mut self, v: PyInitialPlan) {
+        self.inner.initial_plan = v.into();
+    }
     /// How the QP is posed.
     #[getter]
     fn qp_form(&self) -> PyQpForm {
@@ -553,10 +601,15 @@ impl PyRtiSettings {
     }
     fn __repr__(&self) -> String {
         format!(
-            "RtiSettings(qp={}, offline_qp={}, warm_start={}, qp_form={}, sqp_tolerance={:e}, sqp_max_iterations={})",
+            "RtiSettings(qp={}, offline_qp={}, warm_start={}, initial_plan={}, qp_form={}, sqp_tolerance={:e}, \
+             sqp_max_iterations={})",
             self.qp().__repr__(),
             self.offline_qp().__repr__(),
             warm_start_name(self.inner.warm_start),
+            match self.inner.initial_plan {
+                InitialPlan::Hold => "InitialPlan.HOLD",
+                InitialPlan::Rollout => "InitialPlan.ROLLOUT",
+            },
             qp_form_name(self.inner.qp_form),
             self.inner.sqp_tolerance,
             self.inner.sqp_max_iterations
@@ -612,7 +665,6 @@ fn bounds(
 }
 
 /// The optimal control problem of the MPC:
-///
 ///     min  sum_{k<N} (|x_k - r_k|_Q^2 + |u_k - v_k|_R^2) + |x_N - r_N|_{Q_N}^2 + slack penalty
 ///     s.t. x_{k+1} = RK4(x_k, u_k, dt),  x_0 = measured state,
 ///          u_lo <= u_k <= u_hi,  x_lo <= x_k <= x_hi and the soft box on k = 1..N,
@@ -1023,16 +1075,17 @@ impl PyRtiSolver {
         let solver = self.solver();
         Ok(py.detach(|| solver.solve(&x)).map_err(mpc_error)?.into())
     }
-    /// Initializes the plan by simulating the solver's model from `x0` under a constant input.
+    /// Initializes the plan of a new episode as `settings.initial_plan` says: `x0` at every
+    /// stage (`HOLD`, the default), or the solver's model simulated from `x0` under the input
+    /// guess (`ROLLOUT`; where the simulation fails or overflows, the plan holds its last
+    /// finite state). Inputs are the guess clamped to the box.
     ///
     /// Arguments:
     ///     x0: Initial state, shape `(n,)`.
-    ///     u: The constant input, shape `(m,)`.
+    ///     u: The input guess, shape `(m,)`.
     ///
     /// Raises:
-    ///     BadInputError: If a shape or dtype is wrong, or a value or the simulated plan is not
-    ///         finite.
-    ///     SolverError: If the model raised.
+    ///     BadInputError: If a shape or dtype is wrong or a value is not finite.
     fn initialize(&mut self, x0: &Bound<'_, PyAny>, u: &Bound<'_, PyAny>) -> PyResult<()> {
         let (x, uv) = (vector(x0, "x0", Some(self.n))?, vector(u, "u", Some(self.m))?);
         self.solver().initialize(&x, &uv).map_err(mpc_error)
@@ -1194,6 +1247,7 @@ pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<PySqpStatus>()?;
     m.add_class::<PyQpForm>()?;
     m.add_class::<PyWarmStart>()?;
+    m.add_class::<PyInitialPlan>()?;
     m.add_class::<PyTimings>()?;
     m.add_class::<PyStepReport>()?;
     m.add_class::<PySqpReport>()?;

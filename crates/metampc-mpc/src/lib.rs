@@ -22,4 +22,4 @@ pub use error::{MpcError, Result};
 pub use ocp::{Ocp, OcpBuilder, PathConstraint, SlackPenalty, SoftStateBox, StateBox, diag};
 pub use qp::QpSettings;
 pub use report::{QpFailure, SolverStatus, SqpReport, SqpStatus, StepReport, Timings};
-pub use rti::{QpForm, RtiSettings, RtiSolver, WarmStart};
+pub use rti::{InitialPlan, QpForm, RtiSettings, RtiSolver, WarmStart};

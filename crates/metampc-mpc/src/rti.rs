@@ -4,7 +4,8 @@
 //! part runs before the measurement arrives. [`RtiSolver::solve`] iterates the same step to
 //! convergence for offline use.
 //!
-//! Warm start shifts the previous primal solution by one stage (`xb_k = x_{k+1}`,
+//! An episode starts from the plan of [`InitialPlan`] (by default the measured state at every
+//! stage). Warm start shifts the previous primal solution by one stage (`xb_k = x_{k+1}`,
 //! `ub_k = u_{k+1}`) and repeats the last stage. When a QP fails, the plan returned is that
 //! shifted previous plan with its inputs clamped to the box, and the status says why: a
 //! controller always gets a finite input.
@@ -22,15 +23,46 @@ use crate::report::{QpFailure, SolverStatus, SqpReport, SqpStatus, StepReport, T
 use crate::sparse::SparseQp;
 
 /// How the next linearization point is obtained from the last solution.
+///
+/// Both are sound once the plan is: with the initial plan held at the measured state
+/// ([`InitialPlan::Hold`]) the paper's quadrotor cannot tell them apart, and on the cart-pole
+/// shift keeps all 100 MetaMLP trials where keep loses four (docs/decisions.md, "The initial
+/// plan"). Keep is what acados does; it hid a bad initial plan that shift then flew.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 #[cfg_attr(feature = "serde", serde(rename_all = "snake_case"))]
 pub enum WarmStart {
-    /// Shift by one stage, repeating the last (the receding-horizon default).
+    /// Shift by one stage, repeating the last: the plan of the previous step, moved to the
+    /// current time. Right for a receding horizon whose references and model change little
+    /// per step (the default).
     #[default]
     Shift,
-    /// Keep the solution as it is (iterating RTI on a fixed problem).
+    /// Keep the solution as it is: the previous plan without moving it in time. Right when
+    /// iterating RTI on a fixed problem (one state, several iterations), and acados' choice.
     Keep,
+}
+
+/// How [`RtiSolver::initialize`] builds the first plan of an episode.
+///
+/// The first real-time iteration linearizes along this plan, and the warm start carries its
+/// outcome from step to step, so a plan far from any sensible motion can settle the controller
+/// in a bad local solution. The rollout of an unadapted learned model is such a plan: on the
+/// paper's quadrotor the meta-learned network predicts a pitch of -1130 rad after 1 s at hover
+/// thrust, the first QP then plans a full loop (terminal pitch about 2 pi), and the shifted
+/// warm start keeps that loop until the vehicle flies it (4 of 20 trials with the unadapted
+/// network). Holding the measured state has no such failure (no flip in those trials, nor with
+/// the nominal rollout); measurements: docs/decisions.md, "The initial plan".
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(rename_all = "snake_case"))]
+pub enum InitialPlan {
+    /// Every state of the plan is the measured `x0`, every input the guess `u` (what acados
+    /// does at creation). Needs nothing of the model, so a wrong model cannot spoil it.
+    #[default]
+    Hold,
+    /// The model simulated from `x0` under the constant input `u`: dynamically consistent, and
+    /// right when the model is trusted over the whole horizon.
+    Rollout,
 }
 
 /// How the QP of an SQP iteration is posed.
@@ -96,6 +128,9 @@ pub struct RtiSettings {
     pub offline_qp: QpSettings,
     /// Warm-start policy between control steps.
     pub warm_start: WarmStart,
+    /// How [`RtiSolver::initialize`] builds the first plan of an episode.
+    #[cfg_attr(feature = "serde", serde(default))]
+    pub initial_plan: InitialPlan,
     /// Sparse or condensed QP.
     pub qp_form: QpForm,
     /// Convergence tolerance of [`RtiSolver::solve`] on the step `max(|dx|, |du|)`.
@@ -110,6 +145,7 @@ impl Default for RtiSettings {
             qp: QpSettings::real_time(),
             offline_qp: QpSettings::accurate(),
             warm_start: WarmStart::Shift,
+            initial_plan: InitialPlan::Hold,
             qp_form: QpForm::Auto,
             sqp_tolerance: 1e-9,
             sqp_max_iterations: 50,
@@ -345,11 +381,24 @@ impl<D: Dynamics> RtiSolver<D> {
         Ok(())
     }
 
-    /// Initializes the guess by simulating the model from `x0` with the constant input `u`
-    /// (clamped to the box). Where the simulation fails or leaves the finite numbers (a learned
-    /// model that has gone wild), the guess holds the last finite state instead: a poor guess
-    /// that the next steps improve or fall back from, rather than an error between episodes.
+    /// Initializes the plan of a new episode from the measured state `x0` and the input guess
+    /// `u` (clamped to the box), as [`RtiSettings::initial_plan`] says: `x0` at every stage
+    /// ([`InitialPlan::Hold`]), or the model simulated under `u` ([`InitialPlan::Rollout`]).
+    /// Where a rollout fails or leaves the finite numbers (a learned model that has gone wild),
+    /// it holds the last finite state instead: a poor guess that the next steps improve or fall
+    /// back from, rather than an error between episodes.
     pub fn initialize(&mut self, x0: &[f64], u: &[f64]) -> Result<()> {
+        self.initialize_with(self.settings.initial_plan, x0, u)
+    }
+
+    /// Sets the plan to `x0` at every stage and `u` (clamped to the box) at every input,
+    /// whatever [`RtiSettings::initial_plan`] says: a plan that needs nothing of the model, to
+    /// restart from after the model has failed.
+    pub fn hold(&mut self, x0: &[f64], u: &[f64]) -> Result<()> {
+        self.initialize_with(InitialPlan::Hold, x0, u)
+    }
+
+    fn initialize_with(&mut self, plan: InitialPlan, x0: &[f64], u: &[f64]) -> Result<()> {
         let (n, m) = (self.ocp.n, self.ocp.m);
         check_len("x0", x0, n)?;
         check_len("u", u, m)?;
@@ -358,16 +407,17 @@ impl<D: Dynamics> RtiSolver<D> {
         self.ub[..m].copy_from_slice(u);
         self.ocp.clamp_input(&mut self.ub[..m]);
         self.xb[..n].copy_from_slice(x0);
-        let mut diverged = false;
+        // Once holding (by choice, or after a rollout diverged), every later stage repeats.
+        let mut holding = plan == InitialPlan::Hold;
         for k in 0..self.ocp.horizon {
             self.ub.copy_within(..m, k * m);
             let uc = &self.ub[..m];
             let (done, rest) = self.xb.split_at_mut((k + 1) * n);
             let (previous, next) = (&done[k * n..], &mut rest[..n]);
-            diverged = diverged
+            holding = holding
                 || self.rk4.step(&mut self.dynamics, previous, uc, self.ocp.dt, next).is_err()
                 || next.iter().any(|v| !v.is_finite());
-            if diverged {
+            if holding {
                 next.copy_from_slice(previous);
             }
         }

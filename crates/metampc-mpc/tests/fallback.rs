@@ -6,7 +6,7 @@ mod common;
 use common::*;
 use metampc_core::NonFinite;
 use metampc_dynamics::{CartPole, CartPoleParams, Dynamics, DynamicsError};
-use metampc_mpc::{MpcError, Ocp, QpFailure, QpForm, QpSettings, RtiSettings, RtiSolver, SolverStatus};
+use metampc_mpc::{InitialPlan, MpcError, Ocp, QpFailure, QpForm, QpSettings, RtiSettings, RtiSolver, SolverStatus};
 
 fn bounded_solver(settings: RtiSettings) -> RtiSolver<CartPole> {
     // A hard bound on the cart velocity: a measured velocity far beyond it is infeasible.
@@ -129,7 +129,8 @@ fn a_failing_model_gives_a_fallback_not_a_crash() {
 fn initializing_with_a_failing_model_holds_the_state_instead_of_erring() {
     // A learned model gone wild between episodes: the rollout of the initial guess fails.
     let model = Flaky { inner: CartPole::new(CartPoleParams::default()).unwrap(), fail: true };
-    let mut s = RtiSolver::new(cartpole_ocp(), model, RtiSettings::default()).unwrap();
+    let settings = RtiSettings { initial_plan: InitialPlan::Rollout, ..RtiSettings::default() };
+    let mut s = RtiSolver::new(cartpole_ocp(), model, settings).unwrap();
     s.set_constant_reference(&[0.0; 4], &[0.0]).unwrap();
     let x0 = [0.3, 0.0, 0.05, 0.0];
     s.initialize(&x0, &[0.5]).unwrap();
