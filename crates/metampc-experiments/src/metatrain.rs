@@ -2,7 +2,8 @@
 //! cache.
 //!
 //! The cache key is a hash of everything the result depends on: the dataset's fingerprint, the
-//! training settings and the pipeline's version. Re-running with the same inputs loads the
+//! training settings, the pipeline's version and a hash of the code that computes it
+//! ([`DATA_CODE`], [`MAML_CODE`]: weights made by older code are never reused). Re-running with the same inputs loads the
 //! cached weights instead of training again (and says so); any change retrains.
 //!
 //! Every tenth of the run a checkpoint is written beside the cache entry (atomically: a file
@@ -25,10 +26,17 @@ use crate::dataset::Dataset;
 use crate::error::{ExperimentError, Result, io_error};
 use crate::progress::Progress;
 
-/// Bumped whenever the pipeline changes what it computes, so that old cache entries are not
-/// reused.
+/// Bumped whenever the pipeline changes what it computes in a way the code hashes below do not
+/// see, so that old cache entries are not reused.
 /// 2: the MPC's QPs without equilibration (the data-collecting controller changed).
 pub const PIPELINE_VERSION: u32 = 2;
+
+/// A hash of the code that collects the data (plants, models, MPC, labels, collection),
+/// comments left out, made by the build script: a dataset made by other code is not reused.
+pub const DATA_CODE: &str = env!("METAMPC_DATA_CODE");
+
+/// A hash of the code that meta-trains (network, MAML, training loop), comments left out.
+pub const MAML_CODE: &str = env!("METAMPC_MAML_CODE");
 
 /// MAML settings of one system (docs/protocol.md (experiments)).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -71,7 +79,7 @@ impl MetaTrainingConfig {
 
     /// The cache key for this configuration and `dataset`.
     pub fn cache_key(&self, dataset: &Dataset) -> Result<u64> {
-        let text = format!("{}|{}|{}", PIPELINE_VERSION, dataset.fingerprint(), serde_json::to_string(self)?);
+        let text = format!("{PIPELINE_VERSION}|{MAML_CODE}|{}|{}", dataset.fingerprint(), serde_json::to_string(self)?);
         Ok(fnv(text.as_bytes()))
     }
 }
@@ -302,8 +310,9 @@ pub fn meta_train(
     Ok(MetaTrainingOutcome { mlp, cached: false, path, final_meta_loss: last_window, seconds, resumed_from })
 }
 
-/// Loads a dataset from `cache_dir` under `key` (and [`PIPELINE_VERSION`]), or builds it with
-/// `collect` and stores it. Returns the dataset and whether it came from the cache.
+/// Loads a dataset from `cache_dir` under `key` (and [`PIPELINE_VERSION`] and [`DATA_CODE`]),
+/// or builds it with `collect` and stores it. Returns the dataset and whether it came from the
+/// cache.
 pub fn cached_dataset(
     name: &str,
     key: &str,
@@ -311,7 +320,7 @@ pub fn cached_dataset(
     progress: &dyn Progress,
     collect: impl FnOnce() -> Result<Dataset>,
 ) -> Result<(Dataset, bool)> {
-    let versioned = format!("{PIPELINE_VERSION}|{key}");
+    let versioned = format!("{PIPELINE_VERSION}|{DATA_CODE}|{key}");
     let path = cache_dir.join(format!("{name}-data-{:016x}.safetensors", fnv(versioned.as_bytes())));
     if let Ok(d) = Dataset::load(&path) {
         if d.config == key {
