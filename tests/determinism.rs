@@ -48,6 +48,8 @@ fn run_on(threads: usize, cache: &std::path::Path) -> (Vec<u64>, String) {
             success_norm: 0.05,
             settle_threshold: 0.05,
             record_dir: None,
+            mpc: Default::default(),
+            nominal_fallback: true,
         };
         let r = robots::run(&CartPoleRobot, &config, &trained.mlp, &Quiet).unwrap();
         let mut bits: Vec<u64> = trained.mlp.params().iter().map(|v| v.to_bits()).collect();

@@ -24,6 +24,7 @@ __all__ = [
     "Dynamics",
     "EpisodeStatus",
     "FitReport",
+    "InitialPlan",
     "InitialStateDistribution",
     "Loss",
     "Maml",
@@ -32,6 +33,7 @@ __all__ = [
     "MetampcError",
     "MetampcIOError",
     "Mlp",
+    "ModelInUse",
     "Ocp",
     "Plant",
     "PlantSettings",
@@ -878,6 +880,20 @@ class WarmStart:
     KEEP: ClassVar[WarmStart]
 
 @final
+class InitialPlan:
+    """How the first plan of an episode is built (`RtiSettings.initial_plan`, used by
+    `RtiSolver.initialize` and `AdaptiveController.start_episode`).
+
+    Members:
+        HOLD: The measured state at every stage, the input guess at every input (what acados
+            does at creation). A wrong model cannot spoil it. The default.
+        ROLLOUT: The model simulated from the measured state under the input guess; right when
+            the model is trusted over the horizon. From an unadapted learned model it can start
+            the controller in a bad local solution (docs/decisions.md, "The initial plan").
+    """
+    HOLD: ClassVar[InitialPlan]
+    ROLLOUT: ClassVar[InitialPlan]
+@final
 class Timings:
     """Wall-clock times of one control step, in microseconds."""
     @property
@@ -993,6 +1009,7 @@ class RtiSettings:
             with the equilibration of `qp` (one Clarabel solver serves both).
         warm_start: How the next linearization point comes from the last plan. Default
             `WarmStart.SHIFT`.
+        initial_plan: How the first plan of an episode is built. Default `InitialPlan.HOLD`.
         qp_form: How the QP is posed. Default `QpForm.AUTO`.
         sqp_tolerance: `solve` stops when the step's infinity norm falls below this, > 0.
             Default 1e-9.
@@ -1005,6 +1022,7 @@ class RtiSettings:
     qp: QpSettings
     offline_qp: QpSettings
     warm_start: WarmStart
+    initial_plan: InitialPlan
     qp_form: QpForm
     sqp_tolerance: float
     sqp_max_iterations: int
@@ -1014,6 +1032,7 @@ class RtiSettings:
         qp: QpSettings | None = None,
         offline_qp: QpSettings | None = None,
         warm_start: WarmStart | None = None,
+        initial_plan: InitialPlan | None = None,
         qp_form: QpForm | None = None,
         sqp_tolerance: float | None = None,
         sqp_max_iterations: int | None = None,
@@ -1028,7 +1047,6 @@ class RtiSettings:
 @final
 class Ocp:
     """The optimal control problem of the MPC:
-
         min  sum_{k<N} (|x_k - r_k|_Q^2 + |u_k - v_k|_R^2) + |x_N - r_N|_{Q_N}^2 + slack penalty
         s.t. x_{k+1} = RK4(x_k, u_k, dt),  x_0 = measured state,
              u_lo <= u_k <= u_hi,  x_lo <= x_k <= x_hi and the soft box on k = 1..N,
@@ -1220,16 +1238,17 @@ class RtiSolver:
             SolverError: If the model raised.
         """
     def initialize(self, x0: _ArrayLike, u: _ArrayLike) -> None:
-        """Initializes the plan by simulating the solver's model from `x0` under a constant input.
+        """Initializes the plan of a new episode as `settings.initial_plan` says: `x0` at every
+        stage (`HOLD`, the default), or the solver's model simulated from `x0` under the input
+        guess (`ROLLOUT`; where the simulation fails or overflows, the plan holds its last
+        finite state). Inputs are the guess clamped to the box.
 
         Arguments:
             x0: Initial state, shape `(n,)`.
-            u: The constant input, shape `(m,)`.
+            u: The input guess, shape `(m,)`.
 
         Raises:
-            BadInputError: If a shape or dtype is wrong, or a value or the simulated plan is not
-                finite.
-            SolverError: If the model raised.
+            BadInputError: If a shape or dtype is wrong or a value is not finite.
         """
     def set_initial_guess(self, states: _ArrayLike, inputs: _ArrayLike) -> None:
         """Sets the plan the next `prepare()` linearizes along.
@@ -2056,15 +2075,31 @@ class Adapter:
         """The settings."""
 
 @final
+class ModelInUse:
+    """Which model produced a control step's input (`ControlReport.model`).
+
+    Members:
+        LEARNED: The nominal model plus the residual network.
+        NOMINAL: The nominal model alone: the nominal variant, or a learned one that degraded
+            after its own model failed (until new weights arrive).
+    """
+    LEARNED: ClassVar[ModelInUse]
+    NOMINAL: ClassVar[ModelInUse]
+@final
 class ControlReport:
     """What one step of an `AdaptiveController` did."""
     @property
     def mpc(self) -> StepReport:
-        """The MPC step."""
+        """The MPC step that produced the input."""
     @property
     def adaptation(self) -> AdaptationEvent:
         """The adaptation."""
-
+    @property
+    def model(self) -> ModelInUse:
+        """The model of that MPC step."""
+    @property
+    def learned_failure(self) -> QpFailure | None:
+        """Why the learned model's step failed, when this step degraded to the nominal model."""
 @final
 class AdaptiveController:
     """The adaptive MPC of the paper: an RTI solver over `nominal + MLP residual` and an adapter
@@ -2082,6 +2117,9 @@ class AdaptiveController:
         settings: Solver settings. Default `RtiSettings()`.
         control_period: Time between steps (s), > 0; the adapter's labels and schedule use it.
             Default 0.02.
+        nominal_fallback: When a learned variant's step gives no QP solution, solve the same
+            step on the nominal model from a plan held at `x`, and stay on it until new weights
+            arrive (`last_report.model` and `.learned_failure` say so). Default True.
 
     Raises:
         ConfigurationError: If `control_period` or a setting is out of its range, or `mlp` or
@@ -2097,20 +2135,20 @@ class AdaptiveController:
         adapter: AdapterConfig | None = None,
         settings: RtiSettings | None = None,
         control_period: float = 0.02,
+        nominal_fallback: bool = True,
     ) -> AdaptiveController: ...
     def start_episode(self, x0: _ArrayLike, u_guess: _ArrayLike) -> None:
-        """Starts an episode from `x0`: the plan is initialized by simulating the model under a
-        constant input, and the adapter forgets its previous sample (weights, optimizer and buffer
-        persist).
+        """Starts an episode from `x0`: the plan is initialized as the settings' `initial_plan`
+        says (by default `x0` at every stage), and the adapter forgets its previous sample
+        (weights, optimizer and buffer persist).
 
         Arguments:
             x0: Initial state, shape `(state_dim,)`.
-            u_guess: The constant input of the initial plan, shape `(input_dim,)` (e.g. the hover
+            u_guess: The input guess of the initial plan, shape `(input_dim,)` (e.g. the hover
                 thrust).
 
         Raises:
-            BadInputError: If a shape or dtype is wrong, or a value or the simulated plan is not
-                finite.
+            BadInputError: If a shape or dtype is wrong or a value is not finite.
         """
     def step(self, x: _ArrayLike, out: _F64Array | None = None) -> _F64Array:
         """One control step: picks up new weights, solves the MPC from `x`, feeds the adapter. A QP

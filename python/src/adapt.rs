@@ -7,7 +7,7 @@
 use std::sync::Mutex;
 
 use metampc::adapt::{
-    self as adapt, AdaptationEvent, Adapter, AdapterConfig, AdaptiveController, UpdateMode, UpdateOutcome,
+    self as adapt, AdaptationEvent, Adapter, AdapterConfig, AdaptiveController, ModelInUse, UpdateMode, UpdateOutcome,
     UpdateSchedule, Variant,
 };
 use metampc::dynamics::{Dynamics, MechanicalSystem};
@@ -18,7 +18,7 @@ use pyo3::prelude::*;
 use crate::convert::{per_stage, py_bool, to_matrix, to_vector, vector};
 use crate::errors::{adapt_error, bad_input, config_error, nn_error};
 use crate::models::{Model, PyDynamics};
-use crate::mpc::{PyOcp, PyRtiSettings, PyStepReport};
+use crate::mpc::{PyOcp, PyQpFailure, PyRtiSettings, PyStepReport};
 use crate::nn::{PyLoss, PyMlp, loss_arg};
 
 /// Where the adapter's updates run (`AdapterConfig.mode`).
@@ -573,14 +573,42 @@ impl PyAdapter {
     }
 }
 
+/// Which model produced a control step's input (`ControlReport.model`).
+///
+/// Members:
+///     LEARNED: The nominal model plus the residual network.
+///     NOMINAL: The nominal model alone: the nominal variant, or a learned one that degraded
+///         after its own model failed (until new weights arrive).
+#[pyclass(module = "metampc._metampc", name = "ModelInUse", eq, eq_int, hash, frozen, from_py_object)]
+#[derive(Clone, Copy, PartialEq, Eq, Hash)]
+pub enum PyModelInUse {
+    /// The learned model.
+    LEARNED,
+    /// The nominal model.
+    NOMINAL,
+}
+
+impl From<ModelInUse> for PyModelInUse {
+    fn from(m: ModelInUse) -> Self {
+        match m {
+            ModelInUse::Learned => Self::LEARNED,
+            ModelInUse::Nominal => Self::NOMINAL,
+        }
+    }
+}
+
 /// What one step of an `AdaptiveController` did.
 #[pyclass(module = "metampc._metampc", name = "ControlReport", frozen, get_all, from_py_object)]
 #[derive(Clone, Copy)]
 pub struct PyControlReport {
-    /// The MPC step.
+    /// The MPC step that produced the input.
     pub mpc: PyStepReport,
     /// The adaptation.
     pub adaptation: PyAdaptationEvent,
+    /// The model of that MPC step.
+    pub model: PyModelInUse,
+    /// Why the learned model's step failed, when this step degraded to the nominal model.
+    pub learned_failure: Option<PyQpFailure>,
 }
 
 #[pymethods]
@@ -605,6 +633,9 @@ impl PyControlReport {
 ///     settings: Solver settings. Default `RtiSettings()`.
 ///     control_period: Time between steps (s), > 0; the adapter's labels and schedule use it.
 ///         Default 0.02.
+///     nominal_fallback: When a learned variant's step gives no QP solution, solve the same
+///         step on the nominal model from a plan held at `x`, and stay on it until new weights
+///         arrive (`last_report.model` and `.learned_failure` say so). Default True.
 ///
 /// Raises:
 ///     ConfigurationError: If `control_period` or a setting is out of its range, or `mlp` or
@@ -628,7 +659,9 @@ impl PyAdaptiveController {
 #[pymethods]
 impl PyAdaptiveController {
     #[new]
-    #[pyo3(signature = (variant, ocp, nominal, mlp, adapter = None, settings = None, control_period = 0.02))]
+    #[pyo3(signature = (variant, ocp, nominal, mlp, adapter = None, settings = None, control_period = 0.02,
+        nominal_fallback = true))]
+    #[allow(clippy::too_many_arguments)]
     fn new(
         variant: PyVariant,
         ocp: &PyOcp,
@@ -637,6 +670,7 @@ impl PyAdaptiveController {
         adapter: Option<PyAdapterConfig>,
         settings: Option<PyRtiSettings>,
         control_period: f64,
+        nominal_fallback: bool,
     ) -> PyResult<Self> {
         if !(control_period.is_finite() && control_period > 0.0) {
             return Err(config_error(format!("control_period: {control_period} must be positive")));
@@ -651,21 +685,22 @@ impl PyAdaptiveController {
             control_period,
         )
         .map_err(adapt_error)?;
+        let mut inner = inner;
+        inner.set_nominal_fallback(nominal_fallback);
         let (n, m, horizon) = (ocp.inner.state_dim(), ocp.inner.input_dim(), ocp.inner.horizon());
         Ok(Self { inner: Mutex::new(inner), n, m, horizon, last: None })
     }
-    /// Starts an episode from `x0`: the plan is initialized by simulating the model under a
-    /// constant input, and the adapter forgets its previous sample (weights, optimizer and buffer
-    /// persist).
+    /// Starts an episode from `x0`: the plan is initialized as the settings' `initial_plan`
+    /// says (by default `x0` at every stage), and the adapter forgets its previous sample
+    /// (weights, optimizer and buffer persist).
     ///
     /// Arguments:
     ///     x0: Initial state, shape `(state_dim,)`.
-    ///     u_guess: The constant input of the initial plan, shape `(input_dim,)` (e.g. the hover
+    ///     u_guess: The input guess of the initial plan, shape `(input_dim,)` (e.g. the hover
     ///         thrust).
     ///
     /// Raises:
-    ///     BadInputError: If a shape or dtype is wrong, or a value or the simulated plan is not
-    ///         finite.
+    ///     BadInputError: If a shape or dtype is wrong or a value is not finite.
     fn start_episode(&mut self, x0: &Bound<'_, PyAny>, u_guess: &Bound<'_, PyAny>) -> PyResult<()> {
         let (x, u) = (vector(x0, "x0", Some(self.n))?, vector(u_guess, "u_guess", Some(self.m))?);
         self.controller().start_episode(&x, &u).map_err(adapt_error)
@@ -702,7 +737,12 @@ impl PyAdaptiveController {
             let controller = self.controller();
             py.detach(|| controller.step(&xv, u)).map_err(adapt_error)?
         };
-        self.last = Some(PyControlReport { mpc: report.mpc.into(), adaptation: report.adaptation.into() });
+        self.last = Some(PyControlReport {
+            mpc: report.mpc.into(),
+            adaptation: report.adaptation.into(),
+            model: report.model.into(),
+            learned_failure: report.learned_failure.map(Into::into),
+        });
         Ok(array)
     }
     /// Report of the last step.
@@ -802,6 +842,7 @@ pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<PyAdapterStats>()?;
     m.add_class::<PyAdapter>()?;
     m.add_class::<PyControlReport>()?;
+    m.add_class::<PyModelInUse>()?;
     m.add_class::<PyAdaptiveController>()?;
     Ok(())
 }

@@ -57,7 +57,8 @@ def test_one_long_solve_releases_the_gil():
         6, 2, np.array([5, 0.1, 5, 0.1, 0.1, 0.1]), np.array([0.1, 0.1]), horizon=250, dt=0.05,
         input_lower=np.full(2, 0.05632), input_upper=np.full(2, 0.29668))
     model = metampc.ResidualDynamics(metampc.Dynamics.quadrotor_nominal(), metampc.Mlp([8, 64, 64, 64, 3], seed=0))
-    solver = metampc.RtiSolver(ocp, model)
+    # From the rollout of the untrained network (not the held state) the SQP takes long enough.
+    solver = metampc.RtiSolver(ocp, model, metampc.RtiSettings(initial_plan=metampc.InitialPlan.ROLLOUT))
     x = np.array([0.3, 0.0, 0.8, 0.0, 0.1, 0.0])
     solver.set_reference(np.array([0, 0, 1, 0, 0, 0.0]), np.full(2, 0.0874))
     solver.initialize(x, np.full(2, 0.09))

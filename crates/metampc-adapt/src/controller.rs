@@ -8,7 +8,7 @@
 //! method), in both modes.
 
 use metampc_dynamics::{MechanicalSystem, ResidualDynamics};
-use metampc_mpc::{Ocp, RtiSettings, RtiSolver, StepReport};
+use metampc_mpc::{Ocp, QpFailure, RtiSettings, RtiSolver, SolverStatus, StepReport};
 use metampc_nn::Mlp;
 
 use crate::adapter::{AdaptationEvent, Adapter, AdapterConfig};
@@ -46,13 +46,30 @@ impl std::fmt::Display for Variant {
     }
 }
 
+/// Which model produced a control step's input.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(rename_all = "snake_case"))]
+pub enum ModelInUse {
+    /// The nominal model plus the residual network.
+    #[default]
+    Learned,
+    /// The nominal model alone: the nominal variant, or a learned one degraded after its model
+    /// failed.
+    Nominal,
+}
+
 /// What one control step did.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ControlReport {
-    /// The MPC step.
+    /// The MPC step that produced the input.
     pub mpc: StepReport,
     /// The adaptation.
     pub adaptation: AdaptationEvent,
+    /// The model of that MPC step.
+    pub model: ModelInUse,
+    /// Why the learned model's step failed, when this step degraded to the nominal model.
+    pub learned_failure: Option<QpFailure>,
 }
 
 /// The adaptive controller (see the module docs).
@@ -60,6 +77,12 @@ pub struct AdaptiveController<N: MechanicalSystem + Clone> {
     variant: Variant,
     solver: RtiSolver<ResidualDynamics<N>>,
     adapter: Option<Adapter<N>>,
+    /// Degrade to the nominal model when the learned one fails.
+    nominal_fallback: bool,
+    /// A learned variant running on the nominal model until new weights arrive.
+    degraded: bool,
+    /// The failed step's input, the guess of the held plan (allocated once).
+    u_guess: Vec<f64>,
 }
 
 impl<N: MechanicalSystem + Clone + 'static> AdaptiveController<N> {
@@ -83,8 +106,28 @@ impl<N: MechanicalSystem + Clone + 'static> AdaptiveController<N> {
         };
         let mut model = ResidualDynamics::on_velocity_rows(nominal, mlp)?;
         model.set_residual_enabled(variant != Variant::Nominal);
+        let u_guess = vec![0.0; ocp.input_dim()];
         let solver = RtiSolver::new(ocp, model, rti)?;
-        Ok(Self { variant, solver, adapter })
+        Ok(Self { variant, solver, adapter, nominal_fallback: true, degraded: false, u_guess })
+    }
+
+    /// Whether a learned variant degrades to the nominal model when its own step fails (see the
+    /// module docs; on by default).
+    pub fn set_nominal_fallback(&mut self, on: bool) {
+        self.nominal_fallback = on;
+        if !on && self.degraded {
+            self.use_learned();
+        }
+    }
+
+    /// The model the next step starts with.
+    pub fn model_in_use(&self) -> ModelInUse {
+        if self.variant == Variant::Nominal || self.degraded { ModelInUse::Nominal } else { ModelInUse::Learned }
+    }
+
+    fn use_learned(&mut self) {
+        self.degraded = false;
+        self.solver.dynamics_mut().set_residual_enabled(true);
     }
 
     /// The variant.
@@ -108,9 +151,9 @@ impl<N: MechanicalSystem + Clone + 'static> AdaptiveController<N> {
         self.adapter.as_mut()
     }
 
-    /// Starts an episode from `x0`: the plan is initialized by simulating the model with input
-    /// `u_guess`, and the adapter forgets its previous sample (weights, optimizer and buffer
-    /// persist).
+    /// Starts an episode from `x0`: the plan is initialized from `x0` and `u_guess` as
+    /// [`RtiSettings::initial_plan`](metampc_mpc::RtiSettings::initial_plan) says, and the
+    /// adapter forgets its previous sample (weights, optimizer and buffer persist).
     pub fn start_episode(&mut self, x0: &[f64], u_guess: &[f64]) -> Result<()> {
         self.solver.initialize(x0, u_guess)?;
         if let Some(a) = self.adapter.as_mut() {
@@ -137,10 +180,26 @@ impl<N: MechanicalSystem + Clone + 'static> AdaptiveController<N> {
             if let Some(w) = weights {
                 self.solver.dynamics_mut().set_weights(w)?;
                 adaptation.weights_arrived = true;
+                if self.degraded {
+                    self.use_learned();
+                }
             }
             adaptation.update = finished;
         }
-        let mpc = self.solver.step(x, u)?;
+        let mut model = self.model_in_use();
+        let mut mpc = self.solver.step(x, u)?;
+        let mut learned_failure = None;
+        if let (SolverStatus::Fallback(why), ModelInUse::Learned, true) = (mpc.status, model, self.nominal_fallback) {
+            // The learned model's plan failed: the same step on the nominal model, from a plan
+            // held at the measured state (the failed plan may hold the blow-up).
+            learned_failure = Some(why);
+            self.degraded = true;
+            model = ModelInUse::Nominal;
+            self.solver.dynamics_mut().set_residual_enabled(false);
+            self.u_guess.copy_from_slice(u);
+            self.solver.hold(x, &self.u_guess)?;
+            mpc = self.solver.step(x, u)?;
+        }
         if let Some(adapter) = self.adapter.as_mut() {
             let event = adapter.observe(x, u)?;
             if event.update.is_some() {
@@ -148,6 +207,6 @@ impl<N: MechanicalSystem + Clone + 'static> AdaptiveController<N> {
             }
             adaptation.update_started |= event.update_started;
         }
-        Ok(ControlReport { mpc, adaptation })
+        Ok(ControlReport { mpc, adaptation, model, learned_failure })
     }
 }

@@ -16,6 +16,6 @@ mod label;
 pub use adapter::{
     AdaptationEvent, Adapter, AdapterConfig, AdapterStats, UpdateMode, UpdateOutcome, UpdateReport, UpdateSchedule,
 };
-pub use controller::{AdaptiveController, ControlReport, Variant};
+pub use controller::{AdaptiveController, ControlReport, ModelInUse, Variant};
 pub use error::{AdaptError, Result};
 pub use label::{Labeler, SampleBuffer};

@@ -2,7 +2,7 @@
 
 use std::time::Instant;
 
-use metampc_adapt::{AdapterConfig, AdapterStats, AdaptiveController, UpdateOutcome, Variant};
+use metampc_adapt::{AdapterConfig, AdapterStats, AdaptiveController, ModelInUse, UpdateOutcome, Variant};
 use metampc_core::InvalidSetting;
 use metampc_mpc::{RtiSettings, SolverStatus};
 use metampc_nn::{Activation, Mlp};
@@ -63,6 +63,11 @@ pub struct EpisodeLog {
     pub solved_steps: usize,
     /// Steps that fell back to the shifted plan.
     pub fallback_steps: usize,
+    /// Steps whose input came from the nominal model although the controller is a learned one
+    /// (it degraded after its own model failed, until new weights arrived).
+    pub nominal_steps: usize,
+    /// Times the learned model failed and the controller degraded to the nominal one.
+    pub degradations: usize,
     /// Adaptation counts (none for the nominal controller).
     pub adaptation: Option<AdapterStats>,
     /// Mean wall time of an inline update (us; 0 without updates).
@@ -117,6 +122,8 @@ pub fn run_episode<R: Robot>(
         inputs: Vec::with_capacity(steps),
         solved_steps: 0,
         fallback_steps: 0,
+        nominal_steps: 0,
+        degradations: 0,
         adaptation: None,
         mean_update_us: 0.0,
         ended_early: None,
@@ -143,6 +150,12 @@ pub fn run_episode<R: Robot>(
         if report.adaptation.update.is_some() {
             update_us += (step_us - report.mpc.timings.total_us).max(0.0);
             updates += 1;
+        }
+        if controller.variant() != Variant::Nominal && report.model == ModelInUse::Nominal {
+            log.nominal_steps += 1;
+        }
+        if report.learned_failure.is_some() {
+            log.degradations += 1;
         }
         if report.mpc.status.is_solved() {
             log.solved_steps += 1;

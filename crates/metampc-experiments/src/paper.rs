@@ -5,6 +5,7 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use metampc_adapt::{AdapterConfig, UpdateSchedule, Variant};
+use metampc_mpc::RtiSettings;
 use metampc_nn::{AdamConfig, Mlp};
 use metampc_sim::tasks::{TaskSampling, cartpole_tasks, quadrotor_tasks};
 use serde::{Deserialize, Serialize};
@@ -54,6 +55,8 @@ fn robot_config(trials: usize, duration: f64, adaptation: AdapterConfig) -> Robo
         success_norm: 0.05,
         settle_threshold: 0.05,
         record_dir: None,
+        mpc: RtiSettings::default(),
+        nominal_fallback: true,
     }
 }
 

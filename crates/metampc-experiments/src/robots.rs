@@ -77,6 +77,17 @@ pub struct RobotExperimentConfig {
     pub settle_threshold: f64,
     /// Write an MCAP recording of the first trial of every controller into this folder.
     pub record_dir: Option<PathBuf>,
+    /// The MPC's settings (warm start, QP tolerances, ...), the same for every controller.
+    #[serde(default)]
+    pub mpc: RtiSettings,
+    /// Whether a learned controller degrades to the nominal model when its own step fails
+    /// ([`metampc_adapt::AdaptiveController::set_nominal_fallback`]).
+    #[serde(default = "yes")]
+    pub nominal_fallback: bool,
+}
+
+fn yes() -> bool {
+    true
 }
 
 /// Per-trial results of one controller.
@@ -95,6 +106,10 @@ pub struct TrialResult {
     pub steady_z_error: f64,
     /// Steps that fell back.
     pub fallback_steps: usize,
+    /// Steps a learned controller ran on the nominal model after its own failed.
+    pub nominal_steps: usize,
+    /// Times it degraded to the nominal model.
+    pub degradations: usize,
     /// Why the run ended early, if it did.
     pub ended_early: Option<String>,
     /// Adaptation counts (none for the nominal controller).
@@ -261,6 +276,8 @@ fn summarize<R: Robot>(
         settled_at,
         steady_z_error,
         fallback_steps: log.fallback_steps,
+        nominal_steps: log.nominal_steps,
+        degradations: log.degradations,
         ended_early: log.ended_early.clone(),
         adaptation: log.adaptation,
         mean_update_us: log.mean_update_us,
@@ -289,10 +306,11 @@ pub fn run_trial<R: Robot>(
         meta_init: Some(meta_init),
         network_seed: trial.network_seed(),
         adapter,
-        rti: RtiSettings::default(),
+        rti: config.mpc,
     };
     let dt = plant.settings().control_period();
     let mut controller = build_controller(robot, &spec, dt)?;
+    controller.set_nominal_fallback(config.nominal_fallback);
     let path = match &config.record_dir {
         Some(dir) if seed == config.first_seed => Some(recording_path(dir, system, &choice.label(), seed)),
         _ => None,
