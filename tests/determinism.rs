@@ -50,6 +50,7 @@ fn run_on(threads: usize, cache: &std::path::Path) -> (Vec<u64>, String) {
             record_dir: None,
             mpc: Default::default(),
             nominal_fallback: true,
+            protocol: Default::default(),
         };
         let r = robots::run(&CartPoleRobot, &config, &trained.mlp, &Quiet).unwrap();
         let mut bits: Vec<u64> = trained.mlp.params().iter().map(|v| v.to_bits()).collect();

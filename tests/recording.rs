@@ -5,6 +5,7 @@ use std::collections::BTreeMap;
 
 use metampc::adapt::{AdapterConfig, UpdateSchedule, Variant};
 use metampc::experiments::closed_loop::{ControllerSpec, build_controller, run_episode};
+use metampc::experiments::robots::TrialProtocol;
 use metampc::experiments::systems::{QuadrotorRobot, QuadrotorTask, Robot};
 use metampc::mpc::RtiSettings;
 use metampc::record::{Recorder, TOPICS, read_recording, read_summary};
@@ -34,7 +35,9 @@ fn a_recording_holds_every_channel() {
     let mut controller = build_controller(&robot, &spec(), 0.02).unwrap();
     let mut recorder = Recorder::create(&path, &BTreeMap::from([("test".to_string(), "yes".to_string())])).unwrap();
     let x0 = [0.5, 0.0, 1.0, 0.2, 0.0, 0.0];
-    let log = run_episode(&robot, &mut controller, plant.as_mut(), &x0, 2.0, Some(&mut recorder)).unwrap();
+    let log =
+        run_episode(&robot, &TrialProtocol::default(), &mut controller, plant.as_mut(), &x0, 2.0, Some(&mut recorder))
+            .unwrap();
     recorder.finish().unwrap();
     let messages = read_recording(&path).unwrap();
     let summary = read_summary(&path).unwrap().expect("a finished file has a summary");
@@ -90,10 +93,26 @@ fn a_run_that_stops_early_still_leaves_a_complete_file() {
         let mut plant = robot.plant(&robot.true_params(), PlantSettings::default()).unwrap();
         let mut controller = build_controller(&robot, &spec(), 0.02).unwrap();
         let mut recorder = Recorder::create(&path, &BTreeMap::new()).unwrap();
-        run_episode(&robot, &mut controller, plant.as_mut(), &[0.0, 0.0, 1.0, 0.0, 0.0, 0.0], 0.5, Some(&mut recorder))
-            .unwrap();
+        run_episode(
+            &robot,
+            &TrialProtocol::default(),
+            &mut controller,
+            plant.as_mut(),
+            &[0.0, 0.0, 1.0, 0.0, 0.0, 0.0],
+            0.5,
+            Some(&mut recorder),
+        )
+        .unwrap();
         // The run fails: an initial state with a NaN is an error...
-        let err = run_episode(&robot, &mut controller, plant.as_mut(), &[f64::NAN; 6], 0.5, Some(&mut recorder));
+        let err = run_episode(
+            &robot,
+            &TrialProtocol::default(),
+            &mut controller,
+            plant.as_mut(),
+            &[f64::NAN; 6],
+            0.5,
+            Some(&mut recorder),
+        );
         assert!(err.is_err());
         // ...and the recorder is dropped without `finish`.
     }

@@ -148,8 +148,8 @@ def cartpole(result: Results) -> Figure:
 
 
 def quadrotor_errors(result: Results) -> Figure:
-    """Experiment 3 or 4: the x-z position error over time, mean +- std over the trials still
-    running (a trial that ended early, e.g. by a crash, drops out and is named in the legend).
+    """Experiment 3 or 4: the x-z position error over time, mean +- std over the trials (a
+    crashed trial's error is held at its last value, and its crash is named in the legend).
 
     Arguments:
         result: ``run_quadrotor``'s result (either task).
@@ -171,7 +171,7 @@ def quadrotor_errors(result: Results) -> Figure:
         ended = sum(1 for trial in c["trials"] if trial.get("ended_early"))
         label = f"{_name(c['controller'])} (mean {_mean_std(c['mean_position_error'], 4)} m)"
         if ended:
-            label += f", {ended} trial{'s' if ended > 1 else ''} ended early"
+            label += f", {ended} crash{'es' if ended > 1 else ''}"
         color = _color(c["controller"])
         ax.plot(t, mean, color=color, ls=_style(c["controller"]), lw=1.5, label=label)
         ax.fill_between(t, np.maximum(mean - std, 0.0), mean + std, color=color, alpha=0.2)

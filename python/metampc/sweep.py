@@ -51,7 +51,15 @@ _TRAINING_KEYS = {
     "vanderpol": ("vdp_data", "vdp_meta"),
     "cartpole": ("cartpole_data", "cartpole_meta"),
     "quadrotor": ("quadrotor_data", "quadrotor_meta"),
+    "quadrotor_tracking": ("quadrotor_tracking_data", "quadrotor_tracking_meta"),
 }
+
+
+def _system(experiment: str, config: Mapping[str, Any]) -> str:
+    """The initialization an experiment's MetaMLP starts from under ``config``."""
+    if experiment == "quadrotor_tracking" and config.get("tracking_init") == "own":
+        return "quadrotor_tracking"
+    return _SYSTEM_OF[experiment]
 _EXPERIMENT_KEY = {"vanderpol": "vdp"}
 
 
@@ -134,13 +142,13 @@ def run_point(
     config = point_config(point, base)
     inits: dict[str, metampc.Mlp] = {}
     for experiment in experiments:
-        system = _SYSTEM_OF[experiment]
+        system = _system(experiment, config)
         if system not in inits:
             with _training_lock(cache_dir, system, config):
                 inits[system], _ = metampc.meta_init(system, config, cache_dir)
     results: dict[str, Any] = {}
     for experiment in experiments:
-        init = inits[_SYSTEM_OF[experiment]]
+        init = inits[_system(experiment, config)]
         settings = config[_EXPERIMENT_KEY.get(experiment, experiment)]
         if experiment == "vanderpol":
             results[experiment] = metampc.run_vanderpol(init, settings)
@@ -286,7 +294,7 @@ def _ray(plan: _Plan, address: str | None, cpus_per_trial: int, shared_cache: bo
 
         for p in plan.points:
             config = point_config(p, plan.base)
-            for system in sorted({_SYSTEM_OF[e] for e in plan.experiments}):
+            for system in sorted({_system(e, config) for e in plan.experiments}):
                 metampc.meta_init(system, config, plan.cache)
         files_ref = ray.put(_cache_files(Path(plan.cache)))
 

@@ -183,7 +183,9 @@ fn run_paper<'py>(
 /// when the cache has no entry for these settings, else both are loaded.
 ///
 /// Arguments:
-///     system: `"vanderpol"`, `"cartpole"` or `"quadrotor"`.
+///     system: `"vanderpol"`, `"cartpole"`, `"quadrotor"` (the stabilization data) or
+///         `"quadrotor_tracking"` (the tracking experiment's own, on data flown to four
+///         targets).
 ///     config: Overrides of `paper_config()` (its `*_data` and `*_meta` parts matter here).
 ///         Default none.
 ///     cache_dir: The cache. Default `results/cache`.
@@ -211,9 +213,10 @@ fn meta_init<'py>(
         "vanderpol" => paper::vanderpol_init,
         "cartpole" => paper::cartpole_init,
         "quadrotor" => paper::quadrotor_init,
+        "quadrotor_tracking" => paper::quadrotor_tracking_init,
         other => {
             return Err(config_error(format!(
-                "system: expected \"vanderpol\", \"cartpole\" or \"quadrotor\", got {other:?}"
+                "system: expected \"vanderpol\", \"cartpole\", \"quadrotor\" or \"quadrotor_tracking\", got {other:?}"
             )));
         }
     };
@@ -235,7 +238,8 @@ fn meta_init<'py>(
 ///     progress: `False` (the default here), `True` (tqdm bars) or a callable.
 ///
 /// Returns:
-///     `{"vanderpol": Mlp, "cartpole": Mlp, "quadrotor": Mlp, "summaries": {name: dict}}`.
+///     `{"vanderpol": Mlp, "cartpole": Mlp, "quadrotor": Mlp, "summaries": {name: dict}}`,
+///     and `"quadrotor_tracking": Mlp` when `config["tracking_init"]` is `"own"`.
 ///
 /// Raises:
 ///     ConfigurationError: If `config` has an unknown key or a value out of its range.
@@ -260,6 +264,9 @@ fn meta_inits<'py>(
     d.set_item("vanderpol", PyMlp::wrap(inits.vanderpol))?;
     d.set_item("cartpole", PyMlp::wrap(inits.cartpole))?;
     d.set_item("quadrotor", PyMlp::wrap(inits.quadrotor))?;
+    if let Some(tracking) = inits.quadrotor_tracking {
+        d.set_item("quadrotor_tracking", PyMlp::wrap(tracking))?;
+    }
     let summaries = PyDict::new(py);
     for (name, s) in &inits.summaries {
         summaries.set_item(name, to_python(py, s)?)?;

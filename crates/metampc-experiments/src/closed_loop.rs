@@ -11,6 +11,7 @@ use metampc_sim::{EpisodeStatus, Plant};
 use serde::Serialize;
 
 use crate::error::{ExperimentError, Result};
+use crate::robots::TrialProtocol;
 use crate::systems::Robot;
 
 /// How to build one controller.
@@ -88,10 +89,12 @@ impl EpisodeLog {
 }
 
 /// Runs `controller` on `plant` from `x0` for `duration` seconds (the reference of `robot`
-/// over the horizon at every step), recording to `recorder` if given. The plant's measurement
-/// is what the controller sees; the log holds the true states.
+/// over the horizon at every step, as `protocol` adjusts it), recording to `recorder` if
+/// given. The plant's measurement is what the controller sees; the log holds the true states
+/// and the references as the robot gives them (the error is measured against the robot's).
 pub fn run_episode<R: Robot>(
     robot: &R,
+    protocol: &TrialProtocol,
     controller: &mut AdaptiveController<R::Model>,
     plant: &mut dyn Plant,
     x0: &[f64],
@@ -104,15 +107,23 @@ pub fn run_episode<R: Robot>(
     plant.reset(x0)?;
     let mut y = vec![0.0; n];
     plant.measure(&mut y)?;
-    controller.start_episode(&y, &robot.input_reference())?;
+    let u_ref = protocol.input_reference.clone().unwrap_or_else(|| robot.input_reference());
+    controller.start_episode(&y, &u_ref)?;
     let (horizon, shooting_dt) = (controller.solver().ocp().horizon(), controller.solver().ocp().dt());
+    let velocities = controller.solver().dynamics().rows().to_vec();
+    // The reference over the horizon from time `t`, without its velocities if asked.
+    let horizon_reference = |t: f64, out: &mut [f64]| {
+        for (k, stage) in out.chunks_mut(n).enumerate() {
+            robot.reference(t + k as f64 * shooting_dt, stage);
+            if !protocol.velocity_references {
+                velocities.iter().for_each(|&i| stage[i] = 0.0);
+            }
+        }
+    };
     let mut stage_ref = vec![0.0; n];
     let mut horizon_ref = vec![0.0; (horizon + 1) * n];
-    for k in 0..=horizon {
-        robot.reference(k as f64 * shooting_dt, &mut horizon_ref[k * n..(k + 1) * n]);
-    }
+    horizon_reference(0.0, &mut horizon_ref);
     controller.solver_mut().set_state_reference(&horizon_ref)?;
-    let u_ref = robot.input_reference();
     let u_refs: Vec<f64> = (0..horizon).flat_map(|_| u_ref.iter().copied()).collect();
     controller.solver_mut().set_input_reference(&u_refs)?;
     let mut log = EpisodeLog {
@@ -137,9 +148,7 @@ pub fn run_episode<R: Robot>(
     for k in 0..steps {
         let t = k as f64 * dt;
         if robot.is_tracking() {
-            for j in 0..=horizon {
-                robot.reference(t + j as f64 * shooting_dt, &mut horizon_ref[j * n..(j + 1) * n]);
-            }
+            horizon_reference(t, &mut horizon_ref);
             controller.solver_mut().set_state_reference(&horizon_ref)?;
         }
         let started = Instant::now();

@@ -175,6 +175,16 @@ pub struct CollectionConfig {
     pub noise_std: Vec<f64>,
 }
 
+/// One task of a data collection: the plant's parameters, and a fixed state for the nominal MPC
+/// to drive to instead of the robot's own reference (the authors' tracking data: four targets).
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct CollectionTask<P> {
+    /// The plant's parameters.
+    pub params: P,
+    /// The state to hold, if not the robot's reference.
+    pub target: Option<Vec<f64>>,
+}
+
 /// Collects a robot dataset: for every task, `episodes_per_task` closed-loop episodes of the
 /// rapier plant with the task's parameters, driven by the nominal MPC from the experiment's
 /// initial-state distribution; every step becomes a sample labelled against the nominal model.
@@ -186,6 +196,19 @@ pub fn collect_robot<R: Robot>(
     config: &CollectionConfig,
     progress: &dyn Progress,
 ) -> Result<Dataset> {
+    let tasks: Vec<CollectionTask<R::Params>> =
+        tasks.iter().map(|p| CollectionTask { params: p.clone(), target: None }).collect();
+    collect_robot_tasks(robot, &tasks, config, progress)
+}
+
+/// [`collect_robot`] with a target per task (a task's description is its parameters, plus its
+/// target if it has one).
+pub fn collect_robot_tasks<R: Robot>(
+    robot: &R,
+    tasks: &[CollectionTask<R::Params>],
+    config: &CollectionConfig,
+    progress: &dyn Progress,
+) -> Result<Dataset> {
     let (stage, done) = (format!("data {}", robot.name()), AtomicU64::new(0));
     let nominal = robot.model(&robot.nominal_params())?;
     let (n, m) = (nominal.state_dim(), nominal.input_dim());
@@ -193,17 +216,26 @@ pub fn collect_robot<R: Robot>(
     let collected: Vec<Result<TaskSamples>> = tasks
         .par_iter()
         .enumerate()
-        .map(|(t, params)| {
+        .map(|(t, task)| {
             let (mut inputs, mut targets) = (Vec::new(), Vec::new());
+            let reference = |time: f64, x_ref: &mut [f64]| match &task.target {
+                Some(target) => x_ref.copy_from_slice(target),
+                None => robot.reference(time, x_ref),
+            };
             for e in 0..config.episodes_per_task {
                 let trial = Trial::new(derive_seed(config.seed, &[t as u64, e as u64]));
                 let x0 = trial.initial_state(&robot.initial_states());
-                let mut plant = robot.trial_plant(params, &trial, &config.noise_std)?;
-                episode_samples(robot, plant.as_mut(), &x0, config.duration, &rows, &mut inputs, &mut targets)?;
+                let mut plant = robot.trial_plant(&task.params, &trial, &config.noise_std)?;
+                let out = (&mut inputs, &mut targets);
+                episode_samples(robot, &reference, plant.as_mut(), &x0, config.duration, &rows, out)?;
             }
             let finished = done.fetch_add(1, Ordering::Relaxed) + 1;
             progress.update(&stage, finished, tasks.len() as u64, &[]);
-            Ok(TaskSamples { description: serde_json::to_string(params)?, inputs, targets })
+            let description = match &task.target {
+                None => serde_json::to_string(&task.params)?,
+                Some(_) => serde_json::to_string(task)?,
+            };
+            Ok(TaskSamples { description, inputs, targets })
         })
         .collect();
     let tasks = collected.into_iter().collect::<Result<Vec<_>>>()?;
@@ -216,15 +248,16 @@ pub fn collect_robot<R: Robot>(
     })
 }
 
-/// One nominal-MPC episode, its samples appended to `inputs`/`targets`.
+/// One nominal-MPC episode tracking `reference(t, x_ref)`, its samples appended to
+/// `inputs`/`targets`.
 fn episode_samples<R: Robot>(
     robot: &R,
+    reference: &dyn Fn(f64, &mut [f64]),
     plant: &mut dyn Plant,
     x0: &[f64],
     duration: f64,
     rows: &[usize],
-    inputs: &mut Vec<f64>,
-    targets: &mut Vec<f64>,
+    (inputs, targets): (&mut Vec<f64>, &mut Vec<f64>),
 ) -> Result<()> {
     let dt = plant.settings().control_period();
     let spec = ControllerSpec {
@@ -250,7 +283,7 @@ fn episode_samples<R: Robot>(
     for k in 0..(duration / dt).round() as usize {
         let t = k as f64 * dt;
         for j in 0..=horizon {
-            robot.reference(t + j as f64 * shooting_dt, &mut horizon_ref[j * n..(j + 1) * n]);
+            reference(t + j as f64 * shooting_dt, &mut horizon_ref[j * n..(j + 1) * n]);
         }
         controller.solver_mut().set_state_reference(&horizon_ref)?;
         controller.step(&y, &mut u)?;

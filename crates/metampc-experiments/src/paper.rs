@@ -5,17 +5,22 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use metampc_adapt::{AdapterConfig, UpdateSchedule, Variant};
+use metampc_dynamics::QuadrotorParams;
 use metampc_mpc::RtiSettings;
 use metampc_nn::{AdamConfig, Mlp};
 use metampc_sim::tasks::{TaskSampling, cartpole_tasks, quadrotor_tasks};
 use serde::{Deserialize, Serialize};
 
-use crate::dataset::{CollectionConfig, VanDerPolCollection, collect_robot, collect_van_der_pol};
+use crate::dataset::{
+    CollectionConfig, CollectionTask, VanDerPolCollection, collect_robot, collect_robot_tasks, collect_van_der_pol,
+};
 use crate::error::Result;
 use crate::metatrain::{MetaTrainingConfig, MetaTrainingOutcome, cached_dataset, meta_train};
 use crate::progress::Progress;
 use crate::report::{MeanStd, paper};
-use crate::robots::{self, ControllerChoice, ControllerResult, RobotExperimentConfig, RobotExperimentResult};
+use crate::robots::{
+    self, ControllerChoice, ControllerResult, RobotExperimentConfig, RobotExperimentResult, TrialProtocol,
+};
 use crate::systems::{CartPoleRobot, QuadrotorRobot, QuadrotorTask};
 use crate::vanderpol::{self, VanDerPolConfig, VanDerPolResult};
 
@@ -42,6 +47,39 @@ pub struct PaperConfig {
     pub quadrotor_stabilization: RobotExperimentConfig,
     /// Quadrotor circle-tracking experiment.
     pub quadrotor_tracking: RobotExperimentConfig,
+    /// Which initialization the tracking MetaMLP starts from.
+    #[serde(default)]
+    pub tracking_init: TrackingInit,
+    /// Tracking data, for [`TrackingInit::Own`] (per task of [`tracking_tasks`]).
+    pub quadrotor_tracking_data: CollectionConfig,
+    /// Tracking meta-training, for [`TrackingInit::Own`].
+    pub quadrotor_tracking_meta: MetaTrainingConfig,
+}
+
+/// The initialization of the tracking experiment's MetaMLP.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum TrackingInit {
+    /// The stabilization one (trained on hover episodes).
+    #[default]
+    Stabilization,
+    /// Its own, as the authors': meta-trained on episodes that fly to four targets.
+    Own,
+}
+
+/// The authors' tracking tasks: the nominal quadrotor with mass ratios `linspace(0.75, 2, 10)`
+/// and inertia ratios `linspace(0.75, 2, 5)`, each flown to the targets `(x, z)` = (1, 1),
+/// (0, 1.5), (-1, 1) and (0, 0.5): 200 tasks.
+pub fn tracking_tasks() -> Vec<CollectionTask<QuadrotorParams>> {
+    let linspace = |n: usize| (0..n).map(move |i| 0.75 + 1.25 * i as f64 / (n - 1) as f64);
+    let nominal = QuadrotorParams::nominal();
+    let targets = [[1.0, 1.0], [0.0, 1.5], [-1.0, 1.0], [0.0, 0.5]];
+    linspace(10)
+        .flat_map(|r1| linspace(5).map(move |r2| nominal.scaled(r1, r2)))
+        .flat_map(|params| {
+            targets.map(|[x, z]| CollectionTask { params, target: Some(vec![x, 0.0, z, 0.0, 0.0, 0.0]) })
+        })
+        .collect()
 }
 
 fn robot_config(trials: usize, duration: f64, adaptation: AdapterConfig) -> RobotExperimentConfig {
@@ -57,6 +95,7 @@ fn robot_config(trials: usize, duration: f64, adaptation: AdapterConfig) -> Robo
         record_dir: None,
         mpc: RtiSettings::default(),
         nominal_fallback: true,
+        protocol: TrialProtocol::default(),
     }
 }
 
@@ -117,6 +156,25 @@ impl Default for PaperConfig {
             },
             quadrotor_stabilization: robot_config(20, 10.0, quad_adapt),
             quadrotor_tracking: robot_config(20, 15.0, quad_adapt),
+            tracking_init: TrackingInit::Stabilization,
+            quadrotor_tracking_data: CollectionConfig {
+                episodes_per_task: 1,
+                duration: 10.0,
+                seed: 0,
+                noise_std: Vec::new(),
+            },
+            // The authors' tracking meta-training (Quadrotor_2D_Tracking/MetaLearning).
+            quadrotor_tracking_meta: MetaTrainingConfig {
+                layer_sizes: vec![8, 64, 64, 64, 3],
+                inner_lr: 1e-3,
+                outer_lr: 1e-4,
+                iterations: 30_000,
+                k: 32,
+                tasks_per_batch: 10,
+                inner_steps: 1,
+                second_order: true,
+                seed: 0,
+            },
         }
     }
 }
@@ -212,6 +270,8 @@ pub struct MetaInits {
     pub cartpole: Mlp,
     /// Quadrotor.
     pub quadrotor: Mlp,
+    /// The tracking experiment's own, with [`TrackingInit::Own`].
+    pub quadrotor_tracking: Option<Mlp>,
     /// How each was obtained.
     pub summaries: Vec<(String, MetaSummary)>,
     /// Wall time per phase.
@@ -259,6 +319,27 @@ pub fn quadrotor_init(config: &PaperConfig, cache_dir: &Path, progress: &dyn Pro
     Ok((m.mlp, summary))
 }
 
+/// The tracking experiment's own meta-learned initialization ([`TrackingInit::Own`]): data of
+/// the nominal MPC flying each of [`tracking_tasks`] from the stabilization distribution, and
+/// MAML with [`PaperConfig::quadrotor_tracking_meta`] (both cached in `cache_dir`).
+pub fn quadrotor_tracking_init(
+    config: &PaperConfig,
+    cache_dir: &Path,
+    progress: &dyn Progress,
+) -> Result<(Mlp, MetaSummary)> {
+    let tasks = tracking_tasks();
+    let key = format!("{}|{}", serde_json::to_string(&config.quadrotor_tracking_data)?, serde_json::to_string(&tasks)?);
+    let robot = QuadrotorRobot { task: QuadrotorTask::Stabilize };
+    let (data, cached) = cached_dataset("quadrotor_tracking", &key, cache_dir, progress, || {
+        let mut d = collect_robot_tasks(&robot, &tasks, &config.quadrotor_tracking_data, progress)?;
+        d.config = key.clone();
+        Ok(d)
+    })?;
+    let m = meta_train("quadrotor_tracking", &data, &config.quadrotor_tracking_meta, cache_dir, progress)?;
+    let summary = MetaSummary::new(data.total_samples(), cached, &m);
+    Ok((m.mlp, summary))
+}
+
 /// Collects the data and meta-trains the three systems (each step cached in `cache_dir`).
 pub fn meta_inits(config: &PaperConfig, cache_dir: &Path, progress: &dyn Progress) -> Result<MetaInits> {
     let mut timings = Vec::new();
@@ -275,7 +356,17 @@ pub fn meta_inits(config: &PaperConfig, cache_dir: &Path, progress: &dyn Progres
     let (quadrotor, s) = quadrotor_init(config, cache_dir, progress)?;
     summaries.push(("quadrotor".to_string(), s));
     timings.push(("quadrotor data + meta-training".to_string(), clock.elapsed().as_secs_f64()));
-    Ok(MetaInits { vanderpol, cartpole, quadrotor, summaries, timings })
+    let quadrotor_tracking = match config.tracking_init {
+        TrackingInit::Stabilization => None,
+        TrackingInit::Own => {
+            let clock = Instant::now();
+            let (init, s) = quadrotor_tracking_init(config, cache_dir, progress)?;
+            summaries.push(("quadrotor_tracking".to_string(), s));
+            timings.push(("quadrotor tracking data + meta-training".to_string(), clock.elapsed().as_secs_f64()));
+            Some(init)
+        }
+    };
+    Ok(MetaInits { vanderpol, cartpole, quadrotor, quadrotor_tracking, summaries, timings })
 }
 
 /// Runs the whole study.
@@ -306,7 +397,7 @@ pub fn run(config: &PaperConfig, cache_dir: &Path, progress: &dyn Progress) -> R
     let track = robots::run(
         &QuadrotorRobot { task: QuadrotorTask::Track },
         &config.quadrotor_tracking,
-        &inits.quadrotor,
+        inits.quadrotor_tracking.as_ref().unwrap_or(&inits.quadrotor),
         progress,
     )?;
     phase("experiment 4 (quadrotor tracking)", &mut timings, clock);
@@ -493,7 +584,31 @@ pub fn table(r: &PaperResults) -> String {
                 line(&mut s, format!("   {:<24} {:<18} {reference}", c.controller, c.mean_position_error.display(4)));
             }
         }
+        line(
+            &mut s,
+            format!(
+                "   {:<24} {:<10} {:<8} {:<18} {:<18}",
+                "  (same trials)", "median", "crashes", "first 1 s", "after 1 s"
+            ),
+        );
+        for c in &res.controllers {
+            line(
+                &mut s,
+                format!(
+                    "   {:<24} {:<10.4} {:<8} {:<18} {:<18}",
+                    c.controller,
+                    c.median_position_error,
+                    c.crashes,
+                    c.early_error.display(4),
+                    c.late_error.display(4)
+                ),
+            );
+        }
     }
+    line(
+        &mut s,
+        "   (errors: means over every control instant; a crashed trial's error is held at its last value)".into(),
+    );
     line(&mut s, String::new());
     line(&mut s, "Claims of the paper:".into());
     for c in &r.claims {

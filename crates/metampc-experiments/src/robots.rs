@@ -13,6 +13,13 @@
 //!   trials), its mean over the run, the settling time (from when the error stays below
 //!   `settle_threshold`), and the steady-state z error (mean |z - 1| over the last 2 s).
 //! - Quadrotor tracking (experiment 4): the mean x-z error to the moving reference.
+//!
+//! A trial that leaves the plant's episode box (or whose state becomes non-finite) has
+//! crashed: it is counted as a crash, and its error is held at its last value for the rest of
+//! the run, so that every error is a mean over every control instant of the run (the authors'
+//! metric) and a crash weighs in its mean as long as it lasts, neither dropped nor unbounded.
+//! Each controller reports the mean, the median and the crashes over its trials, and the error
+//! in the first second and after it (where the adaptation shows).
 
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicU64, Ordering};
@@ -21,7 +28,7 @@ use metampc_adapt::{AdapterConfig, AdapterStats, UpdateSchedule, Variant};
 use metampc_mpc::RtiSettings;
 use metampc_nn::Mlp;
 use metampc_record::Recorder;
-use metampc_sim::tasks::Trial;
+use metampc_sim::tasks::{InitialStateDistribution, Trial};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
@@ -56,6 +63,46 @@ impl ControllerChoice {
     }
 }
 
+/// Where the trials of a robot experiment start and what they track, when not the robot's own
+/// (the authors' tracking protocol differs from the first reproduction's: docs/protocol.md).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct TrialProtocol {
+    /// The box of initial states `[lower, upper]` instead of the experiment's (none: its own).
+    pub initial_states: Option<[Vec<f64>; 2]>,
+    /// Track the reference's velocities; false sets their references to zero (the authors'
+    /// tracking: the circle's positions at zero velocity).
+    pub velocity_references: bool,
+    /// The input reference instead of the robot's (the authors' tracking: zero thrust).
+    pub input_reference: Option<Vec<f64>>,
+}
+
+impl Default for TrialProtocol {
+    fn default() -> Self {
+        Self { initial_states: None, velocity_references: true, input_reference: None }
+    }
+}
+
+impl TrialProtocol {
+    /// The authors' tracking protocol: trials start from the quadrotor stabilization
+    /// distribution, the references are the circle's positions at zero velocity, the input
+    /// reference is zero.
+    pub fn authors_tracking() -> Self {
+        let d = metampc_sim::tasks::InitialStateDistribution::quadrotor_stabilization();
+        Self {
+            initial_states: Some([d.lower, d.upper]),
+            velocity_references: false,
+            input_reference: Some(vec![0.0; 2]),
+        }
+    }
+    /// The initial states of the trials of `robot`.
+    pub fn initial_states<R: Robot>(&self, robot: &R) -> InitialStateDistribution {
+        match &self.initial_states {
+            Some([lower, upper]) => InitialStateDistribution { lower: lower.clone(), upper: upper.clone() },
+            None => robot.initial_states(),
+        }
+    }
+}
+
 /// Settings of a robot experiment.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct RobotExperimentConfig {
@@ -84,6 +131,9 @@ pub struct RobotExperimentConfig {
     /// ([`metampc_adapt::AdaptiveController::set_nominal_fallback`]).
     #[serde(default = "yes")]
     pub nominal_fallback: bool,
+    /// Where the trials start and what they track.
+    #[serde(default)]
+    pub protocol: TrialProtocol,
 }
 
 fn yes() -> bool {
@@ -97,8 +147,15 @@ pub struct TrialResult {
     pub seed: u64,
     /// Cart-pole: time the state norm first fell below the threshold.
     pub stabilized_at: Option<f64>,
-    /// Mean x-z error over the run (quadrotor).
+    /// Mean error over every control instant of the run (x-z error for the quadrotor), a
+    /// crashed trial's held at its last value.
     pub mean_position_error: f64,
+    /// The same mean over the first second.
+    pub early_error: f64,
+    /// The same mean after the first second.
+    pub late_error: f64,
+    /// Whether the trial left the episode box or blew up.
+    pub crashed: bool,
     /// Time from which the error stays below the threshold (quadrotor).
     pub settled_at: Option<f64>,
     /// The robot's steady-state error ([`Robot::steady_error`]) over the last 2 s: `|z - z_ref|`
@@ -131,6 +188,14 @@ pub struct ControllerResult {
     pub time_to_stabilize: MeanStd,
     /// Quadrotor: mean x-z error over trials.
     pub mean_position_error: MeanStd,
+    /// Its median over trials.
+    pub median_position_error: f64,
+    /// Trials that crashed.
+    pub crashes: usize,
+    /// The error in the first second, over trials.
+    pub early_error: MeanStd,
+    /// The error after the first second, over trials.
+    pub late_error: MeanStd,
     /// Quadrotor: settling time over the settled trials.
     pub settling_time: MeanStd,
     /// Quadrotor: trials that settled.
@@ -141,8 +206,8 @@ pub struct ControllerResult {
     pub error_curve_mean: Vec<f64>,
     /// Position error over time, std over trials.
     pub error_curve_std: Vec<f64>,
-    /// Trials the error curve averages at each step: those still running (an episode that
-    /// ends early drops out from then on).
+    /// Trials still running at each step (a crashed trial's error is held, and still counts in
+    /// the curve).
     pub error_curve_trials: Vec<usize>,
     /// Mean control-step wall time over trials (us).
     pub mean_step_us: f64,
@@ -191,17 +256,21 @@ pub fn run<R: Robot>(
         })
         .collect();
     let mut logs = logs.into_iter();
+    let full_length = |dt: f64| (config.duration / dt).round() as usize + 1;
     let mut controllers = Vec::new();
     let mut control_period = 0.02;
     for choice in &config.controllers {
         let mut trials = Vec::new();
         let mut curves: Vec<Vec<f64>> = Vec::new();
+        let mut running: Vec<usize> = Vec::new();
         let (mut example_states, mut example_positions, mut recording) = (Vec::new(), Vec::new(), None);
         for t in 0..config.trials {
             let (log, path) = logs.next().expect("one log per job")?;
             control_period = log.control_period;
             let seed = config.first_seed + t as u64;
             let errors: Vec<f64> = log.states.iter().zip(&log.references).map(|(x, r)| robot.error(x, r)).collect();
+            running.push(errors.len());
+            let errors = held_to_the_end(errors, full_length(log.control_period));
             trials.push(summarize(robot, config, seed, &log, &errors));
             if t == 0 {
                 example_states = log.states.clone();
@@ -215,21 +284,26 @@ pub fn run<R: Robot>(
             curves.push(errors);
         }
         let steps = curves.iter().map(Vec::len).max().unwrap_or(0);
-        let running = |k: usize| curves.iter().filter_map(move |c| c.get(k).copied());
-        let column = |k: usize| MeanStd::of(&running(k).collect::<Vec<_>>());
+        let column = |k: usize| MeanStd::of(&curves.iter().filter_map(|c| c.get(k).copied()).collect::<Vec<_>>());
+        let over_trials = |f: fn(&TrialResult) -> f64| MeanStd::of(&trials.iter().map(f).collect::<Vec<_>>());
+        let means: Vec<f64> = trials.iter().map(|t| t.mean_position_error).collect();
         let stabilized: Vec<f64> = trials.iter().filter_map(|t| t.stabilized_at).collect();
         let settled: Vec<f64> = trials.iter().filter_map(|t| t.settled_at).collect();
         controllers.push(ControllerResult {
             controller: choice.label(),
             success_rate: stabilized.len() as f64 / config.trials.max(1) as f64,
             time_to_stabilize: MeanStd::of(&stabilized),
-            mean_position_error: MeanStd::of(&trials.iter().map(|t| t.mean_position_error).collect::<Vec<_>>()),
+            mean_position_error: MeanStd::of(&means),
+            median_position_error: median(&means),
+            crashes: trials.iter().filter(|t| t.crashed).count(),
+            early_error: over_trials(|t| t.early_error),
+            late_error: over_trials(|t| t.late_error),
             settling_time: MeanStd::of(&settled),
             settled_trials: settled.len(),
             steady_z_error: MeanStd::of(&trials.iter().map(|t| t.steady_z_error).collect::<Vec<_>>()),
             error_curve_mean: (0..steps).map(|k| column(k).mean).collect(),
             error_curve_std: (0..steps).map(|k| column(k).std).collect(),
-            error_curve_trials: (0..steps).map(|k| running(k).count()).collect(),
+            error_curve_trials: (0..steps).map(|k| running.iter().filter(|&&len| len > k).count()).collect(),
             mean_step_us: trials.iter().map(|t| t.mean_step_us).sum::<f64>() / trials.len().max(1) as f64,
             trials,
             example_states,
@@ -269,10 +343,15 @@ fn summarize<R: Robot>(
         .map(|(x, r)| robot.steady_error(x, r))
         .sum::<f64>()
         / tail.max(1) as f64;
+    let first_second = ((1.0 / dt).round() as usize).min(errors.len());
+    let mean = |e: &[f64]| if e.is_empty() { f64::NAN } else { e.iter().sum::<f64>() / e.len() as f64 };
     TrialResult {
         seed,
         stabilized_at,
-        mean_position_error: errors.iter().sum::<f64>() / errors.len().max(1) as f64,
+        mean_position_error: mean(errors),
+        early_error: mean(&errors[..first_second]),
+        late_error: mean(&errors[first_second..]),
+        crashed: log.ended_early.is_some(),
         settled_at,
         steady_z_error,
         fallback_steps: log.fallback_steps,
@@ -285,6 +364,29 @@ fn summarize<R: Robot>(
     }
 }
 
+/// `errors` of a run that may have ended early, over the full `length`: a crash holds its last
+/// finite error for the rest of the run, and a non-finite error is that one too.
+fn held_to_the_end(mut errors: Vec<f64>, length: usize) -> Vec<f64> {
+    let held = errors.iter().rev().copied().find(|e| e.is_finite()).unwrap_or(f64::NAN);
+    for e in errors.iter_mut().filter(|e| !e.is_finite()) {
+        *e = held;
+    }
+    let length = length.max(errors.len());
+    errors.resize(length, held);
+    errors
+}
+
+/// The median of `values` (NaN for none; the mean of the middle two for an even count).
+fn median(values: &[f64]) -> f64 {
+    let mut v = values.to_vec();
+    v.sort_by(f64::total_cmp);
+    match v.len() {
+        0 => f64::NAN,
+        n if n % 2 == 1 => v[n / 2],
+        n => 0.5 * (v[n / 2 - 1] + v[n / 2]),
+    }
+}
+
 /// One trial of one controller (recorded if it is the first trial and recording is on).
 pub fn run_trial<R: Robot>(
     robot: &R,
@@ -294,7 +396,7 @@ pub fn run_trial<R: Robot>(
     meta_init: &Mlp,
 ) -> Result<(EpisodeLog, Option<PathBuf>)> {
     let trial = Trial::new(seed);
-    let x0 = trial.initial_state(&robot.initial_states());
+    let x0 = trial.initial_state(&config.protocol.initial_states(robot));
     let mut plant = robot.trial_plant(&robot.true_params(), &trial, &config.noise_std)?;
     let system = robot.experiment();
     let mut adapter = config.adaptation;
@@ -325,7 +427,8 @@ pub fn run_trial<R: Robot>(
         }
         None => None,
     };
-    let log = run_episode(robot, &mut controller, plant.as_mut(), &x0, config.duration, recorder.as_mut())?;
+    let log =
+        run_episode(robot, &config.protocol, &mut controller, plant.as_mut(), &x0, config.duration, recorder.as_mut())?;
     if let Some(r) = recorder {
         r.finish()?;
     }
@@ -337,4 +440,28 @@ pub fn recording_path(dir: &Path, system: &str, controller: &str, seed: u64) -> 
     let clean: String =
         controller.chars().map(|c| if c.is_ascii_alphanumeric() || c == '_' { c } else { '-' }).collect();
     dir.join(format!("{system}-{}-seed{seed}.mcap", clean.trim_matches('-').replace("--", "-")))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::{held_to_the_end, median};
+
+    #[test]
+    fn a_crash_holds_its_last_finite_error_to_the_end() {
+        assert_eq!(held_to_the_end(vec![0.5, 0.4, 2.0], 6), vec![0.5, 0.4, 2.0, 2.0, 2.0, 2.0]);
+        assert_eq!(held_to_the_end(vec![0.5, 3.0, f64::NAN], 4), vec![0.5, 3.0, 3.0, 3.0]);
+        assert_eq!(held_to_the_end(vec![0.1, 0.2], 2), vec![0.1, 0.2]);
+        // The mean over every instant of a 10-step run that crashed after 2: 8 of 10 held.
+        let e = held_to_the_end(vec![0.0, 1.0], 10);
+        assert_eq!(e.iter().sum::<f64>() / 10.0, 0.9);
+    }
+
+    #[test]
+    fn median_of_odd_even_and_empty_samples() {
+        assert_eq!(median(&[3.0, 1.0, 2.0]), 2.0);
+        assert_eq!(median(&[4.0, 1.0, 3.0, 2.0]), 2.5);
+        assert!(median(&[]).is_nan());
+        // One crash does not move it.
+        assert_eq!(median(&[0.03, 0.04, 6.2]), 0.04);
+    }
 }

@@ -1,0 +1,113 @@
+//! The protocol options of the experiments: the authors' tracking protocol (stabilization start
+//! distribution, zero velocity references, zero input reference), the tracking tasks and their
+//! data, and crashes held to the end of the run.
+
+use metampc::adapt::Variant;
+use metampc::experiments::closed_loop::{ControllerSpec, build_controller, run_episode};
+use metampc::experiments::dataset::{CollectionConfig, CollectionTask, collect_robot_tasks};
+use metampc::experiments::paper::tracking_tasks;
+use metampc::experiments::progress::Quiet;
+use metampc::experiments::robots::TrialProtocol;
+use metampc::experiments::systems::{QuadrotorRobot, QuadrotorTask, Robot, circle_reference};
+use metampc::mpc::RtiSettings;
+use metampc::sim::PlantSettings;
+use metampc::sim::tasks::{InitialStateDistribution, Trial};
+
+fn nominal_spec() -> ControllerSpec<'static> {
+    ControllerSpec {
+        variant: Variant::Nominal,
+        meta_init: None,
+        network_seed: 0,
+        adapter: Default::default(),
+        rti: RtiSettings::default(),
+    }
+}
+
+#[test]
+fn the_authors_tracking_references_have_zero_velocities_and_thrust() {
+    let robot = QuadrotorRobot { task: QuadrotorTask::Track };
+    let protocol = TrialProtocol::authors_tracking();
+    let mut plant = robot.plant(&robot.true_params(), PlantSettings::default()).unwrap();
+    let mut controller = build_controller(&robot, &nominal_spec(), 0.02).unwrap();
+    let x0 = [0.0, 0.0, 1.0, 0.0, 0.0, 0.0];
+    let steps = 3;
+    let log = run_episode(&robot, &protocol, &mut controller, plant.as_mut(), &x0, steps as f64 * 0.02, None).unwrap();
+    // The MPC's references are those of the last step, t = 0.04 s: the circle's positions at
+    // zero velocity, and zero thrust.
+    let solver = controller.solver();
+    let t_last = (steps - 1) as f64 * 0.02;
+    let mut circle = [0.0; 6];
+    for (k, stage) in solver.state_reference().chunks(6).enumerate() {
+        circle_reference(t_last + k as f64 * 0.05, &mut circle);
+        let expected = [circle[0], 0.0, circle[2], 0.0, circle[4], 0.0];
+        assert_eq!(stage, &expected, "stage {k}");
+    }
+    assert!(solver.input_reference().iter().all(|&u| u == 0.0));
+    // The error is still measured against the robot's own reference (the circle, velocities
+    // and all, but only x and z enter it).
+    let mut r0 = [0.0; 6];
+    circle_reference(0.0, &mut r0);
+    assert_eq!(log.references[0], r0.to_vec());
+}
+
+#[test]
+fn the_default_protocol_tracks_the_circle_with_its_velocities() {
+    let robot = QuadrotorRobot { task: QuadrotorTask::Track };
+    let mut plant = robot.plant(&robot.true_params(), PlantSettings::default()).unwrap();
+    let mut controller = build_controller(&robot, &nominal_spec(), 0.02).unwrap();
+    let x0 = [0.5, 0.0, 1.0, 0.0, 0.0, 0.0];
+    run_episode(&robot, &TrialProtocol::default(), &mut controller, plant.as_mut(), &x0, 0.02, None).unwrap();
+    let mut circle = [0.0; 6];
+    circle_reference(0.05, &mut circle);
+    assert_eq!(&controller.solver().state_reference()[6..12], &circle);
+    assert!(circle[1] != 0.0 || circle[3] != 0.0, "the circle moves");
+    let hover = robot.input_reference();
+    assert!(controller.solver().input_reference().chunks(2).all(|u| u == hover.as_slice()));
+}
+
+#[test]
+fn the_authors_tracking_trials_start_from_the_stabilization_distribution() {
+    let robot = QuadrotorRobot { task: QuadrotorTask::Track };
+    let stabilization = InitialStateDistribution::quadrotor_stabilization();
+    let authors = TrialProtocol::authors_tracking().initial_states(&robot);
+    assert_eq!((authors.lower.clone(), authors.upper.clone()), (stabilization.lower.clone(), stabilization.upper));
+    let own = TrialProtocol::default().initial_states(&robot);
+    assert_eq!(own, InitialStateDistribution::quadrotor_tracking());
+    assert_ne!(Trial::new(31).initial_state(&authors), Trial::new(31).initial_state(&own));
+}
+
+#[test]
+fn the_tracking_tasks_are_the_authors_grid_times_four_targets() {
+    let tasks = tracking_tasks();
+    assert_eq!(tasks.len(), 200);
+    let nominal = metampc::dynamics::QuadrotorParams::nominal();
+    assert_eq!(tasks[0].params, nominal.scaled(0.75, 0.75));
+    assert_eq!(tasks[199].params, nominal.scaled(2.0, 2.0));
+    let targets: Vec<[f64; 2]> = tasks[..4].iter().map(|t| t.target.as_ref().map(|x| [x[0], x[2]]).unwrap()).collect();
+    assert_eq!(targets, vec![[1.0, 1.0], [0.0, 1.5], [-1.0, 1.0], [0.0, 0.5]]);
+    // The inertia ratio varies over 5 values inside each mass ratio.
+    assert_eq!(tasks[4].params, nominal.scaled(0.75, 1.0625));
+}
+
+#[test]
+fn data_flown_to_a_target_go_there() {
+    let robot = QuadrotorRobot { task: QuadrotorTask::Stabilize };
+    let params = metampc::dynamics::QuadrotorParams::nominal();
+    let tasks = [
+        CollectionTask { params, target: Some(vec![1.0, 0.0, 1.5, 0.0, 0.0, 0.0]) },
+        CollectionTask { params, target: None },
+    ];
+    let config = CollectionConfig { episodes_per_task: 1, duration: 4.0, seed: 3, noise_std: Vec::new() };
+    let d = collect_robot_tasks(&robot, &tasks, &config, &Quiet).unwrap();
+    assert!(d.tasks[0].description.contains("target") && !d.tasks[1].description.contains("target"));
+    // The last sample's position: near (1, 1.5) with the target, near (0, 1) without.
+    let last = |t: usize| {
+        let x = &d.tasks[t].inputs;
+        let row = &x[x.len() - 8..];
+        (row[0], row[2])
+    };
+    let (x, z) = last(0);
+    assert!((x - 1.0).abs() < 0.15 && (z - 1.5).abs() < 0.15, "{x}, {z}");
+    let (x, z) = last(1);
+    assert!(x.abs() < 0.15 && (z - 1.0).abs() < 0.15, "{x}, {z}");
+}
