@@ -2360,7 +2360,9 @@ def meta_init(
     when the cache has no entry for these settings, else both are loaded.
 
     Arguments:
-        system: `"vanderpol"`, `"cartpole"` or `"quadrotor"`.
+        system: `"vanderpol"`, `"cartpole"`, `"quadrotor"` (the stabilization data) or
+            `"quadrotor_tracking"` (the tracking experiment's own, on data flown to four
+            targets).
         config: Overrides of `paper_config()` (its `*_data` and `*_meta` parts matter here).
             Default none.
         cache_dir: The cache. Default `results/cache`.
@@ -2387,7 +2389,8 @@ def meta_inits(
         progress: `False` (the default here), `True` (tqdm bars) or a callable.
 
     Returns:
-        `{"vanderpol": Mlp, "cartpole": Mlp, "quadrotor": Mlp, "summaries": {name: dict}}`.
+        `{"vanderpol": Mlp, "cartpole": Mlp, "quadrotor": Mlp, "summaries": {name: dict}}`,
+        and `"quadrotor_tracking": Mlp` when `config["tracking_init"]` is `"own"`.
 
     Raises:
         ConfigurationError: If `config` has an unknown key or a value out of its range.
