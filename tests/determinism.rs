@@ -16,7 +16,7 @@ fn run_on(threads: usize, cache: &std::path::Path) -> (Vec<u64>, String) {
         let data = collect_robot(
             &CartPoleRobot,
             &tasks,
-            &CollectionConfig { episodes_per_task: 1, duration: 4.0, seed: 3, noise_std: vec![] },
+            &CollectionConfig { episodes_per_task: 1, duration: 4.0, seed: 3, noise_std: vec![], end_beyond: None },
             &Quiet,
         )
         .unwrap();
@@ -51,6 +51,8 @@ fn run_on(threads: usize, cache: &std::path::Path) -> (Vec<u64>, String) {
             mpc: Default::default(),
             nominal_fallback: true,
             protocol: Default::default(),
+            scale_stage_costs: false,
+            physics_substeps: 5,
         };
         let r = robots::run(&CartPoleRobot, &config, &trained.mlp, &Quiet).unwrap();
         let mut bits: Vec<u64> = trained.mlp.params().iter().map(|v| v.to_bits()).collect();

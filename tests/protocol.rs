@@ -20,6 +20,7 @@ fn nominal_spec() -> ControllerSpec<'static> {
         network_seed: 0,
         adapter: Default::default(),
         rti: RtiSettings::default(),
+        scale_stage_costs: false,
     }
 }
 
@@ -97,7 +98,8 @@ fn data_flown_to_a_target_go_there() {
         CollectionTask { params, target: Some(vec![1.0, 0.0, 1.5, 0.0, 0.0, 0.0]) },
         CollectionTask { params, target: None },
     ];
-    let config = CollectionConfig { episodes_per_task: 1, duration: 4.0, seed: 3, noise_std: Vec::new() };
+    let config =
+        CollectionConfig { episodes_per_task: 1, duration: 4.0, seed: 3, noise_std: Vec::new(), end_beyond: None };
     let d = collect_robot_tasks(&robot, &tasks, &config, &Quiet).unwrap();
     assert!(d.tasks[0].description.contains("target") && !d.tasks[1].description.contains("target"));
     // The last sample's position: near (1, 1.5) with the target, near (0, 1) without.
@@ -110,4 +112,29 @@ fn data_flown_to_a_target_go_there() {
     assert!((x - 1.0).abs() < 0.15 && (z - 1.5).abs() < 0.15, "{x}, {z}");
     let (x, z) = last(1);
     assert!(x.abs() < 0.15 && (z - 1.0).abs() < 0.15, "{x}, {z}");
+}
+
+#[test]
+fn a_data_episode_ends_where_its_state_leaves_the_band() {
+    use metampc::experiments::dataset::StateLimit;
+    let robot = QuadrotorRobot { task: QuadrotorTask::Stabilize };
+    let params = metampc::dynamics::QuadrotorParams::nominal();
+    // Flying to x = 1.5 from |x| <= 1: the band |x| <= 1.2 ends each episode on the way.
+    let tasks = [CollectionTask { params, target: Some(vec![1.5, 0.0, 1.0, 0.0, 0.0, 0.0]) }];
+    let config = |end_beyond| CollectionConfig {
+        episodes_per_task: 2,
+        duration: 4.0,
+        seed: 1,
+        noise_std: Vec::new(),
+        end_beyond,
+    };
+    let full = collect_robot_tasks(&robot, &tasks, &config(None), &Quiet).unwrap();
+    let cut = collect_robot_tasks(&robot, &tasks, &config(Some(StateLimit { index: 0, limit: 1.2 })), &Quiet).unwrap();
+    let (n_full, n_cut) = (full.samples(0), cut.samples(0));
+    assert_eq!(n_full, 2 * 200, "two 4-s episodes at 50 Hz, every step a sample");
+    assert!(n_cut < n_full / 2, "{n_cut} of {n_full}");
+    // No kept sample's next state is beyond the band, so every kept state is within it too.
+    assert!(cut.tasks[0].inputs.chunks(8).all(|row| row[0].abs() <= 1.2));
+    assert!(full.tasks[0].inputs.chunks(8).any(|row| row[0] > 1.2));
+    assert_eq!(StateLimit::fallen_pole(), StateLimit { index: 2, limit: std::f64::consts::FRAC_PI_2 });
 }

@@ -23,6 +23,7 @@ fn spec() -> ControllerSpec<'static> {
             ..AdapterConfig::default()
         },
         rti: RtiSettings::default(),
+        scale_stage_costs: false,
     }
 }
 

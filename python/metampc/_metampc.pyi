@@ -1886,6 +1886,9 @@ class AdapterConfig:
         mode: Inline or background. Default `UpdateMode.INLINE`.
         max_loss_ratio: Updates whose final batch loss exceeds this times the initial one are
             discarded, >= 1. Default 2.
+        aligned_to_period: Periodic updates only at whole multiples of the period from the
+            episode's start (the authors' rule: with K = 32 and 0.5 s the first is at 1.0 s).
+            Default False: the first once K samples exist and a period has passed.
 
     Raises:
         ConfigurationError: If a setting is out of its range or the loss is unknown.
@@ -1901,6 +1904,7 @@ class AdapterConfig:
         loss: _LossLike | None = None,
         mode: UpdateMode | None = None,
         max_loss_ratio: float | None = None,
+        aligned_to_period: bool | None = None,
     ) -> AdapterConfig: ...
     @property
     def schedule(self) -> UpdateSchedule:
@@ -1926,6 +1930,9 @@ class AdapterConfig:
     @property
     def max_loss_ratio(self) -> float:
         """Largest accepted ratio of final to initial batch loss."""
+    @property
+    def aligned_to_period(self) -> bool:
+        """Whether periodic updates keep to the period's grid from the episode's start."""
 
 @final
 class UpdateReport:

@@ -215,6 +215,9 @@ impl PyAdamConfig {
 ///     mode: Inline or background. Default `UpdateMode.INLINE`.
 ///     max_loss_ratio: Updates whose final batch loss exceeds this times the initial one are
 ///         discarded, >= 1. Default 2.
+///     aligned_to_period: Periodic updates only at whole multiples of the period from the
+///         episode's start (the authors' rule: with K = 32 and 0.5 s the first is at 1.0 s).
+///         Default False: the first once K samples exist and a period has passed.
 ///
 /// Raises:
 ///     ConfigurationError: If a setting is out of its range or the loss is unknown.
@@ -228,7 +231,7 @@ pub struct PyAdapterConfig {
 impl PyAdapterConfig {
     #[new]
     #[pyo3(signature = (*, schedule = None, epochs = None, batch_size = None, buffer_capacity = None, optimizer = None,
-        loss = None, mode = None, max_loss_ratio = None))]
+        loss = None, mode = None, max_loss_ratio = None, aligned_to_period = None))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         schedule: Option<PyUpdateSchedule>,
@@ -239,6 +242,7 @@ impl PyAdapterConfig {
         loss: Option<&Bound<'_, PyAny>>,
         mode: Option<PyUpdateMode>,
         max_loss_ratio: Option<f64>,
+        aligned_to_period: Option<bool>,
     ) -> PyResult<Self> {
         let d = AdapterConfig::default();
         let inner = AdapterConfig {
@@ -253,6 +257,7 @@ impl PyAdapterConfig {
                 PyUpdateMode::BACKGROUND => UpdateMode::Background,
             }),
             max_loss_ratio: max_loss_ratio.unwrap_or(d.max_loss_ratio),
+            aligned_to_period: aligned_to_period.unwrap_or(d.aligned_to_period),
         };
         inner.validate().map_err(adapt_error)?;
         Ok(Self { inner })
@@ -299,6 +304,11 @@ impl PyAdapterConfig {
     #[getter]
     fn max_loss_ratio(&self) -> f64 {
         self.inner.max_loss_ratio
+    }
+    /// Whether periodic updates keep to the period's grid from the episode's start.
+    #[getter]
+    fn aligned_to_period(&self) -> bool {
+        self.inner.aligned_to_period
     }
     fn __repr__(&self) -> String {
         format!(

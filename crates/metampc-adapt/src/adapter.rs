@@ -72,6 +72,12 @@ pub struct AdapterConfig {
     pub mode: UpdateMode,
     /// An update whose final batch loss exceeds this factor times its initial loss is discarded.
     pub max_loss_ratio: f64,
+    /// Periodic updates only at whole multiples of the period from the episode's start, once
+    /// `K` samples exist (the authors' `i % 25 == 0`: with `K = 32` and 0.5 s the first is at
+    /// 1.0 s). False: the first as soon as `K` samples exist and a period has passed (0.66 s),
+    /// each next a period after the last.
+    #[cfg_attr(feature = "serde", serde(default))]
+    pub aligned_to_period: bool,
 }
 
 impl Default for AdapterConfig {
@@ -85,6 +91,7 @@ impl Default for AdapterConfig {
             loss: Loss::Mse,
             mode: UpdateMode::Inline,
             max_loss_ratio: 2.0,
+            aligned_to_period: false,
         }
     }
 }
@@ -367,6 +374,8 @@ pub struct Adapter<N: Dynamics> {
     batch_targets: Vec<f64>,
     steps: u64,
     last_update_step: Option<u64>,
+    /// Steps observed since the episode started.
+    episode_steps: u64,
     engine: Engine,
     pending: Vec<f64>,
     has_pending: bool,
@@ -405,6 +414,7 @@ impl<N: Dynamics> Adapter<N> {
             batch_targets: vec![0.0; config.batch_size * r],
             steps: 0,
             last_update_step: None,
+            episode_steps: 0,
             engine,
             pending: vec![0.0; arch.num_params()],
             has_pending: false,
@@ -439,6 +449,7 @@ impl<N: Dynamics> Adapter<N> {
     /// keeps the buffer, the weights and the optimizer state.
     pub fn start_episode(&mut self) {
         self.has_previous = false;
+        self.episode_steps = 0;
     }
 
     /// Checks for finished work, never waiting on the worker: returns the report of a background
@@ -517,6 +528,7 @@ impl<N: Dynamics> Adapter<N> {
         self.previous_u.copy_from_slice(u);
         self.has_previous = true;
         self.steps += 1;
+        self.episode_steps += 1;
         let mut event = AdaptationEvent::default();
         if self.due() {
             self.start_update(&mut event);
@@ -581,6 +593,10 @@ impl<N: Dynamics> Adapter<N> {
             UpdateSchedule::Manual => false,
             UpdateSchedule::Period(period) => {
                 let steps_per_update = ((period / self.labeler.dt()).round() as u64).max(1);
+                if self.config.aligned_to_period {
+                    // The control step just observed is `episode_steps - 1`.
+                    return (self.episode_steps - 1) % steps_per_update == 0;
+                }
                 match self.last_update_step {
                     None => self.steps >= steps_per_update,
                     Some(last) => self.steps - last >= steps_per_update,

@@ -169,3 +169,33 @@ fn bad_settings_and_input_are_errors() {
     assert!(a.observe(&[0.0, f64::NAN, 0.0, 0.0], &[0.0]).is_err());
     assert!(a.observe(&[0.0; 3], &[0.0]).is_err());
 }
+
+/// The control steps (from 0) at which a periodic adapter of `T = 0.5 s`, `K = 32` at 50 Hz
+/// updates over `steps` steps of one episode.
+fn update_steps(aligned: bool, steps: usize) -> Vec<usize> {
+    let mlp = Mlp::new(&[5, 16, 2], Activation::Relu, 1).unwrap();
+    let config = AdapterConfig {
+        schedule: UpdateSchedule::Period(0.5),
+        epochs: 1,
+        batch_size: 32,
+        buffer_capacity: 320,
+        aligned_to_period: aligned,
+        ..AdapterConfig::default()
+    };
+    let mut a = Adapter::new(CartPole::new(CartPoleParams::nominal()).unwrap(), &[1, 3], &mlp, config, 0.02).unwrap();
+    a.start_episode();
+    (0..steps)
+        .filter(|&k| {
+            let t = k as f64 * 0.02;
+            a.observe(&[0.1 * t.sin(), 0.1 * t.cos(), 0.05 * t, 0.05], &[t.cos()]).unwrap().update.is_some()
+        })
+        .collect()
+}
+
+#[test]
+fn periodic_updates_start_once_a_batch_exists_or_on_the_period_grid() {
+    // The 32nd sample is labelled at step 32 (samples start at step 1); a period is 25 steps.
+    assert_eq!(update_steps(false, 110), vec![32, 57, 82, 107]);
+    // The authors' rule: steps 0, 25, 50, ... once 32 samples exist, so the first is at 1.0 s.
+    assert_eq!(update_steps(true, 110), vec![50, 75, 100]);
+}

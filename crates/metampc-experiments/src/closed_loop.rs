@@ -27,6 +27,9 @@ pub struct ControllerSpec<'a> {
     pub adapter: AdapterConfig,
     /// MPC settings.
     pub rti: RtiSettings,
+    /// Weigh each stage cost by its interval `dt`, as the authors' acados problem does
+    /// ([`metampc_mpc::Ocp::scale_stage_weights`]).
+    pub scale_stage_costs: bool,
 }
 
 /// The adaptive controller of `spec` for `robot`.
@@ -46,7 +49,11 @@ pub fn build_controller<R: Robot>(
         _ => Mlp::new(&robot.mlp_sizes(), Activation::Relu, spec.network_seed)?,
     };
     let nominal = robot.model(&robot.nominal_params())?;
-    Ok(AdaptiveController::new(spec.variant, robot.ocp()?, nominal, mlp, spec.adapter, spec.rti, control_period)?)
+    let mut ocp = robot.ocp()?;
+    if spec.scale_stage_costs {
+        ocp.scale_stage_weights(ocp.dt())?;
+    }
+    Ok(AdaptiveController::new(spec.variant, ocp, nominal, mlp, spec.adapter, spec.rti, control_period)?)
 }
 
 /// What happened in one episode.

@@ -173,6 +173,26 @@ pub struct CollectionConfig {
     pub seed: u64,
     /// Measurement noise per state component (empty: none).
     pub noise_std: Vec<f64>,
+    /// End an episode once a state component leaves a band (the authors' cart-pole data: the
+    /// pole beyond pi/2, so that fallen-pole samples do not fill the tasks near the true plant).
+    #[serde(default)]
+    pub end_beyond: Option<StateLimit>,
+}
+
+/// `|x[index]| > limit`: where a data episode ends.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct StateLimit {
+    /// The state component.
+    pub index: usize,
+    /// Its largest magnitude.
+    pub limit: f64,
+}
+
+impl StateLimit {
+    /// The authors' cart-pole data: the pole angle beyond pi/2.
+    pub fn fallen_pole() -> Self {
+        Self { index: 2, limit: std::f64::consts::FRAC_PI_2 }
+    }
 }
 
 /// One task of a data collection: the plant's parameters, and a fixed state for the nominal MPC
@@ -225,9 +245,11 @@ pub fn collect_robot_tasks<R: Robot>(
             for e in 0..config.episodes_per_task {
                 let trial = Trial::new(derive_seed(config.seed, &[t as u64, e as u64]));
                 let x0 = trial.initial_state(&robot.initial_states());
-                let mut plant = robot.trial_plant(&task.params, &trial, &config.noise_std)?;
+                let mut plant =
+                    robot.trial_plant(&task.params, &trial, &config.noise_std, PlantSettings::default().substeps)?;
                 let out = (&mut inputs, &mut targets);
-                episode_samples(robot, &reference, plant.as_mut(), &x0, config.duration, &rows, out)?;
+                let episode = Episode { x0: &x0, duration: config.duration, end_beyond: config.end_beyond };
+                episode_samples(robot, &reference, plant.as_mut(), episode, &rows, out)?;
             }
             let finished = done.fetch_add(1, Ordering::Relaxed) + 1;
             progress.update(&stage, finished, tasks.len() as u64, &[]);
@@ -248,14 +270,20 @@ pub fn collect_robot_tasks<R: Robot>(
     })
 }
 
+/// Where a data episode starts, and when it ends.
+struct Episode<'a> {
+    x0: &'a [f64],
+    duration: f64,
+    end_beyond: Option<StateLimit>,
+}
+
 /// One nominal-MPC episode tracking `reference(t, x_ref)`, its samples appended to
 /// `inputs`/`targets`.
 fn episode_samples<R: Robot>(
     robot: &R,
     reference: &dyn Fn(f64, &mut [f64]),
     plant: &mut dyn Plant,
-    x0: &[f64],
-    duration: f64,
+    Episode { x0, duration, end_beyond }: Episode<'_>,
     rows: &[usize],
     (inputs, targets): (&mut Vec<f64>, &mut Vec<f64>),
 ) -> Result<()> {
@@ -266,6 +294,7 @@ fn episode_samples<R: Robot>(
         network_seed: 0,
         adapter: Default::default(),
         rti: Default::default(),
+        scale_stage_costs: false,
     };
     let mut controller = build_controller(robot, &spec, dt)?;
     let mut labeler = Labeler::new(robot.model(&robot.nominal_params())?, rows, dt)?;
@@ -292,6 +321,9 @@ fn episode_samples<R: Robot>(
             break;
         }
         plant.measure(&mut y_next)?;
+        if end_beyond.is_some_and(|b| y_next[b.index].abs() > b.limit) {
+            break;
+        }
         labeler.label(&y, &u, &y_next, &mut label)?;
         if label.iter().all(|v| v.is_finite()) {
             inputs.extend_from_slice(&y);

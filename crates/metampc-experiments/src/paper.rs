@@ -96,6 +96,8 @@ fn robot_config(trials: usize, duration: f64, adaptation: AdapterConfig) -> Robo
         mpc: RtiSettings::default(),
         nominal_fallback: true,
         protocol: TrialProtocol::default(),
+        scale_stage_costs: false,
+        physics_substeps: 5,
     }
 }
 
@@ -127,7 +129,13 @@ impl Default for PaperConfig {
                 seed: 0,
             },
             vdp: VanDerPolConfig::default(),
-            cartpole_data: CollectionConfig { episodes_per_task: 5, duration: 10.0, seed: 0, noise_std: Vec::new() },
+            cartpole_data: CollectionConfig {
+                episodes_per_task: 5,
+                duration: 10.0,
+                seed: 0,
+                noise_std: Vec::new(),
+                end_beyond: None,
+            },
             cartpole_meta: MetaTrainingConfig {
                 layer_sizes: vec![5, 64, 64, 64, 2],
                 inner_lr: 1e-3,
@@ -140,7 +148,13 @@ impl Default for PaperConfig {
                 seed: 0,
             },
             cartpole: robot_config(100, 10.0, cart_adapt),
-            quadrotor_data: CollectionConfig { episodes_per_task: 3, duration: 10.0, seed: 0, noise_std: Vec::new() },
+            quadrotor_data: CollectionConfig {
+                episodes_per_task: 3,
+                duration: 10.0,
+                seed: 0,
+                noise_std: Vec::new(),
+                end_beyond: None,
+            },
             // The paper gives no meta-training settings for the quadrotor: these are the authors'
             // code's (Quadrotor_2D_Stabilization/MetaLearning), with the paper's network.
             quadrotor_meta: MetaTrainingConfig {
@@ -162,6 +176,7 @@ impl Default for PaperConfig {
                 duration: 10.0,
                 seed: 0,
                 noise_std: Vec::new(),
+                end_beyond: None,
             },
             // The authors' tracking meta-training (Quadrotor_2D_Tracking/MetaLearning).
             quadrotor_tracking_meta: MetaTrainingConfig {

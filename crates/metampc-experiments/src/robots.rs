@@ -134,6 +134,17 @@ pub struct RobotExperimentConfig {
     /// Where the trials start and what they track.
     #[serde(default)]
     pub protocol: TrialProtocol,
+    /// Weigh each stage cost by its interval `dt` and the terminal cost by 1, as the authors'
+    /// acados problem does (`cost_scaling`); false: every term by 1.
+    #[serde(default)]
+    pub scale_stage_costs: bool,
+    /// Physics steps of the plant per control period (the authors' PyBullet: 1 at 50 Hz).
+    #[serde(default = "five")]
+    pub physics_substeps: usize,
+}
+
+fn five() -> usize {
+    5
 }
 
 fn yes() -> bool {
@@ -397,7 +408,7 @@ pub fn run_trial<R: Robot>(
 ) -> Result<(EpisodeLog, Option<PathBuf>)> {
     let trial = Trial::new(seed);
     let x0 = trial.initial_state(&config.protocol.initial_states(robot));
-    let mut plant = robot.trial_plant(&robot.true_params(), &trial, &config.noise_std)?;
+    let mut plant = robot.trial_plant(&robot.true_params(), &trial, &config.noise_std, config.physics_substeps)?;
     let system = robot.experiment();
     let mut adapter = config.adaptation;
     if choice.every_step {
@@ -409,6 +420,7 @@ pub fn run_trial<R: Robot>(
         network_seed: trial.network_seed(),
         adapter,
         rti: config.mpc,
+        scale_stage_costs: config.scale_stage_costs,
     };
     let dt = plant.settings().control_period();
     let mut controller = build_controller(robot, &spec, dt)?;

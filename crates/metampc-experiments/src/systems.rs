@@ -64,14 +64,22 @@ pub trait Robot: Sync + Send {
     /// The episode box: a state outside it ends an episode.
     fn episode_box(&self) -> (Vec<f64>, Vec<f64>);
     /// The plant with `params` for one trial: the trial's noise stream with `noise_std` per
-    /// state component (empty: none), and the episode box.
-    fn trial_plant(&self, params: &Self::Params, trial: &Trial, noise_std: &[f64]) -> Result<Box<dyn Plant>> {
+    /// state component (empty: none), `substeps` physics steps per control period, and the
+    /// episode box.
+    fn trial_plant(
+        &self,
+        params: &Self::Params,
+        trial: &Trial,
+        noise_std: &[f64],
+        substeps: usize,
+    ) -> Result<Box<dyn Plant>> {
         let (state_lower, state_upper) = self.episode_box();
         let settings = PlantSettings {
             noise_std: noise_std.to_vec(),
             noise_seed: trial.noise_seed(),
             state_lower,
             state_upper,
+            substeps,
             ..PlantSettings::default()
         };
         self.plant(params, settings)

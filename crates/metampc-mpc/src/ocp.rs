@@ -73,6 +73,22 @@ pub struct Ocp {
 }
 
 impl Ocp {
+    /// Multiplies the stage weights `Q` and `R` by `factor`, leaving the terminal weight:
+    /// `factor = dt` gives acados' `cost_scaling`, `J = sum_k dt (|x_k - r_k|_Q^2 +
+    /// |u_k - v_k|_R^2) + |x_N - r_N|_{Q_N}^2`, the integral of the stage cost instead of its
+    /// sum, as the authors' solver poses it. Weights of a problem already in a solver do not
+    /// change.
+    pub fn scale_stage_weights(&mut self, factor: f64) -> Result<()> {
+        if !(factor.is_finite() && factor > 0.0) {
+            return Err(MpcError::from(metampc_core::InvalidSetting::new(
+                "stage weight scale",
+                format!("{factor} must be positive and finite"),
+            )));
+        }
+        self.q.iter_mut().chain(self.r.iter_mut()).for_each(|w| *w *= factor);
+        Ok(())
+    }
+
     /// The paper's cart-pole problem (docs/protocol.md, experiments): 20 shooting intervals of
     /// 0.05 s, `Q = diag(5, 0.1, 5, 0.1)` on every stage and at the end, `R = 0.1`,
     /// `|F| <= 10 N`.

@@ -72,3 +72,16 @@ fn equilibrated_and_unscaled_qps_reach_the_same_solution() {
         assert!(gap < 1e-7, "plans differ by {gap:.2e}");
     }
 }
+
+#[test]
+fn stage_weights_scale_by_dt_and_the_terminal_weight_stays() {
+    let mut ocp = metampc_mpc::Ocp::paper_cartpole().unwrap();
+    let (q, r, qn) = (ocp.state_weight().to_vec(), ocp.input_weight().to_vec(), ocp.terminal_weight().to_vec());
+    ocp.scale_stage_weights(0.05).unwrap();
+    let scaled = |a: &[f64], b: &[f64]| a.iter().zip(b).all(|(x, y)| *x == 0.05 * y);
+    assert!(scaled(ocp.state_weight(), &q) && scaled(ocp.input_weight(), &r));
+    assert_eq!(ocp.terminal_weight(), qn.as_slice());
+    for bad in [0.0, -1.0, f64::NAN, f64::INFINITY] {
+        assert!(ocp.scale_stage_weights(bad).is_err(), "{bad}");
+    }
+}
