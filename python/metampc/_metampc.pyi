@@ -72,6 +72,7 @@ __all__ = [
     "paper_config",
     "quadrotor_tasks",
     "read_recording",
+    "run_ablations",
     "run_cartpole",
     "run_paper",
     "run_quadrotor",
@@ -1889,6 +1890,8 @@ class AdapterConfig:
         aligned_to_period: Periodic updates only at whole multiples of the period from the
             episode's start (the authors' rule: with K = 32 and 0.5 s the first is at 1.0 s).
             Default False: the first once K samples exist and a period has passed.
+        keep_best_iterate: An update ends at the iterate of its lowest batch loss (start, steps,
+            end), so it never makes its batch worse. Default False.
 
     Raises:
         ConfigurationError: If a setting is out of its range or the loss is unknown.
@@ -1905,6 +1908,7 @@ class AdapterConfig:
         mode: UpdateMode | None = None,
         max_loss_ratio: float | None = None,
         aligned_to_period: bool | None = None,
+        keep_best_iterate: bool | None = None,
     ) -> AdapterConfig: ...
     @property
     def schedule(self) -> UpdateSchedule:
@@ -1933,6 +1937,9 @@ class AdapterConfig:
     @property
     def aligned_to_period(self) -> bool:
         """Whether periodic updates keep to the period's grid from the episode's start."""
+    @property
+    def keep_best_iterate(self) -> bool:
+        """Whether an update keeps the iterate of its lowest batch loss."""
 
 @final
 class UpdateReport:
@@ -2540,6 +2547,36 @@ def meta_train(
             not fit the dataset's widths.
         MetampcIOError: If the cache cannot be read or written.
         WeightsFileError: If a cached weights file is corrupted.
+    """
+def run_ablations(
+    config: _Config | None = None,
+    cache_dir: str | os.PathLike[str] | None = None,
+    factors: Sequence[str] | None = None,
+    progress: _Progress = None,
+) -> dict[str, Any]:
+    """The ablation study: each protocol choice changed alone from the default (warm start,
+    initial plan, nominal fallback, stage-cost scaling, update grid, physics rate, cart-pole
+    data, tracking protocol and initialization, trial seeds), on the robot experiments it can
+    affect. Initializations come from the cache (a factor that changes data or MAML settings
+    trains its own once). About 10 minutes on 2 cores with a warm cache.
+
+    Arguments:
+        config: Overrides of `paper_config()`, the base every factor changes. Default none.
+        cache_dir: The cache. Default `results/cache`.
+        factors: Names of the factors to run (`"default"`, `"warm start: keep"`, ...). Default
+            all.
+        progress: `False` (the default here), `True` (tqdm bars) or a callable.
+
+    Returns:
+        `{"rows": [{"factor", "experiment", "cells": [{"controller", "mean", "median",
+        "crashes", "early", "late", "success_rate", "time_to_stabilize", "fallback_steps",
+        "acceptance"}, ...]}, ...], "factors": [[name, description], ...], "seconds",
+        "table"}`, cells in the order nominal, MLP, MetaMLP.
+
+    Raises:
+        ConfigurationError: If `config` has an unknown key or a value out of its range, or a
+            factor is unknown.
+        MetampcIOError: If the cache cannot be read or written.
     """
 def read_recording(path: str | os.PathLike[str]) -> dict[str, list[dict[str, Any]]]:
     """Reads an MCAP recording written with `run_paper(record_dir=...)`.

@@ -218,6 +218,8 @@ impl PyAdamConfig {
 ///     aligned_to_period: Periodic updates only at whole multiples of the period from the
 ///         episode's start (the authors' rule: with K = 32 and 0.5 s the first is at 1.0 s).
 ///         Default False: the first once K samples exist and a period has passed.
+///     keep_best_iterate: An update ends at the iterate of its lowest batch loss (start, steps,
+///         end), so it never makes its batch worse. Default False.
 ///
 /// Raises:
 ///     ConfigurationError: If a setting is out of its range or the loss is unknown.
@@ -231,7 +233,8 @@ pub struct PyAdapterConfig {
 impl PyAdapterConfig {
     #[new]
     #[pyo3(signature = (*, schedule = None, epochs = None, batch_size = None, buffer_capacity = None, optimizer = None,
-        loss = None, mode = None, max_loss_ratio = None, aligned_to_period = None))]
+        loss = None, mode = None, max_loss_ratio = None, aligned_to_period = None,
+        keep_best_iterate = None))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         schedule: Option<PyUpdateSchedule>,
@@ -243,6 +246,7 @@ impl PyAdapterConfig {
         mode: Option<PyUpdateMode>,
         max_loss_ratio: Option<f64>,
         aligned_to_period: Option<bool>,
+        keep_best_iterate: Option<bool>,
     ) -> PyResult<Self> {
         let d = AdapterConfig::default();
         let inner = AdapterConfig {
@@ -258,6 +262,7 @@ impl PyAdapterConfig {
             }),
             max_loss_ratio: max_loss_ratio.unwrap_or(d.max_loss_ratio),
             aligned_to_period: aligned_to_period.unwrap_or(d.aligned_to_period),
+            keep_best_iterate: keep_best_iterate.unwrap_or(d.keep_best_iterate),
         };
         inner.validate().map_err(adapt_error)?;
         Ok(Self { inner })
@@ -309,6 +314,11 @@ impl PyAdapterConfig {
     #[getter]
     fn aligned_to_period(&self) -> bool {
         self.inner.aligned_to_period
+    }
+    /// Whether an update keeps the iterate of its lowest batch loss.
+    #[getter]
+    fn keep_best_iterate(&self) -> bool {
+        self.inner.keep_best_iterate
     }
     fn __repr__(&self) -> String {
         format!(

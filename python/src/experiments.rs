@@ -11,6 +11,7 @@
 use std::path::PathBuf;
 
 use metampc::dynamics::{CartPoleParams, QuadrotorParams};
+use metampc::experiments::ablation;
 use metampc::experiments::dataset::{self, CollectionConfig, Dataset, TaskSamples, VanDerPolCollection};
 use metampc::experiments::metatrain::{self, MetaTrainingConfig};
 use metampc::experiments::paper::{self, PaperConfig};
@@ -687,6 +688,59 @@ fn meta_train<'py>(
     Ok((PyMlp::wrap(out.mlp), d))
 }
 
+/// The ablation study: each protocol choice changed alone from the default (warm start,
+/// initial plan, nominal fallback, stage-cost scaling, update grid, physics rate, cart-pole
+/// data, tracking protocol and initialization, trial seeds), on the robot experiments it can
+/// affect. Initializations come from the cache (a factor that changes data or MAML settings
+/// trains its own once). About 10 minutes on 2 cores with a warm cache.
+///
+/// Arguments:
+///     config: Overrides of `paper_config()`, the base every factor changes. Default none.
+///     cache_dir: The cache. Default `results/cache`.
+///     factors: Names of the factors to run (`"default"`, `"warm start: keep"`, ...). Default
+///         all.
+///     progress: `False` (the default here), `True` (tqdm bars) or a callable.
+///
+/// Returns:
+///     `{"rows": [{"factor", "experiment", "cells": [{"controller", "mean", "median",
+///     "crashes", "early", "late", "success_rate", "time_to_stabilize", "fallback_steps",
+///     "acceptance"}, ...]}, ...], "factors": [[name, description], ...], "seconds",
+///     "table"}`, cells in the order nominal, MLP, MetaMLP.
+///
+/// Raises:
+///     ConfigurationError: If `config` has an unknown key or a value out of its range, or a
+///         factor is unknown.
+///     MetampcIOError: If the cache cannot be read or written.
+#[pyfunction]
+#[pyo3(signature = (config = None, cache_dir = None, factors = None, progress = None))]
+fn run_ablations<'py>(
+    py: Python<'py>,
+    config: Option<&Bound<'py, PyAny>>,
+    cache_dir: Option<PathBuf>,
+    factors: Option<Vec<String>>,
+    progress: Option<&Bound<'py, PyAny>>,
+) -> PyResult<Bound<'py, PyAny>> {
+    let config = configure(PaperConfig::default(), config)?;
+    let mut all = ablation::factors();
+    if let Some(names) = &factors {
+        let known: Vec<&str> = all.iter().map(|f| f.name).collect();
+        if let Some(bad) = names.iter().find(|n| !known.contains(&n.as_str())) {
+            return Err(config_error(format!("factors: unknown factor {bad:?}; known: {known:?}")));
+        }
+        all.retain(|f| names.iter().any(|n| n == f.name));
+    }
+    let cache = path_or(cache_dir);
+    let progress = ProgressArg::new(py, progress, false)?;
+    let sink = progress.sink();
+    let out = py.detach(|| ablation::run(&config, &all, &cache, sink));
+    progress.finish()?;
+    let results = out.map_err(experiment_error)?;
+    let table = ablation::table(&results);
+    let out = to_python(py, &results)?;
+    out.set_item("table", table)?;
+    Ok(out)
+}
+
 /// Reads an MCAP recording written with `run_paper(record_dir=...)`.
 ///
 /// Arguments:
@@ -735,5 +789,6 @@ pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(collect_van_der_pol_dataset, m)?)?;
     m.add_function(wrap_pyfunction!(meta_train, m)?)?;
     m.add_function(wrap_pyfunction!(read_recording, m)?)?;
+    m.add_function(wrap_pyfunction!(run_ablations, m)?)?;
     Ok(())
 }

@@ -78,6 +78,13 @@ pub struct AdapterConfig {
     /// each next a period after the last.
     #[cfg_attr(feature = "serde", serde(default))]
     pub aligned_to_period: bool,
+    /// An update ends at the iterate of its lowest batch loss among its start, its steps and
+    /// its end, so it never makes its batch worse
+    /// ([`FineTuner::fit_params_keeping_best`](metampc_nn::FineTuner::fit_params_keeping_best)).
+    /// For updates at every step, whose batches overlap and are soon fit to the noise floor,
+    /// where plain Adam steps make the fit worse and the loss-ratio guard rejects them.
+    #[cfg_attr(feature = "serde", serde(default))]
+    pub keep_best_iterate: bool,
 }
 
 impl Default for AdapterConfig {
@@ -92,6 +99,7 @@ impl Default for AdapterConfig {
             mode: UpdateMode::Inline,
             max_loss_ratio: 2.0,
             aligned_to_period: false,
+            keep_best_iterate: false,
         }
     }
 }
@@ -189,6 +197,8 @@ struct Trainer {
     backup_params: Vec<f64>,
     backup_m: Vec<f64>,
     backup_v: Vec<f64>,
+    /// The best iterate of an update ([`AdapterConfig::keep_best_iterate`]; empty if off).
+    best: Vec<f64>,
     epochs: usize,
     max_loss_ratio: f64,
 }
@@ -204,6 +214,7 @@ impl Trainer {
             backup_params: vec![0.0; p],
             backup_m: Vec::with_capacity(p),
             backup_v: Vec::with_capacity(p),
+            best: if config.keep_best_iterate { vec![0.0; p] } else { Vec::new() },
             epochs: config.epochs,
             max_loss_ratio: config.max_loss_ratio,
         })
@@ -218,13 +229,13 @@ impl Trainer {
         self.backup_v.clear();
         self.backup_v.extend_from_slice(v);
         let steps = self.adam.steps();
-        let fit = self.tuner.fit_params(
-            &self.arch,
-            &mut self.params,
-            &mut self.adam,
-            Samples::new(inputs, targets),
-            self.epochs,
-        );
+        let batch = Samples::new(inputs, targets);
+        let fit = if self.best.is_empty() {
+            self.tuner.fit_params(&self.arch, &mut self.params, &mut self.adam, batch, self.epochs)
+        } else {
+            let (params, best) = (&mut self.params, &mut self.best);
+            self.tuner.fit_params_keeping_best(&self.arch, params, &mut self.adam, batch, self.epochs, best)
+        };
         let (loss_before, loss_after, outcome) = match fit {
             Ok(r) if !(r.loss_before.is_finite() && r.loss_after.is_finite()) => {
                 (r.loss_before, r.loss_after, UpdateOutcome::RejectedNonFinite)

@@ -199,3 +199,31 @@ fn periodic_updates_start_once_a_batch_exists_or_on_the_period_grid() {
     // The authors' rule: steps 0, 25, 50, ... once 32 samples exist, so the first is at 1.0 s.
     assert_eq!(update_steps(true, 110), vec![50, 75, 100]);
 }
+
+#[test]
+fn updates_that_keep_their_best_iterate_never_end_worse() {
+    let mlp = Mlp::new(&[5, 16, 2], Activation::Relu, 2).unwrap();
+    let config = AdapterConfig {
+        schedule: UpdateSchedule::EveryStep,
+        epochs: 20,
+        batch_size: 10,
+        buffer_capacity: 50,
+        // A learning rate large enough that plain Adam overshoots these small batches.
+        optimizer: AdamConfig::with_lr(0.05),
+        keep_best_iterate: true,
+        max_loss_ratio: f64::INFINITY,
+        ..AdapterConfig::default()
+    };
+    let mut a = Adapter::new(CartPole::new(CartPoleParams::nominal()).unwrap(), &[1, 3], &mlp, config, 0.02).unwrap();
+    let mut updates = 0;
+    for k in 0..80 {
+        let t = k as f64 * 0.02;
+        let event = a.observe(&[0.1 * t.sin(), 0.1 * t.cos(), 0.05 * t, 0.05], &[t.cos()]).unwrap();
+        if let Some(r) = event.update {
+            updates += 1;
+            assert!(r.loss_after <= r.loss_before, "step {k}: {r:?}");
+        }
+    }
+    assert!(updates > 60, "{updates}");
+    assert_eq!(a.stats().rejected_worse, 0);
+}

@@ -8,7 +8,9 @@
 //! - [`metatrain`]: MAML over a dataset with a progress bar, checkpoints and a cache.
 //! - [`vanderpol`] and [`robots`]: the four experiments; [`paper`]: all of them, the claims
 //!   checked, and the table beside the paper's numbers.
+//! - [`ablation`]: each protocol choice changed alone, on the robot experiments.
 
+pub mod ablation;
 pub mod closed_loop;
 pub mod dataset;
 mod error;

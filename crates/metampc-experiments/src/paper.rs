@@ -12,7 +12,8 @@ use metampc_sim::tasks::{TaskSampling, cartpole_tasks, quadrotor_tasks};
 use serde::{Deserialize, Serialize};
 
 use crate::dataset::{
-    CollectionConfig, CollectionTask, VanDerPolCollection, collect_robot, collect_robot_tasks, collect_van_der_pol,
+    CollectionConfig, CollectionTask, StateLimit, VanDerPolCollection, collect_robot, collect_robot_tasks,
+    collect_van_der_pol,
 };
 use crate::error::Result;
 use crate::metatrain::{MetaTrainingConfig, MetaTrainingOutcome, cached_dataset, meta_train};
@@ -129,12 +130,14 @@ impl Default for PaperConfig {
                 seed: 0,
             },
             vdp: VanDerPolConfig::default(),
+            // Episodes end once the pole is beyond pi/2, as the authors' (fallen-pole samples
+            // filled up to 64 % of the tasks near the true plant; docs/decisions.md).
             cartpole_data: CollectionConfig {
                 episodes_per_task: 5,
                 duration: 10.0,
                 seed: 0,
                 noise_std: Vec::new(),
-                end_beyond: None,
+                end_beyond: Some(StateLimit::fallen_pole()),
             },
             cartpole_meta: MetaTrainingConfig {
                 layer_sizes: vec![5, 64, 64, 64, 2],

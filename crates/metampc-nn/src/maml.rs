@@ -659,6 +659,61 @@ impl FineTuner {
         let loss_after = arch.loss_unchecked(&mut self.ws, samples.targets, batch, self.loss);
         Ok(FitReport { loss_before, loss_after, steps })
     }
+
+    /// As [`FineTuner::fit_params`], but `params` end at the iterate of the lowest batch loss
+    /// among the start, every step and the end (so never above `loss_before`); `best` is the
+    /// caller's buffer of `params`' length, so nothing allocates. For a batch already fit to its
+    /// noise floor, where Adam's steps of about `lr` each (whatever the gradient's size) make
+    /// the fit worse, the update keeps what helped and drops the rest. `loss_after` is the
+    /// kept iterate's loss.
+    pub fn fit_params_keeping_best(
+        &mut self,
+        arch: &Architecture,
+        params: &mut [f64],
+        optimizer: &mut dyn Optimizer,
+        samples: Samples<'_>,
+        steps: usize,
+        best: &mut [f64],
+    ) -> Result<FitReport> {
+        if best.len() != params.len() {
+            return Err(NnError::ShapeMismatch {
+                what: "best-iterate buffer",
+                expected: Shape(vec![params.len()]),
+                actual: Shape(vec![best.len()]),
+            });
+        }
+        let loss_before =
+            arch.loss_and_gradient(params, &mut self.ws, samples.inputs, samples.targets, self.loss, &mut self.grads)?;
+        let batch = samples.inputs.len() / arch.input_dim();
+        best.copy_from_slice(params);
+        let mut best_loss = loss_before;
+        for step in 0..steps {
+            if step > 0 {
+                let loss = arch.loss_and_gradient_unchecked(
+                    params,
+                    &mut self.ws,
+                    samples.inputs,
+                    samples.targets,
+                    batch,
+                    self.loss,
+                    &mut self.grads,
+                );
+                if loss < best_loss {
+                    best_loss = loss;
+                    best.copy_from_slice(params);
+                }
+            }
+            optimizer.step(params, &self.grads)?;
+        }
+        arch.forward_pass(params, &mut self.ws, samples.inputs, batch);
+        let last = arch.loss_unchecked(&mut self.ws, samples.targets, batch, self.loss);
+        if last < best_loss {
+            best_loss = last;
+        } else {
+            params.copy_from_slice(best);
+        }
+        Ok(FitReport { loss_before, loss_after: best_loss, steps })
+    }
 }
 
 #[cfg(test)]
