@@ -187,8 +187,6 @@ pub struct Cell {
 
 impl Cell {
     fn of(c: &ControllerResult) -> Self {
-        let (accepted, updates) =
-            c.trials.iter().filter_map(|t| t.adaptation).fold((0, 0), |(a, u), s| (a + s.accepted, u + s.updates));
         Self {
             controller: c.controller.clone(),
             mean: c.mean_position_error.mean,
@@ -199,7 +197,7 @@ impl Cell {
             success_rate: c.success_rate,
             time_to_stabilize: c.time_to_stabilize,
             fallback_steps: c.trials.iter().map(|t| t.fallback_steps).sum(),
-            acceptance: (updates > 0).then(|| accepted as f64 / updates as f64),
+            acceptance: c.acceptance,
         }
     }
 }

@@ -558,10 +558,11 @@ pub fn table(r: &PaperResults) -> String {
         line(
             &mut s,
             format!(
-                "   {:<24} {:>7.0}%  {:<20} {reference}",
+                "   {:<24} {:>7.0}%  {:<20} {reference}{}",
                 c.controller,
                 100.0 * c.success_rate,
-                c.time_to_stabilize.display(2)
+                c.time_to_stabilize.display(2),
+                c.acceptance.map_or(String::new(), |a| format!("  (updates accepted: {:.0} %)", 100.0 * a))
             ),
         );
     }
@@ -605,20 +606,21 @@ pub fn table(r: &PaperResults) -> String {
         line(
             &mut s,
             format!(
-                "   {:<24} {:<10} {:<8} {:<18} {:<18}",
-                "  (same trials)", "median", "crashes", "first 1 s", "after 1 s"
+                "   {:<24} {:<10} {:<8} {:<18} {:<18} {}",
+                "  (same trials)", "median", "crashes", "first 1 s", "after 1 s", "updates accepted"
             ),
         );
         for c in &res.controllers {
             line(
                 &mut s,
                 format!(
-                    "   {:<24} {:<10.4} {:<8} {:<18} {:<18}",
+                    "   {:<24} {:<10.4} {:<8} {:<18} {:<18} {}",
                     c.controller,
                     c.median_position_error,
                     c.crashes,
                     c.early_error.display(4),
-                    c.late_error.display(4)
+                    c.late_error.display(4),
+                    c.acceptance.map_or("-".to_string(), |a| format!("{:.0} %", 100.0 * a))
                 ),
             );
         }

@@ -207,6 +207,8 @@ pub struct ControllerResult {
     pub early_error: MeanStd,
     /// The error after the first second, over trials.
     pub late_error: MeanStd,
+    /// Updates accepted over updates finished, over all trials (none without updates).
+    pub acceptance: Option<f64>,
     /// Quadrotor: settling time over the settled trials.
     pub settling_time: MeanStd,
     /// Quadrotor: trials that settled.
@@ -309,6 +311,7 @@ pub fn run<R: Robot>(
             crashes: trials.iter().filter(|t| t.crashed).count(),
             early_error: over_trials(|t| t.early_error),
             late_error: over_trials(|t| t.late_error),
+            acceptance: acceptance(&trials),
             settling_time: MeanStd::of(&settled),
             settled_trials: settled.len(),
             steady_z_error: MeanStd::of(&trials.iter().map(|t| t.steady_z_error).collect::<Vec<_>>()),
@@ -387,6 +390,13 @@ fn held_to_the_end(mut errors: Vec<f64>, length: usize) -> Vec<f64> {
     errors
 }
 
+/// Accepted over finished updates of `trials` (none if no update finished).
+fn acceptance(trials: &[TrialResult]) -> Option<f64> {
+    let (accepted, updates) =
+        trials.iter().filter_map(|t| t.adaptation).fold((0, 0), |(a, u), s| (a + s.accepted, u + s.updates));
+    (updates > 0).then(|| accepted as f64 / updates as f64)
+}
+
 /// The median of `values` (NaN for none; the mean of the middle two for an even count).
 fn median(values: &[f64]) -> f64 {
     let mut v = values.to_vec();
@@ -412,7 +422,11 @@ pub fn run_trial<R: Robot>(
     let system = robot.experiment();
     let mut adapter = config.adaptation;
     if choice.every_step {
+        // Every-step batches overlap and are soon fit to the noise floor, where plain Adam
+        // steps end worse and the guard rejects half of them; keeping the best iterate
+        // accepts every update at the same error (docs/decisions.md, "Ablations").
         adapter.schedule = UpdateSchedule::EveryStep;
+        adapter.keep_best_iterate = true;
     }
     let spec = ControllerSpec {
         variant: choice.variant,
