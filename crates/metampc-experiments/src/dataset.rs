@@ -217,7 +217,7 @@ pub fn collect_robot<R: Robot>(
     progress: &dyn Progress,
 ) -> Result<Dataset> {
     let tasks: Vec<CollectionTask<R::Params>> =
-        tasks.iter().map(|p| CollectionTask { params: p.clone(), target: None }).collect();
+        tasks.iter().map(|p| CollectionTask { params: *p, target: None }).collect();
     collect_robot_tasks(robot, &tasks, config, progress)
 }
 
