@@ -64,10 +64,6 @@ pub struct Factor {
     pub apply: fn(&mut PaperConfig),
 }
 
-fn robot_configs(c: &mut PaperConfig) -> [&mut robots::RobotExperimentConfig; 3] {
-    [&mut c.cartpole, &mut c.quadrotor_stabilization, &mut c.quadrotor_tracking]
-}
-
 /// The default row and every factor, each one change from the default.
 pub fn factors() -> Vec<Factor> {
     let all = Experiment::ALL.to_vec();
@@ -78,32 +74,32 @@ pub fn factors() -> Vec<Factor> {
             name: "warm start: keep",
             description: "keep the previous plan between steps instead of shifting it (acados)",
             experiments: all.clone(),
-            apply: |c| robot_configs(c).into_iter().for_each(|r| r.mpc.warm_start = WarmStart::Keep),
+            apply: |c| c.robot_experiments_mut().into_iter().for_each(|r| r.mpc.warm_start = WarmStart::Keep),
         },
         Factor {
             name: "initial plan: rollout",
             description: "start each episode from a rollout of the controller's model (the first reproduction)",
             experiments: all.clone(),
-            apply: |c| robot_configs(c).into_iter().for_each(|r| r.mpc.initial_plan = InitialPlan::Rollout),
+            apply: |c| c.robot_experiments_mut().into_iter().for_each(|r| r.mpc.initial_plan = InitialPlan::Rollout),
         },
         Factor {
             name: "no nominal fallback",
             description: "a learned controller whose step fails keeps falling back on its plan",
             // Only the cart-pole MLP's diverging runs fall back (docs/decisions.md).
             experiments: vec![Experiment::Cartpole],
-            apply: |c| robot_configs(c).into_iter().for_each(|r| r.nominal_fallback = false),
+            apply: |c| c.robot_experiments_mut().into_iter().for_each(|r| r.nominal_fallback = false),
         },
         Factor {
             name: "stage costs x dt",
             description: "every stage cost times dt, the terminal cost times 1 (acados' cost_scaling)",
             experiments: all.clone(),
-            apply: |c| robot_configs(c).into_iter().for_each(|r| r.scale_stage_costs = true),
+            apply: |c| c.robot_experiments_mut().into_iter().for_each(|r| r.scale_stage_costs = true),
         },
         Factor {
             name: "updates on the period grid",
             description: "updates at multiples of T_update only (the authors' first at 1.0 s)",
             experiments: quad.clone(),
-            apply: |c| robot_configs(c).into_iter().for_each(|r| r.adaptation.aligned_to_period = true),
+            apply: |c| c.robot_experiments_mut().into_iter().for_each(|r| r.adaptation.aligned_to_period = true),
         },
         Factor {
             name: "updates every step",
@@ -111,14 +107,16 @@ pub fn factors() -> Vec<Factor> {
             // Every-step updates cost 2-3 ms a step: the stabilization alone keeps the study
             // within 10 minutes.
             experiments: vec![Experiment::QuadrotorStabilization],
-            apply: |c| robot_configs(c).into_iter().for_each(|r| r.adaptation.schedule = UpdateSchedule::EveryStep),
+            apply: |c| {
+                c.robot_experiments_mut().into_iter().for_each(|r| r.adaptation.schedule = UpdateSchedule::EveryStep)
+            },
         },
         Factor {
             name: "every step, best iterate",
             description: "updates at every step that keep their lowest-loss iterate",
             experiments: vec![Experiment::QuadrotorStabilization],
             apply: |c| {
-                for r in robot_configs(c) {
+                for r in c.robot_experiments_mut() {
                     r.adaptation.schedule = UpdateSchedule::EveryStep;
                     r.adaptation.keep_best_iterate = true;
                 }
@@ -128,7 +126,7 @@ pub fn factors() -> Vec<Factor> {
             name: "physics 50 Hz",
             description: "one physics step per control step (the authors' PyBullet) instead of five",
             experiments: all.clone(),
-            apply: |c| robot_configs(c).into_iter().for_each(|r| r.physics_substeps = 1),
+            apply: |c| c.robot_experiments_mut().into_iter().for_each(|r| r.physics_substeps = 1),
         },
         Factor {
             name: "cart-pole data: full 10 s",
@@ -236,7 +234,7 @@ pub fn run(
     let mut rows = Vec::new();
     for (i, factor) in factors.iter().enumerate() {
         let mut config = base.clone();
-        for r in robot_configs(&mut config) {
+        for r in config.robot_experiments_mut() {
             r.controllers = robots::ControllerChoice::paper();
         }
         (factor.apply)(&mut config);

@@ -12,7 +12,7 @@ use metampc_sim::tasks::{TaskSampling, cartpole_tasks, quadrotor_tasks};
 use serde::{Deserialize, Serialize};
 
 use crate::dataset::{
-    CollectionConfig, CollectionTask, StateLimit, VanDerPolCollection, collect_robot, collect_robot_tasks,
+    CollectionConfig, CollectionTask, Dataset, StateLimit, VanDerPolCollection, collect_robot, collect_robot_tasks,
     collect_van_der_pol,
 };
 use crate::error::Result;
@@ -198,9 +198,13 @@ impl Default for PaperConfig {
 }
 
 impl PaperConfig {
+    /// The three robot experiments' settings: cart-pole, quadrotor stabilization, tracking.
+    pub fn robot_experiments_mut(&mut self) -> [&mut RobotExperimentConfig; 3] {
+        [&mut self.cartpole, &mut self.quadrotor_stabilization, &mut self.quadrotor_tracking]
+    }
     /// Adds the every-step variants of the two adaptive controllers to the robot experiments.
     pub fn with_every_step(mut self) -> Self {
-        for c in [&mut self.cartpole, &mut self.quadrotor_stabilization, &mut self.quadrotor_tracking] {
+        for c in self.robot_experiments_mut() {
             for variant in [Variant::Mlp, Variant::MetaMlp] {
                 c.controllers.push(ControllerChoice { variant, every_step: true });
             }
@@ -209,7 +213,7 @@ impl PaperConfig {
     }
     /// Records the first trial of every controller of every robot experiment into `dir`.
     pub fn with_recordings(mut self, dir: &Path) -> Self {
-        for c in [&mut self.cartpole, &mut self.quadrotor_stabilization, &mut self.quadrotor_tracking] {
+        for c in self.robot_experiments_mut() {
             c.record_dir = Some(dir.to_path_buf());
         }
         self
@@ -307,18 +311,33 @@ pub fn vanderpol_init(config: &PaperConfig, cache_dir: &Path, progress: &dyn Pro
     Ok((m.mlp, summary))
 }
 
+/// A robot's meta-learned initialization under `name`: the dataset cached under `key` (made
+/// by `collect` when missing, its config set to `key`), then MAML with `meta` (cached too).
+fn robot_init(
+    name: &str,
+    key: &str,
+    meta: &MetaTrainingConfig,
+    cache_dir: &Path,
+    progress: &dyn Progress,
+    collect: impl FnOnce() -> Result<Dataset>,
+) -> Result<(Mlp, MetaSummary)> {
+    let (data, cached) = cached_dataset(name, key, cache_dir, progress, || {
+        let mut d = collect()?;
+        d.config = key.to_string();
+        Ok(d)
+    })?;
+    let m = meta_train(name, &data, meta, cache_dir, progress)?;
+    let summary = MetaSummary::new(data.total_samples(), cached, &m);
+    Ok((m.mlp, summary))
+}
+
 /// The cart-pole meta-learned initialization (data and weights cached in `cache_dir`).
 pub fn cartpole_init(config: &PaperConfig, cache_dir: &Path, progress: &dyn Progress) -> Result<(Mlp, MetaSummary)> {
     let tasks = cartpole_tasks(TaskSampling::Grid);
     let key = format!("{}|{:?}", serde_json::to_string(&config.cartpole_data)?, tasks);
-    let (data, cached) = cached_dataset("cartpole", &key, cache_dir, progress, || {
-        let mut d = collect_robot(&CartPoleRobot, &tasks, &config.cartpole_data, progress)?;
-        d.config = key.clone();
-        Ok(d)
-    })?;
-    let m = meta_train("cartpole", &data, &config.cartpole_meta, cache_dir, progress)?;
-    let summary = MetaSummary::new(data.total_samples(), cached, &m);
-    Ok((m.mlp, summary))
+    robot_init("cartpole", &key, &config.cartpole_meta, cache_dir, progress, || {
+        collect_robot(&CartPoleRobot, &tasks, &config.cartpole_data, progress)
+    })
 }
 
 /// The quadrotor meta-learned initialization, used by both quadrotor tasks (data from
@@ -327,14 +346,9 @@ pub fn quadrotor_init(config: &PaperConfig, cache_dir: &Path, progress: &dyn Pro
     let tasks = quadrotor_tasks(TaskSampling::Grid);
     let key = format!("{}|{:?}", serde_json::to_string(&config.quadrotor_data)?, tasks);
     let robot = QuadrotorRobot { task: QuadrotorTask::Stabilize };
-    let (data, cached) = cached_dataset("quadrotor", &key, cache_dir, progress, || {
-        let mut d = collect_robot(&robot, &tasks, &config.quadrotor_data, progress)?;
-        d.config = key.clone();
-        Ok(d)
-    })?;
-    let m = meta_train("quadrotor", &data, &config.quadrotor_meta, cache_dir, progress)?;
-    let summary = MetaSummary::new(data.total_samples(), cached, &m);
-    Ok((m.mlp, summary))
+    robot_init("quadrotor", &key, &config.quadrotor_meta, cache_dir, progress, || {
+        collect_robot(&robot, &tasks, &config.quadrotor_data, progress)
+    })
 }
 
 /// The tracking experiment's own meta-learned initialization ([`TrackingInit::Own`]): data of
@@ -348,14 +362,9 @@ pub fn quadrotor_tracking_init(
     let tasks = tracking_tasks();
     let key = format!("{}|{}", serde_json::to_string(&config.quadrotor_tracking_data)?, serde_json::to_string(&tasks)?);
     let robot = QuadrotorRobot { task: QuadrotorTask::Stabilize };
-    let (data, cached) = cached_dataset("quadrotor_tracking", &key, cache_dir, progress, || {
-        let mut d = collect_robot_tasks(&robot, &tasks, &config.quadrotor_tracking_data, progress)?;
-        d.config = key.clone();
-        Ok(d)
-    })?;
-    let m = meta_train("quadrotor_tracking", &data, &config.quadrotor_tracking_meta, cache_dir, progress)?;
-    let summary = MetaSummary::new(data.total_samples(), cached, &m);
-    Ok((m.mlp, summary))
+    robot_init("quadrotor_tracking", &key, &config.quadrotor_tracking_meta, cache_dir, progress, || {
+        collect_robot_tasks(&robot, &tasks, &config.quadrotor_tracking_data, progress)
+    })
 }
 
 /// Collects the data and meta-trains the three systems (each step cached in `cache_dir`).

@@ -638,26 +638,7 @@ impl FineTuner {
         samples: Samples<'_>,
         steps: usize,
     ) -> Result<FitReport> {
-        let loss_before =
-            arch.loss_and_gradient(params, &mut self.ws, samples.inputs, samples.targets, self.loss, &mut self.grads)?;
-        let batch = samples.inputs.len() / arch.input_dim();
-        for step in 0..steps {
-            if step > 0 {
-                arch.loss_and_gradient_unchecked(
-                    params,
-                    &mut self.ws,
-                    samples.inputs,
-                    samples.targets,
-                    batch,
-                    self.loss,
-                    &mut self.grads,
-                );
-            }
-            optimizer.step(params, &self.grads)?;
-        }
-        arch.forward_pass(params, &mut self.ws, samples.inputs, batch);
-        let loss_after = arch.loss_unchecked(&mut self.ws, samples.targets, batch, self.loss);
-        Ok(FitReport { loss_before, loss_after, steps })
+        self.fit_inner(arch, params, optimizer, samples, steps, None)
     }
 
     /// As [`FineTuner::fit_params`], but `params` end at the iterate of the lowest batch loss
@@ -682,11 +663,26 @@ impl FineTuner {
                 actual: Shape(vec![best.len()]),
             });
         }
+        self.fit_inner(arch, params, optimizer, samples, steps, Some(best))
+    }
+
+    /// `steps` optimizer steps; with `best`, the lowest-loss iterate is kept there and restored.
+    fn fit_inner(
+        &mut self,
+        arch: &Architecture,
+        params: &mut [f64],
+        optimizer: &mut dyn Optimizer,
+        samples: Samples<'_>,
+        steps: usize,
+        mut best: Option<&mut [f64]>,
+    ) -> Result<FitReport> {
         let loss_before =
             arch.loss_and_gradient(params, &mut self.ws, samples.inputs, samples.targets, self.loss, &mut self.grads)?;
         let batch = samples.inputs.len() / arch.input_dim();
-        best.copy_from_slice(params);
         let mut best_loss = loss_before;
+        if let Some(b) = best.as_deref_mut() {
+            b.copy_from_slice(params);
+        }
         for step in 0..steps {
             if step > 0 {
                 let loss = arch.loss_and_gradient_unchecked(
@@ -698,21 +694,23 @@ impl FineTuner {
                     self.loss,
                     &mut self.grads,
                 );
-                if loss < best_loss {
+                if let Some(b) = best.as_deref_mut().filter(|_| loss < best_loss) {
                     best_loss = loss;
-                    best.copy_from_slice(params);
+                    b.copy_from_slice(params);
                 }
             }
             optimizer.step(params, &self.grads)?;
         }
         arch.forward_pass(params, &mut self.ws, samples.inputs, batch);
         let last = arch.loss_unchecked(&mut self.ws, samples.targets, batch, self.loss);
-        if last < best_loss {
-            best_loss = last;
-        } else {
-            params.copy_from_slice(best);
-        }
-        Ok(FitReport { loss_before, loss_after: best_loss, steps })
+        let loss_after = match best {
+            Some(b) if last >= best_loss => {
+                params.copy_from_slice(b);
+                best_loss
+            }
+            _ => last,
+        };
+        Ok(FitReport { loss_before, loss_after, steps })
     }
 }
 
