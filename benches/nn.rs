@@ -1,28 +1,68 @@
 //! Neural-core benchmarks on the quadrotor residual network [8, 64, 64, 64, 3], float64, one
-//! thread. Ids: `nn/forward_1`, `nn/jacobian_1`, `nn/finetune_update`, `nn/maml_step`.
+//! thread. Ids: `nn/forward_1`, `nn/jacobian_1`, `nn/finetune_update`, `nn/maml_step` on the
+//! path the kernels pick on this CPU, and the same ids under `nn_avx2/...` and `nn_baseline/...`
+//! for every slower path the CPU also has (forced with `metampc::nn::simd::force_path`; the
+//! results are bitwise the same on every path).
+//!
+//! Before the benchmarks, the peak FMA rate of every path is measured in this process; after
+//! each group, each benchmark's median is printed with its GFLOP/s (dense-product flops counted
+//! by the kernels themselves) and its fraction of that peak.
 
 use std::hint::black_box;
 
 use criterion::{Criterion, criterion_group, criterion_main};
+use metampc::nn::SimdPath;
+use metampc::nn::simd::count_gemm_flops;
 use metampc::prelude::*;
 
 const SIZES: [usize; 5] = [8, 64, 64, 64, 3];
+
+/// The median of a finished benchmark in seconds, from the estimates criterion writes.
+fn criterion_median(group: &str, id: &str) -> Option<f64> {
+    let root = std::env::var_os("CRITERION_HOME").map(std::path::PathBuf::from).unwrap_or_else(|| {
+        let target = std::env::var_os("CARGO_TARGET_DIR").map(std::path::PathBuf::from);
+        target.unwrap_or_else(|| std::path::PathBuf::from("target")).join("criterion")
+    });
+    let text = std::fs::read_to_string(root.join(group).join(id).join("new").join("estimates.json")).ok()?;
+    let value: serde_json::Value = serde_json::from_str(&text).ok()?;
+    Some(value["median"]["point_estimate"].as_f64()? * 1e-9)
+}
 
 fn random_rows(rng: &mut Rng, rows: usize, cols: usize) -> Vec<f64> {
     (0..rows * cols).map(|_| rng.normal()).collect()
 }
 
 fn bench_nn(c: &mut Criterion) {
+    let auto = SimdPath::detected();
+    let paths: Vec<SimdPath> = SimdPath::ALL.into_iter().filter(|p| p.is_available()).collect();
+    let peaks: Vec<(SimdPath, f64)> =
+        paths.iter().map(|&p| (p, metampc::nn::simd::peak_fma_gflops(p, 0.5).unwrap())).collect();
+    for (path, peak) in &peaks {
+        println!("peak FMA rate, {path}: {peak:.1} GFLOP/s (one core, this process)");
+    }
+    for (path, peak) in peaks {
+        metampc::nn::simd::force_path(Some(path)).unwrap();
+        let group = if path == auto { "nn".to_string() } else { format!("nn_{path}") };
+        bench_path(c, &group, path, peak);
+    }
+    metampc::nn::simd::force_path(None).unwrap();
+}
+
+/// The four benchmarks on the path forced by the caller; prints each median against `peak`.
+fn bench_path(c: &mut Criterion, group_name: &str, path: SimdPath, peak: f64) {
     let mlp = Mlp::new(&SIZES, Activation::Relu, 0).unwrap();
     let mut rng = Rng::new(1);
-    let mut group = c.benchmark_group("nn");
+    let mut group = c.benchmark_group(group_name);
+    let mut flops: Vec<(&str, u64)> = Vec::new();
 
     let x = random_rows(&mut rng, 1, 8);
     let mut ws = mlp.workspace(1);
     let mut y = vec![0.0; 3];
+    flops.push(("forward_1", count_gemm_flops(|| mlp.forward(&mut ws, &x, &mut y).unwrap()).1));
     group.bench_function("forward_1", |b| b.iter(|| mlp.forward(&mut ws, black_box(&x), &mut y).unwrap()));
 
     let mut jac = vec![0.0; 3 * 8];
+    flops.push(("jacobian_1", count_gemm_flops(|| mlp.input_jacobian(&mut ws, &x, None, &mut jac).unwrap()).1));
     group.bench_function("jacobian_1", |b| {
         b.iter(|| mlp.input_jacobian(&mut ws, black_box(&x), Some(&mut y), &mut jac).unwrap())
     });
@@ -33,6 +73,8 @@ fn bench_nn(c: &mut Criterion) {
     let mut tuner = FineTuner::new(mlp.architecture(), 20, Loss::Mse);
     let mut net = mlp.clone();
     let mut adam = Adam::new(AdamConfig::default()).unwrap();
+    let (_, count) = count_gemm_flops(|| tuner.fit(&mut net, &mut adam, Samples::new(&inputs, &targets), 20).unwrap());
+    flops.push(("finetune_update", count));
     group.bench_function("finetune_update", |b| {
         b.iter(|| {
             net.set_params(mlp.params()).unwrap();
@@ -59,8 +101,20 @@ fn bench_nn(c: &mut Criterion) {
     let config = MamlConfig { threads: 1, tasks_per_batch: 10, ..MamlConfig::default() };
     let mut maml = Maml::new(mlp.architecture(), config).unwrap();
     let mut meta = mlp.clone();
+    flops.push(("maml_step", count_gemm_flops(|| maml.meta_step_with_sets(&mut meta, &sets).unwrap()).1));
     group.bench_function("maml_step", |b| b.iter(|| maml.meta_step_with_sets(&mut meta, black_box(&sets)).unwrap()));
     group.finish();
+    for (name, count) in flops {
+        if let Some(median) = criterion_median(group_name, name) {
+            let gflops = count as f64 / median * 1e-9;
+            println!(
+                "{group_name}/{name} [{path}]: median {:.3} us, {:.2} MFLOP, {gflops:.1} GFLOP/s = {:.0} % of the {peak:.1} GFLOP/s peak",
+                median * 1e6,
+                count as f64 * 1e-6,
+                100.0 * gflops / peak
+            );
+        }
+    }
 }
 
 criterion_group!(benches, bench_nn);

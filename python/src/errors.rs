@@ -153,7 +153,9 @@ pub(crate) fn experiment_error(e: metampc::experiments::ExperimentError) -> PyEr
 /// Maps the neural core's errors onto the tree.
 pub(crate) fn nn_error(e: NnError) -> PyErr {
     let kind = match &e {
-        NnError::InvalidArchitecture { .. } | NnError::InvalidSetting(_) => Kind::Configuration,
+        NnError::InvalidArchitecture { .. } | NnError::InvalidSetting(_) | NnError::UnsupportedSimd { .. } => {
+            Kind::Configuration
+        }
         NnError::InvalidWeights(_) => Kind::WeightsFile,
         NnError::Io { .. } => Kind::Io,
         _ => Kind::BadInput,

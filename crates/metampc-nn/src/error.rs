@@ -118,6 +118,14 @@ pub enum NnError {
         /// The underlying error.
         source: std::io::Error,
     },
+    /// A kernel path this CPU cannot run was requested.
+    #[error("the {path} kernels need an instruction set this CPU lacks (best available: {detected})")]
+    UnsupportedSimd {
+        /// The path requested.
+        path: crate::SimdPath,
+        /// The best path this CPU has.
+        detected: crate::SimdPath,
+    },
 }
 
 /// Result alias of the crate.

@@ -3,14 +3,21 @@
 //! One operation, `C (m x n) = [C +] A (m x k) B (k x n)`, with `B` and `C` row-major (unit stride
 //! along `n`) and `A` either row-major or column-major, so that the products of a layer,
 //! `X W^T`, `D W` and `D^T X`, all map onto it (only `W^T` is packed, once per pass). The work is
-//! tiled into register blocks of up to `6 x 8`: per step of `k`, two 4-wide loads of a `B` row,
-//! up to six broadcasts of `A`, and up to twelve fused multiply-adds into accumulators that stay
-//! in registers (enough independent chains to hide the FMA latency). Panels with fewer rows use
-//! wider tiles to keep the accumulator count up; edge tiles use narrower instances of the same
+//! tiled into register blocks of up to `6 x NR`: per step of `k`, `NR / lanes` vector loads of a
+//! `B` row, up to six broadcasts of `A`, and up to twelve fused multiply-adds into accumulators
+//! that stay in registers (enough independent chains to hide the FMA latency). `NR` is 16 on
+//! AVX-512 (two 8-wide vectors per row) and 8 on AVX2 (two 4-wide ones); panels with fewer rows
+//! use wider tiles to keep the accumulator count up; edge tiles use narrower instances of the same
 //! kernel. With `n = 1` the product is a matrix-vector product and takes dot-product or axpy form
 //! instead, which vectorizes along `k` or `m`.
 //!
-//! Every kernel performs its sums in a fixed order, so results do not depend on threads or timing.
+//! The kernels are written once, generically, and compiled per instruction set by
+//! [`crate::simd`]; every one is `#[inline(always)]` so that it is compiled inside the
+//! dispatched function. Each output's sum runs over `k` in a fixed order with one fused
+//! multiply-add per term, whatever the tile, the path or the thread: results are bitwise equal
+//! on every path and thread count.
+
+use crate::simd::{Kernel, SimdPath, active_path, run_on};
 
 /// Storage of the `A` operand.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -40,8 +47,76 @@ impl<'a> MatA<'a> {
     }
 }
 
-/// `C = A B` (`accumulate = false`) or `C += A B` (`accumulate = true`).
+/// `C = A B` (`accumulate = false`) or `C += A B` (`accumulate = true`), on the active path.
 pub(crate) fn gemm(
+    accumulate: bool,
+    m: usize,
+    n: usize,
+    k: usize,
+    a: MatA<'_>,
+    b: &[f64],
+    ldb: usize,
+    c: &mut [f64],
+    ldc: usize,
+) {
+    GEMM_FLOPS.with(|count| count.set(count.get() + 2 * (m * n * k) as u64));
+    gemm_on(active_path(), accumulate, m, n, k, a, b, ldb, c, ldc);
+}
+
+thread_local! {
+    /// Flops of the products this thread has run (`2 m n k` each), read by
+    /// [`crate::simd::count_gemm_flops`] to report GFLOP/s without hand-counted formulas.
+    pub(crate) static GEMM_FLOPS: std::cell::Cell<u64> = const { std::cell::Cell::new(0) };
+}
+
+/// [`gemm`] on a given (available) path.
+pub(crate) fn gemm_on(
+    path: SimdPath,
+    accumulate: bool,
+    m: usize,
+    n: usize,
+    k: usize,
+    a: MatA<'_>,
+    b: &[f64],
+    ldb: usize,
+    c: &mut [f64],
+    ldc: usize,
+) {
+    let args = GemmArgs { accumulate, m, n, k, a, b, ldb, c, ldc };
+    match path {
+        SimdPath::Avx512 => run_on(path, Gemm::<16>(args)),
+        _ => run_on(path, Gemm::<8>(args)),
+    }
+}
+
+/// The operands of one product.
+struct GemmArgs<'a, 'b, 'c> {
+    accumulate: bool,
+    m: usize,
+    n: usize,
+    k: usize,
+    a: MatA<'a>,
+    b: &'b [f64],
+    ldb: usize,
+    c: &'c mut [f64],
+    ldc: usize,
+}
+
+/// [`gemm_tiled`] as a [`Kernel`] for the dispatcher.
+struct Gemm<'a, 'b, 'c, const NR: usize>(GemmArgs<'a, 'b, 'c>);
+
+impl<const NR: usize> Kernel for Gemm<'_, '_, '_, NR> {
+    type Output = ();
+    #[inline(always)]
+    fn run(self) {
+        let GemmArgs { accumulate, m, n, k, a, b, ldb, c, ldc } = self.0;
+        gemm_tiled::<NR>(accumulate, m, n, k, a, b, ldb, c, ldc);
+    }
+}
+
+/// The body of [`gemm`] with tiles `NR` columns wide for panels of four or more rows.
+#[inline(always)]
+fn gemm_tiled<const NR: usize>(
     accumulate: bool,
     m: usize,
     n: usize,
@@ -75,12 +150,18 @@ pub(crate) fn gemm(
     let mut i0 = 0;
     while i0 < m {
         let rows = panel_height(m - i0);
-        match rows {
-            6 => row_panel::<6, 8>(accumulate, i0, n, k, a, b, ldb, c, ldc),
-            5 => row_panel::<5, 8>(accumulate, i0, n, k, a, b, ldb, c, ldc),
-            4 => row_panel::<4, 8>(accumulate, i0, n, k, a, b, ldb, c, ldc),
-            3 => row_panel::<3, 16>(accumulate, i0, n, k, a, b, ldb, c, ldc),
-            2 => row_panel::<2, 16>(accumulate, i0, n, k, a, b, ldb, c, ldc),
+        match (rows, NR) {
+            (6, 16) => row_panel::<6, 16>(accumulate, i0, n, k, a, b, ldb, c, ldc),
+            (5, 16) => row_panel::<5, 16>(accumulate, i0, n, k, a, b, ldb, c, ldc),
+            (4, 16) => row_panel::<4, 16>(accumulate, i0, n, k, a, b, ldb, c, ldc),
+            (3, 16) => row_panel::<3, 32>(accumulate, i0, n, k, a, b, ldb, c, ldc),
+            (2, 16) => row_panel::<2, 32>(accumulate, i0, n, k, a, b, ldb, c, ldc),
+            (_, 16) => row_panel::<1, 32>(accumulate, i0, n, k, a, b, ldb, c, ldc),
+            (6, _) => row_panel::<6, 8>(accumulate, i0, n, k, a, b, ldb, c, ldc),
+            (5, _) => row_panel::<5, 8>(accumulate, i0, n, k, a, b, ldb, c, ldc),
+            (4, _) => row_panel::<4, 8>(accumulate, i0, n, k, a, b, ldb, c, ldc),
+            (3, _) => row_panel::<3, 16>(accumulate, i0, n, k, a, b, ldb, c, ldc),
+            (2, _) => row_panel::<2, 16>(accumulate, i0, n, k, a, b, ldb, c, ldc),
             _ => row_panel::<1, 32>(accumulate, i0, n, k, a, b, ldb, c, ldc),
         }
         i0 += rows;
@@ -89,6 +170,7 @@ pub(crate) fn gemm(
 
 /// Rows of the next panel: 6 (12 accumulators) while plenty remain, then an even split of the
 /// rest so that no thin panel is left over (20 = 6 + 6 + 4 + 4, 64 = 9 x 6 + 5 + 5).
+#[inline(always)]
 fn panel_height(remaining: usize) -> usize {
     match remaining {
         0..=6 => remaining,
@@ -200,6 +282,7 @@ fn micro<const R: usize, const C: usize>(
 }
 
 /// `n = 1`, row-major `A`: each output is a dot product of a row of `A` with `b`.
+#[inline(always)]
 fn gemv_dot(accumulate: bool, m: usize, k: usize, a: MatA<'_>, b: &[f64], ldb: usize, c: &mut [f64], ldc: usize) {
     for i in 0..m {
         let row = &a.data[i * a.ld..i * a.ld + k];
@@ -217,6 +300,7 @@ fn gemv_dot(accumulate: bool, m: usize, k: usize, a: MatA<'_>, b: &[f64], ldb: u
 }
 
 /// `n = 1`, column-major `A` (`A^T` stored row-major): `c = sum_p b[p] A^T[p, :]`.
+#[inline(always)]
 fn gemv_axpy(accumulate: bool, m: usize, k: usize, a: MatA<'_>, b: &[f64], c: &mut [f64]) {
     let c = &mut c[..m];
     if !accumulate {
@@ -232,7 +316,7 @@ fn gemv_axpy(accumulate: bool, m: usize, k: usize, a: MatA<'_>, b: &[f64], c: &m
 
 /// Dot product with sixteen independent accumulators (four vectors, so the dependency chains
 /// are short enough to hide the FMA latency), summed pairwise at the end.
-#[inline]
+#[inline(always)]
 pub(crate) fn dot(x: &[f64], y: &[f64]) -> f64 {
     const LANES: usize = 16;
     let mut acc = [0.0f64; LANES];
@@ -325,6 +409,29 @@ mod tests {
                 gemm(true, m, n, k, view, &b, n, &mut c, n);
                 for (x, y) in c.iter().zip(&expected) {
                     assert!((x - 2.0 * y).abs() < 1e-12, "accumulate {m}x{n}x{k} {layout:?}");
+                }
+            }
+        }
+    }
+
+    /// Every path the CPU has gives the same bits as the baseline, on shapes that exercise every
+    /// tile width of both tilings and both matrix-vector forms.
+    #[test]
+    fn every_path_is_bitwise_equal_to_the_baseline() {
+        let mut rng = Rng::new(2);
+        let paths: Vec<SimdPath> = SimdPath::ALL.into_iter().filter(|p| p.is_available()).collect();
+        assert!(paths.contains(&SimdPath::Baseline));
+        for &(m, n, k) in &[(20, 64, 64), (64, 64, 20), (6, 61, 9), (5, 47, 64), (3, 33, 7), (1, 63, 64), (64, 1, 64)] {
+            let a: Vec<f64> = (0..m * k).map(|_| rng.normal()).collect();
+            let b: Vec<f64> = (0..k * n).map(|_| rng.normal()).collect();
+            for view in [MatA::rows(&a, k), MatA::transposed(&a, m)] {
+                let mut reference = vec![0.5; m * n];
+                gemm_on(SimdPath::Baseline, true, m, n, k, view, &b, n, &mut reference, n);
+                for &path in &paths {
+                    let mut c = vec![0.5; m * n];
+                    gemm_on(path, true, m, n, k, view, &b, n, &mut c, n);
+                    let same = c.iter().zip(&reference).all(|(x, y)| x.to_bits() == y.to_bits());
+                    assert!(same, "{path} differs from the baseline on {m}x{n}x{k} {:?}", view.layout);
                 }
             }
         }

@@ -9,6 +9,8 @@
 //! - [`Maml`]: exact second-order (or first-order) MAML with an Adam outer loop, tasks in parallel
 //!   with thread-count-independent results; [`FineTuner`] for the online few-step adaptation.
 //! - [`io`]: weights as safetensors with the architecture in the metadata.
+//! - [`simd`]: the instruction set of the kernels, chosen at run time (AVX-512, AVX2 + FMA or
+//!   baseline x86-64), with bitwise identical results on each.
 //!
 //! The crate knows nothing about control or simulation.
 
@@ -20,6 +22,7 @@ mod loss;
 mod maml;
 mod mlp;
 mod optim;
+pub mod simd;
 
 pub use activation::Activation;
 pub use error::{NnError, Result, Shape};
@@ -27,3 +30,4 @@ pub use loss::Loss;
 pub use maml::{FineTuner, FitReport, Maml, MamlConfig, MamlOrder, MetaStepReport, Samples, SupportQuery};
 pub use mlp::{Architecture, Mlp, Workspace};
 pub use optim::{Adam, AdamConfig, AdamConfigBuilder, Optimizer, Sgd, SgdConfig, SgdConfigBuilder};
+pub use simd::SimdPath;

@@ -18,6 +18,7 @@
 //! calls until [`Optimizer::reset`].
 
 use crate::error::{NnError, Result, Shape, all_finite, check_finite};
+use crate::simd::{Kernel, active_path, run_on};
 use metampc_core::InvalidSetting;
 
 /// An optimizer updating a flat parameter vector in place.
@@ -337,6 +338,27 @@ impl AdamStep {
     }
 }
 
+/// The operands of one Adam update.
+struct AdamUpdate<'a> {
+    constants: &'a AdamStep,
+    params: &'a mut [f64],
+    grads: &'a [f64],
+    exp_avg: &'a mut [f64],
+    exp_avg_sq: &'a mut [f64],
+}
+
+/// [`AdamStep::apply`] as a [`Kernel`], compiled for the active instruction set.
+struct AdamKernel<'a, const L2: bool, const LOW_WEIGHT: bool>(AdamUpdate<'a>);
+
+impl<const L2: bool, const LOW_WEIGHT: bool> Kernel for AdamKernel<'_, L2, LOW_WEIGHT> {
+    type Output = ();
+    #[inline(always)]
+    fn run(self) {
+        let AdamUpdate { constants, params, grads, exp_avg, exp_avg_sq } = self.0;
+        constants.apply::<L2, LOW_WEIGHT>(params, grads, exp_avg, exp_avg_sq);
+    }
+}
+
 /// Adam (or AdamW), as `torch.optim.Adam` / `torch.optim.AdamW`.
 #[derive(Clone, Debug)]
 pub struct Adam {
@@ -423,12 +445,15 @@ impl Optimizer for Adam {
                 *p *= decay;
             }
         }
-        let (m, v) = (&mut self.exp_avg[..], &mut self.exp_avg_sq[..]);
+        let (exp_avg, exp_avg_sq) = (&mut self.exp_avg[..], &mut self.exp_avg_sq[..]);
+        let update = AdamUpdate { constants: &constants, params, grads, exp_avg, exp_avg_sq };
+        // Elementwise, so every instruction set gives the same bits (module docs of `simd`).
+        let path = active_path();
         match (weight_decay != 0.0 && !decoupled_weight_decay, constants.lerp_weight < 0.5) {
-            (false, true) => constants.apply::<false, true>(params, grads, m, v),
-            (false, false) => constants.apply::<false, false>(params, grads, m, v),
-            (true, true) => constants.apply::<true, true>(params, grads, m, v),
-            (true, false) => constants.apply::<true, false>(params, grads, m, v),
+            (false, true) => run_on(path, AdamKernel::<false, true>(update)),
+            (false, false) => run_on(path, AdamKernel::<false, false>(update)),
+            (true, true) => run_on(path, AdamKernel::<true, true>(update)),
+            (true, false) => run_on(path, AdamKernel::<true, false>(update)),
         }
         Ok(())
     }
