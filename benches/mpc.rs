@@ -2,15 +2,16 @@
 //! recorded closed-loop trajectory (the state changes every call, the warm start is the real one).
 //! Ids: `mpc/quadrotor_nominal_step`, `mpc/quadrotor_mlp_step` (residual [8, 64, 64, 64, 3]),
 //! `mpc/cartpole_mlp_step` ([5, 64, 64, 64, 2]), and
-//! `mpc/quadrotor_nominal_step_equilibrated` (the default sparse QPs with Clarabel's equilibration,
-//! which goes stale along the trajectory). After each, the medians of the solver's own timings (linearization, condensing, QP
+//! `mpc/quadrotor_nominal_step_clarabel` (the same QPs by Clarabel's sparse form instead of the
+//! structured Riccati path) and `mpc/quadrotor_nominal_step_equilibrated` (Clarabel with its
+//! equilibration, which goes stale along the trajectory). After each, the medians of the solver's own timings (linearization, condensing, QP
 //! and its interior-point iterations) over the measured steps are printed.
 
 use std::hint::black_box;
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use metampc::dynamics::{CartPole, CartPoleParams, Dynamics, Quadrotor, QuadrotorParams, ResidualDynamics, Rk4};
-use metampc::mpc::{Ocp, QpSettings, RtiSettings, RtiSolver, Timings};
+use metampc::mpc::{Ocp, QpForm, QpSettings, RtiSettings, RtiSolver, Timings};
 use metampc::prelude::*;
 
 fn quadrotor_ocp() -> Ocp {
@@ -114,10 +115,14 @@ fn benches(c: &mut Criterion) {
     let nominal = || nominal_with(RtiSettings::default());
     let states = record(&mut nominal(), &mut Quadrotor::new(qp).unwrap(), &x0, 500);
     bench_solver(c, "mpc/quadrotor_nominal_step", nominal(), &states);
-    // The same QPs with Clarabel's equilibration, computed from the first QP (see `QpSettings`).
+    // The same QPs solved by Clarabel (the sparse form, the default before the structured path).
+    let clarabel = RtiSettings { qp_form: QpForm::Sparse, ..RtiSettings::default() };
+    bench_solver(c, "mpc/quadrotor_nominal_step_clarabel", nominal_with(clarabel), &states);
+    // Clarabel with its equilibration, computed from the first QP (see `QpSettings`).
     let equilibrated = RtiSettings {
         qp: QpSettings { equilibrate: true, ..QpSettings::real_time() },
         offline_qp: QpSettings { equilibrate: true, ..QpSettings::accurate() },
+        qp_form: QpForm::Sparse,
         ..RtiSettings::default()
     };
     bench_solver(c, "mpc/quadrotor_nominal_step_equilibrated", nominal_with(equilibrated), &states);

@@ -858,15 +858,18 @@ class QpForm:
     """How the QP of a control step is posed (`RtiSettings.qp_form`).
 
     Members:
-        AUTO: The form with the smaller estimated factorization cost, chosen at construction.
-            The default.
+        AUTO: RICCATI for problems with input and hard state boxes only, else the Clarabel form
+            with the smaller estimated factorization cost, chosen at construction. The default.
         CONDENSED: States eliminated: `N m` variables and a dense Hessian; best for short
             horizons and few inputs.
         SPARSE: States and inputs as variables with a banded KKT system; best for long horizons.
+        RICCATI: The sparse QP solved by a Riccati-recursion interior-point method, with Clarabel
+            as its fallback; boxes only (a soft box or path constraints raise ConfigurationError).
     """
     AUTO: ClassVar[QpForm]
     CONDENSED: ClassVar[QpForm]
     SPARSE: ClassVar[QpForm]
+    RICCATI: ClassVar[QpForm]
 
 @final
 class WarmStart:

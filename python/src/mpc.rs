@@ -105,11 +105,13 @@ pub enum PySqpStatus {
 /// How the QP of a control step is posed (`RtiSettings.qp_form`).
 ///
 /// Members:
-///     AUTO: The form with the smaller estimated factorization cost, chosen at construction.
-///         The default.
+///     AUTO: RICCATI for problems with input and hard state boxes only, else the Clarabel form
+///         with the smaller estimated factorization cost, chosen at construction. The default.
 ///     CONDENSED: States eliminated: `N m` variables and a dense Hessian; best for short
 ///         horizons and few inputs.
 ///     SPARSE: States and inputs as variables with a banded KKT system; best for long horizons.
+///     RICCATI: The sparse QP solved by a Riccati-recursion interior-point method, with Clarabel
+///         as its fallback; boxes only (a soft box or path constraints raise ConfigurationError).
 #[pyclass(module = "metampc._metampc", name = "QpForm", eq, eq_int, hash, frozen, from_py_object)]
 #[derive(Clone, Copy, PartialEq, Eq, Hash)]
 pub enum PyQpForm {
@@ -119,6 +121,8 @@ pub enum PyQpForm {
     CONDENSED,
     /// States and inputs as variables, banded KKT system.
     SPARSE,
+    /// The sparse QP by a Riccati interior-point method (boxes only).
+    RICCATI,
 }
 
 impl From<PyQpForm> for QpForm {
@@ -127,6 +131,7 @@ impl From<PyQpForm> for QpForm {
             PyQpForm::AUTO => QpForm::Auto,
             PyQpForm::CONDENSED => QpForm::Condensed,
             PyQpForm::SPARSE => QpForm::Sparse,
+            PyQpForm::RICCATI => QpForm::Riccati,
         }
     }
 }
@@ -137,6 +142,7 @@ impl From<QpForm> for PyQpForm {
             QpForm::Auto => PyQpForm::AUTO,
             QpForm::Condensed => PyQpForm::CONDENSED,
             QpForm::Sparse => PyQpForm::SPARSE,
+            QpForm::Riccati => PyQpForm::RICCATI,
         }
     }
 }
@@ -629,6 +635,7 @@ fn qp_form_name(f: QpForm) -> &'static str {
         QpForm::Auto => "QpForm.AUTO",
         QpForm::Condensed => "QpForm.CONDENSED",
         QpForm::Sparse => "QpForm.SPARSE",
+        QpForm::Riccati => "QpForm.RICCATI",
     }
 }
 

@@ -164,7 +164,7 @@ def test_residual_solver_swaps_weights():
     mlp = metampc.Mlp([5, 32, 2], seed=1)
     model = metampc.ResidualDynamics(metampc.Dynamics.cartpole_nominal(), mlp)
     solver = metampc.RtiSolver(metampc.Ocp.paper_cartpole(), model)
-    assert solver.has_residual and solver.qp_form == metampc.QpForm.CONDENSED
+    assert solver.has_residual and solver.qp_form == metampc.QpForm.RICCATI
     solver.initialize(X0, np.zeros(1))
     u_with = solver.step(X0).copy()
     solver.set_weights(np.zeros(mlp.num_params))
@@ -185,6 +185,10 @@ def test_settings_and_bad_input():
         metampc.QpSettings(tolerance=-1.0)
     s = metampc.RtiSettings(qp_form=metampc.QpForm.SPARSE)
     assert cartpole_solver(settings=s).qp_form == metampc.QpForm.SPARSE
+    # The structured path takes boxes only; the paper's problems have nothing else.
+    assert cartpole_solver().qp_form == metampc.QpForm.RICCATI
+    s = metampc.RtiSettings(qp_form=metampc.QpForm.RICCATI)
+    assert cartpole_solver(settings=s).qp_form == metampc.QpForm.RICCATI
     assert not metampc.RtiSettings().qp.equilibrate
     # Unset settings are the Rust defaults, nested as in Rust.
     d = metampc.RtiSettings()

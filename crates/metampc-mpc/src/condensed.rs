@@ -409,7 +409,7 @@ impl QpBackend for CondensedQp {
     }
 
     /// Solves for the initial-state step `dx0`; on success the step is in `self.qp.z`.
-    fn solve(&mut self, dx0: &[f64]) -> QpOutcome {
+    fn solve(&mut self, _ocp: &Ocp, _lin: &Linearization<'_>, dx0: &[f64]) -> QpOutcome {
         self.form_vectors(dx0);
         if self.qp.is_built() && !self.qp.q.iter().chain(&self.qp.b).all(|v| v.is_finite()) {
             return QpOutcome { failure: Some(QpFailure::NonFiniteStep), inaccurate: false, iterations: 0 };

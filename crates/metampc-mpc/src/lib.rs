@@ -3,9 +3,10 @@
 //! - [`Ocp`]: horizon, shooting step, quadratic tracking cost, input box, optional hard and soft
 //!   state boxes, optional user path constraints ([`PathConstraint`]).
 //! - [`RtiSolver`]: Gauss-Newton SQP on the multiple-shooting formulation with RK4; split into
-//!   `prepare()` / `feedback(x0)` as acados' SQP_RTI, plus `solve(x0)` to convergence. Each QP,
-//!   sparse or condensed ([`QpForm`]), is solved by Clarabel with a fixed sparsity pattern
-//!   updated in place.
+//!   `prepare()` / `feedback(x0)` as acados' SQP_RTI, plus `solve(x0)` to convergence. A
+//!   box-constrained QP is solved by a Riccati-recursion interior-point method (HPIPM's
+//!   algorithm); any other, sparse or condensed ([`QpForm`]), by Clarabel with a fixed sparsity
+//!   pattern updated in place, which is also the structured path's fallback.
 //!
 //! The solver sees the model only through [`metampc_dynamics::Dynamics`]: a nominal model, a
 //! nominal model with a learned residual, or any user model.
@@ -15,6 +16,7 @@ mod error;
 mod ocp;
 mod qp;
 mod report;
+mod riccati;
 mod rti;
 mod sparse;
 

@@ -6,7 +6,9 @@
 //! `prepare()`, before the state is measured, and does everything that does not depend on it;
 //! `solve(dx0)` runs in `feedback()` with `dx_0 = x(t) - xb_0` and only embeds that and solves.
 //! The forms differ in what they keep as variables: the condensed QP (`condensed.rs`) only the
-//! inputs, the sparse QP (`sparse.rs`) every stage's states and inputs.
+//! inputs, the sparse QP (`sparse.rs`) every stage's states and inputs; the structured path
+//! (`riccati.rs`) poses the sparse QP of box-constrained problems and solves it by a Riccati
+//! interior-point method instead of Clarabel.
 
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{
@@ -167,8 +169,9 @@ pub(crate) trait QpBackend: Send {
     fn form(&self) -> QpForm;
     /// Writes everything that does not depend on the measured state (called in `prepare()`).
     fn build(&mut self, ocp: &Ocp, lin: &Linearization<'_>) -> Result<()>;
-    /// Embeds the initial-state step `dx0` and solves.
-    fn solve(&mut self, dx0: &[f64]) -> QpOutcome;
+    /// Embeds the initial-state step `dx0` and solves (`ocp` and `lin` are those of the last
+    /// `build`, for a backend that falls back to another form).
+    fn solve(&mut self, ocp: &Ocp, lin: &Linearization<'_>, dx0: &[f64]) -> QpOutcome;
     /// The full step of the last successful solve: states `(N + 1) x n`, inputs `N x m`, slacks.
     fn step(&self, lin: &Linearization<'_>, dx0: &[f64], dx: &mut [f64], du: &mut [f64], slacks: &mut [f64]);
     /// The current settings.
@@ -182,6 +185,10 @@ pub(crate) trait QpBackend: Send {
     /// Calls `f` with every input or hard state bound row of the QP and its dual in the last
     /// solution (rows of infinite bounds do not exist).
     fn bound_duals(&self, f: &mut dyn FnMut(BoundRow, f64));
+    /// Steps the structured path handed to its Clarabel fallback so far.
+    fn structured_fallbacks(&self) -> u64 {
+        0
+    }
 }
 
 /// A box-bound row of the QP: which bound, at which stage `k`, on which component.

@@ -20,6 +20,7 @@ use crate::error::{MpcError, Result, check_finite, check_len};
 use crate::ocp::{Ocp, PathConstraint};
 use crate::qp::{BoundRow, Linearization, QpBackend, QpSettings};
 use crate::report::{QpFailure, SolverStatus, SqpReport, SqpStatus, StepReport, Timings};
+use crate::riccati::RiccatiQp;
 use crate::sparse::SparseQp;
 
 /// How the next linearization point is obtained from the last solution.
@@ -70,7 +71,8 @@ pub enum InitialPlan {
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 #[cfg_attr(feature = "serde", serde(rename_all = "snake_case"))]
 pub enum QpForm {
-    /// The form with the smaller estimated KKT factorization cost: condensed when
+    /// [`QpForm::Riccati`] when the problem has only input and hard state boxes; otherwise the
+    /// Clarabel form with the smaller estimated KKT factorization cost: condensed when
     /// `(N m)^3 <= N (2 n + m)^3`, sparse otherwise. At the paper's sizes this picks condensed
     /// for the cart-pole (`N m = 20`) and sparse for the quadrotor (`N m = 40`), whose unscaled
     /// dense condensed Hessian is fragile with a learned model far from the data (why, with the
@@ -83,10 +85,24 @@ pub enum QpForm {
     /// States and inputs as variables, dynamics as equality rows: a banded KKT system whose
     /// factorization grows as `N (2 n + m)^3 / 3` (long horizons, many inputs).
     Sparse,
+    /// The sparse QP solved by a Riccati-recursion interior-point method (HPIPM's algorithm),
+    /// `O(N (n + m)^3)` per iteration without sparse bookkeeping; steps it cannot solve go to
+    /// Clarabel's sparse QP. Only for problems whose constraints are input and hard state
+    /// boxes (no soft box, no path constraints); [`QpForm::Auto`] picks it for all of those.
+    Riccati,
 }
 
 impl QpForm {
-    /// The concrete form for a problem of `n` states, `m` inputs and `horizon` intervals.
+    /// The concrete form for `ocp` with `path_dim` user path constraints.
+    pub fn resolve_for(self, ocp: &Ocp, path_dim: usize) -> QpForm {
+        match self {
+            QpForm::Auto if RiccatiQp::supports(ocp, path_dim) => QpForm::Riccati,
+            other => other.resolve(ocp.n, ocp.m, ocp.horizon),
+        }
+    }
+
+    /// The concrete Clarabel form for a problem of `n` states, `m` inputs and `horizon`
+    /// intervals ([`QpForm::Auto`] by factorization cost alone; see [`QpForm::resolve_for`]).
     pub fn resolve(self, n: usize, m: usize, horizon: usize) -> QpForm {
         match self {
             QpForm::Auto => {
@@ -241,7 +257,14 @@ impl<D: Dynamics> RtiSolver<D> {
         }
         dynamics.reserve_batch(horizon);
         let nc = constraint.as_ref().map_or(0, |c| c.dim());
-        let qp: Box<dyn QpBackend> = match settings.qp_form.resolve(n, m, horizon) {
+        let qp: Box<dyn QpBackend> = match settings.qp_form.resolve_for(&ocp, nc) {
+            QpForm::Riccati if !RiccatiQp::supports(&ocp, nc) => {
+                return Err(MpcError::from(InvalidSetting::new(
+                    "qp_form",
+                    "the Riccati form takes only input and hard state boxes (this problem has a soft box or path constraints)",
+                )));
+            }
+            QpForm::Riccati => Box::new(RiccatiQp::new(&ocp, settings.qp)?),
             QpForm::Sparse => Box::new(SparseQp::new(&ocp, nc, settings.qp)?),
             _ => Box::new(CondensedQp::new(&ocp, nc, settings.qp)?),
         };
@@ -293,6 +316,11 @@ impl<D: Dynamics> RtiSolver<D> {
     /// The QP form in use ([`QpForm::Auto`] resolved).
     pub fn qp_form(&self) -> QpForm {
         self.qp.form()
+    }
+    /// How many QPs the structured path ([`QpForm::Riccati`]) could not solve and handed to
+    /// Clarabel since construction (0 for the other forms).
+    pub fn structured_fallbacks(&self) -> u64 {
+        self.qp.structured_fallbacks()
     }
     /// The dynamics.
     pub fn dynamics(&self) -> &D {
@@ -515,7 +543,7 @@ impl<D: Dynamics> RtiSolver<D> {
             for i in 0..n {
                 self.dx0[i] = x0[i] - self.xb[i];
             }
-            let outcome = self.qp.solve(&self.dx0);
+            let outcome = self.qp.solve(&self.ocp, &linearization!(self), &self.dx0);
             match outcome.failure {
                 None => {
                     self.take_step(x0);
@@ -636,7 +664,7 @@ impl<D: Dynamics> RtiSolver<D> {
                 for i in 0..n {
                     self.dx0[i] = x0[i] - self.xb[i];
                 }
-                let outcome = self.qp.solve(&self.dx0);
+                let outcome = self.qp.solve(&self.ocp, &linearization!(self), &self.dx0);
                 report.qp_iterations += outcome.iterations;
                 report.iterations = it + 1;
                 if let Some(f) = outcome.failure {

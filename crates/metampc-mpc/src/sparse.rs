@@ -317,7 +317,7 @@ impl QpBackend for SparseQp {
         self.qp.load(true)
     }
 
-    fn solve(&mut self, dx0: &[f64]) -> QpOutcome {
+    fn solve(&mut self, _ocp: &Ocp, _lin: &Linearization<'_>, dx0: &[f64]) -> QpOutcome {
         let n = self.n;
         self.qp.b[..n].copy_from_slice(dx0);
         self.qp.solve(false)

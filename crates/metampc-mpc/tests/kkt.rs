@@ -84,7 +84,7 @@ fn check_problem<D: Dynamics>(
     u_guess: &[f64],
     expect_active: bool,
 ) {
-    for form in [QpForm::Condensed, QpForm::Sparse] {
+    for form in [QpForm::Condensed, QpForm::Sparse, QpForm::Riccati] {
         check_form(&format!("{name} ({form:?})"), &mut make, form, x0, u_guess, expect_active);
     }
 }

@@ -8,7 +8,7 @@ use common::*;
 use metampc_mpc::{MpcError, QpForm, QpSettings, RtiSettings, SqpStatus};
 
 #[test]
-fn auto_form_condenses_small_input_horizons_only() {
+fn auto_form_is_riccati_for_boxes_and_condenses_small_input_horizons_only() {
     // The paper's sizes: cart-pole (4 states, 1 input) condensed, quadrotor (6, 2) sparse, N = 20.
     assert_eq!(QpForm::Auto.resolve(4, 1, 20), QpForm::Condensed);
     assert_eq!(QpForm::Auto.resolve(6, 2, 20), QpForm::Sparse);
@@ -17,8 +17,12 @@ fn auto_form_condenses_small_input_horizons_only() {
     assert_eq!(QpForm::Auto.resolve(4, 1, 60), QpForm::Sparse);
     assert_eq!(QpForm::Sparse.resolve(4, 1, 20), QpForm::Sparse);
     assert_eq!(QpForm::Condensed.resolve(6, 2, 60), QpForm::Condensed);
-    assert_eq!(cartpole_solver(RtiSettings::default()).qp_form(), QpForm::Condensed);
-    assert_eq!(quadrotor_solver(RtiSettings::default()).qp_form(), QpForm::Sparse);
+    // The paper's problems have input boxes only: the structured path takes both.
+    assert_eq!(cartpole_solver(RtiSettings::default()).qp_form(), QpForm::Riccati);
+    assert_eq!(quadrotor_solver(RtiSettings::default()).qp_form(), QpForm::Riccati);
+    assert_eq!(QpForm::Auto.resolve_for(&cartpole_ocp(), 0), QpForm::Riccati);
+    assert_eq!(QpForm::Auto.resolve_for(&cartpole_ocp(), 1), QpForm::Condensed);
+    assert_eq!(QpForm::Sparse.resolve_for(&cartpole_ocp(), 0), QpForm::Sparse);
 }
 
 #[test]
