@@ -99,6 +99,33 @@ fn bench_solver<D: Dynamics>(c: &mut Criterion, id: &str, mut solver: RtiSolver<
     );
 }
 
+/// How far the real-time QP's first input is from the same QP solved to 1e-12: for every
+/// recorded state, two solvers linearize at the same held plan (`x`, hover thrust) and each
+/// solves that one QP. Printed per QP form, median and max over the states (in newtons).
+fn real_time_accuracy<D: Dynamics>(form: QpForm, make: impl Fn(RtiSettings) -> RtiSolver<D>, states: &[Vec<f64>], u_hold: &[f64]) {
+    let tight = QpSettings { tolerance: 1e-12, max_iterations: 200, ..QpSettings::accurate() };
+    let mut fast = make(RtiSettings { qp_form: form, ..RtiSettings::default() });
+    let mut exact = make(RtiSettings { qp_form: form, qp: tight, ..RtiSettings::default() });
+    let m = u_hold.len();
+    let (mut u_fast, mut u_exact) = (vec![0.0; m], vec![0.0; m]);
+    let mut errors: Vec<f64> = Vec::new();
+    for x in states.iter().step_by(5) {
+        fast.hold(x, u_hold).unwrap();
+        exact.hold(x, u_hold).unwrap();
+        let (a, b) = (fast.step(x, &mut u_fast).unwrap(), exact.step(x, &mut u_exact).unwrap());
+        if a.status.is_solved() && b.status.is_solved() {
+            errors.push(u_fast.iter().zip(&u_exact).map(|(p, q)| (p - q).abs()).fold(0.0, f64::max));
+        }
+    }
+    let worst = errors.iter().copied().fold(0.0, f64::max);
+    println!(
+        "real-time QP accuracy ({form:?}, tolerance {:.0e}): |u0 - u0 at 1e-12| median {:.1e} N, max {worst:.1e} N over {} QPs",
+        QpSettings::real_time().tolerance,
+        median(&mut errors),
+        errors.len()
+    );
+}
+
 fn benches(c: &mut Criterion) {
     let qp = QuadrotorParams::default();
     let hover_nominal = QuadrotorParams::nominal().hover_thrust();
@@ -114,6 +141,9 @@ fn benches(c: &mut Criterion) {
     };
     let nominal = || nominal_with(RtiSettings::default());
     let states = record(&mut nominal(), &mut Quadrotor::new(qp).unwrap(), &x0, 500);
+    for form in [QpForm::Riccati, QpForm::Sparse] {
+        real_time_accuracy(form, nominal_with, &states, &[hover_nominal; 2]);
+    }
     bench_solver(c, "mpc/quadrotor_nominal_step", nominal(), &states);
     // The same QPs solved by Clarabel (the sparse form, the default before the structured path).
     let clarabel = RtiSettings { qp_form: QpForm::Sparse, ..RtiSettings::default() };

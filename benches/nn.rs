@@ -1,5 +1,6 @@
 //! Neural-core benchmarks on the quadrotor residual network [8, 64, 64, 64, 3], float64, one
-//! thread. Ids: `nn/forward_1`, `nn/jacobian_1`, `nn/finetune_update`, `nn/maml_step` on the
+//! thread. Ids: `nn/forward_1`, `nn/dense_64x64_batch256` (one layer on a large batch: the
+//! GEMM-bound case), `nn/jacobian_1`, `nn/finetune_update`, `nn/maml_step` on the
 //! path the kernels pick on this CPU, and the same ids under `nn_avx2/...` and `nn_baseline/...`
 //! for every slower path the CPU also has (forced with `metampc::nn::simd::force_path`; the
 //! results are bitwise the same on every path).
@@ -60,6 +61,16 @@ fn bench_path(c: &mut Criterion, group_name: &str, path: SimdPath, peak: f64) {
     let mut y = vec![0.0; 3];
     flops.push(("forward_1", count_gemm_flops(|| mlp.forward(&mut ws, &x, &mut y).unwrap()).1));
     group.bench_function("forward_1", |b| b.iter(|| mlp.forward(&mut ws, black_box(&x), &mut y).unwrap()));
+
+    // GEMM-bound: one 64 -> 64 layer on a batch of 256 (2.1 MFLOP of products, 16 k elementwise).
+    let dense = Mlp::new(&[64, 64], Activation::Relu, 3).unwrap();
+    let xd = random_rows(&mut rng, 256, 64);
+    let mut wsd = dense.workspace(256);
+    let mut yd = vec![0.0; 256 * 64];
+    flops.push(("dense_64x64_batch256", count_gemm_flops(|| dense.forward(&mut wsd, &xd, &mut yd).unwrap()).1));
+    group.bench_function("dense_64x64_batch256", |b| {
+        b.iter(|| dense.forward(&mut wsd, black_box(&xd), &mut yd).unwrap())
+    });
 
     let mut jac = vec![0.0; 3 * 8];
     flops.push(("jacobian_1", count_gemm_flops(|| mlp.input_jacobian(&mut ws, &x, None, &mut jac).unwrap()).1));

@@ -153,7 +153,7 @@ pub(crate) fn experiment_error(e: metampc::experiments::ExperimentError) -> PyEr
 /// Maps the neural core's errors onto the tree.
 pub(crate) fn nn_error(e: NnError) -> PyErr {
     let kind = match &e {
-        NnError::InvalidArchitecture { .. } | NnError::InvalidSetting(_) | NnError::UnsupportedSimd { .. } => {
+        NnError::InvalidArchitecture { .. } | NnError::InvalidSetting(_) | NnError::UnsupportedSimd(_) => {
             Kind::Configuration
         }
         NnError::InvalidWeights(_) => Kind::WeightsFile,

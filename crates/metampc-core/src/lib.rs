@@ -3,6 +3,7 @@
 //! Only what every other crate needs and nothing that knows about learning, control or simulation:
 //! - the input checks and their errors ([`check`]), composed into each crate's error enum;
 //! - the one small dense product the models and the QP share ([`matmul`]);
+//! - the run-time choice of instruction set for the hot kernels ([`simd`]);
 //! - a portable, seedable random number generator ([`Rng`]) whose streams are identical on every
 //!   machine and independent of thread scheduling, so that "the same seeds give the same numbers"
 //!   holds for network initialization, MAML task splits, measurement noise and trial sampling.
@@ -10,6 +11,7 @@
 pub mod check;
 mod linalg;
 mod rng;
+pub mod simd;
 
 pub use check::{InvalidSetting, LengthMismatch, NonFinite, all_finite, check_finite, check_len};
 pub use linalg::matmul;

@@ -43,6 +43,8 @@
 //! the same step with Clarabel's sparse QP, which also gives the authoritative verdict on
 //! infeasible problems.
 
+use metampc_core::simd::{Kernel, active_path, run_on};
+
 use crate::error::{Result, check_finite};
 use crate::ocp::Ocp;
 use crate::qp::{BoundRow, Linearization, QpBackend, QpOutcome, QpSettings};
@@ -73,6 +75,24 @@ enum IpmFailure {
     NotPositiveDefinite,
     NonFinite,
     MaxIterations,
+}
+
+/// Iterations to convergence, or why and after how many the method stopped.
+type IpmResult = std::result::Result<u32, (IpmFailure, u32)>;
+
+/// One solve as a [`Kernel`] for the instruction-set dispatcher.
+struct IpmRun<'a> {
+    ipm: &'a mut Ipm,
+    dx0: &'a [f64],
+    settings: &'a QpSettings,
+}
+
+impl Kernel for IpmRun<'_> {
+    type Output = IpmResult;
+    #[inline(always)]
+    fn run(self) -> IpmResult {
+        self.ipm.solve_inner(self.dx0, self.settings)
+    }
 }
 
 /// The interior-point iterates, residuals and Riccati factors, all sized at construction.
@@ -208,6 +228,7 @@ impl Ipm {
     }
 
     /// Flat index of a bound's variable in `x` or `u`, and whether it is an input.
+    #[inline(always)]
     fn slot(&self, var: Var) -> (bool, usize) {
         match var {
             Var::U { k, j } => (true, k * self.m + j),
@@ -215,6 +236,7 @@ impl Ipm {
         }
     }
 
+    #[inline(always)]
     fn value(&self, var: Var) -> f64 {
         match self.slot(var) {
             (true, idx) => self.u[idx],
@@ -222,6 +244,7 @@ impl Ipm {
         }
     }
 
+    #[inline(always)]
     fn step_value(&self, var: Var) -> f64 {
         match self.slot(var) {
             (true, idx) => self.du[idx],
@@ -263,9 +286,15 @@ impl Ipm {
         }
     }
 
-    /// Runs the interior-point method from a cold start; on success the iterates hold the
-    /// solution. Returns the iteration count.
-    fn solve(&mut self, dx0: &[f64], settings: &QpSettings) -> std::result::Result<u32, (IpmFailure, u32)> {
+    /// Runs the interior-point method from a cold start, compiled for the active instruction
+    /// set (the loops are plain multiplies and adds, so every path gives the same bits); on
+    /// success the iterates hold the solution. Returns the iteration count.
+    fn solve(&mut self, dx0: &[f64], settings: &QpSettings) -> IpmResult {
+        run_on(active_path(), IpmRun { ipm: self, dx0, settings })
+    }
+
+    #[inline(always)]
+    fn solve_inner(&mut self, dx0: &[f64], settings: &QpSettings) -> IpmResult {
         let n = self.n;
         self.x.fill(0.0);
         self.x[..n].copy_from_slice(dx0);
@@ -344,44 +373,43 @@ impl Ipm {
     /// make them up (stationarity, dynamics, bounds; at least 1, so tiny problems are held to the
     /// absolute tolerance) and the mean complementarity. Relative, because a stationarity row
     /// whose terms are 1e6 cannot get below 1e-10 in double precision.
+    #[inline(always)]
     fn residuals(&mut self) -> (f64, f64, f64, f64) {
         let (n, m, horizon) = (self.n, self.m, self.horizon);
-        // Stationarity: H w + h, plus the dynamics terms, plus the bound terms.
+        // Stationarity: H w + h (cost terms), plus A^T pi_{k+1} - pi_k (dynamics terms), plus
+        // the bound terms; the scratch `g_x`, `g_u` hold the dynamics terms meanwhile.
         let (mut cost_scale, mut dyn_scale) = (1.0f64, 1.0f64);
         for k in 0..=horizon {
             let w = if k == horizon { &self.hqn } else { &self.hq };
-            for i in 0..n {
-                let mut v = self.hx[k * n + i];
-                for j in 0..n {
-                    v += w[i * n + j] * self.x[k * n + j];
+            let rd = &mut self.rd_x[k * n..(k + 1) * n];
+            rd.copy_from_slice(&self.hx[k * n..(k + 1) * n]);
+            mat_vec_add(w, &self.x[k * n..(k + 1) * n], n, n, rd);
+            let adjoint = &mut self.g_x[k * n..(k + 1) * n];
+            adjoint.fill(0.0);
+            if k < horizon {
+                mat_tvec_add(&self.a[k * n * n..(k + 1) * n * n], &self.pi[k * n..(k + 1) * n], n, n, adjoint);
+            }
+            if k > 0 {
+                for (o, &v) in adjoint.iter_mut().zip(&self.pi[(k - 1) * n..k * n]) {
+                    *o -= v;
                 }
-                let mut adjoint = 0.0;
-                if k < horizon {
-                    let a = &self.a[k * n * n..(k + 1) * n * n];
-                    for p in 0..n {
-                        adjoint += a[p * n + i] * self.pi[k * n + p];
-                    }
-                }
-                if k > 0 {
-                    adjoint -= self.pi[(k - 1) * n + i];
-                }
-                if k > 0 {
-                    cost_scale = cost_scale.max(v.abs());
-                    dyn_scale = dyn_scale.max(adjoint.abs());
-                }
-                self.rd_x[k * n + i] = v + adjoint;
+                cost_scale = cost_scale.max(max_abs(rd.iter()));
+                dyn_scale = dyn_scale.max(max_abs(adjoint.iter()));
+            }
+            for (o, &v) in rd.iter_mut().zip(adjoint.iter()) {
+                *o += v;
             }
             if k < horizon {
-                let b = &self.b[k * n * m..(k + 1) * n * m];
-                for j in 0..m {
-                    let mut v = self.hu[k * m + j];
-                    for l in 0..m {
-                        v += self.hr[j * m + l] * self.u[k * m + l];
-                    }
-                    let adjoint = (0..n).map(|p| b[p * m + j] * self.pi[k * n + p]).sum::<f64>();
-                    cost_scale = cost_scale.max(v.abs());
-                    dyn_scale = dyn_scale.max(adjoint.abs());
-                    self.rd_u[k * m + j] = v + adjoint;
+                let rd = &mut self.rd_u[k * m..(k + 1) * m];
+                rd.copy_from_slice(&self.hu[k * m..(k + 1) * m]);
+                mat_vec_add(&self.hr, &self.u[k * m..(k + 1) * m], m, m, rd);
+                let adjoint = &mut self.g_u[k * m..(k + 1) * m];
+                adjoint.fill(0.0);
+                mat_tvec_add(&self.b[k * n * m..(k + 1) * n * m], &self.pi[k * n..(k + 1) * n], n, m, adjoint);
+                cost_scale = cost_scale.max(max_abs(rd.iter()));
+                dyn_scale = dyn_scale.max(max_abs(adjoint.iter()));
+                for (o, &v) in rd.iter_mut().zip(adjoint.iter()) {
+                    *o += v;
                 }
             }
         }
@@ -400,18 +428,14 @@ impl Ipm {
         let mut state_scale = 1.0f64;
         for k in 0..horizon {
             let (a, b) = (&self.a[k * n * n..(k + 1) * n * n], &self.b[k * n * m..(k + 1) * n * m]);
-            for p in 0..n {
-                let next = self.x[(k + 1) * n + p];
-                let mut v = self.d[k * n + p] - next;
-                state_scale = state_scale.max(next.abs()).max(self.d[k * n + p].abs());
-                for i in 0..n {
-                    v += a[p * n + i] * self.x[k * n + i];
-                }
-                for j in 0..m {
-                    v += b[p * m + j] * self.u[k * m + j];
-                }
-                self.r_dyn[k * n + p] = v;
+            let next = &self.x[(k + 1) * n..(k + 2) * n];
+            let r = &mut self.r_dyn[k * n..(k + 1) * n];
+            for ((o, &d), &xn) in r.iter_mut().zip(&self.d[k * n..(k + 1) * n]).zip(next) {
+                *o = d - xn;
+                state_scale = state_scale.max(xn.abs()).max(d.abs());
             }
+            mat_vec_add(a, &self.x[k * n..(k + 1) * n], n, n, r);
+            mat_vec_add(b, &self.u[k * m..(k + 1) * m], n, m, r);
         }
         // x_0 is fixed: its stationarity row has no meaning.
         let stat = max_abs(self.rd_x[n..].iter().chain(&self.rd_u)) / cost_scale.max(dyn_scale).max(bound_scale);
@@ -422,6 +446,7 @@ impl Ipm {
     }
 
     /// The barrier terms `lambda_j / s_j`, summed per variable.
+    #[inline(always)]
     fn barrier_diagonal(&mut self) {
         self.sig_x.fill(0.0);
         self.sig_u.fill(0.0);
@@ -435,7 +460,9 @@ impl Ipm {
     }
 
     /// The matrix part of the backward Riccati recursion; false if some `Hu_k` is not positive
-    /// definite.
+    /// definite. Every product is written row by row as scaled row additions, so the inner
+    /// loops run over contiguous rows without a reduction.
+    #[inline(always)]
     fn factorize(&mut self) -> bool {
         let (n, m, horizon) = (self.n, self.m, self.horizon);
         let nn = n * n;
@@ -450,55 +477,37 @@ impl Ipm {
             let (head, tail) = self.p_mat.split_at_mut((k + 1) * nn);
             let p_next = &tail[..nn];
             let p_k = &mut head[k * nn..];
+            let p_k = &mut p_k[..nn];
             let (a, b) = (&self.a[k * nn..(k + 1) * nn], &self.b[k * n * m..(k + 1) * n * m]);
             // PA = P A, PB = P B.
-            for i in 0..n {
-                for j in 0..n {
-                    self.pa[i * n + j] = (0..n).map(|l| p_next[i * n + l] * a[l * n + j]).sum::<f64>();
-                }
-                for j in 0..m {
-                    self.pb[i * m + j] = (0..n).map(|l| p_next[i * n + l] * b[l * m + j]).sum::<f64>();
-                }
-            }
+            mat_mul(p_next, a, n, n, n, &mut self.pa);
+            mat_mul(p_next, b, n, n, m, &mut self.pb);
             // Hu = H_R + Sigma_u + B^T P B into the Cholesky slot, G = B^T P A.
             let chol = &mut self.chol[k * m * m..(k + 1) * m * m];
+            chol.copy_from_slice(&self.hr);
+            mat_tmul_add(b, &self.pb, n, m, m, chol);
             for i in 0..m {
-                for j in 0..m {
-                    chol[i * m + j] =
-                        self.hr[i * m + j] + (0..n).map(|l| b[l * m + i] * self.pb[l * m + j]).sum::<f64>();
-                }
                 chol[i * m + i] += self.sig_u[k * m + i];
             }
             let g = &mut self.g_mat[k * m * n..(k + 1) * m * n];
-            for i in 0..m {
-                for j in 0..n {
-                    g[i * n + j] = (0..n).map(|l| b[l * m + i] * self.pa[l * n + j]).sum::<f64>();
-                }
-            }
+            g.fill(0.0);
+            mat_tmul_add(b, &self.pa, n, m, n, g);
             if !cholesky(chol, m) {
                 return false;
             }
-            // K = -Hu^-1 G, column by column of G^T.
+            // K = -Hu^-1 G: both triangular solves on whole rows of G.
             let gain = &mut self.gain[k * m * n..(k + 1) * m * n];
-            for j in 0..n {
-                for i in 0..m {
-                    self.tmp_m[i] = -g[i * n + j];
-                }
-                cholesky_solve(chol, m, &mut self.tmp_m);
-                for i in 0..m {
-                    gain[i * n + j] = self.tmp_m[i];
-                }
+            for (o, &v) in gain.iter_mut().zip(g.iter()) {
+                *o = -v;
             }
+            cholesky_solve_rows(chol, m, n, gain);
             // P_k = H_Q + Sigma_x + A^T P A + G^T K, symmetrized.
-            let p_k = &mut p_k[..nn];
+            p_k.copy_from_slice(&self.hq);
             for i in 0..n {
-                for j in 0..n {
-                    let apa = (0..n).map(|l| a[l * n + i] * self.pa[l * n + j]).sum::<f64>();
-                    let gk = (0..m).map(|l| g[l * n + i] * gain[l * n + j]).sum::<f64>();
-                    p_k[i * n + j] = self.hq[i * n + j] + apa + gk;
-                }
                 p_k[i * n + i] += self.sig_x[k * n + i];
             }
+            mat_tmul_add(a, &self.pa, n, n, n, p_k);
+            mat_tmul_add(g, gain, m, n, n, p_k);
             for i in 0..n {
                 for j in 0..i {
                     let v = 0.5 * (p_k[i * n + j] + p_k[j * n + i]);
@@ -512,6 +521,7 @@ impl Ipm {
 
     /// The Newton direction for the current `r_c` (residuals and factors must be current):
     /// linear terms, the vector part of the recursion, the forward pass, then `ds`, `dlambda`.
+    #[inline(always)]
     fn newton_direction(&mut self) {
         let (n, m, horizon) = (self.n, self.m, self.horizon);
         let nn = n * n;
@@ -519,21 +529,13 @@ impl Ipm {
         // without the dynamics terms, plus the bound terms.
         for k in 0..=horizon {
             let w = if k == horizon { &self.hqn } else { &self.hq };
-            for i in 0..n {
-                let mut v = self.hx[k * n + i];
-                for j in 0..n {
-                    v += w[i * n + j] * self.x[k * n + j];
-                }
-                self.g_x[k * n + i] = v;
-            }
+            let gx = &mut self.g_x[k * n..(k + 1) * n];
+            gx.copy_from_slice(&self.hx[k * n..(k + 1) * n]);
+            mat_vec_add(w, &self.x[k * n..(k + 1) * n], n, n, gx);
             if k < horizon {
-                for j in 0..m {
-                    let mut v = self.hu[k * m + j];
-                    for l in 0..m {
-                        v += self.hr[j * m + l] * self.u[k * m + l];
-                    }
-                    self.g_u[k * m + j] = v;
-                }
+                let gu = &mut self.g_u[k * m..(k + 1) * m];
+                gu.copy_from_slice(&self.hu[k * m..(k + 1) * m]);
+                mat_vec_add(&self.hr, &self.u[k * m..(k + 1) * m], m, m, gu);
             }
         }
         for r in 0..self.bounds.len() {
@@ -544,46 +546,46 @@ impl Ipm {
                 (false, idx) => self.g_x[idx] += term,
             }
         }
-        // Backward vector pass.
+        // Backward vector pass: v = P r_dyn + p, k = -Hu^-1 (g_u + B^T v), p = g_x + A^T v + G^T k.
         self.p_vec[horizon * n..].copy_from_slice(&self.g_x[horizon * n..]);
         for k in (0..horizon).rev() {
             let p_next = &self.p_mat[(k + 1) * nn..(k + 2) * nn];
             let (a, b) = (&self.a[k * nn..(k + 1) * nn], &self.b[k * n * m..(k + 1) * n * m]);
-            for i in 0..n {
-                self.tmp_n[i] = self.p_vec[(k + 1) * n + i]
-                    + (0..n).map(|l| p_next[i * n + l] * self.r_dyn[k * n + l]).sum::<f64>();
-            }
-            for j in 0..m {
-                self.tmp_m[j] = -(self.g_u[k * m + j] + (0..n).map(|l| b[l * m + j] * self.tmp_n[l]).sum::<f64>());
+            self.tmp_n.copy_from_slice(&self.p_vec[(k + 1) * n..(k + 2) * n]);
+            mat_vec_add(p_next, &self.r_dyn[k * n..(k + 1) * n], n, n, &mut self.tmp_n);
+            self.tmp_m.copy_from_slice(&self.g_u[k * m..(k + 1) * m]);
+            mat_tvec_add(b, &self.tmp_n, n, m, &mut self.tmp_m);
+            for v in self.tmp_m.iter_mut() {
+                *v = -*v;
             }
             cholesky_solve(&self.chol[k * m * m..(k + 1) * m * m], m, &mut self.tmp_m);
             self.k_ff[k * m..(k + 1) * m].copy_from_slice(&self.tmp_m);
             let g = &self.g_mat[k * m * n..(k + 1) * m * n];
-            for i in 0..n {
-                self.p_vec[k * n + i] = self.g_x[k * n + i]
-                    + (0..n).map(|l| a[l * n + i] * self.tmp_n[l]).sum::<f64>()
-                    + (0..m).map(|l| g[l * n + i] * self.tmp_m[l]).sum::<f64>();
-            }
+            let p_k = &mut self.p_vec[k * n..(k + 1) * n];
+            p_k.copy_from_slice(&self.g_x[k * n..(k + 1) * n]);
+            mat_tvec_add(a, &self.tmp_n, n, n, p_k);
+            mat_tvec_add(g, &self.tmp_m, m, n, p_k);
         }
-        // Forward pass.
+        // Forward pass: du = K dx + k, dx+ = A dx + B du + r_dyn, pi+ = P dx+ + p.
         self.dx[..n].fill(0.0);
         for k in 0..horizon {
             let (a, b) = (&self.a[k * nn..(k + 1) * nn], &self.b[k * n * m..(k + 1) * n * m]);
             let gain = &self.gain[k * m * n..(k + 1) * m * n];
-            for j in 0..m {
-                self.du[k * m + j] =
-                    self.k_ff[k * m + j] + (0..n).map(|l| gain[j * n + l] * self.dx[k * n + l]).sum::<f64>();
-            }
-            for p in 0..n {
-                self.dx[(k + 1) * n + p] = self.r_dyn[k * n + p]
-                    + (0..n).map(|l| a[p * n + l] * self.dx[k * n + l]).sum::<f64>()
-                    + (0..m).map(|l| b[p * m + l] * self.du[k * m + l]).sum::<f64>();
-            }
+            let (dx_head, dx_tail) = self.dx.split_at_mut((k + 1) * n);
+            let dx_k = &dx_head[k * n..];
+            let du_k = &mut self.du[k * m..(k + 1) * m];
+            du_k.copy_from_slice(&self.k_ff[k * m..(k + 1) * m]);
+            mat_vec_add(gain, dx_k, m, n, du_k);
+            let dx_next = &mut dx_tail[..n];
+            dx_next.copy_from_slice(&self.r_dyn[k * n..(k + 1) * n]);
+            mat_vec_add(a, dx_k, n, n, dx_next);
+            mat_vec_add(b, du_k, n, m, dx_next);
             let p_next = &self.p_mat[(k + 1) * nn..(k + 2) * nn];
-            for i in 0..n {
-                let pi_new = self.p_vec[(k + 1) * n + i]
-                    + (0..n).map(|l| p_next[i * n + l] * self.dx[(k + 1) * n + l]).sum::<f64>();
-                self.dpi[k * n + i] = pi_new - self.pi[k * n + i];
+            let dpi = &mut self.dpi[k * n..(k + 1) * n];
+            dpi.copy_from_slice(&self.p_vec[(k + 1) * n..(k + 2) * n]);
+            mat_vec_add(p_next, dx_next, n, n, dpi);
+            for (d, &pi) in dpi.iter_mut().zip(&self.pi[k * n..(k + 1) * n]) {
+                *d -= pi;
             }
         }
         for r in 0..self.bounds.len() {
@@ -594,6 +596,7 @@ impl Ipm {
     }
 
     /// The largest step in `[0, 1]` that keeps `s` and `lambda` nonnegative.
+    #[inline(always)]
     fn max_step(&self) -> f64 {
         let mut alpha = 1.0f64;
         for r in 0..self.bounds.len() {
@@ -608,13 +611,87 @@ impl Ipm {
     }
 }
 
+/// `c (r x q) = a (r x k) b (k x q)`, all row-major.
+#[inline(always)]
+fn mat_mul(a: &[f64], b: &[f64], r: usize, k: usize, q: usize, c: &mut [f64]) {
+    for (c_row, a_row) in c[..r * q].chunks_exact_mut(q).zip(a.chunks_exact(k)) {
+        c_row.fill(0.0);
+        for (&coefficient, b_row) in a_row.iter().zip(b.chunks_exact(q)) {
+            for (o, &v) in c_row.iter_mut().zip(b_row) {
+                *o += coefficient * v;
+            }
+        }
+    }
+}
+
+/// `c (r x q) += a^T b` with `a` (k x r) and `b` (k x q) row-major.
+#[inline(always)]
+fn mat_tmul_add(a: &[f64], b: &[f64], k: usize, r: usize, q: usize, c: &mut [f64]) {
+    for (a_row, b_row) in a[..k * r].chunks_exact(r).zip(b.chunks_exact(q)) {
+        for (c_row, &coefficient) in c.chunks_exact_mut(q).zip(a_row) {
+            for (o, &v) in c_row.iter_mut().zip(b_row) {
+                *o += coefficient * v;
+            }
+        }
+    }
+}
+
+/// `y (r) += a (r x c) x`.
+#[inline(always)]
+fn mat_vec_add(a: &[f64], x: &[f64], r: usize, c: usize, y: &mut [f64]) {
+    for (yi, a_row) in y[..r].iter_mut().zip(a.chunks_exact(c)) {
+        *yi += a_row.iter().zip(x).map(|(p, q)| p * q).sum::<f64>();
+    }
+}
+
+/// `y (c) += a^T x` with `a` (r x c).
+#[inline(always)]
+fn mat_tvec_add(a: &[f64], x: &[f64], r: usize, c: usize, y: &mut [f64]) {
+    for (a_row, &xi) in a[..r * c].chunks_exact(c).zip(x) {
+        for (o, &v) in y.iter_mut().zip(a_row) {
+            *o += xi * v;
+        }
+    }
+}
+
+/// Solves `L L^T Y = Y0` in place for the `m x q` row-major right-hand side `Y0`.
+#[inline(always)]
+fn cholesky_solve_rows(l: &[f64], m: usize, q: usize, rows: &mut [f64]) {
+    for i in 0..m {
+        let (done, rest) = rows.split_at_mut(i * q);
+        let row = &mut rest[..q];
+        for j in 0..i {
+            let coefficient = l[i * m + j];
+            for (o, &v) in row.iter_mut().zip(&done[j * q..(j + 1) * q]) {
+                *o -= coefficient * v;
+            }
+        }
+        let inv = 1.0 / l[i * m + i];
+        row.iter_mut().for_each(|v| *v *= inv);
+    }
+    for i in (0..m).rev() {
+        let (head, later) = rows.split_at_mut((i + 1) * q);
+        let row = &mut head[i * q..];
+        for j in i + 1..m {
+            let coefficient = l[j * m + i];
+            for (o, &v) in row.iter_mut().zip(&later[(j - i - 1) * q..(j - i) * q]) {
+                *o -= coefficient * v;
+            }
+        }
+        let inv = 1.0 / l[i * m + i];
+        row.iter_mut().for_each(|v| *v *= inv);
+    }
+}
+
 /// The largest absolute value, NaN if any value is NaN (a plain `max` would skip it).
+#[inline(always)]
 fn max_abs<'a>(values: impl Iterator<Item = &'a f64>) -> f64 {
     values.fold(0.0, |acc, v| if v.abs() <= acc { acc } else { v.abs() })
 }
 
 /// In-place Cholesky factorization `M = L L^T` of a row-major `m x m` matrix (lower triangle);
 /// false if `M` is not numerically positive definite.
+#[inline(always)]
 fn cholesky(mat: &mut [f64], m: usize) -> bool {
     for j in 0..m {
         let mut diag = mat[j * m + j];
@@ -638,6 +715,7 @@ fn cholesky(mat: &mut [f64], m: usize) -> bool {
 }
 
 /// Solves `L L^T y = rhs` in place with the factor of [`cholesky`].
+#[inline(always)]
 fn cholesky_solve(l: &[f64], m: usize, rhs: &mut [f64]) {
     for i in 0..m {
         let mut v = rhs[i];

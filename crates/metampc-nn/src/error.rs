@@ -119,13 +119,8 @@ pub enum NnError {
         source: std::io::Error,
     },
     /// A kernel path this CPU cannot run was requested.
-    #[error("the {path} kernels need an instruction set this CPU lacks (best available: {detected})")]
-    UnsupportedSimd {
-        /// The path requested.
-        path: crate::SimdPath,
-        /// The best path this CPU has.
-        detected: crate::SimdPath,
-    },
+    #[error(transparent)]
+    UnsupportedSimd(#[from] metampc_core::simd::UnsupportedSimd),
 }
 
 /// Result alias of the crate.

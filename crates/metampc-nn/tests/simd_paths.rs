@@ -5,7 +5,7 @@
 
 use metampc_nn::simd::{self, force_path};
 use metampc_nn::{
-    Activation, Adam, AdamConfig, FineTuner, Loss, Maml, MamlConfig, Mlp, NnError, Samples, SimdPath, SupportQuery,
+    Activation, Adam, AdamConfig, FineTuner, Loss, Maml, MamlConfig, Mlp, Samples, SimdPath, SupportQuery,
 };
 
 fn rows(seed: u64, count: usize) -> Vec<f64> {
@@ -51,7 +51,7 @@ fn every_path_gives_the_baseline_bits_and_unavailable_paths_are_refused() {
     let reference = workloads();
     for path in SimdPath::ALL {
         if !path.is_available() {
-            assert!(matches!(force_path(Some(path)), Err(NnError::UnsupportedSimd { .. })));
+            assert!(force_path(Some(path)).is_err());
             continue;
         }
         force_path(Some(path)).unwrap();
