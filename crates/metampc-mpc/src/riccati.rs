@@ -95,13 +95,28 @@ impl Kernel for IpmRun<'_> {
     }
 }
 
-/// The interior-point iterates, residuals and Riccati factors, all sized at construction.
+/// Width of the padded rows: every matrix row and every stage vector is stored with its length
+/// rounded up to a multiple of this, zeros in the padding, so the inner loops run over whole
+/// fixed-size blocks that the compiler turns into vector instructions (one AVX-512 register,
+/// two AVX2 ones) without remainder loops.
+const LANES: usize = 8;
+
+/// `n` rounded up to whole blocks.
+fn padded(n: usize) -> usize {
+    n.div_ceil(LANES) * LANES
+}
+
+/// The interior-point iterates, residuals and Riccati factors, all sized at construction. A
+/// state row or vector has length `ln = padded(n)`, an input one `lm = padded(m)`.
 struct Ipm {
     n: usize,
     m: usize,
+    ln: usize,
+    lm: usize,
     horizon: usize,
     bounds: Vec<Bound>,
-    /// Problem data: dynamics, Hessian blocks, linear terms, bound right-hand sides.
+    /// Problem data: dynamics (`n x ln`, `n x lm` per stage), Hessian blocks, linear terms,
+    /// bound right-hand sides.
     a: Vec<f64>,
     b: Vec<f64>,
     d: Vec<f64>,
@@ -111,7 +126,7 @@ struct Ipm {
     hx: Vec<f64>,
     hu: Vec<f64>,
     rhs: Vec<f64>,
-    /// Iterates: states `(N + 1) x n` (`x_0` fixed), inputs, dynamics and bound multipliers, slacks.
+    /// Iterates: states `(N + 1) x ln` (`x_0` fixed), inputs, dynamics and bound multipliers, slacks.
     x: Vec<f64>,
     u: Vec<f64>,
     pi: Vec<f64>,
@@ -123,21 +138,26 @@ struct Ipm {
     r_dyn: Vec<f64>,
     r_p: Vec<f64>,
     r_c: Vec<f64>,
+    /// The cost part `H w + h` of the gradient, from the residuals, reused by both solves.
+    cost_x: Vec<f64>,
+    cost_u: Vec<f64>,
     /// Barrier diagonals and Newton linear terms per variable.
     sig_x: Vec<f64>,
     sig_u: Vec<f64>,
     g_x: Vec<f64>,
     g_u: Vec<f64>,
-    /// Riccati factors: `P_k`, `L_k` (Cholesky of `Hu_k`), `K_k`, `G_k`, `p_k`, `k_k`.
+    /// Riccati factors: `P_k` (`n x ln`), `L_k` (Cholesky of `Hu_k`, `m x m`), `K_k` and `G_k`
+    /// (`m x ln`), `p_k`, `k_k`.
     p_mat: Vec<f64>,
     chol: Vec<f64>,
     gain: Vec<f64>,
     g_mat: Vec<f64>,
     p_vec: Vec<f64>,
     k_ff: Vec<f64>,
-    /// Scratch: `P A`, `P B`, a vector of `n`, one of `m`.
+    /// Scratch: `P A` (`n x ln`), `P B` (`n x lm`), `B^T P B` (`m x lm`), a state and an input vector.
     pa: Vec<f64>,
     pb: Vec<f64>,
+    bpb: Vec<f64>,
     tmp_n: Vec<f64>,
     tmp_m: Vec<f64>,
     /// Newton step.
@@ -153,6 +173,7 @@ struct Ipm {
 impl Ipm {
     fn new(ocp: &Ocp) -> Self {
         let (n, m, horizon) = (ocp.n, ocp.m, ocp.horizon);
+        let (ln, lm) = (padded(n), padded(m));
         let mut bounds = Vec::new();
         for k in 0..horizon {
             for j in 0..m {
@@ -177,49 +198,54 @@ impl Ipm {
             }
         }
         let nb = bounds.len();
-        let (xs, us) = ((horizon + 1) * n, horizon * m);
+        let (xs, us) = ((horizon + 1) * ln, horizon * lm);
         let z = |len: usize| vec![0.0; len];
         Self {
             n,
             m,
+            ln,
+            lm,
             horizon,
             bounds,
-            a: z(horizon * n * n),
-            b: z(horizon * n * m),
-            d: z(horizon * n),
-            hq: z(n * n),
-            hr: z(m * m),
-            hqn: z(n * n),
+            a: z(horizon * n * ln),
+            b: z(horizon * n * lm),
+            d: z(horizon * ln),
+            hq: z(n * ln),
+            hr: z(m * lm),
+            hqn: z(n * ln),
             hx: z(xs),
             hu: z(us),
             rhs: z(nb),
             x: z(xs),
             u: z(us),
-            pi: z(horizon * n),
+            pi: z(horizon * ln),
             lam: z(nb),
             s: z(nb),
             rd_x: z(xs),
             rd_u: z(us),
-            r_dyn: z(horizon * n),
+            r_dyn: z(horizon * ln),
             r_p: z(nb),
             r_c: z(nb),
+            cost_x: z(xs),
+            cost_u: z(us),
             sig_x: z(xs),
             sig_u: z(us),
             g_x: z(xs),
             g_u: z(us),
-            p_mat: z((horizon + 1) * n * n),
+            p_mat: z((horizon + 1) * n * ln),
             chol: z(horizon * m * m),
-            gain: z(horizon * m * n),
-            g_mat: z(horizon * m * n),
+            gain: z(horizon * m * ln),
+            g_mat: z(horizon * m * ln),
             p_vec: z(xs),
             k_ff: z(us),
-            pa: z(n * n),
-            pb: z(n * m),
-            tmp_n: z(n),
-            tmp_m: z(m),
+            pa: z(n * ln),
+            pb: z(n * lm),
+            bpb: z(m * lm),
+            tmp_n: z(ln),
+            tmp_m: z(lm),
             dx: z(xs),
             du: z(us),
-            dpi: z(horizon * n),
+            dpi: z(horizon * ln),
             ds: z(nb),
             dlam: z(nb),
             ds_aff: z(nb),
@@ -231,8 +257,8 @@ impl Ipm {
     #[inline(always)]
     fn slot(&self, var: Var) -> (bool, usize) {
         match var {
-            Var::U { k, j } => (true, k * self.m + j),
-            Var::X { k, i } => (false, k * self.n + i),
+            Var::U { k, j } => (true, k * self.lm + j),
+            Var::X { k, i } => (false, k * self.ln + i),
         }
     }
 
@@ -252,27 +278,33 @@ impl Ipm {
         }
     }
 
-    /// Copies the QP data of one linearization (everything but `dx_0`).
+    /// Copies the QP data of one linearization (everything but `dx_0`) into the padded layout.
     fn load(&mut self, ocp: &Ocp, lin: &Linearization<'_>) {
-        let (n, m, horizon) = (self.n, self.m, self.horizon);
-        self.a.copy_from_slice(&lin.a[..horizon * n * n]);
-        self.b.copy_from_slice(&lin.b[..horizon * n * m]);
-        self.d.copy_from_slice(&lin.defects[..horizon * n]);
-        for (dst, src) in [(&mut self.hq, &ocp.q), (&mut self.hr, &ocp.r), (&mut self.hqn, &ocp.q_terminal)] {
-            for (h, w) in dst.iter_mut().zip(src.iter()) {
-                *h = 2.0 * w;
+        let (n, m, ln, lm, horizon) = (self.n, self.m, self.ln, self.lm, self.horizon);
+        let rows = |dst: &mut [f64], src: &[f64], count: usize, width: usize, ld: usize, scale: f64| {
+            for r in 0..count {
+                for c in 0..width {
+                    dst[r * ld + c] = scale * src[r * width + c];
+                }
             }
-        }
+        };
+        rows(&mut self.a, &lin.a[..horizon * n * n], horizon * n, n, ln, 1.0);
+        rows(&mut self.b, &lin.b[..horizon * n * m], horizon * n, m, lm, 1.0);
+        rows(&mut self.d, &lin.defects[..horizon * n], horizon, n, ln, 1.0);
+        rows(&mut self.hq, &ocp.q, n, n, ln, 2.0);
+        rows(&mut self.hr, &ocp.r, m, m, lm, 2.0);
+        rows(&mut self.hqn, &ocp.q_terminal, n, n, ln, 2.0);
         for k in 0..=horizon {
             let w = if k == horizon { &self.hqn } else { &self.hq };
             for i in 0..n {
-                self.hx[k * n + i] =
-                    (0..n).map(|j| w[i * n + j] * (lin.xb[k * n + j] - lin.x_ref[k * n + j])).sum::<f64>();
+                self.hx[k * ln + i] =
+                    (0..n).map(|j| w[i * ln + j] * (lin.xb[k * n + j] - lin.x_ref[k * n + j])).sum::<f64>();
             }
             if k < horizon {
                 for i in 0..m {
-                    self.hu[k * m + i] =
-                        (0..m).map(|j| self.hr[i * m + j] * (lin.ub[k * m + j] - lin.u_ref[k * m + j])).sum::<f64>();
+                    self.hu[k * lm + i] = (0..m)
+                        .map(|j| self.hr[i * lm + j] * (lin.ub[k * m + j] - lin.u_ref[k * m + j]))
+                        .sum::<f64>();
                 }
             }
         }
@@ -287,8 +319,8 @@ impl Ipm {
     }
 
     /// Runs the interior-point method from a cold start, compiled for the active instruction
-    /// set (the loops are plain multiplies and adds, so every path gives the same bits); on
-    /// success the iterates hold the solution. Returns the iteration count.
+    /// set (the loops are plain multiplies and adds in a fixed order, so every path gives the
+    /// same bits); on success the iterates hold the solution. Returns the iteration count.
     fn solve(&mut self, dx0: &[f64], settings: &QpSettings) -> IpmResult {
         run_on(active_path(), IpmRun { ipm: self, dx0, settings })
     }
@@ -311,6 +343,7 @@ impl Ipm {
         // (the last iterations converge quadratically, so this costs about two of them), down to
         // 1e-16, below which the barrier terms `lambda / s` swamp the factorization. Should the
         // refinement break down anyway, an iterate that meets `tol` everywhere is accepted.
+        // Measured on the quadrotor (README): `tol` alone leaves 1e-4 N, `tol^2` 3e-9 N.
         let mu_tol = (tol * tol).max(1e-16);
         let nb = self.bounds.len().max(1) as f64;
         for iteration in 0..settings.max_iterations {
@@ -363,7 +396,7 @@ impl Ipm {
             }
         }
         let (stat, dyn_res, prim, mu) = self.residuals();
-        if stat <= tol && dyn_res <= tol && prim <= tol && mu <= mu_tol {
+        if stat <= tol && dyn_res <= tol && prim <= tol && mu <= tol {
             return Ok(settings.max_iterations);
         }
         Err((IpmFailure::MaxIterations, settings.max_iterations))
@@ -372,45 +405,41 @@ impl Ipm {
     /// Writes the residuals and returns their max norms relative to the size of the terms that
     /// make them up (stationarity, dynamics, bounds; at least 1, so tiny problems are held to the
     /// absolute tolerance) and the mean complementarity. Relative, because a stationarity row
-    /// whose terms are 1e6 cannot get below 1e-10 in double precision.
+    /// whose terms are 1e6 cannot get below 1e-10 in double precision. Also leaves the cost
+    /// part of the gradient, `H w + h`, in `cost_x`, `cost_u`.
     #[inline(always)]
     fn residuals(&mut self) -> (f64, f64, f64, f64) {
-        let (n, m, horizon) = (self.n, self.m, self.horizon);
-        // Stationarity: H w + h (cost terms), plus A^T pi_{k+1} - pi_k (dynamics terms), plus
-        // the bound terms; the scratch `g_x`, `g_u` hold the dynamics terms meanwhile.
+        let (n, m, ln, lm, horizon) = (self.n, self.m, self.ln, self.lm, self.horizon);
         let (mut cost_scale, mut dyn_scale) = (1.0f64, 1.0f64);
         for k in 0..=horizon {
             let w = if k == horizon { &self.hqn } else { &self.hq };
-            let rd = &mut self.rd_x[k * n..(k + 1) * n];
-            rd.copy_from_slice(&self.hx[k * n..(k + 1) * n]);
-            mat_vec_add(w, &self.x[k * n..(k + 1) * n], n, n, rd);
-            let adjoint = &mut self.g_x[k * n..(k + 1) * n];
-            adjoint.fill(0.0);
+            let cost = &mut self.cost_x[k * ln..(k + 1) * ln];
+            cost.copy_from_slice(&self.hx[k * ln..(k + 1) * ln]);
+            mat_vec_add(w, ln, &self.x[k * ln..(k + 1) * ln], n, cost);
+            // The dynamics terms A^T pi_{k+1} - pi_k, in rd_x.
+            let rd = &mut self.rd_x[k * ln..(k + 1) * ln];
+            rd.fill(0.0);
             if k < horizon {
-                mat_tvec_add(&self.a[k * n * n..(k + 1) * n * n], &self.pi[k * n..(k + 1) * n], n, n, adjoint);
+                mat_tvec_add(&self.a[k * n * ln..(k + 1) * n * ln], ln, &self.pi[k * ln..(k + 1) * ln], n, rd);
             }
             if k > 0 {
-                for (o, &v) in adjoint.iter_mut().zip(&self.pi[(k - 1) * n..k * n]) {
+                for (o, &v) in rd.iter_mut().zip(&self.pi[(k - 1) * ln..k * ln]) {
                     *o -= v;
                 }
-                cost_scale = cost_scale.max(max_abs(rd.iter()));
-                dyn_scale = dyn_scale.max(max_abs(adjoint.iter()));
+                cost_scale = cost_scale.max(max_abs(cost.iter()));
+                dyn_scale = dyn_scale.max(max_abs(rd.iter()));
             }
-            for (o, &v) in rd.iter_mut().zip(adjoint.iter()) {
-                *o += v;
-            }
+            add_assign(rd, cost);
             if k < horizon {
-                let rd = &mut self.rd_u[k * m..(k + 1) * m];
-                rd.copy_from_slice(&self.hu[k * m..(k + 1) * m]);
-                mat_vec_add(&self.hr, &self.u[k * m..(k + 1) * m], m, m, rd);
-                let adjoint = &mut self.g_u[k * m..(k + 1) * m];
-                adjoint.fill(0.0);
-                mat_tvec_add(&self.b[k * n * m..(k + 1) * n * m], &self.pi[k * n..(k + 1) * n], n, m, adjoint);
-                cost_scale = cost_scale.max(max_abs(rd.iter()));
-                dyn_scale = dyn_scale.max(max_abs(adjoint.iter()));
-                for (o, &v) in rd.iter_mut().zip(adjoint.iter()) {
-                    *o += v;
-                }
+                let cost = &mut self.cost_u[k * lm..(k + 1) * lm];
+                cost.copy_from_slice(&self.hu[k * lm..(k + 1) * lm]);
+                mat_vec_add(&self.hr, lm, &self.u[k * lm..(k + 1) * lm], m, cost);
+                let rd = &mut self.rd_u[k * lm..(k + 1) * lm];
+                rd.fill(0.0);
+                mat_tvec_add(&self.b[k * n * lm..(k + 1) * n * lm], lm, &self.pi[k * ln..(k + 1) * ln], n, rd);
+                cost_scale = cost_scale.max(max_abs(cost.iter()));
+                dyn_scale = dyn_scale.max(max_abs(rd.iter()));
+                add_assign(rd, cost);
             }
         }
         let (mut complementarity, mut bound_scale, mut rhs_scale) = (0.0, 0.0f64, 1.0f64);
@@ -427,18 +456,17 @@ impl Ipm {
         }
         let mut state_scale = 1.0f64;
         for k in 0..horizon {
-            let (a, b) = (&self.a[k * n * n..(k + 1) * n * n], &self.b[k * n * m..(k + 1) * n * m]);
-            let next = &self.x[(k + 1) * n..(k + 2) * n];
-            let r = &mut self.r_dyn[k * n..(k + 1) * n];
-            for ((o, &d), &xn) in r.iter_mut().zip(&self.d[k * n..(k + 1) * n]).zip(next) {
+            let next = &self.x[(k + 1) * ln..(k + 2) * ln];
+            let r = &mut self.r_dyn[k * ln..(k + 1) * ln];
+            for ((o, &d), &xn) in r.iter_mut().zip(&self.d[k * ln..(k + 1) * ln]).zip(next) {
                 *o = d - xn;
                 state_scale = state_scale.max(xn.abs()).max(d.abs());
             }
-            mat_vec_add(a, &self.x[k * n..(k + 1) * n], n, n, r);
-            mat_vec_add(b, &self.u[k * m..(k + 1) * m], n, m, r);
+            mat_vec_add(&self.a[k * n * ln..(k + 1) * n * ln], ln, &self.x[k * ln..(k + 1) * ln], n, r);
+            mat_vec_add(&self.b[k * n * lm..(k + 1) * n * lm], lm, &self.u[k * lm..(k + 1) * lm], n, r);
         }
         // x_0 is fixed: its stationarity row has no meaning.
-        let stat = max_abs(self.rd_x[n..].iter().chain(&self.rd_u)) / cost_scale.max(dyn_scale).max(bound_scale);
+        let stat = max_abs(self.rd_x[ln..].iter().chain(&self.rd_u)) / cost_scale.max(dyn_scale).max(bound_scale);
         let dyn_res = max_abs(self.r_dyn.iter()) / state_scale;
         let prim = max_abs(self.r_p.iter()) / rhs_scale;
         let mu = if self.bounds.is_empty() { 0.0 } else { complementarity / self.bounds.len() as f64 };
@@ -460,59 +488,60 @@ impl Ipm {
     }
 
     /// The matrix part of the backward Riccati recursion; false if some `Hu_k` is not positive
-    /// definite. Every product is written row by row as scaled row additions, so the inner
-    /// loops run over contiguous rows without a reduction.
+    /// definite. Every product is a sequence of whole-row additions over padded rows.
     #[inline(always)]
     fn factorize(&mut self) -> bool {
-        let (n, m, horizon) = (self.n, self.m, self.horizon);
-        let nn = n * n;
+        let (n, m, ln, lm, horizon) = (self.n, self.m, self.ln, self.lm, self.horizon);
+        let pn = n * ln;
         {
-            let p_n = &mut self.p_mat[horizon * nn..(horizon + 1) * nn];
+            let p_n = &mut self.p_mat[horizon * pn..(horizon + 1) * pn];
             p_n.copy_from_slice(&self.hqn);
             for i in 0..n {
-                p_n[i * n + i] += self.sig_x[horizon * n + i];
+                p_n[i * ln + i] += self.sig_x[horizon * ln + i];
             }
         }
         for k in (0..horizon).rev() {
-            let (head, tail) = self.p_mat.split_at_mut((k + 1) * nn);
-            let p_next = &tail[..nn];
-            let p_k = &mut head[k * nn..];
-            let p_k = &mut p_k[..nn];
-            let (a, b) = (&self.a[k * nn..(k + 1) * nn], &self.b[k * n * m..(k + 1) * n * m]);
-            // PA = P A, PB = P B.
-            mat_mul(p_next, a, n, n, n, &mut self.pa);
-            mat_mul(p_next, b, n, n, m, &mut self.pb);
-            // Hu = H_R + Sigma_u + B^T P B into the Cholesky slot, G = B^T P A.
+            let (head, tail) = self.p_mat.split_at_mut((k + 1) * pn);
+            let p_next = &tail[..pn];
+            let p_k = &mut head[k * pn..(k + 1) * pn];
+            let (a, b) = (&self.a[k * n * ln..(k + 1) * n * ln], &self.b[k * n * lm..(k + 1) * n * lm]);
+            // PA = P A, PB = P B (P is symmetric: its rows are its columns).
+            mat_mul(p_next, ln, a, ln, n, n, &mut self.pa);
+            mat_mul(p_next, ln, b, lm, n, n, &mut self.pb);
+            // Hu = H_R + Sigma_u + B^T P B, G = B^T P A.
+            self.bpb.copy_from_slice(&self.hr);
+            mat_tmul_add(b, lm, &self.pb, lm, n, m, &mut self.bpb);
             let chol = &mut self.chol[k * m * m..(k + 1) * m * m];
-            chol.copy_from_slice(&self.hr);
-            mat_tmul_add(b, &self.pb, n, m, m, chol);
             for i in 0..m {
-                chol[i * m + i] += self.sig_u[k * m + i];
+                for j in 0..m {
+                    chol[i * m + j] = self.bpb[i * lm + j];
+                }
+                chol[i * m + i] += self.sig_u[k * lm + i];
             }
-            let g = &mut self.g_mat[k * m * n..(k + 1) * m * n];
+            let g = &mut self.g_mat[k * m * ln..(k + 1) * m * ln];
             g.fill(0.0);
-            mat_tmul_add(b, &self.pa, n, m, n, g);
+            mat_tmul_add(b, lm, &self.pa, ln, n, m, g);
             if !cholesky(chol, m) {
                 return false;
             }
             // K = -Hu^-1 G: both triangular solves on whole rows of G.
-            let gain = &mut self.gain[k * m * n..(k + 1) * m * n];
+            let gain = &mut self.gain[k * m * ln..(k + 1) * m * ln];
             for (o, &v) in gain.iter_mut().zip(g.iter()) {
                 *o = -v;
             }
-            cholesky_solve_rows(chol, m, n, gain);
+            cholesky_solve_rows(chol, m, ln, gain);
             // P_k = H_Q + Sigma_x + A^T P A + G^T K, symmetrized.
             p_k.copy_from_slice(&self.hq);
             for i in 0..n {
-                p_k[i * n + i] += self.sig_x[k * n + i];
+                p_k[i * ln + i] += self.sig_x[k * ln + i];
             }
-            mat_tmul_add(a, &self.pa, n, n, n, p_k);
-            mat_tmul_add(g, gain, m, n, n, p_k);
+            mat_tmul_add(a, ln, &self.pa, ln, n, n, p_k);
+            mat_tmul_add(g, ln, gain, ln, m, n, p_k);
             for i in 0..n {
                 for j in 0..i {
-                    let v = 0.5 * (p_k[i * n + j] + p_k[j * n + i]);
-                    p_k[i * n + j] = v;
-                    p_k[j * n + i] = v;
+                    let v = 0.5 * (p_k[i * ln + j] + p_k[j * ln + i]);
+                    p_k[i * ln + j] = v;
+                    p_k[j * ln + i] = v;
                 }
             }
         }
@@ -523,21 +552,11 @@ impl Ipm {
     /// linear terms, the vector part of the recursion, the forward pass, then `ds`, `dlambda`.
     #[inline(always)]
     fn newton_direction(&mut self) {
-        let (n, m, horizon) = (self.n, self.m, self.horizon);
-        let nn = n * n;
-        // g = H w + h + C^T lambda + C^T S^-1 (Lambda r_p - r_c): the stationarity residual
-        // without the dynamics terms, plus the bound terms.
-        for k in 0..=horizon {
-            let w = if k == horizon { &self.hqn } else { &self.hq };
-            let gx = &mut self.g_x[k * n..(k + 1) * n];
-            gx.copy_from_slice(&self.hx[k * n..(k + 1) * n]);
-            mat_vec_add(w, &self.x[k * n..(k + 1) * n], n, n, gx);
-            if k < horizon {
-                let gu = &mut self.g_u[k * m..(k + 1) * m];
-                gu.copy_from_slice(&self.hu[k * m..(k + 1) * m]);
-                mat_vec_add(&self.hr, &self.u[k * m..(k + 1) * m], m, m, gu);
-            }
-        }
+        let (n, m, ln, lm, horizon) = (self.n, self.m, self.ln, self.lm, self.horizon);
+        let pn = n * ln;
+        // g = H w + h + C^T lambda + C^T S^-1 (Lambda r_p - r_c).
+        self.g_x.copy_from_slice(&self.cost_x);
+        self.g_u.copy_from_slice(&self.cost_u);
         for r in 0..self.bounds.len() {
             let Bound { var, sign, .. } = self.bounds[r];
             let term = sign * (self.lam[r] + (self.lam[r] * self.r_p[r] - self.r_c[r]) / self.s[r]);
@@ -546,45 +565,45 @@ impl Ipm {
                 (false, idx) => self.g_x[idx] += term,
             }
         }
-        // Backward vector pass: v = P r_dyn + p, k = -Hu^-1 (g_u + B^T v), p = g_x + A^T v + G^T k.
-        self.p_vec[horizon * n..].copy_from_slice(&self.g_x[horizon * n..]);
+        // Backward: v = P r_dyn + p, k = -Hu^-1 (g_u + B^T v), p = g_x + A^T v + G^T k.
+        self.p_vec[horizon * ln..].copy_from_slice(&self.g_x[horizon * ln..]);
         for k in (0..horizon).rev() {
-            let p_next = &self.p_mat[(k + 1) * nn..(k + 2) * nn];
-            let (a, b) = (&self.a[k * nn..(k + 1) * nn], &self.b[k * n * m..(k + 1) * n * m]);
-            self.tmp_n.copy_from_slice(&self.p_vec[(k + 1) * n..(k + 2) * n]);
-            mat_vec_add(p_next, &self.r_dyn[k * n..(k + 1) * n], n, n, &mut self.tmp_n);
-            self.tmp_m.copy_from_slice(&self.g_u[k * m..(k + 1) * m]);
-            mat_tvec_add(b, &self.tmp_n, n, m, &mut self.tmp_m);
+            let p_next = &self.p_mat[(k + 1) * pn..(k + 2) * pn];
+            let (a, b) = (&self.a[k * n * ln..(k + 1) * n * ln], &self.b[k * n * lm..(k + 1) * n * lm]);
+            self.tmp_n.copy_from_slice(&self.p_vec[(k + 1) * ln..(k + 2) * ln]);
+            mat_vec_add(p_next, ln, &self.r_dyn[k * ln..(k + 1) * ln], n, &mut self.tmp_n);
+            self.tmp_m.copy_from_slice(&self.g_u[k * lm..(k + 1) * lm]);
+            mat_tvec_add(b, lm, &self.tmp_n, n, &mut self.tmp_m);
             for v in self.tmp_m.iter_mut() {
                 *v = -*v;
             }
             cholesky_solve(&self.chol[k * m * m..(k + 1) * m * m], m, &mut self.tmp_m);
-            self.k_ff[k * m..(k + 1) * m].copy_from_slice(&self.tmp_m);
-            let g = &self.g_mat[k * m * n..(k + 1) * m * n];
-            let p_k = &mut self.p_vec[k * n..(k + 1) * n];
-            p_k.copy_from_slice(&self.g_x[k * n..(k + 1) * n]);
-            mat_tvec_add(a, &self.tmp_n, n, n, p_k);
-            mat_tvec_add(g, &self.tmp_m, m, n, p_k);
+            self.k_ff[k * lm..(k + 1) * lm].copy_from_slice(&self.tmp_m);
+            let g = &self.g_mat[k * m * ln..(k + 1) * m * ln];
+            let p_k = &mut self.p_vec[k * ln..(k + 1) * ln];
+            p_k.copy_from_slice(&self.g_x[k * ln..(k + 1) * ln]);
+            mat_tvec_add(a, ln, &self.tmp_n, n, p_k);
+            mat_tvec_add(g, ln, &self.tmp_m, m, p_k);
         }
-        // Forward pass: du = K dx + k, dx+ = A dx + B du + r_dyn, pi+ = P dx+ + p.
-        self.dx[..n].fill(0.0);
+        // Forward: du = K dx + k, dx+ = A dx + B du + r_dyn, pi+ = P dx+ + p.
+        self.dx[..ln].fill(0.0);
         for k in 0..horizon {
-            let (a, b) = (&self.a[k * nn..(k + 1) * nn], &self.b[k * n * m..(k + 1) * n * m]);
-            let gain = &self.gain[k * m * n..(k + 1) * m * n];
-            let (dx_head, dx_tail) = self.dx.split_at_mut((k + 1) * n);
-            let dx_k = &dx_head[k * n..];
-            let du_k = &mut self.du[k * m..(k + 1) * m];
-            du_k.copy_from_slice(&self.k_ff[k * m..(k + 1) * m]);
-            mat_vec_add(gain, dx_k, m, n, du_k);
-            let dx_next = &mut dx_tail[..n];
-            dx_next.copy_from_slice(&self.r_dyn[k * n..(k + 1) * n]);
-            mat_vec_add(a, dx_k, n, n, dx_next);
-            mat_vec_add(b, du_k, n, m, dx_next);
-            let p_next = &self.p_mat[(k + 1) * nn..(k + 2) * nn];
-            let dpi = &mut self.dpi[k * n..(k + 1) * n];
-            dpi.copy_from_slice(&self.p_vec[(k + 1) * n..(k + 2) * n]);
-            mat_vec_add(p_next, dx_next, n, n, dpi);
-            for (d, &pi) in dpi.iter_mut().zip(&self.pi[k * n..(k + 1) * n]) {
+            let (a, b) = (&self.a[k * n * ln..(k + 1) * n * ln], &self.b[k * n * lm..(k + 1) * n * lm]);
+            let gain = &self.gain[k * m * ln..(k + 1) * m * ln];
+            let (dx_head, dx_tail) = self.dx.split_at_mut((k + 1) * ln);
+            let dx_k = &dx_head[k * ln..];
+            let du_k = &mut self.du[k * lm..(k + 1) * lm];
+            du_k.copy_from_slice(&self.k_ff[k * lm..(k + 1) * lm]);
+            mat_vec_add(gain, ln, dx_k, m, du_k);
+            let dx_next = &mut dx_tail[..ln];
+            dx_next.copy_from_slice(&self.r_dyn[k * ln..(k + 1) * ln]);
+            mat_vec_add(a, ln, dx_k, n, dx_next);
+            mat_vec_add(b, lm, du_k, n, dx_next);
+            let p_next = &self.p_mat[(k + 1) * pn..(k + 2) * pn];
+            let dpi = &mut self.dpi[k * ln..(k + 1) * ln];
+            dpi.copy_from_slice(&self.p_vec[(k + 1) * ln..(k + 2) * ln]);
+            mat_vec_add(p_next, ln, dx_next, n, dpi);
+            for (d, &pi) in dpi.iter_mut().zip(&self.pi[k * ln..(k + 1) * ln]) {
                 *d -= pi;
             }
         }
@@ -611,60 +630,92 @@ impl Ipm {
     }
 }
 
-/// `c (r x q) = a (r x k) b (k x q)`, all row-major.
+/// `c += v * b` over whole blocks (lengths are multiples of [`LANES`]).
 #[inline(always)]
-fn mat_mul(a: &[f64], b: &[f64], r: usize, k: usize, q: usize, c: &mut [f64]) {
-    for (c_row, a_row) in c[..r * q].chunks_exact_mut(q).zip(a.chunks_exact(k)) {
+fn axpy(c: &mut [f64], v: f64, b: &[f64]) {
+    // Whole blocks are loaded before any is stored, which tells the compiler the rows do not
+    // overlap; element by element it must assume they might, and stays scalar.
+    for (cb, bb) in c.as_chunks_mut::<LANES>().0.iter_mut().zip(b.as_chunks::<LANES>().0) {
+        let (mut cv, bv) = (*cb, *bb);
+        for l in 0..LANES {
+            cv[l] += v * bv[l];
+        }
+        *cb = cv;
+    }
+}
+
+/// `c += b` over whole blocks.
+#[inline(always)]
+fn add_assign(c: &mut [f64], b: &[f64]) {
+    for (cb, bb) in c.as_chunks_mut::<LANES>().0.iter_mut().zip(b.as_chunks::<LANES>().0) {
+        let (mut cv, bv) = (*cb, *bb);
+        for l in 0..LANES {
+            cv[l] += bv[l];
+        }
+        *cb = cv;
+    }
+}
+
+/// The dot product of two padded rows: one accumulator per lane, then a fixed pairwise sum.
+#[inline(always)]
+fn dot(a: &[f64], b: &[f64]) -> f64 {
+    let mut acc = [0.0f64; LANES];
+    for (ab, bb) in a.as_chunks::<LANES>().0.iter().zip(b.as_chunks::<LANES>().0) {
+        let (av, bv) = (*ab, *bb);
+        for l in 0..LANES {
+            acc[l] += av[l] * bv[l];
+        }
+    }
+    ((acc[0] + acc[4]) + (acc[2] + acc[6])) + ((acc[1] + acc[5]) + (acc[3] + acc[7]))
+}
+
+/// `c (rows x ldc) = a (rows x inner, row stride lda) b (inner rows of stride ldc)`.
+#[inline(always)]
+fn mat_mul(a: &[f64], lda: usize, b: &[f64], ldc: usize, rows: usize, inner: usize, c: &mut [f64]) {
+    for i in 0..rows {
+        let c_row = &mut c[i * ldc..(i + 1) * ldc];
         c_row.fill(0.0);
-        for (&coefficient, b_row) in a_row.iter().zip(b.chunks_exact(q)) {
-            for (o, &v) in c_row.iter_mut().zip(b_row) {
-                *o += coefficient * v;
-            }
+        for l in 0..inner {
+            axpy(c_row, a[i * lda + l], &b[l * ldc..(l + 1) * ldc]);
         }
     }
 }
 
-/// `c (r x q) += a^T b` with `a` (k x r) and `b` (k x q) row-major.
+/// `c (rows x ldc) += a^T b` with `a` (inner x rows, stride lda) and `b` (inner x ldc).
 #[inline(always)]
-fn mat_tmul_add(a: &[f64], b: &[f64], k: usize, r: usize, q: usize, c: &mut [f64]) {
-    for (a_row, b_row) in a[..k * r].chunks_exact(r).zip(b.chunks_exact(q)) {
-        for (c_row, &coefficient) in c.chunks_exact_mut(q).zip(a_row) {
-            for (o, &v) in c_row.iter_mut().zip(b_row) {
-                *o += coefficient * v;
-            }
+fn mat_tmul_add(a: &[f64], lda: usize, b: &[f64], ldc: usize, inner: usize, rows: usize, c: &mut [f64]) {
+    for l in 0..inner {
+        let b_row = &b[l * ldc..(l + 1) * ldc];
+        for i in 0..rows {
+            axpy(&mut c[i * ldc..(i + 1) * ldc], a[l * lda + i], b_row);
         }
     }
 }
 
-/// `y (r) += a (r x c) x`.
+/// `y[..rows] += a x` with `a` (rows x lda) and `x` padded to `lda`.
 #[inline(always)]
-fn mat_vec_add(a: &[f64], x: &[f64], r: usize, c: usize, y: &mut [f64]) {
-    for (yi, a_row) in y[..r].iter_mut().zip(a.chunks_exact(c)) {
-        *yi += a_row.iter().zip(x).map(|(p, q)| p * q).sum::<f64>();
+fn mat_vec_add(a: &[f64], lda: usize, x: &[f64], rows: usize, y: &mut [f64]) {
+    for i in 0..rows {
+        y[i] += dot(&a[i * lda..(i + 1) * lda], &x[..lda]);
     }
 }
 
-/// `y (c) += a^T x` with `a` (r x c).
+/// `y (padded to lda) += a^T x[..rows]` with `a` (rows x lda).
 #[inline(always)]
-fn mat_tvec_add(a: &[f64], x: &[f64], r: usize, c: usize, y: &mut [f64]) {
-    for (a_row, &xi) in a[..r * c].chunks_exact(c).zip(x) {
-        for (o, &v) in y.iter_mut().zip(a_row) {
-            *o += xi * v;
-        }
+fn mat_tvec_add(a: &[f64], lda: usize, x: &[f64], rows: usize, y: &mut [f64]) {
+    for i in 0..rows {
+        axpy(&mut y[..lda], x[i], &a[i * lda..(i + 1) * lda]);
     }
 }
 
-/// Solves `L L^T Y = Y0` in place for the `m x q` row-major right-hand side `Y0`.
+/// Solves `L L^T Y = Y0` in place for the `m x q` row-major right-hand side `Y0` (`q` padded).
 #[inline(always)]
 fn cholesky_solve_rows(l: &[f64], m: usize, q: usize, rows: &mut [f64]) {
     for i in 0..m {
         let (done, rest) = rows.split_at_mut(i * q);
         let row = &mut rest[..q];
         for j in 0..i {
-            let coefficient = l[i * m + j];
-            for (o, &v) in row.iter_mut().zip(&done[j * q..(j + 1) * q]) {
-                *o -= coefficient * v;
-            }
+            axpy(row, -l[i * m + j], &done[j * q..(j + 1) * q]);
         }
         let inv = 1.0 / l[i * m + i];
         row.iter_mut().for_each(|v| *v *= inv);
@@ -673,10 +724,7 @@ fn cholesky_solve_rows(l: &[f64], m: usize, q: usize, rows: &mut [f64]) {
         let (head, later) = rows.split_at_mut((i + 1) * q);
         let row = &mut head[i * q..];
         for j in i + 1..m {
-            let coefficient = l[j * m + i];
-            for (o, &v) in row.iter_mut().zip(&later[(j - i - 1) * q..(j - i) * q]) {
-                *o -= coefficient * v;
-            }
+            axpy(row, -l[j * m + i], &later[(j - i - 1) * q..(j - i) * q]);
         }
         let inv = 1.0 / l[i * m + i];
         row.iter_mut().for_each(|v| *v *= inv);
@@ -808,8 +856,13 @@ impl QpBackend for RiccatiQp {
         if self.used_fallback {
             return self.fallback.step(lin, dx0, dx, du, slacks);
         }
-        dx.copy_from_slice(&self.ipm.x);
-        du.copy_from_slice(&self.ipm.u);
+        let (n, m, ln, lm) = (self.ipm.n, self.ipm.m, self.ipm.ln, self.ipm.lm);
+        for (k, row) in dx.chunks_exact_mut(n).enumerate() {
+            row.copy_from_slice(&self.ipm.x[k * ln..k * ln + n]);
+        }
+        for (k, row) in du.chunks_exact_mut(m).enumerate() {
+            row.copy_from_slice(&self.ipm.u[k * lm..k * lm + m]);
+        }
     }
 
     fn settings(&self) -> QpSettings {
