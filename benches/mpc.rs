@@ -102,7 +102,12 @@ fn bench_solver<D: Dynamics>(c: &mut Criterion, id: &str, mut solver: RtiSolver<
 /// How far the real-time QP's first input is from the same QP solved to 1e-12: for every
 /// recorded state, two solvers linearize at the same held plan (`x`, hover thrust) and each
 /// solves that one QP. Printed per QP form, median and max over the states (in newtons).
-fn real_time_accuracy<D: Dynamics>(form: QpForm, make: impl Fn(RtiSettings) -> RtiSolver<D>, states: &[Vec<f64>], u_hold: &[f64]) {
+fn real_time_accuracy<D: Dynamics>(
+    form: QpForm,
+    make: impl Fn(RtiSettings) -> RtiSolver<D>,
+    states: &[Vec<f64>],
+    u_hold: &[f64],
+) {
     let tight = QpSettings { tolerance: 1e-12, max_iterations: 200, ..QpSettings::accurate() };
     let mut fast = make(RtiSettings { qp_form: form, ..RtiSettings::default() });
     let mut exact = make(RtiSettings { qp_form: form, qp: tight, ..RtiSettings::default() });

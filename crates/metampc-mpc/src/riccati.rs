@@ -45,7 +45,9 @@
 
 use metampc_core::simd::{Kernel, active_path, run_on};
 
-use crate::error::{Result, check_finite};
+use metampc_core::{InvalidSetting, NonFinite};
+
+use crate::error::{MpcError, Result, check_finite};
 use crate::ocp::Ocp;
 use crate::qp::{BoundRow, Linearization, QpBackend, QpOutcome, QpSettings};
 use crate::report::QpFailure;
@@ -81,13 +83,13 @@ enum IpmFailure {
 type IpmResult = std::result::Result<u32, (IpmFailure, u32)>;
 
 /// One solve as a [`Kernel`] for the instruction-set dispatcher.
-struct IpmRun<'a> {
-    ipm: &'a mut Ipm,
+struct IpmRun<'a, const W: usize> {
+    ipm: &'a mut Ipm<W>,
     dx0: &'a [f64],
     settings: &'a QpSettings,
 }
 
-impl Kernel for IpmRun<'_> {
+impl<const W: usize> Kernel for IpmRun<'_, W> {
     type Output = IpmResult;
     #[inline(always)]
     fn run(self) -> IpmResult {
@@ -95,85 +97,86 @@ impl Kernel for IpmRun<'_> {
     }
 }
 
-/// Width of the padded rows: every matrix row and every stage vector is stored with its length
-/// rounded up to a multiple of this, zeros in the padding, so the inner loops run over whole
-/// fixed-size blocks that the compiler turns into vector instructions (one AVX-512 register,
-/// two AVX2 ones) without remainder loops.
-const LANES: usize = 8;
+/// A padded row: every matrix row and every stage vector of the method is one of these, its
+/// `n` (or `m`) entries first and zeros after, with the width `W` a compile-time constant (8,
+/// 16, 24 or 32, the smallest that holds `max(n, m)`). The row operations then compile to a
+/// fixed sequence of vector instructions with no loop or bounds check around them: at these
+/// sizes those, not the arithmetic, are what costs.
+type Row<const W: usize> = [f64; W];
 
-/// `n` rounded up to whole blocks.
-fn padded(n: usize) -> usize {
-    n.div_ceil(LANES) * LANES
-}
+/// The widths the structured path is compiled for.
+const WIDTHS: [usize; 4] = [8, 16, 24, 32];
 
-/// The interior-point iterates, residuals and Riccati factors, all sized at construction. A
-/// state row or vector has length `ln = padded(n)`, an input one `lm = padded(m)`.
-struct Ipm {
+/// The interior-point iterates, residuals and Riccati factors for rows of width `W`, all sized
+/// at construction.
+struct Ipm<const W: usize> {
     n: usize,
     m: usize,
-    ln: usize,
-    lm: usize,
     horizon: usize,
     bounds: Vec<Bound>,
-    /// Problem data: dynamics (`n x ln`, `n x lm` per stage), Hessian blocks, linear terms,
-    /// bound right-hand sides.
-    a: Vec<f64>,
-    b: Vec<f64>,
-    d: Vec<f64>,
-    hq: Vec<f64>,
-    hr: Vec<f64>,
-    hqn: Vec<f64>,
-    hx: Vec<f64>,
-    hu: Vec<f64>,
+    /// Problem data: dynamics (`n` rows per stage for `A` and for `B`), Hessian blocks (`n`,
+    /// `m`, `n` rows), linear terms (one row per stage), bound right-hand sides.
+    a: Vec<Row<W>>,
+    b: Vec<Row<W>>,
+    /// `A^T` (`n` rows per stage) and `B^T` (`m` rows per stage): products with a vector are
+    /// then row additions, `A x = sum_i x_i A^T[i]`, instead of dot products whose horizontal
+    /// sums cost more than the arithmetic at these sizes.
+    at: Vec<Row<W>>,
+    bt: Vec<Row<W>>,
+    d: Vec<Row<W>>,
+    hq: Vec<Row<W>>,
+    hr: Vec<Row<W>>,
+    hqn: Vec<Row<W>>,
+    hx: Vec<Row<W>>,
+    hu: Vec<Row<W>>,
     rhs: Vec<f64>,
-    /// Iterates: states `(N + 1) x ln` (`x_0` fixed), inputs, dynamics and bound multipliers, slacks.
-    x: Vec<f64>,
-    u: Vec<f64>,
-    pi: Vec<f64>,
+    /// Iterates: states (`N + 1` rows, `x_0` fixed), inputs, dynamics and bound multipliers, slacks.
+    x: Vec<Row<W>>,
+    u: Vec<Row<W>>,
+    pi: Vec<Row<W>>,
     lam: Vec<f64>,
     s: Vec<f64>,
     /// Residuals: stationarity (states, inputs), dynamics, bounds.
-    rd_x: Vec<f64>,
-    rd_u: Vec<f64>,
-    r_dyn: Vec<f64>,
+    rd_x: Vec<Row<W>>,
+    rd_u: Vec<Row<W>>,
+    r_dyn: Vec<Row<W>>,
     r_p: Vec<f64>,
     r_c: Vec<f64>,
     /// The cost part `H w + h` of the gradient, from the residuals, reused by both solves.
-    cost_x: Vec<f64>,
-    cost_u: Vec<f64>,
+    cost_x: Vec<Row<W>>,
+    cost_u: Vec<Row<W>>,
     /// Barrier diagonals and Newton linear terms per variable.
-    sig_x: Vec<f64>,
-    sig_u: Vec<f64>,
-    g_x: Vec<f64>,
-    g_u: Vec<f64>,
-    /// Riccati factors: `P_k` (`n x ln`), `L_k` (Cholesky of `Hu_k`, `m x m`), `K_k` and `G_k`
-    /// (`m x ln`), `p_k`, `k_k`.
-    p_mat: Vec<f64>,
+    sig_x: Vec<Row<W>>,
+    sig_u: Vec<Row<W>>,
+    g_x: Vec<Row<W>>,
+    g_u: Vec<Row<W>>,
+    /// Riccati factors: `P_k` (`n` rows per stage), `L_k` (Cholesky of `Hu_k`, dense `m x m`),
+    /// `K_k` and `G_k` (`m` rows per stage), `p_k`, `k_k`.
+    p_mat: Vec<Row<W>>,
     chol: Vec<f64>,
-    gain: Vec<f64>,
-    g_mat: Vec<f64>,
-    p_vec: Vec<f64>,
-    k_ff: Vec<f64>,
-    /// Scratch: `P A` (`n x ln`), `P B` (`n x lm`), `B^T P B` (`m x lm`), a state and an input vector.
-    pa: Vec<f64>,
-    pb: Vec<f64>,
-    bpb: Vec<f64>,
-    tmp_n: Vec<f64>,
-    tmp_m: Vec<f64>,
+    gain: Vec<Row<W>>,
+    /// `K_k^T` (`n` rows per stage), for the forward pass.
+    gain_t: Vec<Row<W>>,
+    g_mat: Vec<Row<W>>,
+    p_vec: Vec<Row<W>>,
+    k_ff: Vec<Row<W>>,
+    /// Scratch: `P A`, `P B` (`n` rows), `B^T P B` (`m` rows).
+    pa: Vec<Row<W>>,
+    pb: Vec<Row<W>>,
+    bpb: Vec<Row<W>>,
     /// Newton step.
-    dx: Vec<f64>,
-    du: Vec<f64>,
-    dpi: Vec<f64>,
+    dx: Vec<Row<W>>,
+    du: Vec<Row<W>>,
+    dpi: Vec<Row<W>>,
     ds: Vec<f64>,
     dlam: Vec<f64>,
     ds_aff: Vec<f64>,
     dlam_aff: Vec<f64>,
 }
 
-impl Ipm {
+impl<const W: usize> Ipm<W> {
     fn new(ocp: &Ocp) -> Self {
         let (n, m, horizon) = (ocp.n, ocp.m, ocp.horizon);
-        let (ln, lm) = (padded(n), padded(m));
         let mut bounds = Vec::new();
         for k in 0..horizon {
             for j in 0..m {
@@ -198,54 +201,53 @@ impl Ipm {
             }
         }
         let nb = bounds.len();
-        let (xs, us) = ((horizon + 1) * ln, horizon * lm);
+        let rows = |count: usize| vec![[0.0; W]; count];
         let z = |len: usize| vec![0.0; len];
         Self {
             n,
             m,
-            ln,
-            lm,
             horizon,
             bounds,
-            a: z(horizon * n * ln),
-            b: z(horizon * n * lm),
-            d: z(horizon * ln),
-            hq: z(n * ln),
-            hr: z(m * lm),
-            hqn: z(n * ln),
-            hx: z(xs),
-            hu: z(us),
+            a: rows(horizon * n),
+            b: rows(horizon * n),
+            at: rows(horizon * n),
+            bt: rows(horizon * m),
+            d: rows(horizon),
+            hq: rows(n),
+            hr: rows(m),
+            hqn: rows(n),
+            hx: rows(horizon + 1),
+            hu: rows(horizon),
             rhs: z(nb),
-            x: z(xs),
-            u: z(us),
-            pi: z(horizon * ln),
+            x: rows(horizon + 1),
+            u: rows(horizon),
+            pi: rows(horizon),
             lam: z(nb),
             s: z(nb),
-            rd_x: z(xs),
-            rd_u: z(us),
-            r_dyn: z(horizon * ln),
+            rd_x: rows(horizon + 1),
+            rd_u: rows(horizon),
+            r_dyn: rows(horizon),
             r_p: z(nb),
             r_c: z(nb),
-            cost_x: z(xs),
-            cost_u: z(us),
-            sig_x: z(xs),
-            sig_u: z(us),
-            g_x: z(xs),
-            g_u: z(us),
-            p_mat: z((horizon + 1) * n * ln),
+            cost_x: rows(horizon + 1),
+            cost_u: rows(horizon),
+            sig_x: rows(horizon + 1),
+            sig_u: rows(horizon),
+            g_x: rows(horizon + 1),
+            g_u: rows(horizon),
+            p_mat: rows((horizon + 1) * n),
             chol: z(horizon * m * m),
-            gain: z(horizon * m * ln),
-            g_mat: z(horizon * m * ln),
-            p_vec: z(xs),
-            k_ff: z(us),
-            pa: z(n * ln),
-            pb: z(n * lm),
-            bpb: z(m * lm),
-            tmp_n: z(ln),
-            tmp_m: z(lm),
-            dx: z(xs),
-            du: z(us),
-            dpi: z(horizon * ln),
+            gain: rows(horizon * m),
+            gain_t: rows(horizon * n),
+            g_mat: rows(horizon * m),
+            p_vec: rows(horizon + 1),
+            k_ff: rows(horizon),
+            pa: rows(n),
+            pb: rows(n),
+            bpb: rows(m),
+            dx: rows(horizon + 1),
+            du: rows(horizon),
+            dpi: rows(horizon),
             ds: z(nb),
             dlam: z(nb),
             ds_aff: z(nb),
@@ -253,58 +255,57 @@ impl Ipm {
         }
     }
 
-    /// Flat index of a bound's variable in `x` or `u`, and whether it is an input.
-    #[inline(always)]
-    fn slot(&self, var: Var) -> (bool, usize) {
-        match var {
-            Var::U { k, j } => (true, k * self.lm + j),
-            Var::X { k, i } => (false, k * self.ln + i),
-        }
-    }
-
     #[inline(always)]
     fn value(&self, var: Var) -> f64 {
-        match self.slot(var) {
-            (true, idx) => self.u[idx],
-            (false, idx) => self.x[idx],
+        match var {
+            Var::U { k, j } => self.u[k][j],
+            Var::X { k, i } => self.x[k][i],
         }
     }
 
     #[inline(always)]
     fn step_value(&self, var: Var) -> f64 {
-        match self.slot(var) {
-            (true, idx) => self.du[idx],
-            (false, idx) => self.dx[idx],
+        match var {
+            Var::U { k, j } => self.du[k][j],
+            Var::X { k, i } => self.dx[k][i],
         }
     }
 
-    /// Copies the QP data of one linearization (everything but `dx_0`) into the padded layout.
+    /// Copies the QP data of one linearization (everything but `dx_0`) into padded rows.
     fn load(&mut self, ocp: &Ocp, lin: &Linearization<'_>) {
-        let (n, m, ln, lm, horizon) = (self.n, self.m, self.ln, self.lm, self.horizon);
-        let rows = |dst: &mut [f64], src: &[f64], count: usize, width: usize, ld: usize, scale: f64| {
-            for r in 0..count {
-                for c in 0..width {
-                    dst[r * ld + c] = scale * src[r * width + c];
+        let (n, m, horizon) = (self.n, self.m, self.horizon);
+        let rows = |dst: &mut [Row<W>], src: &[f64], width: usize, scale: f64| {
+            for (row, values) in dst.iter_mut().zip(src.chunks_exact(width)) {
+                for (o, &v) in row.iter_mut().zip(values) {
+                    *o = scale * v;
                 }
             }
         };
-        rows(&mut self.a, &lin.a[..horizon * n * n], horizon * n, n, ln, 1.0);
-        rows(&mut self.b, &lin.b[..horizon * n * m], horizon * n, m, lm, 1.0);
-        rows(&mut self.d, &lin.defects[..horizon * n], horizon, n, ln, 1.0);
-        rows(&mut self.hq, &ocp.q, n, n, ln, 2.0);
-        rows(&mut self.hr, &ocp.r, m, m, lm, 2.0);
-        rows(&mut self.hqn, &ocp.q_terminal, n, n, ln, 2.0);
+        rows(&mut self.a, &lin.a[..horizon * n * n], n, 1.0);
+        rows(&mut self.b, &lin.b[..horizon * n * m], m, 1.0);
+        rows(&mut self.d, &lin.defects[..horizon * n], n, 1.0);
+        for k in 0..horizon {
+            for p in 0..n {
+                for i in 0..n {
+                    self.at[k * n + i][p] = lin.a[(k * n + p) * n + i];
+                }
+                for j in 0..m {
+                    self.bt[k * m + j][p] = lin.b[(k * n + p) * m + j];
+                }
+            }
+        }
+        rows(&mut self.hq, &ocp.q, n, 2.0);
+        rows(&mut self.hr, &ocp.r, m, 2.0);
+        rows(&mut self.hqn, &ocp.q_terminal, n, 2.0);
         for k in 0..=horizon {
             let w = if k == horizon { &self.hqn } else { &self.hq };
             for i in 0..n {
-                self.hx[k * ln + i] =
-                    (0..n).map(|j| w[i * ln + j] * (lin.xb[k * n + j] - lin.x_ref[k * n + j])).sum::<f64>();
+                self.hx[k][i] = (0..n).map(|j| w[i][j] * (lin.xb[k * n + j] - lin.x_ref[k * n + j])).sum::<f64>();
             }
             if k < horizon {
                 for i in 0..m {
-                    self.hu[k * lm + i] = (0..m)
-                        .map(|j| self.hr[i * lm + j] * (lin.ub[k * m + j] - lin.u_ref[k * m + j]))
-                        .sum::<f64>();
+                    self.hu[k][i] =
+                        (0..m).map(|j| self.hr[i][j] * (lin.ub[k * m + j] - lin.u_ref[k * m + j])).sum::<f64>();
                 }
             }
         }
@@ -318,6 +319,25 @@ impl Ipm {
         }
     }
 
+    /// The first non-finite entry of the linear cost and the bound right-hand sides of the last
+    /// `load`, if any.
+    fn first_non_finite(&self) -> Option<NonFinite> {
+        let cost = self.hx.iter().chain(&self.hu).flatten().position(|v| !v.is_finite());
+        let bounds = self.rhs.iter().position(|v| !v.is_finite());
+        cost.map(|index| NonFinite { what: "QP linear cost", index })
+            .or(bounds.map(|index| NonFinite { what: "QP bounds", index }))
+    }
+
+    /// The solution of the last successful solve as dense steps.
+    fn write_step(&self, dx: &mut [f64], du: &mut [f64]) {
+        for (row, x) in dx.chunks_exact_mut(self.n).zip(&self.x) {
+            row.copy_from_slice(&x[..self.n]);
+        }
+        for (row, u) in du.chunks_exact_mut(self.m).zip(&self.u) {
+            row.copy_from_slice(&u[..self.m]);
+        }
+    }
+
     /// Runs the interior-point method from a cold start, compiled for the active instruction
     /// set (the loops are plain multiplies and adds in a fixed order, so every path gives the
     /// same bits); on success the iterates hold the solution. Returns the iteration count.
@@ -328,10 +348,10 @@ impl Ipm {
     #[inline(always)]
     fn solve_inner(&mut self, dx0: &[f64], settings: &QpSettings) -> IpmResult {
         let n = self.n;
-        self.x.fill(0.0);
-        self.x[..n].copy_from_slice(dx0);
-        self.u.fill(0.0);
-        self.pi.fill(0.0);
+        for row in self.x.iter_mut().chain(&mut self.u).chain(&mut self.pi) {
+            *row = [0.0; W];
+        }
+        self.x[0][..n].copy_from_slice(dx0);
         for r in 0..self.bounds.len() {
             let slack = self.rhs[r] - self.bounds[r].sign * self.value(self.bounds[r].var);
             self.s[r] = slack.max(1.0);
@@ -341,10 +361,10 @@ impl Ipm {
         // An active bound with a small multiplier sits `mu / lambda` from its limit, so a
         // complementarity of `tol` can leave the inputs far from the solution: ask for `tol^2`
         // (the last iterations converge quadratically, so this costs about two of them), down to
-        // 1e-16, below which the barrier terms `lambda / s` swamp the factorization. Should the
+        // 1e-14, below which the barrier terms `lambda / s` swamp the factorization. Should the
         // refinement break down anyway, an iterate that meets `tol` everywhere is accepted.
         // Measured on the quadrotor (README): `tol` alone leaves 1e-4 N, `tol^2` 3e-9 N.
-        let mu_tol = (tol * tol).max(1e-16);
+        let mu_tol = (tol * tol).max(1e-14);
         let nb = self.bounds.len().max(1) as f64;
         for iteration in 0..settings.max_iterations {
             let (stat, dyn_res, prim, mu) = self.residuals();
@@ -382,13 +402,13 @@ impl Ipm {
             self.newton_direction();
             let alpha = (0.995 * self.max_step()).min(1.0);
             for (v, dv) in self.x.iter_mut().zip(&self.dx) {
-                *v += alpha * dv;
+                axpy(v, alpha, dv);
             }
             for (v, dv) in self.u.iter_mut().zip(&self.du) {
-                *v += alpha * dv;
+                axpy(v, alpha, dv);
             }
             for (v, dv) in self.pi.iter_mut().zip(&self.dpi) {
-                *v += alpha * dv;
+                axpy(v, alpha, dv);
             }
             for r in 0..self.bounds.len() {
                 self.s[r] += alpha * self.ds[r];
@@ -409,45 +429,43 @@ impl Ipm {
     /// part of the gradient, `H w + h`, in `cost_x`, `cost_u`.
     #[inline(always)]
     fn residuals(&mut self) -> (f64, f64, f64, f64) {
-        let (n, m, ln, lm, horizon) = (self.n, self.m, self.ln, self.lm, self.horizon);
+        let (n, m, horizon) = (self.n, self.m, self.horizon);
         let (mut cost_scale, mut dyn_scale) = (1.0f64, 1.0f64);
         for k in 0..=horizon {
-            let w = if k == horizon { &self.hqn } else { &self.hq };
-            let cost = &mut self.cost_x[k * ln..(k + 1) * ln];
-            cost.copy_from_slice(&self.hx[k * ln..(k + 1) * ln]);
-            mat_vec_add(w, ln, &self.x[k * ln..(k + 1) * ln], n, cost);
-            // The dynamics terms A^T pi_{k+1} - pi_k, in rd_x.
-            let rd = &mut self.rd_x[k * ln..(k + 1) * ln];
-            rd.fill(0.0);
+            let w = if k == horizon { &self.hqn[..] } else { &self.hq[..] };
+            let mut cost = self.hx[k];
+            mat_tvec_add(w, &self.x[k], n, &mut cost);
+            // The dynamics terms A^T pi_{k+1} - pi_k.
+            let mut adjoint = [0.0; W];
             if k < horizon {
-                mat_tvec_add(&self.a[k * n * ln..(k + 1) * n * ln], ln, &self.pi[k * ln..(k + 1) * ln], n, rd);
+                mat_tvec_add(&self.a[k * n..(k + 1) * n], &self.pi[k], n, &mut adjoint);
             }
             if k > 0 {
-                for (o, &v) in rd.iter_mut().zip(&self.pi[(k - 1) * ln..k * ln]) {
-                    *o -= v;
-                }
+                axpy(&mut adjoint, -1.0, &self.pi[k - 1]);
                 cost_scale = cost_scale.max(max_abs(cost.iter()));
-                dyn_scale = dyn_scale.max(max_abs(rd.iter()));
+                dyn_scale = dyn_scale.max(max_abs(adjoint.iter()));
             }
-            add_assign(rd, cost);
+            self.cost_x[k] = cost;
+            axpy(&mut adjoint, 1.0, &cost);
+            self.rd_x[k] = adjoint;
             if k < horizon {
-                let cost = &mut self.cost_u[k * lm..(k + 1) * lm];
-                cost.copy_from_slice(&self.hu[k * lm..(k + 1) * lm]);
-                mat_vec_add(&self.hr, lm, &self.u[k * lm..(k + 1) * lm], m, cost);
-                let rd = &mut self.rd_u[k * lm..(k + 1) * lm];
-                rd.fill(0.0);
-                mat_tvec_add(&self.b[k * n * lm..(k + 1) * n * lm], lm, &self.pi[k * ln..(k + 1) * ln], n, rd);
+                let mut cost = self.hu[k];
+                mat_tvec_add(&self.hr, &self.u[k], m, &mut cost);
+                let mut adjoint = [0.0; W];
+                mat_tvec_add(&self.b[k * n..(k + 1) * n], &self.pi[k], n, &mut adjoint);
                 cost_scale = cost_scale.max(max_abs(cost.iter()));
-                dyn_scale = dyn_scale.max(max_abs(rd.iter()));
-                add_assign(rd, cost);
+                dyn_scale = dyn_scale.max(max_abs(adjoint.iter()));
+                self.cost_u[k] = cost;
+                axpy(&mut adjoint, 1.0, &cost);
+                self.rd_u[k] = adjoint;
             }
         }
         let (mut complementarity, mut bound_scale, mut rhs_scale) = (0.0, 0.0f64, 1.0f64);
         for r in 0..self.bounds.len() {
             let Bound { var, sign, .. } = self.bounds[r];
-            match self.slot(var) {
-                (true, idx) => self.rd_u[idx] += sign * self.lam[r],
-                (false, idx) => self.rd_x[idx] += sign * self.lam[r],
+            match var {
+                Var::U { k, j } => self.rd_u[k][j] += sign * self.lam[r],
+                Var::X { k, i } => self.rd_x[k][i] += sign * self.lam[r],
             }
             bound_scale = bound_scale.max(self.lam[r].abs());
             rhs_scale = rhs_scale.max(self.rhs[r].abs());
@@ -456,18 +474,17 @@ impl Ipm {
         }
         let mut state_scale = 1.0f64;
         for k in 0..horizon {
-            let next = &self.x[(k + 1) * ln..(k + 2) * ln];
-            let r = &mut self.r_dyn[k * ln..(k + 1) * ln];
-            for ((o, &d), &xn) in r.iter_mut().zip(&self.d[k * ln..(k + 1) * ln]).zip(next) {
-                *o = d - xn;
-                state_scale = state_scale.max(xn.abs()).max(d.abs());
-            }
-            mat_vec_add(&self.a[k * n * ln..(k + 1) * n * ln], ln, &self.x[k * ln..(k + 1) * ln], n, r);
-            mat_vec_add(&self.b[k * n * lm..(k + 1) * n * lm], lm, &self.u[k * lm..(k + 1) * lm], n, r);
+            let mut r = self.d[k];
+            axpy(&mut r, -1.0, &self.x[k + 1]);
+            state_scale = state_scale.max(max_abs(self.x[k + 1].iter())).max(max_abs(self.d[k].iter()));
+            mat_tvec_add(&self.at[k * n..(k + 1) * n], &self.x[k], n, &mut r);
+            mat_tvec_add(&self.bt[k * m..(k + 1) * m], &self.u[k], m, &mut r);
+            self.r_dyn[k] = r;
         }
         // x_0 is fixed: its stationarity row has no meaning.
-        let stat = max_abs(self.rd_x[ln..].iter().chain(&self.rd_u)) / cost_scale.max(dyn_scale).max(bound_scale);
-        let dyn_res = max_abs(self.r_dyn.iter()) / state_scale;
+        let stat =
+            max_abs(self.rd_x[1..].iter().chain(&self.rd_u).flatten()) / cost_scale.max(dyn_scale).max(bound_scale);
+        let dyn_res = max_abs(self.r_dyn.iter().flatten()) / state_scale;
         let prim = max_abs(self.r_p.iter()) / rhs_scale;
         let mu = if self.bounds.is_empty() { 0.0 } else { complementarity / self.bounds.len() as f64 };
         (stat, dyn_res, prim, mu)
@@ -476,72 +493,75 @@ impl Ipm {
     /// The barrier terms `lambda_j / s_j`, summed per variable.
     #[inline(always)]
     fn barrier_diagonal(&mut self) {
-        self.sig_x.fill(0.0);
-        self.sig_u.fill(0.0);
+        for row in self.sig_x.iter_mut().chain(&mut self.sig_u) {
+            *row = [0.0; W];
+        }
         for r in 0..self.bounds.len() {
             let sigma = self.lam[r] / self.s[r];
-            match self.slot(self.bounds[r].var) {
-                (true, idx) => self.sig_u[idx] += sigma,
-                (false, idx) => self.sig_x[idx] += sigma,
+            match self.bounds[r].var {
+                Var::U { k, j } => self.sig_u[k][j] += sigma,
+                Var::X { k, i } => self.sig_x[k][i] += sigma,
             }
         }
     }
 
     /// The matrix part of the backward Riccati recursion; false if some `Hu_k` is not positive
-    /// definite. Every product is a sequence of whole-row additions over padded rows.
+    /// definite. Every product is a sequence of whole-row additions.
     #[inline(always)]
     fn factorize(&mut self) -> bool {
-        let (n, m, ln, lm, horizon) = (self.n, self.m, self.ln, self.lm, self.horizon);
-        let pn = n * ln;
-        {
-            let p_n = &mut self.p_mat[horizon * pn..(horizon + 1) * pn];
-            p_n.copy_from_slice(&self.hqn);
-            for i in 0..n {
-                p_n[i * ln + i] += self.sig_x[horizon * ln + i];
-            }
+        let (n, m, horizon) = (self.n, self.m, self.horizon);
+        for i in 0..n {
+            self.p_mat[horizon * n + i] = self.hqn[i];
+            self.p_mat[horizon * n + i][i] += self.sig_x[horizon][i];
         }
         for k in (0..horizon).rev() {
-            let (head, tail) = self.p_mat.split_at_mut((k + 1) * pn);
-            let p_next = &tail[..pn];
-            let p_k = &mut head[k * pn..(k + 1) * pn];
-            let (a, b) = (&self.a[k * n * ln..(k + 1) * n * ln], &self.b[k * n * lm..(k + 1) * n * lm]);
+            let (head, tail) = self.p_mat.split_at_mut((k + 1) * n);
+            let p_next = &tail[..n];
+            let p_k = &mut head[k * n..(k + 1) * n];
+            let (a, b) = (&self.a[k * n..(k + 1) * n], &self.b[k * n..(k + 1) * n]);
             // PA = P A, PB = P B (P is symmetric: its rows are its columns).
-            mat_mul(p_next, ln, a, ln, n, n, &mut self.pa);
-            mat_mul(p_next, ln, b, lm, n, n, &mut self.pb);
+            mat_mul(p_next, a, n, n, &mut self.pa);
+            mat_mul(p_next, b, n, n, &mut self.pb);
             // Hu = H_R + Sigma_u + B^T P B, G = B^T P A.
-            self.bpb.copy_from_slice(&self.hr);
-            mat_tmul_add(b, lm, &self.pb, lm, n, m, &mut self.bpb);
+            self.bpb[..m].copy_from_slice(&self.hr[..m]);
+            mat_tmul_add(b, &self.pb, n, m, &mut self.bpb);
             let chol = &mut self.chol[k * m * m..(k + 1) * m * m];
             for i in 0..m {
-                for j in 0..m {
-                    chol[i * m + j] = self.bpb[i * lm + j];
-                }
-                chol[i * m + i] += self.sig_u[k * lm + i];
+                chol[i * m..(i + 1) * m].copy_from_slice(&self.bpb[i][..m]);
+                chol[i * m + i] += self.sig_u[k][i];
             }
-            let g = &mut self.g_mat[k * m * ln..(k + 1) * m * ln];
-            g.fill(0.0);
-            mat_tmul_add(b, lm, &self.pa, ln, n, m, g);
+            let g = &mut self.g_mat[k * m..(k + 1) * m];
+            g.fill([0.0; W]);
+            mat_tmul_add(b, &self.pa, n, m, g);
             if !cholesky(chol, m) {
                 return false;
             }
             // K = -Hu^-1 G: both triangular solves on whole rows of G.
-            let gain = &mut self.gain[k * m * ln..(k + 1) * m * ln];
-            for (o, &v) in gain.iter_mut().zip(g.iter()) {
-                *o = -v;
+            let gain = &mut self.gain[k * m..(k + 1) * m];
+            for (o, row) in gain.iter_mut().zip(g.iter()) {
+                *o = [0.0; W];
+                axpy(o, -1.0, row);
             }
-            cholesky_solve_rows(chol, m, ln, gain);
+            cholesky_solve_rows(chol, m, gain);
+            let gain_t = &mut self.gain_t[k * n..(k + 1) * n];
+            for (l, row) in gain_t.iter_mut().enumerate() {
+                *row = [0.0; W];
+                for (i, g_row) in gain.iter().enumerate() {
+                    row[i] = g_row[l];
+                }
+            }
             // P_k = H_Q + Sigma_x + A^T P A + G^T K, symmetrized.
-            p_k.copy_from_slice(&self.hq);
+            p_k.copy_from_slice(&self.hq[..n]);
             for i in 0..n {
-                p_k[i * ln + i] += self.sig_x[k * ln + i];
+                p_k[i][i] += self.sig_x[k][i];
             }
-            mat_tmul_add(a, ln, &self.pa, ln, n, n, p_k);
-            mat_tmul_add(g, ln, gain, ln, m, n, p_k);
+            mat_tmul_add(a, &self.pa, n, n, p_k);
+            mat_tmul_add(g, gain, m, n, p_k);
             for i in 0..n {
                 for j in 0..i {
-                    let v = 0.5 * (p_k[i * ln + j] + p_k[j * ln + i]);
-                    p_k[i * ln + j] = v;
-                    p_k[j * ln + i] = v;
+                    let v = 0.5 * (p_k[i][j] + p_k[j][i]);
+                    p_k[i][j] = v;
+                    p_k[j][i] = v;
                 }
             }
         }
@@ -552,60 +572,54 @@ impl Ipm {
     /// linear terms, the vector part of the recursion, the forward pass, then `ds`, `dlambda`.
     #[inline(always)]
     fn newton_direction(&mut self) {
-        let (n, m, ln, lm, horizon) = (self.n, self.m, self.ln, self.lm, self.horizon);
-        let pn = n * ln;
+        let (n, m, horizon) = (self.n, self.m, self.horizon);
         // g = H w + h + C^T lambda + C^T S^-1 (Lambda r_p - r_c).
         self.g_x.copy_from_slice(&self.cost_x);
         self.g_u.copy_from_slice(&self.cost_u);
         for r in 0..self.bounds.len() {
             let Bound { var, sign, .. } = self.bounds[r];
             let term = sign * (self.lam[r] + (self.lam[r] * self.r_p[r] - self.r_c[r]) / self.s[r]);
-            match self.slot(var) {
-                (true, idx) => self.g_u[idx] += term,
-                (false, idx) => self.g_x[idx] += term,
+            match var {
+                Var::U { k, j } => self.g_u[k][j] += term,
+                Var::X { k, i } => self.g_x[k][i] += term,
             }
         }
         // Backward: v = P r_dyn + p, k = -Hu^-1 (g_u + B^T v), p = g_x + A^T v + G^T k.
-        self.p_vec[horizon * ln..].copy_from_slice(&self.g_x[horizon * ln..]);
+        self.p_vec[horizon] = self.g_x[horizon];
         for k in (0..horizon).rev() {
-            let p_next = &self.p_mat[(k + 1) * pn..(k + 2) * pn];
-            let (a, b) = (&self.a[k * n * ln..(k + 1) * n * ln], &self.b[k * n * lm..(k + 1) * n * lm]);
-            self.tmp_n.copy_from_slice(&self.p_vec[(k + 1) * ln..(k + 2) * ln]);
-            mat_vec_add(p_next, ln, &self.r_dyn[k * ln..(k + 1) * ln], n, &mut self.tmp_n);
-            self.tmp_m.copy_from_slice(&self.g_u[k * lm..(k + 1) * lm]);
-            mat_tvec_add(b, lm, &self.tmp_n, n, &mut self.tmp_m);
-            for v in self.tmp_m.iter_mut() {
-                *v = -*v;
+            let p_next = &self.p_mat[(k + 1) * n..(k + 2) * n];
+            let (a, b) = (&self.a[k * n..(k + 1) * n], &self.b[k * n..(k + 1) * n]);
+            let mut v = self.p_vec[k + 1];
+            mat_tvec_add(p_next, &self.r_dyn[k], n, &mut v);
+            let mut kff = self.g_u[k];
+            mat_tvec_add(b, &v, n, &mut kff);
+            for e in kff.iter_mut() {
+                *e = -*e;
             }
-            cholesky_solve(&self.chol[k * m * m..(k + 1) * m * m], m, &mut self.tmp_m);
-            self.k_ff[k * lm..(k + 1) * lm].copy_from_slice(&self.tmp_m);
-            let g = &self.g_mat[k * m * ln..(k + 1) * m * ln];
-            let p_k = &mut self.p_vec[k * ln..(k + 1) * ln];
-            p_k.copy_from_slice(&self.g_x[k * ln..(k + 1) * ln]);
-            mat_tvec_add(a, ln, &self.tmp_n, n, p_k);
-            mat_tvec_add(g, ln, &self.tmp_m, m, p_k);
+            cholesky_solve(&self.chol[k * m * m..(k + 1) * m * m], m, &mut kff[..m]);
+            self.k_ff[k] = kff;
+            let mut p = self.g_x[k];
+            mat_tvec_add(a, &v, n, &mut p);
+            mat_tvec_add(&self.g_mat[k * m..(k + 1) * m], &kff, m, &mut p);
+            self.p_vec[k] = p;
         }
-        // Forward: du = K dx + k, dx+ = A dx + B du + r_dyn, pi+ = P dx+ + p.
-        self.dx[..ln].fill(0.0);
+        // Forward: du = K dx + k, dx+ = A dx + B du + r_dyn, pi+ = P dx+ + p (as row
+        // additions with the transposes; P is symmetric).
+        self.dx[0] = [0.0; W];
         for k in 0..horizon {
-            let (a, b) = (&self.a[k * n * ln..(k + 1) * n * ln], &self.b[k * n * lm..(k + 1) * n * lm]);
-            let gain = &self.gain[k * m * ln..(k + 1) * m * ln];
-            let (dx_head, dx_tail) = self.dx.split_at_mut((k + 1) * ln);
-            let dx_k = &dx_head[k * ln..];
-            let du_k = &mut self.du[k * lm..(k + 1) * lm];
-            du_k.copy_from_slice(&self.k_ff[k * lm..(k + 1) * lm]);
-            mat_vec_add(gain, ln, dx_k, m, du_k);
-            let dx_next = &mut dx_tail[..ln];
-            dx_next.copy_from_slice(&self.r_dyn[k * ln..(k + 1) * ln]);
-            mat_vec_add(a, ln, dx_k, n, dx_next);
-            mat_vec_add(b, lm, du_k, n, dx_next);
-            let p_next = &self.p_mat[(k + 1) * pn..(k + 2) * pn];
-            let dpi = &mut self.dpi[k * ln..(k + 1) * ln];
-            dpi.copy_from_slice(&self.p_vec[(k + 1) * ln..(k + 2) * ln]);
-            mat_vec_add(p_next, ln, dx_next, n, dpi);
-            for (d, &pi) in dpi.iter_mut().zip(&self.pi[k * ln..(k + 1) * ln]) {
-                *d -= pi;
-            }
+            let (at, bt) = (&self.at[k * n..(k + 1) * n], &self.bt[k * m..(k + 1) * m]);
+            let dx_k = self.dx[k];
+            let mut du = self.k_ff[k];
+            mat_tvec_add(&self.gain_t[k * n..(k + 1) * n], &dx_k, n, &mut du);
+            let mut next = self.r_dyn[k];
+            mat_tvec_add(at, &dx_k, n, &mut next);
+            mat_tvec_add(bt, &du, m, &mut next);
+            let mut dpi = self.p_vec[k + 1];
+            mat_tvec_add(&self.p_mat[(k + 1) * n..(k + 2) * n], &next, n, &mut dpi);
+            axpy(&mut dpi, -1.0, &self.pi[k]);
+            self.du[k] = du;
+            self.dx[k + 1] = next;
+            self.dpi[k] = dpi;
         }
         for r in 0..self.bounds.len() {
             let Bound { var, sign, .. } = self.bounds[r];
@@ -630,104 +644,68 @@ impl Ipm {
     }
 }
 
-/// `c += v * b` over whole blocks (lengths are multiples of [`LANES`]).
+/// `c += v * b`, one fixed sequence of vector operations.
 #[inline(always)]
-fn axpy(c: &mut [f64], v: f64, b: &[f64]) {
-    // Whole blocks are loaded before any is stored, which tells the compiler the rows do not
-    // overlap; element by element it must assume they might, and stays scalar.
-    for (cb, bb) in c.as_chunks_mut::<LANES>().0.iter_mut().zip(b.as_chunks::<LANES>().0) {
-        let (mut cv, bv) = (*cb, *bb);
-        for l in 0..LANES {
-            cv[l] += v * bv[l];
+fn axpy<const W: usize>(c: &mut Row<W>, v: f64, b: &Row<W>) {
+    for l in 0..W {
+        c[l] += v * b[l];
+    }
+}
+
+/// `c[i] = sum_{l < inner} a[i][l] b[l]` for the first `rows` rows.
+#[inline(always)]
+fn mat_mul<const W: usize>(a: &[Row<W>], b: &[Row<W>], rows: usize, inner: usize, c: &mut [Row<W>]) {
+    for (c_row, a_row) in c[..rows].iter_mut().zip(a) {
+        let mut acc = [0.0; W];
+        for (&coefficient, b_row) in a_row[..inner].iter().zip(b) {
+            axpy(&mut acc, coefficient, b_row);
         }
-        *cb = cv;
+        *c_row = acc;
     }
 }
 
-/// `c += b` over whole blocks.
+/// `c[i] += sum_{l < inner} a[l][i] b[l]` for the first `rows` rows (`c += a^T b`).
 #[inline(always)]
-fn add_assign(c: &mut [f64], b: &[f64]) {
-    for (cb, bb) in c.as_chunks_mut::<LANES>().0.iter_mut().zip(b.as_chunks::<LANES>().0) {
-        let (mut cv, bv) = (*cb, *bb);
-        for l in 0..LANES {
-            cv[l] += bv[l];
+fn mat_tmul_add<const W: usize>(a: &[Row<W>], b: &[Row<W>], inner: usize, rows: usize, c: &mut [Row<W>]) {
+    for (i, c_row) in c[..rows].iter_mut().enumerate() {
+        let mut acc = *c_row;
+        for (a_row, b_row) in a[..inner].iter().zip(b) {
+            axpy(&mut acc, a_row[i], b_row);
         }
-        *cb = cv;
+        *c_row = acc;
     }
 }
 
-/// The dot product of two padded rows: one accumulator per lane, then a fixed pairwise sum.
+/// `y += sum_{i < rows} x[i] a[i]` (`y += a^T x`).
 #[inline(always)]
-fn dot(a: &[f64], b: &[f64]) -> f64 {
-    let mut acc = [0.0f64; LANES];
-    for (ab, bb) in a.as_chunks::<LANES>().0.iter().zip(b.as_chunks::<LANES>().0) {
-        let (av, bv) = (*ab, *bb);
-        for l in 0..LANES {
-            acc[l] += av[l] * bv[l];
-        }
+fn mat_tvec_add<const W: usize>(a: &[Row<W>], x: &Row<W>, rows: usize, y: &mut Row<W>) {
+    let mut acc = *y;
+    for (a_row, &xi) in a[..rows].iter().zip(x) {
+        axpy(&mut acc, xi, a_row);
     }
-    ((acc[0] + acc[4]) + (acc[2] + acc[6])) + ((acc[1] + acc[5]) + (acc[3] + acc[7]))
+    *y = acc;
 }
 
-/// `c (rows x ldc) = a (rows x inner, row stride lda) b (inner rows of stride ldc)`.
+/// Solves `L L^T Y = Y0` in place for the `m` rows of `Y0`.
 #[inline(always)]
-fn mat_mul(a: &[f64], lda: usize, b: &[f64], ldc: usize, rows: usize, inner: usize, c: &mut [f64]) {
-    for i in 0..rows {
-        let c_row = &mut c[i * ldc..(i + 1) * ldc];
-        c_row.fill(0.0);
-        for l in 0..inner {
-            axpy(c_row, a[i * lda + l], &b[l * ldc..(l + 1) * ldc]);
-        }
-    }
-}
-
-/// `c (rows x ldc) += a^T b` with `a` (inner x rows, stride lda) and `b` (inner x ldc).
-#[inline(always)]
-fn mat_tmul_add(a: &[f64], lda: usize, b: &[f64], ldc: usize, inner: usize, rows: usize, c: &mut [f64]) {
-    for l in 0..inner {
-        let b_row = &b[l * ldc..(l + 1) * ldc];
-        for i in 0..rows {
-            axpy(&mut c[i * ldc..(i + 1) * ldc], a[l * lda + i], b_row);
-        }
-    }
-}
-
-/// `y[..rows] += a x` with `a` (rows x lda) and `x` padded to `lda`.
-#[inline(always)]
-fn mat_vec_add(a: &[f64], lda: usize, x: &[f64], rows: usize, y: &mut [f64]) {
-    for i in 0..rows {
-        y[i] += dot(&a[i * lda..(i + 1) * lda], &x[..lda]);
-    }
-}
-
-/// `y (padded to lda) += a^T x[..rows]` with `a` (rows x lda).
-#[inline(always)]
-fn mat_tvec_add(a: &[f64], lda: usize, x: &[f64], rows: usize, y: &mut [f64]) {
-    for i in 0..rows {
-        axpy(&mut y[..lda], x[i], &a[i * lda..(i + 1) * lda]);
-    }
-}
-
-/// Solves `L L^T Y = Y0` in place for the `m x q` row-major right-hand side `Y0` (`q` padded).
-#[inline(always)]
-fn cholesky_solve_rows(l: &[f64], m: usize, q: usize, rows: &mut [f64]) {
+fn cholesky_solve_rows<const W: usize>(l: &[f64], m: usize, rows: &mut [Row<W>]) {
     for i in 0..m {
-        let (done, rest) = rows.split_at_mut(i * q);
-        let row = &mut rest[..q];
+        let mut row = rows[i];
         for j in 0..i {
-            axpy(row, -l[i * m + j], &done[j * q..(j + 1) * q]);
+            axpy(&mut row, -l[i * m + j], &rows[j]);
         }
         let inv = 1.0 / l[i * m + i];
         row.iter_mut().for_each(|v| *v *= inv);
+        rows[i] = row;
     }
     for i in (0..m).rev() {
-        let (head, later) = rows.split_at_mut((i + 1) * q);
-        let row = &mut head[i * q..];
+        let mut row = rows[i];
         for j in i + 1..m {
-            axpy(row, -l[j * m + i], &later[(j - i - 1) * q..(j - i) * q]);
+            axpy(&mut row, -l[j * m + i], &rows[j]);
         }
         let inv = 1.0 / l[i * m + i];
         row.iter_mut().for_each(|v| *v *= inv);
+        rows[i] = row;
     }
 }
 
@@ -735,6 +713,38 @@ fn cholesky_solve_rows(l: &[f64], m: usize, q: usize, rows: &mut [f64]) {
 #[inline(always)]
 fn max_abs<'a>(values: impl Iterator<Item = &'a f64>) -> f64 {
     values.fold(0.0, |acc, v| if v.abs() <= acc { acc } else { v.abs() })
+}
+
+/// The method at the width the problem needs.
+enum AnyIpm {
+    W8(Ipm<8>),
+    W16(Ipm<16>),
+    W24(Ipm<24>),
+    W32(Ipm<32>),
+}
+
+/// Calls the same method on whichever width is in use.
+macro_rules! with_ipm {
+    ($any:expr, $ipm:ident => $body:expr) => {
+        match $any {
+            AnyIpm::W8($ipm) => $body,
+            AnyIpm::W16($ipm) => $body,
+            AnyIpm::W24($ipm) => $body,
+            AnyIpm::W32($ipm) => $body,
+        }
+    };
+}
+
+impl AnyIpm {
+    /// `None` when `max(n, m)` exceeds the widest row.
+    fn new(ocp: &Ocp) -> Option<Self> {
+        match WIDTHS.into_iter().find(|&w| w >= ocp.n.max(ocp.m))? {
+            8 => Some(AnyIpm::W8(Ipm::new(ocp))),
+            16 => Some(AnyIpm::W16(Ipm::new(ocp))),
+            24 => Some(AnyIpm::W24(Ipm::new(ocp))),
+            _ => Some(AnyIpm::W32(Ipm::new(ocp))),
+        }
+    }
 }
 
 /// In-place Cholesky factorization `M = L L^T` of a row-major `m x m` matrix (lower triangle);
@@ -784,7 +794,7 @@ fn cholesky_solve(l: &[f64], m: usize, rhs: &mut [f64]) {
 /// The structured QP backend: the Riccati interior-point method, with Clarabel's sparse QP as
 /// the fallback for the steps it cannot solve.
 pub(crate) struct RiccatiQp {
-    ipm: Ipm,
+    ipm: AnyIpm,
     settings: QpSettings,
     fallback: SparseQp,
     /// Whether the fallback's Clarabel solver exists (built at the first `build`, so that a
@@ -800,8 +810,11 @@ impl RiccatiQp {
     /// The backend for `ocp`, which must have only input and hard state boxes.
     pub(crate) fn new(ocp: &Ocp, settings: QpSettings) -> Result<Self> {
         settings.validate()?;
+        let ipm = AnyIpm::new(ocp).ok_or_else(|| {
+            MpcError::from(InvalidSetting::new("qp_form", "the Riccati form takes at most 32 states and 32 inputs"))
+        })?;
         Ok(Self {
-            ipm: Ipm::new(ocp),
+            ipm,
             settings,
             fallback: SparseQp::new(ocp, 0, settings)?,
             fallback_ready: false,
@@ -812,7 +825,7 @@ impl RiccatiQp {
 
     /// Whether the structured path can pose `ocp` with `path_dim` user constraints.
     pub(crate) fn supports(ocp: &Ocp, path_dim: usize) -> bool {
-        ocp.soft_box.is_none() && path_dim == 0
+        ocp.soft_box.is_none() && path_dim == 0 && ocp.n.max(ocp.m) <= WIDTHS[WIDTHS.len() - 1]
     }
 }
 
@@ -825,10 +838,12 @@ impl QpBackend for RiccatiQp {
         check_finite("QP dynamics", lin.a)?;
         check_finite("QP dynamics", lin.b)?;
         check_finite("QP defects", lin.defects)?;
-        self.ipm.load(ocp, lin);
-        check_finite("QP linear cost", &self.ipm.hx)?;
-        check_finite("QP linear cost", &self.ipm.hu)?;
-        check_finite("QP bounds", &self.ipm.rhs)?;
+        if let Some(bad) = with_ipm!(&mut self.ipm, ipm => {
+            ipm.load(ocp, lin);
+            ipm.first_non_finite()
+        }) {
+            return Err(MpcError::from(bad));
+        }
         if !self.fallback_ready {
             self.fallback.build(ocp, lin)?;
             self.fallback_ready = true;
@@ -838,7 +853,8 @@ impl QpBackend for RiccatiQp {
 
     fn solve(&mut self, ocp: &Ocp, lin: &Linearization<'_>, dx0: &[f64]) -> QpOutcome {
         self.used_fallback = false;
-        match self.ipm.solve(dx0, &self.settings) {
+        let settings = self.settings;
+        match with_ipm!(&mut self.ipm, ipm => ipm.solve(dx0, &settings)) {
             Ok(iterations) => QpOutcome { failure: None, inaccurate: false, iterations },
             Err((_, riccati_iterations)) => {
                 self.used_fallback = true;
@@ -856,13 +872,7 @@ impl QpBackend for RiccatiQp {
         if self.used_fallback {
             return self.fallback.step(lin, dx0, dx, du, slacks);
         }
-        let (n, m, ln, lm) = (self.ipm.n, self.ipm.m, self.ipm.ln, self.ipm.lm);
-        for (k, row) in dx.chunks_exact_mut(n).enumerate() {
-            row.copy_from_slice(&self.ipm.x[k * ln..k * ln + n]);
-        }
-        for (k, row) in du.chunks_exact_mut(m).enumerate() {
-            row.copy_from_slice(&self.ipm.u[k * lm..k * lm + m]);
-        }
+        with_ipm!(&self.ipm, ipm => ipm.write_step(dx, du));
     }
 
     fn settings(&self) -> QpSettings {
@@ -887,9 +897,11 @@ impl QpBackend for RiccatiQp {
         if self.used_fallback {
             return self.fallback.bound_duals(f);
         }
-        for (bound, &dual) in self.ipm.bounds.iter().zip(&self.ipm.lam) {
-            f(bound.row, dual);
-        }
+        with_ipm!(&self.ipm, ipm => {
+            for (bound, &dual) in ipm.bounds.iter().zip(&ipm.lam) {
+                f(bound.row, dual);
+            }
+        });
     }
 
     fn structured_fallbacks(&self) -> u64 {

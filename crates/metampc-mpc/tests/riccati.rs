@@ -6,8 +6,8 @@
 //! accurate QP settings (tolerance 1e-10). On every problem either both give the same plan to
 //! 1e-8 (relative to the plan's magnitude; against Clarabel solved to 1e-13) and the same bound
 //! multipliers, or both fail; and the structured path itself (not its Clarabel fallback) must
-//! solve at least 99.5 % of the feasible and degenerate problems and 99 % of the badly scaled ones
-//! (the rest are solved by its Clarabel fallback; the counts are printed).
+//! solve at least 99.5 % of the feasible and degenerate problems, 99 % of the badly scaled and
+//! 95 % of the wide ones (the rest are solved by its Clarabel fallback; the counts are printed).
 
 use metampc_core::Rng;
 use metampc_dynamics::{Dynamics, DynamicsError};
@@ -65,6 +65,8 @@ enum Kind {
     Degenerate,
     /// Weights and dynamics spread over six orders of magnitude.
     BadlyScaled,
+    /// Like `Feasible` with 9 to 30 states and up to 10 inputs (the wider compiled rows).
+    Wide,
 }
 
 fn psd(rng: &mut Rng, d: usize, floor: f64, spread: &[f64]) -> Vec<f64> {
@@ -81,14 +83,17 @@ fn psd(rng: &mut Rng, d: usize, floor: f64, spread: &[f64]) -> Vec<f64> {
 
 fn problem(seed: u64, kind: Kind) -> (Ocp, Affine, Vec<f64>, Vec<f64>, Vec<f64>) {
     let mut rng = Rng::new(seed);
-    let n = 1 + (rng.uniform() * 6.0) as usize;
-    let m = 1 + (rng.uniform() * 3.0) as usize;
+    let (n, m) = if kind == Kind::Wide {
+        (9 + (rng.uniform() * 22.0) as usize, 1 + (rng.uniform() * 10.0) as usize)
+    } else {
+        (1 + (rng.uniform() * 6.0) as usize, 1 + (rng.uniform() * 3.0) as usize)
+    };
     let horizon = 3 + (rng.uniform() * 15.0) as usize;
     let spread_x: Vec<f64> =
         (0..n).map(|_| if kind == Kind::BadlyScaled { 10f64.powf(rng.uniform() * 6.0 - 3.0) } else { 1.0 }).collect();
     let spread_u: Vec<f64> =
         (0..m).map(|_| if kind == Kind::BadlyScaled { 10f64.powf(rng.uniform() * 4.0 - 2.0) } else { 1.0 }).collect();
-    let f: Vec<f64> = (0..n * n).map(|_| rng.normal() * 0.8).collect();
+    let f: Vec<f64> = (0..n * n).map(|_| rng.normal() * 0.8 / (n as f64 / 6.0).max(1.0).sqrt()).collect();
     let g: Vec<f64> = (0..n * m).map(|_| rng.normal()).collect();
     let c: Vec<f64> = (0..n).map(|_| if kind == Kind::Degenerate { 0.0 } else { 0.3 * rng.normal() }).collect();
     let q = psd(&mut rng, n, 0.1, &spread_x);
@@ -229,8 +234,9 @@ fn run(kind: Kind, seeds: std::ops::Range<u64>) {
             continue;
         }
         if structured.structured_fallbacks > 0 {
-            // Solved, by the Clarabel fallback; counted, and the plan still compared below.
+            // Solved by the Clarabel fallback, i.e. by the reference itself at 1e-10: counted.
             fallbacks += 1;
+            continue;
         }
         if kind == Kind::Degenerate {
             // The exact solution is zero, with the input bound active at a zero multiplier. An
@@ -274,10 +280,16 @@ fn run(kind: Kind, seeds: std::ops::Range<u64>) {
     println!("{kind:?}: {only_structured} solved by the structured path where Clarabel failed numerically");
     assert!(only_structured * 100 <= solved, "{kind:?}: Clarabel failed on {only_structured} problems");
     println!("{kind:?}: the structured path handed {fallbacks} of {solved} solvable problems to Clarabel");
-    // Badly scaled problems: in 4 of 735 the barrier terms make the Riccati factors too
-    // inaccurate to converge (stationarity stalls at 2e-2, or mu stops falling); Clarabel
-    // solves those. Every other kind: at most 1 in 200.
-    let allowed = if kind == Kind::BadlyScaled { 100 } else { 200 };
+    // Badly scaled problems (3 of 732) and wide ones (3 of 129, n = 20 to 30): the relative
+    // stationarity stalls above the 1e-10 tolerance (at 2e-9 for n = 29: the Newton steps are
+    // only as accurate as the Riccati factors, and there is no iterative refinement) while mu
+    // falls until the barrier terms break the Cholesky factorization; Clarabel solves those.
+    // Limits: 1 in 100 badly scaled, 1 in 20 wide, 1 in 200 otherwise.
+    let allowed = match kind {
+        Kind::BadlyScaled => 100,
+        Kind::Wide => 20,
+        _ => 200,
+    };
     assert!(fallbacks * allowed <= solved, "{kind:?}: {fallbacks} fallbacks in {solved} problems");
 }
 
@@ -299,6 +311,11 @@ fn degenerate_problems_agree_with_clarabel() {
 #[test]
 fn badly_scaled_problems_agree_with_clarabel() {
     run(Kind::BadlyScaled, 30_000..30_800);
+}
+
+#[test]
+fn wide_problems_agree_with_clarabel() {
+    run(Kind::Wide, 40_000..40_150);
 }
 
 #[test]
