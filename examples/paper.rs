@@ -2,7 +2,11 @@
 //! (cached), the four experiments with every controller, one table beside the paper's
 //! numbers, the paper's claims checked, and the results as JSON.
 //!
-//! `cargo run --release --example paper -- [--every-step] [--record DIR] [--json PATH]`
+//! `cargo run --release --example paper -- [--config FILE] [--every-step] [--record DIR] [--json PATH]`
+//!
+//! Every protocol option (docs/protocol.md) is a field of `PaperConfig`: `--print-config` writes
+//! the defaults as JSON, and `--config FILE` runs with a file of that form (e.g. with
+//! `"label_pairing": "post_step"` in a robot experiment's `adaptation`).
 
 use std::path::PathBuf;
 use std::time::Instant;
@@ -32,6 +36,12 @@ struct Args {
     /// A small run (few trials and iterations) to check the pipeline, not to reproduce numbers.
     #[arg(long)]
     quick: bool,
+    /// Run with this configuration (JSON, the form `--print-config` writes) instead of the defaults.
+    #[arg(long)]
+    config: Option<PathBuf>,
+    /// Print the default configuration as JSON and exit.
+    #[arg(long)]
+    print_config: bool,
 }
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
@@ -40,7 +50,14 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     if let Some(t) = args.threads {
         rayon::ThreadPoolBuilder::new().num_threads(t).build_global()?;
     }
-    let mut config = PaperConfig::default();
+    if args.print_config {
+        println!("{}", serde_json::to_string_pretty(&PaperConfig::default())?);
+        return Ok(());
+    }
+    let mut config = match &args.config {
+        Some(path) => serde_json::from_str(&std::fs::read_to_string(path)?)?,
+        None => PaperConfig::default(),
+    };
     if args.quick {
         config = quick(config);
     }

@@ -49,7 +49,8 @@ pub use metampc_sim as sim;
 /// The types most programs need.
 pub mod prelude {
     pub use metampc_adapt::{
-        AdaptationEvent, Adapter, AdapterConfig, AdaptiveController, UpdateMode, UpdateOutcome, UpdateSchedule, Variant,
+        AdaptationEvent, Adapter, AdapterConfig, AdaptiveController, LabelPairing, UpdateMode, UpdateOutcome,
+        UpdateSchedule, Variant,
     };
     pub use metampc_core::Rng;
     pub use metampc_dynamics::{

@@ -4,7 +4,7 @@ in one process by
   (a) CasADi: a Gauss-Newton real-time iteration (one QP per control step, CasADi's bundled
       qpOASES by default), the way the authors' acados + L4CasADi pipeline works;
   (b) CasADi + IPOPT solving the NLP to convergence at every step (warm-started);
-  (c) metampc's RTI solver (Rust, Clarabel),
+  (c) metampc's RTI solver (Rust; its default QP path, the Riccati interior point for these boxes),
 
 in the same closed loop (the rapier quadrotor, stabilization at [0, 0, 1, 0, 0, 0]) from the
 same initial states. Prints the median control-step time of each, its ratio to metampc, and the
@@ -308,7 +308,8 @@ def main() -> None:
     steps = int(round(args.duration * 50))
     problem = Problem(ocp, f, u_hover)
 
-    runs = [closed_loop("metampc RTI (Clarabel)", Metampc(ocp, model, u_hover), initial_states, steps, u_hover)]
+    ours = Metampc(ocp, model, u_hover)
+    runs = [closed_loop(f"metampc RTI ({str(ours.solver.qp_form).split('.')[-1].lower()})", ours, initial_states, steps, u_hover)]
     runs.append(closed_loop(f"CasADi RTI ({args.qp})", CasadiRti(problem, args.qp, not args.no_jit), initial_states, steps, u_hover))
     if not args.skip_ipopt:
         runs.append(closed_loop("CasADi + IPOPT (converged)", CasadiIpopt(problem), initial_states, steps, u_hover))

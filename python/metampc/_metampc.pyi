@@ -26,6 +26,7 @@ __all__ = [
     "FitReport",
     "InitialPlan",
     "InitialStateDistribution",
+    "LabelPairing",
     "Loss",
     "Maml",
     "MamlOrder",
@@ -1785,6 +1786,19 @@ class UpdateMode:
     BACKGROUND: ClassVar[UpdateMode]
 
 @final
+class LabelPairing:
+    """Which state an online sample pairs its residual label with (`AdapterConfig.label_pairing`).
+
+    Members:
+        PRE_STEP: The state the input was applied at, `([x_k; u_k], label_k)`, as the model is
+            used. The default.
+        POST_STEP: The measured successor, `([x_{k+1}; u_k], label)`, with the label's nominal
+            acceleration also taken at `x_{k+1}`, as the authors' online code does.
+    """
+    PRE_STEP: ClassVar[LabelPairing]
+    POST_STEP: ClassVar[LabelPairing]
+
+@final
 class UpdateOutcome:
     """How an update ended (`UpdateReport.outcome`).
 
@@ -1895,6 +1909,8 @@ class AdapterConfig:
             Default False: the first once K samples exist and a period has passed.
         keep_best_iterate: An update ends at the iterate of its lowest batch loss (start, steps,
             end), so it never makes its batch worse. Default False.
+        label_pairing: Which state a sample pairs its label with. Default
+            `LabelPairing.PRE_STEP`.
 
     Raises:
         ConfigurationError: If a setting is out of its range or the loss is unknown.
@@ -1912,6 +1928,7 @@ class AdapterConfig:
         max_loss_ratio: float | None = None,
         aligned_to_period: bool | None = None,
         keep_best_iterate: bool | None = None,
+        label_pairing: LabelPairing | None = None,
     ) -> AdapterConfig: ...
     @property
     def schedule(self) -> UpdateSchedule:
@@ -1943,6 +1960,9 @@ class AdapterConfig:
     @property
     def keep_best_iterate(self) -> bool:
         """Whether an update keeps the iterate of its lowest batch loss."""
+    @property
+    def label_pairing(self) -> LabelPairing:
+        """Which state a sample pairs its label with."""
 
 @final
 class UpdateReport:

@@ -7,8 +7,8 @@
 use std::sync::Mutex;
 
 use metampc::adapt::{
-    self as adapt, AdaptationEvent, Adapter, AdapterConfig, AdaptiveController, ModelInUse, UpdateMode, UpdateOutcome,
-    UpdateSchedule, Variant,
+    self as adapt, AdaptationEvent, Adapter, AdapterConfig, AdaptiveController, LabelPairing, ModelInUse, UpdateMode,
+    UpdateOutcome, UpdateSchedule, Variant,
 };
 use metampc::dynamics::{Dynamics, MechanicalSystem};
 use metampc::nn::AdamConfig;
@@ -35,6 +35,22 @@ pub enum PyUpdateMode {
     INLINE,
     /// On a worker thread while control continues.
     BACKGROUND,
+}
+
+/// Which state an online sample pairs its residual label with (`AdapterConfig.label_pairing`).
+///
+/// Members:
+///     PRE_STEP: The state the input was applied at, `([x_k; u_k], label_k)`, as the model is
+///         used. The default.
+///     POST_STEP: The measured successor, `([x_{k+1}; u_k], label)`, with the label's nominal
+///         acceleration also taken at `x_{k+1}`, as the authors' online code does.
+#[pyclass(module = "metampc._metampc", name = "LabelPairing", eq, eq_int, hash, frozen, from_py_object)]
+#[derive(Clone, Copy, PartialEq, Eq, Hash)]
+pub enum PyLabelPairing {
+    /// The state the input was applied at.
+    PRE_STEP,
+    /// The measured successor.
+    POST_STEP,
 }
 
 /// How an update ended (`UpdateReport.outcome`).
@@ -220,6 +236,8 @@ impl PyAdamConfig {
 ///         Default False: the first once K samples exist and a period has passed.
 ///     keep_best_iterate: An update ends at the iterate of its lowest batch loss (start, steps,
 ///         end), so it never makes its batch worse. Default False.
+///     label_pairing: Which state a sample pairs its label with. Default
+///         `LabelPairing.PRE_STEP`.
 ///
 /// Raises:
 ///     ConfigurationError: If a setting is out of its range or the loss is unknown.
@@ -234,7 +252,7 @@ impl PyAdapterConfig {
     #[new]
     #[pyo3(signature = (*, schedule = None, epochs = None, batch_size = None, buffer_capacity = None, optimizer = None,
         loss = None, mode = None, max_loss_ratio = None, aligned_to_period = None,
-        keep_best_iterate = None))]
+        keep_best_iterate = None, label_pairing = None))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         schedule: Option<PyUpdateSchedule>,
@@ -247,6 +265,7 @@ impl PyAdapterConfig {
         max_loss_ratio: Option<f64>,
         aligned_to_period: Option<bool>,
         keep_best_iterate: Option<bool>,
+        label_pairing: Option<PyLabelPairing>,
     ) -> PyResult<Self> {
         let d = AdapterConfig::default();
         let inner = AdapterConfig {
@@ -263,6 +282,10 @@ impl PyAdapterConfig {
             max_loss_ratio: max_loss_ratio.unwrap_or(d.max_loss_ratio),
             aligned_to_period: aligned_to_period.unwrap_or(d.aligned_to_period),
             keep_best_iterate: keep_best_iterate.unwrap_or(d.keep_best_iterate),
+            label_pairing: label_pairing.map_or(d.label_pairing, |p| match p {
+                PyLabelPairing::PRE_STEP => LabelPairing::PreStep,
+                PyLabelPairing::POST_STEP => LabelPairing::PostStep,
+            }),
         };
         inner.validate().map_err(adapt_error)?;
         Ok(Self { inner })
@@ -319,6 +342,14 @@ impl PyAdapterConfig {
     #[getter]
     fn keep_best_iterate(&self) -> bool {
         self.inner.keep_best_iterate
+    }
+    /// Which state a sample pairs its label with.
+    #[getter]
+    fn label_pairing(&self) -> PyLabelPairing {
+        match self.inner.label_pairing {
+            LabelPairing::PreStep => PyLabelPairing::PRE_STEP,
+            LabelPairing::PostStep => PyLabelPairing::POST_STEP,
+        }
     }
     fn __repr__(&self) -> String {
         format!(
@@ -852,6 +883,7 @@ impl PyAdaptiveController {
 /// Registers the classes of this module.
 pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<PyUpdateMode>()?;
+    m.add_class::<PyLabelPairing>()?;
     m.add_class::<PyUpdateOutcome>()?;
     m.add_class::<PyVariant>()?;
     m.add_class::<PyUpdateSchedule>()?;

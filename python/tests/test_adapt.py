@@ -155,3 +155,9 @@ def test_python_loop_reproduces_the_rust_experiment():
         states.append(plant.state)
         x = plant.measure()
     np.testing.assert_array_equal(np.array(rust["example_states"]), np.array(states))
+
+
+def test_label_pairing_is_a_setting():
+    assert metampc.AdapterConfig().label_pairing == metampc.LabelPairing.PRE_STEP
+    config = metampc.AdapterConfig(label_pairing=metampc.LabelPairing.POST_STEP)
+    assert config.label_pairing == metampc.LabelPairing.POST_STEP

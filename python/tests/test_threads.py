@@ -54,10 +54,11 @@ def test_an_experiment_releases_the_gil():
 
 def test_one_long_solve_releases_the_gil():
     ocp = metampc.Ocp(
-        6, 2, np.array([5, 0.1, 5, 0.1, 0.1, 0.1]), np.array([0.1, 0.1]), horizon=250, dt=0.05,
+        6, 2, np.array([5, 0.1, 5, 0.1, 0.1, 0.1]), np.array([0.1, 0.1]), horizon=1000, dt=0.05,
         input_lower=np.full(2, 0.05632), input_upper=np.full(2, 0.29668))
     model = metampc.ResidualDynamics(metampc.Dynamics.quadrotor_nominal(), metampc.Mlp([8, 64, 64, 64, 3], seed=0))
-    # From the rollout of the untrained network (not the held state) the SQP takes long enough.
+    # From the rollout of the untrained network (not the held state), over a horizon long enough
+    # for the SQP to take over half a second with the Riccati QP path.
     solver = metampc.RtiSolver(ocp, model, metampc.RtiSettings(initial_plan=metampc.InitialPlan.ROLLOUT))
     x = np.array([0.3, 0.0, 0.8, 0.0, 0.1, 0.0])
     solver.set_reference(np.array([0, 0, 1, 0, 0, 0.0]), np.full(2, 0.0874))

@@ -52,6 +52,19 @@ pub enum UpdateMode {
     Background,
 }
 
+/// Which state a step's residual label is paired with.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(rename_all = "snake_case"))]
+pub enum LabelPairing {
+    /// `([x_k; u_k], label_k)`: the state the input was applied at, as the model is used.
+    #[default]
+    PreStep,
+    /// `([x_{k+1}; u_k], label)` with the label's nominal acceleration also taken at `x_{k+1}`,
+    /// as the authors' online code does (docs/protocol.md, "Labels"); for reproducing them.
+    PostStep,
+}
+
 /// Settings of the [`Adapter`]. Defaults are the paper's cart-pole values.
 #[derive(Clone, Copy, Debug, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
@@ -85,6 +98,9 @@ pub struct AdapterConfig {
     /// where plain Adam steps make the fit worse and the loss-ratio guard rejects them.
     #[cfg_attr(feature = "serde", serde(default))]
     pub keep_best_iterate: bool,
+    /// Which state a label is paired with ([`LabelPairing::PreStep`]).
+    #[cfg_attr(feature = "serde", serde(default))]
+    pub label_pairing: LabelPairing,
 }
 
 impl Default for AdapterConfig {
@@ -100,6 +116,7 @@ impl Default for AdapterConfig {
             max_loss_ratio: 2.0,
             aligned_to_period: false,
             keep_best_iterate: false,
+            label_pairing: LabelPairing::PreStep,
         }
     }
 }
@@ -530,9 +547,18 @@ impl<N: Dynamics> Adapter<N> {
         check("input", u, self.m)?;
         self.check_worker()?;
         if self.has_previous {
-            self.labeler.label(&self.previous_x, &self.previous_u, x, &mut self.label)?;
+            let paired = match self.config.label_pairing {
+                LabelPairing::PreStep => {
+                    self.labeler.label(&self.previous_x, &self.previous_u, x, &mut self.label)?;
+                    &self.previous_x
+                }
+                LabelPairing::PostStep => {
+                    self.labeler.label_post_step(&self.previous_x, &self.previous_u, x, &mut self.label)?;
+                    x
+                }
+            };
             if self.label.iter().all(|v| v.is_finite()) {
-                self.buffer.push(&self.previous_x, &self.previous_u, &self.label);
+                self.buffer.push(paired, &self.previous_u, &self.label);
             }
         }
         self.previous_x.copy_from_slice(x);

@@ -6,8 +6,10 @@
 //!
 //! `label_k = (v_{k+1} - v_k) / dt - a_nom(x_k, u_k)`,
 //!
-//! paired with the PRE-step state `x_k` (the authors' online code pairs it with `x_{k+1}`; that
-//! is a bug metampc does not copy).
+//! paired with the PRE-step state `x_k`. The authors' online code pairs it with `x_{k+1}` and
+//! evaluates `a_nom(x_{k+1}, u_k)`, which mismatches the state with the acceleration it
+//! produced; [`Labeler::label_post_step`] computes that label, for
+//! [`LabelPairing::PostStep`](crate::LabelPairing::PostStep), the option that reproduces them.
 
 use metampc_core::InvalidSetting;
 use metampc_dynamics::Dynamics;
@@ -53,6 +55,15 @@ impl<N: Dynamics> Labeler<N> {
     /// Writes the label of the step `(x, u) -> x_next` to `label` (one entry per row).
     pub fn label(&mut self, x: &[f64], u: &[f64], x_next: &[f64], label: &mut [f64]) -> Result<()> {
         self.nominal.eval(x, u, &mut self.xdot)?;
+        for (l, &r) in label.iter_mut().zip(&self.rows) {
+            *l = (x_next[r] - x[r]) / self.dt - self.xdot[r];
+        }
+        Ok(())
+    }
+    /// The authors' label of the step `(x, u) -> x_next`, with the nominal acceleration taken at
+    /// the successor: `(v_next - v) / dt - a_nom(x_next, u)`.
+    pub fn label_post_step(&mut self, x: &[f64], u: &[f64], x_next: &[f64], label: &mut [f64]) -> Result<()> {
+        self.nominal.eval(x_next, u, &mut self.xdot)?;
         for (l, &r) in label.iter_mut().zip(&self.rows) {
             *l = (x_next[r] - x[r]) / self.dt - self.xdot[r];
         }

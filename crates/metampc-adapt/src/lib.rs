@@ -14,7 +14,8 @@ mod error;
 mod label;
 
 pub use adapter::{
-    AdaptationEvent, Adapter, AdapterConfig, AdapterStats, UpdateMode, UpdateOutcome, UpdateReport, UpdateSchedule,
+    AdaptationEvent, Adapter, AdapterConfig, AdapterStats, LabelPairing, UpdateMode, UpdateOutcome, UpdateReport,
+    UpdateSchedule,
 };
 pub use controller::{AdaptiveController, ControlReport, ModelInUse, Variant};
 pub use error::{AdaptError, Result};

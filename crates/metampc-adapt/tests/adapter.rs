@@ -1,7 +1,7 @@
 //! The adapter: labels against the analytic accelerations on a noiseless plant, guards on
 //! poisoned batches, persistence of the optimizer, and a background mode that never blocks.
 
-use metampc_adapt::{Adapter, AdapterConfig, Labeler, UpdateMode, UpdateOutcome, UpdateSchedule};
+use metampc_adapt::{Adapter, AdapterConfig, LabelPairing, Labeler, UpdateMode, UpdateOutcome, UpdateSchedule};
 use metampc_dynamics::{CartPole, CartPoleParams, Dynamics};
 use metampc_nn::{Activation, AdamConfig, Mlp};
 use metampc_sim::{AnalyticPlant, CartPoleConfig, Plant, PlantSettings};
@@ -226,4 +226,46 @@ fn updates_that_keep_their_best_iterate_never_end_worse() {
     }
     assert!(updates > 60, "{updates}");
     assert_eq!(a.stats().rejected_worse, 0);
+}
+
+/// The default pairs a label with the state the input was applied at; the authors' pairing
+/// pairs it with the measured successor and takes the label's nominal acceleration there.
+#[test]
+fn label_pairing_chooses_the_state_and_keeps_the_label() {
+    let observe = |pairing: LabelPairing| {
+        let mlp = Mlp::new(&[5, 8, 2], Activation::Relu, 1).unwrap();
+        let config = AdapterConfig {
+            schedule: UpdateSchedule::Period(100.0),
+            batch_size: 3,
+            buffer_capacity: 10,
+            label_pairing: pairing,
+            ..AdapterConfig::default()
+        };
+        let mut a =
+            Adapter::new(CartPole::new(CartPoleParams::nominal()).unwrap(), &[1, 3], &mlp, config, 0.02).unwrap();
+        let states = [[0.0, 0.1, 0.2, 0.3], [0.01, 0.2, 0.25, 0.1], [0.03, 0.25, 0.26, -0.2], [0.06, 0.3, 0.25, -0.4]];
+        for (k, x) in states.iter().enumerate() {
+            a.observe(x, &[k as f64]).unwrap();
+        }
+        let (mut inputs, mut targets) = (vec![0.0; 3 * 5], vec![0.0; 3 * 2]);
+        assert_eq!(a.buffer().newest(3, &mut inputs, &mut targets), 3);
+        (states, inputs, targets)
+    };
+    let (states, pre, pre_targets) = observe(LabelPairing::PreStep);
+    let (_, post, post_targets) = observe(LabelPairing::PostStep);
+    let mut nominal = CartPole::new(CartPoleParams::nominal()).unwrap();
+    for k in 0..3 {
+        for (at, targets) in [(k, &pre_targets), (k + 1, &post_targets)] {
+            let mut xdot = [0.0; 4];
+            nominal.eval(&states[at], &[k as f64], &mut xdot).unwrap();
+            for (c, &row) in [1usize, 3].iter().enumerate() {
+                let expected = (states[k + 1][row] - states[k][row]) / 0.02 - xdot[row];
+                assert!((targets[k * 2 + c] - expected).abs() < 1e-12, "sample {k} row {row}");
+            }
+        }
+        assert_eq!(&pre[k * 5..k * 5 + 4], &states[k], "pre-step sample {k}");
+        assert_eq!(&post[k * 5..k * 5 + 4], &states[k + 1], "post-step sample {k}");
+        assert_eq!(pre[k * 5 + 4], k as f64);
+        assert_eq!(post[k * 5 + 4], k as f64);
+    }
 }

@@ -12,7 +12,7 @@
 use std::path::Path;
 use std::time::Instant;
 
-use metampc_adapt::{UpdateSchedule, Variant};
+use metampc_adapt::{LabelPairing, UpdateSchedule, Variant};
 use metampc_mpc::{InitialPlan, WarmStart};
 use serde::Serialize;
 
@@ -120,6 +120,14 @@ pub fn factors() -> Vec<Factor> {
                     r.adaptation.schedule = UpdateSchedule::EveryStep;
                     r.adaptation.keep_best_iterate = true;
                 }
+            },
+        },
+        Factor {
+            name: "labels paired with x_{k+1}",
+            description: "online samples pair a step's label with the measured successor state (the authors' code)",
+            experiments: all.clone(),
+            apply: |c| {
+                c.robot_experiments_mut().into_iter().for_each(|r| r.adaptation.label_pairing = LabelPairing::PostStep)
             },
         },
         Factor {
