@@ -41,7 +41,7 @@ fn cartpole_meta_mlp_stabilizes_most_and_fastest() {
 /// x-z error in both quadrotor tasks. The MetaMLP's claims are printed, not asserted: with the
 /// full meta-training of `scripts/main.sh` it beats the MLP in stabilization but not in
 /// tracking (README, "Results"), and the reduced meta-training here (a tenth of the
-/// iterations) is not enough for either (stabilization 0.081 m against the MLP's 0.057 m).
+/// iterations) is not enough for either (stabilization 0.073 m against the MLP's 0.057 m).
 #[test]
 fn quadrotor_mlp_beats_the_nominal_mpc() {
     let config = common::reduced();

@@ -1,7 +1,7 @@
 //! The control loop does not allocate: after the first step (which builds the QP solver),
 //! `prepare()` and copying new weights into the residual network make no heap allocation, with
-//! a learned residual inside and in both QP forms; `feedback()` makes exactly one, and it is
-//! Clarabel's: `DefaultSolver::solve` in clarabel 0.11 resets its timer tree (`Info::reset`
+//! a learned residual inside and in every QP form; `feedback()` makes none with the structured
+//! (Riccati) path and exactly one with Clarabel's forms, and it is Clarabel's: `DefaultSolver::solve` in clarabel 0.11 resets its timer tree (`Info::reset`
 //! clears the nested timer maps) and re-creates one small table per solve. The timers cannot be
 //! switched off (`solve` unwraps them), so the test pins that count rather than hiding it.
 
@@ -48,7 +48,7 @@ static GLOBAL: Counting = Counting;
 fn rti_steps_with_an_mlp_inside_do_not_allocate() {
     let params = QuadrotorParams::nominal();
     let hover = params.hover_thrust();
-    for form in [QpForm::Condensed, QpForm::Sparse] {
+    for form in [QpForm::Condensed, QpForm::Sparse, QpForm::Riccati] {
         let mut mlp = Mlp::new(&[8, 64, 64, 64, 3], Activation::Relu, 1).unwrap();
         let arch = mlp.architecture().clone();
         for p in &mut mlp.params_mut()[arch.weight_range(arch.num_layers() - 1).start..] {
@@ -80,6 +80,10 @@ fn rti_steps_with_an_mlp_inside_do_not_allocate() {
             }
         }
         assert_eq!(in_prepare, 0, "{form:?}: allocations in prepare() or a weight swap");
-        assert!(in_feedback <= 50, "{form:?}: {in_feedback} allocations in 50 feedback() calls");
+        if form == QpForm::Riccati {
+            assert_eq!(in_feedback, 0, "{form:?}: the structured path allocates in feedback()");
+        } else {
+            assert!(in_feedback <= 50, "{form:?}: {in_feedback} allocations in 50 feedback() calls");
+        }
     }
 }
