@@ -36,15 +36,21 @@
 //!
 //! **Termination.** Stationarity, dynamics and bound residuals (max norms, relative to the
 //! largest term of each, or absolute when those are below 1) at most the tolerance, and the
-//! mean complementarity `mu = s^T lambda / n_b` at most its square (an active bound with a
-//! small multiplier sits `mu / lambda` from its limit). The method starts cold
+//! mean complementarity `mu = s^T lambda / n_b` at most its square, floored at 1e-14 (an active
+//! bound with a small multiplier sits `mu / lambda` from its limit). The method starts cold
 //! (`w = 0`, `s = max(b - C w, 1)`, `lambda = 1`). A failed Cholesky factorization, a
 //! non-finite value or the iteration limit is a failure of this path: the backend then solves
 //! the same step with Clarabel's sparse QP, which also gives the authoritative verdict on
 //! infeasible problems.
+//!
+//! **Layout.** Every matrix row and stage vector is a fixed-size array of 8, 16, 24 or 32
+//! entries (the smallest that holds `max(n, m)`, zeros after), chosen at construction, and the
+//! whole method is compiled per instruction set (`metampc_core::simd`): each row operation is
+//! then a fixed run of vector instructions. `A^T`, `B^T` and `K^T` are kept beside `A`, `B`, `K`
+//! so that every product with a vector is a sum of scaled rows. Measurements:
+//! docs/decisions.md, "Box-constrained QPs go to a Riccati interior-point method".
 
 use metampc_core::simd::{Kernel, active_path, run_on};
-
 use metampc_core::{InvalidSetting, NonFinite};
 
 use crate::error::{MpcError, Result, check_finite};
