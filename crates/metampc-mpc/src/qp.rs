@@ -200,6 +200,22 @@ pub(crate) enum BoundRow {
     StateLower { k: usize, i: usize },
 }
 
+impl BoundRow {
+    /// The row's right-hand side at the linearization point: the distance from the guess to
+    /// the bound, so that the row reads `+-step <= rhs`.
+    pub(crate) fn rhs(self, ocp: &Ocp, lin: &Linearization<'_>) -> f64 {
+        let (n, m) = (ocp.n, ocp.m);
+        let state =
+            |bound: fn(&crate::ocp::StateBox) -> &[f64], i: usize| ocp.state_box.as_ref().map_or(0.0, |b| bound(b)[i]);
+        match self {
+            BoundRow::InputUpper { k, j } => ocp.u_max[j] - lin.ub[k * m + j],
+            BoundRow::InputLower { k, j } => lin.ub[k * m + j] - ocp.u_min[j],
+            BoundRow::StateUpper { k, i } => state(|b| &b.upper, i) - lin.xb[k * n + i],
+            BoundRow::StateLower { k, i } => lin.xb[k * n + i] - state(|b| &b.lower, i),
+        }
+    }
+}
+
 /// One QP in Clarabel's form, `min 1/2 z^T P z + q^T z` s.t. `A z + s = b`, `s` in `cones`,
 /// with the sparsity patterns fixed at construction (explicit zeros kept), the solver built from
 /// the first real data (so that any equilibration is computed from it) and updated in place

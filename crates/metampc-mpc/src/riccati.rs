@@ -315,13 +315,8 @@ impl<const W: usize> Ipm<W> {
                 }
             }
         }
-        for (r, bound) in self.bounds.iter().enumerate() {
-            self.rhs[r] = match bound.row {
-                BoundRow::InputUpper { k, j } => ocp.u_max[j] - lin.ub[k * m + j],
-                BoundRow::InputLower { k, j } => lin.ub[k * m + j] - ocp.u_min[j],
-                BoundRow::StateUpper { k, i } => ocp.state_box.as_ref().map_or(0.0, |b| b.upper[i]) - lin.xb[k * n + i],
-                BoundRow::StateLower { k, i } => lin.xb[k * n + i] - ocp.state_box.as_ref().map_or(0.0, |b| b.lower[i]),
-            };
+        for (rhs, bound) in self.rhs.iter_mut().zip(&self.bounds) {
+            *rhs = bound.row.rhs(ocp, lin);
         }
     }
 

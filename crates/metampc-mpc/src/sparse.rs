@@ -291,14 +291,7 @@ impl QpBackend for SparseQp {
         for (r, rhs) in self.rhs.iter().enumerate() {
             let xb = |k: usize, i: usize| lin.xb[k * n + i];
             self.qp.b[self.equalities + r] = match *rhs {
-                Rhs::Bound(BoundRow::InputUpper { k, j }) => ocp.u_max[j] - lin.ub[k * m + j],
-                Rhs::Bound(BoundRow::InputLower { k, j }) => lin.ub[k * m + j] - ocp.u_min[j],
-                Rhs::Bound(BoundRow::StateUpper { k, i }) => {
-                    ocp.state_box.as_ref().map_or(0.0, |b| b.upper[i]) - xb(k, i)
-                }
-                Rhs::Bound(BoundRow::StateLower { k, i }) => {
-                    xb(k, i) - ocp.state_box.as_ref().map_or(0.0, |b| b.lower[i])
-                }
+                Rhs::Bound(row) => row.rhs(ocp, lin),
                 Rhs::SoftUpper { k, i } => soft.map_or(0.0, |b| b.upper[i]) - xb(k, i),
                 Rhs::SoftLower { k, i } => xb(k, i) - soft.map_or(0.0, |b| b.lower[i]),
                 Rhs::Zero => 0.0,
