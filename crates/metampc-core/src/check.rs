@@ -38,6 +38,8 @@ pub struct LengthMismatch {
     pub actual: usize,
 }
 
+use crate::simd::Kernel;
+
 /// A NaN or infinity where only finite numbers make sense.
 #[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
 #[error("{what} contains a non-finite value (NaN or inf) at index {index}")]
@@ -49,17 +51,36 @@ pub struct NonFinite {
 }
 
 /// True when every entry is finite. Branch-free so it vectorizes: `x * 0` is 0 for finite `x`
-/// and NaN for NaN or infinity, and NaN survives the sums.
+/// and NaN for NaN or infinity, and NaN survives the sums. Long slices (parameter and gradient
+/// vectors, checked on every optimizer step) run on the widest instruction set the CPU has.
 pub fn all_finite(values: &[f64]) -> bool {
-    let mut acc = [0.0f64; 8];
-    let chunks = values.chunks_exact(8);
-    let tail = chunks.remainder();
-    for chunk in chunks {
-        for j in 0..8 {
-            acc[j] += chunk[j] * 0.0;
-        }
+    if values.len() < DISPATCH_FROM {
+        return AllFinite(values).run();
     }
-    acc.iter().chain(tail).all(|v| v.is_finite())
+    crate::simd::run_on(crate::simd::active_path(), AllFinite(values))
+}
+
+/// Below this length the scan costs less than choosing an instruction set for it.
+const DISPATCH_FROM: usize = 256;
+
+/// The scan of [`all_finite`], with sixteen independent sums so that the adds' latency is hidden.
+struct AllFinite<'a>(&'a [f64]);
+
+impl crate::simd::Kernel for AllFinite<'_> {
+    type Output = bool;
+    #[inline(always)]
+    fn run(self) -> bool {
+        const LANES: usize = 16;
+        let mut acc = [0.0f64; LANES];
+        let chunks = self.0.chunks_exact(LANES);
+        let tail = chunks.remainder();
+        for chunk in chunks {
+            for j in 0..LANES {
+                acc[j] += chunk[j] * 0.0;
+            }
+        }
+        acc.iter().chain(tail).all(|v| v.is_finite())
+    }
 }
 
 /// `Err` naming the first non-finite entry of `values`.
@@ -97,5 +118,26 @@ mod tests {
             InvalidSetting::value("lr", -1.0, "must be positive").to_string(),
             "invalid setting `lr`: -1 must be positive"
         );
+    }
+
+    /// The dispatched scan (long slices) finds a single bad entry anywhere, on every path.
+    #[test]
+    fn long_scans_find_every_bad_entry_on_every_path() {
+        use crate::simd::{SimdPath, run_on};
+        let n = 1_000;
+        for path in SimdPath::ALL.into_iter().filter(|p| p.is_available()) {
+            let mut v: Vec<f64> = (0..n).map(|i| (i as f64 - 500.0) * 1e300).collect();
+            assert!(run_on(path, AllFinite(&v)), "{path}: all finite");
+            for bad in [0, 15, 16, 500, n - 9, n - 1] {
+                for value in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
+                    v[bad] = value;
+                    assert!(!run_on(path, AllFinite(&v)), "{path}: {value} at {bad}");
+                    v[bad] = 1.0;
+                }
+            }
+        }
+        let mut v = vec![1.0; n];
+        v[777] = f64::NAN;
+        assert_eq!(check_finite("p", &v), Err(NonFinite { what: "p", index: 777 }));
     }
 }

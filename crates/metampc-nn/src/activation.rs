@@ -4,6 +4,8 @@
 //! matches PyTorch's definition and autograd: `relu'(0) = 0`; softplus is torch's default
 //! (`beta = 1`, `threshold = 20`: the identity, with derivative exactly 1, above the threshold).
 
+use crate::simd::{Kernel, active_path, run_on};
+
 /// Activation applied after every hidden layer (the output layer is linear).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
 pub enum Activation {
@@ -127,9 +129,30 @@ impl Activation {
         matches!(self, Activation::Relu)
     }
 
-    /// Applies `sigma` elementwise: `out[i] = sigma(z[i])`.
+    /// Applies `sigma` elementwise: `out[i] = sigma(z[i])`, on the active instruction set.
     pub(crate) fn apply(self, z: &[f64], out: &mut [f64]) {
-        match self {
+        run_on(active_path(), Apply { activation: self, z, out });
+    }
+
+    /// Multiplies `values` elementwise by `sigma'(z)`, on the active instruction set.
+    pub(crate) fn scale_by_derivative(self, z: &[f64], values: &mut [f64]) {
+        run_on(active_path(), ScaleByDerivative { activation: self, z, values });
+    }
+}
+
+/// [`Activation::apply`] as a [`Kernel`].
+struct Apply<'a> {
+    activation: Activation,
+    z: &'a [f64],
+    out: &'a mut [f64],
+}
+
+impl Kernel for Apply<'_> {
+    type Output = ();
+    #[inline(always)]
+    fn run(self) {
+        let Apply { activation, z, out } = self;
+        match activation {
             Activation::Relu => {
                 for (o, &v) in out.iter_mut().zip(z) {
                     *o = v.max(0.0);
@@ -137,25 +160,36 @@ impl Activation {
             }
             _ => {
                 for (o, &v) in out.iter_mut().zip(z) {
-                    *o = self.value(v);
+                    *o = activation.value(v);
                 }
             }
         }
     }
+}
 
-    /// Multiplies `values` elementwise by `sigma'(z)`.
-    pub(crate) fn scale_by_derivative(self, z: &[f64], values: &mut [f64]) {
-        match self {
+/// [`Activation::scale_by_derivative`] as a [`Kernel`]. ReLU's mask is a select, not a branch:
+/// the signs of pre-activations are random, and a mispredicted branch per entry cost more than
+/// the rest of the loop.
+struct ScaleByDerivative<'a> {
+    activation: Activation,
+    z: &'a [f64],
+    values: &'a mut [f64],
+}
+
+impl Kernel for ScaleByDerivative<'_> {
+    type Output = ();
+    #[inline(always)]
+    fn run(self) {
+        let ScaleByDerivative { activation, z, values } = self;
+        match activation {
             Activation::Relu => {
                 for (v, &zi) in values.iter_mut().zip(z) {
-                    if zi <= 0.0 {
-                        *v = 0.0;
-                    }
+                    *v = if zi <= 0.0 { 0.0 } else { *v };
                 }
             }
             _ => {
                 for (v, &zi) in values.iter_mut().zip(z) {
-                    *v *= self.derivative(zi);
+                    *v *= activation.derivative(zi);
                 }
             }
         }

@@ -234,7 +234,7 @@ fn tile<const R: usize, const C: usize>(
     let acc = match a.layout {
         Layout::RowMajor => {
             let rows: [&[f64]; R] = std::array::from_fn(|r| &a.data[(i0 + r) * a.ld..(i0 + r) * a.ld + k]);
-            micro::<R, C>(k, |p| std::array::from_fn(|r| rows[r][p]), b, ldb, j0)
+            micro_rows::<R, C>(k, rows, b, ldb, j0)
         }
         Layout::ColMajor => micro::<R, C>(
             k,
@@ -275,6 +275,49 @@ fn micro<const R: usize, const C: usize>(
         for r in 0..R {
             for j in 0..C {
                 acc[r][j] = av[r].mul_add(row[j], acc[r][j]);
+            }
+        }
+    }
+    acc
+}
+
+/// [`micro`] for row-major `A`, whose `R` entries of one step of `k` lie in `R` different rows:
+/// the rows are read four steps at a time through fixed-size blocks, so each row costs one
+/// bounds check per four steps and every entry is broadcast straight from memory (reading them
+/// one by one, the bounds checks and row pointers outnumber the registers and the entries go
+/// through scalar loads plus register broadcasts, which compete with the FMAs for their port).
+/// Each output's sum runs over `k` in the same order as in [`micro`].
+#[inline(always)]
+fn micro_rows<const R: usize, const C: usize>(
+    k: usize,
+    rows: [&[f64]; R],
+    b: &[f64],
+    ldb: usize,
+    j0: usize,
+) -> [[f64; C]; R] {
+    const STEPS: usize = 4;
+    let mut acc = [[0.0f64; C]; R];
+    let mut p = 0;
+    while p + STEPS <= k {
+        let blocks: [&[f64; STEPS]; R] =
+            std::array::from_fn(|r| rows[r][p..p + STEPS].try_into().expect("block of four steps"));
+        for q in 0..STEPS {
+            let row: &[f64; C] = b[(p + q) * ldb + j0..(p + q) * ldb + j0 + C].try_into().expect("tile width");
+            for r in 0..R {
+                let x = blocks[r][q];
+                for j in 0..C {
+                    acc[r][j] = x.mul_add(row[j], acc[r][j]);
+                }
+            }
+        }
+        p += STEPS;
+    }
+    for p in p..k {
+        let row: &[f64; C] = b[p * ldb + j0..p * ldb + j0 + C].try_into().expect("tile width");
+        for r in 0..R {
+            let x = rows[r][p];
+            for j in 0..C {
+                acc[r][j] = x.mul_add(row[j], acc[r][j]);
             }
         }
     }
@@ -346,7 +389,31 @@ pub(crate) fn dot(x: &[f64], y: &[f64]) -> f64 {
 ///
 /// Four source rows at a time, so each store writes four consecutive destination entries and the
 /// four reads stream along their rows.
+/// The weights change on every optimizer step, so this runs once per layer per pass: it is
+/// compiled for the active instruction set like the products.
 pub(crate) fn transpose(src: &[f64], rows: usize, cols: usize, dst: &mut [f64]) {
+    run_on(active_path(), Transpose { src, rows, cols, dst });
+}
+
+/// [`transpose`] as a [`Kernel`].
+struct Transpose<'a, 'b> {
+    src: &'a [f64],
+    rows: usize,
+    cols: usize,
+    dst: &'b mut [f64],
+}
+
+impl Kernel for Transpose<'_, '_> {
+    type Output = ();
+    #[inline(always)]
+    fn run(self) {
+        let Transpose { src, rows, cols, dst } = self;
+        transpose_body(src, rows, cols, dst);
+    }
+}
+
+#[inline(always)]
+fn transpose_body(src: &[f64], rows: usize, cols: usize, dst: &mut [f64]) {
     let (src, dst) = (&src[..rows * cols], &mut dst[..rows * cols]);
     if rows == 1 || cols == 1 {
         dst.copy_from_slice(src);
