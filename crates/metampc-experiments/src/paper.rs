@@ -368,31 +368,56 @@ pub fn quadrotor_tracking_init(
 }
 
 /// Collects the data and meta-trains the three systems (each step cached in `cache_dir`).
+///
+/// The systems are independent, so they are trained side by side: one system's meta-batches
+/// (ten tasks or so, then a sequential outer step) leave gaps on the cores that another's fill.
+/// Each result is the same as alone, because no computation depends on which thread runs it.
+/// `timings` holds each system's own wall time, then `meta-learned initializations` for the
+/// whole (less than their sum).
 pub fn meta_inits(config: &PaperConfig, cache_dir: &Path, progress: &dyn Progress) -> Result<MetaInits> {
+    type Timed = Result<((Mlp, MetaSummary), f64)>;
+    let timed = |init: &(dyn Fn() -> Result<(Mlp, MetaSummary)> + Sync)| -> Timed {
+        let clock = Instant::now();
+        init().map(|r| (r, clock.elapsed().as_secs_f64()))
+    };
+    let clock = Instant::now();
+    let ((vanderpol, cartpole), (quadrotor, tracking)) = rayon::join(
+        || {
+            rayon::join(
+                || timed(&|| vanderpol_init(config, cache_dir, progress)),
+                || timed(&|| cartpole_init(config, cache_dir, progress)),
+            )
+        },
+        || {
+            rayon::join(
+                || timed(&|| quadrotor_init(config, cache_dir, progress)),
+                || match config.tracking_init {
+                    TrackingInit::Stabilization => None,
+                    TrackingInit::Own => Some(timed(&|| quadrotor_tracking_init(config, cache_dir, progress))),
+                },
+            )
+        },
+    );
+    let total = clock.elapsed().as_secs_f64();
     let mut timings = Vec::new();
     let mut summaries = Vec::new();
-    let clock = Instant::now();
-    let (vanderpol, s) = vanderpol_init(config, cache_dir, progress)?;
-    summaries.push(("vanderpol".to_string(), s));
-    timings.push(("vanderpol data + meta-training".to_string(), clock.elapsed().as_secs_f64()));
-    let clock = Instant::now();
-    let (cartpole, s) = cartpole_init(config, cache_dir, progress)?;
-    summaries.push(("cartpole".to_string(), s));
-    timings.push(("cartpole data + meta-training".to_string(), clock.elapsed().as_secs_f64()));
-    let clock = Instant::now();
-    let (quadrotor, s) = quadrotor_init(config, cache_dir, progress)?;
-    summaries.push(("quadrotor".to_string(), s));
-    timings.push(("quadrotor data + meta-training".to_string(), clock.elapsed().as_secs_f64()));
-    let quadrotor_tracking = match config.tracking_init {
-        TrackingInit::Stabilization => None,
-        TrackingInit::Own => {
-            let clock = Instant::now();
-            let (init, s) = quadrotor_tracking_init(config, cache_dir, progress)?;
-            summaries.push(("quadrotor_tracking".to_string(), s));
-            timings.push(("quadrotor tracking data + meta-training".to_string(), clock.elapsed().as_secs_f64()));
-            Some(init)
-        }
+    let mut take = |name: &str, timing: &str, result: Timed| -> Result<Mlp> {
+        let ((mlp, summary), seconds) = result?;
+        summaries.push((name.to_string(), summary));
+        timings.push((timing.to_string(), seconds));
+        Ok(mlp)
     };
+    let vanderpol = take("vanderpol", "vanderpol data + meta-training", vanderpol)?;
+    let cartpole = take("cartpole", "cartpole data + meta-training", cartpole)?;
+    let quadrotor = take("quadrotor", "quadrotor data + meta-training", quadrotor)?;
+    let quadrotor_tracking = match tracking {
+        Some(result) => {
+            Some(take("quadrotor_tracking", "quadrotor tracking data + meta-training", result)?)
+        }
+        None => None,
+    };
+    timings.push(("meta-learned initializations".to_string(), total));
+    progress.message(&format!("meta-learned initializations: {total:.1} s (the systems side by side)"));
     Ok(MetaInits { vanderpol, cartpole, quadrotor, quadrotor_tracking, summaries, timings })
 }
 
