@@ -189,12 +189,24 @@ impl Architecture {
     /// Forward pass of `inputs` (`(batch, n_0)`) with `params`, outputs to `outputs`
     /// (`(batch, n_L)`). Keeps the activations in `ws` for a following backward pass.
     pub fn forward(&self, params: &[f64], ws: &mut Workspace, inputs: &[f64], outputs: &mut [f64]) -> Result<()> {
+        self.forward_with(params, ws, inputs, outputs, None)
+    }
+
+    /// [`Self::forward`] for parameters of a known generation (see `forward_pass_tagged`).
+    fn forward_with(
+        &self,
+        params: &[f64],
+        ws: &mut Workspace,
+        inputs: &[f64],
+        outputs: &mut [f64],
+        generation: Option<u64>,
+    ) -> Result<()> {
         self.check_params(params)?;
         self.check_workspace(ws)?;
         let batch = self.batch_of("inputs", inputs, self.input_dim(), ws)?;
         Self::check_len("outputs", outputs, batch, self.output_dim())?;
         check_finite("inputs", inputs)?;
-        self.forward_pass(params, ws, inputs, batch);
+        self.forward_pass_tagged(params, ws, inputs, batch, generation);
         outputs.copy_from_slice(&ws.z[self.num_layers() - 1][..batch * self.output_dim()]);
         Ok(())
     }
@@ -323,6 +335,19 @@ impl Architecture {
         outputs: Option<&mut [f64]>,
         jacobians: &mut [f64],
     ) -> Result<()> {
+        self.input_jacobians_with(params, ws, inputs, outputs, jacobians, None)
+    }
+
+    /// [`Self::input_jacobians`] for parameters of a known generation.
+    fn input_jacobians_with(
+        &self,
+        params: &[f64],
+        ws: &mut Workspace,
+        inputs: &[f64],
+        outputs: Option<&mut [f64]>,
+        jacobians: &mut [f64],
+        generation: Option<u64>,
+    ) -> Result<()> {
         self.check_params(params)?;
         self.check_workspace(ws)?;
         let (n_in, n_out) = (self.input_dim(), self.output_dim());
@@ -338,7 +363,7 @@ impl Architecture {
             Self::check_len("outputs", y, batch, n_out)?;
         }
         check_finite("inputs", inputs)?;
-        self.forward_pass(params, ws, inputs, batch);
+        self.forward_pass_tagged(params, ws, inputs, batch, generation);
         if let Some(y) = outputs {
             y.copy_from_slice(&ws.z[self.num_layers() - 1][..batch * n_out]);
         }
@@ -417,6 +442,24 @@ impl Architecture {
 
     /// The forward pass proper: `ws.a`, `ws.z` and the packed `W^T` of every layer.
     pub(crate) fn forward_pass(&self, params: &[f64], ws: &mut Workspace, inputs: &[f64], batch: usize) {
+        self.forward_pass_tagged(params, ws, inputs, batch, None);
+    }
+
+    /// [`Self::forward_pass`], reusing the `W^T` already in `ws` when it was packed from
+    /// parameters of the same `generation` ([`Mlp`]'s, which changes with every mutation);
+    /// `None` (raw parameters, whose history is unknown) always packs.
+    fn forward_pass_tagged(
+        &self,
+        params: &[f64],
+        ws: &mut Workspace,
+        inputs: &[f64],
+        batch: usize,
+        generation: Option<u64>,
+    ) {
+        let reuse = batch > 1 && generation.is_some() && ws.packed_generation == generation;
+        if batch > 1 {
+            ws.packed_generation = generation;
+        }
         ws.batch = batch;
         ws.packed = batch > 1;
         let n_in = self.input_dim();
@@ -434,7 +477,9 @@ impl Architecture {
                 // z^T = W a^T: dot products with the rows of W, no packing.
                 gemm(true, fan_out, 1, fan_in, MatA::rows(weight, fan_in), &ws.a[l], 1, z, 1);
             } else {
-                transpose(weight, fan_out, fan_in, &mut ws.wt[l]);
+                if !reuse {
+                    transpose(weight, fan_out, fan_in, &mut ws.wt[l]);
+                }
                 gemm(true, batch, fan_out, fan_in, MatA::rows(&ws.a[l], fan_in), &ws.wt[l], fan_out, z, fan_out);
             }
             if l < last {
@@ -508,6 +553,7 @@ impl Architecture {
             gemm(true, batch, fan_out, fan_in, MatA::rows(&ws.a[l], fan_in), &ws.vt, fan_out, rz, fan_out);
             if l > 0 {
                 if !ws.packed {
+                    ws.packed_generation = None;
                     transpose(&params[layer.weight..layer.bias], fan_out, fan_in, &mut ws.wt[l]);
                 }
                 gemm(true, batch, fan_out, fan_in, MatA::rows(&ws.ra[l], fan_in), &ws.wt[l], fan_out, rz, fan_out);
@@ -649,6 +695,9 @@ pub struct Workspace {
     batch: usize,
     /// Whether `wt` holds the `W^T` of the last forward pass (batches of one skip packing).
     packed: bool,
+    /// The [`Mlp`] parameter generation `wt` was packed from, if known (see
+    /// `Architecture::forward_pass_tagged`).
+    packed_generation: Option<u64>,
     a: Vec<Vec<f64>>,
     z: Vec<Vec<f64>>,
     delta: Vec<Vec<f64>>,
@@ -676,6 +725,7 @@ impl Workspace {
             capacity,
             batch: 0,
             packed: false,
+            packed_generation: None,
             a: (0..n).map(|l| per(s[l])).collect(),
             z: (0..n).map(|l| per(s[l + 1])).collect(),
             delta: (0..n).map(|l| per(s[l + 1])).collect(),
@@ -697,10 +747,28 @@ impl Workspace {
 }
 
 /// A multilayer perceptron: an [`Architecture`] and its flat parameter vector (torch layout).
-#[derive(Clone, Debug, PartialEq)]
+///
+/// It also carries a generation number, new with every construction and every mutable access
+/// to the parameters (a clone keeps it, its parameters being the same), so that its forward
+/// passes and input Jacobians can reuse the packed `W^T` a workspace already holds for these
+/// parameters: between adaptation updates an MPC linearizes the same network at every step.
+#[derive(Clone, Debug)]
 pub struct Mlp {
     arch: Architecture,
     params: Vec<f64>,
+    generation: u64,
+}
+
+impl PartialEq for Mlp {
+    fn eq(&self, other: &Self) -> bool {
+        self.arch == other.arch && self.params == other.params
+    }
+}
+
+/// A generation number no `Mlp` has had in this process.
+fn fresh_generation() -> u64 {
+    static NEXT: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(1);
+    NEXT.fetch_add(1, std::sync::atomic::Ordering::Relaxed)
 }
 
 impl Mlp {
@@ -709,14 +777,14 @@ impl Mlp {
         let arch = Architecture::new(sizes, activation)?;
         let mut params = vec![0.0; arch.num_params()];
         arch.init_params(seed, &mut params)?;
-        Ok(Self { arch, params })
+        Ok(Self { arch, params, generation: fresh_generation() })
     }
 
     /// An MLP with the given parameters (length and finiteness checked).
     pub fn from_params(arch: Architecture, params: Vec<f64>) -> Result<Self> {
         arch.check_params(&params)?;
         check_finite("parameters", &params)?;
-        Ok(Self { arch, params })
+        Ok(Self { arch, params, generation: fresh_generation() })
     }
 
     /// The architecture.
@@ -729,6 +797,7 @@ impl Mlp {
     }
     /// Mutable access to the parameters, e.g. for `Optimizer::step(mlp.params_mut(), &grads)`.
     pub fn params_mut(&mut self) -> &mut [f64] {
+        self.generation = fresh_generation();
         &mut self.params
     }
     /// Copies `params` into the existing vector (no reallocation); refuses wrong lengths and
@@ -736,6 +805,7 @@ impl Mlp {
     pub fn set_params(&mut self, params: &[f64]) -> Result<()> {
         self.arch.check_params(params)?;
         check_finite("parameters", params)?;
+        self.generation = fresh_generation();
         self.params.copy_from_slice(params);
         Ok(())
     }
@@ -746,7 +816,7 @@ impl Mlp {
 
     /// Forward pass; see [`Architecture::forward`].
     pub fn forward(&self, ws: &mut Workspace, inputs: &[f64], outputs: &mut [f64]) -> Result<()> {
-        self.arch.forward(&self.params, ws, inputs, outputs)
+        self.arch.forward_with(&self.params, ws, inputs, outputs, Some(self.generation))
     }
     /// Backward pass after [`Mlp::forward`]; see [`Architecture::backward`].
     pub fn backward(
@@ -793,7 +863,7 @@ impl Mlp {
         outputs: Option<&mut [f64]>,
         jacobians: &mut [f64],
     ) -> Result<()> {
-        self.arch.input_jacobians(&self.params, ws, inputs, outputs, jacobians)
+        self.arch.input_jacobians_with(&self.params, ws, inputs, outputs, jacobians, Some(self.generation))
     }
     /// Input Jacobian of one sample; see [`Architecture::input_jacobian`].
     pub fn input_jacobian(
