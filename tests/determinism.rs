@@ -53,6 +53,7 @@ fn run_on(threads: usize, cache: &std::path::Path) -> (Vec<u64>, String) {
             protocol: Default::default(),
             scale_stage_costs: false,
             physics_substeps: 5,
+            gravity: metampc::dynamics::GRAVITY,
         };
         let r = robots::run(&CartPoleRobot, &config, &trained.mlp, &Quiet).unwrap();
         let mut bits: Vec<u64> = trained.mlp.params().iter().map(|v| v.to_bits()).collect();

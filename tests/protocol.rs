@@ -21,6 +21,7 @@ fn nominal_spec() -> ControllerSpec<'static> {
         adapter: Default::default(),
         rti: RtiSettings::default(),
         scale_stage_costs: false,
+        gravity: metampc::dynamics::GRAVITY,
     }
 }
 
@@ -137,4 +138,42 @@ fn a_data_episode_ends_where_its_state_leaves_the_band() {
     assert!(cut.tasks[0].inputs.chunks(8).all(|row| row[0].abs() <= 1.2));
     assert!(full.tasks[0].inputs.chunks(8).any(|row| row[0] > 1.2));
     assert_eq!(StateLimit::fallen_pole(), StateLimit { index: 2, limit: std::f64::consts::FRAC_PI_2 });
+}
+
+/// The experiments' `gravity` (the authors' PyBullet scene uses 9.8) reaches the plant, whose
+/// vertical acceleration in the log gives it back, the nominal model, and the hover input
+/// reference; 9.81 is the default.
+#[test]
+fn gravity_reaches_the_plant_the_model_and_the_reference() {
+    use metampc::dynamics::{GRAVITY, QuadrotorParams};
+    use metampc::experiments::paper::PaperConfig;
+    use metampc::experiments::robots::{ControllerChoice, RobotExperimentConfig, run_trial};
+    let robot = QuadrotorRobot { task: QuadrotorTask::Stabilize };
+    let base = PaperConfig::default().quadrotor_stabilization;
+    assert_eq!(base.gravity, GRAVITY);
+    let mass = robot.true_params().mass;
+    let unused_init = metampc::nn::Mlp::new(&robot.mlp_sizes(), metampc::nn::Activation::Relu, 0).unwrap();
+    for gravity in [GRAVITY, 6.0] {
+        let spec = ControllerSpec { gravity, ..nominal_spec() };
+        let controller = build_controller(&robot, &spec, 0.02).unwrap();
+        assert_eq!(controller.solver().dynamics().nominal().params().gravity, gravity);
+        let hover = 0.5 * QuadrotorParams::nominal().mass * gravity;
+        assert_eq!(robot.input_reference_with_gravity(gravity), vec![hover; 2]);
+
+        let config = RobotExperimentConfig { gravity, duration: 3.0, ..base.clone() };
+        let choice = ControllerChoice { variant: Variant::Nominal, every_step: false };
+        let (log, _) = run_trial(&robot, &config, choice, 1, &unused_init).unwrap();
+        // Over each control period the thrust is held: a_z = cos(th) (u1 + u2) / m - g.
+        let dt = log.control_period;
+        let mut estimates: Vec<f64> = (0..log.inputs.len())
+            .map(|k| {
+                let (x, next, u) = (&log.states[k], &log.states[k + 1], &log.inputs[k]);
+                let theta = 0.5 * (x[4] + next[4]);
+                theta.cos() * (u[0] + u[1]) / mass - (next[3] - x[3]) / dt
+            })
+            .collect();
+        estimates.sort_by(f64::total_cmp);
+        let median = estimates[estimates.len() / 2];
+        assert!((median - gravity).abs() < 0.01 * gravity, "g = {gravity}: the log says {median}");
+    }
 }

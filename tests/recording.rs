@@ -24,6 +24,7 @@ fn spec() -> ControllerSpec<'static> {
         },
         rti: RtiSettings::default(),
         scale_stage_costs: false,
+        gravity: metampc::dynamics::GRAVITY,
     }
 }
 

@@ -30,6 +30,7 @@ fn one_hour_of_control_with_an_update_every_step() {
         adapter,
         rti: RtiSettings::default(),
         scale_stage_costs: false,
+        gravity: metampc::dynamics::GRAVITY,
     };
     let mut controller = build_controller(&robot, &spec, 0.02).unwrap();
     let settings = PlantSettings { noise_std: vec![1e-3; 4], noise_seed: 2, ..PlantSettings::default() };

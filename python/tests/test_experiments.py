@@ -31,6 +31,23 @@ def test_paper_config_is_the_spec():
     assert c["quadrotor_stabilization"]["adaptation"]["batch_size"] == 32
 
 
+def test_gravity_is_an_experiment_setting():
+    """`gravity` (9.81 by default; the authors' PyBullet uses 9.8) changes the plant, the nominal
+    model and the hover reference together: the nominal MPC's result moves with it, and a
+    non-finite value is refused."""
+    c = metampc.paper_config()
+    assert all(c[k]["gravity"] == 9.81 for k in ("cartpole", "quadrotor_stabilization", "quadrotor_tracking"))
+    meta = metampc.Mlp([8, 64, 64, 64, 3], seed=0)
+    run = {"trials": 1, "duration": 1.0, "controllers": [{"variant": "nominal", "every_step": False}]}
+    standard = metampc.run_quadrotor(metampc.QuadrotorTask.STABILIZE, meta, run)
+    lighter = metampc.run_quadrotor(metampc.QuadrotorTask.STABILIZE, meta, {**run, "gravity": 6.0})
+    err = lambda r: r["controllers"][0]["mean_position_error"]["mean"]
+    assert err(standard) == err(metampc.run_quadrotor(metampc.QuadrotorTask.STABILIZE, meta, {**run, "gravity": 9.81}))
+    assert err(lighter) != err(standard)
+    with pytest.raises(ValueError):
+        metampc.run_quadrotor(metampc.QuadrotorTask.STABILIZE, meta, {**run, "gravity": float("nan")})
+
+
 def test_partial_configs_merge_and_unknown_keys_are_refused():
     meta = metampc.Mlp([5, 64, 64, 64, 2], seed=0)
     with pytest.raises(metampc.ConfigurationError, match="unknown configuration key `trails`"):

@@ -137,6 +137,12 @@ pub fn factors() -> Vec<Factor> {
             apply: |c| c.robot_experiments_mut().into_iter().for_each(|r| r.physics_substeps = 1),
         },
         Factor {
+            name: "g = 9.8",
+            description: "gravity of the plants and nominal models 9.8 m/s^2 (the authors' PyBullet) instead of 9.81",
+            experiments: all.clone(),
+            apply: |c| c.robot_experiments_mut().into_iter().for_each(|r| r.gravity = 9.8),
+        },
+        Factor {
             name: "cart-pole data: full 10 s",
             description: "cart-pole meta-data episodes run their full 10 s instead of ending at |th| > pi/2",
             experiments: vec![Experiment::Cartpole],

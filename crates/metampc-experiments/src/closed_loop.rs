@@ -30,6 +30,8 @@ pub struct ControllerSpec<'a> {
     /// Weigh each stage cost by its interval `dt`, as the authors' acados problem does
     /// ([`metampc_mpc::Ocp::scale_stage_weights`]).
     pub scale_stage_costs: bool,
+    /// Gravitational acceleration of the nominal model (m/s^2).
+    pub gravity: f64,
 }
 
 /// The adaptive controller of `spec` for `robot`.
@@ -48,7 +50,7 @@ pub fn build_controller<R: Robot>(
         }
         _ => Mlp::new(&robot.mlp_sizes(), Activation::Relu, spec.network_seed)?,
     };
-    let nominal = robot.model(&robot.nominal_params())?;
+    let nominal = robot.model(&robot.with_gravity(robot.nominal_params(), spec.gravity))?;
     let mut ocp = robot.ocp()?;
     if spec.scale_stage_costs {
         ocp.scale_stage_weights(ocp.dt())?;

@@ -295,6 +295,7 @@ fn episode_samples<R: Robot>(
         adapter: Default::default(),
         rti: Default::default(),
         scale_stage_costs: false,
+        gravity: metampc_dynamics::GRAVITY,
     };
     let mut controller = build_controller(robot, &spec, dt)?;
     let mut labeler = Labeler::new(robot.model(&robot.nominal_params())?, rows, dt)?;

@@ -99,6 +99,7 @@ fn robot_config(trials: usize, duration: f64, adaptation: AdapterConfig) -> Robo
         protocol: TrialProtocol::default(),
         scale_stage_costs: false,
         physics_substeps: 5,
+        gravity: metampc_dynamics::GRAVITY,
     }
 }
 
@@ -411,9 +412,7 @@ pub fn meta_inits(config: &PaperConfig, cache_dir: &Path, progress: &dyn Progres
     let cartpole = take("cartpole", "cartpole data + meta-training", cartpole)?;
     let quadrotor = take("quadrotor", "quadrotor data + meta-training", quadrotor)?;
     let quadrotor_tracking = match tracking {
-        Some(result) => {
-            Some(take("quadrotor_tracking", "quadrotor tracking data + meta-training", result)?)
-        }
+        Some(result) => Some(take("quadrotor_tracking", "quadrotor tracking data + meta-training", result)?),
         None => None,
     };
     timings.push(("meta-learned initializations".to_string(), total));

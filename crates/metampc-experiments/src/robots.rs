@@ -141,6 +141,15 @@ pub struct RobotExperimentConfig {
     /// Physics steps of the plant per control period (the authors' PyBullet: 1 at 50 Hz).
     #[serde(default = "five")]
     pub physics_substeps: usize,
+    /// Gravitational acceleration of the plant and of the nominal model (m/s^2): 9.81, the
+    /// standard value; the authors' PyBullet scene uses 9.8. The data and meta-training keep
+    /// 9.81 either way.
+    #[serde(default = "standard_gravity")]
+    pub gravity: f64,
+}
+
+fn standard_gravity() -> f64 {
+    metampc_dynamics::GRAVITY
 }
 
 fn five() -> usize {
@@ -418,7 +427,8 @@ pub fn run_trial<R: Robot>(
 ) -> Result<(EpisodeLog, Option<PathBuf>)> {
     let trial = Trial::new(seed);
     let x0 = trial.initial_state(&config.protocol.initial_states(robot));
-    let mut plant = robot.trial_plant(&robot.true_params(), &trial, &config.noise_std, config.physics_substeps)?;
+    let true_params = robot.with_gravity(robot.true_params(), config.gravity);
+    let mut plant = robot.trial_plant(&true_params, &trial, &config.noise_std, config.physics_substeps)?;
     let system = robot.experiment();
     let mut adapter = config.adaptation;
     if choice.every_step {
@@ -435,10 +445,16 @@ pub fn run_trial<R: Robot>(
         adapter,
         rti: config.mpc,
         scale_stage_costs: config.scale_stage_costs,
+        gravity: config.gravity,
     };
     let dt = plant.settings().control_period();
     let mut controller = build_controller(robot, &spec, dt)?;
     controller.set_nominal_fallback(config.nominal_fallback);
+    // The input reference is the nominal model's hover input, under the trial's gravity.
+    let mut protocol = config.protocol.clone();
+    if protocol.input_reference.is_none() {
+        protocol.input_reference = Some(robot.input_reference_with_gravity(config.gravity));
+    }
     let path = match &config.record_dir {
         Some(dir) if seed == config.first_seed => Some(recording_path(dir, system, &choice.label(), seed)),
         _ => None,
@@ -453,8 +469,7 @@ pub fn run_trial<R: Robot>(
         }
         None => None,
     };
-    let log =
-        run_episode(robot, &config.protocol, &mut controller, plant.as_mut(), &x0, config.duration, recorder.as_mut())?;
+    let log = run_episode(robot, &protocol, &mut controller, plant.as_mut(), &x0, config.duration, recorder.as_mut())?;
     if let Some(r) = recorder {
         r.finish()?;
     }

@@ -45,6 +45,8 @@ pub trait Robot: Sync + Send {
     fn nominal_params(&self) -> Self::Params;
     /// The true parameters of the test plant.
     fn true_params(&self) -> Self::Params;
+    /// `params` with gravitational acceleration `gravity` (m/s^2).
+    fn with_gravity(&self, params: Self::Params, gravity: f64) -> Self::Params;
     /// The model with `params`.
     fn model(&self, params: &Self::Params) -> Result<Self::Model>;
     /// The rapier plant with `params`.
@@ -53,6 +55,11 @@ pub trait Robot: Sync + Send {
     fn ocp(&self) -> Result<Ocp>;
     /// The input reference (and the initial input guess).
     fn input_reference(&self) -> Vec<f64>;
+    /// [`Self::input_reference`] for the nominal model under `gravity` (the same when it has
+    /// no gravity term).
+    fn input_reference_with_gravity(&self, _gravity: f64) -> Vec<f64> {
+        self.input_reference()
+    }
     /// The state reference at time `t`.
     fn reference(&self, t: f64, x_ref: &mut [f64]);
     /// Whether the reference moves (tracking) or not (stabilization).
@@ -116,6 +123,9 @@ impl Robot for CartPoleRobot {
     }
     fn true_params(&self) -> CartPoleParams {
         CartPoleParams::default()
+    }
+    fn with_gravity(&self, params: CartPoleParams, gravity: f64) -> CartPoleParams {
+        CartPoleParams { gravity, ..params }
     }
     fn model(&self, params: &CartPoleParams) -> Result<CartPole> {
         Ok(CartPole::new(*params)?)
@@ -215,6 +225,9 @@ impl Robot for QuadrotorRobot {
     fn true_params(&self) -> QuadrotorParams {
         QuadrotorParams::default()
     }
+    fn with_gravity(&self, params: QuadrotorParams, gravity: f64) -> QuadrotorParams {
+        QuadrotorParams { gravity, ..params }
+    }
     fn model(&self, params: &QuadrotorParams) -> Result<Quadrotor> {
         Ok(Quadrotor::new(*params)?)
     }
@@ -227,6 +240,10 @@ impl Robot for QuadrotorRobot {
     /// The nominal model's hover thrust (the authors' code uses 0; hover is the better choice).
     fn input_reference(&self) -> Vec<f64> {
         vec![QuadrotorParams::nominal().hover_thrust(); 2]
+    }
+    /// The nominal hover thrust under `gravity`.
+    fn input_reference_with_gravity(&self, gravity: f64) -> Vec<f64> {
+        vec![self.with_gravity(QuadrotorParams::nominal(), gravity).hover_thrust(); 2]
     }
     fn reference(&self, t: f64, x_ref: &mut [f64]) {
         match self.task {

@@ -518,4 +518,3 @@ mod tests {
         assert_eq!(src, back);
     }
 }
-
