@@ -224,7 +224,7 @@ impl TaskState {
         Self {
             support_ws: Workspace::new(arch, support_cap),
             query_ws: Workspace::new(arch, query_cap),
-            trajectory: vec![0.0; (cfg.inner_steps + 1) * p],
+            trajectory: vec![0.0; cfg.inner_steps * p],
             grad: vec![0.0; p],
             scratch: vec![0.0; p],
             support_loss: 0.0,
@@ -242,10 +242,10 @@ impl TaskState {
         let ks = sq.support.inputs.len() / arch.input_dim();
         let kq = sq.query.inputs.len() / arch.input_dim();
         let steps = cfg.inner_steps;
-        self.trajectory[..p].copy_from_slice(theta);
+        // `trajectory` holds theta_1 .. theta_steps; theta_0 is `theta` itself (no copy).
         for j in 0..steps {
-            let (done, next) = self.trajectory.split_at_mut((j + 1) * p);
-            let current = &done[j * p..];
+            let (done, next) = self.trajectory.split_at_mut(j * p);
+            let current = if j == 0 { theta } else { &done[(j - 1) * p..] };
             let loss = arch.loss_and_gradient_unchecked(
                 current,
                 &mut self.support_ws,
@@ -262,7 +262,7 @@ impl TaskState {
                 *nx = c - cfg.inner_lr * g;
             }
         }
-        let adapted = &self.trajectory[steps * p..];
+        let adapted = &self.trajectory[(steps - 1) * p..];
         self.query_loss = arch.loss_and_gradient_unchecked(
             adapted,
             &mut self.query_ws,
@@ -276,7 +276,7 @@ impl TaskState {
             return;
         }
         for j in (0..steps).rev() {
-            let theta_j = &self.trajectory[j * p..(j + 1) * p];
+            let theta_j = if j == 0 { theta } else { &self.trajectory[(j - 1) * p..j * p] };
             if j + 1 != steps {
                 // The support workspace holds the passes at theta_{steps-1}; recompute at theta_j.
                 arch.loss_and_gradient_unchecked(
