@@ -85,29 +85,7 @@ impl CondensedQp {
         };
         let ns = horizon * soft_components.len();
         let nz = nu + ns;
-        let mut rows = Vec::new();
-        for k in 0..horizon {
-            for j in 0..m {
-                if ocp.u_max[j].is_finite() {
-                    rows.push(Row::Bound(BoundRow::InputUpper { k, j }));
-                }
-                if ocp.u_min[j].is_finite() {
-                    rows.push(Row::Bound(BoundRow::InputLower { k, j }));
-                }
-            }
-        }
-        if let Some(bx) = &ocp.state_box {
-            for k in 1..=horizon {
-                for i in 0..n {
-                    if bx.upper[i].is_finite() {
-                        rows.push(Row::Bound(BoundRow::StateUpper { k, i }));
-                    }
-                    if bx.lower[i].is_finite() {
-                        rows.push(Row::Bound(BoundRow::StateLower { k, i }));
-                    }
-                }
-            }
-        }
+        let mut rows: Vec<Row> = BoundRow::all(ocp).map(Row::Bound).collect();
         if let Some(sb) = &ocp.soft_box {
             for k in 1..=horizon {
                 for (c, &i) in soft_components.iter().enumerate() {

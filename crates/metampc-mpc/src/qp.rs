@@ -201,6 +201,30 @@ pub(crate) enum BoundRow {
 }
 
 impl BoundRow {
+    /// The finite hard bounds of `ocp`, in the order every QP form lays out their rows: the
+    /// input bounds of stages `0..N` (upper before lower), then the state bounds of stages
+    /// `1..=N` (the initial state is fixed).
+    pub(crate) fn all(ocp: &Ocp) -> impl Iterator<Item = BoundRow> + '_ {
+        let (n, m, horizon) = (ocp.n, ocp.m, ocp.horizon);
+        let inputs = (0..horizon).flat_map(move |k| {
+            (0..m).flat_map(move |j| {
+                let upper = ocp.u_max[j].is_finite().then_some(BoundRow::InputUpper { k, j });
+                let lower = ocp.u_min[j].is_finite().then_some(BoundRow::InputLower { k, j });
+                upper.into_iter().chain(lower)
+            })
+        });
+        let states = ocp.state_box.iter().flat_map(move |bx| {
+            (1..=horizon).flat_map(move |k| {
+                (0..n).flat_map(move |i| {
+                    let upper = bx.upper[i].is_finite().then_some(BoundRow::StateUpper { k, i });
+                    let lower = bx.lower[i].is_finite().then_some(BoundRow::StateLower { k, i });
+                    upper.into_iter().chain(lower)
+                })
+            })
+        });
+        inputs.chain(states)
+    }
+
     /// The row's right-hand side at the linearization point: the distance from the guess to
     /// the bound, so that the row reads `+-step <= rhs`.
     pub(crate) fn rhs(self, ocp: &Ocp, lin: &Linearization<'_>) -> f64 {

@@ -183,29 +183,17 @@ struct Ipm<const W: usize> {
 impl<const W: usize> Ipm<W> {
     fn new(ocp: &Ocp) -> Self {
         let (n, m, horizon) = (ocp.n, ocp.m, ocp.horizon);
-        let mut bounds = Vec::new();
-        for k in 0..horizon {
-            for j in 0..m {
-                if ocp.u_max[j].is_finite() {
-                    bounds.push(Bound { row: BoundRow::InputUpper { k, j }, var: Var::U { k, j }, sign: 1.0 });
-                }
-                if ocp.u_min[j].is_finite() {
-                    bounds.push(Bound { row: BoundRow::InputLower { k, j }, var: Var::U { k, j }, sign: -1.0 });
-                }
-            }
-        }
-        if let Some(bx) = &ocp.state_box {
-            for k in 1..=horizon {
-                for i in 0..n {
-                    if bx.upper[i].is_finite() {
-                        bounds.push(Bound { row: BoundRow::StateUpper { k, i }, var: Var::X { k, i }, sign: 1.0 });
-                    }
-                    if bx.lower[i].is_finite() {
-                        bounds.push(Bound { row: BoundRow::StateLower { k, i }, var: Var::X { k, i }, sign: -1.0 });
-                    }
-                }
-            }
-        }
+        let bounds: Vec<Bound> = BoundRow::all(ocp)
+            .map(|row| {
+                let (var, sign) = match row {
+                    BoundRow::InputUpper { k, j } => (Var::U { k, j }, 1.0),
+                    BoundRow::InputLower { k, j } => (Var::U { k, j }, -1.0),
+                    BoundRow::StateUpper { k, i } => (Var::X { k, i }, 1.0),
+                    BoundRow::StateLower { k, i } => (Var::X { k, i }, -1.0),
+                };
+                Bound { row, var, sign }
+            })
+            .collect();
         let nb = bounds.len();
         let rows = |count: usize| vec![[0.0; W]; count];
         let z = |len: usize| vec![0.0; len];

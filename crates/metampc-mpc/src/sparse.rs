@@ -130,39 +130,14 @@ impl SparseQp {
             rhs.push(r);
             row += 1;
         };
-        for k in 0..horizon {
-            for j in 0..m {
-                if ocp.u_max[j].is_finite() {
-                    push(&mut entries, &[(sparse.ucol(k, j), ASource::One)], Rhs::Bound(BoundRow::InputUpper { k, j }));
-                }
-                if ocp.u_min[j].is_finite() {
-                    push(
-                        &mut entries,
-                        &[(sparse.ucol(k, j), ASource::MinusOne)],
-                        Rhs::Bound(BoundRow::InputLower { k, j }),
-                    );
-                }
-            }
-        }
-        if let Some(bx) = &ocp.state_box {
-            for k in 1..=horizon {
-                for i in 0..n {
-                    if bx.upper[i].is_finite() {
-                        push(
-                            &mut entries,
-                            &[(sparse.xcol(k, i), ASource::One)],
-                            Rhs::Bound(BoundRow::StateUpper { k, i }),
-                        );
-                    }
-                    if bx.lower[i].is_finite() {
-                        push(
-                            &mut entries,
-                            &[(sparse.xcol(k, i), ASource::MinusOne)],
-                            Rhs::Bound(BoundRow::StateLower { k, i }),
-                        );
-                    }
-                }
-            }
+        for bound in BoundRow::all(ocp) {
+            let entry = match bound {
+                BoundRow::InputUpper { k, j } => (sparse.ucol(k, j), ASource::One),
+                BoundRow::InputLower { k, j } => (sparse.ucol(k, j), ASource::MinusOne),
+                BoundRow::StateUpper { k, i } => (sparse.xcol(k, i), ASource::One),
+                BoundRow::StateLower { k, i } => (sparse.xcol(k, i), ASource::MinusOne),
+            };
+            push(&mut entries, &[entry], Rhs::Bound(bound));
         }
         if let Some(sb) = &ocp.soft_box {
             for k in 1..=horizon {
