@@ -37,8 +37,16 @@ fn float_array<'py>(obj: &Bound<'py, PyAny>, name: &str) -> PyResult<Bound<'py, 
     converted.cast_into::<PyArrayDyn<f64>>().map_err(|_| bad_input(format!("{name}: expected a float64 array")))
 }
 
+/// The entries in row-major order: one copy of the buffer when the array is C-contiguous (the
+/// element-by-element walk over a dynamic-dimension view cost 2.6 ns per entry, more than an
+/// Adam step on them), the walk otherwise (Fortran order, strided views).
 fn copy_out(array: &Bound<'_, PyArrayDyn<f64>>) -> PyResult<Vec<f64>> {
     let readonly = array.try_readonly().map_err(|e| bad_input(e.to_string()))?;
+    if readonly.is_c_contiguous() {
+        if let Ok(slice) = readonly.as_slice() {
+            return Ok(slice.to_vec());
+        }
+    }
     Ok(readonly.as_array().iter().copied().collect())
 }
 

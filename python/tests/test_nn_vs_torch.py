@@ -44,6 +44,21 @@ def test_forward(sizes, activation, rng):
     assert_torch_close(mlp.forward(x[:1]), model(torch.from_numpy(x[:1])), "forward, batch of one")
 
 
+
+def test_inputs_in_any_memory_layout(rng):
+    """C order (one copy), Fortran order and strided views (walked entry by entry) give the
+    same rows, the same as torch."""
+    model = torch_mlp([5, 16, 3], "tanh", seed=3)
+    mlp = mlp_from_torch(model)
+    x = rng.normal(size=(9, 5))
+    expected = mlp.forward(x)
+    assert_torch_close(expected, model(torch.from_numpy(x)), "forward")
+    wide = rng.normal(size=(9, 10))
+    wide[:, ::2] = x
+    for layout, view in [("fortran", np.asfortranarray(x)), ("strided", wide[:, ::2]), ("transposed", x.T.copy().T)]:
+        assert not view.flags["C_CONTIGUOUS"], layout
+        np.testing.assert_array_equal(mlp.forward(view), expected, err_msg=layout)
+
 LOSSES = [
     ("mse", metampc.Loss.mse(), torch.nn.MSELoss()),
     ("l1", metampc.Loss.l1(), torch.nn.L1Loss()),
