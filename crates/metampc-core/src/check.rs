@@ -5,6 +5,8 @@
 //! A finiteness check names the index of the first offending entry: `x[index]` of the argument
 //! as given, so a caller can point at it.
 
+use crate::simd::{Kernel, active_path, run_on};
+
 /// A setting outside its valid range.
 #[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
 #[error("invalid setting `{name}`: {reason}")]
@@ -38,8 +40,6 @@ pub struct LengthMismatch {
     pub actual: usize,
 }
 
-use crate::simd::Kernel;
-
 /// A NaN or infinity where only finite numbers make sense.
 #[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
 #[error("{what} contains a non-finite value (NaN or inf) at index {index}")]
@@ -57,7 +57,7 @@ pub fn all_finite(values: &[f64]) -> bool {
     if values.len() < DISPATCH_FROM {
         return AllFinite(values).run();
     }
-    crate::simd::run_on(crate::simd::active_path(), AllFinite(values))
+    run_on(active_path(), AllFinite(values))
 }
 
 /// Below this length the scan costs less than choosing an instruction set for it.
@@ -66,7 +66,7 @@ const DISPATCH_FROM: usize = 256;
 /// The scan of [`all_finite`], with sixteen independent sums so that the adds' latency is hidden.
 struct AllFinite<'a>(&'a [f64]);
 
-impl crate::simd::Kernel for AllFinite<'_> {
+impl Kernel for AllFinite<'_> {
     type Output = bool;
     #[inline(always)]
     fn run(self) -> bool {
@@ -123,7 +123,7 @@ mod tests {
     /// The dispatched scan (long slices) finds a single bad entry anywhere, on every path.
     #[test]
     fn long_scans_find_every_bad_entry_on_every_path() {
-        use crate::simd::{SimdPath, run_on};
+        use crate::simd::SimdPath;
         let n = 1_000;
         for path in SimdPath::ALL.into_iter().filter(|p| p.is_available()) {
             let mut v: Vec<f64> = (0..n).map(|i| (i as f64 - 500.0) * 1e300).collect();

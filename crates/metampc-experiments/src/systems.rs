@@ -54,12 +54,11 @@ pub trait Robot: Sync + Send {
     /// The MPC problem.
     fn ocp(&self) -> Result<Ocp>;
     /// The input reference (and the initial input guess).
-    fn input_reference(&self) -> Vec<f64>;
-    /// [`Self::input_reference`] for the nominal model under `gravity` (the same when it has
-    /// no gravity term).
-    fn input_reference_with_gravity(&self, _gravity: f64) -> Vec<f64> {
-        self.input_reference()
+    fn input_reference(&self) -> Vec<f64> {
+        self.input_reference_with_gravity(metampc_dynamics::GRAVITY)
     }
+    /// [`Self::input_reference`] for the nominal model under `gravity`.
+    fn input_reference_with_gravity(&self, gravity: f64) -> Vec<f64>;
     /// The state reference at time `t`.
     fn reference(&self, t: f64, x_ref: &mut [f64]);
     /// Whether the reference moves (tracking) or not (stabilization).
@@ -137,7 +136,8 @@ impl Robot for CartPoleRobot {
     fn ocp(&self) -> Result<Ocp> {
         Ok(Ocp::paper_cartpole()?)
     }
-    fn input_reference(&self) -> Vec<f64> {
+    /// Upright: no force, whatever the gravity.
+    fn input_reference_with_gravity(&self, _gravity: f64) -> Vec<f64> {
         vec![0.0]
     }
     fn reference(&self, _t: f64, x_ref: &mut [f64]) {
@@ -238,9 +238,6 @@ impl Robot for QuadrotorRobot {
         Ok(Ocp::paper_quadrotor(&QuadrotorParams::default())?)
     }
     /// The nominal model's hover thrust (the authors' code uses 0; hover is the better choice).
-    fn input_reference(&self) -> Vec<f64> {
-        vec![QuadrotorParams::nominal().hover_thrust(); 2]
-    }
     /// The nominal hover thrust under `gravity`.
     fn input_reference_with_gravity(&self, gravity: f64) -> Vec<f64> {
         vec![self.with_gravity(QuadrotorParams::nominal(), gravity).hover_thrust(); 2]

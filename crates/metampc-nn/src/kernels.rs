@@ -390,9 +390,8 @@ pub(crate) fn dot(x: &[f64], y: &[f64]) -> f64 {
 /// `dst (cols x rows) = src (rows x cols)^T`, both row-major and contiguous.
 ///
 /// Four source rows at a time, so each store writes four consecutive destination entries and the
-/// four reads stream along their rows.
-/// The weights change on every optimizer step, so this runs once per layer per pass: it is
-/// compiled for the active instruction set like the products.
+/// four reads stream along their rows. The weights change on every optimizer step, so this runs
+/// once per layer per pass: it is compiled for the active instruction set like the products.
 pub(crate) fn transpose(src: &[f64], rows: usize, cols: usize, dst: &mut [f64]) {
     run_on(active_path(), Transpose { src, rows, cols, dst });
 }
@@ -410,33 +409,28 @@ impl Kernel for Transpose<'_, '_> {
     #[inline(always)]
     fn run(self) {
         let Transpose { src, rows, cols, dst } = self;
-        transpose_body(src, rows, cols, dst);
-    }
-}
-
-#[inline(always)]
-fn transpose_body(src: &[f64], rows: usize, cols: usize, dst: &mut [f64]) {
-    let (src, dst) = (&src[..rows * cols], &mut dst[..rows * cols]);
-    if rows == 1 || cols == 1 {
-        dst.copy_from_slice(src);
-        return;
-    }
-    let mut i0 = 0;
-    while i0 + 4 <= rows {
-        let r: [&[f64]; 4] = std::array::from_fn(|q| &src[(i0 + q) * cols..(i0 + q + 1) * cols]);
-        for (j, out) in dst.chunks_exact_mut(rows).enumerate() {
-            let out = &mut out[i0..i0 + 4];
-            out[0] = r[0][j];
-            out[1] = r[1][j];
-            out[2] = r[2][j];
-            out[3] = r[3][j];
+        let (src, dst) = (&src[..rows * cols], &mut dst[..rows * cols]);
+        if rows == 1 || cols == 1 {
+            dst.copy_from_slice(src);
+            return;
         }
-        i0 += 4;
-    }
-    for i in i0..rows {
-        let row = &src[i * cols..(i + 1) * cols];
-        for (out, &v) in dst.chunks_exact_mut(rows).zip(row) {
-            out[i] = v;
+        let mut i0 = 0;
+        while i0 + 4 <= rows {
+            let r: [&[f64]; 4] = std::array::from_fn(|q| &src[(i0 + q) * cols..(i0 + q + 1) * cols]);
+            for (j, out) in dst.chunks_exact_mut(rows).enumerate() {
+                let out = &mut out[i0..i0 + 4];
+                out[0] = r[0][j];
+                out[1] = r[1][j];
+                out[2] = r[2][j];
+                out[3] = r[3][j];
+            }
+            i0 += 4;
+        }
+        for i in i0..rows {
+            let row = &src[i * cols..(i + 1) * cols];
+            for (out, &v) in dst.chunks_exact_mut(rows).zip(row) {
+                out[i] = v;
+            }
         }
     }
 }
