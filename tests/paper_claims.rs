@@ -38,10 +38,9 @@ fn cartpole_meta_mlp_stabilizes_most_and_fastest() {
 }
 
 /// The online-adapted MLP removes the nominal MPC's steady-state z error and beats it on the
-/// x-z error in both quadrotor tasks. The MetaMLP's claims are printed, not asserted: with the
-/// full meta-training of `scripts/main.sh` it beats the MLP in stabilization but not in
-/// tracking (README, "Results"), and the reduced meta-training here (a tenth of the
-/// iterations) is not enough for either (stabilization 0.073 m against the MLP's 0.057 m).
+/// x-z error in both quadrotor tasks. The MetaMLP needs the paper's meta-training for its
+/// claims (the next test): a tenth of the iterations, as here, leaves it behind the MLP
+/// (stabilization 0.073 m against 0.057 m), so its errors are only printed.
 #[test]
 fn quadrotor_mlp_beats_the_nominal_mpc() {
     let config = common::reduced();
@@ -65,4 +64,54 @@ fn quadrotor_mlp_beats_the_nominal_mpc() {
     let z = |name| get(&stab, name).steady_z_error.mean;
     assert!(z("nominal") > 0.02, "the nominal MPC keeps a steady-state z error: {}", z("nominal"));
     assert!(z("mlp") < 0.005, "{}", z("mlp"));
+}
+
+/// The method's claim on the quadrotor, with the meta-training of `scripts/main.sh` (the
+/// authors' settings: 100 tasks x 3 episodes, 30 000 iterations; about a minute here) and the
+/// experiments' full 20 trials: in stabilization the MetaMLP beats the MLP, which beats the
+/// nominal MPC, with no crash, and it wins by adapting faster after its first update (the
+/// error after the first second), as in the authors' result files. In tracking it beats the
+/// nominal MPC but not the MLP (README, "Results"; docs/decisions.md, "The tracking
+/// experiment"): that comparison is printed, and this test fails once it changes, so the
+/// README can be updated.
+#[test]
+fn quadrotor_meta_mlp_stabilizes_best_with_the_papers_meta_training() {
+    let config = paper::PaperConfig::default();
+    let (meta, _) = paper::quadrotor_init(&config, &common::cache_dir(), &Quiet).unwrap();
+    let stab =
+        robots::run(&QuadrotorRobot { task: QuadrotorTask::Stabilize }, &config.quadrotor_stabilization, &meta, &Quiet)
+            .unwrap();
+    let track =
+        robots::run(&QuadrotorRobot { task: QuadrotorTask::Track }, &config.quadrotor_tracking, &meta, &Quiet).unwrap();
+    for r in [&stab, &track] {
+        for c in &r.controllers {
+            println!(
+                "{} {}: mean x-z error {:.4} (median {:.4}), after 1 s {:.4}, crashes {}",
+                r.system,
+                c.controller,
+                c.mean_position_error.mean,
+                c.median_position_error,
+                c.late_error.mean,
+                c.crashes
+            );
+            assert_eq!(c.crashes, 0, "{} {} crashed", r.system, c.controller);
+        }
+    }
+    let e = |r: &RobotExperimentResult, name| get(r, name).mean_position_error.mean;
+    let late = |r: &RobotExperimentResult, name| get(r, name).late_error.mean;
+    assert!(
+        e(&stab, "meta_mlp") < e(&stab, "mlp") && e(&stab, "mlp") < e(&stab, "nominal"),
+        "stabilization: MetaMLP {:.4} < MLP {:.4} < nominal {:.4}",
+        e(&stab, "meta_mlp"),
+        e(&stab, "mlp"),
+        e(&stab, "nominal")
+    );
+    assert!(late(&stab, "meta_mlp") < late(&stab, "mlp"), "the MetaMLP adapts faster after its first update");
+    assert!(e(&track, "meta_mlp") < e(&track, "nominal"), "tracking: the MetaMLP beats the nominal MPC");
+    assert!(
+        e(&track, "meta_mlp") > e(&track, "mlp"),
+        "tracking: the MetaMLP now beats the MLP ({:.4} < {:.4}): the claim holds, update the README",
+        e(&track, "meta_mlp"),
+        e(&track, "mlp")
+    );
 }
