@@ -40,7 +40,7 @@ fn cartpole_meta_mlp_stabilizes_most_and_fastest() {
 /// The online-adapted MLP removes the nominal MPC's steady-state z error and beats it on the
 /// x-z error in both quadrotor tasks. The MetaMLP needs the paper's meta-training for its
 /// claims (the next test): a tenth of the iterations, as here, leaves it behind the MLP
-/// (stabilization 0.073 m against 0.057 m), so its errors are only printed.
+/// (stabilization 0.063 m against 0.044 m on seeds 31-36), so its errors are only printed.
 #[test]
 fn quadrotor_mlp_beats_the_nominal_mpc() {
     let config = common::reduced();

@@ -102,6 +102,16 @@ pub fn factors() -> Vec<Factor> {
             apply: |c| c.robot_experiments_mut().into_iter().for_each(|r| r.adaptation.aligned_to_period = true),
         },
         Factor {
+            name: "update period 0.2 s",
+            description: "quadrotor updates every 0.2 s (the paper's T_update) instead of 0.5 s (the authors' code)",
+            experiments: quad.clone(),
+            apply: |c| {
+                for r in [&mut c.quadrotor_stabilization, &mut c.quadrotor_tracking] {
+                    r.adaptation.schedule = UpdateSchedule::Period(0.2);
+                }
+            },
+        },
+        Factor {
             name: "updates every step",
             description: "an update at every control step instead of every T_update",
             // Every-step updates cost 2-3 ms a step: the stabilization alone keeps the study
@@ -161,12 +171,12 @@ pub fn factors() -> Vec<Factor> {
             apply: |c| c.tracking_init = TrackingInit::Own,
         },
         Factor {
-            name: "authors' seeds 31-50",
-            description: "quadrotor trials on the authors' seeds 31-50 instead of 1-20",
+            name: "seeds 1-20",
+            description: "quadrotor trials on seeds 1-20 (the first reproduction's) instead of the authors' 31-50",
             experiments: quad,
             apply: |c| {
-                c.quadrotor_stabilization.first_seed = 31;
-                c.quadrotor_tracking.first_seed = 31;
+                c.quadrotor_stabilization.first_seed = 1;
+                c.quadrotor_tracking.first_seed = 1;
             },
         },
     ]

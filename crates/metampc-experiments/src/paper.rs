@@ -83,10 +83,10 @@ pub fn tracking_tasks() -> Vec<CollectionTask<QuadrotorParams>> {
         .collect()
 }
 
-fn robot_config(trials: usize, duration: f64, adaptation: AdapterConfig) -> RobotExperimentConfig {
+fn robot_config(trials: usize, first_seed: u64, duration: f64, adaptation: AdapterConfig) -> RobotExperimentConfig {
     RobotExperimentConfig {
         trials,
-        first_seed: 1,
+        first_seed,
         duration,
         controllers: ControllerChoice::paper(),
         adaptation,
@@ -151,7 +151,7 @@ impl Default for PaperConfig {
                 second_order: true,
                 seed: 0,
             },
-            cartpole: robot_config(100, 10.0, cart_adapt),
+            cartpole: robot_config(100, 1, 10.0, cart_adapt),
             quadrotor_data: CollectionConfig {
                 episodes_per_task: 3,
                 duration: 10.0,
@@ -172,8 +172,9 @@ impl Default for PaperConfig {
                 second_order: true,
                 seed: 0,
             },
-            quadrotor_stabilization: robot_config(20, 10.0, quad_adapt),
-            quadrotor_tracking: robot_config(20, 15.0, quad_adapt),
+            // The authors' trial seeds: cart-pole 1-100, quadrotor 31-50 (docs/protocol.md).
+            quadrotor_stabilization: robot_config(20, 31, 10.0, quad_adapt),
+            quadrotor_tracking: robot_config(20, 31, 15.0, quad_adapt),
             tracking_init: TrackingInit::Stabilization,
             quadrotor_tracking_data: CollectionConfig {
                 episodes_per_task: 1,
