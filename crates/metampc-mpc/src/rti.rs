@@ -26,9 +26,11 @@ use crate::sparse::SparseQp;
 /// How the next linearization point is obtained from the last solution.
 ///
 /// Both are sound once the plan is: with the initial plan held at the measured state
-/// ([`InitialPlan::Hold`]) the paper's quadrotor cannot tell them apart, and on the cart-pole
-/// shift keeps all 100 MetaMLP trials where keep loses four (docs/decisions.md, "The initial
-/// plan"). Keep is what acados does; it hid a bad initial plan that shift then flew.
+/// ([`InitialPlan::Hold`]) the paper's systems cannot tell them apart (the README's ablation
+/// table: every difference within the spread between trials). With the earlier Clarabel QPs
+/// keep lost four of 100 cart-pole MetaMLP trials that shift kept, so shift stays the default
+/// (docs/decisions.md, "The initial plan"). Keep is what acados does; it hid a bad initial plan
+/// that shift then flew.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 #[cfg_attr(feature = "serde", serde(rename_all = "snake_case"))]
