@@ -9,8 +9,10 @@ if [ ! -x .venv/bin/python ]; then
 fi
 # torch is the reference the Rust is checked against (the normal PyPI wheel; CPU use only);
 # gymnasium, matplotlib and casadi are what the environments, the figures and the side-by-side
-# comparison use; tqdm draws the progress bars; Ray runs the distributed sweeps.
+# comparison use; tqdm draws the progress bars; Ray runs the distributed sweeps; ziglang and
+# auditwheel build and check the portable wheel (scripts/wheel.sh).
 .venv/bin/python -m pip install --quiet --disable-pip-version-check \
-  "maturin>=1.8,<2" pytest numpy tqdm torch safetensors mypy types-tqdm gymnasium matplotlib casadi "ray[tune]"
+  "maturin>=1.8,<2" pytest numpy tqdm torch safetensors mypy types-tqdm gymnasium matplotlib casadi "ray[tune]" \
+  ziglang auditwheel
 export VIRTUAL_ENV="$PWD/.venv" PATH="$PWD/.venv/bin:$PATH"
 (cd python && maturin develop --release --quiet)

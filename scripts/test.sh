@@ -10,3 +10,5 @@ cargo test --workspace --release
 # The stubs against the built module, and the package's own type hints.
 (cd python && ../.venv/bin/python -m mypy.stubtest metampc._metampc \
   && ../.venv/bin/python -m mypy --strict metampc && ../.venv/bin/python -m mypy benches examples tools)
+# The portable (manylinux2014) wheel: its tag, and the same numbers as the development build.
+scripts/wheel.sh
