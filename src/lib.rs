@@ -62,7 +62,7 @@ pub mod prelude {
     };
     pub use metampc_nn::{
         Activation, Adam, AdamConfig, Architecture, FineTuner, Loss, Maml, MamlConfig, MamlOrder, Mlp, NnError,
-        Optimizer, Samples, Sgd, SgdConfig, SupportQuery, Workspace,
+        Optimizer, Samples, Sgd, SgdConfig, SupportQuery, TaskSplit, Workspace,
     };
     pub use metampc_sim::{
         AnalyticPlant, CartPoleConfig, EpisodeStatus, Plant, PlantSettings, RapierCartPole, RapierQuadrotor,

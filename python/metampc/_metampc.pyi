@@ -512,6 +512,12 @@ class Maml:
         outer_lr: The meta learning rate (beta) of the outer Adam, >= 0. Default 1e-3.
         seed: Seed of the task and sample sampling. Default 0.
         threads: Worker threads; 0 uses rayon's global pool. Default 0.
+        consecutive_episode_len: None draws each task's support and query sets at random from
+            its whole pool (the paper's). A number `n` takes the support as `support_size`
+            consecutive rows of one episode and the query as the `query_size` rows after them,
+            the way online adaptation fits the newest samples and is used on the next states;
+            each pool must then be whole episodes of `n` rows in time order, and
+            `n >= support_size + query_size`. Default None.
 
     Raises:
         ConfigurationError: If a setting is out of its range or the order or loss is unknown.
@@ -529,6 +535,7 @@ class Maml:
         outer_lr: float = 1e-3,
         seed: int = 0,
         threads: int = 0,
+        consecutive_episode_len: int | None = None,
     ) -> Maml: ...
     def meta_step(self, mlp: Mlp, tasks: Iterable[tuple[_ArrayLike, _ArrayLike]]) -> MetaStepReport:
         """One meta-iteration on task pools: samples the meta-batch and, per task, disjoint support and

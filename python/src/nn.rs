@@ -2,7 +2,7 @@
 
 use metampc::nn::{
     self as nn, Activation, Adam, AdamConfig, Architecture, FineTuner, Loss, Maml, MamlConfig, MamlOrder, Mlp,
-    Optimizer, Samples, Sgd, SgdConfig, SupportQuery, Workspace,
+    Optimizer, Samples, Sgd, SgdConfig, SupportQuery, TaskSplit, Workspace,
 };
 use numpy::{PyArray1, PyArrayMethods, PyReadwriteArray1};
 use pyo3::prelude::*;
@@ -799,6 +799,12 @@ impl From<nn::MetaStepReport> for MetaStepReport {
 ///     outer_lr: The meta learning rate (beta) of the outer Adam, >= 0. Default 1e-3.
 ///     seed: Seed of the task and sample sampling. Default 0.
 ///     threads: Worker threads; 0 uses rayon's global pool. Default 0.
+///     consecutive_episode_len: None draws each task's support and query sets at random from
+///         its whole pool (the paper's). A number `n` takes the support as `support_size`
+///         consecutive rows of one episode and the query as the `query_size` rows after them,
+///         the way online adaptation fits the newest samples and is used on the next states;
+///         each pool must then be whole episodes of `n` rows in time order, and
+///         `n >= support_size + query_size`. Default None.
 ///
 /// Raises:
 ///     ConfigurationError: If a setting is out of its range or the order or loss is unknown.
@@ -854,7 +860,7 @@ impl PyMaml {
     #[new]
     #[pyo3(signature = (
         mlp, inner_lr = 1e-2, inner_steps = 1, order = None, loss = None, support_size = 20, query_size = 20,
-        tasks_per_batch = 0, outer_lr = 1e-3, seed = 0, threads = 0
+        tasks_per_batch = 0, outer_lr = 1e-3, seed = 0, threads = 0, consecutive_episode_len = None
     ))]
     fn new(
         mlp: PyRef<'_, PyMlp>,
@@ -868,6 +874,7 @@ impl PyMaml {
         outer_lr: f64,
         seed: u64,
         threads: usize,
+        consecutive_episode_len: Option<usize>,
     ) -> PyResult<Self> {
         let config = MamlConfig {
             inner_lr,
@@ -880,6 +887,8 @@ impl PyMaml {
             outer: AdamConfig::with_lr(outer_lr),
             seed,
             threads,
+            split: consecutive_episode_len
+                .map_or(TaskSplit::Random, |episode_len| TaskSplit::Consecutive { episode_len }),
         };
         let arch = mlp.inner.architecture().clone();
         Ok(Self { inner: Maml::new(&arch, config).map_err(nn_error)?, arch })

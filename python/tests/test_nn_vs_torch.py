@@ -210,6 +210,32 @@ def test_maml_with_l1_loss(rng):
     assert_torch_close(mlp.params, flat_params(model), "L1 meta-step")
 
 
+def test_maml_consecutive_split_is_a_window_of_one_episode(rng):
+    """With `consecutive_episode_len`, a meta-step on one task pool equals torch's MAML step on
+    exactly one run of consecutive rows (support, then query right after it), and that run lies
+    inside one episode."""
+    episode, episodes, k = 8, 2, 3
+    x, y = rng.normal(size=(episode * episodes, 4)), rng.normal(size=(episode * episodes, 2))
+    model = torch_mlp([4, 6, 2], "tanh", seed=13)
+    mlp = mlp_from_torch(model)
+    maml = metampc.Maml(mlp, inner_lr=1e-2, support_size=k, query_size=k, outer_lr=1e-3, seed=5,
+                        consecutive_episode_len=episode)
+    report = maml.meta_step(mlp, [(x, y)])
+    matching = []
+    for start in range(len(x) - 2 * k + 1):
+        candidate = torch_mlp([4, 6, 2], "tanh", seed=13)
+        window = (x[start:start + k], y[start:start + k], x[start + k:start + 2 * k], y[start + k:start + 2 * k])
+        loss, _ = torch_maml_step(candidate, [window], 1e-2, 1, 1e-3, True, torch.nn.functional.mse_loss)
+        # The query loss tells the windows apart; the stepped weights must agree as well.
+        if abs(report.query_loss - loss) <= 1e-12 * abs(loss):
+            assert_torch_close(mlp.params, flat_params(candidate), "the meta-step on its window")
+            matching.append(start)
+    assert len(matching) == 1, matching
+    assert matching[0] % episode + 2 * k <= episode, f"the window at {matching[0]} crosses an episode's end"
+    with pytest.raises(metampc.ConfigurationError, match="episode_len"):
+        metampc.Maml(mlp, support_size=k, query_size=k, consecutive_episode_len=2 * k - 1)
+
+
 def test_sequential_round_trip(rng):
     model = torch_mlp([8, 64, 64, 64, 3], "silu", seed=11)
     mlp = mlp_from_torch(model)

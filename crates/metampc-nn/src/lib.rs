@@ -27,7 +27,7 @@ pub mod simd;
 pub use activation::Activation;
 pub use error::{NnError, Result, Shape};
 pub use loss::Loss;
-pub use maml::{FineTuner, FitReport, Maml, MamlConfig, MamlOrder, MetaStepReport, Samples, SupportQuery};
+pub use maml::{FineTuner, FitReport, Maml, MamlConfig, MamlOrder, MetaStepReport, Samples, SupportQuery, TaskSplit};
 pub use mlp::{Architecture, Mlp, Workspace};
 pub use optim::{Adam, AdamConfig, AdamConfigBuilder, Optimizer, Sgd, SgdConfig, SgdConfigBuilder};
 pub use simd::SimdPath;

@@ -16,6 +16,11 @@
 //! pool; the per-task gradients are then summed in task order, so results are bitwise identical
 //! whatever the thread count. Random choices (which tasks, which disjoint K + K split of each
 //! task's samples) come from streams named by (seed, iteration, slot), not by threads.
+//!
+//! A task's split is random over its whole pool by default, as in the paper. Online adaptation
+//! sees something else: it fits the K newest samples of one trajectory and is then used on the
+//! states that follow. [`TaskSplit::Consecutive`] meta-trains for that case: the support is K
+//! consecutive samples of one episode, the query the K after them.
 
 use metampc_core::Rng;
 use metampc_core::{InvalidSetting, NonFinite};
@@ -105,6 +110,26 @@ pub struct MamlConfig {
     /// Threads for the tasks of a meta-batch: 0 uses rayon's global pool, 1 runs in the calling
     /// thread, n > 1 a dedicated pool of n threads. The results do not depend on it.
     pub threads: usize,
+    /// How each task's support and query samples are drawn from its pool.
+    pub split: TaskSplit,
+}
+
+/// How a task's support and query samples are drawn from its pool of samples.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(rename_all = "snake_case"))]
+pub enum TaskSplit {
+    /// A random disjoint split of the whole pool (the paper's).
+    #[default]
+    Random,
+    /// The support is `support_size` consecutive samples and the query the `query_size` samples
+    /// right after them, all inside one episode at a random place. The pool must be whole
+    /// episodes of `episode_len` samples each, in time order. This is what online adaptation
+    /// meets: a fit to the newest samples, used on the states that come next.
+    Consecutive {
+        /// Samples per episode.
+        episode_len: usize,
+    },
 }
 
 impl Default for MamlConfig {
@@ -120,6 +145,7 @@ impl Default for MamlConfig {
             outer: AdamConfig::with_lr(1e-3),
             seed: 0,
             threads: 0,
+            split: TaskSplit::Random,
         }
     }
 }
@@ -143,6 +169,15 @@ impl MamlConfig {
                 format!("{}/{}", self.support_size, self.query_size),
                 "must be at least 1",
             )));
+        }
+        if let TaskSplit::Consecutive { episode_len } = self.split {
+            if episode_len < self.support_size + self.query_size {
+                return Err(NnError::from(InvalidSetting::value(
+                    "split.episode_len",
+                    episode_len.to_string(),
+                    "must hold support_size + query_size consecutive samples",
+                )));
+            }
         }
         self.loss.validate()?;
         self.outer.validate()
@@ -178,11 +213,31 @@ struct Split {
 
 impl Split {
     /// Draws a disjoint support/query split of `task` (`n` samples) and gathers it.
-    fn draw(&mut self, arch: &Architecture, task: Samples<'_>, n: usize, ks: usize, kq: usize, rng: &mut Rng) {
+    fn draw(
+        &mut self,
+        arch: &Architecture,
+        task: Samples<'_>,
+        n: usize,
+        (ks, kq): (usize, usize),
+        how: TaskSplit,
+        rng: &mut Rng,
+    ) {
         let (n_in, n_out) = (arch.input_dim(), arch.output_dim());
-        self.index_scratch.resize(n, 0);
         self.picked.resize(ks + kq, 0);
-        rng.sample_distinct(n, ks + kq, &mut self.index_scratch, &mut self.picked);
+        match how {
+            TaskSplit::Random => {
+                self.index_scratch.resize(n, 0);
+                rng.sample_distinct(n, ks + kq, &mut self.index_scratch, &mut self.picked);
+            }
+            TaskSplit::Consecutive { episode_len } => {
+                // Checked by `meta_step`: `n` is whole episodes, each longer than `ks + kq`.
+                let episode = rng.below((n / episode_len) as u64) as usize;
+                let start = episode * episode_len + rng.below((episode_len - ks - kq + 1) as u64) as usize;
+                for (i, p) in self.picked.iter_mut().enumerate() {
+                    *p = start + i;
+                }
+            }
+        }
         let gather = |idx: &[usize], x: &mut Vec<f64>, y: &mut Vec<f64>| {
             x.clear();
             y.clear();
@@ -452,6 +507,14 @@ impl Maml {
             if n < ks + kq {
                 return Err(NnError::NotEnoughSamples { task: t, needed: ks + kq, available: n });
             }
+            if let TaskSplit::Consecutive { episode_len } = self.config.split {
+                if n % episode_len != 0 {
+                    return Err(NnError::from(InvalidSetting::new(
+                        "split.episode_len",
+                        format!("task {t} has {n} samples, not whole episodes of {episode_len}"),
+                    )));
+                }
+            }
             sizes.push(n);
         }
         let batch =
@@ -469,7 +532,7 @@ impl Maml {
         let work = |(s, slot): (usize, &mut TaskSlot)| {
             let t = chosen[s];
             let mut rng = Rng::from_stream(config.seed, &[iteration, s as u64]);
-            slot.split.draw(arch, tasks[t], sizes[t], ks, kq, &mut rng);
+            slot.split.draw(arch, tasks[t], sizes[t], (ks, kq), config.split, &mut rng);
             if !slot.split.non_finite {
                 slot.state.meta_gradient(arch, &config, theta, slot.split.sets());
             }
