@@ -7,6 +7,7 @@ use std::path::PathBuf;
 use metampc::experiments::dataset::{Dataset, TaskSamples};
 use metampc::experiments::metatrain::{DATA_CODE, MAML_CODE, MetaTrainingConfig, PIPELINE_VERSION, cached_dataset};
 use metampc::experiments::progress::Quiet;
+use metampc::nn::TaskSplit;
 
 /// FNV-1a, written out here as the reference for the key's hash.
 fn fnv(bytes: &[u8]) -> u64 {
@@ -76,6 +77,7 @@ fn the_weights_key_holds_the_code_hash() {
         inner_steps: 1,
         second_order: true,
         seed: 0,
+        split: TaskSplit::Random,
     };
     let d = dataset("{}", 1.0);
     let text =

@@ -7,6 +7,7 @@ use metampc::experiments::metatrain::{MetaTrainingConfig, meta_train};
 use metampc::experiments::progress::Quiet;
 use metampc::experiments::robots::{self, ControllerChoice, RobotExperimentConfig};
 use metampc::experiments::systems::CartPoleRobot;
+use metampc::nn::TaskSplit;
 use metampc::sim::tasks::{TaskSampling, cartpole_tasks};
 
 fn run_on(threads: usize, cache: &std::path::Path) -> (Vec<u64>, String) {
@@ -30,6 +31,7 @@ fn run_on(threads: usize, cache: &std::path::Path) -> (Vec<u64>, String) {
             inner_steps: 1,
             second_order: true,
             seed: 1,
+            split: TaskSplit::Random,
         };
         let dir = cache.join(format!("threads-{threads}"));
         let trained = meta_train("determinism", &data, &meta, &dir, &Quiet).unwrap();

@@ -12,6 +12,7 @@ use std::time::{Duration, Instant};
 use metampc::experiments::dataset::{Dataset, VanDerPolCollection, collect_van_der_pol};
 use metampc::experiments::metatrain::{MetaTrainingConfig, MetaTrainingOutcome, meta_train};
 use metampc::experiments::progress::Quiet;
+use metampc::nn::TaskSplit;
 
 const CHILD_CACHE: &str = "METAMPC_RESUME_CHILD_CACHE";
 
@@ -30,6 +31,7 @@ fn config() -> MetaTrainingConfig {
         inner_steps: 1,
         second_order: true,
         seed: 5,
+        split: TaskSplit::Random,
     }
 }
 

@@ -14,6 +14,7 @@ use std::time::Instant;
 
 use metampc_adapt::{LabelPairing, UpdateSchedule, Variant};
 use metampc_mpc::{InitialPlan, WarmStart};
+use metampc_nn::TaskSplit;
 use serde::Serialize;
 
 use crate::error::Result;
@@ -169,6 +170,17 @@ pub fn factors() -> Vec<Factor> {
             description: "the tracking MetaMLP from its own meta-init (200 tasks flown to 4 targets)",
             experiments: vec![Experiment::QuadrotorTracking],
             apply: |c| c.tracking_init = TrackingInit::Own,
+        },
+        Factor {
+            name: "meta-training on windows",
+            description: "quadrotor MAML support: K consecutive samples of one episode, query: the K after them \
+                          (how online updates are used), instead of a random split of the task's pool",
+            experiments: quad.clone(),
+            apply: |c| {
+                let control_rate = metampc_sim::PlantSettings::default().control_rate;
+                let episode_len = (c.quadrotor_data.duration * control_rate).round() as usize;
+                c.quadrotor_meta.split = TaskSplit::Consecutive { episode_len };
+            },
         },
         Factor {
             name: "seeds 1-20",

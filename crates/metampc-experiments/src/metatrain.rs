@@ -18,7 +18,7 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use metampc_core::InvalidSetting;
-use metampc_nn::{Activation, AdamConfig, Loss, Maml, MamlConfig, MamlOrder, Mlp, Samples, io};
+use metampc_nn::{Activation, AdamConfig, Loss, Maml, MamlConfig, MamlOrder, Mlp, Samples, TaskSplit, io};
 use safetensors::tensor::{Dtype, SafeTensors, TensorView};
 use serde::{Deserialize, Serialize};
 
@@ -59,6 +59,11 @@ pub struct MetaTrainingConfig {
     pub second_order: bool,
     /// Seed of the initialization and the sampling.
     pub seed: u64,
+    /// How each task's support and query samples are drawn: at random over the task's pool
+    /// (the paper's), or as consecutive windows of one episode (`{"consecutive": {"episode_len":
+    /// 500}}` for the quadrotor's 10 s episodes at 50 Hz).
+    #[serde(default)]
+    pub split: TaskSplit,
 }
 
 impl MetaTrainingConfig {
@@ -74,6 +79,7 @@ impl MetaTrainingConfig {
             outer: AdamConfig::with_lr(self.outer_lr),
             seed: self.seed,
             threads: 0,
+            split: self.split,
         }
     }
 

@@ -7,7 +7,7 @@ use std::time::Instant;
 use metampc_adapt::{AdapterConfig, UpdateSchedule, Variant};
 use metampc_dynamics::QuadrotorParams;
 use metampc_mpc::RtiSettings;
-use metampc_nn::{AdamConfig, Mlp};
+use metampc_nn::{AdamConfig, Mlp, TaskSplit};
 use metampc_sim::tasks::{TaskSampling, cartpole_tasks, quadrotor_tasks};
 use serde::{Deserialize, Serialize};
 
@@ -129,6 +129,7 @@ impl Default for PaperConfig {
                 inner_steps: 1,
                 second_order: true,
                 seed: 0,
+                split: TaskSplit::Random,
             },
             vdp: VanDerPolConfig::default(),
             // Episodes end once the pole is beyond pi/2, as the authors' (fallen-pole samples
@@ -150,6 +151,7 @@ impl Default for PaperConfig {
                 inner_steps: 1,
                 second_order: true,
                 seed: 0,
+                split: TaskSplit::Random,
             },
             cartpole: robot_config(100, 1, 10.0, cart_adapt),
             quadrotor_data: CollectionConfig {
@@ -171,6 +173,7 @@ impl Default for PaperConfig {
                 inner_steps: 1,
                 second_order: true,
                 seed: 0,
+                split: TaskSplit::Random,
             },
             // The authors' trial seeds: cart-pole 1-100, quadrotor 31-50 (docs/protocol.md).
             quadrotor_stabilization: robot_config(20, 31, 10.0, quad_adapt),
@@ -194,6 +197,7 @@ impl Default for PaperConfig {
                 inner_steps: 1,
                 second_order: true,
                 seed: 0,
+                split: TaskSplit::Random,
             },
         }
     }
