@@ -230,7 +230,7 @@ impl Split {
                 rng.sample_distinct(n, ks + kq, &mut self.index_scratch, &mut self.picked);
             }
             TaskSplit::Consecutive { episode_len } => {
-                // Checked by `meta_step`: `n` is whole episodes, each longer than `ks + kq`.
+                // Checked before: `n` is whole episodes (`meta_step`), each of at least `ks + kq` (`validate`).
                 let episode = rng.below((n / episode_len) as u64) as usize;
                 let start = episode * episode_len + rng.below((episode_len - ks - kq + 1) as u64) as usize;
                 for (i, p) in self.picked.iter_mut().enumerate() {
