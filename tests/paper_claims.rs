@@ -13,6 +13,17 @@ fn get<'a>(r: &'a RobotExperimentResult, name: &str) -> &'a ControllerResult {
     r.controllers.iter().find(|c| c.controller == name).unwrap()
 }
 
+/// Both quadrotor experiments of `config` with its (cached) stabilization init.
+fn quadrotor_experiments(config: &paper::PaperConfig) -> (RobotExperimentResult, RobotExperimentResult) {
+    let (meta, _) = paper::quadrotor_init(config, &common::cache_dir(), &Quiet).unwrap();
+    let stab =
+        robots::run(&QuadrotorRobot { task: QuadrotorTask::Stabilize }, &config.quadrotor_stabilization, &meta, &Quiet)
+            .unwrap();
+    let track =
+        robots::run(&QuadrotorRobot { task: QuadrotorTask::Track }, &config.quadrotor_tracking, &meta, &Quiet).unwrap();
+    (stab, track)
+}
+
 #[test]
 fn van_der_pol_meta_mlp_predicts_best() {
     let config = common::reduced();
@@ -44,12 +55,7 @@ fn cartpole_meta_mlp_stabilizes_most_and_fastest() {
 #[test]
 fn quadrotor_mlp_beats_the_nominal_mpc() {
     let config = common::reduced();
-    let (meta, _) = paper::quadrotor_init(&config, &common::cache_dir(), &Quiet).unwrap();
-    let stab =
-        robots::run(&QuadrotorRobot { task: QuadrotorTask::Stabilize }, &config.quadrotor_stabilization, &meta, &Quiet)
-            .unwrap();
-    let track =
-        robots::run(&QuadrotorRobot { task: QuadrotorTask::Track }, &config.quadrotor_tracking, &meta, &Quiet).unwrap();
+    let (stab, track) = quadrotor_experiments(&config);
     for r in [&stab, &track] {
         let e = |name| get(r, name).mean_position_error.mean;
         println!(
@@ -77,12 +83,7 @@ fn quadrotor_mlp_beats_the_nominal_mpc() {
 #[test]
 fn quadrotor_meta_mlp_stabilizes_best_with_the_papers_meta_training() {
     let config = paper::PaperConfig::default();
-    let (meta, _) = paper::quadrotor_init(&config, &common::cache_dir(), &Quiet).unwrap();
-    let stab =
-        robots::run(&QuadrotorRobot { task: QuadrotorTask::Stabilize }, &config.quadrotor_stabilization, &meta, &Quiet)
-            .unwrap();
-    let track =
-        robots::run(&QuadrotorRobot { task: QuadrotorTask::Track }, &config.quadrotor_tracking, &meta, &Quiet).unwrap();
+    let (stab, track) = quadrotor_experiments(&config);
     for r in [&stab, &track] {
         for c in &r.controllers {
             println!(
