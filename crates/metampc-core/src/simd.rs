@@ -181,6 +181,29 @@ pub fn run_on<K: Kernel>(path: SimdPath, kernel: K) -> K::Output {
     }
 }
 
+/// Runs `kernel` with `path`'s vector type: `pulp::x86::V4` (8 doubles), `V3` (4) or
+/// `pulp::Scalar` (1) for the baseline and for a path this CPU lacks. For kernels written with
+/// explicit vectors, which do not depend on what the autovectorizer makes of a loop; `with_simd`
+/// must be `#[inline(always)]`, like [`Kernel::run`].
+#[inline(always)]
+pub fn run_simd_on<K: pulp::WithSimd>(path: SimdPath, kernel: K) -> K::Output {
+    use pulp::Simd;
+    // `V3` and `V4` have an inherent `vectorize` (for closures) that shadows the trait's.
+    match path {
+        #[cfg(any(target_arch = "x86", target_arch = "x86_64"))]
+        SimdPath::Avx512 => match pulp::x86::V4::try_new() {
+            Some(simd) => Simd::vectorize(simd, kernel),
+            None => Simd::vectorize(pulp::Scalar::new(), kernel),
+        },
+        #[cfg(any(target_arch = "x86", target_arch = "x86_64"))]
+        SimdPath::Avx2Fma => match pulp::x86::V3::try_new() {
+            Some(simd) => Simd::vectorize(simd, kernel),
+            None => Simd::vectorize(pulp::Scalar::new(), kernel),
+        },
+        _ => Simd::vectorize(pulp::Scalar::new(), kernel),
+    }
+}
+
 /// The machine's peak double-precision FMA rate on `path`, in GFLOP/s, measured by running
 /// independent chains of vector fused multiply-adds for about `seconds` (an FMA counts as two
 /// flops). This is the yardstick the benchmarks report against: a kernel's GFLOP/s divided by

@@ -1,23 +1,29 @@
 //! Small dense kernels: the matrix products every pass of the network is made of.
 //!
-//! One operation, `C (m x n) = [C +] A (m x k) B (k x n)`, with `B` and `C` row-major (unit stride
-//! along `n`) and `A` either row-major or column-major, so that the products of a layer,
-//! `X W^T`, `D W` and `D^T X`, all map onto it (only `W^T` is packed, once per pass). The work is
-//! tiled into register blocks of up to `6 x NR`: per step of `k`, `NR / lanes` vector loads of a
-//! `B` row, up to six broadcasts of `A`, and up to twelve fused multiply-adds into accumulators
-//! that stay in registers (enough independent chains to hide the FMA latency). `NR` is 16 on
-//! AVX-512 (two 8-wide vectors per row) and 8 on AVX2 (two 4-wide ones); panels with fewer rows
-//! use wider tiles to keep the accumulator count up; edge tiles use narrower instances of the same
-//! kernel. With `n = 1` the product is a matrix-vector product and takes dot-product or axpy form
-//! instead, which vectorizes along `k` or `m`.
+//! One operation, `C (m x n) = [C + | 1 bias^T +] A (m x k) B (k x n)`, with `B` and `C`
+//! row-major (unit stride along `n`) and `A` either row-major or column-major, so that the
+//! products of a layer, `X W^T + 1 b^T`, `D W` and `D^T X`, all map onto it (only `W^T` is
+//! packed, once per pass). The work is tiled into register blocks of up to `6 x V` vectors: per
+//! step of `k`, `V` vector loads of a `B` row, up to six broadcasts of `A`, and up to `6 V`
+//! fused multiply-adds into accumulators that stay in registers (enough independent chains to
+//! hide the FMA latency, few enough loads per FMA for the front end). `V` is 4 on AVX-512 (24 of
+//! the 32 registers; 6 x 32 tiles) and 2 on AVX2 (12 of 16; 6 x 8). The full-width column strips
+//! come first, each visited by every row panel, so the strip of `B` stays in L1; the last
+//! columns take narrower tiles. With `n = 1` the product is a matrix-vector product and takes
+//! dot-product or axpy form instead, which vectorizes along `k` or `m`.
 //!
-//! The kernels are written once, generically, and compiled per instruction set by
-//! [`crate::simd`]; every one is `#[inline(always)]` so that it is compiled inside the
-//! dispatched function. Each output's sum runs over `k` in a fixed order with one fused
-//! multiply-add per term, whatever the tile, the path or the thread: results are bitwise equal
-//! on every path and thread count.
+//! The vector paths write the tiles with `pulp`'s explicit vector types, compiled per
+//! instruction set by [`crate::simd`]: the autovectorizer kept 12 accumulators in registers but
+//! not 24, and did not keep the accumulators out of memory once the store had three forms. The
+//! baseline path (and the last columns on every path) uses generic scalar tiles. Every kernel
+//! is `#[inline(always)]` so that it is compiled inside the dispatched function. Each output's
+//! sum runs over `k` in a fixed order with one fused multiply-add per term, from zero, and the
+//! bias or the old `C` is added last, whatever the tile, the path or the thread: results are
+//! bitwise equal on every path and thread count.
 
-use crate::simd::{Kernel, SimdPath, active_path, run_on};
+use pulp::Simd;
+
+use crate::simd::{Kernel, SimdPath, active_path, run_on, run_simd_on};
 
 /// Storage of the `A` operand.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -59,8 +65,57 @@ pub(crate) fn gemm(
     c: &mut [f64],
     ldc: usize,
 ) {
+    let store = if accumulate { Store::Add } else { Store::Overwrite };
     GEMM_FLOPS.with(|count| count.set(count.get() + 2 * (m * n * k) as u64));
-    gemm_on(active_path(), accumulate, m, n, k, a, b, ldb, c, ldc);
+    gemm_on(active_path(), store, m, n, k, a, b, ldb, c, ldc);
+}
+
+/// `C = 1 bias^T + A B`: a layer's pre-activations, each row the bias plus the products, in
+/// the same bits as filling `C` with the bias and adding `A B`, without the pass that fills it.
+pub(crate) fn gemm_bias(
+    bias: &[f64],
+    m: usize,
+    n: usize,
+    k: usize,
+    a: MatA<'_>,
+    b: &[f64],
+    ldb: usize,
+    c: &mut [f64],
+    ldc: usize,
+) {
+    GEMM_FLOPS.with(|count| count.set(count.get() + 2 * (m * n * k) as u64));
+    gemm_on(active_path(), Store::AddRow(&bias[..n]), m, n, k, a, b, ldb, c, ldc);
+}
+
+/// What a tile does with its sums.
+#[derive(Clone, Copy)]
+pub(crate) enum Store<'a> {
+    /// `C = A B`.
+    Overwrite,
+    /// `C += A B`.
+    Add,
+    /// `C[i, j] = row[j] + (A B)[i, j]`.
+    AddRow(&'a [f64]),
+}
+
+impl Store<'_> {
+    /// The scalar form: `out` is the row of `C` at columns `j0..`, `sums` its tile's sums.
+    #[inline(always)]
+    fn apply(self, out: &mut [f64], sums: &[f64], j0: usize) {
+        match self {
+            Store::Overwrite => out.copy_from_slice(sums),
+            Store::Add => {
+                for (o, v) in out.iter_mut().zip(sums) {
+                    *o += v;
+                }
+            }
+            Store::AddRow(row) => {
+                for ((o, v), r) in out.iter_mut().zip(sums).zip(&row[j0..]) {
+                    *o = r + v;
+                }
+            }
+        }
+    }
 }
 
 thread_local! {
@@ -72,7 +127,7 @@ thread_local! {
 /// [`gemm`] on a given (available) path.
 pub(crate) fn gemm_on(
     path: SimdPath,
-    accumulate: bool,
+    store: Store<'_>,
     m: usize,
     n: usize,
     k: usize,
@@ -82,16 +137,193 @@ pub(crate) fn gemm_on(
     c: &mut [f64],
     ldc: usize,
 ) {
-    let args = GemmArgs { accumulate, m, n, k, a, b, ldb, c, ldc };
-    match path {
-        SimdPath::Avx512 => run_on(path, Gemm::<16>(args)),
-        _ => run_on(path, Gemm::<8>(args)),
+    let args = GemmArgs { store, m, n, k, a, b, ldb, c, ldc };
+    run_simd_on(path, GemmVec(args));
+}
+
+/// [`gemm_vectors`] (or [`gemm_tiled`] on the baseline) as a kernel for the dispatcher.
+struct GemmVec<'a, 'b, 'c>(GemmArgs<'a, 'b, 'c>);
+
+impl pulp::WithSimd for GemmVec<'_, '_, '_> {
+    type Output = ();
+    #[inline(always)]
+    fn with_simd<S: Simd>(self, simd: S) {
+        let GemmArgs { store, m, n, k, a, b, ldb, c, ldc } = self.0;
+        match S::F64_LANES {
+            8 => gemm_vectors::<S, 4>(simd, store, m, n, k, a, b, ldb, c, ldc),
+            4 => gemm_vectors::<S, 2>(simd, store, m, n, k, a, b, ldb, c, ldc),
+            _ => gemm_tiled(store, m, n, k, a, b, ldb, c, ldc),
+        }
+    }
+}
+
+/// [`gemm_tiled`] with explicit vector tiles of up to `6 x V` vectors.
+#[inline(always)]
+fn gemm_vectors<S: Simd, const V: usize>(
+    simd: S,
+    store: Store<'_>,
+    m: usize,
+    n: usize,
+    k: usize,
+    a: MatA<'_>,
+    b: &[f64],
+    ldb: usize,
+    c: &mut [f64],
+    ldc: usize,
+) {
+    if m == 0 || n == 0 || k == 0 || n == 1 {
+        return gemm_tiled(store, m, n, k, a, b, ldb, c, ldc);
+    }
+    // Full-width strips first, each visited by every row panel in turn, so that the strip of
+    // `B` (k x 32 doubles on AVX-512) stays in L1 while the panels of `A` pass.
+    let strip = V * S::F64_LANES;
+    let full = n - n % strip;
+    for j0 in (0..full).step_by(strip) {
+        let mut i0 = 0;
+        while i0 < m {
+            let rows = panel_height(m - i0);
+            match rows {
+                6 => tile_vectors::<S, 6, V>(simd, store, i0, j0, k, a, b, ldb, c, ldc),
+                5 => tile_vectors::<S, 5, V>(simd, store, i0, j0, k, a, b, ldb, c, ldc),
+                4 => tile_vectors::<S, 4, V>(simd, store, i0, j0, k, a, b, ldb, c, ldc),
+                3 => tile_vectors::<S, 3, V>(simd, store, i0, j0, k, a, b, ldb, c, ldc),
+                2 => tile_vectors::<S, 2, V>(simd, store, i0, j0, k, a, b, ldb, c, ldc),
+                _ => tile_vectors::<S, 1, V>(simd, store, i0, j0, k, a, b, ldb, c, ldc),
+            }
+            i0 += rows;
+        }
+    }
+    if full == n {
+        return;
+    }
+    let mut i0 = 0;
+    while i0 < m {
+        let rows = panel_height(m - i0);
+        match rows {
+            6 => row_panel_vectors::<S, 6, V>(simd, store, i0, full, n, k, a, b, ldb, c, ldc),
+            5 => row_panel_vectors::<S, 5, V>(simd, store, i0, full, n, k, a, b, ldb, c, ldc),
+            4 => row_panel_vectors::<S, 4, V>(simd, store, i0, full, n, k, a, b, ldb, c, ldc),
+            3 => row_panel_vectors::<S, 3, V>(simd, store, i0, full, n, k, a, b, ldb, c, ldc),
+            2 => row_panel_vectors::<S, 2, V>(simd, store, i0, full, n, k, a, b, ldb, c, ldc),
+            _ => row_panel_vectors::<S, 1, V>(simd, store, i0, full, n, k, a, b, ldb, c, ldc),
+        }
+        i0 += rows;
+    }
+}
+
+/// Columns `j_start..n` of one panel of `R` rows: vector tiles `V` vectors wide, then narrower
+/// ones, then scalar tiles for the last columns.
+#[inline(always)]
+fn row_panel_vectors<S: Simd, const R: usize, const V: usize>(
+    simd: S,
+    store: Store<'_>,
+    i0: usize,
+    j_start: usize,
+    n: usize,
+    k: usize,
+    a: MatA<'_>,
+    b: &[f64],
+    ldb: usize,
+    c: &mut [f64],
+    ldc: usize,
+) {
+    let lanes = S::F64_LANES;
+    let mut j0 = j_start;
+    while n - j0 >= V * lanes {
+        tile_vectors::<S, R, V>(simd, store, i0, j0, k, a, b, ldb, c, ldc);
+        j0 += V * lanes;
+    }
+    if V > 2 && n - j0 >= 2 * lanes {
+        tile_vectors::<S, R, 2>(simd, store, i0, j0, k, a, b, ldb, c, ldc);
+        j0 += 2 * lanes;
+    }
+    if n - j0 >= lanes {
+        tile_vectors::<S, R, 1>(simd, store, i0, j0, k, a, b, ldb, c, ldc);
+        j0 += lanes;
+    }
+    if n - j0 >= 4 {
+        tile::<R, 4>(store, i0, j0, k, a, b, ldb, c, ldc);
+        j0 += 4;
+    }
+    if n - j0 >= 2 {
+        tile::<R, 2>(store, i0, j0, k, a, b, ldb, c, ldc);
+        j0 += 2;
+    }
+    if n - j0 >= 1 {
+        tile::<R, 1>(store, i0, j0, k, a, b, ldb, c, ldc);
+    }
+}
+
+/// [`tile`] with the accumulators as `R x V` explicit vectors.
+#[inline(always)]
+fn tile_vectors<S: Simd, const R: usize, const V: usize>(
+    simd: S,
+    store: Store<'_>,
+    i0: usize,
+    j0: usize,
+    k: usize,
+    a: MatA<'_>,
+    b: &[f64],
+    ldb: usize,
+    c: &mut [f64],
+    ldc: usize,
+) {
+    let width = V * S::F64_LANES;
+    let mut acc = [[simd.splat_f64s(0.0); V]; R];
+    // `B`'s columns of this tile, row `p` at `p * ldb`; one bounds check here for all of them.
+    let b = &b[j0..j0 + (k - 1) * ldb + width];
+    match a.layout {
+        Layout::RowMajor => {
+            let rows: [&[f64]; R] = std::array::from_fn(|r| &a.data[(i0 + r) * a.ld..(i0 + r) * a.ld + k]);
+            for p in 0..k {
+                let bv = S::as_simd_f64s(&b[p * ldb..p * ldb + width]).0;
+                let bv: [S::f64s; V] = std::array::from_fn(|v| bv[v]);
+                for r in 0..R {
+                    let x = simd.splat_f64s(rows[r][p]);
+                    for v in 0..V {
+                        acc[r][v] = simd.mul_add_f64s(x, bv[v], acc[r][v]);
+                    }
+                }
+            }
+        }
+        Layout::ColMajor => {
+            for p in 0..k {
+                let bv = S::as_simd_f64s(&b[p * ldb..p * ldb + width]).0;
+                let bv: [S::f64s; V] = std::array::from_fn(|v| bv[v]);
+                let col: &[f64; R] = a.data[p * a.ld + i0..p * a.ld + i0 + R].try_into().expect("tile height");
+                for r in 0..R {
+                    let x = simd.splat_f64s(col[r]);
+                    for v in 0..V {
+                        acc[r][v] = simd.mul_add_f64s(x, bv[v], acc[r][v]);
+                    }
+                }
+            }
+        }
+    }
+    // Indexed by constants only, so the accumulators stay in registers.
+    let row_add: [S::f64s; V] = match store {
+        Store::AddRow(row) => {
+            let row = S::as_simd_f64s(&row[j0..j0 + width]).0;
+            std::array::from_fn(|v| row[v])
+        }
+        _ => [simd.splat_f64s(0.0); V],
+    };
+    for r in 0..R {
+        let out = S::as_mut_simd_f64s(&mut c[(i0 + r) * ldc + j0..(i0 + r) * ldc + j0 + width]).0;
+        let out: &mut [S::f64s; V] = out.try_into().expect("tile width");
+        for v in 0..V {
+            out[v] = match store {
+                Store::Overwrite => acc[r][v],
+                Store::Add => simd.add_f64s(out[v], acc[r][v]),
+                Store::AddRow(_) => simd.add_f64s(row_add[v], acc[r][v]),
+            };
+        }
     }
 }
 
 /// The operands of one product.
 struct GemmArgs<'a, 'b, 'c> {
-    accumulate: bool,
+    store: Store<'a>,
     m: usize,
     n: usize,
     k: usize,
@@ -102,22 +334,11 @@ struct GemmArgs<'a, 'b, 'c> {
     ldc: usize,
 }
 
-/// [`gemm_tiled`] as a [`Kernel`] for the dispatcher.
-struct Gemm<'a, 'b, 'c, const NR: usize>(GemmArgs<'a, 'b, 'c>);
-
-impl<const NR: usize> Kernel for Gemm<'_, '_, '_, NR> {
-    type Output = ();
-    #[inline(always)]
-    fn run(self) {
-        let GemmArgs { accumulate, m, n, k, a, b, ldb, c, ldc } = self.0;
-        gemm_tiled::<NR>(accumulate, m, n, k, a, b, ldb, c, ldc);
-    }
-}
-
-/// The body of [`gemm`] with tiles `NR` columns wide for panels of four or more rows.
+/// [`gemm`] in generic scalar tiles, 8 columns wide for panels of four or more rows, wider for
+/// thinner panels: the baseline path, and matrix-vector products on every path.
 #[inline(always)]
-fn gemm_tiled<const NR: usize>(
-    accumulate: bool,
+fn gemm_tiled(
+    store: Store<'_>,
     m: usize,
     n: usize,
     k: usize,
@@ -131,14 +352,27 @@ fn gemm_tiled<const NR: usize>(
         return;
     }
     if k == 0 {
-        if !accumulate {
-            for i in 0..m {
-                c[i * ldc..i * ldc + n].fill(0.0);
+        for i in 0..m {
+            let out = &mut c[i * ldc..i * ldc + n];
+            match store {
+                Store::Overwrite => out.fill(0.0),
+                Store::Add => {}
+                Store::AddRow(row) => out.copy_from_slice(&row[..n]),
             }
         }
         return;
     }
     if n == 1 {
+        let accumulate = match store {
+            Store::Overwrite => false,
+            Store::Add => true,
+            Store::AddRow(row) => {
+                for i in 0..m {
+                    c[i * ldc] = row[0];
+                }
+                true
+            }
+        };
         match a.layout {
             Layout::RowMajor => return gemv_dot(accumulate, m, k, a, b, ldb, c, ldc),
             Layout::ColMajor if ldc == 1 && ldb == 1 => {
@@ -150,19 +384,13 @@ fn gemm_tiled<const NR: usize>(
     let mut i0 = 0;
     while i0 < m {
         let rows = panel_height(m - i0);
-        match (rows, NR) {
-            (6, 16) => row_panel::<6, 16>(accumulate, i0, n, k, a, b, ldb, c, ldc),
-            (5, 16) => row_panel::<5, 16>(accumulate, i0, n, k, a, b, ldb, c, ldc),
-            (4, 16) => row_panel::<4, 16>(accumulate, i0, n, k, a, b, ldb, c, ldc),
-            (3, 16) => row_panel::<3, 32>(accumulate, i0, n, k, a, b, ldb, c, ldc),
-            (2, 16) => row_panel::<2, 32>(accumulate, i0, n, k, a, b, ldb, c, ldc),
-            (_, 16) => row_panel::<1, 32>(accumulate, i0, n, k, a, b, ldb, c, ldc),
-            (6, _) => row_panel::<6, 8>(accumulate, i0, n, k, a, b, ldb, c, ldc),
-            (5, _) => row_panel::<5, 8>(accumulate, i0, n, k, a, b, ldb, c, ldc),
-            (4, _) => row_panel::<4, 8>(accumulate, i0, n, k, a, b, ldb, c, ldc),
-            (3, _) => row_panel::<3, 16>(accumulate, i0, n, k, a, b, ldb, c, ldc),
-            (2, _) => row_panel::<2, 16>(accumulate, i0, n, k, a, b, ldb, c, ldc),
-            _ => row_panel::<1, 32>(accumulate, i0, n, k, a, b, ldb, c, ldc),
+        match rows {
+            6 => row_panel::<6, 8>(store, i0, n, k, a, b, ldb, c, ldc),
+            5 => row_panel::<5, 8>(store, i0, n, k, a, b, ldb, c, ldc),
+            4 => row_panel::<4, 8>(store, i0, n, k, a, b, ldb, c, ldc),
+            3 => row_panel::<3, 16>(store, i0, n, k, a, b, ldb, c, ldc),
+            2 => row_panel::<2, 16>(store, i0, n, k, a, b, ldb, c, ldc),
+            _ => row_panel::<1, 32>(store, i0, n, k, a, b, ldb, c, ldc),
         }
         i0 += rows;
     }
@@ -182,7 +410,7 @@ fn panel_height(remaining: usize) -> usize {
 /// One panel of `R` rows: tiles `NR` wide, then narrower ones for the last columns.
 #[inline(always)]
 fn row_panel<const R: usize, const NR: usize>(
-    accumulate: bool,
+    store: Store<'_>,
     i0: usize,
     n: usize,
     k: usize,
@@ -194,34 +422,34 @@ fn row_panel<const R: usize, const NR: usize>(
 ) {
     let mut j0 = 0;
     while n - j0 >= NR {
-        tile::<R, NR>(accumulate, i0, j0, k, a, b, ldb, c, ldc);
+        tile::<R, NR>(store, i0, j0, k, a, b, ldb, c, ldc);
         j0 += NR;
     }
     if NR > 16 && n - j0 >= 16 {
-        tile::<R, 16>(accumulate, i0, j0, k, a, b, ldb, c, ldc);
+        tile::<R, 16>(store, i0, j0, k, a, b, ldb, c, ldc);
         j0 += 16;
     }
     if NR > 8 && n - j0 >= 8 {
-        tile::<R, 8>(accumulate, i0, j0, k, a, b, ldb, c, ldc);
+        tile::<R, 8>(store, i0, j0, k, a, b, ldb, c, ldc);
         j0 += 8;
     }
     if n - j0 >= 4 {
-        tile::<R, 4>(accumulate, i0, j0, k, a, b, ldb, c, ldc);
+        tile::<R, 4>(store, i0, j0, k, a, b, ldb, c, ldc);
         j0 += 4;
     }
     if n - j0 >= 2 {
-        tile::<R, 2>(accumulate, i0, j0, k, a, b, ldb, c, ldc);
+        tile::<R, 2>(store, i0, j0, k, a, b, ldb, c, ldc);
         j0 += 2;
     }
     if n - j0 >= 1 {
-        tile::<R, 1>(accumulate, i0, j0, k, a, b, ldb, c, ldc);
+        tile::<R, 1>(store, i0, j0, k, a, b, ldb, c, ldc);
     }
 }
 
 /// One `R x C` block of `C`: accumulate over all of `k` in registers, then store or add.
 #[inline(always)]
 fn tile<const R: usize, const C: usize>(
-    accumulate: bool,
+    store: Store<'_>,
     i0: usize,
     j0: usize,
     k: usize,
@@ -248,14 +476,7 @@ fn tile<const R: usize, const C: usize>(
         ),
     };
     for (r, acc_row) in acc.iter().enumerate() {
-        let out = &mut c[(i0 + r) * ldc + j0..(i0 + r) * ldc + j0 + C];
-        if accumulate {
-            for (o, v) in out.iter_mut().zip(acc_row) {
-                *o += v;
-            }
-        } else {
-            out.copy_from_slice(acc_row);
-        }
+        store.apply(&mut c[(i0 + r) * ldc + j0..(i0 + r) * ldc + j0 + C], acc_row, j0);
     }
 }
 
@@ -487,15 +708,38 @@ mod tests {
         for &(m, n, k) in &[(20, 64, 64), (64, 64, 20), (6, 61, 9), (5, 47, 64), (3, 33, 7), (1, 63, 64), (64, 1, 64)] {
             let a: Vec<f64> = (0..m * k).map(|_| rng.normal()).collect();
             let b: Vec<f64> = (0..k * n).map(|_| rng.normal()).collect();
+            let row: Vec<f64> = (0..n).map(|_| rng.normal()).collect();
             for view in [MatA::rows(&a, k), MatA::transposed(&a, m)] {
-                let mut reference = vec![0.5; m * n];
-                gemm_on(SimdPath::Baseline, true, m, n, k, view, &b, n, &mut reference, n);
-                for &path in &paths {
-                    let mut c = vec![0.5; m * n];
-                    gemm_on(path, true, m, n, k, view, &b, n, &mut c, n);
-                    let same = c.iter().zip(&reference).all(|(x, y)| x.to_bits() == y.to_bits());
-                    assert!(same, "{path} differs from the baseline on {m}x{n}x{k} {:?}", view.layout);
+                for store in [Store::Overwrite, Store::Add, Store::AddRow(&row)] {
+                    let mut reference = vec![0.5; m * n];
+                    gemm_on(SimdPath::Baseline, store, m, n, k, view, &b, n, &mut reference, n);
+                    for &path in &paths {
+                        let mut c = vec![0.5; m * n];
+                        gemm_on(path, store, m, n, k, view, &b, n, &mut c, n);
+                        let same = c.iter().zip(&reference).all(|(x, y)| x.to_bits() == y.to_bits());
+                        assert!(same, "{path} differs from the baseline on {m}x{n}x{k} {:?}", view.layout);
+                    }
                 }
+            }
+        }
+    }
+
+    /// A layer's pre-activations in one pass give the bits of filling `C` with the bias and
+    /// adding the products, on every path and for every tile width (and `k = 0`, `n = 1`).
+    #[test]
+    fn bias_rows_match_filling_then_adding() {
+        let mut rng = Rng::new(3);
+        for &(m, n, k) in &[(20, 64, 64), (256, 64, 64), (7, 61, 9), (20, 3, 64), (5, 1, 8), (4, 9, 0)] {
+            let a: Vec<f64> = (0..m * k).map(|_| rng.normal()).collect();
+            let b: Vec<f64> = (0..k * n).map(|_| rng.normal()).collect();
+            let bias: Vec<f64> = (0..n).map(|_| rng.normal()).collect();
+            let mut filled: Vec<f64> = (0..m).flat_map(|_| bias.iter().copied()).collect();
+            gemm(true, m, n, k, MatA::rows(&a, k), &b, n, &mut filled, n);
+            for path in SimdPath::ALL.into_iter().filter(|p| p.is_available()) {
+                let mut c = vec![f64::NAN; m * n];
+                gemm_on(path, Store::AddRow(&bias), m, n, k, MatA::rows(&a, k), &b, n, &mut c, n);
+                let same = c.iter().zip(&filled).all(|(x, y)| x.to_bits() == y.to_bits());
+                assert!(same, "{path}: bias rows differ from fill + add on {m}x{n}x{k}");
             }
         }
     }

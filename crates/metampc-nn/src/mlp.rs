@@ -31,7 +31,7 @@ use metampc_core::Rng;
 
 use crate::activation::Activation;
 use crate::error::{NnError, Result, Shape, check_finite};
-use crate::kernels::{MatA, gemm, transpose};
+use crate::kernels::{MatA, gemm, gemm_bias, transpose};
 use crate::loss::Loss;
 
 /// Offsets of one layer's weight and bias inside the flat parameter vector.
@@ -470,17 +470,15 @@ impl Architecture {
             let weight = &params[layer.weight..layer.bias];
             let bias = &params[layer.bias..layer.bias + fan_out];
             let z = &mut ws.z[l][..batch * fan_out];
-            for row in z.chunks_exact_mut(fan_out) {
-                row.copy_from_slice(bias);
-            }
             if batch == 1 {
                 // z^T = W a^T: dot products with the rows of W, no packing.
+                z.copy_from_slice(bias);
                 gemm(true, fan_out, 1, fan_in, MatA::rows(weight, fan_in), &ws.a[l], 1, z, 1);
             } else {
                 if !reuse {
                     transpose(weight, fan_out, fan_in, &mut ws.wt[l]);
                 }
-                gemm(true, batch, fan_out, fan_in, MatA::rows(&ws.a[l], fan_in), &ws.wt[l], fan_out, z, fan_out);
+                gemm_bias(bias, batch, fan_out, fan_in, MatA::rows(&ws.a[l], fan_in), &ws.wt[l], fan_out, z, fan_out);
             }
             if l < last {
                 self.activation.apply(z, &mut ws.a[l + 1][..batch * fan_out]);
@@ -546,11 +544,9 @@ impl Architecture {
         for (l, layer) in self.layers.iter().enumerate() {
             let (fan_in, fan_out) = (layer.fan_in, layer.fan_out);
             let rz = &mut ws.rz[l][..batch * fan_out];
-            for row in rz.chunks_exact_mut(fan_out) {
-                row.copy_from_slice(&v[layer.bias..layer.bias + fan_out]);
-            }
+            let v_bias = &v[layer.bias..layer.bias + fan_out];
             transpose(&v[layer.weight..layer.bias], fan_out, fan_in, &mut ws.vt);
-            gemm(true, batch, fan_out, fan_in, MatA::rows(&ws.a[l], fan_in), &ws.vt, fan_out, rz, fan_out);
+            gemm_bias(v_bias, batch, fan_out, fan_in, MatA::rows(&ws.a[l], fan_in), &ws.vt, fan_out, rz, fan_out);
             if l > 0 {
                 if !ws.packed {
                     ws.packed_generation = None;
