@@ -5,13 +5,16 @@
 //! `mpc/quadrotor_nominal_step_clarabel` (the same QPs by Clarabel's sparse form instead of the
 //! structured Riccati path) and `mpc/quadrotor_nominal_step_equilibrated` (Clarabel with its
 //! equilibration, which goes stale along the trajectory). After each, the medians of the solver's own timings (linearization, condensing, QP
-//! and its interior-point iterations) over the measured steps are printed.
+//! and its interior-point iterations) over the measured steps are printed, and for the MLP
+//! steps the network products' flops per linearization (counted by the kernels) with the rate
+//! and peak fraction they make over the whole median linearization.
 
 use std::hint::black_box;
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use metampc::dynamics::{CartPole, CartPoleParams, Dynamics, Quadrotor, QuadrotorParams, ResidualDynamics, Rk4};
 use metampc::mpc::{Ocp, QpForm, QpSettings, RtiSettings, RtiSolver, Timings};
+use metampc::nn::simd::count_gemm_flops;
 use metampc::prelude::*;
 
 fn quadrotor_ocp() -> Ocp {
@@ -64,6 +67,8 @@ fn median(v: &mut [f64]) -> f64 {
 fn bench_solver<D: Dynamics>(c: &mut Criterion, id: &str, mut solver: RtiSolver<D>, states: &[Vec<f64>]) {
     let m = solver.ocp().input_dim();
     let mut u = vec![0.0; m];
+    // The network's products in one step (all in the linearization; none for a nominal model).
+    let (_, flops) = count_gemm_flops(|| solver.step(&states[0], &mut u).unwrap());
     let mut i = 0;
     let mut timings: Vec<Timings> = Vec::new();
     let mut solved = 0usize;
@@ -97,6 +102,16 @@ fn bench_solver<D: Dynamics>(c: &mut Criterion, id: &str, mut solver: RtiSolver<
         median(&mut qp_iterations),
         median(&mut tot)
     );
+    if flops > 0 {
+        let path = metampc::nn::simd::active_path();
+        let peak = metampc::nn::simd::peak_fma_gflops(path, 0.5).unwrap();
+        let gflops = flops as f64 / (median(&mut lin) * 1e3);
+        println!(
+            "{id}: linearization [{path}]: {:.2} MFLOP of network products, {gflops:.1} GFLOP/s over the whole linearization = {:.0} % of the {peak:.1} GFLOP/s peak",
+            flops as f64 * 1e-6,
+            100.0 * gflops / peak
+        );
+    }
 }
 
 /// How far the real-time QP's first input is from the same QP solved to 1e-12: for every
