@@ -206,8 +206,7 @@ impl Architecture {
         let batch = self.batch_of("inputs", inputs, self.input_dim(), ws)?;
         Self::check_len("outputs", outputs, batch, self.output_dim())?;
         check_finite("inputs", inputs)?;
-        self.forward_pass_tagged(params, ws, inputs, batch, generation);
-        outputs.copy_from_slice(&ws.z[self.num_layers() - 1][..batch * self.output_dim()]);
+        self.forward_pass_tagged(params, ws, inputs, batch, generation, Some(outputs));
         Ok(())
     }
 
@@ -363,10 +362,7 @@ impl Architecture {
             Self::check_len("outputs", y, batch, n_out)?;
         }
         check_finite("inputs", inputs)?;
-        self.forward_pass_tagged(params, ws, inputs, batch, generation);
-        if let Some(y) = outputs {
-            y.copy_from_slice(&ws.z[self.num_layers() - 1][..batch * n_out]);
-        }
+        self.forward_pass_tagged(params, ws, inputs, batch, generation, outputs);
         self.jacobian_pass(params, ws, batch, jacobians);
         Ok(())
     }
@@ -442,12 +438,15 @@ impl Architecture {
 
     /// The forward pass proper: `ws.a`, `ws.z` and the packed `W^T` of every layer.
     pub(crate) fn forward_pass(&self, params: &[f64], ws: &mut Workspace, inputs: &[f64], batch: usize) {
-        self.forward_pass_tagged(params, ws, inputs, batch, None);
+        self.forward_pass_tagged(params, ws, inputs, batch, None, None);
     }
 
     /// [`Self::forward_pass`], reusing the `W^T` already in `ws` when it was packed from
     /// parameters of the same `generation` ([`Mlp`]'s, which changes with every mutation);
-    /// `None` (raw parameters, whose history is unknown) always packs.
+    /// `None` (raw parameters, whose history is unknown) always packs. With `outputs`, the last
+    /// layer is written there instead of to `ws.z[last]` (saving a copy of the batch's
+    /// outputs), for callers that do not read `ws.z[last]` afterwards: the backward and
+    /// Jacobian passes never do (the output layer is linear).
     fn forward_pass_tagged(
         &self,
         params: &[f64],
@@ -455,6 +454,7 @@ impl Architecture {
         inputs: &[f64],
         batch: usize,
         generation: Option<u64>,
+        mut outputs: Option<&mut [f64]>,
     ) {
         let reuse = batch > 1 && generation.is_some() && ws.packed_generation == generation;
         if batch > 1 {
@@ -469,7 +469,10 @@ impl Architecture {
             let (fan_in, fan_out) = (layer.fan_in, layer.fan_out);
             let weight = &params[layer.weight..layer.bias];
             let bias = &params[layer.bias..layer.bias + fan_out];
-            let z = &mut ws.z[l][..batch * fan_out];
+            let z = match outputs.as_deref_mut() {
+                Some(y) if l == last => &mut y[..batch * fan_out],
+                _ => &mut ws.z[l][..batch * fan_out],
+            };
             if batch == 1 {
                 // z^T = W a^T: dot products with the rows of W, no packing.
                 z.copy_from_slice(bias);
