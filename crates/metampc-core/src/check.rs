@@ -83,6 +83,48 @@ impl Kernel for AllFinite<'_> {
     }
 }
 
+/// Copies `src` into `dst` and checks it in the same pass: `Err` naming the first non-finite
+/// entry of `src` (then `dst` holds the copy all the same). For inputs that are copied anyway,
+/// such as a batch into a network's workspace: one read of them instead of two.
+///
+/// # Panics
+/// If the lengths differ (a caller's bug, not bad input).
+pub fn copy_checked(what: &'static str, src: &[f64], dst: &mut [f64]) -> Result<(), NonFinite> {
+    assert_eq!(src.len(), dst.len(), "copy_checked: lengths differ");
+    let finite = if src.len() < DISPATCH_FROM {
+        CopyFinite { src, dst }.run()
+    } else {
+        run_on(active_path(), CopyFinite { src, dst })
+    };
+    if finite { Ok(()) } else { check_finite(what, src) }
+}
+
+/// The pass of [`copy_checked`]: [`AllFinite`]'s sums over the values as they are copied.
+struct CopyFinite<'a, 'b> {
+    src: &'a [f64],
+    dst: &'b mut [f64],
+}
+
+impl Kernel for CopyFinite<'_, '_> {
+    type Output = bool;
+    #[inline(always)]
+    fn run(self) -> bool {
+        const LANES: usize = 16;
+        let mut acc = [0.0f64; LANES];
+        let chunks = self.src.chunks_exact(LANES);
+        let tail = chunks.remainder();
+        let mut out = self.dst.chunks_exact_mut(LANES);
+        for (chunk, out) in chunks.zip(&mut out) {
+            out.copy_from_slice(chunk);
+            for j in 0..LANES {
+                acc[j] += chunk[j] * 0.0;
+            }
+        }
+        out.into_remainder().copy_from_slice(tail);
+        acc.iter().chain(tail).all(|v| v.is_finite())
+    }
+}
+
 /// `Err` naming the first non-finite entry of `values`.
 pub fn check_finite(what: &'static str, values: &[f64]) -> Result<(), NonFinite> {
     if all_finite(values) {
@@ -102,6 +144,23 @@ pub fn check_len(what: &'static str, values: &[f64], expected: usize) -> Result<
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn copy_checked_copies_and_names_the_first_bad_index() {
+        for len in [0, 5, 16, 300, 1000] {
+            let src: Vec<f64> = (0..len).map(|i| i as f64 - 7.5).collect();
+            let mut dst = vec![f64::NAN; len];
+            assert_eq!(copy_checked("x", &src, &mut dst), Ok(()));
+            assert_eq!(src, dst);
+            if len > 3 {
+                let mut bad = src.clone();
+                bad[len - 2] = f64::INFINITY;
+                bad[len - 1] = f64::NAN;
+                assert_eq!(copy_checked("x", &bad, &mut dst), Err(NonFinite { what: "x", index: len - 2 }));
+                assert_eq!(dst[len - 3], bad[len - 3]);
+            }
+        }
+    }
 
     #[test]
     fn checks_name_the_argument_and_the_first_bad_index() {

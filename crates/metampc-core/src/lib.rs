@@ -13,6 +13,6 @@ mod linalg;
 mod rng;
 pub mod simd;
 
-pub use check::{InvalidSetting, LengthMismatch, NonFinite, all_finite, check_finite, check_len};
+pub use check::{InvalidSetting, LengthMismatch, NonFinite, all_finite, check_finite, check_len, copy_checked};
 pub use linalg::matmul;
 pub use rng::{Rng, derive_seed};

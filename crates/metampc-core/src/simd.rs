@@ -5,7 +5,7 @@
 //! interior-point method in `metampc-mpc`) are compiled three times: for AVX-512 (`x86-64-v4`:
 //! 512-bit FMA), for AVX2 + FMA (`x86-64-v3`) and for the baseline. The first call picks the best path the CPU
 //! has, through [`pulp`]'s feature detection, which also holds the one `unsafe` call a
-//! target-feature function needs. Register tiles are sized per path (16 columns with 32 vector
+//! target-feature function needs. Register tiles are sized per path (32 columns with 32 vector
 //! registers, 8 with 16).
 //!
 //! A kernel must give the same bits on every path: each output computed with the same sequence

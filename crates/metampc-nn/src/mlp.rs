@@ -27,7 +27,7 @@
 
 use std::ops::Range;
 
-use metampc_core::Rng;
+use metampc_core::{Rng, copy_checked};
 
 use crate::activation::Activation;
 use crate::error::{NnError, Result, Shape, check_finite};
@@ -205,8 +205,8 @@ impl Architecture {
         self.check_workspace(ws)?;
         let batch = self.batch_of("inputs", inputs, self.input_dim(), ws)?;
         Self::check_len("outputs", outputs, batch, self.output_dim())?;
-        check_finite("inputs", inputs)?;
-        self.forward_pass_tagged(params, ws, inputs, batch, generation, Some(outputs));
+        self.load_inputs(ws, inputs, batch)?;
+        self.forward_pass_tagged(params, ws, None, batch, generation, Some(outputs));
         Ok(())
     }
 
@@ -361,8 +361,8 @@ impl Architecture {
         if let Some(y) = outputs.as_deref() {
             Self::check_len("outputs", y, batch, n_out)?;
         }
-        check_finite("inputs", inputs)?;
-        self.forward_pass_tagged(params, ws, inputs, batch, generation, outputs);
+        self.load_inputs(ws, inputs, batch)?;
+        self.forward_pass_tagged(params, ws, None, batch, generation, outputs);
         self.jacobian_pass(params, ws, batch, jacobians);
         Ok(())
     }
@@ -438,12 +438,22 @@ impl Architecture {
 
     /// The forward pass proper: `ws.a`, `ws.z` and the packed `W^T` of every layer.
     pub(crate) fn forward_pass(&self, params: &[f64], ws: &mut Workspace, inputs: &[f64], batch: usize) {
-        self.forward_pass_tagged(params, ws, inputs, batch, None, None);
+        self.forward_pass_tagged(params, ws, Some(inputs), batch, None, None);
+    }
+
+    /// Copies the batch into `ws.a[0]` and checks it in the same pass. A batch that is not
+    /// finite leaves the workspace without a forward pass, so a later `backward` refuses
+    /// instead of using it.
+    fn load_inputs(&self, ws: &mut Workspace, inputs: &[f64], batch: usize) -> Result<()> {
+        let count = batch * self.input_dim();
+        copy_checked("inputs", &inputs[..count], &mut ws.a[0][..count]).inspect_err(|_| ws.batch = 0)?;
+        Ok(())
     }
 
     /// [`Self::forward_pass`], reusing the `W^T` already in `ws` when it was packed from
     /// parameters of the same `generation` ([`Mlp`]'s, which changes with every mutation);
-    /// `None` (raw parameters, whose history is unknown) always packs. With `outputs`, the last
+    /// `None` (raw parameters, whose history is unknown) always packs. `inputs: None` means the
+    /// batch is already in `ws.a[0]` ([`Self::load_inputs`]). With `outputs`, the last
     /// layer is written there instead of to `ws.z[last]` (saving a copy of the batch's
     /// outputs), for callers that do not read `ws.z[last]` afterwards: the backward and
     /// Jacobian passes never do (the output layer is linear).
@@ -451,7 +461,7 @@ impl Architecture {
         &self,
         params: &[f64],
         ws: &mut Workspace,
-        inputs: &[f64],
+        inputs: Option<&[f64]>,
         batch: usize,
         generation: Option<u64>,
         mut outputs: Option<&mut [f64]>,
@@ -462,8 +472,10 @@ impl Architecture {
         }
         ws.batch = batch;
         ws.packed = batch > 1;
-        let n_in = self.input_dim();
-        ws.a[0][..batch * n_in].copy_from_slice(&inputs[..batch * n_in]);
+        if let Some(inputs) = inputs {
+            let n_in = self.input_dim();
+            ws.a[0][..batch * n_in].copy_from_slice(&inputs[..batch * n_in]);
+        }
         let last = self.num_layers() - 1;
         for (l, layer) in self.layers.iter().enumerate() {
             let (fan_in, fan_out) = (layer.fan_in, layer.fan_out);

@@ -45,6 +45,26 @@ fn shapes_and_values_are_checked_with_messages_naming_both_shapes() {
     assert!(matches!(mlp.backward(&mut fresh, &[0.0; 3], &mut grads, None), Err(NnError::EmptyBatch { .. })));
 }
 
+/// The batch is checked as it is copied into the workspace, so a refused batch has overwritten
+/// the last one there: a backward pass after it must be refused, not computed from the mix.
+#[test]
+fn a_refused_batch_leaves_no_forward_pass_to_differentiate() {
+    let mlp = Mlp::new(&[8, 16, 3], Activation::Relu, 0).unwrap();
+    let mut ws = mlp.workspace(2);
+    let mut out = vec![0.0; 6];
+    let mut grads = vec![0.0; mlp.architecture().num_params()];
+    mlp.forward(&mut ws, &[0.5; 16], &mut out).unwrap();
+    mlp.backward(&mut ws, &[1.0; 6], &mut grads, None).unwrap();
+    let mut x = vec![0.5; 16];
+    x[12] = f64::NAN;
+    assert!(matches!(mlp.forward(&mut ws, &x, &mut out), Err(NnError::NonFinite(NonFinite { index: 12, .. }))));
+    assert!(matches!(mlp.backward(&mut ws, &[1.0; 6], &mut grads, None), Err(NnError::EmptyBatch { .. })));
+    let mut jac = vec![0.0; 2 * 3 * 8];
+    assert!(mlp.input_jacobians(&mut ws, &x, None, &mut jac).is_err());
+    assert!(matches!(mlp.backward(&mut ws, &[1.0; 6], &mut grads, None), Err(NnError::EmptyBatch { .. })));
+    assert!(grads.iter().all(|g| g.is_finite()));
+}
+
 #[test]
 fn weights_never_become_non_finite() {
     let mut mlp = Mlp::new(&[2, 4, 1], Activation::Relu, 0).unwrap();
