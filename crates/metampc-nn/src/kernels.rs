@@ -275,7 +275,30 @@ fn tile_vectors<S: Simd, const R: usize, const V: usize>(
     match a.layout {
         Layout::RowMajor => {
             let rows: [&[f64]; R] = std::array::from_fn(|r| &a.data[(i0 + r) * a.ld..(i0 + r) * a.ld + k]);
-            for p in 0..k {
+            // Two steps of `k` per iteration: half the loop and row-pointer bookkeeping.
+            let pairs = k / 2;
+            for q in 0..pairs {
+                let p = 2 * q;
+                let b0 = S::as_simd_f64s(&b[p * ldb..p * ldb + width]).0;
+                let b0: [S::f64s; V] = std::array::from_fn(|v| b0[v]);
+                let b1 = S::as_simd_f64s(&b[(p + 1) * ldb..(p + 1) * ldb + width]).0;
+                let b1: [S::f64s; V] = std::array::from_fn(|v| b1[v]);
+                let xs: [&[f64; 2]; R] = std::array::from_fn(|r| rows[r][p..p + 2].try_into().expect("two steps"));
+                for r in 0..R {
+                    let x = simd.splat_f64s(xs[r][0]);
+                    for v in 0..V {
+                        acc[r][v] = simd.mul_add_f64s(x, b0[v], acc[r][v]);
+                    }
+                }
+                for r in 0..R {
+                    let x = simd.splat_f64s(xs[r][1]);
+                    for v in 0..V {
+                        acc[r][v] = simd.mul_add_f64s(x, b1[v], acc[r][v]);
+                    }
+                }
+            }
+            if k % 2 == 1 {
+                let p = k - 1;
                 let bv = S::as_simd_f64s(&b[p * ldb..p * ldb + width]).0;
                 let bv: [S::f64s; V] = std::array::from_fn(|v| bv[v]);
                 for r in 0..R {
