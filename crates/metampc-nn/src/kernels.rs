@@ -637,7 +637,91 @@ pub(crate) fn dot(x: &[f64], y: &[f64]) -> f64 {
 /// four reads stream along their rows. The weights change on every optimizer step, so this runs
 /// once per layer per pass: it is compiled for the active instruction set like the products.
 pub(crate) fn transpose(src: &[f64], rows: usize, cols: usize, dst: &mut [f64]) {
-    run_on(active_path(), Transpose { src, rows, cols, dst });
+    transpose_on(active_path(), src, rows, cols, dst);
+}
+
+/// [`transpose`] on a given path: the vector paths transpose 4 x 4 blocks in registers with
+/// AVX shuffles (four loads, eight shuffles and four stores per sixteen entries, where the
+/// scalar form is bound by sixteen stores); the baseline and the edges move entries one by one.
+/// A transpose moves values without arithmetic, so every path gives the same result.
+pub(crate) fn transpose_on(path: SimdPath, src: &[f64], rows: usize, cols: usize, dst: &mut [f64]) {
+    #[cfg(any(target_arch = "x86", target_arch = "x86_64"))]
+    if path != SimdPath::Baseline
+        && let Some(simd) = pulp::x86::V3::try_new()
+    {
+        return simd.vectorize(avx_transpose::Blocks { simd, src, rows, cols, dst });
+    }
+    run_on(path, Transpose { src, rows, cols, dst });
+}
+
+#[cfg(any(target_arch = "x86", target_arch = "x86_64"))]
+mod avx_transpose {
+    #[cfg(target_arch = "x86")]
+    use std::arch::x86::__m256d;
+    #[cfg(target_arch = "x86_64")]
+    use std::arch::x86_64::__m256d;
+
+    use pulp::cast;
+    use pulp::x86::V3;
+
+    /// [`super::transpose_on`]'s vector form, for `V3::vectorize` (AVX2 and AVX-512 CPUs).
+    pub(super) struct Blocks<'a, 'b> {
+        pub simd: V3,
+        pub src: &'a [f64],
+        pub rows: usize,
+        pub cols: usize,
+        pub dst: &'b mut [f64],
+    }
+
+    impl pulp::NullaryFnOnce for Blocks<'_, '_> {
+        type Output = ();
+        #[inline(always)]
+        fn call(self) {
+            let Blocks { simd, src, rows, cols, dst } = self;
+            let (src, dst) = (&src[..rows * cols], &mut dst[..rows * cols]);
+            let (full_rows, full_cols) = (rows - rows % 4, cols - cols % 4);
+            for i0 in (0..full_rows).step_by(4) {
+                for j0 in (0..full_cols).step_by(4) {
+                    let block: [__m256d; 4] = std::array::from_fn(|r| {
+                        let row: &[f64; 4] = src[(i0 + r) * cols + j0..][..4].try_into().expect("four entries");
+                        cast::<[f64; 4], __m256d>(*row)
+                    });
+                    let out = transpose_4x4(simd, block);
+                    for (q, column) in out.into_iter().enumerate() {
+                        let v: [f64; 4] = cast(column);
+                        dst[(j0 + q) * rows + i0..][..4].copy_from_slice(&v);
+                    }
+                }
+                for j in full_cols..cols {
+                    for r in 0..4 {
+                        dst[j * rows + i0 + r] = src[(i0 + r) * cols + j];
+                    }
+                }
+            }
+            for i in full_rows..rows {
+                for j in 0..cols {
+                    dst[j * rows + i] = src[i * cols + j];
+                }
+            }
+        }
+    }
+
+    /// Rows `a, b, c, d` in, columns out: two unpacks pair the entries of two rows, two lane
+    /// permutes join the halves.
+    #[inline(always)]
+    fn transpose_4x4(simd: V3, [a, b, c, d]: [__m256d; 4]) -> [__m256d; 4] {
+        let avx = simd.avx;
+        let ab_even = avx._mm256_unpacklo_pd(a, b); // a0 b0 a2 b2
+        let ab_odd = avx._mm256_unpackhi_pd(a, b); // a1 b1 a3 b3
+        let cd_even = avx._mm256_unpacklo_pd(c, d); // c0 d0 c2 d2
+        let cd_odd = avx._mm256_unpackhi_pd(c, d); // c1 d1 c3 d3
+        [
+            avx._mm256_permute2f128_pd::<0x20>(ab_even, cd_even), // a0 b0 c0 d0
+            avx._mm256_permute2f128_pd::<0x20>(ab_odd, cd_odd),   // a1 b1 c1 d1
+            avx._mm256_permute2f128_pd::<0x31>(ab_even, cd_even), // a2 b2 c2 d2
+            avx._mm256_permute2f128_pd::<0x31>(ab_odd, cd_odd),   // a3 b3 c3 d3
+        ]
+    }
 }
 
 /// [`transpose`] as a [`Kernel`].
@@ -763,6 +847,23 @@ mod tests {
                 gemm_on(path, Store::AddRow(&bias), m, n, k, MatA::rows(&a, k), &b, n, &mut c, n);
                 let same = c.iter().zip(&filled).all(|(x, y)| x.to_bits() == y.to_bits());
                 assert!(same, "{path}: bias rows differ from fill + add on {m}x{n}x{k}");
+            }
+        }
+    }
+
+    /// Every path, every edge: whole 4 x 4 blocks, leftover rows and columns, vectors.
+    #[test]
+    fn transposes_match_the_definition_on_every_path() {
+        for &(rows, cols) in &[(64, 64), (64, 8), (3, 64), (13, 9), (4, 4), (7, 5), (1, 6), (6, 1), (2, 2)] {
+            let src: Vec<f64> = (0..rows * cols).map(|v| v as f64 + 0.25).collect();
+            for path in SimdPath::ALL.into_iter().filter(|p| p.is_available()) {
+                let mut dst = vec![f64::NAN; rows * cols];
+                transpose_on(path, &src, rows, cols, &mut dst);
+                for i in 0..rows {
+                    for j in 0..cols {
+                        assert_eq!(dst[j * rows + i], src[i * cols + j], "{path} {rows}x{cols} at ({i}, {j})");
+                    }
+                }
             }
         }
     }
