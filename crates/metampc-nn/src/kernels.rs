@@ -419,7 +419,7 @@ fn gemm_tiled(
     }
 }
 
-/// Rows of the next panel: 6 (12 accumulators) while plenty remain, then an even split of the
+/// Rows of the next panel: 6 (the tiles' full height) while plenty remain, then an even split of the
 /// rest so that no thin panel is left over (20 = 6 + 6 + 4 + 4, 64 = 9 x 6 + 5 + 5).
 #[inline(always)]
 fn panel_height(remaining: usize) -> usize {
