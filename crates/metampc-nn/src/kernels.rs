@@ -241,16 +241,29 @@ fn row_panel_vectors<S: Simd, const R: usize, const V: usize>(
         tile_vectors::<S, R, 1>(simd, store, i0, j0, k, a, b, ldb, c, ldc);
         j0 += lanes;
     }
-    if n - j0 >= 4 {
-        tile::<R, 4>(store, i0, j0, k, a, b, ldb, c, ldc);
-        j0 += 4;
-    }
-    if n - j0 >= 2 {
-        tile::<R, 2>(store, i0, j0, k, a, b, ldb, c, ldc);
-        j0 += 2;
-    }
-    if n - j0 >= 1 {
-        tile::<R, 1>(store, i0, j0, k, a, b, ldb, c, ldc);
+    last_columns::<R>(store, i0, j0, n, k, a, b, ldb, c, ldc);
+}
+
+/// The `V` vectors of `row[start..]`.
+#[inline(always)]
+fn vector_row<S: Simd, const V: usize>(row: &[f64], start: usize) -> [S::f64s; V] {
+    let vectors = S::as_simd_f64s(&row[start..start + V * S::F64_LANES]).0;
+    std::array::from_fn(|v| vectors[v])
+}
+
+/// `acc[r][v] += x[r] b[v]` for one step of `k`, one fused multiply-add per entry.
+#[inline(always)]
+fn rank_one<S: Simd, const R: usize, const V: usize>(
+    simd: S,
+    acc: &mut [[S::f64s; V]; R],
+    x: [f64; R],
+    b: &[S::f64s; V],
+) {
+    for r in 0..R {
+        let x = simd.splat_f64s(x[r]);
+        for v in 0..V {
+            acc[r][v] = simd.mul_add_f64s(x, b[v], acc[r][v]);
+        }
     }
 }
 
@@ -279,56 +292,29 @@ fn tile_vectors<S: Simd, const R: usize, const V: usize>(
             let pairs = k / 2;
             for q in 0..pairs {
                 let p = 2 * q;
-                let b0 = S::as_simd_f64s(&b[p * ldb..p * ldb + width]).0;
-                let b0: [S::f64s; V] = std::array::from_fn(|v| b0[v]);
-                let b1 = S::as_simd_f64s(&b[(p + 1) * ldb..(p + 1) * ldb + width]).0;
-                let b1: [S::f64s; V] = std::array::from_fn(|v| b1[v]);
+                let b0 = vector_row::<S, V>(b, p * ldb);
+                let b1 = vector_row::<S, V>(b, (p + 1) * ldb);
                 let xs: [&[f64; 2]; R] = std::array::from_fn(|r| rows[r][p..p + 2].try_into().expect("two steps"));
-                for r in 0..R {
-                    let x = simd.splat_f64s(xs[r][0]);
-                    for v in 0..V {
-                        acc[r][v] = simd.mul_add_f64s(x, b0[v], acc[r][v]);
-                    }
-                }
-                for r in 0..R {
-                    let x = simd.splat_f64s(xs[r][1]);
-                    for v in 0..V {
-                        acc[r][v] = simd.mul_add_f64s(x, b1[v], acc[r][v]);
-                    }
-                }
+                rank_one::<S, R, V>(simd, &mut acc, std::array::from_fn(|r| xs[r][0]), &b0);
+                rank_one::<S, R, V>(simd, &mut acc, std::array::from_fn(|r| xs[r][1]), &b1);
             }
             if k % 2 == 1 {
                 let p = k - 1;
-                let bv = S::as_simd_f64s(&b[p * ldb..p * ldb + width]).0;
-                let bv: [S::f64s; V] = std::array::from_fn(|v| bv[v]);
-                for r in 0..R {
-                    let x = simd.splat_f64s(rows[r][p]);
-                    for v in 0..V {
-                        acc[r][v] = simd.mul_add_f64s(x, bv[v], acc[r][v]);
-                    }
-                }
+                let bv = vector_row::<S, V>(b, p * ldb);
+                rank_one::<S, R, V>(simd, &mut acc, std::array::from_fn(|r| rows[r][p]), &bv);
             }
         }
         Layout::ColMajor => {
             for p in 0..k {
-                let bv = S::as_simd_f64s(&b[p * ldb..p * ldb + width]).0;
-                let bv: [S::f64s; V] = std::array::from_fn(|v| bv[v]);
+                let bv = vector_row::<S, V>(b, p * ldb);
                 let col: &[f64; R] = a.data[p * a.ld + i0..p * a.ld + i0 + R].try_into().expect("tile height");
-                for r in 0..R {
-                    let x = simd.splat_f64s(col[r]);
-                    for v in 0..V {
-                        acc[r][v] = simd.mul_add_f64s(x, bv[v], acc[r][v]);
-                    }
-                }
+                rank_one::<S, R, V>(simd, &mut acc, *col, &bv);
             }
         }
     }
     // Indexed by constants only, so the accumulators stay in registers.
     let row_add: [S::f64s; V] = match store {
-        Store::AddRow(row) => {
-            let row = S::as_simd_f64s(&row[j0..j0 + width]).0;
-            std::array::from_fn(|v| row[v])
-        }
+        Store::AddRow(row) => vector_row::<S, V>(row, j0),
         _ => [simd.splat_f64s(0.0); V],
     };
     for r in 0..R {
@@ -456,6 +442,23 @@ fn row_panel<const R: usize, const NR: usize>(
         tile::<R, 8>(store, i0, j0, k, a, b, ldb, c, ldc);
         j0 += 8;
     }
+    last_columns::<R>(store, i0, j0, n, k, a, b, ldb, c, ldc);
+}
+
+/// Columns `j0..n` of a panel, fewer than a vector's width: scalar tiles 4, 2 and 1 wide.
+#[inline(always)]
+fn last_columns<const R: usize>(
+    store: Store<'_>,
+    i0: usize,
+    mut j0: usize,
+    n: usize,
+    k: usize,
+    a: MatA<'_>,
+    b: &[f64],
+    ldb: usize,
+    c: &mut [f64],
+    ldc: usize,
+) {
     if n - j0 >= 4 {
         tile::<R, 4>(store, i0, j0, k, a, b, ldb, c, ldc);
         j0 += 4;
