@@ -28,6 +28,9 @@ pub enum DynamicsError {
     /// A user-supplied model reported a failure.
     #[error("model evaluation failed: {0}")]
     Model(String),
+    /// A compiled model could not be built or evaluated.
+    #[error(transparent)]
+    Compiled(#[from] crate::compiled::CompiledModelError),
     /// The residual network refused an operation.
     #[error(transparent)]
     Nn(#[from] NnError),
