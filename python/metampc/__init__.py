@@ -7,11 +7,13 @@ that does real work releases the GIL); this package re-exports them with type hi
 
 - neural core: ``Mlp``, ``Adam``, ``Sgd``, ``Maml``, ``Loss``; torch interop in
   ``metampc.interop``
-- dynamics: ``Dynamics`` (built-in models or Python callables), ``ResidualDynamics``
+- dynamics: ``Dynamics`` (built-in models, Python callables, CasADi functions compiled to native
+  code with ``Dynamics.from_casadi``, in ``metampc.casadi``), ``ResidualDynamics``
 - MPC: ``Ocp``, ``RtiSolver`` (``prepare`` / ``feedback`` / ``step`` / ``solve``), ``RtiSettings`` (with ``QpSettings``)
 - plants and tasks: ``Plant``, ``PlantSettings``, ``InitialStateDistribution``, ``Trial``,
   ``cartpole_tasks``, ...; gymnasium environments in ``metampc.envs``
 - adaptation: ``Adapter``, ``AdapterConfig`` (with ``AdamConfig``), ``AdaptiveController``, ``Variant``
+- recordings: ``Recorder`` (MCAP, as the experiments write them), ``read_recording``
 - the paper: ``paper_config``, ``run_paper``, ``meta_inits``, ``run_cartpole``, ...; figures in
   ``metampc.plot``
 """
@@ -48,6 +50,7 @@ from metampc._metampc import (
     QpForm,
     QpSettings,
     QuadrotorTask,
+    Recorder,
     ResidualDynamics,
     RtiSettings,
     RtiSolver,
@@ -126,6 +129,7 @@ __all__ = [
     "QpForm",
     "QpSettings",
     "QuadrotorTask",
+    "Recorder",
     "ResidualDynamics",
     "RtiSettings",
     "RtiSolver",

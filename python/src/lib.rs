@@ -3,6 +3,7 @@
 //! exception of the tree rooted at `metampc.MetampcError`.
 
 mod adapt;
+mod compiled;
 mod convert;
 mod errors;
 mod experiments;
@@ -10,6 +11,7 @@ mod models;
 mod mpc;
 mod nn;
 mod progress;
+mod record;
 mod sim;
 
 use pyo3::prelude::*;
@@ -20,6 +22,8 @@ fn _metampc(m: &Bound<'_, PyModule>) -> PyResult<()> {
     errors::register(m)?;
     nn::register(m)?;
     models::register(m)?;
+    compiled::register(m)?;
+    record::register(m)?;
     mpc::register(m)?;
     sim::register(m)?;
     adapt::register(m)?;

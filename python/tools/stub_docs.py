@@ -112,6 +112,8 @@ METAMPC_EXCEPTIONS = {
     "BadInputError",
     "ConfigurationError",
     "SolverError",
+    "CasadiShapeError",
+    "CasadiFreeSymbolsError",
     "WeightsFileError",
     "MetampcIOError",
 }
@@ -212,7 +214,7 @@ def style_problems(text: str) -> list[str]:
     return out
 
 
-PACKAGE_MODULES = [STUB.parent / f"{name}.py" for name in ("__init__", "envs", "interop", "plot", "progress", "sweep")]
+PACKAGE_MODULES = [STUB.parent / f"{name}.py" for name in ("__init__", "casadi", "envs", "interop", "plot", "progress", "sweep")]
 
 
 def package_style_problems() -> list[str]:

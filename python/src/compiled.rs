@@ -1,0 +1,120 @@
+//! Bindings of the compiled models (`metampc_dynamics::CompiledModel`): loading a shared library
+//! or compiling a `.c` file of CasADi's calling convention into a `Dynamics`. The CasADi side
+//! (code generation, the fallback without a compiler) is `metampc/casadi.py`.
+
+use std::path::PathBuf;
+use std::sync::Mutex;
+
+use metampc::dynamics::compiled::{CompileSettings, Compiler, compile_c};
+use metampc::dynamics::{CompiledModel, CompiledModelError, CompiledModelSpec, DynamicsError, IntWidth};
+use pyo3::prelude::*;
+
+use crate::errors::{Kind, config_error, dynamics_error, error};
+use crate::models::{Model, PyDynamics};
+
+/// Maps a compiled model's errors onto the tree: what is wrong with the code or its shapes is a
+/// `ConfigurationError`, a failing evaluation a `SolverError`, the compiler and the file system
+/// `MetampcIOError`.
+fn compiled_error(e: DynamicsError) -> PyErr {
+    use CompiledModelError as C;
+    match &e {
+        DynamicsError::Compiled(c) => {
+            let kind = match c {
+                C::Memory { .. } | C::Evaluation { .. } => Kind::Solver,
+                C::CompilerNotFound { .. } | C::CompileTimeout { .. } | C::Io { .. } => Kind::Io,
+                _ => Kind::Configuration,
+            };
+            error(kind, e.to_string())
+        }
+        _ => dynamics_error(e),
+    }
+}
+
+fn int_width(name: &str) -> PyResult<IntWidth> {
+    match name {
+        "i64" => Ok(IntWidth::I64),
+        "i32" => Ok(IntWidth::I32),
+        other => Err(config_error(format!("int_width: expected \"i64\" or \"i32\", got {other:?}"))),
+    }
+}
+
+fn spec(
+    state_dim: usize,
+    input_dim: usize,
+    function: String,
+    jacobian: Option<String>,
+    velocity_rows: Option<Vec<usize>>,
+    width: &str,
+) -> PyResult<CompiledModelSpec> {
+    Ok(CompiledModelSpec { state_dim, input_dim, function, jacobian, velocity_rows, int_width: int_width(width)? })
+}
+
+fn wrap(model: CompiledModel) -> PyDynamics {
+    PyDynamics { model: Model::Compiled(model) }
+}
+
+/// `Dynamics.from_library`: see its docs in `models.rs`.
+pub(crate) fn from_library(
+    py: Python<'_>,
+    path: PathBuf,
+    state_dim: usize,
+    input_dim: usize,
+    function: String,
+    jacobian: Option<String>,
+    velocity_rows: Option<Vec<usize>>,
+    width: &str,
+) -> PyResult<PyDynamics> {
+    let spec = spec(state_dim, input_dim, function, jacobian, velocity_rows, width)?;
+    let model = py.detach(|| CompiledModel::open(&path, &spec)).map_err(compiled_error)?;
+    Ok(wrap(model))
+}
+
+/// `Dynamics.from_c`: see its docs in `models.rs`. The compiler polls for Ctrl-C; an
+/// interruption re-raises the `KeyboardInterrupt`.
+pub(crate) fn from_c(
+    py: Python<'_>,
+    source: Vec<u8>,
+    name: &str,
+    spec_args: (usize, usize, String, Option<String>, Option<Vec<usize>>, &str),
+    cache_dir: PathBuf,
+    compiler: Option<String>,
+) -> PyResult<PyDynamics> {
+    let (n, m, function, jacobian, rows, width) = spec_args;
+    let spec = spec(n, m, function, jacobian, rows, width)?;
+    let settings = CompileSettings { compiler, ..CompileSettings::new(cache_dir) };
+    let signal: Mutex<Option<PyErr>> = Mutex::new(None);
+    let interrupted = || {
+        Python::attach(|py| match py.check_signals() {
+            Ok(()) => false,
+            Err(e) => {
+                if let Ok(mut slot) = signal.lock() {
+                    slot.get_or_insert(e);
+                }
+                true
+            }
+        })
+    };
+    let built = py.detach(|| compile_c(&source, name, &settings, &interrupted));
+    if let Some(e) = signal.into_inner().ok().flatten() {
+        return Err(e);
+    }
+    let built = built.map_err(compiled_error)?;
+    let model = py.detach(|| CompiledModel::open(&built.path, &spec)).map_err(compiled_error)?;
+    Ok(wrap(model))
+}
+
+/// The C compiler `compiler` names (`None`: `$CC`, else `cc`) and what its `--version` says;
+/// raises `MetampcIOError` if there is none that runs.
+#[pyfunction]
+#[pyo3(signature = (compiler = None))]
+fn _c_compiler(py: Python<'_>, compiler: Option<String>) -> PyResult<(String, String)> {
+    let settings = CompileSettings { compiler, ..CompileSettings::new(".") };
+    let found = py.detach(|| Compiler::find(&settings)).map_err(compiled_error)?;
+    Ok((found.display(), found.identity))
+}
+
+/// Registers the functions of this module.
+pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_function(wrap_pyfunction!(_c_compiler, m)?)?;
+    Ok(())
+}
