@@ -2,6 +2,9 @@
 //! recorded closed-loop trajectory (the state changes every call, the warm start is the real one).
 //! Ids: `mpc/quadrotor_nominal_step`, `mpc/quadrotor_mlp_step` (residual [8, 64, 64, 64, 3]),
 //! `mpc/cartpole_mlp_step` ([5, 64, 64, 64, 2]), and
+//! `mpc/cartpole_nominal_step` and `mpc/cartpole_casadi_step` (the same nominal cart-pole, built in
+//! and as CasADi's generated C compiled by `CompiledModel`, `tests/data/cartpole_casadi.c` of
+//! metampc-dynamics; needs `cc` or `$CC`),
 //! `mpc/quadrotor_nominal_step_clarabel` (the same QPs by Clarabel's sparse form instead of the
 //! structured Riccati path) and `mpc/quadrotor_nominal_step_equilibrated` (Clarabel with its
 //! equilibration, which goes stale along the trajectory). After each, the medians of the solver's own timings (linearization, condensing, QP
@@ -12,7 +15,10 @@
 use std::hint::black_box;
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use metampc::dynamics::{CartPole, CartPoleParams, Dynamics, Quadrotor, QuadrotorParams, ResidualDynamics, Rk4};
+use metampc::dynamics::{
+    CartPole, CartPoleParams, CompileSettings, CompiledModel, CompiledModelSpec, Dynamics, Quadrotor, QuadrotorParams,
+    ResidualDynamics, Rk4,
+};
 use metampc::mpc::{Ocp, QpForm, QpSettings, RtiSettings, RtiSolver, Timings};
 use metampc::nn::simd::count_gemm_flops;
 use metampc::prelude::*;
@@ -207,5 +213,27 @@ fn benches(c: &mut Criterion) {
     bench_solver(c, "mpc/cartpole_mlp_step", cart(), &states);
 }
 
-criterion_group!(mpc, benches);
+/// The nominal cart-pole, built in and compiled from CasADi's C, on the same recorded states:
+/// the two ids run back to back so that their ratio is measured under the same load.
+fn compiled_benches(c: &mut Criterion) {
+    let source =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("crates/metampc-dynamics/tests/data/cartpole_casadi.c");
+    let cache = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("target/compiled-models");
+    let spec = CompiledModelSpec::new(4, 1, "metampc_f").with_jacobian("metampc_f_jac").with_velocity_rows(vec![1, 3]);
+    let compiled = CompiledModel::from_c_file(&source, &spec, &CompileSettings::new(cache)).unwrap();
+    let cx0 = [1.2, 0.05, 0.15, -0.05];
+    fn solver<D: Dynamics>(model: D, x0: &[f64]) -> RtiSolver<D> {
+        let mut s = RtiSolver::new(cartpole_ocp(), model, RtiSettings::default()).unwrap();
+        s.set_constant_reference(&[0.0; 4], &[0.0]).unwrap();
+        s.initialize(x0, &[0.0]).unwrap();
+        s
+    }
+    let builtin = || CartPole::new(CartPoleParams::nominal()).unwrap();
+    // Against its own parameters, as the MLP bench does.
+    let states = record(&mut solver(builtin(), &cx0), &mut builtin(), &cx0, 500);
+    bench_solver(c, "mpc/cartpole_nominal_step", solver(builtin(), &cx0), &states);
+    bench_solver(c, "mpc/cartpole_casadi_step", solver(compiled, &cx0), &states);
+}
+
+criterion_group!(mpc, benches, compiled_benches);
 criterion_main!(mpc);
