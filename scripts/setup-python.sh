@@ -10,9 +10,10 @@ fi
 # torch is the reference the Rust is checked against (the normal PyPI wheel; CPU use only);
 # gymnasium, matplotlib and casadi are what the environments, the figures and the side-by-side
 # comparison use; tqdm draws the progress bars; Ray runs the distributed sweeps; ziglang and
-# auditwheel build and check the portable wheel (scripts/wheel.sh).
+# auditwheel build and check the portable wheel (scripts/wheel.sh); mujoco and pybullet are the
+# users' simulators the plant backends are tested on (the `sim` extra).
 .venv/bin/python -m pip install --quiet --disable-pip-version-check \
   "maturin>=1.8,<2" pytest numpy tqdm torch safetensors mypy types-tqdm gymnasium matplotlib casadi "ray[tune]" \
-  ziglang auditwheel
+  ziglang auditwheel mujoco "gymnasium[mujoco]" pybullet
 export VIRTUAL_ENV="$PWD/.venv" PATH="$PWD/.venv/bin:$PATH"
 (cd python && maturin develop --release --quiet)

@@ -1546,6 +1546,34 @@ class Plant:
             BadInputError: If `settings` has a noise or box of the wrong length.
         """
     @staticmethod
+    def from_simulator(
+        simulator: Any,
+        state_dim: int,
+        input_lower: Sequence[float],
+        input_upper: Sequence[float],
+        settings: PlantSettings | None = None,
+    ) -> Plant:
+        """A plant driving a Python simulator (a user's MuJoCo or PyBullet scene): any object with
+        a float `control_period`, `reset(x0)`, `step(u)` and `measure()` (the true state), the
+        protocol `metampc.plants.SimulatorPlant`. This plant saturates the input, adds the seeded
+        noise of `settings` to `measure()` and ends the episode on a non-finite state or one
+        outside the box; the simulator's own physics steps are its business.
+
+        Arguments:
+            simulator: The object (kept, called with the GIL held).
+            state_dim: Length of the state `measure()` returns.
+            input_lower: Actuator lower limits, `input_dim` values.
+            input_upper: Actuator upper limits, `input_dim` values.
+            settings: Timing, noise and episode box; its control period must be the
+                simulator's. Default `PlantSettings()`.
+
+        Raises:
+            ConfigurationError: If the control periods differ or a limit exceeds its upper.
+            SolverError: If `simulator` has no float `control_period`. Later, on `reset` or
+                `step`: if the simulator raised (the message holds its traceback).
+            BadInputError: Later: if `measure()` returns a state of the wrong length.
+        """
+    @staticmethod
     def from_dynamics(
         dynamics: Dynamics,
         input_lower: Sequence[float] | None = None,
@@ -2457,28 +2485,57 @@ def run_vanderpol(meta_init: Mlp, config: _Config | None = None) -> dict[str, An
         ConfigurationError: If `config` has an unknown key or a value out of its range, or
             `meta_init` has the wrong architecture.
     """
-def run_cartpole(meta_init: Mlp, config: _Config | None = None, progress: _Progress = None) -> dict[str, Any]:
+def run_cartpole(
+    meta_init: Mlp,
+    config: _Config | None = None,
+    progress: _Progress = None,
+    *,
+    plant: Callable[..., Any] | None = None,
+    nominal: Mapping[str, float] | None = None,
+    ocp: Ocp | None = None,
+) -> dict[str, Any]:
     """Experiment 2, cart-pole stabilization: the nominal MPC, the MLP and the MetaMLP adaptive
-    MPCs on the rapier cart-pole, one trial per seed.
+    MPCs on the rapier cart-pole (or the plant `config["plant"]` names, or the plants of
+    `plant`), one trial per seed.
 
     Arguments:
         meta_init: The meta-learned network for the MetaMLP.
-        config: Overrides of `paper_config()["cartpole"]` (e.g. `{"trials": 10}`). Default none.
+        config: Overrides of `paper_config()["cartpole"]` (e.g. `{"trials": 10}`,
+            `{"plant": "pybullet"}`). Default none.
         progress: `False` (the default here), `True` (tqdm bars) or a callable.
+        plant: A factory of the trials' plants, called as `plant(seed=, system=, experiment=,
+            control_period=, substeps=, gravity=)` once per trial and returning a simulator of
+            the `metampc.plants.SimulatorPlant` protocol (`metampc.plants`). Default none: the
+            plant `config["plant"]` names.
+        nominal: Overrides of the nominal parameters (`{"cart_mass", "pole_mass",
+            "half_length"}`) for a plant whose parameters are not ours. Default none.
+        ocp: The MPC problem instead of the paper's (its input bounds are the plant's actuator
+            limits). Default none.
 
     Returns:
         The experiment's results as a dict (per-controller trials and summaries).
 
     Raises:
         ConfigurationError: If `config` has an unknown key or a value out of its range, or
-            `meta_init` has the wrong architecture.
+            `meta_init` has the wrong architecture, or `plant` is given with a
+            `config["plant"]` other than `"rapier"`.
+        BadInputError: If `plant` is not callable or a simulator's state has the wrong length.
+        SolverError: If a simulator raised (the message holds its traceback).
         MetampcIOError: If a recording cannot be written.
     """
 def run_quadrotor(
-    task: QuadrotorTask, meta_init: Mlp, config: _Config | None = None, progress: _Progress = None
+    task: QuadrotorTask,
+    meta_init: Mlp,
+    config: _Config | None = None,
+    progress: _Progress = None,
+    *,
+    plant: Callable[..., Any] | None = None,
+    nominal: Mapping[str, float] | None = None,
+    ocp: Ocp | None = None,
 ) -> dict[str, Any]:
     """Experiments 3 and 4, quadrotor stabilization or circle tracking: the three controllers on
-    the rapier quadrotor, one trial per seed.
+    the rapier quadrotor (or the plant `config["plant"]` names, or the plants of `plant`), one
+    trial per seed.
 
     Arguments:
         task: `QuadrotorTask.STABILIZE` or `QuadrotorTask.TRACK`.
@@ -2486,13 +2543,20 @@ def run_quadrotor(
         config: Overrides of `paper_config()["quadrotor_stabilization"]` (or
             `["quadrotor_tracking"]`). Default none.
         progress: `False` (the default here), `True` (tqdm bars) or a callable.
+        plant: A factory of the trials' plants, as for `run_cartpole`. Default none.
+        nominal: Overrides of the nominal parameters (`{"mass", "inertia", "arm_length",
+            "thrust_min", "thrust_max"}`). Default none.
+        ocp: The MPC problem instead of the paper's. Default none.
 
     Returns:
         The experiment's results as a dict (per-controller trials and summaries).
 
     Raises:
         ConfigurationError: If `config` has an unknown key or a value out of its range, or
-            `meta_init` has the wrong architecture.
+            `meta_init` has the wrong architecture, or `plant` is given with a
+            `config["plant"]` other than `"rapier"`.
+        BadInputError: If `plant` is not callable or a simulator's state has the wrong length.
+        SolverError: If a simulator raised (the message holds its traceback).
         MetampcIOError: If a recording cannot be written.
     """
 def circle_reference(t: float) -> _F64Array:
@@ -2594,7 +2658,8 @@ def run_ablations(
         config: Overrides of `paper_config()`, the base every factor changes. Default none.
         cache_dir: The cache. Default `results/cache`.
         factors: Names of the factors to run (`"default"`, `"warm start: keep"`, ...). Default
-            all.
+            all but `"plant: PyBullet"` (the trials on PyBullet, `pip install metampc[sim]`),
+            which runs when named.
         progress: `False` (the default here), `True` (tqdm bars) or a callable.
 
     Returns:

@@ -117,7 +117,7 @@ pub(crate) fn sim_error(e: metampc::sim::SimError) -> PyErr {
     match e {
         E::Dynamics(e) => dynamics_error(e),
         E::InvalidSetting(_) => error(Kind::Configuration, e.to_string()),
-        E::EpisodeOver(_) => error(Kind::Solver, e.to_string()),
+        E::EpisodeOver(_) | E::Simulator { .. } => error(Kind::Solver, e.to_string()),
         _ => error(Kind::BadInput, e.to_string()),
     }
 }

@@ -29,8 +29,11 @@ use serde_json::Value;
 
 use crate::convert::{expect_rows, matrix, to_matrix, to_vector};
 use crate::errors::{bad_input, config_error, experiment_error};
+use crate::external::PyPlantFactory;
+use crate::mpc::PyOcp;
 use crate::nn::PyMlp;
 use crate::progress::ProgressArg;
+use metampc::experiments::plants::{PlantFactory, Retargeted};
 
 /// `value` as Python objects (through `json.loads`, so dicts, lists, floats, ints, None).
 fn to_python<'py, T: Serialize>(py: Python<'py>, value: &T) -> PyResult<Bound<'py, PyAny>> {
@@ -303,41 +306,91 @@ fn run_vanderpol<'py>(
     to_python(py, &r)
 }
 
+/// The robot of a run with a user's plant: its own nominal model and MPC problem if given.
+fn retargeted<R: systems::Robot>(
+    robot: R,
+    defaults: R::Params,
+    nominal: Option<&Bound<'_, PyAny>>,
+    ocp: Option<&PyOcp>,
+) -> PyResult<Retargeted<R>>
+where
+    R::Params: Serialize + DeserializeOwned,
+{
+    let nominal = match nominal.filter(|n| !n.is_none()) {
+        Some(n) => Some(configure(defaults, Some(n))?),
+        None => None,
+    };
+    Ok(Retargeted { robot, nominal, ocp: ocp.map(|o| o.inner.clone()) })
+}
+
+/// A `plant=` argument: a callable factory, or none.
+fn plant_factory(plant: Option<&Bound<'_, PyAny>>) -> PyResult<Option<PyPlantFactory>> {
+    match plant.filter(|p| !p.is_none()) {
+        None => Ok(None),
+        Some(p) if p.is_callable() => Ok(Some(PyPlantFactory::callable(p.clone().unbind()))),
+        Some(p) => Err(bad_input(format!(
+            "plant: expected a callable (seed, system, experiment, control_period, substeps, gravity) -> \
+             simulator, got {}",
+            p.get_type().name()?
+        ))),
+    }
+}
+
 /// Experiment 2, cart-pole stabilization: the nominal MPC, the MLP and the MetaMLP adaptive
-/// MPCs on the rapier cart-pole, one trial per seed.
+/// MPCs on the rapier cart-pole (or the plant `config["plant"]` names, or the plants of
+/// `plant`), one trial per seed.
 ///
 /// Arguments:
 ///     meta_init: The meta-learned network for the MetaMLP.
-///     config: Overrides of `paper_config()["cartpole"]` (e.g. `{"trials": 10}`). Default none.
+///     config: Overrides of `paper_config()["cartpole"]` (e.g. `{"trials": 10}`,
+///         `{"plant": "pybullet"}`). Default none.
 ///     progress: `False` (the default here), `True` (tqdm bars) or a callable.
+///     plant: A factory of the trials' plants, called as `plant(seed=, system=, experiment=,
+///         control_period=, substeps=, gravity=)` once per trial and returning a simulator of
+///         the `metampc.plants.SimulatorPlant` protocol (`metampc.plants`). Default none: the
+///         plant `config["plant"]` names.
+///     nominal: Overrides of the nominal parameters (`{"cart_mass", "pole_mass",
+///         "half_length"}`) for a plant whose parameters are not ours. Default none.
+///     ocp: The MPC problem instead of the paper's (its input bounds are the plant's actuator
+///         limits). Default none.
 ///
 /// Returns:
 ///     The experiment's results as a dict (per-controller trials and summaries).
 ///
 /// Raises:
 ///     ConfigurationError: If `config` has an unknown key or a value out of its range, or
-///         `meta_init` has the wrong architecture.
+///         `meta_init` has the wrong architecture, or `plant` is given with a
+///         `config["plant"]` other than `"rapier"`.
+///     BadInputError: If `plant` is not callable or a simulator's state has the wrong length.
+///     SolverError: If a simulator raised (the message holds its traceback).
 ///     MetampcIOError: If a recording cannot be written.
 #[pyfunction]
-#[pyo3(signature = (meta_init, config = None, progress = None))]
+#[pyo3(signature = (meta_init, config = None, progress = None, *, plant = None, nominal = None, ocp = None))]
 fn run_cartpole<'py>(
     py: Python<'py>,
     meta_init: &PyMlp,
     config: Option<&Bound<'py, PyAny>>,
     progress: Option<&Bound<'py, PyAny>>,
+    plant: Option<&Bound<'py, PyAny>>,
+    nominal: Option<&Bound<'py, PyAny>>,
+    ocp: Option<PyRef<'py, PyOcp>>,
 ) -> PyResult<Bound<'py, PyAny>> {
     let config = configure(PaperConfig::default().cartpole, config)?;
+    let robot = retargeted(CartPoleRobot, CartPoleParams::nominal(), nominal, ocp.as_deref())?;
+    let factory = plant_factory(plant)?;
     let mlp = meta_init.inner.clone();
     let progress = ProgressArg::new(py, progress, false)?;
     let sink = progress.sink();
-    let r = py.detach(|| robots::run(&CartPoleRobot, &config, &mlp, sink));
+    let plants = factory.as_ref().map(|f| f as &dyn PlantFactory);
+    let r = py.detach(|| robots::run_with_plants(&robot, &config, &mlp, plants, sink));
     progress.finish()?;
     let r = r.map_err(experiment_error)?;
     to_python(py, &r)
 }
 
 /// Experiments 3 and 4, quadrotor stabilization or circle tracking: the three controllers on
-/// the rapier quadrotor, one trial per seed.
+/// the rapier quadrotor (or the plant `config["plant"]` names, or the plants of `plant`), one
+/// trial per seed.
 ///
 /// Arguments:
 ///     task: `QuadrotorTask.STABILIZE` or `QuadrotorTask.TRACK`.
@@ -345,22 +398,33 @@ fn run_cartpole<'py>(
 ///     config: Overrides of `paper_config()["quadrotor_stabilization"]` (or
 ///         `["quadrotor_tracking"]`). Default none.
 ///     progress: `False` (the default here), `True` (tqdm bars) or a callable.
+///     plant: A factory of the trials' plants, as for `run_cartpole`. Default none.
+///     nominal: Overrides of the nominal parameters (`{"mass", "inertia", "arm_length",
+///         "thrust_min", "thrust_max"}`). Default none.
+///     ocp: The MPC problem instead of the paper's. Default none.
 ///
 /// Returns:
 ///     The experiment's results as a dict (per-controller trials and summaries).
 ///
 /// Raises:
 ///     ConfigurationError: If `config` has an unknown key or a value out of its range, or
-///         `meta_init` has the wrong architecture.
+///         `meta_init` has the wrong architecture, or `plant` is given with a
+///         `config["plant"]` other than `"rapier"`.
+///     BadInputError: If `plant` is not callable or a simulator's state has the wrong length.
+///     SolverError: If a simulator raised (the message holds its traceback).
 ///     MetampcIOError: If a recording cannot be written.
 #[pyfunction]
-#[pyo3(signature = (task, meta_init, config = None, progress = None))]
+#[pyo3(signature = (task, meta_init, config = None, progress = None, *, plant = None, nominal = None, ocp = None))]
+#[allow(clippy::too_many_arguments)]
 fn run_quadrotor<'py>(
     py: Python<'py>,
     task: PyQuadrotorTask,
     meta_init: &PyMlp,
     config: Option<&Bound<'py, PyAny>>,
     progress: Option<&Bound<'py, PyAny>>,
+    plant: Option<&Bound<'py, PyAny>>,
+    nominal: Option<&Bound<'py, PyAny>>,
+    ocp: Option<PyRef<'py, PyOcp>>,
 ) -> PyResult<Bound<'py, PyAny>> {
     let defaults = PaperConfig::default();
     let (task, base): (QuadrotorTask, RobotExperimentConfig) = match task {
@@ -368,10 +432,13 @@ fn run_quadrotor<'py>(
         PyQuadrotorTask::TRACK => (QuadrotorTask::Track, defaults.quadrotor_tracking),
     };
     let config = configure(base, config)?;
+    let robot = retargeted(QuadrotorRobot { task }, QuadrotorParams::nominal(), nominal, ocp.as_deref())?;
+    let factory = plant_factory(plant)?;
     let mlp = meta_init.inner.clone();
     let progress = ProgressArg::new(py, progress, false)?;
     let sink = progress.sink();
-    let r = py.detach(|| robots::run(&QuadrotorRobot { task }, &config, &mlp, sink));
+    let plants = factory.as_ref().map(|f| f as &dyn PlantFactory);
+    let r = py.detach(|| robots::run_with_plants(&robot, &config, &mlp, plants, sink));
     progress.finish()?;
     let r = r.map_err(experiment_error)?;
     to_python(py, &r)
@@ -698,7 +765,8 @@ fn meta_train<'py>(
 ///     config: Overrides of `paper_config()`, the base every factor changes. Default none.
 ///     cache_dir: The cache. Default `results/cache`.
 ///     factors: Names of the factors to run (`"default"`, `"warm start: keep"`, ...). Default
-///         all.
+///         all but `"plant: PyBullet"` (the trials on PyBullet, `pip install metampc[sim]`),
+///         which runs when named.
 ///     progress: `False` (the default here), `True` (tqdm bars) or a callable.
 ///
 /// Returns:
@@ -723,6 +791,8 @@ fn run_ablations<'py>(
     let config = configure(PaperConfig::default(), config)?;
     let mut all = ablation::factors();
     if let Some(names) = &factors {
+        // The simulator rows run by name only (docs/decisions.md, "Plants from users' simulators").
+        all.extend(ablation::simulator_factors());
         let known: Vec<&str> = all.iter().map(|f| f.name).collect();
         if let Some(bad) = names.iter().find(|n| !known.contains(&n.as_str())) {
             return Err(config_error(format!("factors: unknown factor {bad:?}; known: {known:?}")));

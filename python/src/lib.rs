@@ -6,6 +6,7 @@ mod adapt;
 mod convert;
 mod errors;
 mod experiments;
+mod external;
 mod models;
 mod mpc;
 mod nn;
@@ -24,5 +25,6 @@ fn _metampc(m: &Bound<'_, PyModule>) -> PyResult<()> {
     sim::register(m)?;
     adapt::register(m)?;
     experiments::register(m)?;
+    external::register_backends()?;
     Ok(())
 }

@@ -369,6 +369,46 @@ impl PyPlant {
             .map_err(sim_error)?;
         Ok(Self::wrap(Box::new(plant), "analytic"))
     }
+    /// A plant driving a Python simulator (a user's MuJoCo or PyBullet scene): any object with
+    /// a float `control_period`, `reset(x0)`, `step(u)` and `measure()` (the true state), the
+    /// protocol `metampc.plants.SimulatorPlant`. This plant saturates the input, adds the seeded
+    /// noise of `settings` to `measure()` and ends the episode on a non-finite state or one
+    /// outside the box; the simulator's own physics steps are its business.
+    ///
+    /// Arguments:
+    ///     simulator: The object (kept, called with the GIL held).
+    ///     state_dim: Length of the state `measure()` returns.
+    ///     input_lower: Actuator lower limits, `input_dim` values.
+    ///     input_upper: Actuator upper limits, `input_dim` values.
+    ///     settings: Timing, noise and episode box; its control period must be the
+    ///         simulator's. Default `PlantSettings()`.
+    ///
+    /// Raises:
+    ///     ConfigurationError: If the control periods differ or a limit exceeds its upper.
+    ///     SolverError: If `simulator` has no float `control_period`. Later, on `reset` or
+    ///         `step`: if the simulator raised (the message holds its traceback).
+    ///     BadInputError: Later: if `measure()` returns a state of the wrong length.
+    #[staticmethod]
+    #[pyo3(signature = (simulator, state_dim, input_lower, input_upper, settings = None))]
+    fn from_simulator(
+        py: Python<'_>,
+        simulator: Py<PyAny>,
+        state_dim: usize,
+        input_lower: Vec<f64>,
+        input_upper: Vec<f64>,
+        settings: Option<PyPlantSettings>,
+    ) -> PyResult<Self> {
+        let plant = crate::external::simulator_plant(
+            py,
+            simulator,
+            state_dim,
+            input_lower,
+            input_upper,
+            settings_or_default(settings),
+        )
+        .map_err(sim_error)?;
+        Ok(Self::wrap(plant, "simulator"))
+    }
 
     /// State dimension.
     #[getter]

@@ -194,6 +194,18 @@ pub fn factors() -> Vec<Factor> {
     ]
 }
 
+/// The rows that run the robot experiments on another plant backend: `"plant: PyBullet"`, the
+/// authors' simulator, which only the Python module registers (it is not in [`factors`], so
+/// that the study runs without Python; `metampc.run_ablations` runs it by name).
+pub fn simulator_factors() -> Vec<Factor> {
+    vec![Factor {
+        name: "plant: PyBullet",
+        description: "the trials on PyBullet with our URDFs (same rate and gravity) instead of rapier",
+        experiments: Experiment::ALL.to_vec(),
+        apply: |c| c.robot_experiments_mut().into_iter().for_each(|r| r.plant = "pybullet".into()),
+    }]
+}
+
 /// One controller in one row.
 #[derive(Clone, Debug, Serialize)]
 pub struct Cell {

@@ -8,6 +8,7 @@
 //! - [`metatrain`]: MAML over a dataset with a progress bar, checkpoints and a cache.
 //! - [`vanderpol`] and [`robots`]: the four experiments; [`paper`]: all of them, the claims
 //!   checked, and the table beside the paper's numbers.
+//! - [`plants`]: plants from outside the crate (a user's simulator) in the robot experiments.
 //! - [`ablation`]: each protocol choice changed alone, on the robot experiments.
 
 pub mod ablation;
@@ -16,6 +17,7 @@ pub mod dataset;
 mod error;
 pub mod metatrain;
 pub mod paper;
+pub mod plants;
 pub mod progress;
 pub mod report;
 pub mod robots;

@@ -100,6 +100,7 @@ fn robot_config(trials: usize, first_seed: u64, duration: f64, adaptation: Adapt
         scale_stage_costs: false,
         physics_substeps: 5,
         gravity: metampc_dynamics::GRAVITY,
+        plant: crate::plants::BUILT_IN.into(),
     }
 }
 

@@ -34,6 +34,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::closed_loop::{ControllerSpec, EpisodeLog, build_controller, run_episode};
 use crate::error::Result;
+use crate::plants::{PlantFactory, PlantRequest};
 use crate::progress::Progress;
 use crate::report::MeanStd;
 use crate::systems::{Robot, SuccessRule};
@@ -146,6 +147,14 @@ pub struct RobotExperimentConfig {
     /// 9.81 either way.
     #[serde(default = "standard_gravity")]
     pub gravity: f64,
+    /// The plant backend: `"rapier"` (built in) or a name registered with
+    /// [`crate::plants::register_backend`] (the Python module's `"pybullet"`).
+    #[serde(default = "built_in_plant")]
+    pub plant: String,
+}
+
+fn built_in_plant() -> String {
+    crate::plants::BUILT_IN.to_string()
 }
 
 fn standard_gravity() -> f64 {
@@ -264,6 +273,30 @@ pub fn run<R: Robot>(
     meta_init: &Mlp,
     progress: &dyn Progress,
 ) -> Result<RobotExperimentResult> {
+    run_with_plants(robot, config, meta_init, None, progress)
+}
+
+/// [`run`] with the trials' plants from `plants` (one per trial, [`crate::plants`]) instead of
+/// the backend `config.plant` names; `plants` and a `config.plant` other than the built-in one
+/// are refused together.
+pub fn run_with_plants<R: Robot>(
+    robot: &R,
+    config: &RobotExperimentConfig,
+    meta_init: &Mlp,
+    plants: Option<&dyn PlantFactory>,
+    progress: &dyn Progress,
+) -> Result<RobotExperimentResult> {
+    let named = crate::plants::backend(&config.plant)?;
+    let plants = match (plants, named.as_deref()) {
+        (Some(_), Some(_)) => {
+            return Err(metampc_core::InvalidSetting::new(
+                "plant",
+                format!("a plant factory was given and the configuration names plant {:?}", config.plant),
+            )
+            .into());
+        }
+        (given, named) => given.or(named),
+    };
     let system = robot.experiment();
     let (stage, done) = (format!("trials {system}"), AtomicU64::new(0));
     let jobs: Vec<(usize, u64)> = (0..config.controllers.len())
@@ -272,7 +305,7 @@ pub fn run<R: Robot>(
     let logs: Vec<Result<(EpisodeLog, Option<PathBuf>)>> = jobs
         .par_iter()
         .map(|&(c, seed)| {
-            let log = run_trial(robot, config, config.controllers[c], seed, meta_init);
+            let log = run_trial_with(robot, config, config.controllers[c], seed, meta_init, plants);
             progress.update(&stage, done.fetch_add(1, Ordering::Relaxed) + 1, jobs.len() as u64, &[]);
             log
         })
@@ -417,7 +450,8 @@ fn median(values: &[f64]) -> f64 {
     }
 }
 
-/// One trial of one controller (recorded if it is the first trial and recording is on).
+/// One trial of one controller (recorded if it is the first trial and recording is on), on the
+/// plant backend `config.plant` names.
 pub fn run_trial<R: Robot>(
     robot: &R,
     config: &RobotExperimentConfig,
@@ -425,10 +459,38 @@ pub fn run_trial<R: Robot>(
     seed: u64,
     meta_init: &Mlp,
 ) -> Result<(EpisodeLog, Option<PathBuf>)> {
+    let named = crate::plants::backend(&config.plant)?;
+    run_trial_with(robot, config, choice, seed, meta_init, named.as_deref())
+}
+
+/// [`run_trial`] on a plant from `plants` (none: the built-in plant).
+pub fn run_trial_with<R: Robot>(
+    robot: &R,
+    config: &RobotExperimentConfig,
+    choice: ControllerChoice,
+    seed: u64,
+    meta_init: &Mlp,
+    plants: Option<&dyn PlantFactory>,
+) -> Result<(EpisodeLog, Option<PathBuf>)> {
     let trial = Trial::new(seed);
     let x0 = trial.initial_state(&config.protocol.initial_states(robot));
     let true_params = robot.with_gravity(robot.true_params(), config.gravity);
-    let mut plant = robot.trial_plant(&true_params, &trial, &config.noise_std, config.physics_substeps)?;
+    let mut plant = match plants {
+        None => robot.trial_plant(&true_params, &trial, &config.noise_std, config.physics_substeps)?,
+        Some(factory) => {
+            let ocp = robot.ocp()?;
+            factory.plant(&PlantRequest {
+                system: robot.name(),
+                experiment: robot.experiment(),
+                seed,
+                state_dim: ocp.state_dim(),
+                settings: robot.trial_settings(&trial, &config.noise_std, config.physics_substeps),
+                input_lower: ocp.input_lower().to_vec(),
+                input_upper: ocp.input_upper().to_vec(),
+                gravity: config.gravity,
+            })?
+        }
+    };
     let system = robot.experiment();
     let mut adapter = config.adaptation;
     if choice.every_step {

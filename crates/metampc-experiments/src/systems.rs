@@ -79,16 +79,19 @@ pub trait Robot: Sync + Send {
         noise_std: &[f64],
         substeps: usize,
     ) -> Result<Box<dyn Plant>> {
+        self.plant(params, self.trial_settings(trial, noise_std, substeps))
+    }
+    /// The settings of [`Robot::trial_plant`] (the same for a plant from outside the crate).
+    fn trial_settings(&self, trial: &Trial, noise_std: &[f64], substeps: usize) -> PlantSettings {
         let (state_lower, state_upper) = self.episode_box();
-        let settings = PlantSettings {
+        PlantSettings {
             noise_std: noise_std.to_vec(),
             noise_seed: trial.noise_seed(),
             state_lower,
             state_upper,
             substeps,
             ..PlantSettings::default()
-        };
-        self.plant(params, settings)
+        }
     }
 }
 

@@ -19,6 +19,15 @@ pub enum SimError {
     /// A step after the episode ended (reset first).
     #[error("the episode has ended ({0}); call reset")]
     EpisodeOver(String),
+    /// An external simulator ([`crate::Simulator`]) failed: an exception, a state it could not
+    /// report.
+    #[error("the simulator failed in {during}: {message}")]
+    Simulator {
+        /// The call that failed (`"reset"`, `"step"`, `"measure"`).
+        during: &'static str,
+        /// What it said.
+        message: String,
+    },
     /// The model of an analytic plant failed.
     #[error(transparent)]
     Dynamics(#[from] DynamicsError),

@@ -192,6 +192,13 @@ impl PlantCore {
         Ok(())
     }
 
+    /// Restarts the episode from the state as it is now (an external simulator's own view of
+    /// where it starts).
+    pub fn start_from_current(&mut self) {
+        self.status = EpisodeStatus::Running;
+        self.check_state();
+    }
+
     /// Validates and saturates `u` into `self.input`; reports whether it was saturated.
     pub fn take_input(&mut self, u: &[f64]) -> Result<bool> {
         if !self.status.is_running() {
