@@ -7,6 +7,7 @@ mod compiled;
 mod convert;
 mod errors;
 mod experiments;
+mod external;
 mod models;
 mod mpc;
 mod nn;
@@ -28,5 +29,6 @@ fn _metampc(m: &Bound<'_, PyModule>) -> PyResult<()> {
     sim::register(m)?;
     adapt::register(m)?;
     experiments::register(m)?;
+    external::register_backends()?;
     Ok(())
 }
