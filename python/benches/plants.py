@@ -98,6 +98,18 @@ def pybullet_authors(inits, cart_trials, quad_trials, out):
     return text
 
 
+class _Inits(dict):
+    """The cached meta-inits of the paper pipeline, each trained (or loaded) when first used."""
+
+    def __init__(self, cache_dir):
+        super().__init__()
+        self.cache_dir = cache_dir
+
+    def __missing__(self, system):
+        self[system] = metampc.meta_init(system, cache_dir=self.cache_dir, progress=True)[0]
+        return self[system]
+
+
 def main():
     p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     p.add_argument("--cache-dir", default="results/cache")
@@ -107,7 +119,7 @@ def main():
     p.add_argument("--quadrotor-trials", type=int, default=20)
     args = p.parse_args()
     print(f"threads: {os.cpu_count()} cores", flush=True)
-    inits = metampc.meta_inits(cache_dir=args.cache_dir, progress=True)
+    inits = _Inits(args.cache_dir)
     out = {}
     tables = []
     if "mujoco" in args.only:

@@ -98,7 +98,9 @@ pub fn backend(name: &str) -> Result<Option<Arc<dyn PlantFactory>>> {
     }
 }
 
-/// `robot` with another nominal model and MPC problem (none: the robot's own).
+/// `robot` with another nominal model and MPC problem (none: the robot's own). Everything else
+/// is the robot's, the input reference too (for the quadrotor: the hover thrust of the paper's
+/// nominal model, whatever `nominal` says).
 #[derive(Clone, Debug)]
 pub struct Retargeted<R: Robot> {
     /// The robot whose references, scoring and network it keeps.
