@@ -171,6 +171,8 @@ pub enum PyWarmStart {
 ///     ROLLOUT: The model simulated from the measured state under the input guess; right when
 ///         the model is trusted over the horizon. From an unadapted learned model it can start
 ///         the controller in a bad local solution (docs/decisions.md, "The initial plan").
+///     GUESS: The plan last set by `RtiSolver.set_initial_guess` (zeros at construction),
+///         whatever the measured state: acados' iterate at creation (the authors' preset).
 #[pyclass(module = "metampc._metampc", name = "InitialPlan", eq, eq_int, hash, frozen, from_py_object)]
 #[derive(Clone, Copy, PartialEq, Eq, Hash)]
 pub enum PyInitialPlan {
@@ -178,6 +180,8 @@ pub enum PyInitialPlan {
     HOLD,
     /// The model simulated under the input guess.
     ROLLOUT,
+    /// The plan of `set_initial_guess`.
+    GUESS,
 }
 
 impl From<PyInitialPlan> for InitialPlan {
@@ -185,6 +189,7 @@ impl From<PyInitialPlan> for InitialPlan {
         match p {
             PyInitialPlan::HOLD => InitialPlan::Hold,
             PyInitialPlan::ROLLOUT => InitialPlan::Rollout,
+            PyInitialPlan::GUESS => InitialPlan::Guess,
         }
     }
 }
@@ -194,6 +199,7 @@ impl From<InitialPlan> for PyInitialPlan {
         match p {
             InitialPlan::Hold => PyInitialPlan::HOLD,
             InitialPlan::Rollout => PyInitialPlan::ROLLOUT,
+            InitialPlan::Guess => PyInitialPlan::GUESS,
         }
     }
 }
@@ -615,6 +621,7 @@ impl PyRtiSettings {
             match self.inner.initial_plan {
                 InitialPlan::Hold => "InitialPlan.HOLD",
                 InitialPlan::Rollout => "InitialPlan.ROLLOUT",
+                InitialPlan::Guess => "InitialPlan.GUESS",
             },
             qp_form_name(self.inner.qp_form),
             self.inner.sqp_tolerance,
@@ -1085,7 +1092,8 @@ impl PyRtiSolver {
     /// Initializes the plan of a new episode as `settings.initial_plan` says: `x0` at every
     /// stage (`HOLD`, the default), or the solver's model simulated from `x0` under the input
     /// guess (`ROLLOUT`; where the simulation fails or overflows, the plan holds its last
-    /// finite state). Inputs are the guess clamped to the box.
+    /// finite state), or the plan of `set_initial_guess` (`GUESS`). Inputs are the guess
+    /// clamped to the box.
     ///
     /// Arguments:
     ///     x0: Initial state, shape `(n,)`.

@@ -480,6 +480,16 @@ impl<N: Dynamics> Adapter<N> {
         self.episode_steps = 0;
     }
 
+    /// Starts a new trial on a system seen afresh: forgets every sample and the update schedule
+    /// (the first update comes as in a new adapter), but keeps the weights and the optimizer
+    /// state. For trials that carry an adapted network from one to the next.
+    pub fn start_trial(&mut self) {
+        self.start_episode();
+        self.buffer.clear();
+        self.steps = 0;
+        self.last_update_step = None;
+    }
+
     /// Checks for finished work, never waiting on the worker: returns the report of a background
     /// update that finished since the last poll (inline updates are reported by
     /// [`Adapter::observe`] when they run) and, if new weights were accepted, the weights to copy

@@ -66,6 +66,10 @@ pub enum InitialPlan {
     /// The model simulated from `x0` under the constant input `u`: dynamically consistent, and
     /// right when the model is trusted over the whole horizon.
     Rollout,
+    /// The plan set by [`RtiSolver::set_initial_guess`] (zeros at construction), whatever `x0`
+    /// and `u` are: acados' iterate when a solver is created, every node at the model's
+    /// `x_start` with `u = 0` (the authors' preset).
+    Guess,
 }
 
 /// How the QP of an SQP iteration is posed.
@@ -413,7 +417,8 @@ impl<D: Dynamics> RtiSolver<D> {
 
     /// Initializes the plan of a new episode from the measured state `x0` and the input guess
     /// `u` (clamped to the box), as [`RtiSettings::initial_plan`] says: `x0` at every stage
-    /// ([`InitialPlan::Hold`]), or the model simulated under `u` ([`InitialPlan::Rollout`]).
+    /// ([`InitialPlan::Hold`]), the model simulated under `u` ([`InitialPlan::Rollout`]), or
+    /// the plan of [`RtiSolver::set_initial_guess`] ([`InitialPlan::Guess`]).
     /// Where a rollout fails or leaves the finite numbers (a learned model that has gone wild),
     /// it holds the last finite state instead: a poor guess that the next steps improve or fall
     /// back from, rather than an error between episodes.
@@ -434,6 +439,14 @@ impl<D: Dynamics> RtiSolver<D> {
         check_len("u", u, m)?;
         check_finite("x0", x0)?;
         check_finite("u", u)?;
+        if plan == InitialPlan::Guess {
+            // `xs` and `us` hold the guess (or the last solution, if none was set since).
+            self.xb.copy_from_slice(&self.xs);
+            self.ub.copy_from_slice(&self.us);
+            self.has_solution = false;
+            self.prepared = false;
+            return Ok(());
+        }
         self.ub[..m].copy_from_slice(u);
         self.ocp.clamp_input(&mut self.ub[..m]);
         self.xb[..n].copy_from_slice(x0);

@@ -107,3 +107,23 @@ fn a_diverging_rollout_holds_its_last_finite_state() {
     assert!(last_grown < 20);
     assert!(first[last_grown..].iter().all(|&v| v == first[last_grown]), "{first:?}");
 }
+
+#[test]
+fn guess_keeps_the_plan_given_before_the_episode_whatever_the_measured_state() {
+    let mut s = cartpole_solver(with_plan(InitialPlan::Guess));
+    // At construction the plan is zeros: acados' cart-pole iterate (`x_start = 0`, `u = 0`).
+    s.initialize(&[0.4, -0.1, 0.15, 0.2], &[3.0]).unwrap();
+    assert!(s.predicted_states().iter().all(|&x| x == 0.0));
+    assert!(s.predicted_inputs().iter().all(|&u| u == 0.0));
+    let x_start = [0.0, 0.0, 0.75, 0.0];
+    let states: Vec<f64> = (0..=20).flat_map(|_| x_start).collect();
+    s.set_initial_guess(&states, &[0.0; 20]).unwrap();
+    s.initialize(&[0.4, -0.1, 0.15, 0.2], &[3.0]).unwrap();
+    assert_eq!(s.predicted_states(), &states[..]);
+    assert!(s.predicted_inputs().iter().all(|&u| u == 0.0));
+    // The first step linearizes there and still embeds the measured state.
+    let mut u = [0.0];
+    let report = s.step(&[0.4, -0.1, 0.15, 0.2], &mut u).unwrap();
+    assert!(report.status.is_solved(), "{:?}", report.status);
+    assert_eq!(&s.predicted_states()[..4], &[0.4, -0.1, 0.15, 0.2]);
+}
