@@ -3,7 +3,9 @@
 //! cart-pole data, tracking protocol and initialization, trial seeds), on the robot experiments
 //! it can affect, with mean, median, crashes and the error before and after the first second.
 //!
-//! `cargo run --release --example ablations -- [--json PATH] [--only NAME ...]`
+//! `cargo run --release --example ablations -- [--preset NAME] [--json PATH] [--only NAME ...]`
+//!
+//! Each row changes one factor of the preset's configuration (`default` unless `--preset`).
 
 use std::path::PathBuf;
 
@@ -24,6 +26,9 @@ struct Args {
     /// Only these factors (by name, e.g. "default"); all by default.
     #[arg(long)]
     only: Vec<String>,
+    /// The configuration the rows change: default, authors or authors_as_run.
+    #[arg(long, default_value = "default")]
+    preset: String,
 }
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
@@ -36,7 +41,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         }
         factors.retain(|f| args.only.iter().any(|n| n == f.name));
     }
-    let results = ablation::run(&PaperConfig::default(), &factors, &args.cache_dir, &Bars::new())?;
+    let results = ablation::run(&PaperConfig::preset(&args.preset)?, &factors, &args.cache_dir, &Bars::new())?;
     println!("{}", ablation::table(&results));
     for (name, description) in &results.factors {
         println!("   {name}: {description}");

@@ -2,7 +2,10 @@
 //! (cached), the four experiments with every controller, one table beside the paper's
 //! numbers, the paper's claims checked, and the results as JSON.
 //!
-//! `cargo run --release --example paper -- [--config FILE] [--every-step] [--record DIR] [--json PATH]`
+//! `cargo run --release --example paper -- [--preset NAME] [--config FILE] [--every-step] [--record DIR] [--json PATH]`
+//!
+//! `--preset authors` runs every choice of the authors' code together (docs/protocol.md, "The
+//! authors' preset"); `--preset authors_as_run` adds the weights carried between trials.
 //!
 //! Every protocol option (docs/protocol.md) is a field of `PaperConfig`: `--print-config` writes
 //! the defaults as JSON, and `--config FILE` runs with a file of that form (e.g. with
@@ -39,9 +42,12 @@ struct Args {
     /// Run with this configuration (JSON, the form `--print-config` writes) instead of the defaults.
     #[arg(long)]
     config: Option<PathBuf>,
-    /// Print the default configuration as JSON and exit.
+    /// Print the configuration (of the preset) as JSON and exit.
     #[arg(long)]
     print_config: bool,
+    /// The settings to start from: default, authors or authors_as_run (`--config` replaces them).
+    #[arg(long, default_value = "default")]
+    preset: String,
 }
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
@@ -50,13 +56,14 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     if let Some(t) = args.threads {
         rayon::ThreadPoolBuilder::new().num_threads(t).build_global()?;
     }
+    let preset = PaperConfig::preset(&args.preset)?;
     if args.print_config {
-        println!("{}", serde_json::to_string_pretty(&PaperConfig::default())?);
+        println!("{}", serde_json::to_string_pretty(&preset)?);
         return Ok(());
     }
-    let mut config = match &args.config {
+    let mut config: PaperConfig = match &args.config {
         Some(path) => serde_json::from_str(&std::fs::read_to_string(path)?)?,
-        None => PaperConfig::default(),
+        None => preset,
     };
     if args.quick {
         config = quick(config);
@@ -88,5 +95,7 @@ fn quick(mut c: PaperConfig) -> PaperConfig {
     c.quadrotor_meta.iterations = 100;
     c.quadrotor_stabilization.trials = 2;
     c.quadrotor_tracking.trials = 2;
+    c.quadrotor_tracking_meta.iterations = 100;
+    c.quadrotor_tracking_data.episodes_per_task = 1;
     c
 }

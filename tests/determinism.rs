@@ -17,7 +17,14 @@ fn run_on(threads: usize, cache: &std::path::Path) -> (Vec<u64>, String) {
         let data = collect_robot(
             &CartPoleRobot,
             &tasks,
-            &CollectionConfig { episodes_per_task: 1, duration: 4.0, seed: 3, noise_std: vec![], end_beyond: None },
+            &CollectionConfig {
+                episodes_per_task: 1,
+                duration: 4.0,
+                seed: 3,
+                noise_std: vec![],
+                end_beyond: None,
+                mpc: Default::default(),
+            },
             &Quiet,
         )
         .unwrap();
@@ -56,6 +63,10 @@ fn run_on(threads: usize, cache: &std::path::Path) -> (Vec<u64>, String) {
             scale_stage_costs: false,
             physics_substeps: 5,
             gravity: metampc::dynamics::GRAVITY,
+            initial_iterate: None,
+            carry_weights: Default::default(),
+            stabilize_time: Default::default(),
+            keep_trajectories: false,
         };
         let r = robots::run(&CartPoleRobot, &config, &trained.mlp, &Quiet).unwrap();
         let mut bits: Vec<u64> = trained.mlp.params().iter().map(|v| v.to_bits()).collect();

@@ -71,9 +71,9 @@ fn the_default_protocol_tracks_the_circle_with_its_velocities() {
 fn the_authors_tracking_trials_start_from_the_stabilization_distribution() {
     let robot = QuadrotorRobot { task: QuadrotorTask::Track };
     let stabilization = InitialStateDistribution::quadrotor_stabilization();
-    let authors = TrialProtocol::authors_tracking().initial_states(&robot);
+    let authors = TrialProtocol::authors_tracking().distribution(&robot);
     assert_eq!((authors.lower.clone(), authors.upper.clone()), (stabilization.lower.clone(), stabilization.upper));
-    let own = TrialProtocol::default().initial_states(&robot);
+    let own = TrialProtocol::default().distribution(&robot);
     assert_eq!(own, InitialStateDistribution::quadrotor_tracking());
     assert_ne!(Trial::new(31).initial_state(&authors), Trial::new(31).initial_state(&own));
 }
@@ -99,8 +99,14 @@ fn data_flown_to_a_target_go_there() {
         CollectionTask { params, target: Some(vec![1.0, 0.0, 1.5, 0.0, 0.0, 0.0]) },
         CollectionTask { params, target: None },
     ];
-    let config =
-        CollectionConfig { episodes_per_task: 1, duration: 4.0, seed: 3, noise_std: Vec::new(), end_beyond: None };
+    let config = CollectionConfig {
+        episodes_per_task: 1,
+        duration: 4.0,
+        seed: 3,
+        noise_std: Vec::new(),
+        end_beyond: None,
+        mpc: Default::default(),
+    };
     let d = collect_robot_tasks(&robot, &tasks, &config, &Quiet).unwrap();
     assert!(d.tasks[0].description.contains("target") && !d.tasks[1].description.contains("target"));
     // The last sample's position: near (1, 1.5) with the target, near (0, 1) without.
@@ -128,6 +134,7 @@ fn a_data_episode_ends_where_its_state_leaves_the_band() {
         seed: 1,
         noise_std: Vec::new(),
         end_beyond,
+        mpc: Default::default(),
     };
     let full = collect_robot_tasks(&robot, &tasks, &config(None), &Quiet).unwrap();
     let cut = collect_robot_tasks(&robot, &tasks, &config(Some(StateLimit { index: 0, limit: 1.2 })), &Quiet).unwrap();

@@ -75,6 +75,7 @@ __all__ = [
     "read_recording",
     "run_ablations",
     "run_cartpole",
+    "replay_trials",
     "run_paper",
     "run_quadrotor",
     "run_vanderpol",
@@ -902,9 +903,12 @@ class InitialPlan:
         ROLLOUT: The model simulated from the measured state under the input guess; right when
             the model is trusted over the horizon. From an unadapted learned model it can start
             the controller in a bad local solution (docs/decisions.md, "The initial plan").
+        GUESS: The plan last set by `RtiSolver.set_initial_guess` (zeros at construction),
+            whatever the measured state: acados' iterate at creation (the authors' preset).
     """
     HOLD: ClassVar[InitialPlan]
     ROLLOUT: ClassVar[InitialPlan]
+    GUESS: ClassVar[InitialPlan]
 @final
 class Timings:
     """Wall-clock times of one control step, in microseconds."""
@@ -1253,7 +1257,8 @@ class RtiSolver:
         """Initializes the plan of a new episode as `settings.initial_plan` says: `x0` at every
         stage (`HOLD`, the default), or the solver's model simulated from `x0` under the input
         guess (`ROLLOUT`; where the simulation fails or overflows, the plan holds its last
-        finite state). Inputs are the guess clamped to the box.
+        finite state), or the plan of `set_initial_guess` (`GUESS`). Inputs are the guess
+        clamped to the box.
 
         Arguments:
             x0: Initial state, shape `(n,)`.
@@ -2352,13 +2357,22 @@ _Config = Mapping[str, Any]
 # False, True (tqdm bars) or progress(stage, done, total, metrics); None: the function's default.
 _Progress = bool | Callable[[str, int, int, dict[str, float]], object] | None
 
-def paper_config() -> dict[str, Any]:
+def paper_config(preset: str = "default") -> dict[str, Any]:
     """Every setting of the study (docs/protocol.md), the defaults of `run_paper`.
+
+    Arguments:
+        preset: `"default"` (metampc's protocol), `"authors"` (every choice of the authors'
+            code together: docs/protocol.md, "The authors' preset") or `"authors_as_run"`
+            (theirs with the weights carried from trial to trial as their code most likely
+            did). Default `"default"`.
 
     Returns:
         A dict of plain values (JSON types) with one key per stage (`"vdp_data"`, `"vdp_meta"`,
         `"vdp"`, `"cartpole_data"`, ...); edit it and pass it, or any part of it, to `run_paper`
         or to the stage's function.
+
+    Raises:
+        ConfigurationError: If `preset` is unknown.
     """
 def run_paper(
     config: _Config | None = None,
@@ -2367,6 +2381,7 @@ def run_paper(
     output: str | os.PathLike[str] | None = None,
     every_step: bool = False,
     record_dir: str | os.PathLike[str] | None = None,
+    preset: str = "default",
 ) -> dict[str, Any]:
     """Runs the whole study: data collection and meta-training (cached in `cache_dir`), the four
     experiments, the claims. The GIL is released while it runs; trials run in parallel and the
@@ -2384,13 +2399,16 @@ def run_paper(
             False.
         record_dir: Record the first trial of every robot controller as MCAP files here. Default
             none.
+        preset: The settings `config` overrides: `"default"`, `"authors"` or
+            `"authors_as_run"` (see `paper_config`). Default `"default"`.
 
     Returns:
         The results as a dict (the JSON the `paper` example writes: config, per-experiment
         trials and summaries, claims), with the printed table under `"table"`.
 
     Raises:
-        ConfigurationError: If `config` has an unknown key or a value out of its range.
+        ConfigurationError: If `config` has an unknown key or a value out of its range, or
+            `preset` is unknown.
         MetampcIOError: If the cache, `output` or `record_dir` cannot be written.
         WeightsFileError: If a cached file is corrupted (delete it to retrain).
     """
@@ -2494,6 +2512,40 @@ def run_quadrotor(
         ConfigurationError: If `config` has an unknown key or a value out of its range, or
             `meta_init` has the wrong architecture.
         MetampcIOError: If a recording cannot be written.
+    """
+def replay_trials(
+    experiment: str,
+    meta_init: Mlp,
+    records: Sequence[Mapping[str, Any]],
+    config: _Config | None = None,
+    controller: str = "mlp",
+    preset: str = "default",
+) -> list[dict[str, Any]]:
+    """Replays recorded trials (another implementation's states and inputs) through one of our
+    controllers: at each recorded state our MPC computes its input, while the recorded input
+    is what our adapter learns from and what leads to the next recorded state. Trials run in
+    order and carry weights as `config["carry_weights"]` says.
+
+    Arguments:
+        experiment: `"cartpole"`, `"quadrotor_stabilization"` or `"quadrotor_tracking"`.
+        meta_init: The meta-learned network for the MetaMLP (its shape matters for the others).
+        records: One dict per trial, `{"states": (K + 1, n), "inputs": (K, m)}` (lists or
+            arrays); trial `i` has seed `config["first_seed"] + i`.
+        config: The experiment's settings, overrides of `paper_config(preset)[experiment]`.
+            Default none.
+        controller: `"nominal"`, `"mlp"` or `"meta_mlp"`. Default `"mlp"`.
+        preset: The settings `config` overrides (see `paper_config`). Default `"default"`.
+
+    Returns:
+        One dict per trial: `inputs` (ours at each recorded state), `model_acceleration` (our
+        model's velocity derivatives at the recorded state and input), `measured_acceleration`
+        (the record's backward differences), `plant_next` (our plant one period after each
+        recorded state under the recorded input), `updates` (`[step, outcome]`),
+        `fallback_steps`, `control_period`.
+
+    Raises:
+        ConfigurationError: If a name is unknown, `config` has an unknown key or a value out of
+            its range, or a record has the wrong shape or a non-finite value.
     """
 def circle_reference(t: float) -> _F64Array:
     """The circle reference of experiment 4: centre (0, 1), radius 0.5 m, period 15 s.

@@ -103,13 +103,23 @@ pub enum PyQuadrotorTask {
 
 /// Every setting of the study (docs/protocol.md), the defaults of `run_paper`.
 ///
+/// Arguments:
+///     preset: `"default"` (metampc's protocol), `"authors"` (every choice of the authors'
+///         code together: docs/protocol.md, "The authors' preset") or `"authors_as_run"`
+///         (theirs with the weights carried from trial to trial as their code most likely
+///         did). Default `"default"`.
+///
 /// Returns:
 ///     A dict of plain values (JSON types) with one key per stage (`"vdp_data"`, `"vdp_meta"`,
 ///     `"vdp"`, `"cartpole_data"`, ...); edit it and pass it, or any part of it, to `run_paper`
 ///     or to the stage's function.
+///
+/// Raises:
+///     ConfigurationError: If `preset` is unknown.
 #[pyfunction]
-fn paper_config(py: Python<'_>) -> PyResult<Bound<'_, PyAny>> {
-    to_python(py, &PaperConfig::default())
+#[pyo3(signature = (preset = "default"))]
+fn paper_config<'py>(py: Python<'py>, preset: &str) -> PyResult<Bound<'py, PyAny>> {
+    to_python(py, &PaperConfig::preset(preset).map_err(experiment_error)?)
 }
 
 /// Runs the whole study: data collection and meta-training (cached in `cache_dir`), the four
@@ -128,17 +138,21 @@ fn paper_config(py: Python<'_>) -> PyResult<Bound<'_, PyAny>> {
 ///         False.
 ///     record_dir: Record the first trial of every robot controller as MCAP files here. Default
 ///         none.
+///     preset: The settings `config` overrides: `"default"`, `"authors"` or
+///         `"authors_as_run"` (see `paper_config`). Default `"default"`.
 ///
 /// Returns:
 ///     The results as a dict (the JSON the `paper` example writes: config, per-experiment
 ///     trials and summaries, claims), with the printed table under `"table"`.
 ///
 /// Raises:
-///     ConfigurationError: If `config` has an unknown key or a value out of its range.
+///     ConfigurationError: If `config` has an unknown key or a value out of its range, or
+///         `preset` is unknown.
 ///     MetampcIOError: If the cache, `output` or `record_dir` cannot be written.
 ///     WeightsFileError: If a cached file is corrupted (delete it to retrain).
 #[pyfunction]
-#[pyo3(signature = (config = None, cache_dir = None, progress = None, output = None, every_step = false, record_dir = None))]
+#[pyo3(signature = (config = None, cache_dir = None, progress = None, output = None, every_step = false, record_dir = None, preset = "default"))]
+#[allow(clippy::too_many_arguments)]
 fn run_paper<'py>(
     py: Python<'py>,
     config: Option<&Bound<'py, PyAny>>,
@@ -147,8 +161,9 @@ fn run_paper<'py>(
     output: Option<PathBuf>,
     every_step: bool,
     record_dir: Option<PathBuf>,
+    preset: &str,
 ) -> PyResult<Bound<'py, PyAny>> {
-    let mut config = configure(PaperConfig::default(), config)?;
+    let mut config = configure(PaperConfig::preset(preset).map_err(experiment_error)?, config)?;
     if every_step {
         config = config.with_every_step();
     }
@@ -375,6 +390,95 @@ fn run_quadrotor<'py>(
     progress.finish()?;
     let r = r.map_err(experiment_error)?;
     to_python(py, &r)
+}
+
+/// Replays recorded trials (another implementation's states and inputs) through one of our
+/// controllers: at each recorded state our MPC computes its input, while the recorded input
+/// is what our adapter learns from and what leads to the next recorded state. Trials run in
+/// order and carry weights as `config["carry_weights"]` says.
+///
+/// Arguments:
+///     experiment: `"cartpole"`, `"quadrotor_stabilization"` or `"quadrotor_tracking"`.
+///     meta_init: The meta-learned network for the MetaMLP (its shape matters for the others).
+///     records: One dict per trial, `{"states": (K + 1, n), "inputs": (K, m)}` (lists or
+///         arrays); trial `i` has seed `config["first_seed"] + i`.
+///     config: The experiment's settings, overrides of `paper_config(preset)[experiment]`.
+///         Default none.
+///     controller: `"nominal"`, `"mlp"` or `"meta_mlp"`. Default `"mlp"`.
+///     preset: The settings `config` overrides (see `paper_config`). Default `"default"`.
+///
+/// Returns:
+///     One dict per trial: `inputs` (ours at each recorded state), `model_acceleration` (our
+///     model's velocity derivatives at the recorded state and input), `measured_acceleration`
+///     (the record's backward differences), `plant_next` (our plant one period after each
+///     recorded state under the recorded input), `updates` (`[step, outcome]`),
+///     `fallback_steps`, `control_period`.
+///
+/// Raises:
+///     ConfigurationError: If a name is unknown, `config` has an unknown key or a value out of
+///         its range, or a record has the wrong shape or a non-finite value.
+#[pyfunction]
+#[pyo3(signature = (experiment, meta_init, records, config = None, controller = "mlp", preset = "default"))]
+fn replay_trials<'py>(
+    py: Python<'py>,
+    experiment: &str,
+    meta_init: &PyMlp,
+    records: &Bound<'py, PyAny>,
+    config: Option<&Bound<'py, PyAny>>,
+    controller: &str,
+    preset: &str,
+) -> PyResult<Bound<'py, PyAny>> {
+    use metampc::adapt::Variant;
+    let defaults = PaperConfig::preset(preset).map_err(experiment_error)?;
+    let base = match experiment {
+        "cartpole" => defaults.cartpole,
+        "quadrotor_stabilization" => defaults.quadrotor_stabilization,
+        "quadrotor_tracking" => defaults.quadrotor_tracking,
+        other => {
+            return Err(config_error(format!(
+                "experiment: unknown {other:?}; known: cartpole, quadrotor_stabilization, quadrotor_tracking"
+            )));
+        }
+    };
+    let config = configure(base, config)?;
+    let variant = match Variant::ALL.iter().find(|v| v.name() == controller) {
+        Some(v) => *v,
+        None => return Err(config_error(format!("controller: unknown {controller:?}; known: nominal, mlp, meta_mlp"))),
+    };
+    let records: Vec<robots::RecordedTrial> = serde_json::from_value(from_python_arrays(records)?)
+        .map_err(|e| config_error(format!("records: {e} (expected dicts of \"states\" and \"inputs\")")))?;
+    let choice = robots::ControllerChoice { variant, every_step: false };
+    let mlp = meta_init.inner.clone();
+    let out = py
+        .detach(|| match experiment {
+            "cartpole" => robots::replay(&CartPoleRobot, &config, choice, &mlp, &records),
+            "quadrotor_stabilization" => {
+                robots::replay(&QuadrotorRobot { task: QuadrotorTask::Stabilize }, &config, choice, &mlp, &records)
+            }
+            _ => robots::replay(&QuadrotorRobot { task: QuadrotorTask::Track }, &config, choice, &mlp, &records),
+        })
+        .map_err(experiment_error)?;
+    to_python(py, &out)
+}
+
+/// Python objects as JSON, numpy arrays first turned into lists.
+fn from_python_arrays(obj: &Bound<'_, PyAny>) -> PyResult<Value> {
+    let py = obj.py();
+    let default = pyo3::types::PyCFunction::new_closure(py, None, None, |args, _| -> PyResult<Py<PyAny>> {
+        let item = args.get_item(0)?;
+        match item.call_method0("tolist") {
+            Ok(list) => Ok(list.unbind()),
+            Err(_) => Err(pyo3::exceptions::PyTypeError::new_err("not JSON-serializable")),
+        }
+    })?;
+    let kwargs = PyDict::new(py);
+    kwargs.set_item("default", default)?;
+    let text: String = py
+        .import("json")?
+        .call_method("dumps", (obj,), Some(&kwargs))
+        .map_err(|e| config_error(format!("records: not serializable ({e})")))?
+        .extract()?;
+    serde_json::from_str(&text).map_err(|e| config_error(e.to_string()))
 }
 
 /// The circle reference of experiment 4: centre (0, 1), radius 0.5 m, period 15 s.
@@ -783,6 +887,7 @@ pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(run_vanderpol, m)?)?;
     m.add_function(wrap_pyfunction!(run_cartpole, m)?)?;
     m.add_function(wrap_pyfunction!(run_quadrotor, m)?)?;
+    m.add_function(wrap_pyfunction!(replay_trials, m)?)?;
     m.add_function(wrap_pyfunction!(circle_reference, m)?)?;
     m.add_function(wrap_pyfunction!(collect_cartpole_dataset, m)?)?;
     m.add_function(wrap_pyfunction!(collect_quadrotor_dataset, m)?)?;

@@ -17,11 +17,12 @@ use metampc_mpc::{InitialPlan, WarmStart};
 use metampc_nn::TaskSplit;
 use serde::Serialize;
 
+use crate::dataset::CollectionMpc;
 use crate::error::Result;
 use crate::paper::{self, PaperConfig, TrackingInit};
 use crate::progress::Progress;
 use crate::report::MeanStd;
-use crate::robots::{self, ControllerResult, RobotExperimentResult, TrialProtocol};
+use crate::robots::{self, CarryWeights, ControllerResult, RobotExperimentResult, StabilizeTime, TrialProtocol};
 use crate::systems::{CartPoleRobot, QuadrotorRobot, QuadrotorTask};
 
 /// A robot experiment of the study.
@@ -170,6 +171,104 @@ pub fn factors() -> Vec<Factor> {
             description: "the tracking MetaMLP from its own meta-init (200 tasks flown to 4 targets)",
             experiments: vec![Experiment::QuadrotorTracking],
             apply: |c| c.tracking_init = TrackingInit::Own,
+        },
+        Factor {
+            name: "own init: 15-s episodes",
+            description: "the own tracking init (row above) with its data episodes 15 s long, as the authors' \
+                          (DataCollection_Meta.py, T = 15.0), instead of 10 s",
+            experiments: vec![Experiment::QuadrotorTracking],
+            apply: |c| {
+                c.tracking_init = TrackingInit::Own;
+                c.quadrotor_tracking_data.duration = 15.0;
+            },
+        },
+        Factor {
+            name: "own init: authors' data MPC",
+            description: "the own tracking init with its data collected by the authors' MPC and plant (stage \
+                          costs x dt, keep, zero input reference, acados' first iterate, 50 Hz physics, g = 9.8)",
+            experiments: vec![Experiment::QuadrotorTracking],
+            apply: |c| {
+                c.tracking_init = TrackingInit::Own;
+                c.quadrotor_tracking_data.mpc = CollectionMpc::of(&PaperConfig::authors().quadrotor_tracking);
+            },
+        },
+        Factor {
+            name: "own init: MAML as stabilization",
+            description: "the own tracking init meta-trained with the stabilization init's MAML settings \
+                          (inner lr 5e-3, outer 5e-4) instead of the authors' tracking ones (1e-3, 1e-4)",
+            experiments: vec![Experiment::QuadrotorTracking],
+            apply: |c| {
+                c.tracking_init = TrackingInit::Own;
+                c.quadrotor_tracking_meta.inner_lr = c.quadrotor_meta.inner_lr;
+                c.quadrotor_tracking_meta.outer_lr = c.quadrotor_meta.outer_lr;
+            },
+        },
+        Factor {
+            name: "own init: 3 episodes per task",
+            description: "the own tracking init on 3 data episodes per task of the grid instead of 1 (three times \
+                          the samples)",
+            experiments: vec![Experiment::QuadrotorTracking],
+            apply: |c| {
+                c.tracking_init = TrackingInit::Own;
+                c.quadrotor_tracking_data.episodes_per_task = 3;
+            },
+        },
+        Factor {
+            name: "carry weights",
+            description: "each learned controller's trials in sequence, each from the weights and Adam state the \
+                          previous one ended with",
+            experiments: all.clone(),
+            apply: |c| c.robot_experiments_mut().into_iter().for_each(|r| r.carry_weights = CarryWeights::Full),
+        },
+        Factor {
+            name: "carry until first update",
+            description: "the MPC runs the previous trial's final weights until the trial's first update brings its \
+                          own network (the authors' code as it most likely ran)",
+            experiments: all.clone(),
+            apply: |c| {
+                c.robot_experiments_mut().into_iter().for_each(|r| r.carry_weights = CarryWeights::UntilFirstUpdate)
+            },
+        },
+        Factor {
+            name: "first iterate: x_start, u = 0",
+            description: "each episode's first plan at acados' x_start (cart-pole 0, quadrotor z = 0.75) with zero \
+                          inputs, instead of the measured state held",
+            experiments: all.clone(),
+            apply: |c| {
+                for r in c.robot_experiments_mut() {
+                    r.mpc.initial_plan = InitialPlan::Guess;
+                }
+                for r in [&mut c.quadrotor_stabilization, &mut c.quadrotor_tracking] {
+                    r.initial_iterate = Some(vec![0.0, 0.0, 0.75, 0.0, 0.0, 0.0]);
+                }
+            },
+        },
+        Factor {
+            name: "zero input reference",
+            description: "the quadrotor's input reference 0 (the authors') instead of the hover thrust",
+            experiments: quad.clone(),
+            apply: |c| {
+                for r in [&mut c.quadrotor_stabilization, &mut c.quadrotor_tracking] {
+                    r.protocol.input_reference = Some(vec![0.0; 2]);
+                }
+            },
+        },
+        Factor {
+            name: "data by the experiments' MPC",
+            description: "the meta-training data collected with the experiments' MPC and plant settings (no change \
+                          in the default preset, where both are metampc's; the authors' preset has it on)",
+            experiments: all.clone(),
+            apply: |c| {
+                c.cartpole_data.mpc = CollectionMpc::of(&c.cartpole);
+                c.quadrotor_data.mpc = CollectionMpc::of(&c.quadrotor_stabilization);
+                c.quadrotor_tracking_data.mpc = CollectionMpc::of(&c.quadrotor_tracking);
+            },
+        },
+        Factor {
+            name: "authors' time to stabilize",
+            description: "the cart-pole's time read as the authors do: the first i with |x_{i+1}| < 0.05, as i dt",
+            experiments: vec![Experiment::Cartpole],
+            apply: |c| c.cartpole.stabilize_time = StabilizeTime::Authors,
         },
         Factor {
             name: "meta-training on windows",

@@ -17,6 +17,7 @@ use std::sync::atomic::{AtomicU64, Ordering};
 use metampc_adapt::{Labeler, Variant};
 use metampc_core::derive_seed;
 use metampc_dynamics::{Dynamics, MechanicalSystem, VanDerPol, VanDerPolParams};
+use metampc_mpc::RtiSettings;
 use metampc_sim::tasks::{InitialStateDistribution, Trial};
 use metampc_sim::{AnalyticPlant, Plant, PlantSettings};
 use rayon::prelude::*;
@@ -177,6 +178,77 @@ pub struct CollectionConfig {
     /// pole beyond pi/2, so that fallen-pole samples do not fill the tasks near the true plant).
     #[serde(default)]
     pub end_beyond: Option<StateLimit>,
+    /// The nominal MPC and the plant that collect the data: the settings of the experiments of
+    /// the preset, so that an initialization is trained on the data its controllers produce.
+    #[serde(default)]
+    pub mpc: CollectionMpc,
+}
+
+/// The controller and plant settings of a data collection (each as in
+/// [`crate::robots::RobotExperimentConfig`]).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct CollectionMpc {
+    /// The MPC's settings (warm start, initial plan, QP tolerances).
+    pub rti: RtiSettings,
+    /// Every stage cost times its interval `dt` (acados' `cost_scaling`).
+    pub scale_stage_costs: bool,
+    /// Gravity of the plant, the nominal model and the labels (m/s^2).
+    pub gravity: f64,
+    /// The input reference (none: the robot's hover input under `gravity`).
+    pub input_reference: Option<Vec<f64>>,
+    /// Physics steps of the plant per control period.
+    pub physics_substeps: usize,
+    /// With `rti.initial_plan = "guess"`: the state at every node of an episode's first plan,
+    /// zero inputs (none: zeros, the authors' data `x_start`).
+    pub initial_iterate: Option<Vec<f64>>,
+}
+
+impl Default for CollectionMpc {
+    fn default() -> Self {
+        Self {
+            rti: RtiSettings::default(),
+            scale_stage_costs: false,
+            gravity: metampc_dynamics::GRAVITY,
+            input_reference: None,
+            physics_substeps: PlantSettings::default().substeps,
+            initial_iterate: None,
+        }
+    }
+}
+
+impl CollectionMpc {
+    /// The settings of the experiment `e`, for its data (the episodes' first plan: zeros, as the
+    /// authors' data scripts start acados).
+    pub fn of(e: &crate::robots::RobotExperimentConfig) -> Self {
+        Self {
+            rti: e.mpc,
+            scale_stage_costs: e.scale_stage_costs,
+            gravity: e.gravity,
+            input_reference: e.protocol.input_reference.clone(),
+            physics_substeps: e.physics_substeps,
+            initial_iterate: None,
+        }
+    }
+
+    /// Checks the settings for a robot with `n` states and `m` inputs.
+    pub fn validate(&self, n: usize, m: usize) -> Result<()> {
+        let bad = |name: &'static str, reason: String| {
+            Err(ExperimentError::from(metampc_core::InvalidSetting::new(name, reason)))
+        };
+        if !(self.gravity.is_finite() && self.gravity > 0.0) {
+            return bad("mpc.gravity", format!("{} must be positive", self.gravity));
+        }
+        if !(1..=100).contains(&self.physics_substeps) {
+            return bad("mpc.physics_substeps", format!("{} is not in 1..=100", self.physics_substeps));
+        }
+        if let Some(u) = &self.input_reference {
+            if u.len() != m || !u.iter().all(|v| v.is_finite()) {
+                return bad("mpc.input_reference", format!("{} components, expected {m} finite ones", u.len()));
+            }
+        }
+        self.rti.validate()?;
+        crate::robots::check_initial_iterate(&self.initial_iterate, self.rti.initial_plan, n)
+    }
 }
 
 /// `|x[index]| > limit`: where a data episode ends.
@@ -232,6 +304,7 @@ pub fn collect_robot_tasks<R: Robot>(
     let (stage, done) = (format!("data {}", robot.name()), AtomicU64::new(0));
     let nominal = robot.model(&robot.nominal_params())?;
     let (n, m) = (nominal.state_dim(), nominal.input_dim());
+    config.mpc.validate(n, m)?;
     let rows = nominal.velocity_rows().to_vec();
     let collected: Vec<Result<TaskSamples>> = tasks
         .par_iter()
@@ -245,10 +318,11 @@ pub fn collect_robot_tasks<R: Robot>(
             for e in 0..config.episodes_per_task {
                 let trial = Trial::new(derive_seed(config.seed, &[t as u64, e as u64]));
                 let x0 = trial.initial_state(&robot.initial_states());
-                let mut plant =
-                    robot.trial_plant(&task.params, &trial, &config.noise_std, PlantSettings::default().substeps)?;
+                let params = robot.with_gravity(task.params, config.mpc.gravity);
+                let mut plant = robot.trial_plant(&params, &trial, &config.noise_std, config.mpc.physics_substeps)?;
                 let out = (&mut inputs, &mut targets);
-                let episode = Episode { x0: &x0, duration: config.duration, end_beyond: config.end_beyond };
+                let episode =
+                    Episode { x0: &x0, duration: config.duration, end_beyond: config.end_beyond, mpc: &config.mpc };
                 episode_samples(robot, &reference, plant.as_mut(), episode, &rows, out)?;
             }
             let finished = done.fetch_add(1, Ordering::Relaxed) + 1;
@@ -275,6 +349,7 @@ struct Episode<'a> {
     x0: &'a [f64],
     duration: f64,
     end_beyond: Option<StateLimit>,
+    mpc: &'a CollectionMpc,
 }
 
 /// One nominal-MPC episode tracking `reference(t, x_ref)`, its samples appended to
@@ -283,7 +358,7 @@ fn episode_samples<R: Robot>(
     robot: &R,
     reference: &dyn Fn(f64, &mut [f64]),
     plant: &mut dyn Plant,
-    Episode { x0, duration, end_beyond }: Episode<'_>,
+    Episode { x0, duration, end_beyond, mpc }: Episode<'_>,
     rows: &[usize],
     (inputs, targets): (&mut Vec<f64>, &mut Vec<f64>),
 ) -> Result<()> {
@@ -293,20 +368,22 @@ fn episode_samples<R: Robot>(
         meta_init: None,
         network_seed: 0,
         adapter: Default::default(),
-        rti: Default::default(),
-        scale_stage_costs: false,
-        gravity: metampc_dynamics::GRAVITY,
+        rti: mpc.rti,
+        scale_stage_costs: mpc.scale_stage_costs,
+        gravity: mpc.gravity,
     };
     let mut controller = build_controller(robot, &spec, dt)?;
-    let mut labeler = Labeler::new(robot.model(&robot.nominal_params())?, rows, dt)?;
+    let nominal = robot.with_gravity(robot.nominal_params(), mpc.gravity);
+    let mut labeler = Labeler::new(robot.model(&nominal)?, rows, dt)?;
     let (n, m) = (plant.state_dim(), plant.input_dim());
     plant.reset(x0)?;
     let mut y = vec![0.0; n];
     plant.measure(&mut y)?;
-    controller.start_episode(&y, &robot.input_reference())?;
+    let u_ref = mpc.input_reference.clone().unwrap_or_else(|| robot.input_reference_with_gravity(mpc.gravity));
+    crate::robots::set_initial_iterate(&mut controller, mpc.rti.initial_plan, &mpc.initial_iterate)?;
+    controller.start_episode(&y, &u_ref)?;
     let (horizon, shooting_dt) = (controller.solver().ocp().horizon(), controller.solver().ocp().dt());
     let mut horizon_ref = vec![0.0; (horizon + 1) * n];
-    let u_ref = robot.input_reference();
     let u_refs: Vec<f64> = (0..horizon).flat_map(|_| u_ref.iter().copied()).collect();
     controller.solver_mut().set_input_reference(&u_refs)?;
     let (mut u, mut label, mut y_next) = (vec![0.0; m], vec![0.0; rows.len()], vec![0.0; n]);

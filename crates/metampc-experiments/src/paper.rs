@@ -4,23 +4,24 @@
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-use metampc_adapt::{AdapterConfig, UpdateSchedule, Variant};
+use metampc_adapt::{AdapterConfig, LabelPairing, UpdateSchedule, Variant};
 use metampc_dynamics::QuadrotorParams;
-use metampc_mpc::RtiSettings;
+use metampc_mpc::{InitialPlan, RtiSettings, WarmStart};
 use metampc_nn::{AdamConfig, Mlp, TaskSplit};
 use metampc_sim::tasks::{TaskSampling, cartpole_tasks, quadrotor_tasks};
 use serde::{Deserialize, Serialize};
 
 use crate::dataset::{
-    CollectionConfig, CollectionTask, Dataset, StateLimit, VanDerPolCollection, collect_robot, collect_robot_tasks,
-    collect_van_der_pol,
+    CollectionConfig, CollectionMpc, CollectionTask, Dataset, StateLimit, VanDerPolCollection, collect_robot,
+    collect_robot_tasks, collect_van_der_pol,
 };
 use crate::error::Result;
 use crate::metatrain::{MetaTrainingConfig, MetaTrainingOutcome, cached_dataset, meta_train};
 use crate::progress::Progress;
 use crate::report::{MeanStd, paper};
 use crate::robots::{
-    self, ControllerChoice, ControllerResult, RobotExperimentConfig, RobotExperimentResult, TrialProtocol,
+    self, CarryWeights, ControllerChoice, ControllerResult, RobotExperimentConfig, RobotExperimentResult,
+    StabilizeTime, TrialProtocol,
 };
 use crate::systems::{CartPoleRobot, QuadrotorRobot, QuadrotorTask};
 use crate::vanderpol::{self, VanDerPolConfig, VanDerPolResult};
@@ -100,6 +101,10 @@ fn robot_config(trials: usize, first_seed: u64, duration: f64, adaptation: Adapt
         scale_stage_costs: false,
         physics_substeps: 5,
         gravity: metampc_dynamics::GRAVITY,
+        initial_iterate: None,
+        carry_weights: CarryWeights::Off,
+        stabilize_time: StabilizeTime::FirstState,
+        keep_trajectories: false,
     }
 }
 
@@ -140,6 +145,7 @@ impl Default for PaperConfig {
                 seed: 0,
                 noise_std: Vec::new(),
                 end_beyond: Some(StateLimit::fallen_pole()),
+                mpc: CollectionMpc::default(),
             },
             cartpole_meta: MetaTrainingConfig {
                 layer_sizes: vec![5, 64, 64, 64, 2],
@@ -160,6 +166,7 @@ impl Default for PaperConfig {
                 seed: 0,
                 noise_std: Vec::new(),
                 end_beyond: None,
+                mpc: CollectionMpc::default(),
             },
             // The paper gives no meta-training settings for the quadrotor: these are the authors'
             // code's (Quadrotor_2D_Stabilization/MetaLearning), with the paper's network.
@@ -185,6 +192,7 @@ impl Default for PaperConfig {
                 seed: 0,
                 noise_std: Vec::new(),
                 end_beyond: None,
+                mpc: CollectionMpc::default(),
             },
             // The authors' tracking meta-training (Quadrotor_2D_Tracking/MetaLearning).
             quadrotor_tracking_meta: MetaTrainingConfig {
@@ -203,7 +211,73 @@ impl Default for PaperConfig {
     }
 }
 
+/// The names [`PaperConfig::preset`] knows.
+pub const PRESETS: [&str; 3] = ["default", "authors", "authors_as_run"];
+
 impl PaperConfig {
+    /// The authors' MPC and protocol, every choice of their code together (docs/protocol.md,
+    /// "The authors' preset"):
+    /// - stage costs x dt (acados' `cost_scaling`), the previous iterate kept between steps,
+    ///   and each episode's first iterate at acados' `x_start` with `u = 0` (zeros for the
+    ///   cart-pole, `[0, 0, 0.75, 0, 0, 0]` for the quadrotor);
+    /// - one physics step per control step (PyBullet at 50 Hz), g = 9.8;
+    /// - online labels paired with `x_{k+1}`; the quadrotor's updates on the 0.5-s grid (the
+    ///   first at 1.0 s);
+    /// - their input references (zero); their tracking protocol and their own tracking
+    ///   initialization, meta-trained on 15-s episodes;
+    /// - their time to stabilize ([`StabilizeTime::Authors`]);
+    /// - the data for meta-training collected by the same MPC and plant as the experiments.
+    ///
+    /// Trials start fresh, as the paper describes; [`PaperConfig::authors_as_run`] carries the
+    /// weights as their code most likely did.
+    pub fn authors() -> Self {
+        let mut c = Self::default();
+        for r in c.robot_experiments_mut() {
+            r.scale_stage_costs = true;
+            r.mpc.warm_start = WarmStart::Keep;
+            r.mpc.initial_plan = InitialPlan::Guess;
+            r.physics_substeps = 1;
+            r.gravity = 9.8;
+            r.adaptation.label_pairing = LabelPairing::PostStep;
+            r.stabilize_time = StabilizeTime::Authors;
+        }
+        c.cartpole.protocol.input_reference = Some(vec![0.0]);
+        for r in [&mut c.quadrotor_stabilization, &mut c.quadrotor_tracking] {
+            r.adaptation.aligned_to_period = true;
+            r.initial_iterate = Some(vec![0.0, 0.0, 0.75, 0.0, 0.0, 0.0]);
+            r.protocol.input_reference = Some(vec![0.0; 2]);
+        }
+        c.quadrotor_tracking.protocol = TrialProtocol::authors_tracking();
+        c.tracking_init = TrackingInit::Own;
+        c.quadrotor_tracking_data.duration = 15.0;
+        c.cartpole_data.mpc = CollectionMpc::of(&c.cartpole);
+        c.quadrotor_data.mpc = CollectionMpc::of(&c.quadrotor_stabilization);
+        c.quadrotor_tracking_data.mpc = CollectionMpc::of(&c.quadrotor_tracking);
+        c
+    }
+
+    /// [`PaperConfig::authors`] as their code most likely ran it: each learned controller's
+    /// MPC starts a trial with the weights the previous trial ended with, until the trial's
+    /// first update loads its own network ([`CarryWeights::UntilFirstUpdate`]).
+    pub fn authors_as_run() -> Self {
+        let mut c = Self::authors();
+        c.robot_experiments_mut().into_iter().for_each(|r| r.carry_weights = CarryWeights::UntilFirstUpdate);
+        c
+    }
+
+    /// The preset of `name`: `"default"`, `"authors"` or `"authors_as_run"` ([`PRESETS`]).
+    pub fn preset(name: &str) -> Result<Self> {
+        match name {
+            "default" => Ok(Self::default()),
+            "authors" => Ok(Self::authors()),
+            "authors_as_run" => Ok(Self::authors_as_run()),
+            other => Err(crate::error::ExperimentError::from(metampc_core::InvalidSetting::new(
+                "preset",
+                format!("unknown preset {other:?}; known: {PRESETS:?}"),
+            ))),
+        }
+    }
+
     /// The three robot experiments' settings: cart-pole, quadrotor stabilization, tracking.
     pub fn robot_experiments_mut(&mut self) -> [&mut RobotExperimentConfig; 3] {
         [&mut self.cartpole, &mut self.quadrotor_stabilization, &mut self.quadrotor_tracking]

@@ -25,12 +25,14 @@ use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicU64, Ordering};
 
 use metampc_adapt::{AdapterConfig, AdapterStats, UpdateSchedule, Variant};
-use metampc_mpc::RtiSettings;
+use metampc_mpc::{InitialPlan, RtiSettings};
 use metampc_nn::Mlp;
 use metampc_record::Recorder;
 use metampc_sim::tasks::{InitialStateDistribution, Trial};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
+
+use metampc_adapt::AdaptiveController;
 
 use crate::closed_loop::{ControllerSpec, EpisodeLog, build_controller, run_episode};
 use crate::error::Result;
@@ -67,13 +69,28 @@ impl ControllerChoice {
 /// (the authors' tracking protocol differs from the first reproduction's: docs/protocol.md).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct TrialProtocol {
-    /// The box of initial states `[lower, upper]` instead of the experiment's (none: its own).
-    pub initial_states: Option<[Vec<f64>; 2]>,
+    /// The initial states instead of the experiment's distribution (none: its own): a box
+    /// `[lower, upper]` to draw from, or `{"states": [...]}`, one state per trial.
+    pub initial_states: Option<InitialStates>,
     /// Track the reference's velocities; false sets their references to zero (the authors'
     /// tracking: the circle's positions at zero velocity).
     pub velocity_references: bool,
     /// The input reference instead of the robot's (the authors' tracking: zero thrust).
     pub input_reference: Option<Vec<f64>>,
+}
+
+/// The initial states of a robot experiment's trials.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(untagged)]
+pub enum InitialStates {
+    /// Drawn uniformly from the box `[lower, upper]` by each trial's seed.
+    Box([Vec<f64>; 2]),
+    /// Given: trial `i` (seed `first_seed + i`) starts from `states[i]` (for instance the
+    /// authors' recorded starts, `python/benches/compare_authors.py`).
+    List {
+        /// One state per trial.
+        states: Vec<Vec<f64>>,
+    },
 }
 
 impl Default for TrialProtocol {
@@ -89,18 +106,136 @@ impl TrialProtocol {
     pub fn authors_tracking() -> Self {
         let d = metampc_sim::tasks::InitialStateDistribution::quadrotor_stabilization();
         Self {
-            initial_states: Some([d.lower, d.upper]),
+            initial_states: Some(InitialStates::Box([d.lower, d.upper])),
             velocity_references: false,
             input_reference: Some(vec![0.0; 2]),
         }
     }
-    /// The initial states of the trials of `robot`.
-    pub fn initial_states<R: Robot>(&self, robot: &R) -> InitialStateDistribution {
+    /// The distribution the trials of `robot` draw their initial states from: the box, or the
+    /// robot's own (also when the states are given as a list, which ignores it).
+    pub fn distribution<R: Robot>(&self, robot: &R) -> InitialStateDistribution {
         match &self.initial_states {
-            Some([lower, upper]) => InitialStateDistribution { lower: lower.clone(), upper: upper.clone() },
-            None => robot.initial_states(),
+            Some(InitialStates::Box([lower, upper])) => {
+                InitialStateDistribution { lower: lower.clone(), upper: upper.clone() }
+            }
+            _ => robot.initial_states(),
         }
     }
+    /// The initial state of trial `index` (seed `trial`) of `robot`.
+    pub fn initial_state<R: Robot>(&self, robot: &R, index: usize, trial: &Trial) -> Result<Vec<f64>> {
+        match &self.initial_states {
+            Some(InitialStates::List { states }) => states.get(index).cloned().ok_or_else(|| {
+                invalid("protocol.initial_states", format!("no state for trial {index} ({} given)", states.len()))
+            }),
+            _ => Ok(trial.initial_state(&self.distribution(robot))),
+        }
+    }
+    /// Checks the initial states and the input reference against `trials` trials of a robot
+    /// with `n` states and `m` inputs.
+    pub fn validate(&self, trials: usize, n: usize, m: usize) -> Result<()> {
+        let finite = |v: &[f64]| v.iter().all(|x| x.is_finite());
+        match &self.initial_states {
+            Some(InitialStates::Box([lower, upper])) => {
+                if lower.len() != n || upper.len() != n {
+                    return Err(invalid(
+                        "protocol.initial_states",
+                        format!("the box has {} and {} components, the robot {n} states", lower.len(), upper.len()),
+                    ));
+                }
+                if !(finite(lower) && finite(upper) && lower.iter().zip(upper).all(|(l, u)| l <= u)) {
+                    return Err(invalid("protocol.initial_states", "the box needs finite bounds, lower <= upper"));
+                }
+            }
+            Some(InitialStates::List { states }) => {
+                if states.len() != trials {
+                    return Err(invalid(
+                        "protocol.initial_states",
+                        format!("{} states given for {trials} trials (one per trial)", states.len()),
+                    ));
+                }
+                if let Some((i, x)) = states.iter().enumerate().find(|(_, x)| x.len() != n || !finite(x)) {
+                    return Err(invalid(
+                        "protocol.initial_states",
+                        format!("state {i} has {} components (expected {n} finite ones)", x.len()),
+                    ));
+                }
+            }
+            None => {}
+        }
+        if let Some(u) = &self.input_reference {
+            if u.len() != m || !finite(u) {
+                return Err(invalid(
+                    "protocol.input_reference",
+                    format!("{} components, expected {m} finite ones", u.len()),
+                ));
+            }
+        }
+        Ok(())
+    }
+}
+
+fn invalid(name: &'static str, reason: impl Into<String>) -> crate::error::ExperimentError {
+    crate::error::ExperimentError::from(metampc_core::InvalidSetting::new(name, reason.into()))
+}
+
+/// Which weights the trials of a learned controller start from.
+///
+/// The authors' loop runs its 100 trials in one process, each with a new network, but the
+/// solver keeps the L4CasADi model's name, so their MPC most likely ran the previous trial's
+/// adapted weights until the trial's first update loaded its own network (docs/protocol.md,
+/// "What the paper's figures measured"). Deserializes from `false` / `true` (off / full) or
+/// from the names.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum CarryWeights {
+    /// Every trial starts afresh (a new network for the MLP, the meta-init for the MetaMLP):
+    /// the paper's description.
+    #[default]
+    Off,
+    /// Each trial starts from the weights and the Adam state the previous trial ended with
+    /// (its samples and update schedule start afresh).
+    Full,
+    /// The MPC runs the previous trial's final weights until the trial's first accepted
+    /// update, which brings the trial's own network (fresh, fine-tuned): what the authors'
+    /// code most likely did.
+    UntilFirstUpdate,
+}
+
+impl<'de> Deserialize<'de> for CarryWeights {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> std::result::Result<Self, D::Error> {
+        #[derive(Deserialize)]
+        #[serde(rename_all = "snake_case")]
+        enum Mode {
+            Off,
+            Full,
+            UntilFirstUpdate,
+        }
+        #[derive(Deserialize)]
+        #[serde(untagged)]
+        enum Form {
+            Flag(bool),
+            Mode(Mode),
+        }
+        match Form::deserialize(d).map_err(|_| {
+            serde::de::Error::custom("carry_weights: expected false, true, \"off\", \"full\" or \"until_first_update\"")
+        })? {
+            Form::Flag(false) | Form::Mode(Mode::Off) => Ok(Self::Off),
+            Form::Flag(true) | Form::Mode(Mode::Full) => Ok(Self::Full),
+            Form::Mode(Mode::UntilFirstUpdate) => Ok(Self::UntilFirstUpdate),
+        }
+    }
+}
+
+/// How the cart-pole's time to stabilize is read off a trial.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum StabilizeTime {
+    /// The first state `x_k` (`k >= 0`) whose error is below `success_norm`, at its time `k dt`.
+    #[default]
+    FirstState,
+    /// The authors' (their result files to 0.00 s): the first step `i` after which the state
+    /// `x_{i+1}` is below `success_norm`, reported as `i dt`, one period earlier.
+    Authors,
 }
 
 /// Settings of a robot experiment.
@@ -142,10 +277,84 @@ pub struct RobotExperimentConfig {
     #[serde(default = "five")]
     pub physics_substeps: usize,
     /// Gravitational acceleration of the plant and of the nominal model (m/s^2): 9.81, the
-    /// standard value; the authors' PyBullet scene uses 9.8. The data and meta-training keep
-    /// 9.81 either way.
+    /// standard value; the authors' PyBullet scene uses 9.8. The data for meta-training have
+    /// their own ([`crate::dataset::CollectionMpc`]).
     #[serde(default = "standard_gravity")]
     pub gravity: f64,
+    /// With `mpc.initial_plan = "guess"`: the state at every node of each trial's first plan,
+    /// with zero inputs (the authors' acados `x_start`: zeros for the cart-pole,
+    /// `[0, 0, 0.75, 0, 0, 0]` for the quadrotor); none: zeros. Refused with another plan.
+    #[serde(default)]
+    pub initial_iterate: Option<Vec<f64>>,
+    /// Whether the trials of a learned controller carry its weights from one to the next
+    /// ([`CarryWeights`]; off by default, as the paper describes).
+    #[serde(default)]
+    pub carry_weights: CarryWeights,
+    /// How the cart-pole's time to stabilize is read ([`StabilizeTime`]).
+    #[serde(default)]
+    pub stabilize_time: StabilizeTime,
+    /// Keep every trial's states and inputs in its result (for per-seed comparisons; off, the
+    /// results hold the first trial's only).
+    #[serde(default)]
+    pub keep_trajectories: bool,
+}
+
+impl RobotExperimentConfig {
+    /// Checks the settings this module reads against a robot with `n` states and `m` inputs.
+    pub fn validate(&self, n: usize, m: usize) -> Result<()> {
+        if self.trials > MAX_TRIALS {
+            return Err(invalid("trials", format!("{} is more than {MAX_TRIALS}", self.trials)));
+        }
+        if !(self.duration.is_finite() && self.duration > 0.0 && self.duration <= 3600.0) {
+            return Err(invalid("duration", format!("{} s is not in (0, 3600]", self.duration)));
+        }
+        if !(self.gravity.is_finite() && self.gravity > 0.0) {
+            return Err(invalid("gravity", format!("{} must be positive", self.gravity)));
+        }
+        if !(1..=100).contains(&self.physics_substeps) {
+            return Err(invalid("physics_substeps", format!("{} is not in 1..=100", self.physics_substeps)));
+        }
+        self.protocol.validate(self.trials, n, m)?;
+        check_initial_iterate(&self.initial_iterate, self.mpc.initial_plan, n)
+    }
+}
+
+/// The most trials an experiment runs (a bound on what a config can allocate).
+pub const MAX_TRIALS: usize = 100_000;
+
+/// An initial iterate is a finite state, given only with [`InitialPlan::Guess`].
+pub(crate) fn check_initial_iterate(iterate: &Option<Vec<f64>>, plan: InitialPlan, n: usize) -> Result<()> {
+    match iterate {
+        Some(_) if plan != InitialPlan::Guess => {
+            Err(invalid("initial_iterate", "is used only with mpc.initial_plan = \"guess\""))
+        }
+        Some(x) if x.len() != n || !x.iter().all(|v| v.is_finite()) => {
+            Err(invalid("initial_iterate", format!("{} components, expected {n} finite ones", x.len())))
+        }
+        _ => Ok(()),
+    }
+}
+
+/// Sets the plan of `controller`'s next episode to `iterate` (zeros if none) at every node and
+/// zero inputs, when `plan` is [`InitialPlan::Guess`]; nothing otherwise.
+pub(crate) fn set_initial_iterate<N: metampc_dynamics::MechanicalSystem + Clone + 'static>(
+    controller: &mut metampc_adapt::AdaptiveController<N>,
+    plan: InitialPlan,
+    iterate: &Option<Vec<f64>>,
+) -> Result<()> {
+    if plan != InitialPlan::Guess {
+        return Ok(());
+    }
+    let (n, m, horizon) = {
+        let ocp = controller.solver().ocp();
+        (ocp.state_dim(), ocp.input_dim(), ocp.horizon())
+    };
+    let x: Vec<f64> = match iterate {
+        Some(x) => (0..=horizon).flat_map(|_| x.iter().copied()).collect(),
+        None => vec![0.0; (horizon + 1) * n],
+    };
+    controller.solver_mut().set_initial_guess(&x, &vec![0.0; horizon * m])?;
+    Ok(())
 }
 
 fn standard_gravity() -> f64 {
@@ -195,6 +404,9 @@ pub struct TrialResult {
     pub mean_update_us: f64,
     /// Mean control-step wall time (us).
     pub mean_step_us: f64,
+    /// The true states `x_0 .. x_K` and the inputs `u_0 .. u_{K-1}`, with `keep_trajectories`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub trajectory: Option<[Vec<Vec<f64>>; 2]>,
 }
 
 /// The results of one controller.
@@ -265,18 +477,47 @@ pub fn run<R: Robot>(
     progress: &dyn Progress,
 ) -> Result<RobotExperimentResult> {
     let system = robot.experiment();
+    config.validate(robot.initial_states().lower.len(), robot.input_reference().len())?;
     let (stage, done) = (format!("trials {system}"), AtomicU64::new(0));
-    let jobs: Vec<(usize, u64)> = (0..config.controllers.len())
-        .flat_map(|c| (0..config.trials as u64).map(move |t| (c, config.first_seed + t)))
-        .collect();
-    let logs: Vec<Result<(EpisodeLog, Option<PathBuf>)>> = jobs
-        .par_iter()
-        .map(|&(c, seed)| {
-            let log = run_trial(robot, config, config.controllers[c], seed, meta_init);
-            progress.update(&stage, done.fetch_add(1, Ordering::Relaxed) + 1, jobs.len() as u64, &[]);
-            log
+    let total = (config.controllers.len() * config.trials) as u64;
+    let report = || progress.update(&stage, done.fetch_add(1, Ordering::Relaxed) + 1, total, &[]);
+    // Carried trials of a learned controller run in sequence, one job per controller; every
+    // other trial is a job of its own. Jobs are listed by controller, then trial, so the logs
+    // come back in that order whatever the number of threads.
+    let carried =
+        |c: usize| config.carry_weights != CarryWeights::Off && config.controllers[c].variant != Variant::Nominal;
+    let jobs: Vec<(usize, Option<u64>)> = (0..config.controllers.len())
+        .flat_map(|c| {
+            let seeds: Vec<Option<u64>> = if carried(c) {
+                vec![None]
+            } else {
+                (0..config.trials as u64).map(|t| Some(config.first_seed + t)).collect()
+            };
+            seeds.into_iter().map(move |s| (c, s))
         })
         .collect();
+    let logs: Vec<Vec<Result<(EpisodeLog, Option<PathBuf>)>>> = jobs
+        .par_iter()
+        .map(|&(c, seed)| match seed {
+            Some(seed) => {
+                let log = run_trial(robot, config, config.controllers[c], seed, meta_init);
+                report();
+                vec![log]
+            }
+            None => {
+                let mut carry = Carry::default();
+                (0..config.trials)
+                    .map(|t| {
+                        let seed = config.first_seed + t as u64;
+                        let log = run_trial_carrying(robot, config, config.controllers[c], seed, meta_init, &mut carry);
+                        report();
+                        log
+                    })
+                    .collect()
+            }
+        })
+        .collect();
+    let logs: Vec<Result<(EpisodeLog, Option<PathBuf>)>> = logs.into_iter().flatten().collect();
     let mut logs = logs.into_iter();
     let full_length = |dt: f64| (config.duration / dt).round() as usize + 1;
     let mut controllers = Vec::new();
@@ -348,7 +589,13 @@ fn summarize<R: Robot>(
     let (mut stabilized_at, mut settled_at) = (None, None);
     match robot.success_rule() {
         SuccessRule::FirstBelow => {
-            stabilized_at = errors.iter().position(|&e| e < config.success_norm).map(|k| k as f64 * dt);
+            // The logged errors are those of x_0 .. x_K, held after a crash (not past the log).
+            let logged = &errors[..log.states.len().min(errors.len())];
+            stabilized_at = match config.stabilize_time {
+                StabilizeTime::FirstState => logged.iter().position(|&e| e < config.success_norm),
+                StabilizeTime::Authors => logged.iter().skip(1).position(|&e| e < config.success_norm),
+            }
+            .map(|k| k as f64 * dt);
         }
         SuccessRule::StaysBelow if log.ended_early.is_none() => {
             settled_at = match errors.iter().rposition(|&e| e >= config.settle_threshold) {
@@ -384,6 +631,7 @@ fn summarize<R: Robot>(
         adaptation: log.adaptation,
         mean_update_us: log.mean_update_us,
         mean_step_us: log.mean_step_us,
+        trajectory: config.keep_trajectories.then(|| [log.states.clone(), log.inputs.clone()]),
     }
 }
 
@@ -417,7 +665,8 @@ fn median(values: &[f64]) -> f64 {
     }
 }
 
-/// One trial of one controller (recorded if it is the first trial and recording is on).
+/// One trial of one controller (recorded if it is the first trial and recording is on), fresh:
+/// whatever `config.carry_weights` says (see [`run`]).
 pub fn run_trial<R: Robot>(
     robot: &R,
     config: &RobotExperimentConfig,
@@ -425,8 +674,36 @@ pub fn run_trial<R: Robot>(
     seed: u64,
     meta_init: &Mlp,
 ) -> Result<(EpisodeLog, Option<PathBuf>)> {
+    run_trial_carrying(robot, config, choice, seed, meta_init, &mut Carry::Fresh)
+}
+
+/// What a trial hands to the next one of the same controller ([`CarryWeights`]).
+#[derive(Default)]
+pub enum Carry<N: metampc_dynamics::MechanicalSystem + Clone + 'static> {
+    /// Nothing: the trial starts afresh and hands nothing on.
+    Fresh,
+    /// Nothing yet: the first trial of a carried sequence.
+    #[default]
+    Start,
+    /// The whole controller ([`CarryWeights::Full`]).
+    Controller(Box<AdaptiveController<N>>),
+    /// The weights the MPC ended with ([`CarryWeights::UntilFirstUpdate`]).
+    Weights(Vec<f64>),
+}
+
+/// [`run_trial`] that takes over from the previous trial what `carry` holds (as
+/// `config.carry_weights` says) and leaves there what the next trial takes.
+pub fn run_trial_carrying<R: Robot>(
+    robot: &R,
+    config: &RobotExperimentConfig,
+    choice: ControllerChoice,
+    seed: u64,
+    meta_init: &Mlp,
+    carry: &mut Carry<R::Model>,
+) -> Result<(EpisodeLog, Option<PathBuf>)> {
     let trial = Trial::new(seed);
-    let x0 = trial.initial_state(&config.protocol.initial_states(robot));
+    let index = seed.checked_sub(config.first_seed).map_or(usize::MAX, |i| i as usize);
+    let x0 = config.protocol.initial_state(robot, index, &trial)?;
     let true_params = robot.with_gravity(robot.true_params(), config.gravity);
     let mut plant = robot.trial_plant(&true_params, &trial, &config.noise_std, config.physics_substeps)?;
     let system = robot.experiment();
@@ -448,8 +725,29 @@ pub fn run_trial<R: Robot>(
         gravity: config.gravity,
     };
     let dt = plant.settings().control_period();
-    let mut controller = build_controller(robot, &spec, dt)?;
+    let mut controller = match std::mem::replace(carry, Carry::Start) {
+        Carry::Controller(mut c) => {
+            // The weights and the optimizer go on; the samples and the schedule start afresh.
+            if let Some(a) = c.adapter_mut() {
+                a.start_trial();
+            }
+            // Leaves a degraded state of the last trial: the trial starts on its learned model.
+            c.set_nominal_fallback(false);
+            c
+        }
+        Carry::Weights(w) => {
+            let mut c = Box::new(build_controller(robot, &spec, dt)?);
+            c.solver_mut().dynamics_mut().set_weights(&w)?;
+            c
+        }
+        Carry::Fresh => {
+            *carry = Carry::Fresh;
+            Box::new(build_controller(robot, &spec, dt)?)
+        }
+        Carry::Start => Box::new(build_controller(robot, &spec, dt)?),
+    };
     controller.set_nominal_fallback(config.nominal_fallback);
+    set_initial_iterate(&mut controller, config.mpc.initial_plan, &config.initial_iterate)?;
     // The input reference is the nominal model's hover input, under the trial's gravity.
     let mut protocol = config.protocol.clone();
     if protocol.input_reference.is_none() {
@@ -473,7 +771,168 @@ pub fn run_trial<R: Robot>(
     if let Some(r) = recorder {
         r.finish()?;
     }
+    match (&*carry, config.carry_weights) {
+        (Carry::Fresh, _) | (_, CarryWeights::Off) => {}
+        (_, CarryWeights::Full) => *carry = Carry::Controller(controller),
+        (_, CarryWeights::UntilFirstUpdate) => {
+            *carry = Carry::Weights(controller.solver().dynamics().mlp().params().to_vec());
+        }
+    }
     Ok((log, path))
+}
+
+/// A recorded trial of another implementation, to replay: the measured states `x_0 .. x_K`
+/// and the inputs `u_0 .. u_{K-1}` applied between them.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct RecordedTrial {
+    /// States, `K + 1` of them.
+    pub states: Vec<Vec<f64>>,
+    /// Inputs, `K` of them.
+    pub inputs: Vec<Vec<f64>>,
+}
+
+/// What our controller does at a recorded trial's states ([`replay`]).
+#[derive(Clone, Debug, Serialize)]
+pub struct ReplayLog {
+    /// Control period (s).
+    pub control_period: f64,
+    /// Our input at each recorded state `x_k`.
+    pub inputs: Vec<Vec<f64>>,
+    /// Our model's acceleration (velocity rows of `xdot`) at `(x_k, u_k)` with the recorded
+    /// input, with the weights the step's MPC used.
+    pub model_acceleration: Vec<Vec<f64>>,
+    /// The recorded acceleration `(v_{k+1} - v_k) / dt`.
+    pub measured_acceleration: Vec<Vec<f64>>,
+    /// Our plant's state one control period after `x_k` under the recorded `u_k` (the plant
+    /// reset to `x_k`): where the plant models part.
+    pub plant_next: Vec<Vec<f64>>,
+    /// Steps at which an update finished, with its outcome.
+    pub updates: Vec<(usize, String)>,
+    /// Steps whose QP fell back.
+    pub fallback_steps: Vec<usize>,
+}
+
+/// Replays recorded trials through the controller of `choice` as `config` builds it: at each
+/// recorded state our MPC computes its input, but the recorded input is what the adapter
+/// learns from (so its labels are those of the record) and what moves to the next recorded
+/// state. Trials run in order, and carry weights as `config.carry_weights` says (replays of
+/// the authors' 100-trial loop carry weights trained on their own records). Trial `i` has seed
+/// `config.first_seed + i` (its fresh network, its noise-free plant).
+pub fn replay<R: Robot>(
+    robot: &R,
+    config: &RobotExperimentConfig,
+    choice: ControllerChoice,
+    meta_init: &Mlp,
+    records: &[RecordedTrial],
+) -> Result<Vec<ReplayLog>> {
+    let (n, m) = (robot.initial_states().lower.len(), robot.input_reference().len());
+    config.validate(n, m)?;
+    if records.len() > MAX_TRIALS {
+        return Err(invalid("records", format!("{} trials, at most {MAX_TRIALS}", records.len())));
+    }
+    let mut carried: Option<Vec<f64>> = None;
+    let mut carried_controller: Option<AdaptiveController<R::Model>> = None;
+    let mut out = Vec::with_capacity(records.len());
+    for (i, record) in records.iter().enumerate() {
+        let k_steps = record.inputs.len();
+        if record.states.len() != k_steps + 1
+            || record.states.iter().any(|x| x.len() != n || !x.iter().all(|v| v.is_finite()))
+            || record.inputs.iter().any(|u| u.len() != m || !u.iter().all(|v| v.is_finite()))
+        {
+            return Err(invalid(
+                "records",
+                format!("trial {i}: expected K + 1 finite states of {n} and K finite inputs of {m} components"),
+            ));
+        }
+        let trial = Trial::new(config.first_seed + i as u64);
+        let true_params = robot.with_gravity(robot.true_params(), config.gravity);
+        let mut plant = robot.trial_plant(&true_params, &trial, &[], config.physics_substeps)?;
+        let dt = plant.settings().control_period();
+        let spec = ControllerSpec {
+            variant: choice.variant,
+            meta_init: Some(meta_init),
+            network_seed: trial.network_seed(),
+            adapter: config.adaptation,
+            rti: config.mpc,
+            scale_stage_costs: config.scale_stage_costs,
+            gravity: config.gravity,
+        };
+        let mut c = match (carried_controller.take(), config.carry_weights) {
+            (Some(mut c), CarryWeights::Full) => {
+                if let Some(a) = c.adapter_mut() {
+                    a.start_trial();
+                }
+                c
+            }
+            _ => build_controller(robot, &spec, dt)?,
+        };
+        if let (Some(w), CarryWeights::UntilFirstUpdate) = (&carried, config.carry_weights) {
+            c.solver_mut().dynamics_mut().set_weights(w)?;
+        }
+        set_initial_iterate(&mut c, config.mpc.initial_plan, &config.initial_iterate)?;
+        let u_ref = config
+            .protocol
+            .input_reference
+            .clone()
+            .unwrap_or_else(|| robot.input_reference_with_gravity(config.gravity));
+        c.start_episode(&record.states[0], &u_ref)?;
+        let (horizon, shooting_dt) = (c.solver().ocp().horizon(), c.solver().ocp().dt());
+        let velocities = c.solver().dynamics().rows().to_vec();
+        let mut horizon_ref = vec![0.0; (horizon + 1) * n];
+        let u_refs: Vec<f64> = (0..horizon).flat_map(|_| u_ref.iter().copied()).collect();
+        c.solver_mut().set_input_reference(&u_refs)?;
+        let mut log = ReplayLog {
+            control_period: dt,
+            inputs: Vec::with_capacity(k_steps),
+            model_acceleration: Vec::with_capacity(k_steps),
+            measured_acceleration: Vec::with_capacity(k_steps),
+            plant_next: Vec::with_capacity(k_steps),
+            updates: Vec::new(),
+            fallback_steps: Vec::new(),
+        };
+        let (mut u, mut xdot) = (vec![0.0; m], vec![0.0; n]);
+        for k in 0..k_steps {
+            let (x, u_rec, x_next) = (&record.states[k], &record.inputs[k], &record.states[k + 1]);
+            let t = k as f64 * dt;
+            if k == 0 || robot.is_tracking() {
+                for (j, stage) in horizon_ref.chunks_mut(n).enumerate() {
+                    robot.reference(t + j as f64 * shooting_dt, stage);
+                    if !config.protocol.velocity_references {
+                        velocities.iter().for_each(|&r| stage[r] = 0.0);
+                    }
+                }
+                c.solver_mut().set_state_reference(&horizon_ref)?;
+            }
+            if let Some(a) = c.adapter_mut() {
+                if let (_, Some(w)) = a.poll()? {
+                    let w = w.to_vec();
+                    c.solver_mut().dynamics_mut().set_weights(&w)?;
+                }
+            }
+            metampc_dynamics::Dynamics::eval(c.solver_mut().dynamics_mut(), x, u_rec, &mut xdot)?;
+            log.model_acceleration.push(velocities.iter().map(|&r| xdot[r]).collect());
+            log.measured_acceleration.push(velocities.iter().map(|&r| (x_next[r] - x[r]) / dt).collect());
+            let report = c.solver_mut().step(x, &mut u)?;
+            if !report.status.is_solved() {
+                log.fallback_steps.push(k);
+            }
+            log.inputs.push(u.clone());
+            if let Some(a) = c.adapter_mut() {
+                if let Some(r) = a.observe(x, u_rec)?.update {
+                    log.updates.push((k, crate::closed_loop::outcome_name(r.outcome).to_string()));
+                }
+            }
+            plant.reset(x)?;
+            plant.step(u_rec)?;
+            log.plant_next.push(plant.state().to_vec());
+        }
+        carried = Some(c.solver().dynamics().mlp().params().to_vec());
+        if config.carry_weights == CarryWeights::Full {
+            carried_controller = Some(c);
+        }
+        out.push(log);
+    }
+    Ok(out)
 }
 
 /// `<dir>/<system>-<controller>-seed<seed>.mcap` with spaces and brackets removed.
@@ -485,7 +944,42 @@ pub fn recording_path(dir: &Path, system: &str, controller: &str, seed: u64) -> 
 
 #[cfg(test)]
 mod tests {
-    use super::{held_to_the_end, median};
+    use super::{StabilizeTime, held_to_the_end, median, summarize};
+    use crate::closed_loop::EpisodeLog;
+    use crate::systems::CartPoleRobot;
+
+    #[test]
+    fn the_authors_time_to_stabilize_is_one_period_before_ours() {
+        // State norms 0.3, 0.1, 0.04 (x_2 is the first below 0.05), 0.02.
+        let states: Vec<Vec<f64>> = [0.3, 0.1, 0.04, 0.02].iter().map(|&v| vec![v, 0.0, 0.0, 0.0]).collect();
+        let log = EpisodeLog {
+            control_period: 0.02,
+            references: vec![vec![0.0; 4]; 4],
+            inputs: vec![vec![0.0]; 3],
+            states,
+            solved_steps: 3,
+            fallback_steps: 0,
+            nominal_steps: 0,
+            degradations: 0,
+            adaptation: None,
+            mean_update_us: 0.0,
+            ended_early: None,
+            mean_step_us: 0.0,
+            max_step_us: 0.0,
+        };
+        let errors: Vec<f64> = log.states.iter().map(|x| x[0]).collect();
+        let mut config = crate::paper::PaperConfig::default().cartpole;
+        let at = |config: &super::RobotExperimentConfig| {
+            summarize(&CartPoleRobot, config, 1, &log, &errors).stabilized_at.unwrap()
+        };
+        assert!((at(&config) - 0.04).abs() < 1e-15, "x_2 at 2 dt");
+        config.stabilize_time = StabilizeTime::Authors;
+        // The authors': the first i with |x_{i+1}| < 0.05 is i = 1, reported as 1 dt.
+        assert!((at(&config) - 0.02).abs() < 1e-15);
+        // A run that starts below the threshold: ours at 0, theirs from x_1 on.
+        let low = vec![0.01; 4];
+        assert_eq!(summarize(&CartPoleRobot, &config, 1, &log, &low).stabilized_at, Some(0.0));
+    }
 
     #[test]
     fn a_crash_holds_its_last_finite_error_to_the_end() {
