@@ -3,7 +3,7 @@
 //! cart-pole data, tracking protocol and initialization, trial seeds), on the robot experiments
 //! it can affect, with mean, median, crashes and the error before and after the first second.
 //!
-//! `cargo run --release --example ablations -- [--preset NAME] [--json PATH] [--only NAME ...]`
+//! `cargo run --release --example ablations -- [--preset NAME] [--json PATH] [--only NAME ...] [--experiment NAME ...]`
 //!
 //! Each row changes one factor of the preset's configuration (`default` unless `--preset`).
 
@@ -26,6 +26,9 @@ struct Args {
     /// Only these factors (by name, e.g. "default"); all by default.
     #[arg(long)]
     only: Vec<String>,
+    /// Only these experiments (cartpole, quadrotor_stabilization, quadrotor_tracking); all by default.
+    #[arg(long)]
+    experiment: Vec<String>,
     /// The configuration the rows change: default, authors or authors_as_run.
     #[arg(long, default_value = "default")]
     preset: String,
@@ -40,6 +43,16 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             return Err(format!("unknown factor {bad:?}; known: {known:?}").into());
         }
         factors.retain(|f| args.only.iter().any(|n| n == f.name));
+    }
+    if !args.experiment.is_empty() {
+        let known: Vec<&str> = ablation::Experiment::ALL.iter().map(|e| e.name()).collect();
+        if let Some(bad) = args.experiment.iter().find(|n| !known.contains(&n.as_str())) {
+            return Err(format!("unknown experiment {bad:?}; known: {known:?}").into());
+        }
+        for f in &mut factors {
+            f.experiments.retain(|e| args.experiment.iter().any(|n| n == e.name()));
+        }
+        factors.retain(|f| !f.experiments.is_empty());
     }
     let results = ablation::run(&PaperConfig::preset(&args.preset)?, &factors, &args.cache_dir, &Bars::new())?;
     println!("{}", ablation::table(&results));
