@@ -846,7 +846,10 @@ pub fn replay<R: Robot>(
         }
         let trial = Trial::new(config.first_seed + i as u64);
         let true_params = robot.with_gravity(robot.true_params(), config.gravity);
-        let mut plant = robot.trial_plant(&true_params, &trial, &[], config.physics_substeps)?;
+        // No episode box: a recorded state far out (their nominal cart-pole runs to 10 m) is
+        // still a state to step from.
+        let settings = metampc_sim::PlantSettings { substeps: config.physics_substeps, ..Default::default() };
+        let mut plant = robot.plant(&true_params, settings)?;
         let dt = plant.settings().control_period();
         let spec = ControllerSpec {
             variant: choice.variant,
