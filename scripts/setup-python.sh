@@ -8,11 +8,12 @@ if [ ! -x .venv/bin/python ]; then
   "$PYTHON" -m venv .venv
 fi
 # torch is the reference the Rust is checked against (the normal PyPI wheel; CPU use only);
+# hypothesis drives the fuzz of the public API (tests/test_fuzz.py);
 # gymnasium, matplotlib and casadi are what the environments, the figures and the side-by-side
 # comparison use; tqdm draws the progress bars; Ray runs the distributed sweeps; ziglang and
 # auditwheel build and check the portable wheel (scripts/wheel.sh).
 .venv/bin/python -m pip install --quiet --disable-pip-version-check \
-  "maturin>=1.8,<2" pytest numpy tqdm torch safetensors mypy types-tqdm gymnasium matplotlib casadi "ray[tune]" \
+  "maturin>=1.8,<2" pytest hypothesis numpy tqdm torch safetensors mypy types-tqdm gymnasium matplotlib casadi "ray[tune]" \
   ziglang auditwheel
 export VIRTUAL_ENV="$PWD/.venv" PATH="$PWD/.venv/bin:$PATH"
 (cd python && maturin develop --release --quiet)

@@ -16,6 +16,7 @@ use numpy::{PyArray1, PyArrayMethods, PyUntypedArrayMethods};
 use pyo3::prelude::*;
 
 use crate::convert::{per_stage, py_bool, to_matrix, to_vector, vector};
+use crate::errors::detach;
 use crate::errors::{adapt_error, bad_input, config_error, nn_error};
 use crate::models::{Model, PyDynamics};
 use crate::mpc::{PyOcp, PyQpFailure, PyRtiSettings, PyStepReport};
@@ -545,16 +546,16 @@ impl PyAdapter {
     fn observe(&mut self, py: Python<'_>, x: &Bound<'_, PyAny>, u: &Bound<'_, PyAny>) -> PyResult<PyAdaptationEvent> {
         let (xv, uv) = (vector(x, "x", Some(self.n))?, vector(u, "u", Some(self.m))?);
         let adapter = self.adapter();
-        Ok(py.detach(|| adapter.observe(&xv, &uv)).map_err(adapt_error)?.into())
+        Ok(detach(py, || adapter.observe(&xv, &uv))?.map_err(adapt_error)?.into())
     }
     /// Runs (inline) or starts (background) an update on the newest samples now, whatever the
     /// schedule; does nothing until `batch_size` samples exist or while the worker is busy.
     ///
     /// Returns:
     ///     An `AdaptationEvent`.
-    fn update_now(&mut self, py: Python<'_>) -> PyAdaptationEvent {
+    fn update_now(&mut self, py: Python<'_>) -> PyResult<PyAdaptationEvent> {
         let adapter = self.adapter();
-        py.detach(|| adapter.update_now()).into()
+        Ok(detach(py, || adapter.update_now())?.into())
     }
     /// Collects finished background work without waiting (inline updates have nothing pending).
     ///
@@ -581,7 +582,7 @@ impl PyAdapter {
     ///     SolverError: If the background worker has died.
     fn wait_idle(&mut self, py: Python<'_>) -> PyResult<()> {
         let adapter = self.adapter();
-        py.detach(|| adapter.wait_idle()).map_err(adapt_error)
+        detach(py, || adapter.wait_idle())?.map_err(adapt_error)
     }
     /// Update counts.
     #[getter]
@@ -606,6 +607,8 @@ impl PyAdapter {
     fn newest_samples<'py>(&mut self, py: Python<'py>, k: usize) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyAny>)> {
         let r = self.adapter().labeler().rows().len();
         let w = self.n + self.m;
+        // Never more than the buffer holds, whatever `k` asks for.
+        let k = k.min(self.adapter().buffer().len());
         let (mut x, mut y) = (vec![0.0; k * w], vec![0.0; k * r]);
         let got = self.adapter().buffer().newest(k, &mut x, &mut y);
         x.truncate(got * w);
@@ -786,7 +789,7 @@ impl PyAdaptiveController {
             let mut rw = array.try_readwrite().map_err(|e| bad_input(format!("out: {e}")))?;
             let u = rw.as_slice_mut().map_err(|_| bad_input("out: expected a contiguous array"))?;
             let controller = self.controller();
-            py.detach(|| controller.step(&xv, u)).map_err(adapt_error)?
+            detach(py, || controller.step(&xv, u))?.map_err(adapt_error)?
         };
         self.last = Some(PyControlReport {
             mpc: report.mpc.into(),
@@ -866,7 +869,7 @@ impl PyAdaptiveController {
     fn wait_idle(&mut self, py: Python<'_>) -> PyResult<()> {
         let controller = self.controller();
         match controller.adapter() {
-            Some(a) => py.detach(|| a.wait_idle()).map_err(adapt_error),
+            Some(a) => detach(py, || a.wait_idle())?.map_err(adapt_error),
             None => Ok(()),
         }
     }

@@ -94,7 +94,7 @@ pub(crate) fn dynamics_error(e: metampc::dynamics::DynamicsError) -> PyErr {
     use metampc::dynamics::DynamicsError as E;
     match e {
         E::Nn(e) => nn_error(e),
-        E::InvalidParameter { .. } | E::InvalidSetting(_) => error(Kind::Configuration, e.to_string()),
+        E::InvalidParameter { .. } | E::InvalidSetting(_) | E::Limit(_) => error(Kind::Configuration, e.to_string()),
         E::Model(_) => error(Kind::Solver, e.to_string()),
         _ => error(Kind::BadInput, e.to_string()),
     }
@@ -105,7 +105,7 @@ pub(crate) fn mpc_error(e: metampc::mpc::MpcError) -> PyErr {
     use metampc::mpc::MpcError as E;
     match e {
         E::Dynamics(e) => dynamics_error(e),
-        E::InvalidOcp(_) | E::InvalidSetting(_) => error(Kind::Configuration, e.to_string()),
+        E::InvalidOcp(_) | E::InvalidSetting(_) | E::Limit(_) => error(Kind::Configuration, e.to_string()),
         E::QpSetup(_) | E::Constraint(_) => error(Kind::Solver, e.to_string()),
         _ => error(Kind::BadInput, e.to_string()),
     }
@@ -116,7 +116,7 @@ pub(crate) fn sim_error(e: metampc::sim::SimError) -> PyErr {
     use metampc::sim::SimError as E;
     match e {
         E::Dynamics(e) => dynamics_error(e),
-        E::InvalidSetting(_) => error(Kind::Configuration, e.to_string()),
+        E::InvalidSetting(_) | E::Limit(_) => error(Kind::Configuration, e.to_string()),
         E::EpisodeOver(_) => error(Kind::Solver, e.to_string()),
         _ => error(Kind::BadInput, e.to_string()),
     }
@@ -129,7 +129,7 @@ pub(crate) fn adapt_error(e: metampc::adapt::AdaptError) -> PyErr {
         E::Nn(e) => nn_error(e),
         E::Dynamics(e) => dynamics_error(e),
         E::Mpc(e) => mpc_error(e),
-        E::InvalidSetting(_) => error(Kind::Configuration, e.to_string()),
+        E::InvalidSetting(_) | E::Limit(_) => error(Kind::Configuration, e.to_string()),
         E::WorkerStopped => error(Kind::Solver, e.to_string()),
         _ => error(Kind::BadInput, e.to_string()),
     }
@@ -144,8 +144,8 @@ pub(crate) fn experiment_error(e: metampc::experiments::ExperimentError) -> PyEr
         E::Mpc(e) => mpc_error(e),
         E::Sim(e) => sim_error(e),
         E::Adapt(e) => adapt_error(e),
-        E::InvalidSetting(_) | E::Json(_) => error(Kind::Configuration, e.to_string()),
-        E::Io { .. } | E::Record(_) => error(Kind::Io, e.to_string()),
+        E::InvalidSetting(_) | E::Limit(_) | E::Json(_) => error(Kind::Configuration, e.to_string()),
+        E::Io { .. } | E::Record(_) | E::File(_) => error(Kind::Io, e.to_string()),
         E::Data(_) => error(Kind::WeightsFile, e.to_string()),
     }
 }
@@ -153,12 +153,32 @@ pub(crate) fn experiment_error(e: metampc::experiments::ExperimentError) -> PyEr
 /// Maps the neural core's errors onto the tree.
 pub(crate) fn nn_error(e: NnError) -> PyErr {
     let kind = match &e {
-        NnError::InvalidArchitecture { .. } | NnError::InvalidSetting(_) | NnError::UnsupportedSimd(_) => {
-            Kind::Configuration
-        }
+        NnError::InvalidArchitecture { .. }
+        | NnError::InvalidSetting(_)
+        | NnError::Limit(_)
+        | NnError::UnsupportedSimd(_) => Kind::Configuration,
         NnError::InvalidWeights(_) => Kind::WeightsFile,
-        NnError::Io { .. } => Kind::Io,
+        NnError::Io { .. } | NnError::File(_) => Kind::Io,
         _ => Kind::BadInput,
     };
     error(kind, e.to_string())
+}
+
+/// `py.detach(f)` (the GIL released) with the last-resort guard of the bindings: a panic in
+/// the Rust code becomes a `SolverError` carrying its message instead of pyo3's
+/// `PanicException`. No input should reach one (the fuzz in `tests/test_fuzz.py` checks that
+/// none does); the guard keeps a missed case from looking like an interpreter failure.
+pub(crate) fn detach<T, F>(py: Python<'_>, f: F) -> PyResult<T>
+where
+    F: Send + FnOnce() -> T,
+    T: Send,
+{
+    py.detach(|| std::panic::catch_unwind(std::panic::AssertUnwindSafe(f))).map_err(|panic| {
+        let message = panic
+            .downcast_ref::<&str>()
+            .map(|s| s.to_string())
+            .or_else(|| panic.downcast_ref::<String>().cloned())
+            .unwrap_or_else(|| "unknown panic".into());
+        error(Kind::Solver, format!("internal error (a bug in metampc, please report it): {message}"))
+    })
 }

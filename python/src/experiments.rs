@@ -28,6 +28,7 @@ use serde::de::DeserializeOwned;
 use serde_json::Value;
 
 use crate::convert::{expect_rows, matrix, to_matrix, to_vector};
+use crate::errors::detach;
 use crate::errors::{bad_input, config_error, experiment_error};
 use crate::nn::PyMlp;
 use crate::progress::ProgressArg;
@@ -79,7 +80,7 @@ fn configure<T: Serialize + DeserializeOwned>(defaults: T, overrides: Option<&Bo
     };
     let mut base = serde_json::to_value(&defaults).map_err(|e| config_error(e.to_string()))?;
     merge(&mut base, from_python(overrides)?, "")?;
-    serde_json::from_value(base).map_err(|e| config_error(format!("config: {e}")))
+    metampc::experiments::validate::from_value_strict(base).map_err(|e| config_error(format!("config: {e}")))
 }
 
 fn path_or(dir: Option<PathBuf>) -> PathBuf {
@@ -158,12 +159,12 @@ fn run_paper<'py>(
     let cache = path_or(cache_dir);
     let progress = ProgressArg::new(py, progress, true)?;
     let sink = progress.sink();
-    let run = py.detach(|| {
+    let run = detach(py, || {
         paper::run(&config, &cache, sink).map(|r| {
             let t = paper::table(&r);
             (r, t)
         })
-    });
+    })?;
     progress.finish()?;
     let (results, table) = run.map_err(experiment_error)?;
     if let Some(path) = output {
@@ -225,7 +226,7 @@ fn meta_init<'py>(
     let cache = path_or(cache_dir);
     let progress = ProgressArg::new(py, progress, false)?;
     let sink = progress.sink();
-    let out = py.detach(|| init(&config, &cache, sink));
+    let out = detach(py, || init(&config, &cache, sink))?;
     progress.finish()?;
     let (mlp, summary) = out.map_err(experiment_error)?;
     Ok((PyMlp::wrap(mlp), to_python(py, &summary)?))
@@ -258,7 +259,7 @@ fn meta_inits<'py>(
     let cache = path_or(cache_dir);
     let progress = ProgressArg::new(py, progress, false)?;
     let sink = progress.sink();
-    let inits = py.detach(|| paper::meta_inits(&config, &cache, sink));
+    let inits = detach(py, || paper::meta_inits(&config, &cache, sink))?;
     progress.finish()?;
     let inits = inits.map_err(experiment_error)?;
     let d = PyDict::new(py);
@@ -299,7 +300,7 @@ fn run_vanderpol<'py>(
 ) -> PyResult<Bound<'py, PyAny>> {
     let config = configure(VanDerPolConfig::default(), config)?;
     let mlp = meta_init.inner.clone();
-    let r = py.detach(|| vanderpol::run(&config, &mlp)).map_err(experiment_error)?;
+    let r = detach(py, || vanderpol::run(&config, &mlp))?.map_err(experiment_error)?;
     to_python(py, &r)
 }
 
@@ -330,7 +331,7 @@ fn run_cartpole<'py>(
     let mlp = meta_init.inner.clone();
     let progress = ProgressArg::new(py, progress, false)?;
     let sink = progress.sink();
-    let r = py.detach(|| robots::run(&CartPoleRobot, &config, &mlp, sink));
+    let r = detach(py, || robots::run(&CartPoleRobot, &config, &mlp, sink))?;
     progress.finish()?;
     let r = r.map_err(experiment_error)?;
     to_python(py, &r)
@@ -371,7 +372,7 @@ fn run_quadrotor<'py>(
     let mlp = meta_init.inner.clone();
     let progress = ProgressArg::new(py, progress, false)?;
     let sink = progress.sink();
-    let r = py.detach(|| robots::run(&QuadrotorRobot { task }, &config, &mlp, sink));
+    let r = detach(py, || robots::run(&QuadrotorRobot { task }, &config, &mlp, sink))?;
     progress.finish()?;
     let r = r.map_err(experiment_error)?;
     to_python(py, &r)
@@ -436,15 +437,15 @@ impl PyDataset {
         if out.is_empty() {
             return Err(bad_input("tasks: expected at least one task"));
         }
-        Ok(Self {
-            inner: Dataset {
-                system,
-                input_dim: input_dim.unwrap_or(0),
-                target_dim: target_dim.unwrap_or(0),
-                tasks: out,
-                config: String::new(),
-            },
-        })
+        let inner = Dataset {
+            system,
+            input_dim: input_dim.unwrap_or(0),
+            target_dim: target_dim.unwrap_or(0),
+            tasks: out,
+            config: String::new(),
+        };
+        inner.validate().map_err(|e| bad_input(e.to_string()))?;
+        Ok(Self { inner })
     }
     /// Reads a dataset file written by `save`.
     ///
@@ -456,7 +457,7 @@ impl PyDataset {
     ///     WeightsFileError: If it is not a metampc dataset or is corrupted.
     #[staticmethod]
     fn load(py: Python<'_>, path: PathBuf) -> PyResult<Self> {
-        Ok(Self { inner: py.detach(|| Dataset::load(&path)).map_err(experiment_error)? })
+        Ok(Self { inner: detach(py, || Dataset::load(&path))?.map_err(experiment_error)? })
     }
     /// Writes the dataset as one safetensors file.
     ///
@@ -466,7 +467,7 @@ impl PyDataset {
     /// Raises:
     ///     MetampcIOError: If the file cannot be written.
     fn save(&self, py: Python<'_>, path: PathBuf) -> PyResult<()> {
-        py.detach(|| self.inner.save(&path)).map_err(experiment_error)
+        detach(py, || self.inner.save(&path))?.map_err(experiment_error)
     }
     /// Which system the data are of.
     #[getter]
@@ -556,10 +557,12 @@ impl PyDataset {
     }
 }
 
-fn params_from<T: DeserializeOwned>(list: Option<&Bound<'_, PyAny>>) -> PyResult<Option<Vec<T>>> {
+fn params_from<T: Serialize + DeserializeOwned>(list: Option<&Bound<'_, PyAny>>) -> PyResult<Option<Vec<T>>> {
     match list {
         None => Ok(None),
-        Some(l) => serde_json::from_value(from_python(l)?).map(Some).map_err(|e| config_error(format!("tasks: {e}"))),
+        Some(l) => metampc::experiments::validate::from_value_strict(from_python(l)?)
+            .map(Some)
+            .map_err(|e| config_error(format!("tasks: {e}"))),
     }
 }
 
@@ -584,7 +587,8 @@ fn collect_cartpole_dataset(
 ) -> PyResult<PyDataset> {
     let config: CollectionConfig = configure(PaperConfig::default().cartpole_data, config)?;
     let tasks: Vec<CartPoleParams> = params_from(tasks)?.unwrap_or_else(|| tasks::cartpole_tasks(TaskSampling::Grid));
-    let d = py.detach(|| dataset::collect_robot(&CartPoleRobot, &tasks, &config, &Quiet)).map_err(experiment_error)?;
+    let d =
+        detach(py, || dataset::collect_robot(&CartPoleRobot, &tasks, &config, &Quiet))?.map_err(experiment_error)?;
     Ok(PyDataset { inner: d })
 }
 
@@ -610,7 +614,7 @@ fn collect_quadrotor_dataset(
     let config: CollectionConfig = configure(PaperConfig::default().quadrotor_data, config)?;
     let tasks: Vec<QuadrotorParams> = params_from(tasks)?.unwrap_or_else(|| tasks::quadrotor_tasks(TaskSampling::Grid));
     let robot = QuadrotorRobot { task: QuadrotorTask::Stabilize };
-    let d = py.detach(|| dataset::collect_robot(&robot, &tasks, &config, &Quiet)).map_err(experiment_error)?;
+    let d = detach(py, || dataset::collect_robot(&robot, &tasks, &config, &Quiet))?.map_err(experiment_error)?;
     Ok(PyDataset { inner: d })
 }
 
@@ -628,7 +632,7 @@ fn collect_quadrotor_dataset(
 #[pyo3(signature = (config = None))]
 fn collect_van_der_pol_dataset(py: Python<'_>, config: Option<&Bound<'_, PyAny>>) -> PyResult<PyDataset> {
     let config: VanDerPolCollection = configure(VanDerPolCollection::default(), config)?;
-    let d = py.detach(|| dataset::collect_van_der_pol(&config)).map_err(experiment_error)?;
+    let d = detach(py, || dataset::collect_van_der_pol(&config))?.map_err(experiment_error)?;
     Ok(PyDataset { inner: d })
 }
 
@@ -676,7 +680,7 @@ fn meta_train<'py>(
     let data = &dataset.inner;
     let progress = ProgressArg::new(py, progress, false)?;
     let sink = progress.sink();
-    let out = py.detach(|| metatrain::meta_train(name, data, &config, &cache, sink));
+    let out = detach(py, || metatrain::meta_train(name, data, &config, &cache, sink))?;
     progress.finish()?;
     let out = out.map_err(experiment_error)?;
     let d = PyDict::new(py);
@@ -732,7 +736,7 @@ fn run_ablations<'py>(
     let cache = path_or(cache_dir);
     let progress = ProgressArg::new(py, progress, false)?;
     let sink = progress.sink();
-    let out = py.detach(|| ablation::run(&config, &all, &cache, sink));
+    let out = detach(py, || ablation::run(&config, &all, &cache, sink))?;
     progress.finish()?;
     let results = out.map_err(experiment_error)?;
     let table = ablation::table(&results);
@@ -754,8 +758,7 @@ fn run_ablations<'py>(
 ///     MetampcIOError: If the file cannot be read or is not a metampc recording.
 #[pyfunction]
 fn read_recording(py: Python<'_>, path: PathBuf) -> PyResult<Bound<'_, PyDict>> {
-    let messages = py
-        .detach(|| metampc::record::read_recording(&path))
+    let messages = detach(py, || metampc::record::read_recording(&path))?
         .map_err(|e| crate::errors::error(crate::errors::Kind::Io, format!("{}: {e}", path.display())))?;
     let out = PyDict::new(py);
     for message in &messages {

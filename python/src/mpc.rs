@@ -15,7 +15,8 @@ use numpy::{PyArray1, PyArrayMethods, PyUntypedArrayMethods};
 use pyo3::prelude::*;
 
 use crate::convert::{matrix, per_stage, to_matrix, to_vector, vector};
-use crate::errors::{bad_input, mpc_error};
+use crate::errors::detach;
+use crate::errors::{bad_input, config_error, mpc_error};
 use crate::models::{PyDynamics, PyResidualDynamics, SolverModel};
 
 /// Outcome class of a control step (`StepReport.status`).
@@ -641,6 +642,7 @@ fn qp_form_name(f: QpForm) -> &'static str {
 
 /// A square weight given as its diagonal (1-D) or in full (2-D), as row-major data.
 fn weight(obj: &Bound<'_, PyAny>, name: &str, dim: usize) -> PyResult<Vec<f64>> {
+    metampc::core::limits::dim("weight dimension", dim).map_err(|e| config_error(e.to_string()))?;
     let ndim: usize = obj.getattr("ndim").and_then(|d| d.extract()).unwrap_or(1);
     if ndim == 2 {
         let w = matrix(obj, name, Some(dim))?;
@@ -933,7 +935,7 @@ impl PyRtiSolver {
         let mut rw = array.try_readwrite().map_err(|e| bad_input(format!("out: {e}")))?;
         let u = rw.as_slice_mut().map_err(|_| bad_input("out: expected a contiguous array"))?;
         let solver = self.solver();
-        py.detach(|| f(solver, u)).map_err(mpc_error)
+        detach(py, || f(solver, u))?.map_err(mpc_error)
     }
 }
 
@@ -1014,7 +1016,7 @@ impl PyRtiSolver {
     ///     SolverError: If the model or path constraint raised (the next `feedback` then falls back).
     fn prepare(&mut self, py: Python<'_>) -> PyResult<()> {
         let solver = self.solver();
-        py.detach(|| solver.prepare()).map_err(mpc_error)
+        detach(py, || solver.prepare())?.map_err(mpc_error)
     }
     /// Feedback phase: embed the measured state, solve the QP and return the plan's first input.
     /// A QP failure is not an error: the step falls back and `last_report` says so.
@@ -1080,7 +1082,7 @@ impl PyRtiSolver {
     fn solve(&mut self, py: Python<'_>, x0: &Bound<'_, PyAny>) -> PyResult<PySqpReport> {
         let x = vector(x0, "x0", Some(self.n))?;
         let solver = self.solver();
-        Ok(py.detach(|| solver.solve(&x)).map_err(mpc_error)?.into())
+        Ok(detach(py, || solver.solve(&x))?.map_err(mpc_error)?.into())
     }
     /// Initializes the plan of a new episode as `settings.initial_plan` says: `x0` at every
     /// stage (`HOLD`, the default), or the solver's model simulated from `x0` under the input

@@ -9,6 +9,7 @@ use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyTuple};
 
 use crate::convert::{Matrix, expect_rows, matrix, to_matrix, to_vector, vector};
+use crate::errors::detach;
 use crate::errors::{bad_input, config_error, nn_error};
 
 /// Hidden-layer activation of an `Mlp`. Where an activation is expected, its lower-case name
@@ -181,10 +182,12 @@ impl PyMlp {
         Self { inner, ws }
     }
 
-    fn ensure_capacity(&mut self, batch: usize) {
+    fn ensure_capacity(&mut self, batch: usize) -> PyResult<()> {
         if self.ws.capacity() < batch {
+            self.inner.architecture().check_batch(batch).map_err(nn_error)?;
             self.ws = self.inner.workspace(batch);
         }
+        Ok(())
     }
 
     fn inputs(&self, x: &Bound<'_, PyAny>) -> PyResult<Matrix> {
@@ -309,11 +312,11 @@ impl PyMlp {
     ///         finite.
     fn forward<'py>(&mut self, py: Python<'py>, x: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyAny>> {
         let xm = self.inputs(x)?;
-        self.ensure_capacity(xm.rows);
+        self.ensure_capacity(xm.rows)?;
         let n_out = self.output_dim();
         let mut out = vec![0.0; xm.rows * n_out];
         let Self { inner, ws } = self;
-        py.detach(|| inner.forward(ws, &xm.data, &mut out)).map_err(nn_error)?;
+        detach(py, || inner.forward(ws, &xm.data, &mut out))?.map_err(nn_error)?;
         to_matrix(py, out, xm.rows, n_out)
     }
 
@@ -337,7 +340,7 @@ impl PyMlp {
         let mut param_grad = vec![0.0; self.num_params()];
         let mut input_grad = vec![0.0; g.rows * self.input_dim()];
         let Self { inner, ws } = self;
-        py.detach(|| inner.backward(ws, &g.data, &mut param_grad, Some(&mut input_grad))).map_err(nn_error)?;
+        detach(py, || inner.backward(ws, &g.data, &mut param_grad, Some(&mut input_grad)))?.map_err(nn_error)?;
         let n_in = self.input_dim();
         PyTuple::new(py, [to_vector(py, param_grad).into_any(), to_matrix(py, input_grad, g.rows, n_in)?])
     }
@@ -365,9 +368,9 @@ impl PyMlp {
     ) -> PyResult<f64> {
         let loss = loss.map(loss_arg).transpose()?.unwrap_or_default();
         let (xm, ym) = self.supervised(x, y)?;
-        self.ensure_capacity(xm.rows);
+        self.ensure_capacity(xm.rows)?;
         let Self { inner, ws } = self;
-        py.detach(|| inner.loss(ws, &xm.data, &ym.data, loss)).map_err(nn_error)
+        detach(py, || inner.loss(ws, &xm.data, &ym.data, loss))?.map_err(nn_error)
     }
 
     /// The loss and its gradient with respect to the parameters.
@@ -393,10 +396,11 @@ impl PyMlp {
     ) -> PyResult<(f64, Bound<'py, PyArray1<f64>>)> {
         let loss = loss.map(loss_arg).transpose()?.unwrap_or_default();
         let (xm, ym) = self.supervised(x, y)?;
-        self.ensure_capacity(xm.rows);
+        self.ensure_capacity(xm.rows)?;
         let mut grad = vec![0.0; self.num_params()];
         let Self { inner, ws } = self;
-        let value = py.detach(|| inner.loss_and_gradient(ws, &xm.data, &ym.data, loss, &mut grad)).map_err(nn_error)?;
+        let value =
+            detach(py, || inner.loss_and_gradient(ws, &xm.data, &ym.data, loss, &mut grad))?.map_err(nn_error)?;
         Ok((value, to_vector(py, grad)))
     }
 
@@ -427,11 +431,11 @@ impl PyMlp {
         let loss = loss.map(loss_arg).transpose()?.unwrap_or_default();
         let (xm, ym) = self.supervised(x, y)?;
         let v = vector(direction, "direction", Some(self.num_params()))?;
-        self.ensure_capacity(xm.rows);
+        self.ensure_capacity(xm.rows)?;
         let mut out = vec![0.0; self.num_params()];
         let Self { inner, ws } = self;
-        let value =
-            py.detach(|| inner.hessian_vector_product(ws, &xm.data, &ym.data, loss, &v, &mut out)).map_err(nn_error)?;
+        let value = detach(py, || inner.hessian_vector_product(ws, &xm.data, &ym.data, loss, &v, &mut out))?
+            .map_err(nn_error)?;
         Ok((value, to_vector(py, out)))
     }
 
@@ -451,7 +455,7 @@ impl PyMlp {
         let mut y = vec![0.0; n_out];
         let mut jac = vec![0.0; n_out * n_in];
         let Self { inner, ws } = self;
-        py.detach(|| inner.input_jacobian(ws, &xv, Some(&mut y), &mut jac)).map_err(nn_error)?;
+        detach(py, || inner.input_jacobian(ws, &xv, Some(&mut y), &mut jac))?.map_err(nn_error)?;
         PyTuple::new(py, [to_vector(py, y).into_any(), to_matrix(py, jac, n_out, n_in)?])
     }
 
@@ -484,10 +488,11 @@ impl PyMlp {
     ) -> PyResult<FitReport> {
         let loss = loss.map(loss_arg).transpose()?.unwrap_or_default();
         let (xm, ym) = self.supervised(x, y)?;
+        self.inner.architecture().check_batch(xm.rows).map_err(nn_error)?;
         let mut tuner = FineTuner::new(self.inner.architecture(), xm.rows, loss);
         let inner = &mut self.inner;
         let report = with_optimizer(optimizer, |opt| {
-            py.detach(|| tuner.fit(inner, opt, Samples::new(&xm.data, &ym.data), steps)).map_err(nn_error)
+            detach(py, || tuner.fit(inner, opt, Samples::new(&xm.data, &ym.data), steps))?.map_err(nn_error)
         })?;
         Ok(FitReport { loss_before: report.loss_before, loss_after: report.loss_after, steps: report.steps })
     }
@@ -932,7 +937,7 @@ impl PyMaml {
         let samples: Vec<Samples<'_>> = pools.iter().map(|(x, y)| Samples::new(x, y)).collect();
         let inner = &mut self.inner;
         let net = &mut mlp.inner;
-        Ok(py.detach(|| inner.meta_step(net, &samples)).map_err(nn_error)?.into())
+        Ok(detach(py, || inner.meta_step(net, &samples))?.map_err(nn_error)?.into())
     }
 
     /// One meta-iteration on the given support and query sets (no sampling); steps `mlp` in place.
@@ -960,7 +965,7 @@ impl PyMaml {
         let sets = views(&data);
         let inner = &mut self.inner;
         let net = &mut mlp.inner;
-        Ok(py.detach(|| inner.meta_step_with_sets(net, &sets)).map_err(nn_error)?.into())
+        Ok(detach(py, || inner.meta_step_with_sets(net, &sets))?.map_err(nn_error)?.into())
     }
 
     /// The meta-objective and its gradient at `params`, without a step (for checking against
@@ -986,7 +991,7 @@ impl PyMaml {
         let sets = views(&data);
         let mut grad = vec![0.0; p.len()];
         let inner = &mut self.inner;
-        let value = py.detach(|| inner.meta_gradient(&p, &sets, &mut grad)).map_err(nn_error)?;
+        let value = detach(py, || inner.meta_gradient(&p, &sets, &mut grad))?.map_err(nn_error)?;
         Ok((value, to_vector(py, grad)))
     }
 

@@ -16,6 +16,7 @@ use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
 use crate::convert::{py_bool, py_opt, to_vector, vector};
+use crate::errors::detach;
 use crate::errors::{bad_input, sim_error};
 use crate::models::PyDynamics;
 
@@ -428,7 +429,7 @@ impl PyPlant {
         let m = self.plant().input_dim();
         let uv = vector(u, "u", Some(m))?;
         let plant = self.plant();
-        let o = py.detach(|| plant.step(&uv)).map_err(sim_error)?;
+        let o = detach(py, || plant.step(&uv))?.map_err(sim_error)?;
         Ok(outcome(o.saturated, o.status))
     }
     /// Holds each row of `inputs` for one control period in turn, with the GIL released.
@@ -447,19 +448,18 @@ impl PyPlant {
         let (n, m) = (self.plant().state_dim(), self.plant().input_dim());
         let us = crate::convert::matrix(inputs, "inputs", Some(m))?;
         let plant = self.plant();
-        let states = py
-            .detach(|| {
-                let mut states = Vec::with_capacity(us.rows * n);
-                for row in us.data.chunks(m.max(1)).take(us.rows) {
-                    let o = plant.step(&row[..m])?;
-                    states.extend_from_slice(plant.state());
-                    if !o.status.is_running() {
-                        break;
-                    }
+        let states = detach(py, || {
+            let mut states = Vec::with_capacity(us.rows * n);
+            for row in us.data.chunks(m.max(1)).take(us.rows) {
+                let o = plant.step(&row[..m])?;
+                states.extend_from_slice(plant.state());
+                if !o.status.is_running() {
+                    break;
                 }
-                Ok::<_, metampc::sim::SimError>(states)
-            })
-            .map_err(sim_error)?;
+            }
+            Ok::<_, metampc::sim::SimError>(states)
+        })?
+        .map_err(sim_error)?;
         let rows = states.len() / n;
         crate::convert::to_matrix(py, states, rows, n)
     }

@@ -75,7 +75,8 @@ pub struct AdapterConfig {
     pub epochs: usize,
     /// Samples per update, the newest (`K = 20`).
     pub batch_size: usize,
-    /// Samples kept in the ring buffer (at least `K`).
+    /// Samples kept in the ring buffer (at least `K`, at most
+    /// [`metampc_core::limits::MAX_COUNT`]).
     pub buffer_capacity: usize,
     /// The fine-tuning optimizer (Adam, `lr = 1e-3`).
     pub optimizer: AdamConfig,
@@ -133,6 +134,9 @@ impl AdapterConfig {
         if self.batch_size == 0 {
             return bad("batch_size", "must be at least 1".into());
         }
+        metampc_core::limits::iterations("epochs", self.epochs)?;
+        metampc_core::limits::count("batch_size", self.batch_size)?;
+        metampc_core::limits::count("buffer_capacity", self.buffer_capacity)?;
         if self.buffer_capacity < self.batch_size {
             return bad("buffer_capacity", format!("{} is below batch_size {}", self.buffer_capacity, self.batch_size));
         }
@@ -425,6 +429,8 @@ impl<N: Dynamics> Adapter<N> {
         }
         let labeler = Labeler::new(nominal, rows, dt)?;
         let r = rows.len();
+        metampc_core::limits::elements("buffer_capacity x (inputs + residuals)", &[config.buffer_capacity, n + m + r])?;
+        arch.check_batch(config.batch_size)?;
         let trainer = Trainer::new(mlp, &config)?;
         let engine = match config.mode {
             UpdateMode::Inline => Engine::Inline(Box::new(trainer)),

@@ -12,6 +12,9 @@ pub enum AdaptError {
     /// A setting outside its range.
     #[error(transparent)]
     InvalidSetting(#[from] InvalidSetting),
+    /// A size above its documented limit (see `metampc_core::limits`).
+    #[error(transparent)]
+    Limit(#[from] metampc_core::LimitExceeded),
     /// A buffer of the wrong length.
     #[error(transparent)]
     ShapeMismatch(#[from] LengthMismatch),

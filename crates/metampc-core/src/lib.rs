@@ -2,6 +2,8 @@
 //!
 //! Only what every other crate needs and nothing that knows about learning, control or simulation:
 //! - the input checks and their errors ([`check`]), composed into each crate's error enum;
+//! - atomic saves that replace only regular files, and the files' checksum ([`files`]);
+//! - the documented limits on every size from a caller, a config or a file ([`limits`]);
 //! - the one small dense product the models and the QP share ([`matmul`]);
 //! - the run-time choice of instruction set for the hot kernels ([`simd`]);
 //! - a portable, seedable random number generator ([`Rng`]) whose streams are identical on every
@@ -9,10 +11,14 @@
 //!   holds for network initialization, MAML task splits, measurement noise and trial sampling.
 
 pub mod check;
+pub mod files;
+pub mod limits;
 mod linalg;
 mod rng;
 pub mod simd;
 
 pub use check::{InvalidSetting, LengthMismatch, NonFinite, all_finite, check_finite, check_len, copy_checked};
+pub use files::FileError;
+pub use limits::LimitExceeded;
 pub use linalg::matmul;
 pub use rng::{Rng, derive_seed};

@@ -22,6 +22,9 @@ pub enum DynamicsError {
     /// A setting outside its valid range.
     #[error(transparent)]
     InvalidSetting(#[from] InvalidSetting),
+    /// A size above its documented limit (see `metampc_core::limits`).
+    #[error(transparent)]
+    Limit(#[from] metampc_core::LimitExceeded),
     /// A NaN or infinity in an input or a result.
     #[error(transparent)]
     NonFinite(#[from] NonFinite),

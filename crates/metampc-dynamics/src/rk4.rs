@@ -51,7 +51,12 @@ impl Rk4 {
         if substeps == 0 {
             return Err(DynamicsError::from(InvalidSetting::new("substeps", "must be at least 1")));
         }
+        use metampc_core::limits;
+        limits::dim("state_dim", n)?;
+        limits::dim("input_dim", m)?;
+        limits::substeps("substeps", substeps)?;
         let capacity = capacity.max(1);
+        limits::elements("capacity x state_dim x (state_dim + input_dim)", &[capacity, n, n + m])?;
         let v = |len: usize| vec![0.0; capacity * len];
         Ok(Self {
             n,

@@ -6,9 +6,14 @@
 //! A dataset is one safetensors file (readable with `safetensors.numpy.load_file`):
 //! - tensors `task{i:03}.inputs` (`samples x input_dim`, F64; rows `[x_k; u_k]`) and
 //!   `task{i:03}.targets` (`samples x target_dim`, F64; the residual accelerations);
-//! - metadata `format = "metampc-dataset/1"`, `system`, `input_dim`, `target_dim`, `tasks` (a
-//!   JSON array with one description per task, e.g. its physical parameters) and `config` (the
-//!   collection settings, JSON).
+//! - metadata `format = "metampc-dataset/2"`, `system`, `input_dim`, `target_dim`, `tasks` (a
+//!   JSON array with one description per task, e.g. its physical parameters), `config` (the
+//!   collection settings, JSON) and `checksum` (64-bit FNV-1a over the tensors' bytes in task
+//!   order, inputs before targets, as 16 hex digits).
+//!
+//! Reading checks the format, the dimensions against [`metampc_core::limits`], every tensor's
+//! dtype and shape, the checksum (a flipped bit fails here) and that every value is finite;
+//! version 1 files (no checksum) are refused, so a cache holding one collects it again.
 
 use std::collections::HashMap;
 use std::path::Path;
@@ -29,7 +34,7 @@ use crate::progress::Progress;
 use crate::systems::Robot;
 
 /// Value of the `format` metadata key.
-pub const DATASET_FORMAT: &str = "metampc-dataset/1";
+pub const DATASET_FORMAT: &str = "metampc-dataset/2";
 
 /// The samples of one task.
 #[derive(Clone, Debug, PartialEq)]
@@ -88,8 +93,39 @@ impl Dataset {
         h
     }
 
-    /// Writes the dataset to `path` (atomically: a temporary file renamed into place).
+    /// Checks the dimensions (positive, within [`metampc_core::limits::MAX_LAYER_WIDTH`]), that
+    /// every task holds whole rows of both and as many of each, and that every value is finite.
+    pub fn validate(&self) -> Result<()> {
+        let bad = |what: String| Err(ExperimentError::Data(what));
+        if self.input_dim == 0 || self.target_dim == 0 {
+            return bad(format!("input_dim {} and target_dim {} must be positive", self.input_dim, self.target_dim));
+        }
+        metampc_core::limits::width("input_dim", self.input_dim)?;
+        metampc_core::limits::width("target_dim", self.target_dim)?;
+        metampc_core::limits::count("tasks", self.tasks.len())?;
+        for (i, t) in self.tasks.iter().enumerate() {
+            if t.inputs.len() % self.input_dim != 0 || t.targets.len() % self.target_dim != 0 {
+                return bad(format!(
+                    "task {i}: the arrays are not whole rows of {} and {}",
+                    self.input_dim, self.target_dim
+                ));
+            }
+            if t.inputs.len() / self.input_dim != t.targets.len() / self.target_dim {
+                return bad(format!("task {i}: inputs and targets have different row counts"));
+            }
+            for (what, values) in [("inputs", &t.inputs), ("targets", &t.targets)] {
+                if let Some(j) = values.iter().position(|v| !v.is_finite()) {
+                    return bad(format!("task {i}: {what}[{j}] = {} is not finite", values[j]));
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// Writes the dataset to `path` (atomically, replacing only a regular file: see
+    /// [`metampc_core::files::replace_file`]).
     pub fn save(&self, path: &Path) -> Result<()> {
+        self.validate()?;
         let le = |v: &[f64]| v.iter().flat_map(|x| x.to_le_bytes()).collect::<Vec<u8>>();
         let buffers: Vec<(String, Vec<usize>, Vec<u8>)> = self
             .tasks
@@ -103,6 +139,10 @@ impl Dataset {
                 ]
             })
             .collect();
+        let mut checksum = metampc_core::files::FNV_OFFSET;
+        for (_, _, bytes) in &buffers {
+            metampc_core::files::fnv1a_extend(&mut checksum, bytes);
+        }
         let mut views = Vec::with_capacity(buffers.len());
         for (name, shape, bytes) in &buffers {
             views.push((
@@ -118,47 +158,74 @@ impl Dataset {
             ("target_dim".to_string(), self.target_dim.to_string()),
             ("tasks".to_string(), serde_json::to_string(&descriptions)?),
             ("config".to_string(), self.config.clone()),
+            ("checksum".to_string(), format!("{checksum:016x}")),
         ]);
         let bytes = safetensors::serialize(views, Some(metadata)).map_err(|e| ExperimentError::Data(e.to_string()))?;
         if let Some(parent) = path.parent().filter(|p| !p.as_os_str().is_empty()) {
             std::fs::create_dir_all(parent).map_err(io_error(parent))?;
         }
-        let tmp = path.with_extension("tmp");
-        std::fs::write(&tmp, bytes).map_err(io_error(&tmp))?;
-        std::fs::rename(&tmp, path).map_err(io_error(path))
+        Ok(metampc_core::files::replace_file(path, &bytes)?)
     }
 
-    /// Reads a dataset written by [`Dataset::save`].
+    /// Reads a dataset written by [`Dataset::save`], checking it whole (see the module docs).
     pub fn load(path: &Path) -> Result<Self> {
-        let bytes = std::fs::read(path).map_err(io_error(path))?;
+        let bytes = metampc_core::files::read_file(path)?;
         let bad = |what: String| ExperimentError::Data(format!("{}: {what}", path.display()));
         let (_, header) = SafeTensors::read_metadata(&bytes).map_err(|e| bad(e.to_string()))?;
         let meta = header.metadata().clone().unwrap_or_default();
-        if meta.get("format").map(String::as_str) != Some(DATASET_FORMAT) {
-            return Err(bad(format!("not a {DATASET_FORMAT} file")));
+        match meta.get("format").map(String::as_str) {
+            Some(DATASET_FORMAT) => {}
+            Some(other) => return Err(bad(format!("format {other:?} is not {DATASET_FORMAT:?}; collect it again"))),
+            None => return Err(bad(format!("not a {DATASET_FORMAT} file"))),
         }
         let get = |k: &str| meta.get(k).cloned().ok_or_else(|| bad(format!("missing metadata `{k}`")));
         let input_dim: usize = get("input_dim")?.parse().map_err(|_| bad("bad input_dim".into()))?;
         let target_dim: usize = get("target_dim")?.parse().map_err(|_| bad("bad target_dim".into()))?;
+        if input_dim == 0 || target_dim == 0 {
+            return Err(bad(format!("input_dim {input_dim} and target_dim {target_dim} must be positive")));
+        }
+        metampc_core::limits::width("input_dim", input_dim)?;
+        metampc_core::limits::width("target_dim", target_dim)?;
+        let stored = get("checksum")?;
         let descriptions: Vec<String> = serde_json::from_str(&get("tasks")?)?;
         let tensors = SafeTensors::deserialize(&bytes).map_err(|e| bad(e.to_string()))?;
-        let read = |name: &str, width: usize| -> Result<Vec<f64>> {
+        if tensors.len() != 2 * descriptions.len() {
+            return Err(bad(format!("{} tensors for {} tasks", tensors.len(), descriptions.len())));
+        }
+        let mut checksum = metampc_core::files::FNV_OFFSET;
+        let mut read = |name: &str, width: usize| -> Result<Vec<f64>> {
             let view = tensors.tensor(name).map_err(|_| bad(format!("missing tensor {name}")))?;
             if view.dtype() != Dtype::F64 || view.shape().len() != 2 || view.shape()[1] != width {
                 return Err(bad(format!("tensor {name} has dtype {:?} and shape {:?}", view.dtype(), view.shape())));
             }
-            Ok(view.data().chunks_exact(8).map(|c| f64::from_le_bytes(c.try_into().unwrap_or([0; 8]))).collect())
+            if view.data().len() != view.shape()[0] * width * 8 {
+                return Err(bad(format!(
+                    "tensor {name} holds {} bytes for shape {:?}",
+                    view.data().len(),
+                    view.shape()
+                )));
+            }
+            metampc_core::files::fnv1a_extend(&mut checksum, view.data());
+            Ok(view
+                .data()
+                .chunks_exact(8)
+                .map(|c| f64::from_le_bytes([c[0], c[1], c[2], c[3], c[4], c[5], c[6], c[7]]))
+                .collect())
         };
         let mut tasks = Vec::with_capacity(descriptions.len());
         for (i, description) in descriptions.into_iter().enumerate() {
             let inputs = read(&format!("task{i:03}.inputs"), input_dim)?;
             let targets = read(&format!("task{i:03}.targets"), target_dim)?;
-            if inputs.len() / input_dim != targets.len() / target_dim {
-                return Err(bad(format!("task {i}: inputs and targets have different row counts")));
-            }
             tasks.push(TaskSamples { description, inputs, targets });
         }
-        Ok(Self { system: get("system")?, input_dim, target_dim, tasks, config: get("config")? })
+        if stored != format!("{checksum:016x}") {
+            return Err(bad(format!(
+                "checksum mismatch (stored {stored}, computed {checksum:016x}): the file is corrupted"
+            )));
+        }
+        let d = Self { system: get("system")?, input_dim, target_dim, tasks, config: get("config")? };
+        d.validate().map_err(|e| bad(e.to_string()))?;
+        Ok(d)
     }
 }
 
@@ -232,6 +299,8 @@ pub fn collect_robot_tasks<R: Robot>(
     let (stage, done) = (format!("data {}", robot.name()), AtomicU64::new(0));
     let nominal = robot.model(&robot.nominal_params())?;
     let (n, m) = (nominal.state_dim(), nominal.input_dim());
+    config.validate(n)?;
+    metampc_core::limits::count("tasks", tasks.len())?;
     let rows = nominal.velocity_rows().to_vec();
     let collected: Vec<Result<TaskSamples>> = tasks
         .par_iter()
@@ -376,6 +445,7 @@ impl Default for VanDerPolCollection {
 /// Collects the Van der Pol dataset: per task `mu`, trajectories from `x0 ~ U(-2, 2)^2`
 /// integrated by RK4 at `dt`, measured with noise, labelled against the nominal `mu`.
 pub fn collect_van_der_pol(config: &VanDerPolCollection) -> Result<Dataset> {
+    config.validate()?;
     let dist = InitialStateDistribution::van_der_pol_training();
     let nominal = VanDerPol::new(VanDerPolParams { mu: config.mu_nominal, with_input: false })?;
     let mut tasks = Vec::with_capacity(config.mus.len());

@@ -6,9 +6,15 @@ pub enum ExperimentError {
     /// A setting outside its range.
     #[error(transparent)]
     InvalidSetting(#[from] metampc_core::InvalidSetting),
+    /// A size above its documented limit (see `metampc_core::limits`).
+    #[error(transparent)]
+    Limit(#[from] metampc_core::LimitExceeded),
     /// A dataset or cache file that cannot be used.
     #[error("dataset/cache error: {0}")]
     Data(String),
+    /// A save refused (the target is not a regular file), or a file too large to read.
+    #[error(transparent)]
+    File(#[from] metampc_core::FileError),
     /// File-system failure.
     #[error("i/o error on {path}: {source}")]
     Io {

@@ -20,6 +20,7 @@ pub mod progress;
 pub mod report;
 pub mod robots;
 pub mod systems;
+pub mod validate;
 pub mod vanderpol;
 
 pub use error::{ExperimentError, Result};

@@ -67,7 +67,7 @@ pub struct MetaTrainingConfig {
 }
 
 impl MetaTrainingConfig {
-    fn maml(&self) -> MamlConfig {
+    pub(crate) fn maml(&self) -> MamlConfig {
         MamlConfig {
             inner_lr: self.inner_lr,
             inner_steps: self.inner_steps,
@@ -150,15 +150,13 @@ impl Checkpoint {
             ("checksum".to_string(), format!("{:016x}", fnv(&all))),
         ]);
         let bytes = safetensors::serialize(views, Some(metadata)).map_err(bad)?;
-        let tmp = path.with_extension("tmp");
-        std::fs::write(&tmp, bytes).map_err(io_error(&tmp))?;
-        std::fs::rename(&tmp, path).map_err(io_error(path))
+        Ok(metampc_core::files::replace_file(path, &bytes)?)
     }
 
     /// The checkpoint at `path` if it is one of this run (`key`, `sizes`) and reads back
     /// intact; otherwise why not.
     fn load(path: &Path, key: u64, sizes: &[usize]) -> std::result::Result<Self, String> {
-        let bytes = std::fs::read(path).map_err(|e| e.to_string())?;
+        let bytes = metampc_core::files::read_file(path).map_err(|e| e.to_string())?;
         let st = SafeTensors::deserialize(&bytes).map_err(|e| e.to_string())?;
         let (_, header) = SafeTensors::read_metadata(&bytes).map_err(|e| e.to_string())?;
         let meta = header.metadata().clone().unwrap_or_default();
@@ -206,6 +204,7 @@ pub fn meta_train(
     cache_dir: &Path,
     progress: &dyn Progress,
 ) -> Result<MetaTrainingOutcome> {
+    config.validate()?;
     let key = config.cache_key(dataset)?;
     let path = cache_dir.join(format!("{name}-meta-{key:016x}.safetensors"));
     if path.exists() {
@@ -224,10 +223,14 @@ pub fn meta_train(
                     resumed_from: None,
                 });
             }
-            _ => {
-                progress
-                    .message(&format!("meta-training {name}: cache entry {} unusable, training again", path.display()));
-            }
+            Ok(_) => progress.message(&format!(
+                "warning: meta-training {name}: cache entry {} is of other settings, training again",
+                path.display()
+            )),
+            Err(e) => progress.message(&format!(
+                "warning: meta-training {name}: cache entry {} unusable ({e}), training again",
+                path.display()
+            )),
         }
     }
     std::fs::create_dir_all(cache_dir).map_err(io_error(cache_dir))?;
@@ -328,15 +331,22 @@ pub fn cached_dataset(
 ) -> Result<(Dataset, bool)> {
     let versioned = format!("{PIPELINE_VERSION}|{DATA_CODE}|{key}");
     let path = cache_dir.join(format!("{name}-data-{:016x}.safetensors", fnv(versioned.as_bytes())));
-    if let Ok(d) = Dataset::load(&path) {
-        if d.config == key {
-            progress.message(&format!(
-                "data {name}: cached, loaded {} ({} samples in {} tasks)",
-                path.display(),
-                d.total_samples(),
-                d.tasks.len()
-            ));
-            return Ok((d, true));
+    if path.exists() {
+        match Dataset::load(&path) {
+            Ok(d) if d.config == key => {
+                progress.message(&format!(
+                    "data {name}: cached, loaded {} ({} samples in {} tasks)",
+                    path.display(),
+                    d.total_samples(),
+                    d.tasks.len()
+                ));
+                return Ok((d, true));
+            }
+            Ok(_) => progress.message(&format!(
+                "warning: data {name}: cache entry {} holds other settings, collecting again",
+                path.display()
+            )),
+            Err(e) => progress.message(&format!("warning: data {name}: cache entry unusable ({e}), collecting again")),
         }
     }
     let started = Instant::now();

@@ -381,6 +381,7 @@ pub fn quadrotor_tracking_init(
 /// `timings` holds each system's own wall time, then `meta-learned initializations` for the
 /// whole (less than their sum).
 pub fn meta_inits(config: &PaperConfig, cache_dir: &Path, progress: &dyn Progress) -> Result<MetaInits> {
+    config.validate()?;
     type Timed = Result<((Mlp, MetaSummary), f64)>;
     let timed = |init: &(dyn Fn() -> Result<(Mlp, MetaSummary)> + Sync)| -> Timed {
         let clock = Instant::now();

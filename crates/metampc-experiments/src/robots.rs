@@ -264,6 +264,7 @@ pub fn run<R: Robot>(
     meta_init: &Mlp,
     progress: &dyn Progress,
 ) -> Result<RobotExperimentResult> {
+    config.validate()?;
     let system = robot.experiment();
     let (stage, done) = (format!("trials {system}"), AtomicU64::new(0));
     let jobs: Vec<(usize, u64)> = (0..config.controllers.len())

@@ -123,6 +123,7 @@ type TrialOutcome = (Vec<f64>, Vec<Segment>, Vec<[f64; 3]>);
 
 /// Runs the experiment with the meta-learned initialization `meta_init` ([2, 64, 64, 1]).
 pub fn run(config: &VanDerPolConfig, meta_init: &Mlp) -> Result<VanDerPolResult> {
+    config.validate()?;
     let jobs: Vec<(Variant, usize)> =
         Variant::ALL.iter().flat_map(|&v| (0..config.trials).map(move |t| (v, t))).collect();
     let outcomes: Vec<Result<TrialOutcome>> =

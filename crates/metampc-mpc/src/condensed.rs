@@ -79,6 +79,8 @@ impl CondensedQp {
         settings.validate()?;
         let (n, m, horizon) = (ocp.n, ocp.m, ocp.horizon);
         let nu = horizon * m;
+        metampc_core::limits::elements("condensed QP (horizon x input_dim)^2", &[nu, nu])?;
+        metampc_core::limits::elements("condensed QP sensitivities", &[horizon * n, nu + path_dim])?;
         let soft_components: Vec<usize> = match &ocp.soft_box {
             Some(s) => (0..n).filter(|&i| s.bounds.lower[i].is_finite() || s.bounds.upper[i].is_finite()).collect(),
             None => Vec::new(),

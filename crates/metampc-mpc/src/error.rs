@@ -13,6 +13,9 @@ pub enum MpcError {
     /// A setting of the solver outside its range.
     #[error(transparent)]
     InvalidSetting(#[from] InvalidSetting),
+    /// A size above its documented limit (see `metampc_core::limits`).
+    #[error(transparent)]
+    Limit(#[from] metampc_core::LimitExceeded),
     /// A buffer of the wrong length.
     #[error(transparent)]
     ShapeMismatch(#[from] LengthMismatch),

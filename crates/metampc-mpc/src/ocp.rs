@@ -16,6 +16,7 @@
 //! feasible whatever the measured state. Bounds may be infinite component-wise (no row is made
 //! for an infinite bound).
 
+use metampc_core::limits;
 use metampc_dynamics::QuadrotorParams;
 
 use crate::error::{MpcError, Result};
@@ -124,18 +125,22 @@ impl Ocp {
     }
 
     /// A builder for a problem with `n` states and `m` inputs.
+    ///
+    /// `n` and `m` are at most [`metampc_core::limits::MAX_DIM`] (checked by `build`; the default
+    /// weights are not allocated above it).
     pub fn builder(n: usize, m: usize) -> OcpBuilder {
+        let within = |d: usize| if d <= metampc_core::limits::MAX_DIM { d } else { 0 };
         OcpBuilder {
             n,
             m,
             horizon: 20,
             dt: 0.05,
             rk4_substeps: 1,
-            q: diag(&vec![1.0; n]),
-            r: diag(&vec![1.0; m]),
+            q: diag(&vec![1.0; within(n)]),
+            r: diag(&vec![1.0; within(m)]),
             q_terminal: None,
-            u_min: vec![f64::NEG_INFINITY; m],
-            u_max: vec![f64::INFINITY; m],
+            u_min: vec![f64::NEG_INFINITY; within(m)],
+            u_max: vec![f64::INFINITY; within(m)],
             state_box: None,
             soft_box: None,
         }
@@ -206,6 +211,12 @@ pub fn diag(d: &[f64]) -> Vec<f64> {
     m
 }
 
+/// `diag(d)`, or nothing when `d` is longer than [`limits::MAX_DIM`] (then `build` refuses the
+/// weight's size instead of the `d.len()^2` entries being allocated).
+fn bounded_diag(d: &[f64]) -> Vec<f64> {
+    if d.len() <= limits::MAX_DIM { diag(d) } else { Vec::new() }
+}
+
 /// Builder of [`Ocp`]; `build` validates every setting.
 #[derive(Clone, Debug)]
 pub struct OcpBuilder {
@@ -246,7 +257,7 @@ impl OcpBuilder {
     }
     /// Diagonal stage state weight.
     pub fn state_weight_diag(self, d: &[f64]) -> Self {
-        let q = diag(d);
+        let q = bounded_diag(d);
         self.state_weight(&q)
     }
     /// Full stage input weight `R`.
@@ -256,7 +267,7 @@ impl OcpBuilder {
     }
     /// Diagonal stage input weight.
     pub fn input_weight_diag(self, d: &[f64]) -> Self {
-        let r = diag(d);
+        let r = bounded_diag(d);
         self.input_weight(&r)
     }
     /// Full terminal weight `Q_N` (default: `Q`).
@@ -266,7 +277,7 @@ impl OcpBuilder {
     }
     /// Diagonal terminal weight.
     pub fn terminal_weight_diag(self, d: &[f64]) -> Self {
-        let q = diag(d);
+        let q = bounded_diag(d);
         self.terminal_weight(&q)
     }
     /// Input box.
@@ -287,13 +298,19 @@ impl OcpBuilder {
         self
     }
 
-    /// The validated problem.
+    /// The validated problem: every size within [`metampc_core::limits`] (`MAX_DIM`,
+    /// `MAX_HORIZON`, `MAX_SUBSTEPS`, and `horizon (n + m)^2 <= MAX_ELEMENTS`).
     pub fn build(self) -> Result<Ocp> {
         let (n, m) = (self.n, self.m);
         let invalid = |reason: String| Err(MpcError::InvalidOcp(reason));
         if n == 0 {
             return invalid("the state dimension must be positive".into());
         }
+        limits::dim("state_dim", n)?;
+        limits::dim("input_dim", m)?;
+        limits::horizon("horizon", self.horizon)?;
+        limits::substeps("rk4_substeps", self.rk4_substeps)?;
+        limits::elements("horizon x (state_dim + input_dim)^2", &[self.horizon, n + m, n + m])?;
         if self.horizon == 0 {
             return invalid("the horizon must have at least one interval".into());
         }

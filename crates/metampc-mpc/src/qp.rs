@@ -79,10 +79,10 @@ impl QpSettings {
     }
     /// Checks every setting.
     pub fn validate(&self) -> Result<()> {
-        if !(self.tolerance.is_finite() && self.tolerance > 0.0) {
+        if !(self.tolerance > 0.0 && self.tolerance < 1.0) {
             return Err(MpcError::from(InvalidSetting::new(
                 "qp tolerance",
-                format!("{} must be positive", self.tolerance),
+                format!("{} must be in (0, 1)", self.tolerance),
             )));
         }
         if self.max_iterations == 0 {

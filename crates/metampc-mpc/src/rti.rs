@@ -258,7 +258,7 @@ impl<D: Dynamics> RtiSolver<D> {
             )));
         }
         dynamics.reserve_batch(horizon);
-        let nc = constraint.as_ref().map_or(0, |c| c.dim());
+        let nc = metampc_core::limits::dim("path constraint dim", constraint.as_ref().map_or(0, |c| c.dim()))?;
         let qp: Box<dyn QpBackend> = match settings.qp_form.resolve_for(&ocp, nc) {
             QpForm::Riccati if !RiccatiQp::supports(&ocp, nc) => {
                 return Err(MpcError::from(InvalidSetting::new(

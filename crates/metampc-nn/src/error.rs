@@ -101,6 +101,9 @@ pub enum NnError {
     /// A setting outside its valid range.
     #[error(transparent)]
     InvalidSetting(#[from] InvalidSetting),
+    /// A size above its documented limit (see `metampc_core::limits`).
+    #[error(transparent)]
+    Limit(#[from] metampc_core::LimitExceeded),
     /// An optimizer step whose gradient was not finite; parameters and state are unchanged.
     #[error("refused optimizer step: gradient entry {index} is not finite; parameters unchanged")]
     NonFiniteGradient {
@@ -118,6 +121,9 @@ pub enum NnError {
         /// The underlying error.
         source: std::io::Error,
     },
+    /// A save refused (the target is not a regular file) or failed.
+    #[error(transparent)]
+    File(#[from] metampc_core::FileError),
     /// A kernel path this CPU cannot run was requested.
     #[error(transparent)]
     UnsupportedSimd(#[from] metampc_core::simd::UnsupportedSimd),

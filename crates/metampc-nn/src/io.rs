@@ -7,9 +7,11 @@
 //! (FNV-1a over the parameters' little-endian bytes), plus any caller metadata.
 //!
 //! Loading checks everything it can: the safetensors header (a truncated file fails here), the
-//! dtype (f64, or f32 from torch, widened), every shape against `layer_sizes`, the checksum (a
-//! corrupted payload fails here), finiteness of every weight, and, with [`load_into`], that the
-//! file's architecture is the one expected.
+//! `format` (absent in files torch wrote; any other value is refused), `layer_sizes` against the
+//! limits of [`metampc_core::limits`], the dtype (f64, or f32 from torch, widened), every
+//! tensor's shape and byte length against `layer_sizes` *before* anything is allocated, the
+//! checksum (a corrupted payload fails here), finiteness of every weight, and, with
+//! [`load_into`], that the file's architecture is the one expected.
 
 use std::collections::HashMap;
 use std::path::Path;
@@ -78,6 +80,10 @@ pub fn from_bytes(bytes: &[u8]) -> Result<(Mlp, HashMap<String, String>)> {
     })?;
     let tensors = SafeTensors::deserialize(bytes).map_err(|e| invalid(format!("{e}; the file may be truncated")))?;
     let metadata = header.metadata().clone().unwrap_or_default();
+    // Files written by torch carry no `format`; a file that names one must name this one.
+    if let Some(format) = metadata.get("format").filter(|f| *f != FORMAT) {
+        return Err(invalid(format!("format {format:?} is not {FORMAT:?} (a newer metampc, or not metampc weights)")));
+    }
     let activation = match metadata.get("activation") {
         Some(name) => Activation::from_name(name).ok_or_else(|| invalid(format!("unknown activation {name:?}")))?,
         None => {
@@ -98,11 +104,18 @@ pub fn from_bytes(bytes: &[u8]) -> Result<(Mlp, HashMap<String, String>)> {
             tensors.len()
         )));
     }
-    let mut params = vec![0.0; arch.num_params()];
+    // The metadata must agree with the tensors themselves (names, shapes, dtypes, byte lengths)
+    // before the parameter vector is allocated: a small file cannot claim a huge network.
+    let mut views = Vec::with_capacity(expected_tensors);
     for l in 0..arch.num_layers() {
         let (fan_in, fan_out) = (sizes[l], sizes[l + 1]);
-        read_tensor(&tensors, &format!("{}.weight", 2 * l), &[fan_out, fan_in], &mut params[arch.weight_range(l)])?;
-        read_tensor(&tensors, &format!("{}.bias", 2 * l), &[fan_out], &mut params[arch.bias_range(l)])?;
+        views.push(checked_view(&tensors, &format!("{}.weight", 2 * l), &[fan_out, fan_in])?);
+        views.push(checked_view(&tensors, &format!("{}.bias", 2 * l), &[fan_out])?);
+    }
+    let mut params = vec![0.0; arch.num_params()];
+    for l in 0..arch.num_layers() {
+        read_tensor(&views[2 * l], &mut params[arch.weight_range(l)]);
+        read_tensor(&views[2 * l + 1], &mut params[arch.bias_range(l)]);
     }
     if let Some(stored) = metadata.get("checksum") {
         let actual = format!("{:016x}", checksum(&params));
@@ -138,7 +151,8 @@ fn infer_sizes(tensors: &SafeTensors<'_>) -> Result<Vec<usize>> {
     Ok(sizes)
 }
 
-fn read_tensor(tensors: &SafeTensors<'_>, name: &str, shape: &[usize], out: &mut [f64]) -> Result<()> {
+/// The tensor `name`, checked to be F64 or F32 of `shape` with exactly the bytes that implies.
+fn checked_view<'a>(tensors: &'a SafeTensors<'a>, name: &str, shape: &[usize]) -> Result<TensorView<'a>> {
     let view = tensors.tensor(name).map_err(|_| invalid(format!("missing tensor {name}")))?;
     if view.shape() != shape {
         return Err(NnError::ArchitectureMismatch {
@@ -146,39 +160,43 @@ fn read_tensor(tensors: &SafeTensors<'_>, name: &str, shape: &[usize], out: &mut
             actual: format!("{:?}", view.shape()),
         });
     }
-    let data = view.data();
-    match view.dtype() {
-        Dtype::F64 => {
-            for (o, chunk) in out.iter_mut().zip(data.chunks_exact(8)) {
-                *o = f64::from_le_bytes(chunk.try_into().map_err(|_| invalid("short tensor"))?);
-            }
-        }
-        Dtype::F32 => {
-            for (o, chunk) in out.iter_mut().zip(data.chunks_exact(4)) {
-                *o = f64::from(f32::from_le_bytes(chunk.try_into().map_err(|_| invalid("short tensor"))?));
-            }
-        }
-        other => {
-            return Err(invalid(format!("tensor {name} has dtype {other:?}; expected F64 or F32")));
-        }
+    let width = match view.dtype() {
+        Dtype::F64 => 8,
+        Dtype::F32 => 4,
+        other => return Err(invalid(format!("tensor {name} has dtype {other:?}; expected F64 or F32"))),
+    };
+    let needed = shape.iter().product::<usize>() * width;
+    if view.data().len() != needed {
+        return Err(invalid(format!("tensor {name} holds {} bytes, its shape needs {needed}", view.data().len())));
     }
-    Ok(())
+    Ok(view)
 }
 
-/// Saves `mlp` to `path` (written to a sibling temporary file, then renamed into place).
+/// Widens the checked tensor `view` into `out` (whose length its shape gives).
+fn read_tensor(view: &TensorView<'_>, out: &mut [f64]) {
+    let data = view.data();
+    if view.dtype() == Dtype::F64 {
+        for (o, chunk) in out.iter_mut().zip(data.chunks_exact(8)) {
+            *o = f64::from_le_bytes([chunk[0], chunk[1], chunk[2], chunk[3], chunk[4], chunk[5], chunk[6], chunk[7]]);
+        }
+    } else {
+        for (o, chunk) in out.iter_mut().zip(data.chunks_exact(4)) {
+            *o = f64::from(f32::from_le_bytes([chunk[0], chunk[1], chunk[2], chunk[3]]));
+        }
+    }
+}
+
+/// Saves `mlp` to `path` (written to a temporary sibling, then renamed into place; see
+/// [`metampc_core::files::replace_file`]: only a regular file is replaced, and a failed save
+/// leaves no temporary file).
 pub fn save(mlp: &Mlp, path: impl AsRef<Path>) -> Result<()> {
     save_with_metadata(mlp, path, &HashMap::new())
 }
 
 /// Saves `mlp` with extra metadata.
 pub fn save_with_metadata(mlp: &Mlp, path: impl AsRef<Path>, extra: &HashMap<String, String>) -> Result<()> {
-    let path = path.as_ref();
     let bytes = to_bytes(mlp, extra)?;
-    let io_err = |source| NnError::Io { path: path.display().to_string(), source };
-    let mut tmp = path.as_os_str().to_owned();
-    tmp.push(".tmp");
-    std::fs::write(&tmp, &bytes).map_err(io_err)?;
-    std::fs::rename(&tmp, path).map_err(io_err)
+    Ok(metampc_core::files::replace_file(path.as_ref(), &bytes)?)
 }
 
 /// Loads an MLP (any architecture) from `path`.
@@ -189,7 +207,10 @@ pub fn load(path: impl AsRef<Path>) -> Result<Mlp> {
 /// Loads an MLP and its extra metadata from `path`.
 pub fn load_with_metadata(path: impl AsRef<Path>) -> Result<(Mlp, HashMap<String, String>)> {
     let path = path.as_ref();
-    let bytes = std::fs::read(path).map_err(|source| NnError::Io { path: path.display().to_string(), source })?;
+    let bytes = metampc_core::files::read_file(path).map_err(|e| match e {
+        metampc_core::FileError::Io { path, source } => NnError::Io { path, source },
+        other => NnError::File(other),
+    })?;
     from_bytes(&bytes)
 }
 

@@ -23,7 +23,7 @@
 //! consecutive samples of one episode, the query the K after them.
 
 use metampc_core::Rng;
-use metampc_core::{InvalidSetting, NonFinite};
+use metampc_core::{InvalidSetting, NonFinite, limits};
 use rayon::prelude::*;
 
 use crate::error::{NnError, Result, Shape, check_finite};
@@ -163,6 +163,11 @@ impl MamlConfig {
         if self.inner_steps == 0 {
             return Err(NnError::from(InvalidSetting::value("inner_steps", "0", "must be at least 1")));
         }
+        limits::iterations("inner_steps", self.inner_steps)?;
+        limits::count("support_size", self.support_size)?;
+        limits::count("query_size", self.query_size)?;
+        limits::count("tasks_per_batch", self.tasks_per_batch)?;
+        limits::threads("threads", self.threads)?;
         if self.support_size == 0 || self.query_size == 0 {
             return Err(NnError::from(InvalidSetting::value(
                 "support_size/query_size",
@@ -397,6 +402,20 @@ impl Maml {
     /// meta-batch up front.
     pub fn new(arch: &Architecture, config: MamlConfig) -> Result<Self> {
         config.validate()?;
+        // What the meta-batch's slots allocate up front: inner trajectories and workspaces.
+        let p = arch.num_params();
+        limits::elements(
+            "tasks_per_batch x inner_steps x parameters",
+            &[config.tasks_per_batch, config.inner_steps, p],
+        )?;
+        limits::elements("tasks_per_batch x parameters", &[config.tasks_per_batch.max(1), 3 * p])?;
+        let widest = arch.sizes().iter().copied().max().unwrap_or(1);
+        let samples = config.support_size + config.query_size;
+        limits::elements(
+            "tasks_per_batch x (support + query) x widest layer",
+            &[config.tasks_per_batch.max(1), samples, widest],
+        )?;
+        arch.check_batch(config.support_size.max(config.query_size))?;
         let pool = if config.threads > 1 {
             Some(rayon::ThreadPoolBuilder::new().num_threads(config.threads).build().map_err(|_| {
                 NnError::from(InvalidSetting::value(
@@ -739,6 +758,7 @@ impl FineTuner {
         steps: usize,
         mut best: Option<&mut [f64]>,
     ) -> Result<FitReport> {
+        limits::iterations("steps", steps)?;
         let loss_before =
             arch.loss_and_gradient(params, &mut self.ws, samples.inputs, samples.targets, self.loss, &mut self.grads)?;
         let batch = samples.inputs.len() / arch.input_dim();

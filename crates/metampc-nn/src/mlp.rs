@@ -27,7 +27,7 @@
 
 use std::ops::Range;
 
-use metampc_core::{Rng, copy_checked};
+use metampc_core::{Rng, copy_checked, limits};
 
 use crate::activation::Activation;
 use crate::error::{NnError, Result, Shape, check_finite};
@@ -55,7 +55,9 @@ pub struct Architecture {
 impl Architecture {
     /// An architecture with layer sizes `sizes` (input first, output last) and hidden activation.
     ///
-    /// Needs at least two sizes (one linear layer), all positive.
+    /// Needs at least two sizes (one linear layer), all positive, each at most
+    /// [`limits::MAX_LAYER_WIDTH`], at most [`limits::MAX_LAYERS`] layers and
+    /// [`limits::MAX_PARAMS`] parameters.
     pub fn new(sizes: &[usize], activation: Activation) -> Result<Self> {
         if sizes.len() < 2 {
             return Err(NnError::InvalidArchitecture {
@@ -69,6 +71,13 @@ impl Architecture {
                 reason: "every layer must have at least one unit",
             });
         }
+        limits::at_most("number of linear layers", sizes.len() - 1, "MAX_LAYERS", limits::MAX_LAYERS)?;
+        for &size in sizes {
+            limits::width("layer size", size)?;
+        }
+        // Each product is below 2^32 and there are at most 64 of them: no overflow below.
+        let total: usize = sizes.windows(2).map(|p| p[0] * p[1] + p[1]).sum();
+        limits::at_most("number of parameters", total, "MAX_PARAMS", limits::MAX_PARAMS)?;
         let mut layers = Vec::with_capacity(sizes.len() - 1);
         let mut offset = 0;
         for pair in sizes.windows(2) {
@@ -114,6 +123,15 @@ impl Architecture {
     pub fn bias_range(&self, layer: usize) -> Range<usize> {
         let l = &self.layers[layer];
         l.bias..l.bias + l.fan_out
+    }
+    /// `Err` unless a [`Workspace`] for batches of `capacity` samples stays within
+    /// [`limits::MAX_ELEMENTS`] numbers per buffer; check before [`Workspace::new`] with a batch
+    /// size from a caller.
+    pub fn check_batch(&self, capacity: usize) -> Result<()> {
+        let widest = self.widest();
+        limits::elements("batch x widest layer", &[capacity, widest])?;
+        limits::elements("batch x outputs x widest layer (Jacobian buffers)", &[capacity, self.output_dim(), widest])?;
+        Ok(())
     }
     fn widest(&self) -> usize {
         self.sizes.iter().copied().max().unwrap_or(1)

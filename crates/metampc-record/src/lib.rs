@@ -42,6 +42,12 @@ pub enum RecordError {
     /// The MCAP library refused.
     #[error("mcap error: {0}")]
     Mcap(#[from] mcap::McapError),
+    /// The file is not a regular file or is too large to read.
+    #[error(transparent)]
+    File(#[from] metampc_core::FileError),
+    /// The MCAP library panicked on a malformed file (caught: see [`read_recording`]).
+    #[error("malformed recording: the mcap reader failed ({0})")]
+    Malformed(String),
     /// A message could not be encoded or decoded.
     #[error("json error: {0}")]
     Json(#[from] serde_json::Error),
@@ -193,6 +199,7 @@ impl Recorder {
         if let Some(parent) = path.parent().filter(|p| !p.as_os_str().is_empty()) {
             std::fs::create_dir_all(parent).map_err(io)?;
         }
+        metampc_core::files::check_replaceable(&path)?;
         let file = File::create(&path).map_err(io)?;
         let options = mcap::WriteOptions::new().compression(None).profile("").library("metampc");
         let mut writer = options.create(BufWriter::new(file))?;
@@ -309,28 +316,42 @@ pub struct ReadMessage {
     pub value: serde_json::Value,
 }
 
-/// Reads every message of a recording (for tests and tools); fails on a malformed file.
+/// Runs `read` on the bytes of `path` with a guard around the mcap crate: a panic inside it
+/// (a record whose length field overflows, say) becomes [`RecordError::Malformed`].
+fn guarded<T>(path: &Path, read: impl FnOnce(&[u8]) -> Result<T>) -> Result<T> {
+    let bytes = metampc_core::files::read_file(path)?;
+    std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| read(&bytes))).unwrap_or_else(|panic| {
+        let message = panic
+            .downcast_ref::<&str>()
+            .map(|s| s.to_string())
+            .or_else(|| panic.downcast_ref::<String>().cloned())
+            .unwrap_or_else(|| "panic".into());
+        Err(RecordError::Malformed(message))
+    })
+}
+
+/// Reads every message of a recording (for tests and tools); fails on a malformed file. The
+/// mcap reader checks the magic bytes and the chunk CRCs; a panic inside it is caught and
+/// reported as [`RecordError::Malformed`].
 pub fn read_recording(path: impl AsRef<Path>) -> Result<Vec<ReadMessage>> {
-    let path = path.as_ref();
-    let bytes = std::fs::read(path).map_err(|source| RecordError::Io { path: path.display().to_string(), source })?;
-    let mut out = Vec::new();
-    for message in mcap::MessageStream::new(&bytes)? {
-        let message = message?;
-        let value: serde_json::Value = serde_json::from_slice(&message.data)?;
-        out.push(ReadMessage {
-            topic: message.channel.topic.clone(),
-            schema: message.channel.schema.as_ref().map(|s| s.name.clone()).unwrap_or_default(),
-            log_time: message.log_time,
-            value,
-        });
-    }
-    Ok(out)
+    guarded(path.as_ref(), |bytes| {
+        let mut out = Vec::new();
+        for message in mcap::MessageStream::new(bytes)? {
+            let message = message?;
+            let value: serde_json::Value = serde_json::from_slice(&message.data)?;
+            out.push(ReadMessage {
+                topic: message.channel.topic.clone(),
+                schema: message.channel.schema.as_ref().map(|s| s.name.clone()).unwrap_or_default(),
+                log_time: message.log_time,
+                value,
+            });
+        }
+        Ok(out)
+    })
 }
 
 /// The summary (channels, schemas, statistics) of a finished recording: `Ok(None)` if the file
 /// has no summary section, i.e. was not finished.
 pub fn read_summary(path: impl AsRef<Path>) -> Result<Option<mcap::Summary>> {
-    let path = path.as_ref();
-    let bytes = std::fs::read(path).map_err(|source| RecordError::Io { path: path.display().to_string(), source })?;
-    Ok(mcap::Summary::read(&bytes)?)
+    guarded(path.as_ref(), |bytes| Ok(mcap::Summary::read(bytes)?))
 }

@@ -45,6 +45,7 @@ impl AnalyticPlant<CartPole> {
     /// The analytic twin of [`crate::RapierCartPole`] with `config` (friction must be off: the
     /// paper's model is frictionless).
     pub fn cartpole(config: &CartPoleConfig, settings: PlantSettings) -> Result<Self> {
+        config.validate()?;
         if config.cart_friction != 0.0 || config.pole_damping != 0.0 {
             return Err(crate::SimError::from(InvalidSetting::new(
                 "friction",

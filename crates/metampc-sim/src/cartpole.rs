@@ -41,12 +41,12 @@ impl Default for CartPoleConfig {
 }
 
 impl CartPoleConfig {
-    fn validate(&self) -> Result<()> {
+    pub(crate) fn validate(&self) -> Result<()> {
         self.params.validate()?;
-        if !(self.force_limit > 0.0) {
+        if !(self.force_limit > 0.0 && self.force_limit.is_finite()) {
             return Err(SimError::from(InvalidSetting::new(
                 "force_limit",
-                format!("{} must be positive", self.force_limit),
+                format!("{} must be positive and finite", self.force_limit),
             )));
         }
         for (name, v) in [("cart_friction", self.cart_friction), ("pole_damping", self.pole_damping)] {

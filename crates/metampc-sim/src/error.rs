@@ -16,6 +16,9 @@ pub enum SimError {
     /// A physical parameter or setting outside its range.
     #[error(transparent)]
     InvalidSetting(#[from] InvalidSetting),
+    /// A size above its documented limit (see `metampc_core::limits`).
+    #[error(transparent)]
+    Limit(#[from] metampc_core::LimitExceeded),
     /// A step after the episode ended (reset first).
     #[error("the episode has ended ({0}); call reset")]
     EpisodeOver(String),

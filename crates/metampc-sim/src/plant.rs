@@ -67,6 +67,7 @@ impl PlantSettings {
         if self.substeps == 0 {
             return Err(SimError::from(InvalidSetting::new("substeps", "must be at least 1")));
         }
+        metampc_core::limits::substeps("substeps", self.substeps)?;
         if !self.noise_std.is_empty() {
             if self.noise_std.len() != n {
                 return Err(SimError::from(LengthMismatch {
@@ -87,8 +88,19 @@ impl PlantSettings {
                 format!("needs {n} lower and {n} upper bounds or none"),
             )));
         }
-        Ok(())
+        check_interval("state box", &self.state_lower, &self.state_upper)
     }
+}
+
+/// `Err` unless every `[lower[i], upper[i]]` is an interval: no NaN, `lower <= upper`, and not
+/// empty at infinity.
+pub(crate) fn check_interval(what: &'static str, lower: &[f64], upper: &[f64]) -> Result<()> {
+    for (i, (&lo, &hi)) in lower.iter().zip(upper).enumerate() {
+        if !(lo <= hi) || lo == f64::INFINITY || hi == f64::NEG_INFINITY {
+            return Err(SimError::from(InvalidSetting::new(what, format!("[{lo}, {hi}] at {i} is not an interval"))));
+        }
+    }
+    Ok(())
 }
 
 /// Why an episode ended.
@@ -168,7 +180,17 @@ pub(crate) struct PlantCore {
 
 impl PlantCore {
     pub fn new(settings: PlantSettings, n: usize, lower: Vec<f64>, upper: Vec<f64>) -> Result<Self> {
+        metampc_core::limits::dim("state_dim", n)?;
+        metampc_core::limits::dim("input_dim", lower.len())?;
         settings.validate(n)?;
+        if lower.len() != upper.len() {
+            return Err(SimError::from(LengthMismatch {
+                what: "input upper bounds",
+                expected: lower.len(),
+                actual: upper.len(),
+            }));
+        }
+        check_interval("input bounds", &lower, &upper)?;
         let rng = Rng::new(settings.noise_seed);
         let m = lower.len();
         Ok(Self {

@@ -1,0 +1,165 @@
+"""Issue 22's crashing calls, each a regression test: every one aborted the process, panicked
+across the boundary, hung, or was silently accepted before. Each now raises a typed error (the
+size limits are in `metampc_core::limits`, listed in docs/decisions.md). The calls that used to
+abort or hang run in a forked child with a timeout, so a regression fails the test instead of
+killing the run."""
+
+import json
+import multiprocessing as mp
+import os
+import struct
+
+import numpy as np
+import pytest
+
+import metampc
+from metampc import ConfigurationError, MetampcError
+
+CTX = mp.get_context("fork")
+
+
+def _child(call, queue):
+    try:
+        call()
+        queue.put(("returned", ""))
+    except MetampcError as e:
+        queue.put((type(e).__name__, str(e)))
+    except BaseException as e:  # noqa: BLE001 - anything else is the failure being looked for
+        queue.put(("untyped " + type(e).__name__, str(e)))
+
+
+def outcome(call, timeout=20.0):
+    """What `call()` does in a forked child: the name of the metampc error it raises,
+    'returned', 'untyped <Exception>', 'killed by signal N' or 'hang'."""
+    queue = CTX.Queue()
+    child = CTX.Process(target=_child, args=(call, queue))
+    child.start()
+    child.join(timeout)
+    if child.is_alive():
+        child.kill()
+        child.join()
+        return "hang", ""
+    if child.exitcode != 0:
+        return f"killed by signal {-child.exitcode}", ""
+    return queue.get(timeout=5)
+
+
+def refused(call, kind="ConfigurationError", text=None):
+    name, message = outcome(call)
+    assert name == kind, f"{name}: {message}"
+    if text is not None:
+        assert text in message, message
+    assert "internal error" not in message, message
+
+
+def mlp(sizes=(3, 8, 2)):
+    return metampc.Mlp(list(sizes), seed=0)
+
+
+def forged_weights(path, layer_sizes):
+    """A 600-byte safetensors file whose metadata claims `layer_sizes`."""
+    tensors = {"0.weight": [2, 3], "0.bias": [2]}
+    header, offset, payload = {}, 0, b""
+    for name, shape in tensors.items():
+        size = 8 * int(np.prod(shape))
+        header[name] = {"dtype": "F64", "shape": shape, "data_offsets": [offset, offset + size]}
+        offset += size
+        payload += b"\0" * size
+    header["__metadata__"] = {"layer_sizes": layer_sizes, "activation": "relu"}
+    text = json.dumps(header).encode()
+    path.write_bytes(struct.pack("<Q", len(text)) + text + payload)
+
+
+def test_weights_files_claiming_huge_networks_are_refused(tmp_path):
+    for sizes in ["[8, 1000000, 1000000, 1000000, 3]", "[3, 18446744073709551615, 2]", "[3, 1000, 2]"]:
+        path = tmp_path / "w.safetensors"
+        forged_weights(path, sizes)
+        name, message = outcome(lambda: metampc.Mlp.load(path))
+        assert name in ("ConfigurationError", "WeightsFileError", "BadInputError"), f"{sizes}: {name} {message}"
+        name, _ = outcome(lambda: mlp((3, 2)).load_weights(path))
+        assert name in ("ConfigurationError", "WeightsFileError", "BadInputError"), sizes
+
+
+def test_weights_format_key_is_honoured(tmp_path):
+    path = tmp_path / "w.safetensors"
+    mlp().save(path)
+    raw = path.read_bytes()
+    (n,) = struct.unpack("<Q", raw[:8])
+    header = json.loads(raw[8 : 8 + n])
+    header["__metadata__"]["format"] = "metampc-mlp/9"
+    text = json.dumps(header).encode()
+    path.write_bytes(struct.pack("<Q", len(text)) + text + raw[8 + n :])
+    with pytest.raises(metampc.WeightsFileError, match="metampc-mlp/9"):
+        metampc.Mlp.load(path)
+
+
+def test_saves_replace_only_regular_files(tmp_path):
+    with pytest.raises(metampc.MetampcIOError, match="not a regular file"):
+        mlp().save(tmp_path)
+    with pytest.raises(metampc.MetampcIOError, match="character device"):
+        mlp().save("/dev/null")
+    with pytest.raises(metampc.MetampcIOError):
+        mlp().save(tmp_path / "missing" / "w.safetensors")
+    assert not [p for p in tmp_path.iterdir() if p.name.endswith(".tmp")]
+    assert os.path.exists("/dev/null") and not os.path.isfile("/dev/null")
+
+
+def test_sizes_from_callers_are_bounded():
+    refused(lambda: metampc.Mlp([3, 10**9, 2]), text="MAX_LAYER_WIDTH")
+    refused(lambda: metampc.Ocp(10**6, 1, np.ones(10**6), np.ones(1)), text="MAX_DIM")
+    refused(lambda: metampc.Ocp(2, 1, np.ones(2), np.ones(1), horizon=10**9), text="MAX_HORIZON")
+    refused(lambda: metampc.Ocp(2, 1, np.ones(2), np.ones(1), horizon=2**63), text="MAX_HORIZON")
+    refused(lambda: metampc.Maml(mlp(), tasks_per_batch=10**9), text="MAX_COUNT")
+    refused(lambda: metampc.Maml(mlp(), threads=2**63), text="MAX_THREADS")
+    refused(lambda: metampc.AdapterConfig(buffer_capacity=10**12), text="MAX_COUNT")
+    x, y = np.zeros((4, 3)), np.zeros((4, 2))
+    refused(lambda: mlp().fit(metampc.Adam(), x, y, steps=10**9), text="MAX_ITERATIONS")
+    d = metampc.Dynamics.cartpole()
+    refused(lambda: d.rk4_step(np.zeros(4), np.zeros(1), 0.02, substeps=10**9), text="MAX_SUBSTEPS")
+
+
+def test_newest_samples_of_an_empty_buffer():
+    adapter = metampc.Adapter(metampc.Dynamics.cartpole(), mlp((5, 8, 2)), 0.02, rows=[1, 3])
+    x, y = adapter.newest_samples(10**9)
+    assert x.shape == (0, 5) and y.shape == (0, 2)
+
+
+def test_plants_refuse_empty_input_boxes():
+    refused(lambda: metampc.Plant.analytic_cartpole(force_limit=-1.0))
+    refused(lambda: metampc.Plant.analytic_cartpole(force_limit=float("nan")))
+    refused(lambda: metampc.Plant.from_dynamics(metampc.Dynamics.cartpole(), [5.0], [1.0]))
+    box = {"state_lower": [float("nan")] * 6, "state_upper": [1.0] * 6}
+    refused(lambda: metampc.Plant.analytic_quadrotor(settings=metampc.PlantSettings(**box)))
+
+
+def test_configs_are_validated_in_depth():
+    vdp = mlp((2, 8, 1))
+    refused(lambda: metampc.run_vanderpol(vdp, {"horizon_steps": 0}))
+    refused(lambda: metampc.run_vanderpol(vdp, {"duration": 1e308}))
+    refused(lambda: metampc.run_vanderpol(vdp, {"duration": -1.0}))
+    refused(lambda: metampc.run_vanderpol(vdp, {"trials": 0}))
+    refused(lambda: metampc.run_vanderpol(vdp, {"label_noise_std": -1.0}))
+    refused(lambda: metampc.run_vanderpol(vdp, {"dt": float("nan")}))
+    cp = mlp((5, 8, 2))
+    refused(lambda: metampc.run_cartpole(cp, {"success_norm": -1.0}))
+    refused(lambda: metampc.run_cartpole(cp, {"duration": 0.0}))
+    refused(lambda: metampc.run_cartpole(cp, {"mpc": {"qp": {"tolerance": 1e308}}}))
+    refused(lambda: metampc.run_cartpole(cp, {"controllers": [{"variant": "nominal", "every_step": False, "colour": 1}]}),
+            text="controllers[0].colour")
+    refused(lambda: metampc.collect_van_der_pol_dataset({"duration": 1e308}))
+    refused(lambda: metampc.collect_van_der_pol_dataset({"noise_std": 1e308}))
+    refused(lambda: metampc.collect_cartpole_dataset({"end_beyond": {"index": 99, "limit": 1.0}}), text="end_beyond.index")
+    refused(lambda: metampc.collect_cartpole_dataset(tasks=[{"cart_mass": 1.0, "pole_mass": 0.1, "half_length": 0.5, "gravity": 9.81, "wheels": 4}]), text="wheels")
+    data = metampc.Dataset("vanderpol", [(np.zeros((4, 2)), np.zeros((4, 1)))])
+    refused(lambda: metampc.meta_train("vanderpol", data, {"layer_sizes": []}, cache_dir="/tmp/none"))
+
+
+def test_zero_width_datasets_are_refused():
+    refused(lambda: metampc.Dataset("x", [(np.zeros((4, 0)), np.zeros((4, 1)))]), kind="BadInputError")
+
+
+def test_malformed_recordings_are_errors(tmp_path):
+    path = tmp_path / "r.mcap"
+    path.write_bytes(b"\x89MCAP0\r\n" + b"\x01" + struct.pack("<Q", 2**64 - 1) + b"\0" * 16)
+    name, message = outcome(lambda: metampc.read_recording(path))
+    assert name == "MetampcIOError", f"{name}: {message}"
