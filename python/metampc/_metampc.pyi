@@ -816,11 +816,14 @@ class SolverStatus:
     Members:
         SOLVED: The QP was solved to tolerance.
         SOLVED_INACCURATE: The QP was solved to reduced accuracy; its step was taken.
+        ACCEPTABLE: A limit stopped the QP at an iterate within the acceptable tolerance; its step
+            was taken, and `StepReport.failure` names the limit (`MAX_ITERATIONS`, `MAX_TIME`).
         FALLBACK: No usable QP step: the shifted previous plan, inputs clamped to their box, was
             returned; `StepReport.failure` says why.
     """
     SOLVED: ClassVar[SolverStatus]
     SOLVED_INACCURATE: ClassVar[SolverStatus]
+    ACCEPTABLE: ClassVar[SolverStatus]
     FALLBACK: ClassVar[SolverStatus]
 
 @final
@@ -834,6 +837,8 @@ class QpFailure:
         MAX_ITERATIONS: The interior-point iteration limit was reached.
         MAX_TIME: The time limit was reached.
         NUMERICAL: Clarabel stopped on a numerical error.
+        NOT_POSITIVE_DEFINITE: The structured path's Riccati factorization met a matrix that is not
+            numerically positive definite.
         NON_FINITE_STEP: The step contained a NaN or infinity.
         LINEARIZATION_FAILED: The dynamics or constraints could not be linearized (an error or a
             non-finite value along the plan).
@@ -844,6 +849,7 @@ class QpFailure:
     MAX_ITERATIONS: ClassVar[QpFailure]
     MAX_TIME: ClassVar[QpFailure]
     NUMERICAL: ClassVar[QpFailure]
+    NOT_POSITIVE_DEFINITE: ClassVar[QpFailure]
     NON_FINITE_STEP: ClassVar[QpFailure]
     LINEARIZATION_FAILED: ClassVar[QpFailure]
     NOT_PREPARED: ClassVar[QpFailure]
@@ -929,7 +935,13 @@ class StepReport:
         """Outcome class."""
     @property
     def failure(self) -> QpFailure | None:
-        """Why the QP failed, for a fallback."""
+        """Why the QP failed, for a fallback; the limit that stopped it, for an acceptable step."""
+    @property
+    def structured_failure(self) -> QpFailure | None:
+        """Why the structured (Riccati) path handed the QP to Clarabel, if it did."""
+    @property
+    def qp_form(self) -> QpForm:
+        """The QP form that gave the step."""
     @property
     def qp_iterations(self) -> int:
         """Interior-point iterations."""

@@ -23,6 +23,8 @@ use crate::models::{PyDynamics, PyResidualDynamics, SolverModel};
 /// Members:
 ///     SOLVED: The QP was solved to tolerance.
 ///     SOLVED_INACCURATE: The QP was solved to reduced accuracy; its step was taken.
+///     ACCEPTABLE: A limit stopped the QP at an iterate within the acceptable tolerance; its step
+///         was taken, and `StepReport.failure` names the limit (`MAX_ITERATIONS`, `MAX_TIME`).
 ///     FALLBACK: No usable QP step: the shifted previous plan, inputs clamped to their box, was
 ///         returned; `StepReport.failure` says why.
 #[pyclass(module = "metampc._metampc", name = "SolverStatus", eq, eq_int, hash, frozen, from_py_object)]
@@ -32,6 +34,8 @@ pub enum PySolverStatus {
     SOLVED,
     /// The QP was solved to reduced accuracy; the step was taken.
     SOLVED_INACCURATE,
+    /// A limit stopped the QP at an acceptable iterate; the step was taken.
+    ACCEPTABLE,
     /// No usable QP step: the shifted previous plan (inputs clamped) was returned.
     FALLBACK,
 }
@@ -45,6 +49,8 @@ pub enum PySolverStatus {
 ///     MAX_ITERATIONS: The interior-point iteration limit was reached.
 ///     MAX_TIME: The time limit was reached.
 ///     NUMERICAL: Clarabel stopped on a numerical error.
+///     NOT_POSITIVE_DEFINITE: The structured path's Riccati factorization met a matrix that is not
+///         numerically positive definite.
 ///     NON_FINITE_STEP: The step contained a NaN or infinity.
 ///     LINEARIZATION_FAILED: The dynamics or constraints could not be linearized (an error or a
 ///         non-finite value along the plan).
@@ -62,6 +68,8 @@ pub enum PyQpFailure {
     MAX_TIME,
     /// Clarabel stopped on a numerical error.
     NUMERICAL,
+    /// The Riccati factorization met a matrix that is not positive definite.
+    NOT_POSITIVE_DEFINITE,
     /// The step contained a NaN or infinity.
     NON_FINITE_STEP,
     /// The dynamics or constraints could not be linearized.
@@ -78,6 +86,7 @@ impl From<QpFailure> for PyQpFailure {
             QpFailure::MaxIterations => Self::MAX_ITERATIONS,
             QpFailure::MaxTime => Self::MAX_TIME,
             QpFailure::Numerical => Self::NUMERICAL,
+            QpFailure::NotPositiveDefinite => Self::NOT_POSITIVE_DEFINITE,
             QpFailure::NonFiniteStep => Self::NON_FINITE_STEP,
             QpFailure::LinearizationFailed => Self::LINEARIZATION_FAILED,
             QpFailure::NotPrepared => Self::NOT_PREPARED,
@@ -228,8 +237,12 @@ impl PyTimings {
 pub struct PyStepReport {
     /// Outcome class.
     pub status: PySolverStatus,
-    /// Why the QP failed, for a fallback.
+    /// Why the QP failed, for a fallback; the limit that stopped it, for an acceptable step.
     pub failure: Option<PyQpFailure>,
+    /// Why the structured (Riccati) path handed the QP to Clarabel, if it did.
+    pub structured_failure: Option<PyQpFailure>,
+    /// The QP form that gave the step.
+    pub qp_form: PyQpForm,
     /// Interior-point iterations.
     pub qp_iterations: u32,
     /// Timings.
@@ -260,6 +273,7 @@ fn status_name(s: PySolverStatus) -> &'static str {
     match s {
         PySolverStatus::SOLVED => "SOLVED",
         PySolverStatus::SOLVED_INACCURATE => "SOLVED_INACCURATE",
+        PySolverStatus::ACCEPTABLE => "ACCEPTABLE",
         PySolverStatus::FALLBACK => "FALLBACK",
     }
 }
@@ -269,12 +283,21 @@ impl From<mpc::StepReport> for PyStepReport {
         let (status, failure) = match r.status {
             SolverStatus::Solved => (PySolverStatus::SOLVED, None),
             SolverStatus::SolvedInaccurate => (PySolverStatus::SOLVED_INACCURATE, None),
+            SolverStatus::Acceptable(limit) => (
+                PySolverStatus::ACCEPTABLE,
+                Some(match limit {
+                    mpc::QpLimit::Iterations => PyQpFailure::MAX_ITERATIONS,
+                    mpc::QpLimit::Time => PyQpFailure::MAX_TIME,
+                }),
+            ),
             SolverStatus::Fallback(f) => (PySolverStatus::FALLBACK, Some(f.into())),
         };
         let t = r.timings;
         Self {
             status,
             failure,
+            structured_failure: r.structured_failure.map(Into::into),
+            qp_form: r.qp_form.into(),
             qp_iterations: r.qp_iterations,
             timings: PyTimings {
                 linearization_us: t.linearization_us,

@@ -229,11 +229,12 @@ pub fn run_episode<R: Robot>(
     Ok(log)
 }
 
-/// `"solved"`, `"solved_inaccurate"` or `"fallback:<reason>"`.
+/// `"solved"`, `"solved_inaccurate"`, `"acceptable:<limit>"` or `"fallback:<reason>"`.
 pub fn status_name(status: &SolverStatus) -> String {
     match status {
         SolverStatus::Solved => "solved".into(),
         SolverStatus::SolvedInaccurate => "solved_inaccurate".into(),
+        SolverStatus::Acceptable(limit) => format!("acceptable:{limit:?}"),
         SolverStatus::Fallback(why) => format!("fallback:{why:?}"),
     }
 }

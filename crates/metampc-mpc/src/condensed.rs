@@ -390,7 +390,7 @@ impl QpBackend for CondensedQp {
     fn solve(&mut self, _ocp: &Ocp, _lin: &Linearization<'_>, dx0: &[f64]) -> QpOutcome {
         self.form_vectors(dx0);
         if self.qp.is_built() && !self.qp.q.iter().chain(&self.qp.b).all(|v| v.is_finite()) {
-            return QpOutcome { failure: Some(QpFailure::NonFiniteStep), inaccurate: false, iterations: 0 };
+            return QpOutcome::failed(QpFailure::NonFiniteStep, 0);
         }
         self.qp.solve(true)
     }

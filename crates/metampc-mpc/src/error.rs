@@ -26,6 +26,9 @@ pub enum MpcError {
     /// A user path constraint could not be evaluated.
     #[error("path constraint evaluation failed: {0}")]
     Constraint(String),
+    /// A QP snapshot's text form could not be read.
+    #[error("QP snapshot: {0}")]
+    Snapshot(String),
     /// Clarabel refused the problem data at setup.
     #[error("QP setup failed: {0}")]
     QpSetup(String),

@@ -18,10 +18,12 @@ mod qp;
 mod report;
 mod riccati;
 mod rti;
+mod snapshot;
 mod sparse;
 
 pub use error::{MpcError, Result};
 pub use ocp::{Ocp, OcpBuilder, PathConstraint, SlackPenalty, SoftStateBox, StateBox, diag};
 pub use qp::QpSettings;
-pub use report::{QpFailure, SolverStatus, SqpReport, SqpStatus, StepReport, Timings};
+pub use report::{QpFailure, QpLimit, SolverStatus, SqpReport, SqpStatus, StepReport, Timings};
 pub use rti::{InitialPlan, QpForm, RtiSettings, RtiSolver, WarmStart};
+pub use snapshot::{QpSnapshot, QpSolution};

@@ -18,7 +18,7 @@ use metampc_core::InvalidSetting;
 
 use crate::error::{MpcError, Result};
 use crate::ocp::Ocp;
-use crate::report::QpFailure;
+use crate::report::{QpFailure, QpLimit};
 use crate::rti::QpForm;
 
 /// `f64::INFINITY` ("no limit") as `null`, which JSON can hold where it cannot hold infinity.
@@ -129,18 +129,51 @@ pub(crate) struct Linearization<'a> {
 }
 
 /// The outcome of one QP solve.
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Copy, Debug, Default)]
 pub(crate) struct QpOutcome {
     pub failure: Option<QpFailure>,
     pub inaccurate: bool,
+    /// A limit stopped the solve at a usable iterate (the step is taken).
+    pub at_limit: Option<QpLimit>,
+    /// Why the structured path handed this QP to Clarabel, if it did.
+    pub structured_failure: Option<QpFailure>,
     pub iterations: u32,
 }
 
+impl QpOutcome {
+    pub(crate) fn failed(failure: QpFailure, iterations: u32) -> Self {
+        Self { failure: Some(failure), iterations, ..Self::default() }
+    }
+}
+
+/// An iterate stopped by a limit is used when its relative residuals are within this factor
+/// of the tolerance (IPOPT's `acceptable_tol` is 100 times its `tol`, too).
+pub(crate) const ACCEPTABLE_FACTOR: f64 = 100.0;
+
 /// Maps Clarabel's status onto [`QpFailure`] and copies a usable solution into `z` and `duals`.
-fn clarabel_outcome(sol: &DefaultSolution<f64>, z: &mut [f64], duals: &mut [f64]) -> QpOutcome {
+fn clarabel_outcome(
+    sol: &DefaultSolution<f64>,
+    gap_rel: f64,
+    tolerance: f64,
+    z: &mut [f64],
+    duals: &mut [f64],
+) -> QpOutcome {
+    // At a limit, Clarabel's last iterate is used when its relative primal and dual residuals
+    // and its relative duality gap are within the acceptable tolerance.
+    let loose = ACCEPTABLE_FACTOR * tolerance;
+    let acceptable = sol.r_prim <= loose && sol.r_dual <= loose && gap_rel <= loose;
+    let mut at_limit = None;
     let (mut failure, inaccurate) = match sol.status {
         ClarabelStatus::Solved => (None, false),
         ClarabelStatus::AlmostSolved => (None, true),
+        ClarabelStatus::MaxIterations if acceptable => {
+            at_limit = Some(QpLimit::Iterations);
+            (None, false)
+        }
+        ClarabelStatus::MaxTime if acceptable => {
+            at_limit = Some(QpLimit::Time);
+            (None, false)
+        }
         ClarabelStatus::PrimalInfeasible | ClarabelStatus::AlmostPrimalInfeasible => {
             (Some(QpFailure::PrimalInfeasible), false)
         }
@@ -157,9 +190,10 @@ fn clarabel_outcome(sol: &DefaultSolution<f64>, z: &mut [f64], duals: &mut [f64]
             duals.copy_from_slice(&sol.z);
         } else {
             failure = Some(QpFailure::NonFiniteStep);
+            at_limit = None;
         }
     }
-    QpOutcome { failure, inaccurate, iterations: sol.iterations }
+    QpOutcome { failure, inaccurate, at_limit, structured_failure: None, iterations: sol.iterations }
 }
 
 /// One form of the QP of a Gauss-Newton SQP iteration, as the RTI solver drives it. Every
@@ -304,7 +338,7 @@ impl ClarabelQp {
     /// Writes `b` (and, with `with_q`, `q`) into the solver and solves; a usable solution is
     /// copied into `z` and `duals`.
     pub fn solve(&mut self, with_q: bool) -> QpOutcome {
-        let fail = |failure| QpOutcome { failure: Some(failure), inaccurate: false, iterations: 0 };
+        let fail = |failure| QpOutcome::failed(failure, 0);
         let Some(solver) = self.solver.as_mut() else {
             return fail(QpFailure::NotPrepared);
         };
@@ -312,7 +346,7 @@ impl ClarabelQp {
             return fail(QpFailure::Numerical);
         }
         solver.solve();
-        clarabel_outcome(&solver.solution, &mut self.z, &mut self.duals)
+        clarabel_outcome(&solver.solution, solver.info.gap_rel, self.settings.tolerance, &mut self.z, &mut self.duals)
     }
 
     /// The current settings.

@@ -1,6 +1,8 @@
 //! What a control step and an offline solve report: typed statuses, iteration counts, timings
 //! and the cost of the returned plan.
 
+use crate::rti::QpForm;
+
 /// Why a QP did not give a usable step.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
@@ -16,6 +18,9 @@ pub enum QpFailure {
     MaxTime,
     /// Clarabel stopped on a numerical error or lack of progress.
     Numerical,
+    /// The structured path's Riccati factorization met a matrix that is not numerically
+    /// positive definite.
+    NotPositiveDefinite,
     /// The step contained a NaN or infinity.
     NonFiniteStep,
     /// The linearization (dynamics or constraints) failed, so there was no QP to solve.
@@ -32,6 +37,10 @@ pub enum SolverStatus {
     Solved,
     /// The QP was solved to reduced accuracy; the step was taken.
     SolvedInaccurate,
+    /// A limit stopped the QP before its tolerance, at an iterate that is primal feasible and
+    /// within the acceptable tolerance (what HPIPM returns at its iteration cap and acados
+    /// applies); the step was taken.
+    Acceptable(QpLimit),
     /// No usable QP step: the shifted previous plan (inputs clamped) was returned instead.
     Fallback(QpFailure),
 }
@@ -39,8 +48,19 @@ pub enum SolverStatus {
 impl SolverStatus {
     /// Whether the returned plan is a fresh QP solution.
     pub fn is_solved(&self) -> bool {
-        matches!(self, SolverStatus::Solved | SolverStatus::SolvedInaccurate)
+        matches!(self, SolverStatus::Solved | SolverStatus::SolvedInaccurate | SolverStatus::Acceptable(_))
     }
+}
+
+/// The limit that stopped a QP early ([`SolverStatus::Acceptable`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(rename_all = "snake_case"))]
+pub enum QpLimit {
+    /// [`QpSettings::max_iterations`](crate::QpSettings::max_iterations).
+    Iterations,
+    /// [`QpSettings::time_limit`](crate::QpSettings::time_limit).
+    Time,
 }
 
 /// Wall-clock times of one control step, in microseconds.
@@ -65,6 +85,12 @@ pub struct StepReport {
     pub status: SolverStatus,
     /// Interior-point iterations of the QP.
     pub qp_iterations: u32,
+    /// The QP form that gave the step: [`QpForm::Sparse`] when the structured path handed
+    /// the QP to its Clarabel fallback.
+    pub qp_form: QpForm,
+    /// Why the structured path ([`QpForm::Riccati`]) handed this QP to Clarabel, if it did
+    /// (the step's status is then Clarabel's).
+    pub structured_failure: Option<QpFailure>,
     /// Timings.
     pub timings: Timings,
     /// Cost of the returned plan (stage, terminal and slack terms).

@@ -34,14 +34,36 @@
 //! `dx_{k+1} = A_k dx_k + B_k du_k + r_dyn_k`, `pi+_{k+1} = P_{k+1} dx_{k+1} + p_{k+1}`. The
 //! cost is `O(N (n + m)^3)` flops with no sparse bookkeeping.
 //!
-//! **Termination.** Stationarity, dynamics and bound residuals (max norms, relative to the
-//! largest term of each, or absolute when those are below 1) at most the tolerance, and the
-//! mean complementarity `mu = s^T lambda / n_b` at most its square, floored at 1e-14 (an active
-//! bound with a small multiplier sits `mu / lambda` from its limit). The method starts cold
-//! (`w = 0`, `s = max(b - C w, 1)`, `lambda = 1`). A failed Cholesky factorization, a
-//! non-finite value or the iteration limit is a failure of this path: the backend then solves
-//! the same step with Clarabel's sparse QP, which also gives the authoritative verdict on
-//! infeasible problems.
+//! **Start and scale.** Let `kappa = max_ij |H_ij|` over the Hessian blocks, the cost's scale
+//! (positive, since `R` is positive definite). The method starts cold and centred: `w = 0`,
+//! `s_j = max(b_j - c_j w_{v_j}, 1)`, `lambda_j = kappa / s_j`, so every product
+//! `s_j lambda_j` starts at `kappa` (HPIPM starts at `lambda = mu0 / s` too). Multiplying the
+//! objective by `c > 0` multiplies `kappa`, the multipliers and `mu` by `c` and leaves `w`, `s`,
+//! every step length and every test below unchanged: the iterates are the same for any scaling
+//! of the cost (up to rounding), which `tests/scale_invariance.rs` checks.
+//!
+//! **Centrality.** Mehrotra's step, the largest `alpha <= 1` with `s, lambda >= 0` times 0.995,
+//! keeps the iterate interior but not centred. On the cart-pole with stage costs x dt (an input
+//! Hessian of 0.01 against a terminal one of 10) that let the iteration cycle: an input jumped
+//! between its two bounds every other iteration, with `mu` stuck near 0.1, until the iteration
+//! limit. The step is therefore shortened by factors 0.8 (at most 30 times) until every product
+//! lies within `[0.01, 100]` times their mean (a two-sided neighbourhood of the central path).
+//!
+//! **Termination**, all tests relative: stationarity (max norm, relative to the largest of
+//! `kappa` and the max norms of the terms that make it up: `H w + h`, the dynamics terms and
+//! the bound multipliers), dynamics and bound residuals (relative to the largest state, defect
+//! or right-hand side, at least 1: these are in the units of the variables, which no cost
+//! scaling changes) at most the tolerance `tol`, and the mean complementarity
+//! `mu = s^T lambda / n_b` at most `max(tol^2, 1e-14) kappa` (an active bound with a multiplier
+//! `lambda ~ kappa` sits `mu / lambda` from its limit; below 1e-14 the barrier terms
+//! `lambda / s` swamp the factorization). At the iteration limit or the time limit
+//! (`QpSettings::time_limit`, read once per iteration) the iterate is used when it is
+//! *acceptable*, with its own status (`SolverStatus::Acceptable`, as HPIPM returns its iterate
+//! at the limit and acados applies it): residuals at most `100 tol`, `mu` at most `tol kappa`.
+//! A failed Cholesky factorization at an acceptable iterate gives `SolvedInaccurate`.
+//! Otherwise a failed factorization, a non-finite value or the iteration limit hands the step to
+//! Clarabel's sparse QP, which also gives the authoritative verdict on infeasible problems; at
+//! the time limit there is no time left for it and the step falls back.
 //!
 //! **Layout.** Every matrix row and stage vector is a fixed-size array of 8, 16, 24 or 32
 //! entries (the smallest that holds `max(n, m)`, zeros after), chosen at construction, and the
@@ -55,8 +77,10 @@ use metampc_core::{InvalidSetting, NonFinite};
 
 use crate::error::{MpcError, Result, check_finite};
 use crate::ocp::Ocp;
-use crate::qp::{BoundRow, Linearization, QpBackend, QpOutcome, QpSettings};
-use crate::report::QpFailure;
+use std::time::Instant;
+
+use crate::qp::{ACCEPTABLE_FACTOR, BoundRow, Linearization, QpBackend, QpOutcome, QpSettings};
+use crate::report::{QpFailure, QpLimit};
 use crate::rti::QpForm;
 use crate::sparse::SparseQp;
 
@@ -77,16 +101,28 @@ struct Bound {
     sign: f64,
 }
 
-/// Why the interior-point iteration stopped without a solution.
+/// Why the interior-point iteration stopped without a usable iterate.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 enum IpmFailure {
     NotPositiveDefinite,
     NonFinite,
     MaxIterations,
+    MaxTime,
 }
 
-/// Iterations to convergence, or why and after how many the method stopped.
-type IpmResult = std::result::Result<u32, (IpmFailure, u32)>;
+/// How the iteration stopped at a usable iterate.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum IpmStop {
+    /// Every test at the tolerance.
+    Converged,
+    /// The factorization broke down at an iterate within the acceptable tolerance.
+    Inaccurate,
+    /// A limit stopped it at an iterate within the acceptable tolerance.
+    Limit(QpLimit),
+}
+
+/// How and after how many iterations the method stopped, or why it failed.
+type IpmResult = std::result::Result<(IpmStop, u32), (IpmFailure, u32)>;
 
 /// One solve as a [`Kernel`] for the instruction-set dispatcher.
 struct IpmRun<'a, const W: usize> {
@@ -109,6 +145,12 @@ impl<const W: usize> Kernel for IpmRun<'_, W> {
 /// fixed sequence of vector instructions with no loop or bounds check around them: at these
 /// sizes those, not the arithmetic, are what costs.
 type Row<const W: usize> = [f64; W];
+
+/// Every complementarity product stays within a factor `1 / CENTRALITY` of their mean
+/// (module docs, "Centrality"; measured in docs/decisions.md).
+const CENTRALITY: f64 = 0.01;
+/// At most this many shortenings of a step by 0.8 to keep it centred (0.8^30 = 1e-3).
+const MAX_BACKTRACKS: usize = 30;
 
 /// The widths the structured path is compiled for.
 const WIDTHS: [usize; 4] = [8, 16, 24, 32];
@@ -136,6 +178,8 @@ struct Ipm<const W: usize> {
     hx: Vec<Row<W>>,
     hu: Vec<Row<W>>,
     rhs: Vec<f64>,
+    /// The cost's scale `kappa`: the largest entry of the Hessian blocks (module docs).
+    cost_scale: f64,
     /// Iterates: states (`N + 1` rows, `x_0` fixed), inputs, dynamics and bound multipliers, slacks.
     x: Vec<Row<W>>,
     u: Vec<Row<W>>,
@@ -213,6 +257,7 @@ impl<const W: usize> Ipm<W> {
             hx: rows(horizon + 1),
             hu: rows(horizon),
             rhs: z(nb),
+            cost_scale: 1.0,
             x: rows(horizon + 1),
             u: rows(horizon),
             pi: rows(horizon),
@@ -291,6 +336,8 @@ impl<const W: usize> Ipm<W> {
         rows(&mut self.hq, &ocp.q, n, 2.0);
         rows(&mut self.hr, &ocp.r, m, 2.0);
         rows(&mut self.hqn, &ocp.q_terminal, n, 2.0);
+        // Positive, since R is positive definite.
+        self.cost_scale = max_abs(self.hq.iter().chain(&self.hr).chain(&self.hqn).flatten());
         for k in 0..=horizon {
             let w = if k == horizon { &self.hqn } else { &self.hq };
             for i in 0..n {
@@ -341,35 +388,62 @@ impl<const W: usize> Ipm<W> {
             *row = [0.0; W];
         }
         self.x[0][..n].copy_from_slice(dx0);
+        // A centred start in the cost's units (module docs, "Start and scale"): every
+        // complementarity product `s_j lambda_j` starts at `kappa`.
+        let kappa = self.cost_scale;
         for r in 0..self.bounds.len() {
             let slack = self.rhs[r] - self.bounds[r].sign * self.value(self.bounds[r].var);
             self.s[r] = slack.max(1.0);
-            self.lam[r] = 1.0;
+            self.lam[r] = kappa / self.s[r];
         }
         let tol = settings.tolerance;
-        // An active bound with a small multiplier sits `mu / lambda` from its limit, so a
+        // An active bound with a multiplier `lambda` sits `mu / lambda` from its limit, so a
         // complementarity of `tol` can leave the inputs far from the solution: ask for `tol^2`
         // (the last iterations converge quadratically, so this costs about two of them), down to
-        // 1e-14, below which the barrier terms `lambda / s` swamp the factorization. Should the
-        // refinement break down anyway, an iterate that meets `tol` everywhere is accepted.
-        // Measured on the quadrotor (README): `tol` alone leaves 1e-4 N, `tol^2` 3e-9 N.
-        let mu_tol = (tol * tol).max(1e-14);
+        // 1e-14, below which the barrier terms `lambda / s` swamp the factorization; both in
+        // units of the cost scale. Measured on the quadrotor (docs/decisions.md): `tol` alone
+        // leaves 1e-4 N, `tol^2` 3e-9 N.
+        let mu_tol = (tol * tol).max(1e-14) * kappa;
+        let acceptable_tol = ACCEPTABLE_FACTOR * tol;
+        let started = settings.time_limit.is_finite().then(Instant::now);
         let nb = self.bounds.len().max(1) as f64;
-        for iteration in 0..settings.max_iterations {
+        let mut iteration = 0;
+        loop {
             let (stat, dyn_res, prim, mu) = self.residuals();
             if !(stat.is_finite() && dyn_res.is_finite() && prim.is_finite() && mu.is_finite()) {
                 return Err((IpmFailure::NonFinite, iteration));
             }
             let converged = stat <= tol && dyn_res <= tol && prim <= tol;
             if converged && mu <= mu_tol {
-                return Ok(iteration);
+                return Ok((IpmStop::Converged, iteration));
+            }
+            // Usable when stopped early: primal feasible and stationary to the acceptable
+            // tolerance, complementary to the tolerance.
+            let acceptable =
+                stat <= acceptable_tol && dyn_res <= acceptable_tol && prim <= acceptable_tol && mu <= tol * kappa;
+            if iteration == settings.max_iterations {
+                return if acceptable {
+                    Ok((IpmStop::Limit(QpLimit::Iterations), iteration))
+                } else {
+                    Err((IpmFailure::MaxIterations, iteration))
+                };
+            }
+            if let Some(t0) = started {
+                if t0.elapsed().as_secs_f64() >= settings.time_limit {
+                    return if acceptable {
+                        Ok((IpmStop::Limit(QpLimit::Time), iteration))
+                    } else {
+                        Err((IpmFailure::MaxTime, iteration))
+                    };
+                }
             }
             self.barrier_diagonal();
             if !self.factorize() {
-                if converged && mu <= tol {
-                    return Ok(iteration);
-                }
-                return Err((IpmFailure::NotPositiveDefinite, iteration));
+                return match (converged && mu <= tol * kappa, acceptable) {
+                    (true, _) => Ok((IpmStop::Converged, iteration)),
+                    (false, true) => Ok((IpmStop::Inaccurate, iteration)),
+                    (false, false) => Err((IpmFailure::NotPositiveDefinite, iteration)),
+                };
             }
             // Predictor: the affine-scaling direction.
             for r in 0..self.bounds.len() {
@@ -389,7 +463,17 @@ impl<const W: usize> Ipm<W> {
                 self.r_c[r] = self.s[r] * self.lam[r] + self.ds_aff[r] * self.dlam_aff[r] - sigma * mu;
             }
             self.newton_direction();
-            let alpha = (0.995 * self.max_step()).min(1.0);
+            let mut alpha = (0.995 * self.max_step()).min(1.0);
+            // Mehrotra's step keeps `s, lambda > 0` but not the products centred, and without
+            // that the iteration can cycle between the two bounds of an input with the
+            // complementarity stuck (module docs, "Centrality"): shorten the step until every
+            // product lies within a factor `1 / CENTRALITY` of their mean.
+            for _ in 0..MAX_BACKTRACKS {
+                if self.centred_after(alpha) {
+                    break;
+                }
+                alpha *= 0.8;
+            }
             for (v, dv) in self.x.iter_mut().zip(&self.dx) {
                 axpy(v, alpha, dv);
             }
@@ -403,12 +487,8 @@ impl<const W: usize> Ipm<W> {
                 self.s[r] += alpha * self.ds[r];
                 self.lam[r] += alpha * self.dlam[r];
             }
+            iteration += 1;
         }
-        let (stat, dyn_res, prim, mu) = self.residuals();
-        if stat <= tol && dyn_res <= tol && prim <= tol && mu <= tol {
-            return Ok(settings.max_iterations);
-        }
-        Err((IpmFailure::MaxIterations, settings.max_iterations))
     }
 
     /// Writes the residuals and returns their max norms relative to the size of the terms that
@@ -419,7 +499,7 @@ impl<const W: usize> Ipm<W> {
     #[inline(always)]
     fn residuals(&mut self) -> (f64, f64, f64, f64) {
         let (n, m, horizon) = (self.n, self.m, self.horizon);
-        let (mut cost_scale, mut dyn_scale) = (1.0f64, 1.0f64);
+        let (mut cost_scale, mut dyn_scale) = (self.cost_scale, self.cost_scale);
         for k in 0..=horizon {
             let w = if k == horizon { &self.hqn[..] } else { &self.hq[..] };
             let mut cost = self.hx[k];
@@ -615,6 +695,21 @@ impl<const W: usize> Ipm<W> {
             self.ds[r] = -self.r_p[r] - sign * self.step_value(var);
             self.dlam[r] = (-self.r_c[r] - self.lam[r] * self.ds[r]) / self.s[r];
         }
+    }
+
+    /// Whether after a step `alpha` every complementarity product is within a factor
+    /// `1 / CENTRALITY` of their mean.
+    #[inline(always)]
+    fn centred_after(&self, alpha: f64) -> bool {
+        let (mut sum, mut lo, mut hi) = (0.0, f64::INFINITY, 0.0f64);
+        for r in 0..self.bounds.len() {
+            let p = (self.s[r] + alpha * self.ds[r]) * (self.lam[r] + alpha * self.dlam[r]);
+            sum += p;
+            lo = lo.min(p);
+            hi = hi.max(p);
+        }
+        let mean = sum / self.bounds.len().max(1) as f64;
+        lo >= CENTRALITY * mean && hi * CENTRALITY <= mean
     }
 
     /// The largest step in `[0, 1]` that keeps `s` and `lambda` nonnegative.
@@ -844,15 +939,34 @@ impl QpBackend for RiccatiQp {
         self.used_fallback = false;
         let settings = self.settings;
         match with_ipm!(&mut self.ipm, ipm => ipm.solve(dx0, &settings)) {
-            Ok(iterations) => QpOutcome { failure: None, inaccurate: false, iterations },
-            Err((_, riccati_iterations)) => {
+            Ok((stop, iterations)) => QpOutcome {
+                inaccurate: stop == IpmStop::Inaccurate,
+                at_limit: match stop {
+                    IpmStop::Limit(limit) => Some(limit),
+                    _ => None,
+                },
+                iterations,
+                ..QpOutcome::default()
+            },
+            // At the deadline there is no time left for Clarabel: the step falls back.
+            Err((IpmFailure::MaxTime, iterations)) => QpOutcome {
+                structured_failure: Some(QpFailure::MaxTime),
+                ..QpOutcome::failed(QpFailure::MaxTime, iterations)
+            },
+            Err((why, riccati_iterations)) => {
                 self.used_fallback = true;
                 self.fallbacks += 1;
                 let outcome = match self.fallback.build(ocp, lin) {
                     Ok(()) => self.fallback.solve(ocp, lin, dx0),
-                    Err(_) => QpOutcome { failure: Some(QpFailure::Numerical), inaccurate: false, iterations: 0 },
+                    Err(_) => QpOutcome::failed(QpFailure::Numerical, 0),
                 };
-                QpOutcome { iterations: riccati_iterations + outcome.iterations, ..outcome }
+                let structured_failure = Some(match why {
+                    IpmFailure::NotPositiveDefinite => QpFailure::NotPositiveDefinite,
+                    IpmFailure::NonFinite => QpFailure::NonFiniteStep,
+                    IpmFailure::MaxIterations => QpFailure::MaxIterations,
+                    IpmFailure::MaxTime => QpFailure::MaxTime,
+                });
+                QpOutcome { iterations: riccati_iterations + outcome.iterations, structured_failure, ..outcome }
             }
         }
     }

@@ -18,9 +18,10 @@ use metampc_dynamics::{Dynamics, Rk4};
 use crate::condensed::CondensedQp;
 use crate::error::{MpcError, Result, check_finite, check_len};
 use crate::ocp::{Ocp, PathConstraint};
-use crate::qp::{BoundRow, Linearization, QpBackend, QpSettings};
+use crate::qp::{BoundRow, Linearization, QpBackend, QpOutcome, QpSettings};
 use crate::report::{QpFailure, SolverStatus, SqpReport, SqpStatus, StepReport, Timings};
 use crate::riccati::RiccatiQp;
+use crate::snapshot::QpSnapshot;
 use crate::sparse::SparseQp;
 
 /// How the next linearization point is obtained from the last solution.
@@ -114,6 +115,16 @@ impl QpForm {
             }
             other => other,
         }
+    }
+}
+
+/// The status of a control step whose QP ended with `outcome`.
+pub(crate) fn step_status(outcome: &QpOutcome) -> SolverStatus {
+    match (outcome.failure, outcome.at_limit) {
+        (Some(failure), _) => SolverStatus::Fallback(failure),
+        (None, Some(limit)) => SolverStatus::Acceptable(limit),
+        (None, None) if outcome.inaccurate => SolverStatus::SolvedInaccurate,
+        (None, None) => SolverStatus::Solved,
     }
 }
 
@@ -221,6 +232,14 @@ pub struct RtiSolver<D: Dynamics> {
     du: Vec<f64>,
     prepared: bool,
     prepare_failed: bool,
+    /// Whether the current linearization point is a held plan (`x0` at every stage) that no QP
+    /// solution has moved yet: a failed QP is then not retried from a held plan.
+    plan_held: bool,
+    /// The input a retry holds (`m`), and the fallback plan kept while it runs, so that it
+    /// does not allocate.
+    u_hold: Vec<f64>,
+    xs_failed: Vec<f64>,
+    us_failed: Vec<f64>,
     has_solution: bool,
     prepare_timings: Timings,
     last: Option<StepReport>,
@@ -297,6 +316,10 @@ impl<D: Dynamics> RtiSolver<D> {
             du: vec![0.0; horizon * m],
             prepared: false,
             prepare_failed: false,
+            plan_held: false,
+            u_hold: vec![0.0; m],
+            xs_failed: vec![0.0; (horizon + 1) * n],
+            us_failed: vec![0.0; horizon * m],
             has_solution: false,
             prepare_timings: Timings::default(),
             last: None,
@@ -323,6 +346,23 @@ impl<D: Dynamics> RtiSolver<D> {
     /// Clarabel since construction (0 for the other forms).
     pub fn structured_fallbacks(&self) -> u64 {
         self.qp.structured_fallbacks()
+    }
+    /// A copy of the QP of the last `prepare()` with the initial-state step of the last
+    /// `feedback()`: to replay it, e.g. as a regression fixture. Allocates (diagnostics, not
+    /// for the control loop); `None` for a problem with path constraints.
+    pub fn qp_snapshot(&self) -> Option<QpSnapshot> {
+        (self.g.is_empty()).then(|| QpSnapshot {
+            ocp: self.ocp.clone(),
+            settings: self.qp.settings(),
+            a: self.a.clone(),
+            b: self.b.clone(),
+            defects: self.defects.clone(),
+            xb: self.xb.clone(),
+            ub: self.ub.clone(),
+            x_ref: self.x_ref.clone(),
+            u_ref: self.u_ref.clone(),
+            dx0: self.dx0.clone(),
+        })
     }
     /// The dynamics.
     pub fn dynamics(&self) -> &D {
@@ -407,6 +447,7 @@ impl<D: Dynamics> RtiSolver<D> {
         self.xs.copy_from_slice(states);
         self.us.copy_from_slice(inputs);
         self.has_solution = false;
+        self.plan_held = false;
         self.prepared = false;
         Ok(())
     }
@@ -451,6 +492,7 @@ impl<D: Dynamics> RtiSolver<D> {
                 next.copy_from_slice(previous);
             }
         }
+        self.plan_held = plan == InitialPlan::Hold;
         // The guess is finite by construction: use it as the plan, as `set_initial_guess` would.
         self.xs.copy_from_slice(&self.xb);
         self.us.copy_from_slice(&self.ub);
@@ -482,6 +524,7 @@ impl<D: Dynamics> RtiSolver<D> {
                 }
             }
             self.has_solution = false;
+            self.plan_held = false;
         }
         self.linearize_and_condense()
     }
@@ -541,40 +584,79 @@ impl<D: Dynamics> RtiSolver<D> {
         check_len("u0", u0, m)?;
         check_finite("x0", x0)?;
         let t0 = Instant::now();
-        let (status, iterations) = if self.prepared {
-            for i in 0..n {
-                self.dx0[i] = x0[i] - self.xb[i];
-            }
-            let outcome = self.qp.solve(&self.ocp, &linearization!(self), &self.dx0);
-            match outcome.failure {
-                None => {
-                    self.take_step(x0);
-                    (
-                        if outcome.inaccurate { SolverStatus::SolvedInaccurate } else { SolverStatus::Solved },
-                        outcome.iterations,
-                    )
+        let prepare_timings = self.prepare_timings;
+        let (status, outcome) = if self.prepared {
+            let (mut status, mut outcome) = self.solve_prepared(x0);
+            if !status.is_solved() && !self.plan_held {
+                // The plan the QP was linearized along may hold the blow-up (an unstable
+                // prediction of the last solution, shifted in): once more from a plan held at
+                // the measured state, which needs nothing of it (docs/decisions.md, "Recovery").
+                let failed = outcome;
+                self.xs_failed.copy_from_slice(&self.xs);
+                self.us_failed.copy_from_slice(&self.us);
+                self.u_hold.copy_from_slice(&self.ub[..m]);
+                let u = std::mem::take(&mut self.u_hold);
+                let held = self.initialize_with(InitialPlan::Hold, x0, &u).is_ok()
+                    && self.linearize_and_condense().is_ok()
+                    && {
+                        (status, outcome) = self.solve_prepared(x0);
+                        status.is_solved()
+                    };
+                self.u_hold = u;
+                if held {
+                    outcome.iterations += failed.iterations;
+                } else {
+                    // Both failed: the step falls back to the shifted plan, as without the retry.
+                    self.xs.copy_from_slice(&self.xs_failed);
+                    self.us.copy_from_slice(&self.us_failed);
+                    self.xb.copy_from_slice(&self.xs_failed);
+                    self.ub.copy_from_slice(&self.us_failed);
+                    (status, outcome) = (step_status(&failed), failed);
                 }
-                Some(f) => {
-                    self.fallback();
-                    (SolverStatus::Fallback(f), outcome.iterations)
-                }
             }
+            (status, outcome)
         } else {
             self.fallback();
             let why = if self.prepare_failed { QpFailure::LinearizationFailed } else { QpFailure::NotPrepared };
-            (SolverStatus::Fallback(why), 0)
+            (SolverStatus::Fallback(why), QpOutcome::failed(why, 0))
         };
         u0.copy_from_slice(&self.us[..m]);
         self.ocp.clamp_input(u0);
         self.prepared = false;
         self.has_solution = true;
         let qp_us = t0.elapsed().as_secs_f64() * 1e6;
-        let mut timings = self.prepare_timings;
+        let mut timings = prepare_timings;
         timings.qp_us = qp_us;
         timings.total_us += qp_us;
-        let report = StepReport { status, qp_iterations: iterations, timings, cost: self.plan_cost() };
+        let qp_form = match (self.qp.form(), outcome.structured_failure) {
+            (QpForm::Riccati, Some(_)) => QpForm::Sparse,
+            (form, _) => form,
+        };
+        let report = StepReport {
+            status,
+            qp_iterations: outcome.iterations,
+            qp_form,
+            structured_failure: outcome.structured_failure,
+            timings,
+            cost: self.plan_cost(),
+        };
         self.last = Some(report);
         Ok(report)
+    }
+
+    /// Solves the prepared QP for the measured `x0` and takes its step, or falls back.
+    fn solve_prepared(&mut self, x0: &[f64]) -> (SolverStatus, QpOutcome) {
+        for i in 0..self.ocp.n {
+            self.dx0[i] = x0[i] - self.xb[i];
+        }
+        let outcome = self.qp.solve(&self.ocp, &linearization!(self), &self.dx0);
+        let status = step_status(&outcome);
+        if status.is_solved() {
+            self.take_step(x0);
+        } else {
+            self.fallback();
+        }
+        (status, outcome)
     }
 
     /// `prepare()` then `feedback(x0)`: one control step. A preparation failure is reported as
