@@ -1,5 +1,6 @@
 //! One closed-loop episode: a plant, an adaptive controller, the reference, optional recording.
 
+use std::collections::BTreeMap;
 use std::time::Instant;
 
 use metampc_adapt::{AdapterConfig, AdapterStats, AdaptiveController, ModelInUse, UpdateOutcome, Variant};
@@ -73,6 +74,10 @@ pub struct EpisodeLog {
     pub solved_steps: usize,
     /// Steps that fell back to the shifted plan.
     pub fallback_steps: usize,
+    /// The fallback steps by reason ([`metampc_mpc::QpFailure`], e.g. `"Numerical"`).
+    pub fallback_reasons: BTreeMap<String, usize>,
+    /// Steps whose QP the structured (Riccati) path handed to Clarabel, by reason.
+    pub structured_failures: BTreeMap<String, usize>,
     /// Steps whose input came from the nominal model although the controller is a learned one
     /// (it degraded after its own model failed, until new weights arrived).
     pub nominal_steps: usize,
@@ -142,6 +147,8 @@ pub fn run_episode<R: Robot>(
         inputs: Vec::with_capacity(steps),
         solved_steps: 0,
         fallback_steps: 0,
+        fallback_reasons: BTreeMap::new(),
+        structured_failures: BTreeMap::new(),
         nominal_steps: 0,
         degradations: 0,
         adaptation: None,
@@ -179,6 +186,12 @@ pub fn run_episode<R: Robot>(
             log.solved_steps += 1;
         } else {
             log.fallback_steps += 1;
+        }
+        if let SolverStatus::Fallback(why) = report.mpc.status {
+            *log.fallback_reasons.entry(format!("{why:?}")).or_default() += 1;
+        }
+        if let Some(why) = report.mpc.structured_failure {
+            *log.structured_failures.entry(format!("{why:?}")).or_default() += 1;
         }
         let outcome = plant.step(&u)?;
         if let Some(rec) = recorder.as_deref_mut() {

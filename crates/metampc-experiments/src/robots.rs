@@ -183,6 +183,10 @@ pub struct TrialResult {
     pub steady_z_error: f64,
     /// Steps that fell back.
     pub fallback_steps: usize,
+    /// The fallback steps by reason.
+    pub fallback_reasons: std::collections::BTreeMap<String, usize>,
+    /// Steps whose QP the structured path handed to Clarabel, by reason.
+    pub structured_failures: std::collections::BTreeMap<String, usize>,
     /// Steps a learned controller ran on the nominal model after its own failed.
     pub nominal_steps: usize,
     /// Times it degraded to the nominal model.
@@ -378,6 +382,8 @@ fn summarize<R: Robot>(
         settled_at,
         steady_z_error,
         fallback_steps: log.fallback_steps,
+        fallback_reasons: log.fallback_reasons.clone(),
+        structured_failures: log.structured_failures.clone(),
         nominal_steps: log.nominal_steps,
         degradations: log.degradations,
         ended_early: log.ended_early.clone(),
