@@ -3,13 +3,16 @@
 //! exception of the tree rooted at `metampc.MetampcError`.
 
 mod adapt;
+mod compiled;
 mod convert;
 mod errors;
 mod experiments;
+mod external;
 mod models;
 mod mpc;
 mod nn;
 mod progress;
+mod record;
 mod sim;
 
 use pyo3::prelude::*;
@@ -20,9 +23,12 @@ fn _metampc(m: &Bound<'_, PyModule>) -> PyResult<()> {
     errors::register(m)?;
     nn::register(m)?;
     models::register(m)?;
+    compiled::register(m)?;
+    record::register(m)?;
     mpc::register(m)?;
     sim::register(m)?;
     adapt::register(m)?;
     experiments::register(m)?;
+    external::register_backends()?;
     Ok(())
 }
