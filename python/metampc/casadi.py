@@ -170,8 +170,9 @@ def _fallback(f: Any, n: int, m: int, jacobians: bool, velocity_rows: Sequence[i
     warnings.warn(
         f"Dynamics.from_casadi: no usable C compiler ({reason}); the model runs on CasADi's own "
         "evaluation called through Python instead, with the GIL held for every call: expect each "
-        "MPC step to be several times slower than compiled (two Python calls per RK4 stage, "
-        "docs/decisions.md, 'CasADi models'). Install a C compiler (cc) or set $CC to get native speed.",
+        "MPC step to be about a hundred times slower than compiled (30 ms against 0.25 ms for the "
+        "cart-pole; two Python calls per RK4 stage, docs/decisions.md, 'CasADi models'). Install "
+        "a C compiler (cc) or set $CC to get native speed.",
         CasadiFallbackWarning,
         stacklevel=3,
     )
