@@ -50,7 +50,7 @@ fn spec(
 }
 
 fn wrap(model: CompiledModel) -> PyDynamics {
-    PyDynamics { model: Model::Compiled(model) }
+    PyDynamics { model: Model::Compiled(Box::new(model)) }
 }
 
 /// `Dynamics.from_library`: see its docs in `models.rs`.

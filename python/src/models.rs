@@ -142,7 +142,7 @@ pub(crate) enum Model {
     CartPole(CartPole),
     Quadrotor(Quadrotor),
     Callable(CallableModel),
-    Compiled(CompiledModel),
+    Compiled(Box<CompiledModel>),
 }
 
 /// Runs `$e` on the model inside whichever variant `$self` is.
