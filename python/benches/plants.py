@@ -29,10 +29,14 @@ import metampc
 from metampc.plants import mujoco as mj
 
 
+def _num(v, digits):
+    return "-" if v is None else f"{v:.{digits}f}"
+
+
 def cartpole_row(name, c):
     t = c["time_to_stabilize"]
     return (
-        f"| {name} | {c['controller']} | {c['success_rate'] * 100:.0f} % | {t['mean']:.2f} +- {t['std']:.2f} s "
+        f"| {name} | {c['controller']} | {c['success_rate'] * 100:.0f} % | {_num(t['mean'], 2)} +- {_num(t['std'], 2)} s "
         f"| {c['mean_position_error']['mean']:.4f} | {c['median_position_error']:.4f} | {c['crashes']} "
         f"| {c['mean_step_us']:.0f} |"
     )
@@ -74,6 +78,7 @@ def mujoco(inits, trials, out):
         out[label] = r
         lines += [cartpole_row(label, c) for c in r["controllers"]]
         print(f"{label}: {r['seconds']:.0f} s", flush=True)
+        print("\n".join(lines), flush=True)
     return "\n".join(lines)
 
 
@@ -90,11 +95,14 @@ def pybullet_authors(inits, cart_trials, quad_trials, out):
     cart = metampc.run_cartpole(inits["cartpole"], {**authors, "trials": cart_trials})
     out["pybullet 50 Hz g 9.8 cartpole"] = cart
     lines = [CART_HEAD] + [cartpole_row("PyBullet 50 Hz, g 9.8", c) for c in cart["controllers"]]
+    print("\n".join(lines), flush=True)
     text = "\n".join(lines) + "\n\n" + QUAD_HEAD
     for task, key in [(metampc.QuadrotorTask.STABILIZE, "stabilization"), (metampc.QuadrotorTask.TRACK, "tracking")]:
         r = metampc.run_quadrotor(task, inits["quadrotor"], {**authors, "trials": quad_trials})
         out[f"pybullet 50 Hz g 9.8 quadrotor {key}"] = r
-        text += "\n" + "\n".join(quadrotor_row(f"PyBullet 50 Hz, g 9.8, {key}", c) for c in r["controllers"])
+        rows = "\n".join(quadrotor_row(f"PyBullet 50 Hz, g 9.8, {key}", c) for c in r["controllers"])
+        print(rows, flush=True)
+        text += "\n" + rows
     return text
 
 
