@@ -3,6 +3,7 @@
 //! exception of the tree rooted at `metampc.MetampcError`.
 
 mod adapt;
+mod compiled;
 mod convert;
 mod errors;
 mod experiments;
@@ -11,6 +12,7 @@ mod models;
 mod mpc;
 mod nn;
 mod progress;
+mod record;
 mod sim;
 
 use pyo3::prelude::*;
@@ -21,6 +23,8 @@ fn _metampc(m: &Bound<'_, PyModule>) -> PyResult<()> {
     errors::register(m)?;
     nn::register(m)?;
     models::register(m)?;
+    compiled::register(m)?;
+    record::register(m)?;
     mpc::register(m)?;
     sim::register(m)?;
     adapt::register(m)?;
