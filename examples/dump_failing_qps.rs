@@ -46,7 +46,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut reasons = std::collections::BTreeMap::<String, usize>::new();
     for seed in exp.first_seed..exp.first_seed + args.trials {
         let trial = Trial::new(seed);
-        let x0 = trial.initial_state(&exp.protocol.initial_states(&robot));
+        let x0 = exp.protocol.initial_state(&robot, (seed - exp.first_seed) as usize, &trial)?;
         let params = robot.with_gravity(robot.true_params(), exp.gravity);
         let mut plant = robot.trial_plant(&params, &trial, &exp.noise_std, exp.physics_substeps)?;
         let spec = ControllerSpec {
