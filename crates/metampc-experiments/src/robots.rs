@@ -537,7 +537,15 @@ pub fn run_with_plants<R: Robot>(
         .par_iter()
         .map(|&(c, seed)| match seed {
             Some(seed) => {
-                let log = run_trial_carrying(robot, config, config.controllers[c], seed, meta_init, plants, &mut Carry::Fresh);
+                let log = run_trial_carrying(
+                    robot,
+                    config,
+                    config.controllers[c],
+                    seed,
+                    meta_init,
+                    plants,
+                    &mut Carry::Fresh,
+                );
                 report();
                 vec![log]
             }
@@ -546,7 +554,15 @@ pub fn run_with_plants<R: Robot>(
                 (0..config.trials)
                     .map(|t| {
                         let seed = config.first_seed + t as u64;
-                        let log = run_trial_carrying(robot, config, config.controllers[c], seed, meta_init, plants, &mut carry);
+                        let log = run_trial_carrying(
+                            robot,
+                            config,
+                            config.controllers[c],
+                            seed,
+                            meta_init,
+                            plants,
+                            &mut carry,
+                        );
                         report();
                         log
                     })
@@ -1019,6 +1035,8 @@ mod tests {
             states,
             solved_steps: 3,
             fallback_steps: 0,
+            fallback_reasons: Default::default(),
+            structured_failures: Default::default(),
             nominal_steps: 0,
             degradations: 0,
             adaptation: None,
