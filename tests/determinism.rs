@@ -63,6 +63,7 @@ fn run_on(threads: usize, cache: &std::path::Path) -> (Vec<u64>, String) {
             scale_stage_costs: false,
             physics_substeps: 5,
             gravity: metampc::dynamics::GRAVITY,
+            plant: "rapier".into(),
             initial_iterate: None,
             carry_weights: Default::default(),
             stabilize_time: Default::default(),

@@ -305,8 +305,10 @@ pub struct RobotExperimentConfig {
 }
 
 impl RobotExperimentConfig {
-    /// Checks the settings this module reads against a robot with `n` states and `m` inputs.
-    pub fn validate(&self, n: usize, m: usize) -> Result<()> {
+    /// Checks every setting ([`RobotExperimentConfig::validate`]) and those that depend on a
+    /// robot with `n` states and `m` inputs (the protocol's states, the initial iterate).
+    pub fn validate_for(&self, n: usize, m: usize) -> Result<()> {
+        self.validate()?;
         if self.trials > MAX_TRIALS {
             return Err(invalid("trials", format!("{} is more than {MAX_TRIALS}", self.trials)));
         }
@@ -514,7 +516,7 @@ pub fn run_with_plants<R: Robot>(
         (given, named) => given.or(named),
     };
     let system = robot.experiment();
-    config.validate(robot.initial_states().lower.len(), robot.input_reference().len())?;
+    config.validate_for(robot.initial_states().lower.len(), robot.input_reference().len())?;
     let (stage, done) = (format!("trials {system}"), AtomicU64::new(0));
     let total = (config.controllers.len() * config.trials) as u64;
     let report = || progress.update(&stage, done.fetch_add(1, Ordering::Relaxed) + 1, total, &[]);
@@ -899,7 +901,7 @@ pub fn replay<R: Robot>(
     records: &[RecordedTrial],
 ) -> Result<Vec<ReplayLog>> {
     let (n, m) = (robot.initial_states().lower.len(), robot.input_reference().len());
-    config.validate(n, m)?;
+    config.validate_for(n, m)?;
     if records.len() > MAX_TRIALS {
         return Err(invalid("records", format!("{} trials, at most {MAX_TRIALS}", records.len())));
     }
