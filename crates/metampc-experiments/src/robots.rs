@@ -1037,6 +1037,8 @@ mod tests {
             states,
             solved_steps: 3,
             fallback_steps: 0,
+            fallback_reasons: Default::default(),
+            structured_failures: Default::default(),
             nominal_steps: 0,
             degradations: 0,
             adaptation: None,
