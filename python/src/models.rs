@@ -34,6 +34,8 @@ impl CallableModel {
                 .call1(py, (to_vector(py, x.to_vec()), to_vector(py, u.to_vec())))
                 .map_err(|e| DynamicsError::Model(format!("f(x, u) raised: {e}")))?;
             let v = vector(r.bind(py), "f(x, u)", Some(self.n)).map_err(|e| DynamicsError::Model(e.to_string()))?;
+            // A NaN from the user's model is refused here, before it reaches a controller.
+            metampc::core::check_finite("f(x, u) returned by the Python model", &v)?;
             out.copy_from_slice(&v);
             Ok(())
         })
@@ -60,6 +62,7 @@ impl CallableModel {
                     self.n, self.n, da.rows, da.cols
                 )));
             }
+            metampc::core::check_finite("df/dx returned by the Python jacobian", &da.data)?;
             a.copy_from_slice(&da.data);
             if self.m > 0 {
                 let db = matrix(&pair.1, "df/du", Some(self.m)).map_err(|e| DynamicsError::Model(e.to_string()))?;
@@ -69,6 +72,7 @@ impl CallableModel {
                         self.n, self.m, db.rows, db.cols
                     )));
                 }
+                metampc::core::check_finite("df/du returned by the Python jacobian", &db.data)?;
                 b.copy_from_slice(&db.data);
             }
             Ok(())

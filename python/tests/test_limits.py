@@ -163,3 +163,18 @@ def test_malformed_recordings_are_errors(tmp_path):
     path.write_bytes(b"\x89MCAP0\r\n" + b"\x01" + struct.pack("<Q", 2**64 - 1) + b"\0" * 16)
     name, message = outcome(lambda: metampc.read_recording(path))
     assert name == "MetampcIOError", f"{name}: {message}"
+
+
+def test_python_models_returning_nan_get_a_typed_error():
+    nan_model = metampc.Dynamics.from_callable(lambda x, u: np.full(2, np.nan), 2, 1)
+    with pytest.raises(metampc.BadInputError, match="non-finite"):
+        nan_model(np.zeros(2), np.zeros(1))
+
+
+def test_optimizer_steps_that_would_overflow_are_refused():
+    params = np.array([-1e308, 1e308, 1.0])
+    before = params.copy()
+    for optimizer in [metampc.Adam(lr=1e10), metampc.Sgd(lr=1e10, momentum=0.9)]:
+        with pytest.raises(metampc.BadInputError, match="overflow"):
+            optimizer.step(params, np.array([1e308, -1e308, 3.0]))
+        np.testing.assert_array_equal(params, before)

@@ -110,6 +110,15 @@ pub enum NnError {
         /// Position of the first non-finite gradient entry.
         index: usize,
     },
+    /// An optimizer step with finite inputs whose result would not be finite (an overflow);
+    /// parameters and state are unchanged.
+    #[error(
+        "refused optimizer step: entry {index} of the parameters or moments would overflow to a non-finite value; parameters unchanged (lower the learning rate)"
+    )]
+    NonFiniteStep {
+        /// Position of the first entry that would not be finite.
+        index: usize,
+    },
     /// A weights file that cannot be read as metampc MLP weights.
     #[error("invalid weights file: {0}")]
     InvalidWeights(String),

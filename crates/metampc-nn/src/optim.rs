@@ -14,7 +14,14 @@
 //!
 //! A step whose gradient (or current parameters) contain a NaN or infinity is refused with an
 //! error, leaving parameters and optimizer state exactly as they were: a bad batch can never put
-//! NaN into the weights. The state (momentum buffer, Adam moments and step count) persists across
+//! NaN into the weights. So is a step with finite inputs whose *result* would not be finite
+//! (gradients of 1e308 with a learning rate of 1e10 overflow): [`NnError::NonFiniteStep`].
+//! Checking that costs two scans, not a copy: from the largest magnitudes of the gradient and
+//! the parameters and running bounds on the moments (each new moment is a convex combination
+//! of the old one and the gradient, so `max(bound, |g|)` bounds it), a bound on every
+//! intermediate and on the new parameters is computed in `f64`; only when it is not comfortably
+//! finite is the step taken on copies and checked entry by entry, which never happens in
+//! training. The finite steps are torch's bit for bit either way. The state (momentum buffer, Adam moments and step count) persists across
 //! calls until [`Optimizer::reset`].
 
 use crate::error::{NnError, Result, Shape, all_finite, check_finite};
@@ -55,6 +62,34 @@ fn check_step(params: &[f64], grads: &[f64], state_len: Option<usize>) -> Result
         return Err(NnError::NonFiniteGradient { index });
     }
     check_finite("parameters", params)
+}
+
+/// The largest `|x|` (NaN ignored: the callers checked finiteness).
+fn max_abs(values: &[f64]) -> f64 {
+    const LANES: usize = 8;
+    let mut acc = [0.0f64; LANES];
+    let chunks = values.chunks_exact(LANES);
+    let tail = chunks.remainder();
+    for chunk in chunks {
+        for j in 0..LANES {
+            let a = chunk[j].abs();
+            acc[j] = if a > acc[j] { a } else { acc[j] };
+        }
+    }
+    acc.iter().chain(tail).fold(0.0f64, |m, &v| if v.abs() > m { v.abs() } else { m })
+}
+
+/// Below this every bound is safely finite (products of two such stay below `f64::MAX`).
+const SAFE: f64 = 1e150;
+
+/// `Err(NonFiniteStep)` naming the first non-finite entry of any of `slices`.
+fn first_non_finite(slices: &[&[f64]]) -> Option<usize> {
+    for s in slices {
+        if !all_finite(s) {
+            return s.iter().position(|v| !v.is_finite());
+        }
+    }
+    None
 }
 
 fn check_lr(lr: f64) -> Result<()> {
@@ -159,13 +194,15 @@ pub struct Sgd {
     config: SgdConfig,
     buffer: Vec<f64>,
     has_buffer: bool,
+    /// A bound on `|buffer|` (see the module docs).
+    buffer_bound: f64,
 }
 
 impl Sgd {
     /// An optimizer with `config`, checked here once (the settings cannot change afterwards).
     pub fn new(config: SgdConfig) -> Result<Self> {
         config.validate()?;
-        Ok(Self { config, buffer: Vec::new(), has_buffer: false })
+        Ok(Self { config, buffer: Vec::new(), has_buffer: false, buffer_bound: 0.0 })
     }
     /// The settings.
     pub fn config(&self) -> &SgdConfig {
@@ -176,6 +213,49 @@ impl Sgd {
 impl Optimizer for Sgd {
     fn step(&mut self, params: &mut [f64], grads: &[f64]) -> Result<()> {
         check_step(params, grads, self.has_buffer.then_some(self.buffer.len()))?;
+        let SgdConfig { lr, momentum, dampening, weight_decay, .. } = self.config;
+        let p_max = max_abs(params);
+        let d = max_abs(grads) + weight_decay * p_max;
+        let b = momentum * self.buffer_bound + (1.0 - dampening).abs() * d;
+        let bound = p_max + lr * (d + momentum * b);
+        if d.max(b).max(bound) < SAFE {
+            self.buffer_bound = if momentum != 0.0 { b } else { 0.0 };
+            self.apply(params, grads);
+            return Ok(());
+        }
+        // Rare: take the step on copies and keep it only if everything stayed finite.
+        let (old_params, old_buffer, old_has) = (params.to_vec(), self.buffer.clone(), self.has_buffer);
+        self.apply(params, grads);
+        if let Some(index) = first_non_finite(&[params, &self.buffer]) {
+            params.copy_from_slice(&old_params);
+            self.buffer = old_buffer;
+            self.has_buffer = old_has;
+            return Err(NnError::NonFiniteStep { index });
+        }
+        self.buffer_bound = max_abs(&self.buffer);
+        Ok(())
+    }
+
+    fn reset(&mut self) {
+        self.buffer.clear();
+        self.has_buffer = false;
+        self.buffer_bound = 0.0;
+    }
+
+    fn learning_rate(&self) -> f64 {
+        self.config.lr
+    }
+
+    fn set_learning_rate(&mut self, lr: f64) -> Result<()> {
+        check_lr(lr)?;
+        self.config.lr = lr;
+        Ok(())
+    }
+}
+
+impl Sgd {
+    /// torch's update, in place (inputs checked by the caller).
+    fn apply(&mut self, params: &mut [f64], grads: &[f64]) {
         let SgdConfig { lr, momentum, dampening, weight_decay, nesterov } = self.config;
         if momentum != 0.0 && !self.has_buffer {
             self.buffer.resize(params.len(), 0.0);
@@ -192,22 +272,6 @@ impl Optimizer for Sgd {
         if momentum != 0.0 {
             self.has_buffer = true;
         }
-        Ok(())
-    }
-
-    fn reset(&mut self) {
-        self.buffer.clear();
-        self.has_buffer = false;
-    }
-
-    fn learning_rate(&self) -> f64 {
-        self.config.lr
-    }
-
-    fn set_learning_rate(&mut self, lr: f64) -> Result<()> {
-        check_lr(lr)?;
-        self.config.lr = lr;
-        Ok(())
     }
 }
 
@@ -366,6 +430,8 @@ pub struct Adam {
     exp_avg: Vec<f64>,
     exp_avg_sq: Vec<f64>,
     steps: u64,
+    /// Bounds on `|exp_avg|` and `exp_avg_sq` (see the module docs).
+    moment_bounds: (f64, f64),
 }
 
 impl Adam {
@@ -383,6 +449,7 @@ impl Adam {
             exp_avg: Vec::with_capacity(num_params),
             exp_avg_sq: Vec::with_capacity(num_params),
             steps: 0,
+            moment_bounds: (0.0, 0.0),
         })
     }
     /// The settings.
@@ -413,6 +480,7 @@ impl Adam {
         self.exp_avg_sq.clear();
         self.exp_avg_sq.extend_from_slice(exp_avg_sq);
         self.steps = steps;
+        self.moment_bounds = (max_abs(exp_avg), max_abs(exp_avg_sq));
         Ok(())
     }
 }
@@ -425,7 +493,54 @@ impl Optimizer for Adam {
             self.exp_avg.resize(params.len(), 0.0);
             self.exp_avg_sq.clear();
             self.exp_avg_sq.resize(params.len(), 0.0);
+            self.moment_bounds = (0.0, 0.0);
         }
+        let AdamConfig { lr, beta1, eps, weight_decay, .. } = self.config;
+        let t = (self.steps + 1) as f64;
+        let p_max = max_abs(params);
+        let g = max_abs(grads) + weight_decay * p_max;
+        let m = self.moment_bounds.0.max(g);
+        let v = self.moment_bounds.1.max(g * g);
+        // |step| <= (lr / (1 - beta1^t)) |m| / eps; AdamW also scales p by |1 - lr wd|.
+        let bound = p_max * (1.0 + lr * weight_decay) + lr / (1.0 - beta1.powf(t)) * m / eps;
+        if (self.moment_bounds.0 + g).max(v).max(bound) < SAFE {
+            self.moment_bounds = (m, v);
+            self.apply(params, grads);
+            return Ok(());
+        }
+        // Rare: take the step on copies and keep it only if everything stayed finite.
+        let old = (params.to_vec(), self.exp_avg.clone(), self.exp_avg_sq.clone(), self.steps);
+        self.apply(params, grads);
+        if let Some(index) = first_non_finite(&[params, &self.exp_avg, &self.exp_avg_sq]) {
+            params.copy_from_slice(&old.0);
+            (self.exp_avg, self.exp_avg_sq, self.steps) = (old.1, old.2, old.3);
+            return Err(NnError::NonFiniteStep { index });
+        }
+        self.moment_bounds = (max_abs(&self.exp_avg), max_abs(&self.exp_avg_sq));
+        Ok(())
+    }
+
+    fn reset(&mut self) {
+        self.exp_avg.clear();
+        self.exp_avg_sq.clear();
+        self.steps = 0;
+        self.moment_bounds = (0.0, 0.0);
+    }
+
+    fn learning_rate(&self) -> f64 {
+        self.config.lr
+    }
+
+    fn set_learning_rate(&mut self, lr: f64) -> Result<()> {
+        check_lr(lr)?;
+        self.config.lr = lr;
+        Ok(())
+    }
+}
+
+impl Adam {
+    /// torch's update, in place (inputs checked, moments sized by the caller).
+    fn apply(&mut self, params: &mut [f64], grads: &[f64]) {
         self.steps += 1;
         let AdamConfig { lr, beta1, beta2, eps, weight_decay, decoupled_weight_decay } = self.config;
         let t = self.steps as f64;
@@ -455,23 +570,6 @@ impl Optimizer for Adam {
             (true, true) => run_on(path, AdamKernel::<true, true>(update)),
             (true, false) => run_on(path, AdamKernel::<true, false>(update)),
         }
-        Ok(())
-    }
-
-    fn reset(&mut self) {
-        self.exp_avg.clear();
-        self.exp_avg_sq.clear();
-        self.steps = 0;
-    }
-
-    fn learning_rate(&self) -> f64 {
-        self.config.lr
-    }
-
-    fn set_learning_rate(&mut self, lr: f64) -> Result<()> {
-        check_lr(lr)?;
-        self.config.lr = lr;
-        Ok(())
     }
 }
 

@@ -113,3 +113,32 @@ fn counts_and_threads_are_bounded() {
     assert_eq!(limit(e).limit, "MAX_ITERATIONS");
     assert_eq!(mlp.params(), before.as_slice());
 }
+
+/// Steps with finite inputs whose result would overflow are refused, leaving everything as it
+/// was (issue 22: 1e308 gradients at lr 1e10 wrote NaN and -inf into the parameters).
+#[test]
+fn overflowing_optimizer_steps_are_refused() {
+    use metampc_nn::{Optimizer, Sgd, SgdConfig};
+    let grads = vec![1e308, -1e308, 3.0];
+    let mut adam = Adam::new(AdamConfig::with_lr(1e10)).unwrap();
+    let mut params = vec![-1e308, 1e308, 1.0];
+    let before = params.clone();
+    assert!(matches!(adam.step(&mut params, &grads), Err(NnError::NonFiniteStep { .. })));
+    assert_eq!(params, before);
+    assert_eq!(adam.steps(), 0);
+    // The same optimizer still takes ordinary steps, bit for bit as a fresh one.
+    let (mut a, mut b) = (vec![0.5, -0.25, 1.0], vec![0.5, -0.25, 1.0]);
+    let mut fresh = Adam::new(AdamConfig::with_lr(1e10)).unwrap();
+    adam.step(&mut a, &[0.1, 0.2, -0.3]).unwrap();
+    fresh.step(&mut b, &[0.1, 0.2, -0.3]).unwrap();
+    assert_eq!(a, b);
+    assert!(a.iter().all(|v| v.is_finite()));
+
+    let mut sgd = Sgd::new(SgdConfig { lr: 1e10, momentum: 0.9, ..SgdConfig::default() }).unwrap();
+    let mut params = vec![-1e308, 1e308, 1.0];
+    assert!(matches!(sgd.step(&mut params, &grads), Err(NnError::NonFiniteStep { .. })));
+    assert_eq!(params, before);
+    let mut p = vec![1.0, 2.0, 3.0];
+    sgd.step(&mut p, &[1.0, 1.0, 1.0]).unwrap();
+    assert_eq!(p, vec![1.0 - 1e10, 2.0 - 1e10, 3.0 - 1e10]);
+}
