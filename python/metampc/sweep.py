@@ -74,12 +74,17 @@ def grid(space: Mapping[str, Sequence[Any]]) -> list[dict[str, Any]]:
         fastest (an empty ``space`` gives one empty point).
 
     Raises:
-        ConfigurationError: If a value is not a list (or other non-string sequence).
+        ConfigurationError: If a key is not a string or a value is not a list (or other
+            non-string sequence).
     """
     from metampc import ConfigurationError
 
+    if not isinstance(space, Mapping):
+        raise ConfigurationError(f"grid: expected a dict of dotted keys to lists, got {type(space).__name__}")
     keys = list(space)
     for k in keys:
+        if not isinstance(k, str):
+            raise ConfigurationError(f"grid: keys must be dotted paper_config() keys (strings), got {k!r}")
         if isinstance(space[k], (str, bytes)) or not isinstance(space[k], Sequence):
             raise ConfigurationError(f"grid: {k!r} must map to a list of values, got {space[k]!r}")
     return [dict(zip(keys, values)) for values in itertools.product(*(space[k] for k in keys))]
@@ -243,7 +248,7 @@ def sweep(
         MetampcIOError: If the cache or ``output`` cannot be written.
         RuntimeError: If a Ray trial failed (its error attached).
     """
-    from metampc import ConfigurationError
+    from metampc import ConfigurationError, MetampcIOError
 
     unknown = [e for e in experiments if e not in EXPERIMENTS]
     if unknown or not experiments:
@@ -251,6 +256,8 @@ def sweep(
     points = grid(space)
     for p in points:  # every key is checked before anything runs
         point_config(p, base)
+    if output is not None and Path(output).is_dir():
+        raise MetampcIOError(f"output: {output} is a directory, expected a file path")
     plan = _Plan(points, base, experiments, str(Path(cache_dir).resolve()))
     if backend == "local":
         results = _local(plan, max_workers)
@@ -259,10 +266,13 @@ def sweep(
     else:
         raise ConfigurationError(f"backend: expected 'local' or 'ray', got {backend!r}")
     if output is not None:
-        Path(output).parent.mkdir(parents=True, exist_ok=True)
-        with open(output, "w") as f:
-            for r in results:
-                f.write(json.dumps(r) + "\n")
+        try:
+            Path(output).parent.mkdir(parents=True, exist_ok=True)
+            with open(output, "w") as f:
+                for r in results:
+                    f.write(json.dumps(r) + "\n")
+        except OSError as e:
+            raise MetampcIOError(f"output: cannot write {output}: {e}") from e
     return results
 
 

@@ -178,3 +178,10 @@ def test_optimizer_steps_that_would_overflow_are_refused():
         with pytest.raises(metampc.BadInputError, match="overflow"):
             optimizer.step(params, np.array([1e308, -1e308, 3.0]))
         np.testing.assert_array_equal(params, before)
+
+
+def test_sweep_refuses_bad_spaces_and_outputs(tmp_path):
+    with pytest.raises(ConfigurationError, match="strings"):
+        metampc.sweep({5: [1]})
+    with pytest.raises(metampc.MetampcIOError, match="directory"):
+        metampc.sweep({"vdp.trials": [1]}, experiments=["vanderpol"], output=tmp_path)
