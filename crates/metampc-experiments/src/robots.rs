@@ -1046,8 +1046,6 @@ mod tests {
             ended_early: None,
             mean_step_us: 0.0,
             max_step_us: 0.0,
-            fallback_reasons: Default::default(),
-            structured_failures: Default::default(),
         };
         let errors: Vec<f64> = log.states.iter().map(|x| x[0]).collect();
         let mut config = crate::paper::PaperConfig::default().cartpole;
