@@ -47,5 +47,12 @@ def test_the_experiments_take_the_mpc_settings_and_the_fallback_switch():
     config = m.paper_config()["quadrotor_stabilization"]
     assert config["mpc"]["initial_plan"] == "hold"
     assert config["nominal_fallback"] is True
+    mlp = m.Mlp([8, 64, 64, 64, 3])
     with pytest.raises(m.ConfigurationError):
-        m.run_quadrotor(m.QuadrotorTask.STABILIZE, m.Mlp([8, 64, 64, 64, 3]), {"mpc": {"initial_plan": "guess"}})
+        m.run_quadrotor(m.QuadrotorTask.STABILIZE, mlp, {"mpc": {"initial_plan": "teleport"}})
+    # acados' first iterate is a plan of its own ("guess"); an iterate given with another plan,
+    # or of the wrong dimension, is refused before anything runs.
+    with pytest.raises(m.ConfigurationError):
+        m.run_quadrotor(m.QuadrotorTask.STABILIZE, mlp, {"initial_iterate": [0.0, 0.0, 0.75, 0.0, 0.0, 0.0]})
+    with pytest.raises(m.ConfigurationError):
+        m.run_quadrotor(m.QuadrotorTask.STABILIZE, mlp, {"mpc": {"initial_plan": "guess"}, "initial_iterate": [0.75]})
