@@ -57,7 +57,7 @@ def prediction_errors(mlp: metampc.Mlp, data: Any, k: int, epochs: int, episodes
             support, query = chunk[:k], chunk[k:]
             before.append(mlp.loss(x[query], y[query]))
             tuned = mlp.copy()
-            tuned.fit(metampc.Adam(tuned.num_params, lr=1e-3), x[support], y[support], epochs)
+            tuned.fit(metampc.Adam(lr=1e-3), x[support], y[support], epochs)
             after.append(tuned.loss(x[query], y[query]))
     return float(np.mean(before)), float(np.mean(after))
 

@@ -49,7 +49,8 @@ def make_env(*, control_period: float = 0.02, substeps: int = 1, gravity: float 
     if not (np.isfinite(control_period) and control_period > 0):
         raise ValueError(f"control_period: expected a positive number, got {control_period}")
     env = gym.make(ENV_ID, frame_skip=substeps)
-    model = env.unwrapped.model
+    unwrapped: Any = env.unwrapped  # gymnasium types it as Env, which has no `model`
+    model = unwrapped.model
     model.opt.timestep = control_period / substeps
     if gravity is not None:
         model.opt.gravity[:] = [0.0, 0.0, -float(gravity)]

@@ -26,9 +26,9 @@ from typing import Any, SupportsFloat
 
 import gymnasium as gym
 import numpy as np
-import pybullet
+import pybullet  # type: ignore[import-not-found]  # pybullet ships no stubs
 from gymnasium import spaces
-from pybullet_utils.bullet_client import BulletClient
+from pybullet_utils.bullet_client import BulletClient  # type: ignore[import-untyped]
 
 from metampc.plants import GymPlant
 
@@ -129,7 +129,9 @@ class _BulletEnv(gym.Env[np.ndarray, np.ndarray]):
     def step(self, action: np.ndarray) -> tuple[np.ndarray, SupportsFloat, bool, bool, dict[str, Any]]:
         """Holds the action for one control period (``substeps`` physics steps)."""
         c = self._require()
-        u = np.clip(np.asarray(action, dtype=F64).reshape(self.action_space.shape), self.action_space.low, self.action_space.high)
+        box = self.action_space
+        assert isinstance(box, spaces.Box)
+        u = np.clip(np.asarray(action, dtype=F64).reshape(box.shape), box.low, box.high)
         for _ in range(self.substeps):
             self._apply(u)
             c.stepSimulation()
@@ -145,9 +147,10 @@ class _BulletEnv(gym.Env[np.ndarray, np.ndarray]):
         return np.zeros(self._x.shape)
 
     def close(self) -> None:
-        if getattr(self, "_client", None) is not None:
+        client = getattr(self, "_client", None)
+        if client is not None:
             try:
-                self._client.disconnect()
+                client.disconnect()
             except pybullet.error:  # already gone
                 pass
             self._client = None
