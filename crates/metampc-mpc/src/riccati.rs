@@ -48,6 +48,11 @@
 //! between its two bounds every other iteration, with `mu` stuck near 0.1, until the iteration
 //! limit. The step is therefore shortened by factors 0.8 (at most 30 times) until every product
 //! lies within `[0.01, 100]` times their mean (a two-sided neighbourhood of the central path).
+//! When no such step exists (the iterate has left the neighbourhood: on the unscaled cart-pole
+//! 7 QPs in 50 000 then stalled at `alpha ~ 1e-3` for the whole iteration budget), the
+//! iteration takes a pure centring step instead, the Newton step towards `s_j lambda_j = mu`
+//! with the same factorization, shortened the same way; it brings the products together and
+//! the next corrector steps are long again.
 //!
 //! **Termination**, all tests relative: stationarity (max norm, relative to the largest of
 //! `kappa` and the max norms of the terms that make it up: `H w + h`, the dynamics terms and
@@ -468,11 +473,30 @@ impl<const W: usize> Ipm<W> {
             // that the iteration can cycle between the two bounds of an input with the
             // complementarity stuck (module docs, "Centrality"): shorten the step until every
             // product lies within a factor `1 / CENTRALITY` of their mean.
+            let mut centred = false;
             for _ in 0..MAX_BACKTRACKS {
                 if self.centred_after(alpha) {
+                    centred = true;
                     break;
                 }
                 alpha *= 0.8;
+            }
+            if !centred {
+                // No step along the corrector stays centred: the iterate has left the
+                // neighbourhood, and tiny steps would keep it there. Take a pure centring step
+                // instead (Newton towards `s_j lambda_j = mu` for every product), which moves
+                // the products back together and still reduces the residuals by `1 - alpha`.
+                for r in 0..self.bounds.len() {
+                    self.r_c[r] = self.s[r] * self.lam[r] - mu;
+                }
+                self.newton_direction();
+                alpha = (0.995 * self.max_step()).min(1.0);
+                for _ in 0..MAX_BACKTRACKS {
+                    if self.centred_after(alpha) {
+                        break;
+                    }
+                    alpha *= 0.8;
+                }
             }
             for (v, dv) in self.x.iter_mut().zip(&self.dx) {
                 axpy(v, alpha, dv);
