@@ -280,16 +280,11 @@ fn run(kind: Kind, seeds: std::ops::Range<u64>) {
     println!("{kind:?}: {only_structured} solved by the structured path where Clarabel failed numerically");
     assert!(only_structured * 100 <= solved, "{kind:?}: Clarabel failed on {only_structured} problems");
     println!("{kind:?}: the structured path handed {fallbacks} of {solved} solvable problems to Clarabel");
-    // Badly scaled problems (3 of 732) and wide ones (3 of 129, n = 20 to 30): the relative
-    // stationarity stalls above the 1e-10 tolerance (at 2e-9 for n = 29: the Newton steps are
-    // only as accurate as the Riccati factors, and there is no iterative refinement) while mu
-    // falls until the barrier terms break the Cholesky factorization; Clarabel solves those.
-    // Limits: 1 in 100 badly scaled, 1 in 20 wide, 1 in 200 otherwise.
-    let allowed = match kind {
-        Kind::BadlyScaled => 100,
-        Kind::Wide => 20,
-        _ => 200,
-    };
+    // Since the centring step (issue 20) it hands none of the 2,796 solvable problems to
+    // Clarabel on the AVX2 and baseline paths (before: 3 of 732 badly scaled, 3 of 129 wide, their
+    // stationarity stalling above 1e-10 with the step stuck at the centrality safeguard). The
+    // limit leaves room for rounding on other kernel paths: 1 in 500 of every kind.
+    let allowed = 500;
     assert!(fallbacks * allowed <= solved, "{kind:?}: {fallbacks} fallbacks in {solved} problems");
 }
 
