@@ -7,7 +7,10 @@ is committed here) and ours (``metampc.meta_init``, cached), and reports
 - the residual prediction error (MSE of the residual accelerations) on held-out tasks of the
   family (parameters drawn off the training grid, data collected by the preset's nominal MPC):
   before any update, and after one online update (the first ``K`` samples of each episode,
-  ``E`` Adam steps at lr 1e-3, as online), measured on the rest of the episode;
+  ``E`` Adam steps at lr 1e-3, as online), measured on the rest of the episode. The quadrotor
+  families share held-out flights to the hover point (``collect_quadrotor_dataset`` flies to
+  the robot's own reference; the tracking inits' four training targets are not drawn), so for
+  the tracking inits this error is a check of the same dynamics, not of their task grid;
 - the closed-loop figures of the MetaMLP started from each init in the preset's experiment.
 
     .venv/bin/python python/benches/compare_inits.py --authors-repo /path/to/MetaResidual-MPC [--preset authors]
