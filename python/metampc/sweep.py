@@ -284,7 +284,29 @@ def _local(plan: _Plan, max_workers: int | None) -> list[dict[str, Any]]:
     context = multiprocessing.get_context("spawn")
     with concurrent.futures.ProcessPoolExecutor(workers, mp_context=context) as pool:
         futures = [pool.submit(_worker, plan, i, threads) for i in range(len(plan.points))]
-        return [f.result() for f in futures]
+        try:
+            return [f.result() for f in futures]
+        except KeyboardInterrupt:
+            _interrupt(pool)
+            raise
+
+
+def _interrupt(pool: concurrent.futures.ProcessPoolExecutor) -> None:
+    """Ctrl-C in the parent: the points not started are dropped and the running ones get
+    SIGINT, so that the pool's exit waits for workers that stop within a fraction of a second
+    (their metampc calls raise KeyboardInterrupt; the caches only ever hold whole files)
+    instead of for the ends of their points."""
+    import signal
+
+    for f in list(getattr(pool, "_pending_work_items", {}).values()):
+        f.future.cancel()
+    for process in list((getattr(pool, "_processes", None) or {}).values()):
+        if process.is_alive() and process.pid is not None:
+            try:
+                os.kill(process.pid, signal.SIGINT)
+            except OSError:
+                pass
+    pool.shutdown(wait=True, cancel_futures=True)
 
 
 def _cache_files(directory: Path) -> dict[str, bytes]:

@@ -11,8 +11,12 @@
 //! The classes are made with `type(name, bases, ns)` at import so that each is both a
 //! `MetampcError` and the matching builtin (`except ValueError` keeps working).
 
+use std::sync::mpsc;
+use std::time::Duration;
+
+use metampc::core::interrupt::{Flag, Interrupt};
 use metampc::nn::NnError;
-use pyo3::exceptions::{PyException, PyOSError, PyRuntimeError, PyValueError};
+use pyo3::exceptions::{PyException, PyKeyboardInterrupt, PyOSError, PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::sync::PyOnceLock;
 use pyo3::types::{PyDict, PyTuple, PyType};
@@ -94,6 +98,7 @@ pub(crate) fn dynamics_error(e: metampc::dynamics::DynamicsError) -> PyErr {
     use metampc::dynamics::DynamicsError as E;
     match e {
         E::Nn(e) => nn_error(e),
+        E::Interrupted(e) => interrupted(e),
         E::InvalidParameter { .. } | E::InvalidSetting(_) | E::Limit(_) => error(Kind::Configuration, e.to_string()),
         E::Model(_) => error(Kind::Solver, e.to_string()),
         _ => error(Kind::BadInput, e.to_string()),
@@ -144,6 +149,7 @@ pub(crate) fn experiment_error(e: metampc::experiments::ExperimentError) -> PyEr
         E::Mpc(e) => mpc_error(e),
         E::Sim(e) => sim_error(e),
         E::Adapt(e) => adapt_error(e),
+        E::Interrupted(e) => interrupted(e),
         E::InvalidSetting(_) | E::Limit(_) | E::Json(_) => error(Kind::Configuration, e.to_string()),
         E::Io { .. } | E::Record(_) | E::File(_) => error(Kind::Io, e.to_string()),
         E::Data(_) => error(Kind::WeightsFile, e.to_string()),
@@ -153,6 +159,7 @@ pub(crate) fn experiment_error(e: metampc::experiments::ExperimentError) -> PyEr
 /// Maps the neural core's errors onto the tree.
 pub(crate) fn nn_error(e: NnError) -> PyErr {
     let kind = match &e {
+        NnError::Interrupted(e) => return interrupted(*e),
         NnError::InvalidArchitecture { .. }
         | NnError::InvalidSetting(_)
         | NnError::Limit(_)
@@ -164,6 +171,77 @@ pub(crate) fn nn_error(e: NnError) -> PyErr {
     error(kind, e.to_string())
 }
 
+/// A computation stopped by its interrupt: `KeyboardInterrupt`. (The long calls raise the
+/// exception Python's signal handler raised instead, see [`detach_interruptible`]; this is
+/// for an interrupt that reaches a caller without one.)
+pub(crate) fn interrupted(e: metampc::core::Interrupted) -> PyErr {
+    PyKeyboardInterrupt::new_err(e.to_string())
+}
+
+/// How often the calling thread asks Python for signals while a long call runs.
+const SIGNAL_POLL: Duration = Duration::from_millis(50);
+
+/// Stack of the thread a long call runs on: that of a main thread, as before the calls moved.
+const WORKER_STACK: usize = 8 << 20;
+
+/// [`detach`] for the long calls (training, meta-training, data collection, the experiments):
+/// `f` runs on a scoped thread with the GIL released while this thread waits for it, asking
+/// Python for signals every [`SIGNAL_POLL`] (taking the GIL only for that). When a signal
+/// handler raises (Ctrl-C: `KeyboardInterrupt`), the interrupt handed to `f` is set; the
+/// computation stops at its next check (its loops ask between units of well under 100 ms) and
+/// the handler's exception is raised, whatever `f` returned. Only the main thread receives
+/// signals: from another Python thread the call runs to its end, like any Python code.
+pub(crate) fn detach_interruptible<T, F>(py: Python<'_>, f: F) -> PyResult<T>
+where
+    F: Send + FnOnce(&dyn Interrupt) -> T,
+    T: Send,
+{
+    let flag = Flag::new();
+    let (result, signal) = py.detach(|| {
+        std::thread::scope(|scope| {
+            let (done, finished) = mpsc::channel::<()>();
+            let flag = &flag;
+            let worker = std::thread::Builder::new().stack_size(WORKER_STACK).spawn_scoped(scope, move || {
+                let result = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| f(flag)));
+                let _ = done.send(());
+                result
+            });
+            let worker = match worker {
+                Ok(w) => w,
+                Err(e) => return (Err(Err(e)), None),
+            };
+            let mut signal = None;
+            while let Err(mpsc::RecvTimeoutError::Timeout) = finished.recv_timeout(SIGNAL_POLL) {
+                if signal.is_none() {
+                    if let Err(e) = Python::attach(|py| py.check_signals()) {
+                        flag.set();
+                        signal = Some(e);
+                    }
+                }
+            }
+            (worker.join().map_err(Ok).and_then(|r| r.map_err(Ok)), signal)
+        })
+    });
+    if let Some(e) = signal {
+        return Err(e);
+    }
+    match result {
+        Ok(value) => Ok(value),
+        Err(Ok(panic)) => Err(panic_error(panic)),
+        Err(Err(spawn)) => Err(error(Kind::Solver, format!("cannot start the worker thread: {spawn}"))),
+    }
+}
+
+/// The `SolverError` a caught panic becomes.
+fn panic_error(panic: Box<dyn std::any::Any + Send>) -> PyErr {
+    let message = panic
+        .downcast_ref::<&str>()
+        .map(|s| s.to_string())
+        .or_else(|| panic.downcast_ref::<String>().cloned())
+        .unwrap_or_else(|| "unknown panic".into());
+    error(Kind::Solver, format!("internal error (a bug in metampc, please report it): {message}"))
+}
+
 /// `py.detach(f)` (the GIL released) with the last-resort guard of the bindings: a panic in
 /// the Rust code becomes a `SolverError` carrying its message instead of pyo3's
 /// `PanicException`. No input should reach one (the fuzz in `tests/test_fuzz.py` checks that
@@ -173,12 +251,5 @@ where
     F: Send + FnOnce() -> T,
     T: Send,
 {
-    py.detach(|| std::panic::catch_unwind(std::panic::AssertUnwindSafe(f))).map_err(|panic| {
-        let message = panic
-            .downcast_ref::<&str>()
-            .map(|s| s.to_string())
-            .or_else(|| panic.downcast_ref::<String>().cloned())
-            .unwrap_or_else(|| "unknown panic".into());
-        error(Kind::Solver, format!("internal error (a bug in metampc, please report it): {message}"))
-    })
+    py.detach(|| std::panic::catch_unwind(std::panic::AssertUnwindSafe(f))).map_err(panic_error)
 }

@@ -15,7 +15,7 @@ use metampc::experiments::ablation;
 use metampc::experiments::dataset::{self, CollectionConfig, Dataset, TaskSamples, VanDerPolCollection};
 use metampc::experiments::metatrain::{self, MetaTrainingConfig};
 use metampc::experiments::paper::{self, PaperConfig};
-use metampc::experiments::progress::Quiet;
+use metampc::experiments::progress::{Interruptible, Quiet};
 use metampc::experiments::robots::{self, RobotExperimentConfig};
 use metampc::experiments::systems::{self, CartPoleRobot, QuadrotorRobot, QuadrotorTask};
 use metampc::experiments::vanderpol::{self, VanDerPolConfig};
@@ -28,8 +28,8 @@ use serde::de::DeserializeOwned;
 use serde_json::Value;
 
 use crate::convert::{expect_rows, matrix, to_matrix, to_vector};
-use crate::errors::detach;
 use crate::errors::{bad_input, config_error, experiment_error};
+use crate::errors::{detach, detach_interruptible};
 use crate::external::PyPlantFactory;
 use crate::mpc::PyOcp;
 use crate::nn::PyMlp;
@@ -177,8 +177,8 @@ fn run_paper<'py>(
     let cache = path_or(cache_dir);
     let progress = ProgressArg::new(py, progress, true)?;
     let sink = progress.sink();
-    let run = detach(py, || {
-        paper::run(&config, &cache, sink).map(|r| {
+    let run = detach_interruptible(py, |stop| {
+        paper::run(&config, &cache, &Interruptible { progress: sink, interrupt: stop }).map(|r| {
             let t = paper::table(&r);
             (r, t)
         })
@@ -244,7 +244,8 @@ fn meta_init<'py>(
     let cache = path_or(cache_dir);
     let progress = ProgressArg::new(py, progress, false)?;
     let sink = progress.sink();
-    let out = detach(py, || init(&config, &cache, sink))?;
+    let out =
+        detach_interruptible(py, |stop| init(&config, &cache, &Interruptible { progress: sink, interrupt: stop }))?;
     progress.finish()?;
     let (mlp, summary) = out.map_err(experiment_error)?;
     Ok((PyMlp::wrap(mlp), to_python(py, &summary)?))
@@ -277,7 +278,9 @@ fn meta_inits<'py>(
     let cache = path_or(cache_dir);
     let progress = ProgressArg::new(py, progress, false)?;
     let sink = progress.sink();
-    let inits = detach(py, || paper::meta_inits(&config, &cache, sink))?;
+    let inits = detach_interruptible(py, |stop| {
+        paper::meta_inits(&config, &cache, &Interruptible { progress: sink, interrupt: stop })
+    })?;
     progress.finish()?;
     let inits = inits.map_err(experiment_error)?;
     let d = PyDict::new(py);
@@ -318,7 +321,8 @@ fn run_vanderpol<'py>(
 ) -> PyResult<Bound<'py, PyAny>> {
     let config = configure(VanDerPolConfig::default(), config)?;
     let mlp = meta_init.inner.clone();
-    let r = detach(py, || vanderpol::run(&config, &mlp))?.map_err(experiment_error)?;
+    let r = detach_interruptible(py, |stop| vanderpol::run_interruptible(&config, &mlp, stop))?
+        .map_err(experiment_error)?;
     to_python(py, &r)
 }
 
@@ -398,7 +402,9 @@ fn run_cartpole<'py>(
     let progress = ProgressArg::new(py, progress, false)?;
     let sink = progress.sink();
     let plants = factory.as_ref().map(|f| f as &dyn PlantFactory);
-    let r = detach(py, || robots::run_with_plants(&robot, &config, &mlp, plants, sink))?;
+    let r = detach_interruptible(py, |stop| {
+        robots::run_with_plants(&robot, &config, &mlp, plants, &Interruptible { progress: sink, interrupt: stop })
+    })?;
     progress.finish()?;
     let r = r.map_err(experiment_error)?;
     to_python(py, &r)
@@ -454,7 +460,9 @@ fn run_quadrotor<'py>(
     let progress = ProgressArg::new(py, progress, false)?;
     let sink = progress.sink();
     let plants = factory.as_ref().map(|f| f as &dyn PlantFactory);
-    let r = detach(py, || robots::run_with_plants(&robot, &config, &mlp, plants, sink))?;
+    let r = detach_interruptible(py, |stop| {
+        robots::run_with_plants(&robot, &config, &mlp, plants, &Interruptible { progress: sink, interrupt: stop })
+    })?;
     progress.finish()?;
     let r = r.map_err(experiment_error)?;
     to_python(py, &r)
@@ -758,8 +766,10 @@ fn collect_cartpole_dataset(
 ) -> PyResult<PyDataset> {
     let config: CollectionConfig = configure(PaperConfig::default().cartpole_data, config)?;
     let tasks: Vec<CartPoleParams> = params_from(tasks)?.unwrap_or_else(|| tasks::cartpole_tasks(TaskSampling::Grid));
-    let d =
-        detach(py, || dataset::collect_robot(&CartPoleRobot, &tasks, &config, &Quiet))?.map_err(experiment_error)?;
+    let d = detach_interruptible(py, |stop| {
+        dataset::collect_robot(&CartPoleRobot, &tasks, &config, &Interruptible { progress: &Quiet, interrupt: stop })
+    })?
+    .map_err(experiment_error)?;
     Ok(PyDataset { inner: d })
 }
 
@@ -785,7 +795,10 @@ fn collect_quadrotor_dataset(
     let config: CollectionConfig = configure(PaperConfig::default().quadrotor_data, config)?;
     let tasks: Vec<QuadrotorParams> = params_from(tasks)?.unwrap_or_else(|| tasks::quadrotor_tasks(TaskSampling::Grid));
     let robot = QuadrotorRobot { task: QuadrotorTask::Stabilize };
-    let d = detach(py, || dataset::collect_robot(&robot, &tasks, &config, &Quiet))?.map_err(experiment_error)?;
+    let d = detach_interruptible(py, |stop| {
+        dataset::collect_robot(&robot, &tasks, &config, &Interruptible { progress: &Quiet, interrupt: stop })
+    })?
+    .map_err(experiment_error)?;
     Ok(PyDataset { inner: d })
 }
 
@@ -803,7 +816,8 @@ fn collect_quadrotor_dataset(
 #[pyo3(signature = (config = None))]
 fn collect_van_der_pol_dataset(py: Python<'_>, config: Option<&Bound<'_, PyAny>>) -> PyResult<PyDataset> {
     let config: VanDerPolCollection = configure(VanDerPolCollection::default(), config)?;
-    let d = detach(py, || dataset::collect_van_der_pol(&config))?.map_err(experiment_error)?;
+    let d = detach_interruptible(py, |stop| dataset::collect_van_der_pol_interruptible(&config, stop))?
+        .map_err(experiment_error)?;
     Ok(PyDataset { inner: d })
 }
 
@@ -851,7 +865,9 @@ fn meta_train<'py>(
     let data = &dataset.inner;
     let progress = ProgressArg::new(py, progress, false)?;
     let sink = progress.sink();
-    let out = detach(py, || metatrain::meta_train(name, data, &config, &cache, sink))?;
+    let out = detach_interruptible(py, |stop| {
+        metatrain::meta_train(name, data, &config, &cache, &Interruptible { progress: sink, interrupt: stop })
+    })?;
     progress.finish()?;
     let out = out.map_err(experiment_error)?;
     let d = PyDict::new(py);
@@ -910,7 +926,9 @@ fn run_ablations<'py>(
     let cache = path_or(cache_dir);
     let progress = ProgressArg::new(py, progress, false)?;
     let sink = progress.sink();
-    let out = detach(py, || ablation::run(&config, &all, &cache, sink))?;
+    let out = detach_interruptible(py, |stop| {
+        ablation::run(&config, &all, &cache, &Interruptible { progress: sink, interrupt: stop })
+    })?;
     progress.finish()?;
     let results = out.map_err(experiment_error)?;
     let table = ablation::table(&results);

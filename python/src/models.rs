@@ -12,7 +12,7 @@ use pyo3::prelude::*;
 use pyo3::types::PyTuple;
 
 use crate::convert::{finite, matrix, to_matrix, to_vector, vector};
-use crate::errors::{bad_input, config_error, dynamics_error};
+use crate::errors::{bad_input, config_error, detach_interruptible, dynamics_error};
 use crate::nn::PyMlp;
 
 /// A model given as Python callables: `f(x, u) -> xdot` and optionally
@@ -571,7 +571,11 @@ fn jacobians_of<'py, D: Dynamics>(
     PyTuple::new(py, [to_vector(py, f).into_any(), to_matrix(py, a, n, n)?, to_matrix(py, b, n, m)?])
 }
 
-fn rk4_of<'py, D: Dynamics>(
+/// Substeps from which `rk4_step` runs with the GIL released and stops on Ctrl-C (below, a
+/// step takes well under a millisecond and a thread per call would cost more than the step).
+const LONG_RK4: usize = 256;
+
+fn rk4_of<'py, D: Dynamics + Send>(
     model: &mut D,
     py: Python<'py>,
     x: &Bound<'py, PyAny>,
@@ -583,7 +587,13 @@ fn rk4_of<'py, D: Dynamics>(
     let (n, m) = (model.state_dim(), model.input_dim());
     let mut rk4 = Rk4::new(n, m, substeps, 1).map_err(dynamics_error)?;
     let (mut next, mut a, mut b) = (vec![0.0; n], vec![0.0; n * n], vec![0.0; n * m]);
-    rk4.step_with_sensitivities(model, &xv, &uv, dt, &mut next, &mut a, &mut b).map_err(dynamics_error)?;
+    if substeps < LONG_RK4 {
+        rk4.step_with_sensitivities(model, &xv, &uv, dt, &mut next, &mut a, &mut b).map_err(dynamics_error)?;
+    } else {
+        let out = (&mut next[..], &mut a[..], &mut b[..]);
+        detach_interruptible(py, |stop| rk4.step_with_sensitivities_interruptible(model, &xv, &uv, dt, out, stop))?
+            .map_err(dynamics_error)?;
+    }
     PyTuple::new(py, [to_vector(py, next).into_any(), to_matrix(py, a, n, n)?, to_matrix(py, b, n, m)?])
 }
 

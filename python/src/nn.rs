@@ -9,8 +9,8 @@ use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyTuple};
 
 use crate::convert::{Matrix, expect_rows, matrix, to_matrix, to_vector, vector};
-use crate::errors::detach;
 use crate::errors::{bad_input, config_error, nn_error};
+use crate::errors::{detach, detach_interruptible};
 
 /// Hidden-layer activation of an `Mlp`. Where an activation is expected, its lower-case name
 /// (`"relu"`, `"tanh"`, `"silu"`, `"softplus"`) is accepted too.
@@ -492,7 +492,10 @@ impl PyMlp {
         let mut tuner = FineTuner::new(self.inner.architecture(), xm.rows, loss);
         let inner = &mut self.inner;
         let report = with_optimizer(optimizer, |opt| {
-            detach(py, || tuner.fit(inner, opt, Samples::new(&xm.data, &ym.data), steps))?.map_err(nn_error)
+            detach_interruptible(py, |stop| {
+                tuner.fit_interruptible(inner, opt, Samples::new(&xm.data, &ym.data), steps, stop)
+            })?
+            .map_err(nn_error)
         })?;
         Ok(FitReport { loss_before: report.loss_before, loss_after: report.loss_after, steps: report.steps })
     }

@@ -2,6 +2,7 @@
 //!
 //! Only what every other crate needs and nothing that knows about learning, control or simulation:
 //! - the input checks and their errors ([`check`]), composed into each crate's error enum;
+//! - the cancellation hook of the long computations ([`interrupt`]);
 //! - atomic saves that replace only regular files, and the files' checksum ([`files`]);
 //! - the documented limits on every size from a caller, a config or a file ([`limits`]);
 //! - the one small dense product the models and the QP share ([`matmul`]);
@@ -12,6 +13,7 @@
 
 pub mod check;
 pub mod files;
+pub mod interrupt;
 pub mod limits;
 mod linalg;
 mod rng;
@@ -19,6 +21,7 @@ pub mod simd;
 
 pub use check::{InvalidSetting, LengthMismatch, NonFinite, all_finite, check_finite, check_len, copy_checked};
 pub use files::FileError;
+pub use interrupt::{Interrupt, Interrupted};
 pub use limits::LimitExceeded;
 pub use linalg::matmul;
 pub use rng::{Rng, derive_seed};

@@ -34,6 +34,9 @@ pub enum DynamicsError {
     /// A compiled model could not be built or evaluated.
     #[error(transparent)]
     Compiled(#[from] crate::compiled::CompiledModelError),
+    /// The caller asked the computation to stop (see `metampc_core::interrupt`).
+    #[error(transparent)]
+    Interrupted(#[from] metampc_core::Interrupted),
     /// The residual network refused an operation.
     #[error(transparent)]
     Nn(#[from] NnError),

@@ -18,6 +18,7 @@
 
 use crate::dynamics::{Dynamics, batch_size};
 use crate::error::{DynamicsError, Result, check_finite, check_len};
+use metampc_core::interrupt::{Interrupt, Never};
 use metampc_core::{InvalidSetting, matmul};
 
 /// An RK4 integrator with preallocated buffers for batches of up to `capacity` intervals.
@@ -133,6 +134,21 @@ impl Rk4 {
         self.step_batch_with_sensitivities(dynamics, x, u, dt, x_next, a, b)
     }
 
+    /// [`Rk4::step_with_sensitivities`], asking `interrupt` before every substep: once it is
+    /// requested the step stops with [`DynamicsError::Interrupted`] and the outputs are not
+    /// written.
+    pub fn step_with_sensitivities_interruptible<D: Dynamics + ?Sized>(
+        &mut self,
+        dynamics: &mut D,
+        x: &[f64],
+        u: &[f64],
+        dt: f64,
+        (x_next, a, b): (&mut [f64], &mut [f64], &mut [f64]),
+        interrupt: &dyn Interrupt,
+    ) -> Result<()> {
+        self.sensitivities(dynamics, x, u, dt, x_next, a, b, interrupt)
+    }
+
     /// [`Rk4::step`] for every row of `xs` and `us`.
     pub fn step_batch<D: Dynamics + ?Sized>(
         &mut self,
@@ -186,6 +202,21 @@ impl Rk4 {
         a_out: &mut [f64],
         b_out: &mut [f64],
     ) -> Result<()> {
+        self.sensitivities(dynamics, xs, us, dt, x_nexts, a_out, b_out, &Never)
+    }
+
+    /// [`Rk4::step_batch_with_sensitivities`], asking `interrupt` before every substep.
+    fn sensitivities<D: Dynamics + ?Sized>(
+        &mut self,
+        dynamics: &mut D,
+        xs: &[f64],
+        us: &[f64],
+        dt: f64,
+        x_nexts: &mut [f64],
+        a_out: &mut [f64],
+        b_out: &mut [f64],
+        interrupt: &dyn Interrupt,
+    ) -> Result<()> {
         let batch = self.check((dynamics.state_dim(), dynamics.input_dim()), xs, us, dt)?;
         let (n, m) = (self.n, self.m);
         check_len("x_nexts", x_nexts, batch * n)?;
@@ -195,6 +226,7 @@ impl Rk4 {
         let len = batch * n;
         self.x[..len].copy_from_slice(xs);
         for sub in 0..self.substeps {
+            interrupt.check()?;
             for stage in 0..4 {
                 let (scale, prev) = match stage {
                     0 => (0.0, None),

@@ -5,6 +5,7 @@ use std::time::Instant;
 
 use metampc_adapt::{AdapterConfig, AdapterStats, AdaptiveController, ModelInUse, UpdateOutcome, Variant};
 use metampc_core::InvalidSetting;
+use metampc_core::interrupt::{Interrupt, Never};
 use metampc_mpc::{RtiSettings, SolverStatus};
 use metampc_nn::{Activation, Mlp};
 use metampc_record::{AdaptationMsg, Recorder, StatusMsg};
@@ -113,7 +114,22 @@ pub fn run_episode<R: Robot>(
     plant: &mut dyn Plant,
     x0: &[f64],
     duration: f64,
+    recorder: Option<&mut Recorder>,
+) -> Result<EpisodeLog> {
+    run_episode_interruptible(robot, protocol, controller, plant, x0, duration, recorder, &Never)
+}
+
+/// [`run_episode`], asking `interrupt` before every control step: once it is requested the
+/// episode stops with [`ExperimentError::Interrupted`].
+pub fn run_episode_interruptible<R: Robot>(
+    robot: &R,
+    protocol: &TrialProtocol,
+    controller: &mut AdaptiveController<R::Model>,
+    plant: &mut dyn Plant,
+    x0: &[f64],
+    duration: f64,
     mut recorder: Option<&mut Recorder>,
+    interrupt: &dyn Interrupt,
 ) -> Result<EpisodeLog> {
     let (n, m) = (plant.state_dim(), plant.input_dim());
     let dt = plant.settings().control_period();
@@ -162,6 +178,7 @@ pub fn run_episode<R: Robot>(
     let mut u = vec![0.0; m];
     let (mut total_us, mut update_us, mut updates) = (0.0, 0.0, 0u64);
     for k in 0..steps {
+        interrupt.check()?;
         let t = k as f64 * dt;
         if robot.is_tracking() {
             horizon_reference(t, &mut horizon_ref);

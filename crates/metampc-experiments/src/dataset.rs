@@ -21,6 +21,7 @@ use std::sync::atomic::{AtomicU64, Ordering};
 
 use metampc_adapt::{Labeler, Variant};
 use metampc_core::derive_seed;
+use metampc_core::interrupt::{Interrupt, Never};
 use metampc_dynamics::{Dynamics, MechanicalSystem, VanDerPol, VanDerPolParams};
 use metampc_mpc::RtiSettings;
 use metampc_sim::tasks::{InitialStateDistribution, Trial};
@@ -385,6 +386,7 @@ pub fn collect_robot_tasks<R: Robot>(
                 None => robot.reference(time, x_ref),
             };
             for e in 0..config.episodes_per_task {
+                progress.interrupt().check()?;
                 let trial = Trial::new(derive_seed(config.seed, &[t as u64, e as u64]));
                 let x0 = trial.initial_state(&robot.initial_states());
                 let params = robot.with_gravity(task.params, config.mpc.gravity);
@@ -392,7 +394,7 @@ pub fn collect_robot_tasks<R: Robot>(
                 let out = (&mut inputs, &mut targets);
                 let episode =
                     Episode { x0: &x0, duration: config.duration, end_beyond: config.end_beyond, mpc: &config.mpc };
-                episode_samples(robot, &reference, plant.as_mut(), episode, &rows, out)?;
+                episode_samples(robot, &reference, plant.as_mut(), episode, &rows, out, progress.interrupt())?;
             }
             let finished = done.fetch_add(1, Ordering::Relaxed) + 1;
             progress.update(&stage, finished, tasks.len() as u64, &[]);
@@ -430,6 +432,7 @@ fn episode_samples<R: Robot>(
     Episode { x0, duration, end_beyond, mpc }: Episode<'_>,
     rows: &[usize],
     (inputs, targets): (&mut Vec<f64>, &mut Vec<f64>),
+    interrupt: &dyn Interrupt,
 ) -> Result<()> {
     let dt = plant.settings().control_period();
     let spec = ControllerSpec {
@@ -457,6 +460,7 @@ fn episode_samples<R: Robot>(
     controller.solver_mut().set_input_reference(&u_refs)?;
     let (mut u, mut label, mut y_next) = (vec![0.0; m], vec![0.0; rows.len()], vec![0.0; n]);
     for k in 0..(duration / dt).round() as usize {
+        interrupt.check()?;
         let t = k as f64 * dt;
         for j in 0..=horizon {
             reference(t + j as f64 * shooting_dt, &mut horizon_ref[j * n..(j + 1) * n]);
@@ -522,6 +526,12 @@ impl Default for VanDerPolCollection {
 /// Collects the Van der Pol dataset: per task `mu`, trajectories from `x0 ~ U(-2, 2)^2`
 /// integrated by RK4 at `dt`, measured with noise, labelled against the nominal `mu`.
 pub fn collect_van_der_pol(config: &VanDerPolCollection) -> Result<Dataset> {
+    collect_van_der_pol_interruptible(config, &Never)
+}
+
+/// [`collect_van_der_pol`], stopped with [`ExperimentError::Interrupted`] once `interrupt` is
+/// requested (asked every 1024 steps).
+pub fn collect_van_der_pol_interruptible(config: &VanDerPolCollection, interrupt: &dyn Interrupt) -> Result<Dataset> {
     config.validate()?;
     let dist = InitialStateDistribution::van_der_pol_training();
     let nominal = VanDerPol::new(VanDerPolParams { mu: config.mu_nominal, with_input: false })?;
@@ -542,7 +552,10 @@ pub fn collect_van_der_pol(config: &VanDerPolCollection) -> Result<Dataset> {
             let mut labeler = Labeler::new(nominal.clone(), &[1], config.dt)?;
             let (mut y, mut y_next, mut label) = ([0.0; 2], [0.0; 2], [0.0]);
             plant.measure(&mut y)?;
-            for _ in 0..(config.duration / config.dt).round() as usize {
+            for k in 0..(config.duration / config.dt).round() as usize {
+                if k % 1024 == 0 {
+                    interrupt.check()?;
+                }
                 plant.step(&[])?;
                 plant.measure(&mut y_next)?;
                 labeler.label(&y, &[], &y_next, &mut label)?;

@@ -9,6 +9,10 @@ pub enum ExperimentError {
     /// A size above its documented limit (see `metampc_core::limits`).
     #[error(transparent)]
     Limit(#[from] metampc_core::LimitExceeded),
+    /// The caller asked the computation to stop (see `metampc_core::interrupt`); the caches
+    /// hold only whole files.
+    #[error(transparent)]
+    Interrupted(#[from] metampc_core::Interrupted),
     /// A dataset or cache file that cannot be used.
     #[error("dataset/cache error: {0}")]
     Data(String),

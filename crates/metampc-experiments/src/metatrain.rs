@@ -282,6 +282,8 @@ pub fn meta_train(
     let stage = format!("meta-training {name}");
     let report_every = (config.iterations / 100).max(1);
     for it in resumed_from.map_or(1, |i| i + 1)..=config.iterations {
+        // Stopping leaves the last checkpoint (a tenth of the run at most behind) to resume from.
+        progress.interrupt().check()?;
         let report = maml.meta_step(&mut mlp, &tasks)?;
         window += report.query_loss;
         if it % report_every == 0 || it == config.iterations {

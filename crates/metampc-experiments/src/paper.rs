@@ -13,7 +13,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::dataset::{
     CollectionConfig, CollectionMpc, CollectionTask, Dataset, StateLimit, VanDerPolCollection, collect_robot,
-    collect_robot_tasks, collect_van_der_pol,
+    collect_robot_tasks, collect_van_der_pol_interruptible,
 };
 use crate::error::Result;
 use crate::metatrain::{MetaTrainingConfig, MetaTrainingOutcome, cached_dataset, meta_train};
@@ -385,7 +385,7 @@ pub struct MetaInits {
 pub fn vanderpol_init(config: &PaperConfig, cache_dir: &Path, progress: &dyn Progress) -> Result<(Mlp, MetaSummary)> {
     let (data, cached) =
         cached_dataset("vanderpol", &serde_json::to_string(&config.vdp_data)?, cache_dir, progress, || {
-            collect_van_der_pol(&config.vdp_data)
+            collect_van_der_pol_interruptible(&config.vdp_data, progress.interrupt())
         })?;
     let m = meta_train("vanderpol", &data, &config.vdp_meta, cache_dir, progress)?;
     let summary = MetaSummary::new(data.total_samples(), cached, &m);
@@ -512,7 +512,7 @@ pub fn run(config: &PaperConfig, cache_dir: &Path, progress: &dyn Progress) -> R
         timings.push((name.to_string(), s));
     };
     let clock = Instant::now();
-    let vdp = vanderpol::run(&config.vdp, &inits.vanderpol)?;
+    let vdp = vanderpol::run_interruptible(&config.vdp, &inits.vanderpol, progress.interrupt())?;
     phase("experiment 1 (Van der Pol)", &mut timings, clock);
     let clock = Instant::now();
     let cart = robots::run(&CartPoleRobot, &config.cartpole, &inits.cartpole, progress)?;

@@ -3,6 +3,10 @@
 //! examples use), or a callback (how Python's `progress=` receives it, for a tqdm bar in a
 //! notebook or a function of the user's).
 //!
+//! The same path carries the cancellation of the computation: [`Progress::interrupt`] is what
+//! the long loops ask whether to stop (never, unless the sink says otherwise; the Python
+//! bindings make it Ctrl-C).
+//!
 //! Reporting never changes a result: parallel stages report each finished unit from whichever
 //! thread finished it, so `done` may arrive out of order, and implementations take the largest.
 
@@ -10,6 +14,7 @@ use std::sync::Mutex;
 use std::time::Duration;
 
 use indicatif::{MultiProgress, ProgressBar, ProgressDrawTarget, ProgressStyle};
+use metampc_core::interrupt::{Interrupt, Never};
 
 /// Where progress goes.
 pub trait Progress: Sync {
@@ -19,6 +24,32 @@ pub trait Progress: Sync {
     fn update(&self, stage: &str, done: u64, total: u64, metrics: &[(&str, f64)]);
     /// A line worth telling: a cache hit, the time a phase took.
     fn message(&self, text: &str);
+    /// What the long loops ask whether to stop, between units of well under 100 ms (a
+    /// meta-iteration, a control step, an optimizer step). Default: never.
+    fn interrupt(&self) -> &dyn Interrupt {
+        &Never
+    }
+}
+
+/// `progress` with its reports, stopped by `interrupt`: how a caller adds cancellation to a
+/// sink that has none.
+pub struct Interruptible<'a> {
+    /// Where the reports go.
+    pub progress: &'a dyn Progress,
+    /// What stops the computation.
+    pub interrupt: &'a dyn Interrupt,
+}
+
+impl Progress for Interruptible<'_> {
+    fn update(&self, stage: &str, done: u64, total: u64, metrics: &[(&str, f64)]) {
+        self.progress.update(stage, done, total, metrics);
+    }
+    fn message(&self, text: &str) {
+        self.progress.message(text);
+    }
+    fn interrupt(&self) -> &dyn Interrupt {
+        self.interrupt
+    }
 }
 
 /// No progress at all.
@@ -99,6 +130,33 @@ mod tests {
             self.0.lock().unwrap().push((stage.to_string(), done, total));
         }
         fn message(&self, _text: &str) {}
+    }
+
+    #[test]
+    fn an_interrupt_stops_the_long_loops_and_writes_nothing() {
+        use metampc_core::interrupt::Flag;
+        let flag = Flag::new();
+        flag.set();
+        let stopped = Interruptible { progress: &Quiet, interrupt: &flag };
+        assert!(stopped.interrupt().requested() && !Quiet.interrupt().requested());
+        let collection = crate::dataset::VanDerPolCollection { mus: vec![0.2, 0.5], ..Default::default() };
+        let err = crate::dataset::collect_van_der_pol_interruptible(&collection, &flag).unwrap_err();
+        assert!(matches!(err, crate::ExperimentError::Interrupted(_)), "{err}");
+        let data = crate::dataset::collect_van_der_pol(&collection).unwrap();
+        let dir = std::env::temp_dir().join(format!("metampc-interrupt-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        let config = crate::metatrain::MetaTrainingConfig {
+            layer_sizes: vec![2, 8, 1],
+            iterations: 50,
+            k: 10,
+            ..crate::paper::PaperConfig::default().vdp_meta
+        };
+        let err = crate::metatrain::meta_train("vdp", &data, &config, &dir, &stopped).unwrap_err();
+        assert!(matches!(err, crate::ExperimentError::Interrupted(_)), "{err}");
+        let left: Vec<_> =
+            std::fs::read_dir(&dir).map(|d| d.flatten().map(|e| e.file_name()).collect()).unwrap_or_default();
+        assert!(left.is_empty(), "{left:?}");
+        let _ = std::fs::remove_dir_all(&dir);
     }
 
     #[test]

@@ -34,12 +34,13 @@ use serde::{Deserialize, Serialize};
 
 use metampc_adapt::AdaptiveController;
 
-use crate::closed_loop::{ControllerSpec, EpisodeLog, build_controller, run_episode};
+use crate::closed_loop::{ControllerSpec, EpisodeLog, build_controller, run_episode_interruptible};
 use crate::error::Result;
 use crate::plants::{PlantFactory, PlantRequest};
 use crate::progress::Progress;
 use crate::report::MeanStd;
 use crate::systems::{Robot, SuccessRule};
+use metampc_core::interrupt::{Interrupt, Never};
 
 /// One controller to evaluate.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -547,6 +548,7 @@ pub fn run_with_plants<R: Robot>(
                     meta_init,
                     plants,
                     &mut Carry::Fresh,
+                    progress.interrupt(),
                 );
                 report();
                 vec![log]
@@ -564,6 +566,7 @@ pub fn run_with_plants<R: Robot>(
                             meta_init,
                             plants,
                             &mut carry,
+                            progress.interrupt(),
                         );
                         report();
                         log
@@ -732,7 +735,7 @@ pub fn run_trial<R: Robot>(
     meta_init: &Mlp,
 ) -> Result<(EpisodeLog, Option<PathBuf>)> {
     let named = crate::plants::backend(&config.plant)?;
-    run_trial_carrying(robot, config, choice, seed, meta_init, named.as_deref(), &mut Carry::Fresh)
+    run_trial_carrying(robot, config, choice, seed, meta_init, named.as_deref(), &mut Carry::Fresh, &Never)
 }
 
 /// What a trial hands to the next one of the same controller ([`CarryWeights`]).
@@ -751,7 +754,7 @@ pub enum Carry<N: metampc_dynamics::MechanicalSystem + Clone + 'static> {
 
 /// [`run_trial`] on a plant from `plants` (none: the built-in plant), taking over from the
 /// previous trial what `carry` holds (as `config.carry_weights` says) and leaving there what the
-/// next trial takes.
+/// next trial takes. `interrupt` is asked before every control step.
 pub fn run_trial_carrying<R: Robot>(
     robot: &R,
     config: &RobotExperimentConfig,
@@ -760,7 +763,10 @@ pub fn run_trial_carrying<R: Robot>(
     meta_init: &Mlp,
     plants: Option<&dyn PlantFactory>,
     carry: &mut Carry<R::Model>,
+    interrupt: &dyn Interrupt,
 ) -> Result<(EpisodeLog, Option<PathBuf>)> {
+    // Before the setup too: a stopped run skips its remaining trials at once.
+    interrupt.check()?;
     let trial = Trial::new(seed);
     let index = seed.checked_sub(config.first_seed).map_or(usize::MAX, |i| i as usize);
     let x0 = config.protocol.initial_state(robot, index, &trial)?;
@@ -842,7 +848,16 @@ pub fn run_trial_carrying<R: Robot>(
         }
         None => None,
     };
-    let log = run_episode(robot, &protocol, &mut controller, plant.as_mut(), &x0, config.duration, recorder.as_mut())?;
+    let log = run_episode_interruptible(
+        robot,
+        &protocol,
+        &mut controller,
+        plant.as_mut(),
+        &x0,
+        config.duration,
+        recorder.as_mut(),
+        interrupt,
+    )?;
     if let Some(r) = recorder {
         r.finish()?;
     }

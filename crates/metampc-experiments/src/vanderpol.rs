@@ -15,6 +15,7 @@
 
 use metampc_adapt::{Adapter, AdapterConfig, UpdateSchedule, Variant};
 use metampc_core::Rng;
+use metampc_core::interrupt::{Interrupt, Never};
 use metampc_dynamics::{ResidualDynamics, Rk4, VanDerPol, VanDerPolParams};
 use metampc_nn::{Activation, AdamConfig, Mlp};
 use metampc_sim::tasks::Trial;
@@ -123,11 +124,23 @@ type TrialOutcome = (Vec<f64>, Vec<Segment>, Vec<[f64; 3]>);
 
 /// Runs the experiment with the meta-learned initialization `meta_init` ([2, 64, 64, 1]).
 pub fn run(config: &VanDerPolConfig, meta_init: &Mlp) -> Result<VanDerPolResult> {
+    run_interruptible(config, meta_init, &Never)
+}
+
+/// [`run`], asking `interrupt` at every step of every trial: once it is requested the run
+/// stops with [`crate::ExperimentError::Interrupted`].
+pub fn run_interruptible(
+    config: &VanDerPolConfig,
+    meta_init: &Mlp,
+    interrupt: &dyn Interrupt,
+) -> Result<VanDerPolResult> {
     config.validate()?;
     let jobs: Vec<(Variant, usize)> =
         Variant::ALL.iter().flat_map(|&v| (0..config.trials).map(move |t| (v, t))).collect();
-    let outcomes: Vec<Result<TrialOutcome>> =
-        jobs.par_iter().map(|&(variant, t)| trial(config, variant, config.first_seed + t as u64, meta_init)).collect();
+    let outcomes: Vec<Result<TrialOutcome>> = jobs
+        .par_iter()
+        .map(|&(variant, t)| trial(config, variant, config.first_seed + t as u64, meta_init, interrupt))
+        .collect();
     let mut outcomes = outcomes.into_iter();
     let mut variants = Vec::new();
     let mut example_truth = Vec::new();
@@ -149,7 +162,14 @@ pub fn run(config: &VanDerPolConfig, meta_init: &Mlp) -> Result<VanDerPolResult>
 }
 
 /// One trial of one model: segment RMSEs, segments, and the true trajectory.
-fn trial(config: &VanDerPolConfig, variant: Variant, seed: u64, meta_init: &Mlp) -> Result<TrialOutcome> {
+fn trial(
+    config: &VanDerPolConfig,
+    variant: Variant,
+    seed: u64,
+    meta_init: &Mlp,
+    interrupt: &dyn Interrupt,
+) -> Result<TrialOutcome> {
+    interrupt.check()?;
     let trial = Trial::new(seed);
     let steps = (config.duration / config.dt).round() as usize;
     let settings = PlantSettings { control_rate: 1.0 / config.dt, substeps: 1, ..PlantSettings::default() };
@@ -186,6 +206,7 @@ fn trial(config: &VanDerPolConfig, variant: Variant, seed: u64, meta_init: &Mlp)
     let mut noise = Rng::new(trial.noise_seed());
     let (mut rmse, mut segments) = (Vec::new(), Vec::new());
     for k in 0..steps {
+        interrupt.check()?;
         // Observe x_k first, so that at t_j the buffer holds the samples of the previous second.
         if let Some(a) = adapter.as_mut() {
             let mut y = truth[k];

@@ -133,6 +133,9 @@ pub enum NnError {
     /// A save refused (the target is not a regular file) or failed.
     #[error(transparent)]
     File(#[from] metampc_core::FileError),
+    /// The caller asked the computation to stop (see `metampc_core::interrupt`).
+    #[error(transparent)]
+    Interrupted(#[from] metampc_core::Interrupted),
     /// A kernel path this CPU cannot run was requested.
     #[error(transparent)]
     UnsupportedSimd(#[from] metampc_core::simd::UnsupportedSimd),

@@ -23,6 +23,7 @@
 //! consecutive samples of one episode, the query the K after them.
 
 use metampc_core::Rng;
+use metampc_core::interrupt::{Interrupt, Never};
 use metampc_core::{InvalidSetting, NonFinite, limits};
 use rayon::prelude::*;
 
@@ -711,6 +712,20 @@ impl FineTuner {
         self.fit_params(&arch, mlp.params_mut(), optimizer, samples, steps)
     }
 
+    /// As [`FineTuner::fit`], asking `interrupt` before every step: once it is requested the
+    /// fit stops with [`NnError::Interrupted`], the parameters those of the last step taken.
+    pub fn fit_interruptible(
+        &mut self,
+        mlp: &mut Mlp,
+        optimizer: &mut dyn Optimizer,
+        samples: Samples<'_>,
+        steps: usize,
+        interrupt: &dyn Interrupt,
+    ) -> Result<FitReport> {
+        let arch = mlp.architecture().clone();
+        self.fit_inner(&arch, mlp.params_mut(), optimizer, samples, steps, None, interrupt)
+    }
+
     /// As [`FineTuner::fit`], on a bare parameter vector of architecture `arch`.
     pub fn fit_params(
         &mut self,
@@ -720,7 +735,7 @@ impl FineTuner {
         samples: Samples<'_>,
         steps: usize,
     ) -> Result<FitReport> {
-        self.fit_inner(arch, params, optimizer, samples, steps, None)
+        self.fit_inner(arch, params, optimizer, samples, steps, None, &Never)
     }
 
     /// As [`FineTuner::fit_params`], but `params` end at the iterate of the lowest batch loss
@@ -745,7 +760,7 @@ impl FineTuner {
                 actual: Shape(vec![best.len()]),
             });
         }
-        self.fit_inner(arch, params, optimizer, samples, steps, Some(best))
+        self.fit_inner(arch, params, optimizer, samples, steps, Some(best), &Never)
     }
 
     /// `steps` optimizer steps; with `best`, the lowest-loss iterate is kept there and restored.
@@ -757,6 +772,7 @@ impl FineTuner {
         samples: Samples<'_>,
         steps: usize,
         mut best: Option<&mut [f64]>,
+        interrupt: &dyn Interrupt,
     ) -> Result<FitReport> {
         limits::iterations("steps", steps)?;
         let loss_before =
@@ -767,6 +783,7 @@ impl FineTuner {
             b.copy_from_slice(params);
         }
         for step in 0..steps {
+            interrupt.check()?;
             if step > 0 {
                 let loss = arch.loss_and_gradient_unchecked(
                     params,
@@ -807,5 +824,22 @@ mod tests {
         assert!(MamlConfig { support_size: 0, ..MamlConfig::default() }.validate().is_err());
         assert!(MamlConfig { inner_lr: f64::NAN, ..MamlConfig::default() }.validate().is_err());
         assert!(MamlConfig::default().validate().is_ok());
+    }
+
+    #[test]
+    fn an_interrupted_fit_stops_with_the_weights_of_its_last_step() {
+        let mut mlp = Mlp::new(&[2, 8, 1], crate::Activation::Tanh, 0).unwrap();
+        let before = mlp.params().to_vec();
+        let (x, y) = (vec![0.1, 0.2, 0.3, 0.4], vec![1.0, -1.0]);
+        let mut tuner = FineTuner::new(mlp.architecture(), 2, Loss::Mse);
+        let mut adam = Adam::new(AdamConfig::with_lr(1e-2)).unwrap();
+        let flag = metampc_core::interrupt::Flag::new();
+        flag.set();
+        let err = tuner.fit_interruptible(&mut mlp, &mut adam, Samples::new(&x, &y), 1000, &flag).unwrap_err();
+        assert!(matches!(err, NnError::Interrupted(_)), "{err}");
+        assert_eq!(mlp.params(), &before[..]);
+        let report = tuner.fit_interruptible(&mut mlp, &mut adam, Samples::new(&x, &y), 3, &Never).unwrap();
+        assert_eq!(report.steps, 3);
+        assert_ne!(mlp.params(), &before[..]);
     }
 }
