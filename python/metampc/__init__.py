@@ -14,6 +14,9 @@ that does real work releases the GIL); this package re-exports them with type hi
   ``cartpole_tasks``, ...; gymnasium environments in ``metampc.envs``
 - adaptation: ``Adapter``, ``AdapterConfig`` (with ``AdamConfig``), ``AdaptiveController``, ``Variant``
 - recordings: ``Recorder`` (MCAP, as the experiments write them), ``read_recording``
+- objects that travel: an ``Mlp``, the settings, the enums and the results pickle and copy
+  exactly (``metampc._pickle``), so they go through ``multiprocessing`` and process pools;
+  objects holding a solver or a thread do not (build them where they are used)
 - the paper: ``paper_config``, ``run_paper``, ``meta_inits``, ``run_cartpole``, ...; figures in
   ``metampc.plot``
 """
@@ -95,6 +98,9 @@ from metampc._metampc import (
 )
 from metampc.interop import load_torch, mlp_from_state_dict, mlp_from_torch, mlp_to_torch
 from metampc.sweep import sweep
+from metampc import _pickle
+
+_pickle.register()
 
 SGD = Sgd
 

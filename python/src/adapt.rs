@@ -14,6 +14,7 @@ use metampc::dynamics::{Dynamics, MechanicalSystem};
 use metampc::nn::AdamConfig;
 use numpy::{PyArray1, PyArrayMethods, PyUntypedArrayMethods};
 use pyo3::prelude::*;
+use pyo3::types::PyTuple;
 
 use crate::convert::{per_stage, py_bool, to_matrix, to_vector, vector};
 use crate::errors::detach;
@@ -133,6 +134,15 @@ impl PyUpdateSchedule {
     #[staticmethod]
     fn manual() -> Self {
         Self { inner: UpdateSchedule::Manual }
+    }
+    /// Pickling and copying: the constructor and its arguments.
+    fn __reduce__<'py>(slf: &Bound<'py, Self>) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyTuple>)> {
+        let (py, class) = (slf.py(), slf.get_type());
+        Ok(match slf.get().inner {
+            UpdateSchedule::Period(t) => (class.getattr("period")?, PyTuple::new(py, [t])?),
+            UpdateSchedule::EveryStep => (class.getattr("every_step")?, PyTuple::empty(py)),
+            UpdateSchedule::Manual => (class.getattr("manual")?, PyTuple::empty(py)),
+        })
     }
     fn __repr__(&self) -> String {
         match self.inner {
@@ -383,6 +393,19 @@ pub struct PyUpdateReport {
 
 #[pymethods]
 impl PyUpdateReport {
+    /// Rebuilds a pickled or copied report from its fields, in their order (see
+    /// `metampc._pickle`).
+    #[staticmethod]
+    fn _restore(
+        loss_before: f64,
+        loss_after: f64,
+        samples: usize,
+        epochs: usize,
+        outcome: PyUpdateOutcome,
+        time: f64,
+    ) -> Self {
+        Self { loss_before, loss_after, samples, epochs, outcome, time }
+    }
     fn __repr__(&self) -> String {
         format!(
             "UpdateReport(loss_before={:.4e}, loss_after={:.4e}, samples={}, accepted={})",
@@ -425,6 +448,12 @@ pub struct PyAdaptationEvent {
 
 #[pymethods]
 impl PyAdaptationEvent {
+    /// Rebuilds a pickled or copied report from its fields, in their order (see
+    /// `metampc._pickle`).
+    #[staticmethod]
+    fn _restore(weights_arrived: bool, update: Option<PyUpdateReport>, update_started: bool) -> Self {
+        Self { weights_arrived, update, update_started }
+    }
     fn __repr__(&self) -> String {
         format!(
             "AdaptationEvent(weights_arrived={}, update={}, update_started={})",
@@ -461,6 +490,19 @@ pub struct PyAdapterStats {
 
 #[pymethods]
 impl PyAdapterStats {
+    /// Rebuilds a pickled or copied report from its fields, in their order (see
+    /// `metampc._pickle`).
+    #[staticmethod]
+    fn _restore(
+        updates: u64,
+        accepted: u64,
+        rejected_non_finite: u64,
+        rejected_worse: u64,
+        skipped_busy: u64,
+        weights_delivered: u64,
+    ) -> Self {
+        Self { updates, accepted, rejected_non_finite, rejected_worse, skipped_busy, weights_delivered }
+    }
     fn __repr__(&self) -> String {
         format!(
             "AdapterStats(updates={}, accepted={}, rejected_non_finite={}, rejected_worse={}, skipped_busy={})",
@@ -667,6 +709,17 @@ pub struct PyControlReport {
 
 #[pymethods]
 impl PyControlReport {
+    /// Rebuilds a pickled or copied report from its fields, in their order (see
+    /// `metampc._pickle`).
+    #[staticmethod]
+    fn _restore(
+        mpc: PyStepReport,
+        adaptation: PyAdaptationEvent,
+        model: PyModelInUse,
+        learned_failure: Option<PyQpFailure>,
+    ) -> Self {
+        Self { mpc, adaptation, model, learned_failure }
+    }
     fn __repr__(&self) -> String {
         format!("ControlReport(mpc={}, adaptation={})", self.mpc.__repr__(), self.adaptation.__repr__())
     }

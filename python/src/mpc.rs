@@ -230,6 +230,12 @@ pub struct PyTimings {
 
 #[pymethods]
 impl PyTimings {
+    /// Rebuilds a pickled or copied report from its fields, in their order (see
+    /// `metampc._pickle`).
+    #[staticmethod]
+    fn _restore(linearization_us: f64, qp_build_us: f64, qp_us: f64, total_us: f64) -> Self {
+        Self { linearization_us, qp_build_us, qp_us, total_us }
+    }
     fn __repr__(&self) -> String {
         format!(
             "Timings(linearization_us={:.1}, qp_build_us={:.1}, qp_us={:.1}, total_us={:.1})",
@@ -260,6 +266,20 @@ pub struct PyStepReport {
 
 #[pymethods]
 impl PyStepReport {
+    /// Rebuilds a pickled or copied report from its fields, in their order (see
+    /// `metampc._pickle`).
+    #[staticmethod]
+    fn _restore(
+        status: PySolverStatus,
+        failure: Option<PyQpFailure>,
+        structured_failure: Option<PyQpFailure>,
+        qp_form: PyQpForm,
+        qp_iterations: u32,
+        timings: PyTimings,
+        cost: f64,
+    ) -> Self {
+        Self { status, failure, structured_failure, qp_form, qp_iterations, timings, cost }
+    }
     /// Whether the plan is a fresh QP solution.
     #[getter]
     fn solved(&self) -> bool {
@@ -337,6 +357,19 @@ pub struct PySqpReport {
 
 #[pymethods]
 impl PySqpReport {
+    /// Rebuilds a pickled or copied report from its fields, in their order (see
+    /// `metampc._pickle`).
+    #[staticmethod]
+    fn _restore(
+        status: PySqpStatus,
+        failure: Option<PyQpFailure>,
+        iterations: usize,
+        qp_iterations: u32,
+        step_norm: f64,
+        cost: f64,
+    ) -> Self {
+        Self { status, failure, iterations, qp_iterations, step_norm, cost }
+    }
     fn __repr__(&self) -> String {
         let status = match self.status {
             PySqpStatus::CONVERGED => "CONVERGED",

@@ -127,6 +127,15 @@ impl PyLoss {
     fn name(&self) -> &'static str {
         self.inner.name()
     }
+    /// Pickling and copying: the constructor and its arguments.
+    fn __reduce__<'py>(slf: &Bound<'py, Self>) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyTuple>)> {
+        let (py, class) = (slf.py(), slf.get_type());
+        Ok(match slf.get().inner {
+            Loss::Huber { delta } => (class.getattr("huber")?, PyTuple::new(py, [delta])?),
+            Loss::Mse => (class.getattr("mse")?, PyTuple::empty(py)),
+            Loss::L1 => (class.getattr("l1")?, PyTuple::empty(py)),
+        })
+    }
     /// Mean loss of `predictions` against `targets` (arrays of one shape).
     fn __call__(&self, predictions: &Bound<'_, PyAny>, targets: &Bound<'_, PyAny>) -> PyResult<f64> {
         let p = matrix(predictions, "predictions", None)?;
@@ -743,6 +752,12 @@ pub struct FitReport {
 
 #[pymethods]
 impl FitReport {
+    /// Rebuilds a pickled or copied report from its fields, in their order (see
+    /// `metampc._pickle`).
+    #[staticmethod]
+    fn _restore(loss_before: f64, loss_after: f64, steps: usize) -> Self {
+        Self { loss_before, loss_after, steps }
+    }
     fn __repr__(&self) -> String {
         format!(
             "FitReport(loss_before={:.6e}, loss_after={:.6e}, steps={})",
@@ -769,6 +784,12 @@ pub struct MetaStepReport {
 
 #[pymethods]
 impl MetaStepReport {
+    /// Rebuilds a pickled or copied report from its fields, in their order (see
+    /// `metampc._pickle`).
+    #[staticmethod]
+    fn _restore(iteration: u64, query_loss: f64, support_loss: f64, grad_norm: f64, tasks: usize) -> Self {
+        Self { iteration, query_loss, support_loss, grad_norm, tasks }
+    }
     fn __repr__(&self) -> String {
         format!(
             "MetaStepReport(iteration={}, query_loss={:.6e}, support_loss={:.6e}, grad_norm={:.3e}, tasks={})",

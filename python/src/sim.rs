@@ -133,6 +133,12 @@ pub struct PyStepOutcome {
 
 #[pymethods]
 impl PyStepOutcome {
+    /// Rebuilds a pickled or copied report from its fields, in their order (see
+    /// `metampc._pickle`).
+    #[staticmethod]
+    fn _restore(saturated: bool, status: PyEpisodeStatus, component: Option<usize>, value: Option<f64>) -> Self {
+        Self { saturated, status, component, value }
+    }
     /// Whether the episode goes on.
     #[getter]
     fn running(&self) -> bool {
