@@ -18,6 +18,7 @@ __all__ = [
     "AdapterStats",
     "AdaptiveController",
     "BadInputError",
+    "ConcurrentUseError",
     "ConfigurationError",
     "ControlReport",
     "Dataset",
@@ -99,6 +100,8 @@ class WeightsFileError(MetampcError, ValueError):
     """Weights that cannot be read or used."""
 class MetampcIOError(MetampcError, OSError):
     """A file-system failure."""
+class ConcurrentUseError(MetampcError, RuntimeError):
+    """One object used from two threads at once: use one object per thread."""
 
 @final
 class Activation:
@@ -198,6 +201,10 @@ class Mlp:
     vector in the layout of torch's `nn.Sequential` state_dict (per layer the weight `(out, in)`
     row-major, then the bias), initialized like torch's `nn.Linear` (uniform in
     `+-1/sqrt(fan_in)`) from `seed`.
+
+    Threads: one Mlp serves one thread at a time. Its long calls release the GIL, so another
+    thread calling it, or reading it, while such a call runs gets `ConcurrentUseError`; give each
+    thread its own Mlp, or put a lock around a shared one.
 
     Arguments:
         layer_sizes: Widths, input first: `[8, 64, 64, 64, 3]` is three hidden layers of 64.
@@ -408,6 +415,10 @@ class Adam:
     """Adam with the exact semantics of `torch.optim.Adam` (and of `AdamW` with
     `decoupled_weight_decay=True`): same update, same bias correction, same results to rounding.
 
+    Threads: one Adam serves one thread at a time. Its long calls release the GIL, so another
+    thread calling it, or reading it, while such a call runs gets `ConcurrentUseError`; give each
+    thread its own Adam, or put a lock around a shared one.
+
     Arguments:
         lr: Learning rate, >= 0. Default 1e-3.
         betas: Decays of the first and second moment, each in [0, 1). Default (0.9, 0.999).
@@ -462,6 +473,10 @@ class Adam:
 class Sgd:
     """Stochastic gradient descent with the exact semantics of `torch.optim.SGD`.
 
+    Threads: one Sgd serves one thread at a time. Its long calls release the GIL, so another
+    thread calling it, or reading it, while such a call runs gets `ConcurrentUseError`; give each
+    thread its own Sgd, or put a lock around a shared one.
+
     Arguments:
         lr: Learning rate, >= 0. Default 1e-3.
         momentum: Momentum factor, >= 0. Default 0.
@@ -502,6 +517,10 @@ class Maml:
     `inner_steps` SGD steps of `inner_lr`, and steps the weights along the gradient of the mean
     query loss after adaptation. Tasks run in parallel; the result does not depend on the number
     of threads.
+
+    Threads: one Maml serves one thread at a time. Its long calls release the GIL, so another
+    thread calling it, or reading it, while such a call runs gets `ConcurrentUseError`; give each
+    thread its own Maml, or put a lock around a shared one.
 
     Arguments:
         mlp: A network of the architecture to meta-train (its weights are not read here).
@@ -603,6 +622,10 @@ class Dynamics:
     Jacobians), or your own as Python callables. Build one with the static constructors; calling
     it, `dynamics(x, u)`, returns `f(x, u)` of shape `(state_dim,)` (`u` may be omitted when
     `input_dim` is 0). SI units throughout: m, kg, s, N, rad.
+
+    Threads: one Dynamics serves one thread at a time. Its long calls release the GIL, so another
+    thread calling it, or reading it, while such a call runs gets `ConcurrentUseError`; give each
+    thread its own Dynamics, or put a lock around a shared one.
     """
     @staticmethod
     def van_der_pol(mu: float = 0.2, with_input: bool = False) -> Dynamics:
@@ -843,6 +866,10 @@ class ResidualDynamics:
     outputs added on `rows` of the nominal derivative. The network's input is `[x; u]`, so it
     has `state_dim + input_dim` inputs and `len(rows)` outputs. New weights are copied in place
     with `set_weights`. Calling it, `residual(x, u)`, returns `f(x, u)` of shape `(state_dim,)`.
+
+    Threads: one ResidualDynamics serves one thread at a time. Its long calls release the GIL, so another
+    thread calling it, or reading it, while such a call runs gets `ConcurrentUseError`; give each
+    thread its own ResidualDynamics, or put a lock around a shared one.
 
     Arguments:
         nominal: The nominal model (copied in).
@@ -1290,6 +1317,10 @@ class RtiSolver:
     `last_report.status` is `FALLBACK`. The GIL is released while the solver works. Before the
     first step the plan is all zeros; `initialize` or `set_initial_guess` gives a better start.
 
+    Threads: one RtiSolver serves one thread at a time. Its long calls release the GIL, so another
+    thread calling it, or reading it, while such a call runs gets `ConcurrentUseError`; give each
+    thread its own RtiSolver, or put a lock around a shared one.
+
     Arguments:
         ocp: The problem (copied in).
         dynamics: A `Dynamics` or a `ResidualDynamics` (copied in; change the residual's weights
@@ -1546,6 +1577,10 @@ class Plant:
     Pol oscillator, or any `Dynamics` integrated by RK4. Build one with the static constructors,
     `reset` it, then `step` it; once the episode has ended (`status` not `RUNNING`), `step`
     raises until the next `reset`.
+
+    Threads: one Plant serves one thread at a time. Its long calls release the GIL, so another
+    thread calling it, or reading it, while such a call runs gets `ConcurrentUseError`; give each
+    thread its own Plant, or put a lock around a shared one.
     """
     @staticmethod
     def rapier_cartpole(
@@ -2189,6 +2224,10 @@ class Adapter:
     due. Use it with your own controller: call `observe(x, u)` after each applied input, and
     `poll()` to collect new weights (inline updates deliver them from `observe` too).
 
+    Threads: one Adapter serves one thread at a time. Its long calls release the GIL, so another
+    thread calling it, or reading it, while such a call runs gets `ConcurrentUseError`; give each
+    thread its own Adapter, or put a lock around a shared one.
+
     Arguments:
         nominal: The nominal model (copied in).
         mlp: The starting residual network, mapping `[x; u]` to `len(rows)` residuals (copied
@@ -2302,6 +2341,10 @@ class AdaptiveController:
     """The adaptive MPC of the paper: an RTI solver over `nominal + MLP residual` and an adapter
     that keeps the residual up to date. Each `step(x)` picks up new weights, solves, and feeds
     the adapter; the GIL is released throughout.
+
+    Threads: one AdaptiveController serves one thread at a time. Its long calls release the GIL, so another
+    thread calling it, or reading it, while such a call runs gets `ConcurrentUseError`; give each
+    thread its own AdaptiveController, or put a lock around a shared one.
 
     Arguments:
         variant: `Variant.NOMINAL` (the network is ignored and nothing adapts), `MLP` (give a
@@ -2423,6 +2466,10 @@ class Dataset:
     """A meta-training dataset: per task, network inputs `[x; u]` and residual targets. Stored as
     one safetensors file (format `metampc-dataset/1`, readable with
     `safetensors.numpy.load_file`). `len(dataset)` is the number of tasks.
+
+    Threads: one Dataset serves one thread at a time. Its long calls release the GIL, so another
+    thread calling it, or reading it, while such a call runs gets `ConcurrentUseError`; give each
+    thread its own Dataset, or put a lock around a shared one.
 
     Arguments:
         system: Which system the data are of (`"cartpole"`, `"quadrotor"`, `"vanderpol"` pick
@@ -2851,6 +2898,10 @@ class Recorder:
     it; `read_recording` reads it back): channels `/plant/state`, `/control`, `/reference`,
     `/mpc/prediction`, ... with JSON messages, stamped with the controller's time. Use it as a
     context manager, or call `close()`; a recorder that is dropped is closed too.
+
+    Threads: one Recorder serves one thread at a time. Its long calls release the GIL, so another
+    thread calling it, or reading it, while such a call runs gets `ConcurrentUseError`; give each
+    thread its own Recorder, or put a lock around a shared one.
 
     Arguments:
         path: The `.mcap` file (created or truncated; missing directories are made).

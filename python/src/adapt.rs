@@ -530,6 +530,10 @@ impl From<adapt::AdapterStats> for PyAdapterStats {
 /// due. Use it with your own controller: call `observe(x, u)` after each applied input, and
 /// `poll()` to collect new weights (inline updates deliver them from `observe` too).
 ///
+/// Threads: one Adapter serves one thread at a time. Its long calls release the GIL, so another
+/// thread calling it, or reading it, while such a call runs gets `ConcurrentUseError`; give each
+/// thread its own Adapter, or put a lock around a shared one.
+///
 /// Arguments:
 ///     nominal: The nominal model (copied in).
 ///     mlp: The starting residual network, mapping `[x; u]` to `len(rows)` residuals (copied
@@ -559,12 +563,16 @@ impl PyAdapter {
     #[new]
     #[pyo3(signature = (nominal, mlp, dt, config = None, rows = None))]
     fn new(
-        nominal: &PyDynamics,
-        mlp: &PyMlp,
+        nominal: &Bound<'_, PyDynamics>,
+        mlp: &Bound<'_, PyMlp>,
         dt: f64,
         config: Option<PyAdapterConfig>,
         rows: Option<Vec<usize>>,
     ) -> PyResult<Self> {
+        let nominal = crate::errors::shared(nominal)?;
+        let nominal = &*nominal;
+        let mlp = crate::errors::shared(mlp)?;
+        let mlp = &*mlp;
         let model = nominal.model.clone();
         let rows = rows.unwrap_or_else(|| model.velocity_rows().to_vec());
         let (n, m) = (model.state_dim(), model.input_dim());
@@ -585,19 +593,32 @@ impl PyAdapter {
     /// Raises:
     ///     BadInputError: If `x` or `u` has the wrong shape or dtype or is not finite.
     ///     SolverError: If the background worker has died.
-    fn observe(&mut self, py: Python<'_>, x: &Bound<'_, PyAny>, u: &Bound<'_, PyAny>) -> PyResult<PyAdaptationEvent> {
-        let (xv, uv) = (vector(x, "x", Some(self.n))?, vector(u, "u", Some(self.m))?);
-        let adapter = self.adapter();
-        Ok(detach(py, || adapter.observe(&xv, &uv))?.map_err(adapt_error)?.into())
+    fn observe(
+        slf: &Bound<'_, Self>,
+        py: Python<'_>,
+        x: &Bound<'_, PyAny>,
+        u: &Bound<'_, PyAny>,
+    ) -> PyResult<PyAdaptationEvent> {
+        let mut guard = crate::errors::exclusive(slf)?;
+        let this = &mut *guard;
+        (|| -> PyResult<PyAdaptationEvent> {
+            let (xv, uv) = (vector(x, "x", Some(this.n))?, vector(u, "u", Some(this.m))?);
+            let adapter = this.adapter();
+            Ok(detach(py, || adapter.observe(&xv, &uv))?.map_err(adapt_error)?.into())
+        })()
     }
     /// Runs (inline) or starts (background) an update on the newest samples now, whatever the
     /// schedule; does nothing until `batch_size` samples exist or while the worker is busy.
     ///
     /// Returns:
     ///     An `AdaptationEvent`.
-    fn update_now(&mut self, py: Python<'_>) -> PyResult<PyAdaptationEvent> {
-        let adapter = self.adapter();
-        Ok(detach(py, || adapter.update_now())?.into())
+    fn update_now(slf: &Bound<'_, Self>, py: Python<'_>) -> PyResult<PyAdaptationEvent> {
+        let mut guard = crate::errors::exclusive(slf)?;
+        let this = &mut *guard;
+        (|| -> PyResult<PyAdaptationEvent> {
+            let adapter = this.adapter();
+            Ok(detach(py, || adapter.update_now())?.into())
+        })()
     }
     /// Collects finished background work without waiting (inline updates have nothing pending).
     ///
@@ -608,33 +629,53 @@ impl PyAdapter {
     /// Raises:
     ///     SolverError: If the background worker has died.
     #[allow(clippy::type_complexity)]
-    fn poll<'py>(&mut self, py: Python<'py>) -> PyResult<(Option<PyUpdateReport>, Option<Bound<'py, PyArray1<f64>>>)> {
-        let (report, weights) = self.adapter().poll().map_err(adapt_error)?;
-        let weights = weights.map(|w| w.to_vec());
-        Ok((report.map(Into::into), weights.map(|w| to_vector(py, w))))
+    fn poll<'py>(
+        slf: &Bound<'_, Self>,
+        py: Python<'py>,
+    ) -> PyResult<(Option<PyUpdateReport>, Option<Bound<'py, PyArray1<f64>>>)> {
+        let mut guard = crate::errors::exclusive(slf)?;
+        let this = &mut *guard;
+        (|| -> PyResult<(Option<PyUpdateReport>, Option<Bound<'py, PyArray1<f64>>>)> {
+            let (report, weights) = this.adapter().poll().map_err(adapt_error)?;
+            let weights = weights.map(|w| w.to_vec());
+            Ok((report.map(Into::into), weights.map(|w| to_vector(py, w))))
+        })()
     }
     /// Forgets the previous sample, so no label spans two episodes; keeps the weights, optimizer
     /// and buffer.
-    fn start_episode(&mut self) {
-        self.adapter().start_episode();
+    fn start_episode(slf: &Bound<'_, Self>) -> PyResult<()> {
+        let mut guard = crate::errors::exclusive(slf)?;
+        let this = &mut *guard;
+        (|| {
+            this.adapter().start_episode();
+        })();
+        Ok(())
     }
     /// Blocks until a background update has finished (returns at once inline).
     ///
     /// Raises:
     ///     SolverError: If the background worker has died.
-    fn wait_idle(&mut self, py: Python<'_>) -> PyResult<()> {
-        let adapter = self.adapter();
-        detach(py, || adapter.wait_idle())?.map_err(adapt_error)
+    fn wait_idle(slf: &Bound<'_, Self>, py: Python<'_>) -> PyResult<()> {
+        let mut guard = crate::errors::exclusive(slf)?;
+        let this = &mut *guard;
+        (|| -> PyResult<()> {
+            let adapter = this.adapter();
+            detach(py, || adapter.wait_idle())?.map_err(adapt_error)
+        })()
     }
     /// Update counts.
     #[getter]
-    fn stats(&mut self) -> PyAdapterStats {
-        (*self.adapter().stats()).into()
+    fn stats(slf: &Bound<'_, Self>) -> PyResult<PyAdapterStats> {
+        let mut guard = crate::errors::exclusive(slf)?;
+        let this = &mut *guard;
+        Ok((|| -> PyAdapterStats { (*this.adapter().stats()).into() })())
     }
     /// Samples in the buffer.
     #[getter]
-    fn buffered_samples(&mut self) -> usize {
-        self.adapter().buffer().len()
+    fn buffered_samples(slf: &Bound<'_, Self>) -> PyResult<usize> {
+        let mut guard = crate::errors::exclusive(slf)?;
+        let this = &mut *guard;
+        Ok((|| -> usize { this.adapter().buffer().len() })())
     }
     /// The newest samples in the buffer, newest last.
     ///
@@ -646,26 +687,38 @@ impl PyAdapter {
     ///
     /// Raises:
     ///     TypeError: If `k` is not an integer (OverflowError if negative).
-    fn newest_samples<'py>(&mut self, py: Python<'py>, k: usize) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyAny>)> {
-        let r = self.adapter().labeler().rows().len();
-        let w = self.n + self.m;
-        // Never more than the buffer holds, whatever `k` asks for.
-        let k = k.min(self.adapter().buffer().len());
-        let (mut x, mut y) = (vec![0.0; k * w], vec![0.0; k * r]);
-        let got = self.adapter().buffer().newest(k, &mut x, &mut y);
-        x.truncate(got * w);
-        y.truncate(got * r);
-        Ok((to_matrix(py, x, got, w)?, to_matrix(py, y, got, r)?))
+    fn newest_samples<'py>(
+        slf: &Bound<'_, Self>,
+        py: Python<'py>,
+        k: usize,
+    ) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyAny>)> {
+        let mut guard = crate::errors::exclusive(slf)?;
+        let this = &mut *guard;
+        (|| -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyAny>)> {
+            let r = this.adapter().labeler().rows().len();
+            let w = this.n + this.m;
+            // Never more than the buffer holds, whatever `k` asks for.
+            let k = k.min(this.adapter().buffer().len());
+            let (mut x, mut y) = (vec![0.0; k * w], vec![0.0; k * r]);
+            let got = this.adapter().buffer().newest(k, &mut x, &mut y);
+            x.truncate(got * w);
+            y.truncate(got * r);
+            Ok((to_matrix(py, x, got, w)?, to_matrix(py, y, got, r)?))
+        })()
     }
     /// Controller time (s): observed steps times the period.
     #[getter]
-    fn time(&mut self) -> f64 {
-        self.adapter().time()
+    fn time(slf: &Bound<'_, Self>) -> PyResult<f64> {
+        let mut guard = crate::errors::exclusive(slf)?;
+        let this = &mut *guard;
+        Ok((|| -> f64 { this.adapter().time() })())
     }
     /// The settings.
     #[getter]
-    fn config(&mut self) -> PyAdapterConfig {
-        PyAdapterConfig { inner: *self.adapter().config() }
+    fn config(slf: &Bound<'_, Self>) -> PyResult<PyAdapterConfig> {
+        let mut guard = crate::errors::exclusive(slf)?;
+        let this = &mut *guard;
+        Ok((|| -> PyAdapterConfig { PyAdapterConfig { inner: *this.adapter().config() } })())
     }
 }
 
@@ -729,6 +782,10 @@ impl PyControlReport {
 /// that keeps the residual up to date. Each `step(x)` picks up new weights, solves, and feeds
 /// the adapter; the GIL is released throughout.
 ///
+/// Threads: one AdaptiveController serves one thread at a time. Its long calls release the GIL, so another
+/// thread calling it, or reading it, while such a call runs gets `ConcurrentUseError`; give each
+/// thread its own AdaptiveController, or put a lock around a shared one.
+///
 /// Arguments:
 ///     variant: `Variant.NOMINAL` (the network is ignored and nothing adapts), `MLP` (give a
 ///         fresh `Mlp`) or `META_MLP` (give the meta-learned one).
@@ -772,13 +829,17 @@ impl PyAdaptiveController {
     fn new(
         variant: PyVariant,
         ocp: &PyOcp,
-        nominal: &PyDynamics,
-        mlp: &PyMlp,
+        nominal: &Bound<'_, PyDynamics>,
+        mlp: &Bound<'_, PyMlp>,
         adapter: Option<PyAdapterConfig>,
         settings: Option<PyRtiSettings>,
         control_period: f64,
         nominal_fallback: bool,
     ) -> PyResult<Self> {
+        let nominal = crate::errors::shared(nominal)?;
+        let nominal = &*nominal;
+        let mlp = crate::errors::shared(mlp)?;
+        let mlp = &*mlp;
         if !(control_period.is_finite() && control_period > 0.0) {
             return Err(config_error(format!("control_period: {control_period} must be positive")));
         }
@@ -808,9 +869,13 @@ impl PyAdaptiveController {
     ///
     /// Raises:
     ///     BadInputError: If a shape or dtype is wrong or a value is not finite.
-    fn start_episode(&mut self, x0: &Bound<'_, PyAny>, u_guess: &Bound<'_, PyAny>) -> PyResult<()> {
-        let (x, u) = (vector(x0, "x0", Some(self.n))?, vector(u_guess, "u_guess", Some(self.m))?);
-        self.controller().start_episode(&x, &u).map_err(adapt_error)
+    fn start_episode(slf: &Bound<'_, Self>, x0: &Bound<'_, PyAny>, u_guess: &Bound<'_, PyAny>) -> PyResult<()> {
+        let mut guard = crate::errors::exclusive(slf)?;
+        let this = &mut *guard;
+        (|| -> PyResult<()> {
+            let (x, u) = (vector(x0, "x0", Some(this.n))?, vector(u_guess, "u_guess", Some(this.m))?);
+            this.controller().start_episode(&x, &u).map_err(adapt_error)
+        })()
     }
     /// One control step: picks up new weights, solves the MPC from `x`, feeds the adapter. A QP
     /// failure is not an error: the step falls back and `last_report` says so.
@@ -827,44 +892,54 @@ impl PyAdaptiveController {
     ///     SolverError: If the background worker has died (see `stop_adaptation`).
     #[pyo3(signature = (x, out = None))]
     fn step<'py>(
-        &mut self,
+        slf: &Bound<'_, Self>,
         py: Python<'py>,
         x: &Bound<'py, PyAny>,
         out: Option<Bound<'py, PyArray1<f64>>>,
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
-        let xv = vector(x, "x", Some(self.n))?;
-        let array = match out {
-            Some(o) if o.len() == self.m => o,
-            Some(o) => return Err(bad_input(format!("out: expected shape ({},), got ({},)", self.m, o.len()))),
-            None => PyArray1::zeros(py, self.m, false),
-        };
-        let report = {
-            let mut rw = array.try_readwrite().map_err(|e| bad_input(format!("out: {e}")))?;
-            let u = rw.as_slice_mut().map_err(|_| bad_input("out: expected a contiguous array"))?;
-            let controller = self.controller();
-            detach(py, || controller.step(&xv, u))?.map_err(adapt_error)?
-        };
-        self.last = Some(PyControlReport {
-            mpc: report.mpc.into(),
-            adaptation: report.adaptation.into(),
-            model: report.model.into(),
-            learned_failure: report.learned_failure.map(Into::into),
-        });
-        Ok(array)
+        let mut guard = crate::errors::exclusive(slf)?;
+        let this = &mut *guard;
+        (|| -> PyResult<Bound<'py, PyArray1<f64>>> {
+            let xv = vector(x, "x", Some(this.n))?;
+            let array = match out {
+                Some(o) if o.len() == this.m => o,
+                Some(o) => return Err(bad_input(format!("out: expected shape ({},), got ({},)", this.m, o.len()))),
+                None => PyArray1::zeros(py, this.m, false),
+            };
+            let report = {
+                let mut rw = array.try_readwrite().map_err(|e| bad_input(format!("out: {e}")))?;
+                let u = rw.as_slice_mut().map_err(|_| bad_input("out: expected a contiguous array"))?;
+                let controller = this.controller();
+                detach(py, || controller.step(&xv, u))?.map_err(adapt_error)?
+            };
+            this.last = Some(PyControlReport {
+                mpc: report.mpc.into(),
+                adaptation: report.adaptation.into(),
+                model: report.model.into(),
+                learned_failure: report.learned_failure.map(Into::into),
+            });
+            Ok(array)
+        })()
     }
     /// Report of the last step.
     #[getter]
-    fn last_report(&self) -> Option<PyControlReport> {
-        self.last
+    fn last_report(slf: &Bound<'_, Self>) -> PyResult<Option<PyControlReport>> {
+        let guard = crate::errors::shared(slf)?;
+        let this = &*guard;
+        Ok((|| -> Option<PyControlReport> { this.last })())
     }
     /// The variant.
     #[getter]
-    fn variant(&mut self) -> PyVariant {
-        match self.controller().variant() {
-            Variant::Nominal => PyVariant::NOMINAL,
-            Variant::Mlp => PyVariant::MLP,
-            Variant::MetaMlp => PyVariant::META_MLP,
-        }
+    fn variant(slf: &Bound<'_, Self>) -> PyResult<PyVariant> {
+        let mut guard = crate::errors::exclusive(slf)?;
+        let this = &mut *guard;
+        Ok((|| -> PyVariant {
+            match this.controller().variant() {
+                Variant::Nominal => PyVariant::NOMINAL,
+                Variant::Mlp => PyVariant::MLP,
+                Variant::MetaMlp => PyVariant::META_MLP,
+            }
+        })())
     }
     /// Sets the references the cost tracks, used from the next step.
     ///
@@ -875,64 +950,101 @@ impl PyAdaptiveController {
     /// Raises:
     ///     BadInputError: If a shape or dtype is wrong or a value is not finite.
     #[pyo3(signature = (x_ref, u_ref = None))]
-    fn set_reference(&mut self, x_ref: &Bound<'_, PyAny>, u_ref: Option<&Bound<'_, PyAny>>) -> PyResult<()> {
-        let (n, m, h) = (self.n, self.m, self.horizon);
-        let x = per_stage(x_ref, h + 1, n, "x_ref")?;
-        let u = u_ref.map(|u| per_stage(u, h, m, "u_ref")).transpose()?;
-        let solver = self.controller().solver_mut();
-        solver.set_state_reference(&x).map_err(crate::errors::mpc_error)?;
-        if let Some(u) = u {
-            solver.set_input_reference(&u).map_err(crate::errors::mpc_error)?;
-        }
-        Ok(())
+    fn set_reference(
+        slf: &Bound<'_, Self>,
+        x_ref: &Bound<'_, PyAny>,
+        u_ref: Option<&Bound<'_, PyAny>>,
+    ) -> PyResult<()> {
+        let mut guard = crate::errors::exclusive(slf)?;
+        let this = &mut *guard;
+        (|| -> PyResult<()> {
+            let (n, m, h) = (this.n, this.m, this.horizon);
+            let x = per_stage(x_ref, h + 1, n, "x_ref")?;
+            let u = u_ref.map(|u| per_stage(u, h, m, "u_ref")).transpose()?;
+            let solver = this.controller().solver_mut();
+            solver.set_state_reference(&x).map_err(crate::errors::mpc_error)?;
+            if let Some(u) = u {
+                solver.set_input_reference(&u).map_err(crate::errors::mpc_error)?;
+            }
+            Ok(())
+        })()
     }
     /// Predicted states of the last plan (N+1, n).
     #[getter]
-    fn predicted_states<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
-        let (n, h) = (self.n, self.horizon);
-        let data = self.controller().solver().predicted_states().to_vec();
-        to_matrix(py, data, h + 1, n)
+    fn predicted_states<'py>(slf: &Bound<'_, Self>, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        let mut guard = crate::errors::exclusive(slf)?;
+        let this = &mut *guard;
+        (|| -> PyResult<Bound<'py, PyAny>> {
+            let (n, h) = (this.n, this.horizon);
+            let data = this.controller().solver().predicted_states().to_vec();
+            to_matrix(py, data, h + 1, n)
+        })()
     }
     /// Inputs of the last plan (N, m).
     #[getter]
-    fn predicted_inputs<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
-        let (m, h) = (self.m, self.horizon);
-        let data = self.controller().solver().predicted_inputs().to_vec();
-        to_matrix(py, data, h, m)
+    fn predicted_inputs<'py>(slf: &Bound<'_, Self>, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        let mut guard = crate::errors::exclusive(slf)?;
+        let this = &mut *guard;
+        (|| -> PyResult<Bound<'py, PyAny>> {
+            let (m, h) = (this.m, this.horizon);
+            let data = this.controller().solver().predicted_inputs().to_vec();
+            to_matrix(py, data, h, m)
+        })()
     }
     /// The residual network's current weights (what the MPC uses).
     #[getter]
-    fn weights<'py>(&mut self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
-        to_vector(py, self.controller().solver().dynamics().mlp().params().to_vec())
+    fn weights<'py>(slf: &Bound<'_, Self>, py: Python<'py>) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        let mut guard = crate::errors::exclusive(slf)?;
+        let this = &mut *guard;
+        Ok((|| -> Bound<'py, PyArray1<f64>> {
+            to_vector(py, this.controller().solver().dynamics().mlp().params().to_vec())
+        })())
     }
     /// The residual network as the MPC uses it (a copy).
     #[getter]
-    fn mlp(&mut self) -> PyMlp {
-        PyMlp::wrap(self.controller().solver().dynamics().mlp().clone())
+    fn mlp(slf: &Bound<'_, Self>) -> PyResult<PyMlp> {
+        let mut guard = crate::errors::exclusive(slf)?;
+        let this = &mut *guard;
+        Ok((|| -> PyMlp { PyMlp::wrap(this.controller().solver().dynamics().mlp().clone()) })())
     }
     /// Update counts (`None` for the nominal variant).
     #[getter]
-    fn adapter_stats(&mut self) -> Option<PyAdapterStats> {
-        self.controller().adapter().map(|a| (*a.stats()).into())
+    fn adapter_stats(slf: &Bound<'_, Self>) -> PyResult<Option<PyAdapterStats>> {
+        let mut guard = crate::errors::exclusive(slf)?;
+        let this = &mut *guard;
+        Ok((|| -> Option<PyAdapterStats> { this.controller().adapter().map(|a| (*a.stats()).into()) })())
     }
     /// Blocks until a background update has finished (returns at once inline).
     ///
     /// Raises:
     ///     SolverError: If the background worker has died.
-    fn wait_idle(&mut self, py: Python<'_>) -> PyResult<()> {
-        let controller = self.controller();
-        match controller.adapter() {
-            Some(a) => detach(py, || a.wait_idle())?.map_err(adapt_error),
-            None => Ok(()),
-        }
+    fn wait_idle(slf: &Bound<'_, Self>, py: Python<'_>) -> PyResult<()> {
+        let mut guard = crate::errors::exclusive(slf)?;
+        let this = &mut *guard;
+        (|| -> PyResult<()> {
+            let controller = this.controller();
+            match controller.adapter() {
+                Some(a) => detach(py, || a.wait_idle())?.map_err(adapt_error),
+                None => Ok(()),
+            }
+        })()
     }
     /// Ends online adaptation: the controller goes on with the weights it has (what to do after
     /// a `SolverError` from a dead background worker).
-    fn stop_adaptation(&mut self) {
-        self.controller().stop_adaptation();
+    fn stop_adaptation(slf: &Bound<'_, Self>) -> PyResult<()> {
+        let mut guard = crate::errors::exclusive(slf)?;
+        let this = &mut *guard;
+        (|| {
+            this.controller().stop_adaptation();
+        })();
+        Ok(())
     }
-    fn __repr__(&mut self) -> String {
-        format!("AdaptiveController(variant={}, n={}, m={})", self.controller().variant().name(), self.n, self.m)
+    fn __repr__(slf: &Bound<'_, Self>) -> PyResult<String> {
+        let mut guard = crate::errors::exclusive(slf)?;
+        let this = &mut *guard;
+        Ok((|| -> String {
+            format!("AdaptiveController(variant={}, n={}, m={})", this.controller().variant().name(), this.n, this.m)
+        })())
     }
 }
 

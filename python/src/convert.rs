@@ -132,3 +132,6 @@ pub(crate) fn finite(v: Vec<f64>, name: &str) -> PyResult<Vec<f64>> {
         None => Ok(v),
     }
 }
+
+/// Two float64 vectors returned together (an optimizer's moments, a box's bounds).
+pub(crate) type VectorPair<'py> = (Bound<'py, numpy::PyArray1<f64>>, Bound<'py, numpy::PyArray1<f64>>);

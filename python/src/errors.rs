@@ -7,6 +7,7 @@
 //! +-- SolverError(MetampcError, RuntimeError)       a solve that could not produce a result
 //! +-- WeightsFileError(MetampcError, ValueError)    unreadable, corrupted or mismatched weights
 //! +-- MetampcIOError(MetampcError, OSError)         the file system said no
+//! +-- ConcurrentUseError(MetampcError, RuntimeError) one object used from two threads at once
 //! ```
 //! The classes are made with `type(name, bases, ns)` at import so that each is both a
 //! `MetampcError` and the matching builtin (`except ValueError` keeps working).
@@ -29,11 +30,12 @@ pub(crate) enum Kind {
     Solver,
     WeightsFile,
     Io,
+    ConcurrentUse,
 }
 
-static CLASSES: PyOnceLock<[Py<PyType>; 6]> = PyOnceLock::new();
+static CLASSES: PyOnceLock<[Py<PyType>; 7]> = PyOnceLock::new();
 
-fn classes<'py>(py: Python<'py>) -> PyResult<&'py [Py<PyType>; 6]> {
+fn classes<'py>(py: Python<'py>) -> PyResult<&'py [Py<PyType>; 7]> {
     CLASSES.get_or_try_init(py, || {
         let builtins = py.import("builtins")?;
         let type_fn = builtins.getattr("type")?;
@@ -52,6 +54,11 @@ fn classes<'py>(py: Python<'py>) -> PyResult<&'py [Py<PyType>; 6]> {
             make("SolverError", with(py.get_type::<PyRuntimeError>())?, "A solve that could not produce a result.")?,
             make("WeightsFileError", with(py.get_type::<PyValueError>())?, "Weights that cannot be read or used.")?,
             make("MetampcIOError", with(py.get_type::<PyOSError>())?, "A file-system failure.")?,
+            make(
+                "ConcurrentUseError",
+                with(py.get_type::<PyRuntimeError>())?,
+                "One object used from two threads at once: use one object per thread.",
+            )?,
             base,
         ])
     })
@@ -61,10 +68,17 @@ fn classes<'py>(py: Python<'py>) -> PyResult<&'py [Py<PyType>; 6]> {
 pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     let py = m.py();
     let c = classes(py)?;
-    for (name, class) in
-        ["BadInputError", "ConfigurationError", "SolverError", "WeightsFileError", "MetampcIOError", "MetampcError"]
-            .iter()
-            .zip(c.iter())
+    for (name, class) in [
+        "BadInputError",
+        "ConfigurationError",
+        "SolverError",
+        "WeightsFileError",
+        "MetampcIOError",
+        "ConcurrentUseError",
+        "MetampcError",
+    ]
+    .iter()
+    .zip(c.iter())
     {
         m.add(*name, class.bind(py))?;
     }
@@ -81,6 +95,31 @@ pub(crate) fn error(kind: Kind, message: impl Into<String>) -> PyErr {
         }
         Err(e) => e,
     })
+}
+
+/// The error of a second thread reaching an object another thread is using.
+fn concurrent_use<T>(slf: &Bound<'_, T>, how: &str) -> PyErr {
+    let class = slf.as_any().get_type().name().map(|n| n.to_string()).unwrap_or_else(|_| "object".into());
+    error(
+        Kind::ConcurrentUse,
+        format!(
+            "this {class} is {how} by another thread (its call releases the GIL): a {class} serves \
+             one thread at a time; use one {class} per thread, or a lock around the shared one"
+        ),
+    )
+}
+
+/// `&mut self` of a method, or [`Kind::ConcurrentUse`] when another thread holds the object
+/// (pyo3's own error would be an untyped "Already borrowed").
+pub(crate) fn exclusive<'py, T: pyo3::PyClass<Frozen = pyo3::pyclass::boolean_struct::False>>(
+    slf: &Bound<'py, T>,
+) -> PyResult<PyRefMut<'py, T>> {
+    slf.try_borrow_mut().map_err(|_| concurrent_use(slf, "in use"))
+}
+
+/// `&self` of a method, or [`Kind::ConcurrentUse`] when another thread is changing the object.
+pub(crate) fn shared<'py, T: pyo3::PyClass>(slf: &Bound<'py, T>) -> PyResult<PyRef<'py, T>> {
+    slf.try_borrow().map_err(|_| concurrent_use(slf, "being changed"))
 }
 
 /// Shorthand for a [`Kind::BadInput`] error.

@@ -316,9 +316,11 @@ fn meta_inits<'py>(
 #[pyo3(signature = (meta_init, config = None))]
 fn run_vanderpol<'py>(
     py: Python<'py>,
-    meta_init: &PyMlp,
+    meta_init: &Bound<'_, PyMlp>,
     config: Option<&Bound<'py, PyAny>>,
 ) -> PyResult<Bound<'py, PyAny>> {
+    let meta_init = crate::errors::shared(meta_init)?;
+    let meta_init = &*meta_init;
     let config = configure(VanDerPolConfig::default(), config)?;
     let mlp = meta_init.inner.clone();
     let r = detach_interruptible(py, |stop| vanderpol::run_interruptible(&config, &mlp, stop))?
@@ -388,13 +390,15 @@ fn plant_factory(plant: Option<&Bound<'_, PyAny>>) -> PyResult<Option<PyPlantFac
 #[pyo3(signature = (meta_init, config = None, progress = None, *, plant = None, nominal = None, ocp = None))]
 fn run_cartpole<'py>(
     py: Python<'py>,
-    meta_init: &PyMlp,
+    meta_init: &Bound<'_, PyMlp>,
     config: Option<&Bound<'py, PyAny>>,
     progress: Option<&Bound<'py, PyAny>>,
     plant: Option<&Bound<'py, PyAny>>,
     nominal: Option<&Bound<'py, PyAny>>,
     ocp: Option<PyRef<'py, PyOcp>>,
 ) -> PyResult<Bound<'py, PyAny>> {
+    let meta_init = crate::errors::shared(meta_init)?;
+    let meta_init = &*meta_init;
     let config = configure(PaperConfig::default().cartpole, config)?;
     let robot = retargeted(CartPoleRobot, CartPoleParams::nominal(), nominal, ocp.as_deref())?;
     let factory = plant_factory(plant)?;
@@ -441,13 +445,15 @@ fn run_cartpole<'py>(
 fn run_quadrotor<'py>(
     py: Python<'py>,
     task: PyQuadrotorTask,
-    meta_init: &PyMlp,
+    meta_init: &Bound<'_, PyMlp>,
     config: Option<&Bound<'py, PyAny>>,
     progress: Option<&Bound<'py, PyAny>>,
     plant: Option<&Bound<'py, PyAny>>,
     nominal: Option<&Bound<'py, PyAny>>,
     ocp: Option<PyRef<'py, PyOcp>>,
 ) -> PyResult<Bound<'py, PyAny>> {
+    let meta_init = crate::errors::shared(meta_init)?;
+    let meta_init = &*meta_init;
     let defaults = PaperConfig::default();
     let (task, base): (QuadrotorTask, RobotExperimentConfig) = match task {
         PyQuadrotorTask::STABILIZE => (QuadrotorTask::Stabilize, defaults.quadrotor_stabilization),
@@ -498,12 +504,14 @@ fn run_quadrotor<'py>(
 fn replay_trials<'py>(
     py: Python<'py>,
     experiment: &str,
-    meta_init: &PyMlp,
+    meta_init: &Bound<'_, PyMlp>,
     records: &Bound<'py, PyAny>,
     config: Option<&Bound<'py, PyAny>>,
     controller: &str,
     preset: &str,
 ) -> PyResult<Bound<'py, PyAny>> {
+    let meta_init = crate::errors::shared(meta_init)?;
+    let meta_init = &*meta_init;
     use metampc::adapt::Variant;
     let defaults = PaperConfig::preset(preset).map_err(experiment_error)?;
     let base = match experiment {
@@ -578,6 +586,10 @@ fn circle_reference(py: Python<'_>, t: f64) -> Bound<'_, PyArray1<f64>> {
 /// one safetensors file (format `metampc-dataset/1`, readable with
 /// `safetensors.numpy.load_file`). `len(dataset)` is the number of tasks.
 ///
+/// Threads: one Dataset serves one thread at a time. Its long calls release the GIL, so another
+/// thread calling it, or reading it, while such a call runs gets `ConcurrentUseError`; give each
+/// thread its own Dataset, or put a lock around a shared one.
+///
 /// Arguments:
 ///     system: Which system the data are of (`"cartpole"`, `"quadrotor"`, `"vanderpol"` pick
 ///         the study's MAML settings in `meta_train`; any other name is allowed).
@@ -645,8 +657,10 @@ impl PyDataset {
     ///
     /// Raises:
     ///     MetampcIOError: If the file cannot be written.
-    fn save(&self, py: Python<'_>, path: PathBuf) -> PyResult<()> {
-        detach(py, || self.inner.save(&path))?.map_err(experiment_error)
+    fn save(slf: &Bound<'_, Self>, py: Python<'_>, path: PathBuf) -> PyResult<()> {
+        let guard = crate::errors::shared(slf)?;
+        let this = &*guard;
+        (|| -> PyResult<()> { detach(py, || this.inner.save(&path))?.map_err(experiment_error) })()
     }
     /// Which system the data are of.
     #[getter]
@@ -655,22 +669,30 @@ impl PyDataset {
     }
     /// Width of an input row.
     #[getter]
-    fn input_dim(&self) -> usize {
-        self.inner.input_dim
+    fn input_dim(slf: &Bound<'_, Self>) -> PyResult<usize> {
+        let guard = crate::errors::shared(slf)?;
+        let this = &*guard;
+        Ok((|| -> usize { this.inner.input_dim })())
     }
     /// Width of a target row.
     #[getter]
-    fn target_dim(&self) -> usize {
-        self.inner.target_dim
+    fn target_dim(slf: &Bound<'_, Self>) -> PyResult<usize> {
+        let guard = crate::errors::shared(slf)?;
+        let this = &*guard;
+        Ok((|| -> usize { this.inner.target_dim })())
     }
     /// Number of tasks.
-    fn __len__(&self) -> usize {
-        self.inner.tasks.len()
+    fn __len__(slf: &Bound<'_, Self>) -> PyResult<usize> {
+        let guard = crate::errors::shared(slf)?;
+        let this = &*guard;
+        Ok((|| -> usize { this.inner.tasks.len() })())
     }
     /// Samples over all tasks.
     #[getter]
-    fn total_samples(&self) -> usize {
-        self.inner.total_samples()
+    fn total_samples(slf: &Bound<'_, Self>) -> PyResult<usize> {
+        let guard = crate::errors::shared(slf)?;
+        let this = &*guard;
+        Ok((|| -> usize { this.inner.total_samples() })())
     }
     /// One task's samples.
     ///
@@ -682,20 +704,24 @@ impl PyDataset {
     ///
     /// Raises:
     ///     BadInputError: If there is no task `i`.
-    fn task<'py>(&self, py: Python<'py>, i: usize) -> PyResult<Bound<'py, PyTuple>> {
-        let t = self
-            .inner
-            .tasks
-            .get(i)
-            .ok_or_else(|| bad_input(format!("task {i}: the dataset has {}", self.inner.tasks.len())))?;
-        let k = self.inner.samples(i);
-        PyTuple::new(
-            py,
-            [
-                to_matrix(py, t.inputs.clone(), k, self.inner.input_dim)?,
-                to_matrix(py, t.targets.clone(), k, self.inner.target_dim)?,
-            ],
-        )
+    fn task<'py>(slf: &Bound<'_, Self>, py: Python<'py>, i: usize) -> PyResult<Bound<'py, PyTuple>> {
+        let guard = crate::errors::shared(slf)?;
+        let this = &*guard;
+        (|| -> PyResult<Bound<'py, PyTuple>> {
+            let t = this
+                .inner
+                .tasks
+                .get(i)
+                .ok_or_else(|| bad_input(format!("task {i}: the dataset has {}", this.inner.tasks.len())))?;
+            let k = this.inner.samples(i);
+            PyTuple::new(
+                py,
+                [
+                    to_matrix(py, t.inputs.clone(), k, this.inner.input_dim)?,
+                    to_matrix(py, t.targets.clone(), k, this.inner.target_dim)?,
+                ],
+            )
+        })()
     }
     /// The description of one task (e.g. its physical parameters as JSON).
     ///
@@ -707,12 +733,16 @@ impl PyDataset {
     ///
     /// Raises:
     ///     BadInputError: If there is no task `i`.
-    fn description(&self, i: usize) -> PyResult<String> {
-        self.inner
-            .tasks
-            .get(i)
-            .map(|t| t.description.clone())
-            .ok_or_else(|| bad_input(format!("task {i} does not exist")))
+    fn description(slf: &Bound<'_, Self>, i: usize) -> PyResult<String> {
+        let guard = crate::errors::shared(slf)?;
+        let this = &*guard;
+        (|| -> PyResult<String> {
+            this.inner
+                .tasks
+                .get(i)
+                .map(|t| t.description.clone())
+                .ok_or_else(|| bad_input(format!("task {i} does not exist")))
+        })()
     }
     /// The collection settings (JSON text).
     #[getter]
@@ -721,18 +751,24 @@ impl PyDataset {
     }
     /// A hash of the dataset's contents, what the meta-training cache keys on.
     #[getter]
-    fn fingerprint(&self) -> u64 {
-        self.inner.fingerprint()
+    fn fingerprint(slf: &Bound<'_, Self>) -> PyResult<u64> {
+        let guard = crate::errors::shared(slf)?;
+        let this = &*guard;
+        Ok((|| -> u64 { this.inner.fingerprint() })())
     }
-    fn __repr__(&self) -> String {
-        format!(
-            "Dataset(system={:?}, tasks={}, samples={}, input_dim={}, target_dim={})",
-            self.inner.system,
-            self.inner.tasks.len(),
-            self.inner.total_samples(),
-            self.inner.input_dim,
-            self.inner.target_dim
-        )
+    fn __repr__(slf: &Bound<'_, Self>) -> PyResult<String> {
+        let guard = crate::errors::shared(slf)?;
+        let this = &*guard;
+        Ok((|| -> String {
+            format!(
+                "Dataset(system={:?}, tasks={}, samples={}, input_dim={}, target_dim={})",
+                this.inner.system,
+                this.inner.tasks.len(),
+                this.inner.total_samples(),
+                this.inner.input_dim,
+                this.inner.target_dim
+            )
+        })())
     }
 }
 
@@ -849,11 +885,13 @@ fn collect_van_der_pol_dataset(py: Python<'_>, config: Option<&Bound<'_, PyAny>>
 fn meta_train<'py>(
     py: Python<'py>,
     name: &str,
-    dataset: &PyDataset,
+    dataset: &Bound<'_, PyDataset>,
     config: Option<&Bound<'py, PyAny>>,
     cache_dir: Option<PathBuf>,
     progress: Option<&Bound<'py, PyAny>>,
 ) -> PyResult<(PyMlp, Bound<'py, PyDict>)> {
+    let dataset = crate::errors::shared(dataset)?;
+    let dataset = &*dataset;
     let defaults = PaperConfig::default();
     let base: MetaTrainingConfig = match dataset.inner.system.as_str() {
         "quadrotor" => defaults.quadrotor_meta,

@@ -205,6 +205,10 @@ metampc::dynamics::forward_dynamics!(impl[] for SolverModel, either);
 /// Jacobians), or your own as Python callables. Build one with the static constructors; calling
 /// it, `dynamics(x, u)`, returns `f(x, u)` of shape `(state_dim,)` (`u` may be omitted when
 /// `input_dim` is 0). SI units throughout: m, kg, s, N, rad.
+///
+/// Threads: one Dynamics serves one thread at a time. Its long calls release the GIL, so another
+/// thread calling it, or reading it, while such a call runs gets `ConcurrentUseError`; give each
+/// thread its own Dynamics, or put a lock around a shared one.
 #[pyclass(module = "metampc._metampc", name = "Dynamics")]
 #[derive(Clone)]
 pub struct PyDynamics {
@@ -452,28 +456,36 @@ impl PyDynamics {
 
     /// State dimension.
     #[getter]
-    fn state_dim(&self) -> usize {
-        self.model.state_dim()
+    fn state_dim(slf: &Bound<'_, Self>) -> PyResult<usize> {
+        let guard = crate::errors::shared(slf)?;
+        let this = &*guard;
+        Ok((|| -> usize { this.model.state_dim() })())
     }
     /// Input dimension.
     #[getter]
-    fn input_dim(&self) -> usize {
-        self.model.input_dim()
+    fn input_dim(slf: &Bound<'_, Self>) -> PyResult<usize> {
+        let guard = crate::errors::shared(slf)?;
+        let this = &*guard;
+        Ok((|| -> usize { this.model.input_dim() })())
     }
     /// Rows of `f` a residual network corrects by default (the accelerations).
     #[getter]
-    fn velocity_rows(&self) -> Vec<usize> {
-        self.model.velocity_rows().to_vec()
+    fn velocity_rows(slf: &Bound<'_, Self>) -> PyResult<Vec<usize>> {
+        let guard = crate::errors::shared(slf)?;
+        let this = &*guard;
+        Ok((|| -> Vec<usize> { this.model.velocity_rows().to_vec() })())
     }
     /// `f(x, u)`.
     #[pyo3(signature = (x, u = None))]
     fn __call__<'py>(
-        &mut self,
+        slf: &Bound<'_, Self>,
         py: Python<'py>,
         x: &Bound<'py, PyAny>,
         u: Option<&Bound<'py, PyAny>>,
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
-        eval_of(&mut self.model, py, x, u)
+        let mut guard = crate::errors::exclusive(slf)?;
+        let this = &mut *guard;
+        (|| -> PyResult<Bound<'py, PyArray1<f64>>> { eval_of(&mut this.model, py, x, u) })()
     }
     /// `f(x, u)` with its Jacobians.
     ///
@@ -489,12 +501,14 @@ impl PyDynamics {
     ///     SolverError: If a Python callable model raised or returned the wrong shape.
     #[pyo3(signature = (x, u = None))]
     fn jacobians<'py>(
-        &mut self,
+        slf: &Bound<'_, Self>,
         py: Python<'py>,
         x: &Bound<'py, PyAny>,
         u: Option<&Bound<'py, PyAny>>,
     ) -> PyResult<Bound<'py, PyTuple>> {
-        jacobians_of(&mut self.model, py, x, u)
+        let mut guard = crate::errors::exclusive(slf)?;
+        let this = &mut *guard;
+        (|| -> PyResult<Bound<'py, PyTuple>> { jacobians_of(&mut this.model, py, x, u) })()
     }
     /// One interval of the integrator the MPC uses: `substeps` classical RK4 steps of `dt /
     /// substeps`, with the sensitivities of the discrete map.
@@ -514,24 +528,30 @@ impl PyDynamics {
     ///     SolverError: If a Python callable model raised or returned the wrong shape.
     #[pyo3(signature = (x, u, dt, substeps = 1))]
     fn rk4_step<'py>(
-        &mut self,
+        slf: &Bound<'_, Self>,
         py: Python<'py>,
         x: &Bound<'py, PyAny>,
         u: &Bound<'py, PyAny>,
         dt: f64,
         substeps: usize,
     ) -> PyResult<Bound<'py, PyTuple>> {
-        rk4_of(&mut self.model, py, x, Some(u), dt, substeps)
+        let mut guard = crate::errors::exclusive(slf)?;
+        let this = &mut *guard;
+        (|| -> PyResult<Bound<'py, PyTuple>> { rk4_of(&mut this.model, py, x, Some(u), dt, substeps) })()
     }
-    fn __repr__(&self) -> String {
-        let kind = match &self.model {
-            Model::VanDerPol(_) => "van_der_pol",
-            Model::CartPole(_) => "cartpole",
-            Model::Quadrotor(_) => "quadrotor",
-            Model::Callable(_) => "callable",
-            Model::Compiled(_) => "compiled",
-        };
-        format!("Dynamics.{kind}(n={}, m={})", self.model.state_dim(), self.model.input_dim())
+    fn __repr__(slf: &Bound<'_, Self>) -> PyResult<String> {
+        let guard = crate::errors::shared(slf)?;
+        let this = &*guard;
+        Ok((|| -> String {
+            let kind = match &this.model {
+                Model::VanDerPol(_) => "van_der_pol",
+                Model::CartPole(_) => "cartpole",
+                Model::Quadrotor(_) => "quadrotor",
+                Model::Callable(_) => "callable",
+                Model::Compiled(_) => "compiled",
+            };
+            format!("Dynamics.{kind}(n={}, m={})", this.model.state_dim(), this.model.input_dim())
+        })())
     }
 }
 
@@ -602,6 +622,10 @@ fn rk4_of<'py, D: Dynamics + Send>(
 /// has `state_dim + input_dim` inputs and `len(rows)` outputs. New weights are copied in place
 /// with `set_weights`. Calling it, `residual(x, u)`, returns `f(x, u)` of shape `(state_dim,)`.
 ///
+/// Threads: one ResidualDynamics serves one thread at a time. Its long calls release the GIL, so another
+/// thread calling it, or reading it, while such a call runs gets `ConcurrentUseError`; give each
+/// thread its own ResidualDynamics, or put a lock around a shared one.
+///
 /// Arguments:
 ///     nominal: The nominal model (copied in).
 ///     mlp: The residual network (copied in).
@@ -620,7 +644,11 @@ pub struct PyResidualDynamics {
 impl PyResidualDynamics {
     #[new]
     #[pyo3(signature = (nominal, mlp, rows = None))]
-    fn new(nominal: &PyDynamics, mlp: &PyMlp, rows: Option<Vec<usize>>) -> PyResult<Self> {
+    fn new(nominal: &Bound<'_, PyDynamics>, mlp: &Bound<'_, PyMlp>, rows: Option<Vec<usize>>) -> PyResult<Self> {
+        let nominal = crate::errors::shared(nominal)?;
+        let nominal = &*nominal;
+        let mlp = crate::errors::shared(mlp)?;
+        let mlp = &*mlp;
         let rows = rows.unwrap_or_else(|| nominal.model.velocity_rows().to_vec());
         let model = ResidualDynamics::new(nominal.model.clone(), mlp.inner.clone(), &rows).map_err(dynamics_error)?;
         Ok(Self { model })
@@ -632,48 +660,69 @@ impl PyResidualDynamics {
     ///
     /// Raises:
     ///     BadInputError: If `params` has the wrong length or dtype or is not finite.
-    fn set_weights(&mut self, params: &Bound<'_, PyAny>) -> PyResult<()> {
-        let p = vector(params, "params", Some(self.model.mlp().architecture().num_params()))?;
-        self.model.set_weights(&p).map_err(dynamics_error)
+    fn set_weights(slf: &Bound<'_, Self>, params: &Bound<'_, PyAny>) -> PyResult<()> {
+        let mut guard = crate::errors::exclusive(slf)?;
+        let this = &mut *guard;
+        (|| -> PyResult<()> {
+            let p = vector(params, "params", Some(this.model.mlp().architecture().num_params()))?;
+            this.model.set_weights(&p).map_err(dynamics_error)
+        })()
     }
     /// A copy of the residual network.
     #[getter]
-    fn mlp(&self) -> PyMlp {
-        PyMlp::wrap(self.model.mlp().clone())
+    fn mlp(slf: &Bound<'_, Self>) -> PyResult<PyMlp> {
+        let guard = crate::errors::shared(slf)?;
+        let this = &*guard;
+        Ok((|| -> PyMlp { PyMlp::wrap(this.model.mlp().clone()) })())
     }
     /// Rows that receive the network's outputs.
     #[getter]
-    fn rows(&self) -> Vec<usize> {
-        self.model.rows().to_vec()
+    fn rows(slf: &Bound<'_, Self>) -> PyResult<Vec<usize>> {
+        let guard = crate::errors::shared(slf)?;
+        let this = &*guard;
+        Ok((|| -> Vec<usize> { this.model.rows().to_vec() })())
     }
     /// Whether the residual is added (off: the model is the nominal one).
     #[getter]
-    fn get_residual_enabled(&self) -> bool {
-        self.model.residual_enabled()
+    fn get_residual_enabled(slf: &Bound<'_, Self>) -> PyResult<bool> {
+        let guard = crate::errors::shared(slf)?;
+        let this = &*guard;
+        Ok((|| -> bool { this.model.residual_enabled() })())
     }
     #[setter]
-    fn set_residual_enabled(&mut self, on: bool) {
-        self.model.set_residual_enabled(on);
+    fn set_residual_enabled(slf: &Bound<'_, Self>, on: bool) -> PyResult<()> {
+        let mut guard = crate::errors::exclusive(slf)?;
+        let this = &mut *guard;
+        (|| {
+            this.model.set_residual_enabled(on);
+        })();
+        Ok(())
     }
     /// State dimension.
     #[getter]
-    fn state_dim(&self) -> usize {
-        self.model.state_dim()
+    fn state_dim(slf: &Bound<'_, Self>) -> PyResult<usize> {
+        let guard = crate::errors::shared(slf)?;
+        let this = &*guard;
+        Ok((|| -> usize { this.model.state_dim() })())
     }
     /// Input dimension.
     #[getter]
-    fn input_dim(&self) -> usize {
-        self.model.input_dim()
+    fn input_dim(slf: &Bound<'_, Self>) -> PyResult<usize> {
+        let guard = crate::errors::shared(slf)?;
+        let this = &*guard;
+        Ok((|| -> usize { this.model.input_dim() })())
     }
     /// `f(x, u)`.
     #[pyo3(signature = (x, u = None))]
     fn __call__<'py>(
-        &mut self,
+        slf: &Bound<'_, Self>,
         py: Python<'py>,
         x: &Bound<'py, PyAny>,
         u: Option<&Bound<'py, PyAny>>,
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
-        eval_of(&mut self.model, py, x, u)
+        let mut guard = crate::errors::exclusive(slf)?;
+        let this = &mut *guard;
+        (|| -> PyResult<Bound<'py, PyArray1<f64>>> { eval_of(&mut this.model, py, x, u) })()
     }
     /// `f(x, u)` with its Jacobians, the network's through its input Jacobian.
     ///
@@ -689,12 +738,14 @@ impl PyResidualDynamics {
     ///     SolverError: If a Python callable nominal model raised or returned the wrong shape.
     #[pyo3(signature = (x, u = None))]
     fn jacobians<'py>(
-        &mut self,
+        slf: &Bound<'_, Self>,
         py: Python<'py>,
         x: &Bound<'py, PyAny>,
         u: Option<&Bound<'py, PyAny>>,
     ) -> PyResult<Bound<'py, PyTuple>> {
-        jacobians_of(&mut self.model, py, x, u)
+        let mut guard = crate::errors::exclusive(slf)?;
+        let this = &mut *guard;
+        (|| -> PyResult<Bound<'py, PyTuple>> { jacobians_of(&mut this.model, py, x, u) })()
     }
     /// One interval of the integrator the MPC uses: `substeps` classical RK4 steps of `dt /
     /// substeps`, with the sensitivities of the discrete map.
@@ -714,14 +765,16 @@ impl PyResidualDynamics {
     ///     SolverError: If a Python callable nominal model raised or returned the wrong shape.
     #[pyo3(signature = (x, u, dt, substeps = 1))]
     fn rk4_step<'py>(
-        &mut self,
+        slf: &Bound<'_, Self>,
         py: Python<'py>,
         x: &Bound<'py, PyAny>,
         u: &Bound<'py, PyAny>,
         dt: f64,
         substeps: usize,
     ) -> PyResult<Bound<'py, PyTuple>> {
-        rk4_of(&mut self.model, py, x, Some(u), dt, substeps)
+        let mut guard = crate::errors::exclusive(slf)?;
+        let this = &mut *guard;
+        (|| -> PyResult<Bound<'py, PyTuple>> { rk4_of(&mut this.model, py, x, Some(u), dt, substeps) })()
     }
 }
 

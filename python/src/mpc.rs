@@ -949,6 +949,10 @@ impl PathConstraint for CallableConstraint {
 /// `last_report.status` is `FALLBACK`. The GIL is released while the solver works. Before the
 /// first step the plan is all zeros; `initialize` or `set_initial_guess` gives a better start.
 ///
+/// Threads: one RtiSolver serves one thread at a time. Its long calls release the GIL, so another
+/// thread calling it, or reading it, while such a call runs gets `ConcurrentUseError`; give each
+/// thread its own RtiSolver, or put a lock around a shared one.
+///
 /// Arguments:
 ///     ocp: The problem (copied in).
 ///     dynamics: A `Dynamics` or a `ResidualDynamics` (copied in; change the residual's weights
@@ -1010,9 +1014,9 @@ fn build_solver(
 ) -> PyResult<RtiSolver<SolverModel>> {
     let (n, m) = (ocp.inner.state_dim(), ocp.inner.input_dim());
     let model = if let Ok(d) = dynamics.cast::<PyDynamics>() {
-        SolverModel::Nominal(d.borrow().model.clone())
+        SolverModel::Nominal(crate::errors::shared(d)?.model.clone())
     } else if let Ok(d) = dynamics.cast::<PyResidualDynamics>() {
-        SolverModel::Residual(d.borrow().model.clone())
+        SolverModel::Residual(crate::errors::shared(d)?.model.clone())
     } else {
         let got = dynamics.get_type().name()?;
         return Err(bad_input(format!("dynamics: expected Dynamics or ResidualDynamics, got {got}")));
@@ -1057,18 +1061,24 @@ impl PyRtiSolver {
 
     /// The problem.
     #[getter]
-    fn ocp(&mut self) -> PyOcp {
-        PyOcp { inner: self.solver().ocp().clone() }
+    fn ocp(slf: &Bound<'_, Self>) -> PyResult<PyOcp> {
+        let mut guard = crate::errors::exclusive(slf)?;
+        let this = &mut *guard;
+        Ok((|| -> PyOcp { PyOcp { inner: this.solver().ocp().clone() } })())
     }
     /// The QP form in use (`AUTO` resolved).
     #[getter]
-    fn qp_form(&mut self) -> PyQpForm {
-        self.solver().qp_form().into()
+    fn qp_form(slf: &Bound<'_, Self>) -> PyResult<PyQpForm> {
+        let mut guard = crate::errors::exclusive(slf)?;
+        let this = &mut *guard;
+        Ok((|| -> PyQpForm { this.solver().qp_form().into() })())
     }
     /// Whether the model has a residual network.
     #[getter]
-    fn has_residual(&mut self) -> bool {
-        matches!(self.solver().dynamics(), SolverModel::Residual(_))
+    fn has_residual(slf: &Bound<'_, Self>) -> PyResult<bool> {
+        let mut guard = crate::errors::exclusive(slf)?;
+        let this = &mut *guard;
+        Ok((|| -> bool { matches!(this.solver().dynamics(), SolverModel::Residual(_)) })())
     }
 
     /// Preparation phase: move the plan by the warm-start policy, linearize the model along it and
@@ -1077,9 +1087,13 @@ impl PyRtiSolver {
     /// Raises:
     ///     BadInputError: If the linearization is not finite (the next `feedback` then falls back).
     ///     SolverError: If the model or path constraint raised (the next `feedback` then falls back).
-    fn prepare(&mut self, py: Python<'_>) -> PyResult<()> {
-        let solver = self.solver();
-        detach(py, || solver.prepare())?.map_err(mpc_error)
+    fn prepare(slf: &Bound<'_, Self>, py: Python<'_>) -> PyResult<()> {
+        let mut guard = crate::errors::exclusive(slf)?;
+        let this = &mut *guard;
+        (|| -> PyResult<()> {
+            let solver = this.solver();
+            detach(py, || solver.prepare())?.map_err(mpc_error)
+        })()
     }
     /// Feedback phase: embed the measured state, solve the QP and return the plan's first input.
     /// A QP failure is not an error: the step falls back and `last_report` says so.
@@ -1096,15 +1110,19 @@ impl PyRtiSolver {
     ///         (nothing is solved).
     #[pyo3(signature = (x0, out = None))]
     fn feedback<'py>(
-        &mut self,
+        slf: &Bound<'_, Self>,
         py: Python<'py>,
         x0: &Bound<'py, PyAny>,
         out: Option<Bound<'py, PyArray1<f64>>>,
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
-        let x = vector(x0, "x0", Some(self.n))?;
-        let array = self.input_array(py, out)?;
-        self.with_input(py, &array, |solver, u| solver.feedback(&x, u))?;
-        Ok(array)
+        let mut guard = crate::errors::exclusive(slf)?;
+        let this = &mut *guard;
+        (|| -> PyResult<Bound<'py, PyArray1<f64>>> {
+            let x = vector(x0, "x0", Some(this.n))?;
+            let array = this.input_array(py, out)?;
+            this.with_input(py, &array, |solver, u| solver.feedback(&x, u))?;
+            Ok(array)
+        })()
     }
     /// One control step, `prepare()` then `feedback(x0)`. A failed preparation is reported as a
     /// fallback in `last_report`, not raised.
@@ -1120,15 +1138,19 @@ impl PyRtiSolver {
     ///     BadInputError: If `x0` or `out` has the wrong shape or dtype, or `x0` is not finite.
     #[pyo3(signature = (x0, out = None))]
     fn step<'py>(
-        &mut self,
+        slf: &Bound<'_, Self>,
         py: Python<'py>,
         x0: &Bound<'py, PyAny>,
         out: Option<Bound<'py, PyArray1<f64>>>,
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
-        let x = vector(x0, "x0", Some(self.n))?;
-        let array = self.input_array(py, out)?;
-        self.with_input(py, &array, |solver, u| solver.step(&x, u))?;
-        Ok(array)
+        let mut guard = crate::errors::exclusive(slf)?;
+        let this = &mut *guard;
+        (|| -> PyResult<Bound<'py, PyArray1<f64>>> {
+            let x = vector(x0, "x0", Some(this.n))?;
+            let array = this.input_array(py, out)?;
+            this.with_input(py, &array, |solver, u| solver.step(&x, u))?;
+            Ok(array)
+        })()
     }
     /// Gauss-Newton SQP to convergence from `x0`, with the offline QP settings (for offline use,
     /// e.g. a reference solution). The plan is left in `predicted_states` / `predicted_inputs`.
@@ -1142,10 +1164,14 @@ impl PyRtiSolver {
     /// Raises:
     ///     BadInputError: If `x0` has the wrong shape or dtype or is not finite.
     ///     SolverError: If the model raised.
-    fn solve(&mut self, py: Python<'_>, x0: &Bound<'_, PyAny>) -> PyResult<PySqpReport> {
-        let x = vector(x0, "x0", Some(self.n))?;
-        let solver = self.solver();
-        Ok(detach(py, || solver.solve(&x))?.map_err(mpc_error)?.into())
+    fn solve(slf: &Bound<'_, Self>, py: Python<'_>, x0: &Bound<'_, PyAny>) -> PyResult<PySqpReport> {
+        let mut guard = crate::errors::exclusive(slf)?;
+        let this = &mut *guard;
+        (|| -> PyResult<PySqpReport> {
+            let x = vector(x0, "x0", Some(this.n))?;
+            let solver = this.solver();
+            Ok(detach(py, || solver.solve(&x))?.map_err(mpc_error)?.into())
+        })()
     }
     /// Initializes the plan of a new episode as `settings.initial_plan` says: `x0` at every
     /// stage (`HOLD`, the default), or the solver's model simulated from `x0` under the input
@@ -1159,9 +1185,13 @@ impl PyRtiSolver {
     ///
     /// Raises:
     ///     BadInputError: If a shape or dtype is wrong or a value is not finite.
-    fn initialize(&mut self, x0: &Bound<'_, PyAny>, u: &Bound<'_, PyAny>) -> PyResult<()> {
-        let (x, uv) = (vector(x0, "x0", Some(self.n))?, vector(u, "u", Some(self.m))?);
-        self.solver().initialize(&x, &uv).map_err(mpc_error)
+    fn initialize(slf: &Bound<'_, Self>, x0: &Bound<'_, PyAny>, u: &Bound<'_, PyAny>) -> PyResult<()> {
+        let mut guard = crate::errors::exclusive(slf)?;
+        let this = &mut *guard;
+        (|| -> PyResult<()> {
+            let (x, uv) = (vector(x0, "x0", Some(this.n))?, vector(u, "u", Some(this.m))?);
+            this.solver().initialize(&x, &uv).map_err(mpc_error)
+        })()
     }
     /// Sets the plan the next `prepare()` linearizes along.
     ///
@@ -1171,13 +1201,17 @@ impl PyRtiSolver {
     ///
     /// Raises:
     ///     BadInputError: If a shape or dtype is wrong or a value is not finite.
-    fn set_initial_guess(&mut self, states: &Bound<'_, PyAny>, inputs: &Bound<'_, PyAny>) -> PyResult<()> {
-        let (n, m, h) = (self.n, self.m, self.horizon);
-        let xs = matrix(states, "states", Some(n))?;
-        crate::convert::expect_rows(&xs, "states", h + 1)?;
-        let us = matrix(inputs, "inputs", Some(m))?;
-        crate::convert::expect_rows(&us, "inputs", h)?;
-        self.solver().set_initial_guess(&xs.data, &us.data).map_err(mpc_error)
+    fn set_initial_guess(slf: &Bound<'_, Self>, states: &Bound<'_, PyAny>, inputs: &Bound<'_, PyAny>) -> PyResult<()> {
+        let mut guard = crate::errors::exclusive(slf)?;
+        let this = &mut *guard;
+        (|| -> PyResult<()> {
+            let (n, m, h) = (this.n, this.m, this.horizon);
+            let xs = matrix(states, "states", Some(n))?;
+            crate::convert::expect_rows(&xs, "states", h + 1)?;
+            let us = matrix(inputs, "inputs", Some(m))?;
+            crate::convert::expect_rows(&us, "inputs", h)?;
+            this.solver().set_initial_guess(&xs.data, &us.data).map_err(mpc_error)
+        })()
     }
     /// Sets the references the cost tracks, used from the next `prepare()`.
     ///
@@ -1188,69 +1222,106 @@ impl PyRtiSolver {
     /// Raises:
     ///     BadInputError: If a shape or dtype is wrong or a value is not finite.
     #[pyo3(signature = (x_ref, u_ref = None))]
-    fn set_reference(&mut self, x_ref: &Bound<'_, PyAny>, u_ref: Option<&Bound<'_, PyAny>>) -> PyResult<()> {
-        let (n, m, h) = (self.n, self.m, self.horizon);
-        let x = per_stage(x_ref, h + 1, n, "x_ref")?;
-        let u = u_ref.map(|u| per_stage(u, h, m, "u_ref")).transpose()?;
-        let s = self.solver();
-        s.set_state_reference(&x).map_err(mpc_error)?;
-        if let Some(u) = u {
-            s.set_input_reference(&u).map_err(mpc_error)?;
-        }
-        Ok(())
+    fn set_reference(
+        slf: &Bound<'_, Self>,
+        x_ref: &Bound<'_, PyAny>,
+        u_ref: Option<&Bound<'_, PyAny>>,
+    ) -> PyResult<()> {
+        let mut guard = crate::errors::exclusive(slf)?;
+        let this = &mut *guard;
+        (|| -> PyResult<()> {
+            let (n, m, h) = (this.n, this.m, this.horizon);
+            let x = per_stage(x_ref, h + 1, n, "x_ref")?;
+            let u = u_ref.map(|u| per_stage(u, h, m, "u_ref")).transpose()?;
+            let s = this.solver();
+            s.set_state_reference(&x).map_err(mpc_error)?;
+            if let Some(u) = u {
+                s.set_input_reference(&u).map_err(mpc_error)?;
+            }
+            Ok(())
+        })()
     }
     /// State reference (N+1, n).
     #[getter]
-    fn state_reference<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
-        let (n, h) = (self.n, self.horizon);
-        let data = self.solver().state_reference().to_vec();
-        to_matrix(py, data, h + 1, n)
+    fn state_reference<'py>(slf: &Bound<'_, Self>, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        let mut guard = crate::errors::exclusive(slf)?;
+        let this = &mut *guard;
+        (|| -> PyResult<Bound<'py, PyAny>> {
+            let (n, h) = (this.n, this.horizon);
+            let data = this.solver().state_reference().to_vec();
+            to_matrix(py, data, h + 1, n)
+        })()
     }
     /// Input reference (N, m).
     #[getter]
-    fn input_reference<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
-        let (m, h) = (self.m, self.horizon);
-        let data = self.solver().input_reference().to_vec();
-        to_matrix(py, data, h, m)
+    fn input_reference<'py>(slf: &Bound<'_, Self>, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        let mut guard = crate::errors::exclusive(slf)?;
+        let this = &mut *guard;
+        (|| -> PyResult<Bound<'py, PyAny>> {
+            let (m, h) = (this.m, this.horizon);
+            let data = this.solver().input_reference().to_vec();
+            to_matrix(py, data, h, m)
+        })()
     }
     /// Predicted states of the last plan (N+1, n).
     #[getter]
-    fn predicted_states<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
-        let (n, h) = (self.n, self.horizon);
-        let data = self.solver().predicted_states().to_vec();
-        to_matrix(py, data, h + 1, n)
+    fn predicted_states<'py>(slf: &Bound<'_, Self>, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        let mut guard = crate::errors::exclusive(slf)?;
+        let this = &mut *guard;
+        (|| -> PyResult<Bound<'py, PyAny>> {
+            let (n, h) = (this.n, this.horizon);
+            let data = this.solver().predicted_states().to_vec();
+            to_matrix(py, data, h + 1, n)
+        })()
     }
     /// Inputs of the last plan (N, m).
     #[getter]
-    fn predicted_inputs<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
-        let (m, h) = (self.m, self.horizon);
-        let data = self.solver().predicted_inputs().to_vec();
-        to_matrix(py, data, h, m)
+    fn predicted_inputs<'py>(slf: &Bound<'_, Self>, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        let mut guard = crate::errors::exclusive(slf)?;
+        let this = &mut *guard;
+        (|| -> PyResult<Bound<'py, PyAny>> {
+            let (m, h) = (this.m, this.horizon);
+            let data = this.solver().predicted_inputs().to_vec();
+            to_matrix(py, data, h, m)
+        })()
     }
     /// Slacks of the soft state box (N, number of soft components).
     #[getter]
-    fn slacks<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
-        let h = self.horizon;
-        let (data, cols) = {
-            let s = self.solver();
-            (s.slacks().to_vec(), s.soft_components().len())
-        };
-        to_matrix(py, data, h, cols)
+    fn slacks<'py>(slf: &Bound<'_, Self>, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        let mut guard = crate::errors::exclusive(slf)?;
+        let this = &mut *guard;
+        (|| -> PyResult<Bound<'py, PyAny>> {
+            let h = this.horizon;
+            let (data, cols) = {
+                let s = this.solver();
+                (s.slacks().to_vec(), s.soft_components().len())
+            };
+            to_matrix(py, data, h, cols)
+        })()
     }
     /// Report of the last control step (`None` before the first).
     #[getter]
-    fn last_report(&mut self) -> Option<PyStepReport> {
-        self.solver().last_report().copied().map(Into::into)
+    fn last_report(slf: &Bound<'_, Self>) -> PyResult<Option<PyStepReport>> {
+        let mut guard = crate::errors::exclusive(slf)?;
+        let this = &mut *guard;
+        Ok((|| -> Option<PyStepReport> { this.solver().last_report().copied().map(Into::into) })())
     }
     /// The multipliers of the input box in the last QP (>= 0, zero where a bound is inactive).
     ///
     /// Returns:
     ///     `(upper, lower)`, each of shape `(N, m)`.
-    fn input_bound_multipliers<'py>(&mut self, py: Python<'py>) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyAny>)> {
-        let (m, h) = (self.m, self.horizon);
-        let (mut up, mut lo) = (vec![0.0; h * m], vec![0.0; h * m]);
-        self.solver().input_bound_multipliers(&mut up, &mut lo).map_err(mpc_error)?;
-        Ok((to_matrix(py, up, h, m)?, to_matrix(py, lo, h, m)?))
+    fn input_bound_multipliers<'py>(
+        slf: &Bound<'_, Self>,
+        py: Python<'py>,
+    ) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyAny>)> {
+        let mut guard = crate::errors::exclusive(slf)?;
+        let this = &mut *guard;
+        (|| -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyAny>)> {
+            let (m, h) = (this.m, this.horizon);
+            let (mut up, mut lo) = (vec![0.0; h * m], vec![0.0; h * m]);
+            this.solver().input_bound_multipliers(&mut up, &mut lo).map_err(mpc_error)?;
+            Ok((to_matrix(py, up, h, m)?, to_matrix(py, lo, h, m)?))
+        })()
     }
     /// Copies new weights into the solver's residual network in place; the next `prepare()`
     /// linearizes with them.
@@ -1261,12 +1332,16 @@ impl PyRtiSolver {
     /// Raises:
     ///     ConfigurationError: If the solver's model has no residual network.
     ///     BadInputError: If `params` has the wrong length or dtype or is not finite.
-    fn set_weights(&mut self, params: &Bound<'_, PyAny>) -> PyResult<()> {
-        let Some(residual) = self.solver().dynamics_mut().residual_mut() else {
-            return Err(crate::errors::config_error("set_weights: this solver's model has no residual network"));
-        };
-        let p = vector(params, "params", Some(residual.mlp().architecture().num_params()))?;
-        residual.set_weights(&p).map_err(crate::errors::dynamics_error)
+    fn set_weights(slf: &Bound<'_, Self>, params: &Bound<'_, PyAny>) -> PyResult<()> {
+        let mut guard = crate::errors::exclusive(slf)?;
+        let this = &mut *guard;
+        (|| -> PyResult<()> {
+            let Some(residual) = this.solver().dynamics_mut().residual_mut() else {
+                return Err(crate::errors::config_error("set_weights: this solver's model has no residual network"));
+            };
+            let p = vector(params, "params", Some(residual.mlp().architecture().num_params()))?;
+            residual.set_weights(&p).map_err(crate::errors::dynamics_error)
+        })()
     }
     /// Turns the residual network on or off (off: the nominal model alone).
     ///
@@ -1275,14 +1350,18 @@ impl PyRtiSolver {
     ///
     /// Raises:
     ///     ConfigurationError: If the solver's model has no residual network.
-    fn set_residual_enabled(&mut self, on: bool) -> PyResult<()> {
-        let Some(residual) = self.solver().dynamics_mut().residual_mut() else {
-            return Err(crate::errors::config_error(
-                "set_residual_enabled: this solver's model has no residual network",
-            ));
-        };
-        residual.set_residual_enabled(on);
-        Ok(())
+    fn set_residual_enabled(slf: &Bound<'_, Self>, on: bool) -> PyResult<()> {
+        let mut guard = crate::errors::exclusive(slf)?;
+        let this = &mut *guard;
+        (|| -> PyResult<()> {
+            let Some(residual) = this.solver().dynamics_mut().residual_mut() else {
+                return Err(crate::errors::config_error(
+                    "set_residual_enabled: this solver's model has no residual network",
+                ));
+            };
+            residual.set_residual_enabled(on);
+            Ok(())
+        })()
     }
     /// Evaluates the solver's own copy of the model.
     ///
@@ -1297,19 +1376,28 @@ impl PyRtiSolver {
     ///     BadInputError: If a shape or dtype is wrong or a value is not finite.
     ///     SolverError: If a Python callable model raised.
     fn model_derivative<'py>(
-        &mut self,
+        slf: &Bound<'_, Self>,
         py: Python<'py>,
         x: &Bound<'py, PyAny>,
         u: &Bound<'py, PyAny>,
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
-        let (xv, uv) = (vector(x, "x", Some(self.n))?, vector(u, "u", Some(self.m))?);
-        let mut out = vec![0.0; self.n];
-        self.solver().dynamics_mut().eval(&xv, &uv, &mut out).map_err(crate::errors::dynamics_error)?;
-        Ok(to_vector(py, out))
+        let mut guard = crate::errors::exclusive(slf)?;
+        let this = &mut *guard;
+        (|| -> PyResult<Bound<'py, PyArray1<f64>>> {
+            let (xv, uv) = (vector(x, "x", Some(this.n))?, vector(u, "u", Some(this.m))?);
+            let mut out = vec![0.0; this.n];
+            this.solver().dynamics_mut().eval(&xv, &uv, &mut out).map_err(crate::errors::dynamics_error)?;
+            Ok(to_vector(py, out))
+        })()
     }
-    fn __repr__(&mut self) -> String {
-        let kind = if self.has_residual() { "residual" } else { "nominal" };
-        format!("RtiSolver(n={}, m={}, horizon={}, model={kind})", self.n, self.m, self.horizon)
+    fn __repr__(slf: &Bound<'_, Self>) -> PyResult<String> {
+        let mut guard = crate::errors::exclusive(slf)?;
+        let this = &mut *guard;
+        Ok((|| -> String {
+            let kind =
+                if matches!(this.solver().dynamics(), SolverModel::Residual(_)) { "residual" } else { "nominal" };
+            format!("RtiSolver(n={}, m={}, horizon={}, model={kind})", this.n, this.m, this.horizon)
+        })())
     }
 }
 

@@ -169,6 +169,10 @@ pub(crate) fn loss_arg(obj: &Bound<'_, PyAny>) -> PyResult<Loss> {
 /// row-major, then the bias), initialized like torch's `nn.Linear` (uniform in
 /// `+-1/sqrt(fan_in)`) from `seed`.
 ///
+/// Threads: one Mlp serves one thread at a time. Its long calls release the GIL, so another
+/// thread calling it, or reading it, while such a call runs gets `ConcurrentUseError`; give each
+/// thread its own Mlp, or put a lock around a shared one.
+///
 /// Arguments:
 ///     layer_sizes: Widths, input first: `[8, 64, 64, 64, 3]` is three hidden layers of 64.
 ///         At least two entries, none zero.
@@ -245,38 +249,52 @@ impl PyMlp {
 
     /// Layer sizes, input first.
     #[getter]
-    fn layer_sizes(&self) -> Vec<usize> {
-        self.inner.architecture().sizes().to_vec()
+    fn layer_sizes(slf: &Bound<'_, Self>) -> PyResult<Vec<usize>> {
+        let guard = crate::errors::shared(slf)?;
+        let this = &*guard;
+        Ok((|| -> Vec<usize> { this.inner.architecture().sizes().to_vec() })())
     }
     /// Hidden activation.
     #[getter]
-    fn activation(&self) -> PyActivation {
-        match self.inner.architecture().activation() {
-            Activation::Relu => PyActivation::RELU,
-            Activation::Tanh => PyActivation::TANH,
-            Activation::Silu => PyActivation::SILU,
-            Activation::Softplus => PyActivation::SOFTPLUS,
-        }
+    fn activation(slf: &Bound<'_, Self>) -> PyResult<PyActivation> {
+        let guard = crate::errors::shared(slf)?;
+        let this = &*guard;
+        Ok((|| -> PyActivation {
+            match this.inner.architecture().activation() {
+                Activation::Relu => PyActivation::RELU,
+                Activation::Tanh => PyActivation::TANH,
+                Activation::Silu => PyActivation::SILU,
+                Activation::Softplus => PyActivation::SOFTPLUS,
+            }
+        })())
     }
     /// Length of the parameter vector.
     #[getter]
-    fn num_params(&self) -> usize {
-        self.inner.architecture().num_params()
+    fn num_params(slf: &Bound<'_, Self>) -> PyResult<usize> {
+        let guard = crate::errors::shared(slf)?;
+        let this = &*guard;
+        Ok((|| -> usize { this.inner.architecture().num_params() })())
     }
     /// Input width.
     #[getter]
-    fn input_dim(&self) -> usize {
-        self.inner.architecture().input_dim()
+    fn input_dim(slf: &Bound<'_, Self>) -> PyResult<usize> {
+        let guard = crate::errors::shared(slf)?;
+        let this = &*guard;
+        Ok((|| -> usize { this.inner.architecture().input_dim() })())
     }
     /// Output width.
     #[getter]
-    fn output_dim(&self) -> usize {
-        self.inner.architecture().output_dim()
+    fn output_dim(slf: &Bound<'_, Self>) -> PyResult<usize> {
+        let guard = crate::errors::shared(slf)?;
+        let this = &*guard;
+        Ok((|| -> usize { this.inner.architecture().output_dim() })())
     }
     /// A copy of the flat parameter vector.
     #[getter]
-    fn params<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
-        to_vector(py, self.inner.params().to_vec())
+    fn params<'py>(slf: &Bound<'_, Self>, py: Python<'py>) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        let guard = crate::errors::shared(slf)?;
+        let this = &*guard;
+        Ok((|| -> Bound<'py, PyArray1<f64>> { to_vector(py, this.inner.params().to_vec()) })())
     }
     /// Copies new weights in place; on error the weights stay as they were.
     ///
@@ -285,9 +303,13 @@ impl PyMlp {
     ///
     /// Raises:
     ///     BadInputError: If `params` has the wrong length or dtype or is not finite.
-    fn set_params(&mut self, params: &Bound<'_, PyAny>) -> PyResult<()> {
-        let p = vector(params, "params", Some(self.num_params()))?;
-        self.inner.set_params(&p).map_err(nn_error)
+    fn set_params(slf: &Bound<'_, Self>, params: &Bound<'_, PyAny>) -> PyResult<()> {
+        let mut guard = crate::errors::exclusive(slf)?;
+        let this = &mut *guard;
+        (|| -> PyResult<()> {
+            let p = vector(params, "params", Some(this.inner.architecture().num_params()))?;
+            this.inner.set_params(&p).map_err(nn_error)
+        })()
     }
 
     /// The parameters under torch's names, for `torch.nn.Sequential.load_state_dict` (after
@@ -295,16 +317,23 @@ impl PyMlp {
     ///
     /// Returns:
     ///     `{"0.weight": (out, in), "0.bias": (out,), "2.weight": ..., ...}`, copies of the weights.
-    fn state_dict<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-        let arch = self.inner.architecture();
-        let dict = PyDict::new(py);
-        for l in 0..arch.num_layers() {
-            let (fan_in, fan_out) = (arch.sizes()[l], arch.sizes()[l + 1]);
-            let w = self.inner.params()[arch.weight_range(l)].to_vec();
-            dict.set_item(format!("{}.weight", 2 * l), to_matrix(py, w, fan_out, fan_in)?)?;
-            dict.set_item(format!("{}.bias", 2 * l), to_vector(py, self.inner.params()[arch.bias_range(l)].to_vec()))?;
-        }
-        Ok(dict)
+    fn state_dict<'py>(slf: &Bound<'_, Self>, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let guard = crate::errors::shared(slf)?;
+        let this = &*guard;
+        (|| -> PyResult<Bound<'py, PyDict>> {
+            let arch = this.inner.architecture();
+            let dict = PyDict::new(py);
+            for l in 0..arch.num_layers() {
+                let (fan_in, fan_out) = (arch.sizes()[l], arch.sizes()[l + 1]);
+                let w = this.inner.params()[arch.weight_range(l)].to_vec();
+                dict.set_item(format!("{}.weight", 2 * l), to_matrix(py, w, fan_out, fan_in)?)?;
+                dict.set_item(
+                    format!("{}.bias", 2 * l),
+                    to_vector(py, this.inner.params()[arch.bias_range(l)].to_vec()),
+                )?;
+            }
+            Ok(dict)
+        })()
     }
 
     /// The network's outputs for a batch; also what calling the MLP does. Keeps what `backward`
@@ -319,19 +348,23 @@ impl PyMlp {
     /// Raises:
     ///     BadInputError: If `x` is not a 2-D float64 array with `input_dim` columns, or is not
     ///         finite.
-    fn forward<'py>(&mut self, py: Python<'py>, x: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyAny>> {
-        let xm = self.inputs(x)?;
-        self.ensure_capacity(xm.rows)?;
-        let n_out = self.output_dim();
-        let mut out = vec![0.0; xm.rows * n_out];
-        let Self { inner, ws } = self;
-        detach(py, || inner.forward(ws, &xm.data, &mut out))?.map_err(nn_error)?;
-        to_matrix(py, out, xm.rows, n_out)
+    fn forward<'py>(slf: &Bound<'_, Self>, py: Python<'py>, x: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyAny>> {
+        let mut guard = crate::errors::exclusive(slf)?;
+        let this = &mut *guard;
+        (|| -> PyResult<Bound<'py, PyAny>> {
+            let xm = this.inputs(x)?;
+            this.ensure_capacity(xm.rows)?;
+            let n_out = this.inner.architecture().output_dim();
+            let mut out = vec![0.0; xm.rows * n_out];
+            let Self { inner, ws } = this;
+            detach(py, || inner.forward(ws, &xm.data, &mut out))?.map_err(nn_error)?;
+            to_matrix(py, out, xm.rows, n_out)
+        })()
     }
 
     /// `__call__` is `forward`.
-    fn __call__<'py>(&mut self, py: Python<'py>, x: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyAny>> {
-        self.forward(py, x)
+    fn __call__<'py>(slf: &Bound<'_, Self>, py: Python<'py>, x: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyAny>> {
+        Self::forward(slf, py, x)
     }
 
     /// Back-propagates through the last `forward`.
@@ -344,14 +377,22 @@ impl PyMlp {
     ///
     /// Raises:
     ///     BadInputError: If the shape differs from the last forward's output, or no forward ran.
-    fn backward<'py>(&mut self, py: Python<'py>, grad_output: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyTuple>> {
-        let g = matrix(grad_output, "grad_output", Some(self.output_dim()))?;
-        let mut param_grad = vec![0.0; self.num_params()];
-        let mut input_grad = vec![0.0; g.rows * self.input_dim()];
-        let Self { inner, ws } = self;
-        detach(py, || inner.backward(ws, &g.data, &mut param_grad, Some(&mut input_grad)))?.map_err(nn_error)?;
-        let n_in = self.input_dim();
-        PyTuple::new(py, [to_vector(py, param_grad).into_any(), to_matrix(py, input_grad, g.rows, n_in)?])
+    fn backward<'py>(
+        slf: &Bound<'_, Self>,
+        py: Python<'py>,
+        grad_output: &Bound<'py, PyAny>,
+    ) -> PyResult<Bound<'py, PyTuple>> {
+        let mut guard = crate::errors::exclusive(slf)?;
+        let this = &mut *guard;
+        (|| -> PyResult<Bound<'py, PyTuple>> {
+            let g = matrix(grad_output, "grad_output", Some(this.inner.architecture().output_dim()))?;
+            let mut param_grad = vec![0.0; this.inner.architecture().num_params()];
+            let mut input_grad = vec![0.0; g.rows * this.inner.architecture().input_dim()];
+            let Self { inner, ws } = this;
+            detach(py, || inner.backward(ws, &g.data, &mut param_grad, Some(&mut input_grad)))?.map_err(nn_error)?;
+            let n_in = this.inner.architecture().input_dim();
+            PyTuple::new(py, [to_vector(py, param_grad).into_any(), to_matrix(py, input_grad, g.rows, n_in)?])
+        })()
     }
 
     /// The loss of the network's predictions.
@@ -369,17 +410,21 @@ impl PyMlp {
     ///     ConfigurationError: If the loss is unknown.
     #[pyo3(signature = (x, y, loss = None))]
     fn loss(
-        &mut self,
+        slf: &Bound<'_, Self>,
         py: Python<'_>,
         x: &Bound<'_, PyAny>,
         y: &Bound<'_, PyAny>,
         loss: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<f64> {
-        let loss = loss.map(loss_arg).transpose()?.unwrap_or_default();
-        let (xm, ym) = self.supervised(x, y)?;
-        self.ensure_capacity(xm.rows)?;
-        let Self { inner, ws } = self;
-        detach(py, || inner.loss(ws, &xm.data, &ym.data, loss))?.map_err(nn_error)
+        let mut guard = crate::errors::exclusive(slf)?;
+        let this = &mut *guard;
+        (|| -> PyResult<f64> {
+            let loss = loss.map(loss_arg).transpose()?.unwrap_or_default();
+            let (xm, ym) = this.supervised(x, y)?;
+            this.ensure_capacity(xm.rows)?;
+            let Self { inner, ws } = this;
+            detach(py, || inner.loss(ws, &xm.data, &ym.data, loss))?.map_err(nn_error)
+        })()
     }
 
     /// The loss and its gradient with respect to the parameters.
@@ -397,20 +442,24 @@ impl PyMlp {
     ///     ConfigurationError: If the loss is unknown.
     #[pyo3(signature = (x, y, loss = None))]
     fn loss_and_gradient<'py>(
-        &mut self,
+        slf: &Bound<'_, Self>,
         py: Python<'py>,
         x: &Bound<'py, PyAny>,
         y: &Bound<'py, PyAny>,
         loss: Option<&Bound<'py, PyAny>>,
     ) -> PyResult<(f64, Bound<'py, PyArray1<f64>>)> {
-        let loss = loss.map(loss_arg).transpose()?.unwrap_or_default();
-        let (xm, ym) = self.supervised(x, y)?;
-        self.ensure_capacity(xm.rows)?;
-        let mut grad = vec![0.0; self.num_params()];
-        let Self { inner, ws } = self;
-        let value =
-            detach(py, || inner.loss_and_gradient(ws, &xm.data, &ym.data, loss, &mut grad))?.map_err(nn_error)?;
-        Ok((value, to_vector(py, grad)))
+        let mut guard = crate::errors::exclusive(slf)?;
+        let this = &mut *guard;
+        (|| -> PyResult<(f64, Bound<'py, PyArray1<f64>>)> {
+            let loss = loss.map(loss_arg).transpose()?.unwrap_or_default();
+            let (xm, ym) = this.supervised(x, y)?;
+            this.ensure_capacity(xm.rows)?;
+            let mut grad = vec![0.0; this.inner.architecture().num_params()];
+            let Self { inner, ws } = this;
+            let value =
+                detach(py, || inner.loss_and_gradient(ws, &xm.data, &ym.data, loss, &mut grad))?.map_err(nn_error)?;
+            Ok((value, to_vector(py, grad)))
+        })()
     }
 
     /// The exact Hessian-vector product of the loss with respect to the parameters (forward over
@@ -430,22 +479,26 @@ impl PyMlp {
     ///     ConfigurationError: If the loss is unknown.
     #[pyo3(signature = (x, y, direction, loss = None))]
     fn hessian_vector_product<'py>(
-        &mut self,
+        slf: &Bound<'_, Self>,
         py: Python<'py>,
         x: &Bound<'py, PyAny>,
         y: &Bound<'py, PyAny>,
         direction: &Bound<'py, PyAny>,
         loss: Option<&Bound<'py, PyAny>>,
     ) -> PyResult<(f64, Bound<'py, PyArray1<f64>>)> {
-        let loss = loss.map(loss_arg).transpose()?.unwrap_or_default();
-        let (xm, ym) = self.supervised(x, y)?;
-        let v = vector(direction, "direction", Some(self.num_params()))?;
-        self.ensure_capacity(xm.rows)?;
-        let mut out = vec![0.0; self.num_params()];
-        let Self { inner, ws } = self;
-        let value = detach(py, || inner.hessian_vector_product(ws, &xm.data, &ym.data, loss, &v, &mut out))?
-            .map_err(nn_error)?;
-        Ok((value, to_vector(py, out)))
+        let mut guard = crate::errors::exclusive(slf)?;
+        let this = &mut *guard;
+        (|| -> PyResult<(f64, Bound<'py, PyArray1<f64>>)> {
+            let loss = loss.map(loss_arg).transpose()?.unwrap_or_default();
+            let (xm, ym) = this.supervised(x, y)?;
+            let v = vector(direction, "direction", Some(this.inner.architecture().num_params()))?;
+            this.ensure_capacity(xm.rows)?;
+            let mut out = vec![0.0; this.inner.architecture().num_params()];
+            let Self { inner, ws } = this;
+            let value = detach(py, || inner.hessian_vector_product(ws, &xm.data, &ym.data, loss, &v, &mut out))?
+                .map_err(nn_error)?;
+            Ok((value, to_vector(py, out)))
+        })()
     }
 
     /// The output and input Jacobian of one sample, what the MPC's linearization uses.
@@ -458,14 +511,22 @@ impl PyMlp {
     ///
     /// Raises:
     ///     BadInputError: If `x` has the wrong length or dtype or is not finite.
-    fn input_jacobian<'py>(&mut self, py: Python<'py>, x: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyTuple>> {
-        let (n_in, n_out) = (self.input_dim(), self.output_dim());
-        let xv = vector(x, "x", Some(n_in))?;
-        let mut y = vec![0.0; n_out];
-        let mut jac = vec![0.0; n_out * n_in];
-        let Self { inner, ws } = self;
-        detach(py, || inner.input_jacobian(ws, &xv, Some(&mut y), &mut jac))?.map_err(nn_error)?;
-        PyTuple::new(py, [to_vector(py, y).into_any(), to_matrix(py, jac, n_out, n_in)?])
+    fn input_jacobian<'py>(
+        slf: &Bound<'_, Self>,
+        py: Python<'py>,
+        x: &Bound<'py, PyAny>,
+    ) -> PyResult<Bound<'py, PyTuple>> {
+        let mut guard = crate::errors::exclusive(slf)?;
+        let this = &mut *guard;
+        (|| -> PyResult<Bound<'py, PyTuple>> {
+            let (n_in, n_out) = (this.inner.architecture().input_dim(), this.inner.architecture().output_dim());
+            let xv = vector(x, "x", Some(n_in))?;
+            let mut y = vec![0.0; n_out];
+            let mut jac = vec![0.0; n_out * n_in];
+            let Self { inner, ws } = this;
+            detach(py, || inner.input_jacobian(ws, &xv, Some(&mut y), &mut jac))?.map_err(nn_error)?;
+            PyTuple::new(py, [to_vector(py, y).into_any(), to_matrix(py, jac, n_out, n_in)?])
+        })()
     }
 
     /// Fine-tunes in place: `steps` full-batch steps of `optimizer` on `(x, y)`. The optimizer
@@ -487,7 +548,7 @@ impl PyMlp {
     ///     ConfigurationError: If the loss is unknown.
     #[pyo3(signature = (optimizer, x, y, steps, loss = None))]
     fn fit(
-        &mut self,
+        slf: &Bound<'_, Self>,
         py: Python<'_>,
         optimizer: &Bound<'_, PyAny>,
         x: &Bound<'_, PyAny>,
@@ -495,18 +556,22 @@ impl PyMlp {
         steps: usize,
         loss: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<FitReport> {
-        let loss = loss.map(loss_arg).transpose()?.unwrap_or_default();
-        let (xm, ym) = self.supervised(x, y)?;
-        self.inner.architecture().check_batch(xm.rows).map_err(nn_error)?;
-        let mut tuner = FineTuner::new(self.inner.architecture(), xm.rows, loss);
-        let inner = &mut self.inner;
-        let report = with_optimizer(optimizer, |opt| {
-            detach_interruptible(py, |stop| {
-                tuner.fit_interruptible(inner, opt, Samples::new(&xm.data, &ym.data), steps, stop)
-            })?
-            .map_err(nn_error)
-        })?;
-        Ok(FitReport { loss_before: report.loss_before, loss_after: report.loss_after, steps: report.steps })
+        let mut guard = crate::errors::exclusive(slf)?;
+        let this = &mut *guard;
+        (|| -> PyResult<FitReport> {
+            let loss = loss.map(loss_arg).transpose()?.unwrap_or_default();
+            let (xm, ym) = this.supervised(x, y)?;
+            this.inner.architecture().check_batch(xm.rows).map_err(nn_error)?;
+            let mut tuner = FineTuner::new(this.inner.architecture(), xm.rows, loss);
+            let inner = &mut this.inner;
+            let report = with_optimizer(optimizer, |opt| {
+                detach_interruptible(py, |stop| {
+                    tuner.fit_interruptible(inner, opt, Samples::new(&xm.data, &ym.data), steps, stop)
+                })?
+                .map_err(nn_error)
+            })?;
+            Ok(FitReport { loss_before: report.loss_before, loss_after: report.loss_after, steps: report.steps })
+        })()
     }
 
     /// Saves the weights as a safetensors file: torch's state_dict names, the architecture in the
@@ -517,8 +582,10 @@ impl PyMlp {
     ///
     /// Raises:
     ///     MetampcIOError: If the file cannot be written.
-    fn save(&self, path: std::path::PathBuf) -> PyResult<()> {
-        nn::io::save(&self.inner, path).map_err(nn_error)
+    fn save(slf: &Bound<'_, Self>, path: std::path::PathBuf) -> PyResult<()> {
+        let guard = crate::errors::shared(slf)?;
+        let this = &*guard;
+        (|| -> PyResult<()> { nn::io::save(&this.inner, path).map_err(nn_error) })()
     }
 
     /// Loads an MLP saved by `save`, architecture and weights.
@@ -544,25 +611,41 @@ impl PyMlp {
     ///     MetampcIOError: If the file cannot be read.
     ///     WeightsFileError: If the file's architecture differs from this MLP's, or it is corrupted
     ///         or holds non-finite weights.
-    fn load_weights(&mut self, path: std::path::PathBuf) -> PyResult<()> {
-        nn::io::load_into(&mut self.inner, path).map_err(nn_error)
+    fn load_weights(slf: &Bound<'_, Self>, path: std::path::PathBuf) -> PyResult<()> {
+        let mut guard = crate::errors::exclusive(slf)?;
+        let this = &mut *guard;
+        (|| -> PyResult<()> { nn::io::load_into(&mut this.inner, path).map_err(nn_error) })()
     }
 
     /// An independent copy.
-    fn copy(&self) -> Self {
-        Self::wrap(self.inner.clone())
+    fn copy(slf: &Bound<'_, Self>) -> PyResult<Self> {
+        let guard = crate::errors::shared(slf)?;
+        let this = &*guard;
+        Ok((|| -> Self { Self::wrap(this.inner.clone()) })())
     }
 
-    fn __copy__(&self) -> Self {
-        self.copy()
+    fn __copy__(slf: &Bound<'_, Self>) -> PyResult<Self> {
+        let guard = crate::errors::shared(slf)?;
+        let this = &*guard;
+        Ok(Self::wrap(this.inner.clone()))
     }
 
-    fn __deepcopy__(&self, _memo: &Bound<'_, PyAny>) -> Self {
-        self.copy()
+    fn __deepcopy__(slf: &Bound<'_, Self>, _memo: &Bound<'_, PyAny>) -> PyResult<Self> {
+        let guard = crate::errors::shared(slf)?;
+        let this = &*guard;
+        Ok(Self::wrap(this.inner.clone()))
     }
 
-    fn __repr__(&self) -> String {
-        format!("Mlp({:?}, activation='{}')", self.inner.architecture().sizes(), self.inner.architecture().activation())
+    fn __repr__(slf: &Bound<'_, Self>) -> PyResult<String> {
+        let guard = crate::errors::shared(slf)?;
+        let this = &*guard;
+        Ok((|| -> String {
+            format!(
+                "Mlp({:?}, activation='{}')",
+                this.inner.architecture().sizes(),
+                this.inner.architecture().activation()
+            )
+        })())
     }
 }
 
@@ -572,10 +655,10 @@ pub(crate) fn with_optimizer<T>(
     f: impl FnOnce(&mut (dyn Optimizer + Send)) -> PyResult<T>,
 ) -> PyResult<T> {
     if let Ok(adam) = optimizer.cast::<PyAdam>() {
-        return f(&mut adam.borrow_mut().inner);
+        return f(&mut crate::errors::exclusive(adam)?.inner);
     }
     if let Ok(sgd) = optimizer.cast::<PySgd>() {
-        return f(&mut sgd.borrow_mut().inner);
+        return f(&mut crate::errors::exclusive(sgd)?.inner);
     }
     Err(bad_input(format!("optimizer: expected Adam or Sgd, got {}", optimizer.get_type().name()?)))
 }
@@ -583,8 +666,8 @@ pub(crate) fn with_optimizer<T>(
 /// One optimizer step on an `Mlp` (in place) or a writable float64 vector (in place).
 fn step_target(optimizer: &mut dyn Optimizer, target: &Bound<'_, PyAny>, grads: &Bound<'_, PyAny>) -> PyResult<()> {
     if let Ok(mlp) = target.cast::<PyMlp>() {
-        let mut mlp = mlp.borrow_mut();
-        let g = vector(grads, "grads", Some(mlp.num_params()))?;
+        let mut mlp = crate::errors::exclusive(mlp)?;
+        let g = vector(grads, "grads", Some(mlp.inner.architecture().num_params()))?;
         return optimizer.step(mlp.inner.params_mut(), &g).map_err(nn_error);
     }
     let array = target
@@ -599,6 +682,10 @@ fn step_target(optimizer: &mut dyn Optimizer, target: &Bound<'_, PyAny>, grads: 
 
 /// Adam with the exact semantics of `torch.optim.Adam` (and of `AdamW` with
 /// `decoupled_weight_decay=True`): same update, same bias correction, same results to rounding.
+///
+/// Threads: one Adam serves one thread at a time. Its long calls release the GIL, so another
+/// thread calling it, or reading it, while such a call runs gets `ConcurrentUseError`; give each
+/// thread its own Adam, or put a lock around a shared one.
 ///
 /// Arguments:
 ///     lr: Learning rate, >= 0. Default 1e-3.
@@ -640,43 +727,71 @@ impl PyAdam {
     /// Raises:
     ///     BadInputError: If `grads` has the wrong length or dtype or is not finite, `params` is
     ///         not writable, or the length differs from the previous step's.
-    fn step(&mut self, params: &Bound<'_, PyAny>, grads: &Bound<'_, PyAny>) -> PyResult<()> {
-        step_target(&mut self.inner, params, grads)
+    fn step(slf: &Bound<'_, Self>, params: &Bound<'_, PyAny>, grads: &Bound<'_, PyAny>) -> PyResult<()> {
+        let mut guard = crate::errors::exclusive(slf)?;
+        let this = &mut *guard;
+        (|| -> PyResult<()> { step_target(&mut this.inner, params, grads) })()
     }
     /// Forgets the moments and the step count.
-    fn reset(&mut self) {
-        self.inner.reset();
+    fn reset(slf: &Bound<'_, Self>) -> PyResult<()> {
+        let mut guard = crate::errors::exclusive(slf)?;
+        let this = &mut *guard;
+        (|| {
+            this.inner.reset();
+        })();
+        Ok(())
     }
     /// Steps taken since construction or reset.
     #[getter]
-    fn steps(&self) -> u64 {
-        self.inner.steps()
+    fn steps(slf: &Bound<'_, Self>) -> PyResult<u64> {
+        let guard = crate::errors::shared(slf)?;
+        let this = &*guard;
+        Ok((|| -> u64 { this.inner.steps() })())
     }
     /// Learning rate.
     #[getter]
-    fn get_lr(&self) -> f64 {
-        self.inner.learning_rate()
+    fn get_lr(slf: &Bound<'_, Self>) -> PyResult<f64> {
+        let guard = crate::errors::shared(slf)?;
+        let this = &*guard;
+        Ok((|| -> f64 { this.inner.learning_rate() })())
     }
     #[setter]
-    fn set_lr(&mut self, lr: f64) -> PyResult<()> {
-        self.inner.set_learning_rate(lr).map_err(nn_error)
+    fn set_lr(slf: &Bound<'_, Self>, lr: f64) -> PyResult<()> {
+        let mut guard = crate::errors::exclusive(slf)?;
+        let this = &mut *guard;
+        (|| -> PyResult<()> { this.inner.set_learning_rate(lr).map_err(nn_error) })()
     }
     /// The moment estimates, as torch's `state["exp_avg"]` and `state["exp_avg_sq"]`.
     ///
     /// Returns:
     ///     `(exp_avg, exp_avg_sq)`, copies of the length of the parameters (empty before the first
     ///     step).
-    fn moments<'py>(&self, py: Python<'py>) -> (Bound<'py, PyArray1<f64>>, Bound<'py, PyArray1<f64>>) {
-        let (m, v) = self.inner.moments();
-        (to_vector(py, m.to_vec()), to_vector(py, v.to_vec()))
+    fn moments<'py>(slf: &Bound<'_, Self>, py: Python<'py>) -> PyResult<crate::convert::VectorPair<'py>> {
+        let guard = crate::errors::shared(slf)?;
+        let this = &*guard;
+        Ok((|| -> (Bound<'py, PyArray1<f64>>, Bound<'py, PyArray1<f64>>) {
+            let (m, v) = this.inner.moments();
+            (to_vector(py, m.to_vec()), to_vector(py, v.to_vec()))
+        })())
     }
-    fn __repr__(&self) -> String {
-        let c = self.inner.config();
-        format!("Adam(lr={}, betas=({}, {}), eps={}, weight_decay={})", c.lr, c.beta1, c.beta2, c.eps, c.weight_decay)
+    fn __repr__(slf: &Bound<'_, Self>) -> PyResult<String> {
+        let guard = crate::errors::shared(slf)?;
+        let this = &*guard;
+        Ok((|| -> String {
+            let c = this.inner.config();
+            format!(
+                "Adam(lr={}, betas=({}, {}), eps={}, weight_decay={})",
+                c.lr, c.beta1, c.beta2, c.eps, c.weight_decay
+            )
+        })())
     }
 }
 
 /// Stochastic gradient descent with the exact semantics of `torch.optim.SGD`.
+///
+/// Threads: one Sgd serves one thread at a time. Its long calls release the GIL, so another
+/// thread calling it, or reading it, while such a call runs gets `ConcurrentUseError`; give each
+/// thread its own Sgd, or put a lock around a shared one.
 ///
 /// Arguments:
 ///     lr: Learning rate, >= 0. Default 1e-3.
@@ -716,25 +831,40 @@ impl PySgd {
     /// Raises:
     ///     BadInputError: If `grads` has the wrong length or dtype or is not finite, or `params`
     ///         is not writable.
-    fn step(&mut self, params: &Bound<'_, PyAny>, grads: &Bound<'_, PyAny>) -> PyResult<()> {
-        step_target(&mut self.inner, params, grads)
+    fn step(slf: &Bound<'_, Self>, params: &Bound<'_, PyAny>, grads: &Bound<'_, PyAny>) -> PyResult<()> {
+        let mut guard = crate::errors::exclusive(slf)?;
+        let this = &mut *guard;
+        (|| -> PyResult<()> { step_target(&mut this.inner, params, grads) })()
     }
     /// Forgets the momentum buffer.
-    fn reset(&mut self) {
-        self.inner.reset();
+    fn reset(slf: &Bound<'_, Self>) -> PyResult<()> {
+        let mut guard = crate::errors::exclusive(slf)?;
+        let this = &mut *guard;
+        (|| {
+            this.inner.reset();
+        })();
+        Ok(())
     }
     /// Learning rate.
     #[getter]
-    fn get_lr(&self) -> f64 {
-        self.inner.learning_rate()
+    fn get_lr(slf: &Bound<'_, Self>) -> PyResult<f64> {
+        let guard = crate::errors::shared(slf)?;
+        let this = &*guard;
+        Ok((|| -> f64 { this.inner.learning_rate() })())
     }
     #[setter]
-    fn set_lr(&mut self, lr: f64) -> PyResult<()> {
-        self.inner.set_learning_rate(lr).map_err(nn_error)
+    fn set_lr(slf: &Bound<'_, Self>, lr: f64) -> PyResult<()> {
+        let mut guard = crate::errors::exclusive(slf)?;
+        let this = &mut *guard;
+        (|| -> PyResult<()> { this.inner.set_learning_rate(lr).map_err(nn_error) })()
     }
-    fn __repr__(&self) -> String {
-        let c = self.inner.config();
-        format!("Sgd(lr={}, momentum={}, nesterov={})", c.lr, c.momentum, c.nesterov)
+    fn __repr__(slf: &Bound<'_, Self>) -> PyResult<String> {
+        let guard = crate::errors::shared(slf)?;
+        let this = &*guard;
+        Ok((|| -> String {
+            let c = this.inner.config();
+            format!("Sgd(lr={}, momentum={}, nesterov={})", c.lr, c.momentum, c.nesterov)
+        })())
     }
 }
 
@@ -816,6 +946,10 @@ impl From<nn::MetaStepReport> for MetaStepReport {
 /// query loss after adaptation. Tasks run in parallel; the result does not depend on the number
 /// of threads.
 ///
+/// Threads: one Maml serves one thread at a time. Its long calls release the GIL, so another
+/// thread calling it, or reading it, while such a call runs gets `ConcurrentUseError`; give each
+/// thread its own Maml, or put a lock around a shared one.
+///
 /// Arguments:
 ///     mlp: A network of the architecture to meta-train (its weights are not read here).
 ///     inner_lr: The adaptation learning rate (alpha), >= 0. Default 1e-2.
@@ -892,7 +1026,7 @@ impl PyMaml {
         tasks_per_batch = 0, outer_lr = 1e-3, seed = 0, threads = 0, consecutive_episode_len = None
     ))]
     fn new(
-        mlp: PyRef<'_, PyMlp>,
+        mlp: &Bound<'_, PyMlp>,
         inner_lr: f64,
         inner_steps: usize,
         order: Option<&Bound<'_, PyAny>>,
@@ -905,6 +1039,8 @@ impl PyMaml {
         threads: usize,
         consecutive_episode_len: Option<usize>,
     ) -> PyResult<Self> {
+        let mlp = crate::errors::shared(mlp)?;
+        let mlp = &*mlp;
         let config = MamlConfig {
             inner_lr,
             inner_steps,
@@ -938,30 +1074,34 @@ impl PyMaml {
     ///     BadInputError: If the architecture, a shape or a dtype is wrong, a task has too few
     ///         rows, or a value or the meta-gradient is not finite (the weights then stay).
     fn meta_step(
-        &mut self,
+        slf: &Bound<'_, Self>,
         py: Python<'_>,
         mlp: &Bound<'_, PyMlp>,
         tasks: &Bound<'_, PyAny>,
     ) -> PyResult<MetaStepReport> {
-        let mut mlp = mlp.borrow_mut();
-        self.check(&mlp)?;
-        let (n_in, n_out) = (self.arch.input_dim(), self.arch.output_dim());
-        let mut pools = Vec::new();
-        for (i, item) in tasks.try_iter()?.enumerate() {
-            let item = item?;
-            let parts: Vec<Bound<'_, PyAny>> = item.try_iter()?.collect::<PyResult<_>>()?;
-            if parts.len() != 2 {
-                return Err(bad_input(format!("tasks[{i}]: expected (x, y)")));
+        let mut guard = crate::errors::exclusive(slf)?;
+        let this = &mut *guard;
+        (|| -> PyResult<MetaStepReport> {
+            let mut mlp = crate::errors::exclusive(mlp)?;
+            this.check(&mlp)?;
+            let (n_in, n_out) = (this.arch.input_dim(), this.arch.output_dim());
+            let mut pools = Vec::new();
+            for (i, item) in tasks.try_iter()?.enumerate() {
+                let item = item?;
+                let parts: Vec<Bound<'_, PyAny>> = item.try_iter()?.collect::<PyResult<_>>()?;
+                if parts.len() != 2 {
+                    return Err(bad_input(format!("tasks[{i}]: expected (x, y)")));
+                }
+                let x = matrix(&parts[0], "task x", Some(n_in))?;
+                let y = matrix(&parts[1], "task y", Some(n_out))?;
+                expect_rows(&y, "task y", x.rows)?;
+                pools.push((x.data, y.data));
             }
-            let x = matrix(&parts[0], "task x", Some(n_in))?;
-            let y = matrix(&parts[1], "task y", Some(n_out))?;
-            expect_rows(&y, "task y", x.rows)?;
-            pools.push((x.data, y.data));
-        }
-        let samples: Vec<Samples<'_>> = pools.iter().map(|(x, y)| Samples::new(x, y)).collect();
-        let inner = &mut self.inner;
-        let net = &mut mlp.inner;
-        Ok(detach(py, || inner.meta_step(net, &samples))?.map_err(nn_error)?.into())
+            let samples: Vec<Samples<'_>> = pools.iter().map(|(x, y)| Samples::new(x, y)).collect();
+            let inner = &mut this.inner;
+            let net = &mut mlp.inner;
+            Ok(detach(py, || inner.meta_step(net, &samples))?.map_err(nn_error)?.into())
+        })()
     }
 
     /// One meta-iteration on the given support and query sets (no sampling); steps `mlp` in place.
@@ -978,18 +1118,22 @@ impl PyMaml {
     ///     BadInputError: If the architecture, a shape or a dtype is wrong, or a value or the
     ///         meta-gradient is not finite (the weights then stay).
     fn meta_step_with_sets(
-        &mut self,
+        slf: &Bound<'_, Self>,
         py: Python<'_>,
         mlp: &Bound<'_, PyMlp>,
         sets: &Bound<'_, PyAny>,
     ) -> PyResult<MetaStepReport> {
-        let mut mlp = mlp.borrow_mut();
-        self.check(&mlp)?;
-        let data = self.sets(sets)?;
-        let sets = views(&data);
-        let inner = &mut self.inner;
-        let net = &mut mlp.inner;
-        Ok(detach(py, || inner.meta_step_with_sets(net, &sets))?.map_err(nn_error)?.into())
+        let mut guard = crate::errors::exclusive(slf)?;
+        let this = &mut *guard;
+        (|| -> PyResult<MetaStepReport> {
+            let mut mlp = crate::errors::exclusive(mlp)?;
+            this.check(&mlp)?;
+            let data = this.sets(sets)?;
+            let sets = views(&data);
+            let inner = &mut this.inner;
+            let net = &mut mlp.inner;
+            Ok(detach(py, || inner.meta_step_with_sets(net, &sets))?.map_err(nn_error)?.into())
+        })()
     }
 
     /// The meta-objective and its gradient at `params`, without a step (for checking against
@@ -1005,29 +1149,40 @@ impl PyMaml {
     /// Raises:
     ///     BadInputError: If a shape or dtype is wrong or a value is not finite.
     fn meta_gradient<'py>(
-        &mut self,
+        slf: &Bound<'_, Self>,
         py: Python<'py>,
         params: &Bound<'py, PyAny>,
         sets: &Bound<'py, PyAny>,
     ) -> PyResult<(f64, Bound<'py, PyArray1<f64>>)> {
-        let p = vector(params, "params", Some(self.arch.num_params()))?;
-        let data = self.sets(sets)?;
-        let sets = views(&data);
-        let mut grad = vec![0.0; p.len()];
-        let inner = &mut self.inner;
-        let value = detach(py, || inner.meta_gradient(&p, &sets, &mut grad))?.map_err(nn_error)?;
-        Ok((value, to_vector(py, grad)))
+        let mut guard = crate::errors::exclusive(slf)?;
+        let this = &mut *guard;
+        (|| -> PyResult<(f64, Bound<'py, PyArray1<f64>>)> {
+            let p = vector(params, "params", Some(this.arch.num_params()))?;
+            let data = this.sets(sets)?;
+            let sets = views(&data);
+            let mut grad = vec![0.0; p.len()];
+            let inner = &mut this.inner;
+            let value = detach(py, || inner.meta_gradient(&p, &sets, &mut grad))?.map_err(nn_error)?;
+            Ok((value, to_vector(py, grad)))
+        })()
     }
 
     /// Meta-iterations done.
     #[getter]
-    fn iteration(&self) -> u64 {
-        self.inner.iteration()
+    fn iteration(slf: &Bound<'_, Self>) -> PyResult<u64> {
+        let guard = crate::errors::shared(slf)?;
+        let this = &*guard;
+        Ok((|| -> u64 { this.inner.iteration() })())
     }
 
     /// Forgets the outer optimizer state and restarts the sampling.
-    fn reset(&mut self) {
-        self.inner.reset();
+    fn reset(slf: &Bound<'_, Self>) -> PyResult<()> {
+        let mut guard = crate::errors::exclusive(slf)?;
+        let this = &mut *guard;
+        (|| {
+            this.inner.reset();
+        })();
+        Ok(())
     }
 }
 

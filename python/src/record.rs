@@ -16,6 +16,10 @@ use crate::errors::{Kind, bad_input, error};
 /// `/mpc/prediction`, ... with JSON messages, stamped with the controller's time. Use it as a
 /// context manager, or call `close()`; a recorder that is dropped is closed too.
 ///
+/// Threads: one Recorder serves one thread at a time. Its long calls release the GIL, so another
+/// thread calling it, or reading it, while such a call runs gets `ConcurrentUseError`; give each
+/// thread its own Recorder, or put a lock around a shared one.
+///
 /// Arguments:
 ///     path: The `.mcap` file (created or truncated; missing directories are made).
 ///     metadata: Text pairs for the file's metadata record (e.g. system, variant, seed). Default
@@ -67,9 +71,13 @@ impl PyRecorder {
     /// Raises:
     ///     BadInputError: If `t` or `x` is malformed, or the recording is closed.
     ///     MetampcIOError: If the file cannot be written.
-    fn state(&self, t: f64, x: &Bound<'_, PyAny>) -> PyResult<()> {
-        let (t, x) = (time(t)?, vector(x, "x", None)?);
-        self.with(|r| r.state(t, &x))
+    fn state(slf: &Bound<'_, Self>, t: f64, x: &Bound<'_, PyAny>) -> PyResult<()> {
+        let guard = crate::errors::shared(slf)?;
+        let this = &*guard;
+        (|| -> PyResult<()> {
+            let (t, x) = (time(t)?, vector(x, "x", None)?);
+            this.with(|r| r.state(t, &x))
+        })()
     }
     /// Records the applied input at time `t` (s).
     ///
@@ -82,9 +90,13 @@ impl PyRecorder {
     ///     BadInputError: If `t` or `u` is malformed, or the recording is closed.
     ///     MetampcIOError: If the file cannot be written.
     #[pyo3(signature = (t, u, saturated = false))]
-    fn control(&self, t: f64, u: &Bound<'_, PyAny>, saturated: bool) -> PyResult<()> {
-        let (t, u) = (time(t)?, vector(u, "u", None)?);
-        self.with(|r| r.control(t, &u, saturated))
+    fn control(slf: &Bound<'_, Self>, t: f64, u: &Bound<'_, PyAny>, saturated: bool) -> PyResult<()> {
+        let guard = crate::errors::shared(slf)?;
+        let this = &*guard;
+        (|| -> PyResult<()> {
+            let (t, u) = (time(t)?, vector(u, "u", None)?);
+            this.with(|r| r.control(t, &u, saturated))
+        })()
     }
     /// Records the state reference (one state, or one per stage).
     ///
@@ -95,10 +107,14 @@ impl PyRecorder {
     /// Raises:
     ///     BadInputError: If `t` or `reference` is malformed, or the recording is closed.
     ///     MetampcIOError: If the file cannot be written.
-    fn reference(&self, t: f64, reference: &Bound<'_, PyAny>) -> PyResult<()> {
-        let t = time(t)?;
-        let (flat, width) = flatten(reference, "reference")?;
-        self.with(|r| r.reference(t, &flat, width))
+    fn reference(slf: &Bound<'_, Self>, t: f64, reference: &Bound<'_, PyAny>) -> PyResult<()> {
+        let guard = crate::errors::shared(slf)?;
+        let this = &*guard;
+        (|| -> PyResult<()> {
+            let t = time(t)?;
+            let (flat, width) = flatten(reference, "reference")?;
+            this.with(|r| r.reference(t, &flat, width))
+        })()
     }
     /// Records the MPC's plan.
     ///
@@ -110,38 +126,48 @@ impl PyRecorder {
     /// Raises:
     ///     BadInputError: If an argument is malformed, or the recording is closed.
     ///     MetampcIOError: If the file cannot be written.
-    fn prediction(&self, t: f64, states: &Bound<'_, PyAny>, inputs: &Bound<'_, PyAny>) -> PyResult<()> {
-        let t = time(t)?;
-        let (xs, n) = flatten(states, "states")?;
-        let (us, m) = flatten(inputs, "inputs")?;
-        self.with(|r| r.prediction(t, &xs, n, &us, m))
+    fn prediction(slf: &Bound<'_, Self>, t: f64, states: &Bound<'_, PyAny>, inputs: &Bound<'_, PyAny>) -> PyResult<()> {
+        let guard = crate::errors::shared(slf)?;
+        let this = &*guard;
+        (|| -> PyResult<()> {
+            let t = time(t)?;
+            let (xs, n) = flatten(states, "states")?;
+            let (us, m) = flatten(inputs, "inputs")?;
+            this.with(|r| r.prediction(t, &xs, n, &us, m))
+        })()
     }
     /// Finishes the file (summary and footer); later records raise. Closing twice is allowed.
     ///
     /// Raises:
     ///     MetampcIOError: If the file cannot be written.
-    fn close(&self) -> PyResult<()> {
-        let mut guard = self.inner.lock().map_err(|_| error(Kind::Io, "the recorder was poisoned by a panic"))?;
-        match guard.take() {
-            Some(r) => r.finish().map_err(record_error),
-            None => Ok(()),
-        }
+    fn close(slf: &Bound<'_, Self>) -> PyResult<()> {
+        let guard = crate::errors::shared(slf)?;
+        let this = &*guard;
+        (|| -> PyResult<()> {
+            let mut guard = this.inner.lock().map_err(|_| error(Kind::Io, "the recorder was poisoned by a panic"))?;
+            match guard.take() {
+                Some(r) => r.finish().map_err(record_error),
+                None => Ok(()),
+            }
+        })()
     }
     /// The file.
     #[getter]
-    fn path(&self) -> String {
-        self.path.display().to_string()
+    fn path(slf: &Bound<'_, Self>) -> PyResult<String> {
+        let guard = crate::errors::shared(slf)?;
+        let this = &*guard;
+        Ok((|| -> String { this.path.display().to_string() })())
     }
     fn __enter__(slf: Py<Self>) -> Py<Self> {
         slf
     }
     fn __exit__(
-        &self,
+        slf: &Bound<'_, Self>,
         _kind: Option<&Bound<'_, PyAny>>,
         _value: Option<&Bound<'_, PyAny>>,
         _traceback: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<bool> {
-        self.close()?;
+        Self::close(slf)?;
         Ok(false)
     }
 }

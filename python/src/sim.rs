@@ -174,6 +174,10 @@ fn outcome(saturated: bool, status: EpisodeStatus) -> PyStepOutcome {
 /// Pol oscillator, or any `Dynamics` integrated by RK4. Build one with the static constructors,
 /// `reset` it, then `step` it; once the episode has ended (`status` not `RUNNING`), `step`
 /// raises until the next `reset`.
+///
+/// Threads: one Plant serves one thread at a time. Its long calls release the GIL, so another
+/// thread calling it, or reading it, while such a call runs gets `ConcurrentUseError`; give each
+/// thread its own Plant, or put a lock around a shared one.
 #[pyclass(module = "metampc._metampc", name = "Plant")]
 pub struct PyPlant {
     inner: Mutex<Box<dyn Plant>>,
@@ -363,11 +367,13 @@ impl PyPlant {
     #[staticmethod]
     #[pyo3(signature = (dynamics, input_lower = None, input_upper = None, settings = None))]
     fn from_dynamics(
-        dynamics: &PyDynamics,
+        dynamics: &Bound<'_, PyDynamics>,
         input_lower: Option<Vec<f64>>,
         input_upper: Option<Vec<f64>>,
         settings: Option<PyPlantSettings>,
     ) -> PyResult<Self> {
+        let dynamics = crate::errors::shared(dynamics)?;
+        let dynamics = &*dynamics;
         use metampc::dynamics::Dynamics;
         let m = dynamics.model.input_dim();
         let lower = input_lower.unwrap_or_else(|| vec![f64::NEG_INFINITY; m]);
@@ -419,33 +425,45 @@ impl PyPlant {
 
     /// State dimension.
     #[getter]
-    fn state_dim(&mut self) -> usize {
-        self.plant().state_dim()
+    fn state_dim(slf: &Bound<'_, Self>) -> PyResult<usize> {
+        let mut guard = crate::errors::exclusive(slf)?;
+        let this = &mut *guard;
+        Ok((|| -> usize { this.plant().state_dim() })())
     }
     /// Input dimension.
     #[getter]
-    fn input_dim(&mut self) -> usize {
-        self.plant().input_dim()
+    fn input_dim(slf: &Bound<'_, Self>) -> PyResult<usize> {
+        let mut guard = crate::errors::exclusive(slf)?;
+        let this = &mut *guard;
+        Ok((|| -> usize { this.plant().input_dim() })())
     }
     /// Actuator limits `(lower, upper)`.
     #[getter]
-    fn input_bounds<'py>(&mut self, py: Python<'py>) -> (Bound<'py, PyArray1<f64>>, Bound<'py, PyArray1<f64>>) {
-        let (lo, hi) = self.plant().input_bounds();
-        let (lo, hi) = (lo.to_vec(), hi.to_vec());
-        (to_vector(py, lo), to_vector(py, hi))
+    fn input_bounds<'py>(slf: &Bound<'_, Self>, py: Python<'py>) -> PyResult<crate::convert::VectorPair<'py>> {
+        let mut guard = crate::errors::exclusive(slf)?;
+        let this = &mut *guard;
+        Ok((|| -> (Bound<'py, PyArray1<f64>>, Bound<'py, PyArray1<f64>>) {
+            let (lo, hi) = this.plant().input_bounds();
+            let (lo, hi) = (lo.to_vec(), hi.to_vec());
+            (to_vector(py, lo), to_vector(py, hi))
+        })())
     }
     /// The plant's settings (a copy).
     #[getter]
-    fn settings(&mut self) -> PyPlantSettings {
-        let s = self.plant().settings().clone();
-        PyPlantSettings {
-            control_rate: s.control_rate,
-            substeps: s.substeps,
-            noise_std: s.noise_std,
-            noise_seed: s.noise_seed,
-            state_lower: s.state_lower,
-            state_upper: s.state_upper,
-        }
+    fn settings(slf: &Bound<'_, Self>) -> PyResult<PyPlantSettings> {
+        let mut guard = crate::errors::exclusive(slf)?;
+        let this = &mut *guard;
+        Ok((|| -> PyPlantSettings {
+            let s = this.plant().settings().clone();
+            PyPlantSettings {
+                control_rate: s.control_rate,
+                substeps: s.substeps,
+                noise_std: s.noise_std,
+                noise_seed: s.noise_seed,
+                state_lower: s.state_lower,
+                state_upper: s.state_upper,
+            }
+        })())
     }
     /// Starts an episode: the plant in state `x0` at time zero, status `RUNNING` (unless `x0` is
     /// already outside the episode box).
@@ -455,10 +473,14 @@ impl PyPlant {
     ///
     /// Raises:
     ///     BadInputError: If `x0` has the wrong shape or dtype or is not finite.
-    fn reset(&mut self, x0: &Bound<'_, PyAny>) -> PyResult<()> {
-        let n = self.plant().state_dim();
-        let x = vector(x0, "x0", Some(n))?;
-        self.plant().reset(&x).map_err(sim_error)
+    fn reset(slf: &Bound<'_, Self>, x0: &Bound<'_, PyAny>) -> PyResult<()> {
+        let mut guard = crate::errors::exclusive(slf)?;
+        let this = &mut *guard;
+        (|| -> PyResult<()> {
+            let n = this.plant().state_dim();
+            let x = vector(x0, "x0", Some(n))?;
+            this.plant().reset(&x).map_err(sim_error)
+        })()
     }
     /// Holds `u`, saturated to the actuator limits, for one control period.
     ///
@@ -471,12 +493,16 @@ impl PyPlant {
     /// Raises:
     ///     BadInputError: If `u` has the wrong shape or dtype or is not finite.
     ///     SolverError: If the episode has already ended (reset first).
-    fn step(&mut self, py: Python<'_>, u: &Bound<'_, PyAny>) -> PyResult<PyStepOutcome> {
-        let m = self.plant().input_dim();
-        let uv = vector(u, "u", Some(m))?;
-        let plant = self.plant();
-        let o = detach(py, || plant.step(&uv))?.map_err(sim_error)?;
-        Ok(outcome(o.saturated, o.status))
+    fn step(slf: &Bound<'_, Self>, py: Python<'_>, u: &Bound<'_, PyAny>) -> PyResult<PyStepOutcome> {
+        let mut guard = crate::errors::exclusive(slf)?;
+        let this = &mut *guard;
+        (|| -> PyResult<PyStepOutcome> {
+            let m = this.plant().input_dim();
+            let uv = vector(u, "u", Some(m))?;
+            let plant = this.plant();
+            let o = detach(py, || plant.step(&uv))?.map_err(sim_error)?;
+            Ok(outcome(o.saturated, o.status))
+        })()
     }
     /// Holds each row of `inputs` for one control period in turn, with the GIL released.
     ///
@@ -490,50 +516,64 @@ impl PyPlant {
     /// Raises:
     ///     BadInputError: If `inputs` has the wrong shape or dtype or a row is not finite.
     ///     SolverError: If the episode had already ended.
-    fn rollout<'py>(&mut self, py: Python<'py>, inputs: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyAny>> {
-        let (n, m) = (self.plant().state_dim(), self.plant().input_dim());
-        let us = crate::convert::matrix(inputs, "inputs", Some(m))?;
-        let plant = self.plant();
-        let states = detach(py, || {
-            let mut states = Vec::with_capacity(us.rows * n);
-            for row in us.data.chunks(m.max(1)).take(us.rows) {
-                let o = plant.step(&row[..m])?;
-                states.extend_from_slice(plant.state());
-                if !o.status.is_running() {
-                    break;
+    fn rollout<'py>(slf: &Bound<'_, Self>, py: Python<'py>, inputs: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyAny>> {
+        let mut guard = crate::errors::exclusive(slf)?;
+        let this = &mut *guard;
+        (|| -> PyResult<Bound<'py, PyAny>> {
+            let (n, m) = (this.plant().state_dim(), this.plant().input_dim());
+            let us = crate::convert::matrix(inputs, "inputs", Some(m))?;
+            let plant = this.plant();
+            let states = detach(py, || {
+                let mut states = Vec::with_capacity(us.rows * n);
+                for row in us.data.chunks(m.max(1)).take(us.rows) {
+                    let o = plant.step(&row[..m])?;
+                    states.extend_from_slice(plant.state());
+                    if !o.status.is_running() {
+                        break;
+                    }
                 }
-            }
-            Ok::<_, metampc::sim::SimError>(states)
-        })?
-        .map_err(sim_error)?;
-        let rows = states.len() / n;
-        crate::convert::to_matrix(py, states, rows, n)
+                Ok::<_, metampc::sim::SimError>(states)
+            })?
+            .map_err(sim_error)?;
+            let rows = states.len() / n;
+            crate::convert::to_matrix(py, states, rows, n)
+        })()
     }
     /// The true state.
     #[getter]
-    fn state<'py>(&mut self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
-        to_vector(py, self.plant().state().to_vec())
+    fn state<'py>(slf: &Bound<'_, Self>, py: Python<'py>) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        let mut guard = crate::errors::exclusive(slf)?;
+        let this = &mut *guard;
+        Ok((|| -> Bound<'py, PyArray1<f64>> { to_vector(py, this.plant().state().to_vec()) })())
     }
     /// What a sensor reads: the true state plus the seeded Gaussian measurement noise of the
     /// settings (none by default). Each call draws new noise.
     ///
     /// Returns:
     ///     The measurement, shape `(state_dim,)`.
-    fn measure<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyArray1<f64>>> {
-        let n = self.plant().state_dim();
-        let mut y = vec![0.0; n];
-        self.plant().measure(&mut y).map_err(sim_error)?;
-        Ok(to_vector(py, y))
+    fn measure<'py>(slf: &Bound<'_, Self>, py: Python<'py>) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        let mut guard = crate::errors::exclusive(slf)?;
+        let this = &mut *guard;
+        (|| -> PyResult<Bound<'py, PyArray1<f64>>> {
+            let n = this.plant().state_dim();
+            let mut y = vec![0.0; n];
+            this.plant().measure(&mut y).map_err(sim_error)?;
+            Ok(to_vector(py, y))
+        })()
     }
     /// Time since the last reset (s).
     #[getter]
-    fn time(&mut self) -> f64 {
-        self.plant().time()
+    fn time(slf: &Bound<'_, Self>) -> PyResult<f64> {
+        let mut guard = crate::errors::exclusive(slf)?;
+        let this = &mut *guard;
+        Ok((|| -> f64 { this.plant().time() })())
     }
     /// The episode's status.
     #[getter]
-    fn status(&mut self) -> PyStepOutcome {
-        outcome(false, self.plant().status())
+    fn status(slf: &Bound<'_, Self>) -> PyResult<PyStepOutcome> {
+        let mut guard = crate::errors::exclusive(slf)?;
+        let this = &mut *guard;
+        Ok((|| -> PyStepOutcome { outcome(false, this.plant().status()) })())
     }
     /// Restarts the measurement noise from `seed` (the experiments reseed it per trial).
     ///
@@ -542,12 +582,21 @@ impl PyPlant {
     ///
     /// Raises:
     ///     TypeError: If `seed` is not an integer (OverflowError if negative).
-    fn reseed_noise(&mut self, seed: u64) {
-        self.plant().reseed_noise(seed);
+    fn reseed_noise(slf: &Bound<'_, Self>, seed: u64) -> PyResult<()> {
+        let mut guard = crate::errors::exclusive(slf)?;
+        let this = &mut *guard;
+        (|| {
+            this.plant().reseed_noise(seed);
+        })();
+        Ok(())
     }
-    fn __repr__(&mut self) -> String {
-        let kind = self.kind;
-        format!("Plant.{kind}(n={}, m={})", self.plant().state_dim(), self.plant().input_dim())
+    fn __repr__(slf: &Bound<'_, Self>) -> PyResult<String> {
+        let mut guard = crate::errors::exclusive(slf)?;
+        let this = &mut *guard;
+        Ok((|| -> String {
+            let kind = this.kind;
+            format!("Plant.{kind}(n={}, m={})", this.plant().state_dim(), this.plant().input_dim())
+        })())
     }
 }
 

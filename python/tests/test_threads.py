@@ -93,3 +93,100 @@ def test_one_meta_training_releases_the_gil():
         return call
 
     assert_progress_throughout(make_call)
+
+
+def busy_while(call, attempts, min_seconds=0.8):
+    """Runs `call` in a thread and, once it has had 0.1 s to start, makes each of `attempts`
+    from this thread while it runs (each attempt repeated until the call ends). Returns the
+    exceptions per attempt, and what the thread raised (None if nothing)."""
+    started, outcome = threading.Event(), {}
+
+    def worker():
+        started.set()
+        t0 = time.perf_counter()
+        try:
+            call()
+        except BaseException as e:  # noqa: BLE001 - reported to the test
+            outcome["error"] = e
+        outcome["seconds"] = time.perf_counter() - t0
+
+    thread = threading.Thread(target=worker)
+    thread.start()
+    started.wait()
+    time.sleep(0.1)
+    raised = {name: [] for name in attempts}
+    while thread.is_alive():
+        for name, attempt in attempts.items():
+            try:
+                attempt()
+            except Exception as e:  # noqa: BLE001 - checked by the test
+                raised[name].append(e)
+        time.sleep(0.02)
+    thread.join()
+    assert outcome["seconds"] > min_seconds, f"the call took {outcome['seconds']:.3f} s, too short to tell"
+    return raised, outcome.get("error")
+
+
+def assert_concurrent_use(raised, cls_name):
+    for name, errors in raised.items():
+        assert errors, f"{name}: no error while another thread used the {cls_name}"
+        for e in errors:
+            assert type(e) is metampc.ConcurrentUseError, f"{name}: {type(e).__name__}: {e}"
+            assert isinstance(e, metampc.MetampcError) and isinstance(e, RuntimeError)
+            assert f"one {cls_name} per thread" in str(e) and "another thread" in str(e), str(e)
+
+
+def test_a_solver_shared_by_two_threads_raises_a_typed_error():
+    model = metampc.ResidualDynamics(metampc.Dynamics.quadrotor_nominal(), metampc.Mlp([8, 64, 64, 64, 3], seed=0))
+    x = np.array([0.3, 0.0, 0.8, 0.0, 0.1, 0.0])
+    ocp = metampc.Ocp(6, 2, np.array([5, 0.1, 5, 0.1, 0.1, 0.1]), np.array([0.1, 0.1]), horizon=5000, dt=0.05,
+                      input_lower=np.full(2, 0.05632), input_upper=np.full(2, 0.29668))
+    solver = metampc.RtiSolver(ocp, model, metampc.RtiSettings(initial_plan=metampc.InitialPlan.ROLLOUT))
+    solver.set_reference(np.array([0, 0, 1, 0, 0, 0.0]), np.full(2, 0.0874))
+    solver.initialize(x, np.full(2, 0.09))
+    raised, error = busy_while(lambda: solver.solve(x), {
+        "step": lambda: solver.step(x),
+        "last_report": lambda: solver.last_report,
+        "set_reference": lambda: solver.set_reference(np.zeros(6), np.full(2, 0.0874)),
+    })
+    assert error is None, error
+    assert_concurrent_use(raised, "RtiSolver")
+    assert solver.step(x).shape == (2,)  # usable again once the other thread is done
+
+
+def test_an_mlp_and_its_optimizer_shared_by_two_threads_raise_a_typed_error():
+    mlp, adam = metampc.Mlp([4, 256, 256, 2], seed=0), metampc.Adam(1e-3)
+    rng = np.random.default_rng(0)
+    x, y = rng.random((512, 4)), rng.random((512, 2))
+    steps = 2
+    while True:  # as many steps as take over a second, whatever the machine's speed
+        t0 = time.perf_counter()
+        mlp.copy().fit(metampc.Adam(1e-3), x, y, steps=steps)
+        if time.perf_counter() - t0 > 0.25:
+            break
+        steps *= 2
+    raised, error = busy_while(lambda: mlp.fit(adam, x, y, steps=4 * steps), {
+        "forward": lambda: mlp(x[:1]),
+        "params": lambda: mlp.params,
+        "as an argument": lambda: metampc.Maml(mlp),
+        "optimizer step": lambda: adam.step(np.zeros(3), np.zeros(3)),
+    })
+    assert error is None, error
+    assert_concurrent_use({k: v for k, v in raised.items() if k != "optimizer step"}, "Mlp")
+    assert_concurrent_use({"optimizer step": raised["optimizer step"]}, "Adam")
+    assert mlp(x[:1]).shape == (1, 2) and adam.steps == 4 * steps
+
+
+def test_one_object_per_thread_runs_side_by_side():
+    rng = np.random.default_rng(1)
+    x, y = rng.random((256, 4)), rng.random((256, 2))
+    nets = [metampc.Mlp([4, 64, 64, 2], seed=0) for _ in range(2)]
+    reports = []
+    threads = [threading.Thread(target=lambda n=n: reports.append(n.fit(metampc.Adam(1e-3), x, y, steps=200)))
+               for n in nets]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    assert len(reports) == 2 and all(r.steps == 200 for r in reports)
+    assert np.array_equal(nets[0].params, nets[1].params)
