@@ -119,7 +119,7 @@ impl PyUpdateSchedule {
     /// Raises:
     ///     ConfigurationError: If `seconds` is not positive and finite.
     #[staticmethod]
-    fn period(seconds: f64) -> PyResult<Self> {
+    fn period(#[pyo3(from_py_with = crate::convert::real)] seconds: f64) -> PyResult<Self> {
         if !(seconds.is_finite() && seconds > 0.0) {
             return Err(config_error(format!("period: {seconds} must be positive")));
         }
@@ -176,10 +176,10 @@ impl PyAdamConfig {
     #[new]
     #[pyo3(signature = (*, lr = None, betas = None, eps = None, weight_decay = None, decoupled_weight_decay = None))]
     fn new(
-        lr: Option<f64>,
-        betas: Option<(f64, f64)>,
-        eps: Option<f64>,
-        weight_decay: Option<f64>,
+        #[pyo3(from_py_with = crate::convert::real_or_none)] lr: Option<f64>,
+        #[pyo3(from_py_with = crate::convert::real_pair_or_none)] betas: Option<(f64, f64)>,
+        #[pyo3(from_py_with = crate::convert::real_or_none)] eps: Option<f64>,
+        #[pyo3(from_py_with = crate::convert::real_or_none)] weight_decay: Option<f64>,
         decoupled_weight_decay: Option<bool>,
     ) -> PyResult<Self> {
         let d = AdamConfig::default();
@@ -273,7 +273,7 @@ impl PyAdapterConfig {
         optimizer: Option<PyAdamConfig>,
         loss: Option<&Bound<'_, PyAny>>,
         mode: Option<PyUpdateMode>,
-        max_loss_ratio: Option<f64>,
+        #[pyo3(from_py_with = crate::convert::real_or_none)] max_loss_ratio: Option<f64>,
         aligned_to_period: Option<bool>,
         keep_best_iterate: Option<bool>,
         label_pairing: Option<PyLabelPairing>,
@@ -397,12 +397,12 @@ impl PyUpdateReport {
     /// `metampc._pickle`).
     #[staticmethod]
     fn _restore(
-        loss_before: f64,
-        loss_after: f64,
+        #[pyo3(from_py_with = crate::convert::real)] loss_before: f64,
+        #[pyo3(from_py_with = crate::convert::real)] loss_after: f64,
         samples: usize,
         epochs: usize,
         outcome: PyUpdateOutcome,
-        time: f64,
+        #[pyo3(from_py_with = crate::convert::real)] time: f64,
     ) -> Self {
         Self { loss_before, loss_after, samples, epochs, outcome, time }
     }
@@ -565,7 +565,7 @@ impl PyAdapter {
     fn new(
         nominal: &Bound<'_, PyDynamics>,
         mlp: &Bound<'_, PyMlp>,
-        dt: f64,
+        #[pyo3(from_py_with = crate::convert::real)] dt: f64,
         config: Option<PyAdapterConfig>,
         rows: Option<Vec<usize>>,
     ) -> PyResult<Self> {
@@ -833,7 +833,7 @@ impl PyAdaptiveController {
         mlp: &Bound<'_, PyMlp>,
         adapter: Option<PyAdapterConfig>,
         settings: Option<PyRtiSettings>,
-        control_period: f64,
+        #[pyo3(from_py_with = crate::convert::real)] control_period: f64,
         nominal_fallback: bool,
     ) -> PyResult<Self> {
         let nominal = crate::errors::shared(nominal)?;

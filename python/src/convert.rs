@@ -31,6 +31,9 @@ fn float_array<'py>(obj: &Bound<'py, PyAny>, name: &str) -> PyResult<Bound<'py, 
     }
     let numpy = obj.py().import("numpy")?;
     let type_name = obj.get_type().name()?.to_string();
+    if numpy.call_method1("iscomplexobj", (obj,)).and_then(|c| c.is_truthy()).unwrap_or(false) {
+        return Err(bad_input(format!("{name}: expected real float64 values, got complex values ({type_name})")));
+    }
     let converted = numpy
         .call_method1("asarray", (obj, "float64"))
         .map_err(|_| bad_input(format!("{name}: expected a float64 array, got {type_name}")))?;
@@ -135,3 +138,58 @@ pub(crate) fn finite(v: Vec<f64>, name: &str) -> PyResult<Vec<f64>> {
 
 /// Two float64 vectors returned together (an optimizer's moments, a box's bounds).
 pub(crate) type VectorPair<'py> = (Bound<'py, numpy::PyArray1<f64>>, Bound<'py, numpy::PyArray1<f64>>);
+
+/// The name of `obj`'s type when it is a complex number (Python's `complex`, a numpy complex
+/// scalar or a complex array), which must not reach a real parameter: numpy's conversion to
+/// float keeps the real part and drops the rest with only a warning.
+fn complex_type(obj: &Bound<'_, PyAny>) -> PyResult<Option<String>> {
+    if obj.is_instance_of::<pyo3::types::PyFloat>() || obj.is_instance_of::<pyo3::types::PyInt>() {
+        return Ok(None);
+    }
+    let complex = obj.is_instance_of::<pyo3::types::PyComplex>()
+        || obj.py().import("numpy")?.call_method1("iscomplexobj", (obj,)).and_then(|c| c.is_truthy()).unwrap_or(false);
+    Ok(if complex { Some(obj.get_type().name()?.to_string()) } else { None })
+}
+
+fn refuse_complex(obj: &Bound<'_, PyAny>, expected: &str) -> PyResult<()> {
+    match complex_type(obj)? {
+        Some(got) => Err(pyo3::exceptions::PyTypeError::new_err(format!(
+            "expected {expected}, got a complex number ({got} {}); pass its real part if that is what you mean",
+            obj.repr()?
+        ))),
+        None => Ok(()),
+    }
+}
+
+/// A real parameter (`#[pyo3(from_py_with = real)]`): what `f64` accepts, complex refused.
+pub(crate) fn real(obj: &Bound<'_, PyAny>) -> PyResult<f64> {
+    refuse_complex(obj, "a real number (float)")?;
+    obj.extract()
+}
+
+/// [`real`] or None.
+pub(crate) fn real_or_none(obj: &Bound<'_, PyAny>) -> PyResult<Option<f64>> {
+    if obj.is_none() { Ok(None) } else { real(obj).map(Some) }
+}
+
+/// Two real numbers, e.g. Adam's betas.
+pub(crate) fn real_pair(obj: &Bound<'_, PyAny>) -> PyResult<(f64, f64)> {
+    let (a, b): (Bound<'_, PyAny>, Bound<'_, PyAny>) = obj.extract()?;
+    Ok((real(&a)?, real(&b)?))
+}
+
+/// [`real_pair`] or None.
+pub(crate) fn real_pair_or_none(obj: &Bound<'_, PyAny>) -> PyResult<Option<(f64, f64)>> {
+    if obj.is_none() { Ok(None) } else { real_pair(obj).map(Some) }
+}
+
+/// A sequence of real numbers.
+pub(crate) fn reals(obj: &Bound<'_, PyAny>) -> PyResult<Vec<f64>> {
+    let items: Vec<Bound<'_, PyAny>> = obj.extract()?;
+    items.iter().map(real).collect()
+}
+
+/// [`reals`] or None.
+pub(crate) fn reals_or_none(obj: &Bound<'_, PyAny>) -> PyResult<Option<Vec<f64>>> {
+    if obj.is_none() { Ok(None) } else { reals(obj).map(Some) }
+}

@@ -576,7 +576,7 @@ fn from_python_arrays(obj: &Bound<'_, PyAny>) -> PyResult<Value> {
 /// Raises:
 ///     TypeError: If `t` is not a number.
 #[pyfunction]
-fn circle_reference(py: Python<'_>, t: f64) -> Bound<'_, PyArray1<f64>> {
+fn circle_reference(py: Python<'_>, #[pyo3(from_py_with = crate::convert::real)] t: f64) -> Bound<'_, PyArray1<f64>> {
     let mut x = vec![0.0; 6];
     systems::circle_reference(t, &mut x);
     to_vector(py, x)

@@ -228,7 +228,7 @@ impl PyDynamics {
     ///     ConfigurationError: If `mu` is not finite.
     #[staticmethod]
     #[pyo3(signature = (mu = 0.2, with_input = false))]
-    fn van_der_pol(mu: f64, with_input: bool) -> PyResult<Self> {
+    fn van_der_pol(#[pyo3(from_py_with = crate::convert::real)] mu: f64, with_input: bool) -> PyResult<Self> {
         let model = VanDerPol::new(VanDerPolParams { mu, with_input }).map_err(dynamics_error)?;
         Ok(Self { model: Model::VanDerPol(model) })
     }
@@ -246,7 +246,12 @@ impl PyDynamics {
     ///     ConfigurationError: If a parameter is out of its range or not finite.
     #[staticmethod]
     #[pyo3(signature = (cart_mass = 1.0, pole_mass = 0.1, half_length = 0.5, gravity = 9.81))]
-    fn cartpole(cart_mass: f64, pole_mass: f64, half_length: f64, gravity: f64) -> PyResult<Self> {
+    fn cartpole(
+        #[pyo3(from_py_with = crate::convert::real)] cart_mass: f64,
+        #[pyo3(from_py_with = crate::convert::real)] pole_mass: f64,
+        #[pyo3(from_py_with = crate::convert::real)] half_length: f64,
+        #[pyo3(from_py_with = crate::convert::real)] gravity: f64,
+    ) -> PyResult<Self> {
         let model =
             CartPole::new(CartPoleParams { cart_mass, pole_mass, half_length, gravity }).map_err(dynamics_error)?;
         Ok(Self { model: Model::CartPole(model) })
@@ -274,12 +279,12 @@ impl PyDynamics {
     #[staticmethod]
     #[pyo3(signature = (mass = 0.027, inertia = 1.4e-5, arm_length = 0.0397, gravity = 9.81, thrust_min = 0.05632, thrust_max = 0.29668))]
     fn quadrotor(
-        mass: f64,
-        inertia: f64,
-        arm_length: f64,
-        gravity: f64,
-        thrust_min: f64,
-        thrust_max: f64,
+        #[pyo3(from_py_with = crate::convert::real)] mass: f64,
+        #[pyo3(from_py_with = crate::convert::real)] inertia: f64,
+        #[pyo3(from_py_with = crate::convert::real)] arm_length: f64,
+        #[pyo3(from_py_with = crate::convert::real)] gravity: f64,
+        #[pyo3(from_py_with = crate::convert::real)] thrust_min: f64,
+        #[pyo3(from_py_with = crate::convert::real)] thrust_max: f64,
     ) -> PyResult<Self> {
         let params = QuadrotorParams { mass, inertia, arm_length, gravity, thrust_min, thrust_max };
         Ok(Self { model: Model::Quadrotor(Quadrotor::new(params).map_err(dynamics_error)?) })
@@ -532,7 +537,7 @@ impl PyDynamics {
         py: Python<'py>,
         x: &Bound<'py, PyAny>,
         u: &Bound<'py, PyAny>,
-        dt: f64,
+        #[pyo3(from_py_with = crate::convert::real)] dt: f64,
         substeps: usize,
     ) -> PyResult<Bound<'py, PyTuple>> {
         let mut guard = crate::errors::exclusive(slf)?;
@@ -769,7 +774,7 @@ impl PyResidualDynamics {
         py: Python<'py>,
         x: &Bound<'py, PyAny>,
         u: &Bound<'py, PyAny>,
-        dt: f64,
+        #[pyo3(from_py_with = crate::convert::real)] dt: f64,
         substeps: usize,
     ) -> PyResult<Bound<'py, PyTuple>> {
         let mut guard = crate::errors::exclusive(slf)?;

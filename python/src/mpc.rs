@@ -233,7 +233,12 @@ impl PyTimings {
     /// Rebuilds a pickled or copied report from its fields, in their order (see
     /// `metampc._pickle`).
     #[staticmethod]
-    fn _restore(linearization_us: f64, qp_build_us: f64, qp_us: f64, total_us: f64) -> Self {
+    fn _restore(
+        #[pyo3(from_py_with = crate::convert::real)] linearization_us: f64,
+        #[pyo3(from_py_with = crate::convert::real)] qp_build_us: f64,
+        #[pyo3(from_py_with = crate::convert::real)] qp_us: f64,
+        #[pyo3(from_py_with = crate::convert::real)] total_us: f64,
+    ) -> Self {
         Self { linearization_us, qp_build_us, qp_us, total_us }
     }
     fn __repr__(&self) -> String {
@@ -276,7 +281,7 @@ impl PyStepReport {
         qp_form: PyQpForm,
         qp_iterations: u32,
         timings: PyTimings,
-        cost: f64,
+        #[pyo3(from_py_with = crate::convert::real)] cost: f64,
     ) -> Self {
         Self { status, failure, structured_failure, qp_form, qp_iterations, timings, cost }
     }
@@ -365,8 +370,8 @@ impl PySqpReport {
         failure: Option<PyQpFailure>,
         iterations: usize,
         qp_iterations: u32,
-        step_norm: f64,
-        cost: f64,
+        #[pyo3(from_py_with = crate::convert::real)] step_norm: f64,
+        #[pyo3(from_py_with = crate::convert::real)] cost: f64,
     ) -> Self {
         Self { status, failure, iterations, qp_iterations, step_norm, cost }
     }
@@ -446,10 +451,10 @@ impl PyQpSettings {
     #[pyo3(signature = (*, tolerance = None, max_iterations = None, iterative_refinement = None, time_limit = None,
         equilibrate = None))]
     fn new(
-        tolerance: Option<f64>,
+        #[pyo3(from_py_with = crate::convert::real_or_none)] tolerance: Option<f64>,
         max_iterations: Option<u32>,
         iterative_refinement: Option<bool>,
-        time_limit: Option<f64>,
+        #[pyo3(from_py_with = crate::convert::real_or_none)] time_limit: Option<f64>,
         equilibrate: Option<bool>,
     ) -> PyResult<Self> {
         let d = QpSettings::real_time();
@@ -479,7 +484,7 @@ impl PyQpSettings {
         self.inner.tolerance
     }
     #[setter]
-    fn set_tolerance(&mut self, v: f64) {
+    fn set_tolerance(&mut self, #[pyo3(from_py_with = crate::convert::real)] v: f64) {
         self.inner.tolerance = v;
     }
     /// Interior-point iteration limit.
@@ -506,7 +511,7 @@ impl PyQpSettings {
         self.inner.time_limit
     }
     #[setter]
-    fn set_time_limit(&mut self, v: f64) {
+    fn set_time_limit(&mut self, #[pyo3(from_py_with = crate::convert::real)] v: f64) {
         self.inner.time_limit = v;
     }
     /// Ruiz equilibration (off by default: Clarabel keeps the first QP's scaling across the
@@ -578,7 +583,7 @@ impl PyRtiSettings {
         warm_start: Option<PyWarmStart>,
         initial_plan: Option<PyInitialPlan>,
         qp_form: Option<PyQpForm>,
-        sqp_tolerance: Option<f64>,
+        #[pyo3(from_py_with = crate::convert::real_or_none)] sqp_tolerance: Option<f64>,
         sqp_max_iterations: Option<usize>,
     ) -> PyResult<Self> {
         let d = RtiSettings::default();
@@ -649,7 +654,7 @@ impl PyRtiSettings {
         self.inner.sqp_tolerance
     }
     #[setter]
-    fn set_sqp_tolerance(&mut self, v: f64) {
+    fn set_sqp_tolerance(&mut self, #[pyo3(from_py_with = crate::convert::real)] v: f64) {
         self.inner.sqp_tolerance = v;
     }
     /// Iteration limit of `solve`.
@@ -788,7 +793,7 @@ impl PyOcp {
         state_weight: &Bound<'_, PyAny>,
         input_weight: &Bound<'_, PyAny>,
         horizon: usize,
-        dt: f64,
+        #[pyo3(from_py_with = crate::convert::real)] dt: f64,
         rk4_substeps: usize,
         terminal_weight: Option<&Bound<'_, PyAny>>,
         input_lower: Option<&Bound<'_, PyAny>>,
@@ -797,8 +802,8 @@ impl PyOcp {
         state_upper: Option<&Bound<'_, PyAny>>,
         soft_state_lower: Option<&Bound<'_, PyAny>>,
         soft_state_upper: Option<&Bound<'_, PyAny>>,
-        slack_linear: f64,
-        slack_quadratic: f64,
+        #[pyo3(from_py_with = crate::convert::real)] slack_linear: f64,
+        #[pyo3(from_py_with = crate::convert::real)] slack_quadratic: f64,
     ) -> PyResult<Self> {
         let (n, m) = (state_dim, input_dim);
         let (u_lo, u_hi) = bounds(input_lower, input_upper, "input", m)?;

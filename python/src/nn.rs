@@ -117,7 +117,7 @@ impl PyLoss {
     ///     ConfigurationError: If `delta` is not positive and finite.
     #[staticmethod]
     #[pyo3(signature = (delta = 1.0))]
-    fn huber(delta: f64) -> PyResult<Self> {
+    fn huber(#[pyo3(from_py_with = crate::convert::real)] delta: f64) -> PyResult<Self> {
         let inner = Loss::Huber { delta };
         inner.validate().map_err(nn_error)?;
         Ok(Self { inner })
@@ -706,7 +706,13 @@ pub struct PyAdam {
 impl PyAdam {
     #[new]
     #[pyo3(signature = (lr = 1e-3, betas = (0.9, 0.999), eps = 1e-8, weight_decay = 0.0, decoupled_weight_decay = false))]
-    fn new(lr: f64, betas: (f64, f64), eps: f64, weight_decay: f64, decoupled_weight_decay: bool) -> PyResult<Self> {
+    fn new(
+        #[pyo3(from_py_with = crate::convert::real)] lr: f64,
+        #[pyo3(from_py_with = crate::convert::real_pair)] betas: (f64, f64),
+        #[pyo3(from_py_with = crate::convert::real)] eps: f64,
+        #[pyo3(from_py_with = crate::convert::real)] weight_decay: f64,
+        decoupled_weight_decay: bool,
+    ) -> PyResult<Self> {
         let config = AdamConfig::builder()
             .lr(lr)
             .betas(betas.0, betas.1)
@@ -756,7 +762,7 @@ impl PyAdam {
         Ok((|| -> f64 { this.inner.learning_rate() })())
     }
     #[setter]
-    fn set_lr(slf: &Bound<'_, Self>, lr: f64) -> PyResult<()> {
+    fn set_lr(slf: &Bound<'_, Self>, #[pyo3(from_py_with = crate::convert::real)] lr: f64) -> PyResult<()> {
         let mut guard = crate::errors::exclusive(slf)?;
         let this = &mut *guard;
         (|| -> PyResult<()> { this.inner.set_learning_rate(lr).map_err(nn_error) })()
@@ -811,7 +817,13 @@ pub struct PySgd {
 impl PySgd {
     #[new]
     #[pyo3(signature = (lr = 1e-3, momentum = 0.0, dampening = 0.0, weight_decay = 0.0, nesterov = false))]
-    fn new(lr: f64, momentum: f64, dampening: f64, weight_decay: f64, nesterov: bool) -> PyResult<Self> {
+    fn new(
+        #[pyo3(from_py_with = crate::convert::real)] lr: f64,
+        #[pyo3(from_py_with = crate::convert::real)] momentum: f64,
+        #[pyo3(from_py_with = crate::convert::real)] dampening: f64,
+        #[pyo3(from_py_with = crate::convert::real)] weight_decay: f64,
+        nesterov: bool,
+    ) -> PyResult<Self> {
         let config = SgdConfig::builder()
             .lr(lr)
             .momentum(momentum)
@@ -853,7 +865,7 @@ impl PySgd {
         Ok((|| -> f64 { this.inner.learning_rate() })())
     }
     #[setter]
-    fn set_lr(slf: &Bound<'_, Self>, lr: f64) -> PyResult<()> {
+    fn set_lr(slf: &Bound<'_, Self>, #[pyo3(from_py_with = crate::convert::real)] lr: f64) -> PyResult<()> {
         let mut guard = crate::errors::exclusive(slf)?;
         let this = &mut *guard;
         (|| -> PyResult<()> { this.inner.set_learning_rate(lr).map_err(nn_error) })()
@@ -885,7 +897,11 @@ impl FitReport {
     /// Rebuilds a pickled or copied report from its fields, in their order (see
     /// `metampc._pickle`).
     #[staticmethod]
-    fn _restore(loss_before: f64, loss_after: f64, steps: usize) -> Self {
+    fn _restore(
+        #[pyo3(from_py_with = crate::convert::real)] loss_before: f64,
+        #[pyo3(from_py_with = crate::convert::real)] loss_after: f64,
+        steps: usize,
+    ) -> Self {
         Self { loss_before, loss_after, steps }
     }
     fn __repr__(&self) -> String {
@@ -917,7 +933,13 @@ impl MetaStepReport {
     /// Rebuilds a pickled or copied report from its fields, in their order (see
     /// `metampc._pickle`).
     #[staticmethod]
-    fn _restore(iteration: u64, query_loss: f64, support_loss: f64, grad_norm: f64, tasks: usize) -> Self {
+    fn _restore(
+        iteration: u64,
+        #[pyo3(from_py_with = crate::convert::real)] query_loss: f64,
+        #[pyo3(from_py_with = crate::convert::real)] support_loss: f64,
+        #[pyo3(from_py_with = crate::convert::real)] grad_norm: f64,
+        tasks: usize,
+    ) -> Self {
         Self { iteration, query_loss, support_loss, grad_norm, tasks }
     }
     fn __repr__(&self) -> String {
@@ -1027,14 +1049,14 @@ impl PyMaml {
     ))]
     fn new(
         mlp: &Bound<'_, PyMlp>,
-        inner_lr: f64,
+        #[pyo3(from_py_with = crate::convert::real)] inner_lr: f64,
         inner_steps: usize,
         order: Option<&Bound<'_, PyAny>>,
         loss: Option<&Bound<'_, PyAny>>,
         support_size: usize,
         query_size: usize,
         tasks_per_batch: usize,
-        outer_lr: f64,
+        #[pyo3(from_py_with = crate::convert::real)] outer_lr: f64,
         seed: u64,
         threads: usize,
         consecutive_episode_len: Option<usize>,

@@ -71,7 +71,11 @@ impl PyRecorder {
     /// Raises:
     ///     BadInputError: If `t` or `x` is malformed, or the recording is closed.
     ///     MetampcIOError: If the file cannot be written.
-    fn state(slf: &Bound<'_, Self>, t: f64, x: &Bound<'_, PyAny>) -> PyResult<()> {
+    fn state(
+        slf: &Bound<'_, Self>,
+        #[pyo3(from_py_with = crate::convert::real)] t: f64,
+        x: &Bound<'_, PyAny>,
+    ) -> PyResult<()> {
         let guard = crate::errors::shared(slf)?;
         let this = &*guard;
         (|| -> PyResult<()> {
@@ -90,7 +94,12 @@ impl PyRecorder {
     ///     BadInputError: If `t` or `u` is malformed, or the recording is closed.
     ///     MetampcIOError: If the file cannot be written.
     #[pyo3(signature = (t, u, saturated = false))]
-    fn control(slf: &Bound<'_, Self>, t: f64, u: &Bound<'_, PyAny>, saturated: bool) -> PyResult<()> {
+    fn control(
+        slf: &Bound<'_, Self>,
+        #[pyo3(from_py_with = crate::convert::real)] t: f64,
+        u: &Bound<'_, PyAny>,
+        saturated: bool,
+    ) -> PyResult<()> {
         let guard = crate::errors::shared(slf)?;
         let this = &*guard;
         (|| -> PyResult<()> {
@@ -107,7 +116,11 @@ impl PyRecorder {
     /// Raises:
     ///     BadInputError: If `t` or `reference` is malformed, or the recording is closed.
     ///     MetampcIOError: If the file cannot be written.
-    fn reference(slf: &Bound<'_, Self>, t: f64, reference: &Bound<'_, PyAny>) -> PyResult<()> {
+    fn reference(
+        slf: &Bound<'_, Self>,
+        #[pyo3(from_py_with = crate::convert::real)] t: f64,
+        reference: &Bound<'_, PyAny>,
+    ) -> PyResult<()> {
         let guard = crate::errors::shared(slf)?;
         let this = &*guard;
         (|| -> PyResult<()> {
@@ -126,7 +139,12 @@ impl PyRecorder {
     /// Raises:
     ///     BadInputError: If an argument is malformed, or the recording is closed.
     ///     MetampcIOError: If the file cannot be written.
-    fn prediction(slf: &Bound<'_, Self>, t: f64, states: &Bound<'_, PyAny>, inputs: &Bound<'_, PyAny>) -> PyResult<()> {
+    fn prediction(
+        slf: &Bound<'_, Self>,
+        #[pyo3(from_py_with = crate::convert::real)] t: f64,
+        states: &Bound<'_, PyAny>,
+        inputs: &Bound<'_, PyAny>,
+    ) -> PyResult<()> {
         let guard = crate::errors::shared(slf)?;
         let this = &*guard;
         (|| -> PyResult<()> {

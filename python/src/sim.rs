@@ -71,12 +71,12 @@ impl PyPlantSettings {
     #[new]
     #[pyo3(signature = (*, control_rate = 50.0, substeps = 5, noise_std = None, noise_seed = 0, state_lower = None, state_upper = None))]
     fn new(
-        control_rate: f64,
+        #[pyo3(from_py_with = crate::convert::real)] control_rate: f64,
         substeps: usize,
-        noise_std: Option<Vec<f64>>,
+        #[pyo3(from_py_with = crate::convert::reals_or_none)] noise_std: Option<Vec<f64>>,
         noise_seed: u64,
-        state_lower: Option<Vec<f64>>,
-        state_upper: Option<Vec<f64>>,
+        #[pyo3(from_py_with = crate::convert::reals_or_none)] state_lower: Option<Vec<f64>>,
+        #[pyo3(from_py_with = crate::convert::reals_or_none)] state_upper: Option<Vec<f64>>,
     ) -> Self {
         Self {
             control_rate,
@@ -136,7 +136,12 @@ impl PyStepOutcome {
     /// Rebuilds a pickled or copied report from its fields, in their order (see
     /// `metampc._pickle`).
     #[staticmethod]
-    fn _restore(saturated: bool, status: PyEpisodeStatus, component: Option<usize>, value: Option<f64>) -> Self {
+    fn _restore(
+        saturated: bool,
+        status: PyEpisodeStatus,
+        component: Option<usize>,
+        #[pyo3(from_py_with = crate::convert::real_or_none)] value: Option<f64>,
+    ) -> Self {
         Self { saturated, status, component, value }
     }
     /// Whether the episode goes on.
@@ -221,13 +226,13 @@ impl PyPlant {
         cart_friction = 0.0, pole_damping = 0.0, settings = None))]
     #[allow(clippy::too_many_arguments)]
     fn rapier_cartpole(
-        cart_mass: f64,
-        pole_mass: f64,
-        half_length: f64,
-        gravity: f64,
-        force_limit: f64,
-        cart_friction: f64,
-        pole_damping: f64,
+        #[pyo3(from_py_with = crate::convert::real)] cart_mass: f64,
+        #[pyo3(from_py_with = crate::convert::real)] pole_mass: f64,
+        #[pyo3(from_py_with = crate::convert::real)] half_length: f64,
+        #[pyo3(from_py_with = crate::convert::real)] gravity: f64,
+        #[pyo3(from_py_with = crate::convert::real)] force_limit: f64,
+        #[pyo3(from_py_with = crate::convert::real)] cart_friction: f64,
+        #[pyo3(from_py_with = crate::convert::real)] pole_damping: f64,
         settings: Option<PyPlantSettings>,
     ) -> PyResult<Self> {
         let config = CartPoleConfig {
@@ -260,12 +265,12 @@ impl PyPlant {
         thrust_max = 0.29668, settings = None))]
     #[allow(clippy::too_many_arguments)]
     fn rapier_quadrotor(
-        mass: f64,
-        inertia: f64,
-        arm_length: f64,
-        gravity: f64,
-        thrust_min: f64,
-        thrust_max: f64,
+        #[pyo3(from_py_with = crate::convert::real)] mass: f64,
+        #[pyo3(from_py_with = crate::convert::real)] inertia: f64,
+        #[pyo3(from_py_with = crate::convert::real)] arm_length: f64,
+        #[pyo3(from_py_with = crate::convert::real)] gravity: f64,
+        #[pyo3(from_py_with = crate::convert::real)] thrust_min: f64,
+        #[pyo3(from_py_with = crate::convert::real)] thrust_max: f64,
         settings: Option<PyPlantSettings>,
     ) -> PyResult<Self> {
         let params = QuadrotorParams { mass, inertia, arm_length, gravity, thrust_min, thrust_max };
@@ -290,11 +295,11 @@ impl PyPlant {
     #[pyo3(signature = (*, cart_mass = 1.0, pole_mass = 0.1, half_length = 0.5, gravity = 9.81, force_limit = 10.0,
         settings = None))]
     fn analytic_cartpole(
-        cart_mass: f64,
-        pole_mass: f64,
-        half_length: f64,
-        gravity: f64,
-        force_limit: f64,
+        #[pyo3(from_py_with = crate::convert::real)] cart_mass: f64,
+        #[pyo3(from_py_with = crate::convert::real)] pole_mass: f64,
+        #[pyo3(from_py_with = crate::convert::real)] half_length: f64,
+        #[pyo3(from_py_with = crate::convert::real)] gravity: f64,
+        #[pyo3(from_py_with = crate::convert::real)] force_limit: f64,
         settings: Option<PyPlantSettings>,
     ) -> PyResult<Self> {
         let config = CartPoleConfig {
@@ -325,12 +330,12 @@ impl PyPlant {
         thrust_max = 0.29668, settings = None))]
     #[allow(clippy::too_many_arguments)]
     fn analytic_quadrotor(
-        mass: f64,
-        inertia: f64,
-        arm_length: f64,
-        gravity: f64,
-        thrust_min: f64,
-        thrust_max: f64,
+        #[pyo3(from_py_with = crate::convert::real)] mass: f64,
+        #[pyo3(from_py_with = crate::convert::real)] inertia: f64,
+        #[pyo3(from_py_with = crate::convert::real)] arm_length: f64,
+        #[pyo3(from_py_with = crate::convert::real)] gravity: f64,
+        #[pyo3(from_py_with = crate::convert::real)] thrust_min: f64,
+        #[pyo3(from_py_with = crate::convert::real)] thrust_max: f64,
         settings: Option<PyPlantSettings>,
     ) -> PyResult<Self> {
         let params = QuadrotorParams { mass, inertia, arm_length, gravity, thrust_min, thrust_max };
@@ -349,7 +354,10 @@ impl PyPlant {
     ///     BadInputError: If `settings` has a noise or box of the wrong length.
     #[staticmethod]
     #[pyo3(signature = (mu = 0.3, settings = None))]
-    fn van_der_pol(mu: f64, settings: Option<PyPlantSettings>) -> PyResult<Self> {
+    fn van_der_pol(
+        #[pyo3(from_py_with = crate::convert::real)] mu: f64,
+        settings: Option<PyPlantSettings>,
+    ) -> PyResult<Self> {
         let plant = AnalyticPlant::van_der_pol(mu, settings_or_default(settings)).map_err(sim_error)?;
         Ok(Self::wrap(Box::new(plant), "van_der_pol"))
     }
@@ -368,8 +376,8 @@ impl PyPlant {
     #[pyo3(signature = (dynamics, input_lower = None, input_upper = None, settings = None))]
     fn from_dynamics(
         dynamics: &Bound<'_, PyDynamics>,
-        input_lower: Option<Vec<f64>>,
-        input_upper: Option<Vec<f64>>,
+        #[pyo3(from_py_with = crate::convert::reals_or_none)] input_lower: Option<Vec<f64>>,
+        #[pyo3(from_py_with = crate::convert::reals_or_none)] input_upper: Option<Vec<f64>>,
         settings: Option<PyPlantSettings>,
     ) -> PyResult<Self> {
         let dynamics = crate::errors::shared(dynamics)?;
@@ -407,8 +415,8 @@ impl PyPlant {
         py: Python<'_>,
         simulator: Py<PyAny>,
         state_dim: usize,
-        input_lower: Vec<f64>,
-        input_upper: Vec<f64>,
+        #[pyo3(from_py_with = crate::convert::reals)] input_lower: Vec<f64>,
+        #[pyo3(from_py_with = crate::convert::reals)] input_upper: Vec<f64>,
         settings: Option<PyPlantSettings>,
     ) -> PyResult<Self> {
         let plant = crate::external::simulator_plant(
@@ -619,7 +627,10 @@ pub struct PyInitialStateDistribution {
 #[pymethods]
 impl PyInitialStateDistribution {
     #[new]
-    fn new(lower: Vec<f64>, upper: Vec<f64>) -> PyResult<Self> {
+    fn new(
+        #[pyo3(from_py_with = crate::convert::reals)] lower: Vec<f64>,
+        #[pyo3(from_py_with = crate::convert::reals)] upper: Vec<f64>,
+    ) -> PyResult<Self> {
         if lower.len() != upper.len() {
             return Err(bad_input(format!("upper: expected shape ({},), got ({},)", lower.len(), upper.len())));
         }

@@ -8,6 +8,7 @@ import json
 import multiprocessing as mp
 import os
 import struct
+import warnings
 
 import numpy as np
 import pytest
@@ -185,3 +186,54 @@ def test_sweep_refuses_bad_spaces_and_outputs(tmp_path):
         metampc.sweep({5: [1]})
     with pytest.raises(metampc.MetampcIOError, match="directory"):
         metampc.sweep({"vdp.trials": [1]}, experiments=["vanderpol"], output=tmp_path)
+
+
+COMPLEX_SCALARS = [0.1 + 0.5j, 0.1 + 0j, np.complex128(0.1 + 0.5j), np.complex64(0.1), np.array(0.1 + 0.5j)]
+
+
+@pytest.mark.parametrize("value", COMPLEX_SCALARS, ids=repr)
+def test_complex_scalars_are_refused_where_reals_are_expected(value):
+    """numpy's float() of a complex keeps the real part with only a ComplexWarning: each real
+    parameter refuses a complex value instead, naming what it expected and what it got."""
+    cartpole = metampc.Dynamics.cartpole_nominal()
+    calls = {
+        "Adam lr": lambda: metampc.Adam(value),
+        "Adam betas": lambda: metampc.Adam(1e-3, betas=(0.9, value)),
+        "Adam.lr =": lambda: setattr(metampc.Adam(1e-3), "lr", value),
+        "AdamConfig lr": lambda: metampc.AdamConfig(lr=value),
+        "UpdateSchedule.period": lambda: metampc.UpdateSchedule.period(value),
+        "Loss.huber": lambda: metampc.Loss.huber(value),
+        "rk4_step dt": lambda: cartpole.rk4_step(np.zeros(4), np.zeros(1), value),
+        "PlantSettings control_rate": lambda: metampc.PlantSettings(control_rate=value),
+        "PlantSettings noise_std": lambda: metampc.PlantSettings(noise_std=[0.1, value, 0.1, 0.1]),
+        "QpSettings tolerance": lambda: metampc.QpSettings(tolerance=value),
+        "Ocp dt": lambda: metampc.Ocp(4, 1, np.ones(4), np.ones(1), dt=value),
+    }
+    for what, call in calls.items():
+        with warnings.catch_warnings():
+            warnings.simplefilter("error")  # a ComplexWarning would mean it was converted
+            with pytest.raises(TypeError) as caught:
+                call()
+        message = str(caught.value)
+        assert "expected" in message and "real" in message and "complex" in message, (what, message)
+        assert type(value).__name__ in message, (what, message)
+
+
+@pytest.mark.parametrize("values", [np.array([1.0 + 1e-9j, 2.0]), np.array([1.0, 2.0], dtype=np.complex64),
+                                    [1.0, 2.0j], [[1.0 + 0j, 2.0]]], ids=repr)
+def test_complex_arrays_are_refused_where_reals_are_expected(values):
+    net = metampc.Mlp([2, 4, 1], seed=0)
+    flat = np.asarray(values).ravel()
+    for what, call in {
+        "Mlp forward": lambda: net(np.reshape(flat, (1, 2))),
+        "Mlp forward (as given)": lambda: net(values if np.ndim(values) == 2 else [list(values)]),
+        "Mlp.set_params": lambda: net.set_params(np.resize(flat, net.num_params)),
+        "Ocp state_weight": lambda: metampc.Ocp(2, 1, values if np.ndim(values) == 1 else flat, np.ones(1)),
+        "Dynamics call": lambda: metampc.Dynamics.van_der_pol(0.5)(flat),
+    }.items():
+        with warnings.catch_warnings():
+            warnings.simplefilter("error")
+            with pytest.raises((TypeError, ValueError)) as caught:
+                call()
+        message = str(caught.value)
+        assert "complex" in message and ("float64" in message or "real" in message), (what, message)
