@@ -267,9 +267,9 @@ impl PyAdapterConfig {
     #[allow(clippy::too_many_arguments)]
     fn new(
         schedule: Option<PyUpdateSchedule>,
-        epochs: Option<usize>,
-        batch_size: Option<usize>,
-        buffer_capacity: Option<usize>,
+        #[pyo3(from_py_with = crate::convert::count_or_none)] epochs: Option<usize>,
+        #[pyo3(from_py_with = crate::convert::count_or_none)] batch_size: Option<usize>,
+        #[pyo3(from_py_with = crate::convert::count_or_none)] buffer_capacity: Option<usize>,
         optimizer: Option<PyAdamConfig>,
         loss: Option<&Bound<'_, PyAny>>,
         mode: Option<PyUpdateMode>,
@@ -399,8 +399,8 @@ impl PyUpdateReport {
     fn _restore(
         #[pyo3(from_py_with = crate::convert::real)] loss_before: f64,
         #[pyo3(from_py_with = crate::convert::real)] loss_after: f64,
-        samples: usize,
-        epochs: usize,
+        #[pyo3(from_py_with = crate::convert::count)] samples: usize,
+        #[pyo3(from_py_with = crate::convert::count)] epochs: usize,
         outcome: PyUpdateOutcome,
         #[pyo3(from_py_with = crate::convert::real)] time: f64,
     ) -> Self {
@@ -494,12 +494,12 @@ impl PyAdapterStats {
     /// `metampc._pickle`).
     #[staticmethod]
     fn _restore(
-        updates: u64,
-        accepted: u64,
-        rejected_non_finite: u64,
-        rejected_worse: u64,
-        skipped_busy: u64,
-        weights_delivered: u64,
+        #[pyo3(from_py_with = crate::convert::seed)] updates: u64,
+        #[pyo3(from_py_with = crate::convert::seed)] accepted: u64,
+        #[pyo3(from_py_with = crate::convert::seed)] rejected_non_finite: u64,
+        #[pyo3(from_py_with = crate::convert::seed)] rejected_worse: u64,
+        #[pyo3(from_py_with = crate::convert::seed)] skipped_busy: u64,
+        #[pyo3(from_py_with = crate::convert::seed)] weights_delivered: u64,
     ) -> Self {
         Self { updates, accepted, rejected_non_finite, rejected_worse, skipped_busy, weights_delivered }
     }
@@ -567,7 +567,7 @@ impl PyAdapter {
         mlp: &Bound<'_, PyMlp>,
         #[pyo3(from_py_with = crate::convert::real)] dt: f64,
         config: Option<PyAdapterConfig>,
-        rows: Option<Vec<usize>>,
+        #[pyo3(from_py_with = crate::convert::counts_or_none)] rows: Option<Vec<usize>>,
     ) -> PyResult<Self> {
         let nominal = crate::errors::shared(nominal)?;
         let nominal = &*nominal;
@@ -690,7 +690,7 @@ impl PyAdapter {
     fn newest_samples<'py>(
         slf: &Bound<'_, Self>,
         py: Python<'py>,
-        k: usize,
+        #[pyo3(from_py_with = crate::convert::count)] k: usize,
     ) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyAny>)> {
         let mut guard = crate::errors::exclusive(slf)?;
         let this = &mut *guard;

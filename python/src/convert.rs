@@ -193,3 +193,62 @@ pub(crate) fn reals(obj: &Bound<'_, PyAny>) -> PyResult<Vec<f64>> {
 pub(crate) fn reals_or_none(obj: &Bound<'_, PyAny>) -> PyResult<Option<Vec<f64>>> {
     if obj.is_none() { Ok(None) } else { reals(obj).map(Some) }
 }
+
+/// Unsigned integer parameters (`#[pyo3(from_py_with = count)]` and the like): what the type
+/// accepts, but a negative or too large int is a `BadInputError` naming the range instead of
+/// pyo3's bare `OverflowError`.
+macro_rules! unsigned {
+    ($(#[$doc:meta])* $name:ident, $t:ty) => {
+        $(#[$doc])*
+        pub(crate) fn $name(obj: &Bound<'_, PyAny>) -> PyResult<$t> {
+            obj.extract::<$t>().map_err(|e| {
+                if e.is_instance_of::<pyo3::exceptions::PyOverflowError>(obj.py()) {
+                    let got = obj.repr().map(|r| r.to_string()).unwrap_or_else(|_| "?".into());
+                    bad_input(format!("expected an integer from 0 to {}, got {got}", <$t>::MAX))
+                } else {
+                    e
+                }
+            })
+        }
+    };
+}
+
+unsigned!(
+    /// A `usize`: sizes, counts, steps.
+    count,
+    usize
+);
+unsigned!(
+    /// A `u64`: seeds.
+    seed,
+    u64
+);
+unsigned!(
+    /// A `u32`: iteration limits.
+    count32,
+    u32
+);
+
+/// [`count`] or None.
+pub(crate) fn count_or_none(obj: &Bound<'_, PyAny>) -> PyResult<Option<usize>> {
+    if obj.is_none() { Ok(None) } else { count(obj).map(Some) }
+}
+
+/// [`count32`] or None.
+pub(crate) fn count32_or_none(obj: &Bound<'_, PyAny>) -> PyResult<Option<u32>> {
+    if obj.is_none() { Ok(None) } else { count32(obj).map(Some) }
+}
+
+/// A sequence of [`count`]s, e.g. layer sizes.
+pub(crate) fn counts(obj: &Bound<'_, PyAny>) -> PyResult<Vec<usize>> {
+    if obj.is_instance_of::<pyo3::types::PyString>() {
+        return Err(pyo3::exceptions::PyTypeError::new_err("expected a sequence of integers, got str"));
+    }
+    let items: Vec<Bound<'_, PyAny>> = obj.extract()?;
+    items.iter().map(count).collect()
+}
+
+/// [`counts`] or None.
+pub(crate) fn counts_or_none(obj: &Bound<'_, PyAny>) -> PyResult<Option<Vec<usize>>> {
+    if obj.is_none() { Ok(None) } else { counts(obj).map(Some) }
+}

@@ -704,7 +704,11 @@ impl PyDataset {
     ///
     /// Raises:
     ///     BadInputError: If there is no task `i`.
-    fn task<'py>(slf: &Bound<'_, Self>, py: Python<'py>, i: usize) -> PyResult<Bound<'py, PyTuple>> {
+    fn task<'py>(
+        slf: &Bound<'_, Self>,
+        py: Python<'py>,
+        #[pyo3(from_py_with = crate::convert::count)] i: usize,
+    ) -> PyResult<Bound<'py, PyTuple>> {
         let guard = crate::errors::shared(slf)?;
         let this = &*guard;
         (|| -> PyResult<Bound<'py, PyTuple>> {
@@ -733,7 +737,7 @@ impl PyDataset {
     ///
     /// Raises:
     ///     BadInputError: If there is no task `i`.
-    fn description(slf: &Bound<'_, Self>, i: usize) -> PyResult<String> {
+    fn description(slf: &Bound<'_, Self>, #[pyo3(from_py_with = crate::convert::count)] i: usize) -> PyResult<String> {
         let guard = crate::errors::shared(slf)?;
         let this = &*guard;
         (|| -> PyResult<String> {

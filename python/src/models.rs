@@ -315,10 +315,10 @@ impl PyDynamics {
     #[pyo3(signature = (f, state_dim, input_dim, jacobian = None, velocity_rows = None))]
     fn from_callable(
         f: Py<PyAny>,
-        state_dim: usize,
-        input_dim: usize,
+        #[pyo3(from_py_with = crate::convert::count)] state_dim: usize,
+        #[pyo3(from_py_with = crate::convert::count)] input_dim: usize,
         jacobian: Option<Py<PyAny>>,
-        velocity_rows: Option<Vec<usize>>,
+        #[pyo3(from_py_with = crate::convert::counts_or_none)] velocity_rows: Option<Vec<usize>>,
     ) -> PyResult<Self> {
         if state_dim == 0 {
             return Err(config_error("state_dim must be positive"));
@@ -371,7 +371,7 @@ impl PyDynamics {
         f: Py<PyAny>,
         jacobians: bool,
         cache_dir: Option<Py<PyAny>>,
-        velocity_rows: Option<Vec<usize>>,
+        #[pyo3(from_py_with = crate::convert::counts_or_none)] velocity_rows: Option<Vec<usize>>,
         compiler: Option<String>,
     ) -> PyResult<Py<PyAny>> {
         let glue = py.import("metampc.casadi")?.getattr("from_casadi")?;
@@ -404,11 +404,11 @@ impl PyDynamics {
     fn from_library(
         py: Python<'_>,
         path: std::path::PathBuf,
-        state_dim: usize,
-        input_dim: usize,
+        #[pyo3(from_py_with = crate::convert::count)] state_dim: usize,
+        #[pyo3(from_py_with = crate::convert::count)] input_dim: usize,
         function: String,
         jacobian: Option<String>,
-        velocity_rows: Option<Vec<usize>>,
+        #[pyo3(from_py_with = crate::convert::counts_or_none)] velocity_rows: Option<Vec<usize>>,
         int_width: &str,
     ) -> PyResult<Self> {
         crate::compiled::from_library(py, path, state_dim, input_dim, function, jacobian, velocity_rows, int_width)
@@ -441,11 +441,11 @@ impl PyDynamics {
     fn from_c(
         py: Python<'_>,
         source: &Bound<'_, PyAny>,
-        state_dim: usize,
-        input_dim: usize,
+        #[pyo3(from_py_with = crate::convert::count)] state_dim: usize,
+        #[pyo3(from_py_with = crate::convert::count)] input_dim: usize,
         function: String,
         jacobian: Option<String>,
-        velocity_rows: Option<Vec<usize>>,
+        #[pyo3(from_py_with = crate::convert::counts_or_none)] velocity_rows: Option<Vec<usize>>,
         int_width: &str,
         cache_dir: std::path::PathBuf,
         compiler: Option<String>,
@@ -538,7 +538,7 @@ impl PyDynamics {
         x: &Bound<'py, PyAny>,
         u: &Bound<'py, PyAny>,
         #[pyo3(from_py_with = crate::convert::real)] dt: f64,
-        substeps: usize,
+        #[pyo3(from_py_with = crate::convert::count)] substeps: usize,
     ) -> PyResult<Bound<'py, PyTuple>> {
         let mut guard = crate::errors::exclusive(slf)?;
         let this = &mut *guard;
@@ -649,7 +649,11 @@ pub struct PyResidualDynamics {
 impl PyResidualDynamics {
     #[new]
     #[pyo3(signature = (nominal, mlp, rows = None))]
-    fn new(nominal: &Bound<'_, PyDynamics>, mlp: &Bound<'_, PyMlp>, rows: Option<Vec<usize>>) -> PyResult<Self> {
+    fn new(
+        nominal: &Bound<'_, PyDynamics>,
+        mlp: &Bound<'_, PyMlp>,
+        #[pyo3(from_py_with = crate::convert::counts_or_none)] rows: Option<Vec<usize>>,
+    ) -> PyResult<Self> {
         let nominal = crate::errors::shared(nominal)?;
         let nominal = &*nominal;
         let mlp = crate::errors::shared(mlp)?;
@@ -775,7 +779,7 @@ impl PyResidualDynamics {
         x: &Bound<'py, PyAny>,
         u: &Bound<'py, PyAny>,
         #[pyo3(from_py_with = crate::convert::real)] dt: f64,
-        substeps: usize,
+        #[pyo3(from_py_with = crate::convert::count)] substeps: usize,
     ) -> PyResult<Bound<'py, PyTuple>> {
         let mut guard = crate::errors::exclusive(slf)?;
         let this = &mut *guard;

@@ -279,7 +279,7 @@ impl PyStepReport {
         failure: Option<PyQpFailure>,
         structured_failure: Option<PyQpFailure>,
         qp_form: PyQpForm,
-        qp_iterations: u32,
+        #[pyo3(from_py_with = crate::convert::count32)] qp_iterations: u32,
         timings: PyTimings,
         #[pyo3(from_py_with = crate::convert::real)] cost: f64,
     ) -> Self {
@@ -368,8 +368,8 @@ impl PySqpReport {
     fn _restore(
         status: PySqpStatus,
         failure: Option<PyQpFailure>,
-        iterations: usize,
-        qp_iterations: u32,
+        #[pyo3(from_py_with = crate::convert::count)] iterations: usize,
+        #[pyo3(from_py_with = crate::convert::count32)] qp_iterations: u32,
         #[pyo3(from_py_with = crate::convert::real)] step_norm: f64,
         #[pyo3(from_py_with = crate::convert::real)] cost: f64,
     ) -> Self {
@@ -452,7 +452,7 @@ impl PyQpSettings {
         equilibrate = None))]
     fn new(
         #[pyo3(from_py_with = crate::convert::real_or_none)] tolerance: Option<f64>,
-        max_iterations: Option<u32>,
+        #[pyo3(from_py_with = crate::convert::count32_or_none)] max_iterations: Option<u32>,
         iterative_refinement: Option<bool>,
         #[pyo3(from_py_with = crate::convert::real_or_none)] time_limit: Option<f64>,
         equilibrate: Option<bool>,
@@ -493,7 +493,7 @@ impl PyQpSettings {
         self.inner.max_iterations
     }
     #[setter]
-    fn set_max_iterations(&mut self, v: u32) {
+    fn set_max_iterations(&mut self, #[pyo3(from_py_with = crate::convert::count32)] v: u32) {
         self.inner.max_iterations = v;
     }
     /// Iterative refinement of the KKT solves (more accurate, slower).
@@ -584,7 +584,7 @@ impl PyRtiSettings {
         initial_plan: Option<PyInitialPlan>,
         qp_form: Option<PyQpForm>,
         #[pyo3(from_py_with = crate::convert::real_or_none)] sqp_tolerance: Option<f64>,
-        sqp_max_iterations: Option<usize>,
+        #[pyo3(from_py_with = crate::convert::count_or_none)] sqp_max_iterations: Option<usize>,
     ) -> PyResult<Self> {
         let d = RtiSettings::default();
         let mut inner = RtiSettings {
@@ -663,7 +663,7 @@ impl PyRtiSettings {
         self.inner.sqp_max_iterations
     }
     #[setter]
-    fn set_sqp_max_iterations(&mut self, v: usize) {
+    fn set_sqp_max_iterations(&mut self, #[pyo3(from_py_with = crate::convert::count)] v: usize) {
         self.inner.sqp_max_iterations = v;
     }
     /// Checks every setting.
@@ -788,13 +788,13 @@ impl PyOcp {
         slack_quadratic = 1e3))]
     #[allow(clippy::too_many_arguments)]
     fn new(
-        state_dim: usize,
-        input_dim: usize,
+        #[pyo3(from_py_with = crate::convert::count)] state_dim: usize,
+        #[pyo3(from_py_with = crate::convert::count)] input_dim: usize,
         state_weight: &Bound<'_, PyAny>,
         input_weight: &Bound<'_, PyAny>,
-        horizon: usize,
+        #[pyo3(from_py_with = crate::convert::count)] horizon: usize,
         #[pyo3(from_py_with = crate::convert::real)] dt: f64,
-        rk4_substeps: usize,
+        #[pyo3(from_py_with = crate::convert::count)] rk4_substeps: usize,
         terminal_weight: Option<&Bound<'_, PyAny>>,
         input_lower: Option<&Bound<'_, PyAny>>,
         input_upper: Option<&Bound<'_, PyAny>>,
@@ -1045,7 +1045,7 @@ impl PyRtiSolver {
         dynamics: &Bound<'_, PyAny>,
         settings: Option<PyRtiSettings>,
         constraint: Option<Py<PyAny>>,
-        constraint_dim: Option<usize>,
+        #[pyo3(from_py_with = crate::convert::count_or_none)] constraint_dim: Option<usize>,
     ) -> PyResult<Self> {
         let settings = settings.unwrap_or_default().inner;
         let constraint = match (constraint, constraint_dim) {

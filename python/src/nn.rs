@@ -219,7 +219,11 @@ impl PyMlp {
 impl PyMlp {
     #[new]
     #[pyo3(signature = (layer_sizes, activation = None, seed = 0))]
-    fn new(layer_sizes: Vec<usize>, activation: Option<&Bound<'_, PyAny>>, seed: u64) -> PyResult<Self> {
+    fn new(
+        #[pyo3(from_py_with = crate::convert::counts)] layer_sizes: Vec<usize>,
+        activation: Option<&Bound<'_, PyAny>>,
+        #[pyo3(from_py_with = crate::convert::seed)] seed: u64,
+    ) -> PyResult<Self> {
         let act = activation.map(activation_arg).transpose()?.unwrap_or_default();
         Ok(Self::wrap(Mlp::new(&layer_sizes, act, seed).map_err(nn_error)?))
     }
@@ -237,7 +241,7 @@ impl PyMlp {
     #[staticmethod]
     #[pyo3(signature = (layer_sizes, params, activation = None))]
     fn from_params(
-        layer_sizes: Vec<usize>,
+        #[pyo3(from_py_with = crate::convert::counts)] layer_sizes: Vec<usize>,
         params: &Bound<'_, PyAny>,
         activation: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<Self> {
@@ -553,7 +557,7 @@ impl PyMlp {
         optimizer: &Bound<'_, PyAny>,
         x: &Bound<'_, PyAny>,
         y: &Bound<'_, PyAny>,
-        steps: usize,
+        #[pyo3(from_py_with = crate::convert::count)] steps: usize,
         loss: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<FitReport> {
         let mut guard = crate::errors::exclusive(slf)?;
@@ -900,7 +904,7 @@ impl FitReport {
     fn _restore(
         #[pyo3(from_py_with = crate::convert::real)] loss_before: f64,
         #[pyo3(from_py_with = crate::convert::real)] loss_after: f64,
-        steps: usize,
+        #[pyo3(from_py_with = crate::convert::count)] steps: usize,
     ) -> Self {
         Self { loss_before, loss_after, steps }
     }
@@ -934,11 +938,11 @@ impl MetaStepReport {
     /// `metampc._pickle`).
     #[staticmethod]
     fn _restore(
-        iteration: u64,
+        #[pyo3(from_py_with = crate::convert::seed)] iteration: u64,
         #[pyo3(from_py_with = crate::convert::real)] query_loss: f64,
         #[pyo3(from_py_with = crate::convert::real)] support_loss: f64,
         #[pyo3(from_py_with = crate::convert::real)] grad_norm: f64,
-        tasks: usize,
+        #[pyo3(from_py_with = crate::convert::count)] tasks: usize,
     ) -> Self {
         Self { iteration, query_loss, support_loss, grad_norm, tasks }
     }
@@ -1050,16 +1054,16 @@ impl PyMaml {
     fn new(
         mlp: &Bound<'_, PyMlp>,
         #[pyo3(from_py_with = crate::convert::real)] inner_lr: f64,
-        inner_steps: usize,
+        #[pyo3(from_py_with = crate::convert::count)] inner_steps: usize,
         order: Option<&Bound<'_, PyAny>>,
         loss: Option<&Bound<'_, PyAny>>,
-        support_size: usize,
-        query_size: usize,
-        tasks_per_batch: usize,
+        #[pyo3(from_py_with = crate::convert::count)] support_size: usize,
+        #[pyo3(from_py_with = crate::convert::count)] query_size: usize,
+        #[pyo3(from_py_with = crate::convert::count)] tasks_per_batch: usize,
         #[pyo3(from_py_with = crate::convert::real)] outer_lr: f64,
-        seed: u64,
-        threads: usize,
-        consecutive_episode_len: Option<usize>,
+        #[pyo3(from_py_with = crate::convert::seed)] seed: u64,
+        #[pyo3(from_py_with = crate::convert::count)] threads: usize,
+        #[pyo3(from_py_with = crate::convert::count_or_none)] consecutive_episode_len: Option<usize>,
     ) -> PyResult<Self> {
         let mlp = crate::errors::shared(mlp)?;
         let mlp = &*mlp;

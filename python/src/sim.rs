@@ -72,9 +72,9 @@ impl PyPlantSettings {
     #[pyo3(signature = (*, control_rate = 50.0, substeps = 5, noise_std = None, noise_seed = 0, state_lower = None, state_upper = None))]
     fn new(
         #[pyo3(from_py_with = crate::convert::real)] control_rate: f64,
-        substeps: usize,
+        #[pyo3(from_py_with = crate::convert::count)] substeps: usize,
         #[pyo3(from_py_with = crate::convert::reals_or_none)] noise_std: Option<Vec<f64>>,
-        noise_seed: u64,
+        #[pyo3(from_py_with = crate::convert::seed)] noise_seed: u64,
         #[pyo3(from_py_with = crate::convert::reals_or_none)] state_lower: Option<Vec<f64>>,
         #[pyo3(from_py_with = crate::convert::reals_or_none)] state_upper: Option<Vec<f64>>,
     ) -> Self {
@@ -139,7 +139,7 @@ impl PyStepOutcome {
     fn _restore(
         saturated: bool,
         status: PyEpisodeStatus,
-        component: Option<usize>,
+        #[pyo3(from_py_with = crate::convert::count_or_none)] component: Option<usize>,
         #[pyo3(from_py_with = crate::convert::real_or_none)] value: Option<f64>,
     ) -> Self {
         Self { saturated, status, component, value }
@@ -414,7 +414,7 @@ impl PyPlant {
     fn from_simulator(
         py: Python<'_>,
         simulator: Py<PyAny>,
-        state_dim: usize,
+        #[pyo3(from_py_with = crate::convert::count)] state_dim: usize,
         #[pyo3(from_py_with = crate::convert::reals)] input_lower: Vec<f64>,
         #[pyo3(from_py_with = crate::convert::reals)] input_upper: Vec<f64>,
         settings: Option<PyPlantSettings>,
@@ -590,7 +590,7 @@ impl PyPlant {
     ///
     /// Raises:
     ///     TypeError: If `seed` is not an integer (OverflowError if negative).
-    fn reseed_noise(slf: &Bound<'_, Self>, seed: u64) -> PyResult<()> {
+    fn reseed_noise(slf: &Bound<'_, Self>, #[pyo3(from_py_with = crate::convert::seed)] seed: u64) -> PyResult<()> {
         let mut guard = crate::errors::exclusive(slf)?;
         let this = &mut *guard;
         (|| {
@@ -687,7 +687,11 @@ impl PyInitialStateDistribution {
     ///
     /// Raises:
     ///     TypeError: If `seed` is not an integer (OverflowError if negative).
-    fn sample<'py>(&self, py: Python<'py>, seed: u64) -> Bound<'py, PyArray1<f64>> {
+    fn sample<'py>(
+        &self,
+        py: Python<'py>,
+        #[pyo3(from_py_with = crate::convert::seed)] seed: u64,
+    ) -> Bound<'py, PyArray1<f64>> {
         to_vector(py, Trial::new(seed).initial_state(&self.inner))
     }
     fn __repr__(&self) -> String {
@@ -713,7 +717,7 @@ pub struct PyTrial {
 #[pymethods]
 impl PyTrial {
     #[new]
-    fn new(seed: u64) -> Self {
+    fn new(#[pyo3(from_py_with = crate::convert::seed)] seed: u64) -> Self {
         Self { inner: Trial::new(seed) }
     }
     /// The trial's seed.
@@ -781,7 +785,11 @@ fn sampling(count: Option<usize>, seed: u64) -> TaskSampling {
 ///     TypeError: If an argument is not an integer (OverflowError if negative).
 #[pyfunction]
 #[pyo3(signature = (count = None, seed = 0))]
-fn cartpole_tasks(py: Python<'_>, count: Option<usize>, seed: u64) -> PyResult<Vec<Bound<'_, PyDict>>> {
+fn cartpole_tasks(
+    py: Python<'_>,
+    #[pyo3(from_py_with = crate::convert::count_or_none)] count: Option<usize>,
+    #[pyo3(from_py_with = crate::convert::seed)] seed: u64,
+) -> PyResult<Vec<Bound<'_, PyDict>>> {
     tasks::cartpole_tasks(sampling(count, seed))
         .into_iter()
         .map(|p| {
@@ -810,7 +818,11 @@ fn cartpole_tasks(py: Python<'_>, count: Option<usize>, seed: u64) -> PyResult<V
 ///     TypeError: If an argument is not an integer (OverflowError if negative).
 #[pyfunction]
 #[pyo3(signature = (count = None, seed = 0))]
-fn quadrotor_tasks(py: Python<'_>, count: Option<usize>, seed: u64) -> PyResult<Vec<Bound<'_, PyDict>>> {
+fn quadrotor_tasks(
+    py: Python<'_>,
+    #[pyo3(from_py_with = crate::convert::count_or_none)] count: Option<usize>,
+    #[pyo3(from_py_with = crate::convert::seed)] seed: u64,
+) -> PyResult<Vec<Bound<'_, PyDict>>> {
     tasks::quadrotor_tasks(sampling(count, seed))
         .into_iter()
         .map(|p| {
@@ -840,7 +852,10 @@ fn quadrotor_tasks(py: Python<'_>, count: Option<usize>, seed: u64) -> PyResult<
 ///     TypeError: If an argument is not an integer (OverflowError if negative).
 #[pyfunction]
 #[pyo3(signature = (count = None, seed = 0))]
-fn van_der_pol_tasks(count: Option<usize>, seed: u64) -> Vec<f64> {
+fn van_der_pol_tasks(
+    #[pyo3(from_py_with = crate::convert::count_or_none)] count: Option<usize>,
+    #[pyo3(from_py_with = crate::convert::seed)] seed: u64,
+) -> Vec<f64> {
     tasks::van_der_pol_tasks(sampling(count, seed))
 }
 
