@@ -229,13 +229,18 @@ const WORKER_STACK: usize = 8 << 20;
 /// handler raises (Ctrl-C: `KeyboardInterrupt`), the interrupt handed to `f` is set; the
 /// computation stops at its next check (its loops ask between units of well under 100 ms) and
 /// the handler's exception is raised, whatever `f` returned. Only the main thread receives
-/// signals: from another Python thread the call runs to its end, like any Python code.
+/// signals: from another Python thread the call runs to its end, like any Python code, and
+/// the waiting thread never takes the GIL.
 pub(crate) fn detach_interruptible<T, F>(py: Python<'_>, f: F) -> PyResult<T>
 where
     F: Send + FnOnce(&dyn Interrupt) -> T,
     T: Send,
 {
     let flag = Flag::new();
+    // Python runs signal handlers on the main thread only: from another thread there is nothing
+    // to ask, and asking would only take the GIL from the threads that run.
+    let threading = py.import("threading")?;
+    let on_main = threading.call_method0("current_thread")?.is(&threading.call_method0("main_thread")?);
     let (result, signal) = py.detach(|| {
         std::thread::scope(|scope| {
             let (done, finished) = mpsc::channel::<()>();
@@ -251,7 +256,7 @@ where
             };
             let mut signal = None;
             while let Err(mpsc::RecvTimeoutError::Timeout) = finished.recv_timeout(SIGNAL_POLL) {
-                if signal.is_none() {
+                if on_main && signal.is_none() {
                     if let Err(e) = Python::attach(|py| py.check_signals()) {
                         flag.set();
                         signal = Some(e);

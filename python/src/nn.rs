@@ -12,6 +12,11 @@ use crate::convert::{Matrix, expect_rows, matrix, to_matrix, to_vector, vector};
 use crate::errors::{bad_input, config_error, nn_error};
 use crate::errors::{detach, detach_interruptible};
 
+/// `Mlp.fit`s below this many parameter-sample-steps (about a millisecond) run on the calling
+/// thread: the worker thread that makes a longer fit stop on Ctrl-C would cost more than them,
+/// and users call such fits once per control step.
+const SHORT_FIT: usize = 1 << 20;
+
 /// Hidden-layer activation of an `Mlp`. Where an activation is expected, its lower-case name
 /// (`"relu"`, `"tanh"`, `"silu"`, `"softplus"`) is accepted too.
 ///
@@ -567,12 +572,16 @@ impl PyMlp {
             let (xm, ym) = this.supervised(x, y)?;
             this.inner.architecture().check_batch(xm.rows).map_err(nn_error)?;
             let mut tuner = FineTuner::new(this.inner.architecture(), xm.rows, loss);
+            let work = steps.saturating_mul(xm.rows).saturating_mul(this.inner.architecture().num_params());
             let inner = &mut this.inner;
             let report = with_optimizer(optimizer, |opt| {
-                detach_interruptible(py, |stop| {
-                    tuner.fit_interruptible(inner, opt, Samples::new(&xm.data, &ym.data), steps, stop)
-                })?
-                .map_err(nn_error)
+                let samples = Samples::new(&xm.data, &ym.data);
+                if work < SHORT_FIT {
+                    detach(py, || tuner.fit(inner, opt, samples, steps))?.map_err(nn_error)
+                } else {
+                    detach_interruptible(py, |stop| tuner.fit_interruptible(inner, opt, samples, steps, stop))?
+                        .map_err(nn_error)
+                }
             })?;
             Ok(FitReport { loss_before: report.loss_before, loss_after: report.loss_after, steps: report.steps })
         })()
