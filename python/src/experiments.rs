@@ -15,7 +15,7 @@ use metampc::experiments::ablation;
 use metampc::experiments::dataset::{self, CollectionConfig, Dataset, TaskSamples, VanDerPolCollection};
 use metampc::experiments::metatrain::{self, MetaTrainingConfig};
 use metampc::experiments::paper::{self, PaperConfig};
-use metampc::experiments::progress::Quiet;
+use metampc::experiments::progress::{Interruptible, Quiet};
 use metampc::experiments::robots::{self, RobotExperimentConfig};
 use metampc::experiments::systems::{self, CartPoleRobot, QuadrotorRobot, QuadrotorTask};
 use metampc::experiments::vanderpol::{self, VanDerPolConfig};
@@ -28,8 +28,8 @@ use serde::de::DeserializeOwned;
 use serde_json::Value;
 
 use crate::convert::{expect_rows, matrix, to_matrix, to_vector};
-use crate::errors::detach;
 use crate::errors::{bad_input, config_error, experiment_error};
+use crate::errors::{detach, detach_interruptible};
 use crate::external::PyPlantFactory;
 use crate::mpc::PyOcp;
 use crate::nn::PyMlp;
@@ -177,8 +177,8 @@ fn run_paper<'py>(
     let cache = path_or(cache_dir);
     let progress = ProgressArg::new(py, progress, true)?;
     let sink = progress.sink();
-    let run = detach(py, || {
-        paper::run(&config, &cache, sink).map(|r| {
+    let run = detach_interruptible(py, |stop| {
+        paper::run(&config, &cache, &Interruptible { progress: sink, interrupt: stop }).map(|r| {
             let t = paper::table(&r);
             (r, t)
         })
@@ -244,7 +244,8 @@ fn meta_init<'py>(
     let cache = path_or(cache_dir);
     let progress = ProgressArg::new(py, progress, false)?;
     let sink = progress.sink();
-    let out = detach(py, || init(&config, &cache, sink))?;
+    let out =
+        detach_interruptible(py, |stop| init(&config, &cache, &Interruptible { progress: sink, interrupt: stop }))?;
     progress.finish()?;
     let (mlp, summary) = out.map_err(experiment_error)?;
     Ok((PyMlp::wrap(mlp), to_python(py, &summary)?))
@@ -277,7 +278,9 @@ fn meta_inits<'py>(
     let cache = path_or(cache_dir);
     let progress = ProgressArg::new(py, progress, false)?;
     let sink = progress.sink();
-    let inits = detach(py, || paper::meta_inits(&config, &cache, sink))?;
+    let inits = detach_interruptible(py, |stop| {
+        paper::meta_inits(&config, &cache, &Interruptible { progress: sink, interrupt: stop })
+    })?;
     progress.finish()?;
     let inits = inits.map_err(experiment_error)?;
     let d = PyDict::new(py);
@@ -313,12 +316,15 @@ fn meta_inits<'py>(
 #[pyo3(signature = (meta_init, config = None))]
 fn run_vanderpol<'py>(
     py: Python<'py>,
-    meta_init: &PyMlp,
+    meta_init: &Bound<'_, PyMlp>,
     config: Option<&Bound<'py, PyAny>>,
 ) -> PyResult<Bound<'py, PyAny>> {
+    let meta_init = crate::errors::shared(meta_init)?;
+    let meta_init = &*meta_init;
     let config = configure(VanDerPolConfig::default(), config)?;
     let mlp = meta_init.inner.clone();
-    let r = detach(py, || vanderpol::run(&config, &mlp))?.map_err(experiment_error)?;
+    let r = detach_interruptible(py, |stop| vanderpol::run_interruptible(&config, &mlp, stop))?
+        .map_err(experiment_error)?;
     to_python(py, &r)
 }
 
@@ -384,13 +390,15 @@ fn plant_factory(plant: Option<&Bound<'_, PyAny>>) -> PyResult<Option<PyPlantFac
 #[pyo3(signature = (meta_init, config = None, progress = None, *, plant = None, nominal = None, ocp = None))]
 fn run_cartpole<'py>(
     py: Python<'py>,
-    meta_init: &PyMlp,
+    meta_init: &Bound<'_, PyMlp>,
     config: Option<&Bound<'py, PyAny>>,
     progress: Option<&Bound<'py, PyAny>>,
     plant: Option<&Bound<'py, PyAny>>,
     nominal: Option<&Bound<'py, PyAny>>,
     ocp: Option<PyRef<'py, PyOcp>>,
 ) -> PyResult<Bound<'py, PyAny>> {
+    let meta_init = crate::errors::shared(meta_init)?;
+    let meta_init = &*meta_init;
     let config = configure(PaperConfig::default().cartpole, config)?;
     let robot = retargeted(CartPoleRobot, CartPoleParams::nominal(), nominal, ocp.as_deref())?;
     let factory = plant_factory(plant)?;
@@ -398,7 +406,9 @@ fn run_cartpole<'py>(
     let progress = ProgressArg::new(py, progress, false)?;
     let sink = progress.sink();
     let plants = factory.as_ref().map(|f| f as &dyn PlantFactory);
-    let r = detach(py, || robots::run_with_plants(&robot, &config, &mlp, plants, sink))?;
+    let r = detach_interruptible(py, |stop| {
+        robots::run_with_plants(&robot, &config, &mlp, plants, &Interruptible { progress: sink, interrupt: stop })
+    })?;
     progress.finish()?;
     let r = r.map_err(experiment_error)?;
     to_python(py, &r)
@@ -435,13 +445,15 @@ fn run_cartpole<'py>(
 fn run_quadrotor<'py>(
     py: Python<'py>,
     task: PyQuadrotorTask,
-    meta_init: &PyMlp,
+    meta_init: &Bound<'_, PyMlp>,
     config: Option<&Bound<'py, PyAny>>,
     progress: Option<&Bound<'py, PyAny>>,
     plant: Option<&Bound<'py, PyAny>>,
     nominal: Option<&Bound<'py, PyAny>>,
     ocp: Option<PyRef<'py, PyOcp>>,
 ) -> PyResult<Bound<'py, PyAny>> {
+    let meta_init = crate::errors::shared(meta_init)?;
+    let meta_init = &*meta_init;
     let defaults = PaperConfig::default();
     let (task, base): (QuadrotorTask, RobotExperimentConfig) = match task {
         PyQuadrotorTask::STABILIZE => (QuadrotorTask::Stabilize, defaults.quadrotor_stabilization),
@@ -454,7 +466,9 @@ fn run_quadrotor<'py>(
     let progress = ProgressArg::new(py, progress, false)?;
     let sink = progress.sink();
     let plants = factory.as_ref().map(|f| f as &dyn PlantFactory);
-    let r = detach(py, || robots::run_with_plants(&robot, &config, &mlp, plants, sink))?;
+    let r = detach_interruptible(py, |stop| {
+        robots::run_with_plants(&robot, &config, &mlp, plants, &Interruptible { progress: sink, interrupt: stop })
+    })?;
     progress.finish()?;
     let r = r.map_err(experiment_error)?;
     to_python(py, &r)
@@ -490,12 +504,14 @@ fn run_quadrotor<'py>(
 fn replay_trials<'py>(
     py: Python<'py>,
     experiment: &str,
-    meta_init: &PyMlp,
+    meta_init: &Bound<'_, PyMlp>,
     records: &Bound<'py, PyAny>,
     config: Option<&Bound<'py, PyAny>>,
     controller: &str,
     preset: &str,
 ) -> PyResult<Bound<'py, PyAny>> {
+    let meta_init = crate::errors::shared(meta_init)?;
+    let meta_init = &*meta_init;
     use metampc::adapt::Variant;
     let defaults = PaperConfig::preset(preset).map_err(experiment_error)?;
     let base = match experiment {
@@ -560,7 +576,7 @@ fn from_python_arrays(obj: &Bound<'_, PyAny>) -> PyResult<Value> {
 /// Raises:
 ///     TypeError: If `t` is not a number.
 #[pyfunction]
-fn circle_reference(py: Python<'_>, t: f64) -> Bound<'_, PyArray1<f64>> {
+fn circle_reference(py: Python<'_>, #[pyo3(from_py_with = crate::convert::real)] t: f64) -> Bound<'_, PyArray1<f64>> {
     let mut x = vec![0.0; 6];
     systems::circle_reference(t, &mut x);
     to_vector(py, x)
@@ -569,6 +585,10 @@ fn circle_reference(py: Python<'_>, t: f64) -> Bound<'_, PyArray1<f64>> {
 /// A meta-training dataset: per task, network inputs `[x; u]` and residual targets. Stored as
 /// one safetensors file (format `metampc-dataset/1`, readable with
 /// `safetensors.numpy.load_file`). `len(dataset)` is the number of tasks.
+///
+/// Threads: one Dataset serves one thread at a time. Its long calls release the GIL, so another
+/// thread calling it, or reading it, while such a call runs gets `ConcurrentUseError`; give each
+/// thread its own Dataset, or put a lock around a shared one.
 ///
 /// Arguments:
 ///     system: Which system the data are of (`"cartpole"`, `"quadrotor"`, `"vanderpol"` pick
@@ -637,8 +657,10 @@ impl PyDataset {
     ///
     /// Raises:
     ///     MetampcIOError: If the file cannot be written.
-    fn save(&self, py: Python<'_>, path: PathBuf) -> PyResult<()> {
-        detach(py, || self.inner.save(&path))?.map_err(experiment_error)
+    fn save(slf: &Bound<'_, Self>, py: Python<'_>, path: PathBuf) -> PyResult<()> {
+        let guard = crate::errors::shared(slf)?;
+        let this = &*guard;
+        (|| -> PyResult<()> { detach(py, || this.inner.save(&path))?.map_err(experiment_error) })()
     }
     /// Which system the data are of.
     #[getter]
@@ -647,22 +669,30 @@ impl PyDataset {
     }
     /// Width of an input row.
     #[getter]
-    fn input_dim(&self) -> usize {
-        self.inner.input_dim
+    fn input_dim(slf: &Bound<'_, Self>) -> PyResult<usize> {
+        let guard = crate::errors::shared(slf)?;
+        let this = &*guard;
+        Ok((|| -> usize { this.inner.input_dim })())
     }
     /// Width of a target row.
     #[getter]
-    fn target_dim(&self) -> usize {
-        self.inner.target_dim
+    fn target_dim(slf: &Bound<'_, Self>) -> PyResult<usize> {
+        let guard = crate::errors::shared(slf)?;
+        let this = &*guard;
+        Ok((|| -> usize { this.inner.target_dim })())
     }
     /// Number of tasks.
-    fn __len__(&self) -> usize {
-        self.inner.tasks.len()
+    fn __len__(slf: &Bound<'_, Self>) -> PyResult<usize> {
+        let guard = crate::errors::shared(slf)?;
+        let this = &*guard;
+        Ok((|| -> usize { this.inner.tasks.len() })())
     }
     /// Samples over all tasks.
     #[getter]
-    fn total_samples(&self) -> usize {
-        self.inner.total_samples()
+    fn total_samples(slf: &Bound<'_, Self>) -> PyResult<usize> {
+        let guard = crate::errors::shared(slf)?;
+        let this = &*guard;
+        Ok((|| -> usize { this.inner.total_samples() })())
     }
     /// One task's samples.
     ///
@@ -674,20 +704,28 @@ impl PyDataset {
     ///
     /// Raises:
     ///     BadInputError: If there is no task `i`.
-    fn task<'py>(&self, py: Python<'py>, i: usize) -> PyResult<Bound<'py, PyTuple>> {
-        let t = self
-            .inner
-            .tasks
-            .get(i)
-            .ok_or_else(|| bad_input(format!("task {i}: the dataset has {}", self.inner.tasks.len())))?;
-        let k = self.inner.samples(i);
-        PyTuple::new(
-            py,
-            [
-                to_matrix(py, t.inputs.clone(), k, self.inner.input_dim)?,
-                to_matrix(py, t.targets.clone(), k, self.inner.target_dim)?,
-            ],
-        )
+    fn task<'py>(
+        slf: &Bound<'_, Self>,
+        py: Python<'py>,
+        #[pyo3(from_py_with = crate::convert::count)] i: usize,
+    ) -> PyResult<Bound<'py, PyTuple>> {
+        let guard = crate::errors::shared(slf)?;
+        let this = &*guard;
+        (|| -> PyResult<Bound<'py, PyTuple>> {
+            let t = this
+                .inner
+                .tasks
+                .get(i)
+                .ok_or_else(|| bad_input(format!("task {i}: the dataset has {}", this.inner.tasks.len())))?;
+            let k = this.inner.samples(i);
+            PyTuple::new(
+                py,
+                [
+                    to_matrix(py, t.inputs.clone(), k, this.inner.input_dim)?,
+                    to_matrix(py, t.targets.clone(), k, this.inner.target_dim)?,
+                ],
+            )
+        })()
     }
     /// The description of one task (e.g. its physical parameters as JSON).
     ///
@@ -699,12 +737,16 @@ impl PyDataset {
     ///
     /// Raises:
     ///     BadInputError: If there is no task `i`.
-    fn description(&self, i: usize) -> PyResult<String> {
-        self.inner
-            .tasks
-            .get(i)
-            .map(|t| t.description.clone())
-            .ok_or_else(|| bad_input(format!("task {i} does not exist")))
+    fn description(slf: &Bound<'_, Self>, #[pyo3(from_py_with = crate::convert::count)] i: usize) -> PyResult<String> {
+        let guard = crate::errors::shared(slf)?;
+        let this = &*guard;
+        (|| -> PyResult<String> {
+            this.inner
+                .tasks
+                .get(i)
+                .map(|t| t.description.clone())
+                .ok_or_else(|| bad_input(format!("task {i} does not exist")))
+        })()
     }
     /// The collection settings (JSON text).
     #[getter]
@@ -713,18 +755,24 @@ impl PyDataset {
     }
     /// A hash of the dataset's contents, what the meta-training cache keys on.
     #[getter]
-    fn fingerprint(&self) -> u64 {
-        self.inner.fingerprint()
+    fn fingerprint(slf: &Bound<'_, Self>) -> PyResult<u64> {
+        let guard = crate::errors::shared(slf)?;
+        let this = &*guard;
+        Ok((|| -> u64 { this.inner.fingerprint() })())
     }
-    fn __repr__(&self) -> String {
-        format!(
-            "Dataset(system={:?}, tasks={}, samples={}, input_dim={}, target_dim={})",
-            self.inner.system,
-            self.inner.tasks.len(),
-            self.inner.total_samples(),
-            self.inner.input_dim,
-            self.inner.target_dim
-        )
+    fn __repr__(slf: &Bound<'_, Self>) -> PyResult<String> {
+        let guard = crate::errors::shared(slf)?;
+        let this = &*guard;
+        Ok((|| -> String {
+            format!(
+                "Dataset(system={:?}, tasks={}, samples={}, input_dim={}, target_dim={})",
+                this.inner.system,
+                this.inner.tasks.len(),
+                this.inner.total_samples(),
+                this.inner.input_dim,
+                this.inner.target_dim
+            )
+        })())
     }
 }
 
@@ -758,8 +806,10 @@ fn collect_cartpole_dataset(
 ) -> PyResult<PyDataset> {
     let config: CollectionConfig = configure(PaperConfig::default().cartpole_data, config)?;
     let tasks: Vec<CartPoleParams> = params_from(tasks)?.unwrap_or_else(|| tasks::cartpole_tasks(TaskSampling::Grid));
-    let d =
-        detach(py, || dataset::collect_robot(&CartPoleRobot, &tasks, &config, &Quiet))?.map_err(experiment_error)?;
+    let d = detach_interruptible(py, |stop| {
+        dataset::collect_robot(&CartPoleRobot, &tasks, &config, &Interruptible { progress: &Quiet, interrupt: stop })
+    })?
+    .map_err(experiment_error)?;
     Ok(PyDataset { inner: d })
 }
 
@@ -785,7 +835,10 @@ fn collect_quadrotor_dataset(
     let config: CollectionConfig = configure(PaperConfig::default().quadrotor_data, config)?;
     let tasks: Vec<QuadrotorParams> = params_from(tasks)?.unwrap_or_else(|| tasks::quadrotor_tasks(TaskSampling::Grid));
     let robot = QuadrotorRobot { task: QuadrotorTask::Stabilize };
-    let d = detach(py, || dataset::collect_robot(&robot, &tasks, &config, &Quiet))?.map_err(experiment_error)?;
+    let d = detach_interruptible(py, |stop| {
+        dataset::collect_robot(&robot, &tasks, &config, &Interruptible { progress: &Quiet, interrupt: stop })
+    })?
+    .map_err(experiment_error)?;
     Ok(PyDataset { inner: d })
 }
 
@@ -803,7 +856,8 @@ fn collect_quadrotor_dataset(
 #[pyo3(signature = (config = None))]
 fn collect_van_der_pol_dataset(py: Python<'_>, config: Option<&Bound<'_, PyAny>>) -> PyResult<PyDataset> {
     let config: VanDerPolCollection = configure(VanDerPolCollection::default(), config)?;
-    let d = detach(py, || dataset::collect_van_der_pol(&config))?.map_err(experiment_error)?;
+    let d = detach_interruptible(py, |stop| dataset::collect_van_der_pol_interruptible(&config, stop))?
+        .map_err(experiment_error)?;
     Ok(PyDataset { inner: d })
 }
 
@@ -835,11 +889,13 @@ fn collect_van_der_pol_dataset(py: Python<'_>, config: Option<&Bound<'_, PyAny>>
 fn meta_train<'py>(
     py: Python<'py>,
     name: &str,
-    dataset: &PyDataset,
+    dataset: &Bound<'_, PyDataset>,
     config: Option<&Bound<'py, PyAny>>,
     cache_dir: Option<PathBuf>,
     progress: Option<&Bound<'py, PyAny>>,
 ) -> PyResult<(PyMlp, Bound<'py, PyDict>)> {
+    let dataset = crate::errors::shared(dataset)?;
+    let dataset = &*dataset;
     let defaults = PaperConfig::default();
     let base: MetaTrainingConfig = match dataset.inner.system.as_str() {
         "quadrotor" => defaults.quadrotor_meta,
@@ -851,7 +907,9 @@ fn meta_train<'py>(
     let data = &dataset.inner;
     let progress = ProgressArg::new(py, progress, false)?;
     let sink = progress.sink();
-    let out = detach(py, || metatrain::meta_train(name, data, &config, &cache, sink))?;
+    let out = detach_interruptible(py, |stop| {
+        metatrain::meta_train(name, data, &config, &cache, &Interruptible { progress: sink, interrupt: stop })
+    })?;
     progress.finish()?;
     let out = out.map_err(experiment_error)?;
     let d = PyDict::new(py);
@@ -910,7 +968,9 @@ fn run_ablations<'py>(
     let cache = path_or(cache_dir);
     let progress = ProgressArg::new(py, progress, false)?;
     let sink = progress.sink();
-    let out = detach(py, || ablation::run(&config, &all, &cache, sink))?;
+    let out = detach_interruptible(py, |stop| {
+        ablation::run(&config, &all, &cache, &Interruptible { progress: sink, interrupt: stop })
+    })?;
     progress.finish()?;
     let results = out.map_err(experiment_error)?;
     let table = ablation::table(&results);

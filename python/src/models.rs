@@ -12,7 +12,7 @@ use pyo3::prelude::*;
 use pyo3::types::PyTuple;
 
 use crate::convert::{finite, matrix, to_matrix, to_vector, vector};
-use crate::errors::{bad_input, config_error, dynamics_error};
+use crate::errors::{bad_input, config_error, detach_interruptible, dynamics_error};
 use crate::nn::PyMlp;
 
 /// A model given as Python callables: `f(x, u) -> xdot` and optionally
@@ -205,6 +205,10 @@ metampc::dynamics::forward_dynamics!(impl[] for SolverModel, either);
 /// Jacobians), or your own as Python callables. Build one with the static constructors; calling
 /// it, `dynamics(x, u)`, returns `f(x, u)` of shape `(state_dim,)` (`u` may be omitted when
 /// `input_dim` is 0). SI units throughout: m, kg, s, N, rad.
+///
+/// Threads: one Dynamics serves one thread at a time. Its long calls release the GIL, so another
+/// thread calling it, or reading it, while such a call runs gets `ConcurrentUseError`; give each
+/// thread its own Dynamics, or put a lock around a shared one.
 #[pyclass(module = "metampc._metampc", name = "Dynamics")]
 #[derive(Clone)]
 pub struct PyDynamics {
@@ -224,7 +228,7 @@ impl PyDynamics {
     ///     ConfigurationError: If `mu` is not finite.
     #[staticmethod]
     #[pyo3(signature = (mu = 0.2, with_input = false))]
-    fn van_der_pol(mu: f64, with_input: bool) -> PyResult<Self> {
+    fn van_der_pol(#[pyo3(from_py_with = crate::convert::real)] mu: f64, with_input: bool) -> PyResult<Self> {
         let model = VanDerPol::new(VanDerPolParams { mu, with_input }).map_err(dynamics_error)?;
         Ok(Self { model: Model::VanDerPol(model) })
     }
@@ -242,7 +246,12 @@ impl PyDynamics {
     ///     ConfigurationError: If a parameter is out of its range or not finite.
     #[staticmethod]
     #[pyo3(signature = (cart_mass = 1.0, pole_mass = 0.1, half_length = 0.5, gravity = 9.81))]
-    fn cartpole(cart_mass: f64, pole_mass: f64, half_length: f64, gravity: f64) -> PyResult<Self> {
+    fn cartpole(
+        #[pyo3(from_py_with = crate::convert::real)] cart_mass: f64,
+        #[pyo3(from_py_with = crate::convert::real)] pole_mass: f64,
+        #[pyo3(from_py_with = crate::convert::real)] half_length: f64,
+        #[pyo3(from_py_with = crate::convert::real)] gravity: f64,
+    ) -> PyResult<Self> {
         let model =
             CartPole::new(CartPoleParams { cart_mass, pole_mass, half_length, gravity }).map_err(dynamics_error)?;
         Ok(Self { model: Model::CartPole(model) })
@@ -270,12 +279,12 @@ impl PyDynamics {
     #[staticmethod]
     #[pyo3(signature = (mass = 0.027, inertia = 1.4e-5, arm_length = 0.0397, gravity = 9.81, thrust_min = 0.05632, thrust_max = 0.29668))]
     fn quadrotor(
-        mass: f64,
-        inertia: f64,
-        arm_length: f64,
-        gravity: f64,
-        thrust_min: f64,
-        thrust_max: f64,
+        #[pyo3(from_py_with = crate::convert::real)] mass: f64,
+        #[pyo3(from_py_with = crate::convert::real)] inertia: f64,
+        #[pyo3(from_py_with = crate::convert::real)] arm_length: f64,
+        #[pyo3(from_py_with = crate::convert::real)] gravity: f64,
+        #[pyo3(from_py_with = crate::convert::real)] thrust_min: f64,
+        #[pyo3(from_py_with = crate::convert::real)] thrust_max: f64,
     ) -> PyResult<Self> {
         let params = QuadrotorParams { mass, inertia, arm_length, gravity, thrust_min, thrust_max };
         Ok(Self { model: Model::Quadrotor(Quadrotor::new(params).map_err(dynamics_error)?) })
@@ -306,10 +315,10 @@ impl PyDynamics {
     #[pyo3(signature = (f, state_dim, input_dim, jacobian = None, velocity_rows = None))]
     fn from_callable(
         f: Py<PyAny>,
-        state_dim: usize,
-        input_dim: usize,
+        #[pyo3(from_py_with = crate::convert::count)] state_dim: usize,
+        #[pyo3(from_py_with = crate::convert::count)] input_dim: usize,
         jacobian: Option<Py<PyAny>>,
-        velocity_rows: Option<Vec<usize>>,
+        #[pyo3(from_py_with = crate::convert::counts_or_none)] velocity_rows: Option<Vec<usize>>,
     ) -> PyResult<Self> {
         if state_dim == 0 {
             return Err(config_error("state_dim must be positive"));
@@ -362,7 +371,7 @@ impl PyDynamics {
         f: Py<PyAny>,
         jacobians: bool,
         cache_dir: Option<Py<PyAny>>,
-        velocity_rows: Option<Vec<usize>>,
+        #[pyo3(from_py_with = crate::convert::counts_or_none)] velocity_rows: Option<Vec<usize>>,
         compiler: Option<String>,
     ) -> PyResult<Py<PyAny>> {
         let glue = py.import("metampc.casadi")?.getattr("from_casadi")?;
@@ -395,11 +404,11 @@ impl PyDynamics {
     fn from_library(
         py: Python<'_>,
         path: std::path::PathBuf,
-        state_dim: usize,
-        input_dim: usize,
+        #[pyo3(from_py_with = crate::convert::count)] state_dim: usize,
+        #[pyo3(from_py_with = crate::convert::count)] input_dim: usize,
         function: String,
         jacobian: Option<String>,
-        velocity_rows: Option<Vec<usize>>,
+        #[pyo3(from_py_with = crate::convert::counts_or_none)] velocity_rows: Option<Vec<usize>>,
         int_width: &str,
     ) -> PyResult<Self> {
         crate::compiled::from_library(py, path, state_dim, input_dim, function, jacobian, velocity_rows, int_width)
@@ -432,11 +441,11 @@ impl PyDynamics {
     fn from_c(
         py: Python<'_>,
         source: &Bound<'_, PyAny>,
-        state_dim: usize,
-        input_dim: usize,
+        #[pyo3(from_py_with = crate::convert::count)] state_dim: usize,
+        #[pyo3(from_py_with = crate::convert::count)] input_dim: usize,
         function: String,
         jacobian: Option<String>,
-        velocity_rows: Option<Vec<usize>>,
+        #[pyo3(from_py_with = crate::convert::counts_or_none)] velocity_rows: Option<Vec<usize>>,
         int_width: &str,
         cache_dir: std::path::PathBuf,
         compiler: Option<String>,
@@ -452,28 +461,36 @@ impl PyDynamics {
 
     /// State dimension.
     #[getter]
-    fn state_dim(&self) -> usize {
-        self.model.state_dim()
+    fn state_dim(slf: &Bound<'_, Self>) -> PyResult<usize> {
+        let guard = crate::errors::shared(slf)?;
+        let this = &*guard;
+        Ok((|| -> usize { this.model.state_dim() })())
     }
     /// Input dimension.
     #[getter]
-    fn input_dim(&self) -> usize {
-        self.model.input_dim()
+    fn input_dim(slf: &Bound<'_, Self>) -> PyResult<usize> {
+        let guard = crate::errors::shared(slf)?;
+        let this = &*guard;
+        Ok((|| -> usize { this.model.input_dim() })())
     }
     /// Rows of `f` a residual network corrects by default (the accelerations).
     #[getter]
-    fn velocity_rows(&self) -> Vec<usize> {
-        self.model.velocity_rows().to_vec()
+    fn velocity_rows(slf: &Bound<'_, Self>) -> PyResult<Vec<usize>> {
+        let guard = crate::errors::shared(slf)?;
+        let this = &*guard;
+        Ok((|| -> Vec<usize> { this.model.velocity_rows().to_vec() })())
     }
     /// `f(x, u)`.
     #[pyo3(signature = (x, u = None))]
     fn __call__<'py>(
-        &mut self,
+        slf: &Bound<'_, Self>,
         py: Python<'py>,
         x: &Bound<'py, PyAny>,
         u: Option<&Bound<'py, PyAny>>,
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
-        eval_of(&mut self.model, py, x, u)
+        let mut guard = crate::errors::exclusive(slf)?;
+        let this = &mut *guard;
+        (|| -> PyResult<Bound<'py, PyArray1<f64>>> { eval_of(&mut this.model, py, x, u) })()
     }
     /// `f(x, u)` with its Jacobians.
     ///
@@ -489,12 +506,14 @@ impl PyDynamics {
     ///     SolverError: If a Python callable model raised or returned the wrong shape.
     #[pyo3(signature = (x, u = None))]
     fn jacobians<'py>(
-        &mut self,
+        slf: &Bound<'_, Self>,
         py: Python<'py>,
         x: &Bound<'py, PyAny>,
         u: Option<&Bound<'py, PyAny>>,
     ) -> PyResult<Bound<'py, PyTuple>> {
-        jacobians_of(&mut self.model, py, x, u)
+        let mut guard = crate::errors::exclusive(slf)?;
+        let this = &mut *guard;
+        (|| -> PyResult<Bound<'py, PyTuple>> { jacobians_of(&mut this.model, py, x, u) })()
     }
     /// One interval of the integrator the MPC uses: `substeps` classical RK4 steps of `dt /
     /// substeps`, with the sensitivities of the discrete map.
@@ -514,24 +533,30 @@ impl PyDynamics {
     ///     SolverError: If a Python callable model raised or returned the wrong shape.
     #[pyo3(signature = (x, u, dt, substeps = 1))]
     fn rk4_step<'py>(
-        &mut self,
+        slf: &Bound<'_, Self>,
         py: Python<'py>,
         x: &Bound<'py, PyAny>,
         u: &Bound<'py, PyAny>,
-        dt: f64,
-        substeps: usize,
+        #[pyo3(from_py_with = crate::convert::real)] dt: f64,
+        #[pyo3(from_py_with = crate::convert::count)] substeps: usize,
     ) -> PyResult<Bound<'py, PyTuple>> {
-        rk4_of(&mut self.model, py, x, Some(u), dt, substeps)
+        let mut guard = crate::errors::exclusive(slf)?;
+        let this = &mut *guard;
+        (|| -> PyResult<Bound<'py, PyTuple>> { rk4_of(&mut this.model, py, x, Some(u), dt, substeps) })()
     }
-    fn __repr__(&self) -> String {
-        let kind = match &self.model {
-            Model::VanDerPol(_) => "van_der_pol",
-            Model::CartPole(_) => "cartpole",
-            Model::Quadrotor(_) => "quadrotor",
-            Model::Callable(_) => "callable",
-            Model::Compiled(_) => "compiled",
-        };
-        format!("Dynamics.{kind}(n={}, m={})", self.model.state_dim(), self.model.input_dim())
+    fn __repr__(slf: &Bound<'_, Self>) -> PyResult<String> {
+        let guard = crate::errors::shared(slf)?;
+        let this = &*guard;
+        Ok((|| -> String {
+            let kind = match &this.model {
+                Model::VanDerPol(_) => "van_der_pol",
+                Model::CartPole(_) => "cartpole",
+                Model::Quadrotor(_) => "quadrotor",
+                Model::Callable(_) => "callable",
+                Model::Compiled(_) => "compiled",
+            };
+            format!("Dynamics.{kind}(n={}, m={})", this.model.state_dim(), this.model.input_dim())
+        })())
     }
 }
 
@@ -571,7 +596,11 @@ fn jacobians_of<'py, D: Dynamics>(
     PyTuple::new(py, [to_vector(py, f).into_any(), to_matrix(py, a, n, n)?, to_matrix(py, b, n, m)?])
 }
 
-fn rk4_of<'py, D: Dynamics>(
+/// Substeps from which `rk4_step` runs with the GIL released and stops on Ctrl-C (below, a
+/// step takes well under a millisecond and a thread per call would cost more than the step).
+const LONG_RK4: usize = 256;
+
+fn rk4_of<'py, D: Dynamics + Send>(
     model: &mut D,
     py: Python<'py>,
     x: &Bound<'py, PyAny>,
@@ -583,7 +612,13 @@ fn rk4_of<'py, D: Dynamics>(
     let (n, m) = (model.state_dim(), model.input_dim());
     let mut rk4 = Rk4::new(n, m, substeps, 1).map_err(dynamics_error)?;
     let (mut next, mut a, mut b) = (vec![0.0; n], vec![0.0; n * n], vec![0.0; n * m]);
-    rk4.step_with_sensitivities(model, &xv, &uv, dt, &mut next, &mut a, &mut b).map_err(dynamics_error)?;
+    if substeps < LONG_RK4 {
+        rk4.step_with_sensitivities(model, &xv, &uv, dt, &mut next, &mut a, &mut b).map_err(dynamics_error)?;
+    } else {
+        let out = (&mut next[..], &mut a[..], &mut b[..]);
+        detach_interruptible(py, |stop| rk4.step_with_sensitivities_interruptible(model, &xv, &uv, dt, out, stop))?
+            .map_err(dynamics_error)?;
+    }
     PyTuple::new(py, [to_vector(py, next).into_any(), to_matrix(py, a, n, n)?, to_matrix(py, b, n, m)?])
 }
 
@@ -591,6 +626,10 @@ fn rk4_of<'py, D: Dynamics>(
 /// outputs added on `rows` of the nominal derivative. The network's input is `[x; u]`, so it
 /// has `state_dim + input_dim` inputs and `len(rows)` outputs. New weights are copied in place
 /// with `set_weights`. Calling it, `residual(x, u)`, returns `f(x, u)` of shape `(state_dim,)`.
+///
+/// Threads: one ResidualDynamics serves one thread at a time. Its long calls release the GIL, so another
+/// thread calling it, or reading it, while such a call runs gets `ConcurrentUseError`; give each
+/// thread its own ResidualDynamics, or put a lock around a shared one.
 ///
 /// Arguments:
 ///     nominal: The nominal model (copied in).
@@ -610,7 +649,15 @@ pub struct PyResidualDynamics {
 impl PyResidualDynamics {
     #[new]
     #[pyo3(signature = (nominal, mlp, rows = None))]
-    fn new(nominal: &PyDynamics, mlp: &PyMlp, rows: Option<Vec<usize>>) -> PyResult<Self> {
+    fn new(
+        nominal: &Bound<'_, PyDynamics>,
+        mlp: &Bound<'_, PyMlp>,
+        #[pyo3(from_py_with = crate::convert::counts_or_none)] rows: Option<Vec<usize>>,
+    ) -> PyResult<Self> {
+        let nominal = crate::errors::shared(nominal)?;
+        let nominal = &*nominal;
+        let mlp = crate::errors::shared(mlp)?;
+        let mlp = &*mlp;
         let rows = rows.unwrap_or_else(|| nominal.model.velocity_rows().to_vec());
         let model = ResidualDynamics::new(nominal.model.clone(), mlp.inner.clone(), &rows).map_err(dynamics_error)?;
         Ok(Self { model })
@@ -622,48 +669,69 @@ impl PyResidualDynamics {
     ///
     /// Raises:
     ///     BadInputError: If `params` has the wrong length or dtype or is not finite.
-    fn set_weights(&mut self, params: &Bound<'_, PyAny>) -> PyResult<()> {
-        let p = vector(params, "params", Some(self.model.mlp().architecture().num_params()))?;
-        self.model.set_weights(&p).map_err(dynamics_error)
+    fn set_weights(slf: &Bound<'_, Self>, params: &Bound<'_, PyAny>) -> PyResult<()> {
+        let mut guard = crate::errors::exclusive(slf)?;
+        let this = &mut *guard;
+        (|| -> PyResult<()> {
+            let p = vector(params, "params", Some(this.model.mlp().architecture().num_params()))?;
+            this.model.set_weights(&p).map_err(dynamics_error)
+        })()
     }
     /// A copy of the residual network.
     #[getter]
-    fn mlp(&self) -> PyMlp {
-        PyMlp::wrap(self.model.mlp().clone())
+    fn mlp(slf: &Bound<'_, Self>) -> PyResult<PyMlp> {
+        let guard = crate::errors::shared(slf)?;
+        let this = &*guard;
+        Ok((|| -> PyMlp { PyMlp::wrap(this.model.mlp().clone()) })())
     }
     /// Rows that receive the network's outputs.
     #[getter]
-    fn rows(&self) -> Vec<usize> {
-        self.model.rows().to_vec()
+    fn rows(slf: &Bound<'_, Self>) -> PyResult<Vec<usize>> {
+        let guard = crate::errors::shared(slf)?;
+        let this = &*guard;
+        Ok((|| -> Vec<usize> { this.model.rows().to_vec() })())
     }
     /// Whether the residual is added (off: the model is the nominal one).
     #[getter]
-    fn get_residual_enabled(&self) -> bool {
-        self.model.residual_enabled()
+    fn get_residual_enabled(slf: &Bound<'_, Self>) -> PyResult<bool> {
+        let guard = crate::errors::shared(slf)?;
+        let this = &*guard;
+        Ok((|| -> bool { this.model.residual_enabled() })())
     }
     #[setter]
-    fn set_residual_enabled(&mut self, on: bool) {
-        self.model.set_residual_enabled(on);
+    fn set_residual_enabled(slf: &Bound<'_, Self>, on: bool) -> PyResult<()> {
+        let mut guard = crate::errors::exclusive(slf)?;
+        let this = &mut *guard;
+        (|| {
+            this.model.set_residual_enabled(on);
+        })();
+        Ok(())
     }
     /// State dimension.
     #[getter]
-    fn state_dim(&self) -> usize {
-        self.model.state_dim()
+    fn state_dim(slf: &Bound<'_, Self>) -> PyResult<usize> {
+        let guard = crate::errors::shared(slf)?;
+        let this = &*guard;
+        Ok((|| -> usize { this.model.state_dim() })())
     }
     /// Input dimension.
     #[getter]
-    fn input_dim(&self) -> usize {
-        self.model.input_dim()
+    fn input_dim(slf: &Bound<'_, Self>) -> PyResult<usize> {
+        let guard = crate::errors::shared(slf)?;
+        let this = &*guard;
+        Ok((|| -> usize { this.model.input_dim() })())
     }
     /// `f(x, u)`.
     #[pyo3(signature = (x, u = None))]
     fn __call__<'py>(
-        &mut self,
+        slf: &Bound<'_, Self>,
         py: Python<'py>,
         x: &Bound<'py, PyAny>,
         u: Option<&Bound<'py, PyAny>>,
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
-        eval_of(&mut self.model, py, x, u)
+        let mut guard = crate::errors::exclusive(slf)?;
+        let this = &mut *guard;
+        (|| -> PyResult<Bound<'py, PyArray1<f64>>> { eval_of(&mut this.model, py, x, u) })()
     }
     /// `f(x, u)` with its Jacobians, the network's through its input Jacobian.
     ///
@@ -679,12 +747,14 @@ impl PyResidualDynamics {
     ///     SolverError: If a Python callable nominal model raised or returned the wrong shape.
     #[pyo3(signature = (x, u = None))]
     fn jacobians<'py>(
-        &mut self,
+        slf: &Bound<'_, Self>,
         py: Python<'py>,
         x: &Bound<'py, PyAny>,
         u: Option<&Bound<'py, PyAny>>,
     ) -> PyResult<Bound<'py, PyTuple>> {
-        jacobians_of(&mut self.model, py, x, u)
+        let mut guard = crate::errors::exclusive(slf)?;
+        let this = &mut *guard;
+        (|| -> PyResult<Bound<'py, PyTuple>> { jacobians_of(&mut this.model, py, x, u) })()
     }
     /// One interval of the integrator the MPC uses: `substeps` classical RK4 steps of `dt /
     /// substeps`, with the sensitivities of the discrete map.
@@ -704,14 +774,16 @@ impl PyResidualDynamics {
     ///     SolverError: If a Python callable nominal model raised or returned the wrong shape.
     #[pyo3(signature = (x, u, dt, substeps = 1))]
     fn rk4_step<'py>(
-        &mut self,
+        slf: &Bound<'_, Self>,
         py: Python<'py>,
         x: &Bound<'py, PyAny>,
         u: &Bound<'py, PyAny>,
-        dt: f64,
-        substeps: usize,
+        #[pyo3(from_py_with = crate::convert::real)] dt: f64,
+        #[pyo3(from_py_with = crate::convert::count)] substeps: usize,
     ) -> PyResult<Bound<'py, PyTuple>> {
-        rk4_of(&mut self.model, py, x, Some(u), dt, substeps)
+        let mut guard = crate::errors::exclusive(slf)?;
+        let this = &mut *guard;
+        (|| -> PyResult<Bound<'py, PyTuple>> { rk4_of(&mut this.model, py, x, Some(u), dt, substeps) })()
     }
 }
 

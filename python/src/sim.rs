@@ -71,12 +71,12 @@ impl PyPlantSettings {
     #[new]
     #[pyo3(signature = (*, control_rate = 50.0, substeps = 5, noise_std = None, noise_seed = 0, state_lower = None, state_upper = None))]
     fn new(
-        control_rate: f64,
-        substeps: usize,
-        noise_std: Option<Vec<f64>>,
-        noise_seed: u64,
-        state_lower: Option<Vec<f64>>,
-        state_upper: Option<Vec<f64>>,
+        #[pyo3(from_py_with = crate::convert::real)] control_rate: f64,
+        #[pyo3(from_py_with = crate::convert::count)] substeps: usize,
+        #[pyo3(from_py_with = crate::convert::reals_or_none)] noise_std: Option<Vec<f64>>,
+        #[pyo3(from_py_with = crate::convert::seed)] noise_seed: u64,
+        #[pyo3(from_py_with = crate::convert::reals_or_none)] state_lower: Option<Vec<f64>>,
+        #[pyo3(from_py_with = crate::convert::reals_or_none)] state_upper: Option<Vec<f64>>,
     ) -> Self {
         Self {
             control_rate,
@@ -133,6 +133,17 @@ pub struct PyStepOutcome {
 
 #[pymethods]
 impl PyStepOutcome {
+    /// Rebuilds a pickled or copied report from its fields, in their order (see
+    /// `metampc._pickle`).
+    #[staticmethod]
+    fn _restore(
+        saturated: bool,
+        status: PyEpisodeStatus,
+        #[pyo3(from_py_with = crate::convert::count_or_none)] component: Option<usize>,
+        #[pyo3(from_py_with = crate::convert::real_or_none)] value: Option<f64>,
+    ) -> Self {
+        Self { saturated, status, component, value }
+    }
     /// Whether the episode goes on.
     #[getter]
     fn running(&self) -> bool {
@@ -168,6 +179,10 @@ fn outcome(saturated: bool, status: EpisodeStatus) -> PyStepOutcome {
 /// Pol oscillator, or any `Dynamics` integrated by RK4. Build one with the static constructors,
 /// `reset` it, then `step` it; once the episode has ended (`status` not `RUNNING`), `step`
 /// raises until the next `reset`.
+///
+/// Threads: one Plant serves one thread at a time. Its long calls release the GIL, so another
+/// thread calling it, or reading it, while such a call runs gets `ConcurrentUseError`; give each
+/// thread its own Plant, or put a lock around a shared one.
 #[pyclass(module = "metampc._metampc", name = "Plant")]
 pub struct PyPlant {
     inner: Mutex<Box<dyn Plant>>,
@@ -211,13 +226,13 @@ impl PyPlant {
         cart_friction = 0.0, pole_damping = 0.0, settings = None))]
     #[allow(clippy::too_many_arguments)]
     fn rapier_cartpole(
-        cart_mass: f64,
-        pole_mass: f64,
-        half_length: f64,
-        gravity: f64,
-        force_limit: f64,
-        cart_friction: f64,
-        pole_damping: f64,
+        #[pyo3(from_py_with = crate::convert::real)] cart_mass: f64,
+        #[pyo3(from_py_with = crate::convert::real)] pole_mass: f64,
+        #[pyo3(from_py_with = crate::convert::real)] half_length: f64,
+        #[pyo3(from_py_with = crate::convert::real)] gravity: f64,
+        #[pyo3(from_py_with = crate::convert::real)] force_limit: f64,
+        #[pyo3(from_py_with = crate::convert::real)] cart_friction: f64,
+        #[pyo3(from_py_with = crate::convert::real)] pole_damping: f64,
         settings: Option<PyPlantSettings>,
     ) -> PyResult<Self> {
         let config = CartPoleConfig {
@@ -250,12 +265,12 @@ impl PyPlant {
         thrust_max = 0.29668, settings = None))]
     #[allow(clippy::too_many_arguments)]
     fn rapier_quadrotor(
-        mass: f64,
-        inertia: f64,
-        arm_length: f64,
-        gravity: f64,
-        thrust_min: f64,
-        thrust_max: f64,
+        #[pyo3(from_py_with = crate::convert::real)] mass: f64,
+        #[pyo3(from_py_with = crate::convert::real)] inertia: f64,
+        #[pyo3(from_py_with = crate::convert::real)] arm_length: f64,
+        #[pyo3(from_py_with = crate::convert::real)] gravity: f64,
+        #[pyo3(from_py_with = crate::convert::real)] thrust_min: f64,
+        #[pyo3(from_py_with = crate::convert::real)] thrust_max: f64,
         settings: Option<PyPlantSettings>,
     ) -> PyResult<Self> {
         let params = QuadrotorParams { mass, inertia, arm_length, gravity, thrust_min, thrust_max };
@@ -280,11 +295,11 @@ impl PyPlant {
     #[pyo3(signature = (*, cart_mass = 1.0, pole_mass = 0.1, half_length = 0.5, gravity = 9.81, force_limit = 10.0,
         settings = None))]
     fn analytic_cartpole(
-        cart_mass: f64,
-        pole_mass: f64,
-        half_length: f64,
-        gravity: f64,
-        force_limit: f64,
+        #[pyo3(from_py_with = crate::convert::real)] cart_mass: f64,
+        #[pyo3(from_py_with = crate::convert::real)] pole_mass: f64,
+        #[pyo3(from_py_with = crate::convert::real)] half_length: f64,
+        #[pyo3(from_py_with = crate::convert::real)] gravity: f64,
+        #[pyo3(from_py_with = crate::convert::real)] force_limit: f64,
         settings: Option<PyPlantSettings>,
     ) -> PyResult<Self> {
         let config = CartPoleConfig {
@@ -315,12 +330,12 @@ impl PyPlant {
         thrust_max = 0.29668, settings = None))]
     #[allow(clippy::too_many_arguments)]
     fn analytic_quadrotor(
-        mass: f64,
-        inertia: f64,
-        arm_length: f64,
-        gravity: f64,
-        thrust_min: f64,
-        thrust_max: f64,
+        #[pyo3(from_py_with = crate::convert::real)] mass: f64,
+        #[pyo3(from_py_with = crate::convert::real)] inertia: f64,
+        #[pyo3(from_py_with = crate::convert::real)] arm_length: f64,
+        #[pyo3(from_py_with = crate::convert::real)] gravity: f64,
+        #[pyo3(from_py_with = crate::convert::real)] thrust_min: f64,
+        #[pyo3(from_py_with = crate::convert::real)] thrust_max: f64,
         settings: Option<PyPlantSettings>,
     ) -> PyResult<Self> {
         let params = QuadrotorParams { mass, inertia, arm_length, gravity, thrust_min, thrust_max };
@@ -339,7 +354,10 @@ impl PyPlant {
     ///     BadInputError: If `settings` has a noise or box of the wrong length.
     #[staticmethod]
     #[pyo3(signature = (mu = 0.3, settings = None))]
-    fn van_der_pol(mu: f64, settings: Option<PyPlantSettings>) -> PyResult<Self> {
+    fn van_der_pol(
+        #[pyo3(from_py_with = crate::convert::real)] mu: f64,
+        settings: Option<PyPlantSettings>,
+    ) -> PyResult<Self> {
         let plant = AnalyticPlant::van_der_pol(mu, settings_or_default(settings)).map_err(sim_error)?;
         Ok(Self::wrap(Box::new(plant), "van_der_pol"))
     }
@@ -357,11 +375,13 @@ impl PyPlant {
     #[staticmethod]
     #[pyo3(signature = (dynamics, input_lower = None, input_upper = None, settings = None))]
     fn from_dynamics(
-        dynamics: &PyDynamics,
-        input_lower: Option<Vec<f64>>,
-        input_upper: Option<Vec<f64>>,
+        dynamics: &Bound<'_, PyDynamics>,
+        #[pyo3(from_py_with = crate::convert::reals_or_none)] input_lower: Option<Vec<f64>>,
+        #[pyo3(from_py_with = crate::convert::reals_or_none)] input_upper: Option<Vec<f64>>,
         settings: Option<PyPlantSettings>,
     ) -> PyResult<Self> {
+        let dynamics = crate::errors::shared(dynamics)?;
+        let dynamics = &*dynamics;
         use metampc::dynamics::Dynamics;
         let m = dynamics.model.input_dim();
         let lower = input_lower.unwrap_or_else(|| vec![f64::NEG_INFINITY; m]);
@@ -394,9 +414,9 @@ impl PyPlant {
     fn from_simulator(
         py: Python<'_>,
         simulator: Py<PyAny>,
-        state_dim: usize,
-        input_lower: Vec<f64>,
-        input_upper: Vec<f64>,
+        #[pyo3(from_py_with = crate::convert::count)] state_dim: usize,
+        #[pyo3(from_py_with = crate::convert::reals)] input_lower: Vec<f64>,
+        #[pyo3(from_py_with = crate::convert::reals)] input_upper: Vec<f64>,
         settings: Option<PyPlantSettings>,
     ) -> PyResult<Self> {
         let plant = crate::external::simulator_plant(
@@ -413,33 +433,45 @@ impl PyPlant {
 
     /// State dimension.
     #[getter]
-    fn state_dim(&mut self) -> usize {
-        self.plant().state_dim()
+    fn state_dim(slf: &Bound<'_, Self>) -> PyResult<usize> {
+        let mut guard = crate::errors::exclusive(slf)?;
+        let this = &mut *guard;
+        Ok((|| -> usize { this.plant().state_dim() })())
     }
     /// Input dimension.
     #[getter]
-    fn input_dim(&mut self) -> usize {
-        self.plant().input_dim()
+    fn input_dim(slf: &Bound<'_, Self>) -> PyResult<usize> {
+        let mut guard = crate::errors::exclusive(slf)?;
+        let this = &mut *guard;
+        Ok((|| -> usize { this.plant().input_dim() })())
     }
     /// Actuator limits `(lower, upper)`.
     #[getter]
-    fn input_bounds<'py>(&mut self, py: Python<'py>) -> (Bound<'py, PyArray1<f64>>, Bound<'py, PyArray1<f64>>) {
-        let (lo, hi) = self.plant().input_bounds();
-        let (lo, hi) = (lo.to_vec(), hi.to_vec());
-        (to_vector(py, lo), to_vector(py, hi))
+    fn input_bounds<'py>(slf: &Bound<'_, Self>, py: Python<'py>) -> PyResult<crate::convert::VectorPair<'py>> {
+        let mut guard = crate::errors::exclusive(slf)?;
+        let this = &mut *guard;
+        Ok((|| -> (Bound<'py, PyArray1<f64>>, Bound<'py, PyArray1<f64>>) {
+            let (lo, hi) = this.plant().input_bounds();
+            let (lo, hi) = (lo.to_vec(), hi.to_vec());
+            (to_vector(py, lo), to_vector(py, hi))
+        })())
     }
     /// The plant's settings (a copy).
     #[getter]
-    fn settings(&mut self) -> PyPlantSettings {
-        let s = self.plant().settings().clone();
-        PyPlantSettings {
-            control_rate: s.control_rate,
-            substeps: s.substeps,
-            noise_std: s.noise_std,
-            noise_seed: s.noise_seed,
-            state_lower: s.state_lower,
-            state_upper: s.state_upper,
-        }
+    fn settings(slf: &Bound<'_, Self>) -> PyResult<PyPlantSettings> {
+        let mut guard = crate::errors::exclusive(slf)?;
+        let this = &mut *guard;
+        Ok((|| -> PyPlantSettings {
+            let s = this.plant().settings().clone();
+            PyPlantSettings {
+                control_rate: s.control_rate,
+                substeps: s.substeps,
+                noise_std: s.noise_std,
+                noise_seed: s.noise_seed,
+                state_lower: s.state_lower,
+                state_upper: s.state_upper,
+            }
+        })())
     }
     /// Starts an episode: the plant in state `x0` at time zero, status `RUNNING` (unless `x0` is
     /// already outside the episode box).
@@ -449,10 +481,14 @@ impl PyPlant {
     ///
     /// Raises:
     ///     BadInputError: If `x0` has the wrong shape or dtype or is not finite.
-    fn reset(&mut self, x0: &Bound<'_, PyAny>) -> PyResult<()> {
-        let n = self.plant().state_dim();
-        let x = vector(x0, "x0", Some(n))?;
-        self.plant().reset(&x).map_err(sim_error)
+    fn reset(slf: &Bound<'_, Self>, x0: &Bound<'_, PyAny>) -> PyResult<()> {
+        let mut guard = crate::errors::exclusive(slf)?;
+        let this = &mut *guard;
+        (|| -> PyResult<()> {
+            let n = this.plant().state_dim();
+            let x = vector(x0, "x0", Some(n))?;
+            this.plant().reset(&x).map_err(sim_error)
+        })()
     }
     /// Holds `u`, saturated to the actuator limits, for one control period.
     ///
@@ -465,12 +501,16 @@ impl PyPlant {
     /// Raises:
     ///     BadInputError: If `u` has the wrong shape or dtype or is not finite.
     ///     SolverError: If the episode has already ended (reset first).
-    fn step(&mut self, py: Python<'_>, u: &Bound<'_, PyAny>) -> PyResult<PyStepOutcome> {
-        let m = self.plant().input_dim();
-        let uv = vector(u, "u", Some(m))?;
-        let plant = self.plant();
-        let o = detach(py, || plant.step(&uv))?.map_err(sim_error)?;
-        Ok(outcome(o.saturated, o.status))
+    fn step(slf: &Bound<'_, Self>, py: Python<'_>, u: &Bound<'_, PyAny>) -> PyResult<PyStepOutcome> {
+        let mut guard = crate::errors::exclusive(slf)?;
+        let this = &mut *guard;
+        (|| -> PyResult<PyStepOutcome> {
+            let m = this.plant().input_dim();
+            let uv = vector(u, "u", Some(m))?;
+            let plant = this.plant();
+            let o = detach(py, || plant.step(&uv))?.map_err(sim_error)?;
+            Ok(outcome(o.saturated, o.status))
+        })()
     }
     /// Holds each row of `inputs` for one control period in turn, with the GIL released.
     ///
@@ -484,50 +524,64 @@ impl PyPlant {
     /// Raises:
     ///     BadInputError: If `inputs` has the wrong shape or dtype or a row is not finite.
     ///     SolverError: If the episode had already ended.
-    fn rollout<'py>(&mut self, py: Python<'py>, inputs: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyAny>> {
-        let (n, m) = (self.plant().state_dim(), self.plant().input_dim());
-        let us = crate::convert::matrix(inputs, "inputs", Some(m))?;
-        let plant = self.plant();
-        let states = detach(py, || {
-            let mut states = Vec::with_capacity(us.rows * n);
-            for row in us.data.chunks(m.max(1)).take(us.rows) {
-                let o = plant.step(&row[..m])?;
-                states.extend_from_slice(plant.state());
-                if !o.status.is_running() {
-                    break;
+    fn rollout<'py>(slf: &Bound<'_, Self>, py: Python<'py>, inputs: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyAny>> {
+        let mut guard = crate::errors::exclusive(slf)?;
+        let this = &mut *guard;
+        (|| -> PyResult<Bound<'py, PyAny>> {
+            let (n, m) = (this.plant().state_dim(), this.plant().input_dim());
+            let us = crate::convert::matrix(inputs, "inputs", Some(m))?;
+            let plant = this.plant();
+            let states = detach(py, || {
+                let mut states = Vec::with_capacity(us.rows * n);
+                for row in us.data.chunks(m.max(1)).take(us.rows) {
+                    let o = plant.step(&row[..m])?;
+                    states.extend_from_slice(plant.state());
+                    if !o.status.is_running() {
+                        break;
+                    }
                 }
-            }
-            Ok::<_, metampc::sim::SimError>(states)
-        })?
-        .map_err(sim_error)?;
-        let rows = states.len() / n;
-        crate::convert::to_matrix(py, states, rows, n)
+                Ok::<_, metampc::sim::SimError>(states)
+            })?
+            .map_err(sim_error)?;
+            let rows = states.len() / n;
+            crate::convert::to_matrix(py, states, rows, n)
+        })()
     }
     /// The true state.
     #[getter]
-    fn state<'py>(&mut self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
-        to_vector(py, self.plant().state().to_vec())
+    fn state<'py>(slf: &Bound<'_, Self>, py: Python<'py>) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        let mut guard = crate::errors::exclusive(slf)?;
+        let this = &mut *guard;
+        Ok((|| -> Bound<'py, PyArray1<f64>> { to_vector(py, this.plant().state().to_vec()) })())
     }
     /// What a sensor reads: the true state plus the seeded Gaussian measurement noise of the
     /// settings (none by default). Each call draws new noise.
     ///
     /// Returns:
     ///     The measurement, shape `(state_dim,)`.
-    fn measure<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyArray1<f64>>> {
-        let n = self.plant().state_dim();
-        let mut y = vec![0.0; n];
-        self.plant().measure(&mut y).map_err(sim_error)?;
-        Ok(to_vector(py, y))
+    fn measure<'py>(slf: &Bound<'_, Self>, py: Python<'py>) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        let mut guard = crate::errors::exclusive(slf)?;
+        let this = &mut *guard;
+        (|| -> PyResult<Bound<'py, PyArray1<f64>>> {
+            let n = this.plant().state_dim();
+            let mut y = vec![0.0; n];
+            this.plant().measure(&mut y).map_err(sim_error)?;
+            Ok(to_vector(py, y))
+        })()
     }
     /// Time since the last reset (s).
     #[getter]
-    fn time(&mut self) -> f64 {
-        self.plant().time()
+    fn time(slf: &Bound<'_, Self>) -> PyResult<f64> {
+        let mut guard = crate::errors::exclusive(slf)?;
+        let this = &mut *guard;
+        Ok((|| -> f64 { this.plant().time() })())
     }
     /// The episode's status.
     #[getter]
-    fn status(&mut self) -> PyStepOutcome {
-        outcome(false, self.plant().status())
+    fn status(slf: &Bound<'_, Self>) -> PyResult<PyStepOutcome> {
+        let mut guard = crate::errors::exclusive(slf)?;
+        let this = &mut *guard;
+        Ok((|| -> PyStepOutcome { outcome(false, this.plant().status()) })())
     }
     /// Restarts the measurement noise from `seed` (the experiments reseed it per trial).
     ///
@@ -536,12 +590,21 @@ impl PyPlant {
     ///
     /// Raises:
     ///     TypeError: If `seed` is not an integer (OverflowError if negative).
-    fn reseed_noise(&mut self, seed: u64) {
-        self.plant().reseed_noise(seed);
+    fn reseed_noise(slf: &Bound<'_, Self>, #[pyo3(from_py_with = crate::convert::seed)] seed: u64) -> PyResult<()> {
+        let mut guard = crate::errors::exclusive(slf)?;
+        let this = &mut *guard;
+        (|| {
+            this.plant().reseed_noise(seed);
+        })();
+        Ok(())
     }
-    fn __repr__(&mut self) -> String {
-        let kind = self.kind;
-        format!("Plant.{kind}(n={}, m={})", self.plant().state_dim(), self.plant().input_dim())
+    fn __repr__(slf: &Bound<'_, Self>) -> PyResult<String> {
+        let mut guard = crate::errors::exclusive(slf)?;
+        let this = &mut *guard;
+        Ok((|| -> String {
+            let kind = this.kind;
+            format!("Plant.{kind}(n={}, m={})", this.plant().state_dim(), this.plant().input_dim())
+        })())
     }
 }
 
@@ -564,7 +627,10 @@ pub struct PyInitialStateDistribution {
 #[pymethods]
 impl PyInitialStateDistribution {
     #[new]
-    fn new(lower: Vec<f64>, upper: Vec<f64>) -> PyResult<Self> {
+    fn new(
+        #[pyo3(from_py_with = crate::convert::reals)] lower: Vec<f64>,
+        #[pyo3(from_py_with = crate::convert::reals)] upper: Vec<f64>,
+    ) -> PyResult<Self> {
         if lower.len() != upper.len() {
             return Err(bad_input(format!("upper: expected shape ({},), got ({},)", lower.len(), upper.len())));
         }
@@ -621,7 +687,11 @@ impl PyInitialStateDistribution {
     ///
     /// Raises:
     ///     TypeError: If `seed` is not an integer (OverflowError if negative).
-    fn sample<'py>(&self, py: Python<'py>, seed: u64) -> Bound<'py, PyArray1<f64>> {
+    fn sample<'py>(
+        &self,
+        py: Python<'py>,
+        #[pyo3(from_py_with = crate::convert::seed)] seed: u64,
+    ) -> Bound<'py, PyArray1<f64>> {
         to_vector(py, Trial::new(seed).initial_state(&self.inner))
     }
     fn __repr__(&self) -> String {
@@ -647,7 +717,7 @@ pub struct PyTrial {
 #[pymethods]
 impl PyTrial {
     #[new]
-    fn new(seed: u64) -> Self {
+    fn new(#[pyo3(from_py_with = crate::convert::seed)] seed: u64) -> Self {
         Self { inner: Trial::new(seed) }
     }
     /// The trial's seed.
@@ -715,7 +785,11 @@ fn sampling(count: Option<usize>, seed: u64) -> TaskSampling {
 ///     TypeError: If an argument is not an integer (OverflowError if negative).
 #[pyfunction]
 #[pyo3(signature = (count = None, seed = 0))]
-fn cartpole_tasks(py: Python<'_>, count: Option<usize>, seed: u64) -> PyResult<Vec<Bound<'_, PyDict>>> {
+fn cartpole_tasks(
+    py: Python<'_>,
+    #[pyo3(from_py_with = crate::convert::count_or_none)] count: Option<usize>,
+    #[pyo3(from_py_with = crate::convert::seed)] seed: u64,
+) -> PyResult<Vec<Bound<'_, PyDict>>> {
     tasks::cartpole_tasks(sampling(count, seed))
         .into_iter()
         .map(|p| {
@@ -744,7 +818,11 @@ fn cartpole_tasks(py: Python<'_>, count: Option<usize>, seed: u64) -> PyResult<V
 ///     TypeError: If an argument is not an integer (OverflowError if negative).
 #[pyfunction]
 #[pyo3(signature = (count = None, seed = 0))]
-fn quadrotor_tasks(py: Python<'_>, count: Option<usize>, seed: u64) -> PyResult<Vec<Bound<'_, PyDict>>> {
+fn quadrotor_tasks(
+    py: Python<'_>,
+    #[pyo3(from_py_with = crate::convert::count_or_none)] count: Option<usize>,
+    #[pyo3(from_py_with = crate::convert::seed)] seed: u64,
+) -> PyResult<Vec<Bound<'_, PyDict>>> {
     tasks::quadrotor_tasks(sampling(count, seed))
         .into_iter()
         .map(|p| {
@@ -774,7 +852,10 @@ fn quadrotor_tasks(py: Python<'_>, count: Option<usize>, seed: u64) -> PyResult<
 ///     TypeError: If an argument is not an integer (OverflowError if negative).
 #[pyfunction]
 #[pyo3(signature = (count = None, seed = 0))]
-fn van_der_pol_tasks(count: Option<usize>, seed: u64) -> Vec<f64> {
+fn van_der_pol_tasks(
+    #[pyo3(from_py_with = crate::convert::count_or_none)] count: Option<usize>,
+    #[pyo3(from_py_with = crate::convert::seed)] seed: u64,
+) -> Vec<f64> {
     tasks::van_der_pol_tasks(sampling(count, seed))
 }
 
