@@ -22,20 +22,9 @@ import time
 from typing import Any
 
 import metampc
+from compare_inits import closed_loop  # the same MetaMLP run, beside this script
 
 META = {"cartpole": "cartpole_meta", "quadrotor": "quadrotor_meta", "quadrotor_tracking": "quadrotor_tracking_meta"}
-
-
-def closed_loop(system: str, mlp: metampc.Mlp, config: dict[str, Any]) -> dict[str, Any]:
-    """The MetaMLP's figures in the preset's experiment, started from `mlp`."""
-    controllers = [{"variant": "meta_mlp", "every_step": False}]
-    if system == "cartpole":
-        r = metampc.run_cartpole(mlp, dict(config["cartpole"], controllers=controllers))["controllers"][0]
-        return {"success": r["success_rate"], "time": r["time_to_stabilize"]["mean"]}
-    experiment = "quadrotor_stabilization" if system == "quadrotor" else "quadrotor_tracking"
-    task = metampc.QuadrotorTask.STABILIZE if system == "quadrotor" else metampc.QuadrotorTask.TRACK
-    r = metampc.run_quadrotor(task, mlp, dict(config[experiment], controllers=controllers))["controllers"][0]
-    return {"mean": r["mean_position_error"]["mean"], "late": r["late_error"]["mean"], "crashes": r["crashes"]}
 
 
 def main() -> int:
