@@ -468,19 +468,11 @@ impl<const W: usize> Ipm<W> {
                 self.r_c[r] = self.s[r] * self.lam[r] + self.ds_aff[r] * self.dlam_aff[r] - sigma * mu;
             }
             self.newton_direction();
-            let mut alpha = (0.995 * self.max_step()).min(1.0);
             // Mehrotra's step keeps `s, lambda > 0` but not the products centred, and without
             // that the iteration can cycle between the two bounds of an input with the
-            // complementarity stuck (module docs, "Centrality"): shorten the step until every
-            // product lies within a factor `1 / CENTRALITY` of their mean.
-            let mut centred = false;
-            for _ in 0..MAX_BACKTRACKS {
-                if self.centred_after(alpha) {
-                    centred = true;
-                    break;
-                }
-                alpha *= 0.8;
-            }
+            // complementarity stuck (module docs, "Centrality"): the step is shortened until
+            // every product lies within a factor `1 / CENTRALITY` of their mean.
+            let (mut alpha, centred) = self.centred_step();
             if !centred {
                 // No step along the corrector stays centred: the iterate has left the
                 // neighbourhood, and tiny steps would keep it there. Take a pure centring step
@@ -490,13 +482,7 @@ impl<const W: usize> Ipm<W> {
                     self.r_c[r] = self.s[r] * self.lam[r] - mu;
                 }
                 self.newton_direction();
-                alpha = (0.995 * self.max_step()).min(1.0);
-                for _ in 0..MAX_BACKTRACKS {
-                    if self.centred_after(alpha) {
-                        break;
-                    }
-                    alpha *= 0.8;
-                }
+                alpha = self.centred_step().0;
             }
             for (v, dv) in self.x.iter_mut().zip(&self.dx) {
                 axpy(v, alpha, dv);
@@ -719,6 +705,21 @@ impl<const W: usize> Ipm<W> {
             self.ds[r] = -self.r_p[r] - sign * self.step_value(var);
             self.dlam[r] = (-self.r_c[r] - self.lam[r] * self.ds[r]) / self.s[r];
         }
+    }
+
+    /// The step along the current direction: the largest in `(0, 1]` that keeps `s, lambda`
+    /// interior (times 0.995), shortened by 0.8 until [`Self::centred_after`] holds, at most
+    /// [`MAX_BACKTRACKS`] times; and whether it does.
+    #[inline(always)]
+    fn centred_step(&self) -> (f64, bool) {
+        let mut alpha = (0.995 * self.max_step()).min(1.0);
+        for _ in 0..MAX_BACKTRACKS {
+            if self.centred_after(alpha) {
+                return (alpha, true);
+            }
+            alpha *= 0.8;
+        }
+        (alpha, false)
     }
 
     /// Whether after a step `alpha` every complementarity product is within a factor
