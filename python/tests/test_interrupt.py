@@ -75,9 +75,11 @@ def interrupt_child(setup: str, call: str, wait_for=None, delay: float = 0.3):
     return latency, ran
 
 
-def assert_interrupted(setup: str, call: str, **kwargs) -> None:
-    latency, ran = interrupt_child(setup, call, **kwargs)
-    assert ran >= 0.25, f"the signal came {ran:.3f} s into the call, before it was under way"
+def assert_interrupted(setup: str, call: str, wait_for=None, delay: float = 0.3) -> None:
+    latency, ran = interrupt_child(setup, call, wait_for=wait_for, delay=delay)
+    # Under way: `wait_for()` saw the call's own output, or else the call had `delay` to start.
+    under_way = 0.25 if wait_for is None else delay
+    assert ran >= under_way, f"the signal came {ran:.3f} s into the call, before it was under way"
     assert 0.0 <= latency < TARGET, f"KeyboardInterrupt {latency:.3f} s after SIGINT (target {TARGET} s)"
 
 
@@ -101,10 +103,11 @@ def test_mlp_fit():
 
 
 def test_rk4_step_with_many_substeps():
-    # 10 000 substeps take over a second; the signal comes after 0.3 s.
+    # 10 000 substeps of a 1024-wide network are 4e10 multiply-adds, seconds even with
+    # AVX-512; the signal comes after 0.3 s.
     assert_interrupted(
         """
-        model = metampc.ResidualDynamics(metampc.Dynamics.quadrotor_nominal(), metampc.Mlp([8, 512, 512, 3], seed=0))
+        model = metampc.ResidualDynamics(metampc.Dynamics.quadrotor_nominal(), metampc.Mlp([8, 1024, 1024, 3], seed=0))
         x, u = np.array([0.3, 0.0, 0.8, 0.0, 0.1, 0.0]), np.full(2, 0.09)
         """,
         "model.rk4_step(x, u, 0.05, substeps=10000)")

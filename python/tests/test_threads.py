@@ -137,13 +137,27 @@ def assert_concurrent_use(raised, cls_name):
 
 
 def test_a_solver_shared_by_two_threads_raises_a_typed_error():
-    model = metampc.ResidualDynamics(metampc.Dynamics.quadrotor_nominal(), metampc.Mlp([8, 64, 64, 64, 3], seed=0))
     x = np.array([0.3, 0.0, 0.8, 0.0, 0.1, 0.0])
-    ocp = metampc.Ocp(6, 2, np.array([5, 0.1, 5, 0.1, 0.1, 0.1]), np.array([0.1, 0.1]), horizon=5000, dt=0.05,
-                      input_lower=np.full(2, 0.05632), input_upper=np.full(2, 0.29668))
-    solver = metampc.RtiSolver(ocp, model, metampc.RtiSettings(initial_plan=metampc.InitialPlan.ROLLOUT))
-    solver.set_reference(np.array([0, 0, 1, 0, 0, 0.0]), np.full(2, 0.0874))
-    solver.initialize(x, np.full(2, 0.09))
+
+    def make_solver(horizon: int, width: int) -> metampc.RtiSolver:
+        model = metampc.ResidualDynamics(metampc.Dynamics.quadrotor_nominal(),
+                                         metampc.Mlp([8, width, width, width, 3], seed=0))
+        ocp = metampc.Ocp(6, 2, np.array([5, 0.1, 5, 0.1, 0.1, 0.1]), np.array([0.1, 0.1]), horizon=horizon,
+                          dt=0.05, input_lower=np.full(2, 0.05632), input_upper=np.full(2, 0.29668))
+        solver = metampc.RtiSolver(ocp, model, metampc.RtiSettings(initial_plan=metampc.InitialPlan.ROLLOUT))
+        solver.set_reference(np.array([0, 0, 1, 0, 0, 0.0]), np.full(2, 0.0874))
+        solver.initialize(x, np.full(2, 0.09))
+        return solver
+
+    # A solve lasting over twice what busy_while needs, on any machine: the horizon grows to
+    # its limit (10 000 intervals), then the network widens.
+    sizes = [(2500, 64), (5000, 64), (10_000, 64), (10_000, 128), (10_000, 256), (10_000, 512)]
+    for horizon, width in sizes:
+        t0 = time.perf_counter()
+        make_solver(horizon, width).solve(x)
+        if time.perf_counter() - t0 > 1.6:
+            break
+    solver = make_solver(horizon, width)
     raised, error = busy_while(lambda: solver.solve(x), {
         "step": lambda: solver.step(x),
         "last_report": lambda: solver.last_report,
