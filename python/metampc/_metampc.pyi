@@ -1091,6 +1091,11 @@ class StepReport:
     def cost(self) -> float:
         """Cost of the returned plan."""
     @property
+    def out_of_budget(self) -> bool:
+        """Whether the step ran into `RtiSettings.step_budget`: its linearization or QP was stopped
+        at the deadline, or it ended after it.
+        """
+    @property
     def solved(self) -> bool:
         """Whether the plan is a fresh QP solution."""
 
@@ -1177,6 +1182,9 @@ class RtiSettings:
         sqp_tolerance: `solve` stops when the step's infinity norm falls below this, > 0.
             Default 1e-9.
         sqp_max_iterations: Iteration limit of `solve`, >= 1. Default 50.
+        step_budget: Compute budget of one control step (s), linearization plus QP, > 0, `inf`
+            for none: the step then stops at its deadline (the fallback plan, or a usable QP
+            iterate) and its report says `out_of_budget`. Not used by `solve`. Default `inf`.
 
     Raises:
         ConfigurationError: If a setting is out of its range, or `qp` and `offline_qp` differ in
@@ -1189,6 +1197,7 @@ class RtiSettings:
     qp_form: QpForm
     sqp_tolerance: float
     sqp_max_iterations: int
+    step_budget: float
     def __new__(
         cls,
         *,
@@ -1199,6 +1208,7 @@ class RtiSettings:
         qp_form: QpForm | None = None,
         sqp_tolerance: float | None = None,
         sqp_max_iterations: int | None = None,
+        step_budget: float | None = None,
     ) -> RtiSettings: ...
     def validate(self) -> None:
         """Checks every setting.

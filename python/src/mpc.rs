@@ -267,6 +267,9 @@ pub struct PyStepReport {
     pub timings: PyTimings,
     /// Cost of the returned plan.
     pub cost: f64,
+    /// Whether the step ran into `RtiSettings.step_budget`: its linearization or QP was stopped
+    /// at the deadline, or it ended after it.
+    pub out_of_budget: bool,
 }
 
 #[pymethods]
@@ -282,8 +285,9 @@ impl PyStepReport {
         #[pyo3(from_py_with = crate::convert::count32)] qp_iterations: u32,
         timings: PyTimings,
         #[pyo3(from_py_with = crate::convert::real)] cost: f64,
+        out_of_budget: bool,
     ) -> Self {
-        Self { status, failure, structured_failure, qp_form, qp_iterations, timings, cost }
+        Self { status, failure, structured_failure, qp_form, qp_iterations, timings, cost, out_of_budget }
     }
     /// Whether the plan is a fresh QP solution.
     #[getter]
@@ -338,6 +342,7 @@ impl From<mpc::StepReport> for PyStepReport {
                 total_us: t.total_us,
             },
             cost: r.cost,
+            out_of_budget: r.out_of_budget,
         }
     }
 }
@@ -562,6 +567,9 @@ fn py_bool(v: bool) -> &'static str {
 ///     sqp_tolerance: `solve` stops when the step's infinity norm falls below this, > 0.
 ///         Default 1e-9.
 ///     sqp_max_iterations: Iteration limit of `solve`, >= 1. Default 50.
+///     step_budget: Compute budget of one control step (s), linearization plus QP, > 0, `inf`
+///         for none: the step then stops at its deadline (the fallback plan, or a usable QP
+///         iterate) and its report says `out_of_budget`. Not used by `solve`. Default `inf`.
 ///
 /// Raises:
 ///     ConfigurationError: If a setting is out of its range, or `qp` and `offline_qp` differ in
@@ -576,7 +584,7 @@ pub struct PyRtiSettings {
 impl PyRtiSettings {
     #[new]
     #[pyo3(signature = (*, qp = None, offline_qp = None, warm_start = None, initial_plan = None, qp_form = None,
-        sqp_tolerance = None, sqp_max_iterations = None))]
+        sqp_tolerance = None, sqp_max_iterations = None, step_budget = None))]
     fn new(
         qp: Option<PyQpSettings>,
         offline_qp: Option<PyQpSettings>,
@@ -585,6 +593,7 @@ impl PyRtiSettings {
         qp_form: Option<PyQpForm>,
         #[pyo3(from_py_with = crate::convert::real_or_none)] sqp_tolerance: Option<f64>,
         #[pyo3(from_py_with = crate::convert::count_or_none)] sqp_max_iterations: Option<usize>,
+        #[pyo3(from_py_with = crate::convert::real_or_none)] step_budget: Option<f64>,
     ) -> PyResult<Self> {
         let d = RtiSettings::default();
         let mut inner = RtiSettings {
@@ -595,6 +604,7 @@ impl PyRtiSettings {
             qp_form: qp_form.map_or(d.qp_form, Into::into),
             sqp_tolerance: sqp_tolerance.unwrap_or(d.sqp_tolerance),
             sqp_max_iterations: sqp_max_iterations.unwrap_or(d.sqp_max_iterations),
+            step_budget: step_budget.unwrap_or(d.step_budget),
         };
         // One Clarabel solver serves both QPs: equilibration set on one applies to both.
         if offline_qp.is_none() {
@@ -666,6 +676,15 @@ impl PyRtiSettings {
     fn set_sqp_max_iterations(&mut self, #[pyo3(from_py_with = crate::convert::count)] v: usize) {
         self.inner.sqp_max_iterations = v;
     }
+    /// Compute budget of one control step (s); `inf` for none.
+    #[getter]
+    fn step_budget(&self) -> f64 {
+        self.inner.step_budget
+    }
+    #[setter]
+    fn set_step_budget(&mut self, #[pyo3(from_py_with = crate::convert::real)] v: f64) {
+        self.inner.step_budget = v;
+    }
     /// Checks every setting.
     ///
     /// Raises:
@@ -676,7 +695,7 @@ impl PyRtiSettings {
     fn __repr__(&self) -> String {
         format!(
             "RtiSettings(qp={}, offline_qp={}, warm_start={}, initial_plan={}, qp_form={}, sqp_tolerance={:e}, \
-             sqp_max_iterations={})",
+             sqp_max_iterations={}, step_budget={})",
             self.qp().__repr__(),
             self.offline_qp().__repr__(),
             warm_start_name(self.inner.warm_start),
@@ -687,7 +706,8 @@ impl PyRtiSettings {
             },
             qp_form_name(self.inner.qp_form),
             self.inner.sqp_tolerance,
-            self.inner.sqp_max_iterations
+            self.inner.sqp_max_iterations,
+            self.inner.step_budget
         )
     }
 }

@@ -213,3 +213,25 @@ def test_settings_and_bad_input():
         metampc.RtiSolver(metampc.Ocp.paper_cartpole(), "not a model")
     with pytest.raises(metampc.ConfigurationError, match=r"\(n, m\)"):
         metampc.RtiSolver(metampc.Ocp.paper_cartpole(), metampc.Dynamics.quadrotor())
+
+
+def test_a_step_budget_stops_the_step_and_says_so():
+    # A budget that fits changes nothing.
+    free, budgeted = cartpole_solver(), cartpole_solver(settings=metampc.RtiSettings(step_budget=10.0))
+    np.testing.assert_array_equal(free.step(X0), budgeted.step(X0))
+    assert not budgeted.last_report.out_of_budget and metampc.RtiSettings(step_budget=10.0).step_budget == 10.0
+    # A nanosecond: the step returns the held plan's input, with the reason and the flag.
+    starved = cartpole_solver(settings=metampc.RtiSettings(step_budget=1e-9))
+    u = starved.step(X0)
+    report = starved.last_report
+    assert report.status == metampc.SolverStatus.FALLBACK and report.failure == metampc.QpFailure.MAX_TIME
+    assert report.out_of_budget and not report.solved and np.all(np.isfinite(u))
+    assert "step_budget=inf" in repr(metampc.RtiSettings())
+    for bad in (0.0, -1.0, float("nan")):
+        with pytest.raises(metampc.ConfigurationError, match="step_budget"):
+            metampc.RtiSettings(step_budget=bad)
+    # The experiments take it in their "mpc" settings, and refuse a bad one.
+    config = metampc.paper_config()["cartpole"]
+    assert config["mpc"]["step_budget"] is None  # none: JSON has no infinity
+    with pytest.raises(metampc.ConfigurationError, match="step_budget"):
+        metampc.run_cartpole(metampc.Mlp([5, 8, 2], seed=0), {"trials": 1, "mpc": {"step_budget": -1.0}})

@@ -6,7 +6,16 @@
 //! measured state; (3) label the previous step and, when due, run or start an update. The MPC
 //! therefore uses new weights from the control step after the one that produced them (docs/protocol.md,
 //! method), in both modes.
+//!
+//! When the learned model's step falls back, the same step is solved on the nominal model from
+//! a plan held at the measured state, and the controller stays on the nominal model until new
+//! weights arrive ([`AdaptiveController::set_nominal_fallback`]). A step that fell back because
+//! it ran out of its budget ([`RtiSettings::step_budget`]) is not retried: it says nothing
+//! against the model, and the retry would have no time left.
 
+use std::time::Instant;
+
+use metampc_core::Deadline;
 use metampc_dynamics::{MechanicalSystem, ResidualDynamics};
 use metampc_mpc::{Ocp, QpFailure, RtiSettings, RtiSolver, SolverStatus, StepReport};
 use metampc_nn::Mlp;
@@ -173,7 +182,13 @@ impl<N: MechanicalSystem + Clone + 'static> AdaptiveController<N> {
     /// worker has died, [`AdaptError::WorkerStopped`](crate::AdaptError::WorkerStopped) before
     /// anything is solved; the model keeps the last good weights (see
     /// [`AdaptiveController::stop_adaptation`]).
+    ///
+    /// With [`RtiSettings::step_budget`] the budget covers the whole step up to the input:
+    /// taking up new weights, the learned model's MPC step and its retry on the nominal model
+    /// share one deadline. The adapter's work comes after the input is written and is not in it
+    /// (an inline update runs there; in background mode the hand-off is a copy).
     pub fn step(&mut self, x: &[f64], u: &mut [f64]) -> Result<ControlReport> {
+        let deadline = Deadline::after(self.solver.settings().step_budget).0;
         let mut adaptation = AdaptationEvent::default();
         if let Some(adapter) = self.adapter.as_mut() {
             let (finished, weights) = adapter.poll()?;
@@ -187,9 +202,12 @@ impl<N: MechanicalSystem + Clone + 'static> AdaptiveController<N> {
             adaptation.update = finished;
         }
         let mut model = self.model_in_use();
-        let mut mpc = self.solver.step(x, u)?;
+        let mut mpc = self.mpc_step(x, u, deadline)?;
         let mut learned_failure = None;
-        if let (SolverStatus::Fallback(why), ModelInUse::Learned, true) = (mpc.status, model, self.nominal_fallback) {
+        // A step that ran out of budget says nothing against the learned model: no retry.
+        if let (SolverStatus::Fallback(why), ModelInUse::Learned, true, false) =
+            (mpc.status, model, self.nominal_fallback, mpc.out_of_budget)
+        {
             // The learned model's plan failed: the same step on the nominal model, from a plan
             // held at the measured state (the failed plan may hold the blow-up).
             learned_failure = Some(why);
@@ -198,7 +216,7 @@ impl<N: MechanicalSystem + Clone + 'static> AdaptiveController<N> {
             self.solver.dynamics_mut().set_residual_enabled(false);
             self.u_guess.copy_from_slice(u);
             self.solver.hold(x, &self.u_guess)?;
-            mpc = self.solver.step(x, u)?;
+            mpc = self.mpc_step(x, u, deadline)?;
         }
         if let Some(adapter) = self.adapter.as_mut() {
             let event = adapter.observe(x, u)?;
@@ -208,5 +226,12 @@ impl<N: MechanicalSystem + Clone + 'static> AdaptiveController<N> {
             adaptation.update_started |= event.update_started;
         }
         Ok(ControlReport { mpc, adaptation, model, learned_failure })
+    }
+
+    fn mpc_step(&mut self, x: &[f64], u: &mut [f64], deadline: Option<Instant>) -> Result<StepReport> {
+        Ok(match deadline {
+            Some(d) => self.solver.step_by(x, u, d)?,
+            None => self.solver.step(x, u)?,
+        })
     }
 }

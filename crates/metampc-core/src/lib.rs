@@ -21,7 +21,7 @@ pub mod simd;
 
 pub use check::{InvalidSetting, LengthMismatch, NonFinite, all_finite, check_finite, check_len, copy_checked};
 pub use files::FileError;
-pub use interrupt::{Interrupt, Interrupted};
+pub use interrupt::{Deadline, Interrupt, Interrupted};
 pub use limits::LimitExceeded;
 pub use linalg::matmul;
 pub use rng::{Rng, derive_seed};

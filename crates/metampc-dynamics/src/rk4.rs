@@ -134,9 +134,9 @@ impl Rk4 {
         self.step_batch_with_sensitivities(dynamics, x, u, dt, x_next, a, b)
     }
 
-    /// [`Rk4::step_with_sensitivities`], asking `interrupt` before every substep: once it is
-    /// requested the step stops with [`DynamicsError::Interrupted`] and the outputs are not
-    /// written.
+    /// [`Rk4::step_with_sensitivities`], asking `interrupt` before every RK stage (four per
+    /// substep): once it is requested the step stops with [`DynamicsError::Interrupted`] and the
+    /// outputs are not written.
     pub fn step_with_sensitivities_interruptible<D: Dynamics + ?Sized>(
         &mut self,
         dynamics: &mut D,
@@ -205,7 +205,23 @@ impl Rk4 {
         self.sensitivities(dynamics, xs, us, dt, x_nexts, a_out, b_out, &Never)
     }
 
-    /// [`Rk4::step_batch_with_sensitivities`], asking `interrupt` before every substep.
+    /// [`Rk4::step_batch_with_sensitivities`], asking `interrupt` before every RK stage (what
+    /// the MPC's step budget stops a linearization with, one batched stage late at most); once
+    /// it is requested the step stops with [`DynamicsError::Interrupted`] and the outputs are
+    /// not written.
+    pub fn step_batch_with_sensitivities_interruptible<D: Dynamics + ?Sized>(
+        &mut self,
+        dynamics: &mut D,
+        xs: &[f64],
+        us: &[f64],
+        dt: f64,
+        (x_nexts, a_out, b_out): (&mut [f64], &mut [f64], &mut [f64]),
+        interrupt: &dyn Interrupt,
+    ) -> Result<()> {
+        self.sensitivities(dynamics, xs, us, dt, x_nexts, a_out, b_out, interrupt)
+    }
+
+    /// [`Rk4::step_batch_with_sensitivities`], asking `interrupt` before every RK stage.
     fn sensitivities<D: Dynamics + ?Sized>(
         &mut self,
         dynamics: &mut D,
@@ -226,8 +242,8 @@ impl Rk4 {
         let len = batch * n;
         self.x[..len].copy_from_slice(xs);
         for sub in 0..self.substeps {
-            interrupt.check()?;
             for stage in 0..4 {
+                interrupt.check()?;
                 let (scale, prev) = match stage {
                     0 => (0.0, None),
                     1 | 2 => (0.5 * h, Some(stage - 1)),

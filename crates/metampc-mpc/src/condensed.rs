@@ -21,7 +21,7 @@
 
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::SupportedConeT;
-use metampc_core::matmul;
+use metampc_core::{Deadline, matmul};
 
 use crate::error::{Result, check_finite};
 use crate::ocp::Ocp;
@@ -389,12 +389,12 @@ impl QpBackend for CondensedQp {
     }
 
     /// Solves for the initial-state step `dx0`; on success the step is in `self.qp.z`.
-    fn solve(&mut self, _ocp: &Ocp, _lin: &Linearization<'_>, dx0: &[f64]) -> QpOutcome {
+    fn solve(&mut self, _ocp: &Ocp, _lin: &Linearization<'_>, dx0: &[f64], deadline: Deadline) -> QpOutcome {
         self.form_vectors(dx0);
         if self.qp.is_built() && !self.qp.q.iter().chain(&self.qp.b).all(|v| v.is_finite()) {
             return QpOutcome::failed(QpFailure::NonFiniteStep, 0);
         }
-        self.qp.solve(true)
+        self.qp.solve(true, deadline)
     }
 
     /// The step from the last solution: inputs and slacks from `z`, states by the linearized

@@ -9,12 +9,24 @@
 //! inputs, the sparse QP (`sparse.rs`) every stage's states and inputs; the structured path
 //! (`riccati.rs`) poses the sparse QP of box-constrained problems and solves it by a Riccati
 //! interior-point method instead of Clarabel.
+//!
+//! Deadlines. `solve` takes the caller's deadline (the step budget of the RTI solver) and ends
+//! by the earlier of it and `time_limit` after its own start, whichever backend runs, and
+//! also when the structured path hands its QP to Clarabel: the hand-off inherits the deadline
+//! rather than starting a clock of its own. Each backend reads the clock once per
+//! interior-point iteration, so it ends at most one iteration (and, for Clarabel, its
+//! initial KKT solve) after the deadline. Clarabel reads it through its termination
+//! callback; its own `time_limit`, measured from its own start, is left infinite.
+
+use std::sync::Arc;
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::time::Instant;
 
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{
     DefaultSettings, DefaultSolution, DefaultSolver, IPSolver, SolverStatus as ClarabelStatus, SupportedConeT,
 };
-use metampc_core::InvalidSetting;
+use metampc_core::{Deadline, InvalidSetting};
 
 use crate::error::{MpcError, Result};
 use crate::ocp::Ocp;
@@ -23,7 +35,7 @@ use crate::rti::QpForm;
 
 /// `f64::INFINITY` ("no limit") as `null`, which JSON can hold where it cannot hold infinity.
 #[cfg(feature = "serde")]
-mod infinite_as_null {
+pub(crate) mod infinite_as_null {
     pub fn serialize<S: serde::Serializer>(value: &f64, s: S) -> Result<S::Ok, S::Error> {
         if value.is_finite() { s.serialize_f64(*value) } else { s.serialize_none() }
     }
@@ -93,13 +105,19 @@ impl QpSettings {
         }
         Ok(())
     }
+    /// The deadline of a solve starting now under these settings, given the caller's.
+    pub(crate) fn deadline(&self, caller: Deadline) -> Deadline {
+        Deadline::after(self.time_limit).min(caller)
+    }
+
     pub(crate) fn clarabel(&self) -> DefaultSettings<f64> {
         DefaultSettings::<f64> {
             verbose: false,
             presolve_enable: false,
             input_sparse_dropzeros: false,
             max_iter: self.max_iterations,
-            time_limit: self.time_limit,
+            // The deadline is the termination callback's (module docs, "Deadlines").
+            time_limit: f64::INFINITY,
             tol_gap_abs: self.tolerance,
             tol_gap_rel: self.tolerance,
             tol_feas: self.tolerance,
@@ -170,7 +188,7 @@ fn clarabel_outcome(
             at_limit = Some(QpLimit::Iterations);
             (None, false)
         }
-        ClarabelStatus::MaxTime if acceptable => {
+        ClarabelStatus::MaxTime | ClarabelStatus::CallbackTerminated if acceptable => {
             at_limit = Some(QpLimit::Time);
             (None, false)
         }
@@ -181,7 +199,8 @@ fn clarabel_outcome(
             (Some(QpFailure::DualInfeasible), false)
         }
         ClarabelStatus::MaxIterations => (Some(QpFailure::MaxIterations), false),
-        ClarabelStatus::MaxTime => (Some(QpFailure::MaxTime), false),
+        // The only callback is the deadline's.
+        ClarabelStatus::MaxTime | ClarabelStatus::CallbackTerminated => (Some(QpFailure::MaxTime), false),
         _ => (Some(QpFailure::Numerical), false),
     };
     if failure.is_none() {
@@ -203,9 +222,10 @@ pub(crate) trait QpBackend: Send {
     fn form(&self) -> QpForm;
     /// Writes everything that does not depend on the measured state (called in `prepare()`).
     fn build(&mut self, ocp: &Ocp, lin: &Linearization<'_>) -> Result<()>;
-    /// Embeds the initial-state step `dx0` and solves (`ocp` and `lin` are those of the last
-    /// `build`, for a backend that falls back to another form).
-    fn solve(&mut self, ocp: &Ocp, lin: &Linearization<'_>, dx0: &[f64]) -> QpOutcome;
+    /// Embeds the initial-state step `dx0` and solves by `deadline` and the time limit (module
+    /// docs, "Deadlines"; `ocp` and `lin` are those of the last `build`, for a backend that
+    /// falls back to another form).
+    fn solve(&mut self, ocp: &Ocp, lin: &Linearization<'_>, dx0: &[f64], deadline: Deadline) -> QpOutcome;
     /// The full step of the last successful solve: states `(N + 1) x n`, inputs `N x m`, slacks.
     fn step(&self, lin: &Linearization<'_>, dx0: &[f64], dx: &mut [f64], du: &mut [f64], slacks: &mut [f64]);
     /// The current settings.
@@ -286,6 +306,10 @@ pub(crate) struct ClarabelQp {
     cones: Vec<SupportedConeT<f64>>,
     solver: Option<DefaultSolver<f64>>,
     settings: QpSettings,
+    /// The current solve's deadline in nanoseconds after `epoch` (`u64::MAX`: none), read by
+    /// the termination callback.
+    deadline_ns: Arc<AtomicU64>,
+    epoch: Instant,
     /// Primal solution and row duals of the last successful solve.
     pub z: Vec<f64>,
     pub duals: Vec<f64>,
@@ -303,6 +327,8 @@ impl ClarabelQp {
             cones,
             solver: None,
             settings,
+            deadline_ns: Arc::new(AtomicU64::new(u64::MAX)),
+            epoch: Instant::now(),
             z: vec![0.0; nz],
             duals: vec![0.0; rows],
         }
@@ -326,22 +352,32 @@ impl ClarabelQp {
                 }
             }
             None => {
-                let solver =
+                let mut solver =
                     DefaultSolver::new(&self.p, &self.q, &self.a, &self.b, &self.cones, self.settings.clarabel())
                         .map_err(|e| setup(&e))?;
+                let (deadline_ns, epoch) = (Arc::clone(&self.deadline_ns), self.epoch);
+                solver.set_termination_callback(move |_| {
+                    let ns = deadline_ns.load(Ordering::Relaxed);
+                    ns != u64::MAX && epoch.elapsed().as_nanos() >= u128::from(ns)
+                });
                 self.solver = Some(solver);
             }
         }
         Ok(())
     }
 
-    /// Writes `b` (and, with `with_q`, `q`) into the solver and solves; a usable solution is
-    /// copied into `z` and `duals`.
-    pub fn solve(&mut self, with_q: bool) -> QpOutcome {
+    /// Writes `b` (and, with `with_q`, `q`) into the solver and solves by `deadline` and the
+    /// time limit; a usable solution is copied into `z` and `duals`.
+    pub fn solve(&mut self, with_q: bool, deadline: Deadline) -> QpOutcome {
         let fail = |failure| QpOutcome::failed(failure, 0);
         let Some(solver) = self.solver.as_mut() else {
             return fail(QpFailure::NotPrepared);
         };
+        let ns = match self.settings.deadline(deadline).0 {
+            Some(d) => u64::try_from(d.saturating_duration_since(self.epoch).as_nanos()).unwrap_or(u64::MAX - 1),
+            None => u64::MAX,
+        };
+        self.deadline_ns.store(ns, Ordering::Relaxed);
         if (with_q && solver.update_q(&self.q).is_err()) || solver.update_b(&self.b).is_err() {
             return fail(QpFailure::Numerical);
         }

@@ -95,6 +95,10 @@ pub struct StepReport {
     pub timings: Timings,
     /// Cost of the returned plan (stage, terminal and slack terms).
     pub cost: f64,
+    /// Whether the step ran into [`RtiSettings::step_budget`](crate::RtiSettings::step_budget):
+    /// its linearization or QP was stopped at the deadline, or it ended after it.
+    #[cfg_attr(feature = "serde", serde(default))]
+    pub out_of_budget: bool,
 }
 
 /// Why [`RtiSolver::solve`](crate::RtiSolver::solve) stopped.

@@ -78,11 +78,10 @@
 //! docs/decisions.md, "Box-constrained QPs go to a Riccati interior-point method".
 
 use metampc_core::simd::{Kernel, active_path, run_on};
-use metampc_core::{InvalidSetting, NonFinite};
+use metampc_core::{Deadline, InvalidSetting, NonFinite};
 
 use crate::error::{MpcError, Result, check_finite};
 use crate::ocp::Ocp;
-use std::time::Instant;
 
 use crate::qp::{ACCEPTABLE_FACTOR, BoundRow, Linearization, QpBackend, QpOutcome, QpSettings};
 use crate::report::{QpFailure, QpLimit};
@@ -134,13 +133,14 @@ struct IpmRun<'a, const W: usize> {
     ipm: &'a mut Ipm<W>,
     dx0: &'a [f64],
     settings: &'a QpSettings,
+    deadline: Deadline,
 }
 
 impl<const W: usize> Kernel for IpmRun<'_, W> {
     type Output = IpmResult;
     #[inline(always)]
     fn run(self) -> IpmResult {
-        self.ipm.solve_inner(self.dx0, self.settings)
+        self.ipm.solve_inner(self.dx0, self.settings, self.deadline)
     }
 }
 
@@ -382,12 +382,12 @@ impl<const W: usize> Ipm<W> {
     /// Runs the interior-point method from a cold start, compiled for the active instruction
     /// set (the loops are plain multiplies and adds in a fixed order, so every path gives the
     /// same bits); on success the iterates hold the solution. Returns the iteration count.
-    fn solve(&mut self, dx0: &[f64], settings: &QpSettings) -> IpmResult {
-        run_on(active_path(), IpmRun { ipm: self, dx0, settings })
+    fn solve(&mut self, dx0: &[f64], settings: &QpSettings, deadline: Deadline) -> IpmResult {
+        run_on(active_path(), IpmRun { ipm: self, dx0, settings, deadline })
     }
 
     #[inline(always)]
-    fn solve_inner(&mut self, dx0: &[f64], settings: &QpSettings) -> IpmResult {
+    fn solve_inner(&mut self, dx0: &[f64], settings: &QpSettings, deadline: Deadline) -> IpmResult {
         let n = self.n;
         for row in self.x.iter_mut().chain(&mut self.u).chain(&mut self.pi) {
             *row = [0.0; W];
@@ -410,7 +410,6 @@ impl<const W: usize> Ipm<W> {
         // leaves 1e-4 N, `tol^2` 3e-9 N.
         let mu_tol = (tol * tol).max(1e-14) * kappa;
         let acceptable_tol = ACCEPTABLE_FACTOR * tol;
-        let started = settings.time_limit.is_finite().then(Instant::now);
         let nb = self.bounds.len().max(1) as f64;
         let mut iteration = 0;
         loop {
@@ -433,14 +432,12 @@ impl<const W: usize> Ipm<W> {
                     Err((IpmFailure::MaxIterations, iteration))
                 };
             }
-            if let Some(t0) = started {
-                if t0.elapsed().as_secs_f64() >= settings.time_limit {
-                    return if acceptable {
-                        Ok((IpmStop::Limit(QpLimit::Time), iteration))
-                    } else {
-                        Err((IpmFailure::MaxTime, iteration))
-                    };
-                }
+            if deadline.passed() {
+                return if acceptable {
+                    Ok((IpmStop::Limit(QpLimit::Time), iteration))
+                } else {
+                    Err((IpmFailure::MaxTime, iteration))
+                };
             }
             self.barrier_diagonal();
             if !self.factorize() {
@@ -960,10 +957,12 @@ impl QpBackend for RiccatiQp {
         Ok(())
     }
 
-    fn solve(&mut self, ocp: &Ocp, lin: &Linearization<'_>, dx0: &[f64]) -> QpOutcome {
+    fn solve(&mut self, ocp: &Ocp, lin: &Linearization<'_>, dx0: &[f64], deadline: Deadline) -> QpOutcome {
         self.used_fallback = false;
         let settings = self.settings;
-        match with_ipm!(&mut self.ipm, ipm => ipm.solve(dx0, &settings)) {
+        // One deadline for the structured path and its hand-off (qp.rs, "Deadlines").
+        let deadline = settings.deadline(deadline);
+        match with_ipm!(&mut self.ipm, ipm => ipm.solve(dx0, &settings, deadline)) {
             Ok((stop, iterations)) => QpOutcome {
                 inaccurate: stop == IpmStop::Inaccurate,
                 at_limit: match stop {
@@ -982,7 +981,7 @@ impl QpBackend for RiccatiQp {
                 self.used_fallback = true;
                 self.fallbacks += 1;
                 let outcome = match self.fallback.build(ocp, lin) {
-                    Ok(()) => self.fallback.solve(ocp, lin, dx0),
+                    Ok(()) => self.fallback.solve(ocp, lin, dx0, deadline),
                     Err(_) => QpOutcome::failed(QpFailure::Numerical, 0),
                 };
                 let structured_failure = Some(match why {

@@ -9,11 +9,24 @@
 //! `ub_k = u_{k+1}`) and repeats the last stage. When a QP fails, the plan returned is that
 //! shifted previous plan with its inputs clamped to the box, and the status says why: a
 //! controller always gets a finite input.
+//!
+//! Step budget. [`RtiSettings::step_budget`] bounds the compute of one control step: the
+//! linearization and the QP of `prepare()` plus `feedback()` (the time between the two, while
+//! the caller waits for the measurement, does not count). The linearization asks the clock
+//! before every RK stage and stops at the deadline; the QP gets what is left as its deadline
+//! (`qp.rs`, "Deadlines"), and so does the retry from a held plan. A step whose linearization
+//! did not finish, or whose QP was not usable at the deadline, returns the fallback plan
+//! with [`QpFailure::MaxTime`]; a QP stopped at a usable iterate returns it with
+//! [`SolverStatus::Acceptable`]. Either way [`StepReport::out_of_budget`] says the budget
+//! ran out. A step ends at most one batched RK stage or one QP iteration after its deadline;
+//! `tests/deadline.rs` measures that margin on every QP form. [`RtiSolver::step_by`] takes an
+//! absolute deadline instead, for a caller that spends part of its step elsewhere (the
+//! adaptive controller retrying on the nominal model within the same budget).
 
 use std::time::Instant;
 
-use metampc_core::InvalidSetting;
-use metampc_dynamics::{Dynamics, Rk4};
+use metampc_core::{Deadline, InvalidSetting};
+use metampc_dynamics::{Dynamics, DynamicsError, Rk4};
 
 use crate::condensed::CondensedQp;
 use crate::error::{MpcError, Result, check_finite, check_len};
@@ -170,6 +183,16 @@ pub struct RtiSettings {
     pub sqp_tolerance: f64,
     /// Iteration limit of [`RtiSolver::solve`].
     pub sqp_max_iterations: usize,
+    /// Compute budget of one control step in seconds, linearization plus QP (module docs,
+    /// "Step budget"; `f64::INFINITY`, the default, for none). Not used by
+    /// [`RtiSolver::solve`], whose QPs have `offline_qp.time_limit`.
+    #[cfg_attr(feature = "serde", serde(default = "no_budget", with = "crate::qp::infinite_as_null"))]
+    pub step_budget: f64,
+}
+
+#[cfg(feature = "serde")]
+fn no_budget() -> f64 {
+    f64::INFINITY
 }
 
 impl Default for RtiSettings {
@@ -182,6 +205,7 @@ impl Default for RtiSettings {
             qp_form: QpForm::Auto,
             sqp_tolerance: 1e-9,
             sqp_max_iterations: 50,
+            step_budget: f64::INFINITY,
         }
     }
 }
@@ -203,6 +227,12 @@ impl RtiSettings {
         }
         if self.sqp_max_iterations == 0 {
             return Err(MpcError::from(InvalidSetting::new("sqp_max_iterations", "must be at least 1")));
+        }
+        if !(self.step_budget > 0.0) {
+            return Err(MpcError::from(InvalidSetting::new(
+                "step_budget",
+                format!("{} must be positive (infinite for none)", self.step_budget),
+            )));
         }
         Ok(())
     }
@@ -236,6 +266,8 @@ pub struct RtiSolver<D: Dynamics> {
     du: Vec<f64>,
     prepared: bool,
     prepare_failed: bool,
+    /// The last linearization stopped at the step budget's deadline.
+    prepare_out_of_time: bool,
     /// Whether the current linearization point is a held plan (`x0` at every stage) that no QP
     /// solution has moved yet: a failed QP is then not retried from a held plan.
     plan_held: bool,
@@ -320,6 +352,7 @@ impl<D: Dynamics> RtiSolver<D> {
             du: vec![0.0; horizon * m],
             prepared: false,
             prepare_failed: false,
+            prepare_out_of_time: false,
             plan_held: false,
             u_hold: vec![0.0; m],
             xs_failed: vec![0.0; (horizon + 1) * n],
@@ -526,8 +559,13 @@ impl<D: Dynamics> RtiSolver<D> {
 
     /// Preparation phase: shift the last plan (per the warm-start policy), linearize along it
     /// and condense the QP. On a linearization failure the error is returned and the next
-    /// `feedback` falls back.
+    /// `feedback` falls back; so it does, with no error, when the linearization outlasts the
+    /// step budget.
     pub fn prepare(&mut self) -> Result<()> {
+        self.prepare_until(Deadline::after(self.settings.step_budget))
+    }
+
+    fn prepare_until(&mut self, deadline: Deadline) -> Result<()> {
         if self.has_solution {
             match self.settings.warm_start {
                 WarmStart::Shift => self.shift(),
@@ -539,23 +577,29 @@ impl<D: Dynamics> RtiSolver<D> {
             self.has_solution = false;
             self.plan_held = false;
         }
-        self.linearize_and_condense()
+        self.linearize_and_condense(deadline)
     }
 
-    fn linearize_and_condense(&mut self) -> Result<()> {
+    /// Linearizes along `(xb, ub)` and builds the QP. Stopping at `deadline` is not an error:
+    /// `prepare_out_of_time` is set and the next feedback falls back.
+    fn linearize_and_condense(&mut self, deadline: Deadline) -> Result<()> {
         self.prepared = false;
         self.prepare_failed = true;
+        self.prepare_out_of_time = false;
         let (n, m, horizon, nc) = (self.ocp.n, self.ocp.m, self.ocp.horizon, self.g.len() / self.ocp.horizon.max(1));
         let t0 = Instant::now();
-        self.rk4.step_batch_with_sensitivities(
+        let linearized = self.rk4.step_batch_with_sensitivities_interruptible(
             &mut self.dynamics,
             &self.xb[..horizon * n],
             &self.ub,
             self.ocp.dt,
-            &mut self.phi,
-            &mut self.a,
-            &mut self.b,
-        )?;
+            (&mut self.phi, &mut self.a, &mut self.b),
+            &deadline,
+        );
+        if let Err(DynamicsError::Interrupted(_)) = linearized {
+            return Ok(self.out_of_time_in_prepare(t0));
+        }
+        linearized?;
         for i in 0..horizon * n {
             self.defects[i] = self.phi[i] - self.xb[n + i];
         }
@@ -573,6 +617,10 @@ impl<D: Dynamics> RtiSolver<D> {
             check_finite("path constraint Jacobians", &self.gx)?;
             check_finite("path constraint Jacobians", &self.gu)?;
         }
+        if deadline.passed() {
+            // No time left to build the QP (condensing is about one RK stage's work).
+            return Ok(self.out_of_time_in_prepare(t0));
+        }
         let t1 = Instant::now();
         self.qp.build(&self.ocp, &linearization!(self))?;
         let t2 = Instant::now();
@@ -587,32 +635,52 @@ impl<D: Dynamics> RtiSolver<D> {
         Ok(())
     }
 
+    /// A preparation stopped at the step budget's deadline: the next feedback falls back.
+    fn out_of_time_in_prepare(&mut self, started: Instant) {
+        self.prepare_out_of_time = true;
+        let spent = started.elapsed().as_secs_f64() * 1e6;
+        self.prepare_timings = Timings { linearization_us: spent, total_us: spent, ..Timings::default() };
+    }
+
     /// Feedback phase: embeds the measured state `x0`, solves the QP and writes the first input
     /// of the plan to `u0`. A NaN or infinite `x0` is an error (nothing is solved); a failing QP
     /// is not: the status is [`SolverStatus::Fallback`] and `u0` comes from the shifted previous
     /// plan, clamped to the input box.
+    ///
+    /// With a step budget, the QP gets what `prepare()` left of it.
     pub fn feedback(&mut self, x0: &[f64], u0: &mut [f64]) -> Result<StepReport> {
+        let left = self.settings.step_budget - self.prepare_timings.total_us * 1e-6;
+        let deadline =
+            if self.settings.step_budget.is_finite() { Deadline::after(left.max(0.0)) } else { Deadline(None) };
+        self.feedback_until(x0, u0, deadline)
+    }
+
+    fn feedback_until(&mut self, x0: &[f64], u0: &mut [f64], deadline: Deadline) -> Result<StepReport> {
         let (n, m) = (self.ocp.n, self.ocp.m);
         check_len("x0", x0, n)?;
         check_len("u0", u0, m)?;
         check_finite("x0", x0)?;
         let t0 = Instant::now();
         let prepare_timings = self.prepare_timings;
-        let (status, outcome) = if self.prepared {
-            let (mut status, mut outcome) = self.solve_prepared(x0);
-            if !status.is_solved() && !self.plan_held {
+        let mut out_of_budget = (self.prepared && deadline.passed()) || self.prepare_out_of_time;
+        let (status, outcome) = if self.prepared && !out_of_budget {
+            let (mut status, mut outcome) = self.solve_prepared(x0, deadline);
+            let out_of_time = status == SolverStatus::Fallback(QpFailure::MaxTime) || deadline.passed();
+            if !status.is_solved() && !self.plan_held && !out_of_time {
                 // The plan the QP was linearized along may hold the blow-up (an unstable
                 // prediction of the last solution, shifted in): once more from a plan held at
                 // the measured state, which needs nothing of it (docs/decisions.md, "Recovery").
+                // Not after a QP that ran out of time: the retry would double the time.
                 let failed = outcome;
                 self.xs_failed.copy_from_slice(&self.xs);
                 self.us_failed.copy_from_slice(&self.us);
                 self.u_hold.copy_from_slice(&self.ub[..m]);
                 let u = std::mem::take(&mut self.u_hold);
                 let held = self.initialize_with(InitialPlan::Hold, x0, &u).is_ok()
-                    && self.linearize_and_condense().is_ok()
+                    && self.linearize_and_condense(deadline).is_ok()
+                    && self.prepared
                     && {
-                        (status, outcome) = self.solve_prepared(x0);
+                        (status, outcome) = self.solve_prepared(x0, deadline);
                         status.is_solved()
                     };
                 self.u_hold = u;
@@ -630,12 +698,19 @@ impl<D: Dynamics> RtiSolver<D> {
             (status, outcome)
         } else {
             self.fallback();
-            let why = if self.prepare_failed { QpFailure::LinearizationFailed } else { QpFailure::NotPrepared };
+            let why = match (out_of_budget, self.prepare_failed) {
+                (true, _) => QpFailure::MaxTime,
+                (false, true) => QpFailure::LinearizationFailed,
+                (false, false) => QpFailure::NotPrepared,
+            };
             (SolverStatus::Fallback(why), QpOutcome::failed(why, 0))
         };
+        // The budget ran out if the step stopped at its deadline or ended after it.
+        out_of_budget |= deadline.passed();
         u0.copy_from_slice(&self.us[..m]);
         self.ocp.clamp_input(u0);
         self.prepared = false;
+        self.prepare_out_of_time = false;
         self.has_solution = true;
         let qp_us = t0.elapsed().as_secs_f64() * 1e6;
         let mut timings = prepare_timings;
@@ -652,17 +727,19 @@ impl<D: Dynamics> RtiSolver<D> {
             structured_failure: outcome.structured_failure,
             timings,
             cost: self.plan_cost(),
+            out_of_budget,
         };
         self.last = Some(report);
         Ok(report)
     }
 
-    /// Solves the prepared QP for the measured `x0` and takes its step, or falls back.
-    fn solve_prepared(&mut self, x0: &[f64]) -> (SolverStatus, QpOutcome) {
+    /// Solves the prepared QP for the measured `x0` by `deadline` and takes its step, or
+    /// falls back.
+    fn solve_prepared(&mut self, x0: &[f64], deadline: Deadline) -> (SolverStatus, QpOutcome) {
         for i in 0..self.ocp.n {
             self.dx0[i] = x0[i] - self.xb[i];
         }
-        let outcome = self.qp.solve(&self.ocp, &linearization!(self), &self.dx0);
+        let outcome = self.qp.solve(&self.ocp, &linearization!(self), &self.dx0, deadline);
         let status = step_status(&outcome);
         if status.is_solved() {
             self.take_step(x0);
@@ -675,9 +752,19 @@ impl<D: Dynamics> RtiSolver<D> {
     /// `prepare()` then `feedback(x0)`: one control step. A preparation failure is reported as
     /// a fallback, not as an error (only bad input is an error).
     pub fn step(&mut self, x0: &[f64], u0: &mut [f64]) -> Result<StepReport> {
-        match self.prepare() {
+        self.step_until(x0, u0, Deadline::after(self.settings.step_budget))
+    }
+
+    /// [`RtiSolver::step`] that ends by `deadline` (or by the step budget, if that comes
+    /// first): for a caller that spends part of a control period elsewhere.
+    pub fn step_by(&mut self, x0: &[f64], u0: &mut [f64], deadline: Instant) -> Result<StepReport> {
+        self.step_until(x0, u0, Deadline::after(self.settings.step_budget).min(Deadline(Some(deadline))))
+    }
+
+    fn step_until(&mut self, x0: &[f64], u0: &mut [f64], deadline: Deadline) -> Result<StepReport> {
+        match self.prepare_until(deadline) {
             Ok(()) | Err(MpcError::Dynamics(_) | MpcError::NonFinite(_) | MpcError::Constraint(_)) => {
-                self.feedback(x0, u0)
+                self.feedback_until(x0, u0, deadline)
             }
             Err(e) => Err(e),
         }
@@ -757,11 +844,11 @@ impl<D: Dynamics> RtiSolver<D> {
         };
         let result = (|| -> Result<()> {
             for it in 0..self.settings.sqp_max_iterations {
-                self.linearize_and_condense()?;
+                self.linearize_and_condense(Deadline(None))?;
                 for i in 0..n {
                     self.dx0[i] = x0[i] - self.xb[i];
                 }
-                let outcome = self.qp.solve(&self.ocp, &linearization!(self), &self.dx0);
+                let outcome = self.qp.solve(&self.ocp, &linearization!(self), &self.dx0, Deadline(None));
                 report.qp_iterations += outcome.iterations;
                 report.iterations = it + 1;
                 if let Some(f) = outcome.failure {

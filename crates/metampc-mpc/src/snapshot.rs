@@ -137,7 +137,7 @@ impl QpSnapshot {
         };
         let lin = self.linearization();
         qp.build(ocp, &lin)?;
-        let outcome = qp.solve(ocp, &lin, &self.dx0);
+        let outcome = qp.solve(ocp, &lin, &self.dx0, metampc_core::Deadline(None));
         let status = crate::rti::step_status(&outcome);
         let (mut dx, mut du) = (Vec::new(), Vec::new());
         if status.is_solved() {

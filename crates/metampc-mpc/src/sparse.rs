@@ -14,6 +14,7 @@
 
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::SupportedConeT;
+use metampc_core::Deadline;
 
 use crate::error::{Result, check_finite};
 use crate::ocp::Ocp;
@@ -285,10 +286,10 @@ impl QpBackend for SparseQp {
         self.qp.load(true)
     }
 
-    fn solve(&mut self, _ocp: &Ocp, _lin: &Linearization<'_>, dx0: &[f64]) -> QpOutcome {
+    fn solve(&mut self, _ocp: &Ocp, _lin: &Linearization<'_>, dx0: &[f64], deadline: Deadline) -> QpOutcome {
         let n = self.n;
         self.qp.b[..n].copy_from_slice(dx0);
-        self.qp.solve(false)
+        self.qp.solve(false, deadline)
     }
 
     /// The step: states `(N + 1) x n`, inputs `N x m`, slacks.

@@ -1,6 +1,6 @@
 //! The control loop does not allocate: after the first step (which builds the QP solver),
 //! `prepare()` and copying new weights into the residual network make no heap allocation, with
-//! a learned residual inside and in every QP form; `feedback()` makes none with the structured
+//! a learned residual inside, a step budget set and in every QP form; `feedback()` makes none with the structured
 //! (Riccati) path and exactly one with Clarabel's forms, and it is Clarabel's: `DefaultSolver::solve` in clarabel 0.11 resets its timer tree (`Info::reset`
 //! clears the nested timer maps) and re-creates one small table per solve. The timers cannot be
 //! switched off (`solve` unwraps them), so the test pins that count rather than hiding it.
@@ -56,7 +56,8 @@ fn rti_steps_with_an_mlp_inside_do_not_allocate() {
         }
         let other = mlp.params().iter().map(|p| p * 0.5).collect::<Vec<_>>();
         let model = ResidualDynamics::on_velocity_rows(Quadrotor::new(params).unwrap(), mlp).unwrap();
-        let settings = RtiSettings { qp_form: form, ..RtiSettings::default() };
+        // A step budget that never runs out: the clock reads of the deadline path allocate nothing.
+        let settings = RtiSettings { qp_form: form, step_budget: 10.0, ..RtiSettings::default() };
         let mut solver = RtiSolver::new(quadrotor_ocp(&QuadrotorParams::default()), model, settings).unwrap();
         solver.set_constant_reference(&[0.0, 0.0, 1.0, 0.0, 0.0, 0.0], &[hover, hover]).unwrap();
         let mut x = vec![0.3, 0.0, 0.8, 0.0, 0.05, 0.0];
