@@ -495,6 +495,9 @@ pub fn run<R: Robot>(
     run_with_plants(robot, config, meta_init, None, progress)
 }
 
+/// The episodes of one trial job, each with the path of its recording.
+type TrialLogs = Vec<Result<(EpisodeLog, Option<PathBuf>)>>;
+
 /// [`run`] with the trials' plants from `plants` (one per trial, [`crate::plants`]) instead of
 /// the backend `config.plant` names; `plants` and a `config.plant` other than the built-in one
 /// are refused together.
@@ -536,7 +539,7 @@ pub fn run_with_plants<R: Robot>(
             seeds.into_iter().map(move |s| (c, s))
         })
         .collect();
-    let logs: Vec<Vec<Result<(EpisodeLog, Option<PathBuf>)>>> = jobs
+    let logs: Vec<TrialLogs> = jobs
         .par_iter()
         .map(|&(c, seed)| match seed {
             Some(seed) => {

@@ -597,7 +597,8 @@ impl<D: Dynamics> RtiSolver<D> {
             &deadline,
         );
         if let Err(DynamicsError::Interrupted(_)) = linearized {
-            return Ok(self.out_of_time_in_prepare(t0));
+            self.out_of_time_in_prepare(t0);
+            return Ok(());
         }
         linearized?;
         for i in 0..horizon * n {
@@ -619,7 +620,8 @@ impl<D: Dynamics> RtiSolver<D> {
         }
         if deadline.passed() {
             // No time left to build the QP (condensing is about one RK stage's work).
-            return Ok(self.out_of_time_in_prepare(t0));
+            self.out_of_time_in_prepare(t0);
+            return Ok(());
         }
         let t1 = Instant::now();
         self.qp.build(&self.ocp, &linearization!(self))?;
