@@ -18,17 +18,34 @@ settings are equal share one training.
 
 Results are one dict per point, in grid order: ``{"point": {...}, "results": {experiment: the
 dict of run_cartpole / run_quadrotor / run_vanderpol}}``, and, with ``output``, one JSON line
-each. The numbers do not depend on the backend or the number of workers (wall-clock fields such
-as ``mean_step_us`` aside).
+each, with a ``"key"`` besides: the hash of the point's full configuration and experiments. The
+numbers do not depend on the backend, the number of workers, retries or resuming (wall-clock
+fields such as ``mean_step_us`` aside).
 
-Command line: ``python -m metampc.sweep grid.toml [--backend ray] [--ray-address auto]``, where the
-TOML file has ``experiments = [...]``, a ``[base]`` table and a ``[grid]`` table of lists.
+Long sweeps survive failures:
+
+- ``output`` is written as the points finish, each line appended whole and synced, so a killed
+  sweep leaves every finished point in the file; at the end the file is rewritten (atomically)
+  in grid order.
+- ``resume=True`` reads ``output`` back and runs only the points it lacks. Lines are matched to
+  points by their key, so a line that is no point of this sweep (another grid, or a changed
+  ``base``, experiment list or default) is refused rather than mixed in, and a truncated last
+  line (a write cut short) is dropped and its point run again.
+- A worker that dies (SIGKILL, the OOM killer) costs only its points: the local pool is rebuilt
+  and Ray Tune restarts the trial, up to ``max_failures`` times per point.
+
+Command line: ``python -m metampc.sweep grid.toml [--backend ray] [--ray-address auto]
+[--resume] [--max-failures 3]``, where the TOML file has ``experiments = [...]``, a ``[base]``
+table and a ``[grid]`` table of lists.
+
+The function is ``metampc.sweep.sweep``, also ``metampc.run_sweep``.
 """
 
 from __future__ import annotations
 
 import argparse
 import concurrent.futures
+import contextlib
 import copy
 import dataclasses
 import hashlib
@@ -37,8 +54,11 @@ import json
 import multiprocessing
 import os
 import sys
+import tempfile
+import warnings
+from concurrent.futures.process import BrokenProcessPool
 from pathlib import Path
-from typing import Any, Iterable, Mapping, Sequence
+from typing import IO, Any, Callable, Iterable, Iterator, Mapping, Sequence
 
 EXPERIMENTS = ("vanderpol", "cartpole", "quadrotor_stabilization", "quadrotor_tracking")
 _SYSTEM_OF = {
@@ -202,8 +222,144 @@ class _Plan:
         return run_point(self.points[index], self.base, self.experiments, cache or self.cache)
 
 
-def _worker(plan: _Plan, index: int, threads: int) -> dict[str, Any]:
+def _plain(value: Any) -> Any:
+    """``value`` as it reads back from JSON, so that fresh, Ray and resumed results are equal."""
+    return json.loads(json.dumps(value))
+
+
+def _key(point: Mapping[str, Any], base: Mapping[str, Any] | None, experiments: Sequence[str]) -> str:
+    """A point's identity in ``output``: the hash of its full configuration (``paper_config()``
+    under ``base`` and the point) and the experiments, so that resuming reuses a stored result
+    only under the settings it was computed with."""
+    from metampc import ConfigurationError
+
+    try:
+        text = json.dumps([point_config(point, base), list(experiments)], sort_keys=True)
+    except (TypeError, ValueError) as e:
+        raise ConfigurationError(f"output: point {dict(point)!r} cannot be written as JSON: {e}") from e
+    return hashlib.sha256(text.encode()).hexdigest()
+
+
+@contextlib.contextmanager
+def _writing(path: Path) -> Iterator[None]:
+    from metampc import MetampcIOError
+
+    try:
+        yield
+    except OSError as e:
+        raise MetampcIOError(f"output: cannot write {path}: {e}") from e
+
+
+class _Output:
+    """A sweep's JSON-lines file. Each finished point is appended as one line, flushed and
+    synced, so a killed sweep leaves its finished points whole; the start and the end rewrite
+    the file in grid order through a temporary file in the same directory and ``os.replace``,
+    so it is never seen half-rewritten."""
+
+    def __init__(self, path: Path, points: list[dict[str, Any]], keys: list[str]) -> None:
+        self.path = path
+        self.points = points
+        self.keys = keys
+        self.file: IO[str] | None = None
+
+    def line(self, index: int, result: Mapping[str, Any]) -> str:
+        return json.dumps({"point": result["point"], "results": result["results"], "key": self.keys[index]}) + "\n"
+
+    def read(self) -> dict[int, dict[str, Any]]:
+        """The points the file already holds, by grid index (for resume)."""
+        from metampc import ConfigurationError, MetampcIOError
+
+        try:
+            lines = self.path.read_text().split("\n")
+        except FileNotFoundError:
+            return {}
+        except OSError as e:
+            raise MetampcIOError(f"output: cannot read {self.path}: {e}") from e
+        if lines[-1] == "":
+            lines.pop()
+        indices: dict[str, list[int]] = {}
+        for i, key in enumerate(self.keys):
+            indices.setdefault(key, []).append(i)
+        finished: dict[int, dict[str, Any]] = {}
+        for n, text in enumerate(lines, 1):
+            try:
+                entry = json.loads(text)
+                if not isinstance(entry, dict) or not isinstance(entry.get("results"), dict):
+                    raise ValueError(text)
+            except ValueError:
+                if n == len(lines):  # a write cut short by a kill: the point runs again
+                    break
+                raise ConfigurationError(
+                    f"output: line {n} of {self.path} is not a sweep result; resume into another file or without resume"
+                ) from None
+            stored = entry.get("key")
+            if not isinstance(stored, str) or stored not in indices:
+                raise ConfigurationError(
+                    f"output: line {n} of {self.path} holds point {entry.get('point')!r}, which is not one of this "
+                    "sweep's (its point, base, experiments or metampc's defaults differ); resume into another file "
+                    "or without resume"
+                )
+            for i in indices[stored]:
+                finished[i] = {"point": _plain(self.points[i]), "results": entry["results"]}
+        return finished
+
+    def start(self, results: Sequence[dict[str, Any] | None]) -> None:
+        """Rewrites the file with the finished points and opens it to append the others."""
+        self.rewrite(results)
+        with _writing(self.path):
+            self.file = open(self.path, "a")
+
+    def append(self, index: int, result: Mapping[str, Any]) -> None:
+        assert self.file is not None
+        with _writing(self.path):
+            self.file.write(self.line(index, result))
+            self.file.flush()
+            os.fsync(self.file.fileno())
+
+    def close(self) -> None:
+        file, self.file = self.file, None
+        if file is not None:
+            with _writing(self.path):
+                file.close()
+
+    def rewrite(self, results: Sequence[dict[str, Any] | None]) -> None:
+        """Replaces the file by the points of ``results`` that are there, in grid order."""
+        with _writing(self.path):
+            self.path.parent.mkdir(parents=True, exist_ok=True)
+            # open(..., "x"), not mkstemp: the file gets the usual permissions, not 0600.
+            temp = self.path.parent / f".{self.path.name}.{os.getpid()}.{os.urandom(4).hex()}.tmp"
+            try:
+                with open(temp, "x") as f:
+                    for i, r in enumerate(results):
+                        if r is not None:
+                            f.write(self.line(i, r))
+                    f.flush()
+                    os.fsync(f.fileno())
+                os.replace(temp, self.path)
+            except BaseException:
+                with contextlib.suppress(OSError):
+                    os.unlink(temp)
+                raise
+            if sys.platform != "win32":  # the rename itself survives a crash once the directory is synced
+                directory = os.open(self.path.parent, os.O_RDONLY)
+                try:
+                    os.fsync(directory)
+                finally:
+                    os.close(directory)
+
+
+_STARTED: Any = None  # in a local worker: the pool's flags of the points that have started
+
+
+def _start_worker(started: Any, threads: int) -> None:
+    global _STARTED
+    _STARTED = started
     os.environ["RAYON_NUM_THREADS"] = str(threads)
+
+
+def _worker(plan: _Plan, index: int) -> dict[str, Any]:
+    if _STARTED is not None:
+        _STARTED[index] = 1
     return plan.run(index)
 
 
@@ -215,14 +371,16 @@ def sweep(
     backend: str = "local",
     cache_dir: str | os.PathLike[str] = "results/cache",
     output: str | os.PathLike[str] | None = None,
+    resume: bool = False,
     max_workers: int | None = None,
+    max_failures: int = 3,
     address: str | None = None,
     cpus_per_trial: int = 1,
     shared_cache: bool = True,
 ) -> list[dict[str, Any]]:
     """Runs ``experiments`` at every point of ``grid(space)`` (see the module docs). Every key
     of every point is checked before anything runs. The results of a point do not depend on
-    the backend or on how many run at once.
+    the backend, on how many run at once, on retries or on resuming.
 
     Arguments:
         space: Dotted ``paper_config()`` keys to lists of values (see ``grid``).
@@ -230,8 +388,14 @@ def sweep(
         experiments: Names among ``EXPERIMENTS``. Default all four.
         backend: ``"local"`` (a process pool here, the default) or ``"ray"`` (Ray Tune).
         cache_dir: The cache of datasets and initializations. Default ``results/cache``.
-        output: Also write the results here as JSON lines. Default none.
+        output: Also write the results here as JSON lines, each point as soon as it finishes,
+            all of them in grid order at the end. Default none.
+        resume: Run only the points ``output`` does not hold yet (it needs ``output``; a
+            missing file is an empty one); the others are read back from it. Default False.
         max_workers: Local backend: processes. Default one per core (at most one per point).
+        max_failures: How many times a point is run again after its worker died (a killed
+            process, the OOM killer): the local pool is rebuilt with the unfinished points, and
+            Ray Tune restarts the trial (on Ray, after any error of the trial). Default 3.
         address: Ray backend: the cluster for ``ray.init`` when Ray is not initialized yet
             (``"auto"`` reads ``RAY_ADDRESS``). Default a local instance.
         cpus_per_trial: Ray backend: cores reserved per trial, the size of its rayon pool.
@@ -241,54 +405,125 @@ def sweep(
             store. Default True.
 
     Returns:
-        One ``run_point`` result per point, in grid order.
+        One ``run_point`` result per point, in grid order, as read back from JSON.
 
     Raises:
-        ConfigurationError: If an experiment, the backend, a key or a value is invalid.
-        MetampcIOError: If the cache or ``output`` cannot be written.
-        RuntimeError: If a Ray trial failed (its error attached).
+        ConfigurationError: If an experiment, the backend, ``max_failures``, a key or a value
+            is invalid, if ``resume`` is set without ``output``, or if ``output`` holds a line
+            that is not a point of this sweep (naming it; a truncated last line is dropped).
+        MetampcIOError: If the cache or ``output`` cannot be read or written.
+        SolverError: A ``RuntimeError``: if a point's worker died more than ``max_failures``
+            times, or a Ray trial failed that often (naming the point, the error attached).
     """
-    from metampc import ConfigurationError, MetampcIOError
+    from metampc import ConfigurationError, MetampcIOError, SolverError
 
     unknown = [e for e in experiments if e not in EXPERIMENTS]
     if unknown or not experiments:
         raise ConfigurationError(f"experiments: expected some of {list(EXPERIMENTS)}, got {list(experiments)}")
+    if backend not in ("local", "ray"):
+        raise ConfigurationError(f"backend: expected 'local' or 'ray', got {backend!r}")
+    if isinstance(max_failures, bool) or not isinstance(max_failures, int) or max_failures < 0:
+        raise ConfigurationError(f"max_failures: expected an int >= 0, got {max_failures!r}")
+    if resume and output is None:
+        raise ConfigurationError("resume: needs output, the file of the finished points")
     points = grid(space)
     for p in points:  # every key is checked before anything runs
         point_config(p, base)
     if output is not None and Path(output).is_dir():
         raise MetampcIOError(f"output: {output} is a directory, expected a file path")
     plan = _Plan(points, base, experiments, str(Path(cache_dir).resolve()))
-    if backend == "local":
-        results = _local(plan, max_workers)
-    elif backend == "ray":
-        results = _ray(plan, address, cpus_per_trial, shared_cache)
-    else:
-        raise ConfigurationError(f"backend: expected 'local' or 'ray', got {backend!r}")
+    results: list[dict[str, Any] | None] = [None] * len(points)
+    out = None
     if output is not None:
-        try:
-            Path(output).parent.mkdir(parents=True, exist_ok=True)
-            with open(output, "w") as f:
-                for r in results:
-                    f.write(json.dumps(r) + "\n")
-        except OSError as e:
-            raise MetampcIOError(f"output: cannot write {output}: {e}") from e
-    return results
+        out = _Output(Path(output), points, [_key(p, base, experiments) for p in points])
+        if resume:
+            for i, r in out.read().items():
+                results[i] = r
+        out.start(results)
+
+    def done(index: int, result: Mapping[str, Any]) -> None:
+        if results[index] is None:
+            results[index] = _plain(result)
+            if out is not None:
+                out.append(index, result)
+
+    todo = [i for i, r in enumerate(results) if r is None]
+    try:
+        if todo and backend == "local":
+            _local(plan, todo, max_workers, max_failures, done)
+        elif todo:
+            _ray(plan, todo, address, cpus_per_trial, shared_cache, max_failures, done)
+    except BaseException:
+        if out is not None:
+            with contextlib.suppress(MetampcIOError):
+                out.close()
+        raise
+    finished = [r for r in results if r is not None]
+    if len(finished) != len(points):
+        raise SolverError(f"sweep: no result for points {[points[i] for i, r in enumerate(results) if r is None]}")
+    if out is not None:
+        out.close()
+        out.rewrite(finished)
+    return finished
 
 
-def _local(plan: _Plan, max_workers: int | None) -> list[dict[str, Any]]:
+def _local(
+    plan: _Plan,
+    todo: list[int],
+    max_workers: int | None,
+    max_failures: int,
+    done: Callable[[int, dict[str, Any]], None],
+) -> None:
+    """Runs the points ``todo`` on a process pool. A worker that dies breaks the whole pool
+    (every unfinished future fails with BrokenProcessPool), so the pool is rebuilt for the
+    unfinished points; a point counts a failure when it had started in that pool (the pool
+    cannot tell which worker died), or, when none had, every unfinished point does, so that
+    the retries stay bounded."""
+    from metampc import SolverError
+
     cores = os.cpu_count() or 1
-    workers = max(1, min(max_workers or cores, len(plan.points)))
-    threads = max(1, cores // workers)
     # spawn, not fork: the parent may already run rayon threads.
     context = multiprocessing.get_context("spawn")
-    with concurrent.futures.ProcessPoolExecutor(workers, mp_context=context) as pool:
-        futures = [pool.submit(_worker, plan, i, threads) for i in range(len(plan.points))]
-        try:
-            return [f.result() for f in futures]
-        except KeyboardInterrupt:
-            _interrupt(pool)
-            raise
+    failures = dict.fromkeys(todo, 0)
+    while todo:
+        workers = max(1, min(max_workers or cores, len(todo)))
+        started = context.RawArray("b", len(plan.points))
+        broken: list[int] = []
+        death: BaseException | None = None
+        with concurrent.futures.ProcessPoolExecutor(
+            workers, mp_context=context, initializer=_start_worker, initargs=(started, max(1, cores // workers))
+        ) as pool:
+            futures = {pool.submit(_worker, plan, i): i for i in todo}
+            try:
+                for future in concurrent.futures.as_completed(futures):
+                    error = future.exception()
+                    if isinstance(error, BrokenProcessPool):
+                        broken.append(futures[future])
+                        death = error
+                    else:
+                        done(futures[future], future.result())
+            except KeyboardInterrupt:
+                _interrupt(pool)
+                raise
+            except BaseException:
+                pool.shutdown(wait=True, cancel_futures=True)
+                raise
+        todo = sorted(broken)
+        cut = [i for i in todo if started[i]] or todo
+        for i in cut:
+            failures[i] += 1
+            if failures[i] > max_failures:
+                raise SolverError(
+                    f"sweep: point {plan.points[i]} was cut short by a dying worker {failures[i]} times "
+                    f"(max_failures={max_failures})"
+                ) from death
+        if todo:
+            warnings.warn(
+                f"sweep: a worker died (cut short: {[plan.points[i] for i in cut]}); running the {len(todo)} "
+                "unfinished points again in a new pool",
+                RuntimeWarning,
+                stacklevel=3,
+            )
 
 
 def _interrupt(pool: concurrent.futures.ProcessPoolExecutor) -> None:
@@ -313,9 +548,21 @@ def _cache_files(directory: Path) -> dict[str, bytes]:
     return {p.name: p.read_bytes() for p in directory.iterdir() if p.is_file() and not p.name.startswith(".")}
 
 
-def _ray(plan: _Plan, address: str | None, cpus_per_trial: int, shared_cache: bool) -> list[dict[str, Any]]:
+def _ray(
+    plan: _Plan,
+    todo: list[int],
+    address: str | None,
+    cpus_per_trial: int,
+    shared_cache: bool,
+    max_failures: int,
+    done: Callable[[int, dict[str, Any]], None],
+) -> None:
+    """Runs the points ``todo`` as Ray Tune trials; Tune restarts a failed trial (its actor
+    killed, or an error) up to ``max_failures`` times."""
     import ray
     from ray import tune
+
+    from metampc import SolverError
 
     if not ray.is_initialized():
         ray.init(address=address, include_dashboard=False)
@@ -324,8 +571,8 @@ def _ray(plan: _Plan, address: str | None, cpus_per_trial: int, shared_cache: bo
         # Train each distinct initialization once, here, and ship the cache files.
         import metampc
 
-        for p in plan.points:
-            config = point_config(p, plan.base)
+        for i in todo:
+            config = point_config(plan.points[i], plan.base)
             for system in sorted({_system(e, config) for e in plan.experiments}):
                 metampc.meta_init(system, config, plan.cache)
         files_ref = ray.put(_cache_files(Path(plan.cache)))
@@ -334,26 +581,53 @@ def _ray(plan: _Plan, address: str | None, cpus_per_trial: int, shared_cache: bo
         os.environ["RAYON_NUM_THREADS"] = str(cpus_per_trial)
         local_cache = None
         if files_ref is not None:
-            import tempfile
-
             local_cache = tempfile.mkdtemp(prefix="metampc-cache-")
             for name, data in ray.get(files_ref).items():
                 (Path(local_cache) / name).write_bytes(data)
         return {"result": json.dumps(plan.run(tune_config["index"], local_cache))}
 
+    class Report(tune.Callback):
+        """In the driver: hands each finished trial's point to ``done`` as it comes, so that
+        ``output`` grows during the run, and warns when Tune restarts a failed trial."""
+
+        def __init__(self) -> None:
+            self.error: BaseException | None = None
+
+        def on_trial_complete(self, iteration: int, trials: list[Any], trial: Any, **info: Any) -> None:
+            try:
+                done(trial.config["index"], json.loads(trial.last_result["result"]))
+            except BaseException as e:  # Tune may not pass it on: raised after the run
+                self.error = e
+                raise
+
+        def on_trial_recover(self, iteration: int, trials: list[Any], trial: Any, **info: Any) -> None:
+            point = plan.points[trial.config["index"]]
+            warnings.warn(f"sweep: the Ray trial of point {point} failed; Tune runs it again", RuntimeWarning)
+
+    report = Report()
     tuner = tune.Tuner(
         tune.with_resources(trial, {"cpu": cpus_per_trial}),
-        param_space={"index": tune.grid_search(list(range(len(plan.points))))},
-        run_config=tune.RunConfig(verbose=0),
+        param_space={"index": tune.grid_search(todo)},
+        run_config=tune.RunConfig(
+            verbose=0, failure_config=tune.FailureConfig(max_failures=max_failures), callbacks=[report]
+        ),
     )
-    grid_results = tuner.fit()
-    by_index: dict[int, dict[str, Any]] = {}
+    try:
+        grid_results = tuner.fit()
+    except Exception:
+        if report.error is not None:
+            raise report.error
+        raise
+    if report.error is not None:
+        raise report.error
     for i in range(len(grid_results)):
         r = grid_results[i]
         if r.error is not None or r.config is None or r.metrics is None:
-            raise RuntimeError(f"sweep trial {i} failed: {r.error}")
-        by_index[r.config["index"]] = json.loads(r.metrics["result"])
-    return [by_index[i] for i in range(len(plan.points))]
+            point = plan.points[r.config["index"]] if r.config is not None else f"of trial {i}"
+            raise SolverError(
+                f"sweep: the Ray trial of point {point} failed (max_failures={max_failures}): {r.error}"
+            ) from r.error
+        done(r.config["index"], json.loads(r.metrics["result"]))
 
 
 def _load_toml(path: str) -> dict[str, Any]:
@@ -366,7 +640,7 @@ def _load_toml(path: str) -> dict[str, Any]:
 
 
 def main(argv: Iterable[str] | None = None) -> int:
-    """The command line, ``python -m metampc.sweep grid.toml [--ray-address auto]``.
+    """The command line, ``python -m metampc.sweep grid.toml [--ray-address auto] [--resume]``.
 
     Arguments:
         argv: The arguments after the program name. Default ``sys.argv[1:]``.
@@ -376,7 +650,10 @@ def main(argv: Iterable[str] | None = None) -> int:
 
     Raises:
         SystemExit: On a usage error (from argparse).
-        ConfigurationError: If the grid file names an invalid key or value.
+        ConfigurationError: If the grid file names an invalid key or value, or ``--resume``
+            finds a line of the output that is not a point of this grid.
+        MetampcIOError: If the cache or the output cannot be read or written.
+        SolverError: If a point's worker died more than ``--max-failures`` times.
     """
     parser = argparse.ArgumentParser(prog="python -m metampc.sweep", description="Sweep the study's settings.")
     parser.add_argument("grid", help="TOML file: experiments = [...], [base] overrides, [grid] lists")
@@ -384,7 +661,9 @@ def main(argv: Iterable[str] | None = None) -> int:
     parser.add_argument("--ray-address", default=None, help="an existing cluster ('auto' reads RAY_ADDRESS)")
     parser.add_argument("--cache-dir", default="results/cache")
     parser.add_argument("--output", default="results/sweep.jsonl")
+    parser.add_argument("--resume", action="store_true", help="run only the points the output does not hold yet")
     parser.add_argument("--workers", type=int, default=None, help="local backend: processes")
+    parser.add_argument("--max-failures", type=int, default=3, help="runs again of a point whose worker died (default 3)")
     parser.add_argument("--cpus-per-trial", type=int, default=1, help="ray backend: cores per trial")
     parser.add_argument("--no-shared-cache", action="store_true", help="ray backend: ship inits through the object store")
     args = parser.parse_args(list(argv) if argv is not None else None)
@@ -397,7 +676,9 @@ def main(argv: Iterable[str] | None = None) -> int:
         backend=backend,
         cache_dir=args.cache_dir,
         output=args.output,
+        resume=args.resume,
         max_workers=args.workers,
+        max_failures=args.max_failures,
         address=args.ray_address,
         cpus_per_trial=args.cpus_per_trial,
         shared_cache=not args.no_shared_cache,
