@@ -19,6 +19,8 @@ that does real work releases the GIL); this package re-exports them with type hi
   objects holding a solver or a thread do not (build them where they are used)
 - the paper: ``paper_config``, ``run_paper``, ``meta_inits``, ``run_cartpole``, ...; figures in
   ``metampc.plot``
+- sweeps over the settings, on a process pool or a Ray cluster, resumable: ``run_sweep`` (the
+  function ``metampc.sweep.sweep``; the module ``metampc.sweep`` has the command line)
 """
 
 from metampc._metampc import (
@@ -98,7 +100,8 @@ from metampc._metampc import (
     __version__,
 )
 from metampc.interop import load_torch, mlp_from_state_dict, mlp_from_torch, mlp_to_torch
-from metampc.sweep import sweep
+# Bound as run_sweep, so that `metampc.sweep` stays the module (its `main`, `grid`, ...).
+from metampc.sweep import sweep as run_sweep
 from metampc import _pickle
 
 _pickle.register()
@@ -184,6 +187,6 @@ __all__ = [
     "mlp_from_state_dict",
     "mlp_from_torch",
     "mlp_to_torch",
-    "sweep",
+    "run_sweep",
     "__version__",
 ]

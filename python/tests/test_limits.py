@@ -183,9 +183,9 @@ def test_optimizer_steps_that_would_overflow_are_refused():
 
 def test_sweep_refuses_bad_spaces_and_outputs(tmp_path):
     with pytest.raises(ConfigurationError, match="strings"):
-        metampc.sweep({5: [1]})
+        metampc.run_sweep({5: [1]})
     with pytest.raises(metampc.MetampcIOError, match="directory"):
-        metampc.sweep({"vdp.trials": [1]}, experiments=["vanderpol"], output=tmp_path)
+        metampc.run_sweep({"vdp.trials": [1]}, experiments=["vanderpol"], output=tmp_path)
 
 
 COMPLEX_SCALARS = [0.1 + 0.5j, 0.1 + 0j, np.complex128(0.1 + 0.5j), np.complex64(0.1), np.array(0.1 + 0.5j)]
