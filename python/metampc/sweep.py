@@ -593,6 +593,11 @@ def _ray(
         def __init__(self) -> None:
             self.error: BaseException | None = None
 
+        def __reduce__(self) -> tuple[Any, ...]:
+            # Tune pickles the run config for Tuner.restore, which a sweep does not use (resume
+            # reads output instead), and the output file does not pickle: a plain Callback goes.
+            return (tune.Callback, ())
+
         def on_trial_complete(self, iteration: int, trials: list[Any], trial: Any, **info: Any) -> None:
             try:
                 done(trial.config["index"], json.loads(trial.last_result["result"]))
