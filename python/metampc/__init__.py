@@ -100,9 +100,23 @@ from metampc._metampc import (
     __version__,
 )
 from metampc.interop import load_torch, mlp_from_state_dict, mlp_from_torch, mlp_to_torch
-# Bound as run_sweep, so that `metampc.sweep` stays the module (its `main`, `grid`, ...).
-from metampc.sweep import sweep as run_sweep
 from metampc import _pickle
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from metampc.sweep import sweep as run_sweep
+else:
+
+    def __getattr__(name: str) -> Any:
+        # `run_sweep`, not `sweep`, so that `metampc.sweep` stays the module (its `main`, `grid`,
+        # ...); imported on first use, so that `python -m metampc.sweep` runs the module once, as
+        # __main__, rather than after the package has imported it.
+        if name == "run_sweep":
+            from metampc.sweep import sweep
+
+            return sweep
+        raise AttributeError(f"module 'metampc' has no attribute {name!r}")
+
 
 _pickle.register()
 
