@@ -442,7 +442,7 @@ def sweep(
         out.start(results)
 
     def done(index: int, result: Mapping[str, Any]) -> None:
-        if results[index] is None:
+        if results[index] is None:  # Ray hands a point over as it ends and again after the run
             results[index] = _plain(result)
             if out is not None:
                 out.append(index, result)
@@ -458,11 +458,12 @@ def sweep(
             with contextlib.suppress(MetampcIOError):
                 out.close()
         raise
+    if out is not None:
+        out.close()
     finished = [r for r in results if r is not None]
     if len(finished) != len(points):
         raise SolverError(f"sweep: no result for points {[points[i] for i, r in enumerate(results) if r is None]}")
     if out is not None:
-        out.close()
         out.rewrite(finished)
     return finished
 
