@@ -19,6 +19,8 @@ that does real work releases the GIL); this package re-exports them with type hi
   objects holding a solver or a thread do not (build them where they are used)
 - the paper: ``paper_config``, ``run_paper``, ``meta_inits``, ``run_cartpole``, ...; figures in
   ``metampc.plot``
+- sweeps over the settings, on a process pool or a Ray cluster, resumable: ``run_sweep`` (the
+  function ``metampc.sweep.sweep``; the module ``metampc.sweep`` has the command line)
 """
 
 from metampc._metampc import (
@@ -98,8 +100,23 @@ from metampc._metampc import (
     __version__,
 )
 from metampc.interop import load_torch, mlp_from_state_dict, mlp_from_torch, mlp_to_torch
-from metampc.sweep import sweep
 from metampc import _pickle
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from metampc.sweep import sweep as run_sweep
+else:
+
+    def __getattr__(name: str) -> Any:
+        # `run_sweep`, not `sweep`, so that `metampc.sweep` stays the module (its `main`, `grid`,
+        # ...); imported on first use, so that `python -m metampc.sweep` runs the module once, as
+        # __main__, rather than after the package has imported it.
+        if name == "run_sweep":
+            from metampc.sweep import sweep
+
+            return sweep
+        raise AttributeError(f"module 'metampc' has no attribute {name!r}")
+
 
 _pickle.register()
 
@@ -184,6 +201,6 @@ __all__ = [
     "mlp_from_state_dict",
     "mlp_from_torch",
     "mlp_to_torch",
-    "sweep",
+    "run_sweep",
     "__version__",
 ]
