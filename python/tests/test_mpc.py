@@ -233,5 +233,8 @@ def test_a_step_budget_stops_the_step_and_says_so():
     # The experiments take it in their "mpc" settings, and refuse a bad one.
     config = metampc.paper_config()["cartpole"]
     assert config["mpc"]["step_budget"] is None  # none: JSON has no infinity
+    limited = metampc.run_cartpole(metampc.Mlp([5, 8, 2], seed=0),
+                                   {"trials": 1, "duration": 0.2, "mpc": {"step_budget": 1e-9}})
+    assert limited["config"]["mpc"]["step_budget"] == 1e-9
     with pytest.raises(metampc.ConfigurationError, match="step_budget"):
         metampc.run_cartpole(metampc.Mlp([5, 8, 2], seed=0), {"trials": 1, "mpc": {"step_budget": -1.0}})
