@@ -36,7 +36,7 @@ use crate::models::PyDynamics;
 ///
 /// Raises:
 ///     TypeError: If an argument has the wrong type.
-#[pyclass(module = "metampc._metampc", name = "PlantSettings", get_all, set_all, from_py_object)]
+#[pyclass(module = "metampc._metampc", name = "PlantSettings", get_all, from_py_object)]
 #[derive(Clone)]
 pub struct PyPlantSettings {
     /// Control rate in Hz.
@@ -86,6 +86,32 @@ impl PyPlantSettings {
             state_lower: state_lower.unwrap_or_default(),
             state_upper: state_upper.unwrap_or_default(),
         }
+    }
+    // The setters convert as the constructor does: a complex or non-numeric value is a
+    // TypeError, not truncated to its real part.
+    #[setter]
+    fn set_control_rate(&mut self, #[pyo3(from_py_with = crate::convert::real)] v: f64) {
+        self.control_rate = v;
+    }
+    #[setter]
+    fn set_substeps(&mut self, #[pyo3(from_py_with = crate::convert::count)] v: usize) {
+        self.substeps = v;
+    }
+    #[setter]
+    fn set_noise_std(&mut self, #[pyo3(from_py_with = crate::convert::reals_or_none)] v: Option<Vec<f64>>) {
+        self.noise_std = v.unwrap_or_default();
+    }
+    #[setter]
+    fn set_noise_seed(&mut self, #[pyo3(from_py_with = crate::convert::seed)] v: u64) {
+        self.noise_seed = v;
+    }
+    #[setter]
+    fn set_state_lower(&mut self, #[pyo3(from_py_with = crate::convert::reals_or_none)] v: Option<Vec<f64>>) {
+        self.state_lower = v.unwrap_or_default();
+    }
+    #[setter]
+    fn set_state_upper(&mut self, #[pyo3(from_py_with = crate::convert::reals_or_none)] v: Option<Vec<f64>>) {
+        self.state_upper = v.unwrap_or_default();
     }
     /// Control period in seconds.
     #[getter]
