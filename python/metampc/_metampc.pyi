@@ -1413,6 +1413,8 @@ class RtiSolver:
         Raises:
             BadInputError: If `x0` has the wrong shape or dtype or is not finite.
             SolverError: If the model raised.
+            KeyboardInterrupt: On Ctrl-C, between SQP iterations; the plan is that of the last
+                finished iteration.
         """
     def initialize(self, x0: _ArrayLike, u: _ArrayLike) -> None:
         """Initializes the plan of a new episode as `settings.initial_plan` says: `x0` at every

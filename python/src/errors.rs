@@ -151,6 +151,7 @@ pub(crate) fn mpc_error(e: metampc::mpc::MpcError) -> PyErr {
         E::Dynamics(e) => dynamics_error(e),
         E::InvalidOcp(_) | E::InvalidSetting(_) | E::Limit(_) => error(Kind::Configuration, e.to_string()),
         E::QpSetup(_) | E::Constraint(_) => error(Kind::Solver, e.to_string()),
+        E::Interrupted(e) => interrupted(e),
         _ => error(Kind::BadInput, e.to_string()),
     }
 }

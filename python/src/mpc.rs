@@ -15,7 +15,7 @@ use numpy::{PyArray1, PyArrayMethods, PyUntypedArrayMethods};
 use pyo3::prelude::*;
 
 use crate::convert::{matrix, per_stage, to_matrix, to_vector, vector};
-use crate::errors::detach;
+use crate::errors::{detach, detach_interruptible};
 use crate::errors::{bad_input, config_error, mpc_error};
 use crate::models::{PyDynamics, PyResidualDynamics, SolverModel};
 
@@ -1189,13 +1189,16 @@ impl PyRtiSolver {
     /// Raises:
     ///     BadInputError: If `x0` has the wrong shape or dtype or is not finite.
     ///     SolverError: If the model raised.
+    ///     KeyboardInterrupt: On Ctrl-C, between SQP iterations; the plan is that of the last
+    ///         finished iteration.
     fn solve(slf: &Bound<'_, Self>, py: Python<'_>, x0: &Bound<'_, PyAny>) -> PyResult<PySqpReport> {
         let mut guard = crate::errors::exclusive(slf)?;
         let this = &mut *guard;
         (|| -> PyResult<PySqpReport> {
             let x = vector(x0, "x0", Some(this.n))?;
             let solver = this.solver();
-            Ok(detach(py, || solver.solve(&x))?.map_err(mpc_error)?.into())
+            let report = detach_interruptible(py, |stop| solver.solve_interruptible(&x, stop))?;
+            Ok(report.map_err(mpc_error)?.into())
         })()
     }
     /// Initializes the plan of a new episode as `settings.initial_plan` says: `x0` at every

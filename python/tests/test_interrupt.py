@@ -113,6 +113,23 @@ def test_rk4_step_with_many_substeps():
         "model.rk4_step(x, u, 0.05, substeps=10000)")
 
 
+def test_rti_solver_solve():
+    # An SQP that cannot converge (tolerance 1e-300) over a long horizon: seconds per hundred
+    # iterations; the signal comes after 0.3 s.
+    assert_interrupted(
+        """
+        model = metampc.ResidualDynamics(metampc.Dynamics.quadrotor_nominal(), metampc.Mlp([8, 64, 64, 64, 3], seed=0))
+        ocp = metampc.Ocp(6, 2, np.ones(6), np.ones(2), horizon=2000, dt=0.05,
+                          input_lower=np.full(2, 0.05632), input_upper=np.full(2, 0.29668))
+        settings = metampc.RtiSettings(sqp_tolerance=1e-300, sqp_max_iterations=10**6)
+        solver = metampc.RtiSolver(ocp, model, settings)
+        solver.set_reference(np.array([0, 0, 1, 0, 0, 0.0]), np.full(2, 0.0874))
+        x = np.array([0.3, 0.0, 0.8, 0.0, 0.1, 0.0])
+        solver.initialize(x, np.full(2, 0.09))
+        """,
+        "solver.solve(x)")
+
+
 def test_dataset_collection():
     assert_interrupted("", "metampc.collect_cartpole_dataset()")
 

@@ -35,6 +35,10 @@ pub enum MpcError {
     /// Clarabel refused the problem data at setup.
     #[error("QP setup failed: {0}")]
     QpSetup(String),
+    /// [`RtiSolver::solve_interruptible`](crate::RtiSolver::solve_interruptible) was asked to
+    /// stop.
+    #[error(transparent)]
+    Interrupted(#[from] metampc_core::Interrupted),
 }
 
 /// Result alias of the crate.

@@ -25,7 +25,8 @@
 
 use std::time::Instant;
 
-use metampc_core::{Deadline, InvalidSetting};
+use metampc_core::interrupt::Never;
+use metampc_core::{Deadline, Interrupt, InvalidSetting};
 use metampc_dynamics::{Dynamics, DynamicsError, Rk4};
 
 use crate::condensed::CondensedQp;
@@ -827,6 +828,13 @@ impl<D: Dynamics> RtiSolver<D> {
     /// `sqp_tolerance`. The plan is then available as after a control step, and the next
     /// `prepare()` shifts it.
     pub fn solve(&mut self, x0: &[f64]) -> Result<SqpReport> {
+        self.solve_interruptible(x0, &Never)
+    }
+
+    /// [`RtiSolver::solve`], asking `interrupt` before every SQP iteration: once it is
+    /// requested the solve stops with [`MpcError::Interrupted`], the QP settings restored and
+    /// the plan that of the last finished iteration.
+    pub fn solve_interruptible(&mut self, x0: &[f64], interrupt: &dyn Interrupt) -> Result<SqpReport> {
         let n = self.ocp.n;
         check_len("x0", x0, n)?;
         check_finite("x0", x0)?;
@@ -846,6 +854,7 @@ impl<D: Dynamics> RtiSolver<D> {
         };
         let result = (|| -> Result<()> {
             for it in 0..self.settings.sqp_max_iterations {
+                interrupt.check()?;
                 self.linearize_and_condense(Deadline(None))?;
                 for i in 0..n {
                     self.dx0[i] = x0[i] - self.xb[i];
