@@ -15,8 +15,8 @@ use numpy::{PyArray1, PyArrayMethods, PyUntypedArrayMethods};
 use pyo3::prelude::*;
 
 use crate::convert::{matrix, per_stage, to_matrix, to_vector, vector};
-use crate::errors::{detach, detach_interruptible};
 use crate::errors::{bad_input, config_error, mpc_error};
+use crate::errors::{detach, detach_interruptible};
 use crate::models::{PyDynamics, PyResidualDynamics, SolverModel};
 
 /// Outcome class of a control step (`StepReport.status`).
