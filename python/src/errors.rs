@@ -132,6 +132,9 @@ pub(crate) fn config_error(message: impl Into<String>) -> PyErr {
     error(Kind::Configuration, message)
 }
 
+// The matches below name every variant, so that a new one is a compile error here rather than
+// a silent `BadInputError`.
+
 /// Maps the dynamics errors onto the tree.
 pub(crate) fn dynamics_error(e: metampc::dynamics::DynamicsError) -> PyErr {
     use metampc::dynamics::DynamicsError as E;
@@ -140,7 +143,7 @@ pub(crate) fn dynamics_error(e: metampc::dynamics::DynamicsError) -> PyErr {
         E::Interrupted(e) => interrupted(e),
         E::InvalidParameter { .. } | E::InvalidSetting(_) | E::Limit(_) => error(Kind::Configuration, e.to_string()),
         E::Model(_) => error(Kind::Solver, e.to_string()),
-        _ => error(Kind::BadInput, e.to_string()),
+        E::ShapeMismatch(_) | E::NonFinite(_) | E::Compiled(_) => error(Kind::BadInput, e.to_string()),
     }
 }
 
@@ -152,7 +155,7 @@ pub(crate) fn mpc_error(e: metampc::mpc::MpcError) -> PyErr {
         E::InvalidOcp(_) | E::InvalidSetting(_) | E::Limit(_) => error(Kind::Configuration, e.to_string()),
         E::QpSetup(_) | E::Constraint(_) => error(Kind::Solver, e.to_string()),
         E::Interrupted(e) => interrupted(e),
-        _ => error(Kind::BadInput, e.to_string()),
+        E::ShapeMismatch(_) | E::NonFinite(_) | E::Snapshot(_) => error(Kind::BadInput, e.to_string()),
     }
 }
 
@@ -163,7 +166,7 @@ pub(crate) fn sim_error(e: metampc::sim::SimError) -> PyErr {
         E::Dynamics(e) => dynamics_error(e),
         E::InvalidSetting(_) | E::Limit(_) => error(Kind::Configuration, e.to_string()),
         E::EpisodeOver(_) | E::Simulator { .. } => error(Kind::Solver, e.to_string()),
-        _ => error(Kind::BadInput, e.to_string()),
+        E::ShapeMismatch(_) | E::NonFinite(_) => error(Kind::BadInput, e.to_string()),
     }
 }
 
@@ -176,7 +179,7 @@ pub(crate) fn adapt_error(e: metampc::adapt::AdaptError) -> PyErr {
         E::Mpc(e) => mpc_error(e),
         E::InvalidSetting(_) | E::Limit(_) => error(Kind::Configuration, e.to_string()),
         E::WorkerStopped => error(Kind::Solver, e.to_string()),
-        _ => error(Kind::BadInput, e.to_string()),
+        E::ShapeMismatch(_) | E::NonFinite(_) => error(Kind::BadInput, e.to_string()),
     }
 }
 
@@ -206,7 +209,15 @@ pub(crate) fn nn_error(e: NnError) -> PyErr {
         | NnError::UnsupportedSimd(_) => Kind::Configuration,
         NnError::InvalidWeights(_) => Kind::WeightsFile,
         NnError::Io { .. } | NnError::File(_) => Kind::Io,
-        _ => Kind::BadInput,
+        NnError::ShapeMismatch { .. }
+        | NnError::RaggedBatch { .. }
+        | NnError::EmptyBatch { .. }
+        | NnError::BatchTooLarge { .. }
+        | NnError::NonFinite(_)
+        | NnError::ArchitectureMismatch { .. }
+        | NnError::NotEnoughSamples { .. }
+        | NnError::NonFiniteGradient { .. }
+        | NnError::NonFiniteStep { .. } => Kind::BadInput,
     };
     error(kind, e.to_string())
 }
