@@ -1123,7 +1123,8 @@ class SqpReport:
 
 @final
 class QpSettings:
-    """Settings of one QP solver (Clarabel). Unset arguments take the real-time defaults
+    """Settings of the QP of a control step, on every QP form (the Riccati path and Clarabel's).
+    Unset arguments take the real-time defaults
     (`QpSettings.real_time()`); `QpSettings.accurate()` are those of the offline SQP. The
     attributes can be set after construction; `validate()` checks them.
 
@@ -1132,9 +1133,11 @@ class QpSettings:
             1e-5.
         max_iterations: Interior-point iteration limit, >= 1. Default 50.
         iterative_refinement: Refine the KKT solves (more accurate, slower). Default False.
-        time_limit: Time limit of one solve (s), > 0, `inf` for none. Default `inf`.
-        equilibrate: Ruiz equilibration. Default False: Clarabel keeps the first QP's scaling
-            across the in-place updates, where it goes stale. Fixed once a solver is built.
+        time_limit: Time limit of one solve (s), > 0, `inf` for none, on every form and across
+            the Riccati path's hand-off to Clarabel. Default `inf`.
+        equilibrate: Ruiz equilibration of Clarabel's forms (the Riccati path does not scale).
+            Default False: Clarabel keeps the first QP's scaling across the in-place updates,
+            where it goes stale. Fixed once a solver is built.
 
     Raises:
         ConfigurationError: If a setting is out of its range.
@@ -1318,7 +1321,9 @@ class Ocp:
 @final
 class RtiSolver:
     """The real-time-iteration MPC solver: Gauss-Newton SQP with one QP per control step (Diehl's
-    RTI), solved by Clarabel.
+    RTI). The QP is solved by a Riccati interior-point method when the problem has only input
+    and hard state boxes (the paper's problems), else by Clarabel (`settings.qp_form`,
+    `last_report.qp_form` says which solved a step).
 
     Per control step either `step(x)`, or `prepare()` before the measurement arrives and
     `feedback(x)` after it. Construction allocates everything; the steps allocate nothing but
@@ -1344,7 +1349,7 @@ class RtiSolver:
         BadInputError: If `dynamics` is neither model type.
         ConfigurationError: If a setting is out of its range, the model's dimensions differ
             from the problem's, or `constraint` comes without a positive `constraint_dim`.
-        SolverError: If Clarabel refuses the problem data.
+        SolverError: If the QP solver refuses the problem data.
     """
     def __new__(
         cls,
@@ -2376,7 +2381,7 @@ class AdaptiveController:
     Raises:
         ConfigurationError: If `control_period` or a setting is out of its range, or `mlp` or
             `nominal` does not fit the problem.
-        SolverError: If Clarabel refuses the problem data.
+        SolverError: If the QP solver refuses the problem data.
     """
     def __new__(
         cls,

@@ -804,7 +804,7 @@ impl PyControlReport {
 /// Raises:
 ///     ConfigurationError: If `control_period` or a setting is out of its range, or `mlp` or
 ///         `nominal` does not fit the problem.
-///     SolverError: If Clarabel refuses the problem data.
+///     SolverError: If the QP solver refuses the problem data.
 #[pyclass(module = "metampc._metampc", name = "AdaptiveController")]
 pub struct PyAdaptiveController {
     inner: Mutex<AdaptiveController<Model>>,

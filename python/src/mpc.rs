@@ -429,7 +429,8 @@ impl From<WarmStart> for PyWarmStart {
     }
 }
 
-/// Settings of one QP solver (Clarabel). Unset arguments take the real-time defaults
+/// Settings of the QP of a control step, on every QP form (the Riccati path and Clarabel's).
+/// Unset arguments take the real-time defaults
 /// (`QpSettings.real_time()`); `QpSettings.accurate()` are those of the offline SQP. The
 /// attributes can be set after construction; `validate()` checks them.
 ///
@@ -438,9 +439,11 @@ impl From<WarmStart> for PyWarmStart {
 ///         1e-5.
 ///     max_iterations: Interior-point iteration limit, >= 1. Default 50.
 ///     iterative_refinement: Refine the KKT solves (more accurate, slower). Default False.
-///     time_limit: Time limit of one solve (s), > 0, `inf` for none. Default `inf`.
-///     equilibrate: Ruiz equilibration. Default False: Clarabel keeps the first QP's scaling
-///         across the in-place updates, where it goes stale. Fixed once a solver is built.
+///     time_limit: Time limit of one solve (s), > 0, `inf` for none, on every form and across
+///         the Riccati path's hand-off to Clarabel. Default `inf`.
+///     equilibrate: Ruiz equilibration of Clarabel's forms (the Riccati path does not scale).
+///         Default False: Clarabel keeps the first QP's scaling across the in-place updates,
+///         where it goes stale. Fixed once a solver is built.
 ///
 /// Raises:
 ///     ConfigurationError: If a setting is out of its range.
@@ -965,7 +968,9 @@ impl PathConstraint for CallableConstraint {
 }
 
 /// The real-time-iteration MPC solver: Gauss-Newton SQP with one QP per control step (Diehl's
-/// RTI), solved by Clarabel.
+/// RTI). The QP is solved by a Riccati interior-point method when the problem has only input
+/// and hard state boxes (the paper's problems), else by Clarabel (`settings.qp_form`,
+/// `last_report.qp_form` says which solved a step).
 ///
 /// Per control step either `step(x)`, or `prepare()` before the measurement arrives and
 /// `feedback(x)` after it. Construction allocates everything; the steps allocate nothing but
@@ -991,7 +996,7 @@ impl PathConstraint for CallableConstraint {
 ///     BadInputError: If `dynamics` is neither model type.
 ///     ConfigurationError: If a setting is out of its range, the model's dimensions differ
 ///         from the problem's, or `constraint` comes without a positive `constraint_dim`.
-///     SolverError: If Clarabel refuses the problem data.
+///     SolverError: If the QP solver refuses the problem data.
 #[pyclass(module = "metampc._metampc", name = "RtiSolver")]
 pub struct PyRtiSolver {
     inner: Mutex<RtiSolver<SolverModel>>,
