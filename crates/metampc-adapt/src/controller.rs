@@ -10,8 +10,9 @@
 //! When the learned model's step falls back, the same step is solved on the nominal model from
 //! a plan held at the measured state, and the controller stays on the nominal model until new
 //! weights arrive ([`AdaptiveController::set_nominal_fallback`]). A step that fell back because
-//! it ran out of its budget ([`RtiSettings::step_budget`]) is not retried: it says nothing
-//! against the model, and the retry would have no time left.
+//! it ran out of time ([`QpFailure::MaxTime`]: its budget, [`RtiSettings::step_budget`], or the
+//! QP's time limit) is not retried: it says nothing against the model, and the retry would
+//! have no time left.
 
 use std::time::Instant;
 
@@ -204,9 +205,10 @@ impl<N: MechanicalSystem + Clone + 'static> AdaptiveController<N> {
         let mut model = self.model_in_use();
         let mut mpc = self.mpc_step(x, u, deadline)?;
         let mut learned_failure = None;
-        // A step that ran out of budget says nothing against the learned model: no retry.
-        if let (SolverStatus::Fallback(why), ModelInUse::Learned, true, false) =
-            (mpc.status, model, self.nominal_fallback, mpc.out_of_budget)
+        // A step that ran out of time (its budget or the QP's time limit) says nothing against
+        // the learned model: no retry.
+        if let (SolverStatus::Fallback(why), ModelInUse::Learned, true) = (mpc.status, model, self.nominal_fallback)
+            && why != QpFailure::MaxTime
         {
             // The learned model's plan failed: the same step on the nominal model, from a plan
             // held at the measured state (the failed plan may hold the blow-up).

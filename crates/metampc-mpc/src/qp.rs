@@ -168,11 +168,31 @@ impl QpOutcome {
 /// of the tolerance (IPOPT's `acceptable_tol` is 100 times its `tol`, too).
 pub(crate) const ACCEPTABLE_FACTOR: f64 = 100.0;
 
+/// Clarabel's "almost solved" tolerances (`reduced_tol_*`): absolute gap, relative gap,
+/// feasibility.
+#[derive(Clone, Copy, Debug)]
+struct AlmostTolerances {
+    gap_abs: f64,
+    gap_rel: f64,
+    feas: f64,
+}
+
+impl AlmostTolerances {
+    fn of(settings: &DefaultSettings<f64>) -> Self {
+        Self {
+            gap_abs: settings.reduced_tol_gap_abs,
+            gap_rel: settings.reduced_tol_gap_rel,
+            feas: settings.reduced_tol_feas,
+        }
+    }
+}
+
 /// Maps Clarabel's status onto [`QpFailure`] and copies a usable solution into `z` and `duals`.
 fn clarabel_outcome(
     sol: &DefaultSolution<f64>,
-    gap_rel: f64,
+    (gap_abs, gap_rel): (f64, f64),
     tolerance: f64,
+    almost: AlmostTolerances,
     z: &mut [f64],
     duals: &mut [f64],
 ) -> QpOutcome {
@@ -188,7 +208,25 @@ fn clarabel_outcome(
             at_limit = Some(QpLimit::Iterations);
             (None, false)
         }
-        ClarabelStatus::MaxTime | ClarabelStatus::CallbackTerminated if acceptable => {
+        ClarabelStatus::CallbackTerminated => {
+            // The deadline's callback (the only one). Clarabel asks it before its own
+            // convergence test and looks for "almost" convergence only after its own MaxTime,
+            // so both are done here, in the order its MaxTime would take them.
+            let within = |abs: f64, rel: f64, feas: f64| {
+                (gap_abs <= abs || gap_rel <= rel) && sol.r_prim <= feas && sol.r_dual <= feas
+            };
+            if within(tolerance, tolerance, tolerance) {
+                (None, false)
+            } else if within(almost.gap_abs, almost.gap_rel, almost.feas) {
+                (None, true)
+            } else if acceptable {
+                at_limit = Some(QpLimit::Time);
+                (None, false)
+            } else {
+                (Some(QpFailure::MaxTime), false)
+            }
+        }
+        ClarabelStatus::MaxTime if acceptable => {
             at_limit = Some(QpLimit::Time);
             (None, false)
         }
@@ -199,8 +237,7 @@ fn clarabel_outcome(
             (Some(QpFailure::DualInfeasible), false)
         }
         ClarabelStatus::MaxIterations => (Some(QpFailure::MaxIterations), false),
-        // The only callback is the deadline's.
-        ClarabelStatus::MaxTime | ClarabelStatus::CallbackTerminated => (Some(QpFailure::MaxTime), false),
+        ClarabelStatus::MaxTime => (Some(QpFailure::MaxTime), false),
         _ => (Some(QpFailure::Numerical), false),
     };
     if failure.is_none() {
@@ -310,6 +347,7 @@ pub(crate) struct ClarabelQp {
     /// the termination callback.
     deadline_ns: Arc<AtomicU64>,
     epoch: Instant,
+    almost: AlmostTolerances,
     /// Primal solution and row duals of the last successful solve.
     pub z: Vec<f64>,
     pub duals: Vec<f64>,
@@ -329,6 +367,7 @@ impl ClarabelQp {
             settings,
             deadline_ns: Arc::new(AtomicU64::new(u64::MAX)),
             epoch: Instant::now(),
+            almost: AlmostTolerances::of(&settings.clarabel()),
             z: vec![0.0; nz],
             duals: vec![0.0; rows],
         }
@@ -382,7 +421,8 @@ impl ClarabelQp {
             return fail(QpFailure::Numerical);
         }
         solver.solve();
-        clarabel_outcome(&solver.solution, solver.info.gap_rel, self.settings.tolerance, &mut self.z, &mut self.duals)
+        let gaps = (solver.info.gap_abs, solver.info.gap_rel);
+        clarabel_outcome(&solver.solution, gaps, self.settings.tolerance, self.almost, &mut self.z, &mut self.duals)
     }
 
     /// The current settings.

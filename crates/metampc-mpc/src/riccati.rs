@@ -972,11 +972,9 @@ impl QpBackend for RiccatiQp {
                 iterations,
                 ..QpOutcome::default()
             },
-            // At the deadline there is no time left for Clarabel: the step falls back.
-            Err((IpmFailure::MaxTime, iterations)) => QpOutcome {
-                structured_failure: Some(QpFailure::MaxTime),
-                ..QpOutcome::failed(QpFailure::MaxTime, iterations)
-            },
+            // At the deadline there is no time left for Clarabel: the step falls back, on this
+            // form (no hand-off, so no `structured_failure`).
+            Err((IpmFailure::MaxTime, iterations)) => QpOutcome::failed(QpFailure::MaxTime, iterations),
             Err((why, riccati_iterations)) => {
                 self.used_fallback = true;
                 self.fallbacks += 1;

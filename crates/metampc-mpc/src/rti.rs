@@ -409,7 +409,7 @@ impl<D: Dynamics> RtiSolver<D> {
     /// The dynamics, mutably: e.g. to copy new residual weights in between steps. The next
     /// `prepare()` linearizes with them.
     pub fn dynamics_mut(&mut self) -> &mut D {
-        self.prepared = false;
+        self.unprepare();
         &mut self.dynamics
     }
     /// Predicted states of the last plan (`(N + 1) x n`).
@@ -446,7 +446,7 @@ impl<D: Dynamics> RtiSolver<D> {
         check_len("state reference", x_ref, self.x_ref.len())?;
         check_finite("state reference", x_ref)?;
         self.x_ref.copy_from_slice(x_ref);
-        self.prepared = false;
+        self.unprepare();
         Ok(())
     }
     /// Sets the input reference of every stage (`N x m`).
@@ -454,7 +454,7 @@ impl<D: Dynamics> RtiSolver<D> {
         check_len("input reference", u_ref, self.u_ref.len())?;
         check_finite("input reference", u_ref)?;
         self.u_ref.copy_from_slice(u_ref);
-        self.prepared = false;
+        self.unprepare();
         Ok(())
     }
     /// Sets the same state and input reference on every stage (stabilization).
@@ -470,7 +470,7 @@ impl<D: Dynamics> RtiSolver<D> {
         for row in self.u_ref.chunks_exact_mut(m.max(1)).take(self.ocp.horizon) {
             row[..m].copy_from_slice(u_ref);
         }
-        self.prepared = false;
+        self.unprepare();
         Ok(())
     }
 
@@ -486,7 +486,7 @@ impl<D: Dynamics> RtiSolver<D> {
         self.us.copy_from_slice(inputs);
         self.has_solution = false;
         self.plan_held = false;
-        self.prepared = false;
+        self.unprepare();
         Ok(())
     }
 
@@ -519,7 +519,7 @@ impl<D: Dynamics> RtiSolver<D> {
             self.xb.copy_from_slice(&self.xs);
             self.ub.copy_from_slice(&self.us);
             self.has_solution = false;
-            self.prepared = false;
+            self.unprepare();
             return Ok(());
         }
         self.ub[..m].copy_from_slice(u);
@@ -544,7 +544,7 @@ impl<D: Dynamics> RtiSolver<D> {
         self.xs.copy_from_slice(&self.xb);
         self.us.copy_from_slice(&self.ub);
         self.has_solution = false;
-        self.prepared = false;
+        self.unprepare();
         Ok(())
     }
 
@@ -638,6 +638,14 @@ impl<D: Dynamics> RtiSolver<D> {
         Ok(())
     }
 
+    /// The QP built by the last `prepare()` no longer applies (the plan, the references or the
+    /// model changed, or a feedback used it).
+    fn unprepare(&mut self) {
+        self.prepared = false;
+        self.prepare_failed = false;
+        self.prepare_out_of_time = false;
+    }
+
     /// A preparation stopped at the step budget's deadline: the next feedback falls back.
     fn out_of_time_in_prepare(&mut self, started: Instant) {
         self.prepare_out_of_time = true;
@@ -652,7 +660,9 @@ impl<D: Dynamics> RtiSolver<D> {
     ///
     /// With a step budget, the QP gets what `prepare()` left of it.
     pub fn feedback(&mut self, x0: &[f64], u0: &mut [f64]) -> Result<StepReport> {
-        let left = self.settings.step_budget - self.prepare_timings.total_us * 1e-6;
+        // Only a preparation since the last feedback has spent part of the budget.
+        let spent = if self.prepared || self.prepare_out_of_time { self.prepare_timings.total_us * 1e-6 } else { 0.0 };
+        let left = self.settings.step_budget - spent;
         let deadline =
             if self.settings.step_budget.is_finite() { Deadline::after(left.max(0.0)) } else { Deadline(None) };
         self.feedback_until(x0, u0, deadline)
@@ -712,8 +722,7 @@ impl<D: Dynamics> RtiSolver<D> {
         out_of_budget |= deadline.passed();
         u0.copy_from_slice(&self.us[..m]);
         self.ocp.clamp_input(u0);
-        self.prepared = false;
-        self.prepare_out_of_time = false;
+        self.unprepare();
         self.has_solution = true;
         let qp_us = t0.elapsed().as_secs_f64() * 1e6;
         let mut timings = prepare_timings;
@@ -887,9 +896,10 @@ impl<D: Dynamics> RtiSolver<D> {
             Ok(())
         })();
         self.qp.set_settings(rti_qp)?;
+        // Whatever happened, the last QP built is not one for the plan now held.
+        self.unprepare();
         result?;
         self.has_solution = true;
-        self.prepared = false;
         report.cost = self.plan_cost();
         Ok(report)
     }

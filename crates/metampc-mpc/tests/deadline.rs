@@ -7,11 +7,9 @@
 //!   within the budget plus one batched RK stage, the QP build or one interior-point iteration, whichever is
 //!   longer (the points where the deadline is read; `rti.rs`, "Step budget").
 //!
-//! "One iteration" is the slower of the unlimited run's slowest and the call's own
-//! iterations (its time over the iterations it ran, Clarabel's start counted as one: the
-//! margin scales with how fast the machine ran that call); likewise for an RK stage and the
-//! QP build, from the unlimited run. 20 us cover the work after the QP (the step, its cost,
-//! the report). A call counts as in time if its wall time or its thread's CPU time is within
+//! "One iteration" is the slowest of the unlimited run, by the CPU time of its feedback calls
+//! over their iterations; likewise for an RK stage and the QP build. 20 us cover the work
+//! after the QP (the step, its cost, the report). A call counts as in time if its wall time or its thread's CPU time is within
 //! the bound: a preempted thread has a long wall time and a short CPU time (the solver saw its
 //! deadline pass and stopped), an overrun has both long. The timed tests take turns (one lock),
 //! so that they do not slow each other down.
@@ -114,14 +112,15 @@ impl Unlimited {
 
     /// The slowest time of one interior-point iteration (us).
     fn qp_iteration(&self) -> f64 {
-        let per = self.reports.iter().zip(&self.feedback_cpu).map(|(r, &t)| t / f64::from(r.qp_iterations.max(1)));
+        let calls = self.reports.iter().zip(&self.feedback_cpu).skip(1); // the first builds Clarabel's solver
+        let per = calls.map(|(r, &t)| t / f64::from(r.qp_iterations.max(1)));
         per.fold(0.0, f64::max)
     }
 
     /// The slowest batched RK stage, and QP build (us); each part of `prepare()` is at most
     /// `prepare()`'s CPU time.
     fn prepare_parts(&self) -> (f64, f64) {
-        let parts = self.reports.iter().zip(&self.prepare_cpu);
+        let parts = self.reports.iter().zip(&self.prepare_cpu).skip(1); // the first builds Clarabel's solver
         let rk_stage = parts.clone().map(|(r, &t)| r.timings.linearization_us.min(t) / 4.0);
         let build = parts.map(|(r, &t)| r.timings.qp_build_us.min(t));
         (rk_stage.fold(0.0, f64::max), build.fold(0.0, f64::max))
@@ -179,9 +178,7 @@ fn the_qp_time_limit_holds_on_every_form() {
         for x in &run.states {
             s.prepare().unwrap();
             let (report, took) = timed(|| s.feedback(x, &mut u).unwrap());
-            let starts = u32::from(form != QpForm::Riccati); // Clarabel's initial KKT solve
-            let own_iteration = took / f64::from((report.qp_iterations + starts).max(1));
-            calls.push((took, iteration.max(own_iteration)));
+            calls.push((took, iteration));
             let at_limit = matches!(
                 report.status,
                 SolverStatus::Acceptable(QpLimit::Time) | SolverStatus::Fallback(QpFailure::MaxTime)
@@ -214,24 +211,21 @@ fn the_step_budget_holds_on_every_form() {
         for x in &run.states {
             let (report, took) = timed(|| s.step(x, &mut u).unwrap());
             calls.push((took, unit));
-            over += usize::from(report.out_of_budget);
-            if report.out_of_budget {
-                assert!(
-                    matches!(
-                        report.status,
-                        SolverStatus::Acceptable(QpLimit::Time) | SolverStatus::Fallback(QpFailure::MaxTime)
-                    ) || report.timings.total_us > budget_us,
-                    "{form:?}: out of budget but {report:?}"
-                );
-            }
+            // Stopped at the deadline: the status says so, and so does the report.
+            let stopped = matches!(
+                report.status,
+                SolverStatus::Acceptable(QpLimit::Time) | SolverStatus::Fallback(QpFailure::MaxTime)
+            );
+            assert!(!stopped || report.out_of_budget, "{form:?}: stopped at the deadline but {report:?}");
+            over += usize::from(stopped);
             assert!(u.iter().all(|v| v.is_finite()));
         }
         eprintln!(
             "{form:?}: median step {step_us:.1} us, budget {budget_us:.1} us, one unit {unit:.1} us, {over} of {} \
-             out of budget",
+             stopped at it",
             run.states.len()
         );
-        assert!(over > run.states.len() / 2, "{form:?}: a budget of 0.3x the median ran out only {over} times");
+        assert!(over > run.states.len() / 2, "{form:?}: a budget of 0.3x the median stopped only {over} steps");
         assert_in_time(&format!("{form:?} step budget"), budget_us, &calls);
     }
 }
@@ -283,4 +277,46 @@ fn a_budget_must_be_positive() {
         let err = settings.validate().unwrap_err().to_string();
         assert!(err.contains("step_budget"), "{err}");
     }
+}
+
+/// Interrupts at its `n`-th question.
+struct AtCall {
+    n: usize,
+    asked: std::sync::atomic::AtomicUsize,
+}
+
+impl metampc_core::Interrupt for AtCall {
+    fn requested(&self) -> bool {
+        self.asked.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1 >= self.n
+    }
+}
+
+#[test]
+fn an_interrupted_solve_leaves_no_stale_qp_behind() {
+    // Stopped before its third SQP iteration: the QP of the second is built but belongs to the
+    // plan before it, so a feedback without a new prepare() has nothing to solve.
+    let mut s = solver(QpForm::Riccati, RtiSettings::default());
+    let stop = AtCall { n: 3, asked: 0.into() };
+    assert!(matches!(s.solve_interruptible(&X0, &stop), Err(metampc_mpc::MpcError::Interrupted(_))));
+    let mut u = [0.0; 2];
+    let report = s.feedback(&X0, &mut u).unwrap();
+    assert_eq!(report.status, SolverStatus::Fallback(QpFailure::NotPrepared), "{report:?}");
+    assert!(!report.out_of_budget && u.iter().all(|v| v.is_finite()));
+}
+
+#[test]
+fn a_preparation_out_of_time_is_forgotten_when_the_plan_changes() {
+    let mut s = solver(QpForm::Riccati, RtiSettings { step_budget: 1e-9, ..RtiSettings::default() });
+    s.prepare().unwrap(); // out of time at once
+    let hover = QuadrotorParams::nominal().hover_thrust();
+    s.hold(&X0, &[hover, hover]).unwrap();
+    let mut u = [0.0; 2];
+    let report = s.feedback(&X0, &mut u).unwrap();
+    assert_eq!(report.status, SolverStatus::Fallback(QpFailure::NotPrepared), "{report:?}");
+    // A feedback with no preparation is not charged a preparation's time.
+    let mut s = solver(QpForm::Riccati, RtiSettings { step_budget: 10.0, ..RtiSettings::default() });
+    s.step(&X0, &mut u).unwrap();
+    let report = s.feedback(&X0, &mut u).unwrap();
+    assert_eq!(report.status, SolverStatus::Fallback(QpFailure::NotPrepared));
+    assert!(!report.out_of_budget, "{report:?}");
 }
