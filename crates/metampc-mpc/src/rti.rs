@@ -662,10 +662,9 @@ impl<D: Dynamics> RtiSolver<D> {
     pub fn feedback(&mut self, x0: &[f64], u0: &mut [f64]) -> Result<StepReport> {
         // Only a preparation since the last feedback has spent part of the budget.
         let spent = if self.prepared || self.prepare_out_of_time { self.prepare_timings.total_us * 1e-6 } else { 0.0 };
+        // An infinite budget leaves an infinite remainder, which `Deadline::after` reads as none.
         let left = self.settings.step_budget - spent;
-        let deadline =
-            if self.settings.step_budget.is_finite() { Deadline::after(left.max(0.0)) } else { Deadline(None) };
-        self.feedback_until(x0, u0, deadline)
+        self.feedback_until(x0, u0, Deadline::after(left.max(0.0)))
     }
 
     fn feedback_until(&mut self, x0: &[f64], u0: &mut [f64], deadline: Deadline) -> Result<StepReport> {
