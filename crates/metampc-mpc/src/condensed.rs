@@ -25,9 +25,7 @@ use metampc_core::{Deadline, matmul};
 
 use crate::error::{Result, check_finite};
 use crate::ocp::Ocp;
-use crate::qp::{BoundRow, ClarabelQp, Linearization, QpBackend, QpOutcome, QpSettings};
-use crate::report::QpFailure;
-use crate::rti::QpForm;
+use crate::qp::{BoundRow, ClarabelQp, Linearization, QpBackend, QpFailure, QpForm, QpOutcome, QpSettings};
 
 /// One constraint row of the condensed QP.
 #[derive(Clone, Copy, Debug)]

@@ -23,7 +23,7 @@ mod sparse;
 
 pub use error::{MpcError, Result};
 pub use ocp::{Ocp, OcpBuilder, PathConstraint, SlackPenalty, SoftStateBox, StateBox, diag};
-pub use qp::QpSettings;
-pub use report::{QpFailure, QpLimit, SolverStatus, SqpReport, SqpStatus, StepReport, Timings};
-pub use rti::{InitialPlan, QpForm, RtiSettings, RtiSolver, WarmStart};
+pub use qp::{QpFailure, QpForm, QpLimit, QpSettings};
+pub use report::{SolverStatus, SqpReport, SqpStatus, StepReport, Timings};
+pub use rti::{InitialPlan, RtiSettings, RtiSolver, WarmStart};
 pub use snapshot::{QpSnapshot, QpSolution};

@@ -1,5 +1,6 @@
-//! What the two QP forms share: their settings, the linearization they are built from, the
-//! outcome of a solve, and the [`QpBackend`] interface the RTI solver drives them through.
+//! What the QP forms share: which form poses a problem ([`QpForm`] and its resolution), their
+//! settings, the linearization they are built from, the outcome of a solve ([`QpFailure`],
+//! [`QpLimit`]), and the [`QpBackend`] interface the RTI solver drives them through.
 //!
 //! A backend poses the QP of one Gauss-Newton SQP iteration for the steps
 //! `dx_k = x_k - xb_k`, `du_k = u_k - ub_k` around the guess `(xb, ub)`. `build` runs in
@@ -30,8 +31,6 @@ use metampc_core::{Deadline, InvalidSetting};
 
 use crate::error::{MpcError, Result};
 use crate::ocp::Ocp;
-use crate::report::{QpFailure, QpLimit};
-use crate::rti::QpForm;
 
 /// `f64::INFINITY` ("no limit") as `null`, which JSON can hold where it cannot hold infinity.
 #[cfg(feature = "serde")]
@@ -42,6 +41,100 @@ pub(crate) mod infinite_as_null {
     pub fn deserialize<'de, D: serde::Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
         Ok(<Option<f64> as serde::Deserialize>::deserialize(d)?.unwrap_or(f64::INFINITY))
     }
+}
+
+/// How the QP of an SQP iteration is posed.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(rename_all = "snake_case"))]
+pub enum QpForm {
+    /// [`QpForm::Riccati`] when the problem has only input and hard state boxes; otherwise the
+    /// Clarabel form with the smaller estimated KKT factorization cost: condensed when
+    /// `(N m)^3 <= N (2 n + m)^3`, sparse otherwise. At the paper's sizes this picks condensed
+    /// for the cart-pole (`N m = 20`) and sparse for the quadrotor (`N m = 40`), whose unscaled
+    /// dense condensed Hessian is fragile with a learned model far from the data (why, with the
+    /// measurements: docs/decisions.md, "The QP form").
+    #[default]
+    Auto,
+    /// States eliminated: `N m` input variables and a dense Hessian; the KKT system is small
+    /// but its dense block factorizes in `(N m)^3 / 3`.
+    Condensed,
+    /// States and inputs as variables, dynamics as equality rows: a banded KKT system whose
+    /// factorization grows as `N (2 n + m)^3 / 3` (long horizons, many inputs).
+    Sparse,
+    /// The sparse QP solved by a Riccati-recursion interior-point method (HPIPM's algorithm),
+    /// `O(N (n + m)^3)` per iteration without sparse bookkeeping; steps it cannot solve go to
+    /// Clarabel's sparse QP. Only for problems whose constraints are input and hard state
+    /// boxes (no soft box, no path constraints); [`QpForm::Auto`] picks it for all of those.
+    Riccati,
+}
+
+impl QpForm {
+    /// The concrete form for `ocp` with `path_dim` user path constraints.
+    pub fn resolve_for(self, ocp: &Ocp, path_dim: usize) -> QpForm {
+        match self {
+            QpForm::Auto if structured_supports(ocp, path_dim) => QpForm::Riccati,
+            other => other.resolve(ocp.n, ocp.m, ocp.horizon),
+        }
+    }
+
+    /// The concrete Clarabel form for a problem of `n` states, `m` inputs and `horizon`
+    /// intervals ([`QpForm::Auto`] by factorization cost alone; see [`QpForm::resolve_for`]).
+    pub fn resolve(self, n: usize, m: usize, horizon: usize) -> QpForm {
+        match self {
+            QpForm::Auto => {
+                let condensed = ((horizon * m) as f64).powi(3);
+                let sparse = horizon as f64 * ((2 * n + m) as f64).powi(3);
+                if condensed <= sparse { QpForm::Condensed } else { QpForm::Sparse }
+            }
+            other => other,
+        }
+    }
+}
+
+/// Why a QP did not give a usable step.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(rename_all = "snake_case"))]
+pub enum QpFailure {
+    /// The linearized constraints have no solution.
+    PrimalInfeasible,
+    /// The QP is unbounded below.
+    DualInfeasible,
+    /// The interior-point iteration limit was reached.
+    MaxIterations,
+    /// The time limit was reached.
+    MaxTime,
+    /// Clarabel stopped on a numerical error or lack of progress.
+    Numerical,
+    /// The structured path's Riccati factorization met a matrix that is not numerically
+    /// positive definite.
+    NotPositiveDefinite,
+    /// The step contained a NaN or infinity.
+    NonFiniteStep,
+    /// The linearization (dynamics or constraints) failed, so there was no QP to solve.
+    LinearizationFailed,
+    /// `feedback` was called without a successful `prepare`.
+    NotPrepared,
+}
+/// The limit that stopped a QP early ([`SolverStatus::Acceptable`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(rename_all = "snake_case"))]
+pub enum QpLimit {
+    /// [`QpSettings::max_iterations`](crate::QpSettings::max_iterations).
+    Iterations,
+    /// [`QpSettings::time_limit`](crate::QpSettings::time_limit).
+    Time,
+}
+
+/// The largest state or input dimension the structured path's stage kernels take.
+pub(crate) const STRUCTURED_MAX_WIDTH: usize = 32;
+
+/// Whether the structured path (Riccati IPM) can pose `ocp` with `path_dim` user constraints:
+/// input and hard state boxes only, and stages within its kernels' widths.
+pub(crate) fn structured_supports(ocp: &Ocp, path_dim: usize) -> bool {
+    ocp.soft_box.is_none() && path_dim == 0 && ocp.n.max(ocp.m) <= STRUCTURED_MAX_WIDTH
 }
 
 /// Settings of the QP solver.

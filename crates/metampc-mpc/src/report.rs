@@ -1,33 +1,8 @@
 //! What a control step and an offline solve report: typed statuses, iteration counts, timings
 //! and the cost of the returned plan.
 
-use crate::rti::QpForm;
+use crate::qp::{QpFailure, QpForm, QpLimit, QpOutcome};
 
-/// Why a QP did not give a usable step.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
-#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
-#[cfg_attr(feature = "serde", serde(rename_all = "snake_case"))]
-pub enum QpFailure {
-    /// The linearized constraints have no solution.
-    PrimalInfeasible,
-    /// The QP is unbounded below.
-    DualInfeasible,
-    /// The interior-point iteration limit was reached.
-    MaxIterations,
-    /// The time limit was reached.
-    MaxTime,
-    /// Clarabel stopped on a numerical error or lack of progress.
-    Numerical,
-    /// The structured path's Riccati factorization met a matrix that is not numerically
-    /// positive definite.
-    NotPositiveDefinite,
-    /// The step contained a NaN or infinity.
-    NonFiniteStep,
-    /// The linearization (dynamics or constraints) failed, so there was no QP to solve.
-    LinearizationFailed,
-    /// `feedback` was called without a successful `prepare`.
-    NotPrepared,
-}
 /// Outcome of a control step.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
@@ -50,17 +25,6 @@ impl SolverStatus {
     pub fn is_solved(&self) -> bool {
         matches!(self, SolverStatus::Solved | SolverStatus::SolvedInaccurate | SolverStatus::Acceptable(_))
     }
-}
-
-/// The limit that stopped a QP early ([`SolverStatus::Acceptable`]).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
-#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
-#[cfg_attr(feature = "serde", serde(rename_all = "snake_case"))]
-pub enum QpLimit {
-    /// [`QpSettings::max_iterations`](crate::QpSettings::max_iterations).
-    Iterations,
-    /// [`QpSettings::time_limit`](crate::QpSettings::time_limit).
-    Time,
 }
 
 /// Wall-clock times of one control step, in microseconds.
@@ -128,4 +92,14 @@ pub struct SqpReport {
     pub step_norm: f64,
     /// Cost of the final plan.
     pub cost: f64,
+}
+
+/// The status of a control step whose QP ended with `outcome`.
+pub(crate) fn step_status(outcome: &QpOutcome) -> SolverStatus {
+    match (outcome.failure, outcome.at_limit) {
+        (Some(failure), _) => SolverStatus::Fallback(failure),
+        (None, Some(limit)) => SolverStatus::Acceptable(limit),
+        (None, None) if outcome.inaccurate => SolverStatus::SolvedInaccurate,
+        (None, None) => SolverStatus::Solved,
+    }
 }

@@ -83,9 +83,10 @@ use metampc_core::{Deadline, InvalidSetting, NonFinite};
 use crate::error::{MpcError, Result, check_finite};
 use crate::ocp::Ocp;
 
-use crate::qp::{ACCEPTABLE_FACTOR, BoundRow, Linearization, QpBackend, QpOutcome, QpSettings};
-use crate::report::{QpFailure, QpLimit};
-use crate::rti::QpForm;
+use crate::qp::{
+    ACCEPTABLE_FACTOR, BoundRow, Linearization, QpBackend, QpFailure, QpForm, QpLimit, QpOutcome, QpSettings,
+    STRUCTURED_MAX_WIDTH,
+};
 use crate::sparse::SparseQp;
 
 /// The variable one bound acts on.
@@ -159,6 +160,7 @@ const MAX_BACKTRACKS: usize = 30;
 
 /// The widths the structured path is compiled for.
 const WIDTHS: [usize; 4] = [8, 16, 24, 32];
+const _: () = assert!(WIDTHS[WIDTHS.len() - 1] == STRUCTURED_MAX_WIDTH, "the widest kernel bounds what is supported");
 
 /// The interior-point iterates, residuals and Riccati factors for rows of width `W`, all sized
 /// at construction.
@@ -927,11 +929,6 @@ impl RiccatiQp {
             used_fallback: false,
             fallbacks: 0,
         })
-    }
-
-    /// Whether the structured path can pose `ocp` with `path_dim` user constraints.
-    pub(crate) fn supports(ocp: &Ocp, path_dim: usize) -> bool {
-        ocp.soft_box.is_none() && path_dim == 0 && ocp.n.max(ocp.m) <= WIDTHS[WIDTHS.len() - 1]
     }
 }
 

@@ -32,8 +32,8 @@ use metampc_dynamics::{Dynamics, DynamicsError, Rk4};
 use crate::condensed::CondensedQp;
 use crate::error::{MpcError, Result, check_finite, check_len};
 use crate::ocp::{Ocp, PathConstraint};
-use crate::qp::{BoundRow, Linearization, QpBackend, QpOutcome, QpSettings};
-use crate::report::{QpFailure, SolverStatus, SqpReport, SqpStatus, StepReport, Timings};
+use crate::qp::{BoundRow, Linearization, QpBackend, QpFailure, QpForm, QpOutcome, QpSettings, structured_supports};
+use crate::report::{SolverStatus, SqpReport, SqpStatus, StepReport, Timings, step_status};
 use crate::riccati::RiccatiQp;
 use crate::snapshot::QpSnapshot;
 use crate::sparse::SparseQp;
@@ -85,65 +85,6 @@ pub enum InitialPlan {
     /// and `u` are: acados' iterate when a solver is created, every node at the model's
     /// `x_start` with `u = 0` (the authors' preset).
     Guess,
-}
-
-/// How the QP of an SQP iteration is posed.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
-#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
-#[cfg_attr(feature = "serde", serde(rename_all = "snake_case"))]
-pub enum QpForm {
-    /// [`QpForm::Riccati`] when the problem has only input and hard state boxes; otherwise the
-    /// Clarabel form with the smaller estimated KKT factorization cost: condensed when
-    /// `(N m)^3 <= N (2 n + m)^3`, sparse otherwise. At the paper's sizes this picks condensed
-    /// for the cart-pole (`N m = 20`) and sparse for the quadrotor (`N m = 40`), whose unscaled
-    /// dense condensed Hessian is fragile with a learned model far from the data (why, with the
-    /// measurements: docs/decisions.md, "The QP form").
-    #[default]
-    Auto,
-    /// States eliminated: `N m` input variables and a dense Hessian; the KKT system is small
-    /// but its dense block factorizes in `(N m)^3 / 3`.
-    Condensed,
-    /// States and inputs as variables, dynamics as equality rows: a banded KKT system whose
-    /// factorization grows as `N (2 n + m)^3 / 3` (long horizons, many inputs).
-    Sparse,
-    /// The sparse QP solved by a Riccati-recursion interior-point method (HPIPM's algorithm),
-    /// `O(N (n + m)^3)` per iteration without sparse bookkeeping; steps it cannot solve go to
-    /// Clarabel's sparse QP. Only for problems whose constraints are input and hard state
-    /// boxes (no soft box, no path constraints); [`QpForm::Auto`] picks it for all of those.
-    Riccati,
-}
-
-impl QpForm {
-    /// The concrete form for `ocp` with `path_dim` user path constraints.
-    pub fn resolve_for(self, ocp: &Ocp, path_dim: usize) -> QpForm {
-        match self {
-            QpForm::Auto if RiccatiQp::supports(ocp, path_dim) => QpForm::Riccati,
-            other => other.resolve(ocp.n, ocp.m, ocp.horizon),
-        }
-    }
-
-    /// The concrete Clarabel form for a problem of `n` states, `m` inputs and `horizon`
-    /// intervals ([`QpForm::Auto`] by factorization cost alone; see [`QpForm::resolve_for`]).
-    pub fn resolve(self, n: usize, m: usize, horizon: usize) -> QpForm {
-        match self {
-            QpForm::Auto => {
-                let condensed = ((horizon * m) as f64).powi(3);
-                let sparse = horizon as f64 * ((2 * n + m) as f64).powi(3);
-                if condensed <= sparse { QpForm::Condensed } else { QpForm::Sparse }
-            }
-            other => other,
-        }
-    }
-}
-
-/// The status of a control step whose QP ended with `outcome`.
-pub(crate) fn step_status(outcome: &QpOutcome) -> SolverStatus {
-    match (outcome.failure, outcome.at_limit) {
-        (Some(failure), _) => SolverStatus::Fallback(failure),
-        (None, Some(limit)) => SolverStatus::Acceptable(limit),
-        (None, None) if outcome.inaccurate => SolverStatus::SolvedInaccurate,
-        (None, None) => SolverStatus::Solved,
-    }
 }
 
 /// The linearization of the last `prepare()` as the QP sees it: a macro rather than a method so
@@ -316,7 +257,7 @@ impl<D: Dynamics> RtiSolver<D> {
         dynamics.reserve_batch(horizon);
         let nc = metampc_core::limits::dim("path constraint dim", constraint.as_ref().map_or(0, |c| c.dim()))?;
         let qp: Box<dyn QpBackend> = match settings.qp_form.resolve_for(&ocp, nc) {
-            QpForm::Riccati if !RiccatiQp::supports(&ocp, nc) => {
+            QpForm::Riccati if !structured_supports(&ocp, nc) => {
                 return Err(MpcError::from(InvalidSetting::new(
                     "qp_form",
                     "the Riccati form takes only input and hard state boxes (this problem has a soft box or path constraints)",

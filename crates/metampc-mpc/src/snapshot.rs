@@ -14,10 +14,9 @@
 
 use crate::error::{MpcError, Result};
 use crate::ocp::{Ocp, StateBox};
-use crate::qp::{Linearization, QpBackend, QpSettings};
-use crate::report::{QpFailure, SolverStatus};
+use crate::qp::{Linearization, QpBackend, QpFailure, QpForm, QpSettings};
+use crate::report::{SolverStatus, step_status};
 use crate::riccati::RiccatiQp;
-use crate::rti::QpForm;
 use crate::{condensed::CondensedQp, sparse::SparseQp};
 
 /// One QP of the real-time iteration (see the module docs).
@@ -138,7 +137,7 @@ impl QpSnapshot {
         let lin = self.linearization();
         qp.build(ocp, &lin)?;
         let outcome = qp.solve(ocp, &lin, &self.dx0, metampc_core::Deadline(None));
-        let status = crate::rti::step_status(&outcome);
+        let status = step_status(&outcome);
         let (mut dx, mut du) = (Vec::new(), Vec::new());
         if status.is_solved() {
             dx = vec![0.0; (ocp.horizon + 1) * ocp.n];

@@ -18,8 +18,7 @@ use metampc_core::Deadline;
 
 use crate::error::{Result, check_finite};
 use crate::ocp::Ocp;
-use crate::qp::{BoundRow, ClarabelQp, Linearization, QpBackend, QpOutcome, QpSettings};
-use crate::rti::QpForm;
+use crate::qp::{BoundRow, ClarabelQp, Linearization, QpBackend, QpForm, QpOutcome, QpSettings};
 
 /// Where a constraint-matrix entry's value comes from.
 #[derive(Clone, Copy, Debug)]
