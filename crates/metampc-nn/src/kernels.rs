@@ -23,7 +23,7 @@
 
 use pulp::Simd;
 
-use crate::simd::{Kernel, SimdPath, active_path, run_on, run_simd_on};
+use crate::simd::{Kernel, SimdPath, active_path, count_flops, run_on, run_simd_on};
 
 /// Storage of the `A` operand.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -66,7 +66,7 @@ pub(crate) fn gemm(
     ldc: usize,
 ) {
     let store = if accumulate { Store::Add } else { Store::Overwrite };
-    GEMM_FLOPS.with(|count| count.set(count.get() + 2 * (m * n * k) as u64));
+    count_flops(m, n, k);
     gemm_on(active_path(), store, m, n, k, a, b, ldb, c, ldc);
 }
 
@@ -83,7 +83,7 @@ pub(crate) fn gemm_bias(
     c: &mut [f64],
     ldc: usize,
 ) {
-    GEMM_FLOPS.with(|count| count.set(count.get() + 2 * (m * n * k) as u64));
+    count_flops(m, n, k);
     gemm_on(active_path(), Store::AddRow(&bias[..n]), m, n, k, a, b, ldb, c, ldc);
 }
 
@@ -116,12 +116,6 @@ impl Store<'_> {
             }
         }
     }
-}
-
-thread_local! {
-    /// Flops of the products this thread has run (`2 m n k` each), read by
-    /// [`crate::simd::count_gemm_flops`] to report GFLOP/s without hand-counted formulas.
-    pub(crate) static GEMM_FLOPS: std::cell::Cell<u64> = const { std::cell::Cell::new(0) };
 }
 
 /// [`gemm`] on a given (available) path.

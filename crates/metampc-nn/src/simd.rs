@@ -9,8 +9,20 @@ pub use metampc_core::simd::*;
 /// counted, so GFLOP/s derived from it are a lower bound). Work `f` hands to other threads is
 /// not seen: count with one thread.
 pub fn count_gemm_flops<R>(f: impl FnOnce() -> R) -> (R, u64) {
-    let before = crate::kernels::GEMM_FLOPS.with(|c| c.get());
+    let before = GEMM_FLOPS.with(|c| c.get());
     let result = f();
-    let after = crate::kernels::GEMM_FLOPS.with(|c| c.get());
+    let after = GEMM_FLOPS.with(|c| c.get());
     (result, after - before)
+}
+
+thread_local! {
+    /// Flops of the products this thread has run (`2 m n k` each), read by
+    /// [`count_gemm_flops`] to report GFLOP/s without hand-counted formulas.
+    static GEMM_FLOPS: std::cell::Cell<u64> = const { std::cell::Cell::new(0) };
+}
+
+/// Adds the `2 m n k` flops of one `(m x k) (k x n)` product to this thread's count.
+#[inline]
+pub(crate) fn count_flops(m: usize, n: usize, k: usize) {
+    GEMM_FLOPS.with(|count| count.set(count.get() + 2 * (m * n * k) as u64));
 }
