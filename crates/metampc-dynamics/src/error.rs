@@ -33,7 +33,7 @@ pub enum DynamicsError {
     Model(String),
     /// A compiled model could not be built or evaluated.
     #[error(transparent)]
-    Compiled(#[from] crate::compiled::CompiledModelError),
+    Compiled(#[from] crate::compiled_types::CompiledModelError),
     /// The caller asked the computation to stop (see `metampc_core::interrupt`).
     #[error(transparent)]
     Interrupted(#[from] metampc_core::Interrupted),

@@ -12,6 +12,7 @@
 //! Nothing here knows about optimization or control.
 
 pub mod compiled;
+mod compiled_types;
 mod dynamics;
 mod error;
 mod models;
