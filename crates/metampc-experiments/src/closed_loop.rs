@@ -9,11 +9,11 @@ use metampc_core::interrupt::{Interrupt, Never};
 use metampc_mpc::{RtiSettings, SolverStatus};
 use metampc_nn::{Activation, Mlp};
 use metampc_record::{AdaptationMsg, Recorder, StatusMsg};
+use metampc_sim::tasks::{InitialStateDistribution, Trial};
 use metampc_sim::{EpisodeStatus, Plant};
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
-use crate::error::{ExperimentError, Result};
-use crate::robots::TrialProtocol;
+use crate::error::{ExperimentError, Result, invalid};
 use crate::systems::Robot;
 
 /// How to build one controller.
@@ -285,5 +285,114 @@ fn episode_end(status: &EpisodeStatus) -> String {
         EpisodeStatus::OutOfBounds { component, value } => {
             format!("state {component} left the episode box ({value:.3})")
         }
+    }
+}
+
+/// Where the trials of a robot experiment start and what they track, when not the robot's own
+/// (the authors' tracking protocol differs from the first reproduction's: docs/protocol.md).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct TrialProtocol {
+    /// The initial states instead of the experiment's distribution (none: its own): a box
+    /// `[lower, upper]` to draw from, or `{"states": [...]}`, one state per trial.
+    pub initial_states: Option<InitialStates>,
+    /// Track the reference's velocities; false sets their references to zero (the authors'
+    /// tracking: the circle's positions at zero velocity).
+    pub velocity_references: bool,
+    /// The input reference instead of the robot's (the authors' tracking: zero thrust).
+    pub input_reference: Option<Vec<f64>>,
+}
+
+/// The initial states of a robot experiment's trials.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(untagged)]
+pub enum InitialStates {
+    /// Drawn uniformly from the box `[lower, upper]` by each trial's seed.
+    Box([Vec<f64>; 2]),
+    /// Given: trial `i` (seed `first_seed + i`) starts from `states[i]` (for instance the
+    /// authors' recorded starts, `python/benches/compare_authors.py`).
+    List {
+        /// One state per trial.
+        states: Vec<Vec<f64>>,
+    },
+}
+
+impl Default for TrialProtocol {
+    fn default() -> Self {
+        Self { initial_states: None, velocity_references: true, input_reference: None }
+    }
+}
+
+impl TrialProtocol {
+    /// The authors' tracking protocol: trials start from the quadrotor stabilization
+    /// distribution, the references are the circle's positions at zero velocity, the input
+    /// reference is zero.
+    pub fn authors_tracking() -> Self {
+        let d = metampc_sim::tasks::InitialStateDistribution::quadrotor_stabilization();
+        Self {
+            initial_states: Some(InitialStates::Box([d.lower, d.upper])),
+            velocity_references: false,
+            input_reference: Some(vec![0.0; 2]),
+        }
+    }
+    /// The distribution the trials of `robot` draw their initial states from: the box, or the
+    /// robot's own (also when the states are given as a list, which ignores it).
+    pub fn distribution<R: Robot>(&self, robot: &R) -> InitialStateDistribution {
+        match &self.initial_states {
+            Some(InitialStates::Box([lower, upper])) => {
+                InitialStateDistribution { lower: lower.clone(), upper: upper.clone() }
+            }
+            _ => robot.initial_states(),
+        }
+    }
+    /// The initial state of trial `index` (seed `trial`) of `robot`.
+    pub fn initial_state<R: Robot>(&self, robot: &R, index: usize, trial: &Trial) -> Result<Vec<f64>> {
+        match &self.initial_states {
+            Some(InitialStates::List { states }) => states.get(index).cloned().ok_or_else(|| {
+                invalid("protocol.initial_states", format!("no state for trial {index} ({} given)", states.len()))
+            }),
+            _ => Ok(trial.initial_state(&self.distribution(robot))),
+        }
+    }
+    /// Checks the initial states and the input reference against `trials` trials of a robot
+    /// with `n` states and `m` inputs.
+    pub fn validate(&self, trials: usize, n: usize, m: usize) -> Result<()> {
+        let finite = |v: &[f64]| v.iter().all(|x| x.is_finite());
+        match &self.initial_states {
+            Some(InitialStates::Box([lower, upper])) => {
+                if lower.len() != n || upper.len() != n {
+                    return Err(invalid(
+                        "protocol.initial_states",
+                        format!("the box has {} and {} components, the robot {n} states", lower.len(), upper.len()),
+                    ));
+                }
+                if !(finite(lower) && finite(upper) && lower.iter().zip(upper).all(|(l, u)| l <= u)) {
+                    return Err(invalid("protocol.initial_states", "the box needs finite bounds, lower <= upper"));
+                }
+            }
+            Some(InitialStates::List { states }) => {
+                if states.len() != trials {
+                    return Err(invalid(
+                        "protocol.initial_states",
+                        format!("{} states given for {trials} trials (one per trial)", states.len()),
+                    ));
+                }
+                if let Some((i, x)) = states.iter().enumerate().find(|(_, x)| x.len() != n || !finite(x)) {
+                    return Err(invalid(
+                        "protocol.initial_states",
+                        format!("state {i} has {} components (expected {n} finite ones)", x.len()),
+                    ));
+                }
+            }
+            None => {}
+        }
+        if let Some(u) = &self.input_reference {
+            if u.len() != m || !finite(u) {
+                return Err(invalid(
+                    "protocol.input_reference",
+                    format!("{} components, expected {m} finite ones", u.len()),
+                ));
+            }
+        }
+        Ok(())
     }
 }

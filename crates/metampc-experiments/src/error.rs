@@ -56,3 +56,8 @@ pub type Result<T> = std::result::Result<T, ExperimentError>;
 pub(crate) fn io_error(path: &std::path::Path) -> impl FnOnce(std::io::Error) -> ExperimentError + '_ {
     move |source| ExperimentError::Io { path: path.display().to_string(), source }
 }
+
+/// An [`ExperimentError`] for the setting `name` and why it is refused.
+pub(crate) fn invalid(name: &'static str, reason: impl Into<String>) -> ExperimentError {
+    ExperimentError::from(metampc_core::InvalidSetting::new(name, reason.into()))
+}
