@@ -10,7 +10,6 @@ use metampc::dynamics::{CompiledModel, CompiledModelError, CompiledModelSpec, Dy
 use pyo3::prelude::*;
 
 use crate::errors::{Kind, config_error, dynamics_error, error};
-use crate::models::{Model, PyDynamics};
 
 /// Maps a compiled model's errors onto the tree: what is wrong with the code or its shapes is a
 /// `ConfigurationError`, a failing evaluation a `SolverError`, the compiler and the file system
@@ -49,10 +48,6 @@ fn spec(
     Ok(CompiledModelSpec { state_dim, input_dim, function, jacobian, velocity_rows, int_width: int_width(width)? })
 }
 
-fn wrap(model: CompiledModel) -> PyDynamics {
-    PyDynamics { model: Model::Compiled(Box::new(model)) }
-}
-
 /// `Dynamics.from_library`: see its docs in `models.rs`.
 pub(crate) fn from_library(
     py: Python<'_>,
@@ -63,10 +58,9 @@ pub(crate) fn from_library(
     jacobian: Option<String>,
     velocity_rows: Option<Vec<usize>>,
     width: &str,
-) -> PyResult<PyDynamics> {
+) -> PyResult<CompiledModel> {
     let spec = spec(state_dim, input_dim, function, jacobian, velocity_rows, width)?;
-    let model = py.detach(|| CompiledModel::open(&path, &spec)).map_err(compiled_error)?;
-    Ok(wrap(model))
+    py.detach(|| CompiledModel::open(&path, &spec)).map_err(compiled_error)
 }
 
 /// `Dynamics.from_c`: see its docs in `models.rs`. The compiler polls for Ctrl-C; an
@@ -78,7 +72,7 @@ pub(crate) fn from_c(
     spec_args: (usize, usize, String, Option<String>, Option<Vec<usize>>, &str),
     cache_dir: PathBuf,
     compiler: Option<String>,
-) -> PyResult<PyDynamics> {
+) -> PyResult<CompiledModel> {
     let (n, m, function, jacobian, rows, width) = spec_args;
     let spec = spec(n, m, function, jacobian, rows, width)?;
     let settings = CompileSettings { compiler, ..CompileSettings::new(cache_dir) };
@@ -99,8 +93,7 @@ pub(crate) fn from_c(
         return Err(e);
     }
     let built = built.map_err(compiled_error)?;
-    let model = py.detach(|| CompiledModel::open(&built.path, &spec)).map_err(compiled_error)?;
-    Ok(wrap(model))
+    py.detach(|| CompiledModel::open(&built.path, &spec)).map_err(compiled_error)
 }
 
 /// The C compiler `compiler` names (`None`: `$CC`, else `cc`) and what its `--version` says;

@@ -215,6 +215,12 @@ pub struct PyDynamics {
     pub(crate) model: Model,
 }
 
+impl PyDynamics {
+    fn compiled(model: metampc::dynamics::CompiledModel) -> Self {
+        Self { model: Model::Compiled(Box::new(model)) }
+    }
+}
+
 #[pymethods]
 impl PyDynamics {
     /// The Van der Pol oscillator, state `[x1, x2]`: `x1' = x2`, `x2' = mu (1 - x1^2) x2 - x1`
@@ -412,6 +418,7 @@ impl PyDynamics {
         int_width: &str,
     ) -> PyResult<Self> {
         crate::compiled::from_library(py, path, state_dim, input_dim, function, jacobian, velocity_rows, int_width)
+            .map(Self::compiled)
     }
     /// A model from C source of CasADi's generated-code convention, compiled with the system C
     /// compiler (`-O3 -fPIC -shared -lm`) into `cache_dir`, keyed by a hash of the source, the
@@ -456,7 +463,7 @@ impl PyDynamics {
             Err(_) => source.extract::<Vec<u8>>().map_err(|_| bad_input("source: expected str or bytes"))?,
         };
         let spec = (state_dim, input_dim, function, jacobian, velocity_rows, int_width);
-        crate::compiled::from_c(py, bytes, name, spec, cache_dir, compiler)
+        crate::compiled::from_c(py, bytes, name, spec, cache_dir, compiler).map(Self::compiled)
     }
 
     /// State dimension.
