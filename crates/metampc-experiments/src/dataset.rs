@@ -76,13 +76,8 @@ impl Dataset {
 
     /// FNV-1a over the dimensions and every value: what the meta-training cache keys on.
     pub fn fingerprint(&self) -> u64 {
-        let mut h: u64 = 0xcbf2_9ce4_8422_2325;
-        let mut eat = |bytes: &[u8]| {
-            for b in bytes {
-                h ^= u64::from(*b);
-                h = h.wrapping_mul(0x0000_0100_0000_01b3);
-            }
-        };
+        let mut h = metampc_core::files::FNV_OFFSET;
+        let mut eat = |bytes: &[u8]| metampc_core::files::fnv1a_extend(&mut h, bytes);
         eat(self.system.as_bytes());
         eat(&(self.input_dim as u64).to_le_bytes());
         eat(&(self.target_dim as u64).to_le_bytes());

@@ -18,6 +18,7 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use metampc_core::InvalidSetting;
+use metampc_core::files::fnv1a;
 use metampc_nn::{Activation, AdamConfig, Loss, Maml, MamlConfig, MamlOrder, Mlp, Samples, TaskSplit, io};
 use safetensors::tensor::{Dtype, SafeTensors, TensorView};
 use serde::{Deserialize, Serialize};
@@ -86,17 +87,8 @@ impl MetaTrainingConfig {
     /// The cache key for this configuration and `dataset`.
     pub fn cache_key(&self, dataset: &Dataset) -> Result<u64> {
         let text = format!("{PIPELINE_VERSION}|{MAML_CODE}|{}|{}", dataset.fingerprint(), serde_json::to_string(self)?);
-        Ok(fnv(text.as_bytes()))
+        Ok(fnv1a(text.as_bytes()))
     }
-}
-
-fn fnv(bytes: &[u8]) -> u64 {
-    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
-    for b in bytes {
-        h ^= u64::from(*b);
-        h = h.wrapping_mul(0x0000_0100_0000_01b3);
-    }
-    h
 }
 
 /// The result of meta-training.
@@ -147,7 +139,7 @@ impl Checkpoint {
             ("iteration".to_string(), self.iteration.to_string()),
             ("adam_steps".to_string(), self.adam_steps.to_string()),
             ("last_window".to_string(), format!("{:016x}", self.last_window.to_bits())),
-            ("checksum".to_string(), format!("{:016x}", fnv(&all))),
+            ("checksum".to_string(), format!("{:016x}", fnv1a(&all))),
         ]);
         let bytes = safetensors::serialize(views, Some(metadata)).map_err(bad)?;
         Ok(metampc_core::files::replace_file(path, &bytes)?)
@@ -179,7 +171,7 @@ impl Checkpoint {
             Ok(t.data().chunks_exact(8).map(|c| f64::from_le_bytes(c.try_into().expect("8 bytes"))).collect())
         };
         let (params, exp_avg, exp_avg_sq) = (tensor("params")?, tensor("exp_avg")?, tensor("exp_avg_sq")?);
-        if get("checksum")? != format!("{:016x}", fnv(&all)) {
+        if get("checksum")? != format!("{:016x}", fnv1a(&all)) {
             return Err("its checksum does not match its contents".into());
         }
         let number = |k: &str| get(k)?.parse::<u64>().map_err(|e| format!("{k}: {e}"));
@@ -332,7 +324,7 @@ pub fn cached_dataset(
     collect: impl FnOnce() -> Result<Dataset>,
 ) -> Result<(Dataset, bool)> {
     let versioned = format!("{PIPELINE_VERSION}|{DATA_CODE}|{key}");
-    let path = cache_dir.join(format!("{name}-data-{:016x}.safetensors", fnv(versioned.as_bytes())));
+    let path = cache_dir.join(format!("{name}-data-{:016x}.safetensors", fnv1a(versioned.as_bytes())));
     if path.exists() {
         match Dataset::load(&path) {
             Ok(d) if d.config == key => {

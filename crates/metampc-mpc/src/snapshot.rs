@@ -12,6 +12,8 @@
 //! followed by its values; every number in Rust's shortest round-trip form, so a read snapshot
 //! is bit-identical to the written one.
 
+use metampc_core::files::fnv1a;
+
 use crate::error::{MpcError, Result};
 use crate::ocp::{Ocp, StateBox};
 use crate::qp::{Linearization, QpBackend, QpFailure, QpForm, QpSettings};
@@ -67,10 +69,6 @@ const MAX_VALUES: usize = 1 << 22;
 
 fn bad(reason: impl Into<String>) -> MpcError {
     MpcError::Snapshot(reason.into())
-}
-
-fn fnv(bytes: &[u8]) -> u64 {
-    bytes.iter().fold(0xcbf2_9ce4_8422_2325u64, |h, &b| (h ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3))
 }
 
 impl QpSnapshot {
@@ -215,7 +213,7 @@ impl QpSnapshot {
         for s in snapshots {
             s.write_body(&mut body)?;
         }
-        Ok(format!("{HEADER} {} {:016x}\n{body}", snapshots.len(), fnv(body.as_bytes())))
+        Ok(format!("{HEADER} {} {:016x}\n{body}", snapshots.len(), fnv1a(body.as_bytes())))
     }
 
     /// Reads the text form, checking the header, the checksum and every length.
@@ -228,7 +226,7 @@ impl QpSnapshot {
         if format != HEADER {
             return Err(bad(format!("format `{format}`, expected `{HEADER}`")));
         }
-        if checksum != format!("{:016x}", fnv(body.as_bytes())) {
+        if checksum != format!("{:016x}", fnv1a(body.as_bytes())) {
             return Err(bad("the checksum does not match the contents: the file is corrupted"));
         }
         let count: usize = count.parse().map_err(|_| bad(format!("count `{count}` is not a number")))?;

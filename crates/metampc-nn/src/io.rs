@@ -33,12 +33,9 @@ fn invalid(msg: impl Into<String>) -> NnError {
 
 /// FNV-1a (64-bit) of the parameters' little-endian bytes.
 pub fn checksum(params: &[f64]) -> u64 {
-    let mut hash: u64 = 0xcbf2_9ce4_8422_2325;
+    let mut hash = metampc_core::files::FNV_OFFSET;
     for p in params {
-        for byte in p.to_le_bytes() {
-            hash ^= u64::from(byte);
-            hash = hash.wrapping_mul(0x0000_0100_0000_01b3);
-        }
+        metampc_core::files::fnv1a_extend(&mut hash, &p.to_le_bytes());
     }
     hash
 }

@@ -7,7 +7,8 @@
 //! - [`Optimizer`]s [`Sgd`] and [`Adam`] with torch's exact update rules and a refusal to take a
 //!   non-finite step.
 //! - [`Maml`]: exact second-order (or first-order) MAML with an Adam outer loop, tasks in parallel
-//!   with thread-count-independent results; [`FineTuner`] for the online few-step adaptation.
+//!   with thread-count-independent results.
+//! - [`FineTuner`]: the online few-step adaptation, full-batch optimizer steps on [`Samples`].
 //! - [`io`]: weights as safetensors with the architecture in the metadata.
 //! - [`simd`]: the instruction set of the kernels, chosen at run time (AVX-512, AVX2 + FMA or
 //!   baseline x86-64), with bitwise identical results on each.
@@ -16,6 +17,7 @@
 
 mod activation;
 mod error;
+mod finetune;
 pub mod io;
 mod kernels;
 mod loss;
@@ -26,8 +28,9 @@ pub mod simd;
 
 pub use activation::Activation;
 pub use error::{NnError, Result, Shape};
+pub use finetune::{FineTuner, FitReport, Samples};
 pub use loss::Loss;
-pub use maml::{FineTuner, FitReport, Maml, MamlConfig, MamlOrder, MetaStepReport, Samples, SupportQuery, TaskSplit};
+pub use maml::{Maml, MamlConfig, MamlOrder, MetaStepReport, SupportQuery, TaskSplit};
 pub use mlp::{Architecture, Mlp, Workspace};
 pub use optim::{Adam, AdamConfig, AdamConfigBuilder, Optimizer, Sgd, SgdConfig, SgdConfigBuilder};
 pub use simd::SimdPath;

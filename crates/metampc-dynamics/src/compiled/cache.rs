@@ -30,6 +30,7 @@ use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
 use metampc_core::InvalidSetting;
+use metampc_core::files::{FNV_OFFSET, fnv1a_extend};
 
 use super::CompiledModelError;
 use crate::error::Result;
@@ -130,14 +131,9 @@ pub struct CompiledLibrary {
 
 /// 64-bit FNV-1a, continued from `hash`.
 fn fnv(mut hash: u64, bytes: &[u8]) -> u64 {
-    for &b in bytes {
-        hash ^= u64::from(b);
-        hash = hash.wrapping_mul(0x0000_0100_0000_01b3);
-    }
+    fnv1a_extend(&mut hash, bytes);
     hash
 }
-
-const FNV_OFFSET: u64 = 0xcbf2_9ce4_8422_2325;
 
 fn io_error(path: &Path) -> impl FnOnce(std::io::Error) -> CompiledModelError + '_ {
     move |source| CompiledModelError::Io { path: path.to_path_buf(), source }
