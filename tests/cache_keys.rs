@@ -4,8 +4,9 @@
 
 use std::path::PathBuf;
 
+use metampc::experiments::dataset::{DATA_CODE, PIPELINE_VERSION, cached_dataset};
 use metampc::experiments::dataset::{Dataset, TaskSamples};
-use metampc::experiments::metatrain::{DATA_CODE, MAML_CODE, MetaTrainingConfig, PIPELINE_VERSION, cached_dataset};
+use metampc::experiments::metatrain::{MAML_CODE, MetaTrainingConfig};
 use metampc::experiments::progress::Quiet;
 use metampc::nn::TaskSplit;
 

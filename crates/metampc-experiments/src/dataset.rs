@@ -18,9 +18,11 @@
 use std::collections::HashMap;
 use std::path::Path;
 use std::sync::atomic::{AtomicU64, Ordering};
+use std::time::Instant;
 
 use metampc_adapt::{Labeler, Variant};
 use metampc_core::derive_seed;
+use metampc_core::files::fnv1a;
 use metampc_core::interrupt::{Interrupt, Never};
 use metampc_dynamics::{Dynamics, MechanicalSystem, VanDerPol, VanDerPolParams};
 use metampc_mpc::RtiSettings;
@@ -34,6 +36,15 @@ use crate::closed_loop::{ControllerSpec, build_controller};
 use crate::error::{ExperimentError, Result, io_error};
 use crate::progress::Progress;
 use crate::systems::Robot;
+
+/// Bumped whenever the pipeline changes what it computes in a way the code hashes below do not
+/// see, so that old cache entries are not reused.
+/// 2: the MPC's QPs without equilibration (the data-collecting controller changed).
+pub const PIPELINE_VERSION: u32 = 2;
+
+/// A hash of the code that collects the data (plants, models, MPC, labels, collection),
+/// comments left out, made by the build script: a dataset made by other code is not reused.
+pub const DATA_CODE: &str = env!("METAMPC_DATA_CODE");
 
 /// Value of the `format` metadata key.
 pub const DATASET_FORMAT: &str = "metampc-dataset/2";
@@ -568,4 +579,47 @@ pub fn collect_van_der_pol_interruptible(config: &VanDerPolCollection, interrupt
         tasks,
         config: serde_json::to_string(config)?,
     })
+}
+
+/// Loads a dataset from `cache_dir` under `key` (and [`PIPELINE_VERSION`] and [`DATA_CODE`]),
+/// or builds it with `collect` and stores it. Returns the dataset and whether it came from the
+/// cache.
+pub fn cached_dataset(
+    name: &str,
+    key: &str,
+    cache_dir: &Path,
+    progress: &dyn Progress,
+    collect: impl FnOnce() -> Result<Dataset>,
+) -> Result<(Dataset, bool)> {
+    let versioned = format!("{PIPELINE_VERSION}|{DATA_CODE}|{key}");
+    let path = cache_dir.join(format!("{name}-data-{:016x}.safetensors", fnv1a(versioned.as_bytes())));
+    if path.exists() {
+        match Dataset::load(&path) {
+            Ok(d) if d.config == key => {
+                progress.message(&format!(
+                    "data {name}: cached, loaded {} ({} samples in {} tasks)",
+                    path.display(),
+                    d.total_samples(),
+                    d.tasks.len()
+                ));
+                return Ok((d, true));
+            }
+            Ok(_) => progress.message(&format!(
+                "warning: data {name}: cache entry {} holds other settings, collecting again",
+                path.display()
+            )),
+            Err(e) => progress.message(&format!("warning: data {name}: cache entry unusable ({e}), collecting again")),
+        }
+    }
+    let started = Instant::now();
+    let d = collect()?;
+    d.save(&path)?;
+    progress.message(&format!(
+        "data {name}: collected {} samples in {} tasks in {:.1} s, saved {}",
+        d.total_samples(),
+        d.tasks.len(),
+        started.elapsed().as_secs_f64(),
+        path.display()
+    ));
+    Ok((d, false))
 }

@@ -3,7 +3,8 @@
 //!
 //! The cache key is a hash of everything the result depends on: the dataset's fingerprint, the
 //! training settings, the pipeline's version and a hash of the code that computes it
-//! ([`DATA_CODE`], [`MAML_CODE`]: weights made by older code are never reused). Re-running with the same inputs loads the
+//! ([`MAML_CODE`]; the data's own key holds [`DATA_CODE`](crate::dataset::DATA_CODE)): weights
+//! made by older code are never reused. Re-running with the same inputs loads the
 //! cached weights instead of training again (and says so); any change retrains.
 //!
 //! Every tenth of the run a checkpoint is written beside the cache entry (atomically: a file
@@ -23,18 +24,9 @@ use metampc_nn::{Activation, AdamConfig, Loss, Maml, MamlConfig, MamlOrder, Mlp,
 use safetensors::tensor::{Dtype, SafeTensors, TensorView};
 use serde::{Deserialize, Serialize};
 
-use crate::dataset::Dataset;
+use crate::dataset::{Dataset, PIPELINE_VERSION};
 use crate::error::{ExperimentError, Result, io_error};
 use crate::progress::Progress;
-
-/// Bumped whenever the pipeline changes what it computes in a way the code hashes below do not
-/// see, so that old cache entries are not reused.
-/// 2: the MPC's QPs without equilibration (the data-collecting controller changed).
-pub const PIPELINE_VERSION: u32 = 2;
-
-/// A hash of the code that collects the data (plants, models, MPC, labels, collection),
-/// comments left out, made by the build script: a dataset made by other code is not reused.
-pub const DATA_CODE: &str = env!("METAMPC_DATA_CODE");
 
 /// A hash of the code that meta-trains (network, MAML, training loop), comments left out.
 pub const MAML_CODE: &str = env!("METAMPC_MAML_CODE");
@@ -311,47 +303,4 @@ pub fn meta_train(
     let _ = std::fs::remove_file(&checkpoint);
     progress.message(&format!("meta-training {name}: trained in {seconds:.1} s, saved {}", path.display()));
     Ok(MetaTrainingOutcome { mlp, cached: false, path, final_meta_loss: last_window, seconds, resumed_from })
-}
-
-/// Loads a dataset from `cache_dir` under `key` (and [`PIPELINE_VERSION`] and [`DATA_CODE`]),
-/// or builds it with `collect` and stores it. Returns the dataset and whether it came from the
-/// cache.
-pub fn cached_dataset(
-    name: &str,
-    key: &str,
-    cache_dir: &Path,
-    progress: &dyn Progress,
-    collect: impl FnOnce() -> Result<Dataset>,
-) -> Result<(Dataset, bool)> {
-    let versioned = format!("{PIPELINE_VERSION}|{DATA_CODE}|{key}");
-    let path = cache_dir.join(format!("{name}-data-{:016x}.safetensors", fnv1a(versioned.as_bytes())));
-    if path.exists() {
-        match Dataset::load(&path) {
-            Ok(d) if d.config == key => {
-                progress.message(&format!(
-                    "data {name}: cached, loaded {} ({} samples in {} tasks)",
-                    path.display(),
-                    d.total_samples(),
-                    d.tasks.len()
-                ));
-                return Ok((d, true));
-            }
-            Ok(_) => progress.message(&format!(
-                "warning: data {name}: cache entry {} holds other settings, collecting again",
-                path.display()
-            )),
-            Err(e) => progress.message(&format!("warning: data {name}: cache entry unusable ({e}), collecting again")),
-        }
-    }
-    let started = Instant::now();
-    let d = collect()?;
-    d.save(&path)?;
-    progress.message(&format!(
-        "data {name}: collected {} samples in {} tasks in {:.1} s, saved {}",
-        d.total_samples(),
-        d.tasks.len(),
-        started.elapsed().as_secs_f64(),
-        path.display()
-    ));
-    Ok((d, false))
 }

@@ -12,11 +12,11 @@ use metampc_sim::tasks::{TaskSampling, cartpole_tasks, quadrotor_tasks};
 use serde::{Deserialize, Serialize};
 
 use crate::dataset::{
-    CollectionConfig, CollectionMpc, CollectionTask, Dataset, StateLimit, VanDerPolCollection, collect_robot,
-    collect_robot_tasks, collect_van_der_pol_interruptible,
+    CollectionConfig, CollectionMpc, CollectionTask, Dataset, StateLimit, VanDerPolCollection, cached_dataset,
+    collect_robot, collect_robot_tasks, collect_van_der_pol_interruptible,
 };
 use crate::error::Result;
-use crate::metatrain::{MetaTrainingConfig, MetaTrainingOutcome, cached_dataset, meta_train};
+use crate::metatrain::{MetaTrainingConfig, MetaTrainingOutcome, meta_train};
 use crate::progress::Progress;
 use crate::report::{MeanStd, paper};
 use crate::robots::{
