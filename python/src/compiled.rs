@@ -6,28 +6,10 @@ use std::path::PathBuf;
 use std::sync::Mutex;
 
 use metampc::dynamics::compiled::{CompileSettings, Compiler, compile_c};
-use metampc::dynamics::{CompiledModel, CompiledModelError, CompiledModelSpec, DynamicsError, IntWidth};
+use metampc::dynamics::{CompiledModel, CompiledModelSpec, IntWidth};
 use pyo3::prelude::*;
 
-use crate::errors::{Kind, config_error, dynamics_error, error};
-
-/// Maps a compiled model's errors onto the tree: what is wrong with the code or its shapes is a
-/// `ConfigurationError`, a failing evaluation a `SolverError`, the compiler and the file system
-/// `MetampcIOError`.
-fn compiled_error(e: DynamicsError) -> PyErr {
-    use CompiledModelError as C;
-    match &e {
-        DynamicsError::Compiled(c) => {
-            let kind = match c {
-                C::Memory { .. } | C::Evaluation { .. } => Kind::Solver,
-                C::CompilerNotFound { .. } | C::CompileTimeout { .. } | C::Io { .. } => Kind::Io,
-                _ => Kind::Configuration,
-            };
-            error(kind, e.to_string())
-        }
-        _ => dynamics_error(e),
-    }
-}
+use crate::errors::{config_error, dynamics_error};
 
 fn int_width(name: &str) -> PyResult<IntWidth> {
     match name {
@@ -60,7 +42,7 @@ pub(crate) fn from_library(
     width: &str,
 ) -> PyResult<CompiledModel> {
     let spec = spec(state_dim, input_dim, function, jacobian, velocity_rows, width)?;
-    py.detach(|| CompiledModel::open(&path, &spec)).map_err(compiled_error)
+    py.detach(|| CompiledModel::open(&path, &spec)).map_err(dynamics_error)
 }
 
 /// `Dynamics.from_c`: see its docs in `models.rs`. The compiler polls for Ctrl-C; an
@@ -92,8 +74,8 @@ pub(crate) fn from_c(
     if let Some(e) = signal.into_inner().ok().flatten() {
         return Err(e);
     }
-    let built = built.map_err(compiled_error)?;
-    py.detach(|| CompiledModel::open(&built.path, &spec)).map_err(compiled_error)
+    let built = built.map_err(dynamics_error)?;
+    py.detach(|| CompiledModel::open(&built.path, &spec)).map_err(dynamics_error)
 }
 
 /// The C compiler `compiler` names (`None`: `$CC`, else `cc`) and what its `--version` says;
@@ -102,7 +84,7 @@ pub(crate) fn from_c(
 #[pyo3(signature = (compiler = None))]
 fn _c_compiler(py: Python<'_>, compiler: Option<String>) -> PyResult<(String, String)> {
     let settings = CompileSettings { compiler, ..CompileSettings::new(".") };
-    let found = py.detach(|| Compiler::find(&settings)).map_err(compiled_error)?;
+    let found = py.detach(|| Compiler::find(&settings)).map_err(dynamics_error)?;
     Ok((found.display(), found.identity))
 }
 

@@ -15,6 +15,7 @@
 use std::sync::mpsc;
 use std::time::Duration;
 
+use metampc::core::ErrorKind;
 use metampc::core::interrupt::{Flag, Interrupt};
 use metampc::nn::NnError;
 use pyo3::exceptions::{PyException, PyKeyboardInterrupt, PyOSError, PyRuntimeError, PyValueError};
@@ -132,101 +133,54 @@ pub(crate) fn config_error(message: impl Into<String>) -> PyErr {
     error(Kind::Configuration, message)
 }
 
-// The matches below name every variant, so that a new one is a compile error here rather than
-// a silent `BadInputError`.
+/// A metampc error of `kind` as its class of the tree; an interruption as `KeyboardInterrupt`.
+/// Every crate's `kind()` names each of its variants, and this match each kind, so a new
+/// variant or kind cannot reach Python unmapped: it does not compile.
+pub(crate) fn of_kind(kind: ErrorKind, message: String) -> PyErr {
+    let class = match kind {
+        ErrorKind::Interrupted => return PyKeyboardInterrupt::new_err(message),
+        ErrorKind::BadInput => Kind::BadInput,
+        ErrorKind::Configuration => Kind::Configuration,
+        ErrorKind::Solver => Kind::Solver,
+        ErrorKind::WeightsFile => Kind::WeightsFile,
+        ErrorKind::Io => Kind::Io,
+    };
+    error(class, message)
+}
 
 /// Maps the dynamics errors onto the tree.
 pub(crate) fn dynamics_error(e: metampc::dynamics::DynamicsError) -> PyErr {
-    use metampc::dynamics::DynamicsError as E;
-    match e {
-        E::Nn(e) => nn_error(e),
-        E::Interrupted(e) => interrupted(e),
-        E::InvalidParameter { .. } | E::InvalidSetting(_) | E::Limit(_) => error(Kind::Configuration, e.to_string()),
-        E::Model(_) => error(Kind::Solver, e.to_string()),
-        E::ShapeMismatch(_) | E::NonFinite(_) | E::Compiled(_) => error(Kind::BadInput, e.to_string()),
-    }
+    of_kind(e.kind(), e.to_string())
 }
 
 /// Maps the MPC errors onto the tree.
 pub(crate) fn mpc_error(e: metampc::mpc::MpcError) -> PyErr {
-    use metampc::mpc::MpcError as E;
-    match e {
-        E::Dynamics(e) => dynamics_error(e),
-        E::InvalidOcp(_) | E::InvalidSetting(_) | E::Limit(_) => error(Kind::Configuration, e.to_string()),
-        E::QpSetup(_) | E::Constraint(_) => error(Kind::Solver, e.to_string()),
-        E::Interrupted(e) => interrupted(e),
-        E::ShapeMismatch(_) | E::NonFinite(_) | E::Snapshot(_) => error(Kind::BadInput, e.to_string()),
-    }
+    of_kind(e.kind(), e.to_string())
 }
 
 /// Maps the plant errors onto the tree.
 pub(crate) fn sim_error(e: metampc::sim::SimError) -> PyErr {
-    use metampc::sim::SimError as E;
-    match e {
-        E::Dynamics(e) => dynamics_error(e),
-        E::InvalidSetting(_) | E::Limit(_) => error(Kind::Configuration, e.to_string()),
-        E::EpisodeOver(_) | E::Simulator { .. } => error(Kind::Solver, e.to_string()),
-        E::ShapeMismatch(_) | E::NonFinite(_) => error(Kind::BadInput, e.to_string()),
-    }
+    of_kind(e.kind(), e.to_string())
 }
 
 /// Maps the adapter errors onto the tree.
 pub(crate) fn adapt_error(e: metampc::adapt::AdaptError) -> PyErr {
-    use metampc::adapt::AdaptError as E;
-    match e {
-        E::Nn(e) => nn_error(e),
-        E::Dynamics(e) => dynamics_error(e),
-        E::Mpc(e) => mpc_error(e),
-        E::InvalidSetting(_) | E::Limit(_) => error(Kind::Configuration, e.to_string()),
-        E::WorkerStopped => error(Kind::Solver, e.to_string()),
-        E::ShapeMismatch(_) | E::NonFinite(_) => error(Kind::BadInput, e.to_string()),
-    }
+    of_kind(e.kind(), e.to_string())
 }
 
 /// Maps the experiment errors onto the tree.
 pub(crate) fn experiment_error(e: metampc::experiments::ExperimentError) -> PyErr {
-    use metampc::experiments::ExperimentError as E;
-    match e {
-        E::Nn(e) => nn_error(e),
-        E::Dynamics(e) => dynamics_error(e),
-        E::Mpc(e) => mpc_error(e),
-        E::Sim(e) => sim_error(e),
-        E::Adapt(e) => adapt_error(e),
-        E::Interrupted(e) => interrupted(e),
-        E::InvalidSetting(_) | E::Limit(_) | E::Json(_) => error(Kind::Configuration, e.to_string()),
-        E::Io { .. } | E::Record(_) | E::File(_) => error(Kind::Io, e.to_string()),
-        E::Data(_) => error(Kind::WeightsFile, e.to_string()),
-    }
+    of_kind(e.kind(), e.to_string())
+}
+
+/// Maps the recorder's errors onto the tree.
+pub(crate) fn record_error(e: metampc::record::RecordError) -> PyErr {
+    of_kind(e.kind(), e.to_string())
 }
 
 /// Maps the neural core's errors onto the tree.
 pub(crate) fn nn_error(e: NnError) -> PyErr {
-    let kind = match &e {
-        NnError::Interrupted(e) => return interrupted(*e),
-        NnError::InvalidArchitecture { .. }
-        | NnError::InvalidSetting(_)
-        | NnError::Limit(_)
-        | NnError::UnsupportedSimd(_) => Kind::Configuration,
-        NnError::InvalidWeights(_) => Kind::WeightsFile,
-        NnError::Io { .. } | NnError::File(_) => Kind::Io,
-        NnError::ShapeMismatch { .. }
-        | NnError::RaggedBatch { .. }
-        | NnError::EmptyBatch { .. }
-        | NnError::BatchTooLarge { .. }
-        | NnError::NonFinite(_)
-        | NnError::ArchitectureMismatch { .. }
-        | NnError::NotEnoughSamples { .. }
-        | NnError::NonFiniteGradient { .. }
-        | NnError::NonFiniteStep { .. } => Kind::BadInput,
-    };
-    error(kind, e.to_string())
-}
-
-/// A computation stopped by its interrupt: `KeyboardInterrupt`. (The long calls raise the
-/// exception Python's signal handler raised instead, see [`detach_interruptible`]; this is
-/// for an interrupt that reaches a caller without one.)
-pub(crate) fn interrupted(e: metampc::core::Interrupted) -> PyErr {
-    PyKeyboardInterrupt::new_err(e.to_string())
+    of_kind(e.kind(), e.to_string())
 }
 
 /// How often the calling thread asks Python for signals while a long call runs.

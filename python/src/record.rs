@@ -9,7 +9,7 @@ use metampc::record::Recorder;
 use pyo3::prelude::*;
 
 use crate::convert::vector;
-use crate::errors::{Kind, bad_input, error};
+use crate::errors::{Kind, bad_input, error, record_error};
 
 /// An MCAP recording of a closed loop, as `run_paper(record_dir=...)` writes them (Foxglove reads
 /// it; `read_recording` reads it back): channels `/plant/state`, `/control`, `/reference`,
@@ -31,10 +31,6 @@ use crate::errors::{Kind, bad_input, error};
 pub struct PyRecorder {
     inner: Mutex<Option<Recorder>>,
     path: PathBuf,
-}
-
-fn record_error(e: metampc::record::RecordError) -> PyErr {
-    error(Kind::Io, e.to_string())
 }
 
 impl PyRecorder {

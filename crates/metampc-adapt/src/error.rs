@@ -1,6 +1,6 @@
 //! The crate's error type.
 
-use metampc_core::{InvalidSetting, LengthMismatch, NonFinite};
+use metampc_core::{ErrorKind, InvalidSetting, LengthMismatch, NonFinite};
 use metampc_dynamics::DynamicsError;
 use metampc_mpc::MpcError;
 use metampc_nn::NnError;
@@ -37,6 +37,20 @@ pub enum AdaptError {
 
 /// Result alias of the crate.
 pub type Result<T> = std::result::Result<T, AdaptError>;
+
+impl AdaptError {
+    /// What kind of failure this is.
+    pub fn kind(&self) -> ErrorKind {
+        match self {
+            AdaptError::Nn(e) => e.kind(),
+            AdaptError::Dynamics(e) => e.kind(),
+            AdaptError::Mpc(e) => e.kind(),
+            AdaptError::InvalidSetting(_) | AdaptError::Limit(_) => ErrorKind::Configuration,
+            AdaptError::WorkerStopped => ErrorKind::Solver,
+            AdaptError::ShapeMismatch(_) | AdaptError::NonFinite(_) => ErrorKind::BadInput,
+        }
+    }
+}
 
 pub(crate) fn check(what: &'static str, v: &[f64], expected: usize) -> Result<()> {
     metampc_core::check_len(what, v, expected)?;

@@ -1,7 +1,8 @@
 //! Shared foundations of metampc.
 //!
 //! Only what every other crate needs and nothing that knows about learning, control or simulation:
-//! - the input checks and their errors ([`check`]), composed into each crate's error enum;
+//! - the input checks and their errors ([`check`]), composed into each crate's error enum, and
+//!   the kinds every error falls into ([`ErrorKind`]);
 //! - the cancellation hook of the long computations ([`interrupt`]);
 //! - atomic saves that replace only regular files, and the files' checksum ([`files`]);
 //! - the documented limits on every size from a caller, a config or a file ([`limits`]);
@@ -14,6 +15,7 @@
 pub mod check;
 pub mod files;
 pub mod interrupt;
+mod kind;
 pub mod limits;
 mod linalg;
 mod rng;
@@ -22,6 +24,7 @@ pub mod simd;
 pub use check::{InvalidSetting, LengthMismatch, NonFinite, all_finite, check_finite, check_len, copy_checked};
 pub use files::FileError;
 pub use interrupt::{Deadline, Interrupt, Interrupted};
+pub use kind::ErrorKind;
 pub use limits::LimitExceeded;
 pub use linalg::matmul;
 pub use rng::{Rng, derive_seed};

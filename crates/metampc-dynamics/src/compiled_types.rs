@@ -5,6 +5,8 @@
 use std::ffi::c_int;
 use std::path::PathBuf;
 
+use metampc_core::ErrorKind;
+
 /// The C integer type `casadi_int` of the generated code.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
@@ -157,4 +159,26 @@ pub enum CompiledModelError {
         /// The error.
         source: std::io::Error,
     },
+}
+
+impl CompiledModelError {
+    /// What kind of failure this is: code or shapes that do not fit are a configuration error,
+    /// a failing evaluation a solver error, the compiler and the file system I/O.
+    pub fn kind(&self) -> ErrorKind {
+        use CompiledModelError as C;
+        match self {
+            C::Memory { .. } | C::Evaluation { .. } => ErrorKind::Solver,
+            C::CompilerNotFound { .. } | C::CompileTimeout { .. } | C::Io { .. } => ErrorKind::Io,
+            C::Interrupted => ErrorKind::Interrupted,
+            C::Load { .. }
+            | C::MissingSymbol { .. }
+            | C::Count { .. }
+            | C::Shape { .. }
+            | C::NotDense { .. }
+            | C::MalformedSparsity { .. }
+            | C::IntWidth { .. }
+            | C::WorkSize { .. }
+            | C::CompileFailed { .. } => ErrorKind::Configuration,
+        }
+    }
 }

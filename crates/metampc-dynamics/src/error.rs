@@ -1,6 +1,6 @@
 //! The crate's error type.
 
-use metampc_core::{InvalidSetting, LengthMismatch, NonFinite};
+use metampc_core::{ErrorKind, InvalidSetting, LengthMismatch, NonFinite};
 use metampc_nn::NnError;
 
 /// Everything that can go wrong evaluating or building dynamics.
@@ -44,6 +44,22 @@ pub enum DynamicsError {
 
 /// Result alias of the crate.
 pub type Result<T> = std::result::Result<T, DynamicsError>;
+
+impl DynamicsError {
+    /// What kind of failure this is.
+    pub fn kind(&self) -> ErrorKind {
+        match self {
+            DynamicsError::Nn(e) => e.kind(),
+            DynamicsError::Compiled(e) => e.kind(),
+            DynamicsError::Interrupted(e) => e.kind(),
+            DynamicsError::InvalidParameter { .. } | DynamicsError::InvalidSetting(_) | DynamicsError::Limit(_) => {
+                ErrorKind::Configuration
+            }
+            DynamicsError::Model(_) => ErrorKind::Solver,
+            DynamicsError::ShapeMismatch(_) | DynamicsError::NonFinite(_) => ErrorKind::BadInput,
+        }
+    }
+}
 
 pub(crate) fn check_len(what: &'static str, buf: &[f64], expected: usize) -> Result<()> {
     Ok(metampc_core::check_len(what, buf, expected)?)

@@ -53,6 +53,28 @@ pub enum ExperimentError {
 /// Result alias of the crate.
 pub type Result<T> = std::result::Result<T, ExperimentError>;
 
+impl ExperimentError {
+    /// What kind of failure this is.
+    pub fn kind(&self) -> metampc_core::ErrorKind {
+        use metampc_core::ErrorKind;
+        match self {
+            ExperimentError::Nn(e) => e.kind(),
+            ExperimentError::Dynamics(e) => e.kind(),
+            ExperimentError::Mpc(e) => e.kind(),
+            ExperimentError::Sim(e) => e.kind(),
+            ExperimentError::Adapt(e) => e.kind(),
+            ExperimentError::Record(e) => e.kind(),
+            ExperimentError::Interrupted(e) => e.kind(),
+            ExperimentError::InvalidSetting(_) | ExperimentError::Limit(_) | ExperimentError::Json(_) => {
+                ErrorKind::Configuration
+            }
+            ExperimentError::Io { .. } => ErrorKind::Io,
+            ExperimentError::File(e) => e.kind(),
+            ExperimentError::Data(_) => ErrorKind::WeightsFile,
+        }
+    }
+}
+
 pub(crate) fn io_error(path: &std::path::Path) -> impl FnOnce(std::io::Error) -> ExperimentError + '_ {
     move |source| ExperimentError::Io { path: path.display().to_string(), source }
 }

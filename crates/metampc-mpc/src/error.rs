@@ -1,6 +1,6 @@
 //! The crate's error type.
 
-use metampc_core::{InvalidSetting, LengthMismatch, NonFinite};
+use metampc_core::{ErrorKind, InvalidSetting, LengthMismatch, NonFinite};
 use metampc_dynamics::DynamicsError;
 
 /// Errors of problem setup and of bad input to the solver. A QP that fails is *not* an error:
@@ -43,6 +43,19 @@ pub enum MpcError {
 
 /// Result alias of the crate.
 pub type Result<T> = std::result::Result<T, MpcError>;
+
+impl MpcError {
+    /// What kind of failure this is.
+    pub fn kind(&self) -> ErrorKind {
+        match self {
+            MpcError::Dynamics(e) => e.kind(),
+            MpcError::Interrupted(e) => e.kind(),
+            MpcError::InvalidOcp(_) | MpcError::InvalidSetting(_) | MpcError::Limit(_) => ErrorKind::Configuration,
+            MpcError::QpSetup(_) | MpcError::Constraint(_) => ErrorKind::Solver,
+            MpcError::ShapeMismatch(_) | MpcError::NonFinite(_) | MpcError::Snapshot(_) => ErrorKind::BadInput,
+        }
+    }
+}
 
 pub(crate) fn check_len(what: &'static str, buf: &[f64], expected: usize) -> Result<()> {
     Ok(metampc_core::check_len(what, buf, expected)?)

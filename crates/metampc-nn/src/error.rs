@@ -2,7 +2,7 @@
 
 use std::fmt;
 
-use metampc_core::{InvalidSetting, NonFinite};
+use metampc_core::{ErrorKind, InvalidSetting, NonFinite};
 
 /// A tensor shape, displayed like numpy's `(20, 8)`.
 #[derive(Clone, Debug, PartialEq, Eq)]
@@ -143,6 +143,31 @@ pub enum NnError {
 
 /// Result alias of the crate.
 pub type Result<T> = std::result::Result<T, NnError>;
+
+impl NnError {
+    /// What kind of failure this is.
+    pub fn kind(&self) -> ErrorKind {
+        match self {
+            NnError::Interrupted(e) => e.kind(),
+            NnError::InvalidArchitecture { .. } | NnError::InvalidSetting(_) | NnError::Limit(_) => {
+                ErrorKind::Configuration
+            }
+            NnError::UnsupportedSimd(e) => e.kind(),
+            NnError::InvalidWeights(_) => ErrorKind::WeightsFile,
+            NnError::Io { .. } => ErrorKind::Io,
+            NnError::File(e) => e.kind(),
+            NnError::ShapeMismatch { .. }
+            | NnError::RaggedBatch { .. }
+            | NnError::EmptyBatch { .. }
+            | NnError::BatchTooLarge { .. }
+            | NnError::NonFinite(_)
+            | NnError::ArchitectureMismatch { .. }
+            | NnError::NotEnoughSamples { .. }
+            | NnError::NonFiniteGradient { .. }
+            | NnError::NonFiniteStep { .. } => ErrorKind::BadInput,
+        }
+    }
+}
 
 pub use metampc_core::all_finite;
 

@@ -56,6 +56,20 @@ pub enum RecordError {
 /// Result alias of the crate.
 pub type Result<T> = std::result::Result<T, RecordError>;
 
+impl RecordError {
+    /// What kind of failure this is: [`metampc_core::ErrorKind::Io`] for the file system and a
+    /// recording that does not read back (a truncated or foreign MCAP file is a file failure,
+    /// not a bad argument).
+    pub fn kind(&self) -> metampc_core::ErrorKind {
+        match self {
+            RecordError::File(e) => e.kind(),
+            RecordError::Io { .. } | RecordError::Mcap(_) | RecordError::Malformed(_) | RecordError::Json(_) => {
+                metampc_core::ErrorKind::Io
+            }
+        }
+    }
+}
+
 /// A state vector at a time.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct StateMsg {

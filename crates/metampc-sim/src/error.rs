@@ -1,6 +1,6 @@
 //! The crate's error type.
 
-use metampc_core::{InvalidSetting, LengthMismatch, NonFinite};
+use metampc_core::{ErrorKind, InvalidSetting, LengthMismatch, NonFinite};
 use metampc_dynamics::DynamicsError;
 
 /// Errors of plant setup and of bad input to a plant. A state that blows up is not an error: it
@@ -38,6 +38,18 @@ pub enum SimError {
 
 /// Result alias of the crate.
 pub type Result<T> = std::result::Result<T, SimError>;
+
+impl SimError {
+    /// What kind of failure this is.
+    pub fn kind(&self) -> ErrorKind {
+        match self {
+            SimError::Dynamics(e) => e.kind(),
+            SimError::InvalidSetting(_) | SimError::Limit(_) => ErrorKind::Configuration,
+            SimError::EpisodeOver(_) | SimError::Simulator { .. } => ErrorKind::Solver,
+            SimError::ShapeMismatch(_) | SimError::NonFinite(_) => ErrorKind::BadInput,
+        }
+    }
+}
 
 pub(crate) fn check_vector(what: &'static str, v: &[f64], expected: usize) -> Result<()> {
     metampc_core::check_len(what, v, expected)?;
