@@ -23,80 +23,70 @@ use crate::models::{Model, PyDynamics};
 use crate::mpc::{PyOcp, PyQpFailure, PyRtiSettings, PyStepReport};
 use crate::nn::{PyLoss, PyMlp, loss_arg};
 
-/// Where the adapter's updates run (`AdapterConfig.mode`).
-///
-/// Members:
-///     INLINE: Inside the control step that triggers it: deterministic, and the step takes the
-///         update's time. The default.
-///     BACKGROUND: On a worker thread while control continues; the new weights reach the
-///         controller at the start of a later step.
-#[pyclass(module = "metampc._metampc", name = "UpdateMode", eq, eq_int, hash, frozen, from_py_object)]
-#[derive(Clone, Copy, PartialEq, Eq, Hash)]
-pub enum PyUpdateMode {
-    /// Inside the control step that triggers it (deterministic).
-    INLINE,
-    /// On a worker thread while control continues.
-    BACKGROUND,
+mirror_enum! {
+    /// Where the adapter's updates run (`AdapterConfig.mode`).
+    ///
+    /// Members:
+    ///     INLINE: Inside the control step that triggers it: deterministic, and the step takes the
+    ///         update's time. The default.
+    ///     BACKGROUND: On a worker thread while control continues; the new weights reach the
+    ///         controller at the start of a later step.
+    "UpdateMode": PyUpdateMode <=> UpdateMode {
+        /// Inside the control step that triggers it (deterministic).
+        INLINE = Inline,
+        /// On a worker thread while control continues.
+        BACKGROUND = Background,
+    }
 }
 
-/// Which state an online sample pairs its residual label with (`AdapterConfig.label_pairing`).
-///
-/// Members:
-///     PRE_STEP: The state the input was applied at, `([x_k; u_k], label_k)`, as the model is
-///         used. The default.
-///     POST_STEP: The measured successor, `([x_{k+1}; u_k], label)`, with the label's nominal
-///         acceleration also taken at `x_{k+1}`, as the authors' online code does.
-#[pyclass(module = "metampc._metampc", name = "LabelPairing", eq, eq_int, hash, frozen, from_py_object)]
-#[derive(Clone, Copy, PartialEq, Eq, Hash)]
-pub enum PyLabelPairing {
-    /// The state the input was applied at.
-    PRE_STEP,
-    /// The measured successor.
-    POST_STEP,
+mirror_enum! {
+    /// Which state an online sample pairs its residual label with (`AdapterConfig.label_pairing`).
+    ///
+    /// Members:
+    ///     PRE_STEP: The state the input was applied at, `([x_k; u_k], label_k)`, as the model is
+    ///         used. The default.
+    ///     POST_STEP: The measured successor, `([x_{k+1}; u_k], label)`, with the label's nominal
+    ///         acceleration also taken at `x_{k+1}`, as the authors' online code does.
+    "LabelPairing": PyLabelPairing <=> LabelPairing {
+        /// The state the input was applied at.
+        PRE_STEP = PreStep,
+        /// The measured successor.
+        POST_STEP = PostStep,
+    }
 }
 
-/// How an update ended (`UpdateReport.outcome`).
-///
-/// Members:
-///     ACCEPTED: The new weights were kept.
-///     REJECTED_NON_FINITE: A loss or gradient was not finite; the last good weights were kept.
-///     REJECTED_WORSE: The batch loss grew by more than `max_loss_ratio`; the last good weights
-///         were kept.
-#[pyclass(module = "metampc._metampc", name = "UpdateOutcome", eq, eq_int, hash, frozen, from_py_object)]
-#[derive(Clone, Copy, PartialEq, Eq, Hash)]
-pub enum PyUpdateOutcome {
-    /// The new weights were kept.
-    ACCEPTED,
-    /// A loss or gradient was not finite; the last good weights were kept.
-    REJECTED_NON_FINITE,
-    /// The batch loss grew by more than `max_loss_ratio`; the last good weights were kept.
-    REJECTED_WORSE,
+mirror_enum! {
+    /// How an update ended (`UpdateReport.outcome`).
+    ///
+    /// Members:
+    ///     ACCEPTED: The new weights were kept.
+    ///     REJECTED_NON_FINITE: A loss or gradient was not finite; the last good weights were kept.
+    ///     REJECTED_WORSE: The batch loss grew by more than `max_loss_ratio`; the last good weights
+    ///         were kept.
+    "UpdateOutcome": PyUpdateOutcome <=> UpdateOutcome {
+        /// The new weights were kept.
+        ACCEPTED = Accepted,
+        /// A loss or gradient was not finite; the last good weights were kept.
+        REJECTED_NON_FINITE = RejectedNonFinite,
+        /// The batch loss grew by more than `max_loss_ratio`; the last good weights were kept.
+        REJECTED_WORSE = RejectedWorse,
+    }
 }
 
-/// The three controllers the paper compares.
-///
-/// Members:
-///     NOMINAL: Nominal MPC: no residual, no adaptation.
-///     MLP: Nominal plus a freshly initialized MLP, fine-tuned online.
-///     META_MLP: Nominal plus the meta-learned MLP, fine-tuned online (the method).
-#[pyclass(module = "metampc._metampc", name = "Variant", eq, eq_int, hash, frozen, from_py_object)]
-#[derive(Clone, Copy, PartialEq, Eq, Hash)]
-pub enum PyVariant {
-    /// Nominal MPC, no residual, no adaptation.
-    NOMINAL,
-    /// Nominal plus a freshly initialized MLP, fine-tuned online.
-    MLP,
-    /// Nominal plus the meta-learned MLP, fine-tuned online (the method).
-    META_MLP,
-}
-
-impl From<PyVariant> for Variant {
-    fn from(v: PyVariant) -> Self {
-        match v {
-            PyVariant::NOMINAL => Variant::Nominal,
-            PyVariant::MLP => Variant::Mlp,
-            PyVariant::META_MLP => Variant::MetaMlp,
-        }
+mirror_enum! {
+    /// The three controllers the paper compares.
+    ///
+    /// Members:
+    ///     NOMINAL: Nominal MPC: no residual, no adaptation.
+    ///     MLP: Nominal plus a freshly initialized MLP, fine-tuned online.
+    ///     META_MLP: Nominal plus the meta-learned MLP, fine-tuned online (the method).
+    "Variant": PyVariant <=> Variant {
+        /// Nominal MPC, no residual, no adaptation.
+        NOMINAL = Nominal,
+        /// Nominal plus a freshly initialized MLP, fine-tuned online.
+        MLP = Mlp,
+        /// Nominal plus the meta-learned MLP, fine-tuned online (the method).
+        META_MLP = MetaMlp,
     }
 }
 
@@ -286,17 +276,11 @@ impl PyAdapterConfig {
             buffer_capacity: buffer_capacity.unwrap_or(d.buffer_capacity),
             optimizer: optimizer.map_or(d.optimizer, |o| o.inner),
             loss: loss.map(loss_arg).transpose()?.unwrap_or(d.loss),
-            mode: mode.map_or(d.mode, |m| match m {
-                PyUpdateMode::INLINE => UpdateMode::Inline,
-                PyUpdateMode::BACKGROUND => UpdateMode::Background,
-            }),
+            mode: mode.map_or(d.mode, UpdateMode::from),
             max_loss_ratio: max_loss_ratio.unwrap_or(d.max_loss_ratio),
             aligned_to_period: aligned_to_period.unwrap_or(d.aligned_to_period),
             keep_best_iterate: keep_best_iterate.unwrap_or(d.keep_best_iterate),
-            label_pairing: label_pairing.map_or(d.label_pairing, |p| match p {
-                PyLabelPairing::PRE_STEP => LabelPairing::PreStep,
-                PyLabelPairing::POST_STEP => LabelPairing::PostStep,
-            }),
+            label_pairing: label_pairing.map_or(d.label_pairing, LabelPairing::from),
         };
         inner.validate().map_err(adapt_error)?;
         Ok(Self { inner })
@@ -334,10 +318,7 @@ impl PyAdapterConfig {
     /// Inline or background.
     #[getter]
     fn mode(&self) -> PyUpdateMode {
-        match self.inner.mode {
-            UpdateMode::Inline => PyUpdateMode::INLINE,
-            UpdateMode::Background => PyUpdateMode::BACKGROUND,
-        }
+        self.inner.mode.into()
     }
     /// Largest accepted ratio of final to initial batch loss.
     #[getter]
@@ -357,10 +338,7 @@ impl PyAdapterConfig {
     /// Which state a sample pairs its label with.
     #[getter]
     fn label_pairing(&self) -> PyLabelPairing {
-        match self.inner.label_pairing {
-            LabelPairing::PreStep => PyLabelPairing::PRE_STEP,
-            LabelPairing::PostStep => PyLabelPairing::POST_STEP,
-        }
+        self.inner.label_pairing.into()
     }
     fn __repr__(&self) -> String {
         format!(
@@ -424,11 +402,7 @@ impl From<adapt::UpdateReport> for PyUpdateReport {
             loss_after: r.loss_after,
             samples: r.samples,
             epochs: r.epochs,
-            outcome: match r.outcome {
-                UpdateOutcome::Accepted => PyUpdateOutcome::ACCEPTED,
-                UpdateOutcome::RejectedNonFinite => PyUpdateOutcome::REJECTED_NON_FINITE,
-                UpdateOutcome::RejectedWorse => PyUpdateOutcome::REJECTED_WORSE,
-            },
+            outcome: r.outcome.into(),
             time: r.time,
         }
     }
@@ -722,27 +696,18 @@ impl PyAdapter {
     }
 }
 
-/// Which model produced a control step's input (`ControlReport.model`).
-///
-/// Members:
-///     LEARNED: The nominal model plus the residual network.
-///     NOMINAL: The nominal model alone: the nominal variant, or a learned one that degraded
-///         after its own model failed (until new weights arrive).
-#[pyclass(module = "metampc._metampc", name = "ModelInUse", eq, eq_int, hash, frozen, from_py_object)]
-#[derive(Clone, Copy, PartialEq, Eq, Hash)]
-pub enum PyModelInUse {
-    /// The learned model.
-    LEARNED,
-    /// The nominal model.
-    NOMINAL,
-}
-
-impl From<ModelInUse> for PyModelInUse {
-    fn from(m: ModelInUse) -> Self {
-        match m {
-            ModelInUse::Learned => Self::LEARNED,
-            ModelInUse::Nominal => Self::NOMINAL,
-        }
+mirror_enum! {
+    /// Which model produced a control step's input (`ControlReport.model`).
+    ///
+    /// Members:
+    ///     LEARNED: The nominal model plus the residual network.
+    ///     NOMINAL: The nominal model alone: the nominal variant, or a learned one that degraded
+    ///         after its own model failed (until new weights arrive).
+    "ModelInUse": PyModelInUse <=> ModelInUse {
+        /// The learned model.
+        LEARNED = Learned,
+        /// The nominal model.
+        NOMINAL = Nominal,
     }
 }
 
@@ -933,13 +898,7 @@ impl PyAdaptiveController {
     fn variant(slf: &Bound<'_, Self>) -> PyResult<PyVariant> {
         let mut guard = crate::errors::exclusive(slf)?;
         let this = &mut *guard;
-        Ok((|| -> PyVariant {
-            match this.controller().variant() {
-                Variant::Nominal => PyVariant::NOMINAL,
-                Variant::Mlp => PyVariant::MLP,
-                Variant::MetaMlp => PyVariant::META_MLP,
-            }
-        })())
+        Ok(this.controller().variant().into())
     }
     /// Sets the references the cost tracks, used from the next step.
     ///

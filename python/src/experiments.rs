@@ -90,19 +90,19 @@ fn path_or(dir: Option<PathBuf>) -> PathBuf {
     dir.unwrap_or_else(|| PathBuf::from("results/cache"))
 }
 
-/// The quadrotor's two experiments, for `run_quadrotor`.
-///
-/// Members:
-///     STABILIZE: Hold `[0, 0, 1, 0, 0, 0]` (experiment 3).
-///     TRACK: Follow the circle of centre (0, 1) and radius 0.5 m with a period of 15 s
-///         (experiment 4, `circle_reference`).
-#[pyclass(module = "metampc._metampc", name = "QuadrotorTask", eq, eq_int, hash, frozen, from_py_object)]
-#[derive(Clone, Copy, PartialEq, Eq, Hash)]
-pub enum PyQuadrotorTask {
-    /// Hold `[0, 0, 1, 0, 0, 0]` (experiment 3).
-    STABILIZE,
-    /// Follow the circle of centre (0, 1), radius 0.5 m, period 15 s (experiment 4).
-    TRACK,
+mirror_enum! {
+    /// The quadrotor's two experiments, for `run_quadrotor`.
+    ///
+    /// Members:
+    ///     STABILIZE: Hold `[0, 0, 1, 0, 0, 0]` (experiment 3).
+    ///     TRACK: Follow the circle of centre (0, 1) and radius 0.5 m with a period of 15 s
+    ///         (experiment 4, `circle_reference`).
+    "QuadrotorTask": PyQuadrotorTask <=> QuadrotorTask {
+        /// Hold `[0, 0, 1, 0, 0, 0]` (experiment 3).
+        STABILIZE = Stabilize,
+        /// Follow the circle of centre (0, 1), radius 0.5 m, period 15 s (experiment 4).
+        TRACK = Track,
+    }
 }
 
 /// Every setting of the study (docs/protocol.md), the defaults of `run_paper`.

@@ -7,6 +7,9 @@
 // the borrow.
 #![allow(clippy::redundant_closure_call)]
 
+#[macro_use]
+mod mirror;
+
 mod adapt;
 mod compiled;
 mod convert;

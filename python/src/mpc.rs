@@ -19,198 +19,140 @@ use crate::errors::{bad_input, config_error, mpc_error};
 use crate::errors::{detach, detach_interruptible};
 use crate::models::{PyDynamics, PyResidualDynamics, SolverModel};
 
-/// Outcome class of a control step (`StepReport.status`).
-///
-/// Members:
-///     SOLVED: The QP was solved to tolerance.
-///     SOLVED_INACCURATE: The QP was solved to reduced accuracy; its step was taken.
-///     ACCEPTABLE: A limit stopped the QP at an iterate within the acceptable tolerance; its step
-///         was taken, and `StepReport.failure` names the limit (`MAX_ITERATIONS`, `MAX_TIME`).
-///     FALLBACK: No usable QP step: the shifted previous plan, inputs clamped to their box, was
-///         returned; `StepReport.failure` says why.
-#[pyclass(module = "metampc._metampc", name = "SolverStatus", eq, eq_int, hash, frozen, from_py_object)]
-#[derive(Clone, Copy, PartialEq, Eq, Hash)]
-pub enum PySolverStatus {
-    /// The QP was solved to tolerance.
-    SOLVED,
-    /// The QP was solved to reduced accuracy; the step was taken.
-    SOLVED_INACCURATE,
-    /// A limit stopped the QP at an acceptable iterate; the step was taken.
-    ACCEPTABLE,
-    /// No usable QP step: the shifted previous plan (inputs clamped) was returned.
-    FALLBACK,
-}
-
-/// Why a control step fell back (`StepReport.failure`) or `solve` stopped
-/// (`SqpReport.failure`).
-///
-/// Members:
-///     PRIMAL_INFEASIBLE: The linearized constraints have no solution.
-///     DUAL_INFEASIBLE: The QP is unbounded below.
-///     MAX_ITERATIONS: The interior-point iteration limit was reached.
-///     MAX_TIME: The time limit was reached.
-///     NUMERICAL: Clarabel stopped on a numerical error.
-///     NOT_POSITIVE_DEFINITE: The structured path's Riccati factorization met a matrix that is not
-///         numerically positive definite.
-///     NON_FINITE_STEP: The step contained a NaN or infinity.
-///     LINEARIZATION_FAILED: The dynamics or constraints could not be linearized (an error or a
-///         non-finite value along the plan).
-///     NOT_PREPARED: `feedback` was called without a successful `prepare`.
-#[pyclass(module = "metampc._metampc", name = "QpFailure", eq, eq_int, hash, frozen, from_py_object)]
-#[derive(Clone, Copy, PartialEq, Eq, Hash)]
-pub enum PyQpFailure {
-    /// The linearized constraints have no solution.
-    PRIMAL_INFEASIBLE,
-    /// The QP is unbounded below.
-    DUAL_INFEASIBLE,
-    /// The interior-point iteration limit was reached.
-    MAX_ITERATIONS,
-    /// The time limit was reached.
-    MAX_TIME,
-    /// Clarabel stopped on a numerical error.
-    NUMERICAL,
-    /// The Riccati factorization met a matrix that is not positive definite.
-    NOT_POSITIVE_DEFINITE,
-    /// The step contained a NaN or infinity.
-    NON_FINITE_STEP,
-    /// The dynamics or constraints could not be linearized.
-    LINEARIZATION_FAILED,
-    /// `feedback` was called without a successful `prepare`.
-    NOT_PREPARED,
-}
-
-impl From<QpFailure> for PyQpFailure {
-    fn from(f: QpFailure) -> Self {
-        match f {
-            QpFailure::PrimalInfeasible => Self::PRIMAL_INFEASIBLE,
-            QpFailure::DualInfeasible => Self::DUAL_INFEASIBLE,
-            QpFailure::MaxIterations => Self::MAX_ITERATIONS,
-            QpFailure::MaxTime => Self::MAX_TIME,
-            QpFailure::Numerical => Self::NUMERICAL,
-            QpFailure::NotPositiveDefinite => Self::NOT_POSITIVE_DEFINITE,
-            QpFailure::NonFiniteStep => Self::NON_FINITE_STEP,
-            QpFailure::LinearizationFailed => Self::LINEARIZATION_FAILED,
-            QpFailure::NotPrepared => Self::NOT_PREPARED,
-        }
+mirror_enum! {
+    /// Outcome class of a control step (`StepReport.status`).
+    ///
+    /// Members:
+    ///     SOLVED: The QP was solved to tolerance.
+    ///     SOLVED_INACCURATE: The QP was solved to reduced accuracy; its step was taken.
+    ///     ACCEPTABLE: A limit stopped the QP at an iterate within the acceptable tolerance; its step
+    ///         was taken, and `StepReport.failure` names the limit (`MAX_ITERATIONS`, `MAX_TIME`).
+    ///     FALLBACK: No usable QP step: the shifted previous plan, inputs clamped to their box, was
+    ///         returned; `StepReport.failure` says why.
+    "SolverStatus": PySolverStatus {
+        /// The QP was solved to tolerance.
+        SOLVED,
+        /// The QP was solved to reduced accuracy; the step was taken.
+        SOLVED_INACCURATE,
+        /// A limit stopped the QP at an acceptable iterate; the step was taken.
+        ACCEPTABLE,
+        /// No usable QP step: the shifted previous plan (inputs clamped) was returned.
+        FALLBACK,
     }
 }
 
-/// Why `RtiSolver.solve` stopped (`SqpReport.status`).
-///
-/// Members:
-///     CONVERGED: The step's infinity norm fell below `sqp_tolerance`.
-///     MAX_ITERATIONS: `sqp_max_iterations` was reached first.
-///     QP_FAILED: A QP failed; the iterate before it is kept.
-#[pyclass(module = "metampc._metampc", name = "SqpStatus", eq, eq_int, hash, frozen, from_py_object)]
-#[derive(Clone, Copy, PartialEq, Eq, Hash)]
-pub enum PySqpStatus {
-    /// The step fell below the tolerance.
-    CONVERGED,
-    /// The iteration limit was reached first.
-    MAX_ITERATIONS,
-    /// A QP failed; the iterate before it is kept.
-    QP_FAILED,
-}
-
-/// How the QP of a control step is posed (`RtiSettings.qp_form`).
-///
-/// Members:
-///     AUTO: RICCATI for problems with input and hard state boxes only, else the Clarabel form
-///         with the smaller estimated factorization cost, chosen at construction. The default.
-///     CONDENSED: States eliminated: `N m` variables and a dense Hessian; best for short
-///         horizons and few inputs.
-///     SPARSE: States and inputs as variables with a banded KKT system; best for long horizons.
-///     RICCATI: The sparse QP solved by a Riccati-recursion interior-point method, with Clarabel
-///         as its fallback; boxes only (a soft box or path constraints raise ConfigurationError).
-#[pyclass(module = "metampc._metampc", name = "QpForm", eq, eq_int, hash, frozen, from_py_object)]
-#[derive(Clone, Copy, PartialEq, Eq, Hash)]
-pub enum PyQpForm {
-    /// The form with the smaller estimated factorization cost.
-    AUTO,
-    /// States eliminated: `N m` variables, dense Hessian.
-    CONDENSED,
-    /// States and inputs as variables, banded KKT system.
-    SPARSE,
-    /// The sparse QP by a Riccati interior-point method (boxes only).
-    RICCATI,
-}
-
-impl From<PyQpForm> for QpForm {
-    fn from(f: PyQpForm) -> Self {
-        match f {
-            PyQpForm::AUTO => QpForm::Auto,
-            PyQpForm::CONDENSED => QpForm::Condensed,
-            PyQpForm::SPARSE => QpForm::Sparse,
-            PyQpForm::RICCATI => QpForm::Riccati,
-        }
+mirror_enum! {
+    /// Why a control step fell back (`StepReport.failure`) or `solve` stopped
+    /// (`SqpReport.failure`).
+    ///
+    /// Members:
+    ///     PRIMAL_INFEASIBLE: The linearized constraints have no solution.
+    ///     DUAL_INFEASIBLE: The QP is unbounded below.
+    ///     MAX_ITERATIONS: The interior-point iteration limit was reached.
+    ///     MAX_TIME: The time limit was reached.
+    ///     NUMERICAL: Clarabel stopped on a numerical error.
+    ///     NOT_POSITIVE_DEFINITE: The structured path's Riccati factorization met a matrix that is not
+    ///         numerically positive definite.
+    ///     NON_FINITE_STEP: The step contained a NaN or infinity.
+    ///     LINEARIZATION_FAILED: The dynamics or constraints could not be linearized (an error or a
+    ///         non-finite value along the plan).
+    ///     NOT_PREPARED: `feedback` was called without a successful `prepare`.
+    "QpFailure": PyQpFailure <=> QpFailure {
+        /// The linearized constraints have no solution.
+        PRIMAL_INFEASIBLE = PrimalInfeasible,
+        /// The QP is unbounded below.
+        DUAL_INFEASIBLE = DualInfeasible,
+        /// The interior-point iteration limit was reached.
+        MAX_ITERATIONS = MaxIterations,
+        /// The time limit was reached.
+        MAX_TIME = MaxTime,
+        /// Clarabel stopped on a numerical error.
+        NUMERICAL = Numerical,
+        /// The Riccati factorization met a matrix that is not positive definite.
+        NOT_POSITIVE_DEFINITE = NotPositiveDefinite,
+        /// The step contained a NaN or infinity.
+        NON_FINITE_STEP = NonFiniteStep,
+        /// The dynamics or constraints could not be linearized.
+        LINEARIZATION_FAILED = LinearizationFailed,
+        /// `feedback` was called without a successful `prepare`.
+        NOT_PREPARED = NotPrepared,
     }
 }
 
-impl From<QpForm> for PyQpForm {
-    fn from(f: QpForm) -> Self {
-        match f {
-            QpForm::Auto => PyQpForm::AUTO,
-            QpForm::Condensed => PyQpForm::CONDENSED,
-            QpForm::Sparse => PyQpForm::SPARSE,
-            QpForm::Riccati => PyQpForm::RICCATI,
-        }
+mirror_enum! {
+    /// Why `RtiSolver.solve` stopped (`SqpReport.status`).
+    ///
+    /// Members:
+    ///     CONVERGED: The step's infinity norm fell below `sqp_tolerance`.
+    ///     MAX_ITERATIONS: `sqp_max_iterations` was reached first.
+    ///     QP_FAILED: A QP failed; the iterate before it is kept.
+    "SqpStatus": PySqpStatus {
+        /// The step fell below the tolerance.
+        CONVERGED,
+        /// The iteration limit was reached first.
+        MAX_ITERATIONS,
+        /// A QP failed; the iterate before it is kept.
+        QP_FAILED,
     }
 }
 
-/// How the next linearization point comes from the last solution (`RtiSettings.warm_start`).
-///
-/// Members:
-///     SHIFT: Shift the plan by one stage, repeating the last stage (receding horizon). The
-///         default.
-///     KEEP: Keep the plan as it is (RTI iterated on a fixed problem).
-#[pyclass(module = "metampc._metampc", name = "WarmStart", eq, eq_int, hash, frozen, from_py_object)]
-#[derive(Clone, Copy, PartialEq, Eq, Hash)]
-pub enum PyWarmStart {
-    /// Shift by one stage, repeating the last (receding horizon).
-    SHIFT,
-    /// Keep the solution as it is (RTI iterated on a fixed problem).
-    KEEP,
-}
-
-/// How the first plan of an episode is built (`RtiSettings.initial_plan`, used by
-/// `RtiSolver.initialize` and `AdaptiveController.start_episode`).
-///
-/// Members:
-///     HOLD: The measured state at every stage, the input guess at every input (what acados
-///         does at creation). A wrong model cannot spoil it. The default.
-///     ROLLOUT: The model simulated from the measured state under the input guess; right when
-///         the model is trusted over the horizon. From an unadapted learned model it can start
-///         the controller in a bad local solution (docs/decisions.md, "The initial plan").
-///     GUESS: The plan last set by `RtiSolver.set_initial_guess` (zeros at construction),
-///         whatever the measured state: acados' iterate at creation (the authors' preset).
-#[pyclass(module = "metampc._metampc", name = "InitialPlan", eq, eq_int, hash, frozen, from_py_object)]
-#[derive(Clone, Copy, PartialEq, Eq, Hash)]
-pub enum PyInitialPlan {
-    /// The measured state at every stage.
-    HOLD,
-    /// The model simulated under the input guess.
-    ROLLOUT,
-    /// The plan of `set_initial_guess`.
-    GUESS,
-}
-
-impl From<PyInitialPlan> for InitialPlan {
-    fn from(p: PyInitialPlan) -> Self {
-        match p {
-            PyInitialPlan::HOLD => InitialPlan::Hold,
-            PyInitialPlan::ROLLOUT => InitialPlan::Rollout,
-            PyInitialPlan::GUESS => InitialPlan::Guess,
-        }
+mirror_enum! {
+    /// How the QP of a control step is posed (`RtiSettings.qp_form`).
+    ///
+    /// Members:
+    ///     AUTO: RICCATI for problems with input and hard state boxes only, else the Clarabel form
+    ///         with the smaller estimated factorization cost, chosen at construction. The default.
+    ///     CONDENSED: States eliminated: `N m` variables and a dense Hessian; best for short
+    ///         horizons and few inputs.
+    ///     SPARSE: States and inputs as variables with a banded KKT system; best for long horizons.
+    ///     RICCATI: The sparse QP solved by a Riccati-recursion interior-point method, with Clarabel
+    ///         as its fallback; boxes only (a soft box or path constraints raise ConfigurationError).
+    "QpForm": PyQpForm <=> QpForm {
+        /// The form with the smaller estimated factorization cost.
+        AUTO = Auto,
+        /// States eliminated: `N m` variables, dense Hessian.
+        CONDENSED = Condensed,
+        /// States and inputs as variables, banded KKT system.
+        SPARSE = Sparse,
+        /// The sparse QP by a Riccati interior-point method (boxes only).
+        RICCATI = Riccati,
     }
 }
 
-impl From<InitialPlan> for PyInitialPlan {
-    fn from(p: InitialPlan) -> Self {
-        match p {
-            InitialPlan::Hold => PyInitialPlan::HOLD,
-            InitialPlan::Rollout => PyInitialPlan::ROLLOUT,
-            InitialPlan::Guess => PyInitialPlan::GUESS,
-        }
+mirror_enum! {
+    /// How the next linearization point comes from the last solution (`RtiSettings.warm_start`).
+    ///
+    /// Members:
+    ///     SHIFT: Shift the plan by one stage, repeating the last stage (receding horizon). The
+    ///         default.
+    ///     KEEP: Keep the plan as it is (RTI iterated on a fixed problem).
+    "WarmStart": PyWarmStart <=> WarmStart {
+        /// Shift by one stage, repeating the last (receding horizon).
+        SHIFT = Shift,
+        /// Keep the solution as it is (RTI iterated on a fixed problem).
+        KEEP = Keep,
+    }
+}
+
+mirror_enum! {
+    /// How the first plan of an episode is built (`RtiSettings.initial_plan`, used by
+    /// `RtiSolver.initialize` and `AdaptiveController.start_episode`).
+    ///
+    /// Members:
+    ///     HOLD: The measured state at every stage, the input guess at every input (what acados
+    ///         does at creation). A wrong model cannot spoil it. The default.
+    ///     ROLLOUT: The model simulated from the measured state under the input guess; right when
+    ///         the model is trusted over the horizon. From an unadapted learned model it can start
+    ///         the controller in a bad local solution (docs/decisions.md, "The initial plan").
+    ///     GUESS: The plan last set by `RtiSolver.set_initial_guess` (zeros at construction),
+    ///         whatever the measured state: acados' iterate at creation (the authors' preset).
+    "InitialPlan": PyInitialPlan <=> InitialPlan {
+        /// The measured state at every stage.
+        HOLD = Hold,
+        /// The model simulated under the input guess.
+        ROLLOUT = Rollout,
+        /// The plan of `set_initial_guess`.
+        GUESS = Guess,
     }
 }
 
@@ -297,20 +239,11 @@ impl PyStepReport {
     pub(crate) fn __repr__(&self) -> String {
         format!(
             "StepReport(status={}, qp_iterations={}, cost={:.6e}, total_us={:.1})",
-            status_name(self.status),
+            self.status.name(),
             self.qp_iterations,
             self.cost,
             self.timings.total_us
         )
-    }
-}
-
-fn status_name(s: PySolverStatus) -> &'static str {
-    match s {
-        PySolverStatus::SOLVED => "SOLVED",
-        PySolverStatus::SOLVED_INACCURATE => "SOLVED_INACCURATE",
-        PySolverStatus::ACCEPTABLE => "ACCEPTABLE",
-        PySolverStatus::FALLBACK => "FALLBACK",
     }
 }
 
@@ -381,11 +314,7 @@ impl PySqpReport {
         Self { status, failure, iterations, qp_iterations, step_norm, cost }
     }
     fn __repr__(&self) -> String {
-        let status = match self.status {
-            PySqpStatus::CONVERGED => "CONVERGED",
-            PySqpStatus::MAX_ITERATIONS => "MAX_ITERATIONS",
-            PySqpStatus::QP_FAILED => "QP_FAILED",
-        };
+        let status = self.status.name();
         format!(
             "SqpReport(status={status}, iterations={}, qp_iterations={}, step_norm={:.3e}, cost={:.6e})",
             self.iterations, self.qp_iterations, self.step_norm, self.cost
@@ -407,24 +336,6 @@ impl From<mpc::SqpReport> for PySqpReport {
             qp_iterations: r.qp_iterations,
             step_norm: r.step_norm,
             cost: r.cost,
-        }
-    }
-}
-
-impl From<PyWarmStart> for WarmStart {
-    fn from(w: PyWarmStart) -> Self {
-        match w {
-            PyWarmStart::SHIFT => WarmStart::Shift,
-            PyWarmStart::KEEP => WarmStart::Keep,
-        }
-    }
-}
-
-impl From<WarmStart> for PyWarmStart {
-    fn from(w: WarmStart) -> Self {
-        match w {
-            WarmStart::Shift => PyWarmStart::SHIFT,
-            WarmStart::Keep => PyWarmStart::KEEP,
         }
     }
 }
@@ -697,37 +608,17 @@ impl PyRtiSettings {
     }
     fn __repr__(&self) -> String {
         format!(
-            "RtiSettings(qp={}, offline_qp={}, warm_start={}, initial_plan={}, qp_form={}, sqp_tolerance={:e}, \
-             sqp_max_iterations={}, step_budget={})",
+            "RtiSettings(qp={}, offline_qp={}, warm_start=WarmStart.{}, initial_plan=InitialPlan.{}, \
+             qp_form=QpForm.{}, sqp_tolerance={:e}, sqp_max_iterations={}, step_budget={})",
             self.qp().__repr__(),
             self.offline_qp().__repr__(),
-            warm_start_name(self.inner.warm_start),
-            match self.inner.initial_plan {
-                InitialPlan::Hold => "InitialPlan.HOLD",
-                InitialPlan::Rollout => "InitialPlan.ROLLOUT",
-                InitialPlan::Guess => "InitialPlan.GUESS",
-            },
-            qp_form_name(self.inner.qp_form),
+            PyWarmStart::from(self.inner.warm_start).name(),
+            PyInitialPlan::from(self.inner.initial_plan).name(),
+            PyQpForm::from(self.inner.qp_form).name(),
             self.inner.sqp_tolerance,
             self.inner.sqp_max_iterations,
             self.inner.step_budget
         )
-    }
-}
-
-fn warm_start_name(w: WarmStart) -> &'static str {
-    match w {
-        WarmStart::Shift => "WarmStart.SHIFT",
-        WarmStart::Keep => "WarmStart.KEEP",
-    }
-}
-
-fn qp_form_name(f: QpForm) -> &'static str {
-    match f {
-        QpForm::Auto => "QpForm.AUTO",
-        QpForm::Condensed => "QpForm.CONDENSED",
-        QpForm::Sparse => "QpForm.SPARSE",
-        QpForm::Riccati => "QpForm.RICCATI",
     }
 }
 

@@ -17,36 +17,24 @@ use crate::errors::{detach, detach_interruptible};
 /// and users call such fits once per control step.
 const SHORT_FIT: usize = 1 << 20;
 
-/// Hidden-layer activation of an `Mlp`. Where an activation is expected, its lower-case name
-/// (`"relu"`, `"tanh"`, `"silu"`, `"softplus"`) is accepted too.
-///
-/// Members:
-///     RELU: `max(z, 0)`, the default.
-///     TANH: `tanh(z)`.
-///     SILU: `z * sigmoid(z)`.
-///     SOFTPLUS: `ln(1 + e^z)`.
-#[allow(clippy::upper_case_acronyms)]
-#[pyclass(module = "metampc._metampc", name = "Activation", eq, eq_int, hash, frozen, from_py_object)]
-#[derive(Clone, Copy, PartialEq, Eq, Hash)]
-pub enum PyActivation {
-    /// max(z, 0).
-    RELU,
-    /// tanh(z).
-    TANH,
-    /// z * sigmoid(z).
-    SILU,
-    /// ln(1 + e^z).
-    SOFTPLUS,
-}
-
-impl From<PyActivation> for Activation {
-    fn from(a: PyActivation) -> Self {
-        match a {
-            PyActivation::RELU => Activation::Relu,
-            PyActivation::TANH => Activation::Tanh,
-            PyActivation::SILU => Activation::Silu,
-            PyActivation::SOFTPLUS => Activation::Softplus,
-        }
+mirror_enum! {
+    /// Hidden-layer activation of an `Mlp`. Where an activation is expected, its lower-case name
+    /// (`"relu"`, `"tanh"`, `"silu"`, `"softplus"`) is accepted too.
+    ///
+    /// Members:
+    ///     RELU: `max(z, 0)`, the default.
+    ///     TANH: `tanh(z)`.
+    ///     SILU: `z * sigmoid(z)`.
+    ///     SOFTPLUS: `ln(1 + e^z)`.
+    "Activation": PyActivation <=> Activation {
+        /// max(z, 0).
+        RELU = Relu,
+        /// tanh(z).
+        TANH = Tanh,
+        /// z * sigmoid(z).
+        SILU = Silu,
+        /// ln(1 + e^z).
+        SOFTPLUS = Softplus,
     }
 }
 
@@ -60,29 +48,25 @@ pub(crate) fn activation_arg(obj: &Bound<'_, PyAny>) -> PyResult<Activation> {
         .ok_or_else(|| config_error(format!("activation: expected one of relu, tanh, silu, softplus; got {name:?}")))
 }
 
-/// Order of the MAML meta-gradient. Where an order is expected, `"second"` or `"first"` is
-/// accepted too.
-///
-/// Members:
-///     SECOND: Exact: differentiates through the inner gradient steps (Hessian-vector
-///         products). The default.
-///     FIRST: First-order MAML: the query gradient at the adapted weights, about half the cost.
-#[allow(clippy::upper_case_acronyms)]
-#[pyclass(module = "metampc._metampc", name = "MamlOrder", eq, eq_int, hash, frozen, from_py_object)]
-#[derive(Clone, Copy, PartialEq, Eq, Hash)]
-pub enum PyMamlOrder {
-    /// Exact: differentiates through the inner gradient (Hessian-vector products).
-    SECOND,
-    /// First-order approximation.
-    FIRST,
+mirror_enum! {
+    /// Order of the MAML meta-gradient. Where an order is expected, `"second"` or `"first"` is
+    /// accepted too.
+    ///
+    /// Members:
+    ///     SECOND: Exact: differentiates through the inner gradient steps (Hessian-vector
+    ///         products). The default.
+    ///     FIRST: First-order MAML: the query gradient at the adapted weights, about half the cost.
+    "MamlOrder": PyMamlOrder <=> MamlOrder {
+        /// Exact: differentiates through the inner gradient (Hessian-vector products).
+        SECOND = Second,
+        /// First-order approximation.
+        FIRST = First,
+    }
 }
 
 fn order_arg(obj: &Bound<'_, PyAny>) -> PyResult<MamlOrder> {
     if let Ok(o) = obj.extract::<PyMamlOrder>() {
-        return Ok(match o {
-            PyMamlOrder::SECOND => MamlOrder::Second,
-            PyMamlOrder::FIRST => MamlOrder::First,
-        });
+        return Ok(o.into());
     }
     match obj.extract::<String>().ok().as_deref() {
         Some("second") => Ok(MamlOrder::Second),
@@ -268,14 +252,7 @@ impl PyMlp {
     fn activation(slf: &Bound<'_, Self>) -> PyResult<PyActivation> {
         let guard = crate::errors::shared(slf)?;
         let this = &*guard;
-        Ok((|| -> PyActivation {
-            match this.inner.architecture().activation() {
-                Activation::Relu => PyActivation::RELU,
-                Activation::Tanh => PyActivation::TANH,
-                Activation::Silu => PyActivation::SILU,
-                Activation::Softplus => PyActivation::SOFTPLUS,
-            }
-        })())
+        Ok(this.inner.architecture().activation().into())
     }
     /// Length of the parameter vector.
     #[getter]

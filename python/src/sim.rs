@@ -126,21 +126,21 @@ impl PyPlantSettings {
     }
 }
 
-/// Why an episode ended (`StepOutcome.status`, `Plant.status`).
-///
-/// Members:
-///     RUNNING: The episode goes on.
-///     NON_FINITE: A state component became NaN or infinite.
-///     OUT_OF_BOUNDS: A state component left the episode box of `PlantSettings`.
-#[pyclass(module = "metampc._metampc", name = "EpisodeStatus", eq, eq_int, hash, frozen, from_py_object)]
-#[derive(Clone, Copy, PartialEq, Eq, Hash)]
-pub enum PyEpisodeStatus {
-    /// Still running.
-    RUNNING,
-    /// A state component became NaN or infinite.
-    NON_FINITE,
-    /// A state component left the episode box.
-    OUT_OF_BOUNDS,
+mirror_enum! {
+    /// Why an episode ended (`StepOutcome.status`, `Plant.status`).
+    ///
+    /// Members:
+    ///     RUNNING: The episode goes on.
+    ///     NON_FINITE: A state component became NaN or infinite.
+    ///     OUT_OF_BOUNDS: A state component left the episode box of `PlantSettings`.
+    "EpisodeStatus": PyEpisodeStatus {
+        /// Still running.
+        RUNNING,
+        /// A state component became NaN or infinite.
+        NON_FINITE,
+        /// A state component left the episode box.
+        OUT_OF_BOUNDS,
+    }
 }
 
 /// What one plant step did.
@@ -176,11 +176,7 @@ impl PyStepOutcome {
         self.status == PyEpisodeStatus::RUNNING
     }
     fn __repr__(&self) -> String {
-        let status = match self.status {
-            PyEpisodeStatus::RUNNING => "RUNNING",
-            PyEpisodeStatus::NON_FINITE => "NON_FINITE",
-            PyEpisodeStatus::OUT_OF_BOUNDS => "OUT_OF_BOUNDS",
-        };
+        let status = self.status.name();
         format!(
             "StepOutcome(saturated={}, status={status}, component={})",
             py_bool(self.saturated),
