@@ -75,7 +75,6 @@ __all__ = [
     "quadrotor_tasks",
     "read_recording",
     "Recorder",
-    "_c_compiler",
     "run_ablations",
     "run_cartpole",
     "replay_trials",

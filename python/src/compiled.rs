@@ -90,6 +90,7 @@ fn _c_compiler(py: Python<'_>, compiler: Option<String>) -> PyResult<(String, St
 
 /// Registers the functions of this module.
 pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
-    m.add_function(wrap_pyfunction!(_c_compiler, m)?)?;
+    // Private: set as an attribute, so that it stays out of the module's `__all__`.
+    m.setattr("_c_compiler", wrap_pyfunction!(_c_compiler, m)?)?;
     Ok(())
 }
