@@ -23,7 +23,7 @@ use std::ops::{Add, Div, Mul, Neg, Sub};
 use std::path::PathBuf;
 
 use clap::Parser;
-use metampc::adapt::{AdapterConfig, AdaptiveController, Variant};
+use metampc::adapt::{AdapterConfig, AdaptiveController, ControllerSettings, Variant};
 use metampc::dynamics::{Dynamics, DynamicsError, MechanicalSystem, Rk4};
 use metampc::experiments::dataset::{Dataset, TaskSamples};
 use metampc::experiments::metatrain::{MetaTrainingConfig, meta_train};
@@ -318,7 +318,8 @@ fn episode(
 ) -> Result<(f64, usize), Box<dyn std::error::Error>> {
     let nominal = Arm { task: ArmTask::default() };
     let adapter = AdapterConfig { optimizer: AdamConfig::with_lr(1e-2), ..AdapterConfig::default() };
-    let mut c = AdaptiveController::new(variant, ocp(), nominal, mlp.clone(), adapter, RtiSettings::default(), DT)?;
+    let settings = ControllerSettings { adapter, control_period: DT, ..ControllerSettings::default() };
+    let mut c = AdaptiveController::new(variant, ocp(), nominal, mlp.clone(), settings)?;
     c.start_episode(&START, &[0.0; 2])?;
     let mut plant = Plant::new(task);
     let goals = targets(10_000 + seed, seconds);

@@ -20,9 +20,7 @@
 //!     .build()?;
 //! let nominal = CartPole::new(CartPoleParams::nominal())?;
 //! let mlp = Mlp::new(&[5, 64, 64, 64, 2], Activation::Relu, 7)?;
-//! let mut controller = AdaptiveController::new(
-//!     Variant::Mlp, ocp, nominal, mlp, AdapterConfig::default(), RtiSettings::default(), 0.02,
-//! )?;
+//! let mut controller = AdaptiveController::new(Variant::Mlp, ocp, nominal, mlp, ControllerSettings::default())?;
 //! let mut plant = RapierCartPole::new(CartPoleConfig::default(), PlantSettings::default())?;
 //! let (mut x, mut u) = (vec![0.5, 0.0, 0.1, 0.0], vec![0.0]);
 //! plant.reset(&x)?;
@@ -49,8 +47,8 @@ pub use metampc_sim as sim;
 /// The types most programs need.
 pub mod prelude {
     pub use metampc_adapt::{
-        AdaptationEvent, Adapter, AdapterConfig, AdaptiveController, LabelPairing, UpdateMode, UpdateOutcome,
-        UpdateSchedule, Variant,
+        AdaptationEvent, Adapter, AdapterConfig, AdaptiveController, ControllerSettings, LabelPairing, UpdateMode,
+        UpdateOutcome, UpdateSchedule, Variant,
     };
     pub use metampc_core::Rng;
     pub use metampc_dynamics::{

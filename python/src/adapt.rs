@@ -7,8 +7,8 @@
 use std::sync::Mutex;
 
 use metampc::adapt::{
-    self as adapt, AdaptationEvent, Adapter, AdapterConfig, AdaptiveController, LabelPairing, ModelInUse, UpdateMode,
-    UpdateOutcome, UpdateSchedule, Variant,
+    self as adapt, AdaptationEvent, Adapter, AdapterConfig, AdaptiveController, ControllerSettings, LabelPairing,
+    ModelInUse, UpdateMode, UpdateOutcome, UpdateSchedule, Variant,
 };
 use metampc::dynamics::{Dynamics, MechanicalSystem};
 use metampc::nn::AdamConfig;
@@ -805,21 +805,20 @@ impl PyAdaptiveController {
         let nominal = &*nominal;
         let mlp = crate::errors::shared(mlp)?;
         let mlp = &*mlp;
-        if !(control_period.is_finite() && control_period > 0.0) {
-            return Err(config_error(format!("control_period: {control_period} must be positive")));
-        }
+        let settings = ControllerSettings {
+            adapter: adapter.map_or_else(AdapterConfig::default, |c| c.inner),
+            rti: settings.unwrap_or_default().inner,
+            control_period,
+            nominal_fallback,
+        };
         let inner = AdaptiveController::new(
             variant.into(),
             ocp.inner.clone(),
             nominal.model.clone(),
             mlp.inner.clone(),
-            adapter.map_or_else(AdapterConfig::default, |c| c.inner),
-            settings.unwrap_or_default().inner,
-            control_period,
+            settings,
         )
         .map_err(adapt_error)?;
-        let mut inner = inner;
-        inner.set_nominal_fallback(nominal_fallback);
         let (n, m, horizon) = (ocp.inner.state_dim(), ocp.inner.input_dim(), ocp.inner.horizon());
         Ok(Self { inner: Mutex::new(inner), n, m, horizon, last: None })
     }

@@ -31,6 +31,7 @@ fn spec(
 }
 
 /// `Dynamics.from_library`: see its docs in `models.rs`.
+#[expect(clippy::too_many_arguments, reason = "the keyword arguments of the Python signature")]
 pub(crate) fn from_library(
     py: Python<'_>,
     path: PathBuf,

@@ -407,6 +407,7 @@ impl PyDynamics {
     ///         shape or integer width does not match.
     #[staticmethod]
     #[pyo3(signature = (path, state_dim, input_dim, function, jacobian = None, velocity_rows = None, int_width = "i64"))]
+    #[expect(clippy::too_many_arguments, reason = "the keyword arguments of the Python signature")]
     fn from_library(
         py: Python<'_>,
         path: std::path::PathBuf,
@@ -445,6 +446,7 @@ impl PyDynamics {
     ///     ConfigurationError: If the source does not compile, or as in `from_library`.
     #[staticmethod]
     #[pyo3(signature = (source, state_dim, input_dim, function, jacobian = None, velocity_rows = None, int_width = "i64", *, cache_dir, compiler = None, name = "model"))]
+    #[expect(clippy::too_many_arguments, reason = "the keyword arguments of the Python signature")]
     fn from_c(
         py: Python<'_>,
         source: &Bound<'_, PyAny>,

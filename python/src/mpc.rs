@@ -219,6 +219,7 @@ impl PyStepReport {
     /// Rebuilds a pickled or copied report from its fields, in their order (see
     /// `metampc._pickle`).
     #[staticmethod]
+    #[expect(clippy::too_many_arguments, reason = "the keyword arguments of the Python signature")]
     fn _restore(
         status: PySolverStatus,
         failure: Option<PyQpFailure>,
@@ -499,6 +500,7 @@ impl PyRtiSettings {
     #[new]
     #[pyo3(signature = (*, qp = None, offline_qp = None, warm_start = None, initial_plan = None, qp_form = None,
         sqp_tolerance = None, sqp_max_iterations = None, step_budget = None))]
+    #[expect(clippy::too_many_arguments, reason = "the keyword arguments of the Python signature")]
     fn new(
         qp: Option<PyQpSettings>,
         offline_qp: Option<PyQpSettings>,

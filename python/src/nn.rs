@@ -1037,6 +1037,7 @@ impl PyMaml {
         mlp, inner_lr = 1e-2, inner_steps = 1, order = None, loss = None, support_size = 20, query_size = 20,
         tasks_per_batch = 0, outer_lr = 1e-3, seed = 0, threads = 0, consecutive_episode_len = None
     ))]
+    #[expect(clippy::too_many_arguments, reason = "the keyword arguments of the Python signature")]
     fn new(
         mlp: &Bound<'_, PyMlp>,
         #[pyo3(from_py_with = crate::convert::real)] inner_lr: f64,

@@ -16,7 +16,7 @@
 
 use std::time::Instant;
 
-use metampc_core::Deadline;
+use metampc_core::{Deadline, InvalidSetting};
 use metampc_dynamics::{MechanicalSystem, ResidualDynamics};
 use metampc_mpc::{Ocp, QpFailure, RtiSettings, RtiSolver, SolverStatus, StepReport};
 use metampc_nn::Mlp;
@@ -82,6 +82,50 @@ pub struct ControlReport {
     pub learned_failure: Option<QpFailure>,
 }
 
+/// Settings of an [`AdaptiveController`]: everything but the problem, the model and the weights.
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+pub struct ControllerSettings {
+    /// Online adaptation (ignored by [`Variant::Nominal`], which does not adapt).
+    pub adapter: AdapterConfig,
+    /// The MPC.
+    pub rti: RtiSettings,
+    /// Seconds between control steps, over which the adapter's labels are taken: the plant's
+    /// control period (the experiments refuse a controller whose period is not their plant's).
+    pub control_period: f64,
+    /// Degrade to the nominal model when the learned one's step fails (see the module docs; also
+    /// [`AdaptiveController::set_nominal_fallback`]).
+    pub nominal_fallback: bool,
+}
+
+impl Default for ControllerSettings {
+    /// The default adapter and MPC at the paper's 50 Hz, with the nominal fallback on.
+    fn default() -> Self {
+        Self {
+            adapter: AdapterConfig::default(),
+            rti: RtiSettings::default(),
+            control_period: 0.02,
+            nominal_fallback: true,
+        }
+    }
+}
+
+impl ControllerSettings {
+    /// Checks every setting (the adapter's and the MPC's too).
+    pub fn validate(&self) -> Result<()> {
+        if !(self.control_period.is_finite() && self.control_period > 0.0) {
+            return Err(InvalidSetting::new(
+                "control_period",
+                format!("{} s: must be positive and finite", self.control_period),
+            )
+            .into());
+        }
+        self.adapter.validate()?;
+        self.rti.validate()?;
+        Ok(())
+    }
+}
+
 /// The adaptive controller (see the module docs).
 pub struct AdaptiveController<N: MechanicalSystem + Clone> {
     variant: Variant,
@@ -89,6 +133,8 @@ pub struct AdaptiveController<N: MechanicalSystem + Clone> {
     adapter: Option<Adapter<N>>,
     /// Degrade to the nominal model when the learned one fails.
     nominal_fallback: bool,
+    /// Seconds between control steps.
+    control_period: f64,
     /// A learned variant running on the nominal model until new weights arrive.
     degraded: bool,
     /// The failed step's input, the guess of the held plan (allocated once).
@@ -99,26 +145,32 @@ impl<N: MechanicalSystem + Clone + 'static> AdaptiveController<N> {
     /// A controller of `variant` for `ocp` over `nominal`, whose residual network starts from
     /// `mlp` (a fresh initialization for [`Variant::Mlp`], the meta-learned one for
     /// [`Variant::MetaMlp`]; for [`Variant::Nominal`] only its shape matters and the residual is
-    /// off). The adapter labels samples over control periods of `control_period` seconds.
-    pub fn new(
-        variant: Variant,
-        ocp: Ocp,
-        nominal: N,
-        mlp: Mlp,
-        adapter: AdapterConfig,
-        rti: RtiSettings,
-        control_period: f64,
-    ) -> Result<Self> {
+    /// off), with `settings` ([`ControllerSettings::default`] for the paper's).
+    pub fn new(variant: Variant, ocp: Ocp, nominal: N, mlp: Mlp, settings: ControllerSettings) -> Result<Self> {
+        settings.validate()?;
         let rows = nominal.velocity_rows().to_vec();
         let adapter = match variant {
             Variant::Nominal => None,
-            _ => Some(Adapter::new(nominal.clone(), &rows, &mlp, adapter, control_period)?),
+            _ => Some(Adapter::new(nominal.clone(), &rows, &mlp, settings.adapter, settings.control_period)?),
         };
         let mut model = ResidualDynamics::on_velocity_rows(nominal, mlp)?;
         model.set_residual_enabled(variant != Variant::Nominal);
         let u_guess = vec![0.0; ocp.input_dim()];
-        let solver = RtiSolver::new(ocp, model, rti)?;
-        Ok(Self { variant, solver, adapter, nominal_fallback: true, degraded: false, u_guess })
+        let solver = RtiSolver::new(ocp, model, settings.rti)?;
+        Ok(Self {
+            variant,
+            solver,
+            adapter,
+            nominal_fallback: settings.nominal_fallback,
+            control_period: settings.control_period,
+            degraded: false,
+            u_guess,
+        })
+    }
+
+    /// Seconds between control steps ([`ControllerSettings::control_period`]).
+    pub fn control_period(&self) -> f64 {
+        self.control_period
     }
 
     /// Whether a learned variant degrades to the nominal model when its own step fails (see the
@@ -235,5 +287,21 @@ impl<N: MechanicalSystem + Clone + 'static> AdaptiveController<N> {
             Some(d) => self.solver.step_by(x, u, d)?,
             None => self.solver.step(x, u)?,
         })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn controller_settings_refuse_a_period_that_is_not_positive_and_finite() {
+        assert!(ControllerSettings::default().validate().is_ok());
+        for period in [0.0, -0.02, f64::NAN, f64::INFINITY] {
+            let settings = ControllerSettings { control_period: period, ..ControllerSettings::default() };
+            assert!(settings.validate().is_err(), "{period}");
+        }
+        let adapter = AdapterConfig { batch_size: 0, ..AdapterConfig::default() };
+        assert!(ControllerSettings { adapter, ..ControllerSettings::default() }.validate().is_err());
     }
 }

@@ -17,6 +17,6 @@ pub use adapter::{
     AdaptationEvent, Adapter, AdapterConfig, AdapterStats, LabelPairing, UpdateMode, UpdateOutcome, UpdateReport,
     UpdateSchedule,
 };
-pub use controller::{AdaptiveController, ControlReport, ModelInUse, Variant};
+pub use controller::{AdaptiveController, ControlReport, ControllerSettings, ModelInUse, Variant};
 pub use error::{AdaptError, Result};
 pub use label::{Labeler, SampleBuffer};

@@ -2,9 +2,11 @@
 //! controller falling back on a stale plan: the same step is solved on the nominal model, the
 //! report says so, and the learned model returns once the adapter delivers new weights.
 
-use metampc_adapt::{AdapterConfig, AdaptiveController, ModelInUse, UpdateMode, UpdateSchedule, Variant};
+use metampc_adapt::{
+    AdapterConfig, AdaptiveController, ControllerSettings, ModelInUse, UpdateMode, UpdateSchedule, Variant,
+};
 use metampc_dynamics::{CartPole, CartPoleParams};
-use metampc_mpc::{Ocp, QpFailure, RtiSettings, SolverStatus};
+use metampc_mpc::{Ocp, QpFailure, SolverStatus};
 use metampc_nn::{Activation, Mlp};
 
 fn controller(schedule: UpdateSchedule) -> AdaptiveController<CartPole> {
@@ -19,8 +21,8 @@ fn controller(schedule: UpdateSchedule) -> AdaptiveController<CartPole> {
     let mlp = Mlp::new(&[5, 16, 16, 2], Activation::Relu, 3).unwrap();
     let nominal = CartPole::new(CartPoleParams::nominal()).unwrap();
     let ocp = Ocp::paper_cartpole().unwrap();
-    let mut c =
-        AdaptiveController::new(Variant::Mlp, ocp, nominal, mlp, adapter, RtiSettings::default(), 0.02).unwrap();
+    let settings = ControllerSettings { adapter, ..ControllerSettings::default() };
+    let mut c = AdaptiveController::new(Variant::Mlp, ocp, nominal, mlp, settings).unwrap();
     c.solver_mut().set_constant_reference(&[0.0; 4], &[0.0]).unwrap();
     c
 }

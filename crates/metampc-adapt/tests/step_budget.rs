@@ -3,7 +3,9 @@
 //! out of budget is not taken as a failure of the learned model. (That every step keeps to its
 //! budget on every QP form is metampc-mpc's `tests/deadline.rs`.)
 
-use metampc_adapt::{AdapterConfig, AdaptiveController, ModelInUse, UpdateMode, UpdateSchedule, Variant};
+use metampc_adapt::{
+    AdapterConfig, AdaptiveController, ControllerSettings, ModelInUse, UpdateMode, UpdateSchedule, Variant,
+};
 use metampc_dynamics::{CartPole, CartPoleParams};
 use metampc_mpc::{Ocp, QpFailure, RtiSettings, SolverStatus};
 use metampc_nn::{Activation, Mlp};
@@ -20,8 +22,8 @@ fn controller(step_budget: f64) -> AdaptiveController<CartPole> {
     let mlp = Mlp::new(&[5, 16, 16, 2], Activation::Relu, 3).unwrap();
     let nominal = CartPole::new(CartPoleParams::nominal()).unwrap();
     let rti = RtiSettings { step_budget, ..RtiSettings::default() };
-    let mut c = AdaptiveController::new(Variant::Mlp, Ocp::paper_cartpole().unwrap(), nominal, mlp, adapter, rti, 0.02)
-        .unwrap();
+    let settings = ControllerSettings { adapter, rti, ..ControllerSettings::default() };
+    let mut c = AdaptiveController::new(Variant::Mlp, Ocp::paper_cartpole().unwrap(), nominal, mlp, settings).unwrap();
     c.solver_mut().set_constant_reference(&[0.0; 4], &[0.0]).unwrap();
     c.start_episode(&state(0), &[0.0]).unwrap();
     c

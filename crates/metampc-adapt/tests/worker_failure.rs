@@ -6,9 +6,11 @@
 use std::sync::mpsc;
 use std::time::Duration;
 
-use metampc_adapt::{AdaptError, Adapter, AdapterConfig, AdaptiveController, UpdateMode, UpdateSchedule, Variant};
+use metampc_adapt::{
+    AdaptError, Adapter, AdapterConfig, AdaptiveController, ControllerSettings, UpdateMode, UpdateSchedule, Variant,
+};
 use metampc_dynamics::{CartPole, CartPoleParams};
-use metampc_mpc::{Ocp, RtiSettings};
+use metampc_mpc::Ocp;
 use metampc_nn::{Activation, Mlp};
 
 fn config() -> AdapterConfig {
@@ -80,9 +82,8 @@ fn a_healthy_worker_is_not_reported() {
 fn the_controller_keeps_its_last_good_weights_and_can_go_on_without_adaptation() {
     let ocp = Ocp::paper_cartpole().unwrap();
     let initial = mlp();
-    let mut c =
-        AdaptiveController::new(Variant::Mlp, ocp, nominal(), initial.clone(), config(), RtiSettings::default(), 0.02)
-            .unwrap();
+    let settings = ControllerSettings { adapter: config(), ..ControllerSettings::default() };
+    let mut c = AdaptiveController::new(Variant::Mlp, ocp, nominal(), initial.clone(), settings).unwrap();
     let mut u = [0.0];
     c.start_episode(&state(0), &[0.0]).unwrap();
     // A first update, delivered: these are the last good weights.

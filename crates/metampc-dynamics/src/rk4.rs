@@ -121,6 +121,10 @@ impl Rk4 {
     }
 
     /// `x_next = phi(x, u)` with `a = dphi/dx` (`n x n`) and `b = dphi/du` (`n x m`).
+    #[expect(
+        clippy::too_many_arguments,
+        reason = "the operands of one integration step (model, state, input, interval, outputs)"
+    )]
     pub fn step_with_sensitivities<D: Dynamics + ?Sized>(
         &mut self,
         dynamics: &mut D,
@@ -192,6 +196,10 @@ impl Rk4 {
 
     /// [`Rk4::step_with_sensitivities`] for every row of `xs` and `us`; the sensitivities are
     /// stacked (`batch x n x n` and `batch x n x m`).
+    #[expect(
+        clippy::too_many_arguments,
+        reason = "the operands of one integration step (model, state, input, interval, outputs)"
+    )]
     pub fn step_batch_with_sensitivities<D: Dynamics + ?Sized>(
         &mut self,
         dynamics: &mut D,
@@ -222,6 +230,10 @@ impl Rk4 {
     }
 
     /// [`Rk4::step_batch_with_sensitivities`], asking `interrupt` before every RK stage.
+    #[expect(
+        clippy::too_many_arguments,
+        reason = "the operands of one integration step (model, state, input, interval, outputs)"
+    )]
     fn sensitivities<D: Dynamics + ?Sized>(
         &mut self,
         dynamics: &mut D,

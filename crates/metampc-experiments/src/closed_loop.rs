@@ -3,7 +3,9 @@
 use std::collections::BTreeMap;
 use std::time::Instant;
 
-use metampc_adapt::{AdapterConfig, AdapterStats, AdaptiveController, ModelInUse, UpdateOutcome, Variant};
+use metampc_adapt::{
+    AdapterConfig, AdapterStats, AdaptiveController, ControllerSettings, ModelInUse, UpdateOutcome, Variant,
+};
 use metampc_core::InvalidSetting;
 use metampc_core::interrupt::{Interrupt, Never};
 use metampc_mpc::{RtiSettings, SolverStatus};
@@ -57,7 +59,8 @@ pub fn build_controller<R: Robot>(
     if spec.scale_stage_costs {
         ocp.scale_stage_weights(ocp.dt())?;
     }
-    Ok(AdaptiveController::new(spec.variant, ocp, nominal, mlp, spec.adapter, spec.rti, control_period)?)
+    let settings = ControllerSettings { adapter: spec.adapter, rti: spec.rti, control_period, nominal_fallback: true };
+    Ok(AdaptiveController::new(spec.variant, ocp, nominal, mlp, settings)?)
 }
 
 /// What happened in one episode.
@@ -121,6 +124,7 @@ pub fn run_episode<R: Robot>(
 
 /// [`run_episode`], asking `interrupt` before every control step: once it is requested the
 /// episode stops with [`ExperimentError::Interrupted`].
+#[expect(clippy::too_many_arguments, reason = "the parts of one episode, each owned by a different caller")]
 pub fn run_episode_interruptible<R: Robot>(
     robot: &R,
     protocol: &TrialProtocol,
@@ -133,6 +137,13 @@ pub fn run_episode_interruptible<R: Robot>(
 ) -> Result<EpisodeLog> {
     let (n, m) = (plant.state_dim(), plant.input_dim());
     let dt = plant.settings().control_period();
+    // The adapter labels over the controller's period: it must be the plant's.
+    if (controller.control_period() - dt).abs() > 1e-12 * dt {
+        return Err(invalid(
+            "control_period",
+            format!("the controller steps every {} s, the plant every {dt} s", controller.control_period()),
+        ));
+    }
     let steps = (duration / dt).round() as usize;
     plant.reset(x0)?;
     let mut y = vec![0.0; n];
@@ -394,5 +405,39 @@ impl TrialProtocol {
             }
         }
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use metampc_sim::{CartPoleConfig, PlantSettings, RapierCartPole};
+
+    use super::*;
+    use crate::systems::CartPoleRobot;
+
+    fn nominal_spec() -> ControllerSpec<'static> {
+        ControllerSpec {
+            variant: Variant::Nominal,
+            meta_init: None,
+            network_seed: 0,
+            adapter: AdapterConfig::default(),
+            rti: RtiSettings::default(),
+            scale_stage_costs: false,
+            gravity: 9.81,
+        }
+    }
+
+    #[test]
+    fn an_episode_refuses_a_controller_whose_period_is_not_the_plants() {
+        let robot = CartPoleRobot;
+        let mut plant = RapierCartPole::new(CartPoleConfig::default(), PlantSettings::default()).unwrap();
+        let x0 = [0.0, 0.0, 0.1, 0.0];
+        let protocol = TrialProtocol::default();
+        let mut slow = build_controller(&robot, &nominal_spec(), 0.05).unwrap();
+        let err = run_episode(&robot, &protocol, &mut slow, &mut plant, &x0, 0.1, None).unwrap_err();
+        assert!(matches!(&err, ExperimentError::InvalidSetting(s) if s.name == "control_period"), "{err}");
+        let mut matching = build_controller(&robot, &nominal_spec(), plant.settings().control_period()).unwrap();
+        let log = run_episode(&robot, &protocol, &mut matching, &mut plant, &x0, 0.1, None).unwrap();
+        assert_eq!(log.states.len(), 6);
     }
 }

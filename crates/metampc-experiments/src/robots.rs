@@ -470,7 +470,8 @@ pub fn run_with_plants<R: Robot>(
     let mut logs = logs.into_iter();
     let full_length = |dt: f64| (config.duration / dt).round() as usize + 1;
     let mut controllers = Vec::new();
-    let mut control_period = 0.02;
+    // Each trial's log says its plant's period; this is the value when there is none.
+    let mut control_period = metampc_sim::PlantSettings::default().control_period();
     for choice in &config.controllers {
         let mut trials = Vec::new();
         let mut curves: Vec<Vec<f64>> = Vec::new();
@@ -646,6 +647,7 @@ pub enum Carry<N: metampc_dynamics::MechanicalSystem + Clone + 'static> {
 /// [`run_trial`] on a plant from `plants` (none: the built-in plant), taking over from the
 /// previous trial what `carry` holds (as `config.carry_weights` says) and leaving there what the
 /// next trial takes. `interrupt` is asked before every control step.
+#[expect(clippy::too_many_arguments, reason = "the parts of one trial, each owned by a different caller")]
 pub fn run_trial_carrying<R: Robot>(
     robot: &R,
     config: &RobotExperimentConfig,

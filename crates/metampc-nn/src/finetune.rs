@@ -145,6 +145,10 @@ impl FineTuner {
     }
 
     /// `steps` optimizer steps; with `best`, the lowest-loss iterate is kept there and restored.
+    #[expect(
+        clippy::too_many_arguments,
+        reason = "the operands of one fit (weights, optimizer, samples, steps, best iterate, interrupt)"
+    )]
     fn fit_inner(
         &mut self,
         arch: &Architecture,

@@ -21,6 +21,9 @@
 //! bias or the old `C` is added last, whatever the tile, the path or the thread: results are
 //! bitwise equal on every path and thread count.
 
+// The products take BLAS-style operands (sizes, each matrix with its leading dimension).
+#![allow(clippy::too_many_arguments)]
+
 use pulp::Simd;
 
 use crate::simd::{Kernel, SimdPath, active_path, count_flops, run_on, run_simd_on};

@@ -292,6 +292,10 @@ impl Architecture {
 
     /// Hessian-vector product `H v` of the mean loss on (`inputs`, `targets`) with respect to the
     /// parameters, written to `out`; returns the loss. Leaves the gradient's passes in `ws`.
+    #[expect(
+        clippy::too_many_arguments,
+        reason = "the operands of one pass over a batch (weights, workspace, data, sizes, loss, output)"
+    )]
     pub fn hessian_vector_product(
         &self,
         params: &[f64],
@@ -396,6 +400,10 @@ impl Architecture {
     }
 
     /// Loss and parameter gradient without validation (callers have validated).
+    #[expect(
+        clippy::too_many_arguments,
+        reason = "the operands of one pass over a batch (weights, workspace, data, sizes, loss, output)"
+    )]
     pub(crate) fn loss_and_gradient_unchecked(
         &self,
         params: &[f64],
@@ -419,6 +427,10 @@ impl Architecture {
 
     /// Hessian-vector product after [`Architecture::loss_and_gradient_unchecked`] on the same
     /// workspace, parameters and targets (no validation).
+    #[expect(
+        clippy::too_many_arguments,
+        reason = "the operands of one pass over a batch (weights, workspace, data, sizes, loss, output)"
+    )]
     pub(crate) fn hvp_after_gradient(
         &self,
         params: &[f64],
@@ -562,6 +574,10 @@ impl Architecture {
     }
 
     /// R-operator passes (see the module docs); needs the gradient's passes in `ws`. Writes `H v`.
+    #[expect(
+        clippy::too_many_arguments,
+        reason = "the operands of one pass over a batch (weights, workspace, data, sizes, loss, output)"
+    )]
     fn hvp_pass(
         &self,
         params: &[f64],
