@@ -9,17 +9,7 @@ pub enum DynamicsError {
     /// A buffer of the wrong length.
     #[error(transparent)]
     ShapeMismatch(#[from] LengthMismatch),
-    /// A physical parameter outside its valid range.
-    #[error("invalid parameter `{name}` = {value}: {reason}")]
-    InvalidParameter {
-        /// Name of the parameter.
-        name: &'static str,
-        /// The offending value.
-        value: f64,
-        /// The valid range.
-        reason: &'static str,
-    },
-    /// A setting outside its valid range.
+    /// A setting or physical parameter outside its valid range.
     #[error(transparent)]
     InvalidSetting(#[from] InvalidSetting),
     /// A size above its documented limit (see `metampc_core::limits`).
@@ -52,9 +42,7 @@ impl DynamicsError {
             DynamicsError::Nn(e) => e.kind(),
             DynamicsError::Compiled(e) => e.kind(),
             DynamicsError::Interrupted(e) => e.kind(),
-            DynamicsError::InvalidParameter { .. } | DynamicsError::InvalidSetting(_) | DynamicsError::Limit(_) => {
-                ErrorKind::Configuration
-            }
+            DynamicsError::InvalidSetting(_) | DynamicsError::Limit(_) => ErrorKind::Configuration,
             DynamicsError::Model(_) => ErrorKind::Solver,
             DynamicsError::ShapeMismatch(_) | DynamicsError::NonFinite(_) => ErrorKind::BadInput,
         }
@@ -71,14 +59,14 @@ pub(crate) fn check_finite(what: &'static str, buf: &[f64]) -> Result<()> {
 
 pub(crate) fn check_positive(name: &'static str, value: f64) -> Result<()> {
     if !(value.is_finite() && value > 0.0) {
-        return Err(DynamicsError::InvalidParameter { name, value, reason: "must be positive and finite" });
+        return Err(InvalidSetting::value(name, value, "must be positive and finite").into());
     }
     Ok(())
 }
 
 pub(crate) fn check_finite_param(name: &'static str, value: f64) -> Result<()> {
     if !value.is_finite() {
-        return Err(DynamicsError::InvalidParameter { name, value, reason: "must be finite" });
+        return Err(InvalidSetting::value(name, value, "must be finite").into());
     }
     Ok(())
 }

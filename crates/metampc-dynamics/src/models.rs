@@ -13,8 +13,10 @@
 //! axis `(sin th, cos th)` at `d = L / sqrt(2)` from the centre (the X configuration):
 //! `x'' = sin th (T1 + T2) / m`, `z'' = cos th (T1 + T2) / m - g`, `th'' = (T2 - T1) d / I_yy`.
 
+use metampc_core::InvalidSetting;
+
 use crate::dynamics::{Dynamics, MechanicalSystem};
-use crate::error::{DynamicsError, Result, check_finite_param, check_len, check_positive};
+use crate::error::{Result, check_finite_param, check_len, check_positive};
 
 /// Standard gravity (m/s^2).
 pub const GRAVITY: f64 = 9.81;
@@ -145,11 +147,7 @@ impl CartPoleParams {
         check_positive("pole_mass", self.pole_mass)?;
         check_positive("half_length", self.half_length)?;
         if !(self.gravity.is_finite() && self.gravity >= 0.0) {
-            return Err(DynamicsError::InvalidParameter {
-                name: "gravity",
-                value: self.gravity,
-                reason: "must be finite and >= 0",
-            });
+            return Err(InvalidSetting::value("gravity", self.gravity, "must be finite and >= 0").into());
         }
         Ok(())
     }
@@ -301,11 +299,7 @@ impl QuadrotorParams {
         check_finite_param("thrust_min", self.thrust_min)?;
         check_finite_param("thrust_max", self.thrust_max)?;
         if self.thrust_min > self.thrust_max {
-            return Err(DynamicsError::InvalidParameter {
-                name: "thrust_min",
-                value: self.thrust_min,
-                reason: "must not exceed thrust_max",
-            });
+            return Err(InvalidSetting::value("thrust_min", self.thrust_min, "must not exceed thrust_max").into());
         }
         Ok(())
     }

@@ -159,7 +159,7 @@ fn batches_match_single_points() {
 fn bad_parameters_and_shapes_are_errors() {
     assert!(matches!(
         CartPole::new(CartPoleParams { pole_mass: -0.1, ..CartPoleParams::default() }),
-        Err(DynamicsError::InvalidParameter { name: "pole_mass", .. })
+        Err(DynamicsError::InvalidSetting(s)) if s.name == "pole_mass"
     ));
     assert!(CartPole::new(CartPoleParams { half_length: 0.0, ..CartPoleParams::default() }).is_err());
     assert!(Quadrotor::new(QuadrotorParams { inertia: f64::NAN, ..QuadrotorParams::default() }).is_err());

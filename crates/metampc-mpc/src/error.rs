@@ -7,10 +7,7 @@ use metampc_dynamics::DynamicsError;
 /// it yields a fallback plan and a status (see [`crate::SolverStatus`]).
 #[derive(Debug, thiserror::Error)]
 pub enum MpcError {
-    /// The optimal control problem is not well posed.
-    #[error("invalid optimal control problem: {0}")]
-    InvalidOcp(String),
-    /// A setting of the solver outside its range.
+    /// A setting of the problem or the solver outside its range.
     #[error(transparent)]
     InvalidSetting(#[from] InvalidSetting),
     /// A size above its documented limit (see `metampc_core::limits`).
@@ -50,7 +47,7 @@ impl MpcError {
         match self {
             MpcError::Dynamics(e) => e.kind(),
             MpcError::Interrupted(e) => e.kind(),
-            MpcError::InvalidOcp(_) | MpcError::InvalidSetting(_) | MpcError::Limit(_) => ErrorKind::Configuration,
+            MpcError::InvalidSetting(_) | MpcError::Limit(_) => ErrorKind::Configuration,
             MpcError::QpSetup(_) | MpcError::Constraint(_) => ErrorKind::Solver,
             MpcError::ShapeMismatch(_) | MpcError::NonFinite(_) | MpcError::Snapshot(_) => ErrorKind::BadInput,
         }

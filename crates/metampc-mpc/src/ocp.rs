@@ -16,7 +16,7 @@
 //! feasible whatever the measured state. Bounds may be infinite component-wise (no row is made
 //! for an infinite bound).
 
-use metampc_core::limits;
+use metampc_core::{InvalidSetting, limits};
 use metampc_dynamics::QuadrotorParams;
 
 use crate::error::{MpcError, Result};
@@ -302,9 +302,9 @@ impl OcpBuilder {
     /// `MAX_HORIZON`, `MAX_SUBSTEPS`, and `horizon (n + m)^2 <= MAX_ELEMENTS`).
     pub fn build(self) -> Result<Ocp> {
         let (n, m) = (self.n, self.m);
-        let invalid = |reason: String| Err(MpcError::InvalidOcp(reason));
+        let invalid = |name: &'static str, reason: String| Err(MpcError::from(InvalidSetting::new(name, reason)));
         if n == 0 {
-            return invalid("the state dimension must be positive".into());
+            return invalid("state_dim", "the state dimension must be positive".into());
         }
         limits::dim("state_dim", n)?;
         limits::dim("input_dim", m)?;
@@ -312,31 +312,32 @@ impl OcpBuilder {
         limits::substeps("rk4_substeps", self.rk4_substeps)?;
         limits::elements("horizon x (state_dim + input_dim)^2", &[self.horizon, n + m, n + m])?;
         if self.horizon == 0 {
-            return invalid("the horizon must have at least one interval".into());
+            return invalid("horizon", "the horizon must have at least one interval".into());
         }
         if !(self.dt.is_finite() && self.dt > 0.0) {
-            return invalid(format!("dt = {} must be positive and finite", self.dt));
+            return invalid("dt", format!("{} must be positive and finite", self.dt));
         }
         if self.rk4_substeps == 0 {
-            return invalid("rk4_substeps must be at least 1".into());
+            return invalid("rk4_substeps", "must be at least 1".into());
         }
         let q_terminal = self.q_terminal.clone().unwrap_or_else(|| self.q.clone());
         check_weight("Q", &self.q, n)?;
         check_weight("R", &self.r, m)?;
         check_weight("Q_N", &q_terminal, n)?;
-        check_box("input", &self.u_min, &self.u_max, m)?;
+        check_box("input_bounds", &self.u_min, &self.u_max, m)?;
         if let Some(b) = &self.state_box {
-            check_box("state", &b.lower, &b.upper, n)?;
+            check_box("state_box", &b.lower, &b.upper, n)?;
         }
         if let Some(s) = &self.soft_box {
-            check_box("soft state", &s.bounds.lower, &s.bounds.upper, n)?;
+            check_box("soft_box", &s.bounds.lower, &s.bounds.upper, n)?;
             let SlackPenalty { linear, quadratic } = s.penalty;
             if !(linear.is_finite() && quadratic.is_finite() && linear >= 0.0 && quadratic >= 0.0)
                 || linear + quadratic == 0.0
             {
-                return invalid(format!(
-                    "slack penalty ({linear}, {quadratic}) must be finite, non-negative and not both zero"
-                ));
+                return invalid(
+                    "soft_box.penalty",
+                    format!("slack penalty ({linear}, {quadratic}) must be finite, non-negative and not both zero"),
+                );
             }
         }
         Ok(Ocp {
@@ -356,21 +357,18 @@ impl OcpBuilder {
     }
 }
 
-fn check_weight(name: &str, w: &[f64], dim: usize) -> Result<()> {
+fn check_weight(name: &'static str, w: &[f64], dim: usize) -> Result<()> {
+    let invalid = |reason: String| Err(MpcError::from(InvalidSetting::new(name, reason)));
     if w.len() != dim * dim {
-        return Err(MpcError::InvalidOcp(format!(
-            "{name} must be {dim} x {dim} ({} entries), got {}",
-            dim * dim,
-            w.len()
-        )));
+        return invalid(format!("{name} must be {dim} x {dim} ({} entries), got {}", dim * dim, w.len()));
     }
     if !w.iter().all(|v| v.is_finite()) {
-        return Err(MpcError::InvalidOcp(format!("{name} has non-finite entries")));
+        return invalid(format!("{name} has non-finite entries"));
     }
     for i in 0..dim {
         for j in 0..i {
             if (w[i * dim + j] - w[j * dim + i]).abs() > 1e-12 * (1.0 + w[i * dim + j].abs()) {
-                return Err(MpcError::InvalidOcp(format!("{name} is not symmetric at ({i}, {j})")));
+                return invalid(format!("{name} is not symmetric at ({i}, {j})"));
             }
         }
     }
@@ -379,23 +377,20 @@ fn check_weight(name: &str, w: &[f64], dim: usize) -> Result<()> {
         let min = eig.iter().copied().fold(f64::INFINITY, f64::min);
         let max = eig.iter().copied().fold(0.0f64, f64::max);
         if min < -1e-12 * max.max(1.0) {
-            return Err(MpcError::InvalidOcp(format!("{name} is not positive semidefinite (eigenvalue {min:e})")));
+            return invalid(format!("{name} is not positive semidefinite (eigenvalue {min:e})"));
         }
     }
     Ok(())
 }
 
-fn check_box(name: &str, lower: &[f64], upper: &[f64], dim: usize) -> Result<()> {
+fn check_box(name: &'static str, lower: &[f64], upper: &[f64], dim: usize) -> Result<()> {
+    let invalid = |reason: String| Err(MpcError::from(InvalidSetting::new(name, reason)));
     if lower.len() != dim || upper.len() != dim {
-        return Err(MpcError::InvalidOcp(format!(
-            "{name} bounds must have {dim} entries, got {} and {}",
-            lower.len(),
-            upper.len()
-        )));
+        return invalid(format!("{name} bounds must have {dim} entries, got {} and {}", lower.len(), upper.len()));
     }
     for (i, (lo, hi)) in lower.iter().zip(upper).enumerate() {
         if lo.is_nan() || hi.is_nan() || lo > hi || *lo == f64::INFINITY || *hi == f64::NEG_INFINITY {
-            return Err(MpcError::InvalidOcp(format!("{name} bound {i}: [{lo}, {hi}] is not an interval")));
+            return invalid(format!("{name} bound {i}: [{lo}, {hi}] is not an interval"));
         }
     }
     Ok(())

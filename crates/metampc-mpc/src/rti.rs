@@ -248,10 +248,13 @@ impl<D: Dynamics> RtiSolver<D> {
         settings.validate()?;
         let (n, m, horizon) = (ocp.n, ocp.m, ocp.horizon);
         if dynamics.state_dim() != n || dynamics.input_dim() != m {
-            return Err(MpcError::InvalidOcp(format!(
-                "the dynamics have (n, m) = ({}, {}), the problem ({n}, {m})",
-                dynamics.state_dim(),
-                dynamics.input_dim()
+            return Err(MpcError::from(InvalidSetting::new(
+                "dynamics",
+                format!(
+                    "the dynamics have (n, m) = ({}, {}), the problem ({n}, {m})",
+                    dynamics.state_dim(),
+                    dynamics.input_dim()
+                ),
             )));
         }
         dynamics.reserve_batch(horizon);

@@ -124,7 +124,7 @@ fn user_path_constraints_hold() {
 
 #[test]
 fn invalid_problems_are_refused() {
-    assert!(matches!(Ocp::paper_cartpole_builder().horizon(0).build(), Err(MpcError::InvalidOcp(_))));
+    assert!(matches!(Ocp::paper_cartpole_builder().horizon(0).build(), Err(MpcError::InvalidSetting(_))));
     assert!(Ocp::paper_cartpole_builder().dt(-0.1).build().is_err());
     assert!(Ocp::paper_cartpole_builder().state_weight(&[1.0, 2.0, 3.0, 4.0]).build().is_err(), "wrong size");
     assert!(Ocp::paper_cartpole_builder().state_weight_diag(&[1.0, -1.0, 1.0, 1.0]).build().is_err(), "not PSD");

@@ -72,14 +72,6 @@ pub enum NnError {
     /// A NaN or infinity where only finite numbers make sense (the index is flat).
     #[error(transparent)]
     NonFinite(#[from] NonFinite),
-    /// An architecture that cannot be built.
-    #[error("invalid architecture {sizes:?}: {reason}")]
-    InvalidArchitecture {
-        /// The requested layer sizes.
-        sizes: Vec<usize>,
-        /// Why it is invalid.
-        reason: &'static str,
-    },
     /// Weights or a workspace built for another architecture.
     #[error("architecture mismatch: expected {expected}, got {actual}")]
     ArchitectureMismatch {
@@ -149,9 +141,7 @@ impl NnError {
     pub fn kind(&self) -> ErrorKind {
         match self {
             NnError::Interrupted(e) => e.kind(),
-            NnError::InvalidArchitecture { .. } | NnError::InvalidSetting(_) | NnError::Limit(_) => {
-                ErrorKind::Configuration
-            }
+            NnError::InvalidSetting(_) | NnError::Limit(_) => ErrorKind::Configuration,
             NnError::UnsupportedSimd(e) => e.kind(),
             NnError::InvalidWeights(_) => ErrorKind::WeightsFile,
             NnError::Io { .. } => ErrorKind::Io,

@@ -27,7 +27,7 @@
 
 use std::ops::Range;
 
-use metampc_core::{Rng, copy_checked, limits};
+use metampc_core::{InvalidSetting, Rng, copy_checked, limits};
 
 use crate::activation::Activation;
 use crate::error::{NnError, Result, Shape, check_finite};
@@ -60,16 +60,14 @@ impl Architecture {
     /// [`limits::MAX_PARAMS`] parameters.
     pub fn new(sizes: &[usize], activation: Activation) -> Result<Self> {
         if sizes.len() < 2 {
-            return Err(NnError::InvalidArchitecture {
-                sizes: sizes.to_vec(),
-                reason: "needs at least an input and an output size",
-            });
+            return Err(
+                InvalidSetting::new("sizes", format!("{sizes:?} needs at least an input and an output size")).into()
+            );
         }
         if sizes.contains(&0) {
-            return Err(NnError::InvalidArchitecture {
-                sizes: sizes.to_vec(),
-                reason: "every layer must have at least one unit",
-            });
+            return Err(
+                InvalidSetting::new("sizes", format!("{sizes:?}: every layer must have at least one unit")).into()
+            );
         }
         limits::at_most("number of linear layers", sizes.len() - 1, "MAX_LAYERS", limits::MAX_LAYERS)?;
         for &size in sizes {

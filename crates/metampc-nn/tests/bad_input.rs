@@ -7,9 +7,11 @@ use metampc_nn::{
 
 #[test]
 fn architectures_need_two_positive_sizes() {
-    assert!(matches!(Architecture::new(&[3], Activation::Relu), Err(NnError::InvalidArchitecture { .. })));
-    assert!(matches!(Architecture::new(&[], Activation::Relu), Err(NnError::InvalidArchitecture { .. })));
-    assert!(matches!(Architecture::new(&[3, 0, 2], Activation::Relu), Err(NnError::InvalidArchitecture { .. })));
+    assert!(matches!(Architecture::new(&[3], Activation::Relu), Err(NnError::InvalidSetting(s)) if s.name == "sizes"));
+    assert!(matches!(Architecture::new(&[], Activation::Relu), Err(NnError::InvalidSetting(s)) if s.name == "sizes"));
+    assert!(
+        matches!(Architecture::new(&[3, 0, 2], Activation::Relu), Err(NnError::InvalidSetting(s)) if s.name == "sizes")
+    );
 }
 
 #[test]
