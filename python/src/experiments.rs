@@ -53,37 +53,14 @@ fn from_python(obj: &Bound<'_, PyAny>) -> PyResult<Value> {
     serde_json::from_str(&text).map_err(|e| config_error(e.to_string()))
 }
 
-/// Overlays `update` onto `base`, refusing keys `base` does not have.
-fn merge(base: &mut Value, update: Value, path: &str) -> PyResult<()> {
-    match (base, update) {
-        (Value::Object(b), Value::Object(u)) => {
-            for (k, v) in u {
-                let here = if path.is_empty() { k.clone() } else { format!("{path}.{k}") };
-                match b.get_mut(&k) {
-                    Some(slot) => merge(slot, v, &here)?,
-                    None => {
-                        let known: Vec<&String> = b.keys().collect();
-                        return Err(config_error(format!("unknown configuration key `{here}` (known: {known:?})")));
-                    }
-                }
-            }
-            Ok(())
-        }
-        (slot, v) => {
-            *slot = v;
-            Ok(())
-        }
-    }
-}
-
-/// `defaults` with the keys of `overrides` replaced.
+/// `defaults` with the keys of `overrides` laid over them
+/// ([`metampc::experiments::validate::with_overrides`]).
 fn configure<T: Serialize + DeserializeOwned>(defaults: T, overrides: Option<&Bound<'_, PyAny>>) -> PyResult<T> {
     let Some(overrides) = overrides.filter(|o| !o.is_none()) else {
         return Ok(defaults);
     };
-    let mut base = serde_json::to_value(&defaults).map_err(|e| config_error(e.to_string()))?;
-    merge(&mut base, from_python(overrides)?, "")?;
-    metampc::experiments::validate::from_value_strict(base).map_err(|e| config_error(format!("config: {e}")))
+    metampc::experiments::validate::with_overrides(&defaults, from_python(overrides)?)
+        .map_err(|e| config_error(format!("config: {e}")))
 }
 
 fn path_or(dir: Option<PathBuf>) -> PathBuf {

@@ -304,3 +304,54 @@ pub fn meta_train(
     progress.message(&format!("meta-training {name}: trained in {seconds:.1} s, saved {}", path.display()));
     Ok(MetaTrainingOutcome { mlp, cached: false, path, final_meta_loss: last_window, seconds, resumed_from })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::dataset::TaskSamples;
+
+    fn dataset(value: f64) -> Dataset {
+        Dataset {
+            system: "test".into(),
+            input_dim: 1,
+            target_dim: 1,
+            tasks: vec![TaskSamples { description: String::new(), inputs: vec![value; 4], targets: vec![1.0; 4] }],
+            config: "{}".into(),
+        }
+    }
+
+    #[test]
+    fn the_cache_key_changes_with_every_input_and_only_with_them() {
+        let config = small_config();
+        let key = config.cache_key(&dataset(0.5)).unwrap();
+        assert_eq!(key, config.clone().cache_key(&dataset(0.5)).unwrap(), "the same inputs, the same key");
+        let variants = [
+            MetaTrainingConfig { seed: 1, ..config.clone() },
+            MetaTrainingConfig { iterations: config.iterations + 1, ..config.clone() },
+            MetaTrainingConfig { inner_lr: config.inner_lr * 2.0, ..config.clone() },
+            MetaTrainingConfig { outer_lr: config.outer_lr * 2.0, ..config.clone() },
+            MetaTrainingConfig { k: config.k + 1, ..config.clone() },
+            MetaTrainingConfig { second_order: !config.second_order, ..config.clone() },
+            MetaTrainingConfig { layer_sizes: vec![1, 16, 1], ..config.clone() },
+        ];
+        for other in variants {
+            assert_ne!(other.cache_key(&dataset(0.5)).unwrap(), key, "{other:?}");
+        }
+        assert_ne!(config.cache_key(&dataset(0.25)).unwrap(), key, "another dataset, another key");
+    }
+
+    fn small_config() -> MetaTrainingConfig {
+        MetaTrainingConfig {
+            layer_sizes: vec![1, 8, 1],
+            inner_lr: 1e-2,
+            outer_lr: 1e-3,
+            iterations: 10,
+            k: 2,
+            tasks_per_batch: 1,
+            inner_steps: 1,
+            second_order: true,
+            seed: 0,
+            split: TaskSplit::Random,
+        }
+    }
+}

@@ -7,6 +7,9 @@
 //! (`vanderpol::run`, `robots::run`, the collections, `meta_train`, `paper::run`) call them
 //! first, so a bad setting is a typed error before any work starts.
 //!
+//! [`with_overrides`] lays a partial config (only the keys a caller gives, at any depth) over
+//! the defaults and reads the result strictly: what the Python bindings and config files use.
+//!
 //! [`from_value_strict`] reads a config from JSON and refuses any key the target type does not
 //! have, at every depth (inside lists of controllers and task dicts too): the value is read, written
 //! back, and every key of the input must be in what was written.
@@ -212,6 +215,42 @@ pub fn from_value_strict<T: Serialize + DeserializeOwned>(value: Value) -> Resul
     Ok(parsed)
 }
 
+/// `defaults` with the keys of `overrides` laid over them, at any depth: an object merges key
+/// by key, anything else (a number, a list, `null`) replaces the value. A key the defaults do
+/// not have is refused with its path (`cartpole.adaptation.epoch`), and the result is read with
+/// [`from_value_strict`], so a value of the wrong type is refused too.
+pub fn with_overrides<T: Serialize + DeserializeOwned>(defaults: &T, overrides: Value) -> Result<T> {
+    let mut base = serde_json::to_value(defaults)?;
+    overlay(&mut base, overrides, "")?;
+    from_value_strict(base)
+}
+
+/// Overlays `update` onto `base`, refusing keys `base` does not have.
+fn overlay(base: &mut Value, update: Value, path: &str) -> Result<()> {
+    match (base, update) {
+        (Value::Object(b), Value::Object(u)) => {
+            for (k, v) in u {
+                let here = if path.is_empty() { k.clone() } else { format!("{path}.{k}") };
+                match b.get_mut(&k) {
+                    Some(slot) => overlay(slot, v, &here)?,
+                    None => {
+                        let known: Vec<&String> = b.keys().collect();
+                        return Err(ExperimentError::from(InvalidSetting::new(
+                            "config",
+                            format!("unknown configuration key `{here}` (known: {known:?})"),
+                        )));
+                    }
+                }
+            }
+            Ok(())
+        }
+        (slot, v) => {
+            *slot = v;
+            Ok(())
+        }
+    }
+}
+
 /// The path of the first key of `given` that `known` lacks.
 fn unknown_key(given: &Value, known: &Value, path: String) -> Option<String> {
     match (given, known) {
@@ -240,6 +279,47 @@ mod tests {
         v["controllers"][1]["colour"] = Value::from("red");
         let e = from_value_strict::<RobotExperimentConfig>(v).unwrap_err().to_string();
         assert!(e.contains("controllers[1].colour"), "{e}");
+    }
+
+    #[test]
+    fn overrides_replace_only_the_keys_they_give() {
+        let defaults = PaperConfig::default();
+        let overrides = serde_json::json!({"cartpole": {"trials": 3, "adaptation": {"epochs": 5}}, "vdp": {"k": 7}});
+        let c = with_overrides(&defaults, overrides).unwrap();
+        assert_eq!((c.cartpole.trials, c.cartpole.adaptation.epochs, c.vdp.k), (3, 5, 7));
+        let mut expected = defaults.clone();
+        (expected.cartpole.trials, expected.cartpole.adaptation.epochs, expected.vdp.k) = (3, 5, 7);
+        assert_eq!(c, expected, "every other setting is the default's");
+        assert_eq!(with_overrides(&defaults, serde_json::json!({})).unwrap(), defaults);
+        // A list replaces the whole list; null clears an option.
+        let one = serde_json::json!({"cartpole": {"controllers": [{"variant": "nominal", "every_step": false}]}});
+        assert_eq!(with_overrides(&defaults, one).unwrap().cartpole.controllers.len(), 1);
+        let with_noise = serde_json::json!({"cartpole": {"protocol": {"input_reference": [0.0]}}});
+        let noisy = with_overrides(&defaults, with_noise).unwrap();
+        assert_eq!(noisy.cartpole.protocol.input_reference, Some(vec![0.0]));
+        let cleared = serde_json::json!({"cartpole": {"protocol": {"input_reference": null}}});
+        assert_eq!(with_overrides(&noisy, cleared).unwrap().cartpole.protocol.input_reference, None);
+    }
+
+    #[test]
+    fn overrides_refuse_unknown_keys_and_wrong_types() {
+        let defaults = PaperConfig::default();
+        let e = with_overrides(&defaults, serde_json::json!({"cartpole": {"adaptation": {"epoch": 5}}})).unwrap_err();
+        assert!(e.to_string().contains("`cartpole.adaptation.epoch`"), "{e}");
+        assert!(with_overrides(&defaults, serde_json::json!({"cartpole": {"trials": "many"}})).is_err());
+        assert!(with_overrides(&defaults, serde_json::json!({"cartpole": {"trials": -1}})).is_err());
+    }
+
+    #[test]
+    fn the_presets_are_valid_and_named() {
+        for name in crate::paper::PRESETS {
+            let c = PaperConfig::preset(name).unwrap();
+            c.validate().unwrap();
+            let text = serde_json::to_string(&c).unwrap();
+            assert_eq!(from_value_strict::<PaperConfig>(serde_json::from_str(&text).unwrap()).unwrap(), c, "{name}");
+        }
+        assert!(PaperConfig::preset("acados").is_err());
+        assert_ne!(PaperConfig::authors(), PaperConfig::default());
     }
 
     #[test]

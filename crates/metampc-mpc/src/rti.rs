@@ -40,12 +40,10 @@ use crate::sparse::SparseQp;
 
 /// How the next linearization point is obtained from the last solution.
 ///
-/// Both are sound once the plan is: with the initial plan held at the measured state
-/// ([`InitialPlan::Hold`]) the paper's systems cannot tell them apart (the README's ablation
-/// table: every difference within the spread between trials). With the earlier Clarabel QPs
-/// keep lost four of 100 cart-pole MetaMLP trials that shift kept, so shift stays the default
-/// (docs/decisions.md, "The initial plan"). Keep is what acados does; it hid a bad initial plan
-/// that shift then flew.
+/// Both are sound once the initial plan is ([`InitialPlan::Hold`]). Shift suits a receding
+/// horizon and is the default; keep is what acados does, and it can hide a bad initial plan
+/// that shift would carry forward (why the default is shift, with the measurements:
+/// docs/decisions.md, "The initial plan").
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 #[cfg_attr(feature = "serde", serde(rename_all = "snake_case"))]
@@ -64,12 +62,10 @@ pub enum WarmStart {
 ///
 /// The first real-time iteration linearizes along this plan, and the warm start carries its
 /// outcome from step to step, so a plan far from any sensible motion can settle the controller
-/// in a bad local solution. The rollout of an unadapted learned model is such a plan: on the
-/// paper's quadrotor the meta-learned network predicts a pitch of -1130 rad after 1 s at hover
-/// thrust, the first QP then plans a full loop (terminal pitch about 2 pi), and the shifted
-/// warm start keeps that loop until the vehicle flies it (4 of 20 trials with the unadapted
-/// network). Holding the measured state has no such failure (no flip in those trials, nor with
-/// the nominal rollout); measurements: docs/decisions.md, "The initial plan".
+/// in a bad local solution. The rollout of an unadapted learned model can be such a plan (its
+/// predictions far from the data are arbitrary); holding the measured state needs nothing of
+/// the model, which is why it is the default (the failure it avoids, measured:
+/// docs/decisions.md, "The initial plan").
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 #[cfg_attr(feature = "serde", serde(rename_all = "snake_case"))]
