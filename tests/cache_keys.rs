@@ -7,8 +7,8 @@ use std::path::PathBuf;
 use metampc::experiments::dataset::{DATA_CODE, PIPELINE_VERSION, cached_dataset};
 use metampc::experiments::dataset::{Dataset, TaskSamples};
 use metampc::experiments::metatrain::{MAML_CODE, MetaTrainingConfig};
+use metampc::experiments::paper::PaperConfig;
 use metampc::experiments::progress::Quiet;
-use metampc::nn::TaskSplit;
 
 /// FNV-1a, written out here as the reference for the key's hash.
 fn fnv(bytes: &[u8]) -> u64 {
@@ -68,18 +68,7 @@ fn a_dataset_of_other_code_is_collected_again() {
 
 #[test]
 fn the_weights_key_holds_the_code_hash() {
-    let config = MetaTrainingConfig {
-        layer_sizes: vec![1, 8, 1],
-        inner_lr: 1e-2,
-        outer_lr: 1e-3,
-        iterations: 10,
-        k: 2,
-        tasks_per_batch: 1,
-        inner_steps: 1,
-        second_order: true,
-        seed: 0,
-        split: TaskSplit::Random,
-    };
+    let config = MetaTrainingConfig { layer_sizes: vec![1, 8, 1], k: 2, ..PaperConfig::default().vdp_meta };
     let d = dataset("{}", 1.0);
     let text =
         format!("{PIPELINE_VERSION}|{MAML_CODE}|{}|{}", d.fingerprint(), serde_json::to_string(&config).unwrap());

@@ -341,17 +341,6 @@ mod tests {
     }
 
     fn small_config() -> MetaTrainingConfig {
-        MetaTrainingConfig {
-            layer_sizes: vec![1, 8, 1],
-            inner_lr: 1e-2,
-            outer_lr: 1e-3,
-            iterations: 10,
-            k: 2,
-            tasks_per_batch: 1,
-            inner_steps: 1,
-            second_order: true,
-            seed: 0,
-            split: TaskSplit::Random,
-        }
+        MetaTrainingConfig { layer_sizes: vec![1, 8, 1], k: 2, ..crate::paper::PaperConfig::default().vdp_meta }
     }
 }
