@@ -1124,8 +1124,9 @@ class SqpReport:
 class QpSettings:
     """Settings of the QP of a control step, on every QP form (the Riccati path and Clarabel's).
     Unset arguments take the real-time defaults
-    (`QpSettings.real_time()`); `QpSettings.accurate()` are those of the offline SQP. The
-    attributes can be set after construction; `validate()` checks them.
+    (`QpSettings.real_time()`); `QpSettings.accurate()` are those of the offline SQP. A value,
+    as every settings class: its fields are read-only, and `replace(**changes)` returns a
+    checked copy with some of them changed.
 
     Arguments:
         tolerance: Feasibility and duality-gap tolerance (absolute and relative), > 0. Default
@@ -1141,11 +1142,23 @@ class QpSettings:
     Raises:
         ConfigurationError: If a setting is out of its range.
     """
-    tolerance: float
-    max_iterations: int
-    iterative_refinement: bool
-    time_limit: float
-    equilibrate: bool
+    @property
+    def tolerance(self) -> float:
+        """Feasibility and duality-gap tolerance (absolute and relative)."""
+    @property
+    def max_iterations(self) -> int:
+        """Interior-point iteration limit."""
+    @property
+    def iterative_refinement(self) -> bool:
+        """Iterative refinement of the KKT solves (more accurate, slower)."""
+    @property
+    def time_limit(self) -> float:
+        """Time limit of one solve in seconds (`inf` for none)."""
+    @property
+    def equilibrate(self) -> bool:
+        """Ruiz equilibration (off by default: Clarabel keeps the first QP's scaling across the
+        in-place updates, where it goes stale). Fixed once a solver is built.
+        """
     def __new__(
         cls,
         *,
@@ -1167,11 +1180,22 @@ class QpSettings:
         Raises:
             ConfigurationError: If a setting is out of its range.
         """
+    def replace(self, **changes: Any) -> QpSettings:
+        """A copy with the fields named in `changes` replaced, checked as the constructor checks.
+
+        Arguments:
+            changes: New values by field name, as the constructor's keyword arguments take them.
+
+        Raises:
+            TypeError: If a name is not a field.
+            ConfigurationError: If a new value is out of its range.
+        """
+
 
 @final
 class RtiSettings:
-    """Settings of the RTI solver. Unset arguments take the Rust defaults. The attributes can be set
-    after construction; the settings are checked here, by `validate()` and when a solver is built.
+    """Settings of the RTI solver. Unset arguments take the Rust defaults. A value: its fields are
+    read-only, and `replace(**changes)` returns a checked copy with some of them changed.
 
     Arguments:
         qp: Settings of the real-time QP of each control step. Default `QpSettings.real_time()`.
@@ -1192,14 +1216,30 @@ class RtiSettings:
         ConfigurationError: If a setting is out of its range, or `qp` and `offline_qp` differ in
             `equilibrate`.
     """
-    qp: QpSettings
-    offline_qp: QpSettings
-    warm_start: WarmStart
-    initial_plan: InitialPlan
-    qp_form: QpForm
-    sqp_tolerance: float
-    sqp_max_iterations: int
-    step_budget: float
+    @property
+    def qp(self) -> QpSettings:
+        """Settings of the real-time QPs."""
+    @property
+    def offline_qp(self) -> QpSettings:
+        """Settings of the QPs of `solve`."""
+    @property
+    def warm_start(self) -> WarmStart:
+        """Warm-start policy between control steps."""
+    @property
+    def initial_plan(self) -> InitialPlan:
+        """How the first plan of an episode is built."""
+    @property
+    def qp_form(self) -> QpForm:
+        """How the QP is posed."""
+    @property
+    def sqp_tolerance(self) -> float:
+        """Step tolerance of `solve`."""
+    @property
+    def sqp_max_iterations(self) -> int:
+        """Iteration limit of `solve`."""
+    @property
+    def step_budget(self) -> float:
+        """Compute budget of one control step (s); `inf` for none."""
     def __new__(
         cls,
         *,
@@ -1218,6 +1258,17 @@ class RtiSettings:
         Raises:
             ConfigurationError: If a setting is out of its range.
         """
+    def replace(self, **changes: Any) -> RtiSettings:
+        """A copy with the fields named in `changes` replaced, checked as the constructor checks.
+
+        Arguments:
+            changes: New values by field name, as the constructor's keyword arguments take them.
+
+        Raises:
+            TypeError: If a name is not a field.
+            ConfigurationError: If a new value is out of its range.
+        """
+
 
 @final
 class Ocp:
@@ -1517,8 +1568,9 @@ class RtiSolver:
 
 @final
 class PlantSettings:
-    """Timing, noise and episode limits of a plant. Checked when a plant is built with them. The
-    attributes can be set after construction.
+    """Timing, noise and episode limits of a plant. Checked when a plant is built with them. A
+    value, as every settings class: its fields are read-only, and `replace(**changes)` returns a
+    copy with some of them changed.
 
     Arguments:
         control_rate: Control steps per second (Hz), > 0. Default 50.
@@ -1534,12 +1586,24 @@ class PlantSettings:
     Raises:
         TypeError: If an argument has the wrong type.
     """
-    control_rate: float
-    substeps: int
-    noise_std: list[float]
-    noise_seed: int
-    state_lower: list[float]
-    state_upper: list[float]
+    @property
+    def control_rate(self) -> float:
+        """Control rate in Hz."""
+    @property
+    def substeps(self) -> int:
+        """Physics steps per control period."""
+    @property
+    def noise_std(self) -> list[float]:
+        """Measurement noise standard deviation per state component (empty: none)."""
+    @property
+    def noise_seed(self) -> int:
+        """Seed of the measurement noise."""
+    @property
+    def state_lower(self) -> list[float]:
+        """Lower corner of the episode box (empty: none)."""
+    @property
+    def state_upper(self) -> list[float]:
+        """Upper corner of the episode box."""
     def __new__(
         cls,
         *,
@@ -1553,6 +1617,17 @@ class PlantSettings:
     @property
     def control_period(self) -> float:
         """Control period in seconds."""
+    def replace(self, **changes: Any) -> PlantSettings:
+        """A copy with the fields named in `changes` replaced, converted as the constructor
+        converts (a complex or non-numeric value is a TypeError).
+
+        Arguments:
+            changes: New values by field name, as the constructor's keyword arguments take them.
+
+        Raises:
+            TypeError: If a name is not a field, or a value has the wrong type.
+        """
+
 
 @final
 class EpisodeStatus:
@@ -2098,6 +2173,17 @@ class AdamConfig:
     @property
     def decoupled_weight_decay(self) -> bool:
         """Decoupled weight decay (`torch.optim.AdamW`)."""
+    def replace(self, **changes: Any) -> AdamConfig:
+        """A copy with the fields named in `changes` replaced, checked as the constructor checks.
+
+        Arguments:
+            changes: New values by field name, as the constructor's keyword arguments take them.
+
+        Raises:
+            TypeError: If a name is not a field.
+            ConfigurationError: If a new value is out of its range.
+        """
+
 
 @final
 class AdapterConfig:
@@ -2174,6 +2260,17 @@ class AdapterConfig:
     @property
     def label_pairing(self) -> LabelPairing:
         """Which state a sample pairs its label with."""
+    def replace(self, **changes: Any) -> AdapterConfig:
+        """A copy with the fields named in `changes` replaced, checked as the constructor checks.
+
+        Arguments:
+            changes: New values by field name, as the constructor's keyword arguments take them.
+
+        Raises:
+            TypeError: If a name is not a field.
+            ConfigurationError: If a new value is out of its range.
+        """
+
 
 @final
 class UpdateReport:

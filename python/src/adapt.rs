@@ -14,7 +14,7 @@ use metampc::dynamics::{Dynamics, MechanicalSystem};
 use metampc::nn::AdamConfig;
 use numpy::{PyArray1, PyArrayMethods, PyUntypedArrayMethods};
 use pyo3::prelude::*;
-use pyo3::types::PyTuple;
+use pyo3::types::{PyDict, PyTuple};
 
 use crate::convert::{per_stage, py_bool, to_matrix, to_vector, vector};
 use crate::errors::detach;
@@ -209,6 +209,22 @@ impl PyAdamConfig {
     fn decoupled_weight_decay(&self) -> bool {
         self.inner.decoupled_weight_decay
     }
+    /// A copy with the fields named in `changes` replaced, checked as the constructor checks.
+    ///
+    /// Arguments:
+    ///     changes: New values by field name, as the constructor's keyword arguments take them.
+    ///
+    /// Raises:
+    ///     TypeError: If a name is not a field.
+    ///     ConfigurationError: If a new value is out of its range.
+    #[pyo3(signature = (**changes))]
+    fn replace<'py>(slf: &Bound<'py, Self>, changes: Option<&Bound<'py, PyDict>>) -> PyResult<Bound<'py, PyAny>> {
+        crate::convert::replaced(
+            slf.as_any(),
+            &["lr", "betas", "eps", "weight_decay", "decoupled_weight_decay"],
+            changes,
+        )
+    }
     fn __repr__(&self) -> String {
         let c = &self.inner;
         format!(
@@ -339,6 +355,34 @@ impl PyAdapterConfig {
     #[getter]
     fn label_pairing(&self) -> PyLabelPairing {
         self.inner.label_pairing.into()
+    }
+    /// A copy with the fields named in `changes` replaced, checked as the constructor checks.
+    ///
+    /// Arguments:
+    ///     changes: New values by field name, as the constructor's keyword arguments take them.
+    ///
+    /// Raises:
+    ///     TypeError: If a name is not a field.
+    ///     ConfigurationError: If a new value is out of its range.
+    #[pyo3(signature = (**changes))]
+    fn replace<'py>(slf: &Bound<'py, Self>, changes: Option<&Bound<'py, PyDict>>) -> PyResult<Bound<'py, PyAny>> {
+        crate::convert::replaced(
+            slf.as_any(),
+            &[
+                "schedule",
+                "epochs",
+                "batch_size",
+                "buffer_capacity",
+                "optimizer",
+                "loss",
+                "mode",
+                "max_loss_ratio",
+                "aligned_to_period",
+                "keep_best_iterate",
+                "label_pairing",
+            ],
+            changes,
+        )
     }
     fn __repr__(&self) -> String {
         format!(

@@ -2,7 +2,9 @@
 //! expected and the actual shape or dtype.
 
 use numpy::{PyArray1, PyArrayDyn, PyArrayMethods, PyUntypedArray, PyUntypedArrayMethods};
+use pyo3::exceptions::PyTypeError;
 use pyo3::prelude::*;
+use pyo3::types::PyDict;
 
 use crate::errors::bad_input;
 
@@ -251,4 +253,29 @@ pub(crate) fn counts(obj: &Bound<'_, PyAny>) -> PyResult<Vec<usize>> {
 /// [`counts`] or None.
 pub(crate) fn counts_or_none(obj: &Bound<'_, PyAny>) -> PyResult<Option<Vec<usize>>> {
     if obj.is_none() { Ok(None) } else { counts(obj).map(Some) }
+}
+
+/// `type(obj)(**fields of obj, **changes)`: a copy of a settings value with some fields changed,
+/// built and checked by its class's constructor, so that a bad value raises what the
+/// constructor raises and a name that is not a field is a `TypeError` naming the fields.
+pub(crate) fn replaced<'py>(
+    obj: &Bound<'py, PyAny>,
+    fields: &[&str],
+    changes: Option<&Bound<'py, PyDict>>,
+) -> PyResult<Bound<'py, PyAny>> {
+    let kwargs = PyDict::new(obj.py());
+    for field in fields {
+        kwargs.set_item(field, obj.getattr(*field)?)?;
+    }
+    for (key, value) in changes.into_iter().flat_map(|c| c.iter()) {
+        let name: String = key.extract()?;
+        if !fields.contains(&name.as_str()) {
+            let class = obj.get_type().name()?;
+            return Err(PyTypeError::new_err(format!(
+                "{class}.replace(): {name:?} is not a field (fields: {fields:?})"
+            )));
+        }
+        kwargs.set_item(key, value)?;
+    }
+    obj.get_type().call((), Some(&kwargs))
 }

@@ -13,6 +13,7 @@ use metampc::mpc::{
 };
 use numpy::{PyArray1, PyArrayMethods, PyUntypedArrayMethods};
 use pyo3::prelude::*;
+use pyo3::types::PyDict;
 
 use crate::convert::{matrix, per_stage, to_matrix, to_vector, vector};
 use crate::errors::{bad_input, config_error, mpc_error};
@@ -343,8 +344,9 @@ impl From<mpc::SqpReport> for PySqpReport {
 
 /// Settings of the QP of a control step, on every QP form (the Riccati path and Clarabel's).
 /// Unset arguments take the real-time defaults
-/// (`QpSettings.real_time()`); `QpSettings.accurate()` are those of the offline SQP. The
-/// attributes can be set after construction; `validate()` checks them.
+/// (`QpSettings.real_time()`); `QpSettings.accurate()` are those of the offline SQP. A value,
+/// as every settings class: its fields are read-only, and `replace(**changes)` returns a
+/// checked copy with some of them changed.
 ///
 /// Arguments:
 ///     tolerance: Feasibility and duality-gap tolerance (absolute and relative), > 0. Default
@@ -359,7 +361,7 @@ impl From<mpc::SqpReport> for PySqpReport {
 ///
 /// Raises:
 ///     ConfigurationError: If a setting is out of its range.
-#[pyclass(module = "metampc._metampc", name = "QpSettings", from_py_object)]
+#[pyclass(module = "metampc._metampc", name = "QpSettings", frozen, from_py_object)]
 #[derive(Clone, Copy)]
 pub struct PyQpSettings {
     pub(crate) inner: QpSettings,
@@ -403,36 +405,20 @@ impl PyQpSettings {
     fn tolerance(&self) -> f64 {
         self.inner.tolerance
     }
-    #[setter]
-    fn set_tolerance(&mut self, #[pyo3(from_py_with = crate::convert::real)] v: f64) {
-        self.inner.tolerance = v;
-    }
     /// Interior-point iteration limit.
     #[getter]
     fn max_iterations(&self) -> u32 {
         self.inner.max_iterations
-    }
-    #[setter]
-    fn set_max_iterations(&mut self, #[pyo3(from_py_with = crate::convert::count32)] v: u32) {
-        self.inner.max_iterations = v;
     }
     /// Iterative refinement of the KKT solves (more accurate, slower).
     #[getter]
     fn iterative_refinement(&self) -> bool {
         self.inner.iterative_refinement
     }
-    #[setter]
-    fn set_iterative_refinement(&mut self, v: bool) {
-        self.inner.iterative_refinement = v;
-    }
     /// Time limit of one solve in seconds (`inf` for none).
     #[getter]
     fn time_limit(&self) -> f64 {
         self.inner.time_limit
-    }
-    #[setter]
-    fn set_time_limit(&mut self, #[pyo3(from_py_with = crate::convert::real)] v: f64) {
-        self.inner.time_limit = v;
     }
     /// Ruiz equilibration (off by default: Clarabel keeps the first QP's scaling across the
     /// in-place updates, where it goes stale). Fixed once a solver is built.
@@ -440,9 +426,21 @@ impl PyQpSettings {
     fn equilibrate(&self) -> bool {
         self.inner.equilibrate
     }
-    #[setter]
-    fn set_equilibrate(&mut self, v: bool) {
-        self.inner.equilibrate = v;
+    /// A copy with the fields named in `changes` replaced, checked as the constructor checks.
+    ///
+    /// Arguments:
+    ///     changes: New values by field name, as the constructor's keyword arguments take them.
+    ///
+    /// Raises:
+    ///     TypeError: If a name is not a field.
+    ///     ConfigurationError: If a new value is out of its range.
+    #[pyo3(signature = (**changes))]
+    fn replace<'py>(slf: &Bound<'py, Self>, changes: Option<&Bound<'py, PyDict>>) -> PyResult<Bound<'py, PyAny>> {
+        crate::convert::replaced(
+            slf.as_any(),
+            &["tolerance", "max_iterations", "iterative_refinement", "time_limit", "equilibrate"],
+            changes,
+        )
     }
     /// Checks every setting.
     ///
@@ -468,8 +466,8 @@ fn py_bool(v: bool) -> &'static str {
     if v { "True" } else { "False" }
 }
 
-/// Settings of the RTI solver. Unset arguments take the Rust defaults. The attributes can be set
-/// after construction; the settings are checked here, by `validate()` and when a solver is built.
+/// Settings of the RTI solver. Unset arguments take the Rust defaults. A value: its fields are
+/// read-only, and `replace(**changes)` returns a checked copy with some of them changed.
 ///
 /// Arguments:
 ///     qp: Settings of the real-time QP of each control step. Default `QpSettings.real_time()`.
@@ -489,7 +487,7 @@ fn py_bool(v: bool) -> &'static str {
 /// Raises:
 ///     ConfigurationError: If a setting is out of its range, or `qp` and `offline_qp` differ in
 ///         `equilibrate`.
-#[pyclass(module = "metampc._metampc", name = "RtiSettings", from_py_object)]
+#[pyclass(module = "metampc._metampc", name = "RtiSettings", frozen, from_py_object)]
 #[derive(Clone, Copy, Default)]
 pub struct PyRtiSettings {
     pub(crate) inner: RtiSettings,
@@ -534,72 +532,65 @@ impl PyRtiSettings {
     fn qp(&self) -> PyQpSettings {
         PyQpSettings { inner: self.inner.qp }
     }
-    #[setter]
-    fn set_qp(&mut self, v: PyQpSettings) {
-        self.inner.qp = v.inner;
-    }
     /// Settings of the QPs of `solve`.
     #[getter]
     fn offline_qp(&self) -> PyQpSettings {
         PyQpSettings { inner: self.inner.offline_qp }
-    }
-    #[setter]
-    fn set_offline_qp(&mut self, v: PyQpSettings) {
-        self.inner.offline_qp = v.inner;
     }
     /// Warm-start policy between control steps.
     #[getter]
     fn warm_start(&self) -> PyWarmStart {
         self.inner.warm_start.into()
     }
-    #[setter]
-    fn set_warm_start(&mut self, v: PyWarmStart) {
-        self.inner.warm_start = v.into();
-    }
     /// How the first plan of an episode is built.
     #[getter]
     fn initial_plan(&self) -> PyInitialPlan {
         self.inner.initial_plan.into()
-    }
-    #[setter]
-    fn set_initial_plan(&mut self, v: PyInitialPlan) {
-        self.inner.initial_plan = v.into();
     }
     /// How the QP is posed.
     #[getter]
     fn qp_form(&self) -> PyQpForm {
         self.inner.qp_form.into()
     }
-    #[setter]
-    fn set_qp_form(&mut self, v: PyQpForm) {
-        self.inner.qp_form = v.into();
-    }
     /// Step tolerance of `solve`.
     #[getter]
     fn sqp_tolerance(&self) -> f64 {
         self.inner.sqp_tolerance
-    }
-    #[setter]
-    fn set_sqp_tolerance(&mut self, #[pyo3(from_py_with = crate::convert::real)] v: f64) {
-        self.inner.sqp_tolerance = v;
     }
     /// Iteration limit of `solve`.
     #[getter]
     fn sqp_max_iterations(&self) -> usize {
         self.inner.sqp_max_iterations
     }
-    #[setter]
-    fn set_sqp_max_iterations(&mut self, #[pyo3(from_py_with = crate::convert::count)] v: usize) {
-        self.inner.sqp_max_iterations = v;
-    }
     /// Compute budget of one control step (s); `inf` for none.
     #[getter]
     fn step_budget(&self) -> f64 {
         self.inner.step_budget
     }
-    #[setter]
-    fn set_step_budget(&mut self, #[pyo3(from_py_with = crate::convert::real)] v: f64) {
-        self.inner.step_budget = v;
+    /// A copy with the fields named in `changes` replaced, checked as the constructor checks.
+    ///
+    /// Arguments:
+    ///     changes: New values by field name, as the constructor's keyword arguments take them.
+    ///
+    /// Raises:
+    ///     TypeError: If a name is not a field.
+    ///     ConfigurationError: If a new value is out of its range.
+    #[pyo3(signature = (**changes))]
+    fn replace<'py>(slf: &Bound<'py, Self>, changes: Option<&Bound<'py, PyDict>>) -> PyResult<Bound<'py, PyAny>> {
+        crate::convert::replaced(
+            slf.as_any(),
+            &[
+                "qp",
+                "offline_qp",
+                "warm_start",
+                "initial_plan",
+                "qp_form",
+                "sqp_tolerance",
+                "sqp_max_iterations",
+                "step_budget",
+            ],
+            changes,
+        )
     }
     /// Checks every setting.
     ///

@@ -20,8 +20,9 @@ use crate::errors::detach;
 use crate::errors::{bad_input, sim_error};
 use crate::models::PyDynamics;
 
-/// Timing, noise and episode limits of a plant. Checked when a plant is built with them. The
-/// attributes can be set after construction.
+/// Timing, noise and episode limits of a plant. Checked when a plant is built with them. A
+/// value, as every settings class: its fields are read-only, and `replace(**changes)` returns a
+/// copy with some of them changed.
 ///
 /// Arguments:
 ///     control_rate: Control steps per second (Hz), > 0. Default 50.
@@ -36,7 +37,7 @@ use crate::models::PyDynamics;
 ///
 /// Raises:
 ///     TypeError: If an argument has the wrong type.
-#[pyclass(module = "metampc._metampc", name = "PlantSettings", get_all, from_py_object)]
+#[pyclass(module = "metampc._metampc", name = "PlantSettings", frozen, get_all, from_py_object)]
 #[derive(Clone)]
 pub struct PyPlantSettings {
     /// Control rate in Hz.
@@ -87,31 +88,18 @@ impl PyPlantSettings {
             state_upper: state_upper.unwrap_or_default(),
         }
     }
-    // The setters convert as the constructor does: a complex or non-numeric value is a
-    // TypeError, not truncated to its real part.
-    #[setter]
-    fn set_control_rate(&mut self, #[pyo3(from_py_with = crate::convert::real)] v: f64) {
-        self.control_rate = v;
-    }
-    #[setter]
-    fn set_substeps(&mut self, #[pyo3(from_py_with = crate::convert::count)] v: usize) {
-        self.substeps = v;
-    }
-    #[setter]
-    fn set_noise_std(&mut self, #[pyo3(from_py_with = crate::convert::reals_or_none)] v: Option<Vec<f64>>) {
-        self.noise_std = v.unwrap_or_default();
-    }
-    #[setter]
-    fn set_noise_seed(&mut self, #[pyo3(from_py_with = crate::convert::seed)] v: u64) {
-        self.noise_seed = v;
-    }
-    #[setter]
-    fn set_state_lower(&mut self, #[pyo3(from_py_with = crate::convert::reals_or_none)] v: Option<Vec<f64>>) {
-        self.state_lower = v.unwrap_or_default();
-    }
-    #[setter]
-    fn set_state_upper(&mut self, #[pyo3(from_py_with = crate::convert::reals_or_none)] v: Option<Vec<f64>>) {
-        self.state_upper = v.unwrap_or_default();
+    /// A copy with the fields named in `changes` replaced, converted as the constructor
+    /// converts (a complex or non-numeric value is a TypeError).
+    ///
+    /// Arguments:
+    ///     changes: New values by field name, as the constructor's keyword arguments take them.
+    ///
+    /// Raises:
+    ///     TypeError: If a name is not a field, or a value has the wrong type.
+    #[pyo3(signature = (**changes))]
+    fn replace<'py>(slf: &Bound<'py, Self>, changes: Option<&Bound<'py, PyDict>>) -> PyResult<Bound<'py, PyAny>> {
+        let fields = ["control_rate", "substeps", "noise_std", "noise_seed", "state_lower", "state_upper"];
+        crate::convert::replaced(slf.as_any(), &fields, changes)
     }
     /// Control period in seconds.
     #[getter]

@@ -206,10 +206,10 @@ def test_complex_scalars_are_refused_where_reals_are_expected(value):
         "rk4_step dt": lambda: cartpole.rk4_step(np.zeros(4), np.zeros(1), value),
         "PlantSettings control_rate": lambda: metampc.PlantSettings(control_rate=value),
         "PlantSettings noise_std": lambda: metampc.PlantSettings(noise_std=[0.1, value, 0.1, 0.1]),
-        "PlantSettings.control_rate =": lambda: setattr(metampc.PlantSettings(), "control_rate", value),
-        "PlantSettings.state_lower =": lambda: setattr(metampc.PlantSettings(), "state_lower", [value, 0.0]),
+        "PlantSettings.replace control_rate": lambda: metampc.PlantSettings().replace(control_rate=value),
+        "PlantSettings.replace state_lower": lambda: metampc.PlantSettings().replace(state_lower=[value, 0.0]),
         "RtiSettings step_budget": lambda: metampc.RtiSettings(step_budget=value),
-        "RtiSettings.step_budget =": lambda: setattr(metampc.RtiSettings(), "step_budget", value),
+        "RtiSettings.replace step_budget": lambda: metampc.RtiSettings().replace(step_budget=value),
         "QpSettings tolerance": lambda: metampc.QpSettings(tolerance=value),
         "Ocp dt": lambda: metampc.Ocp(4, 1, np.ones(4), np.ones(1), dt=value),
     }

@@ -1,0 +1,41 @@
+"""Every settings class is a value: its fields are read-only, and `replace(**changes)` returns a
+copy with some fields changed, checked by the constructor (one rule, stated in the README)."""
+
+import pytest
+
+import metampc
+
+SETTINGS = [
+    (metampc.QpSettings, {"tolerance": 1e-8, "max_iterations": 7}, {"tolerance": -1.0}),
+    (metampc.RtiSettings, {"sqp_max_iterations": 3, "warm_start": metampc.WarmStart.KEEP}, {"sqp_tolerance": 0.0}),
+    (metampc.AdamConfig, {"lr": 5e-4, "betas": (0.8, 0.99)}, {"eps": 0.0}),
+    (metampc.AdapterConfig, {"epochs": 3, "mode": metampc.UpdateMode.BACKGROUND}, {"batch_size": 0}),
+    (metampc.PlantSettings, {"substeps": 2, "noise_std": [0.1, 0.0]}, None),
+]
+
+
+@pytest.mark.parametrize("cls,changes,bad", SETTINGS, ids=lambda v: getattr(v, "__name__", ""))
+def test_settings_are_values_changed_by_replace(cls, changes, bad):
+    default = cls()
+    changed = default.replace(**changes)
+    assert type(changed) is cls
+    for name, value in changes.items():
+        assert getattr(changed, name) == value, name
+        with pytest.raises(AttributeError):
+            setattr(default, name, value)
+    # The other fields are the original's, and the original is untouched.
+    assert repr(changed.replace(**{n: getattr(default, n) for n in changes})) == repr(default)
+    assert repr(default) == repr(cls())
+    assert repr(default.replace()) == repr(default)
+    with pytest.raises(TypeError, match="not a field"):
+        default.replace(tolerence=1.0)
+    if bad is not None:
+        with pytest.raises(metampc.ConfigurationError):
+            default.replace(**bad)
+
+
+def test_nested_settings_are_replaced_whole():
+    rti = metampc.RtiSettings()
+    tighter = rti.replace(qp=rti.qp.replace(tolerance=1e-8))
+    assert tighter.qp.tolerance == 1e-8
+    assert rti.qp.tolerance == metampc.QpSettings.real_time().tolerance
