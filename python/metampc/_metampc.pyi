@@ -10,6 +10,7 @@ import numpy.typing as npt
 __version__: str
 __all__ = [
     "Activation",
+    "CartPoleParams",
     "Adam",
     "AdaptationEvent",
     "Adapter",
@@ -42,6 +43,7 @@ __all__ = [
     "QpFailure",
     "QpForm",
     "QpSettings",
+    "QuadrotorParams",
     "QuadrotorTask",
     "ResidualDynamics",
     "RtiSettings",
@@ -616,6 +618,116 @@ class Maml:
 # --- dynamics -------------------------------------------------------------------------------
 
 @final
+class CartPoleParams:
+    """Physical parameters of the cart-pole, for `Dynamics.cartpole` and the cart-pole plants.
+    Unset arguments take the paper's true system; `CartPoleParams.nominal()` is the paper's
+    nominal model (every parameter times 0.66). A value: read-only fields, `replace(**changes)`.
+
+    Arguments:
+        cart_mass: Cart mass (kg), > 0. Default 1.0.
+        pole_mass: Pole mass (kg), > 0. Default 0.1.
+        half_length: Distance from the pivot to the pole's centre of mass (m), > 0. Default 0.5.
+        gravity: Gravitational acceleration (m/s^2), >= 0. Default 9.81.
+
+    Raises:
+        ConfigurationError: If a parameter is out of its range or not finite.
+    """
+    def __new__(
+        cls,
+        *,
+        cart_mass: float | None = None,
+        pole_mass: float | None = None,
+        half_length: float | None = None,
+        gravity: float | None = None,
+    ) -> CartPoleParams: ...
+    @staticmethod
+    def nominal() -> CartPoleParams:
+        """The paper's nominal cart-pole: every parameter of the true system times 0.66."""
+    @property
+    def cart_mass(self) -> float:
+        """Cart mass (kg)."""
+    @property
+    def pole_mass(self) -> float:
+        """Pole mass (kg)."""
+    @property
+    def half_length(self) -> float:
+        """Distance from the pivot to the pole's centre of mass (m)."""
+    @property
+    def gravity(self) -> float:
+        """Gravitational acceleration (m/s^2)."""
+    def replace(self, **changes: Any) -> CartPoleParams:
+        """A copy with the fields named in `changes` replaced, checked as the constructor checks.
+
+        Arguments:
+            changes: New values by field name, as the constructor's keyword arguments take them.
+
+        Raises:
+            TypeError: If a name is not a field.
+            ConfigurationError: If a new value is out of its range.
+        """
+
+@final
+class QuadrotorParams:
+    """Physical parameters of the planar quadrotor, for `Dynamics.quadrotor` and the quadrotor
+    plants. Unset arguments take the paper's true system (a Crazyflie);
+    `QuadrotorParams.nominal()` is the paper's nominal model (mass times 0.66, inertia times
+    0.8). A value: read-only fields, `replace(**changes)`.
+
+    Arguments:
+        mass: Mass (kg), > 0. Default 0.027.
+        inertia: Pitch moment of inertia (kg m^2), > 0. Default 1.4e-5.
+        arm_length: Rotor-to-rotor distance (m), > 0; each thrust acts at `arm_length / sqrt(2)`.
+            Default 0.0397.
+        gravity: Gravitational acceleration (m/s^2). Default 9.81.
+        thrust_min: Lower thrust bound per rotor (N). Default 0.05632.
+        thrust_max: Upper thrust bound per rotor (N), >= `thrust_min`. Default 0.29668.
+
+    Raises:
+        ConfigurationError: If a parameter is out of its range or not finite.
+    """
+    def __new__(
+        cls,
+        *,
+        mass: float | None = None,
+        inertia: float | None = None,
+        arm_length: float | None = None,
+        gravity: float | None = None,
+        thrust_min: float | None = None,
+        thrust_max: float | None = None,
+    ) -> QuadrotorParams: ...
+    @staticmethod
+    def nominal() -> QuadrotorParams:
+        """The paper's nominal quadrotor: mass times 0.66, inertia times 0.8."""
+    @property
+    def mass(self) -> float:
+        """Mass (kg)."""
+    @property
+    def inertia(self) -> float:
+        """Pitch moment of inertia (kg m^2)."""
+    @property
+    def arm_length(self) -> float:
+        """Rotor-to-rotor distance (m)."""
+    @property
+    def gravity(self) -> float:
+        """Gravitational acceleration (m/s^2)."""
+    @property
+    def thrust_min(self) -> float:
+        """Lower thrust bound per rotor (N)."""
+    @property
+    def thrust_max(self) -> float:
+        """Upper thrust bound per rotor (N)."""
+    def replace(self, **changes: Any) -> QuadrotorParams:
+        """A copy with the fields named in `changes` replaced, checked as the constructor checks.
+
+        Arguments:
+            changes: New values by field name, as the constructor's keyword arguments take them.
+
+        Raises:
+            TypeError: If a name is not a field.
+            ConfigurationError: If a new value is out of its range.
+        """
+
+@final
 class Dynamics:
     """Continuous-time dynamics `xdot = f(x, u)`: a built-in model of the paper (analytic
     Jacobians), or your own as Python callables. Build one with the static constructors; calling
@@ -639,47 +751,31 @@ class Dynamics:
             ConfigurationError: If `mu` is not finite.
         """
     @staticmethod
-    def cartpole(cart_mass: float = 1.0, pole_mass: float = 0.1, half_length: float = 0.5, gravity: float = 9.81) -> Dynamics:
+    def cartpole(params: CartPoleParams | None = None) -> Dynamics:
         """The cart-pole: state `[p, p', th, th']` (cart position m, its velocity, pole angle rad from
-        upright, its rate), input the horizontal force on the cart (N). The defaults are the paper's
-        true system.
+        upright, its rate), input the horizontal force on the cart (N).
 
         Arguments:
-            cart_mass: Cart mass (kg), > 0. Default 1.0.
-            pole_mass: Pole mass (kg), > 0. Default 0.1.
-            half_length: Distance from the pivot to the pole's centre of mass (m), > 0. Default 0.5.
-            gravity: Gravitational acceleration (m/s^2), >= 0. Default 9.81.
+            params: The physical parameters. Default `CartPoleParams()`, the paper's true system.
 
         Raises:
-            ConfigurationError: If a parameter is out of its range or not finite.
+            ConfigurationError: If a parameter is out of its range (already checked when the
+                `CartPoleParams` was built).
         """
     @staticmethod
     def cartpole_nominal() -> Dynamics:
         """The paper's nominal cart-pole (every parameter times 0.66)."""
     @staticmethod
-    def quadrotor(
-        mass: float = 0.027,
-        inertia: float = 1.4e-5,
-        arm_length: float = 0.0397,
-        gravity: float = 9.81,
-        thrust_min: float = 0.05632,
-        thrust_max: float = 0.29668,
-    ) -> Dynamics:
+    def quadrotor(params: QuadrotorParams | None = None) -> Dynamics:
         """The planar quadrotor: state `[x, x', z, z', th, th']` (horizontal and vertical position m,
-        their velocities, pitch rad, its rate), inputs the two rotor thrusts `[T1, T2]` (N). The
-        defaults are the paper's true system (a Crazyflie).
+        their velocities, pitch rad, its rate), inputs the two rotor thrusts `[T1, T2]` (N).
 
         Arguments:
-            mass: Mass (kg), > 0. Default 0.027.
-            inertia: Pitch moment of inertia (kg m^2), > 0. Default 1.4e-5.
-            arm_length: Rotor-to-rotor distance (m), > 0; each thrust acts at `arm_length / sqrt(2)`.
-                Default 0.0397.
-            gravity: Gravitational acceleration (m/s^2). Default 9.81.
-            thrust_min: Lower thrust bound per rotor (N). Default 0.05632.
-            thrust_max: Upper thrust bound per rotor (N), >= `thrust_min`. Default 0.29668.
+            params: The physical parameters. Default `QuadrotorParams()`, the paper's true system.
 
         Raises:
-            ConfigurationError: If a parameter is out of its range or not finite.
+            ConfigurationError: If a parameter is out of its range (already checked when the
+                `QuadrotorParams` was built).
         """
     @staticmethod
     def quadrotor_nominal() -> Dynamics:
@@ -1676,13 +1772,10 @@ class Plant:
     @staticmethod
     def rapier_cartpole(
         *,
-        cart_mass: float = 1.0,
-        pole_mass: float = 0.1,
-        half_length: float = 0.5,
-        gravity: float = 9.81,
-        force_limit: float = 10.0,
-        cart_friction: float = 0.0,
-        pole_damping: float = 0.0,
+        params: CartPoleParams | None = None,
+        force_limit: float | None = None,
+        cart_friction: float | None = None,
+        pole_damping: float | None = None,
         settings: PlantSettings | None = None,
     ) -> Plant:
         """The cart-pole simulated by rapier2d, a prismatic-revolute multibody; state
@@ -1690,10 +1783,7 @@ class Plant:
         with a 10 N force limit and no friction.
 
         Arguments:
-            cart_mass: Cart mass (kg), > 0. Default 1.0.
-            pole_mass: Pole mass (kg), > 0. Default 0.1.
-            half_length: Pivot to the pole's centre of mass (m), > 0. Default 0.5.
-            gravity: Gravitational acceleration (m/s^2), >= 0. Default 9.81.
+            params: The physical parameters. Default `CartPoleParams()`, the paper's true system.
             force_limit: Largest force magnitude (N), > 0; larger inputs are saturated. Default 10.
             cart_friction: Viscous friction of the cart (N s/m), >= 0. Default 0.
             pole_damping: Viscous damping of the pole's joint (N m s/rad), >= 0. Default 0.
@@ -1704,27 +1794,13 @@ class Plant:
             BadInputError: If `settings` has a noise or box of the wrong length.
         """
     @staticmethod
-    def rapier_quadrotor(
-        *,
-        mass: float = 0.027,
-        inertia: float = 1.4e-5,
-        arm_length: float = 0.0397,
-        gravity: float = 9.81,
-        thrust_min: float = 0.05632,
-        thrust_max: float = 0.29668,
-        settings: PlantSettings | None = None,
-    ) -> Plant:
+    def rapier_quadrotor(*, params: QuadrotorParams | None = None, settings: PlantSettings | None = None) -> Plant:
         """The planar quadrotor simulated by rapier2d, a rigid body with two rotor forces; state
         `[x, x', z, z', th, th']`, inputs the thrusts `[T1, T2]` (N), saturated to their bounds. The
         defaults are the paper's true system.
 
         Arguments:
-            mass: Mass (kg), > 0. Default 0.027.
-            inertia: Pitch moment of inertia (kg m^2), > 0. Default 1.4e-5.
-            arm_length: Rotor-to-rotor distance (m), > 0. Default 0.0397.
-            gravity: Gravitational acceleration (m/s^2). Default 9.81.
-            thrust_min: Lower thrust bound per rotor (N). Default 0.05632.
-            thrust_max: Upper thrust bound per rotor (N), >= `thrust_min`. Default 0.29668.
+            params: The physical parameters. Default `QuadrotorParams()`, the paper's true system.
             settings: Timing, noise and episode box. Default `PlantSettings()`.
 
         Raises:
@@ -1733,22 +1809,13 @@ class Plant:
         """
     @staticmethod
     def analytic_cartpole(
-        *,
-        cart_mass: float = 1.0,
-        pole_mass: float = 0.1,
-        half_length: float = 0.5,
-        gravity: float = 9.81,
-        force_limit: float = 10.0,
-        settings: PlantSettings | None = None,
+        *, params: CartPoleParams | None = None, force_limit: float | None = None, settings: PlantSettings | None = None
     ) -> Plant:
         """The analytic twin of `rapier_cartpole`: the paper's cart-pole equations (no friction)
         integrated by RK4 at the physics rate. The tests check that the two agree.
 
         Arguments:
-            cart_mass: Cart mass (kg), > 0. Default 1.0.
-            pole_mass: Pole mass (kg), > 0. Default 0.1.
-            half_length: Pivot to the pole's centre of mass (m), > 0. Default 0.5.
-            gravity: Gravitational acceleration (m/s^2), >= 0. Default 9.81.
+            params: The physical parameters. Default `CartPoleParams()`, the paper's true system.
             force_limit: Largest force magnitude (N), > 0. Default 10.
             settings: Timing, noise and episode box. Default `PlantSettings()`.
 
@@ -1757,26 +1824,12 @@ class Plant:
             BadInputError: If `settings` has a noise or box of the wrong length.
         """
     @staticmethod
-    def analytic_quadrotor(
-        *,
-        mass: float = 0.027,
-        inertia: float = 1.4e-5,
-        arm_length: float = 0.0397,
-        gravity: float = 9.81,
-        thrust_min: float = 0.05632,
-        thrust_max: float = 0.29668,
-        settings: PlantSettings | None = None,
-    ) -> Plant:
+    def analytic_quadrotor(*, params: QuadrotorParams | None = None, settings: PlantSettings | None = None) -> Plant:
         """The analytic twin of `rapier_quadrotor`: the quadrotor equations integrated by RK4 at the
         physics rate.
 
         Arguments:
-            mass: Mass (kg), > 0. Default 0.027.
-            inertia: Pitch moment of inertia (kg m^2), > 0. Default 1.4e-5.
-            arm_length: Rotor-to-rotor distance (m), > 0. Default 0.0397.
-            gravity: Gravitational acceleration (m/s^2). Default 9.81.
-            thrust_min: Lower thrust bound per rotor (N). Default 0.05632.
-            thrust_max: Upper thrust bound per rotor (N), >= `thrust_min`. Default 0.29668.
+            params: The physical parameters. Default `QuadrotorParams()`, the paper's true system.
             settings: Timing, noise and episode box. Default `PlantSettings()`.
 
         Raises:

@@ -8,7 +8,8 @@ bit, an ``Mlp``'s parameters as its float64 array.
 
 - enums: the member of that name;
 - settings (``AdamConfig``, ``AdapterConfig``, ``QpSettings``, ``RtiSettings``,
-  ``PlantSettings``, ``InitialStateDistribution``, ``Trial``): the constructor, called with every
+  ``PlantSettings``, ``CartPoleParams``, ``QuadrotorParams``, ``InitialStateDistribution``,
+  ``Trial``): the constructor, called with every
   parameter of its signature set to the getter of that name;
 - ``Loss``, ``UpdateSchedule``: their own ``__reduce__`` (the static constructor and its argument);
 - ``Mlp``: ``Mlp.from_params(layer_sizes, params, activation)``;
@@ -35,7 +36,7 @@ ENUMS: tuple[type, ...] = (
     m.EpisodeStatus,
 )
 SETTINGS: tuple[type, ...] = (m.AdamConfig, m.AdapterConfig, m.QpSettings, m.RtiSettings, m.PlantSettings,
-            m.InitialStateDistribution, m.Trial)
+            m.CartPoleParams, m.QuadrotorParams, m.InitialStateDistribution, m.Trial)
 RESULTS: tuple[type, ...] = (m.FitReport, m.MetaStepReport, m.Timings, m.StepReport, m.SqpReport, m.UpdateReport,
            m.AdaptationEvent, m.AdapterStats, m.ControlReport, m.StepOutcome)
 

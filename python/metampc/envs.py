@@ -39,11 +39,13 @@ import numpy as np
 from gymnasium import spaces
 
 from metampc._metampc import (
+    CartPoleParams,
     Dynamics,
     InitialStateDistribution,
     Ocp,
     Plant,
     PlantSettings,
+    QuadrotorParams,
     Trial,
     circle_reference,
 )
@@ -170,11 +172,11 @@ class CartPoleEnv(_PlantEnv):
         analytic: bool = False,
     ) -> None:
         settings = _settings(_CARTPOLE_BOX, noise_std, substeps, control_rate)
-        params = dict(cart_mass=cart_mass, pole_mass=pole_mass, half_length=half_length, gravity=gravity)
+        params = CartPoleParams(cart_mass=cart_mass, pole_mass=pole_mass, half_length=half_length, gravity=gravity)
         if analytic:
-            plant = Plant.analytic_cartpole(**params, force_limit=force_limit, settings=settings)
+            plant = Plant.analytic_cartpole(params=params, force_limit=force_limit, settings=settings)
         else:
-            plant = Plant.rapier_cartpole(**params, force_limit=force_limit, settings=settings)
+            plant = Plant.rapier_cartpole(params=params, force_limit=force_limit, settings=settings)
         ocp = Ocp.paper_cartpole()
         super().__init__(
             plant, InitialStateDistribution.cartpole_stabilization(), _CARTPOLE_BOX, ocp.state_weight, ocp.input_weight, np.zeros(1)
@@ -217,10 +219,13 @@ class QuadrotorEnv(_PlantEnv):
         analytic: bool = False,
     ) -> None:
         settings = _settings(_QUADROTOR_BOX, noise_std, substeps, control_rate)
-        params = dict(
+        params = QuadrotorParams(
             mass=mass, inertia=inertia, arm_length=arm_length, gravity=gravity, thrust_min=thrust_min, thrust_max=thrust_max
         )
-        plant = Plant.analytic_quadrotor(**params, settings=settings) if analytic else Plant.rapier_quadrotor(**params, settings=settings)
+        if analytic:
+            plant = Plant.analytic_quadrotor(params=params, settings=settings)
+        else:
+            plant = Plant.rapier_quadrotor(params=params, settings=settings)
         ocp = Ocp.paper_quadrotor()
         hover = np.full(2, mass * gravity / 2.0)
         super().__init__(plant, self._distribution(), _QUADROTOR_BOX, ocp.state_weight, ocp.input_weight, hover)

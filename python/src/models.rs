@@ -9,7 +9,7 @@ use metampc::dynamics::{
 };
 use numpy::PyArray1;
 use pyo3::prelude::*;
-use pyo3::types::PyTuple;
+use pyo3::types::{PyDict, PyTuple};
 
 use crate::convert::{finite, matrix, to_matrix, to_vector, vector};
 use crate::errors::{bad_input, config_error, detach_interruptible, dynamics_error};
@@ -201,6 +201,194 @@ macro_rules! either {
 
 metampc::dynamics::forward_dynamics!(impl[] for SolverModel, either);
 
+/// Physical parameters of the cart-pole, for `Dynamics.cartpole` and the cart-pole plants.
+/// Unset arguments take the paper's true system; `CartPoleParams.nominal()` is the paper's
+/// nominal model (every parameter times 0.66). A value: read-only fields, `replace(**changes)`.
+///
+/// Arguments:
+///     cart_mass: Cart mass (kg), > 0. Default 1.0.
+///     pole_mass: Pole mass (kg), > 0. Default 0.1.
+///     half_length: Distance from the pivot to the pole's centre of mass (m), > 0. Default 0.5.
+///     gravity: Gravitational acceleration (m/s^2), >= 0. Default 9.81.
+///
+/// Raises:
+///     ConfigurationError: If a parameter is out of its range or not finite.
+#[pyclass(module = "metampc._metampc", name = "CartPoleParams", frozen, from_py_object)]
+#[derive(Clone, Copy)]
+pub struct PyCartPoleParams {
+    pub(crate) inner: CartPoleParams,
+}
+
+#[pymethods]
+impl PyCartPoleParams {
+    #[new]
+    #[pyo3(signature = (*, cart_mass = None, pole_mass = None, half_length = None, gravity = None))]
+    fn new(
+        #[pyo3(from_py_with = crate::convert::real_or_none)] cart_mass: Option<f64>,
+        #[pyo3(from_py_with = crate::convert::real_or_none)] pole_mass: Option<f64>,
+        #[pyo3(from_py_with = crate::convert::real_or_none)] half_length: Option<f64>,
+        #[pyo3(from_py_with = crate::convert::real_or_none)] gravity: Option<f64>,
+    ) -> PyResult<Self> {
+        let d = CartPoleParams::default();
+        let inner = CartPoleParams {
+            cart_mass: cart_mass.unwrap_or(d.cart_mass),
+            pole_mass: pole_mass.unwrap_or(d.pole_mass),
+            half_length: half_length.unwrap_or(d.half_length),
+            gravity: gravity.unwrap_or(d.gravity),
+        };
+        inner.validate().map_err(dynamics_error)?;
+        Ok(Self { inner })
+    }
+    /// The paper's nominal cart-pole: every parameter of the true system times 0.66.
+    #[staticmethod]
+    fn nominal() -> Self {
+        Self { inner: CartPoleParams::nominal() }
+    }
+    /// Cart mass (kg).
+    #[getter]
+    fn cart_mass(&self) -> f64 {
+        self.inner.cart_mass
+    }
+    /// Pole mass (kg).
+    #[getter]
+    fn pole_mass(&self) -> f64 {
+        self.inner.pole_mass
+    }
+    /// Distance from the pivot to the pole's centre of mass (m).
+    #[getter]
+    fn half_length(&self) -> f64 {
+        self.inner.half_length
+    }
+    /// Gravitational acceleration (m/s^2).
+    #[getter]
+    fn gravity(&self) -> f64 {
+        self.inner.gravity
+    }
+    /// A copy with the fields named in `changes` replaced, checked as the constructor checks.
+    ///
+    /// Arguments:
+    ///     changes: New values by field name, as the constructor's keyword arguments take them.
+    ///
+    /// Raises:
+    ///     TypeError: If a name is not a field.
+    ///     ConfigurationError: If a new value is out of its range.
+    #[pyo3(signature = (**changes))]
+    fn replace<'py>(slf: &Bound<'py, Self>, changes: Option<&Bound<'py, PyDict>>) -> PyResult<Bound<'py, PyAny>> {
+        crate::convert::replaced(slf.as_any(), &["cart_mass", "pole_mass", "half_length", "gravity"], changes)
+    }
+    fn __repr__(&self) -> String {
+        let p = &self.inner;
+        format!(
+            "CartPoleParams(cart_mass={}, pole_mass={}, half_length={}, gravity={})",
+            p.cart_mass, p.pole_mass, p.half_length, p.gravity
+        )
+    }
+}
+
+/// Physical parameters of the planar quadrotor, for `Dynamics.quadrotor` and the quadrotor
+/// plants. Unset arguments take the paper's true system (a Crazyflie);
+/// `QuadrotorParams.nominal()` is the paper's nominal model (mass times 0.66, inertia times
+/// 0.8). A value: read-only fields, `replace(**changes)`.
+///
+/// Arguments:
+///     mass: Mass (kg), > 0. Default 0.027.
+///     inertia: Pitch moment of inertia (kg m^2), > 0. Default 1.4e-5.
+///     arm_length: Rotor-to-rotor distance (m), > 0; each thrust acts at `arm_length / sqrt(2)`.
+///         Default 0.0397.
+///     gravity: Gravitational acceleration (m/s^2). Default 9.81.
+///     thrust_min: Lower thrust bound per rotor (N). Default 0.05632.
+///     thrust_max: Upper thrust bound per rotor (N), >= `thrust_min`. Default 0.29668.
+///
+/// Raises:
+///     ConfigurationError: If a parameter is out of its range or not finite.
+#[pyclass(module = "metampc._metampc", name = "QuadrotorParams", frozen, from_py_object)]
+#[derive(Clone, Copy)]
+pub struct PyQuadrotorParams {
+    pub(crate) inner: QuadrotorParams,
+}
+
+#[pymethods]
+impl PyQuadrotorParams {
+    #[new]
+    #[pyo3(signature = (*, mass = None, inertia = None, arm_length = None, gravity = None, thrust_min = None,
+        thrust_max = None))]
+    fn new(
+        #[pyo3(from_py_with = crate::convert::real_or_none)] mass: Option<f64>,
+        #[pyo3(from_py_with = crate::convert::real_or_none)] inertia: Option<f64>,
+        #[pyo3(from_py_with = crate::convert::real_or_none)] arm_length: Option<f64>,
+        #[pyo3(from_py_with = crate::convert::real_or_none)] gravity: Option<f64>,
+        #[pyo3(from_py_with = crate::convert::real_or_none)] thrust_min: Option<f64>,
+        #[pyo3(from_py_with = crate::convert::real_or_none)] thrust_max: Option<f64>,
+    ) -> PyResult<Self> {
+        let d = QuadrotorParams::default();
+        let inner = QuadrotorParams {
+            mass: mass.unwrap_or(d.mass),
+            inertia: inertia.unwrap_or(d.inertia),
+            arm_length: arm_length.unwrap_or(d.arm_length),
+            gravity: gravity.unwrap_or(d.gravity),
+            thrust_min: thrust_min.unwrap_or(d.thrust_min),
+            thrust_max: thrust_max.unwrap_or(d.thrust_max),
+        };
+        inner.validate().map_err(dynamics_error)?;
+        Ok(Self { inner })
+    }
+    /// The paper's nominal quadrotor: mass times 0.66, inertia times 0.8.
+    #[staticmethod]
+    fn nominal() -> Self {
+        Self { inner: QuadrotorParams::nominal() }
+    }
+    /// Mass (kg).
+    #[getter]
+    fn mass(&self) -> f64 {
+        self.inner.mass
+    }
+    /// Pitch moment of inertia (kg m^2).
+    #[getter]
+    fn inertia(&self) -> f64 {
+        self.inner.inertia
+    }
+    /// Rotor-to-rotor distance (m).
+    #[getter]
+    fn arm_length(&self) -> f64 {
+        self.inner.arm_length
+    }
+    /// Gravitational acceleration (m/s^2).
+    #[getter]
+    fn gravity(&self) -> f64 {
+        self.inner.gravity
+    }
+    /// Lower thrust bound per rotor (N).
+    #[getter]
+    fn thrust_min(&self) -> f64 {
+        self.inner.thrust_min
+    }
+    /// Upper thrust bound per rotor (N).
+    #[getter]
+    fn thrust_max(&self) -> f64 {
+        self.inner.thrust_max
+    }
+    /// A copy with the fields named in `changes` replaced, checked as the constructor checks.
+    ///
+    /// Arguments:
+    ///     changes: New values by field name, as the constructor's keyword arguments take them.
+    ///
+    /// Raises:
+    ///     TypeError: If a name is not a field.
+    ///     ConfigurationError: If a new value is out of its range.
+    #[pyo3(signature = (**changes))]
+    fn replace<'py>(slf: &Bound<'py, Self>, changes: Option<&Bound<'py, PyDict>>) -> PyResult<Bound<'py, PyAny>> {
+        let fields = ["mass", "inertia", "arm_length", "gravity", "thrust_min", "thrust_max"];
+        crate::convert::replaced(slf.as_any(), &fields, changes)
+    }
+    fn __repr__(&self) -> String {
+        let p = &self.inner;
+        format!(
+            "QuadrotorParams(mass={}, inertia={:e}, arm_length={}, gravity={}, thrust_min={}, thrust_max={})",
+            p.mass, p.inertia, p.arm_length, p.gravity, p.thrust_min, p.thrust_max
+        )
+    }
+}
+
 /// Continuous-time dynamics `xdot = f(x, u)`: a built-in model of the paper (analytic
 /// Jacobians), or your own as Python callables. Build one with the static constructors; calling
 /// it, `dynamics(x, u)`, returns `f(x, u)` of shape `(state_dim,)` (`u` may be omitted when
@@ -239,28 +427,19 @@ impl PyDynamics {
         Ok(Self { model: Model::VanDerPol(model) })
     }
     /// The cart-pole: state `[p, p', th, th']` (cart position m, its velocity, pole angle rad from
-    /// upright, its rate), input the horizontal force on the cart (N). The defaults are the paper's
-    /// true system.
+    /// upright, its rate), input the horizontal force on the cart (N).
     ///
     /// Arguments:
-    ///     cart_mass: Cart mass (kg), > 0. Default 1.0.
-    ///     pole_mass: Pole mass (kg), > 0. Default 0.1.
-    ///     half_length: Distance from the pivot to the pole's centre of mass (m), > 0. Default 0.5.
-    ///     gravity: Gravitational acceleration (m/s^2), >= 0. Default 9.81.
+    ///     params: The physical parameters. Default `CartPoleParams()`, the paper's true system.
     ///
     /// Raises:
-    ///     ConfigurationError: If a parameter is out of its range or not finite.
+    ///     ConfigurationError: If a parameter is out of its range (already checked when the
+    ///         `CartPoleParams` was built).
     #[staticmethod]
-    #[pyo3(signature = (cart_mass = 1.0, pole_mass = 0.1, half_length = 0.5, gravity = 9.81))]
-    fn cartpole(
-        #[pyo3(from_py_with = crate::convert::real)] cart_mass: f64,
-        #[pyo3(from_py_with = crate::convert::real)] pole_mass: f64,
-        #[pyo3(from_py_with = crate::convert::real)] half_length: f64,
-        #[pyo3(from_py_with = crate::convert::real)] gravity: f64,
-    ) -> PyResult<Self> {
-        let model =
-            CartPole::new(CartPoleParams { cart_mass, pole_mass, half_length, gravity }).map_err(dynamics_error)?;
-        Ok(Self { model: Model::CartPole(model) })
+    #[pyo3(signature = (params = None))]
+    fn cartpole(params: Option<PyCartPoleParams>) -> PyResult<Self> {
+        let params = params.map_or_else(CartPoleParams::default, |p| p.inner);
+        Ok(Self { model: Model::CartPole(CartPole::new(params).map_err(dynamics_error)?) })
     }
     /// The paper's nominal cart-pole (every parameter times 0.66).
     #[staticmethod]
@@ -268,31 +447,18 @@ impl PyDynamics {
         Ok(Self { model: Model::CartPole(CartPole::new(CartPoleParams::nominal()).map_err(dynamics_error)?) })
     }
     /// The planar quadrotor: state `[x, x', z, z', th, th']` (horizontal and vertical position m,
-    /// their velocities, pitch rad, its rate), inputs the two rotor thrusts `[T1, T2]` (N). The
-    /// defaults are the paper's true system (a Crazyflie).
+    /// their velocities, pitch rad, its rate), inputs the two rotor thrusts `[T1, T2]` (N).
     ///
     /// Arguments:
-    ///     mass: Mass (kg), > 0. Default 0.027.
-    ///     inertia: Pitch moment of inertia (kg m^2), > 0. Default 1.4e-5.
-    ///     arm_length: Rotor-to-rotor distance (m), > 0; each thrust acts at `arm_length / sqrt(2)`.
-    ///         Default 0.0397.
-    ///     gravity: Gravitational acceleration (m/s^2). Default 9.81.
-    ///     thrust_min: Lower thrust bound per rotor (N). Default 0.05632.
-    ///     thrust_max: Upper thrust bound per rotor (N), >= `thrust_min`. Default 0.29668.
+    ///     params: The physical parameters. Default `QuadrotorParams()`, the paper's true system.
     ///
     /// Raises:
-    ///     ConfigurationError: If a parameter is out of its range or not finite.
+    ///     ConfigurationError: If a parameter is out of its range (already checked when the
+    ///         `QuadrotorParams` was built).
     #[staticmethod]
-    #[pyo3(signature = (mass = 0.027, inertia = 1.4e-5, arm_length = 0.0397, gravity = 9.81, thrust_min = 0.05632, thrust_max = 0.29668))]
-    fn quadrotor(
-        #[pyo3(from_py_with = crate::convert::real)] mass: f64,
-        #[pyo3(from_py_with = crate::convert::real)] inertia: f64,
-        #[pyo3(from_py_with = crate::convert::real)] arm_length: f64,
-        #[pyo3(from_py_with = crate::convert::real)] gravity: f64,
-        #[pyo3(from_py_with = crate::convert::real)] thrust_min: f64,
-        #[pyo3(from_py_with = crate::convert::real)] thrust_max: f64,
-    ) -> PyResult<Self> {
-        let params = QuadrotorParams { mass, inertia, arm_length, gravity, thrust_min, thrust_max };
+    #[pyo3(signature = (params = None))]
+    fn quadrotor(params: Option<PyQuadrotorParams>) -> PyResult<Self> {
+        let params = params.map_or_else(QuadrotorParams::default, |p| p.inner);
         Ok(Self { model: Model::Quadrotor(Quadrotor::new(params).map_err(dynamics_error)?) })
     }
     /// The paper's nominal quadrotor (mass times 0.66, inertia times 0.8).
@@ -798,6 +964,8 @@ impl PyResidualDynamics {
 
 /// Registers the classes of this module.
 pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_class::<PyCartPoleParams>()?;
+    m.add_class::<PyQuadrotorParams>()?;
     m.add_class::<PyDynamics>()?;
     m.add_class::<PyResidualDynamics>()?;
     Ok(())

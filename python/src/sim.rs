@@ -6,7 +6,7 @@
 
 use std::sync::Mutex;
 
-use metampc::dynamics::{CartPoleParams, QuadrotorParams};
+use metampc::dynamics::QuadrotorParams;
 use metampc::sim::tasks::{self, InitialStateDistribution, TaskSampling, Trial};
 use metampc::sim::{
     AnalyticPlant, CartPoleConfig, EpisodeStatus, Plant, PlantSettings, RapierCartPole, RapierQuadrotor,
@@ -18,7 +18,7 @@ use pyo3::types::PyDict;
 use crate::convert::{py_bool, py_opt, to_vector, vector};
 use crate::errors::detach;
 use crate::errors::{bad_input, sim_error};
-use crate::models::PyDynamics;
+use crate::models::{PyCartPoleParams, PyDynamics, PyQuadrotorParams};
 
 /// Timing, noise and episode limits of a plant. Checked when a plant is built with them. A
 /// value, as every settings class: its fields are read-only, and `replace(**changes)` returns a
@@ -219,10 +219,7 @@ impl PyPlant {
     /// with a 10 N force limit and no friction.
     ///
     /// Arguments:
-    ///     cart_mass: Cart mass (kg), > 0. Default 1.0.
-    ///     pole_mass: Pole mass (kg), > 0. Default 0.1.
-    ///     half_length: Pivot to the pole's centre of mass (m), > 0. Default 0.5.
-    ///     gravity: Gravitational acceleration (m/s^2), >= 0. Default 9.81.
+    ///     params: The physical parameters. Default `CartPoleParams()`, the paper's true system.
     ///     force_limit: Largest force magnitude (N), > 0; larger inputs are saturated. Default 10.
     ///     cart_friction: Viscous friction of the cart (N s/m), >= 0. Default 0.
     ///     pole_damping: Viscous damping of the pole's joint (N m s/rad), >= 0. Default 0.
@@ -232,24 +229,20 @@ impl PyPlant {
     ///     ConfigurationError: If a parameter or setting is out of its range.
     ///     BadInputError: If `settings` has a noise or box of the wrong length.
     #[staticmethod]
-    #[pyo3(signature = (*, cart_mass = 1.0, pole_mass = 0.1, half_length = 0.5, gravity = 9.81, force_limit = 10.0,
-        cart_friction = 0.0, pole_damping = 0.0, settings = None))]
-    #[allow(clippy::too_many_arguments)]
+    #[pyo3(signature = (*, params = None, force_limit = None, cart_friction = None, pole_damping = None, settings = None))]
     fn rapier_cartpole(
-        #[pyo3(from_py_with = crate::convert::real)] cart_mass: f64,
-        #[pyo3(from_py_with = crate::convert::real)] pole_mass: f64,
-        #[pyo3(from_py_with = crate::convert::real)] half_length: f64,
-        #[pyo3(from_py_with = crate::convert::real)] gravity: f64,
-        #[pyo3(from_py_with = crate::convert::real)] force_limit: f64,
-        #[pyo3(from_py_with = crate::convert::real)] cart_friction: f64,
-        #[pyo3(from_py_with = crate::convert::real)] pole_damping: f64,
+        params: Option<PyCartPoleParams>,
+        #[pyo3(from_py_with = crate::convert::real_or_none)] force_limit: Option<f64>,
+        #[pyo3(from_py_with = crate::convert::real_or_none)] cart_friction: Option<f64>,
+        #[pyo3(from_py_with = crate::convert::real_or_none)] pole_damping: Option<f64>,
         settings: Option<PyPlantSettings>,
     ) -> PyResult<Self> {
+        let d = CartPoleConfig::default();
         let config = CartPoleConfig {
-            params: CartPoleParams { cart_mass, pole_mass, half_length, gravity },
-            force_limit,
-            cart_friction,
-            pole_damping,
+            params: params.map_or(d.params, |p| p.inner),
+            force_limit: force_limit.unwrap_or(d.force_limit),
+            cart_friction: cart_friction.unwrap_or(d.cart_friction),
+            pole_damping: pole_damping.unwrap_or(d.pole_damping),
         };
         let plant = RapierCartPole::new(config, settings_or_default(settings)).map_err(sim_error)?;
         Ok(Self::wrap(Box::new(plant), "rapier_cartpole"))
@@ -259,31 +252,16 @@ impl PyPlant {
     /// defaults are the paper's true system.
     ///
     /// Arguments:
-    ///     mass: Mass (kg), > 0. Default 0.027.
-    ///     inertia: Pitch moment of inertia (kg m^2), > 0. Default 1.4e-5.
-    ///     arm_length: Rotor-to-rotor distance (m), > 0. Default 0.0397.
-    ///     gravity: Gravitational acceleration (m/s^2). Default 9.81.
-    ///     thrust_min: Lower thrust bound per rotor (N). Default 0.05632.
-    ///     thrust_max: Upper thrust bound per rotor (N), >= `thrust_min`. Default 0.29668.
+    ///     params: The physical parameters. Default `QuadrotorParams()`, the paper's true system.
     ///     settings: Timing, noise and episode box. Default `PlantSettings()`.
     ///
     /// Raises:
     ///     ConfigurationError: If a parameter or setting is out of its range.
     ///     BadInputError: If `settings` has a noise or box of the wrong length.
     #[staticmethod]
-    #[pyo3(signature = (*, mass = 0.027, inertia = 1.4e-5, arm_length = 0.0397, gravity = 9.81, thrust_min = 0.05632,
-        thrust_max = 0.29668, settings = None))]
-    #[allow(clippy::too_many_arguments)]
-    fn rapier_quadrotor(
-        #[pyo3(from_py_with = crate::convert::real)] mass: f64,
-        #[pyo3(from_py_with = crate::convert::real)] inertia: f64,
-        #[pyo3(from_py_with = crate::convert::real)] arm_length: f64,
-        #[pyo3(from_py_with = crate::convert::real)] gravity: f64,
-        #[pyo3(from_py_with = crate::convert::real)] thrust_min: f64,
-        #[pyo3(from_py_with = crate::convert::real)] thrust_max: f64,
-        settings: Option<PyPlantSettings>,
-    ) -> PyResult<Self> {
-        let params = QuadrotorParams { mass, inertia, arm_length, gravity, thrust_min, thrust_max };
+    #[pyo3(signature = (*, params = None, settings = None))]
+    fn rapier_quadrotor(params: Option<PyQuadrotorParams>, settings: Option<PyPlantSettings>) -> PyResult<Self> {
+        let params = params.map_or_else(QuadrotorParams::default, |p| p.inner);
         let plant = RapierQuadrotor::new(params, settings_or_default(settings)).map_err(sim_error)?;
         Ok(Self::wrap(Box::new(plant), "rapier_quadrotor"))
     }
@@ -291,10 +269,7 @@ impl PyPlant {
     /// integrated by RK4 at the physics rate. The tests check that the two agree.
     ///
     /// Arguments:
-    ///     cart_mass: Cart mass (kg), > 0. Default 1.0.
-    ///     pole_mass: Pole mass (kg), > 0. Default 0.1.
-    ///     half_length: Pivot to the pole's centre of mass (m), > 0. Default 0.5.
-    ///     gravity: Gravitational acceleration (m/s^2), >= 0. Default 9.81.
+    ///     params: The physical parameters. Default `CartPoleParams()`, the paper's true system.
     ///     force_limit: Largest force magnitude (N), > 0. Default 10.
     ///     settings: Timing, noise and episode box. Default `PlantSettings()`.
     ///
@@ -302,20 +277,17 @@ impl PyPlant {
     ///     ConfigurationError: If a parameter or setting is out of its range.
     ///     BadInputError: If `settings` has a noise or box of the wrong length.
     #[staticmethod]
-    #[pyo3(signature = (*, cart_mass = 1.0, pole_mass = 0.1, half_length = 0.5, gravity = 9.81, force_limit = 10.0,
-        settings = None))]
+    #[pyo3(signature = (*, params = None, force_limit = None, settings = None))]
     fn analytic_cartpole(
-        #[pyo3(from_py_with = crate::convert::real)] cart_mass: f64,
-        #[pyo3(from_py_with = crate::convert::real)] pole_mass: f64,
-        #[pyo3(from_py_with = crate::convert::real)] half_length: f64,
-        #[pyo3(from_py_with = crate::convert::real)] gravity: f64,
-        #[pyo3(from_py_with = crate::convert::real)] force_limit: f64,
+        params: Option<PyCartPoleParams>,
+        #[pyo3(from_py_with = crate::convert::real_or_none)] force_limit: Option<f64>,
         settings: Option<PyPlantSettings>,
     ) -> PyResult<Self> {
+        let d = CartPoleConfig::default();
         let config = CartPoleConfig {
-            params: CartPoleParams { cart_mass, pole_mass, half_length, gravity },
-            force_limit,
-            ..CartPoleConfig::default()
+            params: params.map_or(d.params, |p| p.inner),
+            force_limit: force_limit.unwrap_or(d.force_limit),
+            ..d
         };
         let plant = AnalyticPlant::cartpole(&config, settings_or_default(settings)).map_err(sim_error)?;
         Ok(Self::wrap(Box::new(plant), "analytic_cartpole"))
@@ -324,31 +296,16 @@ impl PyPlant {
     /// physics rate.
     ///
     /// Arguments:
-    ///     mass: Mass (kg), > 0. Default 0.027.
-    ///     inertia: Pitch moment of inertia (kg m^2), > 0. Default 1.4e-5.
-    ///     arm_length: Rotor-to-rotor distance (m), > 0. Default 0.0397.
-    ///     gravity: Gravitational acceleration (m/s^2). Default 9.81.
-    ///     thrust_min: Lower thrust bound per rotor (N). Default 0.05632.
-    ///     thrust_max: Upper thrust bound per rotor (N), >= `thrust_min`. Default 0.29668.
+    ///     params: The physical parameters. Default `QuadrotorParams()`, the paper's true system.
     ///     settings: Timing, noise and episode box. Default `PlantSettings()`.
     ///
     /// Raises:
     ///     ConfigurationError: If a parameter or setting is out of its range.
     ///     BadInputError: If `settings` has a noise or box of the wrong length.
     #[staticmethod]
-    #[pyo3(signature = (*, mass = 0.027, inertia = 1.4e-5, arm_length = 0.0397, gravity = 9.81, thrust_min = 0.05632,
-        thrust_max = 0.29668, settings = None))]
-    #[allow(clippy::too_many_arguments)]
-    fn analytic_quadrotor(
-        #[pyo3(from_py_with = crate::convert::real)] mass: f64,
-        #[pyo3(from_py_with = crate::convert::real)] inertia: f64,
-        #[pyo3(from_py_with = crate::convert::real)] arm_length: f64,
-        #[pyo3(from_py_with = crate::convert::real)] gravity: f64,
-        #[pyo3(from_py_with = crate::convert::real)] thrust_min: f64,
-        #[pyo3(from_py_with = crate::convert::real)] thrust_max: f64,
-        settings: Option<PyPlantSettings>,
-    ) -> PyResult<Self> {
-        let params = QuadrotorParams { mass, inertia, arm_length, gravity, thrust_min, thrust_max };
+    #[pyo3(signature = (*, params = None, settings = None))]
+    fn analytic_quadrotor(params: Option<PyQuadrotorParams>, settings: Option<PyPlantSettings>) -> PyResult<Self> {
+        let params = params.map_or_else(QuadrotorParams::default, |p| p.inner);
         let plant = AnalyticPlant::quadrotor(params, settings_or_default(settings)).map_err(sim_error)?;
         Ok(Self::wrap(Box::new(plant), "analytic_quadrotor"))
     }

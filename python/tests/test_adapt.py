@@ -143,7 +143,7 @@ def test_python_loop_reproduces_the_rust_experiment():
     settings = metampc.PlantSettings(
         noise_seed=metampc.Trial(1).noise_seed, state_lower=[-10.0, -50.0, -100.0, -100.0], state_upper=[10.0, 50.0, 100.0, 100.0]
     )
-    plant = metampc.Plant.rapier_cartpole(cart_mass=1.0, pole_mass=0.1, half_length=0.5, settings=settings)
+    plant = metampc.Plant.rapier_cartpole(params=metampc.CartPoleParams(), settings=settings)
     x0 = metampc.Trial(1).initial_state(metampc.InitialStateDistribution.cartpole_stabilization())
     plant.reset(x0)
     x = plant.measure()

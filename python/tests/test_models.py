@@ -131,7 +131,7 @@ def test_bad_input_names_shapes():
     with pytest.raises(metampc.BadInputError, match="not finite"):
         model(np.array([0.0, np.nan, 0.0, 0.0]), np.zeros(1))
     with pytest.raises(metampc.ConfigurationError):
-        metampc.Dynamics.cartpole(cart_mass=-1.0)
+        metampc.CartPoleParams(cart_mass=-1.0)
     with pytest.raises(metampc.ConfigurationError):
         metampc.ResidualDynamics(model, metampc.Mlp([4, 8, 2]))
     residual = metampc.ResidualDynamics(model, metampc.Mlp([5, 8, 2]))

@@ -82,7 +82,7 @@ def test_our_equations_with_the_guessed_parameters_differ_by_what_they_leave_out
     guess = mj.nominal_guess(plant.env)
     assert guess["cart_mass"] == pytest.approx(10.472, abs=1e-3) and guess["pole_mass"] == pytest.approx(5.019, abs=1e-3)
     assert guess["half_length"] == pytest.approx(0.3, abs=1e-3)
-    ours = metampc.Dynamics.cartpole(**guess, gravity=9.81)
+    ours = metampc.Dynamics.cartpole(metampc.CartPoleParams(**guess, gravity=9.81))
     x0 = np.array([0.1, 0.2, 0.1, -0.3])
 
     def gap_after(steps):

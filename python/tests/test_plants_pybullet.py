@@ -35,8 +35,8 @@ def quadrotor_inputs(k):
 
 
 CASES = [
-    ("cartpole", np.array([0.1, 0.2, 0.15, -0.3]), cartpole_inputs, lambda: metampc.Dynamics.cartpole(gravity=G)),
-    ("quadrotor", np.array([0.1, 0.2, 1.0, -0.1, 0.1, 0.3]), quadrotor_inputs, lambda: metampc.Dynamics.quadrotor(gravity=G)),
+    ("cartpole", np.array([0.1, 0.2, 0.15, -0.3]), cartpole_inputs, lambda: metampc.Dynamics.cartpole(metampc.CartPoleParams(gravity=G))),
+    ("quadrotor", np.array([0.1, 0.2, 1.0, -0.1, 0.1, 0.3]), quadrotor_inputs, lambda: metampc.Dynamics.quadrotor(metampc.QuadrotorParams(gravity=G))),
 ]
 
 
@@ -65,9 +65,9 @@ def test_pybullet_and_our_rk4_twin_differ_by_the_first_order_integrator(system, 
     for substeps in (1, 4):
         settings = metampc.PlantSettings(substeps=substeps)
         if system == "cartpole":
-            twin = metampc.Plant.analytic_cartpole(gravity=G, settings=settings)
+            twin = metampc.Plant.analytic_cartpole(params=metampc.CartPoleParams(gravity=G), settings=settings)
         else:
-            twin = metampc.Plant.analytic_quadrotor(gravity=G, settings=settings)
+            twin = metampc.Plant.analytic_quadrotor(params=metampc.QuadrotorParams(gravity=G), settings=settings)
         plant = pb.paper_plant(0, system=system, substeps=substeps, gravity=G)
         plant.reset(x0)
         twin.reset(x0)

@@ -11,7 +11,28 @@ SETTINGS = [
     (metampc.AdamConfig, {"lr": 5e-4, "betas": (0.8, 0.99)}, {"eps": 0.0}),
     (metampc.AdapterConfig, {"epochs": 3, "mode": metampc.UpdateMode.BACKGROUND}, {"batch_size": 0}),
     (metampc.PlantSettings, {"substeps": 2, "noise_std": [0.1, 0.0]}, None),
+    (metampc.CartPoleParams, {"pole_mass": 0.2, "gravity": 9.8}, {"half_length": 0.0}),
+    (metampc.QuadrotorParams, {"mass": 0.03, "thrust_max": 0.3}, {"thrust_min": 1.0}),
 ]
+
+
+def test_each_physical_default_has_one_home():
+    """The models and plants take the params classes, whose defaults are the Rust ones."""
+    cart, quad = metampc.CartPoleParams(), metampc.QuadrotorParams()
+    assert (cart.cart_mass, cart.pole_mass, cart.half_length, cart.gravity) == (1.0, 0.1, 0.5, 9.81)
+    assert quad.mass == 0.027 and quad.thrust_max == 0.29668
+    assert metampc.CartPoleParams.nominal().pole_mass == pytest.approx(0.066)
+    x, u = [0.1, 0.0, 0.2, 0.0], [0.5]
+    default, explicit = metampc.Dynamics.cartpole(), metampc.Dynamics.cartpole(cart)
+    assert list(default(x, u)) == list(explicit(x, u))
+    heavier = metampc.Dynamics.cartpole(cart.replace(pole_mass=0.2))
+    assert list(heavier(x, u)) != list(default(x, u))
+    plant = metampc.Plant.rapier_quadrotor(params=quad.replace(mass=0.03))
+    assert plant.state_dim == 6
+    with pytest.raises(TypeError):
+        metampc.Plant.rapier_cartpole(pole_mass=0.2)
+    with pytest.raises(metampc.ConfigurationError):
+        metampc.CartPoleParams(cart_mass=-1.0)
 
 
 @pytest.mark.parametrize("cls,changes,bad", SETTINGS, ids=lambda v: getattr(v, "__name__", ""))

@@ -94,11 +94,11 @@ def test_rollout_and_user_dynamics_plant():
 def test_task_families_and_trials():
     cart = metampc.cartpole_tasks()
     assert len(cart) == 10 and cart[0]["cart_mass"] == pytest.approx(0.66 * 0.75)
-    metampc.Dynamics.cartpole(**cart[3])
-    metampc.Plant.rapier_cartpole(**cart[3])
+    metampc.Dynamics.cartpole(metampc.CartPoleParams(**cart[3]))
+    metampc.Plant.rapier_cartpole(params=metampc.CartPoleParams(**cart[3]))
     quad = metampc.quadrotor_tasks()
     assert len(quad) == 100
-    metampc.Plant.rapier_quadrotor(**quad[57])
+    metampc.Plant.rapier_quadrotor(params=metampc.QuadrotorParams(**quad[57]))
     assert metampc.van_der_pol_tasks() == pytest.approx([i / 10 for i in range(11)])
     drawn = metampc.cartpole_tasks(count=5, seed=2)
     assert len(drawn) == 5 and drawn == metampc.cartpole_tasks(count=5, seed=2)
