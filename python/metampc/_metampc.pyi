@@ -1177,6 +1177,20 @@ class StepReport:
     def qp_form(self) -> QpForm:
         """The QP form that gave the step."""
     @property
+    def primal_residual(self) -> float | None:
+        """Primal infeasibility of the QP iterate the step took, relative, as the backend that
+        solved it (`qp_form`) measures it; None for a fallback.
+        """
+    @property
+    def dual_residual(self) -> float | None:
+        """Dual infeasibility (stationarity) of that iterate, relative; None for a fallback."""
+    @property
+    def duality_gap(self) -> float | None:
+        """Its complementarity: the Riccati path's mean `s lambda` over the cost's scale, or
+        Clarabel's duality gap (the smaller of its absolute and relative measures); None for a
+        fallback.
+        """
+    @property
     def qp_iterations(self) -> int:
         """Interior-point iterations."""
     @property

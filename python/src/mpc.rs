@@ -204,6 +204,15 @@ pub struct PyStepReport {
     pub structured_failure: Option<PyQpFailure>,
     /// The QP form that gave the step.
     pub qp_form: PyQpForm,
+    /// Primal infeasibility of the QP iterate the step took, relative, as the backend that
+    /// solved it (`qp_form`) measures it; None for a fallback.
+    pub primal_residual: Option<f64>,
+    /// Dual infeasibility (stationarity) of that iterate, relative; None for a fallback.
+    pub dual_residual: Option<f64>,
+    /// Its complementarity: the Riccati path's mean `s lambda` over the cost's scale, or
+    /// Clarabel's duality gap (the smaller of its absolute and relative measures); None for a
+    /// fallback.
+    pub duality_gap: Option<f64>,
     /// Interior-point iterations.
     pub qp_iterations: u32,
     /// Timings.
@@ -226,12 +235,27 @@ impl PyStepReport {
         failure: Option<PyQpFailure>,
         structured_failure: Option<PyQpFailure>,
         qp_form: PyQpForm,
+        #[pyo3(from_py_with = crate::convert::real_or_none)] primal_residual: Option<f64>,
+        #[pyo3(from_py_with = crate::convert::real_or_none)] dual_residual: Option<f64>,
+        #[pyo3(from_py_with = crate::convert::real_or_none)] duality_gap: Option<f64>,
         #[pyo3(from_py_with = crate::convert::count32)] qp_iterations: u32,
         timings: PyTimings,
         #[pyo3(from_py_with = crate::convert::real)] cost: f64,
         out_of_budget: bool,
     ) -> Self {
-        Self { status, failure, structured_failure, qp_form, qp_iterations, timings, cost, out_of_budget }
+        Self {
+            status,
+            failure,
+            structured_failure,
+            qp_form,
+            primal_residual,
+            dual_residual,
+            duality_gap,
+            qp_iterations,
+            timings,
+            cost,
+            out_of_budget,
+        }
     }
     /// Whether the plan is a fresh QP solution.
     #[getter]
@@ -269,6 +293,9 @@ impl From<mpc::StepReport> for PyStepReport {
             failure,
             structured_failure: r.structured_failure.map(Into::into),
             qp_form: r.qp_form.into(),
+            primal_residual: r.qp_residuals.map(|q| q.primal),
+            dual_residual: r.qp_residuals.map(|q| q.dual),
+            duality_gap: r.qp_residuals.map(|q| q.gap),
             qp_iterations: r.qp_iterations,
             timings: PyTimings {
                 linearization_us: t.linearization_us,

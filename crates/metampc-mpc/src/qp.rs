@@ -243,6 +243,8 @@ pub(crate) struct Linearization<'a> {
 #[derive(Clone, Copy, Debug, Default)]
 pub(crate) struct QpOutcome {
     pub failure: Option<QpFailure>,
+    /// The residuals of the iterate the step used (none without one).
+    pub residuals: Option<QpResiduals>,
     pub inaccurate: bool,
     /// A limit stopped the solve at a usable iterate (the step is taken).
     pub at_limit: Option<QpLimit>,
@@ -255,6 +257,22 @@ impl QpOutcome {
     pub(crate) fn failed(failure: QpFailure, iterations: u32) -> Self {
         Self { failure: Some(failure), iterations, ..Self::default() }
     }
+}
+
+/// The residuals of the QP iterate a step used, as its backend's stopping test measured them:
+/// each relative to the size of the terms it compares, so that they read against
+/// [`QpSettings::tolerance`] (and 100 times it for an acceptable iterate) on every backend.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+pub struct QpResiduals {
+    /// Primal infeasibility: the dynamics and the bounds (Riccati path), or Clarabel's relative
+    /// primal residual.
+    pub primal: f64,
+    /// Dual infeasibility (stationarity of the Lagrangian).
+    pub dual: f64,
+    /// Complementarity: the mean `s lambda` over the cost's scale (Riccati path), or Clarabel's
+    /// duality gap (the smaller of its absolute and relative measures, as its test takes them).
+    pub gap: f64,
 }
 
 /// An iterate stopped by a limit is used when its relative residuals are within this factor
@@ -342,7 +360,10 @@ fn clarabel_outcome(
             at_limit = None;
         }
     }
-    QpOutcome { failure, inaccurate, at_limit, structured_failure: None, iterations: sol.iterations }
+    // Clarabel's gap test passes when either measure is within the tolerance: report the smaller.
+    let gap = gap_abs.min(gap_rel);
+    let residuals = failure.is_none().then_some(QpResiduals { primal: sol.r_prim, dual: sol.r_dual, gap });
+    QpOutcome { failure, residuals, inaccurate, at_limit, structured_failure: None, iterations: sol.iterations }
 }
 
 /// One form of the QP of a Gauss-Newton SQP iteration, as the RTI solver drives it. Every

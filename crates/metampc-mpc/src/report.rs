@@ -1,7 +1,7 @@
 //! What a control step and an offline solve report: typed statuses, iteration counts, timings
 //! and the cost of the returned plan.
 
-use crate::qp::{QpFailure, QpForm, QpLimit, QpOutcome};
+use crate::qp::{QpFailure, QpForm, QpLimit, QpOutcome, QpResiduals};
 
 /// Outcome of a control step.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -55,6 +55,10 @@ pub struct StepReport {
     /// Why the structured path ([`QpForm::Riccati`]) handed this QP to Clarabel, if it did
     /// (the step's status is then Clarabel's).
     pub structured_failure: Option<QpFailure>,
+    /// The residuals of the QP iterate the step took, as the backend that solved it
+    /// ([`StepReport::qp_form`]) measured them; none for a fallback.
+    #[cfg_attr(feature = "serde", serde(default))]
+    pub qp_residuals: Option<QpResiduals>,
     /// Timings.
     pub timings: Timings,
     /// Cost of the returned plan (stage, terminal and slack terms).

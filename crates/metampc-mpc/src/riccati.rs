@@ -84,8 +84,8 @@ use crate::error::{MpcError, Result, check_finite};
 use crate::ocp::Ocp;
 
 use crate::qp::{
-    ACCEPTABLE_FACTOR, BoundRow, Linearization, QpBackend, QpFailure, QpForm, QpLimit, QpOutcome, QpSettings,
-    STRUCTURED_MAX_WIDTH,
+    ACCEPTABLE_FACTOR, BoundRow, Linearization, QpBackend, QpFailure, QpForm, QpLimit, QpOutcome, QpResiduals,
+    QpSettings, STRUCTURED_MAX_WIDTH,
 };
 use crate::sparse::SparseQp;
 
@@ -187,6 +187,8 @@ struct Ipm<const W: usize> {
     rhs: Vec<f64>,
     /// The cost's scale `kappa`: the largest entry of the Hessian blocks (module docs).
     cost_scale: f64,
+    /// The residuals of the last iterate the solve tested.
+    last_residuals: QpResiduals,
     /// Iterates: states (`N + 1` rows, `x_0` fixed), inputs, dynamics and bound multipliers, slacks.
     x: Vec<Row<W>>,
     u: Vec<Row<W>>,
@@ -265,6 +267,7 @@ impl<const W: usize> Ipm<W> {
             hu: rows(horizon),
             rhs: z(nb),
             cost_scale: 1.0,
+            last_residuals: QpResiduals::default(),
             x: rows(horizon + 1),
             u: rows(horizon),
             pi: rows(horizon),
@@ -416,6 +419,7 @@ impl<const W: usize> Ipm<W> {
         let mut iteration = 0;
         loop {
             let (stat, dyn_res, prim, mu) = self.residuals();
+            self.last_residuals = QpResiduals { primal: dyn_res.max(prim), dual: stat, gap: mu / kappa };
             if !(stat.is_finite() && dyn_res.is_finite() && prim.is_finite() && mu.is_finite()) {
                 return Err((IpmFailure::NonFinite, iteration));
             }
@@ -961,6 +965,7 @@ impl QpBackend for RiccatiQp {
         let deadline = settings.deadline(deadline);
         match with_ipm!(&mut self.ipm, ipm => ipm.solve(dx0, &settings, deadline)) {
             Ok((stop, iterations)) => QpOutcome {
+                residuals: Some(with_ipm!(&self.ipm, ipm => ipm.last_residuals)),
                 inaccurate: stop == IpmStop::Inaccurate,
                 at_limit: match stop {
                     IpmStop::Limit(limit) => Some(limit),

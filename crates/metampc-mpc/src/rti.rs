@@ -676,6 +676,7 @@ impl<D: Dynamics> RtiSolver<D> {
             qp_iterations: outcome.iterations,
             qp_form,
             structured_failure: outcome.structured_failure,
+            qp_residuals: if status.is_solved() { outcome.residuals } else { None },
             timings,
             cost: self.plan_cost(),
             out_of_budget,
