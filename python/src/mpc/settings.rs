@@ -5,6 +5,7 @@ use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
 use super::report::{PyInitialPlan, PyQpForm, PyWarmStart};
+use crate::convert::py_bool;
 use crate::errors::mpc_error;
 
 /// Settings of the QP of a control step, on every QP form (the Riccati path and Clarabel's).
@@ -125,10 +126,6 @@ impl PyQpSettings {
             py_bool(q.equilibrate)
         )
     }
-}
-
-fn py_bool(v: bool) -> &'static str {
-    if v { "True" } else { "False" }
 }
 
 /// Settings of the RTI solver. Unset arguments take the Rust defaults. A value: its fields are
