@@ -10,6 +10,8 @@
 //!   checked, and the table beside the paper's numbers.
 //! - [`plants`]: plants from outside the crate (a user's simulator) in the robot experiments.
 //! - [`ablation`]: each protocol choice changed alone, on the robot experiments.
+//! - [`plan`]: what each experiment needs (its initialization, its settings) and a run of any
+//!   experiment by name, for drivers such as sweeps.
 
 pub mod ablation;
 pub mod closed_loop;
@@ -17,6 +19,7 @@ pub mod dataset;
 mod error;
 pub mod metatrain;
 pub mod paper;
+pub mod plan;
 pub mod plants;
 pub mod progress;
 pub mod report;
