@@ -1717,10 +1717,10 @@ class PlantSettings:
     def __new__(
         cls,
         *,
-        control_rate: float = 50.0,
-        substeps: int = 5,
+        control_rate: float | None = None,
+        substeps: int | None = None,
         noise_std: Sequence[float] | None = None,
-        noise_seed: int = 0,
+        noise_seed: int | None = None,
         state_lower: Sequence[float] | None = None,
         state_upper: Sequence[float] | None = None,
     ) -> PlantSettings: ...
@@ -1728,8 +1728,7 @@ class PlantSettings:
     def control_period(self) -> float:
         """Control period in seconds."""
     def replace(self, **changes: Any) -> PlantSettings:
-        """A copy with the fields named in `changes` replaced, converted as the constructor
-        converts (a complex or non-numeric value is a TypeError).
+        """A copy with the fields named in `changes` replaced, checked as the constructor checks.
 
         Arguments:
             changes: New values by field name, as the constructor's keyword arguments take them.

@@ -14,14 +14,14 @@ use metampc::dynamics::{Dynamics, MechanicalSystem};
 use metampc::nn::AdamConfig;
 use numpy::{PyArray1, PyArrayMethods, PyUntypedArrayMethods};
 use pyo3::prelude::*;
-use pyo3::types::{PyDict, PyTuple};
+use pyo3::types::PyTuple;
 
 use crate::convert::{per_stage, py_bool, to_matrix, to_vector, vector};
 use crate::errors::detach;
 use crate::errors::{adapt_error, bad_input, config_error, nn_error};
 use crate::models::{Model, PyDynamics};
 use crate::mpc::{PyOcp, PyQpFailure, PyRtiSettings, PyStepReport};
-use crate::nn::{PyLoss, PyMlp, loss_arg};
+use crate::nn::{PyLoss, PyMlp};
 
 mirror_enum! {
     /// Where the adapter's updates run (`AdapterConfig.mode`).
@@ -98,6 +98,24 @@ pub struct PyUpdateSchedule {
     inner: UpdateSchedule,
 }
 
+impl From<UpdateSchedule> for PyUpdateSchedule {
+    fn from(inner: UpdateSchedule) -> Self {
+        Self { inner }
+    }
+}
+
+impl From<PyUpdateSchedule> for UpdateSchedule {
+    fn from(value: PyUpdateSchedule) -> Self {
+        value.inner
+    }
+}
+
+impl crate::convert::FromPy for PyUpdateSchedule {
+    fn from_py(obj: &Bound<'_, PyAny>) -> PyResult<Self> {
+        obj.extract::<Self>().map_err(Into::into)
+    }
+}
+
 #[pymethods]
 impl PyUpdateSchedule {
     /// An update every `seconds` of controller time (observed steps times the control period),
@@ -143,343 +161,149 @@ impl PyUpdateSchedule {
     }
 }
 
-/// Settings of Adam with torch's semantics, for the adapter's fine-tuning. Unset arguments take
-/// torch's defaults.
-///
-/// Arguments:
-///     lr: Learning rate, >= 0. Default 1e-3.
-///     betas: Decays of the first and second moment, each in [0, 1). Default (0.9, 0.999).
-///     eps: Added to the denominator, > 0. Default 1e-8.
-///     weight_decay: L2 penalty, >= 0. Default 0.
-///     decoupled_weight_decay: Decay the weights directly (AdamW). Default False.
-///
-/// Raises:
-///     ConfigurationError: If a setting is out of its range.
-#[pyclass(module = "metampc._metampc", name = "AdamConfig", frozen, from_py_object)]
-#[derive(Clone, Copy)]
-pub struct PyAdamConfig {
-    pub(crate) inner: AdamConfig,
-}
-
-#[pymethods]
-impl PyAdamConfig {
-    #[new]
-    #[pyo3(signature = (*, lr = None, betas = None, eps = None, weight_decay = None, decoupled_weight_decay = None))]
-    fn new(
-        #[pyo3(from_py_with = crate::convert::real_or_none)] lr: Option<f64>,
-        #[pyo3(from_py_with = crate::convert::real_pair_or_none)] betas: Option<(f64, f64)>,
-        #[pyo3(from_py_with = crate::convert::real_or_none)] eps: Option<f64>,
-        #[pyo3(from_py_with = crate::convert::real_or_none)] weight_decay: Option<f64>,
-        decoupled_weight_decay: Option<bool>,
-    ) -> PyResult<Self> {
-        let d = AdamConfig::default();
-        let (beta1, beta2) = betas.unwrap_or((d.beta1, d.beta2));
-        let inner = AdamConfig::builder()
-            .lr(lr.unwrap_or(d.lr))
-            .betas(beta1, beta2)
-            .eps(eps.unwrap_or(d.eps))
-            .weight_decay(weight_decay.unwrap_or(d.weight_decay))
-            .decoupled_weight_decay(decoupled_weight_decay.unwrap_or(d.decoupled_weight_decay))
-            .build()
-            .map_err(nn_error)?;
-        Ok(Self { inner })
-    }
-    /// Learning rate.
-    #[getter]
-    fn lr(&self) -> f64 {
-        self.inner.lr
-    }
-    /// Decays of the two moments.
-    #[getter]
-    fn betas(&self) -> (f64, f64) {
-        (self.inner.beta1, self.inner.beta2)
-    }
-    /// Added to the denominator for stability.
-    #[getter]
-    fn eps(&self) -> f64 {
-        self.inner.eps
-    }
-    /// Weight decay (L2 in the gradient, or decoupled as in AdamW).
-    #[getter]
-    fn weight_decay(&self) -> f64 {
-        self.inner.weight_decay
-    }
-    /// Decoupled weight decay (`torch.optim.AdamW`).
-    #[getter]
-    fn decoupled_weight_decay(&self) -> bool {
-        self.inner.decoupled_weight_decay
-    }
-    /// A copy with the fields named in `changes` replaced, checked as the constructor checks.
+py_settings! {
+    /// Settings of Adam with torch's semantics, for the adapter's fine-tuning. Unset arguments take
+    /// torch's defaults.
     ///
     /// Arguments:
-    ///     changes: New values by field name, as the constructor's keyword arguments take them.
+    ///     lr: Learning rate, >= 0. Default 1e-3.
+    ///     betas: Decays of the first and second moment, each in [0, 1). Default (0.9, 0.999).
+    ///     eps: Added to the denominator, > 0. Default 1e-8.
+    ///     weight_decay: L2 penalty, >= 0. Default 0.
+    ///     decoupled_weight_decay: Decay the weights directly (AdamW). Default False.
     ///
     /// Raises:
-    ///     TypeError: If a name is not a field.
-    ///     ConfigurationError: If a new value is out of its range.
-    #[pyo3(signature = (**changes))]
-    fn replace<'py>(slf: &Bound<'py, Self>, changes: Option<&Bound<'py, PyDict>>) -> PyResult<Bound<'py, PyAny>> {
-        crate::convert::replaced(
-            slf.as_any(),
-            &["lr", "betas", "eps", "weight_decay", "decoupled_weight_decay"],
-            changes,
-        )
-    }
-    fn __repr__(&self) -> String {
-        let c = &self.inner;
-        format!(
-            "AdamConfig(lr={:e}, betas=({}, {}), eps={:e}, weight_decay={})",
-            c.lr, c.beta1, c.beta2, c.eps, c.weight_decay
-        )
-    }
-}
-
-/// Settings of the online adapter. Unset arguments take the Rust defaults, the paper's
-/// cart-pole values.
-///
-/// Arguments:
-///     schedule: When updates run. Default `UpdateSchedule.period(0.2)`.
-///     epochs: Full-batch Adam steps per update. Default 20.
-///     batch_size: Samples per update, the newest in the buffer, >= 1. Default 20.
-///     buffer_capacity: Samples kept (a ring buffer), >= `batch_size`. Default 200.
-///     optimizer: The fine-tuning Adam; its moments persist across updates. Default
-///         `AdamConfig(lr=1e-3)`.
-///     loss: The fine-tuning loss, a `Loss` or its name. Default MSE.
-///     mode: Inline or background. Default `UpdateMode.INLINE`.
-///     max_loss_ratio: Updates whose final batch loss exceeds this times the initial one are
-///         discarded, >= 1. Default 2.
-///     aligned_to_period: Periodic updates only at whole multiples of the period from the
-///         episode's start (the authors' rule: with K = 32 and 0.5 s the first is at 1.0 s).
-///         Default False: the first once K samples exist and a period has passed.
-///     keep_best_iterate: An update ends at the iterate of its lowest batch loss (start, steps,
-///         end), so it never makes its batch worse. Default False.
-///     label_pairing: Which state a sample pairs its label with. Default
-///         `LabelPairing.PRE_STEP`.
-///
-/// Raises:
-///     ConfigurationError: If a setting is out of its range or the loss is unknown.
-#[pyclass(module = "metampc._metampc", name = "AdapterConfig", frozen, from_py_object)]
-#[derive(Clone, Copy)]
-pub struct PyAdapterConfig {
-    pub(crate) inner: AdapterConfig,
-}
-
-#[pymethods]
-impl PyAdapterConfig {
-    #[new]
-    #[pyo3(signature = (*, schedule = None, epochs = None, batch_size = None, buffer_capacity = None, optimizer = None,
-        loss = None, mode = None, max_loss_ratio = None, aligned_to_period = None,
-        keep_best_iterate = None, label_pairing = None))]
-    #[allow(clippy::too_many_arguments)]
-    fn new(
-        schedule: Option<PyUpdateSchedule>,
-        #[pyo3(from_py_with = crate::convert::count_or_none)] epochs: Option<usize>,
-        #[pyo3(from_py_with = crate::convert::count_or_none)] batch_size: Option<usize>,
-        #[pyo3(from_py_with = crate::convert::count_or_none)] buffer_capacity: Option<usize>,
-        optimizer: Option<PyAdamConfig>,
-        loss: Option<&Bound<'_, PyAny>>,
-        mode: Option<PyUpdateMode>,
-        #[pyo3(from_py_with = crate::convert::real_or_none)] max_loss_ratio: Option<f64>,
-        aligned_to_period: Option<bool>,
-        keep_best_iterate: Option<bool>,
-        label_pairing: Option<PyLabelPairing>,
-    ) -> PyResult<Self> {
-        let d = AdapterConfig::default();
-        let inner = AdapterConfig {
-            schedule: schedule.map_or(d.schedule, |s| s.inner),
-            epochs: epochs.unwrap_or(d.epochs),
-            batch_size: batch_size.unwrap_or(d.batch_size),
-            buffer_capacity: buffer_capacity.unwrap_or(d.buffer_capacity),
-            optimizer: optimizer.map_or(d.optimizer, |o| o.inner),
-            loss: loss.map(loss_arg).transpose()?.unwrap_or(d.loss),
-            mode: mode.map_or(d.mode, UpdateMode::from),
-            max_loss_ratio: max_loss_ratio.unwrap_or(d.max_loss_ratio),
-            aligned_to_period: aligned_to_period.unwrap_or(d.aligned_to_period),
-            keep_best_iterate: keep_best_iterate.unwrap_or(d.keep_best_iterate),
-            label_pairing: label_pairing.map_or(d.label_pairing, LabelPairing::from),
-        };
-        inner.validate().map_err(adapt_error)?;
-        Ok(Self { inner })
-    }
-    /// When updates run.
-    #[getter]
-    fn schedule(&self) -> PyUpdateSchedule {
-        PyUpdateSchedule { inner: self.inner.schedule }
-    }
-    /// Adam steps per update.
-    #[getter]
-    fn epochs(&self) -> usize {
-        self.inner.epochs
-    }
-    /// Samples per update (the newest).
-    #[getter]
-    fn batch_size(&self) -> usize {
-        self.inner.batch_size
-    }
-    /// Samples kept.
-    #[getter]
-    fn buffer_capacity(&self) -> usize {
-        self.inner.buffer_capacity
-    }
-    /// The fine-tuning optimizer.
-    #[getter]
-    fn optimizer(&self) -> PyAdamConfig {
-        PyAdamConfig { inner: self.inner.optimizer }
-    }
-    /// The fine-tuning loss.
-    #[getter]
-    fn loss(&self) -> PyLoss {
-        PyLoss { inner: self.inner.loss }
-    }
-    /// Inline or background.
-    #[getter]
-    fn mode(&self) -> PyUpdateMode {
-        self.inner.mode.into()
-    }
-    /// Largest accepted ratio of final to initial batch loss.
-    #[getter]
-    fn max_loss_ratio(&self) -> f64 {
-        self.inner.max_loss_ratio
-    }
-    /// Whether periodic updates keep to the period's grid from the episode's start.
-    #[getter]
-    fn aligned_to_period(&self) -> bool {
-        self.inner.aligned_to_period
-    }
-    /// Whether an update keeps the iterate of its lowest batch loss.
-    #[getter]
-    fn keep_best_iterate(&self) -> bool {
-        self.inner.keep_best_iterate
-    }
-    /// Which state a sample pairs its label with.
-    #[getter]
-    fn label_pairing(&self) -> PyLabelPairing {
-        self.inner.label_pairing.into()
-    }
-    /// A copy with the fields named in `changes` replaced, checked as the constructor checks.
-    ///
-    /// Arguments:
-    ///     changes: New values by field name, as the constructor's keyword arguments take them.
-    ///
-    /// Raises:
-    ///     TypeError: If a name is not a field.
-    ///     ConfigurationError: If a new value is out of its range.
-    #[pyo3(signature = (**changes))]
-    fn replace<'py>(slf: &Bound<'py, Self>, changes: Option<&Bound<'py, PyDict>>) -> PyResult<Bound<'py, PyAny>> {
-        crate::convert::replaced(
-            slf.as_any(),
-            &[
-                "schedule",
-                "epochs",
-                "batch_size",
-                "buffer_capacity",
-                "optimizer",
-                "loss",
-                "mode",
-                "max_loss_ratio",
-                "aligned_to_period",
-                "keep_best_iterate",
-                "label_pairing",
+    ///     ConfigurationError: If a setting is out of its range.
+    #[derive(Copy)]
+    "AdamConfig": PyAdamConfig(AdamConfig) {
+        default: AdamConfig::default(),
+        validate: |s: &AdamConfig| s.validate().map_err(nn_error),
+        fields {
+            /// Learning rate.
+            lr: f64,
+            /// Decays of the two moments.
+            betas: (f64, f64) [
+                |s: &AdamConfig| (s.beta1, s.beta2),
+                |s: &mut AdamConfig, (beta1, beta2)| (s.beta1, s.beta2) = (beta1, beta2)
             ],
-            changes,
-        )
-    }
-    fn __repr__(&self) -> String {
-        format!(
-            "AdapterConfig(schedule={}, epochs={}, batch_size={}, lr={})",
-            self.schedule().__repr__(),
-            self.inner.epochs,
-            self.inner.batch_size,
-            self.inner.optimizer.lr
-        )
-    }
-}
-
-/// One fine-tuning update.
-#[pyclass(module = "metampc._metampc", name = "UpdateReport", frozen, get_all, from_py_object)]
-#[derive(Clone, Copy)]
-pub struct PyUpdateReport {
-    /// Batch loss before the update.
-    pub loss_before: f64,
-    /// Batch loss after it.
-    pub loss_after: f64,
-    /// Samples in the batch.
-    pub samples: usize,
-    /// Adam steps taken.
-    pub epochs: usize,
-    /// How it ended.
-    pub outcome: PyUpdateOutcome,
-    /// Controller time (s) of the step whose samples it used.
-    pub time: f64,
-}
-
-#[pymethods]
-impl PyUpdateReport {
-    /// Rebuilds a pickled or copied report from its fields, in their order (see
-    /// `metampc._pickle`).
-    #[staticmethod]
-    fn _restore(
-        #[pyo3(from_py_with = crate::convert::real)] loss_before: f64,
-        #[pyo3(from_py_with = crate::convert::real)] loss_after: f64,
-        #[pyo3(from_py_with = crate::convert::count)] samples: usize,
-        #[pyo3(from_py_with = crate::convert::count)] epochs: usize,
-        outcome: PyUpdateOutcome,
-        #[pyo3(from_py_with = crate::convert::real)] time: f64,
-    ) -> Self {
-        Self { loss_before, loss_after, samples, epochs, outcome, time }
-    }
-    fn __repr__(&self) -> String {
-        format!(
-            "UpdateReport(loss_before={:.4e}, loss_after={:.4e}, samples={}, accepted={})",
-            self.loss_before,
-            self.loss_after,
-            self.samples,
-            py_bool(self.outcome == PyUpdateOutcome::ACCEPTED)
-        )
-    }
-}
-
-impl From<adapt::UpdateReport> for PyUpdateReport {
-    fn from(r: adapt::UpdateReport) -> Self {
-        Self {
-            loss_before: r.loss_before,
-            loss_after: r.loss_after,
-            samples: r.samples,
-            epochs: r.epochs,
-            outcome: r.outcome.into(),
-            time: r.time,
+            /// Added to the denominator for stability.
+            eps: f64,
+            /// Weight decay (L2 in the gradient, or decoupled as in AdamW).
+            weight_decay: f64,
+            /// Decoupled weight decay (`torch.optim.AdamW`).
+            decoupled_weight_decay: bool,
         }
+        repr(s) {
+            let c = &s.inner;
+            format!("AdamConfig(lr={:e}, betas=({}, {}), eps={:e}, weight_decay={})", c.lr, c.beta1, c.beta2, c.eps, c.weight_decay)
+        };
     }
 }
 
-/// What the adapter did in one control step.
-#[pyclass(module = "metampc._metampc", name = "AdaptationEvent", frozen, get_all, from_py_object)]
-#[derive(Clone, Copy)]
-pub struct PyAdaptationEvent {
-    /// New weights reached the controller at the start of this step.
-    pub weights_arrived: bool,
-    /// An update that finished this step.
-    pub update: Option<PyUpdateReport>,
-    /// A background update started this step.
-    pub update_started: bool,
+py_settings! {
+    /// Settings of the online adapter. Unset arguments take the Rust defaults, the paper's
+    /// cart-pole values.
+    ///
+    /// Arguments:
+    ///     schedule: When updates run. Default `UpdateSchedule.period(0.2)`.
+    ///     epochs: Full-batch Adam steps per update. Default 20.
+    ///     batch_size: Samples per update, the newest in the buffer, >= 1. Default 20.
+    ///     buffer_capacity: Samples kept (a ring buffer), >= `batch_size`. Default 200.
+    ///     optimizer: The fine-tuning Adam; its moments persist across updates. Default
+    ///         `AdamConfig(lr=1e-3)`.
+    ///     loss: The fine-tuning loss, a `Loss` or its name. Default MSE.
+    ///     mode: Inline or background. Default `UpdateMode.INLINE`.
+    ///     max_loss_ratio: Updates whose final batch loss exceeds this times the initial one are
+    ///         discarded, >= 1. Default 2.
+    ///     aligned_to_period: Periodic updates only at whole multiples of the period from the
+    ///         episode's start (the authors' rule: with K = 32 and 0.5 s the first is at 1.0 s).
+    ///         Default False: the first once K samples exist and a period has passed.
+    ///     keep_best_iterate: An update ends at the iterate of its lowest batch loss (start, steps,
+    ///         end), so it never makes its batch worse. Default False.
+    ///     label_pairing: Which state a sample pairs its label with. Default
+    ///         `LabelPairing.PRE_STEP`.
+    ///
+    /// Raises:
+    ///     ConfigurationError: If a setting is out of its range or the loss is unknown.
+    #[derive(Copy)]
+    "AdapterConfig": PyAdapterConfig(AdapterConfig) {
+        default: AdapterConfig::default(),
+        validate: |s: &AdapterConfig| s.validate().map_err(adapt_error),
+        fields {
+            /// When updates run.
+            schedule: PyUpdateSchedule,
+            /// Adam steps per update.
+            epochs: usize,
+            /// Samples per update (the newest).
+            batch_size: usize,
+            /// Samples kept.
+            buffer_capacity: usize,
+            /// The fine-tuning optimizer.
+            optimizer: PyAdamConfig,
+            /// The fine-tuning loss.
+            loss: PyLoss,
+            /// Inline or background.
+            mode: PyUpdateMode,
+            /// Largest accepted ratio of final to initial batch loss.
+            max_loss_ratio: f64,
+            /// Whether periodic updates keep to the period's grid from the episode's start.
+            aligned_to_period: bool,
+            /// Whether an update keeps the iterate of its lowest batch loss.
+            keep_best_iterate: bool,
+            /// Which state a sample pairs its label with.
+            label_pairing: PyLabelPairing,
+        }
+        repr(s) format!(
+            "AdapterConfig(schedule={}, epochs={}, batch_size={}, lr={})",
+            s.schedule().__repr__(),
+            s.inner.epochs,
+            s.inner.batch_size,
+            s.inner.optimizer.lr
+        );
+    }
 }
 
-#[pymethods]
-impl PyAdaptationEvent {
-    /// Rebuilds a pickled or copied report from its fields, in their order (see
-    /// `metampc._pickle`).
-    #[staticmethod]
-    fn _restore(weights_arrived: bool, update: Option<PyUpdateReport>, update_started: bool) -> Self {
-        Self { weights_arrived, update, update_started }
+py_report! {
+    /// One fine-tuning update.
+    "UpdateReport": PyUpdateReport from adapt::UpdateReport {
+        /// Batch loss before the update.
+        loss_before: f64,
+        /// Batch loss after it.
+        loss_after: f64,
+        /// Samples in the batch.
+        samples: usize,
+        /// Adam steps taken.
+        epochs: usize,
+        /// How it ended.
+        outcome: PyUpdateOutcome,
+        /// Controller time (s) of the step whose samples it used.
+        time: f64,
     }
-    fn __repr__(&self) -> String {
-        format!(
-            "AdaptationEvent(weights_arrived={}, update={}, update_started={})",
-            py_bool(self.weights_arrived),
-            self.update.map_or("None".into(), |u| u.__repr__()),
-            py_bool(self.update_started)
-        )
+    repr(s) format!(
+        "UpdateReport(loss_before={:.4e}, loss_after={:.4e}, samples={}, accepted={})",
+        s.loss_before,
+        s.loss_after,
+        s.samples,
+        py_bool(s.outcome == PyUpdateOutcome::ACCEPTED)
+    );
+}
+
+py_report! {
+    /// What the adapter did in one control step.
+    "AdaptationEvent": PyAdaptationEvent {
+        /// New weights reached the controller at the start of this step.
+        weights_arrived: bool,
+        /// An update that finished this step.
+        update: Option<PyUpdateReport>,
+        /// A background update started this step.
+        update_started: bool,
     }
+    repr(s) format!(
+        "AdaptationEvent(weights_arrived={}, update={}, update_started={})",
+        py_bool(s.weights_arrived),
+        s.update.map_or("None".into(), |u| u.__repr__()),
+        py_bool(s.update_started)
+    );
 }
 
 impl From<AdaptationEvent> for PyAdaptationEvent {
@@ -488,58 +312,26 @@ impl From<AdaptationEvent> for PyAdaptationEvent {
     }
 }
 
-/// Counts of an adapter's updates.
-#[pyclass(module = "metampc._metampc", name = "AdapterStats", frozen, get_all, from_py_object)]
-#[derive(Clone, Copy)]
-pub struct PyAdapterStats {
-    /// Updates that finished.
-    pub updates: u64,
-    /// Updates kept.
-    pub accepted: u64,
-    /// Updates discarded for a non-finite loss or gradient.
-    pub rejected_non_finite: u64,
-    /// Updates discarded for making the loss worse.
-    pub rejected_worse: u64,
-    /// Due updates not started because the worker was busy.
-    pub skipped_busy: u64,
-    /// New weights handed over.
-    pub weights_delivered: u64,
-}
-
-#[pymethods]
-impl PyAdapterStats {
-    /// Rebuilds a pickled or copied report from its fields, in their order (see
-    /// `metampc._pickle`).
-    #[staticmethod]
-    fn _restore(
-        #[pyo3(from_py_with = crate::convert::seed)] updates: u64,
-        #[pyo3(from_py_with = crate::convert::seed)] accepted: u64,
-        #[pyo3(from_py_with = crate::convert::seed)] rejected_non_finite: u64,
-        #[pyo3(from_py_with = crate::convert::seed)] rejected_worse: u64,
-        #[pyo3(from_py_with = crate::convert::seed)] skipped_busy: u64,
-        #[pyo3(from_py_with = crate::convert::seed)] weights_delivered: u64,
-    ) -> Self {
-        Self { updates, accepted, rejected_non_finite, rejected_worse, skipped_busy, weights_delivered }
+py_report! {
+    /// Counts of an adapter's updates.
+    "AdapterStats": PyAdapterStats from adapt::AdapterStats {
+        /// Updates that finished.
+        updates: u64,
+        /// Updates kept.
+        accepted: u64,
+        /// Updates discarded for a non-finite loss or gradient.
+        rejected_non_finite: u64,
+        /// Updates discarded for making the loss worse.
+        rejected_worse: u64,
+        /// Due updates not started because the worker was busy.
+        skipped_busy: u64,
+        /// New weights handed over.
+        weights_delivered: u64,
     }
-    fn __repr__(&self) -> String {
-        format!(
-            "AdapterStats(updates={}, accepted={}, rejected_non_finite={}, rejected_worse={}, skipped_busy={})",
-            self.updates, self.accepted, self.rejected_non_finite, self.rejected_worse, self.skipped_busy
-        )
-    }
-}
-
-impl From<adapt::AdapterStats> for PyAdapterStats {
-    fn from(s: adapt::AdapterStats) -> Self {
-        Self {
-            updates: s.updates,
-            accepted: s.accepted,
-            rejected_non_finite: s.rejected_non_finite,
-            rejected_worse: s.rejected_worse,
-            skipped_busy: s.skipped_busy,
-            weights_delivered: s.weights_delivered,
-        }
-    }
+    repr(s) format!(
+        "AdapterStats(updates={}, accepted={}, rejected_non_finite={}, rejected_worse={}, skipped_busy={})",
+        s.updates, s.accepted, s.rejected_non_finite, s.rejected_worse, s.skipped_busy
+    );
 }
 
 /// The online adapter on its own. It labels each `(x_k, u_k)` with the backward-difference
@@ -755,36 +547,19 @@ mirror_enum! {
     }
 }
 
-/// What one step of an `AdaptiveController` did.
-#[pyclass(module = "metampc._metampc", name = "ControlReport", frozen, get_all, from_py_object)]
-#[derive(Clone, Copy)]
-pub struct PyControlReport {
-    /// The MPC step that produced the input.
-    pub mpc: PyStepReport,
-    /// The adaptation.
-    pub adaptation: PyAdaptationEvent,
-    /// The model of that MPC step.
-    pub model: PyModelInUse,
-    /// Why the learned model's step failed, when this step degraded to the nominal model.
-    pub learned_failure: Option<PyQpFailure>,
-}
-
-#[pymethods]
-impl PyControlReport {
-    /// Rebuilds a pickled or copied report from its fields, in their order (see
-    /// `metampc._pickle`).
-    #[staticmethod]
-    fn _restore(
+py_report! {
+    /// What one step of an `AdaptiveController` did.
+    "ControlReport": PyControlReport {
+        /// The MPC step that produced the input.
         mpc: PyStepReport,
+        /// The adaptation.
         adaptation: PyAdaptationEvent,
+        /// The model of that MPC step.
         model: PyModelInUse,
+        /// Why the learned model's step failed, when this step degraded to the nominal model.
         learned_failure: Option<PyQpFailure>,
-    ) -> Self {
-        Self { mpc, adaptation, model, learned_failure }
     }
-    fn __repr__(&self) -> String {
-        format!("ControlReport(mpc={}, adaptation={})", self.mpc.__repr__(), self.adaptation.__repr__())
-    }
+    repr(s) format!("ControlReport(mpc={}, adaptation={})", s.mpc.__repr__(), s.adaptation.__repr__());
 }
 
 /// The adaptive MPC of the paper: an RTI solver over `nominal + MLP residual` and an adapter

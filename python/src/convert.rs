@@ -174,17 +174,6 @@ pub(crate) fn real_or_none(obj: &Bound<'_, PyAny>) -> PyResult<Option<f64>> {
     if obj.is_none() { Ok(None) } else { real(obj).map(Some) }
 }
 
-/// Two real numbers, e.g. Adam's betas.
-pub(crate) fn real_pair(obj: &Bound<'_, PyAny>) -> PyResult<(f64, f64)> {
-    let (a, b): (Bound<'_, PyAny>, Bound<'_, PyAny>) = obj.extract()?;
-    Ok((real(&a)?, real(&b)?))
-}
-
-/// [`real_pair`] or None.
-pub(crate) fn real_pair_or_none(obj: &Bound<'_, PyAny>) -> PyResult<Option<(f64, f64)>> {
-    if obj.is_none() { Ok(None) } else { real_pair(obj).map(Some) }
-}
-
 /// A sequence of real numbers.
 pub(crate) fn reals(obj: &Bound<'_, PyAny>) -> PyResult<Vec<f64>> {
     let items: Vec<Bound<'_, PyAny>> = obj.extract()?;
@@ -236,11 +225,6 @@ pub(crate) fn count_or_none(obj: &Bound<'_, PyAny>) -> PyResult<Option<usize>> {
     if obj.is_none() { Ok(None) } else { count(obj).map(Some) }
 }
 
-/// [`count32`] or None.
-pub(crate) fn count32_or_none(obj: &Bound<'_, PyAny>) -> PyResult<Option<u32>> {
-    if obj.is_none() { Ok(None) } else { count32(obj).map(Some) }
-}
-
 /// A sequence of [`count`]s, e.g. layer sizes.
 pub(crate) fn counts(obj: &Bound<'_, PyAny>) -> PyResult<Vec<usize>> {
     if obj.is_instance_of::<pyo3::types::PyString>() {
@@ -278,4 +262,43 @@ pub(crate) fn replaced<'py>(
         kwargs.set_item(key, value)?;
     }
     obj.get_type().call((), Some(&kwargs))
+}
+
+/// How a value of a settings or report field is read from Python, one conversion per type, so
+/// that a declaration of [`py_settings!`] or [`py_report!`] names only the type: floats by
+/// [`real`], counts by [`count`] and its kin (a `BadInputError` naming the range), `None` for an
+/// `Option`, and the classes by extraction.
+pub(crate) trait FromPy: Sized {
+    fn from_py(obj: &Bound<'_, PyAny>) -> PyResult<Self>;
+}
+
+/// [`FromPy`] as a function, for `#[pyo3(from_py_with = arg::<T>)]`.
+pub(crate) fn arg<T: FromPy>(obj: &Bound<'_, PyAny>) -> PyResult<T> {
+    T::from_py(obj)
+}
+
+macro_rules! from_py_by {
+    ($($t:ty => $f:expr),+ $(,)?) => {
+        $( impl FromPy for $t {
+            fn from_py(obj: &Bound<'_, PyAny>) -> PyResult<Self> {
+                $f(obj)
+            }
+        } )+
+    };
+}
+
+from_py_by!(f64 => real, usize => count, u32 => count32, u64 => seed, Vec<f64> => reals,
+    bool => |obj: &Bound<'_, PyAny>| obj.extract::<bool>());
+
+impl<T: FromPy> FromPy for Option<T> {
+    fn from_py(obj: &Bound<'_, PyAny>) -> PyResult<Self> {
+        if obj.is_none() { Ok(None) } else { T::from_py(obj).map(Some) }
+    }
+}
+
+impl<A: FromPy, B: FromPy> FromPy for (A, B) {
+    fn from_py(obj: &Bound<'_, PyAny>) -> PyResult<Self> {
+        let (a, b): (Bound<'_, PyAny>, Bound<'_, PyAny>) = obj.extract()?;
+        Ok((A::from_py(&a)?, B::from_py(&b)?))
+    }
 }

@@ -9,6 +9,8 @@
 
 #[macro_use]
 mod mirror;
+#[macro_use]
+mod value;
 
 mod adapt;
 mod compiled;

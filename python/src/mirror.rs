@@ -45,6 +45,12 @@ macro_rules! mirror_enum {
             $( $(#[$member_meta])* $member, )+
         }
 
+        impl crate::convert::FromPy for $py {
+            fn from_py(obj: &Bound<'_, PyAny>) -> PyResult<Self> {
+                obj.extract::<Self>().map_err(Into::into)
+            }
+        }
+
         impl $py {
             /// The member's name, as Python spells it (for reprs).
             #[allow(dead_code)]

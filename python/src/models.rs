@@ -9,7 +9,7 @@ use metampc::dynamics::{
 };
 use numpy::PyArray1;
 use pyo3::prelude::*;
-use pyo3::types::{PyDict, PyTuple};
+use pyo3::types::PyTuple;
 
 use crate::convert::{finite, matrix, to_matrix, to_vector, vector};
 use crate::errors::{bad_input, config_error, detach_interruptible, dynamics_error};
@@ -201,191 +201,95 @@ macro_rules! either {
 
 metampc::dynamics::forward_dynamics!(impl[] for SolverModel, either);
 
-/// Physical parameters of the cart-pole, for `Dynamics.cartpole` and the cart-pole plants.
-/// Unset arguments take the paper's true system; `CartPoleParams.nominal()` is the paper's
-/// nominal model (every parameter times 0.66). A value: read-only fields, `replace(**changes)`.
-///
-/// Arguments:
-///     cart_mass: Cart mass (kg), > 0. Default 1.0.
-///     pole_mass: Pole mass (kg), > 0. Default 0.1.
-///     half_length: Distance from the pivot to the pole's centre of mass (m), > 0. Default 0.5.
-///     gravity: Gravitational acceleration (m/s^2), >= 0. Default 9.81.
-///
-/// Raises:
-///     ConfigurationError: If a parameter is out of its range or not finite.
-#[pyclass(module = "metampc._metampc", name = "CartPoleParams", frozen, from_py_object)]
-#[derive(Clone, Copy)]
-pub struct PyCartPoleParams {
-    pub(crate) inner: CartPoleParams,
-}
-
-#[pymethods]
-impl PyCartPoleParams {
-    #[new]
-    #[pyo3(signature = (*, cart_mass = None, pole_mass = None, half_length = None, gravity = None))]
-    fn new(
-        #[pyo3(from_py_with = crate::convert::real_or_none)] cart_mass: Option<f64>,
-        #[pyo3(from_py_with = crate::convert::real_or_none)] pole_mass: Option<f64>,
-        #[pyo3(from_py_with = crate::convert::real_or_none)] half_length: Option<f64>,
-        #[pyo3(from_py_with = crate::convert::real_or_none)] gravity: Option<f64>,
-    ) -> PyResult<Self> {
-        let d = CartPoleParams::default();
-        let inner = CartPoleParams {
-            cart_mass: cart_mass.unwrap_or(d.cart_mass),
-            pole_mass: pole_mass.unwrap_or(d.pole_mass),
-            half_length: half_length.unwrap_or(d.half_length),
-            gravity: gravity.unwrap_or(d.gravity),
-        };
-        inner.validate().map_err(dynamics_error)?;
-        Ok(Self { inner })
-    }
-    /// The paper's nominal cart-pole: every parameter of the true system times 0.66.
-    #[staticmethod]
-    fn nominal() -> Self {
-        Self { inner: CartPoleParams::nominal() }
-    }
-    /// Cart mass (kg).
-    #[getter]
-    fn cart_mass(&self) -> f64 {
-        self.inner.cart_mass
-    }
-    /// Pole mass (kg).
-    #[getter]
-    fn pole_mass(&self) -> f64 {
-        self.inner.pole_mass
-    }
-    /// Distance from the pivot to the pole's centre of mass (m).
-    #[getter]
-    fn half_length(&self) -> f64 {
-        self.inner.half_length
-    }
-    /// Gravitational acceleration (m/s^2).
-    #[getter]
-    fn gravity(&self) -> f64 {
-        self.inner.gravity
-    }
-    /// A copy with the fields named in `changes` replaced, checked as the constructor checks.
+py_settings! {
+    /// Physical parameters of the cart-pole, for `Dynamics.cartpole` and the cart-pole plants.
+    /// Unset arguments take the paper's true system; `CartPoleParams.nominal()` is the paper's
+    /// nominal model (every parameter times 0.66). A value: read-only fields, `replace(**changes)`.
     ///
     /// Arguments:
-    ///     changes: New values by field name, as the constructor's keyword arguments take them.
+    ///     cart_mass: Cart mass (kg), > 0. Default 1.0.
+    ///     pole_mass: Pole mass (kg), > 0. Default 0.1.
+    ///     half_length: Distance from the pivot to the pole's centre of mass (m), > 0. Default 0.5.
+    ///     gravity: Gravitational acceleration (m/s^2), >= 0. Default 9.81.
     ///
     /// Raises:
-    ///     TypeError: If a name is not a field.
-    ///     ConfigurationError: If a new value is out of its range.
-    #[pyo3(signature = (**changes))]
-    fn replace<'py>(slf: &Bound<'py, Self>, changes: Option<&Bound<'py, PyDict>>) -> PyResult<Bound<'py, PyAny>> {
-        crate::convert::replaced(slf.as_any(), &["cart_mass", "pole_mass", "half_length", "gravity"], changes)
-    }
-    fn __repr__(&self) -> String {
-        let p = &self.inner;
-        format!(
-            "CartPoleParams(cart_mass={}, pole_mass={}, half_length={}, gravity={})",
-            p.cart_mass, p.pole_mass, p.half_length, p.gravity
-        )
-    }
-}
-
-/// Physical parameters of the planar quadrotor, for `Dynamics.quadrotor` and the quadrotor
-/// plants. Unset arguments take the paper's true system (a Crazyflie);
-/// `QuadrotorParams.nominal()` is the paper's nominal model (mass times 0.66, inertia times
-/// 0.8). A value: read-only fields, `replace(**changes)`.
-///
-/// Arguments:
-///     mass: Mass (kg), > 0. Default 0.027.
-///     inertia: Pitch moment of inertia (kg m^2), > 0. Default 1.4e-5.
-///     arm_length: Rotor-to-rotor distance (m), > 0; each thrust acts at `arm_length / sqrt(2)`.
-///         Default 0.0397.
-///     gravity: Gravitational acceleration (m/s^2). Default 9.81.
-///     thrust_min: Lower thrust bound per rotor (N). Default 0.05632.
-///     thrust_max: Upper thrust bound per rotor (N), >= `thrust_min`. Default 0.29668.
-///
-/// Raises:
-///     ConfigurationError: If a parameter is out of its range or not finite.
-#[pyclass(module = "metampc._metampc", name = "QuadrotorParams", frozen, from_py_object)]
-#[derive(Clone, Copy)]
-pub struct PyQuadrotorParams {
-    pub(crate) inner: QuadrotorParams,
-}
-
-#[pymethods]
-impl PyQuadrotorParams {
-    #[new]
-    #[pyo3(signature = (*, mass = None, inertia = None, arm_length = None, gravity = None, thrust_min = None,
-        thrust_max = None))]
-    fn new(
-        #[pyo3(from_py_with = crate::convert::real_or_none)] mass: Option<f64>,
-        #[pyo3(from_py_with = crate::convert::real_or_none)] inertia: Option<f64>,
-        #[pyo3(from_py_with = crate::convert::real_or_none)] arm_length: Option<f64>,
-        #[pyo3(from_py_with = crate::convert::real_or_none)] gravity: Option<f64>,
-        #[pyo3(from_py_with = crate::convert::real_or_none)] thrust_min: Option<f64>,
-        #[pyo3(from_py_with = crate::convert::real_or_none)] thrust_max: Option<f64>,
-    ) -> PyResult<Self> {
-        let d = QuadrotorParams::default();
-        let inner = QuadrotorParams {
-            mass: mass.unwrap_or(d.mass),
-            inertia: inertia.unwrap_or(d.inertia),
-            arm_length: arm_length.unwrap_or(d.arm_length),
-            gravity: gravity.unwrap_or(d.gravity),
-            thrust_min: thrust_min.unwrap_or(d.thrust_min),
-            thrust_max: thrust_max.unwrap_or(d.thrust_max),
+    ///     ConfigurationError: If a parameter is out of its range or not finite.
+    #[derive(Copy)]
+    "CartPoleParams": PyCartPoleParams(CartPoleParams) {
+        default: CartPoleParams::default(),
+        validate: |s: &CartPoleParams| s.validate().map_err(dynamics_error),
+        fields {
+            /// Cart mass (kg).
+            cart_mass: f64,
+            /// Pole mass (kg).
+            pole_mass: f64,
+            /// Distance from the pivot to the pole's centre of mass (m).
+            half_length: f64,
+            /// Gravitational acceleration (m/s^2).
+            gravity: f64,
+        }
+        repr(s) {
+            let p = &s.inner;
+            format!(
+                "CartPoleParams(cart_mass={}, pole_mass={}, half_length={}, gravity={})",
+                p.cart_mass, p.pole_mass, p.half_length, p.gravity
+            )
         };
-        inner.validate().map_err(dynamics_error)?;
-        Ok(Self { inner })
+        /// The paper's nominal cart-pole: every parameter of the true system times 0.66.
+        #[staticmethod]
+        fn nominal() -> Self {
+            Self { inner: CartPoleParams::nominal() }
+        }
     }
-    /// The paper's nominal quadrotor: mass times 0.66, inertia times 0.8.
-    #[staticmethod]
-    fn nominal() -> Self {
-        Self { inner: QuadrotorParams::nominal() }
-    }
-    /// Mass (kg).
-    #[getter]
-    fn mass(&self) -> f64 {
-        self.inner.mass
-    }
-    /// Pitch moment of inertia (kg m^2).
-    #[getter]
-    fn inertia(&self) -> f64 {
-        self.inner.inertia
-    }
-    /// Rotor-to-rotor distance (m).
-    #[getter]
-    fn arm_length(&self) -> f64 {
-        self.inner.arm_length
-    }
-    /// Gravitational acceleration (m/s^2).
-    #[getter]
-    fn gravity(&self) -> f64 {
-        self.inner.gravity
-    }
-    /// Lower thrust bound per rotor (N).
-    #[getter]
-    fn thrust_min(&self) -> f64 {
-        self.inner.thrust_min
-    }
-    /// Upper thrust bound per rotor (N).
-    #[getter]
-    fn thrust_max(&self) -> f64 {
-        self.inner.thrust_max
-    }
-    /// A copy with the fields named in `changes` replaced, checked as the constructor checks.
+}
+
+py_settings! {
+    /// Physical parameters of the planar quadrotor, for `Dynamics.quadrotor` and the quadrotor
+    /// plants. Unset arguments take the paper's true system (a Crazyflie);
+    /// `QuadrotorParams.nominal()` is the paper's nominal model (mass times 0.66, inertia times
+    /// 0.8). A value: read-only fields, `replace(**changes)`.
     ///
     /// Arguments:
-    ///     changes: New values by field name, as the constructor's keyword arguments take them.
+    ///     mass: Mass (kg), > 0. Default 0.027.
+    ///     inertia: Pitch moment of inertia (kg m^2), > 0. Default 1.4e-5.
+    ///     arm_length: Rotor-to-rotor distance (m), > 0; each thrust acts at `arm_length / sqrt(2)`.
+    ///         Default 0.0397.
+    ///     gravity: Gravitational acceleration (m/s^2). Default 9.81.
+    ///     thrust_min: Lower thrust bound per rotor (N). Default 0.05632.
+    ///     thrust_max: Upper thrust bound per rotor (N), >= `thrust_min`. Default 0.29668.
     ///
     /// Raises:
-    ///     TypeError: If a name is not a field.
-    ///     ConfigurationError: If a new value is out of its range.
-    #[pyo3(signature = (**changes))]
-    fn replace<'py>(slf: &Bound<'py, Self>, changes: Option<&Bound<'py, PyDict>>) -> PyResult<Bound<'py, PyAny>> {
-        let fields = ["mass", "inertia", "arm_length", "gravity", "thrust_min", "thrust_max"];
-        crate::convert::replaced(slf.as_any(), &fields, changes)
-    }
-    fn __repr__(&self) -> String {
-        let p = &self.inner;
-        format!(
-            "QuadrotorParams(mass={}, inertia={:e}, arm_length={}, gravity={}, thrust_min={}, thrust_max={})",
-            p.mass, p.inertia, p.arm_length, p.gravity, p.thrust_min, p.thrust_max
-        )
+    ///     ConfigurationError: If a parameter is out of its range or not finite.
+    #[derive(Copy)]
+    "QuadrotorParams": PyQuadrotorParams(QuadrotorParams) {
+        default: QuadrotorParams::default(),
+        validate: |s: &QuadrotorParams| s.validate().map_err(dynamics_error),
+        fields {
+            /// Mass (kg).
+            mass: f64,
+            /// Pitch moment of inertia (kg m^2).
+            inertia: f64,
+            /// Rotor-to-rotor distance (m).
+            arm_length: f64,
+            /// Gravitational acceleration (m/s^2).
+            gravity: f64,
+            /// Lower thrust bound per rotor (N).
+            thrust_min: f64,
+            /// Upper thrust bound per rotor (N).
+            thrust_max: f64,
+        }
+        repr(s) {
+            let p = &s.inner;
+            format!(
+                "QuadrotorParams(mass={}, inertia={:e}, arm_length={}, gravity={}, thrust_min={}, thrust_max={})",
+                p.mass, p.inertia, p.arm_length, p.gravity, p.thrust_min, p.thrust_max
+            )
+        };
+        /// The paper's nominal quadrotor: mass times 0.66, inertia times 0.8.
+        #[staticmethod]
+        fn nominal() -> Self {
+            Self { inner: QuadrotorParams::nominal() }
+        }
     }
 }
 

@@ -85,6 +85,24 @@ pub struct PyLoss {
     pub(crate) inner: Loss,
 }
 
+impl From<Loss> for PyLoss {
+    fn from(inner: Loss) -> Self {
+        Self { inner }
+    }
+}
+
+impl From<PyLoss> for Loss {
+    fn from(value: PyLoss) -> Self {
+        value.inner
+    }
+}
+
+impl crate::convert::FromPy for PyLoss {
+    fn from_py(obj: &Bound<'_, PyAny>) -> PyResult<Self> {
+        loss_arg(obj).map(Self::from)
+    }
+}
+
 #[pymethods]
 impl PyLoss {
     /// Mean squared error.
@@ -560,7 +578,7 @@ impl PyMlp {
                         .map_err(nn_error)
                 }
             })?;
-            Ok(FitReport { loss_before: report.loss_before, loss_after: report.loss_after, steps: report.steps })
+            Ok(report.into())
         })()
     }
 
@@ -698,7 +716,7 @@ impl PyAdam {
     #[pyo3(signature = (lr = 1e-3, betas = (0.9, 0.999), eps = 1e-8, weight_decay = 0.0, decoupled_weight_decay = false))]
     fn new(
         #[pyo3(from_py_with = crate::convert::real)] lr: f64,
-        #[pyo3(from_py_with = crate::convert::real_pair)] betas: (f64, f64),
+        #[pyo3(from_py_with = crate::convert::arg::<(f64, f64)>)] betas: (f64, f64),
         #[pyo3(from_py_with = crate::convert::real)] eps: f64,
         #[pyo3(from_py_with = crate::convert::real)] weight_decay: f64,
         decoupled_weight_decay: bool,
@@ -870,86 +888,37 @@ impl PySgd {
     }
 }
 
-/// What `Mlp.fit` did.
-#[pyclass(module = "metampc._metampc", name = "FitReport", frozen, get_all)]
-#[derive(Clone, Copy)]
-pub struct FitReport {
-    /// Loss before the first step.
-    pub loss_before: f64,
-    /// Loss after the last step.
-    pub loss_after: f64,
-    /// Steps taken.
-    pub steps: usize,
+py_report! {
+    /// What `Mlp.fit` did.
+    "FitReport": FitReport from nn::FitReport {
+        /// Loss before the first step.
+        loss_before: f64,
+        /// Loss after the last step.
+        loss_after: f64,
+        /// Steps taken.
+        steps: usize,
+    }
+    repr(s) format!("FitReport(loss_before={:.6e}, loss_after={:.6e}, steps={})", s.loss_before, s.loss_after, s.steps);
 }
 
-#[pymethods]
-impl FitReport {
-    /// Rebuilds a pickled or copied report from its fields, in their order (see
-    /// `metampc._pickle`).
-    #[staticmethod]
-    fn _restore(
-        #[pyo3(from_py_with = crate::convert::real)] loss_before: f64,
-        #[pyo3(from_py_with = crate::convert::real)] loss_after: f64,
-        #[pyo3(from_py_with = crate::convert::count)] steps: usize,
-    ) -> Self {
-        Self { loss_before, loss_after, steps }
+py_report! {
+    /// What one MAML meta-step did.
+    "MetaStepReport": MetaStepReport from nn::MetaStepReport {
+        /// Meta-iterations done, this one included.
+        iteration: u64,
+        /// Mean query loss after adaptation (the meta-objective before the step).
+        query_loss: f64,
+        /// Mean support loss before adaptation.
+        support_loss: f64,
+        /// Norm of the meta-gradient.
+        grad_norm: f64,
+        /// Tasks in the meta-batch.
+        tasks: usize,
     }
-    fn __repr__(&self) -> String {
-        format!(
-            "FitReport(loss_before={:.6e}, loss_after={:.6e}, steps={})",
-            self.loss_before, self.loss_after, self.steps
-        )
-    }
-}
-
-/// What one MAML meta-step did.
-#[pyclass(module = "metampc._metampc", name = "MetaStepReport", frozen, get_all)]
-#[derive(Clone, Copy)]
-pub struct MetaStepReport {
-    /// Meta-iterations done, this one included.
-    pub iteration: u64,
-    /// Mean query loss after adaptation (the meta-objective before the step).
-    pub query_loss: f64,
-    /// Mean support loss before adaptation.
-    pub support_loss: f64,
-    /// Norm of the meta-gradient.
-    pub grad_norm: f64,
-    /// Tasks in the meta-batch.
-    pub tasks: usize,
-}
-
-#[pymethods]
-impl MetaStepReport {
-    /// Rebuilds a pickled or copied report from its fields, in their order (see
-    /// `metampc._pickle`).
-    #[staticmethod]
-    fn _restore(
-        #[pyo3(from_py_with = crate::convert::seed)] iteration: u64,
-        #[pyo3(from_py_with = crate::convert::real)] query_loss: f64,
-        #[pyo3(from_py_with = crate::convert::real)] support_loss: f64,
-        #[pyo3(from_py_with = crate::convert::real)] grad_norm: f64,
-        #[pyo3(from_py_with = crate::convert::count)] tasks: usize,
-    ) -> Self {
-        Self { iteration, query_loss, support_loss, grad_norm, tasks }
-    }
-    fn __repr__(&self) -> String {
-        format!(
-            "MetaStepReport(iteration={}, query_loss={:.6e}, support_loss={:.6e}, grad_norm={:.3e}, tasks={})",
-            self.iteration, self.query_loss, self.support_loss, self.grad_norm, self.tasks
-        )
-    }
-}
-
-impl From<nn::MetaStepReport> for MetaStepReport {
-    fn from(r: nn::MetaStepReport) -> Self {
-        Self {
-            iteration: r.iteration,
-            query_loss: r.query_loss,
-            support_loss: r.support_loss,
-            grad_norm: r.grad_norm,
-            tasks: r.tasks,
-        }
-    }
+    repr(s) format!(
+        "MetaStepReport(iteration={}, query_loss={:.6e}, support_loss={:.6e}, grad_norm={:.3e}, tasks={})",
+        s.iteration, s.query_loss, s.support_loss, s.grad_norm, s.tasks
+    );
 }
 
 /// Model-agnostic meta-learning (Finn et al. 2017) with an Adam outer loop, exact second order by

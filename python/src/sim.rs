@@ -20,97 +20,52 @@ use crate::errors::detach;
 use crate::errors::{bad_input, sim_error};
 use crate::models::{PyCartPoleParams, PyDynamics, PyQuadrotorParams};
 
-/// Timing, noise and episode limits of a plant. Checked when a plant is built with them. A
-/// value, as every settings class: its fields are read-only, and `replace(**changes)` returns a
-/// copy with some of them changed.
-///
-/// Arguments:
-///     control_rate: Control steps per second (Hz), > 0. Default 50.
-///     substeps: Physics steps per control period, >= 1 (physics at `control_rate * substeps`
-///         Hz). Default 5 (250 Hz).
-///     noise_std: Standard deviation of the Gaussian measurement noise per state component, in
-///         the state's units, >= 0. Default none.
-///     noise_seed: Seed of the measurement noise. Default 0.
-///     state_lower: Lower corner of the episode box; leaving it ends the episode
-///         (`OUT_OF_BOUNDS`). Default none.
-///     state_upper: Upper corner of the episode box, given with `state_lower`. Default none.
-///
-/// Raises:
-///     TypeError: If an argument has the wrong type.
-#[pyclass(module = "metampc._metampc", name = "PlantSettings", frozen, get_all, from_py_object)]
-#[derive(Clone)]
-pub struct PyPlantSettings {
-    /// Control rate in Hz.
-    pub control_rate: f64,
-    /// Physics steps per control period.
-    pub substeps: usize,
-    /// Measurement noise standard deviation per state component (empty: none).
-    pub noise_std: Vec<f64>,
-    /// Seed of the measurement noise.
-    pub noise_seed: u64,
-    /// Lower corner of the episode box (empty: none).
-    pub state_lower: Vec<f64>,
-    /// Upper corner of the episode box.
-    pub state_upper: Vec<f64>,
-}
-
-impl PyPlantSettings {
-    fn to_rust(&self) -> PlantSettings {
-        PlantSettings {
-            control_rate: self.control_rate,
-            substeps: self.substeps,
-            noise_std: self.noise_std.clone(),
-            noise_seed: self.noise_seed,
-            state_lower: self.state_lower.clone(),
-            state_upper: self.state_upper.clone(),
-        }
-    }
-}
-
-#[pymethods]
-impl PyPlantSettings {
-    #[new]
-    #[pyo3(signature = (*, control_rate = 50.0, substeps = 5, noise_std = None, noise_seed = 0, state_lower = None, state_upper = None))]
-    fn new(
-        #[pyo3(from_py_with = crate::convert::real)] control_rate: f64,
-        #[pyo3(from_py_with = crate::convert::count)] substeps: usize,
-        #[pyo3(from_py_with = crate::convert::reals_or_none)] noise_std: Option<Vec<f64>>,
-        #[pyo3(from_py_with = crate::convert::seed)] noise_seed: u64,
-        #[pyo3(from_py_with = crate::convert::reals_or_none)] state_lower: Option<Vec<f64>>,
-        #[pyo3(from_py_with = crate::convert::reals_or_none)] state_upper: Option<Vec<f64>>,
-    ) -> Self {
-        Self {
-            control_rate,
-            substeps,
-            noise_std: noise_std.unwrap_or_default(),
-            noise_seed,
-            state_lower: state_lower.unwrap_or_default(),
-            state_upper: state_upper.unwrap_or_default(),
-        }
-    }
-    /// A copy with the fields named in `changes` replaced, converted as the constructor
-    /// converts (a complex or non-numeric value is a TypeError).
+py_settings! {
+    /// Timing, noise and episode limits of a plant. Checked when a plant is built with them. A
+    /// value, as every settings class: its fields are read-only, and `replace(**changes)` returns a
+    /// copy with some of them changed.
     ///
     /// Arguments:
-    ///     changes: New values by field name, as the constructor's keyword arguments take them.
+    ///     control_rate: Control steps per second (Hz), > 0. Default 50.
+    ///     substeps: Physics steps per control period, >= 1 (physics at `control_rate * substeps`
+    ///         Hz). Default 5 (250 Hz).
+    ///     noise_std: Standard deviation of the Gaussian measurement noise per state component, in
+    ///         the state's units, >= 0. Default none.
+    ///     noise_seed: Seed of the measurement noise. Default 0.
+    ///     state_lower: Lower corner of the episode box; leaving it ends the episode
+    ///         (`OUT_OF_BOUNDS`). Default none.
+    ///     state_upper: Upper corner of the episode box, given with `state_lower`. Default none.
     ///
     /// Raises:
-    ///     TypeError: If a name is not a field, or a value has the wrong type.
-    #[pyo3(signature = (**changes))]
-    fn replace<'py>(slf: &Bound<'py, Self>, changes: Option<&Bound<'py, PyDict>>) -> PyResult<Bound<'py, PyAny>> {
-        let fields = ["control_rate", "substeps", "noise_std", "noise_seed", "state_lower", "state_upper"];
-        crate::convert::replaced(slf.as_any(), &fields, changes)
-    }
-    /// Control period in seconds.
-    #[getter]
-    fn control_period(&self) -> f64 {
-        1.0 / self.control_rate
-    }
-    fn __repr__(&self) -> String {
-        format!(
-            "PlantSettings(control_rate={}, substeps={}, noise_std={:?}, noise_seed={})",
-            self.control_rate, self.substeps, self.noise_std, self.noise_seed
-        )
+    ///     TypeError: If an argument has the wrong type.
+    "PlantSettings": PyPlantSettings(PlantSettings) {
+        default: PlantSettings::default(),
+        fields {
+            /// Control rate in Hz.
+            control_rate: f64,
+            /// Physics steps per control period.
+            substeps: usize,
+            /// Measurement noise standard deviation per state component (empty: none).
+            noise_std: Vec<f64>,
+            /// Seed of the measurement noise.
+            noise_seed: u64,
+            /// Lower corner of the episode box (empty: none).
+            state_lower: Vec<f64>,
+            /// Upper corner of the episode box.
+            state_upper: Vec<f64>,
+        }
+        repr(s) {
+            let p = &s.inner;
+            format!(
+                "PlantSettings(control_rate={}, substeps={}, noise_std={:?}, noise_seed={})",
+                p.control_rate, p.substeps, p.noise_std, p.noise_seed
+            )
+        };
+        /// Control period in seconds.
+        #[getter]
+        fn control_period(&self) -> f64 {
+            1.0 / self.inner.control_rate
+        }
     }
 }
 
@@ -131,45 +86,28 @@ mirror_enum! {
     }
 }
 
-/// What one plant step did.
-#[pyclass(module = "metampc._metampc", name = "StepOutcome", frozen, get_all, from_py_object)]
-#[derive(Clone, Copy)]
-pub struct PyStepOutcome {
-    /// Whether the input was saturated to the actuator limits.
-    pub saturated: bool,
-    /// The episode's status after the step.
-    pub status: PyEpisodeStatus,
-    /// The offending state component, if the episode ended.
-    pub component: Option<usize>,
-    /// Its value, if it left the box.
-    pub value: Option<f64>,
-}
-
-#[pymethods]
-impl PyStepOutcome {
-    /// Rebuilds a pickled or copied report from its fields, in their order (see
-    /// `metampc._pickle`).
-    #[staticmethod]
-    fn _restore(
+py_report! {
+    /// What one plant step did.
+    "StepOutcome": PyStepOutcome {
+        /// Whether the input was saturated to the actuator limits.
         saturated: bool,
+        /// The episode's status after the step.
         status: PyEpisodeStatus,
-        #[pyo3(from_py_with = crate::convert::count_or_none)] component: Option<usize>,
-        #[pyo3(from_py_with = crate::convert::real_or_none)] value: Option<f64>,
-    ) -> Self {
-        Self { saturated, status, component, value }
+        /// The offending state component, if the episode ended.
+        component: Option<usize>,
+        /// Its value, if it left the box.
+        value: Option<f64>,
     }
+    repr(s) format!(
+        "StepOutcome(saturated={}, status={}, component={})",
+        py_bool(s.saturated),
+        s.status.name(),
+        py_opt(s.component)
+    );
     /// Whether the episode goes on.
     #[getter]
     fn running(&self) -> bool {
         self.status == PyEpisodeStatus::RUNNING
-    }
-    fn __repr__(&self) -> String {
-        let status = self.status.name();
-        format!(
-            "StepOutcome(saturated={}, status={status}, component={})",
-            py_bool(self.saturated),
-            py_opt(self.component)
-        )
     }
 }
 
@@ -209,7 +147,7 @@ impl PyPlant {
 }
 
 fn settings_or_default(settings: Option<PyPlantSettings>) -> PlantSettings {
-    settings.map(|s| s.to_rust()).unwrap_or_default()
+    settings.map(Into::into).unwrap_or_default()
 }
 
 #[pymethods]
@@ -428,17 +366,7 @@ impl PyPlant {
     fn settings(slf: &Bound<'_, Self>) -> PyResult<PyPlantSettings> {
         let mut guard = crate::errors::exclusive(slf)?;
         let this = &mut *guard;
-        Ok((|| -> PyPlantSettings {
-            let s = this.plant().settings().clone();
-            PyPlantSettings {
-                control_rate: s.control_rate,
-                substeps: s.substeps,
-                noise_std: s.noise_std,
-                noise_seed: s.noise_seed,
-                state_lower: s.state_lower,
-                state_upper: s.state_upper,
-            }
-        })())
+        Ok((|| -> PyPlantSettings { this.plant().settings().clone().into() })())
     }
     /// Starts an episode: the plant in state `x0` at time zero, status `RUNNING` (unless `x0` is
     /// already outside the episode box).

@@ -143,119 +143,65 @@ mirror_enum! {
     }
 }
 
-/// Wall-clock times of one control step, in microseconds.
-#[pyclass(module = "metampc._metampc", name = "Timings", frozen, get_all, from_py_object)]
-#[derive(Clone, Copy)]
-pub struct PyTimings {
-    /// RK4 with sensitivities along the horizon.
-    pub linearization_us: f64,
-    /// Condensing or filling the QP blocks.
-    pub qp_build_us: f64,
-    /// Initial-state terms and the QP solve.
-    pub qp_us: f64,
-    /// `prepare()` plus `feedback()`.
-    pub total_us: f64,
-}
-
-#[pymethods]
-impl PyTimings {
-    /// Rebuilds a pickled or copied report from its fields, in their order (see
-    /// `metampc._pickle`).
-    #[staticmethod]
-    fn _restore(
-        #[pyo3(from_py_with = crate::convert::real)] linearization_us: f64,
-        #[pyo3(from_py_with = crate::convert::real)] qp_build_us: f64,
-        #[pyo3(from_py_with = crate::convert::real)] qp_us: f64,
-        #[pyo3(from_py_with = crate::convert::real)] total_us: f64,
-    ) -> Self {
-        Self { linearization_us, qp_build_us, qp_us, total_us }
+py_report! {
+    /// Wall-clock times of one control step, in microseconds.
+    "Timings": PyTimings from mpc::Timings {
+        /// RK4 with sensitivities along the horizon.
+        linearization_us: f64,
+        /// Condensing or filling the QP blocks.
+        qp_build_us: f64,
+        /// Initial-state terms and the QP solve.
+        qp_us: f64,
+        /// `prepare()` plus `feedback()`.
+        total_us: f64,
     }
-    fn __repr__(&self) -> String {
-        format!(
-            "Timings(linearization_us={:.1}, qp_build_us={:.1}, qp_us={:.1}, total_us={:.1})",
-            self.linearization_us, self.qp_build_us, self.qp_us, self.total_us
-        )
-    }
+    repr(s) format!(
+        "Timings(linearization_us={:.1}, qp_build_us={:.1}, qp_us={:.1}, total_us={:.1})",
+        s.linearization_us, s.qp_build_us, s.qp_us, s.total_us
+    );
 }
 
-/// What a control step did.
-#[pyclass(module = "metampc._metampc", name = "StepReport", frozen, get_all, from_py_object)]
-#[derive(Clone, Copy)]
-pub struct PyStepReport {
-    /// Outcome class.
-    pub status: PySolverStatus,
-    /// Why the QP failed, for a fallback; the limit that stopped it, for an acceptable step.
-    pub failure: Option<PyQpFailure>,
-    /// Why the structured (Riccati) path handed the QP to Clarabel, if it did.
-    pub structured_failure: Option<PyQpFailure>,
-    /// The QP form that gave the step.
-    pub qp_form: PyQpForm,
-    /// Primal infeasibility of the QP iterate the step took, relative, as the backend that
-    /// solved it (`qp_form`) measures it; None for a fallback.
-    pub primal_residual: Option<f64>,
-    /// Dual infeasibility (stationarity) of that iterate, relative; None for a fallback.
-    pub dual_residual: Option<f64>,
-    /// Its complementarity: the Riccati path's mean `s lambda` over the cost's scale, or
-    /// Clarabel's duality gap (the smaller of its absolute and relative measures); None for a
-    /// fallback.
-    pub duality_gap: Option<f64>,
-    /// Interior-point iterations.
-    pub qp_iterations: u32,
-    /// Timings.
-    pub timings: PyTimings,
-    /// Cost of the returned plan.
-    pub cost: f64,
-    /// Whether the step ran into `RtiSettings.step_budget`: its linearization or QP was stopped
-    /// at the deadline, or it ended after it.
-    pub out_of_budget: bool,
-}
-
-#[pymethods]
-impl PyStepReport {
-    /// Rebuilds a pickled or copied report from its fields, in their order (see
-    /// `metampc._pickle`).
-    #[staticmethod]
-    #[expect(clippy::too_many_arguments, reason = "the keyword arguments of the Python signature")]
-    fn _restore(
+py_report! {
+    /// What a control step did.
+    "StepReport": PyStepReport {
+        /// Outcome class.
         status: PySolverStatus,
+        /// Why the QP failed, for a fallback; the limit that stopped it, for an acceptable step.
         failure: Option<PyQpFailure>,
+        /// Why the structured (Riccati) path handed the QP to Clarabel, if it did.
         structured_failure: Option<PyQpFailure>,
+        /// The QP form that gave the step.
         qp_form: PyQpForm,
-        #[pyo3(from_py_with = crate::convert::real_or_none)] primal_residual: Option<f64>,
-        #[pyo3(from_py_with = crate::convert::real_or_none)] dual_residual: Option<f64>,
-        #[pyo3(from_py_with = crate::convert::real_or_none)] duality_gap: Option<f64>,
-        #[pyo3(from_py_with = crate::convert::count32)] qp_iterations: u32,
+        /// Primal infeasibility of the QP iterate the step took, relative, as the backend that
+        /// solved it (`qp_form`) measures it; None for a fallback.
+        primal_residual: Option<f64>,
+        /// Dual infeasibility (stationarity) of that iterate, relative; None for a fallback.
+        dual_residual: Option<f64>,
+        /// Its complementarity: the Riccati path's mean `s lambda` over the cost's scale, or
+        /// Clarabel's duality gap (the smaller of its absolute and relative measures); None for a
+        /// fallback.
+        duality_gap: Option<f64>,
+        /// Interior-point iterations.
+        qp_iterations: u32,
+        /// Timings.
         timings: PyTimings,
-        #[pyo3(from_py_with = crate::convert::real)] cost: f64,
+        /// Cost of the returned plan.
+        cost: f64,
+        /// Whether the step ran into `RtiSettings.step_budget`: its linearization or QP was stopped
+        /// at the deadline, or it ended after it.
         out_of_budget: bool,
-    ) -> Self {
-        Self {
-            status,
-            failure,
-            structured_failure,
-            qp_form,
-            primal_residual,
-            dual_residual,
-            duality_gap,
-            qp_iterations,
-            timings,
-            cost,
-            out_of_budget,
-        }
     }
+    repr(s) format!(
+        "StepReport(status={}, qp_iterations={}, cost={:.6e}, total_us={:.1})",
+        s.status.name(),
+        s.qp_iterations,
+        s.cost,
+        s.timings.total_us
+    );
     /// Whether the plan is a fresh QP solution.
     #[getter]
     fn solved(&self) -> bool {
         self.status != PySolverStatus::FALLBACK
-    }
-    pub(crate) fn __repr__(&self) -> String {
-        format!(
-            "StepReport(status={}, qp_iterations={}, cost={:.6e}, total_us={:.1})",
-            self.status.name(),
-            self.qp_iterations,
-            self.cost,
-            self.timings.total_us
-        )
     }
 }
 
@@ -273,7 +219,6 @@ impl From<mpc::StepReport> for PyStepReport {
             ),
             SolverStatus::Fallback(f) => (PySolverStatus::FALLBACK, Some(f.into())),
         };
-        let t = r.timings;
         Self {
             status,
             failure,
@@ -283,58 +228,37 @@ impl From<mpc::StepReport> for PyStepReport {
             dual_residual: r.qp_residuals.map(|q| q.dual),
             duality_gap: r.qp_residuals.map(|q| q.gap),
             qp_iterations: r.qp_iterations,
-            timings: PyTimings {
-                linearization_us: t.linearization_us,
-                qp_build_us: t.qp_build_us,
-                qp_us: t.qp_us,
-                total_us: t.total_us,
-            },
+            timings: r.timings.into(),
             cost: r.cost,
             out_of_budget: r.out_of_budget,
         }
     }
 }
 
-/// What `RtiSolver.solve` did.
-#[pyclass(module = "metampc._metampc", name = "SqpReport", frozen, get_all, from_py_object)]
-#[derive(Clone, Copy)]
-pub struct PySqpReport {
-    /// Why it stopped.
-    pub status: PySqpStatus,
-    /// The QP failure, if that is why.
-    pub failure: Option<PyQpFailure>,
-    /// SQP iterations.
-    pub iterations: usize,
-    /// Interior-point iterations over all QPs.
-    pub qp_iterations: u32,
-    /// Infinity norm of the last step.
-    pub step_norm: f64,
-    /// Cost of the final plan.
-    pub cost: f64,
-}
-
-#[pymethods]
-impl PySqpReport {
-    /// Rebuilds a pickled or copied report from its fields, in their order (see
-    /// `metampc._pickle`).
-    #[staticmethod]
-    fn _restore(
+py_report! {
+    /// What `RtiSolver.solve` did.
+    "SqpReport": PySqpReport {
+        /// Why it stopped.
         status: PySqpStatus,
+        /// The QP failure, if that is why.
         failure: Option<PyQpFailure>,
-        #[pyo3(from_py_with = crate::convert::count)] iterations: usize,
-        #[pyo3(from_py_with = crate::convert::count32)] qp_iterations: u32,
-        #[pyo3(from_py_with = crate::convert::real)] step_norm: f64,
-        #[pyo3(from_py_with = crate::convert::real)] cost: f64,
-    ) -> Self {
-        Self { status, failure, iterations, qp_iterations, step_norm, cost }
+        /// SQP iterations.
+        iterations: usize,
+        /// Interior-point iterations over all QPs.
+        qp_iterations: u32,
+        /// Infinity norm of the last step.
+        step_norm: f64,
+        /// Cost of the final plan.
+        cost: f64,
     }
-    fn __repr__(&self) -> String {
-        let status = self.status.name();
-        format!(
-            "SqpReport(status={status}, iterations={}, qp_iterations={}, step_norm={:.3e}, cost={:.6e})",
-            self.iterations, self.qp_iterations, self.step_norm, self.cost
-        )
-    }
+    repr(s) format!(
+        "SqpReport(status={}, iterations={}, qp_iterations={}, step_norm={:.3e}, cost={:.6e})",
+        s.status.name(),
+        s.iterations,
+        s.qp_iterations,
+        s.step_norm,
+        s.cost
+    );
 }
 
 impl From<mpc::SqpReport> for PySqpReport {
