@@ -409,13 +409,11 @@ impl PyAdapter {
         x: &Bound<'_, PyAny>,
         u: &Bound<'_, PyAny>,
     ) -> PyResult<PyAdaptationEvent> {
-        let mut guard = crate::errors::exclusive(slf)?;
-        let this = &mut *guard;
-        (|| -> PyResult<PyAdaptationEvent> {
+        crate::errors::with_mut(slf, |this| -> PyResult<PyAdaptationEvent> {
             let (xv, uv) = (vector(x, "x", Some(this.n))?, vector(u, "u", Some(this.m))?);
             let adapter = this.adapter();
             Ok(detach(py, || adapter.observe(&xv, &uv))?.map_err(adapt_error)?.into())
-        })()
+        })
     }
     /// Runs (inline) or starts (background) an update on the newest samples now, whatever the
     /// schedule; does nothing until `batch_size` samples exist or while the worker is busy.
@@ -423,12 +421,10 @@ impl PyAdapter {
     /// Returns:
     ///     An `AdaptationEvent`.
     fn update_now(slf: &Bound<'_, Self>, py: Python<'_>) -> PyResult<PyAdaptationEvent> {
-        let mut guard = crate::errors::exclusive(slf)?;
-        let this = &mut *guard;
-        (|| -> PyResult<PyAdaptationEvent> {
+        crate::errors::with_mut(slf, |this| -> PyResult<PyAdaptationEvent> {
             let adapter = this.adapter();
             Ok(detach(py, || adapter.update_now())?.into())
-        })()
+        })
     }
     /// Collects finished background work without waiting (inline updates have nothing pending).
     ///
@@ -443,49 +439,36 @@ impl PyAdapter {
         slf: &Bound<'_, Self>,
         py: Python<'py>,
     ) -> PyResult<(Option<PyUpdateReport>, Option<Bound<'py, PyArray1<f64>>>)> {
-        let mut guard = crate::errors::exclusive(slf)?;
-        let this = &mut *guard;
-        (|| -> PyResult<(Option<PyUpdateReport>, Option<Bound<'py, PyArray1<f64>>>)> {
+        crate::errors::with_mut(slf, |this| -> PyResult<(Option<PyUpdateReport>, Option<Bound<'py, PyArray1<f64>>>)> {
             let (report, weights) = this.adapter().poll().map_err(adapt_error)?;
             let weights = weights.map(|w| w.to_vec());
             Ok((report.map(Into::into), weights.map(|w| to_vector(py, w))))
-        })()
+        })
     }
     /// Forgets the previous sample, so no label spans two episodes; keeps the weights, optimizer
     /// and buffer.
     fn start_episode(slf: &Bound<'_, Self>) -> PyResult<()> {
-        let mut guard = crate::errors::exclusive(slf)?;
-        let this = &mut *guard;
-        (|| {
-            this.adapter().start_episode();
-        })();
-        Ok(())
+        crate::errors::map_mut(slf, |this| this.adapter().start_episode())
     }
     /// Blocks until a background update has finished (returns at once inline).
     ///
     /// Raises:
     ///     SolverError: If the background worker has died.
     fn wait_idle(slf: &Bound<'_, Self>, py: Python<'_>) -> PyResult<()> {
-        let mut guard = crate::errors::exclusive(slf)?;
-        let this = &mut *guard;
-        (|| -> PyResult<()> {
+        crate::errors::with_mut(slf, |this| -> PyResult<()> {
             let adapter = this.adapter();
             detach(py, || adapter.wait_idle())?.map_err(adapt_error)
-        })()
+        })
     }
     /// Update counts.
     #[getter]
     fn stats(slf: &Bound<'_, Self>) -> PyResult<PyAdapterStats> {
-        let mut guard = crate::errors::exclusive(slf)?;
-        let this = &mut *guard;
-        Ok((|| -> PyAdapterStats { (*this.adapter().stats()).into() })())
+        crate::errors::map_mut(slf, |this| -> PyAdapterStats { (*this.adapter().stats()).into() })
     }
     /// Samples in the buffer.
     #[getter]
     fn buffered_samples(slf: &Bound<'_, Self>) -> PyResult<usize> {
-        let mut guard = crate::errors::exclusive(slf)?;
-        let this = &mut *guard;
-        Ok((|| -> usize { this.adapter().buffer().len() })())
+        crate::errors::map_mut(slf, |this| -> usize { this.adapter().buffer().len() })
     }
     /// The newest samples in the buffer, newest last.
     ///
@@ -502,9 +485,7 @@ impl PyAdapter {
         py: Python<'py>,
         #[pyo3(from_py_with = crate::convert::count)] k: usize,
     ) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyAny>)> {
-        let mut guard = crate::errors::exclusive(slf)?;
-        let this = &mut *guard;
-        (|| -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyAny>)> {
+        crate::errors::with_mut(slf, |this| -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyAny>)> {
             let r = this.adapter().labeler().rows().len();
             let w = this.n + this.m;
             // Never more than the buffer holds, whatever `k` asks for.
@@ -514,21 +495,17 @@ impl PyAdapter {
             x.truncate(got * w);
             y.truncate(got * r);
             Ok((to_matrix(py, x, got, w)?, to_matrix(py, y, got, r)?))
-        })()
+        })
     }
     /// Controller time (s): observed steps times the period.
     #[getter]
     fn time(slf: &Bound<'_, Self>) -> PyResult<f64> {
-        let mut guard = crate::errors::exclusive(slf)?;
-        let this = &mut *guard;
-        Ok((|| -> f64 { this.adapter().time() })())
+        crate::errors::map_mut(slf, |this| -> f64 { this.adapter().time() })
     }
     /// The settings.
     #[getter]
     fn config(slf: &Bound<'_, Self>) -> PyResult<PyAdapterConfig> {
-        let mut guard = crate::errors::exclusive(slf)?;
-        let this = &mut *guard;
-        Ok((|| -> PyAdapterConfig { PyAdapterConfig { inner: *this.adapter().config() } })())
+        crate::errors::map_mut(slf, |this| -> PyAdapterConfig { PyAdapterConfig { inner: *this.adapter().config() } })
     }
 }
 
@@ -653,12 +630,10 @@ impl PyAdaptiveController {
     /// Raises:
     ///     BadInputError: If a shape or dtype is wrong or a value is not finite.
     fn start_episode(slf: &Bound<'_, Self>, x0: &Bound<'_, PyAny>, u_guess: &Bound<'_, PyAny>) -> PyResult<()> {
-        let mut guard = crate::errors::exclusive(slf)?;
-        let this = &mut *guard;
-        (|| -> PyResult<()> {
+        crate::errors::with_mut(slf, |this| -> PyResult<()> {
             let (x, u) = (vector(x0, "x0", Some(this.n))?, vector(u_guess, "u_guess", Some(this.m))?);
             this.controller().start_episode(&x, &u).map_err(adapt_error)
-        })()
+        })
     }
     /// One control step: picks up new weights, solves the MPC from `x`, feeds the adapter. A QP
     /// failure is not an error: the step falls back and `last_report` says so.
@@ -680,9 +655,7 @@ impl PyAdaptiveController {
         x: &Bound<'py, PyAny>,
         out: Option<Bound<'py, PyArray1<f64>>>,
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
-        let mut guard = crate::errors::exclusive(slf)?;
-        let this = &mut *guard;
-        (|| -> PyResult<Bound<'py, PyArray1<f64>>> {
+        crate::errors::with_mut(slf, |this| -> PyResult<Bound<'py, PyArray1<f64>>> {
             let xv = vector(x, "x", Some(this.n))?;
             let array = match out {
                 Some(o) if o.len() == this.m => o,
@@ -702,21 +675,17 @@ impl PyAdaptiveController {
                 learned_failure: report.learned_failure.map(Into::into),
             });
             Ok(array)
-        })()
+        })
     }
     /// Report of the last step.
     #[getter]
     fn last_report(slf: &Bound<'_, Self>) -> PyResult<Option<PyControlReport>> {
-        let guard = crate::errors::shared(slf)?;
-        let this = &*guard;
-        Ok((|| -> Option<PyControlReport> { this.last })())
+        crate::errors::map_ref(slf, |this| -> Option<PyControlReport> { this.last })
     }
     /// The variant.
     #[getter]
     fn variant(slf: &Bound<'_, Self>) -> PyResult<PyVariant> {
-        let mut guard = crate::errors::exclusive(slf)?;
-        let this = &mut *guard;
-        Ok(this.controller().variant().into())
+        crate::errors::with_mut(slf, |this| Ok(this.controller().variant().into()))
     }
     /// Sets the references the cost tracks, used from the next step.
     ///
@@ -732,9 +701,7 @@ impl PyAdaptiveController {
         x_ref: &Bound<'_, PyAny>,
         u_ref: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<()> {
-        let mut guard = crate::errors::exclusive(slf)?;
-        let this = &mut *guard;
-        (|| -> PyResult<()> {
+        crate::errors::with_mut(slf, |this| -> PyResult<()> {
             let (n, m, h) = (this.n, this.m, this.horizon);
             let x = per_stage(x_ref, h + 1, n, "x_ref")?;
             let u = u_ref.map(|u| per_stage(u, h, m, "u_ref")).transpose()?;
@@ -744,84 +711,69 @@ impl PyAdaptiveController {
                 solver.set_input_reference(&u).map_err(crate::errors::mpc_error)?;
             }
             Ok(())
-        })()
+        })
     }
     /// Predicted states of the last plan (N+1, n).
     #[getter]
     fn predicted_states<'py>(slf: &Bound<'_, Self>, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
-        let mut guard = crate::errors::exclusive(slf)?;
-        let this = &mut *guard;
-        (|| -> PyResult<Bound<'py, PyAny>> {
+        crate::errors::with_mut(slf, |this| -> PyResult<Bound<'py, PyAny>> {
             let (n, h) = (this.n, this.horizon);
             let data = this.controller().solver().predicted_states().to_vec();
             to_matrix(py, data, h + 1, n)
-        })()
+        })
     }
     /// Inputs of the last plan (N, m).
     #[getter]
     fn predicted_inputs<'py>(slf: &Bound<'_, Self>, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
-        let mut guard = crate::errors::exclusive(slf)?;
-        let this = &mut *guard;
-        (|| -> PyResult<Bound<'py, PyAny>> {
+        crate::errors::with_mut(slf, |this| -> PyResult<Bound<'py, PyAny>> {
             let (m, h) = (this.m, this.horizon);
             let data = this.controller().solver().predicted_inputs().to_vec();
             to_matrix(py, data, h, m)
-        })()
+        })
     }
     /// The residual network's current weights (what the MPC uses).
     #[getter]
     fn weights<'py>(slf: &Bound<'_, Self>, py: Python<'py>) -> PyResult<Bound<'py, PyArray1<f64>>> {
-        let mut guard = crate::errors::exclusive(slf)?;
-        let this = &mut *guard;
-        Ok((|| -> Bound<'py, PyArray1<f64>> {
+        crate::errors::map_mut(slf, |this| -> Bound<'py, PyArray1<f64>> {
             to_vector(py, this.controller().solver().dynamics().mlp().params().to_vec())
-        })())
+        })
     }
     /// The residual network as the MPC uses it (a copy).
     #[getter]
     fn mlp(slf: &Bound<'_, Self>) -> PyResult<PyMlp> {
-        let mut guard = crate::errors::exclusive(slf)?;
-        let this = &mut *guard;
-        Ok((|| -> PyMlp { PyMlp::wrap(this.controller().solver().dynamics().mlp().clone()) })())
+        crate::errors::map_mut(slf, |this| -> PyMlp {
+            PyMlp::wrap(this.controller().solver().dynamics().mlp().clone())
+        })
     }
     /// Update counts (`None` for the nominal variant).
     #[getter]
     fn adapter_stats(slf: &Bound<'_, Self>) -> PyResult<Option<PyAdapterStats>> {
-        let mut guard = crate::errors::exclusive(slf)?;
-        let this = &mut *guard;
-        Ok((|| -> Option<PyAdapterStats> { this.controller().adapter().map(|a| (*a.stats()).into()) })())
+        crate::errors::map_mut(slf, |this| -> Option<PyAdapterStats> {
+            this.controller().adapter().map(|a| (*a.stats()).into())
+        })
     }
     /// Blocks until a background update has finished (returns at once inline).
     ///
     /// Raises:
     ///     SolverError: If the background worker has died.
     fn wait_idle(slf: &Bound<'_, Self>, py: Python<'_>) -> PyResult<()> {
-        let mut guard = crate::errors::exclusive(slf)?;
-        let this = &mut *guard;
-        (|| -> PyResult<()> {
+        crate::errors::with_mut(slf, |this| -> PyResult<()> {
             let controller = this.controller();
             match controller.adapter() {
                 Some(a) => detach(py, || a.wait_idle())?.map_err(adapt_error),
                 None => Ok(()),
             }
-        })()
+        })
     }
     /// Ends online adaptation: the controller goes on with the weights it has (what to do after
     /// a `SolverError` from a dead background worker).
     fn stop_adaptation(slf: &Bound<'_, Self>) -> PyResult<()> {
-        let mut guard = crate::errors::exclusive(slf)?;
-        let this = &mut *guard;
-        (|| {
-            this.controller().stop_adaptation();
-        })();
-        Ok(())
+        crate::errors::map_mut(slf, |this| this.controller().stop_adaptation())
     }
     fn __repr__(slf: &Bound<'_, Self>) -> PyResult<String> {
-        let mut guard = crate::errors::exclusive(slf)?;
-        let this = &mut *guard;
-        Ok((|| -> String {
+        crate::errors::map_mut(slf, |this| -> String {
             format!("AdaptiveController(variant={}, n={}, m={})", this.controller().variant().name(), this.n, this.m)
-        })())
+        })
     }
 }
 

@@ -123,6 +123,33 @@ pub(crate) fn shared<'py, T: pyo3::PyClass>(slf: &Bound<'py, T>) -> PyResult<PyR
     slf.try_borrow().map_err(|_| concurrent_use(slf, "being changed"))
 }
 
+/// A method's body run on `&mut self` borrowed by [`exclusive`]; a closure, so that the body's
+/// early `return`s stay inside the borrow.
+pub(crate) fn with_mut<T: pyo3::PyClass<Frozen = pyo3::pyclass::boolean_struct::False>, R>(
+    slf: &Bound<'_, T>,
+    body: impl FnOnce(&mut T) -> PyResult<R>,
+) -> PyResult<R> {
+    body(&mut *exclusive(slf)?)
+}
+
+/// [`with_mut`] for a body that cannot fail.
+pub(crate) fn map_mut<T: pyo3::PyClass<Frozen = pyo3::pyclass::boolean_struct::False>, R>(
+    slf: &Bound<'_, T>,
+    body: impl FnOnce(&mut T) -> R,
+) -> PyResult<R> {
+    Ok(body(&mut *exclusive(slf)?))
+}
+
+/// A method's body run on `&self` borrowed by [`shared`].
+pub(crate) fn with_ref<T: pyo3::PyClass, R>(slf: &Bound<'_, T>, body: impl FnOnce(&T) -> PyResult<R>) -> PyResult<R> {
+    body(&*shared(slf)?)
+}
+
+/// [`with_ref`] for a body that cannot fail.
+pub(crate) fn map_ref<T: pyo3::PyClass, R>(slf: &Bound<'_, T>, body: impl FnOnce(&T) -> R) -> PyResult<R> {
+    Ok(body(&*shared(slf)?))
+}
+
 /// Shorthand for a [`Kind::BadInput`] error.
 pub(crate) fn bad_input(message: impl Into<String>) -> PyErr {
     error(Kind::BadInput, message)

@@ -635,9 +635,9 @@ impl PyDataset {
     /// Raises:
     ///     MetampcIOError: If the file cannot be written.
     fn save(slf: &Bound<'_, Self>, py: Python<'_>, path: PathBuf) -> PyResult<()> {
-        let guard = crate::errors::shared(slf)?;
-        let this = &*guard;
-        (|| -> PyResult<()> { detach(py, || this.inner.save(&path))?.map_err(experiment_error) })()
+        crate::errors::with_ref(slf, |this| -> PyResult<()> {
+            detach(py, || this.inner.save(&path))?.map_err(experiment_error)
+        })
     }
     /// Which system the data are of.
     #[getter]
@@ -647,29 +647,21 @@ impl PyDataset {
     /// Width of an input row.
     #[getter]
     fn input_dim(slf: &Bound<'_, Self>) -> PyResult<usize> {
-        let guard = crate::errors::shared(slf)?;
-        let this = &*guard;
-        Ok((|| -> usize { this.inner.input_dim })())
+        crate::errors::map_ref(slf, |this| -> usize { this.inner.input_dim })
     }
     /// Width of a target row.
     #[getter]
     fn target_dim(slf: &Bound<'_, Self>) -> PyResult<usize> {
-        let guard = crate::errors::shared(slf)?;
-        let this = &*guard;
-        Ok((|| -> usize { this.inner.target_dim })())
+        crate::errors::map_ref(slf, |this| -> usize { this.inner.target_dim })
     }
     /// Number of tasks.
     fn __len__(slf: &Bound<'_, Self>) -> PyResult<usize> {
-        let guard = crate::errors::shared(slf)?;
-        let this = &*guard;
-        Ok((|| -> usize { this.inner.tasks.len() })())
+        crate::errors::map_ref(slf, |this| -> usize { this.inner.tasks.len() })
     }
     /// Samples over all tasks.
     #[getter]
     fn total_samples(slf: &Bound<'_, Self>) -> PyResult<usize> {
-        let guard = crate::errors::shared(slf)?;
-        let this = &*guard;
-        Ok((|| -> usize { this.inner.total_samples() })())
+        crate::errors::map_ref(slf, |this| -> usize { this.inner.total_samples() })
     }
     /// One task's samples.
     ///
@@ -686,9 +678,7 @@ impl PyDataset {
         py: Python<'py>,
         #[pyo3(from_py_with = crate::convert::count)] i: usize,
     ) -> PyResult<Bound<'py, PyTuple>> {
-        let guard = crate::errors::shared(slf)?;
-        let this = &*guard;
-        (|| -> PyResult<Bound<'py, PyTuple>> {
+        crate::errors::with_ref(slf, |this| -> PyResult<Bound<'py, PyTuple>> {
             let t = this
                 .inner
                 .tasks
@@ -702,7 +692,7 @@ impl PyDataset {
                     to_matrix(py, t.targets.clone(), k, this.inner.target_dim)?,
                 ],
             )
-        })()
+        })
     }
     /// The description of one task (e.g. its physical parameters as JSON).
     ///
@@ -715,15 +705,13 @@ impl PyDataset {
     /// Raises:
     ///     BadInputError: If there is no task `i`.
     fn description(slf: &Bound<'_, Self>, #[pyo3(from_py_with = crate::convert::count)] i: usize) -> PyResult<String> {
-        let guard = crate::errors::shared(slf)?;
-        let this = &*guard;
-        (|| -> PyResult<String> {
+        crate::errors::with_ref(slf, |this| -> PyResult<String> {
             this.inner
                 .tasks
                 .get(i)
                 .map(|t| t.description.clone())
                 .ok_or_else(|| bad_input(format!("task {i} does not exist")))
-        })()
+        })
     }
     /// The collection settings (JSON text).
     #[getter]
@@ -733,14 +721,10 @@ impl PyDataset {
     /// A hash of the dataset's contents, what the meta-training cache keys on.
     #[getter]
     fn fingerprint(slf: &Bound<'_, Self>) -> PyResult<u64> {
-        let guard = crate::errors::shared(slf)?;
-        let this = &*guard;
-        Ok((|| -> u64 { this.inner.fingerprint() })())
+        crate::errors::map_ref(slf, |this| -> u64 { this.inner.fingerprint() })
     }
     fn __repr__(slf: &Bound<'_, Self>) -> PyResult<String> {
-        let guard = crate::errors::shared(slf)?;
-        let this = &*guard;
-        Ok((|| -> String {
+        crate::errors::map_ref(slf, |this| -> String {
             format!(
                 "Dataset(system={:?}, tasks={}, samples={}, input_dim={}, target_dim={})",
                 this.inner.system,
@@ -749,7 +733,7 @@ impl PyDataset {
                 this.inner.input_dim,
                 this.inner.target_dim
             )
-        })())
+        })
     }
 }
 

@@ -1,11 +1,6 @@
 //! The extension module `metampc._metampc`: conversion between Python and the Rust crates, and
 //! nothing else. Every call that does real work releases the GIL; every Rust error becomes an
 //! exception of the tree rooted at `metampc.MetampcError`.
-// The methods of the classes with interior mutability borrow their object through
-// `errors::exclusive` / `errors::shared` (a typed error when another thread holds it) and run
-// their body in a closure called on the spot, so that the body's early `return`s stay inside
-// the borrow.
-#![allow(clippy::redundant_closure_call)]
 
 #[macro_use]
 mod mirror;

@@ -313,8 +313,95 @@ impl PyDynamics {
     }
 }
 
-#[pymethods]
-impl PyDynamics {
+/// The methods that `Dynamics` and `ResidualDynamics` share (dimensions, `f`, its Jacobians,
+/// one RK4 interval) and the class's own (`$extra`), as one `#[pymethods]` block. `$how` ends
+/// the summary of `jacobians`; `$what` names the Python callable whose failure is a
+/// `SolverError`.
+macro_rules! model_methods {
+    ($py:ident, jacobians $how:literal, callable $what:literal, { $($extra:tt)* }) => {
+        #[pymethods]
+        impl $py {
+            $($extra)*
+            /// State dimension.
+            #[getter]
+            fn state_dim(slf: &Bound<'_, Self>) -> PyResult<usize> {
+                crate::errors::map_ref(slf, |this| -> usize { this.model.state_dim() })
+            }
+            /// Input dimension.
+            #[getter]
+            fn input_dim(slf: &Bound<'_, Self>) -> PyResult<usize> {
+                crate::errors::map_ref(slf, |this| -> usize { this.model.input_dim() })
+            }
+            /// `f(x, u)`.
+            #[pyo3(signature = (x, u = None))]
+            fn __call__<'py>(
+                slf: &Bound<'_, Self>,
+                py: Python<'py>,
+                x: &Bound<'py, PyAny>,
+                u: Option<&Bound<'py, PyAny>>,
+            ) -> PyResult<Bound<'py, PyArray1<f64>>> {
+                crate::errors::with_mut(slf, |this| -> PyResult<Bound<'py, PyArray1<f64>>> {
+                    eval_of(&mut this.model, py, x, u)
+                })
+            }
+            #[doc = concat!("`f(x, u)` with its Jacobians", $how, ".")]
+            ///
+            /// Arguments:
+            ///     x: State, shape `(state_dim,)`.
+            ///     u: Input, shape `(input_dim,)`; may be omitted when `input_dim` is 0.
+            ///
+            /// Returns:
+            ///     `(f (n,), df/dx (n, n), df/du (n, m))`.
+            ///
+            /// Raises:
+            ///     BadInputError: If a shape or dtype is wrong or a value is not finite.
+            #[doc = concat!("    SolverError: If a Python callable ", $what, " raised or returned the wrong shape.")]
+            #[pyo3(signature = (x, u = None))]
+            fn jacobians<'py>(
+                slf: &Bound<'_, Self>,
+                py: Python<'py>,
+                x: &Bound<'py, PyAny>,
+                u: Option<&Bound<'py, PyAny>>,
+            ) -> PyResult<Bound<'py, PyTuple>> {
+                crate::errors::with_mut(slf, |this| -> PyResult<Bound<'py, PyTuple>> {
+                    jacobians_of(&mut this.model, py, x, u)
+                })
+            }
+            /// One interval of the integrator the MPC uses: `substeps` classical RK4 steps of `dt /
+            /// substeps`, with the sensitivities of the discrete map.
+            ///
+            /// Arguments:
+            ///     x: State, shape `(state_dim,)`.
+            ///     u: Input, shape `(input_dim,)`, held over the interval.
+            ///     dt: Interval length (s), > 0.
+            ///     substeps: RK4 steps in the interval, >= 1. Default 1.
+            ///
+            /// Returns:
+            ///     `(x+ (n,), A = dx+/dx (n, n), B = dx+/du (n, m))`.
+            ///
+            /// Raises:
+            ///     BadInputError: If a shape or dtype is wrong or a value is not finite.
+            ///     ConfigurationError: If `dt` is not positive or `substeps` is 0.
+            #[doc = concat!("    SolverError: If a Python callable ", $what, " raised or returned the wrong shape.")]
+            #[pyo3(signature = (x, u, dt, substeps = 1))]
+            fn rk4_step<'py>(
+                slf: &Bound<'_, Self>,
+                py: Python<'py>,
+                x: &Bound<'py, PyAny>,
+                u: &Bound<'py, PyAny>,
+                #[pyo3(from_py_with = crate::convert::real)] dt: f64,
+                #[pyo3(from_py_with = crate::convert::count)] substeps: usize,
+            ) -> PyResult<Bound<'py, PyTuple>> {
+                crate::errors::with_mut(slf, |this| -> PyResult<Bound<'py, PyTuple>> {
+                    rk4_of(&mut this.model, py, x, Some(u), dt, substeps)
+                })
+            }
+        }
+    };
+}
+
+model_methods! {
+    PyDynamics, jacobians "", callable "model", {
     /// The Van der Pol oscillator, state `[x1, x2]`: `x1' = x2`, `x2' = mu (1 - x1^2) x2 - x1`
     /// (`+ u` with an input).
     ///
@@ -538,95 +625,13 @@ impl PyDynamics {
         crate::compiled::from_c(py, bytes, name, spec, cache_dir, compiler).map(Self::compiled)
     }
 
-    /// State dimension.
-    #[getter]
-    fn state_dim(slf: &Bound<'_, Self>) -> PyResult<usize> {
-        let guard = crate::errors::shared(slf)?;
-        let this = &*guard;
-        Ok((|| -> usize { this.model.state_dim() })())
-    }
-    /// Input dimension.
-    #[getter]
-    fn input_dim(slf: &Bound<'_, Self>) -> PyResult<usize> {
-        let guard = crate::errors::shared(slf)?;
-        let this = &*guard;
-        Ok((|| -> usize { this.model.input_dim() })())
-    }
     /// Rows of `f` a residual network corrects by default (the accelerations).
     #[getter]
     fn velocity_rows(slf: &Bound<'_, Self>) -> PyResult<Vec<usize>> {
-        let guard = crate::errors::shared(slf)?;
-        let this = &*guard;
-        Ok((|| -> Vec<usize> { this.model.velocity_rows().to_vec() })())
-    }
-    /// `f(x, u)`.
-    #[pyo3(signature = (x, u = None))]
-    fn __call__<'py>(
-        slf: &Bound<'_, Self>,
-        py: Python<'py>,
-        x: &Bound<'py, PyAny>,
-        u: Option<&Bound<'py, PyAny>>,
-    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
-        let mut guard = crate::errors::exclusive(slf)?;
-        let this = &mut *guard;
-        (|| -> PyResult<Bound<'py, PyArray1<f64>>> { eval_of(&mut this.model, py, x, u) })()
-    }
-    /// `f(x, u)` with its Jacobians.
-    ///
-    /// Arguments:
-    ///     x: State, shape `(state_dim,)`.
-    ///     u: Input, shape `(input_dim,)`; may be omitted when `input_dim` is 0.
-    ///
-    /// Returns:
-    ///     `(f (n,), df/dx (n, n), df/du (n, m))`.
-    ///
-    /// Raises:
-    ///     BadInputError: If a shape or dtype is wrong or a value is not finite.
-    ///     SolverError: If a Python callable model raised or returned the wrong shape.
-    #[pyo3(signature = (x, u = None))]
-    fn jacobians<'py>(
-        slf: &Bound<'_, Self>,
-        py: Python<'py>,
-        x: &Bound<'py, PyAny>,
-        u: Option<&Bound<'py, PyAny>>,
-    ) -> PyResult<Bound<'py, PyTuple>> {
-        let mut guard = crate::errors::exclusive(slf)?;
-        let this = &mut *guard;
-        (|| -> PyResult<Bound<'py, PyTuple>> { jacobians_of(&mut this.model, py, x, u) })()
-    }
-    /// One interval of the integrator the MPC uses: `substeps` classical RK4 steps of `dt /
-    /// substeps`, with the sensitivities of the discrete map.
-    ///
-    /// Arguments:
-    ///     x: State, shape `(state_dim,)`.
-    ///     u: Input, shape `(input_dim,)`, held over the interval.
-    ///     dt: Interval length (s), > 0.
-    ///     substeps: RK4 steps in the interval, >= 1. Default 1.
-    ///
-    /// Returns:
-    ///     `(x+ (n,), A = dx+/dx (n, n), B = dx+/du (n, m))`.
-    ///
-    /// Raises:
-    ///     BadInputError: If a shape or dtype is wrong or a value is not finite.
-    ///     ConfigurationError: If `dt` is not positive or `substeps` is 0.
-    ///     SolverError: If a Python callable model raised or returned the wrong shape.
-    #[pyo3(signature = (x, u, dt, substeps = 1))]
-    fn rk4_step<'py>(
-        slf: &Bound<'_, Self>,
-        py: Python<'py>,
-        x: &Bound<'py, PyAny>,
-        u: &Bound<'py, PyAny>,
-        #[pyo3(from_py_with = crate::convert::real)] dt: f64,
-        #[pyo3(from_py_with = crate::convert::count)] substeps: usize,
-    ) -> PyResult<Bound<'py, PyTuple>> {
-        let mut guard = crate::errors::exclusive(slf)?;
-        let this = &mut *guard;
-        (|| -> PyResult<Bound<'py, PyTuple>> { rk4_of(&mut this.model, py, x, Some(u), dt, substeps) })()
+        crate::errors::map_ref(slf, |this| -> Vec<usize> { this.model.velocity_rows().to_vec() })
     }
     fn __repr__(slf: &Bound<'_, Self>) -> PyResult<String> {
-        let guard = crate::errors::shared(slf)?;
-        let this = &*guard;
-        Ok((|| -> String {
+        crate::errors::map_ref(slf, |this| -> String {
             let kind = match &this.model {
                 Model::VanDerPol(_) => "van_der_pol",
                 Model::CartPole(_) => "cartpole",
@@ -635,7 +640,8 @@ impl PyDynamics {
                 Model::Compiled(_) => "compiled",
             };
             format!("Dynamics.{kind}(n={}, m={})", this.model.state_dim(), this.model.input_dim())
-        })())
+        })
+    }
     }
 }
 
@@ -724,8 +730,8 @@ pub struct PyResidualDynamics {
     pub(crate) model: ResidualDynamics<Model>,
 }
 
-#[pymethods]
-impl PyResidualDynamics {
+model_methods! {
+    PyResidualDynamics, jacobians ", the network's through its input Jacobian", callable "nominal model", {
     #[new]
     #[pyo3(signature = (nominal, mlp, rows = None))]
     fn new(
@@ -749,120 +755,30 @@ impl PyResidualDynamics {
     /// Raises:
     ///     BadInputError: If `params` has the wrong length or dtype or is not finite.
     fn set_weights(slf: &Bound<'_, Self>, params: &Bound<'_, PyAny>) -> PyResult<()> {
-        let mut guard = crate::errors::exclusive(slf)?;
-        let this = &mut *guard;
-        (|| -> PyResult<()> {
+        crate::errors::with_mut(slf, |this| -> PyResult<()> {
             let p = vector(params, "params", Some(this.model.mlp().architecture().num_params()))?;
             this.model.set_weights(&p).map_err(dynamics_error)
-        })()
+        })
     }
     /// A copy of the residual network.
     #[getter]
     fn mlp(slf: &Bound<'_, Self>) -> PyResult<PyMlp> {
-        let guard = crate::errors::shared(slf)?;
-        let this = &*guard;
-        Ok((|| -> PyMlp { PyMlp::wrap(this.model.mlp().clone()) })())
+        crate::errors::map_ref(slf, |this| -> PyMlp { PyMlp::wrap(this.model.mlp().clone()) })
     }
     /// Rows that receive the network's outputs.
     #[getter]
     fn rows(slf: &Bound<'_, Self>) -> PyResult<Vec<usize>> {
-        let guard = crate::errors::shared(slf)?;
-        let this = &*guard;
-        Ok((|| -> Vec<usize> { this.model.rows().to_vec() })())
+        crate::errors::map_ref(slf, |this| -> Vec<usize> { this.model.rows().to_vec() })
     }
     /// Whether the residual is added (off: the model is the nominal one).
     #[getter]
     fn get_residual_enabled(slf: &Bound<'_, Self>) -> PyResult<bool> {
-        let guard = crate::errors::shared(slf)?;
-        let this = &*guard;
-        Ok((|| -> bool { this.model.residual_enabled() })())
+        crate::errors::map_ref(slf, |this| -> bool { this.model.residual_enabled() })
     }
     #[setter]
     fn set_residual_enabled(slf: &Bound<'_, Self>, on: bool) -> PyResult<()> {
-        let mut guard = crate::errors::exclusive(slf)?;
-        let this = &mut *guard;
-        (|| {
-            this.model.set_residual_enabled(on);
-        })();
-        Ok(())
+        crate::errors::map_mut(slf, |this| this.model.set_residual_enabled(on))
     }
-    /// State dimension.
-    #[getter]
-    fn state_dim(slf: &Bound<'_, Self>) -> PyResult<usize> {
-        let guard = crate::errors::shared(slf)?;
-        let this = &*guard;
-        Ok((|| -> usize { this.model.state_dim() })())
-    }
-    /// Input dimension.
-    #[getter]
-    fn input_dim(slf: &Bound<'_, Self>) -> PyResult<usize> {
-        let guard = crate::errors::shared(slf)?;
-        let this = &*guard;
-        Ok((|| -> usize { this.model.input_dim() })())
-    }
-    /// `f(x, u)`.
-    #[pyo3(signature = (x, u = None))]
-    fn __call__<'py>(
-        slf: &Bound<'_, Self>,
-        py: Python<'py>,
-        x: &Bound<'py, PyAny>,
-        u: Option<&Bound<'py, PyAny>>,
-    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
-        let mut guard = crate::errors::exclusive(slf)?;
-        let this = &mut *guard;
-        (|| -> PyResult<Bound<'py, PyArray1<f64>>> { eval_of(&mut this.model, py, x, u) })()
-    }
-    /// `f(x, u)` with its Jacobians, the network's through its input Jacobian.
-    ///
-    /// Arguments:
-    ///     x: State, shape `(state_dim,)`.
-    ///     u: Input, shape `(input_dim,)`; may be omitted when `input_dim` is 0.
-    ///
-    /// Returns:
-    ///     `(f (n,), df/dx (n, n), df/du (n, m))`.
-    ///
-    /// Raises:
-    ///     BadInputError: If a shape or dtype is wrong or a value is not finite.
-    ///     SolverError: If a Python callable nominal model raised or returned the wrong shape.
-    #[pyo3(signature = (x, u = None))]
-    fn jacobians<'py>(
-        slf: &Bound<'_, Self>,
-        py: Python<'py>,
-        x: &Bound<'py, PyAny>,
-        u: Option<&Bound<'py, PyAny>>,
-    ) -> PyResult<Bound<'py, PyTuple>> {
-        let mut guard = crate::errors::exclusive(slf)?;
-        let this = &mut *guard;
-        (|| -> PyResult<Bound<'py, PyTuple>> { jacobians_of(&mut this.model, py, x, u) })()
-    }
-    /// One interval of the integrator the MPC uses: `substeps` classical RK4 steps of `dt /
-    /// substeps`, with the sensitivities of the discrete map.
-    ///
-    /// Arguments:
-    ///     x: State, shape `(state_dim,)`.
-    ///     u: Input, shape `(input_dim,)`, held over the interval.
-    ///     dt: Interval length (s), > 0.
-    ///     substeps: RK4 steps in the interval, >= 1. Default 1.
-    ///
-    /// Returns:
-    ///     `(x+ (n,), A = dx+/dx (n, n), B = dx+/du (n, m))`.
-    ///
-    /// Raises:
-    ///     BadInputError: If a shape or dtype is wrong or a value is not finite.
-    ///     ConfigurationError: If `dt` is not positive or `substeps` is 0.
-    ///     SolverError: If a Python callable nominal model raised or returned the wrong shape.
-    #[pyo3(signature = (x, u, dt, substeps = 1))]
-    fn rk4_step<'py>(
-        slf: &Bound<'_, Self>,
-        py: Python<'py>,
-        x: &Bound<'py, PyAny>,
-        u: &Bound<'py, PyAny>,
-        #[pyo3(from_py_with = crate::convert::real)] dt: f64,
-        #[pyo3(from_py_with = crate::convert::count)] substeps: usize,
-    ) -> PyResult<Bound<'py, PyTuple>> {
-        let mut guard = crate::errors::exclusive(slf)?;
-        let this = &mut *guard;
-        (|| -> PyResult<Bound<'py, PyTuple>> { rk4_of(&mut this.model, py, x, Some(u), dt, substeps) })()
     }
 }
 

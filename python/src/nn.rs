@@ -261,44 +261,32 @@ impl PyMlp {
     /// Layer sizes, input first.
     #[getter]
     fn layer_sizes(slf: &Bound<'_, Self>) -> PyResult<Vec<usize>> {
-        let guard = crate::errors::shared(slf)?;
-        let this = &*guard;
-        Ok((|| -> Vec<usize> { this.inner.architecture().sizes().to_vec() })())
+        crate::errors::map_ref(slf, |this| -> Vec<usize> { this.inner.architecture().sizes().to_vec() })
     }
     /// Hidden activation.
     #[getter]
     fn activation(slf: &Bound<'_, Self>) -> PyResult<PyActivation> {
-        let guard = crate::errors::shared(slf)?;
-        let this = &*guard;
-        Ok(this.inner.architecture().activation().into())
+        crate::errors::with_ref(slf, |this| Ok(this.inner.architecture().activation().into()))
     }
     /// Length of the parameter vector.
     #[getter]
     fn num_params(slf: &Bound<'_, Self>) -> PyResult<usize> {
-        let guard = crate::errors::shared(slf)?;
-        let this = &*guard;
-        Ok((|| -> usize { this.inner.architecture().num_params() })())
+        crate::errors::map_ref(slf, |this| -> usize { this.inner.architecture().num_params() })
     }
     /// Input width.
     #[getter]
     fn input_dim(slf: &Bound<'_, Self>) -> PyResult<usize> {
-        let guard = crate::errors::shared(slf)?;
-        let this = &*guard;
-        Ok((|| -> usize { this.inner.architecture().input_dim() })())
+        crate::errors::map_ref(slf, |this| -> usize { this.inner.architecture().input_dim() })
     }
     /// Output width.
     #[getter]
     fn output_dim(slf: &Bound<'_, Self>) -> PyResult<usize> {
-        let guard = crate::errors::shared(slf)?;
-        let this = &*guard;
-        Ok((|| -> usize { this.inner.architecture().output_dim() })())
+        crate::errors::map_ref(slf, |this| -> usize { this.inner.architecture().output_dim() })
     }
     /// A copy of the flat parameter vector.
     #[getter]
     fn params<'py>(slf: &Bound<'_, Self>, py: Python<'py>) -> PyResult<Bound<'py, PyArray1<f64>>> {
-        let guard = crate::errors::shared(slf)?;
-        let this = &*guard;
-        Ok((|| -> Bound<'py, PyArray1<f64>> { to_vector(py, this.inner.params().to_vec()) })())
+        crate::errors::map_ref(slf, |this| -> Bound<'py, PyArray1<f64>> { to_vector(py, this.inner.params().to_vec()) })
     }
     /// Copies new weights in place; on error the weights stay as they were.
     ///
@@ -308,12 +296,10 @@ impl PyMlp {
     /// Raises:
     ///     BadInputError: If `params` has the wrong length or dtype or is not finite.
     fn set_params(slf: &Bound<'_, Self>, params: &Bound<'_, PyAny>) -> PyResult<()> {
-        let mut guard = crate::errors::exclusive(slf)?;
-        let this = &mut *guard;
-        (|| -> PyResult<()> {
+        crate::errors::with_mut(slf, |this| -> PyResult<()> {
             let p = vector(params, "params", Some(this.inner.architecture().num_params()))?;
             this.inner.set_params(&p).map_err(nn_error)
-        })()
+        })
     }
 
     /// The parameters under torch's names, for `torch.nn.Sequential.load_state_dict` (after
@@ -322,9 +308,7 @@ impl PyMlp {
     /// Returns:
     ///     `{"0.weight": (out, in), "0.bias": (out,), "2.weight": ..., ...}`, copies of the weights.
     fn state_dict<'py>(slf: &Bound<'_, Self>, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-        let guard = crate::errors::shared(slf)?;
-        let this = &*guard;
-        (|| -> PyResult<Bound<'py, PyDict>> {
+        crate::errors::with_ref(slf, |this| -> PyResult<Bound<'py, PyDict>> {
             let arch = this.inner.architecture();
             let dict = PyDict::new(py);
             for l in 0..arch.num_layers() {
@@ -337,7 +321,7 @@ impl PyMlp {
                 )?;
             }
             Ok(dict)
-        })()
+        })
     }
 
     /// The network's outputs for a batch; also what calling the MLP does. Keeps what `backward`
@@ -353,9 +337,7 @@ impl PyMlp {
     ///     BadInputError: If `x` is not a 2-D float64 array with `input_dim` columns, or is not
     ///         finite.
     fn forward<'py>(slf: &Bound<'_, Self>, py: Python<'py>, x: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyAny>> {
-        let mut guard = crate::errors::exclusive(slf)?;
-        let this = &mut *guard;
-        (|| -> PyResult<Bound<'py, PyAny>> {
+        crate::errors::with_mut(slf, |this| -> PyResult<Bound<'py, PyAny>> {
             let xm = this.inputs(x)?;
             this.ensure_capacity(xm.rows)?;
             let n_out = this.inner.architecture().output_dim();
@@ -363,7 +345,7 @@ impl PyMlp {
             let Self { inner, ws } = this;
             detach(py, || inner.forward(ws, &xm.data, &mut out))?.map_err(nn_error)?;
             to_matrix(py, out, xm.rows, n_out)
-        })()
+        })
     }
 
     /// `__call__` is `forward`.
@@ -386,9 +368,7 @@ impl PyMlp {
         py: Python<'py>,
         grad_output: &Bound<'py, PyAny>,
     ) -> PyResult<Bound<'py, PyTuple>> {
-        let mut guard = crate::errors::exclusive(slf)?;
-        let this = &mut *guard;
-        (|| -> PyResult<Bound<'py, PyTuple>> {
+        crate::errors::with_mut(slf, |this| -> PyResult<Bound<'py, PyTuple>> {
             let g = matrix(grad_output, "grad_output", Some(this.inner.architecture().output_dim()))?;
             let mut param_grad = vec![0.0; this.inner.architecture().num_params()];
             let mut input_grad = vec![0.0; g.rows * this.inner.architecture().input_dim()];
@@ -396,7 +376,7 @@ impl PyMlp {
             detach(py, || inner.backward(ws, &g.data, &mut param_grad, Some(&mut input_grad)))?.map_err(nn_error)?;
             let n_in = this.inner.architecture().input_dim();
             PyTuple::new(py, [to_vector(py, param_grad).into_any(), to_matrix(py, input_grad, g.rows, n_in)?])
-        })()
+        })
     }
 
     /// The loss of the network's predictions.
@@ -420,15 +400,13 @@ impl PyMlp {
         y: &Bound<'_, PyAny>,
         loss: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<f64> {
-        let mut guard = crate::errors::exclusive(slf)?;
-        let this = &mut *guard;
-        (|| -> PyResult<f64> {
+        crate::errors::with_mut(slf, |this| -> PyResult<f64> {
             let loss = loss.map(loss_arg).transpose()?.unwrap_or_default();
             let (xm, ym) = this.supervised(x, y)?;
             this.ensure_capacity(xm.rows)?;
             let Self { inner, ws } = this;
             detach(py, || inner.loss(ws, &xm.data, &ym.data, loss))?.map_err(nn_error)
-        })()
+        })
     }
 
     /// The loss and its gradient with respect to the parameters.
@@ -452,9 +430,7 @@ impl PyMlp {
         y: &Bound<'py, PyAny>,
         loss: Option<&Bound<'py, PyAny>>,
     ) -> PyResult<(f64, Bound<'py, PyArray1<f64>>)> {
-        let mut guard = crate::errors::exclusive(slf)?;
-        let this = &mut *guard;
-        (|| -> PyResult<(f64, Bound<'py, PyArray1<f64>>)> {
+        crate::errors::with_mut(slf, |this| -> PyResult<(f64, Bound<'py, PyArray1<f64>>)> {
             let loss = loss.map(loss_arg).transpose()?.unwrap_or_default();
             let (xm, ym) = this.supervised(x, y)?;
             this.ensure_capacity(xm.rows)?;
@@ -463,7 +439,7 @@ impl PyMlp {
             let value =
                 detach(py, || inner.loss_and_gradient(ws, &xm.data, &ym.data, loss, &mut grad))?.map_err(nn_error)?;
             Ok((value, to_vector(py, grad)))
-        })()
+        })
     }
 
     /// The exact Hessian-vector product of the loss with respect to the parameters (forward over
@@ -490,9 +466,7 @@ impl PyMlp {
         direction: &Bound<'py, PyAny>,
         loss: Option<&Bound<'py, PyAny>>,
     ) -> PyResult<(f64, Bound<'py, PyArray1<f64>>)> {
-        let mut guard = crate::errors::exclusive(slf)?;
-        let this = &mut *guard;
-        (|| -> PyResult<(f64, Bound<'py, PyArray1<f64>>)> {
+        crate::errors::with_mut(slf, |this| -> PyResult<(f64, Bound<'py, PyArray1<f64>>)> {
             let loss = loss.map(loss_arg).transpose()?.unwrap_or_default();
             let (xm, ym) = this.supervised(x, y)?;
             let v = vector(direction, "direction", Some(this.inner.architecture().num_params()))?;
@@ -502,7 +476,7 @@ impl PyMlp {
             let value = detach(py, || inner.hessian_vector_product(ws, &xm.data, &ym.data, loss, &v, &mut out))?
                 .map_err(nn_error)?;
             Ok((value, to_vector(py, out)))
-        })()
+        })
     }
 
     /// The output and input Jacobian of one sample, what the MPC's linearization uses.
@@ -520,9 +494,7 @@ impl PyMlp {
         py: Python<'py>,
         x: &Bound<'py, PyAny>,
     ) -> PyResult<Bound<'py, PyTuple>> {
-        let mut guard = crate::errors::exclusive(slf)?;
-        let this = &mut *guard;
-        (|| -> PyResult<Bound<'py, PyTuple>> {
+        crate::errors::with_mut(slf, |this| -> PyResult<Bound<'py, PyTuple>> {
             let (n_in, n_out) = (this.inner.architecture().input_dim(), this.inner.architecture().output_dim());
             let xv = vector(x, "x", Some(n_in))?;
             let mut y = vec![0.0; n_out];
@@ -530,7 +502,7 @@ impl PyMlp {
             let Self { inner, ws } = this;
             detach(py, || inner.input_jacobian(ws, &xv, Some(&mut y), &mut jac))?.map_err(nn_error)?;
             PyTuple::new(py, [to_vector(py, y).into_any(), to_matrix(py, jac, n_out, n_in)?])
-        })()
+        })
     }
 
     /// Fine-tunes in place: `steps` full-batch steps of `optimizer` on `(x, y)`. The optimizer
@@ -560,9 +532,7 @@ impl PyMlp {
         #[pyo3(from_py_with = crate::convert::count)] steps: usize,
         loss: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<FitReport> {
-        let mut guard = crate::errors::exclusive(slf)?;
-        let this = &mut *guard;
-        (|| -> PyResult<FitReport> {
+        crate::errors::with_mut(slf, |this| -> PyResult<FitReport> {
             let loss = loss.map(loss_arg).transpose()?.unwrap_or_default();
             let (xm, ym) = this.supervised(x, y)?;
             this.inner.architecture().check_batch(xm.rows).map_err(nn_error)?;
@@ -579,7 +549,7 @@ impl PyMlp {
                 }
             })?;
             Ok(report.into())
-        })()
+        })
     }
 
     /// Saves the weights as a safetensors file: torch's state_dict names, the architecture in the
@@ -591,9 +561,7 @@ impl PyMlp {
     /// Raises:
     ///     MetampcIOError: If the file cannot be written.
     fn save(slf: &Bound<'_, Self>, path: std::path::PathBuf) -> PyResult<()> {
-        let guard = crate::errors::shared(slf)?;
-        let this = &*guard;
-        (|| -> PyResult<()> { nn::io::save(&this.inner, path).map_err(nn_error) })()
+        crate::errors::with_ref(slf, |this| -> PyResult<()> { nn::io::save(&this.inner, path).map_err(nn_error) })
     }
 
     /// Loads an MLP saved by `save`, architecture and weights.
@@ -620,40 +588,32 @@ impl PyMlp {
     ///     WeightsFileError: If the file's architecture differs from this MLP's, or it is corrupted
     ///         or holds non-finite weights.
     fn load_weights(slf: &Bound<'_, Self>, path: std::path::PathBuf) -> PyResult<()> {
-        let mut guard = crate::errors::exclusive(slf)?;
-        let this = &mut *guard;
-        (|| -> PyResult<()> { nn::io::load_into(&mut this.inner, path).map_err(nn_error) })()
+        crate::errors::with_mut(slf, |this| -> PyResult<()> {
+            nn::io::load_into(&mut this.inner, path).map_err(nn_error)
+        })
     }
 
     /// An independent copy.
     fn copy(slf: &Bound<'_, Self>) -> PyResult<Self> {
-        let guard = crate::errors::shared(slf)?;
-        let this = &*guard;
-        Ok((|| -> Self { Self::wrap(this.inner.clone()) })())
+        crate::errors::map_ref(slf, |this| -> Self { Self::wrap(this.inner.clone()) })
     }
 
     fn __copy__(slf: &Bound<'_, Self>) -> PyResult<Self> {
-        let guard = crate::errors::shared(slf)?;
-        let this = &*guard;
-        Ok(Self::wrap(this.inner.clone()))
+        crate::errors::with_ref(slf, |this| Ok(Self::wrap(this.inner.clone())))
     }
 
     fn __deepcopy__(slf: &Bound<'_, Self>, _memo: &Bound<'_, PyAny>) -> PyResult<Self> {
-        let guard = crate::errors::shared(slf)?;
-        let this = &*guard;
-        Ok(Self::wrap(this.inner.clone()))
+        crate::errors::with_ref(slf, |this| Ok(Self::wrap(this.inner.clone())))
     }
 
     fn __repr__(slf: &Bound<'_, Self>) -> PyResult<String> {
-        let guard = crate::errors::shared(slf)?;
-        let this = &*guard;
-        Ok((|| -> String {
+        crate::errors::map_ref(slf, |this| -> String {
             format!(
                 "Mlp({:?}, activation='{}')",
                 this.inner.architecture().sizes(),
                 this.inner.architecture().activation()
             )
-        })())
+        })
     }
 }
 
@@ -742,38 +702,25 @@ impl PyAdam {
     ///     BadInputError: If `grads` has the wrong length or dtype or is not finite, `params` is
     ///         not writable, or the length differs from the previous step's.
     fn step(slf: &Bound<'_, Self>, params: &Bound<'_, PyAny>, grads: &Bound<'_, PyAny>) -> PyResult<()> {
-        let mut guard = crate::errors::exclusive(slf)?;
-        let this = &mut *guard;
-        (|| -> PyResult<()> { step_target(&mut this.inner, params, grads) })()
+        crate::errors::with_mut(slf, |this| -> PyResult<()> { step_target(&mut this.inner, params, grads) })
     }
     /// Forgets the moments and the step count.
     fn reset(slf: &Bound<'_, Self>) -> PyResult<()> {
-        let mut guard = crate::errors::exclusive(slf)?;
-        let this = &mut *guard;
-        (|| {
-            this.inner.reset();
-        })();
-        Ok(())
+        crate::errors::map_mut(slf, |this| this.inner.reset())
     }
     /// Steps taken since construction or reset.
     #[getter]
     fn steps(slf: &Bound<'_, Self>) -> PyResult<u64> {
-        let guard = crate::errors::shared(slf)?;
-        let this = &*guard;
-        Ok((|| -> u64 { this.inner.steps() })())
+        crate::errors::map_ref(slf, |this| -> u64 { this.inner.steps() })
     }
     /// Learning rate.
     #[getter]
     fn get_lr(slf: &Bound<'_, Self>) -> PyResult<f64> {
-        let guard = crate::errors::shared(slf)?;
-        let this = &*guard;
-        Ok((|| -> f64 { this.inner.learning_rate() })())
+        crate::errors::map_ref(slf, |this| -> f64 { this.inner.learning_rate() })
     }
     #[setter]
     fn set_lr(slf: &Bound<'_, Self>, #[pyo3(from_py_with = crate::convert::real)] lr: f64) -> PyResult<()> {
-        let mut guard = crate::errors::exclusive(slf)?;
-        let this = &mut *guard;
-        (|| -> PyResult<()> { this.inner.set_learning_rate(lr).map_err(nn_error) })()
+        crate::errors::with_mut(slf, |this| -> PyResult<()> { this.inner.set_learning_rate(lr).map_err(nn_error) })
     }
     /// The moment estimates, as torch's `state["exp_avg"]` and `state["exp_avg_sq"]`.
     ///
@@ -781,23 +728,19 @@ impl PyAdam {
     ///     `(exp_avg, exp_avg_sq)`, copies of the length of the parameters (empty before the first
     ///     step).
     fn moments<'py>(slf: &Bound<'_, Self>, py: Python<'py>) -> PyResult<crate::convert::VectorPair<'py>> {
-        let guard = crate::errors::shared(slf)?;
-        let this = &*guard;
-        Ok((|| -> (Bound<'py, PyArray1<f64>>, Bound<'py, PyArray1<f64>>) {
+        crate::errors::map_ref(slf, |this| -> (Bound<'py, PyArray1<f64>>, Bound<'py, PyArray1<f64>>) {
             let (m, v) = this.inner.moments();
             (to_vector(py, m.to_vec()), to_vector(py, v.to_vec()))
-        })())
+        })
     }
     fn __repr__(slf: &Bound<'_, Self>) -> PyResult<String> {
-        let guard = crate::errors::shared(slf)?;
-        let this = &*guard;
-        Ok((|| -> String {
+        crate::errors::map_ref(slf, |this| -> String {
             let c = this.inner.config();
             format!(
                 "Adam(lr={}, betas=({}, {}), eps={}, weight_decay={})",
                 c.lr, c.beta1, c.beta2, c.eps, c.weight_decay
             )
-        })())
+        })
     }
 }
 
@@ -852,39 +795,26 @@ impl PySgd {
     ///     BadInputError: If `grads` has the wrong length or dtype or is not finite, or `params`
     ///         is not writable.
     fn step(slf: &Bound<'_, Self>, params: &Bound<'_, PyAny>, grads: &Bound<'_, PyAny>) -> PyResult<()> {
-        let mut guard = crate::errors::exclusive(slf)?;
-        let this = &mut *guard;
-        (|| -> PyResult<()> { step_target(&mut this.inner, params, grads) })()
+        crate::errors::with_mut(slf, |this| -> PyResult<()> { step_target(&mut this.inner, params, grads) })
     }
     /// Forgets the momentum buffer.
     fn reset(slf: &Bound<'_, Self>) -> PyResult<()> {
-        let mut guard = crate::errors::exclusive(slf)?;
-        let this = &mut *guard;
-        (|| {
-            this.inner.reset();
-        })();
-        Ok(())
+        crate::errors::map_mut(slf, |this| this.inner.reset())
     }
     /// Learning rate.
     #[getter]
     fn get_lr(slf: &Bound<'_, Self>) -> PyResult<f64> {
-        let guard = crate::errors::shared(slf)?;
-        let this = &*guard;
-        Ok((|| -> f64 { this.inner.learning_rate() })())
+        crate::errors::map_ref(slf, |this| -> f64 { this.inner.learning_rate() })
     }
     #[setter]
     fn set_lr(slf: &Bound<'_, Self>, #[pyo3(from_py_with = crate::convert::real)] lr: f64) -> PyResult<()> {
-        let mut guard = crate::errors::exclusive(slf)?;
-        let this = &mut *guard;
-        (|| -> PyResult<()> { this.inner.set_learning_rate(lr).map_err(nn_error) })()
+        crate::errors::with_mut(slf, |this| -> PyResult<()> { this.inner.set_learning_rate(lr).map_err(nn_error) })
     }
     fn __repr__(slf: &Bound<'_, Self>) -> PyResult<String> {
-        let guard = crate::errors::shared(slf)?;
-        let this = &*guard;
-        Ok((|| -> String {
+        crate::errors::map_ref(slf, |this| -> String {
             let c = this.inner.config();
             format!("Sgd(lr={}, momentum={}, nesterov={})", c.lr, c.momentum, c.nesterov)
-        })())
+        })
     }
 }
 
@@ -1061,9 +991,7 @@ impl PyMaml {
         mlp: &Bound<'_, PyMlp>,
         tasks: &Bound<'_, PyAny>,
     ) -> PyResult<MetaStepReport> {
-        let mut guard = crate::errors::exclusive(slf)?;
-        let this = &mut *guard;
-        (|| -> PyResult<MetaStepReport> {
+        crate::errors::with_mut(slf, |this| -> PyResult<MetaStepReport> {
             let mut mlp = crate::errors::exclusive(mlp)?;
             this.check(&mlp)?;
             let (n_in, n_out) = (this.arch.input_dim(), this.arch.output_dim());
@@ -1083,7 +1011,7 @@ impl PyMaml {
             let inner = &mut this.inner;
             let net = &mut mlp.inner;
             Ok(detach(py, || inner.meta_step(net, &samples))?.map_err(nn_error)?.into())
-        })()
+        })
     }
 
     /// One meta-iteration on the given support and query sets (no sampling); steps `mlp` in place.
@@ -1105,9 +1033,7 @@ impl PyMaml {
         mlp: &Bound<'_, PyMlp>,
         sets: &Bound<'_, PyAny>,
     ) -> PyResult<MetaStepReport> {
-        let mut guard = crate::errors::exclusive(slf)?;
-        let this = &mut *guard;
-        (|| -> PyResult<MetaStepReport> {
+        crate::errors::with_mut(slf, |this| -> PyResult<MetaStepReport> {
             let mut mlp = crate::errors::exclusive(mlp)?;
             this.check(&mlp)?;
             let data = this.sets(sets)?;
@@ -1115,7 +1041,7 @@ impl PyMaml {
             let inner = &mut this.inner;
             let net = &mut mlp.inner;
             Ok(detach(py, || inner.meta_step_with_sets(net, &sets))?.map_err(nn_error)?.into())
-        })()
+        })
     }
 
     /// The meta-objective and its gradient at `params`, without a step (for checking against
@@ -1136,9 +1062,7 @@ impl PyMaml {
         params: &Bound<'py, PyAny>,
         sets: &Bound<'py, PyAny>,
     ) -> PyResult<(f64, Bound<'py, PyArray1<f64>>)> {
-        let mut guard = crate::errors::exclusive(slf)?;
-        let this = &mut *guard;
-        (|| -> PyResult<(f64, Bound<'py, PyArray1<f64>>)> {
+        crate::errors::with_mut(slf, |this| -> PyResult<(f64, Bound<'py, PyArray1<f64>>)> {
             let p = vector(params, "params", Some(this.arch.num_params()))?;
             let data = this.sets(sets)?;
             let sets = views(&data);
@@ -1146,25 +1070,18 @@ impl PyMaml {
             let inner = &mut this.inner;
             let value = detach(py, || inner.meta_gradient(&p, &sets, &mut grad))?.map_err(nn_error)?;
             Ok((value, to_vector(py, grad)))
-        })()
+        })
     }
 
     /// Meta-iterations done.
     #[getter]
     fn iteration(slf: &Bound<'_, Self>) -> PyResult<u64> {
-        let guard = crate::errors::shared(slf)?;
-        let this = &*guard;
-        Ok((|| -> u64 { this.inner.iteration() })())
+        crate::errors::map_ref(slf, |this| -> u64 { this.inner.iteration() })
     }
 
     /// Forgets the outer optimizer state and restarts the sampling.
     fn reset(slf: &Bound<'_, Self>) -> PyResult<()> {
-        let mut guard = crate::errors::exclusive(slf)?;
-        let this = &mut *guard;
-        (|| {
-            this.inner.reset();
-        })();
-        Ok(())
+        crate::errors::map_mut(slf, |this| this.inner.reset())
     }
 }
 

@@ -72,12 +72,10 @@ impl PyRecorder {
         #[pyo3(from_py_with = crate::convert::real)] t: f64,
         x: &Bound<'_, PyAny>,
     ) -> PyResult<()> {
-        let guard = crate::errors::shared(slf)?;
-        let this = &*guard;
-        (|| -> PyResult<()> {
+        crate::errors::with_ref(slf, |this| -> PyResult<()> {
             let (t, x) = (time(t)?, vector(x, "x", None)?);
             this.with(|r| r.state(t, &x))
-        })()
+        })
     }
     /// Records the applied input at time `t` (s).
     ///
@@ -96,12 +94,10 @@ impl PyRecorder {
         u: &Bound<'_, PyAny>,
         saturated: bool,
     ) -> PyResult<()> {
-        let guard = crate::errors::shared(slf)?;
-        let this = &*guard;
-        (|| -> PyResult<()> {
+        crate::errors::with_ref(slf, |this| -> PyResult<()> {
             let (t, u) = (time(t)?, vector(u, "u", None)?);
             this.with(|r| r.control(t, &u, saturated))
-        })()
+        })
     }
     /// Records the state reference (one state, or one per stage).
     ///
@@ -117,13 +113,11 @@ impl PyRecorder {
         #[pyo3(from_py_with = crate::convert::real)] t: f64,
         reference: &Bound<'_, PyAny>,
     ) -> PyResult<()> {
-        let guard = crate::errors::shared(slf)?;
-        let this = &*guard;
-        (|| -> PyResult<()> {
+        crate::errors::with_ref(slf, |this| -> PyResult<()> {
             let t = time(t)?;
             let (flat, width) = flatten(reference, "reference")?;
             this.with(|r| r.reference(t, &flat, width))
-        })()
+        })
     }
     /// Records the MPC's plan.
     ///
@@ -141,36 +135,30 @@ impl PyRecorder {
         states: &Bound<'_, PyAny>,
         inputs: &Bound<'_, PyAny>,
     ) -> PyResult<()> {
-        let guard = crate::errors::shared(slf)?;
-        let this = &*guard;
-        (|| -> PyResult<()> {
+        crate::errors::with_ref(slf, |this| -> PyResult<()> {
             let t = time(t)?;
             let (xs, n) = flatten(states, "states")?;
             let (us, m) = flatten(inputs, "inputs")?;
             this.with(|r| r.prediction(t, &xs, n, &us, m))
-        })()
+        })
     }
     /// Finishes the file (summary and footer); later records raise. Closing twice is allowed.
     ///
     /// Raises:
     ///     MetampcIOError: If the file cannot be written.
     fn close(slf: &Bound<'_, Self>) -> PyResult<()> {
-        let guard = crate::errors::shared(slf)?;
-        let this = &*guard;
-        (|| -> PyResult<()> {
+        crate::errors::with_ref(slf, |this| -> PyResult<()> {
             let mut guard = this.inner.lock().map_err(|_| error(Kind::Io, "the recorder was poisoned by a panic"))?;
             match guard.take() {
                 Some(r) => r.finish().map_err(record_error),
                 None => Ok(()),
             }
-        })()
+        })
     }
     /// The file.
     #[getter]
     fn path(slf: &Bound<'_, Self>) -> PyResult<String> {
-        let guard = crate::errors::shared(slf)?;
-        let this = &*guard;
-        Ok((|| -> String { this.path.display().to_string() })())
+        crate::errors::map_ref(slf, |this| -> String { this.path.display().to_string() })
     }
     fn __enter__(slf: Py<Self>) -> Py<Self> {
         slf

@@ -339,34 +339,26 @@ impl PyPlant {
     /// State dimension.
     #[getter]
     fn state_dim(slf: &Bound<'_, Self>) -> PyResult<usize> {
-        let mut guard = crate::errors::exclusive(slf)?;
-        let this = &mut *guard;
-        Ok((|| -> usize { this.plant().state_dim() })())
+        crate::errors::map_mut(slf, |this| -> usize { this.plant().state_dim() })
     }
     /// Input dimension.
     #[getter]
     fn input_dim(slf: &Bound<'_, Self>) -> PyResult<usize> {
-        let mut guard = crate::errors::exclusive(slf)?;
-        let this = &mut *guard;
-        Ok((|| -> usize { this.plant().input_dim() })())
+        crate::errors::map_mut(slf, |this| -> usize { this.plant().input_dim() })
     }
     /// Actuator limits `(lower, upper)`.
     #[getter]
     fn input_bounds<'py>(slf: &Bound<'_, Self>, py: Python<'py>) -> PyResult<crate::convert::VectorPair<'py>> {
-        let mut guard = crate::errors::exclusive(slf)?;
-        let this = &mut *guard;
-        Ok((|| -> (Bound<'py, PyArray1<f64>>, Bound<'py, PyArray1<f64>>) {
+        crate::errors::map_mut(slf, |this| -> (Bound<'py, PyArray1<f64>>, Bound<'py, PyArray1<f64>>) {
             let (lo, hi) = this.plant().input_bounds();
             let (lo, hi) = (lo.to_vec(), hi.to_vec());
             (to_vector(py, lo), to_vector(py, hi))
-        })())
+        })
     }
     /// The plant's settings (a copy).
     #[getter]
     fn settings(slf: &Bound<'_, Self>) -> PyResult<PyPlantSettings> {
-        let mut guard = crate::errors::exclusive(slf)?;
-        let this = &mut *guard;
-        Ok((|| -> PyPlantSettings { this.plant().settings().clone().into() })())
+        crate::errors::map_mut(slf, |this| -> PyPlantSettings { this.plant().settings().clone().into() })
     }
     /// Starts an episode: the plant in state `x0` at time zero, status `RUNNING` (unless `x0` is
     /// already outside the episode box).
@@ -377,13 +369,11 @@ impl PyPlant {
     /// Raises:
     ///     BadInputError: If `x0` has the wrong shape or dtype or is not finite.
     fn reset(slf: &Bound<'_, Self>, x0: &Bound<'_, PyAny>) -> PyResult<()> {
-        let mut guard = crate::errors::exclusive(slf)?;
-        let this = &mut *guard;
-        (|| -> PyResult<()> {
+        crate::errors::with_mut(slf, |this| -> PyResult<()> {
             let n = this.plant().state_dim();
             let x = vector(x0, "x0", Some(n))?;
             this.plant().reset(&x).map_err(sim_error)
-        })()
+        })
     }
     /// Holds `u`, saturated to the actuator limits, for one control period.
     ///
@@ -397,15 +387,13 @@ impl PyPlant {
     ///     BadInputError: If `u` has the wrong shape or dtype or is not finite.
     ///     SolverError: If the episode has already ended (reset first).
     fn step(slf: &Bound<'_, Self>, py: Python<'_>, u: &Bound<'_, PyAny>) -> PyResult<PyStepOutcome> {
-        let mut guard = crate::errors::exclusive(slf)?;
-        let this = &mut *guard;
-        (|| -> PyResult<PyStepOutcome> {
+        crate::errors::with_mut(slf, |this| -> PyResult<PyStepOutcome> {
             let m = this.plant().input_dim();
             let uv = vector(u, "u", Some(m))?;
             let plant = this.plant();
             let o = detach(py, || plant.step(&uv))?.map_err(sim_error)?;
             Ok(outcome(o.saturated, o.status))
-        })()
+        })
     }
     /// Holds each row of `inputs` for one control period in turn, with the GIL released.
     ///
@@ -420,9 +408,7 @@ impl PyPlant {
     ///     BadInputError: If `inputs` has the wrong shape or dtype or a row is not finite.
     ///     SolverError: If the episode had already ended.
     fn rollout<'py>(slf: &Bound<'_, Self>, py: Python<'py>, inputs: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyAny>> {
-        let mut guard = crate::errors::exclusive(slf)?;
-        let this = &mut *guard;
-        (|| -> PyResult<Bound<'py, PyAny>> {
+        crate::errors::with_mut(slf, |this| -> PyResult<Bound<'py, PyAny>> {
             let (n, m) = (this.plant().state_dim(), this.plant().input_dim());
             let us = crate::convert::matrix(inputs, "inputs", Some(m))?;
             let plant = this.plant();
@@ -440,14 +426,14 @@ impl PyPlant {
             .map_err(sim_error)?;
             let rows = states.len() / n;
             crate::convert::to_matrix(py, states, rows, n)
-        })()
+        })
     }
     /// The true state.
     #[getter]
     fn state<'py>(slf: &Bound<'_, Self>, py: Python<'py>) -> PyResult<Bound<'py, PyArray1<f64>>> {
-        let mut guard = crate::errors::exclusive(slf)?;
-        let this = &mut *guard;
-        Ok((|| -> Bound<'py, PyArray1<f64>> { to_vector(py, this.plant().state().to_vec()) })())
+        crate::errors::map_mut(slf, |this| -> Bound<'py, PyArray1<f64>> {
+            to_vector(py, this.plant().state().to_vec())
+        })
     }
     /// What a sensor reads: the true state plus the seeded Gaussian measurement noise of the
     /// settings (none by default). Each call draws new noise.
@@ -455,28 +441,22 @@ impl PyPlant {
     /// Returns:
     ///     The measurement, shape `(state_dim,)`.
     fn measure<'py>(slf: &Bound<'_, Self>, py: Python<'py>) -> PyResult<Bound<'py, PyArray1<f64>>> {
-        let mut guard = crate::errors::exclusive(slf)?;
-        let this = &mut *guard;
-        (|| -> PyResult<Bound<'py, PyArray1<f64>>> {
+        crate::errors::with_mut(slf, |this| -> PyResult<Bound<'py, PyArray1<f64>>> {
             let n = this.plant().state_dim();
             let mut y = vec![0.0; n];
             this.plant().measure(&mut y).map_err(sim_error)?;
             Ok(to_vector(py, y))
-        })()
+        })
     }
     /// Time since the last reset (s).
     #[getter]
     fn time(slf: &Bound<'_, Self>) -> PyResult<f64> {
-        let mut guard = crate::errors::exclusive(slf)?;
-        let this = &mut *guard;
-        Ok((|| -> f64 { this.plant().time() })())
+        crate::errors::map_mut(slf, |this| -> f64 { this.plant().time() })
     }
     /// The episode's status.
     #[getter]
     fn status(slf: &Bound<'_, Self>) -> PyResult<PyStepOutcome> {
-        let mut guard = crate::errors::exclusive(slf)?;
-        let this = &mut *guard;
-        Ok((|| -> PyStepOutcome { outcome(false, this.plant().status()) })())
+        crate::errors::map_mut(slf, |this| -> PyStepOutcome { outcome(false, this.plant().status()) })
     }
     /// Restarts the measurement noise from `seed` (the experiments reseed it per trial).
     ///
@@ -486,20 +466,13 @@ impl PyPlant {
     /// Raises:
     ///     TypeError: If `seed` is not an integer (OverflowError if negative).
     fn reseed_noise(slf: &Bound<'_, Self>, #[pyo3(from_py_with = crate::convert::seed)] seed: u64) -> PyResult<()> {
-        let mut guard = crate::errors::exclusive(slf)?;
-        let this = &mut *guard;
-        (|| {
-            this.plant().reseed_noise(seed);
-        })();
-        Ok(())
+        crate::errors::map_mut(slf, |this| this.plant().reseed_noise(seed))
     }
     fn __repr__(slf: &Bound<'_, Self>) -> PyResult<String> {
-        let mut guard = crate::errors::exclusive(slf)?;
-        let this = &mut *guard;
-        Ok((|| -> String {
+        crate::errors::map_mut(slf, |this| -> String {
             let kind = this.kind;
             format!("Plant.{kind}(n={}, m={})", this.plant().state_dim(), this.plant().input_dim())
-        })())
+        })
     }
 }
 

@@ -177,23 +177,17 @@ impl PyRtiSolver {
     /// The problem.
     #[getter]
     fn ocp(slf: &Bound<'_, Self>) -> PyResult<PyOcp> {
-        let mut guard = crate::errors::exclusive(slf)?;
-        let this = &mut *guard;
-        Ok((|| -> PyOcp { PyOcp { inner: this.solver().ocp().clone() } })())
+        crate::errors::map_mut(slf, |this| -> PyOcp { PyOcp { inner: this.solver().ocp().clone() } })
     }
     /// The QP form in use (`AUTO` resolved).
     #[getter]
     fn qp_form(slf: &Bound<'_, Self>) -> PyResult<PyQpForm> {
-        let mut guard = crate::errors::exclusive(slf)?;
-        let this = &mut *guard;
-        Ok((|| -> PyQpForm { this.solver().qp_form().into() })())
+        crate::errors::map_mut(slf, |this| -> PyQpForm { this.solver().qp_form().into() })
     }
     /// Whether the model has a residual network.
     #[getter]
     fn has_residual(slf: &Bound<'_, Self>) -> PyResult<bool> {
-        let mut guard = crate::errors::exclusive(slf)?;
-        let this = &mut *guard;
-        Ok((|| -> bool { matches!(this.solver().dynamics(), SolverModel::Residual(_)) })())
+        crate::errors::map_mut(slf, |this| -> bool { matches!(this.solver().dynamics(), SolverModel::Residual(_)) })
     }
 
     /// Preparation phase: move the plan by the warm-start policy, linearize the model along it and
@@ -203,12 +197,10 @@ impl PyRtiSolver {
     ///     BadInputError: If the linearization is not finite (the next `feedback` then falls back).
     ///     SolverError: If the model or path constraint raised (the next `feedback` then falls back).
     fn prepare(slf: &Bound<'_, Self>, py: Python<'_>) -> PyResult<()> {
-        let mut guard = crate::errors::exclusive(slf)?;
-        let this = &mut *guard;
-        (|| -> PyResult<()> {
+        crate::errors::with_mut(slf, |this| -> PyResult<()> {
             let solver = this.solver();
             detach(py, || solver.prepare())?.map_err(mpc_error)
-        })()
+        })
     }
     /// Feedback phase: embed the measured state, solve the QP and return the plan's first input.
     /// A QP failure is not an error: the step falls back and `last_report` says so.
@@ -230,14 +222,12 @@ impl PyRtiSolver {
         x0: &Bound<'py, PyAny>,
         out: Option<Bound<'py, PyArray1<f64>>>,
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
-        let mut guard = crate::errors::exclusive(slf)?;
-        let this = &mut *guard;
-        (|| -> PyResult<Bound<'py, PyArray1<f64>>> {
+        crate::errors::with_mut(slf, |this| -> PyResult<Bound<'py, PyArray1<f64>>> {
             let x = vector(x0, "x0", Some(this.n))?;
             let array = this.input_array(py, out)?;
             this.with_input(py, &array, |solver, u| solver.feedback(&x, u))?;
             Ok(array)
-        })()
+        })
     }
     /// One control step, `prepare()` then `feedback(x0)`. A failed preparation is reported as a
     /// fallback in `last_report`, not raised.
@@ -258,14 +248,12 @@ impl PyRtiSolver {
         x0: &Bound<'py, PyAny>,
         out: Option<Bound<'py, PyArray1<f64>>>,
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
-        let mut guard = crate::errors::exclusive(slf)?;
-        let this = &mut *guard;
-        (|| -> PyResult<Bound<'py, PyArray1<f64>>> {
+        crate::errors::with_mut(slf, |this| -> PyResult<Bound<'py, PyArray1<f64>>> {
             let x = vector(x0, "x0", Some(this.n))?;
             let array = this.input_array(py, out)?;
             this.with_input(py, &array, |solver, u| solver.step(&x, u))?;
             Ok(array)
-        })()
+        })
     }
     /// Gauss-Newton SQP to convergence from `x0`, with the offline QP settings (for offline use,
     /// e.g. a reference solution). The plan is left in `predicted_states` / `predicted_inputs`.
@@ -282,14 +270,12 @@ impl PyRtiSolver {
     ///     KeyboardInterrupt: On Ctrl-C, between SQP iterations; the plan is that of the last
     ///         finished iteration.
     fn solve(slf: &Bound<'_, Self>, py: Python<'_>, x0: &Bound<'_, PyAny>) -> PyResult<PySqpReport> {
-        let mut guard = crate::errors::exclusive(slf)?;
-        let this = &mut *guard;
-        (|| -> PyResult<PySqpReport> {
+        crate::errors::with_mut(slf, |this| -> PyResult<PySqpReport> {
             let x = vector(x0, "x0", Some(this.n))?;
             let solver = this.solver();
             let report = detach_interruptible(py, |stop| solver.solve_interruptible(&x, stop))?;
             Ok(report.map_err(mpc_error)?.into())
-        })()
+        })
     }
     /// Initializes the plan of a new episode as `settings.initial_plan` says: `x0` at every
     /// stage (`HOLD`, the default), or the solver's model simulated from `x0` under the input
@@ -304,12 +290,10 @@ impl PyRtiSolver {
     /// Raises:
     ///     BadInputError: If a shape or dtype is wrong or a value is not finite.
     fn initialize(slf: &Bound<'_, Self>, x0: &Bound<'_, PyAny>, u: &Bound<'_, PyAny>) -> PyResult<()> {
-        let mut guard = crate::errors::exclusive(slf)?;
-        let this = &mut *guard;
-        (|| -> PyResult<()> {
+        crate::errors::with_mut(slf, |this| -> PyResult<()> {
             let (x, uv) = (vector(x0, "x0", Some(this.n))?, vector(u, "u", Some(this.m))?);
             this.solver().initialize(&x, &uv).map_err(mpc_error)
-        })()
+        })
     }
     /// Sets the plan the next `prepare()` linearizes along.
     ///
@@ -320,16 +304,14 @@ impl PyRtiSolver {
     /// Raises:
     ///     BadInputError: If a shape or dtype is wrong or a value is not finite.
     fn set_initial_guess(slf: &Bound<'_, Self>, states: &Bound<'_, PyAny>, inputs: &Bound<'_, PyAny>) -> PyResult<()> {
-        let mut guard = crate::errors::exclusive(slf)?;
-        let this = &mut *guard;
-        (|| -> PyResult<()> {
+        crate::errors::with_mut(slf, |this| -> PyResult<()> {
             let (n, m, h) = (this.n, this.m, this.horizon);
             let xs = matrix(states, "states", Some(n))?;
             crate::convert::expect_rows(&xs, "states", h + 1)?;
             let us = matrix(inputs, "inputs", Some(m))?;
             crate::convert::expect_rows(&us, "inputs", h)?;
             this.solver().set_initial_guess(&xs.data, &us.data).map_err(mpc_error)
-        })()
+        })
     }
     /// Sets the references the cost tracks, used from the next `prepare()`.
     ///
@@ -345,9 +327,7 @@ impl PyRtiSolver {
         x_ref: &Bound<'_, PyAny>,
         u_ref: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<()> {
-        let mut guard = crate::errors::exclusive(slf)?;
-        let this = &mut *guard;
-        (|| -> PyResult<()> {
+        crate::errors::with_mut(slf, |this| -> PyResult<()> {
             let (n, m, h) = (this.n, this.m, this.horizon);
             let x = per_stage(x_ref, h + 1, n, "x_ref")?;
             let u = u_ref.map(|u| per_stage(u, h, m, "u_ref")).transpose()?;
@@ -357,72 +337,62 @@ impl PyRtiSolver {
                 s.set_input_reference(&u).map_err(mpc_error)?;
             }
             Ok(())
-        })()
+        })
     }
     /// State reference (N+1, n).
     #[getter]
     fn state_reference<'py>(slf: &Bound<'_, Self>, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
-        let mut guard = crate::errors::exclusive(slf)?;
-        let this = &mut *guard;
-        (|| -> PyResult<Bound<'py, PyAny>> {
+        crate::errors::with_mut(slf, |this| -> PyResult<Bound<'py, PyAny>> {
             let (n, h) = (this.n, this.horizon);
             let data = this.solver().state_reference().to_vec();
             to_matrix(py, data, h + 1, n)
-        })()
+        })
     }
     /// Input reference (N, m).
     #[getter]
     fn input_reference<'py>(slf: &Bound<'_, Self>, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
-        let mut guard = crate::errors::exclusive(slf)?;
-        let this = &mut *guard;
-        (|| -> PyResult<Bound<'py, PyAny>> {
+        crate::errors::with_mut(slf, |this| -> PyResult<Bound<'py, PyAny>> {
             let (m, h) = (this.m, this.horizon);
             let data = this.solver().input_reference().to_vec();
             to_matrix(py, data, h, m)
-        })()
+        })
     }
     /// Predicted states of the last plan (N+1, n).
     #[getter]
     fn predicted_states<'py>(slf: &Bound<'_, Self>, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
-        let mut guard = crate::errors::exclusive(slf)?;
-        let this = &mut *guard;
-        (|| -> PyResult<Bound<'py, PyAny>> {
+        crate::errors::with_mut(slf, |this| -> PyResult<Bound<'py, PyAny>> {
             let (n, h) = (this.n, this.horizon);
             let data = this.solver().predicted_states().to_vec();
             to_matrix(py, data, h + 1, n)
-        })()
+        })
     }
     /// Inputs of the last plan (N, m).
     #[getter]
     fn predicted_inputs<'py>(slf: &Bound<'_, Self>, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
-        let mut guard = crate::errors::exclusive(slf)?;
-        let this = &mut *guard;
-        (|| -> PyResult<Bound<'py, PyAny>> {
+        crate::errors::with_mut(slf, |this| -> PyResult<Bound<'py, PyAny>> {
             let (m, h) = (this.m, this.horizon);
             let data = this.solver().predicted_inputs().to_vec();
             to_matrix(py, data, h, m)
-        })()
+        })
     }
     /// Slacks of the soft state box (N, number of soft components).
     #[getter]
     fn slacks<'py>(slf: &Bound<'_, Self>, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
-        let mut guard = crate::errors::exclusive(slf)?;
-        let this = &mut *guard;
-        (|| -> PyResult<Bound<'py, PyAny>> {
+        crate::errors::with_mut(slf, |this| -> PyResult<Bound<'py, PyAny>> {
             let h = this.horizon;
             let (data, cols) = {
                 let s = this.solver();
                 (s.slacks().to_vec(), s.soft_components().len())
             };
             to_matrix(py, data, h, cols)
-        })()
+        })
     }
     /// Report of the last control step (`None` before the first).
     #[getter]
     fn last_report(slf: &Bound<'_, Self>) -> PyResult<Option<PyStepReport>> {
-        let mut guard = crate::errors::exclusive(slf)?;
-        let this = &mut *guard;
-        Ok((|| -> Option<PyStepReport> { this.solver().last_report().copied().map(Into::into) })())
+        crate::errors::map_mut(slf, |this| -> Option<PyStepReport> {
+            this.solver().last_report().copied().map(Into::into)
+        })
     }
     /// The multipliers of the input box in the last QP (>= 0, zero where a bound is inactive).
     ///
@@ -432,14 +402,12 @@ impl PyRtiSolver {
         slf: &Bound<'_, Self>,
         py: Python<'py>,
     ) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyAny>)> {
-        let mut guard = crate::errors::exclusive(slf)?;
-        let this = &mut *guard;
-        (|| -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyAny>)> {
+        crate::errors::with_mut(slf, |this| -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyAny>)> {
             let (m, h) = (this.m, this.horizon);
             let (mut up, mut lo) = (vec![0.0; h * m], vec![0.0; h * m]);
             this.solver().input_bound_multipliers(&mut up, &mut lo).map_err(mpc_error)?;
             Ok((to_matrix(py, up, h, m)?, to_matrix(py, lo, h, m)?))
-        })()
+        })
     }
     /// Copies new weights into the solver's residual network in place; the next `prepare()`
     /// linearizes with them.
@@ -451,15 +419,13 @@ impl PyRtiSolver {
     ///     ConfigurationError: If the solver's model has no residual network.
     ///     BadInputError: If `params` has the wrong length or dtype or is not finite.
     fn set_weights(slf: &Bound<'_, Self>, params: &Bound<'_, PyAny>) -> PyResult<()> {
-        let mut guard = crate::errors::exclusive(slf)?;
-        let this = &mut *guard;
-        (|| -> PyResult<()> {
+        crate::errors::with_mut(slf, |this| -> PyResult<()> {
             let Some(residual) = this.solver().dynamics_mut().residual_mut() else {
                 return Err(crate::errors::config_error("set_weights: this solver's model has no residual network"));
             };
             let p = vector(params, "params", Some(residual.mlp().architecture().num_params()))?;
             residual.set_weights(&p).map_err(crate::errors::dynamics_error)
-        })()
+        })
     }
     /// Turns the residual network on or off (off: the nominal model alone).
     ///
@@ -469,9 +435,7 @@ impl PyRtiSolver {
     /// Raises:
     ///     ConfigurationError: If the solver's model has no residual network.
     fn set_residual_enabled(slf: &Bound<'_, Self>, on: bool) -> PyResult<()> {
-        let mut guard = crate::errors::exclusive(slf)?;
-        let this = &mut *guard;
-        (|| -> PyResult<()> {
+        crate::errors::with_mut(slf, |this| -> PyResult<()> {
             let Some(residual) = this.solver().dynamics_mut().residual_mut() else {
                 return Err(crate::errors::config_error(
                     "set_residual_enabled: this solver's model has no residual network",
@@ -479,7 +443,7 @@ impl PyRtiSolver {
             };
             residual.set_residual_enabled(on);
             Ok(())
-        })()
+        })
     }
     /// Evaluates the solver's own copy of the model.
     ///
@@ -499,22 +463,18 @@ impl PyRtiSolver {
         x: &Bound<'py, PyAny>,
         u: &Bound<'py, PyAny>,
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
-        let mut guard = crate::errors::exclusive(slf)?;
-        let this = &mut *guard;
-        (|| -> PyResult<Bound<'py, PyArray1<f64>>> {
+        crate::errors::with_mut(slf, |this| -> PyResult<Bound<'py, PyArray1<f64>>> {
             let (xv, uv) = (vector(x, "x", Some(this.n))?, vector(u, "u", Some(this.m))?);
             let mut out = vec![0.0; this.n];
             this.solver().dynamics_mut().eval(&xv, &uv, &mut out).map_err(crate::errors::dynamics_error)?;
             Ok(to_vector(py, out))
-        })()
+        })
     }
     fn __repr__(slf: &Bound<'_, Self>) -> PyResult<String> {
-        let mut guard = crate::errors::exclusive(slf)?;
-        let this = &mut *guard;
-        Ok((|| -> String {
+        crate::errors::map_mut(slf, |this| -> String {
             let kind =
                 if matches!(this.solver().dynamics(), SolverModel::Residual(_)) { "residual" } else { "nominal" };
             format!("RtiSolver(n={}, m={}, horizon={}, model={kind})", this.n, this.m, this.horizon)
-        })())
+        })
     }
 }
