@@ -1,0 +1,294 @@
+//! `Maml`, its `MamlOrder` and `MetaStepReport`.
+
+use metampc::nn::{
+    self as nn, AdamConfig, Architecture, Maml, MamlConfig, MamlOrder, Samples, SupportQuery, TaskSplit,
+};
+use numpy::PyArray1;
+use pyo3::prelude::*;
+
+use super::loss::loss_arg;
+use super::mlp::PyMlp;
+use crate::convert::{expect_rows, matrix, to_vector, vector};
+use crate::errors::detach;
+use crate::errors::{bad_input, config_error, nn_error};
+
+mirror_enum! {
+    /// Order of the MAML meta-gradient. Where an order is expected, `"second"` or `"first"` is
+    /// accepted too.
+    ///
+    /// Members:
+    ///     SECOND: Exact: differentiates through the inner gradient steps (Hessian-vector
+    ///         products). The default.
+    ///     FIRST: First-order MAML: the query gradient at the adapted weights, about half the cost.
+    "MamlOrder": PyMamlOrder <=> MamlOrder {
+        /// Exact: differentiates through the inner gradient (Hessian-vector products).
+        SECOND = Second,
+        /// First-order approximation.
+        FIRST = First,
+    }
+}
+
+fn order_arg(obj: &Bound<'_, PyAny>) -> PyResult<MamlOrder> {
+    if let Ok(o) = obj.extract::<PyMamlOrder>() {
+        return Ok(o.into());
+    }
+    match obj.extract::<String>().ok().as_deref() {
+        Some("second") => Ok(MamlOrder::Second),
+        Some("first") => Ok(MamlOrder::First),
+        _ => Err(config_error("order: expected MamlOrder.SECOND/FIRST or 'second'/'first'")),
+    }
+}
+
+py_report! {
+    /// What one MAML meta-step did.
+    "MetaStepReport": MetaStepReport from nn::MetaStepReport {
+        /// Meta-iterations done, this one included.
+        iteration: u64,
+        /// Mean query loss after adaptation (the meta-objective before the step).
+        query_loss: f64,
+        /// Mean support loss before adaptation.
+        support_loss: f64,
+        /// Norm of the meta-gradient.
+        grad_norm: f64,
+        /// Tasks in the meta-batch.
+        tasks: usize,
+    }
+    repr(s) format!(
+        "MetaStepReport(iteration={}, query_loss={:.6e}, support_loss={:.6e}, grad_norm={:.3e}, tasks={})",
+        s.iteration, s.query_loss, s.support_loss, s.grad_norm, s.tasks
+    );
+}
+
+/// Model-agnostic meta-learning (Finn et al. 2017) with an Adam outer loop, exact second order by
+/// default. Each meta-iteration adapts a copy of the weights to each task's support set with
+/// `inner_steps` SGD steps of `inner_lr`, and steps the weights along the gradient of the mean
+/// query loss after adaptation. Tasks run in parallel; the result does not depend on the number
+/// of threads.
+///
+/// Threads: one Maml serves one thread at a time. Its long calls release the GIL, so another
+/// thread calling it, or reading it, while such a call runs gets `ConcurrentUseError`; give each
+/// thread its own Maml, or put a lock around a shared one.
+///
+/// Arguments:
+///     mlp: A network of the architecture to meta-train (its weights are not read here).
+///     inner_lr: The adaptation learning rate (alpha), >= 0. Default 1e-2.
+///     inner_steps: Adaptation steps per task, >= 1. Default 1.
+///     order: `MamlOrder` or its name. Default `MamlOrder.SECOND`.
+///     loss: A `Loss` or its name. Default MSE.
+///     support_size: Samples per support set (K), >= 1. Default 20.
+///     query_size: Samples per query set, >= 1. Default 20.
+///     tasks_per_batch: Tasks sampled per meta-iteration; 0 takes every task. Default 0.
+///     outer_lr: The meta learning rate (beta) of the outer Adam, >= 0. Default 1e-3.
+///     seed: Seed of the task and sample sampling. Default 0.
+///     threads: Worker threads; 0 uses rayon's global pool. Default 0.
+///     consecutive_episode_len: None draws each task's support and query sets at random from
+///         its whole pool (the paper's). A number `n` takes the support as `support_size`
+///         consecutive rows of one episode and the query as the `query_size` rows after them,
+///         the way online adaptation fits the newest samples and is used on the next states;
+///         each pool must then be whole episodes of `n` rows in time order, and
+///         `n >= support_size + query_size`. Default None.
+///
+/// Raises:
+///     ConfigurationError: If a setting is out of its range or the order or loss is unknown.
+#[pyclass(module = "metampc._metampc", name = "Maml")]
+pub struct PyMaml {
+    inner: Maml,
+    arch: Architecture,
+}
+
+type SetArrays = (Vec<f64>, Vec<f64>, Vec<f64>, Vec<f64>);
+
+impl PyMaml {
+    fn sets(&self, sets: &Bound<'_, PyAny>) -> PyResult<Vec<SetArrays>> {
+        let (n_in, n_out) = (self.arch.input_dim(), self.arch.output_dim());
+        let mut out = Vec::new();
+        for (i, item) in sets.try_iter()?.enumerate() {
+            let item = item?;
+            let parts: Vec<Bound<'_, PyAny>> = item.try_iter()?.collect::<PyResult<_>>()?;
+            if parts.len() != 4 {
+                return Err(bad_input(format!("sets[{i}]: expected (support_x, support_y, query_x, query_y)")));
+            }
+            let sx = matrix(&parts[0], "support_x", Some(n_in))?;
+            let sy = matrix(&parts[1], "support_y", Some(n_out))?;
+            expect_rows(&sy, "support_y", sx.rows)?;
+            let qx = matrix(&parts[2], "query_x", Some(n_in))?;
+            let qy = matrix(&parts[3], "query_y", Some(n_out))?;
+            expect_rows(&qy, "query_y", qx.rows)?;
+            out.push((sx.data, sy.data, qx.data, qy.data));
+        }
+        Ok(out)
+    }
+
+    fn check(&self, mlp: &PyMlp) -> PyResult<()> {
+        if mlp.inner.architecture() != &self.arch {
+            return Err(bad_input(format!(
+                "mlp: expected architecture {}, got {}",
+                self.arch.describe(),
+                mlp.inner.architecture().describe()
+            )));
+        }
+        Ok(())
+    }
+}
+
+fn views(sets: &[SetArrays]) -> Vec<SupportQuery<'_>> {
+    sets.iter()
+        .map(|(sx, sy, qx, qy)| SupportQuery { support: Samples::new(sx, sy), query: Samples::new(qx, qy) })
+        .collect()
+}
+
+#[pymethods]
+impl PyMaml {
+    #[new]
+    #[pyo3(signature = (
+        mlp, inner_lr = 1e-2, inner_steps = 1, order = None, loss = None, support_size = 20, query_size = 20,
+        tasks_per_batch = 0, outer_lr = 1e-3, seed = 0, threads = 0, consecutive_episode_len = None
+    ))]
+    #[expect(clippy::too_many_arguments, reason = "the keyword arguments of the Python signature")]
+    fn new(
+        mlp: &Bound<'_, PyMlp>,
+        #[pyo3(from_py_with = crate::convert::real)] inner_lr: f64,
+        #[pyo3(from_py_with = crate::convert::count)] inner_steps: usize,
+        order: Option<&Bound<'_, PyAny>>,
+        loss: Option<&Bound<'_, PyAny>>,
+        #[pyo3(from_py_with = crate::convert::count)] support_size: usize,
+        #[pyo3(from_py_with = crate::convert::count)] query_size: usize,
+        #[pyo3(from_py_with = crate::convert::count)] tasks_per_batch: usize,
+        #[pyo3(from_py_with = crate::convert::real)] outer_lr: f64,
+        #[pyo3(from_py_with = crate::convert::seed)] seed: u64,
+        #[pyo3(from_py_with = crate::convert::count)] threads: usize,
+        #[pyo3(from_py_with = crate::convert::count_or_none)] consecutive_episode_len: Option<usize>,
+    ) -> PyResult<Self> {
+        let mlp = crate::errors::shared(mlp)?;
+        let mlp = &*mlp;
+        let config = MamlConfig {
+            inner_lr,
+            inner_steps,
+            order: order.map(order_arg).transpose()?.unwrap_or_default(),
+            loss: loss.map(loss_arg).transpose()?.unwrap_or_default(),
+            support_size,
+            query_size,
+            tasks_per_batch,
+            outer: AdamConfig::with_lr(outer_lr),
+            seed,
+            threads,
+            split: consecutive_episode_len
+                .map_or(TaskSplit::Random, |episode_len| TaskSplit::Consecutive { episode_len }),
+        };
+        let arch = mlp.inner.architecture().clone();
+        Ok(Self { inner: Maml::new(&arch, config).map_err(nn_error)?, arch })
+    }
+
+    /// One meta-iteration on task pools: samples the meta-batch and, per task, disjoint support and
+    /// query sets of `support_size` and `query_size` rows; steps `mlp` in place.
+    ///
+    /// Arguments:
+    ///     mlp: The network being meta-trained, of the architecture given at construction.
+    ///     tasks: `[(x, y), ...]`, per task inputs `(rows, input_dim)` and targets
+    ///         `(rows, output_dim)` with at least `support_size + query_size` rows.
+    ///
+    /// Returns:
+    ///     A `MetaStepReport`.
+    ///
+    /// Raises:
+    ///     BadInputError: If the architecture, a shape or a dtype is wrong, a task has too few
+    ///         rows, or a value or the meta-gradient is not finite (the weights then stay).
+    fn meta_step(
+        slf: &Bound<'_, Self>,
+        py: Python<'_>,
+        mlp: &Bound<'_, PyMlp>,
+        tasks: &Bound<'_, PyAny>,
+    ) -> PyResult<MetaStepReport> {
+        crate::errors::with_mut(slf, |this| -> PyResult<MetaStepReport> {
+            let mut mlp = crate::errors::exclusive(mlp)?;
+            this.check(&mlp)?;
+            let (n_in, n_out) = (this.arch.input_dim(), this.arch.output_dim());
+            let mut pools = Vec::new();
+            for (i, item) in tasks.try_iter()?.enumerate() {
+                let item = item?;
+                let parts: Vec<Bound<'_, PyAny>> = item.try_iter()?.collect::<PyResult<_>>()?;
+                if parts.len() != 2 {
+                    return Err(bad_input(format!("tasks[{i}]: expected (x, y)")));
+                }
+                let x = matrix(&parts[0], "task x", Some(n_in))?;
+                let y = matrix(&parts[1], "task y", Some(n_out))?;
+                expect_rows(&y, "task y", x.rows)?;
+                pools.push((x.data, y.data));
+            }
+            let samples: Vec<Samples<'_>> = pools.iter().map(|(x, y)| Samples::new(x, y)).collect();
+            let inner = &mut this.inner;
+            let net = &mut mlp.inner;
+            Ok(detach(py, || inner.meta_step(net, &samples))?.map_err(nn_error)?.into())
+        })
+    }
+
+    /// One meta-iteration on the given support and query sets (no sampling); steps `mlp` in place.
+    ///
+    /// Arguments:
+    ///     mlp: The network being meta-trained, of the architecture given at construction.
+    ///     sets: `[(support_x, support_y, query_x, query_y), ...]`, one tuple per task, inputs
+    ///         `(rows, input_dim)` and targets `(rows, output_dim)`.
+    ///
+    /// Returns:
+    ///     A `MetaStepReport`.
+    ///
+    /// Raises:
+    ///     BadInputError: If the architecture, a shape or a dtype is wrong, or a value or the
+    ///         meta-gradient is not finite (the weights then stay).
+    fn meta_step_with_sets(
+        slf: &Bound<'_, Self>,
+        py: Python<'_>,
+        mlp: &Bound<'_, PyMlp>,
+        sets: &Bound<'_, PyAny>,
+    ) -> PyResult<MetaStepReport> {
+        crate::errors::with_mut(slf, |this| -> PyResult<MetaStepReport> {
+            let mut mlp = crate::errors::exclusive(mlp)?;
+            this.check(&mlp)?;
+            let data = this.sets(sets)?;
+            let sets = views(&data);
+            let inner = &mut this.inner;
+            let net = &mut mlp.inner;
+            Ok(detach(py, || inner.meta_step_with_sets(net, &sets))?.map_err(nn_error)?.into())
+        })
+    }
+
+    /// The meta-objective and its gradient at `params`, without a step (for checking against
+    /// torch or finite differences).
+    ///
+    /// Arguments:
+    ///     params: Flat parameters, shape `(num_params,)`.
+    ///     sets: `[(support_x, support_y, query_x, query_y), ...]`, one tuple per task.
+    ///
+    /// Returns:
+    ///     `(mean query loss after adaptation, its gradient (num_params,))`.
+    ///
+    /// Raises:
+    ///     BadInputError: If a shape or dtype is wrong or a value is not finite.
+    fn meta_gradient<'py>(
+        slf: &Bound<'_, Self>,
+        py: Python<'py>,
+        params: &Bound<'py, PyAny>,
+        sets: &Bound<'py, PyAny>,
+    ) -> PyResult<(f64, Bound<'py, PyArray1<f64>>)> {
+        crate::errors::with_mut(slf, |this| -> PyResult<(f64, Bound<'py, PyArray1<f64>>)> {
+            let p = vector(params, "params", Some(this.arch.num_params()))?;
+            let data = this.sets(sets)?;
+            let sets = views(&data);
+            let mut grad = vec![0.0; p.len()];
+            let inner = &mut this.inner;
+            let value = detach(py, || inner.meta_gradient(&p, &sets, &mut grad))?.map_err(nn_error)?;
+            Ok((value, to_vector(py, grad)))
+        })
+    }
+
+    /// Meta-iterations done.
+    #[getter]
+    fn iteration(slf: &Bound<'_, Self>) -> PyResult<u64> {
+        crate::errors::map_ref(slf, |this| -> u64 { this.inner.iteration() })
+    }
+
+    /// Forgets the outer optimizer state and restarts the sampling.
+    fn reset(slf: &Bound<'_, Self>) -> PyResult<()> {
+        crate::errors::map_mut(slf, |this| this.inner.reset())
+    }
+}
