@@ -1,0 +1,28 @@
+//! Bindings of the plants (rapier and analytic), their settings, and the task and initial-state
+//! distributions of the paper.
+//!
+//! One file per topic: settings.rs, plant.rs, trials.rs.
+
+use pyo3::prelude::*;
+
+mod plant;
+mod settings;
+mod trials;
+
+use plant::PyPlant;
+use settings::{PyEpisodeStatus, PyPlantSettings, PyStepOutcome};
+use trials::{PyInitialStateDistribution, PyTrial, cartpole_tasks, quadrotor_tasks, van_der_pol_tasks};
+
+/// Registers the classes and functions of this module.
+pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_class::<PyPlantSettings>()?;
+    m.add_class::<PyEpisodeStatus>()?;
+    m.add_class::<PyStepOutcome>()?;
+    m.add_class::<PyPlant>()?;
+    m.add_class::<PyInitialStateDistribution>()?;
+    m.add_class::<PyTrial>()?;
+    m.add_function(wrap_pyfunction!(cartpole_tasks, m)?)?;
+    m.add_function(wrap_pyfunction!(quadrotor_tasks, m)?)?;
+    m.add_function(wrap_pyfunction!(van_der_pol_tasks, m)?)?;
+    Ok(())
+}
