@@ -239,6 +239,15 @@ pub(crate) fn counts_or_none(obj: &Bound<'_, PyAny>) -> PyResult<Option<Vec<usiz
     if obj.is_none() { Ok(None) } else { counts(obj).map(Some) }
 }
 
+/// `{field: obj.field}` for the named fields, in their order.
+pub(crate) fn field_dict<'py>(obj: &Bound<'py, PyAny>, fields: &[&str]) -> PyResult<Bound<'py, PyDict>> {
+    let dict = PyDict::new(obj.py());
+    for field in fields {
+        dict.set_item(field, obj.getattr(*field)?)?;
+    }
+    Ok(dict)
+}
+
 /// `type(obj)(**fields of obj, **changes)`: a copy of a settings value with some fields changed,
 /// built and checked by its class's constructor, so that a bad value raises what the
 /// constructor raises and a name that is not a field is a `TypeError` naming the fields.
@@ -247,10 +256,7 @@ pub(crate) fn replaced<'py>(
     fields: &[&str],
     changes: Option<&Bound<'py, PyDict>>,
 ) -> PyResult<Bound<'py, PyAny>> {
-    let kwargs = PyDict::new(obj.py());
-    for field in fields {
-        kwargs.set_item(field, obj.getattr(*field)?)?;
-    }
+    let kwargs = field_dict(obj, fields)?;
     for (key, value) in changes.into_iter().flat_map(|c| c.iter()) {
         let name: String = key.extract()?;
         if !fields.contains(&name.as_str()) {

@@ -87,6 +87,12 @@ macro_rules! py_settings {
             }
         }
 
+        impl $py {
+            /// The fields, in the constructor's order.
+            #[allow(dead_code)]
+            pub(crate) const FIELDS: &'static [&'static str] = &[$(stringify!($field)),+];
+        }
+
         #[pymethods]
         impl $py {
             #[new]
@@ -123,7 +129,7 @@ macro_rules! py_settings {
                 slf: &Bound<'py, Self>,
                 changes: Option<&Bound<'py, pyo3::types::PyDict>>,
             ) -> PyResult<Bound<'py, PyAny>> {
-                crate::convert::replaced(slf.as_any(), &[$(stringify!($field)),+], changes)
+                crate::convert::replaced(slf.as_any(), Self::FIELDS, changes)
             }
             fn __hash__(&self) -> u64 {
                 crate::value::hash(&self.inner)

@@ -5,8 +5,10 @@ use numpy::PyArray1;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
+use crate::convert::field_dict;
 use crate::convert::to_vector;
 use crate::errors::bad_input;
+use crate::models::{PyCartPoleParams, PyQuadrotorParams};
 
 /// A uniform distribution over a box of initial states, with the presets of the paper's
 /// experiments. Where `lower == upper` in a component, that component is fixed.
@@ -190,16 +192,10 @@ pub(super) fn cartpole_tasks(
     #[pyo3(from_py_with = crate::convert::count_or_none)] count: Option<usize>,
     #[pyo3(from_py_with = crate::convert::seed)] seed: u64,
 ) -> PyResult<Vec<Bound<'_, PyDict>>> {
-    tasks::cartpole_tasks(sampling(count, seed))
+    let params = tasks::cartpole_tasks(sampling(count, seed));
+    params
         .into_iter()
-        .map(|p| {
-            let d = PyDict::new(py);
-            d.set_item("cart_mass", p.cart_mass)?;
-            d.set_item("pole_mass", p.pole_mass)?;
-            d.set_item("half_length", p.half_length)?;
-            d.set_item("gravity", p.gravity)?;
-            Ok(d)
-        })
+        .map(|p| field_dict(Bound::new(py, PyCartPoleParams::from(p))?.as_any(), PyCartPoleParams::FIELDS))
         .collect()
 }
 
@@ -223,18 +219,10 @@ pub(super) fn quadrotor_tasks(
     #[pyo3(from_py_with = crate::convert::count_or_none)] count: Option<usize>,
     #[pyo3(from_py_with = crate::convert::seed)] seed: u64,
 ) -> PyResult<Vec<Bound<'_, PyDict>>> {
-    tasks::quadrotor_tasks(sampling(count, seed))
+    let params = tasks::quadrotor_tasks(sampling(count, seed));
+    params
         .into_iter()
-        .map(|p| {
-            let d = PyDict::new(py);
-            d.set_item("mass", p.mass)?;
-            d.set_item("inertia", p.inertia)?;
-            d.set_item("arm_length", p.arm_length)?;
-            d.set_item("gravity", p.gravity)?;
-            d.set_item("thrust_min", p.thrust_min)?;
-            d.set_item("thrust_max", p.thrust_max)?;
-            Ok(d)
-        })
+        .map(|p| field_dict(Bound::new(py, PyQuadrotorParams::from(p))?.as_any(), PyQuadrotorParams::FIELDS))
         .collect()
 }
 
