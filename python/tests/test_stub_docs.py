@@ -60,3 +60,41 @@ def test_the_style_check_fails_on_an_undocumented_argument_or_section():
     problems = tool.style_problems(renamed)
     assert "Mlp: `Arguments:` does not document layer_sizes" in problems
     assert "Mlp: `Arguments:` documents sizes, which the signature lacks" in problems
+
+
+def test_the_stub_and_runtime_classes_have_the_same_documented_members():
+    tool = load_tool()
+    found = tool.member_problems(module, tool.STUB.read_text())
+    assert not found, "\n".join(found)
+
+
+def test_the_member_check_fails_where_stubtest_does_not():
+    """An enumeration member only in the stub, a runtime member without docs, and a runtime
+    `Members:` section that disagrees with the members, which stubtest lets pass."""
+    import types
+
+    tool = load_tool()
+    text = tool.STUB.read_text()
+    extra = text.replace("    AUTO: ClassVar[QpForm]\n", "    AUTO: ClassVar[QpForm]\n    BOGUS: ClassVar[QpForm]\n", 1)
+    assert extra != text
+    assert "QpForm.BOGUS: a member in the stub, not at runtime" in tool.member_problems(module, extra)
+
+    class Color:
+        """A color.
+
+        Members:
+            RED: Red.
+            BLUE: Blue, gone at runtime.
+        """
+
+        def shade(self) -> None:
+            pass
+
+    Color.RED = Color()
+    Color.GREEN = Color()
+    fake = types.SimpleNamespace(Color=Color)
+    stub = "class Color:\n    RED: ClassVar[Color]\n    GREEN: ClassVar[Color]\n"
+    found = tool.member_problems(fake, stub)
+    assert "Color: the runtime `Members:` does not document GREEN" in found
+    assert "Color: the runtime `Members:` lists BLUE, which are not members" in found
+    assert "Color.shade: no runtime docstring (document it in the Rust source)" in found

@@ -3,7 +3,9 @@
 The Rust doc comments are the one source: pyo3 turns them into ``__doc__``, and this script
 copies each into the stub, so IDE hovers and static tools show what ``help()`` shows.
 ``python tools/stub_docs.py`` rewrites the stub; ``--check`` only reports what differs or what
-falls short of the style (the test suite runs that).
+falls short of the style, and what stubtest lets pass between the stub's classes and the
+runtime's (an enumeration member only in the stub, a runtime member without docs, a `Members:`
+section that disagrees with the runtime members); the test suite runs that.
 
 The style is pydantic-core's: a summary, then indented sections. Every callable that takes
 arguments has ``Arguments:`` naming each of them (a class documents its constructor's) and
@@ -222,12 +224,64 @@ def package_style_problems() -> list[str]:
     return [f"{path.stem}.{p}" for path in PACKAGE_MODULES for p in style_problems(path.read_text())]
 
 
+def _stub_members(node: ast.ClassDef) -> list[str]:
+    """The enumeration members a stub class declares (``NAME: ClassVar[...]``)."""
+    return [
+        s.target.id
+        for s in node.body
+        if isinstance(s, ast.AnnAssign)
+        and isinstance(s.target, ast.Name)
+        and isinstance(s.annotation, ast.Subscript)
+        and isinstance(s.annotation.value, ast.Name)
+        and s.annotation.value.id == "ClassVar"
+    ]
+
+
+def runtime_members(cls: type) -> list[str]:
+    """The members of a runtime enumeration: its public class attributes that are instances of it."""
+    return [name for name, value in vars(cls).items() if not name.startswith("_") and isinstance(value, cls)]
+
+
+def member_problems(module: Any, text: str) -> list[str]:
+    """What stubtest lets pass between the stub's classes and the runtime ones: an enumeration
+    member the stub declares that the runtime lacks, a runtime member (enumeration member,
+    method or attribute) without documentation, and a ``Members:`` section that lists a name the
+    runtime enumeration does not have or leaves one out. (A runtime name missing from the stub,
+    or a stub function missing at runtime, is stubtest's.)"""
+    out = []
+    tree = ast.parse(text)
+    for node in tree.body:
+        if not isinstance(node, ast.ClassDef) or not _documented(node.name):
+            continue
+        cls = getattr(module, node.name, None)
+        if not isinstance(cls, type):
+            continue
+        members = runtime_members(cls)
+        out += [f"{node.name}.{m}: a member in the stub, not at runtime" for m in _stub_members(node) if m not in members]
+        if members:
+            listed = sections(inspect.cleandoc(cls.__doc__ or "")).get("Members", [])
+            missing = [m for m in members if m not in listed]
+            extra = [m for m in listed if m not in members]
+            if missing:
+                out.append(f"{node.name}: the runtime `Members:` does not document {', '.join(missing)}")
+            if extra:
+                out.append(f"{node.name}: the runtime `Members:` lists {', '.join(extra)}, which are not members")
+        in_stub = {sub.name for sub in node.body if isinstance(sub, ast.FunctionDef)}
+        for name, value in vars(cls).items():
+            if name.startswith("_") or name in in_stub or name in members:
+                continue
+            if not (getattr(value, "__doc__", None) or "").strip() or getattr(value, "__doc__", None) == type(value).__doc__:
+                out.append(f"{node.name}.{name}: no runtime docstring (document it in the Rust source)")
+    return out
+
+
 def main() -> int:
     import metampc._metampc as module
 
     text = STUB.read_text()
     if "--check" in sys.argv[1:]:
-        found = problems(module, text) + style_problems(text) + package_style_problems()
+        found = problems(module, text) + member_problems(module, text) + style_problems(text)
+        found += package_style_problems()
         print("\n".join(found) or "stub docstrings are up to date and in style")
         return 1 if found else 0
     STUB.write_text(rewrite(module, text))
