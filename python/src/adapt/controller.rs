@@ -11,7 +11,7 @@ use pyo3::prelude::*;
 
 use super::report::{PyAdapterStats, PyControlReport};
 use super::settings::PyAdapterConfig;
-use crate::convert::{per_stage, to_matrix, to_vector, vector};
+use crate::convert::{to_matrix, to_vector, vector};
 use crate::errors::detach;
 use crate::errors::{adapt_error, bad_input};
 use crate::models::{Model, PyDynamics};
@@ -197,16 +197,9 @@ impl PyAdaptiveController {
         x_ref: &Bound<'_, PyAny>,
         u_ref: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<()> {
-        crate::errors::with_mut(slf, |this| -> PyResult<()> {
+        crate::errors::with_mut(slf, |this| {
             let (n, m, h) = (this.n, this.m, this.horizon);
-            let x = per_stage(x_ref, h + 1, n, "x_ref")?;
-            let u = u_ref.map(|u| per_stage(u, h, m, "u_ref")).transpose()?;
-            let solver = this.controller().solver_mut();
-            solver.set_state_reference(&x).map_err(crate::errors::mpc_error)?;
-            if let Some(u) = u {
-                solver.set_input_reference(&u).map_err(crate::errors::mpc_error)?;
-            }
-            Ok(())
+            crate::mpc::set_references(this.controller().solver_mut(), (n, m, h), x_ref, u_ref)
         })
     }
     /// Predicted states of the last plan (N+1, n).

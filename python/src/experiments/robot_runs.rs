@@ -71,6 +71,28 @@ fn plant_factory(plant: Option<&Bound<'_, PyAny>>) -> PyResult<Option<PyPlantFac
     }
 }
 
+/// Runs a robot experiment: `robot` under `config` from `meta_init`, on the plants of the
+/// factory `plant` if given, with the progress `progress` asks for.
+fn run_robot<'py, R: systems::Robot>(
+    py: Python<'py>,
+    robot: &R,
+    config: &RobotExperimentConfig,
+    meta_init: &metampc::nn::Mlp,
+    plant: Option<&Bound<'py, PyAny>>,
+    progress: Option<&Bound<'py, PyAny>>,
+) -> PyResult<Bound<'py, PyAny>> {
+    let factory = plant_factory(plant)?;
+    let mlp = meta_init.clone();
+    let progress = ProgressArg::new(py, progress, false)?;
+    let sink = progress.sink();
+    let plants = factory.as_ref().map(|f| f as &dyn PlantFactory);
+    let r = detach_interruptible(py, |stop| {
+        robots::run_with_plants(robot, config, &mlp, plants, &Interruptible { progress: sink, interrupt: stop })
+    })?;
+    progress.finish()?;
+    to_python(py, &r.map_err(experiment_error)?)
+}
+
 /// Experiment 2, cart-pole stabilization: the nominal MPC, the MLP and the MetaMLP adaptive
 /// MPCs on the rapier cart-pole (or the plant `config["plant"]` names, or the plants of
 /// `plant`), one trial per seed.
@@ -114,17 +136,7 @@ pub(super) fn run_cartpole<'py>(
     let meta_init = &*meta_init;
     let config = configure(PaperConfig::default().cartpole, config)?;
     let robot = retargeted(CartPoleRobot, CartPoleParams::nominal(), nominal, ocp.as_deref())?;
-    let factory = plant_factory(plant)?;
-    let mlp = meta_init.inner.clone();
-    let progress = ProgressArg::new(py, progress, false)?;
-    let sink = progress.sink();
-    let plants = factory.as_ref().map(|f| f as &dyn PlantFactory);
-    let r = detach_interruptible(py, |stop| {
-        robots::run_with_plants(&robot, &config, &mlp, plants, &Interruptible { progress: sink, interrupt: stop })
-    })?;
-    progress.finish()?;
-    let r = r.map_err(experiment_error)?;
-    to_python(py, &r)
+    run_robot(py, &robot, &config, &meta_init.inner, plant, progress)
 }
 
 /// Experiments 3 and 4, quadrotor stabilization or circle tracking: the three controllers on
@@ -174,17 +186,7 @@ pub(super) fn run_quadrotor<'py>(
     };
     let config = configure(base, config)?;
     let robot = retargeted(QuadrotorRobot { task }, QuadrotorParams::nominal(), nominal, ocp.as_deref())?;
-    let factory = plant_factory(plant)?;
-    let mlp = meta_init.inner.clone();
-    let progress = ProgressArg::new(py, progress, false)?;
-    let sink = progress.sink();
-    let plants = factory.as_ref().map(|f| f as &dyn PlantFactory);
-    let r = detach_interruptible(py, |stop| {
-        robots::run_with_plants(&robot, &config, &mlp, plants, &Interruptible { progress: sink, interrupt: stop })
-    })?;
-    progress.finish()?;
-    let r = r.map_err(experiment_error)?;
-    to_python(py, &r)
+    run_robot(py, &robot, &config, &meta_init.inner, plant, progress)
 }
 
 /// Replays recorded trials (another implementation's states and inputs) through one of our

@@ -12,7 +12,7 @@ pub(crate) use ocp::PyOcp;
 pub(crate) use report::{PyInitialPlan, PyQpFailure, PyQpForm, PySolverStatus, PySqpStatus, PyStepReport, PyWarmStart};
 pub(crate) use report::{PySqpReport, PyTimings};
 pub(crate) use settings::{PyQpSettings, PyRtiSettings};
-pub(crate) use solver::PyRtiSolver;
+pub(crate) use solver::{PyRtiSolver, set_references};
 
 /// Registers the classes of this module.
 pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {

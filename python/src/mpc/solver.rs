@@ -94,6 +94,18 @@ impl PyRtiSolver {
     fn solver(&mut self) -> &mut RtiSolver<SolverModel> {
         self.inner.get_mut().unwrap_or_else(|p| p.into_inner())
     }
+    /// A trajectory of the solver's, `(N+1, n)` states or `(N, m)` inputs, read by `data`.
+    fn trajectory<'py>(
+        slf: &Bound<'_, Self>,
+        py: Python<'py>,
+        states: bool,
+        data: impl FnOnce(&RtiSolver<SolverModel>) -> Vec<f64>,
+    ) -> PyResult<Bound<'py, PyAny>> {
+        crate::errors::with_mut(slf, |this| {
+            let (rows, cols) = if states { (this.horizon + 1, this.n) } else { (this.horizon, this.m) };
+            to_matrix(py, data(this.solver()), rows, cols)
+        })
+    }
     /// `out` checked to hold `m` values, or a new array.
     fn input_array<'py>(
         &self,
@@ -144,6 +156,23 @@ fn build_solver(
         None => RtiSolver::new(ocp, model, settings),
     };
     solver.map_err(mpc_error)
+}
+
+/// Sets a solver's references from `x_ref` (`(n,)` or `(N+1, n)`) and `u_ref` (`(m,)` or
+/// `(N, m)`, unchanged if None), for `RtiSolver` and `AdaptiveController`.
+pub(crate) fn set_references<D: metampc::dynamics::Dynamics>(
+    solver: &mut RtiSolver<D>,
+    (n, m, horizon): (usize, usize, usize),
+    x_ref: &Bound<'_, PyAny>,
+    u_ref: Option<&Bound<'_, PyAny>>,
+) -> PyResult<()> {
+    let x = per_stage(x_ref, horizon + 1, n, "x_ref")?;
+    let u = u_ref.map(|u| per_stage(u, horizon, m, "u_ref")).transpose()?;
+    solver.set_state_reference(&x).map_err(mpc_error)?;
+    if let Some(u) = u {
+        solver.set_input_reference(&u).map_err(mpc_error)?;
+    }
+    Ok(())
 }
 
 #[pymethods]
@@ -327,53 +356,30 @@ impl PyRtiSolver {
         x_ref: &Bound<'_, PyAny>,
         u_ref: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<()> {
-        crate::errors::with_mut(slf, |this| -> PyResult<()> {
+        crate::errors::with_mut(slf, |this| {
             let (n, m, h) = (this.n, this.m, this.horizon);
-            let x = per_stage(x_ref, h + 1, n, "x_ref")?;
-            let u = u_ref.map(|u| per_stage(u, h, m, "u_ref")).transpose()?;
-            let s = this.solver();
-            s.set_state_reference(&x).map_err(mpc_error)?;
-            if let Some(u) = u {
-                s.set_input_reference(&u).map_err(mpc_error)?;
-            }
-            Ok(())
+            set_references(this.solver(), (n, m, h), x_ref, u_ref)
         })
     }
     /// State reference (N+1, n).
     #[getter]
     fn state_reference<'py>(slf: &Bound<'_, Self>, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
-        crate::errors::with_mut(slf, |this| -> PyResult<Bound<'py, PyAny>> {
-            let (n, h) = (this.n, this.horizon);
-            let data = this.solver().state_reference().to_vec();
-            to_matrix(py, data, h + 1, n)
-        })
+        Self::trajectory(slf, py, true, |s| s.state_reference().to_vec())
     }
     /// Input reference (N, m).
     #[getter]
     fn input_reference<'py>(slf: &Bound<'_, Self>, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
-        crate::errors::with_mut(slf, |this| -> PyResult<Bound<'py, PyAny>> {
-            let (m, h) = (this.m, this.horizon);
-            let data = this.solver().input_reference().to_vec();
-            to_matrix(py, data, h, m)
-        })
+        Self::trajectory(slf, py, false, |s| s.input_reference().to_vec())
     }
     /// Predicted states of the last plan (N+1, n).
     #[getter]
     fn predicted_states<'py>(slf: &Bound<'_, Self>, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
-        crate::errors::with_mut(slf, |this| -> PyResult<Bound<'py, PyAny>> {
-            let (n, h) = (this.n, this.horizon);
-            let data = this.solver().predicted_states().to_vec();
-            to_matrix(py, data, h + 1, n)
-        })
+        Self::trajectory(slf, py, true, |s| s.predicted_states().to_vec())
     }
     /// Inputs of the last plan (N, m).
     #[getter]
     fn predicted_inputs<'py>(slf: &Bound<'_, Self>, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
-        crate::errors::with_mut(slf, |this| -> PyResult<Bound<'py, PyAny>> {
-            let (m, h) = (this.m, this.horizon);
-            let data = this.solver().predicted_inputs().to_vec();
-            to_matrix(py, data, h, m)
-        })
+        Self::trajectory(slf, py, false, |s| s.predicted_inputs().to_vec())
     }
     /// Slacks of the soft state box (N, number of soft components).
     #[getter]
