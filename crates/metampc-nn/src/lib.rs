@@ -32,5 +32,5 @@ pub use finetune::{FineTuner, FitReport, Samples};
 pub use loss::Loss;
 pub use maml::{Maml, MamlConfig, MamlOrder, MetaStepReport, SupportQuery, TaskSplit};
 pub use mlp::{Architecture, Mlp, Workspace};
-pub use optim::{Adam, AdamConfig, AdamConfigBuilder, Optimizer, Sgd, SgdConfig, SgdConfigBuilder};
+pub use optim::{Adam, AdamConfig, Optimizer, Sgd, SgdConfig};
 pub use simd::SimdPath;

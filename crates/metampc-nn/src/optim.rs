@@ -130,10 +130,6 @@ impl Default for SgdConfig {
 }
 
 impl SgdConfig {
-    /// A validated builder starting from the defaults.
-    pub fn builder() -> SgdConfigBuilder {
-        SgdConfigBuilder(Self::default())
-    }
     /// Checks every setting.
     pub fn validate(&self) -> Result<()> {
         check_lr(self.lr)?;
@@ -148,43 +144,6 @@ impl SgdConfig {
             )));
         }
         Ok(())
-    }
-}
-
-/// Builder of [`SgdConfig`]; `build` validates.
-#[derive(Clone, Copy, Debug)]
-pub struct SgdConfigBuilder(SgdConfig);
-
-impl SgdConfigBuilder {
-    /// Learning rate.
-    pub fn lr(mut self, lr: f64) -> Self {
-        self.0.lr = lr;
-        self
-    }
-    /// Momentum factor.
-    pub fn momentum(mut self, momentum: f64) -> Self {
-        self.0.momentum = momentum;
-        self
-    }
-    /// Dampening.
-    pub fn dampening(mut self, dampening: f64) -> Self {
-        self.0.dampening = dampening;
-        self
-    }
-    /// L2 weight decay.
-    pub fn weight_decay(mut self, weight_decay: f64) -> Self {
-        self.0.weight_decay = weight_decay;
-        self
-    }
-    /// Nesterov momentum.
-    pub fn nesterov(mut self, nesterov: bool) -> Self {
-        self.0.nesterov = nesterov;
-        self
-    }
-    /// The validated settings.
-    pub fn build(self) -> Result<SgdConfig> {
-        self.0.validate()?;
-        Ok(self.0)
     }
 }
 
@@ -300,10 +259,6 @@ impl Default for AdamConfig {
 }
 
 impl AdamConfig {
-    /// A validated builder starting from the defaults.
-    pub fn builder() -> AdamConfigBuilder {
-        AdamConfigBuilder(Self::default())
-    }
     /// The defaults with learning rate `lr` (not validated; `step` validates).
     pub fn with_lr(lr: f64) -> Self {
         Self { lr, ..Self::default() }
@@ -320,44 +275,6 @@ impl AdamConfig {
             return Err(NnError::from(InvalidSetting::value("eps", self.eps.to_string(), "must be finite and > 0")));
         }
         check_nonneg("weight_decay", self.weight_decay)
-    }
-}
-
-/// Builder of [`AdamConfig`]; `build` validates.
-#[derive(Clone, Copy, Debug)]
-pub struct AdamConfigBuilder(AdamConfig);
-
-impl AdamConfigBuilder {
-    /// Learning rate.
-    pub fn lr(mut self, lr: f64) -> Self {
-        self.0.lr = lr;
-        self
-    }
-    /// Moment decays.
-    pub fn betas(mut self, beta1: f64, beta2: f64) -> Self {
-        self.0.beta1 = beta1;
-        self.0.beta2 = beta2;
-        self
-    }
-    /// Denominator epsilon.
-    pub fn eps(mut self, eps: f64) -> Self {
-        self.0.eps = eps;
-        self
-    }
-    /// Weight decay.
-    pub fn weight_decay(mut self, weight_decay: f64) -> Self {
-        self.0.weight_decay = weight_decay;
-        self
-    }
-    /// Decoupled weight decay (AdamW).
-    pub fn decoupled_weight_decay(mut self, decoupled: bool) -> Self {
-        self.0.decoupled_weight_decay = decoupled;
-        self
-    }
-    /// The validated settings.
-    pub fn build(self) -> Result<AdamConfig> {
-        self.0.validate()?;
-        Ok(self.0)
     }
 }
 
@@ -604,18 +521,20 @@ mod tests {
 
     #[test]
     fn configs_are_validated() {
-        assert!(AdamConfig::builder().lr(-1.0).build().is_err());
-        assert!(AdamConfig::builder().betas(0.9, 1.0).build().is_err());
-        assert!(AdamConfig::builder().eps(0.0).build().is_err());
-        assert!(SgdConfig::builder().nesterov(true).build().is_err());
-        assert!(SgdConfig::builder().momentum(0.9).nesterov(true).build().is_ok());
+        let adam = AdamConfig::default();
+        assert!(AdamConfig { lr: -1.0, ..adam }.validate().is_err());
+        assert!(AdamConfig { beta2: 1.0, ..adam }.validate().is_err());
+        assert!(AdamConfig { eps: 0.0, ..adam }.validate().is_err());
+        let sgd = SgdConfig::default();
+        assert!(SgdConfig { nesterov: true, ..sgd }.validate().is_err());
+        assert!(SgdConfig { momentum: 0.9, nesterov: true, ..sgd }.validate().is_ok());
         assert!(Adam::new(AdamConfig { lr: f64::NAN, ..AdamConfig::default() }).is_err());
         assert!(Sgd::new(SgdConfig { momentum: -1.0, ..SgdConfig::default() }).is_err());
     }
 
     #[test]
     fn sgd_momentum_matches_hand_computation() {
-        let mut sgd = Sgd::new(SgdConfig::builder().lr(0.1).momentum(0.9).build().unwrap()).unwrap();
+        let mut sgd = Sgd::new(SgdConfig { lr: 0.1, momentum: 0.9, ..SgdConfig::default() }).unwrap();
         let mut p = vec![1.0];
         sgd.step(&mut p, &[1.0]).unwrap(); // buf = 1, p = 0.9
         sgd.step(&mut p, &[1.0]).unwrap(); // buf = 1.9, p = 0.71

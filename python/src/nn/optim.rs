@@ -111,14 +111,8 @@ impl PyAdam {
         #[pyo3(from_py_with = crate::convert::real)] weight_decay: f64,
         decoupled_weight_decay: bool,
     ) -> PyResult<Self> {
-        let config = AdamConfig::builder()
-            .lr(lr)
-            .betas(betas.0, betas.1)
-            .eps(eps)
-            .weight_decay(weight_decay)
-            .decoupled_weight_decay(decoupled_weight_decay)
-            .build()
-            .map_err(nn_error)?;
+        let (beta1, beta2) = betas;
+        let config = AdamConfig { lr, beta1, beta2, eps, weight_decay, decoupled_weight_decay };
         Ok(Self { inner: Adam::new(config).map_err(nn_error)? })
     }
     /// One Adam step, in place. A non-finite gradient is refused and nothing changes (weights,
@@ -205,14 +199,7 @@ impl PySgd {
         #[pyo3(from_py_with = crate::convert::real)] weight_decay: f64,
         nesterov: bool,
     ) -> PyResult<Self> {
-        let config = SgdConfig::builder()
-            .lr(lr)
-            .momentum(momentum)
-            .dampening(dampening)
-            .weight_decay(weight_decay)
-            .nesterov(nesterov)
-            .build()
-            .map_err(nn_error)?;
+        let config = SgdConfig { lr, momentum, dampening, weight_decay, nesterov };
         Ok(Self { inner: Sgd::new(config).map_err(nn_error)? })
     }
     /// One SGD step, in place. A non-finite gradient is refused and nothing changes.
