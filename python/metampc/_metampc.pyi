@@ -78,6 +78,10 @@ __all__ = [
     "read_recording",
     "Recorder",
     "run_ablations",
+    "study_experiments",
+    "experiment_init",
+    "training_key",
+    "run_experiment",
     "run_cartpole",
     "replay_trials",
     "run_paper",
@@ -3149,6 +3153,66 @@ class Recorder:
     def __enter__(self) -> Recorder: ...
     def __exit__(self, kind: object, value: object, traceback: object) -> bool: ...
 
+def study_experiments() -> list[str]:
+    """The names of the study's four experiments, in the paper's order.
+
+    Returns:
+        `["vanderpol", "cartpole", "quadrotor_stabilization", "quadrotor_tracking"]`.
+    """
+def experiment_init(experiment: str, config: _Config | None = None) -> str:
+    """The meta-learned initialization an experiment's MetaMLP starts from.
+
+    Arguments:
+        experiment: One of `study_experiments()`.
+        config: Overrides of `paper_config()` (its `"tracking_init"` decides the tracking
+            experiment's). Default none.
+
+    Returns:
+        The system name `meta_init` takes: `"vanderpol"`, `"cartpole"`, `"quadrotor"` or
+        `"quadrotor_tracking"`.
+
+    Raises:
+        ConfigurationError: If `experiment` is unknown, or `config` has an unknown key or a
+            value out of its range.
+    """
+def training_key(system: str, config: _Config | None = None) -> str:
+    """A name of the training of one meta-learned initialization: equal for two configurations
+    exactly when their data collection and MAML settings for it are equal.
+
+    Arguments:
+        system: `"vanderpol"`, `"cartpole"`, `"quadrotor"` or `"quadrotor_tracking"`.
+        config: Overrides of `paper_config()`. Default none.
+
+    Returns:
+        16 hex digits.
+
+    Raises:
+        ConfigurationError: If `system` is unknown, or `config` has an unknown key or a value
+            out of its range.
+    """
+def run_experiment(
+    experiment: str,
+    meta_init: Mlp,
+    config: _Config | None = None,
+    progress: _Progress = None,
+) -> dict[str, Any]:
+    """Runs one experiment of the study by name, with its settings taken from `config`: the same
+    as `run_vanderpol`, `run_cartpole` or `run_quadrotor` with `config`'s entry for it.
+
+    Arguments:
+        experiment: One of `study_experiments()`.
+        meta_init: The meta-learned network for the MetaMLP (`meta_init(experiment_init(...))`).
+        config: Overrides of `paper_config()` (the whole study's). Default none.
+        progress: `False` (the default here), `True` (tqdm bars) or a callable.
+
+    Returns:
+        The experiment's results as a dict, as its own `run_*` function returns them.
+
+    Raises:
+        ConfigurationError: If `experiment` is unknown, `config` has an unknown key or a value
+            out of its range, or `meta_init` has the wrong architecture.
+        MetampcIOError: If a recording cannot be written.
+    """
 def read_recording(path: str | os.PathLike[str]) -> dict[str, list[dict[str, Any]]]:
     """Reads an MCAP recording written with `run_paper(record_dir=...)`.
 

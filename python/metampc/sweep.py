@@ -60,27 +60,11 @@ from concurrent.futures.process import BrokenProcessPool
 from pathlib import Path
 from typing import IO, Any, Callable, Iterable, Iterator, Mapping, Sequence
 
-EXPERIMENTS = ("vanderpol", "cartpole", "quadrotor_stabilization", "quadrotor_tracking")
-_SYSTEM_OF = {
-    "vanderpol": "vanderpol",
-    "cartpole": "cartpole",
-    "quadrotor_stabilization": "quadrotor",
-    "quadrotor_tracking": "quadrotor",
-}
-_TRAINING_KEYS = {
-    "vanderpol": ("vdp_data", "vdp_meta"),
-    "cartpole": ("cartpole_data", "cartpole_meta"),
-    "quadrotor": ("quadrotor_data", "quadrotor_meta"),
-    "quadrotor_tracking": ("quadrotor_tracking_data", "quadrotor_tracking_meta"),
-}
+from metampc._metampc import experiment_init, study_experiments, training_key
 
-
-def _system(experiment: str, config: Mapping[str, Any]) -> str:
-    """The initialization an experiment's MetaMLP starts from under ``config``."""
-    if experiment == "quadrotor_tracking" and config.get("tracking_init") == "own":
-        return "quadrotor_tracking"
-    return _SYSTEM_OF[experiment]
-_EXPERIMENT_KEY = {"vanderpol": "vdp"}
+# What each experiment needs (its initialization, which settings train it) is the Rust side's
+# (`metampc_experiments::plan`); the sweep only asks.
+EXPERIMENTS = tuple(study_experiments())
 
 
 def grid(space: Mapping[str, Sequence[Any]]) -> list[dict[str, Any]]:
@@ -167,22 +151,11 @@ def run_point(
     config = point_config(point, base)
     inits: dict[str, metampc.Mlp] = {}
     for experiment in experiments:
-        system = _system(experiment, config)
+        system = experiment_init(experiment, config)
         if system not in inits:
             with _training_lock(cache_dir, system, config):
                 inits[system], _ = metampc.meta_init(system, config, cache_dir)
-    results: dict[str, Any] = {}
-    for experiment in experiments:
-        init = inits[_system(experiment, config)]
-        settings = config[_EXPERIMENT_KEY.get(experiment, experiment)]
-        if experiment == "vanderpol":
-            results[experiment] = metampc.run_vanderpol(init, settings)
-        elif experiment == "cartpole":
-            results[experiment] = metampc.run_cartpole(init, settings)
-        else:
-            stabilize = experiment.endswith("stabilization")
-            task = metampc.QuadrotorTask.STABILIZE if stabilize else metampc.QuadrotorTask.TRACK
-            results[experiment] = metampc.run_quadrotor(task, init, settings)
+    results = {e: metampc.run_experiment(e, inits[experiment_init(e, config)], config) for e in experiments}
     return {"point": dict(point), "results": results}
 
 
@@ -191,11 +164,8 @@ class _training_lock:
     so that workers needing the same initialization train it once."""
 
     def __init__(self, cache_dir: str, system: str, config: Mapping[str, Any]) -> None:
-        data_key, meta_key = _TRAINING_KEYS[system]
-        text = json.dumps([system, config[data_key], config[meta_key]], sort_keys=True)
-        digest = hashlib.sha256(text.encode()).hexdigest()
         Path(cache_dir).mkdir(parents=True, exist_ok=True)
-        self.path = Path(cache_dir) / f".train-{system}-{digest[:16]}.lock"
+        self.path = Path(cache_dir) / f".train-{system}-{training_key(system, config)}.lock"
 
     def __enter__(self) -> "_training_lock":
         self.file = open(self.path, "a+")
@@ -574,7 +544,7 @@ def _ray(
 
         for i in todo:
             config = point_config(plan.points[i], plan.base)
-            for system in sorted({_system(e, config) for e in plan.experiments}):
+            for system in sorted({experiment_init(e, config) for e in plan.experiments}):
                 metampc.meta_init(system, config, plan.cache)
         files_ref = ray.put(_cache_files(Path(plan.cache)))
 

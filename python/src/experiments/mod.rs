@@ -5,7 +5,8 @@
 //! A configuration argument is a dict that may give only some keys: it is merged onto the
 //! defaults (docs/protocol.md (experiments)), and an unknown key is a `ConfigurationError`.
 //!
-//! One file per topic: paper_runs.rs, robot_runs.rs, datasets.rs.
+//! One file per topic: paper_runs.rs, robot_runs.rs, datasets.rs, plan.rs (what each experiment
+//! needs, and a run of any by name).
 
 use std::path::PathBuf;
 
@@ -18,11 +19,13 @@ use crate::errors::config_error;
 
 mod datasets;
 mod paper_runs;
+mod plan;
 mod robot_runs;
 
 use datasets::{
     PyDataset, collect_cartpole_dataset, collect_quadrotor_dataset, collect_van_der_pol_dataset, meta_train,
 };
+use plan::{experiment_init, run_experiment, study_experiments, training_key};
 use paper_runs::{meta_init, meta_inits, paper_config, read_recording, run_ablations, run_paper, run_vanderpol};
 use robot_runs::{PyQuadrotorTask, circle_reference, replay_trials, run_cartpole, run_quadrotor};
 
@@ -76,5 +79,9 @@ pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(meta_train, m)?)?;
     m.add_function(wrap_pyfunction!(read_recording, m)?)?;
     m.add_function(wrap_pyfunction!(run_ablations, m)?)?;
+    m.add_function(wrap_pyfunction!(study_experiments, m)?)?;
+    m.add_function(wrap_pyfunction!(experiment_init, m)?)?;
+    m.add_function(wrap_pyfunction!(training_key, m)?)?;
+    m.add_function(wrap_pyfunction!(run_experiment, m)?)?;
     Ok(())
 }
