@@ -9,9 +9,7 @@ use metampc::core::{ErrorKind, Interrupted};
 use metampc::prelude::*;
 
 fn tmp(name: &str) -> std::path::PathBuf {
-    let dir = std::env::temp_dir().join(format!("metampc-error-kinds-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    dir.join(name)
+    metampc_testing::scratch_path("error-kinds", name)
 }
 
 #[test]

@@ -2,27 +2,14 @@
 //! controller falling back on a stale plan: the same step is solved on the nominal model, the
 //! report says so, and the learned model returns once the adapter delivers new weights.
 
-use metampc_adapt::{
-    AdapterConfig, AdaptiveController, ControllerSettings, ModelInUse, UpdateMode, UpdateSchedule, Variant,
-};
-use metampc_dynamics::{CartPole, CartPoleParams};
-use metampc_mpc::{Ocp, QpFailure, SolverStatus};
-use metampc_nn::{Activation, Mlp};
+use metampc_adapt::{AdaptiveController, ControllerSettings, ModelInUse, UpdateMode, UpdateSchedule};
+use metampc_dynamics::CartPole;
+use metampc_mpc::{QpFailure, SolverStatus};
+use metampc_testing::{cartpole_controller, small_adapter};
 
 fn controller(schedule: UpdateSchedule) -> AdaptiveController<CartPole> {
-    let adapter = AdapterConfig {
-        schedule,
-        epochs: 5,
-        batch_size: 10,
-        buffer_capacity: 50,
-        mode: UpdateMode::Inline,
-        ..AdapterConfig::default()
-    };
-    let mlp = Mlp::new(&[5, 16, 16, 2], Activation::Relu, 3).unwrap();
-    let nominal = CartPole::new(CartPoleParams::nominal()).unwrap();
-    let ocp = Ocp::paper_cartpole().unwrap();
-    let settings = ControllerSettings { adapter, ..ControllerSettings::default() };
-    let mut c = AdaptiveController::new(Variant::Mlp, ocp, nominal, mlp, settings).unwrap();
+    let adapter = small_adapter(schedule, UpdateMode::Inline);
+    let mut c = cartpole_controller(ControllerSettings { adapter, ..ControllerSettings::default() });
     c.solver_mut().set_constant_reference(&[0.0; 4], &[0.0]).unwrap();
     c
 }

@@ -3,27 +3,15 @@
 //! out of budget is not taken as a failure of the learned model. (That every step keeps to its
 //! budget on every QP form is metampc-mpc's `tests/deadline.rs`.)
 
-use metampc_adapt::{
-    AdapterConfig, AdaptiveController, ControllerSettings, ModelInUse, UpdateMode, UpdateSchedule, Variant,
-};
-use metampc_dynamics::{CartPole, CartPoleParams};
-use metampc_mpc::{Ocp, QpFailure, RtiSettings, SolverStatus};
-use metampc_nn::{Activation, Mlp};
+use metampc_adapt::{AdaptiveController, ControllerSettings, ModelInUse, UpdateMode, UpdateSchedule};
+use metampc_dynamics::CartPole;
+use metampc_mpc::{QpFailure, RtiSettings, SolverStatus};
+use metampc_testing::{cartpole_controller, small_adapter};
 
 fn controller(step_budget: f64) -> AdaptiveController<CartPole> {
-    let adapter = AdapterConfig {
-        schedule: UpdateSchedule::Manual,
-        epochs: 5,
-        batch_size: 10,
-        buffer_capacity: 50,
-        mode: UpdateMode::Inline,
-        ..AdapterConfig::default()
-    };
-    let mlp = Mlp::new(&[5, 16, 16, 2], Activation::Relu, 3).unwrap();
-    let nominal = CartPole::new(CartPoleParams::nominal()).unwrap();
+    let adapter = small_adapter(UpdateSchedule::Manual, UpdateMode::Inline);
     let rti = RtiSettings { step_budget, ..RtiSettings::default() };
-    let settings = ControllerSettings { adapter, rti, ..ControllerSettings::default() };
-    let mut c = AdaptiveController::new(Variant::Mlp, Ocp::paper_cartpole().unwrap(), nominal, mlp, settings).unwrap();
+    let mut c = cartpole_controller(ControllerSettings { adapter, rti, ..ControllerSettings::default() });
     c.solver_mut().set_constant_reference(&[0.0; 4], &[0.0]).unwrap();
     c.start_episode(&state(0), &[0.0]).unwrap();
     c

@@ -6,30 +6,11 @@
 use std::sync::mpsc;
 use std::time::Duration;
 
-use metampc_adapt::{
-    AdaptError, Adapter, AdapterConfig, AdaptiveController, ControllerSettings, UpdateMode, UpdateSchedule, Variant,
-};
-use metampc_dynamics::{CartPole, CartPoleParams};
-use metampc_mpc::Ocp;
-use metampc_nn::{Activation, Mlp};
+use metampc_adapt::{AdaptError, Adapter, AdapterConfig, ControllerSettings, UpdateMode, UpdateSchedule};
+use metampc_testing::{cartpole_controller, nominal_cartpole, small_adapter, small_mlp};
 
 fn config() -> AdapterConfig {
-    AdapterConfig {
-        schedule: UpdateSchedule::EveryStep,
-        epochs: 5,
-        batch_size: 10,
-        buffer_capacity: 50,
-        mode: UpdateMode::Background,
-        ..AdapterConfig::default()
-    }
-}
-
-fn mlp() -> Mlp {
-    Mlp::new(&[5, 16, 16, 2], Activation::Relu, 3).unwrap()
-}
-
-fn nominal() -> CartPole {
-    CartPole::new(CartPoleParams::nominal()).unwrap()
+    small_adapter(UpdateSchedule::EveryStep, UpdateMode::Background)
 }
 
 fn state(k: usize) -> [f64; 4] {
@@ -49,7 +30,7 @@ fn within_10_s<T: Send + 'static>(f: impl FnOnce() -> T + Send + 'static) -> T {
 
 #[test]
 fn a_dead_worker_is_reported_by_poll_observe_and_wait_idle() {
-    let mut a = Adapter::new(nominal(), &[1, 3], &mlp(), config(), 0.02).unwrap();
+    let mut a = Adapter::new(nominal_cartpole(), &[1, 3], &small_mlp(), config(), 0.02).unwrap();
     a.inject_worker_fault();
     let mut started = false;
     for k in 0..11 {
@@ -68,7 +49,7 @@ fn a_dead_worker_is_reported_by_poll_observe_and_wait_idle() {
 
 #[test]
 fn a_healthy_worker_is_not_reported() {
-    let mut a = Adapter::new(nominal(), &[1, 3], &mlp(), config(), 0.02).unwrap();
+    let mut a = Adapter::new(nominal_cartpole(), &[1, 3], &small_mlp(), config(), 0.02).unwrap();
     for k in 0..11 {
         a.observe(&state(k), &[0.0]).unwrap();
     }
@@ -80,10 +61,8 @@ fn a_healthy_worker_is_not_reported() {
 
 #[test]
 fn the_controller_keeps_its_last_good_weights_and_can_go_on_without_adaptation() {
-    let ocp = Ocp::paper_cartpole().unwrap();
-    let initial = mlp();
-    let settings = ControllerSettings { adapter: config(), ..ControllerSettings::default() };
-    let mut c = AdaptiveController::new(Variant::Mlp, ocp, nominal(), initial.clone(), settings).unwrap();
+    let initial = small_mlp();
+    let mut c = cartpole_controller(ControllerSettings { adapter: config(), ..ControllerSettings::default() });
     let mut u = [0.0];
     c.start_episode(&state(0), &[0.0]).unwrap();
     // A first update, delivered: these are the last good weights.

@@ -6,6 +6,7 @@ use metampc_dynamics::{
     VanDerPolParams,
 };
 use metampc_nn::{Activation, Mlp};
+use metampc_testing::{residual_cartpole, residual_quadrotor};
 use proptest::prelude::*;
 
 const H: f64 = 1e-6;
@@ -98,12 +99,12 @@ proptest! {
         let activation = [Activation::Relu, Activation::Tanh, Activation::Silu, Activation::Softplus][act];
         let mut rng = Rng::new(seed);
         let mlp = Mlp::new(&[8, 16, 16, 3], activation, seed).unwrap();
-        let mut quad = ResidualDynamics::on_velocity_rows(Quadrotor::new(QuadrotorParams::nominal()).unwrap(), mlp).unwrap();
+        let mut quad = residual_quadrotor(mlp);
         let x = vec_in(&mut rng, &[-1.0, -1.0, 0.0, -1.0, -1.0, -3.0], &[1.0, 1.0, 2.0, 1.0, 1.0, 3.0]);
         let u = vec_in(&mut rng, &[0.05, 0.05], &[0.3, 0.3]);
         prop_assert_eq!(check_jacobians(&mut quad, &x, &u, 1e-6), Ok(()));
         let mlp = Mlp::new(&[5, 16, 16, 2], activation, seed ^ 3).unwrap();
-        let mut cart = ResidualDynamics::on_velocity_rows(CartPole::new(CartPoleParams::nominal()).unwrap(), mlp).unwrap();
+        let mut cart = residual_cartpole(mlp);
         let x = vec_in(&mut rng, &[-2.0, -2.0, -1.0, -3.0], &[2.0, 2.0, 1.0, 3.0]);
         prop_assert_eq!(check_jacobians(&mut cart, &x, &[rng.uniform_in(-10.0, 10.0)], 1e-6), Ok(()));
     }
@@ -138,8 +139,7 @@ fn the_residual_lands_on_the_velocity_rows_only() {
 #[test]
 fn batches_match_single_points() {
     let mlp = Mlp::new(&[8, 32, 32, 3], Activation::Relu, 5).unwrap();
-    let mut model =
-        ResidualDynamics::on_velocity_rows(Quadrotor::new(QuadrotorParams::nominal()).unwrap(), mlp).unwrap();
+    let mut model = residual_quadrotor(mlp);
     let mut rng = Rng::new(4);
     let batch = 7;
     let xs: Vec<f64> = (0..batch * 6).map(|_| rng.uniform_in(-1.0, 1.0)).collect();

@@ -3,9 +3,10 @@
 
 use metampc_core::Rng;
 use metampc_dynamics::{
-    CartPole, CartPoleParams, Dynamics, Quadrotor, QuadrotorParams, ResidualDynamics, Rk4, VanDerPol, VanDerPolParams,
+    CartPole, CartPoleParams, Dynamics, Quadrotor, QuadrotorParams, Rk4, VanDerPol, VanDerPolParams,
 };
 use metampc_nn::{Activation, Mlp};
+use metampc_testing::{residual_cartpole, residual_quadrotor};
 
 fn close(a: f64, b: f64, tol: f64) -> bool {
     (a - b).abs() <= tol * b.abs().max(1.0)
@@ -59,12 +60,10 @@ fn sensitivities_match_finite_differences() {
         check_sensitivities(&mut vdp, &[0.5, 0.5], &[0.2], 0.02, substeps);
         for act in [Activation::Tanh, Activation::Relu] {
             let mlp = Mlp::new(&[8, 64, 64, 64, 3], act, rng.next_u64()).unwrap();
-            let mut res =
-                ResidualDynamics::on_velocity_rows(Quadrotor::new(QuadrotorParams::nominal()).unwrap(), mlp).unwrap();
+            let mut res = residual_quadrotor(mlp);
             check_sensitivities(&mut res, &[0.1, 0.2, 1.0, -0.1, 0.15, 0.5], &[0.12, 0.15], 0.05, substeps);
             let mlp = Mlp::new(&[5, 64, 64, 64, 2], act, rng.next_u64()).unwrap();
-            let mut res =
-                ResidualDynamics::on_velocity_rows(CartPole::new(CartPoleParams::nominal()).unwrap(), mlp).unwrap();
+            let mut res = residual_cartpole(mlp);
             check_sensitivities(&mut res, &[0.4, -0.3, 0.25, 0.8], &[3.0], 0.05, substeps);
         }
     }
@@ -73,8 +72,7 @@ fn sensitivities_match_finite_differences() {
 #[test]
 fn batched_intervals_match_single_intervals() {
     let mlp = Mlp::new(&[8, 64, 64, 64, 3], Activation::Relu, 11).unwrap();
-    let mut model =
-        ResidualDynamics::on_velocity_rows(Quadrotor::new(QuadrotorParams::nominal()).unwrap(), mlp).unwrap();
+    let mut model = residual_quadrotor(mlp);
     let mut rng = Rng::new(5);
     let batch = 20;
     let xs: Vec<f64> = (0..batch * 6).map(|_| rng.uniform_in(-0.5, 0.5)).collect();

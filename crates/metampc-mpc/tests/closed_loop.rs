@@ -3,12 +3,10 @@
 //! distribution in 100 of 100 seeded trials; the quadrotor is stabilized at [0, 0, 1, 0, 0, 0]
 //! and tracks the paper's circle with a mean position error below 2 cm after the first period.
 
-mod common;
-
-use common::*;
 use metampc_core::Rng;
 use metampc_dynamics::{CartPole, CartPoleParams, Quadrotor, QuadrotorParams};
 use metampc_mpc::RtiSettings;
+use metampc_testing::*;
 
 const PERIOD: f64 = 0.02;
 

@@ -1,10 +1,8 @@
 //! State boxes (hard and soft) and user path constraints are honoured by the converged plan.
 
-mod common;
-
-use common::*;
 use metampc_dynamics::{CartPole, CartPoleParams};
 use metampc_mpc::{MpcError, Ocp, PathConstraint, QpForm, RtiSettings, RtiSolver, SlackPenalty, SqpStatus};
+use metampc_testing::*;
 
 const FORMS: [QpForm; 2] = [QpForm::Condensed, QpForm::Sparse];
 
@@ -22,11 +20,11 @@ fn solve(ocp: Ocp, x0: &[f64], form: QpForm) -> RtiSolver<CartPole> {
 fn hard_state_box_holds_on_every_stage() {
     for form in FORMS {
         let x0 = [1.0, 0.0, 0.1, 0.0];
-        let free = solve(Ocp::paper_cartpole_builder().build().unwrap(), &x0, form);
+        let free = solve(cartpole_ocp(), &x0, form);
         let peak = free.predicted_states().chunks(4).map(|x| -x[1]).fold(0.0, f64::max);
         assert!(peak > 0.25, "the unconstrained plan should move faster than the bound ({peak})");
         let bounded = solve(
-            Ocp::paper_cartpole_builder()
+            cartpole_ocp_builder()
                 .state_bounds(&[f64::NEG_INFINITY, -0.2, f64::NEG_INFINITY, f64::NEG_INFINITY], &[f64::INFINITY; 4])
                 .build()
                 .unwrap(),
@@ -49,7 +47,7 @@ fn soft_state_box_is_exact_when_feasible_and_keeps_the_qp_feasible_when_not() {
         let penalty = SlackPenalty { linear: 1e3, quadratic: 1.0 };
         let lower = [f64::NEG_INFINITY, -0.2, f64::NEG_INFINITY, f64::NEG_INFINITY];
         let soft = solve(
-            Ocp::paper_cartpole_builder().soft_state_bounds(&lower, &[f64::INFINITY; 4], penalty).build().unwrap(),
+            cartpole_ocp_builder().soft_state_bounds(&lower, &[f64::INFINITY; 4], penalty).build().unwrap(),
             &x0,
             form,
         );
@@ -63,7 +61,7 @@ fn soft_state_box_is_exact_when_feasible_and_keeps_the_qp_feasible_when_not() {
         // returns a plan with positive slack.
         let x0 = [1.0, -2.0, 0.1, 0.0];
         let soft = solve(
-            Ocp::paper_cartpole_builder().soft_state_bounds(&lower, &[f64::INFINITY; 4], penalty).build().unwrap(),
+            cartpole_ocp_builder().soft_state_bounds(&lower, &[f64::INFINITY; 4], penalty).build().unwrap(),
             &x0,
             form,
         );
@@ -98,7 +96,7 @@ impl PathConstraint for ForceAndPosition {
 fn user_path_constraints_hold() {
     for form in FORMS {
         let mut s = RtiSolver::with_constraint(
-            Ocp::paper_cartpole_builder().build().unwrap(),
+            cartpole_ocp(),
             CartPole::new(CartPoleParams::default()).unwrap(),
             Box::new(ForceAndPosition),
             RtiSettings { qp_form: form, ..RtiSettings::default() },
@@ -124,17 +122,17 @@ fn user_path_constraints_hold() {
 
 #[test]
 fn invalid_problems_are_refused() {
-    assert!(matches!(Ocp::paper_cartpole_builder().horizon(0).build(), Err(MpcError::InvalidSetting(_))));
-    assert!(Ocp::paper_cartpole_builder().dt(-0.1).build().is_err());
-    assert!(Ocp::paper_cartpole_builder().state_weight(&[1.0, 2.0, 3.0, 4.0]).build().is_err(), "wrong size");
-    assert!(Ocp::paper_cartpole_builder().state_weight_diag(&[1.0, -1.0, 1.0, 1.0]).build().is_err(), "not PSD");
+    assert!(matches!(cartpole_ocp_builder().horizon(0).build(), Err(MpcError::InvalidSetting(_))));
+    assert!(cartpole_ocp_builder().dt(-0.1).build().is_err());
+    assert!(cartpole_ocp_builder().state_weight(&[1.0, 2.0, 3.0, 4.0]).build().is_err(), "wrong size");
+    assert!(cartpole_ocp_builder().state_weight_diag(&[1.0, -1.0, 1.0, 1.0]).build().is_err(), "not PSD");
     let mut asym = metampc_mpc::diag(&[1.0; 4]);
     asym[1] = 0.5;
-    assert!(Ocp::paper_cartpole_builder().state_weight(&asym).build().is_err(), "not symmetric");
-    assert!(Ocp::paper_cartpole_builder().input_bounds(&[1.0], &[-1.0]).build().is_err());
-    assert!(Ocp::paper_cartpole_builder().input_bounds(&[f64::NAN], &[1.0]).build().is_err());
+    assert!(cartpole_ocp_builder().state_weight(&asym).build().is_err(), "not symmetric");
+    assert!(cartpole_ocp_builder().input_bounds(&[1.0], &[-1.0]).build().is_err());
+    assert!(cartpole_ocp_builder().input_bounds(&[f64::NAN], &[1.0]).build().is_err());
     assert!(
-        Ocp::paper_cartpole_builder()
+        cartpole_ocp_builder()
             .soft_state_bounds(&[0.0; 4], &[1.0; 4], SlackPenalty { linear: 0.0, quadratic: 0.0 })
             .build()
             .is_err()

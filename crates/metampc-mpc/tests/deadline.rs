@@ -21,15 +21,13 @@
 
 #![allow(unsafe_code)] // clock_gettime, for the thread's CPU clock
 
-mod common;
-
 use std::sync::Mutex;
 use std::time::Instant;
 
-use common::*;
 use metampc_dynamics::{Quadrotor, QuadrotorParams, ResidualDynamics};
 use metampc_mpc::{QpFailure, QpForm, QpLimit, QpSettings, RtiSettings, RtiSolver, SolverStatus, StepReport};
 use metampc_nn::{Activation, Mlp};
+use metampc_testing::*;
 
 /// Work after the deadline that is not an iteration: the step, its cost, the report (us).
 const OVERHEAD_US: f64 = 20.0;

@@ -1,12 +1,10 @@
 //! Faults: an infeasible or failing QP gives the shifted previous plan, clamped, with the right
 //! status; bad measurements and references are errors, not solves.
 
-mod common;
-
-use common::*;
 use metampc_core::NonFinite;
 use metampc_dynamics::{CartPole, CartPoleParams, Dynamics, DynamicsError};
 use metampc_mpc::{InitialPlan, MpcError, Ocp, QpFailure, QpForm, QpSettings, RtiSettings, RtiSolver, SolverStatus};
+use metampc_testing::*;
 
 fn bounded_solver(settings: RtiSettings) -> RtiSolver<CartPole> {
     // A hard bound on the cart velocity: a measured velocity far beyond it is infeasible.

@@ -2,11 +2,9 @@
 //! model (checked against a hand-written RK4 of the same equations), and a rollout that
 //! diverges holds its last finite state.
 
-mod common;
-
-use common::*;
 use metampc_dynamics::{CartPole, CartPoleParams, Dynamics, DynamicsError};
 use metampc_mpc::{InitialPlan, RtiSettings, RtiSolver};
+use metampc_testing::*;
 
 fn with_plan(plan: InitialPlan) -> RtiSettings {
     RtiSettings { initial_plan: plan, ..RtiSettings::default() }

@@ -7,11 +7,9 @@
 //! checked in stationarity in the inputs, `2 R (u_k - ur_k) + B_k^T lambda_{k+1} + mu+ - mu- = 0`,
 //! in sign, and in complementarity; primal feasibility is re-simulated with RK4.
 
-mod common;
-
-use common::*;
 use metampc_dynamics::Dynamics;
 use metampc_mpc::{QpForm, QpSettings, RtiSettings, RtiSolver, SolverStatus, SqpStatus, WarmStart};
+use metampc_testing::*;
 
 struct Kkt {
     stationarity: f64,

@@ -8,15 +8,13 @@
 // A global allocator that counts is the only way to observe allocations; it needs `unsafe impl`.
 #![allow(unsafe_code)]
 
-mod common;
-
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 
-use common::*;
 use metampc_dynamics::{Quadrotor, QuadrotorParams, ResidualDynamics};
 use metampc_mpc::{QpForm, RtiSettings, RtiSolver};
 use metampc_nn::{Activation, Mlp};
+use metampc_testing::*;
 
 struct Counting;
 

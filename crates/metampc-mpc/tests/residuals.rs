@@ -1,10 +1,8 @@
 //! A step's report carries the residuals of the QP iterate it took, as the backend that solved
 //! it measured them: within the tolerance for a solved step on every form, none for a fallback.
 
-mod common;
-
-use common::*;
 use metampc_mpc::{QpFailure, QpForm, QpSettings, RtiSettings, SolverStatus};
+use metampc_testing::*;
 
 #[test]
 fn a_solved_step_reports_residuals_within_its_tolerance_on_every_form() {

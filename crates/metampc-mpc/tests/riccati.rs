@@ -12,6 +12,7 @@
 use metampc_core::Rng;
 use metampc_dynamics::{Dynamics, DynamicsError};
 use metampc_mpc::{Ocp, QpFailure, QpForm, QpSettings, RtiSettings, RtiSolver, SolverStatus};
+use metampc_testing::{cartpole_ocp, cartpole_ocp_builder};
 
 #[derive(Clone)]
 struct Affine {
@@ -315,7 +316,7 @@ fn wide_problems_agree_with_clarabel() {
 
 #[test]
 fn soft_boxes_and_path_constraints_stay_with_clarabel() {
-    let soft = Ocp::paper_cartpole_builder()
+    let soft = cartpole_ocp_builder()
         .soft_state_bounds(&[-1.0; 4], &[1.0; 4], metampc_mpc::SlackPenalty { linear: 10.0, quadratic: 1.0 })
         .build()
         .unwrap();
@@ -324,6 +325,6 @@ fn soft_boxes_and_path_constraints_stay_with_clarabel() {
     assert_ne!(auto.qp_form(), QpForm::Riccati);
     let forced = RtiSettings { qp_form: QpForm::Riccati, ..RtiSettings::default() };
     assert!(RtiSolver::new(soft, model.clone(), forced).is_err());
-    let boxes = RtiSolver::new(Ocp::paper_cartpole().unwrap(), model, RtiSettings::default()).unwrap();
+    let boxes = RtiSolver::new(cartpole_ocp(), model, RtiSettings::default()).unwrap();
     assert_eq!(boxes.qp_form(), QpForm::Riccati);
 }

@@ -2,10 +2,8 @@
 //! would keep the first QP's scaling across every in-place update; the real-time and the offline
 //! QPs must agree on it).
 
-mod common;
-
-use common::*;
 use metampc_mpc::{MpcError, QpForm, QpSettings, RtiSettings, SqpStatus};
+use metampc_testing::*;
 
 #[test]
 fn auto_form_is_riccati_for_boxes_and_condenses_small_input_horizons_only() {
@@ -79,7 +77,7 @@ fn equilibrated_and_unscaled_qps_reach_the_same_solution() {
 
 #[test]
 fn stage_weights_scale_by_dt_and_the_terminal_weight_stays() {
-    let mut ocp = metampc_mpc::Ocp::paper_cartpole().unwrap();
+    let mut ocp = cartpole_ocp();
     let (q, r, qn) = (ocp.state_weight().to_vec(), ocp.input_weight().to_vec(), ocp.terminal_weight().to_vec());
     ocp.scale_stage_weights(0.05).unwrap();
     let scaled = |a: &[f64], b: &[f64]| a.iter().zip(b).all(|(x, y)| *x == 0.05 * y);

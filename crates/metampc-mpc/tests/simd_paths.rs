@@ -2,11 +2,9 @@
 //! the quadrotor's closed loop (nominal model, 200 steps) run with each path forced in turn.
 //! (One test in its own binary: forcing a path is process-wide.)
 
-mod common;
-
-use common::*;
 use metampc_core::simd::{SimdPath, force_path};
 use metampc_mpc::{QpForm, RtiSettings};
+use metampc_testing::*;
 
 fn closed_loop_bits() -> Vec<u64> {
     let mut solver = quadrotor_solver(RtiSettings::default());

@@ -7,9 +7,7 @@ use metampc_nn::{Activation, Mlp, NnError, io};
 use safetensors::tensor::{Dtype, TensorView};
 
 fn tmp(name: &str) -> std::path::PathBuf {
-    let dir = std::env::temp_dir().join(format!("metampc-nn-io-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    dir.join(name)
+    metampc_testing::scratch_path("nn-io", name)
 }
 
 #[test]

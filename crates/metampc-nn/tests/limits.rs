@@ -64,7 +64,7 @@ fn file_metadata_is_checked_before_allocation() {
 #[test]
 fn saves_replace_only_regular_files() {
     let mlp = Mlp::new(&[3, 4, 2], Activation::Tanh, 1).unwrap();
-    let dir = std::env::temp_dir().join(format!("metampc-nn-limits-{}", std::process::id()));
+    let dir = metampc_testing::scratch_dir("nn-limits");
     std::fs::create_dir_all(dir.join("sub")).unwrap();
     let e = io::save(&mlp, dir.join("sub")).unwrap_err();
     assert!(matches!(e, NnError::File(metampc_core::FileError::NotRegularFile { .. })), "{e}");
