@@ -198,6 +198,15 @@ impl QpSettings {
         }
         Ok(())
     }
+    /// The rule for settings fixed once a Clarabel solver is built: `next` may take the place of
+    /// `self` in the same solver only if it keeps equilibration as it is (Clarabel computes its
+    /// scaling when it is built). `why` is the error's message.
+    pub(crate) fn check_same_fixed(&self, next: &QpSettings, why: &str) -> Result<()> {
+        if next.equilibrate != self.equilibrate {
+            return Err(MpcError::from(InvalidSetting::new("qp equilibrate", why)));
+        }
+        Ok(())
+    }
     /// The deadline of a solve starting now under these settings, given the caller's.
     pub(crate) fn deadline(&self, caller: Deadline) -> Deadline {
         Deadline::after(self.time_limit).min(caller)
@@ -549,12 +558,7 @@ impl ClarabelQp {
     pub fn set_settings(&mut self, settings: QpSettings) -> Result<()> {
         settings.validate()?;
         if let Some(solver) = self.solver.as_mut() {
-            if settings.equilibrate != self.settings.equilibrate {
-                return Err(MpcError::from(InvalidSetting::new(
-                    "qp equilibrate",
-                    "cannot change once the QP solver is built",
-                )));
-            }
+            self.settings.check_same_fixed(&settings, "cannot change once the QP solver is built")?;
             solver.update_settings(settings.clarabel()).map_err(|e| MpcError::QpSetup(e.to_string()))?;
         }
         self.settings = settings;

@@ -153,13 +153,8 @@ impl RtiSettings {
     pub fn validate(&self) -> Result<()> {
         self.qp.validate()?;
         self.offline_qp.validate()?;
-        if self.qp.equilibrate != self.offline_qp.equilibrate {
-            // Clarabel fixes the scaling when the solver is built; one solver serves both.
-            return Err(MpcError::from(InvalidSetting::new(
-                "qp equilibrate",
-                "qp and offline_qp must agree (one Clarabel solver serves both)",
-            )));
-        }
+        // One solver serves both.
+        self.qp.check_same_fixed(&self.offline_qp, "qp and offline_qp must agree (one Clarabel solver serves both)")?;
         if !(self.sqp_tolerance.is_finite() && self.sqp_tolerance > 0.0) {
             return Err(MpcError::from(InvalidSetting::new("sqp_tolerance", "must be positive")));
         }
