@@ -19,16 +19,17 @@ use metampc::dynamics::{
     CartPole, CartPoleParams, CompileSettings, CompiledModel, CompiledModelSpec, Dynamics, Quadrotor, QuadrotorParams,
     ResidualDynamics, Rk4,
 };
+use metampc::experiments::ocps;
 use metampc::mpc::{Ocp, QpForm, QpSettings, RtiSettings, RtiSolver, Timings};
 use metampc::nn::simd::count_gemm_flops;
 use metampc::prelude::*;
 
 fn quadrotor_ocp() -> Ocp {
-    Ocp::paper_quadrotor(&QuadrotorParams::default()).unwrap()
+    ocps::paper_quadrotor(&QuadrotorParams::default()).unwrap()
 }
 
 fn cartpole_ocp() -> Ocp {
-    Ocp::paper_cartpole().unwrap()
+    ocps::paper_cartpole().unwrap()
 }
 
 /// Runs the closed loop for `steps` control periods on a plant and records the measured states.

@@ -17,6 +17,7 @@ use std::time::Duration;
 
 use criterion::{BenchmarkGroup, BenchmarkId, Criterion, criterion_group, criterion_main, measurement::WallTime};
 use metampc::dynamics::{Dynamics, Quadrotor, QuadrotorParams, ResidualDynamics, Rk4};
+use metampc::experiments::ocps;
 use metampc::mpc::{Ocp, RtiSettings, RtiSolver};
 use metampc::prelude::*;
 
@@ -45,7 +46,7 @@ fn sizes(width: usize, depth: usize) -> Vec<usize> {
 }
 
 fn solver<D: Dynamics>(model: D, horizon: usize) -> RtiSolver<D> {
-    let ocp: Ocp = Ocp::paper_quadrotor_builder(&QuadrotorParams::default()).horizon(horizon).build().unwrap();
+    let ocp: Ocp = ocps::paper_quadrotor_builder(&QuadrotorParams::default()).horizon(horizon).build().unwrap();
     let hover = QuadrotorParams::nominal().hover_thrust();
     let mut s = RtiSolver::new(ocp, model, RtiSettings::default()).unwrap();
     s.set_constant_reference(&TARGET, &[hover; 2]).unwrap();

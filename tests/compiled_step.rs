@@ -9,7 +9,8 @@ use metampc::dynamics::{
     CartPole, CartPoleParams, CompileSettings, CompiledModel, CompiledModelSpec, Dynamics, Quadrotor, QuadrotorParams,
     ResidualDynamics, Rk4,
 };
-use metampc::mpc::{Ocp, RtiSettings, RtiSolver};
+use metampc::experiments::ocps;
+use metampc::mpc::{RtiSettings, RtiSolver};
 use metampc::prelude::*;
 
 fn compiled(file: &str, n: usize, m: usize, rows: Vec<usize>) -> CompiledModel {
@@ -52,7 +53,7 @@ fn compare<A: Dynamics, B: Dynamics, P: Dynamics>(
 fn rti_steps_on_the_compiled_cartpole_and_quadrotor_match_the_built_in_steps() {
     let cx0 = [1.2, 0.05, 0.15, -0.05];
     let cart = |model| {
-        let mut s = RtiSolver::new(Ocp::paper_cartpole().unwrap(), model, RtiSettings::default()).unwrap();
+        let mut s = RtiSolver::new(ocps::paper_cartpole().unwrap(), model, RtiSettings::default()).unwrap();
         s.set_constant_reference(&[0.0; 4], &[0.0]).unwrap();
         s.initialize(&cx0, &[0.0]).unwrap();
         s
@@ -72,7 +73,7 @@ fn rti_steps_on_the_compiled_cartpole_and_quadrotor_match_the_built_in_steps() {
     let hover = QuadrotorParams::nominal().hover_thrust();
     let qx0 = [0.8, 0.05, 0.6, -0.05, 0.15, 0.0];
     let quad = |model| {
-        let mut s = RtiSolver::new(Ocp::paper_quadrotor(&params).unwrap(), model, RtiSettings::default()).unwrap();
+        let mut s = RtiSolver::new(ocps::paper_quadrotor(&params).unwrap(), model, RtiSettings::default()).unwrap();
         s.set_constant_reference(&[0.0, 0.0, 1.0, 0.0, 0.0, 0.0], &[hover; 2]).unwrap();
         s.initialize(&qx0, &[hover; 2]).unwrap();
         s
@@ -93,7 +94,7 @@ fn a_residual_network_on_the_compiled_nominal_model_steps_like_on_the_built_in_o
     let mlp = Mlp::new(&[5, 16, 16, 2], Activation::Tanh, 3).unwrap();
     let cx0 = [1.2, 0.05, 0.15, -0.05];
     let cart = |model| {
-        let mut s = RtiSolver::new(Ocp::paper_cartpole().unwrap(), model, RtiSettings::default()).unwrap();
+        let mut s = RtiSolver::new(ocps::paper_cartpole().unwrap(), model, RtiSettings::default()).unwrap();
         s.set_constant_reference(&[0.0; 4], &[0.0]).unwrap();
         s.initialize(&cx0, &[0.0]).unwrap();
         s

@@ -1,5 +1,6 @@
 //! The paper's pipeline, end to end.
 //!
+//! - [`ocps`]: the paper's optimal control problems.
 //! - [`systems`]: the cart-pole and the quadrotor as experiment systems (models, plants, MPC
 //!   problems, references, initial states).
 //! - [`closed_loop`]: one closed-loop episode of a plant and an adaptive controller, optionally
@@ -16,6 +17,7 @@ pub mod closed_loop;
 pub mod dataset;
 mod error;
 pub mod metatrain;
+pub mod ocps;
 pub mod paper;
 pub mod plants;
 pub mod progress;

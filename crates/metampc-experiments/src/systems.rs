@@ -8,6 +8,7 @@ use metampc_sim::{CartPoleConfig, Plant, PlantSettings, RapierCartPole, RapierQu
 use serde::Serialize;
 
 use crate::error::Result;
+use crate::ocps;
 
 /// How a trial counts as a success.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -137,7 +138,7 @@ impl Robot for CartPoleRobot {
         Ok(Box::new(RapierCartPole::new(config, settings)?))
     }
     fn ocp(&self) -> Result<Ocp> {
-        Ok(Ocp::paper_cartpole()?)
+        Ok(ocps::paper_cartpole()?)
     }
     /// Upright: no force, whatever the gravity.
     fn input_reference_with_gravity(&self, _gravity: f64) -> Vec<f64> {
@@ -238,7 +239,7 @@ impl Robot for QuadrotorRobot {
         Ok(Box::new(RapierQuadrotor::new(*params, settings)?))
     }
     fn ocp(&self) -> Result<Ocp> {
-        Ok(Ocp::paper_quadrotor(&QuadrotorParams::default())?)
+        Ok(ocps::paper_quadrotor(&QuadrotorParams::default())?)
     }
     /// The nominal model's hover thrust (the authors' code uses 0; hover is the better choice).
     /// The nominal hover thrust under `gravity`.

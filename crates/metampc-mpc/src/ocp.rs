@@ -17,7 +17,6 @@
 //! for an infinite bound).
 
 use metampc_core::{InvalidSetting, limits};
-use metampc_dynamics::QuadrotorParams;
 
 use crate::error::{MpcError, Result};
 
@@ -88,40 +87,6 @@ impl Ocp {
         }
         self.q.iter_mut().chain(self.r.iter_mut()).for_each(|w| *w *= factor);
         Ok(())
-    }
-
-    /// The paper's cart-pole problem (docs/protocol.md, experiments): 20 shooting intervals of
-    /// 0.05 s, `Q = diag(5, 0.1, 5, 0.1)` on every stage and at the end, `R = 0.1`,
-    /// `|F| <= 10 N`.
-    pub fn paper_cartpole() -> Result<Self> {
-        Self::paper_cartpole_builder().build()
-    }
-
-    /// The builder of [`Ocp::paper_cartpole`], to add state boxes or change a setting.
-    pub fn paper_cartpole_builder() -> OcpBuilder {
-        Ocp::builder(4, 1)
-            .horizon(20)
-            .dt(0.05)
-            .state_weight_diag(&[5.0, 0.1, 5.0, 0.1])
-            .input_weight_diag(&[0.1])
-            .input_bounds(&[-10.0], &[10.0])
-    }
-
-    /// The paper's quadrotor problem (stabilization and tracking share it): 20 shooting
-    /// intervals of 0.05 s, `Q = diag(5, 0.1, 5, 0.1, 0.1, 0.1)` on every stage and at the end,
-    /// `R = diag(0.1, 0.1)`, each thrust within the limits of `params`.
-    pub fn paper_quadrotor(params: &QuadrotorParams) -> Result<Self> {
-        Self::paper_quadrotor_builder(params).build()
-    }
-
-    /// The builder of [`Ocp::paper_quadrotor`], to add state boxes or change a setting.
-    pub fn paper_quadrotor_builder(params: &QuadrotorParams) -> OcpBuilder {
-        Ocp::builder(6, 2)
-            .horizon(20)
-            .dt(0.05)
-            .state_weight_diag(&[5.0, 0.1, 5.0, 0.1, 0.1, 0.1])
-            .input_weight_diag(&[0.1, 0.1])
-            .input_bounds(&[params.thrust_min; 2], &[params.thrust_max; 2])
     }
 
     /// A builder for a problem with `n` states and `m` inputs.

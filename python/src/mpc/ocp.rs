@@ -132,7 +132,7 @@ impl PyOcp {
     /// every stage and at the end, `R = 0.1`, force within +-10 N (docs/protocol.md, "Experiments").
     #[staticmethod]
     fn paper_cartpole() -> PyResult<Self> {
-        Ok(Self { inner: Ocp::paper_cartpole().map_err(mpc_error)? })
+        Ok(Self { inner: metampc::experiments::ocps::paper_cartpole().map_err(mpc_error)? })
     }
     /// The paper's quadrotor problem, shared by stabilization and tracking: N = 20 intervals of
     /// 0.05 s, `Q = diag(5, 0.1, 5, 0.1, 0.1, 0.1)` on every stage and at the end,
@@ -140,7 +140,7 @@ impl PyOcp {
     /// "Experiments").
     #[staticmethod]
     fn paper_quadrotor() -> PyResult<Self> {
-        Ok(Self { inner: Ocp::paper_quadrotor(&QuadrotorParams::default()).map_err(mpc_error)? })
+        Ok(Self { inner: metampc::experiments::ocps::paper_quadrotor(&QuadrotorParams::default()).map_err(mpc_error)? })
     }
 
     /// State dimension `n`.
