@@ -21,8 +21,8 @@ use crate::dataset::CollectionMpc;
 use crate::error::Result;
 use crate::paper::{self, PaperConfig, TrackingInit};
 use crate::progress::Progress;
-use crate::report::MeanStd;
 use crate::robots::{self, CarryWeights, ControllerResult, RobotExperimentResult, StabilizeTime, TrialProtocol};
+use crate::stats::MeanStd;
 use crate::systems::{CartPoleRobot, QuadrotorRobot, QuadrotorTask};
 
 /// A robot experiment of the study.

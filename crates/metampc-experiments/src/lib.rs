@@ -7,13 +7,16 @@
 //!   recorded to MCAP.
 //! - [`dataset`]: meta-training data collected as the paper does, in a documented file format.
 //! - [`metatrain`]: MAML over a dataset with a progress bar, checkpoints and a cache.
-//! - [`vanderpol`] and [`robots`]: the four experiments; [`paper`]: all of them, the claims
-//!   checked, and the table beside the paper's numbers.
+//! - [`vanderpol`] and [`robots`]: the four experiments; [`paper`]: all of them, with the
+//!   study's settings and the paper's claims checked; [`report`]: the study's results and the
+//!   table beside the paper's numbers; [`stats`]: summary statistics.
 //! - [`plants`]: plants from outside the crate (a user's simulator) in the robot experiments.
 //! - [`ablation`]: each protocol choice changed alone, on the robot experiments.
 
 pub mod ablation;
+mod claims;
 pub mod closed_loop;
+mod config;
 pub mod dataset;
 mod error;
 pub mod metatrain;
@@ -23,6 +26,7 @@ pub mod plants;
 pub mod progress;
 pub mod report;
 pub mod robots;
+pub mod stats;
 pub mod systems;
 pub mod validate;
 pub mod vanderpol;

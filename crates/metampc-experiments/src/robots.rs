@@ -39,7 +39,7 @@ pub use crate::closed_loop::{InitialStates, TrialProtocol};
 use crate::error::{Result, invalid};
 use crate::plants::{PlantFactory, PlantRequest};
 use crate::progress::Progress;
-use crate::report::MeanStd;
+use crate::stats::MeanStd;
 use crate::systems::{Robot, SuccessRule};
 use metampc_core::interrupt::{Interrupt, Never};
 

@@ -24,7 +24,7 @@ use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use crate::error::Result;
-use crate::report::MeanStd;
+use crate::stats::MeanStd;
 
 /// Settings of the Van der Pol experiment (docs/protocol.md, experiment 1).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
