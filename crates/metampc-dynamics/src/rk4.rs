@@ -170,24 +170,10 @@ impl Rk4 {
         self.x[..len].copy_from_slice(xs);
         for _ in 0..self.substeps {
             for stage in 0..4 {
-                let (scale, prev) = match stage {
-                    0 => (0.0, None),
-                    1 | 2 => (0.5 * h, Some(stage - 1)),
-                    _ => (h, Some(2)),
-                };
-                match prev {
-                    None => self.stage_x[..len].copy_from_slice(&self.x[..len]),
-                    Some(p) => {
-                        for i in 0..len {
-                            self.stage_x[i] = self.x[i] + scale * self.k[p][i];
-                        }
-                    }
-                }
+                self.stage_point(stage, h, len);
                 dynamics.eval_batch(&self.stage_x[..len], us, &mut self.k[stage][..len])?;
             }
-            for i in 0..len {
-                self.x[i] += h / 6.0 * (self.k[0][i] + 2.0 * self.k[1][i] + 2.0 * self.k[2][i] + self.k[3][i]);
-            }
+            self.advance(h, len);
         }
         check_finite("RK4 state", &self.x[..len])?;
         x_nexts.copy_from_slice(&self.x[..len]);
@@ -256,19 +242,7 @@ impl Rk4 {
         for sub in 0..self.substeps {
             for stage in 0..4 {
                 interrupt.check()?;
-                let (scale, prev) = match stage {
-                    0 => (0.0, None),
-                    1 | 2 => (0.5 * h, Some(stage - 1)),
-                    _ => (h, Some(2)),
-                };
-                match prev {
-                    None => self.stage_x[..len].copy_from_slice(&self.x[..len]),
-                    Some(p) => {
-                        for i in 0..len {
-                            self.stage_x[i] = self.x[i] + scale * self.k[p][i];
-                        }
-                    }
-                }
+                let (scale, prev) = self.stage_point(stage, h, len);
                 dynamics.eval_batch_with_jacobians(
                     &self.stage_x[..len],
                     us,
@@ -305,11 +279,9 @@ impl Rk4 {
                     }
                 }
             }
-            for i in 0..len {
-                self.x[i] += h / 6.0 * (self.k[0][i] + 2.0 * self.k[1][i] + 2.0 * self.k[2][i] + self.k[3][i]);
-            }
+            self.advance(h, len);
             // The substep's own sensitivities.
-            let combine = |d: &[Vec<f64>; 4], i: usize| h / 6.0 * (d[0][i] + 2.0 * d[1][i] + 2.0 * d[2][i] + d[3][i]);
+            let combine = |d: &[Vec<f64>; 4], i: usize| weighted_sum(h, d, i);
             let target_a = if self.substeps == 1 { &mut a_out[..] } else { &mut self.sub_a[..batch * n * n] };
             for i in 0..batch * n * n {
                 target_a[i] = combine(&self.dkx, i);
@@ -354,4 +326,38 @@ impl Rk4 {
         x_nexts.copy_from_slice(&self.x[..len]);
         Ok(())
     }
+}
+
+impl Rk4 {
+    /// Writes the point of RK stage `stage` (0 to 3) for the first `len` values into
+    /// `stage_x`: `x` itself for the first stage, else `x + scale k_prev`. Returns
+    /// `(scale, prev)`: `(0, None)`, then `(h/2, Some(0))`, `(h/2, Some(1))`, `(h, Some(2))`.
+    fn stage_point(&mut self, stage: usize, h: f64, len: usize) -> (f64, Option<usize>) {
+        let (scale, prev) = match stage {
+            0 => (0.0, None),
+            1 | 2 => (0.5 * h, Some(stage - 1)),
+            _ => (h, Some(2)),
+        };
+        match prev {
+            None => self.stage_x[..len].copy_from_slice(&self.x[..len]),
+            Some(p) => {
+                for i in 0..len {
+                    self.stage_x[i] = self.x[i] + scale * self.k[p][i];
+                }
+            }
+        }
+        (scale, prev)
+    }
+
+    /// One substep on the first `len` values: `x += h/6 (k1 + 2 k2 + 2 k3 + k4)`.
+    fn advance(&mut self, h: f64, len: usize) {
+        for i in 0..len {
+            self.x[i] += weighted_sum(h, &self.k, i);
+        }
+    }
+}
+
+/// `h/6 (d1 + 2 d2 + 2 d3 + d4)` at index `i`: how a substep combines its four stages.
+fn weighted_sum(h: f64, d: &[Vec<f64>; 4], i: usize) -> f64 {
+    h / 6.0 * (d[0][i] + 2.0 * d[1][i] + 2.0 * d[2][i] + d[3][i])
 }
