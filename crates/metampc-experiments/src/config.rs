@@ -112,6 +112,23 @@ impl Default for PaperConfig {
         };
         let quad_adapt =
             AdapterConfig { schedule: UpdateSchedule::Period(0.5), batch_size: 32, buffer_capacity: 320, ..cart_adapt };
+        // The paper gives no meta-training settings for the quadrotor: these are the authors'
+        // code's (Quadrotor_2D_Stabilization/MetaLearning), with the paper's network.
+        let quadrotor_meta = MetaTrainingConfig {
+            layer_sizes: vec![8, 64, 64, 64, 3],
+            inner_lr: 5e-3,
+            outer_lr: 5e-4,
+            iterations: 30_000,
+            k: 32,
+            tasks_per_batch: 10,
+            inner_steps: 1,
+            second_order: true,
+            seed: 0,
+            split: TaskSplit::Random,
+        };
+        // The authors' tracking meta-training (Quadrotor_2D_Tracking/MetaLearning): the
+        // stabilization one's with smaller learning rates.
+        let quadrotor_tracking_meta = MetaTrainingConfig { inner_lr: 1e-3, outer_lr: 1e-4, ..quadrotor_meta.clone() };
         Self {
             vdp_data: VanDerPolCollection::default(),
             vdp_meta: MetaTrainingConfig {
@@ -158,20 +175,7 @@ impl Default for PaperConfig {
                 end_beyond: None,
                 mpc: CollectionMpc::default(),
             },
-            // The paper gives no meta-training settings for the quadrotor: these are the authors'
-            // code's (Quadrotor_2D_Stabilization/MetaLearning), with the paper's network.
-            quadrotor_meta: MetaTrainingConfig {
-                layer_sizes: vec![8, 64, 64, 64, 3],
-                inner_lr: 5e-3,
-                outer_lr: 5e-4,
-                iterations: 30_000,
-                k: 32,
-                tasks_per_batch: 10,
-                inner_steps: 1,
-                second_order: true,
-                seed: 0,
-                split: TaskSplit::Random,
-            },
+            quadrotor_meta,
             // The authors' trial seeds: cart-pole 1-100, quadrotor 31-50 (docs/protocol.md).
             quadrotor_stabilization: robot_config(20, 31, 10.0, quad_adapt),
             quadrotor_tracking: robot_config(20, 31, 15.0, quad_adapt),
@@ -184,19 +188,7 @@ impl Default for PaperConfig {
                 end_beyond: None,
                 mpc: CollectionMpc::default(),
             },
-            // The authors' tracking meta-training (Quadrotor_2D_Tracking/MetaLearning).
-            quadrotor_tracking_meta: MetaTrainingConfig {
-                layer_sizes: vec![8, 64, 64, 64, 3],
-                inner_lr: 1e-3,
-                outer_lr: 1e-4,
-                iterations: 30_000,
-                k: 32,
-                tasks_per_batch: 10,
-                inner_steps: 1,
-                second_order: true,
-                seed: 0,
-                split: TaskSplit::Random,
-            },
+            quadrotor_tracking_meta,
         }
     }
 }
