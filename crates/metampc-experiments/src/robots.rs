@@ -427,42 +427,28 @@ pub fn run_with_plants<R: Robot>(
             seeds.into_iter().map(move |s| (c, s))
         })
         .collect();
+    // One trial of controller `c`, counted in the progress once it ends.
+    let trial = |c: usize, seed: u64, carry: &mut Carry<R::Model>| {
+        let log = run_trial_carrying(
+            robot,
+            config,
+            config.controllers[c],
+            seed,
+            meta_init,
+            plants,
+            carry,
+            progress.interrupt(),
+        );
+        report();
+        log
+    };
     let logs: Vec<TrialLogs> = jobs
         .par_iter()
         .map(|&(c, seed)| match seed {
-            Some(seed) => {
-                let log = run_trial_carrying(
-                    robot,
-                    config,
-                    config.controllers[c],
-                    seed,
-                    meta_init,
-                    plants,
-                    &mut Carry::Fresh,
-                    progress.interrupt(),
-                );
-                report();
-                vec![log]
-            }
+            Some(seed) => vec![trial(c, seed, &mut Carry::Fresh)],
             None => {
                 let mut carry = Carry::default();
-                (0..config.trials)
-                    .map(|t| {
-                        let seed = config.first_seed + t as u64;
-                        let log = run_trial_carrying(
-                            robot,
-                            config,
-                            config.controllers[c],
-                            seed,
-                            meta_init,
-                            plants,
-                            &mut carry,
-                            progress.interrupt(),
-                        );
-                        report();
-                        log
-                    })
-                    .collect()
+                (0..config.trials).map(|t| trial(c, config.first_seed + t as u64, &mut carry)).collect()
             }
         })
         .collect();
