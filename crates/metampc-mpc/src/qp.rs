@@ -117,7 +117,7 @@ pub enum QpFailure {
     /// `feedback` was called without a successful `prepare`.
     NotPrepared,
 }
-/// The limit that stopped a QP early ([`SolverStatus::Acceptable`]).
+/// The limit that stopped a QP early ([`SolverStatus::Acceptable`](crate::SolverStatus::Acceptable)).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 #[cfg_attr(feature = "serde", serde(rename_all = "snake_case"))]
