@@ -117,7 +117,7 @@ pub enum QpFailure {
     /// `feedback` was called without a successful `prepare`.
     NotPrepared,
 }
-/// The limit that stopped a QP early ([`SolverStatus::Acceptable`]).
+/// The limit that stopped a QP early ([`SolverStatus::Acceptable`](crate::SolverStatus::Acceptable)).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 #[cfg_attr(feature = "serde", serde(rename_all = "snake_case"))]
@@ -195,6 +195,15 @@ impl QpSettings {
         }
         if !(self.time_limit > 0.0) {
             return Err(MpcError::from(InvalidSetting::new("qp time_limit", "must be positive")));
+        }
+        Ok(())
+    }
+    /// The rule for settings fixed once a Clarabel solver is built: `next` may take the place of
+    /// `self` in the same solver only if it keeps equilibration as it is (Clarabel computes its
+    /// scaling when it is built). `why` is the error's message.
+    pub(crate) fn check_same_fixed(&self, next: &QpSettings, why: &str) -> Result<()> {
+        if next.equilibrate != self.equilibrate {
+            return Err(MpcError::from(InvalidSetting::new("qp equilibrate", why)));
         }
         Ok(())
     }
@@ -549,12 +558,7 @@ impl ClarabelQp {
     pub fn set_settings(&mut self, settings: QpSettings) -> Result<()> {
         settings.validate()?;
         if let Some(solver) = self.solver.as_mut() {
-            if settings.equilibrate != self.settings.equilibrate {
-                return Err(MpcError::from(InvalidSetting::new(
-                    "qp equilibrate",
-                    "cannot change once the QP solver is built",
-                )));
-            }
+            self.settings.check_same_fixed(&settings, "cannot change once the QP solver is built")?;
             solver.update_settings(settings.clarabel()).map_err(|e| MpcError::QpSetup(e.to_string()))?;
         }
         self.settings = settings;
