@@ -86,20 +86,20 @@ impl StudyExperiment {
                 StudyResult::VanDerPol(vanderpol::run_interruptible(&config.vdp, meta_init, progress.interrupt())?)
             }
             StudyExperiment::Robot(Experiment::Cartpole) => {
-                StudyResult::Robot(robots::run(&CartPoleRobot, &config.cartpole, meta_init, progress)?)
+                StudyResult::Robot(Box::new(robots::run(&CartPoleRobot, &config.cartpole, meta_init, progress)?))
             }
-            StudyExperiment::Robot(Experiment::QuadrotorStabilization) => StudyResult::Robot(robots::run(
+            StudyExperiment::Robot(Experiment::QuadrotorStabilization) => StudyResult::Robot(Box::new(robots::run(
                 &QuadrotorRobot { task: QuadrotorTask::Stabilize },
                 &config.quadrotor_stabilization,
                 meta_init,
                 progress,
-            )?),
-            StudyExperiment::Robot(Experiment::QuadrotorTracking) => StudyResult::Robot(robots::run(
+            )?)),
+            StudyExperiment::Robot(Experiment::QuadrotorTracking) => StudyResult::Robot(Box::new(robots::run(
                 &QuadrotorRobot { task: QuadrotorTask::Track },
                 &config.quadrotor_tracking,
                 meta_init,
                 progress,
-            )?),
+            )?)),
         })
     }
 }
@@ -110,8 +110,8 @@ impl StudyExperiment {
 pub enum StudyResult {
     /// Experiment 1.
     VanDerPol(VanDerPolResult),
-    /// Experiments 2-4.
-    Robot(RobotExperimentResult),
+    /// Experiments 2-4 (boxed: the larger result by far).
+    Robot(Box<RobotExperimentResult>),
 }
 
 /// One of the study's meta-learned initializations.

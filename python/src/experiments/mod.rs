@@ -25,8 +25,8 @@ mod robot_runs;
 use datasets::{
     PyDataset, collect_cartpole_dataset, collect_quadrotor_dataset, collect_van_der_pol_dataset, meta_train,
 };
-use plan::{experiment_init, run_experiment, study_experiments, training_key};
 use paper_runs::{meta_init, meta_inits, paper_config, read_recording, run_ablations, run_paper, run_vanderpol};
+use plan::{experiment_init, run_experiment, study_experiments, training_key};
 use robot_runs::{PyQuadrotorTask, circle_reference, replay_trials, run_cartpole, run_quadrotor};
 
 /// `value` as Python objects (through `json.loads`, so dicts, lists, floats, ints, None).
