@@ -7,7 +7,7 @@ use numpy::PyArray1;
 use pyo3::prelude::*;
 
 use super::loss::loss_arg;
-use super::mlp::PyMlp;
+use super::network::PyMlp;
 use crate::convert::{expect_rows, matrix, to_vector, vector};
 use crate::errors::detach;
 use crate::errors::{bad_input, config_error, nn_error};

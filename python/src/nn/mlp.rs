@@ -1,13 +1,14 @@
 //! `Mlp`, its `Activation` and `FitReport`.
 
-use metampc::nn::{self as nn, Activation, Architecture, FineTuner, Mlp, Samples, Workspace};
+use metampc::nn::{self as nn, Activation, Architecture, FineTuner, Mlp, Samples};
 use numpy::PyArray1;
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyTuple};
 
 use super::loss::loss_arg;
+use super::network::PyMlp;
 use super::optim::with_optimizer;
-use crate::convert::{Matrix, expect_rows, matrix, to_matrix, to_vector, vector};
+use crate::convert::{matrix, to_matrix, to_vector, vector};
 use crate::errors::{config_error, nn_error};
 use crate::errors::{detach, detach_interruptible};
 
@@ -45,57 +46,6 @@ pub(crate) fn activation_arg(obj: &Bound<'_, PyAny>) -> PyResult<Activation> {
     let name: String = obj.extract().map_err(|_| config_error("activation: expected an Activation or a name"))?;
     Activation::from_name(&name)
         .ok_or_else(|| config_error(format!("activation: expected one of relu, tanh, silu, softplus; got {name:?}")))
-}
-
-/// A multilayer perceptron `Linear, act, ..., Linear` whose parameters are one flat float64
-/// vector in the layout of torch's `nn.Sequential` state_dict (per layer the weight `(out, in)`
-/// row-major, then the bias), initialized like torch's `nn.Linear` (uniform in
-/// `+-1/sqrt(fan_in)`) from `seed`.
-///
-/// Threads: one Mlp serves one thread at a time. Its long calls release the GIL, so another
-/// thread calling it, or reading it, while such a call runs gets `ConcurrentUseError`; give each
-/// thread its own Mlp, or put a lock around a shared one.
-///
-/// Arguments:
-///     layer_sizes: Widths, input first: `[8, 64, 64, 64, 3]` is three hidden layers of 64.
-///         At least two entries, none zero.
-///     activation: Hidden activation, an `Activation` or its name. Default `Activation.RELU`.
-///     seed: Seed of the initialization; equal seeds give equal weights on any machine.
-///         Default 0.
-///
-/// Raises:
-///     ConfigurationError: If `layer_sizes` has fewer than two entries or a zero, or the
-///         activation is unknown.
-#[pyclass(module = "metampc._metampc", name = "Mlp")]
-pub struct PyMlp {
-    pub(crate) inner: Mlp,
-    ws: Workspace,
-}
-
-impl PyMlp {
-    pub(crate) fn wrap(inner: Mlp) -> Self {
-        let ws = inner.workspace(1);
-        Self { inner, ws }
-    }
-
-    fn ensure_capacity(&mut self, batch: usize) -> PyResult<()> {
-        if self.ws.capacity() < batch {
-            self.inner.architecture().check_batch(batch).map_err(nn_error)?;
-            self.ws = self.inner.workspace(batch);
-        }
-        Ok(())
-    }
-
-    fn inputs(&self, x: &Bound<'_, PyAny>) -> PyResult<Matrix> {
-        matrix(x, "x", Some(self.inner.architecture().input_dim()))
-    }
-
-    fn supervised(&self, x: &Bound<'_, PyAny>, y: &Bound<'_, PyAny>) -> PyResult<(Matrix, Matrix)> {
-        let xm = self.inputs(x)?;
-        let ym = matrix(y, "y", Some(self.inner.architecture().output_dim()))?;
-        expect_rows(&ym, "y", xm.rows)?;
-        Ok((xm, ym))
-    }
 }
 
 #[pymethods]

@@ -4,13 +4,15 @@
 mod loss;
 mod maml;
 mod mlp;
+mod network;
 mod optim;
 
 use pyo3::prelude::*;
 
 pub(crate) use loss::PyLoss;
 pub(crate) use maml::{MetaStepReport, PyMaml, PyMamlOrder};
-pub(crate) use mlp::{FitReport, PyActivation, PyMlp};
+pub(crate) use mlp::{FitReport, PyActivation};
+pub(crate) use network::PyMlp;
 pub(crate) use optim::{PyAdam, PyAdamConfig, PySgd};
 
 /// Registers the classes of this module.

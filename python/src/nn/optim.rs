@@ -4,7 +4,7 @@ use metampc::nn::{Adam, AdamConfig, Optimizer, Sgd, SgdConfig};
 use numpy::{PyArray1, PyArrayMethods, PyReadwriteArray1};
 use pyo3::prelude::*;
 
-use super::mlp::PyMlp;
+use super::network::PyMlp;
 use crate::convert::{to_vector, vector};
 use crate::errors::{bad_input, nn_error};
 
