@@ -80,13 +80,18 @@ fn the_controller_keeps_its_last_good_weights_and_can_go_on_without_adaptation()
     let (mut c, last_good) = within_10_s(move || {
         let mut c = c;
         let mut u = [0.0];
-        for j in 0..200 {
+        // Bounded by time, not by a count of steps: on a loaded machine the worker can take
+        // many control steps to reach the update it dies in.
+        let started = std::time::Instant::now();
+        let mut j = 0;
+        while started.elapsed() < Duration::from_secs(8) {
             let before = c.solver().dynamics().mlp().params().to_vec();
             match c.step(&state(k + j), &mut u) {
                 Ok(_) => {}
                 Err(AdaptError::WorkerStopped) => return (c, before),
                 Err(e) => panic!("unexpected error {e}"),
             }
+            j += 1;
             std::thread::sleep(Duration::from_millis(1));
         }
         panic!("the dead worker was never reported");
