@@ -1246,10 +1246,13 @@ class QpSettings:
         tolerance: Feasibility and duality-gap tolerance (absolute and relative), > 0. Default
             1e-5.
         max_iterations: Interior-point iteration limit, >= 1. Default 50.
-        iterative_refinement: Refine the KKT solves (more accurate, slower). Default False.
+        iterative_refinement: Refine Clarabel's KKT solves (more accurate, slower): the sparse
+            and condensed forms and the Riccati path's hand-off to Clarabel; the Riccati
+            method itself does not refine. Default False.
         time_limit: Time limit of one solve (s), > 0, `inf` for none, on every form and across
             the Riccati path's hand-off to Clarabel. Default `inf`.
-        equilibrate: Ruiz equilibration of Clarabel's forms (the Riccati path does not scale).
+        equilibrate: Ruiz equilibration of Clarabel's forms and of the Riccati path's hand-off
+            to Clarabel (the Riccati method itself does not scale).
             Default False: Clarabel keeps the first QP's scaling across the in-place updates,
             where it goes stale. Fixed once a solver is built.
 
@@ -1264,14 +1267,15 @@ class QpSettings:
         """Interior-point iteration limit."""
     @property
     def iterative_refinement(self) -> bool:
-        """Iterative refinement of the KKT solves (more accurate, slower)."""
+        """Iterative refinement of Clarabel's KKT solves (not of the Riccati method's)."""
     @property
     def time_limit(self) -> float:
         """Time limit of one solve in seconds (`inf` for none)."""
     @property
     def equilibrate(self) -> bool:
-        """Ruiz equilibration (off by default: Clarabel keeps the first QP's scaling across the
-        in-place updates, where it goes stale). Fixed once a solver is built.
+        """Ruiz equilibration of Clarabel's QPs, not of the Riccati method's (off by default:
+        Clarabel keeps the first QP's scaling across the in-place updates, where it goes
+        stale). Fixed once a solver is built.
         """
     def __new__(
         cls,

@@ -145,12 +145,15 @@ pub struct QpSettings {
     pub tolerance: f64,
     /// Interior-point iteration limit.
     pub max_iterations: u32,
-    /// Iterative refinement of the KKT solves (more accurate, slower).
+    /// Iterative refinement of Clarabel's KKT solves (more accurate, slower): the sparse and
+    /// condensed forms, and the Riccati path's hand-off to Clarabel. The Riccati method itself
+    /// does not refine.
     pub iterative_refinement: bool,
     /// Time limit of one QP solve in seconds (`f64::INFINITY` for none).
     #[cfg_attr(feature = "serde", serde(with = "infinite_as_null"))]
     pub time_limit: f64,
-    /// Ruiz equilibration of the QP data (off by default). Clarabel computes the scaling once,
+    /// Ruiz equilibration of Clarabel's QP data (off by default; the Riccati method itself does
+    /// not scale, its hand-off to Clarabel does). Clarabel computes the scaling once,
     /// from the first QP, and keeps it across the in-place updates, where it goes stale and
     /// costs interior-point iterations; the solution then also depends on the first QP the
     /// solver saw. Off, the condensed form of a badly scaled problem can fail numerically, which

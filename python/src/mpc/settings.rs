@@ -18,10 +18,13 @@ py_settings! {
     ///     tolerance: Feasibility and duality-gap tolerance (absolute and relative), > 0. Default
     ///         1e-5.
     ///     max_iterations: Interior-point iteration limit, >= 1. Default 50.
-    ///     iterative_refinement: Refine the KKT solves (more accurate, slower). Default False.
+    ///     iterative_refinement: Refine Clarabel's KKT solves (more accurate, slower): the sparse
+    ///         and condensed forms and the Riccati path's hand-off to Clarabel; the Riccati
+    ///         method itself does not refine. Default False.
     ///     time_limit: Time limit of one solve (s), > 0, `inf` for none, on every form and across
     ///         the Riccati path's hand-off to Clarabel. Default `inf`.
-    ///     equilibrate: Ruiz equilibration of Clarabel's forms (the Riccati path does not scale).
+    ///     equilibrate: Ruiz equilibration of Clarabel's forms and of the Riccati path's hand-off
+    ///         to Clarabel (the Riccati method itself does not scale).
     ///         Default False: Clarabel keeps the first QP's scaling across the in-place updates,
     ///         where it goes stale. Fixed once a solver is built.
     ///
@@ -36,12 +39,13 @@ py_settings! {
             tolerance: f64,
             /// Interior-point iteration limit.
             max_iterations: u32,
-            /// Iterative refinement of the KKT solves (more accurate, slower).
+            /// Iterative refinement of Clarabel's KKT solves (not of the Riccati method's).
             iterative_refinement: bool,
             /// Time limit of one solve in seconds (`inf` for none).
             time_limit: f64,
-            /// Ruiz equilibration (off by default: Clarabel keeps the first QP's scaling across the
-            /// in-place updates, where it goes stale). Fixed once a solver is built.
+            /// Ruiz equilibration of Clarabel's QPs, not of the Riccati method's (off by default:
+            /// Clarabel keeps the first QP's scaling across the in-place updates, where it goes
+            /// stale). Fixed once a solver is built.
             equilibrate: bool,
         }
         repr(s) {
