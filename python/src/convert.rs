@@ -308,3 +308,26 @@ impl<A: FromPy, B: FromPy> FromPy for (A, B) {
         Ok((A::from_py(&a)?, B::from_py(&b)?))
     }
 }
+
+/// The `out=` array of a step's input (`m` entries), or a new one of zeros.
+pub(crate) fn out_vector<'py>(
+    py: Python<'py>,
+    out: Option<Bound<'py, PyArray1<f64>>>,
+    m: usize,
+) -> PyResult<Bound<'py, PyArray1<f64>>> {
+    match out {
+        Some(o) if o.len() == m => Ok(o),
+        Some(o) => Err(bad_input(format!("out: expected shape ({m},), got ({},)", o.len()))),
+        None => Ok(PyArray1::zeros(py, m, false)),
+    }
+}
+
+/// Runs `f` on a writable, contiguous view of an `out=` array.
+pub(crate) fn with_out_slice<T>(
+    array: &Bound<'_, PyArray1<f64>>,
+    f: impl FnOnce(&mut [f64]) -> PyResult<T>,
+) -> PyResult<T> {
+    let mut rw = array.try_readwrite().map_err(|e| bad_input(format!("out: {e}")))?;
+    let u = rw.as_slice_mut().map_err(|_| bad_input("out: expected a contiguous array"))?;
+    f(u)
+}

@@ -6,14 +6,14 @@
 use std::sync::Mutex;
 
 use metampc::adapt::{AdapterConfig, AdaptiveController, ControllerSettings, Variant};
-use numpy::{PyArray1, PyArrayMethods, PyUntypedArrayMethods};
+use numpy::PyArray1;
 use pyo3::prelude::*;
 
 use super::report::{PyAdapterStats, PyControlReport};
 use super::settings::PyAdapterConfig;
 use crate::convert::{to_matrix, to_vector, vector};
+use crate::errors::adapt_error;
 use crate::errors::detach;
-use crate::errors::{adapt_error, bad_input};
 use crate::models::{Model, PyDynamics};
 use crate::mpc::{PyOcp, PyRtiSettings};
 use crate::nn::PyMlp;
@@ -153,17 +153,11 @@ impl PyAdaptiveController {
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
         crate::errors::with_mut(slf, |this| -> PyResult<Bound<'py, PyArray1<f64>>> {
             let xv = vector(x, "x", Some(this.n))?;
-            let array = match out {
-                Some(o) if o.len() == this.m => o,
-                Some(o) => return Err(bad_input(format!("out: expected shape ({},), got ({},)", this.m, o.len()))),
-                None => PyArray1::zeros(py, this.m, false),
-            };
-            let report = {
-                let mut rw = array.try_readwrite().map_err(|e| bad_input(format!("out: {e}")))?;
-                let u = rw.as_slice_mut().map_err(|_| bad_input("out: expected a contiguous array"))?;
-                let controller = this.controller();
-                detach(py, || controller.step(&xv, u))?.map_err(adapt_error)?
-            };
+            let array = crate::convert::out_vector(py, out, this.m)?;
+            let controller = this.controller();
+            let report = crate::convert::with_out_slice(&array, |u| {
+                detach(py, || controller.step(&xv, u))?.map_err(adapt_error)
+            })?;
             this.last = Some(PyControlReport {
                 mpc: report.mpc.into(),
                 adaptation: report.adaptation.into(),

@@ -4,7 +4,7 @@ use std::sync::Mutex;
 
 use metampc::dynamics::Dynamics;
 use metampc::mpc::{self as mpc, MpcError, PathConstraint, RtiSettings, RtiSolver};
-use numpy::{PyArray1, PyArrayMethods, PyUntypedArrayMethods};
+use numpy::PyArray1;
 use pyo3::prelude::*;
 
 use super::ocp::PyOcp;
@@ -107,18 +107,6 @@ impl PyRtiSolver {
         })
     }
     /// `out` checked to hold `m` values, or a new array.
-    fn input_array<'py>(
-        &self,
-        py: Python<'py>,
-        out: Option<Bound<'py, PyArray1<f64>>>,
-    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
-        match out {
-            Some(o) if o.len() == self.m => Ok(o),
-            Some(o) => Err(bad_input(format!("out: expected shape ({},), got ({},)", self.m, o.len()))),
-            None => Ok(PyArray1::zeros(py, self.m, false)),
-        }
-    }
-
     /// Runs `f` with the GIL released on the solver and a writable view of `array`.
     fn with_input<'py, T: Send>(
         &mut self,
@@ -126,10 +114,8 @@ impl PyRtiSolver {
         array: &Bound<'py, PyArray1<f64>>,
         f: impl FnOnce(&mut RtiSolver<SolverModel>, &mut [f64]) -> mpc::Result<T> + Send,
     ) -> PyResult<T> {
-        let mut rw = array.try_readwrite().map_err(|e| bad_input(format!("out: {e}")))?;
-        let u = rw.as_slice_mut().map_err(|_| bad_input("out: expected a contiguous array"))?;
         let solver = self.solver();
-        detach(py, || f(solver, u))?.map_err(mpc_error)
+        crate::convert::with_out_slice(array, |u| detach(py, || f(solver, u))?.map_err(mpc_error))
     }
 }
 
@@ -253,7 +239,7 @@ impl PyRtiSolver {
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
         crate::errors::with_mut(slf, |this| -> PyResult<Bound<'py, PyArray1<f64>>> {
             let x = vector(x0, "x0", Some(this.n))?;
-            let array = this.input_array(py, out)?;
+            let array = crate::convert::out_vector(py, out, this.m)?;
             this.with_input(py, &array, |solver, u| solver.feedback(&x, u))?;
             Ok(array)
         })
@@ -279,7 +265,7 @@ impl PyRtiSolver {
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
         crate::errors::with_mut(slf, |this| -> PyResult<Bound<'py, PyArray1<f64>>> {
             let x = vector(x0, "x0", Some(this.n))?;
-            let array = this.input_array(py, out)?;
+            let array = crate::convert::out_vector(py, out, this.m)?;
             this.with_input(py, &array, |solver, u| solver.step(&x, u))?;
             Ok(array)
         })
