@@ -149,13 +149,13 @@ def run_point(
     import metampc
 
     config = point_config(point, base)
+    system_of = {e: experiment_init(e, config) for e in experiments}
     inits: dict[str, metampc.Mlp] = {}
-    for experiment in experiments:
-        system = experiment_init(experiment, config)
+    for system in system_of.values():
         if system not in inits:
             with _training_lock(cache_dir, system, config):
                 inits[system], _ = metampc.meta_init(system, config, cache_dir)
-    results = {e: metampc.run_experiment(e, inits[experiment_init(e, config)], config) for e in experiments}
+    results = {e: metampc.run_experiment(e, inits[system_of[e]], config) for e in experiments}
     return {"point": dict(point), "results": results}
 
 
