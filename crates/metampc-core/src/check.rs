@@ -5,6 +5,7 @@
 //! A finiteness check names the index of the first offending entry: `x[index]` of the argument
 //! as given, so a caller can point at it.
 
+use crate::real::Real;
 use crate::simd::{Kernel, active_path, run_on};
 
 /// A setting outside its valid range.
@@ -53,7 +54,7 @@ pub struct NonFinite {
 /// True when every entry is finite. Branch-free so it vectorizes: `x * 0` is 0 for finite `x`
 /// and NaN for NaN or infinity, and NaN survives the sums. Long slices (parameter and gradient
 /// vectors, checked on every optimizer step) run on the widest instruction set the CPU has.
-pub fn all_finite(values: &[f64]) -> bool {
+pub fn all_finite<T: Real>(values: &[T]) -> bool {
     if values.len() < DISPATCH_FROM {
         return AllFinite(values).run();
     }
@@ -64,19 +65,19 @@ pub fn all_finite(values: &[f64]) -> bool {
 const DISPATCH_FROM: usize = 256;
 
 /// The scan of [`all_finite`], with sixteen independent sums so that the adds' latency is hidden.
-struct AllFinite<'a>(&'a [f64]);
+struct AllFinite<'a, T>(&'a [T]);
 
-impl Kernel for AllFinite<'_> {
+impl<T: Real> Kernel for AllFinite<'_, T> {
     type Output = bool;
     #[inline(always)]
     fn run(self) -> bool {
         const LANES: usize = 16;
-        let mut acc = [0.0f64; LANES];
+        let mut acc = [T::ZERO; LANES];
         let chunks = self.0.chunks_exact(LANES);
         let tail = chunks.remainder();
         for chunk in chunks {
             for j in 0..LANES {
-                acc[j] += chunk[j] * 0.0;
+                acc[j] += chunk[j] * T::ZERO;
             }
         }
         acc.iter().chain(tail).all(|v| v.is_finite())
@@ -89,7 +90,7 @@ impl Kernel for AllFinite<'_> {
 ///
 /// # Panics
 /// If the lengths differ (a caller's bug, not bad input).
-pub fn copy_checked(what: &'static str, src: &[f64], dst: &mut [f64]) -> Result<(), NonFinite> {
+pub fn copy_checked<T: Real>(what: &'static str, src: &[T], dst: &mut [T]) -> Result<(), NonFinite> {
     assert_eq!(src.len(), dst.len(), "copy_checked: lengths differ");
     let finite = if src.len() < DISPATCH_FROM {
         CopyFinite { src, dst }.run()
@@ -100,24 +101,24 @@ pub fn copy_checked(what: &'static str, src: &[f64], dst: &mut [f64]) -> Result<
 }
 
 /// The pass of [`copy_checked`]: [`AllFinite`]'s sums over the values as they are copied.
-struct CopyFinite<'a, 'b> {
-    src: &'a [f64],
-    dst: &'b mut [f64],
+struct CopyFinite<'a, 'b, T> {
+    src: &'a [T],
+    dst: &'b mut [T],
 }
 
-impl Kernel for CopyFinite<'_, '_> {
+impl<T: Real> Kernel for CopyFinite<'_, '_, T> {
     type Output = bool;
     #[inline(always)]
     fn run(self) -> bool {
         const LANES: usize = 16;
-        let mut acc = [0.0f64; LANES];
+        let mut acc = [T::ZERO; LANES];
         let chunks = self.src.chunks_exact(LANES);
         let tail = chunks.remainder();
         let mut out = self.dst.chunks_exact_mut(LANES);
         for (chunk, out) in chunks.zip(&mut out) {
             out.copy_from_slice(chunk);
             for j in 0..LANES {
-                acc[j] += chunk[j] * 0.0;
+                acc[j] += chunk[j] * T::ZERO;
             }
         }
         out.into_remainder().copy_from_slice(tail);
@@ -126,7 +127,7 @@ impl Kernel for CopyFinite<'_, '_> {
 }
 
 /// `Err` naming the first non-finite entry of `values`.
-pub fn check_finite(what: &'static str, values: &[f64]) -> Result<(), NonFinite> {
+pub fn check_finite<T: Real>(what: &'static str, values: &[T]) -> Result<(), NonFinite> {
     if all_finite(values) {
         return Ok(());
     }
@@ -137,7 +138,7 @@ pub fn check_finite(what: &'static str, values: &[f64]) -> Result<(), NonFinite>
 }
 
 /// `Err` unless `values` holds exactly `expected` entries.
-pub fn check_len(what: &'static str, values: &[f64], expected: usize) -> Result<(), LengthMismatch> {
+pub fn check_len<T>(what: &'static str, values: &[T], expected: usize) -> Result<(), LengthMismatch> {
     if values.len() == expected { Ok(()) } else { Err(LengthMismatch { what, expected, actual: values.len() }) }
 }
 

@@ -7,6 +7,7 @@
 //! - atomic saves that replace only regular files, and the files' checksum ([`files`]);
 //! - the documented limits on every size from a caller, a config or a file ([`limits`]);
 //! - the one small dense product the models and the QP share ([`matmul`]);
+//! - the two floating-point types the networks compute in ([`Real`], [`Dtype`]);
 //! - the run-time choice of instruction set for the hot kernels ([`simd`]);
 //! - a portable, seedable random number generator ([`Rng`]) whose streams are identical on every
 //!   machine and independent of thread scheduling, so that "the same seeds give the same numbers"
@@ -18,6 +19,7 @@ pub mod interrupt;
 mod kind;
 pub mod limits;
 mod linalg;
+pub mod real;
 mod rng;
 pub mod simd;
 
@@ -27,4 +29,5 @@ pub use interrupt::{Deadline, Interrupt, Interrupted};
 pub use kind::ErrorKind;
 pub use limits::LimitExceeded;
 pub use linalg::matmul;
+pub use real::{Dtype, Real};
 pub use rng::{Rng, derive_seed};

@@ -213,12 +213,17 @@ pub fn run_simd_on<K: pulp::WithSimd>(path: SimdPath, kernel: K) -> K::Output {
 ///
 /// Refuses a path this CPU cannot run.
 pub fn peak_fma_gflops(path: SimdPath, seconds: f64) -> Result<f64, UnsupportedSimd> {
+    peak_fma_gflops_in::<f64>(path, seconds)
+}
+
+/// [`peak_fma_gflops`] for fused multiply-adds on `T` (`f32`: twice the lanes per vector).
+pub fn peak_fma_gflops_in<T: crate::Real>(path: SimdPath, seconds: f64) -> Result<f64, UnsupportedSimd> {
     if !path.is_available() {
         return Err(UnsupportedSimd { path, detected: SimdPath::detected() });
     }
     let round = |iterations: usize| -> (f64, f64) {
         let start = std::time::Instant::now();
-        let chains = FmaChains { iterations };
+        let chains = FmaChains::<T> { iterations, dtype: std::marker::PhantomData };
         let (flops, sink) = match path {
             #[cfg(any(target_arch = "x86", target_arch = "x86_64"))]
             SimdPath::Avx512 => pulp::x86::V4::try_new().map(|simd| pulp::Simd::vectorize(simd, chains)),
@@ -250,24 +255,25 @@ pub fn peak_fma_gflops(path: SimdPath, seconds: f64) -> Result<f64, UnsupportedS
 /// multiply-add that depends on the accumulator's previous value (so the compiler can neither
 /// drop nor merge them), written with explicit vectors so that the measurement does not depend
 /// on the autovectorizer. Returns the flops done and a value that depends on all of them.
-struct FmaChains {
+struct FmaChains<T> {
     iterations: usize,
+    dtype: std::marker::PhantomData<T>,
 }
 
-impl pulp::WithSimd for FmaChains {
+impl<T: crate::Real> pulp::WithSimd for FmaChains<T> {
     type Output = (f64, f64);
     #[inline(always)]
     fn with_simd<S: pulp::Simd>(self, simd: S) -> (f64, f64) {
         const CHAINS: usize = 12;
-        let x = simd.splat_f64s(std::hint::black_box(0.999_999_9));
-        let y = simd.splat_f64s(std::hint::black_box(1e-7));
-        let mut acc = [simd.splat_f64s(1.0); CHAINS];
+        let x = T::splat(simd, std::hint::black_box(T::from_f64(0.999_999_9)));
+        let y = T::splat(simd, std::hint::black_box(T::from_f64(1e-7)));
+        let mut acc = [T::splat(simd, T::ONE); CHAINS];
         for _ in 0..self.iterations {
             for a in acc.iter_mut() {
-                *a = simd.mul_add_f64s(*a, x, y);
+                *a = T::vector_mul_add(simd, *a, x, y);
             }
         }
-        let sink = acc.iter().map(|&a| simd.reduce_sum_f64s(a)).sum::<f64>();
-        ((2 * S::F64_LANES * CHAINS * self.iterations) as f64, sink)
+        let sink = acc.iter().map(|&a| T::vector_sum(simd, a).to_f64()).sum::<f64>();
+        ((2 * T::lanes::<S>() * CHAINS * self.iterations) as f64, sink)
     }
 }
