@@ -4,6 +4,8 @@
 //! matches PyTorch's definition and autograd: `relu'(0) = 0`; softplus is torch's default
 //! (`beta = 1`, `threshold = 20`: the identity, with derivative exactly 1, above the threshold).
 
+use metampc_core::Real;
+
 use crate::simd::{Kernel, active_path, run_on};
 
 /// Activation applied after every hidden layer (the output layer is linear).
@@ -22,8 +24,9 @@ pub enum Activation {
 
 const SOFTPLUS_THRESHOLD: f64 = 20.0;
 
-fn sigmoid(z: f64) -> f64 {
-    1.0 / (1.0 + (-z).exp())
+#[inline(always)]
+fn sigmoid<T: Real>(z: T) -> T {
+    T::ONE / (T::ONE + (-z).exp())
 }
 
 impl Activation {
@@ -50,19 +53,19 @@ impl Activation {
 
     /// `sigma(z)`.
     #[inline]
-    pub fn value(self, z: f64) -> f64 {
+    pub fn value<T: Real>(self, z: T) -> T {
         match self {
             Activation::Relu => {
-                if z > 0.0 {
+                if z > T::ZERO {
                     z
                 } else {
-                    0.0
+                    T::ZERO
                 }
             }
             Activation::Tanh => z.tanh(),
             Activation::Silu => z * sigmoid(z),
             Activation::Softplus => {
-                if z > SOFTPLUS_THRESHOLD {
+                if z > T::from_f64(SOFTPLUS_THRESHOLD) {
                     z
                 } else {
                     z.exp().ln_1p()
@@ -73,26 +76,27 @@ impl Activation {
 
     /// `sigma'(z)`.
     #[inline]
-    pub fn derivative(self, z: f64) -> f64 {
+    pub fn derivative<T: Real>(self, z: T) -> T {
+        let one = T::ONE;
         match self {
             Activation::Relu => {
-                if z > 0.0 {
-                    1.0
+                if z > T::ZERO {
+                    one
                 } else {
-                    0.0
+                    T::ZERO
                 }
             }
             Activation::Tanh => {
                 let t = z.tanh();
-                1.0 - t * t
+                one - t * t
             }
             Activation::Silu => {
                 let s = sigmoid(z);
-                s * (1.0 + z * (1.0 - s))
+                s * (one + z * (one - s))
             }
             Activation::Softplus => {
-                if z > SOFTPLUS_THRESHOLD {
-                    1.0
+                if z > T::from_f64(SOFTPLUS_THRESHOLD) {
+                    one
                 } else {
                     sigmoid(z)
                 }
@@ -102,23 +106,24 @@ impl Activation {
 
     /// `sigma''(z)` (zero almost everywhere for ReLU).
     #[inline]
-    pub fn second_derivative(self, z: f64) -> f64 {
+    pub fn second_derivative<T: Real>(self, z: T) -> T {
+        let (one, two) = (T::ONE, T::from_f64(2.0));
         match self {
-            Activation::Relu => 0.0,
+            Activation::Relu => T::ZERO,
             Activation::Tanh => {
                 let t = z.tanh();
-                -2.0 * t * (1.0 - t * t)
+                -two * t * (one - t * t)
             }
             Activation::Silu => {
                 let s = sigmoid(z);
-                s * (1.0 - s) * (2.0 + z * (1.0 - 2.0 * s))
+                s * (one - s) * (two + z * (one - two * s))
             }
             Activation::Softplus => {
-                if z > SOFTPLUS_THRESHOLD {
-                    0.0
+                if z > T::from_f64(SOFTPLUS_THRESHOLD) {
+                    T::ZERO
                 } else {
                     let s = sigmoid(z);
-                    s * (1.0 - s)
+                    s * (one - s)
                 }
             }
         }
@@ -130,24 +135,24 @@ impl Activation {
     }
 
     /// Applies `sigma` elementwise: `out[i] = sigma(z[i])`, on the active instruction set.
-    pub(crate) fn apply(self, z: &[f64], out: &mut [f64]) {
+    pub(crate) fn apply<T: Real>(self, z: &[T], out: &mut [T]) {
         run_on(active_path(), Apply { activation: self, z, out });
     }
 
     /// Multiplies `values` elementwise by `sigma'(z)`, on the active instruction set.
-    pub(crate) fn scale_by_derivative(self, z: &[f64], values: &mut [f64]) {
+    pub(crate) fn scale_by_derivative<T: Real>(self, z: &[T], values: &mut [T]) {
         run_on(active_path(), ScaleByDerivative { activation: self, z, values });
     }
 }
 
 /// [`Activation::apply`] as a [`Kernel`].
-struct Apply<'a> {
+struct Apply<'a, T> {
     activation: Activation,
-    z: &'a [f64],
-    out: &'a mut [f64],
+    z: &'a [T],
+    out: &'a mut [T],
 }
 
-impl Kernel for Apply<'_> {
+impl<T: Real> Kernel for Apply<'_, T> {
     type Output = ();
     #[inline(always)]
     fn run(self) {
@@ -155,7 +160,7 @@ impl Kernel for Apply<'_> {
         match activation {
             Activation::Relu => {
                 for (o, &v) in out.iter_mut().zip(z) {
-                    *o = v.max(0.0);
+                    *o = v.max(T::ZERO);
                 }
             }
             _ => {
@@ -170,13 +175,13 @@ impl Kernel for Apply<'_> {
 /// [`Activation::scale_by_derivative`] as a [`Kernel`]. ReLU's mask is a select, not a branch:
 /// the signs of pre-activations are random, and a mispredicted branch per entry cost more than
 /// the rest of the loop.
-struct ScaleByDerivative<'a> {
+struct ScaleByDerivative<'a, T> {
     activation: Activation,
-    z: &'a [f64],
-    values: &'a mut [f64],
+    z: &'a [T],
+    values: &'a mut [T],
 }
 
-impl Kernel for ScaleByDerivative<'_> {
+impl<T: Real> Kernel for ScaleByDerivative<'_, T> {
     type Output = ();
     #[inline(always)]
     fn run(self) {
@@ -184,7 +189,7 @@ impl Kernel for ScaleByDerivative<'_> {
         match activation {
             Activation::Relu => {
                 for (v, &zi) in values.iter_mut().zip(z) {
-                    *v = if zi <= 0.0 { 0.0 } else { *v };
+                    *v = if zi <= T::ZERO { T::ZERO } else { *v };
                 }
             }
             _ => {

@@ -162,6 +162,6 @@ impl NnError {
 pub use metampc_core::all_finite;
 
 /// Returns the first non-finite entry of `values` as an error.
-pub(crate) fn check_finite(what: &'static str, values: &[f64]) -> Result<()> {
+pub(crate) fn check_finite<T: metampc_core::Real>(what: &'static str, values: &[T]) -> Result<()> {
     Ok(metampc_core::check_finite(what, values)?)
 }

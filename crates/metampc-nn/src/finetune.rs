@@ -4,7 +4,7 @@
 //! between updates. Also the samples view ([`Samples`]) that the meta-learner's task sets share.
 
 use metampc_core::interrupt::{Interrupt, Never};
-use metampc_core::limits;
+use metampc_core::{Real, limits};
 
 use crate::error::{NnError, Result, Shape};
 use crate::loss::Loss;
@@ -13,16 +13,16 @@ use crate::optim::Optimizer;
 
 /// A set of samples: row-major `inputs` (`(n, n_in)`) and `targets` (`(n, n_out)`).
 #[derive(Clone, Copy, Debug)]
-pub struct Samples<'a> {
+pub struct Samples<'a, T = f64> {
     /// Network inputs, one row per sample.
-    pub inputs: &'a [f64],
+    pub inputs: &'a [T],
     /// Regression targets, one row per sample.
-    pub targets: &'a [f64],
+    pub targets: &'a [T],
 }
 
-impl<'a> Samples<'a> {
+impl<'a, T> Samples<'a, T> {
     /// A view of `inputs` and `targets`.
-    pub fn new(inputs: &'a [f64], targets: &'a [f64]) -> Self {
+    pub fn new(inputs: &'a [T], targets: &'a [T]) -> Self {
         Self { inputs, targets }
     }
 
@@ -47,7 +47,7 @@ impl<'a> Samples<'a> {
     }
 }
 
-/// Outcome of a fine-tuning run.
+/// Outcome of a fine-tuning run (losses as `f64` whatever the network's dtype: exact).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct FitReport {
     /// Loss on the batch before the first step.
@@ -63,16 +63,16 @@ pub struct FitReport {
 /// This is the online adaptation update of the paper (`E` Adam steps on the last `K` samples);
 /// the optimizer's state persists between calls because the optimizer is the caller's.
 #[derive(Clone, Debug)]
-pub struct FineTuner {
-    ws: Workspace,
-    grads: Vec<f64>,
+pub struct FineTuner<T: Real = f64> {
+    ws: Workspace<T>,
+    grads: Vec<T>,
     loss: Loss,
 }
 
-impl FineTuner {
+impl<T: Real> FineTuner<T> {
     /// Buffers for `arch`, batches of up to `capacity` samples and loss `loss`.
     pub fn new(arch: &Architecture, capacity: usize, loss: Loss) -> Self {
-        Self { ws: Workspace::new(arch, capacity), grads: vec![0.0; arch.num_params()], loss }
+        Self { ws: Workspace::new(arch, capacity), grads: vec![T::ZERO; arch.num_params()], loss }
     }
 
     /// The loss being minimized.
@@ -84,9 +84,9 @@ impl FineTuner {
     /// refused step) the parameters are those of the last successful step.
     pub fn fit(
         &mut self,
-        mlp: &mut Mlp,
-        optimizer: &mut dyn Optimizer,
-        samples: Samples<'_>,
+        mlp: &mut Mlp<T>,
+        optimizer: &mut dyn Optimizer<T>,
+        samples: Samples<'_, T>,
         steps: usize,
     ) -> Result<FitReport> {
         let arch = mlp.architecture().clone();
@@ -97,9 +97,9 @@ impl FineTuner {
     /// fit stops with [`NnError::Interrupted`], the parameters those of the last step taken.
     pub fn fit_interruptible(
         &mut self,
-        mlp: &mut Mlp,
-        optimizer: &mut dyn Optimizer,
-        samples: Samples<'_>,
+        mlp: &mut Mlp<T>,
+        optimizer: &mut dyn Optimizer<T>,
+        samples: Samples<'_, T>,
         steps: usize,
         interrupt: &dyn Interrupt,
     ) -> Result<FitReport> {
@@ -111,9 +111,9 @@ impl FineTuner {
     pub fn fit_params(
         &mut self,
         arch: &Architecture,
-        params: &mut [f64],
-        optimizer: &mut dyn Optimizer,
-        samples: Samples<'_>,
+        params: &mut [T],
+        optimizer: &mut dyn Optimizer<T>,
+        samples: Samples<'_, T>,
         steps: usize,
     ) -> Result<FitReport> {
         self.fit_inner(arch, params, optimizer, samples, steps, None, &Never)
@@ -128,11 +128,11 @@ impl FineTuner {
     pub fn fit_params_keeping_best(
         &mut self,
         arch: &Architecture,
-        params: &mut [f64],
-        optimizer: &mut dyn Optimizer,
-        samples: Samples<'_>,
+        params: &mut [T],
+        optimizer: &mut dyn Optimizer<T>,
+        samples: Samples<'_, T>,
         steps: usize,
-        best: &mut [f64],
+        best: &mut [T],
     ) -> Result<FitReport> {
         if best.len() != params.len() {
             return Err(NnError::ShapeMismatch {
@@ -152,11 +152,11 @@ impl FineTuner {
     fn fit_inner(
         &mut self,
         arch: &Architecture,
-        params: &mut [f64],
-        optimizer: &mut dyn Optimizer,
-        samples: Samples<'_>,
+        params: &mut [T],
+        optimizer: &mut dyn Optimizer<T>,
+        samples: Samples<'_, T>,
         steps: usize,
-        mut best: Option<&mut [f64]>,
+        mut best: Option<&mut [T]>,
         interrupt: &dyn Interrupt,
     ) -> Result<FitReport> {
         limits::iterations("steps", steps)?;
@@ -195,7 +195,7 @@ impl FineTuner {
             }
             _ => last,
         };
-        Ok(FitReport { loss_before, loss_after, steps })
+        Ok(FitReport { loss_before: loss_before.to_f64(), loss_after: loss_after.to_f64(), steps })
     }
 }
 

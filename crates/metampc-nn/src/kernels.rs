@@ -24,6 +24,7 @@
 // The products take BLAS-style operands (sizes, each matrix with its leading dimension).
 #![allow(clippy::too_many_arguments)]
 
+use metampc_core::{Dtype, Real};
 use pulp::Simd;
 
 use crate::simd::{Kernel, SimdPath, active_path, count_flops, run_on, run_simd_on};
@@ -39,33 +40,33 @@ pub(crate) enum Layout {
 
 /// A read-only view of the `A` operand.
 #[derive(Clone, Copy)]
-pub(crate) struct MatA<'a> {
-    pub data: &'a [f64],
+pub(crate) struct MatA<'a, T> {
+    pub data: &'a [T],
     pub ld: usize,
     pub layout: Layout,
 }
 
-impl<'a> MatA<'a> {
+impl<'a, T> MatA<'a, T> {
     /// Row-major `A` with leading dimension `ld`.
-    pub fn rows(data: &'a [f64], ld: usize) -> Self {
+    pub fn rows(data: &'a [T], ld: usize) -> Self {
         Self { data, ld, layout: Layout::RowMajor }
     }
     /// `A` is the transpose of a row-major matrix with leading dimension `ld`.
-    pub fn transposed(data: &'a [f64], ld: usize) -> Self {
+    pub fn transposed(data: &'a [T], ld: usize) -> Self {
         Self { data, ld, layout: Layout::ColMajor }
     }
 }
 
 /// `C = A B` (`accumulate = false`) or `C += A B` (`accumulate = true`), on the active path.
-pub(crate) fn gemm(
+pub(crate) fn gemm<T: Real>(
     accumulate: bool,
     m: usize,
     n: usize,
     k: usize,
-    a: MatA<'_>,
-    b: &[f64],
+    a: MatA<'_, T>,
+    b: &[T],
     ldb: usize,
-    c: &mut [f64],
+    c: &mut [T],
     ldc: usize,
 ) {
     let store = if accumulate { Store::Add } else { Store::Overwrite };
@@ -75,15 +76,15 @@ pub(crate) fn gemm(
 
 /// `C = 1 bias^T + A B`: a layer's pre-activations, each row the bias plus the products, in
 /// the same bits as filling `C` with the bias and adding `A B`, without the pass that fills it.
-pub(crate) fn gemm_bias(
-    bias: &[f64],
+pub(crate) fn gemm_bias<T: Real>(
+    bias: &[T],
     m: usize,
     n: usize,
     k: usize,
-    a: MatA<'_>,
-    b: &[f64],
+    a: MatA<'_, T>,
+    b: &[T],
     ldb: usize,
-    c: &mut [f64],
+    c: &mut [T],
     ldc: usize,
 ) {
     count_flops(m, n, k);
@@ -92,29 +93,29 @@ pub(crate) fn gemm_bias(
 
 /// What a tile does with its sums.
 #[derive(Clone, Copy)]
-pub(crate) enum Store<'a> {
+pub(crate) enum Store<'a, T> {
     /// `C = A B`.
     Overwrite,
     /// `C += A B`.
     Add,
     /// `C[i, j] = row[j] + (A B)[i, j]`.
-    AddRow(&'a [f64]),
+    AddRow(&'a [T]),
 }
 
-impl Store<'_> {
+impl<T: Real> Store<'_, T> {
     /// The scalar form: `out` is the row of `C` at columns `j0..`, `sums` its tile's sums.
     #[inline(always)]
-    fn apply(self, out: &mut [f64], sums: &[f64], j0: usize) {
+    fn apply(self, out: &mut [T], sums: &[T], j0: usize) {
         match self {
             Store::Overwrite => out.copy_from_slice(sums),
             Store::Add => {
                 for (o, v) in out.iter_mut().zip(sums) {
-                    *o += v;
+                    *o += *v;
                 }
             }
             Store::AddRow(row) => {
                 for ((o, v), r) in out.iter_mut().zip(sums).zip(&row[j0..]) {
-                    *o = r + v;
+                    *o = *r + *v;
                 }
             }
         }
@@ -122,16 +123,16 @@ impl Store<'_> {
 }
 
 /// [`gemm`] on a given (available) path.
-pub(crate) fn gemm_on(
+pub(crate) fn gemm_on<T: Real>(
     path: SimdPath,
-    store: Store<'_>,
+    store: Store<'_, T>,
     m: usize,
     n: usize,
     k: usize,
-    a: MatA<'_>,
-    b: &[f64],
+    a: MatA<'_, T>,
+    b: &[T],
     ldb: usize,
-    c: &mut [f64],
+    c: &mut [T],
     ldc: usize,
 ) {
     let args = GemmArgs { store, m, n, k, a, b, ldb, c, ldc };
@@ -139,16 +140,18 @@ pub(crate) fn gemm_on(
 }
 
 /// [`gemm_vectors`] (or [`gemm_tiled`] on the baseline) as a kernel for the dispatcher.
-struct GemmVec<'a, 'b, 'c>(GemmArgs<'a, 'b, 'c>);
+struct GemmVec<'a, 'b, 'c, T>(GemmArgs<'a, 'b, 'c, T>);
 
-impl pulp::WithSimd for GemmVec<'_, '_, '_> {
+impl<T: Real> pulp::WithSimd for GemmVec<'_, '_, '_, T> {
     type Output = ();
     #[inline(always)]
     fn with_simd<S: Simd>(self, simd: S) {
         let GemmArgs { store, m, n, k, a, b, ldb, c, ldc } = self.0;
+        // The tile's width in vectors follows the register count (32 on AVX-512, 16 on AVX2),
+        // which the width of an f64 vector tells apart; an f32 tile is twice as many columns.
         match S::F64_LANES {
-            8 => gemm_vectors::<S, 4>(simd, store, m, n, k, a, b, ldb, c, ldc),
-            4 => gemm_vectors::<S, 2>(simd, store, m, n, k, a, b, ldb, c, ldc),
+            8 => gemm_vectors::<S, T, 4>(simd, store, m, n, k, a, b, ldb, c, ldc),
+            4 => gemm_vectors::<S, T, 2>(simd, store, m, n, k, a, b, ldb, c, ldc),
             _ => gemm_tiled(store, m, n, k, a, b, ldb, c, ldc),
         }
     }
@@ -156,16 +159,16 @@ impl pulp::WithSimd for GemmVec<'_, '_, '_> {
 
 /// [`gemm_tiled`] with explicit vector tiles of up to `6 x V` vectors.
 #[inline(always)]
-fn gemm_vectors<S: Simd, const V: usize>(
+fn gemm_vectors<S: Simd, T: Real, const V: usize>(
     simd: S,
-    store: Store<'_>,
+    store: Store<'_, T>,
     m: usize,
     n: usize,
     k: usize,
-    a: MatA<'_>,
-    b: &[f64],
+    a: MatA<'_, T>,
+    b: &[T],
     ldb: usize,
-    c: &mut [f64],
+    c: &mut [T],
     ldc: usize,
 ) {
     if m == 0 || n == 0 || k == 0 || n == 1 {
@@ -173,19 +176,19 @@ fn gemm_vectors<S: Simd, const V: usize>(
     }
     // Full-width strips first, each visited by every row panel in turn, so that the strip of
     // `B` (k x 32 doubles on AVX-512) stays in L1 while the panels of `A` pass.
-    let strip = V * S::F64_LANES;
+    let strip = V * T::lanes::<S>();
     let full = n - n % strip;
     for j0 in (0..full).step_by(strip) {
         let mut i0 = 0;
         while i0 < m {
             let rows = panel_height(m - i0);
             match rows {
-                6 => tile_vectors::<S, 6, V>(simd, store, i0, j0, k, a, b, ldb, c, ldc),
-                5 => tile_vectors::<S, 5, V>(simd, store, i0, j0, k, a, b, ldb, c, ldc),
-                4 => tile_vectors::<S, 4, V>(simd, store, i0, j0, k, a, b, ldb, c, ldc),
-                3 => tile_vectors::<S, 3, V>(simd, store, i0, j0, k, a, b, ldb, c, ldc),
-                2 => tile_vectors::<S, 2, V>(simd, store, i0, j0, k, a, b, ldb, c, ldc),
-                _ => tile_vectors::<S, 1, V>(simd, store, i0, j0, k, a, b, ldb, c, ldc),
+                6 => tile_vectors::<S, T, 6, V>(simd, store, i0, j0, k, a, b, ldb, c, ldc),
+                5 => tile_vectors::<S, T, 5, V>(simd, store, i0, j0, k, a, b, ldb, c, ldc),
+                4 => tile_vectors::<S, T, 4, V>(simd, store, i0, j0, k, a, b, ldb, c, ldc),
+                3 => tile_vectors::<S, T, 3, V>(simd, store, i0, j0, k, a, b, ldb, c, ldc),
+                2 => tile_vectors::<S, T, 2, V>(simd, store, i0, j0, k, a, b, ldb, c, ldc),
+                _ => tile_vectors::<S, T, 1, V>(simd, store, i0, j0, k, a, b, ldb, c, ldc),
             }
             i0 += rows;
         }
@@ -197,12 +200,12 @@ fn gemm_vectors<S: Simd, const V: usize>(
     while i0 < m {
         let rows = panel_height(m - i0);
         match rows {
-            6 => row_panel_vectors::<S, 6, V>(simd, store, i0, full, n, k, a, b, ldb, c, ldc),
-            5 => row_panel_vectors::<S, 5, V>(simd, store, i0, full, n, k, a, b, ldb, c, ldc),
-            4 => row_panel_vectors::<S, 4, V>(simd, store, i0, full, n, k, a, b, ldb, c, ldc),
-            3 => row_panel_vectors::<S, 3, V>(simd, store, i0, full, n, k, a, b, ldb, c, ldc),
-            2 => row_panel_vectors::<S, 2, V>(simd, store, i0, full, n, k, a, b, ldb, c, ldc),
-            _ => row_panel_vectors::<S, 1, V>(simd, store, i0, full, n, k, a, b, ldb, c, ldc),
+            6 => row_panel_vectors::<S, T, 6, V>(simd, store, i0, full, n, k, a, b, ldb, c, ldc),
+            5 => row_panel_vectors::<S, T, 5, V>(simd, store, i0, full, n, k, a, b, ldb, c, ldc),
+            4 => row_panel_vectors::<S, T, 4, V>(simd, store, i0, full, n, k, a, b, ldb, c, ldc),
+            3 => row_panel_vectors::<S, T, 3, V>(simd, store, i0, full, n, k, a, b, ldb, c, ldc),
+            2 => row_panel_vectors::<S, T, 2, V>(simd, store, i0, full, n, k, a, b, ldb, c, ldc),
+            _ => row_panel_vectors::<S, T, 1, V>(simd, store, i0, full, n, k, a, b, ldb, c, ldc),
         }
         i0 += rows;
     }
@@ -211,147 +214,147 @@ fn gemm_vectors<S: Simd, const V: usize>(
 /// Columns `j_start..n` of one panel of `R` rows: vector tiles `V` vectors wide, then narrower
 /// ones, then scalar tiles for the last columns.
 #[inline(always)]
-fn row_panel_vectors<S: Simd, const R: usize, const V: usize>(
+fn row_panel_vectors<S: Simd, T: Real, const R: usize, const V: usize>(
     simd: S,
-    store: Store<'_>,
+    store: Store<'_, T>,
     i0: usize,
     j_start: usize,
     n: usize,
     k: usize,
-    a: MatA<'_>,
-    b: &[f64],
+    a: MatA<'_, T>,
+    b: &[T],
     ldb: usize,
-    c: &mut [f64],
+    c: &mut [T],
     ldc: usize,
 ) {
-    let lanes = S::F64_LANES;
+    let lanes = T::lanes::<S>();
     let mut j0 = j_start;
     while n - j0 >= V * lanes {
-        tile_vectors::<S, R, V>(simd, store, i0, j0, k, a, b, ldb, c, ldc);
+        tile_vectors::<S, T, R, V>(simd, store, i0, j0, k, a, b, ldb, c, ldc);
         j0 += V * lanes;
     }
     if V > 2 && n - j0 >= 2 * lanes {
-        tile_vectors::<S, R, 2>(simd, store, i0, j0, k, a, b, ldb, c, ldc);
+        tile_vectors::<S, T, R, 2>(simd, store, i0, j0, k, a, b, ldb, c, ldc);
         j0 += 2 * lanes;
     }
     if n - j0 >= lanes {
-        tile_vectors::<S, R, 1>(simd, store, i0, j0, k, a, b, ldb, c, ldc);
+        tile_vectors::<S, T, R, 1>(simd, store, i0, j0, k, a, b, ldb, c, ldc);
         j0 += lanes;
     }
-    last_columns::<R>(store, i0, j0, n, k, a, b, ldb, c, ldc);
+    last_columns::<T, R>(store, i0, j0, n, k, a, b, ldb, c, ldc);
 }
 
 /// The `V` vectors of `row[start..]`.
 #[inline(always)]
-fn vector_row<S: Simd, const V: usize>(row: &[f64], start: usize) -> [S::f64s; V] {
-    let vectors = S::as_simd_f64s(&row[start..start + V * S::F64_LANES]).0;
+fn vector_row<S: Simd, T: Real, const V: usize>(row: &[T], start: usize) -> [T::Vector<S>; V] {
+    let vectors = T::as_vectors::<S>(&row[start..start + V * T::lanes::<S>()]).0;
     std::array::from_fn(|v| vectors[v])
 }
 
 /// `acc[r][v] += x[r] b[v]` for one step of `k`, one fused multiply-add per entry.
 #[inline(always)]
-fn rank_one<S: Simd, const R: usize, const V: usize>(
+fn rank_one<S: Simd, T: Real, const R: usize, const V: usize>(
     simd: S,
-    acc: &mut [[S::f64s; V]; R],
-    x: [f64; R],
-    b: &[S::f64s; V],
+    acc: &mut [[T::Vector<S>; V]; R],
+    x: [T; R],
+    b: &[T::Vector<S>; V],
 ) {
     for r in 0..R {
-        let x = simd.splat_f64s(x[r]);
+        let x = T::splat(simd, x[r]);
         for v in 0..V {
-            acc[r][v] = simd.mul_add_f64s(x, b[v], acc[r][v]);
+            acc[r][v] = T::vector_mul_add(simd, x, b[v], acc[r][v]);
         }
     }
 }
 
 /// [`tile`] with the accumulators as `R x V` explicit vectors.
 #[inline(always)]
-fn tile_vectors<S: Simd, const R: usize, const V: usize>(
+fn tile_vectors<S: Simd, T: Real, const R: usize, const V: usize>(
     simd: S,
-    store: Store<'_>,
+    store: Store<'_, T>,
     i0: usize,
     j0: usize,
     k: usize,
-    a: MatA<'_>,
-    b: &[f64],
+    a: MatA<'_, T>,
+    b: &[T],
     ldb: usize,
-    c: &mut [f64],
+    c: &mut [T],
     ldc: usize,
 ) {
-    let width = V * S::F64_LANES;
-    let mut acc = [[simd.splat_f64s(0.0); V]; R];
+    let width = V * T::lanes::<S>();
+    let mut acc = [[T::splat(simd, T::ZERO); V]; R];
     // `B`'s columns of this tile, row `p` at `p * ldb`; one bounds check here for all of them.
     let b = &b[j0..j0 + (k - 1) * ldb + width];
     match a.layout {
         Layout::RowMajor => {
-            let rows: [&[f64]; R] = std::array::from_fn(|r| &a.data[(i0 + r) * a.ld..(i0 + r) * a.ld + k]);
+            let rows: [&[T]; R] = std::array::from_fn(|r| &a.data[(i0 + r) * a.ld..(i0 + r) * a.ld + k]);
             // Two steps of `k` per iteration: half the loop and row-pointer bookkeeping.
             let pairs = k / 2;
             for q in 0..pairs {
                 let p = 2 * q;
-                let b0 = vector_row::<S, V>(b, p * ldb);
-                let b1 = vector_row::<S, V>(b, (p + 1) * ldb);
-                let xs: [&[f64; 2]; R] = std::array::from_fn(|r| rows[r][p..p + 2].try_into().expect("two steps"));
-                rank_one::<S, R, V>(simd, &mut acc, std::array::from_fn(|r| xs[r][0]), &b0);
-                rank_one::<S, R, V>(simd, &mut acc, std::array::from_fn(|r| xs[r][1]), &b1);
+                let b0 = vector_row::<S, T, V>(b, p * ldb);
+                let b1 = vector_row::<S, T, V>(b, (p + 1) * ldb);
+                let xs: [&[T; 2]; R] = std::array::from_fn(|r| rows[r][p..p + 2].try_into().expect("two steps"));
+                rank_one::<S, T, R, V>(simd, &mut acc, std::array::from_fn(|r| xs[r][0]), &b0);
+                rank_one::<S, T, R, V>(simd, &mut acc, std::array::from_fn(|r| xs[r][1]), &b1);
             }
             if k % 2 == 1 {
                 let p = k - 1;
-                let bv = vector_row::<S, V>(b, p * ldb);
-                rank_one::<S, R, V>(simd, &mut acc, std::array::from_fn(|r| rows[r][p]), &bv);
+                let bv = vector_row::<S, T, V>(b, p * ldb);
+                rank_one::<S, T, R, V>(simd, &mut acc, std::array::from_fn(|r| rows[r][p]), &bv);
             }
         }
         Layout::ColMajor => {
             for p in 0..k {
-                let bv = vector_row::<S, V>(b, p * ldb);
-                let col: &[f64; R] = a.data[p * a.ld + i0..p * a.ld + i0 + R].try_into().expect("tile height");
-                rank_one::<S, R, V>(simd, &mut acc, *col, &bv);
+                let bv = vector_row::<S, T, V>(b, p * ldb);
+                let col: &[T; R] = a.data[p * a.ld + i0..p * a.ld + i0 + R].try_into().expect("tile height");
+                rank_one::<S, T, R, V>(simd, &mut acc, *col, &bv);
             }
         }
     }
     // Indexed by constants only, so the accumulators stay in registers.
-    let row_add: [S::f64s; V] = match store {
-        Store::AddRow(row) => vector_row::<S, V>(row, j0),
-        _ => [simd.splat_f64s(0.0); V],
+    let row_add: [T::Vector<S>; V] = match store {
+        Store::AddRow(row) => vector_row::<S, T, V>(row, j0),
+        _ => [T::splat(simd, T::ZERO); V],
     };
     for r in 0..R {
-        let out = S::as_mut_simd_f64s(&mut c[(i0 + r) * ldc + j0..(i0 + r) * ldc + j0 + width]).0;
-        let out: &mut [S::f64s; V] = out.try_into().expect("tile width");
+        let out = T::as_mut_vectors::<S>(&mut c[(i0 + r) * ldc + j0..(i0 + r) * ldc + j0 + width]).0;
+        let out: &mut [T::Vector<S>; V] = out.try_into().expect("tile width");
         for v in 0..V {
             out[v] = match store {
                 Store::Overwrite => acc[r][v],
-                Store::Add => simd.add_f64s(out[v], acc[r][v]),
-                Store::AddRow(_) => simd.add_f64s(row_add[v], acc[r][v]),
+                Store::Add => T::vector_add(simd, out[v], acc[r][v]),
+                Store::AddRow(_) => T::vector_add(simd, row_add[v], acc[r][v]),
             };
         }
     }
 }
 
 /// The operands of one product.
-struct GemmArgs<'a, 'b, 'c> {
-    store: Store<'a>,
+struct GemmArgs<'a, 'b, 'c, T> {
+    store: Store<'a, T>,
     m: usize,
     n: usize,
     k: usize,
-    a: MatA<'a>,
-    b: &'b [f64],
+    a: MatA<'a, T>,
+    b: &'b [T],
     ldb: usize,
-    c: &'c mut [f64],
+    c: &'c mut [T],
     ldc: usize,
 }
 
 /// [`gemm`] in generic scalar tiles, 8 columns wide for panels of four or more rows, wider for
 /// thinner panels: the baseline path, and matrix-vector products on every path.
 #[inline(always)]
-fn gemm_tiled(
-    store: Store<'_>,
+fn gemm_tiled<T: Real>(
+    store: Store<'_, T>,
     m: usize,
     n: usize,
     k: usize,
-    a: MatA<'_>,
-    b: &[f64],
+    a: MatA<'_, T>,
+    b: &[T],
     ldb: usize,
-    c: &mut [f64],
+    c: &mut [T],
     ldc: usize,
 ) {
     if m == 0 || n == 0 {
@@ -361,7 +364,7 @@ fn gemm_tiled(
         for i in 0..m {
             let out = &mut c[i * ldc..i * ldc + n];
             match store {
-                Store::Overwrite => out.fill(0.0),
+                Store::Overwrite => out.fill(T::ZERO),
                 Store::Add => {}
                 Store::AddRow(row) => out.copy_from_slice(&row[..n]),
             }
@@ -391,12 +394,12 @@ fn gemm_tiled(
     while i0 < m {
         let rows = panel_height(m - i0);
         match rows {
-            6 => row_panel::<6, 8>(store, i0, n, k, a, b, ldb, c, ldc),
-            5 => row_panel::<5, 8>(store, i0, n, k, a, b, ldb, c, ldc),
-            4 => row_panel::<4, 8>(store, i0, n, k, a, b, ldb, c, ldc),
-            3 => row_panel::<3, 16>(store, i0, n, k, a, b, ldb, c, ldc),
-            2 => row_panel::<2, 16>(store, i0, n, k, a, b, ldb, c, ldc),
-            _ => row_panel::<1, 32>(store, i0, n, k, a, b, ldb, c, ldc),
+            6 => row_panel::<T, 6, 8>(store, i0, n, k, a, b, ldb, c, ldc),
+            5 => row_panel::<T, 5, 8>(store, i0, n, k, a, b, ldb, c, ldc),
+            4 => row_panel::<T, 4, 8>(store, i0, n, k, a, b, ldb, c, ldc),
+            3 => row_panel::<T, 3, 16>(store, i0, n, k, a, b, ldb, c, ldc),
+            2 => row_panel::<T, 2, 16>(store, i0, n, k, a, b, ldb, c, ldc),
+            _ => row_panel::<T, 1, 32>(store, i0, n, k, a, b, ldb, c, ldc),
         }
         i0 += rows;
     }
@@ -415,79 +418,79 @@ fn panel_height(remaining: usize) -> usize {
 
 /// One panel of `R` rows: tiles `NR` wide, then narrower ones for the last columns.
 #[inline(always)]
-fn row_panel<const R: usize, const NR: usize>(
-    store: Store<'_>,
+fn row_panel<T: Real, const R: usize, const NR: usize>(
+    store: Store<'_, T>,
     i0: usize,
     n: usize,
     k: usize,
-    a: MatA<'_>,
-    b: &[f64],
+    a: MatA<'_, T>,
+    b: &[T],
     ldb: usize,
-    c: &mut [f64],
+    c: &mut [T],
     ldc: usize,
 ) {
     let mut j0 = 0;
     while n - j0 >= NR {
-        tile::<R, NR>(store, i0, j0, k, a, b, ldb, c, ldc);
+        tile::<T, R, NR>(store, i0, j0, k, a, b, ldb, c, ldc);
         j0 += NR;
     }
     if NR > 16 && n - j0 >= 16 {
-        tile::<R, 16>(store, i0, j0, k, a, b, ldb, c, ldc);
+        tile::<T, R, 16>(store, i0, j0, k, a, b, ldb, c, ldc);
         j0 += 16;
     }
     if NR > 8 && n - j0 >= 8 {
-        tile::<R, 8>(store, i0, j0, k, a, b, ldb, c, ldc);
+        tile::<T, R, 8>(store, i0, j0, k, a, b, ldb, c, ldc);
         j0 += 8;
     }
-    last_columns::<R>(store, i0, j0, n, k, a, b, ldb, c, ldc);
+    last_columns::<T, R>(store, i0, j0, n, k, a, b, ldb, c, ldc);
 }
 
 /// Columns `j0..n` of a panel, fewer than a vector's width: scalar tiles 4, 2 and 1 wide.
 #[inline(always)]
-fn last_columns<const R: usize>(
-    store: Store<'_>,
+fn last_columns<T: Real, const R: usize>(
+    store: Store<'_, T>,
     i0: usize,
     mut j0: usize,
     n: usize,
     k: usize,
-    a: MatA<'_>,
-    b: &[f64],
+    a: MatA<'_, T>,
+    b: &[T],
     ldb: usize,
-    c: &mut [f64],
+    c: &mut [T],
     ldc: usize,
 ) {
     if n - j0 >= 4 {
-        tile::<R, 4>(store, i0, j0, k, a, b, ldb, c, ldc);
+        tile::<T, R, 4>(store, i0, j0, k, a, b, ldb, c, ldc);
         j0 += 4;
     }
     if n - j0 >= 2 {
-        tile::<R, 2>(store, i0, j0, k, a, b, ldb, c, ldc);
+        tile::<T, R, 2>(store, i0, j0, k, a, b, ldb, c, ldc);
         j0 += 2;
     }
     if n - j0 >= 1 {
-        tile::<R, 1>(store, i0, j0, k, a, b, ldb, c, ldc);
+        tile::<T, R, 1>(store, i0, j0, k, a, b, ldb, c, ldc);
     }
 }
 
 /// One `R x C` block of `C`: accumulate over all of `k` in registers, then store or add.
 #[inline(always)]
-fn tile<const R: usize, const C: usize>(
-    store: Store<'_>,
+fn tile<T: Real, const R: usize, const C: usize>(
+    store: Store<'_, T>,
     i0: usize,
     j0: usize,
     k: usize,
-    a: MatA<'_>,
-    b: &[f64],
+    a: MatA<'_, T>,
+    b: &[T],
     ldb: usize,
-    c: &mut [f64],
+    c: &mut [T],
     ldc: usize,
 ) {
     let acc = match a.layout {
         Layout::RowMajor => {
-            let rows: [&[f64]; R] = std::array::from_fn(|r| &a.data[(i0 + r) * a.ld..(i0 + r) * a.ld + k]);
-            micro_rows::<R, C>(k, rows, b, ldb, j0)
+            let rows: [&[T]; R] = std::array::from_fn(|r| &a.data[(i0 + r) * a.ld..(i0 + r) * a.ld + k]);
+            micro_rows::<T, R, C>(k, rows, b, ldb, j0)
         }
-        Layout::ColMajor => micro::<R, C>(
+        Layout::ColMajor => micro::<T, R, C>(
             k,
             |p| {
                 let col = &a.data[p * a.ld + i0..p * a.ld + i0 + R];
@@ -505,16 +508,16 @@ fn tile<const R: usize, const C: usize>(
 
 /// The register block: `acc[r][j] += A[i0 + r, p] B[p, j0 + j]` for every `p`.
 #[inline(always)]
-fn micro<const R: usize, const C: usize>(
+fn micro<T: Real, const R: usize, const C: usize>(
     k: usize,
-    a_at: impl Fn(usize) -> [f64; R],
-    b: &[f64],
+    a_at: impl Fn(usize) -> [T; R],
+    b: &[T],
     ldb: usize,
     j0: usize,
-) -> [[f64; C]; R] {
-    let mut acc = [[0.0f64; C]; R];
+) -> [[T; C]; R] {
+    let mut acc = [[T::ZERO; C]; R];
     for p in 0..k {
-        let row: &[f64; C] = b[p * ldb + j0..p * ldb + j0 + C].try_into().expect("tile width");
+        let row: &[T; C] = b[p * ldb + j0..p * ldb + j0 + C].try_into().expect("tile width");
         let av = a_at(p);
         for r in 0..R {
             for j in 0..C {
@@ -533,22 +536,22 @@ fn micro<const R: usize, const C: usize>(
 /// The rows of `B` come from `chunks`, one length check per step (about 3 % faster than
 /// indexing). Each output's sum runs over `k` in the same order as in [`micro`].
 #[inline(always)]
-fn micro_rows<const R: usize, const C: usize>(
+fn micro_rows<T: Real, const R: usize, const C: usize>(
     k: usize,
-    rows: [&[f64]; R],
-    b: &[f64],
+    rows: [&[T]; R],
+    b: &[T],
     ldb: usize,
     j0: usize,
-) -> [[f64; C]; R] {
+) -> [[T; C]; R] {
     const STEPS: usize = 4;
-    let mut acc = [[0.0f64; C]; R];
+    let mut acc = [[T::ZERO; C]; R];
     let mut b_rows = b[j0..].chunks(ldb);
     let mut p = 0;
     while p + STEPS <= k {
-        let blocks: [&[f64; STEPS]; R] =
+        let blocks: [&[T; STEPS]; R] =
             std::array::from_fn(|r| rows[r][p..p + STEPS].try_into().expect("block of four steps"));
         for q in 0..STEPS {
-            let row: &[f64; C] = b_rows.next().expect("k rows")[..C].try_into().expect("tile width");
+            let row: &[T; C] = b_rows.next().expect("k rows")[..C].try_into().expect("tile width");
             for r in 0..R {
                 let x = blocks[r][q];
                 for j in 0..C {
@@ -559,7 +562,7 @@ fn micro_rows<const R: usize, const C: usize>(
         p += STEPS;
     }
     for p in p..k {
-        let row: &[f64; C] = b_rows.next().expect("k rows")[..C].try_into().expect("tile width");
+        let row: &[T; C] = b_rows.next().expect("k rows")[..C].try_into().expect("tile width");
         for r in 0..R {
             let x = rows[r][p];
             for j in 0..C {
@@ -572,13 +575,22 @@ fn micro_rows<const R: usize, const C: usize>(
 
 /// `n = 1`, row-major `A`: each output is a dot product of a row of `A` with `b`.
 #[inline(always)]
-fn gemv_dot(accumulate: bool, m: usize, k: usize, a: MatA<'_>, b: &[f64], ldb: usize, c: &mut [f64], ldc: usize) {
+fn gemv_dot<T: Real>(
+    accumulate: bool,
+    m: usize,
+    k: usize,
+    a: MatA<'_, T>,
+    b: &[T],
+    ldb: usize,
+    c: &mut [T],
+    ldc: usize,
+) {
     for i in 0..m {
         let row = &a.data[i * a.ld..i * a.ld + k];
         let value = if ldb == 1 {
             dot(row, &b[..k])
         } else {
-            row.iter().enumerate().fold(0.0, |s, (p, &x)| x.mul_add(b[p * ldb], s))
+            row.iter().enumerate().fold(T::ZERO, |s, (p, &x)| x.mul_add(b[p * ldb], s))
         };
         if accumulate {
             c[i * ldc] += value;
@@ -590,10 +602,10 @@ fn gemv_dot(accumulate: bool, m: usize, k: usize, a: MatA<'_>, b: &[f64], ldb: u
 
 /// `n = 1`, column-major `A` (`A^T` stored row-major): `c = sum_p b[p] A^T[p, :]`.
 #[inline(always)]
-fn gemv_axpy(accumulate: bool, m: usize, k: usize, a: MatA<'_>, b: &[f64], c: &mut [f64]) {
+fn gemv_axpy<T: Real>(accumulate: bool, m: usize, k: usize, a: MatA<'_, T>, b: &[T], c: &mut [T]) {
     let c = &mut c[..m];
     if !accumulate {
-        c.fill(0.0);
+        c.fill(T::ZERO);
     }
     for (p, &bp) in b[..k].iter().enumerate() {
         let row = &a.data[p * a.ld..p * a.ld + m];
@@ -606,9 +618,9 @@ fn gemv_axpy(accumulate: bool, m: usize, k: usize, a: MatA<'_>, b: &[f64], c: &m
 /// Dot product with sixteen independent accumulators (four vectors, so the dependency chains
 /// are short enough to hide the FMA latency), summed pairwise at the end.
 #[inline(always)]
-pub(crate) fn dot(x: &[f64], y: &[f64]) -> f64 {
+pub(crate) fn dot<T: Real>(x: &[T], y: &[T]) -> T {
     const LANES: usize = 16;
-    let mut acc = [0.0f64; LANES];
+    let mut acc = [T::ZERO; LANES];
     let split = x.len() - x.len() % LANES;
     let (xc, xt) = x.split_at(split);
     let (yc, yt) = y.split_at(split);
@@ -617,14 +629,15 @@ pub(crate) fn dot(x: &[f64], y: &[f64]) -> f64 {
             acc[j] = xs[j].mul_add(ys[j], acc[j]);
         }
     }
-    let mut tail = 0.0;
+    let mut tail = T::ZERO;
     for (a, b) in xt.iter().zip(yt) {
         tail = a.mul_add(*b, tail);
     }
     let mut width = LANES / 2;
     while width > 0 {
         for j in 0..width {
-            acc[j] += acc[j + width];
+            let upper = acc[j + width];
+            acc[j] += upper;
         }
         width /= 2;
     }
@@ -636,7 +649,7 @@ pub(crate) fn dot(x: &[f64], y: &[f64]) -> f64 {
 /// Four source rows at a time, so each store writes four consecutive destination entries and the
 /// four reads stream along their rows. The weights change on every optimizer step, so this runs
 /// once per layer per pass: it is compiled for the active instruction set like the products.
-pub(crate) fn transpose(src: &[f64], rows: usize, cols: usize, dst: &mut [f64]) {
+pub(crate) fn transpose<T: Real>(src: &[T], rows: usize, cols: usize, dst: &mut [T]) {
     transpose_on(active_path(), src, rows, cols, dst);
 }
 
@@ -644,11 +657,14 @@ pub(crate) fn transpose(src: &[f64], rows: usize, cols: usize, dst: &mut [f64]) 
 /// AVX shuffles (four loads, eight shuffles and four stores per sixteen entries, where the
 /// scalar form is bound by sixteen stores); the baseline and the edges move entries one by one.
 /// A transpose moves values without arithmetic, so every path gives the same result.
-pub(crate) fn transpose_on(path: SimdPath, src: &[f64], rows: usize, cols: usize, dst: &mut [f64]) {
+pub(crate) fn transpose_on<T: Real>(path: SimdPath, src: &[T], rows: usize, cols: usize, dst: &mut [T]) {
     #[cfg(any(target_arch = "x86", target_arch = "x86_64"))]
     if path != SimdPath::Baseline
+        && T::DTYPE == Dtype::Float64
         && let Some(simd) = pulp::x86::V3::try_new()
     {
+        // `T` is `f64` here, so the casts reinterpret nothing.
+        let (src, dst) = (pulp::bytemuck::cast_slice(src), pulp::bytemuck::cast_slice_mut(dst));
         return simd.vectorize(avx_transpose::Blocks { simd, src, rows, cols, dst });
     }
     run_on(path, Transpose { src, rows, cols, dst });
@@ -725,14 +741,14 @@ mod avx_transpose {
 }
 
 /// [`transpose`] as a [`Kernel`].
-struct Transpose<'a, 'b> {
-    src: &'a [f64],
+struct Transpose<'a, 'b, T> {
+    src: &'a [T],
     rows: usize,
     cols: usize,
-    dst: &'b mut [f64],
+    dst: &'b mut [T],
 }
 
-impl Kernel for Transpose<'_, '_> {
+impl<T: Real> Kernel for Transpose<'_, '_, T> {
     type Output = ();
     #[inline(always)]
     fn run(self) {
@@ -744,7 +760,7 @@ impl Kernel for Transpose<'_, '_> {
         }
         let mut i0 = 0;
         while i0 + 4 <= rows {
-            let r: [&[f64]; 4] = std::array::from_fn(|q| &src[(i0 + q) * cols..(i0 + q + 1) * cols]);
+            let r: [&[T]; 4] = std::array::from_fn(|q| &src[(i0 + q) * cols..(i0 + q + 1) * cols]);
             for (j, out) in dst.chunks_exact_mut(rows).enumerate() {
                 let out = &mut out[i0..i0 + 4];
                 out[0] = r[0][j];
@@ -768,63 +784,104 @@ mod tests {
     use super::*;
     use metampc_core::Rng;
 
-    fn naive(m: usize, n: usize, k: usize, a: &dyn Fn(usize, usize) -> f64, b: &[f64], ldb: usize) -> Vec<f64> {
-        let mut c = vec![0.0; m * n];
+    /// `A B` in `f64` from `T` operands (exact products), with `sum |a| |b|` per entry, which
+    /// bounds the rounding error of any summation order in `T`: `k u sum |a| |b|` to first order.
+    fn naive<T: Real>(
+        m: usize,
+        n: usize,
+        k: usize,
+        a: &dyn Fn(usize, usize) -> T,
+        b: &[T],
+        ldb: usize,
+    ) -> (Vec<f64>, Vec<f64>) {
+        let (mut c, mut magnitude) = (vec![0.0; m * n], vec![0.0; m * n]);
         for i in 0..m {
             for j in 0..n {
-                c[i * n + j] = (0..k).map(|p| a(i, p) * b[p * ldb + j]).sum();
+                let terms = (0..k).map(|p| a(i, p).to_f64() * b[p * ldb + j].to_f64());
+                c[i * n + j] = terms.clone().sum();
+                magnitude[i * n + j] = terms.map(f64::abs).sum();
             }
         }
-        c
+        (c, magnitude)
+    }
+
+    fn normals<T: Real>(rng: &mut Rng, count: usize) -> Vec<T> {
+        (0..count).map(|_| T::from_f64(rng.normal())).collect()
+    }
+
+    fn gemm_matches_naive<T: Real>() {
+        let mut rng = Rng::new(1);
+        let u = T::EPSILON.to_f64() / 2.0;
+        for &(m, n, k) in
+            &[(1, 1, 1), (3, 1, 5), (4, 8, 3), (5, 9, 7), (64, 20, 64), (3, 64, 64), (7, 13, 1), (2, 3, 0), (6, 35, 9)]
+        {
+            let a: Vec<T> = normals(&mut rng, m * k);
+            let b: Vec<T> = normals(&mut rng, k * n);
+            for layout in [Layout::RowMajor, Layout::ColMajor] {
+                let (view, at): (MatA<'_, T>, Box<dyn Fn(usize, usize) -> T>) = match layout {
+                    Layout::RowMajor => (MatA::rows(&a, k), Box::new(|i, p| a[i * k + p])),
+                    Layout::ColMajor => (MatA::transposed(&a, m), Box::new(|i, p| a[p * m + i])),
+                };
+                let (expected, magnitude) = naive(m, n, k, &*at, &b, n);
+                let mut c = vec![T::ONE; m * n];
+                gemm(false, m, n, k, view, &b, n, &mut c, n);
+                for ((x, y), g) in c.iter().zip(&expected).zip(&magnitude) {
+                    let bound = (k as f64 + 1.0) * u * g;
+                    assert!((x.to_f64() - y).abs() <= bound, "{} {m}x{n}x{k} {layout:?}", T::DTYPE);
+                }
+                gemm(true, m, n, k, view, &b, n, &mut c, n);
+                for ((x, y), g) in c.iter().zip(&expected).zip(&magnitude) {
+                    let bound = (k as f64 + 3.0) * u * 2.0 * g;
+                    assert!((x.to_f64() - 2.0 * y).abs() <= bound, "{} accumulate {m}x{n}x{k} {layout:?}", T::DTYPE);
+                }
+            }
+        }
     }
 
     #[test]
     fn gemm_matches_naive_for_all_edge_shapes() {
-        let mut rng = Rng::new(1);
-        for &(m, n, k) in
-            &[(1, 1, 1), (3, 1, 5), (4, 8, 3), (5, 9, 7), (64, 20, 64), (3, 64, 64), (7, 13, 1), (2, 3, 0)]
-        {
-            let a: Vec<f64> = (0..m * k).map(|_| rng.normal()).collect();
-            let b: Vec<f64> = (0..k * n).map(|_| rng.normal()).collect();
-            for layout in [Layout::RowMajor, Layout::ColMajor] {
-                let (view, at): (MatA<'_>, Box<dyn Fn(usize, usize) -> f64>) = match layout {
-                    Layout::RowMajor => (MatA::rows(&a, k), Box::new(|i, p| a[i * k + p])),
-                    Layout::ColMajor => (MatA::transposed(&a, m), Box::new(|i, p| a[p * m + i])),
-                };
-                let expected = naive(m, n, k, &*at, &b, n);
-                let mut c = vec![1.0; m * n];
-                gemm(false, m, n, k, view, &b, n, &mut c, n);
-                for (x, y) in c.iter().zip(&expected) {
-                    assert!((x - y).abs() < 1e-12, "{m}x{n}x{k} {layout:?}");
-                }
-                gemm(true, m, n, k, view, &b, n, &mut c, n);
-                for (x, y) in c.iter().zip(&expected) {
-                    assert!((x - 2.0 * y).abs() < 1e-12, "accumulate {m}x{n}x{k} {layout:?}");
-                }
-            }
-        }
+        gemm_matches_naive::<f64>();
+        gemm_matches_naive::<f32>();
     }
 
     /// Every path the CPU has gives the same bits as the baseline, on shapes that exercise every
     /// tile width of both tilings and both matrix-vector forms.
     #[test]
     fn every_path_is_bitwise_equal_to_the_baseline() {
+        every_path_matches_the_baseline::<f64>();
+        every_path_matches_the_baseline::<f32>();
+    }
+
+    fn every_path_matches_the_baseline<T: Real>() {
         let mut rng = Rng::new(2);
         let paths: Vec<SimdPath> = SimdPath::ALL.into_iter().filter(|p| p.is_available()).collect();
         assert!(paths.contains(&SimdPath::Baseline));
-        for &(m, n, k) in &[(20, 64, 64), (64, 64, 20), (6, 61, 9), (5, 47, 64), (3, 33, 7), (1, 63, 64), (64, 1, 64)] {
-            let a: Vec<f64> = (0..m * k).map(|_| rng.normal()).collect();
-            let b: Vec<f64> = (0..k * n).map(|_| rng.normal()).collect();
-            let row: Vec<f64> = (0..n).map(|_| rng.normal()).collect();
+        // With f32's doubled lanes the tiles are 16 or 64 columns wide: 130 and 97 reach every
+        // narrower vector tile and the scalar ones.
+        let shapes = [
+            (20, 64, 64),
+            (64, 64, 20),
+            (6, 61, 9),
+            (5, 47, 64),
+            (3, 33, 7),
+            (1, 63, 64),
+            (64, 1, 64),
+            (7, 130, 5),
+            (4, 97, 3),
+        ];
+        for &(m, n, k) in &shapes {
+            let a: Vec<T> = normals(&mut rng, m * k);
+            let b: Vec<T> = normals(&mut rng, k * n);
+            let row: Vec<T> = normals(&mut rng, n);
             for view in [MatA::rows(&a, k), MatA::transposed(&a, m)] {
                 for store in [Store::Overwrite, Store::Add, Store::AddRow(&row)] {
-                    let mut reference = vec![0.5; m * n];
+                    let mut reference = vec![T::from_f64(0.5); m * n];
                     gemm_on(SimdPath::Baseline, store, m, n, k, view, &b, n, &mut reference, n);
                     for &path in &paths {
-                        let mut c = vec![0.5; m * n];
+                        let mut c = vec![T::from_f64(0.5); m * n];
                         gemm_on(path, store, m, n, k, view, &b, n, &mut c, n);
-                        let same = c.iter().zip(&reference).all(|(x, y)| x.to_bits() == y.to_bits());
-                        assert!(same, "{path} differs from the baseline on {m}x{n}x{k} {:?}", view.layout);
+                        let same = c.iter().zip(&reference).all(|(x, y)| x.to_f64().to_bits() == y.to_f64().to_bits());
+                        assert!(same, "{path} differs from the baseline on {} {m}x{n}x{k} {:?}", T::DTYPE, view.layout);
                     }
                 }
             }
@@ -854,10 +911,15 @@ mod tests {
     /// Every path, every edge: whole 4 x 4 blocks, leftover rows and columns, vectors.
     #[test]
     fn transposes_match_the_definition_on_every_path() {
+        transposes_match_the_definition::<f64>();
+        transposes_match_the_definition::<f32>();
+    }
+
+    fn transposes_match_the_definition<T: Real>() {
         for &(rows, cols) in &[(64, 64), (64, 8), (3, 64), (13, 9), (4, 4), (7, 5), (1, 6), (6, 1), (2, 2)] {
-            let src: Vec<f64> = (0..rows * cols).map(|v| v as f64 + 0.25).collect();
+            let src: Vec<T> = (0..rows * cols).map(|v| T::from_f64(v as f64 + 0.25)).collect();
             for path in SimdPath::ALL.into_iter().filter(|p| p.is_available()) {
-                let mut dst = vec![f64::NAN; rows * cols];
+                let mut dst = vec![T::from_f64(f64::NAN); rows * cols];
                 transpose_on(path, &src, rows, cols, &mut dst);
                 for i in 0..rows {
                     for j in 0..cols {

@@ -12,6 +12,9 @@
 //! - [`io`]: weights as safetensors with the architecture in the metadata.
 //! - [`simd`]: the instruction set of the kernels, chosen at run time (AVX-512, AVX2 + FMA or
 //!   baseline x86-64), with bitwise identical results on each.
+//! - [`Real`]: every network, workspace, optimizer, fine-tuner and meta-learner computes in
+//!   `f64` (the default type parameter) or in `f32` (`Mlp::<f32>`, torch's default dtype): the
+//!   same kernels with twice the numbers per vector register. Settings and reports stay `f64`.
 //!
 //! The crate knows nothing about control or simulation.
 
@@ -31,6 +34,7 @@ pub use error::{NnError, Result, Shape};
 pub use finetune::{FineTuner, FitReport, Samples};
 pub use loss::Loss;
 pub use maml::{Maml, MamlConfig, MamlOrder, MetaStepReport, SupportQuery, TaskSplit};
+pub use metampc_core::{Dtype, Real};
 pub use mlp::{Architecture, Mlp, Workspace};
 pub use optim::{Adam, AdamConfig, Optimizer, Sgd, SgdConfig};
 pub use simd::SimdPath;

@@ -9,7 +9,7 @@
 //!   `|d| < delta` (torch's `HuberLoss`).
 
 use crate::error::{NnError, Result, Shape, check_finite};
-use metampc_core::InvalidSetting;
+use metampc_core::{InvalidSetting, Real};
 
 /// A mean-reduced regression loss.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -54,44 +54,47 @@ impl Loss {
 
     /// Unscaled value, first and second derivative of one entry's loss at difference `d`.
     #[inline]
-    pub(crate) fn pointwise(&self, d: f64) -> (f64, f64, f64) {
+    pub(crate) fn pointwise<T: Real>(&self, d: T) -> (T, T, T) {
+        let (zero, one, two, half) = (T::ZERO, T::ONE, T::from_f64(2.0), T::from_f64(0.5));
         match *self {
-            Loss::Mse => (d * d, 2.0 * d, 2.0),
+            Loss::Mse => (d * d, two * d, two),
             Loss::L1 => {
-                let sign = if d > 0.0 {
-                    1.0
-                } else if d < 0.0 {
-                    -1.0
+                let sign = if d > zero {
+                    one
+                } else if d < zero {
+                    -one
                 } else {
-                    0.0
+                    zero
                 };
-                (d.abs(), sign, 0.0)
+                (d.abs(), sign, zero)
             }
             Loss::Huber { delta } => {
+                let delta = T::from_f64(delta);
                 let a = d.abs();
-                if a < delta { (0.5 * d * d, d, 1.0) } else { (delta * (a - 0.5 * delta), delta * d.signum(), 0.0) }
+                let sign = if d < zero { -one } else { one };
+                if a < delta { (half * d * d, d, one) } else { (delta * (a - half * delta), delta * sign, zero) }
             }
         }
     }
 
     /// Second derivative of one entry's unscaled loss at difference `d`.
     #[inline]
-    pub(crate) fn curvature(&self, d: f64) -> f64 {
+    pub(crate) fn curvature<T: Real>(&self, d: T) -> T {
         self.pointwise(d).2
     }
 
     /// The mean loss of `predictions` against `targets` (same length).
-    pub fn value(&self, predictions: &[f64], targets: &[f64]) -> Result<f64> {
+    pub fn value<T: Real>(&self, predictions: &[T], targets: &[T]) -> Result<T> {
         self.check(predictions, targets)?;
-        let mut sum = 0.0;
-        for (p, t) in predictions.iter().zip(targets) {
+        let mut sum = T::ZERO;
+        for (&p, &t) in predictions.iter().zip(targets) {
             sum += self.pointwise(p - t).0;
         }
-        Ok(sum / predictions.len() as f64)
+        Ok(sum / T::from_f64(predictions.len() as f64))
     }
 
     /// The mean loss, with its gradient with respect to the predictions written to `grad`.
-    pub fn value_and_grad(&self, predictions: &[f64], targets: &[f64], grad: &mut [f64]) -> Result<f64> {
+    pub fn value_and_grad<T: Real>(&self, predictions: &[T], targets: &[T], grad: &mut [T]) -> Result<T> {
         self.check(predictions, targets)?;
         if grad.len() != predictions.len() {
             return Err(NnError::ShapeMismatch {
@@ -100,9 +103,9 @@ impl Loss {
                 actual: Shape(vec![grad.len()]),
             });
         }
-        let scale = 1.0 / predictions.len() as f64;
-        let mut sum = 0.0;
-        for ((g, p), t) in grad.iter_mut().zip(predictions).zip(targets) {
+        let scale = T::ONE / T::from_f64(predictions.len() as f64);
+        let mut sum = T::ZERO;
+        for ((g, &p), &t) in grad.iter_mut().zip(predictions).zip(targets) {
             let (v, d1, _) = self.pointwise(p - t);
             sum += v;
             *g = d1 * scale;
@@ -110,7 +113,7 @@ impl Loss {
         Ok(sum * scale)
     }
 
-    fn check(&self, predictions: &[f64], targets: &[f64]) -> Result<()> {
+    fn check<T: Real>(&self, predictions: &[T], targets: &[T]) -> Result<()> {
         self.validate()?;
         if predictions.is_empty() {
             return Err(NnError::EmptyBatch { what: "loss predictions" });
@@ -153,7 +156,7 @@ mod tests {
     #[test]
     fn bad_inputs_are_errors() {
         let mut g = [0.0; 2];
-        assert!(matches!(Loss::Mse.value(&[], &[]), Err(NnError::EmptyBatch { .. })));
+        assert!(matches!(Loss::Mse.value::<f64>(&[], &[]), Err(NnError::EmptyBatch { .. })));
         assert!(matches!(Loss::Mse.value(&[1.0], &[1.0, 2.0]), Err(NnError::ShapeMismatch { .. })));
         assert!(matches!(Loss::L1.value_and_grad(&[f64::NAN, 1.0], &[0.0, 0.0], &mut g), Err(NnError::NonFinite(_))));
         assert!(matches!(Loss::Huber { delta: -1.0 }.value(&[1.0], &[0.0]), Err(NnError::InvalidSetting(_))));

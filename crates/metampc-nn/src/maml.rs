@@ -23,7 +23,7 @@
 //! consecutive samples of one episode, the query the K after them.
 
 use metampc_core::Rng;
-use metampc_core::{InvalidSetting, NonFinite, limits};
+use metampc_core::{InvalidSetting, NonFinite, Real, limits};
 use rayon::prelude::*;
 
 use crate::error::{NnError, Result, Shape, check_finite};
@@ -34,11 +34,11 @@ use crate::optim::{Adam, AdamConfig, Optimizer};
 
 /// One task's explicit support and query sets.
 #[derive(Clone, Copy, Debug)]
-pub struct SupportQuery<'a> {
+pub struct SupportQuery<'a, T = f64> {
     /// Samples of the inner (adaptation) steps.
-    pub support: Samples<'a>,
+    pub support: Samples<'a, T>,
     /// Samples of the outer (meta) loss.
-    pub query: Samples<'a>,
+    pub query: Samples<'a, T>,
 }
 
 /// Whether the meta-gradient differentiates through the inner gradient.
@@ -154,7 +154,7 @@ impl MamlConfig {
     }
 }
 
-/// What one meta-step did.
+/// What one meta-step did (as `f64` whatever the network's dtype: exact).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct MetaStepReport {
     /// Meta-iterations done, this one included.
@@ -170,23 +170,37 @@ pub struct MetaStepReport {
 }
 
 /// A task's support and query samples gathered into contiguous buffers.
-#[derive(Clone, Debug, Default)]
-struct Split {
-    support_x: Vec<f64>,
-    support_y: Vec<f64>,
-    query_x: Vec<f64>,
-    query_y: Vec<f64>,
+#[derive(Clone, Debug)]
+struct Split<T> {
+    support_x: Vec<T>,
+    support_y: Vec<T>,
+    query_x: Vec<T>,
+    query_y: Vec<T>,
     index_scratch: Vec<usize>,
     picked: Vec<usize>,
     non_finite: bool,
 }
 
-impl Split {
+impl<T: Real> Default for Split<T> {
+    fn default() -> Self {
+        Self {
+            support_x: Vec::new(),
+            support_y: Vec::new(),
+            query_x: Vec::new(),
+            query_y: Vec::new(),
+            index_scratch: Vec::new(),
+            picked: Vec::new(),
+            non_finite: false,
+        }
+    }
+}
+
+impl<T: Real> Split<T> {
     /// Draws a disjoint support/query split of `task` (`n` samples) and gathers it.
     fn draw(
         &mut self,
         arch: &Architecture,
-        task: Samples<'_>,
+        task: Samples<'_, T>,
         n: usize,
         (ks, kq): (usize, usize),
         how: TaskSplit,
@@ -208,7 +222,7 @@ impl Split {
                 }
             }
         }
-        let gather = |idx: &[usize], x: &mut Vec<f64>, y: &mut Vec<f64>| {
+        let gather = |idx: &[usize], x: &mut Vec<T>, y: &mut Vec<T>| {
             x.clear();
             y.clear();
             for &i in idx {
@@ -223,7 +237,7 @@ impl Split {
             .any(|v| v.iter().any(|x| !x.is_finite()));
     }
 
-    fn sets(&self) -> SupportQuery<'_> {
+    fn sets(&self) -> SupportQuery<'_, T> {
         SupportQuery {
             support: Samples::new(&self.support_x, &self.support_y),
             query: Samples::new(&self.query_x, &self.query_y),
@@ -233,27 +247,27 @@ impl Split {
 
 /// One task's buffers for the inner and outer passes.
 #[derive(Clone, Debug)]
-struct TaskState {
-    support_ws: Workspace,
-    query_ws: Workspace,
-    trajectory: Vec<f64>,
-    grad: Vec<f64>,
-    scratch: Vec<f64>,
-    support_loss: f64,
-    query_loss: f64,
+struct TaskState<T: Real> {
+    support_ws: Workspace<T>,
+    query_ws: Workspace<T>,
+    trajectory: Vec<T>,
+    grad: Vec<T>,
+    scratch: Vec<T>,
+    support_loss: T,
+    query_loss: T,
 }
 
-impl TaskState {
+impl<T: Real> TaskState<T> {
     fn new(arch: &Architecture, cfg: &MamlConfig, support_cap: usize, query_cap: usize) -> Self {
         let p = arch.num_params();
         Self {
             support_ws: Workspace::new(arch, support_cap),
             query_ws: Workspace::new(arch, query_cap),
-            trajectory: vec![0.0; cfg.inner_steps * p],
-            grad: vec![0.0; p],
-            scratch: vec![0.0; p],
-            support_loss: 0.0,
-            query_loss: 0.0,
+            trajectory: vec![T::ZERO; cfg.inner_steps * p],
+            grad: vec![T::ZERO; p],
+            scratch: vec![T::ZERO; p],
+            support_loss: T::ZERO,
+            query_loss: T::ZERO,
         }
     }
 
@@ -262,8 +276,9 @@ impl TaskState {
     }
 
     /// Meta-gradient of this task at `theta` into `self.grad` (see the module docs).
-    fn meta_gradient(&mut self, arch: &Architecture, cfg: &MamlConfig, theta: &[f64], sq: SupportQuery<'_>) {
+    fn meta_gradient(&mut self, arch: &Architecture, cfg: &MamlConfig, theta: &[T], sq: SupportQuery<'_, T>) {
         let p = arch.num_params();
+        let inner_lr = T::from_f64(cfg.inner_lr);
         let ks = sq.support.inputs.len() / arch.input_dim();
         let kq = sq.query.inputs.len() / arch.input_dim();
         let steps = cfg.inner_steps;
@@ -284,7 +299,7 @@ impl TaskState {
                 self.support_loss = loss;
             }
             for ((nx, &c), &g) in next[..p].iter_mut().zip(current).zip(&self.scratch) {
-                *nx = c - cfg.inner_lr * g;
+                *nx = c - inner_lr * g;
             }
         }
         let adapted = &self.trajectory[(steps - 1) * p..];
@@ -324,7 +339,7 @@ impl TaskState {
                 &mut self.scratch,
             );
             for (l, &h) in self.grad.iter_mut().zip(&self.scratch) {
-                *l -= cfg.inner_lr * h;
+                *l -= inner_lr * h;
             }
         }
     }
@@ -332,16 +347,16 @@ impl TaskState {
 
 /// Per-task buffers, built once and reused every iteration.
 #[derive(Clone, Debug)]
-struct TaskSlot {
-    split: Split,
-    state: TaskState,
+struct TaskSlot<T: Real> {
+    split: Split<T>,
+    state: TaskState<T>,
 }
 
 /// Runs `work` on every slot, sequentially or on rayon's pool; the work of a slot never depends
 /// on which thread runs it.
-fn run_slots<F>(slots: &mut [TaskSlot], pool: Option<&rayon::ThreadPool>, threads: usize, work: F)
+fn run_slots<T: Real, F>(slots: &mut [TaskSlot<T>], pool: Option<&rayon::ThreadPool>, threads: usize, work: F)
 where
-    F: Fn((usize, &mut TaskSlot)) + Sync + Send,
+    F: Fn((usize, &mut TaskSlot<T>)) + Sync + Send,
 {
     match (pool, threads) {
         (_, 1) => slots.iter_mut().enumerate().for_each(work),
@@ -352,17 +367,17 @@ where
 
 /// A MAML meta-learner: the outer Adam state, the sampling stream and per-task buffers.
 #[derive(Debug)]
-pub struct Maml {
+pub struct Maml<T: Real = f64> {
     config: MamlConfig,
     arch: Architecture,
-    outer: Adam,
-    slots: Vec<TaskSlot>,
-    meta_grad: Vec<f64>,
+    outer: Adam<T>,
+    slots: Vec<TaskSlot<T>>,
+    meta_grad: Vec<T>,
     iteration: u64,
     pool: Option<rayon::ThreadPool>,
 }
 
-impl Maml {
+impl<T: Real> Maml<T> {
     /// A meta-learner for networks of architecture `arch`. Allocates the buffers of a full
     /// meta-batch up front.
     pub fn new(arch: &Architecture, config: MamlConfig) -> Result<Self> {
@@ -403,7 +418,7 @@ impl Maml {
             arch: arch.clone(),
             outer: Adam::with_capacity(config.outer, arch.num_params())?,
             slots,
-            meta_grad: vec![0.0; arch.num_params()],
+            meta_grad: vec![T::ZERO; arch.num_params()],
             iteration: 0,
             pool,
         })
@@ -418,18 +433,18 @@ impl Maml {
         self.iteration
     }
     /// The meta-gradient of the last step.
-    pub fn last_meta_gradient(&self) -> &[f64] {
+    pub fn last_meta_gradient(&self) -> &[T] {
         &self.meta_grad
     }
     /// The outer optimizer (its moments and step count).
-    pub fn outer_optimizer(&self) -> &Adam {
+    pub fn outer_optimizer(&self) -> &Adam<T> {
         &self.outer
     }
     /// Continues a run from a saved state: after `iteration` meta-iterations, with the outer
     /// Adam's moments and step count. The task sampling is a function of the seed and the
     /// iteration, so the next `meta_step` from the same weights is the one the saved run would
     /// have taken.
-    pub fn resume(&mut self, iteration: u64, exp_avg: &[f64], exp_avg_sq: &[f64], adam_steps: u64) -> Result<()> {
+    pub fn resume(&mut self, iteration: u64, exp_avg: &[T], exp_avg_sq: &[T], adam_steps: u64) -> Result<()> {
         let p = self.arch.num_params();
         if exp_avg.len() != p {
             return Err(NnError::ShapeMismatch {
@@ -449,7 +464,7 @@ impl Maml {
         self.iteration = 0;
     }
 
-    fn check_mlp(&self, mlp: &Mlp) -> Result<()> {
+    fn check_mlp(&self, mlp: &Mlp<T>) -> Result<()> {
         if mlp.architecture() != &self.arch {
             return Err(NnError::ArchitectureMismatch {
                 expected: self.arch.describe(),
@@ -479,7 +494,7 @@ impl Maml {
     /// One meta-iteration over `tasks` (each a pool of samples): picks the meta-batch and each
     /// task's disjoint K + K split at random, computes the meta-gradient and takes an outer Adam
     /// step on `mlp`'s parameters.
-    pub fn meta_step(&mut self, mlp: &mut Mlp, tasks: &[Samples<'_>]) -> Result<MetaStepReport> {
+    pub fn meta_step(&mut self, mlp: &mut Mlp<T>, tasks: &[Samples<'_, T>]) -> Result<MetaStepReport> {
         self.check_mlp(mlp)?;
         if tasks.is_empty() {
             return Err(NnError::EmptyBatch { what: "meta-batch tasks" });
@@ -513,7 +528,7 @@ impl Maml {
         self.ensure_slots(batch, ks, kq);
         let (arch, config, iteration) = (&self.arch, self.config, self.iteration);
         let theta = mlp.params();
-        let work = |(s, slot): (usize, &mut TaskSlot)| {
+        let work = |(s, slot): (usize, &mut TaskSlot<T>)| {
             let t = chosen[s];
             let mut rng = Rng::from_stream(config.seed, &[iteration, s as u64]);
             slot.split.draw(arch, tasks[t], sizes[t], (ks, kq), config.split, &mut rng);
@@ -533,7 +548,7 @@ impl Maml {
 
     /// One meta-iteration with explicit support and query sets (one per task, any sizes): the
     /// deterministic form used to compare against a reference implementation.
-    pub fn meta_step_with_sets(&mut self, mlp: &mut Mlp, sets: &[SupportQuery<'_>]) -> Result<MetaStepReport> {
+    pub fn meta_step_with_sets(&mut self, mlp: &mut Mlp<T>, sets: &[SupportQuery<'_, T>]) -> Result<MetaStepReport> {
         self.check_mlp(mlp)?;
         self.compute_meta_gradient(mlp.params(), sets)?;
         self.finish_step(mlp, sets.len())
@@ -541,7 +556,7 @@ impl Maml {
 
     /// The meta-gradient at `params` for explicit sets, without an optimizer step; returns the
     /// mean query loss after adaptation (the meta-objective).
-    pub fn meta_gradient(&mut self, params: &[f64], sets: &[SupportQuery<'_>], grad: &mut [f64]) -> Result<f64> {
+    pub fn meta_gradient(&mut self, params: &[T], sets: &[SupportQuery<'_, T>], grad: &mut [T]) -> Result<f64> {
         self.arch.check_params(params)?;
         self.arch.check_params(grad)?;
         self.compute_meta_gradient(params, sets)?;
@@ -551,7 +566,7 @@ impl Maml {
     }
 
     /// The meta-objective `mean_i L_Q(theta_J^i)` at `params` (no gradient), e.g. for checks.
-    pub fn meta_objective(&self, params: &[f64], sets: &[SupportQuery<'_>]) -> Result<f64> {
+    pub fn meta_objective(&self, params: &[T], sets: &[SupportQuery<'_, T>]) -> Result<f64> {
         self.arch.check_params(params)?;
         let mut total = 0.0;
         for set in sets {
@@ -559,7 +574,8 @@ impl Maml {
             let kq = set.query.len_for(&self.arch, "query")?;
             let mut ws = Workspace::new(&self.arch, ks.max(kq));
             let mut theta = params.to_vec();
-            let mut grad = vec![0.0; params.len()];
+            let mut grad = vec![T::ZERO; params.len()];
+            let inner_lr = T::from_f64(self.config.inner_lr);
             for _ in 0..self.config.inner_steps {
                 self.arch.loss_and_gradient(
                     &theta,
@@ -570,15 +586,15 @@ impl Maml {
                     &mut grad,
                 )?;
                 for (t, g) in theta.iter_mut().zip(&grad) {
-                    *t -= self.config.inner_lr * g;
+                    *t -= inner_lr * *g;
                 }
             }
-            total += self.arch.loss(&theta, &mut ws, set.query.inputs, set.query.targets, self.config.loss)?;
+            total += self.arch.loss(&theta, &mut ws, set.query.inputs, set.query.targets, self.config.loss)?.to_f64();
         }
         Ok(total / sets.len() as f64)
     }
 
-    fn compute_meta_gradient(&mut self, params: &[f64], sets: &[SupportQuery<'_>]) -> Result<()> {
+    fn compute_meta_gradient(&mut self, params: &[T], sets: &[SupportQuery<'_, T>]) -> Result<()> {
         if sets.is_empty() {
             return Err(NnError::EmptyBatch { what: "meta-batch tasks" });
         }
@@ -598,7 +614,7 @@ impl Maml {
         check_finite("parameters", params)?;
         self.ensure_slots(sets.len(), max_s, max_q);
         let (arch, config) = (&self.arch, self.config);
-        let work = |(s, slot): (usize, &mut TaskSlot)| slot.state.meta_gradient(arch, &config, params, sets[s]);
+        let work = |(s, slot): (usize, &mut TaskSlot<T>)| slot.state.meta_gradient(arch, &config, params, sets[s]);
         run_slots(&mut self.slots[..sets.len()], self.pool.as_ref(), config.threads, work);
         Ok(())
     }
@@ -606,26 +622,27 @@ impl Maml {
     /// Sums the per-task gradients in task order into `meta_grad`; returns the mean losses.
     fn reduce(&mut self, count: usize) -> (f64, f64) {
         let scale = 1.0 / count as f64;
-        self.meta_grad.fill(0.0);
+        let scale_t = T::from_f64(scale);
+        self.meta_grad.fill(T::ZERO);
         let (mut query, mut support) = (0.0, 0.0);
         for slot in &self.slots[..count] {
-            for (m, g) in self.meta_grad.iter_mut().zip(&slot.state.grad) {
+            for (m, &g) in self.meta_grad.iter_mut().zip(&slot.state.grad) {
                 *m += g;
             }
-            query += slot.state.query_loss;
-            support += slot.state.support_loss;
+            query += slot.state.query_loss.to_f64();
+            support += slot.state.support_loss.to_f64();
         }
         for m in &mut self.meta_grad {
-            *m *= scale;
+            *m *= scale_t;
         }
         (query * scale, support * scale)
     }
 
-    fn finish_step(&mut self, mlp: &mut Mlp, count: usize) -> Result<MetaStepReport> {
+    fn finish_step(&mut self, mlp: &mut Mlp<T>, count: usize) -> Result<MetaStepReport> {
         let (query_loss, support_loss) = self.reduce(count);
         self.outer.step(mlp.params_mut(), &self.meta_grad)?;
         self.iteration += 1;
-        let grad_norm = self.meta_grad.iter().map(|g| g * g).sum::<f64>().sqrt();
+        let grad_norm = self.meta_grad.iter().map(|g| g.to_f64() * g.to_f64()).sum::<f64>().sqrt();
         Ok(MetaStepReport { iteration: self.iteration, query_loss, support_loss, grad_norm, tasks: count })
     }
 }

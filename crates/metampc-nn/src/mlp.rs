@@ -27,7 +27,7 @@
 
 use std::ops::Range;
 
-use metampc_core::{InvalidSetting, Rng, copy_checked, limits};
+use metampc_core::{InvalidSetting, Real, Rng, copy_checked, limits};
 
 use crate::activation::Activation;
 use crate::error::{NnError, Result, Shape, check_finite};
@@ -138,13 +138,13 @@ impl Architecture {
     /// Writes torch's default `nn.Linear` initialization into `params`: every weight and bias of
     /// a layer uniform in `[-1/sqrt(fan_in), 1/sqrt(fan_in))`, drawn layer by layer (weights
     /// row-major, then biases) from the stream of `seed`.
-    pub fn init_params(&self, seed: u64, params: &mut [f64]) -> Result<()> {
+    pub fn init_params<T: Real>(&self, seed: u64, params: &mut [T]) -> Result<()> {
         self.check_params(params)?;
         let mut rng = Rng::new(seed);
         for l in &self.layers {
             let bound = 1.0 / (l.fan_in as f64).sqrt();
             for p in &mut params[l.weight..l.bias + l.fan_out] {
-                *p = rng.uniform_in(-bound, bound);
+                *p = T::from_f64(rng.uniform_in(-bound, bound));
             }
         }
         Ok(())
@@ -155,7 +155,7 @@ impl Architecture {
         format!("{:?} {}", self.sizes, self.activation)
     }
 
-    pub(crate) fn check_params(&self, params: &[f64]) -> Result<()> {
+    pub(crate) fn check_params<T>(&self, params: &[T]) -> Result<()> {
         if params.len() != self.num_params {
             return Err(NnError::ShapeMismatch {
                 what: "parameters",
@@ -166,7 +166,7 @@ impl Architecture {
         Ok(())
     }
 
-    fn check_workspace(&self, ws: &Workspace) -> Result<()> {
+    fn check_workspace<T: Real>(&self, ws: &Workspace<T>) -> Result<()> {
         if ws.sizes != self.sizes {
             return Err(NnError::ArchitectureMismatch {
                 expected: format!("{:?}", self.sizes),
@@ -177,7 +177,7 @@ impl Architecture {
     }
 
     /// Validates a row-major `(batch, width)` array and returns its batch size.
-    fn batch_of(&self, what: &'static str, data: &[f64], width: usize, ws: &Workspace) -> Result<usize> {
+    fn batch_of<T: Real>(&self, what: &'static str, data: &[T], width: usize, ws: &Workspace<T>) -> Result<usize> {
         if data.is_empty() {
             return Err(NnError::EmptyBatch { what });
         }
@@ -191,7 +191,7 @@ impl Architecture {
         Ok(batch)
     }
 
-    fn check_len(what: &'static str, data: &[f64], batch: usize, width: usize) -> Result<()> {
+    fn check_len<T>(what: &'static str, data: &[T], batch: usize, width: usize) -> Result<()> {
         if data.len() != batch * width {
             return Err(NnError::ShapeMismatch {
                 what,
@@ -204,17 +204,17 @@ impl Architecture {
 
     /// Forward pass of `inputs` (`(batch, n_0)`) with `params`, outputs to `outputs`
     /// (`(batch, n_L)`). Keeps the activations in `ws` for a following backward pass.
-    pub fn forward(&self, params: &[f64], ws: &mut Workspace, inputs: &[f64], outputs: &mut [f64]) -> Result<()> {
+    pub fn forward<T: Real>(&self, params: &[T], ws: &mut Workspace<T>, inputs: &[T], outputs: &mut [T]) -> Result<()> {
         self.forward_with(params, ws, inputs, outputs, None)
     }
 
     /// [`Self::forward`] for parameters of a known generation (see `forward_pass_tagged`).
-    fn forward_with(
+    fn forward_with<T: Real>(
         &self,
-        params: &[f64],
-        ws: &mut Workspace,
-        inputs: &[f64],
-        outputs: &mut [f64],
+        params: &[T],
+        ws: &mut Workspace<T>,
+        inputs: &[T],
+        outputs: &mut [T],
         generation: Option<u64>,
     ) -> Result<()> {
         self.check_params(params)?;
@@ -229,13 +229,13 @@ impl Architecture {
     /// Backward pass for the last forward pass in `ws`: given `dL/dy` (`(batch, n_L)`), writes
     /// `dL/dtheta` to `param_grads` and, if asked, `dL/dx` (`(batch, n_0)`) to `input_grads`.
     /// `params` must be the ones the forward pass used.
-    pub fn backward(
+    pub fn backward<T: Real>(
         &self,
-        params: &[f64],
-        ws: &mut Workspace,
-        grad_outputs: &[f64],
-        param_grads: &mut [f64],
-        input_grads: Option<&mut [f64]>,
+        params: &[T],
+        ws: &mut Workspace<T>,
+        grad_outputs: &[T],
+        param_grads: &mut [T],
+        input_grads: Option<&mut [T]>,
     ) -> Result<()> {
         self.check_params(params)?;
         self.check_workspace(ws)?;
@@ -261,15 +261,15 @@ impl Architecture {
 
     /// Mean loss of the network's predictions on `inputs` against `targets`, with its gradient
     /// with respect to the parameters written to `param_grads`. Fused: no intermediate copies.
-    pub fn loss_and_gradient(
+    pub fn loss_and_gradient<T: Real>(
         &self,
-        params: &[f64],
-        ws: &mut Workspace,
-        inputs: &[f64],
-        targets: &[f64],
+        params: &[T],
+        ws: &mut Workspace<T>,
+        inputs: &[T],
+        targets: &[T],
         loss: Loss,
-        param_grads: &mut [f64],
-    ) -> Result<f64> {
+        param_grads: &mut [T],
+    ) -> Result<T> {
         self.check_params(params)?;
         self.check_params(param_grads).map_err(|_| NnError::ShapeMismatch {
             what: "parameter gradients",
@@ -281,7 +281,14 @@ impl Architecture {
     }
 
     /// Mean loss only (a forward pass).
-    pub fn loss(&self, params: &[f64], ws: &mut Workspace, inputs: &[f64], targets: &[f64], loss: Loss) -> Result<f64> {
+    pub fn loss<T: Real>(
+        &self,
+        params: &[T],
+        ws: &mut Workspace<T>,
+        inputs: &[T],
+        targets: &[T],
+        loss: Loss,
+    ) -> Result<T> {
         self.check_params(params)?;
         let batch = self.check_supervised(ws, inputs, targets, loss)?;
         self.forward_pass(params, ws, inputs, batch);
@@ -294,16 +301,16 @@ impl Architecture {
         clippy::too_many_arguments,
         reason = "the operands of one pass over a batch (weights, workspace, data, sizes, loss, output)"
     )]
-    pub fn hessian_vector_product(
+    pub fn hessian_vector_product<T: Real>(
         &self,
-        params: &[f64],
-        ws: &mut Workspace,
-        inputs: &[f64],
-        targets: &[f64],
+        params: &[T],
+        ws: &mut Workspace<T>,
+        inputs: &[T],
+        targets: &[T],
         loss: Loss,
-        direction: &[f64],
-        out: &mut [f64],
-    ) -> Result<f64> {
+        direction: &[T],
+        out: &mut [T],
+    ) -> Result<T> {
         self.check_params(params)?;
         self.check_params(direction).map_err(|_| NnError::ShapeMismatch {
             what: "direction",
@@ -324,13 +331,13 @@ impl Architecture {
 
     /// Input Jacobian `dy/dx` (`(n_L, n_0)`, row-major) of one sample `x`; the output `y` is
     /// written too when asked.
-    pub fn input_jacobian(
+    pub fn input_jacobian<T: Real>(
         &self,
-        params: &[f64],
-        ws: &mut Workspace,
-        x: &[f64],
-        y: Option<&mut [f64]>,
-        jacobian: &mut [f64],
+        params: &[T],
+        ws: &mut Workspace<T>,
+        x: &[T],
+        y: Option<&mut [T]>,
+        jacobian: &mut [T],
     ) -> Result<()> {
         if x.len() != self.input_dim() {
             return Err(NnError::ShapeMismatch {
@@ -346,25 +353,25 @@ impl Architecture {
     /// sample to `jacobians` (`(batch, n_L, n_0)`, row-major) and, when asked, the outputs
     /// `(batch, n_L)`. The samples share the weights, so the whole batch is one matrix product per
     /// layer: the stacked `(batch n_L, n_l)` partial Jacobians times `W_l`.
-    pub fn input_jacobians(
+    pub fn input_jacobians<T: Real>(
         &self,
-        params: &[f64],
-        ws: &mut Workspace,
-        inputs: &[f64],
-        outputs: Option<&mut [f64]>,
-        jacobians: &mut [f64],
+        params: &[T],
+        ws: &mut Workspace<T>,
+        inputs: &[T],
+        outputs: Option<&mut [T]>,
+        jacobians: &mut [T],
     ) -> Result<()> {
         self.input_jacobians_with(params, ws, inputs, outputs, jacobians, None)
     }
 
     /// [`Self::input_jacobians`] for parameters of a known generation.
-    fn input_jacobians_with(
+    fn input_jacobians_with<T: Real>(
         &self,
-        params: &[f64],
-        ws: &mut Workspace,
-        inputs: &[f64],
-        outputs: Option<&mut [f64]>,
-        jacobians: &mut [f64],
+        params: &[T],
+        ws: &mut Workspace<T>,
+        inputs: &[T],
+        outputs: Option<&mut [T]>,
+        jacobians: &mut [T],
         generation: Option<u64>,
     ) -> Result<()> {
         self.check_params(params)?;
@@ -387,7 +394,7 @@ impl Architecture {
         Ok(())
     }
 
-    fn check_supervised(&self, ws: &Workspace, inputs: &[f64], targets: &[f64], loss: Loss) -> Result<usize> {
+    fn check_supervised<T: Real>(&self, ws: &Workspace<T>, inputs: &[T], targets: &[T], loss: Loss) -> Result<usize> {
         self.check_workspace(ws)?;
         loss.validate()?;
         let batch = self.batch_of("inputs", inputs, self.input_dim(), ws)?;
@@ -402,16 +409,16 @@ impl Architecture {
         clippy::too_many_arguments,
         reason = "the operands of one pass over a batch (weights, workspace, data, sizes, loss, output)"
     )]
-    pub(crate) fn loss_and_gradient_unchecked(
+    pub(crate) fn loss_and_gradient_unchecked<T: Real>(
         &self,
-        params: &[f64],
-        ws: &mut Workspace,
-        inputs: &[f64],
-        targets: &[f64],
+        params: &[T],
+        ws: &mut Workspace<T>,
+        inputs: &[T],
+        targets: &[T],
         batch: usize,
         loss: Loss,
-        param_grads: &mut [f64],
-    ) -> f64 {
+        param_grads: &mut [T],
+    ) -> T {
         self.forward_pass(params, ws, inputs, batch);
         let value = self.output_loss(ws, targets, batch, loss, true);
         self.backward_pass(params, ws, batch, param_grads, None);
@@ -419,7 +426,7 @@ impl Architecture {
     }
 
     /// Loss of the last forward pass in `ws` against `targets` (no validation).
-    pub(crate) fn loss_unchecked(&self, ws: &mut Workspace, targets: &[f64], batch: usize, loss: Loss) -> f64 {
+    pub(crate) fn loss_unchecked<T: Real>(&self, ws: &mut Workspace<T>, targets: &[T], batch: usize, loss: Loss) -> T {
         self.output_loss(ws, targets, batch, loss, false)
     }
 
@@ -429,27 +436,27 @@ impl Architecture {
         clippy::too_many_arguments,
         reason = "the operands of one pass over a batch (weights, workspace, data, sizes, loss, output)"
     )]
-    pub(crate) fn hvp_after_gradient(
+    pub(crate) fn hvp_after_gradient<T: Real>(
         &self,
-        params: &[f64],
-        ws: &mut Workspace,
-        targets: &[f64],
+        params: &[T],
+        ws: &mut Workspace<T>,
+        targets: &[T],
         batch: usize,
         loss: Loss,
-        direction: &[f64],
-        out: &mut [f64],
+        direction: &[T],
+        out: &mut [T],
     ) {
         self.hvp_pass(params, ws, targets, batch, loss, direction, out);
     }
 
     /// Mean loss of the output layer in `ws` against `targets` (same layout); with `grad`, also
     /// writes `dL/dy` into the last layer's delta.
-    fn output_loss(&self, ws: &mut Workspace, targets: &[f64], batch: usize, loss: Loss, grad: bool) -> f64 {
+    fn output_loss<T: Real>(&self, ws: &mut Workspace<T>, targets: &[T], batch: usize, loss: Loss, grad: bool) -> T {
         let last = self.num_layers() - 1;
         let count = batch * self.output_dim();
-        let scale = 1.0 / count as f64;
+        let scale = T::ONE / T::from_f64(count as f64);
         let (z, delta) = (&ws.z[last][..count], &mut ws.delta[last][..count]);
-        let mut sum = 0.0;
+        let mut sum = T::ZERO;
         if grad {
             for ((d, &y), &t) in delta.iter_mut().zip(z).zip(&targets[..count]) {
                 let (v, d1, _) = loss.pointwise(y - t);
@@ -465,14 +472,14 @@ impl Architecture {
     }
 
     /// The forward pass proper: `ws.a`, `ws.z` and the packed `W^T` of every layer.
-    pub(crate) fn forward_pass(&self, params: &[f64], ws: &mut Workspace, inputs: &[f64], batch: usize) {
+    pub(crate) fn forward_pass<T: Real>(&self, params: &[T], ws: &mut Workspace<T>, inputs: &[T], batch: usize) {
         self.forward_pass_tagged(params, ws, Some(inputs), batch, None, None);
     }
 
     /// Copies the batch into `ws.a[0]` and checks it in the same pass. A batch that is not
     /// finite leaves the workspace without a forward pass, so a later `backward` refuses
     /// instead of using it.
-    fn load_inputs(&self, ws: &mut Workspace, inputs: &[f64], batch: usize) -> Result<()> {
+    fn load_inputs<T: Real>(&self, ws: &mut Workspace<T>, inputs: &[T], batch: usize) -> Result<()> {
         let count = batch * self.input_dim();
         copy_checked("inputs", &inputs[..count], &mut ws.a[0][..count]).inspect_err(|_| ws.batch = 0)?;
         Ok(())
@@ -485,14 +492,14 @@ impl Architecture {
     /// layer is written there instead of to `ws.z[last]` (saving a copy of the batch's
     /// outputs), for callers that do not read `ws.z[last]` afterwards: the backward and
     /// Jacobian passes never do (the output layer is linear).
-    fn forward_pass_tagged(
+    fn forward_pass_tagged<T: Real>(
         &self,
-        params: &[f64],
-        ws: &mut Workspace,
-        inputs: Option<&[f64]>,
+        params: &[T],
+        ws: &mut Workspace<T>,
+        inputs: Option<&[T]>,
         batch: usize,
         generation: Option<u64>,
-        mut outputs: Option<&mut [f64]>,
+        mut outputs: Option<&mut [T]>,
     ) {
         let reuse = batch > 1 && generation.is_some() && ws.packed_generation == generation;
         if batch > 1 {
@@ -530,13 +537,13 @@ impl Architecture {
     }
 
     /// The backward pass proper, from `ws.delta[last]` (already holding `dL/dy`).
-    fn backward_pass(
+    fn backward_pass<T: Real>(
         &self,
-        params: &[f64],
-        ws: &mut Workspace,
+        params: &[T],
+        ws: &mut Workspace<T>,
         batch: usize,
-        param_grads: &mut [f64],
-        input_grads: Option<&mut [f64]>,
+        param_grads: &mut [T],
+        input_grads: Option<&mut [T]>,
     ) {
         for (l, layer) in self.layers.iter().enumerate().rev() {
             let (fan_in, fan_out) = (layer.fan_in, layer.fan_out);
@@ -576,15 +583,15 @@ impl Architecture {
         clippy::too_many_arguments,
         reason = "the operands of one pass over a batch (weights, workspace, data, sizes, loss, output)"
     )]
-    fn hvp_pass(
+    fn hvp_pass<T: Real>(
         &self,
-        params: &[f64],
-        ws: &mut Workspace,
-        targets: &[f64],
+        params: &[T],
+        ws: &mut Workspace<T>,
+        targets: &[T],
         batch: usize,
         loss: Loss,
-        v: &[f64],
-        out: &mut [f64],
+        v: &[T],
+        out: &mut [T],
     ) {
         let last = self.num_layers() - 1;
         // R-forward: R{Z} = A V^T + R{A} W^T + 1 v_b^T, R{A} = sigma'(Z) R{Z}.
@@ -609,7 +616,7 @@ impl Architecture {
         }
         // R{D_L} = L''(Y) R{Y}.
         let count = batch * self.output_dim();
-        let scale = 1.0 / count as f64;
+        let scale = T::ONE / T::from_f64(count as f64);
         for (((rd, &rz), &y), &t) in ws.rdelta[last][..count]
             .iter_mut()
             .zip(&ws.rz[last][..count])
@@ -669,7 +676,7 @@ impl Architecture {
     /// Builds the input Jacobians from the output side after a forward pass of `batch` samples:
     /// `M_b = W_L`, then `M_b <- (M_b diag(sigma'(z_{l,b}))) W_l` for every layer below, all
     /// samples stacked into one `(batch n_L, n_l)` matrix.
-    fn jacobian_pass(&self, params: &[f64], ws: &mut Workspace, batch: usize, jacobians: &mut [f64]) {
+    fn jacobian_pass<T: Real>(&self, params: &[T], ws: &mut Workspace<T>, batch: usize, jacobians: &mut [T]) {
         let n_out = self.output_dim();
         let last = self.num_layers() - 1;
         let top = &self.layers[last];
@@ -687,7 +694,7 @@ impl Architecture {
                     self.activation.scale_by_derivative(z_b, row);
                 }
             }
-            let target: &mut [f64] = if l == 0 { &mut *jacobians } else { &mut ws.jac_b[..rows * layer.fan_in] };
+            let target: &mut [T] = if l == 0 { &mut *jacobians } else { &mut ws.jac_b[..rows * layer.fan_in] };
             gemm(
                 false,
                 rows,
@@ -711,7 +718,7 @@ impl Architecture {
 }
 
 /// `out = sum over rows of m` (`m` row-major with rows of `width`), rows added in order.
-fn column_sums(m: &[f64], width: usize, out: &mut [f64]) {
+fn column_sums<T: Real>(m: &[T], width: usize, out: &mut [T]) {
     let mut rows = m.chunks_exact(width);
     if let Some(first) = rows.next() {
         out.copy_from_slice(first);
@@ -732,7 +739,7 @@ fn shape_of(len: usize, width: usize) -> Shape {
 /// Built once; no pass allocates. A backward pass, Hessian-vector product or Jacobian uses the
 /// activations the last forward pass left here.
 #[derive(Clone, Debug)]
-pub struct Workspace {
+pub struct Workspace<T: Real = f64> {
     sizes: Vec<usize>,
     capacity: usize,
     batch: usize,
@@ -741,26 +748,26 @@ pub struct Workspace {
     /// The [`Mlp`] parameter generation `wt` was packed from, if known (see
     /// `Architecture::forward_pass_tagged`).
     packed_generation: Option<u64>,
-    a: Vec<Vec<f64>>,
-    z: Vec<Vec<f64>>,
-    delta: Vec<Vec<f64>>,
-    err: Vec<Vec<f64>>,
-    wt: Vec<Vec<f64>>,
-    vt: Vec<f64>,
-    ra: Vec<Vec<f64>>,
-    rz: Vec<Vec<f64>>,
-    rdelta: Vec<Vec<f64>>,
-    jac_a: Vec<f64>,
-    jac_b: Vec<f64>,
+    a: Vec<Vec<T>>,
+    z: Vec<Vec<T>>,
+    delta: Vec<Vec<T>>,
+    err: Vec<Vec<T>>,
+    wt: Vec<Vec<T>>,
+    vt: Vec<T>,
+    ra: Vec<Vec<T>>,
+    rz: Vec<Vec<T>>,
+    rdelta: Vec<Vec<T>>,
+    jac_a: Vec<T>,
+    jac_b: Vec<T>,
 }
 
-impl Workspace {
+impl<T: Real> Workspace<T> {
     /// Buffers for `arch` and batches of up to `capacity` samples (at least 1).
     pub fn new(arch: &Architecture, capacity: usize) -> Self {
         let capacity = capacity.max(1);
         let s = &arch.sizes;
         let n = arch.num_layers();
-        let per = |width: usize| vec![0.0; width * capacity];
+        let per = |width: usize| vec![T::ZERO; width * capacity];
         let widest = arch.widest();
         let largest_weight = arch.layers.iter().map(|l| l.fan_in * l.fan_out).max().unwrap_or(0);
         Self {
@@ -773,13 +780,13 @@ impl Workspace {
             z: (0..n).map(|l| per(s[l + 1])).collect(),
             delta: (0..n).map(|l| per(s[l + 1])).collect(),
             err: (0..n.saturating_sub(1)).map(|l| per(s[l + 1])).collect(),
-            wt: arch.layers.iter().map(|l| vec![0.0; l.fan_in * l.fan_out]).collect(),
-            vt: vec![0.0; largest_weight],
+            wt: arch.layers.iter().map(|l| vec![T::ZERO; l.fan_in * l.fan_out]).collect(),
+            vt: vec![T::ZERO; largest_weight],
             ra: (0..n).map(|l| per(s[l])).collect(),
             rz: (0..n).map(|l| per(s[l + 1])).collect(),
             rdelta: (0..n).map(|l| per(s[l + 1])).collect(),
-            jac_a: vec![0.0; capacity * arch.output_dim() * widest],
-            jac_b: vec![0.0; capacity * arch.output_dim() * widest],
+            jac_a: vec![T::ZERO; capacity * arch.output_dim() * widest],
+            jac_b: vec![T::ZERO; capacity * arch.output_dim() * widest],
         }
     }
 
@@ -796,13 +803,13 @@ impl Workspace {
 /// passes and input Jacobians can reuse the packed `W^T` a workspace already holds for these
 /// parameters: between adaptation updates an MPC linearizes the same network at every step.
 #[derive(Clone, Debug)]
-pub struct Mlp {
+pub struct Mlp<T: Real = f64> {
     arch: Architecture,
-    params: Vec<f64>,
+    params: Vec<T>,
     generation: u64,
 }
 
-impl PartialEq for Mlp {
+impl<T: Real> PartialEq for Mlp<T> {
     fn eq(&self, other: &Self) -> bool {
         self.arch == other.arch && self.params == other.params
     }
@@ -814,17 +821,17 @@ fn fresh_generation() -> u64 {
     NEXT.fetch_add(1, std::sync::atomic::Ordering::Relaxed)
 }
 
-impl Mlp {
+impl<T: Real> Mlp<T> {
     /// An MLP with layer sizes `sizes`, initialized like torch's `nn.Linear` from `seed`.
     pub fn new(sizes: &[usize], activation: Activation, seed: u64) -> Result<Self> {
         let arch = Architecture::new(sizes, activation)?;
-        let mut params = vec![0.0; arch.num_params()];
+        let mut params = vec![T::ZERO; arch.num_params()];
         arch.init_params(seed, &mut params)?;
         Ok(Self { arch, params, generation: fresh_generation() })
     }
 
     /// An MLP with the given parameters (length and finiteness checked).
-    pub fn from_params(arch: Architecture, params: Vec<f64>) -> Result<Self> {
+    pub fn from_params(arch: Architecture, params: Vec<T>) -> Result<Self> {
         arch.check_params(&params)?;
         check_finite("parameters", &params)?;
         Ok(Self { arch, params, generation: fresh_generation() })
@@ -835,17 +842,17 @@ impl Mlp {
         &self.arch
     }
     /// The flat parameter vector.
-    pub fn params(&self) -> &[f64] {
+    pub fn params(&self) -> &[T] {
         &self.params
     }
     /// Mutable access to the parameters, e.g. for `Optimizer::step(mlp.params_mut(), &grads)`.
-    pub fn params_mut(&mut self) -> &mut [f64] {
+    pub fn params_mut(&mut self) -> &mut [T] {
         self.generation = fresh_generation();
         &mut self.params
     }
     /// Copies `params` into the existing vector (no reallocation); refuses wrong lengths and
     /// non-finite values, leaving the current weights in place.
-    pub fn set_params(&mut self, params: &[f64]) -> Result<()> {
+    pub fn set_params(&mut self, params: &[T]) -> Result<()> {
         self.arch.check_params(params)?;
         check_finite("parameters", params)?;
         self.generation = fresh_generation();
@@ -853,68 +860,68 @@ impl Mlp {
         Ok(())
     }
     /// A workspace for batches of up to `capacity` samples.
-    pub fn workspace(&self, capacity: usize) -> Workspace {
+    pub fn workspace(&self, capacity: usize) -> Workspace<T> {
         Workspace::new(&self.arch, capacity)
     }
 
     /// Forward pass; see [`Architecture::forward`].
-    pub fn forward(&self, ws: &mut Workspace, inputs: &[f64], outputs: &mut [f64]) -> Result<()> {
+    pub fn forward(&self, ws: &mut Workspace<T>, inputs: &[T], outputs: &mut [T]) -> Result<()> {
         self.arch.forward_with(&self.params, ws, inputs, outputs, Some(self.generation))
     }
     /// Backward pass after [`Mlp::forward`]; see [`Architecture::backward`].
     pub fn backward(
         &self,
-        ws: &mut Workspace,
-        grad_outputs: &[f64],
-        param_grads: &mut [f64],
-        input_grads: Option<&mut [f64]>,
+        ws: &mut Workspace<T>,
+        grad_outputs: &[T],
+        param_grads: &mut [T],
+        input_grads: Option<&mut [T]>,
     ) -> Result<()> {
         self.arch.backward(&self.params, ws, grad_outputs, param_grads, input_grads)
     }
     /// Loss and parameter gradient; see [`Architecture::loss_and_gradient`].
     pub fn loss_and_gradient(
         &self,
-        ws: &mut Workspace,
-        inputs: &[f64],
-        targets: &[f64],
+        ws: &mut Workspace<T>,
+        inputs: &[T],
+        targets: &[T],
         loss: Loss,
-        param_grads: &mut [f64],
-    ) -> Result<f64> {
+        param_grads: &mut [T],
+    ) -> Result<T> {
         self.arch.loss_and_gradient(&self.params, ws, inputs, targets, loss, param_grads)
     }
     /// Loss only; see [`Architecture::loss`].
-    pub fn loss(&self, ws: &mut Workspace, inputs: &[f64], targets: &[f64], loss: Loss) -> Result<f64> {
+    pub fn loss(&self, ws: &mut Workspace<T>, inputs: &[T], targets: &[T], loss: Loss) -> Result<T> {
         self.arch.loss(&self.params, ws, inputs, targets, loss)
     }
     /// Hessian-vector product; see [`Architecture::hessian_vector_product`].
     pub fn hessian_vector_product(
         &self,
-        ws: &mut Workspace,
-        inputs: &[f64],
-        targets: &[f64],
+        ws: &mut Workspace<T>,
+        inputs: &[T],
+        targets: &[T],
         loss: Loss,
-        direction: &[f64],
-        out: &mut [f64],
-    ) -> Result<f64> {
+        direction: &[T],
+        out: &mut [T],
+    ) -> Result<T> {
         self.arch.hessian_vector_product(&self.params, ws, inputs, targets, loss, direction, out)
     }
     /// Input Jacobians of a batch; see [`Architecture::input_jacobians`].
     pub fn input_jacobians(
         &self,
-        ws: &mut Workspace,
-        inputs: &[f64],
-        outputs: Option<&mut [f64]>,
-        jacobians: &mut [f64],
+        ws: &mut Workspace<T>,
+        inputs: &[T],
+        outputs: Option<&mut [T]>,
+        jacobians: &mut [T],
     ) -> Result<()> {
         self.arch.input_jacobians_with(&self.params, ws, inputs, outputs, jacobians, Some(self.generation))
     }
     /// Input Jacobian of one sample; see [`Architecture::input_jacobian`].
     pub fn input_jacobian(
         &self,
-        ws: &mut Workspace,
-        x: &[f64],
-        y: Option<&mut [f64]>,
-        jacobian: &mut [f64],
+        ws: &mut Workspace<T>,
+        x: &[T],
+        y: Option<&mut [T]>,
+        jacobian: &mut [T],
     ) -> Result<()> {
         self.arch.input_jacobian(&self.params, ws, x, y, jacobian)
     }

@@ -26,12 +26,14 @@
 
 use crate::error::{NnError, Result, Shape, all_finite, check_finite};
 use crate::simd::{Kernel, active_path, run_on};
-use metampc_core::InvalidSetting;
+use metampc_core::{Dtype, InvalidSetting, Real};
 
-/// An optimizer updating a flat parameter vector in place.
-pub trait Optimizer {
+/// An optimizer updating a flat parameter vector of `T` in place. The settings are `f64`; each
+/// step rounds the constants it derives from them to `T` once, as torch does with its Python
+/// float hyperparameters on a float32 tensor.
+pub trait Optimizer<T: Real = f64> {
     /// One update of `params` with `grads` (same length). Refuses non-finite input.
-    fn step(&mut self, params: &mut [f64], grads: &[f64]) -> Result<()>;
+    fn step(&mut self, params: &mut [T], grads: &[T]) -> Result<()>;
     /// Forgets all state, as if newly constructed.
     fn reset(&mut self);
     /// Current learning rate.
@@ -40,7 +42,7 @@ pub trait Optimizer {
     fn set_learning_rate(&mut self, lr: f64) -> Result<()>;
 }
 
-fn check_step(params: &[f64], grads: &[f64], state_len: Option<usize>) -> Result<()> {
+fn check_step<T: Real>(params: &[T], grads: &[T], state_len: Option<usize>) -> Result<()> {
     if grads.len() != params.len() {
         return Err(NnError::ShapeMismatch {
             what: "gradient",
@@ -65,9 +67,9 @@ fn check_step(params: &[f64], grads: &[f64], state_len: Option<usize>) -> Result
 }
 
 /// The largest `|x|` (NaN ignored: the callers checked finiteness).
-fn max_abs(values: &[f64]) -> f64 {
+fn max_abs<T: Real>(values: &[T]) -> f64 {
     const LANES: usize = 8;
-    let mut acc = [0.0f64; LANES];
+    let mut acc = [T::ZERO; LANES];
     let chunks = values.chunks_exact(LANES);
     let tail = chunks.remainder();
     for chunk in chunks {
@@ -76,14 +78,20 @@ fn max_abs(values: &[f64]) -> f64 {
             acc[j] = if a > acc[j] { a } else { acc[j] };
         }
     }
-    acc.iter().chain(tail).fold(0.0f64, |m, &v| if v.abs() > m { v.abs() } else { m })
+    acc.iter().chain(tail).fold(0.0f64, |m, &v| if v.abs().to_f64() > m { v.abs().to_f64() } else { m })
 }
 
-/// Below this every bound is safely finite (products of two such stay below `f64::MAX`).
-const SAFE: f64 = 1e150;
+/// Below this every bound is safely finite in `T` (products of two such stay below `T::MAX`:
+/// 1e150 for `f64`, 1e15 for `f32`, whose largest value is 3.4e38).
+fn safe_bound<T: Real>() -> f64 {
+    match T::DTYPE {
+        Dtype::Float64 => 1e150,
+        Dtype::Float32 => 1e15,
+    }
+}
 
 /// `Err(NonFiniteStep)` naming the first non-finite entry of any of `slices`.
-fn first_non_finite(slices: &[&[f64]]) -> Option<usize> {
+fn first_non_finite<T: Real>(slices: &[&[T]]) -> Option<usize> {
     for s in slices {
         if !all_finite(s) {
             return s.iter().position(|v| !v.is_finite());
@@ -149,15 +157,15 @@ impl SgdConfig {
 
 /// Stochastic gradient descent, as `torch.optim.SGD`.
 #[derive(Clone, Debug)]
-pub struct Sgd {
+pub struct Sgd<T: Real = f64> {
     config: SgdConfig,
-    buffer: Vec<f64>,
+    buffer: Vec<T>,
     has_buffer: bool,
     /// A bound on `|buffer|` (see the module docs).
     buffer_bound: f64,
 }
 
-impl Sgd {
+impl<T: Real> Sgd<T> {
     /// An optimizer with `config`, checked here once (the settings cannot change afterwards).
     pub fn new(config: SgdConfig) -> Result<Self> {
         config.validate()?;
@@ -169,15 +177,15 @@ impl Sgd {
     }
 }
 
-impl Optimizer for Sgd {
-    fn step(&mut self, params: &mut [f64], grads: &[f64]) -> Result<()> {
+impl<T: Real> Optimizer<T> for Sgd<T> {
+    fn step(&mut self, params: &mut [T], grads: &[T]) -> Result<()> {
         check_step(params, grads, self.has_buffer.then_some(self.buffer.len()))?;
         let SgdConfig { lr, momentum, dampening, weight_decay, .. } = self.config;
         let p_max = max_abs(params);
         let d = max_abs(grads) + weight_decay * p_max;
         let b = momentum * self.buffer_bound + (1.0 - dampening).abs() * d;
         let bound = p_max + lr * (d + momentum * b);
-        if d.max(b).max(bound) < SAFE {
+        if d.max(b).max(bound) < safe_bound::<T>() {
             self.buffer_bound = if momentum != 0.0 { b } else { 0.0 };
             self.apply(params, grads);
             return Ok(());
@@ -212,19 +220,21 @@ impl Optimizer for Sgd {
     }
 }
 
-impl Sgd {
+impl<T: Real> Sgd<T> {
     /// torch's update, in place (inputs checked by the caller).
-    fn apply(&mut self, params: &mut [f64], grads: &[f64]) {
+    fn apply(&mut self, params: &mut [T], grads: &[T]) {
         let SgdConfig { lr, momentum, dampening, weight_decay, nesterov } = self.config;
         if momentum != 0.0 && !self.has_buffer {
-            self.buffer.resize(params.len(), 0.0);
+            self.buffer.resize(params.len(), T::ZERO);
         }
+        let (lr, momentum_t, weight_decay_t) = (T::from_f64(lr), T::from_f64(momentum), T::from_f64(weight_decay));
+        let undamped = T::from_f64(1.0 - dampening);
         for (i, (p, &g)) in params.iter_mut().zip(grads).enumerate() {
-            let mut d = if weight_decay != 0.0 { g + weight_decay * *p } else { g };
+            let mut d = if weight_decay != 0.0 { g + weight_decay_t * *p } else { g };
             if momentum != 0.0 {
                 let buf = &mut self.buffer[i];
-                *buf = if self.has_buffer { *buf * momentum + (1.0 - dampening) * d } else { d };
-                d = if nesterov { d + momentum * *buf } else { *buf };
+                *buf = if self.has_buffer { *buf * momentum_t + undamped * d } else { d };
+                d = if nesterov { d + momentum_t * *buf } else { *buf };
             }
             *p += -lr * d;
         }
@@ -281,23 +291,25 @@ impl AdamConfig {
 /// The per-step constants of Adam and its elementwise update, specialized on the two branches
 /// of torch's kernel (L2 weight decay, and which form of `lerp`) so the loop is branch-free and
 /// vectorizes.
-struct AdamStep {
-    lerp_weight: f64,
-    beta2: f64,
-    step_size: f64,
-    inv_bias_correction2_sqrt: f64,
-    eps: f64,
-    weight_decay: f64,
+struct AdamStep<T> {
+    lerp_weight: T,
+    beta2: T,
+    /// `1 - beta2`, rounded once (torch's `value=1 - beta2` scalar).
+    one_minus_beta2: T,
+    step_size: T,
+    inv_bias_correction2_sqrt: T,
+    eps: T,
+    weight_decay: T,
 }
 
-impl AdamStep {
+impl<T: Real> AdamStep<T> {
     #[inline(always)]
     fn apply<const L2: bool, const LOW_WEIGHT: bool>(
         &self,
-        params: &mut [f64],
-        grads: &[f64],
-        exp_avg: &mut [f64],
-        exp_avg_sq: &mut [f64],
+        params: &mut [T],
+        grads: &[T],
+        exp_avg: &mut [T],
+        exp_avg_sq: &mut [T],
     ) {
         let n = params.len();
         let (grads, exp_avg, exp_avg_sq) = (&grads[..n], &mut exp_avg[..n], &mut exp_avg_sq[..n]);
@@ -307,8 +319,8 @@ impl AdamStep {
             let g = if L2 { grads[i] + self.weight_decay * p } else { grads[i] };
             let m = exp_avg[i];
             // torch's lerp: start + w (end - start) for w < 0.5, else end - (end - start)(1 - w).
-            let m = if LOW_WEIGHT { m + w * (g - m) } else { g - (g - m) * (1.0 - w) };
-            let v = exp_avg_sq[i] * self.beta2 + (1.0 - self.beta2) * g * g;
+            let m = if LOW_WEIGHT { m + w * (g - m) } else { g - (g - m) * (T::ONE - w) };
+            let v = exp_avg_sq[i] * self.beta2 + self.one_minus_beta2 * g * g;
             // torch divides by sqrt(1 - beta2^t); multiplying by its reciprocal differs by at most
             // one rounding and saves a division per parameter.
             let denom = v.sqrt() * self.inv_bias_correction2_sqrt + self.eps;
@@ -320,18 +332,18 @@ impl AdamStep {
 }
 
 /// The operands of one Adam update.
-struct AdamUpdate<'a> {
-    constants: &'a AdamStep,
-    params: &'a mut [f64],
-    grads: &'a [f64],
-    exp_avg: &'a mut [f64],
-    exp_avg_sq: &'a mut [f64],
+struct AdamUpdate<'a, T> {
+    constants: &'a AdamStep<T>,
+    params: &'a mut [T],
+    grads: &'a [T],
+    exp_avg: &'a mut [T],
+    exp_avg_sq: &'a mut [T],
 }
 
 /// [`AdamStep::apply`] as a [`Kernel`], compiled for the active instruction set.
-struct AdamKernel<'a, const L2: bool, const LOW_WEIGHT: bool>(AdamUpdate<'a>);
+struct AdamKernel<'a, T, const L2: bool, const LOW_WEIGHT: bool>(AdamUpdate<'a, T>);
 
-impl<const L2: bool, const LOW_WEIGHT: bool> Kernel for AdamKernel<'_, L2, LOW_WEIGHT> {
+impl<T: Real, const L2: bool, const LOW_WEIGHT: bool> Kernel for AdamKernel<'_, T, L2, LOW_WEIGHT> {
     type Output = ();
     #[inline(always)]
     fn run(self) {
@@ -342,16 +354,16 @@ impl<const L2: bool, const LOW_WEIGHT: bool> Kernel for AdamKernel<'_, L2, LOW_W
 
 /// Adam (or AdamW), as `torch.optim.Adam` / `torch.optim.AdamW`.
 #[derive(Clone, Debug)]
-pub struct Adam {
+pub struct Adam<T: Real = f64> {
     config: AdamConfig,
-    exp_avg: Vec<f64>,
-    exp_avg_sq: Vec<f64>,
+    exp_avg: Vec<T>,
+    exp_avg_sq: Vec<T>,
     steps: u64,
     /// Bounds on `|exp_avg|` and `exp_avg_sq` (see the module docs).
     moment_bounds: (f64, f64),
 }
 
-impl Adam {
+impl<T: Real> Adam<T> {
     /// An optimizer with `config`, checked here once (the settings cannot change afterwards).
     /// The moments are allocated at the first step, or up front with [`Adam::with_capacity`].
     pub fn new(config: AdamConfig) -> Result<Self> {
@@ -378,11 +390,11 @@ impl Adam {
         self.steps
     }
     /// The first and second moment estimates (empty before the first step).
-    pub fn moments(&self) -> (&[f64], &[f64]) {
+    pub fn moments(&self) -> (&[T], &[T]) {
         (&self.exp_avg, &self.exp_avg_sq)
     }
     /// Restores a state saved from [`Adam::moments`] and [`Adam::steps`].
-    pub fn set_state(&mut self, exp_avg: &[f64], exp_avg_sq: &[f64], steps: u64) -> Result<()> {
+    pub fn set_state(&mut self, exp_avg: &[T], exp_avg_sq: &[T], steps: u64) -> Result<()> {
         if exp_avg.len() != exp_avg_sq.len() {
             return Err(NnError::ShapeMismatch {
                 what: "exp_avg_sq",
@@ -402,14 +414,14 @@ impl Adam {
     }
 }
 
-impl Optimizer for Adam {
-    fn step(&mut self, params: &mut [f64], grads: &[f64]) -> Result<()> {
+impl<T: Real> Optimizer<T> for Adam<T> {
+    fn step(&mut self, params: &mut [T], grads: &[T]) -> Result<()> {
         check_step(params, grads, (self.steps > 0).then_some(self.exp_avg.len()))?;
         if self.steps == 0 {
             self.exp_avg.clear();
-            self.exp_avg.resize(params.len(), 0.0);
+            self.exp_avg.resize(params.len(), T::ZERO);
             self.exp_avg_sq.clear();
-            self.exp_avg_sq.resize(params.len(), 0.0);
+            self.exp_avg_sq.resize(params.len(), T::ZERO);
             self.moment_bounds = (0.0, 0.0);
         }
         let AdamConfig { lr, beta1, eps, weight_decay, .. } = self.config;
@@ -420,7 +432,7 @@ impl Optimizer for Adam {
         let v = self.moment_bounds.1.max(g * g);
         // |step| <= (lr / (1 - beta1^t)) |m| / eps; AdamW also scales p by |1 - lr wd|.
         let bound = p_max * (1.0 + lr * weight_decay) + lr / (1.0 - beta1.powf(t)) * m / eps;
-        if (self.moment_bounds.0 + g).max(v).max(bound) < SAFE {
+        if (self.moment_bounds.0 + g).max(v).max(bound) < safe_bound::<T>() {
             self.moment_bounds = (m, v);
             self.apply(params, grads);
             return Ok(());
@@ -455,24 +467,25 @@ impl Optimizer for Adam {
     }
 }
 
-impl Adam {
+impl<T: Real> Adam<T> {
     /// torch's update, in place (inputs checked, moments sized by the caller).
-    fn apply(&mut self, params: &mut [f64], grads: &[f64]) {
+    fn apply(&mut self, params: &mut [T], grads: &[T]) {
         self.steps += 1;
         let AdamConfig { lr, beta1, beta2, eps, weight_decay, decoupled_weight_decay } = self.config;
         let t = self.steps as f64;
         let step_size = lr / (1.0 - beta1.powf(t));
         let bias_correction2_sqrt = (1.0 - beta2.powf(t)).sqrt();
         let constants = AdamStep {
-            lerp_weight: 1.0 - beta1,
-            beta2,
-            step_size,
-            inv_bias_correction2_sqrt: 1.0 / bias_correction2_sqrt,
-            eps,
-            weight_decay,
+            lerp_weight: T::from_f64(1.0 - beta1),
+            beta2: T::from_f64(beta2),
+            one_minus_beta2: T::from_f64(1.0 - beta2),
+            step_size: T::from_f64(step_size),
+            inv_bias_correction2_sqrt: T::from_f64(1.0 / bias_correction2_sqrt),
+            eps: T::from_f64(eps),
+            weight_decay: T::from_f64(weight_decay),
         };
         if weight_decay != 0.0 && decoupled_weight_decay {
-            let decay = 1.0 - lr * weight_decay;
+            let decay = T::from_f64(1.0 - lr * weight_decay);
             for p in params.iter_mut() {
                 *p *= decay;
             }
@@ -481,11 +494,11 @@ impl Adam {
         let update = AdamUpdate { constants: &constants, params, grads, exp_avg, exp_avg_sq };
         // Elementwise, so every instruction set gives the same bits (module docs of `simd`).
         let path = active_path();
-        match (weight_decay != 0.0 && !decoupled_weight_decay, constants.lerp_weight < 0.5) {
-            (false, true) => run_on(path, AdamKernel::<false, true>(update)),
-            (false, false) => run_on(path, AdamKernel::<false, false>(update)),
-            (true, true) => run_on(path, AdamKernel::<true, true>(update)),
-            (true, false) => run_on(path, AdamKernel::<true, false>(update)),
+        match (weight_decay != 0.0 && !decoupled_weight_decay, 1.0 - beta1 < 0.5) {
+            (false, true) => run_on(path, AdamKernel::<T, false, true>(update)),
+            (false, false) => run_on(path, AdamKernel::<T, false, false>(update)),
+            (true, true) => run_on(path, AdamKernel::<T, true, true>(update)),
+            (true, false) => run_on(path, AdamKernel::<T, true, false>(update)),
         }
     }
 }
@@ -528,8 +541,8 @@ mod tests {
         let sgd = SgdConfig::default();
         assert!(SgdConfig { nesterov: true, ..sgd }.validate().is_err());
         assert!(SgdConfig { momentum: 0.9, nesterov: true, ..sgd }.validate().is_ok());
-        assert!(Adam::new(AdamConfig { lr: f64::NAN, ..AdamConfig::default() }).is_err());
-        assert!(Sgd::new(SgdConfig { momentum: -1.0, ..SgdConfig::default() }).is_err());
+        assert!(Adam::<f64>::new(AdamConfig { lr: f64::NAN, ..AdamConfig::default() }).is_err());
+        assert!(Sgd::<f64>::new(SgdConfig { momentum: -1.0, ..SgdConfig::default() }).is_err());
     }
 
     #[test]

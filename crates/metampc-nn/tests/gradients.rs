@@ -265,9 +265,9 @@ fn parameter_layout_is_torch_state_dict_order() {
 
 #[test]
 fn initialization_is_seeded_and_bounded_like_nn_linear() {
-    let a = Mlp::new(&[8, 64, 3], Activation::Relu, 7).unwrap();
-    let b = Mlp::new(&[8, 64, 3], Activation::Relu, 7).unwrap();
-    let c = Mlp::new(&[8, 64, 3], Activation::Relu, 8).unwrap();
+    let a = Mlp::<f64>::new(&[8, 64, 3], Activation::Relu, 7).unwrap();
+    let b = Mlp::<f64>::new(&[8, 64, 3], Activation::Relu, 7).unwrap();
+    let c = Mlp::<f64>::new(&[8, 64, 3], Activation::Relu, 8).unwrap();
     assert_eq!(a.params(), b.params());
     assert_ne!(a.params(), c.params());
     let arch = a.architecture();

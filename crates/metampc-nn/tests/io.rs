@@ -12,7 +12,7 @@ fn tmp(name: &str) -> std::path::PathBuf {
 
 #[test]
 fn round_trip_keeps_every_bit_and_the_metadata() {
-    let mlp = Mlp::new(&[5, 16, 16, 2], Activation::Silu, 3).unwrap();
+    let mlp = Mlp::<f64>::new(&[5, 16, 16, 2], Activation::Silu, 3).unwrap();
     let path = tmp("round.safetensors");
     let extra = HashMap::from([("task".to_string(), "cartpole".to_string())]);
     io::save_with_metadata(&mlp, &path, &extra).unwrap();
@@ -20,7 +20,7 @@ fn round_trip_keeps_every_bit_and_the_metadata() {
     assert_eq!(back.architecture(), mlp.architecture());
     assert!(back.params().iter().zip(mlp.params()).all(|(a, b)| a.to_bits() == b.to_bits()));
     assert_eq!(meta.get("task").map(String::as_str), Some("cartpole"));
-    let mut target = Mlp::new(&[5, 16, 16, 2], Activation::Silu, 99).unwrap();
+    let mut target = Mlp::<f64>::new(&[5, 16, 16, 2], Activation::Silu, 99).unwrap();
     io::load_into(&mut target, &path).unwrap();
     assert_eq!(target.params(), mlp.params());
 }
@@ -28,9 +28,9 @@ fn round_trip_keeps_every_bit_and_the_metadata() {
 #[test]
 fn loading_into_a_different_architecture_is_refused() {
     let path = tmp("arch.safetensors");
-    io::save(&Mlp::new(&[5, 16, 2], Activation::Relu, 0).unwrap(), &path).unwrap();
+    io::save(&Mlp::<f64>::new(&[5, 16, 2], Activation::Relu, 0).unwrap(), &path).unwrap();
     for (sizes, act) in [(&[5usize, 16, 3][..], Activation::Relu), (&[5, 16, 2][..], Activation::Tanh)] {
-        let mut other = Mlp::new(sizes, act, 1).unwrap();
+        let mut other = Mlp::<f64>::new(sizes, act, 1).unwrap();
         let before = other.params().to_vec();
         assert!(matches!(io::load_into(&mut other, &path), Err(NnError::ArchitectureMismatch { .. })));
         assert_eq!(other.params(), &before[..]);

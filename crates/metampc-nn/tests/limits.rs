@@ -18,9 +18,12 @@ fn limit(e: NnError) -> LimitExceeded {
 
 #[test]
 fn huge_layers_and_deep_networks_are_refused() {
-    assert_eq!(limit(Mlp::new(&[3, 1_000_000_000, 2], Activation::Relu, 0).unwrap_err()).limit, "MAX_LAYER_WIDTH");
-    assert_eq!(limit(Mlp::new(&[3, usize::MAX, 2], Activation::Relu, 0).unwrap_err()).limit, "MAX_LAYER_WIDTH");
-    assert_eq!(limit(Mlp::new(&[8, 60_000, 60_000, 3], Activation::Relu, 0).unwrap_err()).limit, "MAX_PARAMS");
+    assert_eq!(
+        limit(Mlp::<f64>::new(&[3, 1_000_000_000, 2], Activation::Relu, 0).unwrap_err()).limit,
+        "MAX_LAYER_WIDTH"
+    );
+    assert_eq!(limit(Mlp::<f64>::new(&[3, usize::MAX, 2], Activation::Relu, 0).unwrap_err()).limit, "MAX_LAYER_WIDTH");
+    assert_eq!(limit(Mlp::<f64>::new(&[8, 60_000, 60_000, 3], Activation::Relu, 0).unwrap_err()).limit, "MAX_PARAMS");
     assert_eq!(limit(Architecture::new(&[2; 100], Activation::Relu).unwrap_err()).limit, "MAX_LAYERS");
     let arch = Architecture::new(&[3, 64, 2], Activation::Relu).unwrap();
     assert_eq!(limit(arch.check_batch(1 << 40).unwrap_err()).limit, "MAX_ELEMENTS");
@@ -63,7 +66,7 @@ fn file_metadata_is_checked_before_allocation() {
 
 #[test]
 fn saves_replace_only_regular_files() {
-    let mlp = Mlp::new(&[3, 4, 2], Activation::Tanh, 1).unwrap();
+    let mlp = Mlp::<f64>::new(&[3, 4, 2], Activation::Tanh, 1).unwrap();
     let dir = metampc_testing::scratch_dir("nn-limits");
     std::fs::create_dir_all(dir.join("sub")).unwrap();
     let e = io::save(&mlp, dir.join("sub")).unwrap_err();
@@ -88,13 +91,13 @@ fn counts_and_threads_are_bounded() {
         f(&mut c);
         c
     };
-    let e = Maml::new(&arch, cfg(&|c| c.tasks_per_batch = 1_000_000_000)).unwrap_err();
+    let e = Maml::<f64>::new(&arch, cfg(&|c| c.tasks_per_batch = 1_000_000_000)).unwrap_err();
     assert_eq!(limit(e).limit, "MAX_COUNT");
-    let e = Maml::new(&arch, cfg(&|c| c.threads = 1 << 63)).unwrap_err();
+    let e = Maml::<f64>::new(&arch, cfg(&|c| c.threads = 1 << 63)).unwrap_err();
     assert_eq!(limit(e).limit, "MAX_THREADS");
-    let e = Maml::new(&arch, cfg(&|c| c.inner_steps = 1 << 40)).unwrap_err();
+    let e = Maml::<f64>::new(&arch, cfg(&|c| c.inner_steps = 1 << 40)).unwrap_err();
     assert_eq!(limit(e).limit, "MAX_ITERATIONS");
-    let e = Maml::new(
+    let e = Maml::<f64>::new(
         &arch,
         cfg(&|c| {
             c.tasks_per_batch = 100_000;
@@ -127,7 +130,7 @@ fn overflowing_optimizer_steps_are_refused() {
     assert_eq!(params, before);
     assert_eq!(adam.steps(), 0);
     // The same optimizer still takes ordinary steps, bit for bit as a fresh one.
-    let (mut a, mut b) = (vec![0.5, -0.25, 1.0], vec![0.5, -0.25, 1.0]);
+    let (mut a, mut b) = (vec![0.5f64, -0.25, 1.0], vec![0.5f64, -0.25, 1.0]);
     let mut fresh = Adam::new(AdamConfig::with_lr(1e10)).unwrap();
     adam.step(&mut a, &[0.1, 0.2, -0.3]).unwrap();
     fresh.step(&mut b, &[0.1, 0.2, -0.3]).unwrap();

@@ -1,21 +1,29 @@
 //! Every instruction set the kernels are compiled for gives the same bits: a full fine-tune
 //! update (forward, backward, Adam), a second-order MAML step (Hessian-vector products), and
-//! the input Jacobians, run with each path this CPU has forced in turn, against the baseline.
+//! the input Jacobians, in `f64` and in `f32`, run with each path this CPU has forced in turn,
+//! against the baseline.
 //! (One test in its own binary: forcing a path is process-wide.)
 
+use metampc_core::Real;
 use metampc_nn::simd::{self, force_path};
 use metampc_nn::{
     Activation, Adam, AdamConfig, FineTuner, Loss, Maml, MamlConfig, Mlp, Samples, SimdPath, SupportQuery,
 };
 
-fn rows(seed: u64, count: usize) -> Vec<f64> {
+fn rows<T: Real>(seed: u64, count: usize) -> Vec<T> {
     let mut rng = metampc_core::Rng::new(seed);
-    (0..count).map(|_| rng.normal()).collect()
+    (0..count).map(|_| T::from_f64(rng.normal())).collect()
 }
 
-/// The bits of everything the three workloads produce.
+/// The bits of everything the three workloads produce, in both dtypes.
 fn workloads() -> Vec<u64> {
-    let mlp = Mlp::new(&[8, 64, 64, 64, 3], Activation::Tanh, 3).unwrap();
+    let mut bits = workloads_in::<f64>();
+    bits.extend(workloads_in::<f32>());
+    bits
+}
+
+fn workloads_in<T: Real>() -> Vec<u64> {
+    let mlp = Mlp::<T>::new(&[8, 64, 64, 64, 3], Activation::Tanh, 3).unwrap();
     let (x, y) = (rows(1, 20 * 8), rows(2, 20 * 3));
     let mut out = Vec::new();
 
@@ -23,11 +31,11 @@ fn workloads() -> Vec<u64> {
     let mut adam = Adam::new(AdamConfig::with_lr(1e-3)).unwrap();
     let mut tuner = FineTuner::new(mlp.architecture(), 20, Loss::Mse);
     tuner.fit(&mut net, &mut adam, Samples::new(&x, &y), 20).unwrap();
-    out.extend(net.params().iter().map(|v| v.to_bits()));
+    out.extend(net.params().iter().map(|v| v.to_f64().to_bits()));
 
-    let sets_data: Vec<[Vec<f64>; 4]> =
+    let sets_data: Vec<[Vec<T>; 4]> =
         (0..4).map(|t| [rows(10 + t, 160), rows(20 + t, 60), rows(30 + t, 160), rows(40 + t, 60)]).collect();
-    let sets: Vec<SupportQuery<'_>> = sets_data
+    let sets: Vec<SupportQuery<'_, T>> = sets_data
         .iter()
         .map(|[sx, sy, qx, qy]| SupportQuery { support: Samples::new(sx, sy), query: Samples::new(qx, qy) })
         .collect();
@@ -35,12 +43,12 @@ fn workloads() -> Vec<u64> {
         Maml::new(mlp.architecture(), MamlConfig { threads: 1, tasks_per_batch: 4, ..MamlConfig::default() }).unwrap();
     let mut meta = mlp.clone();
     maml.meta_step_with_sets(&mut meta, &sets).unwrap();
-    out.extend(meta.params().iter().map(|v| v.to_bits()));
+    out.extend(meta.params().iter().map(|v| v.to_f64().to_bits()));
 
     let mut ws = mlp.workspace(20);
-    let mut jac = vec![0.0; 20 * 3 * 8];
+    let mut jac = vec![T::ZERO; 20 * 3 * 8];
     mlp.input_jacobians(&mut ws, &x, None, &mut jac).unwrap();
-    out.extend(jac.iter().map(|v| v.to_bits()));
+    out.extend(jac.iter().map(|v| v.to_f64().to_bits()));
     out
 }
 

@@ -93,7 +93,7 @@ fn the_random_split_is_not_consecutive() {
 fn bad_episode_lengths_are_refused() {
     let mlp = Mlp::new(&[3, 5, 2], Activation::Tanh, 4).unwrap();
     // Shorter than a support and a query together.
-    let short = Maml::new(mlp.architecture(), config(TaskSplit::Consecutive { episode_len: 2 * K - 1 }, 0));
+    let short = Maml::<f64>::new(mlp.architecture(), config(TaskSplit::Consecutive { episode_len: 2 * K - 1 }, 0));
     assert!(matches!(short, Err(NnError::InvalidSetting(_))), "{short:?}");
     // A pool that is not whole episodes.
     let mut rng = Rng::new(13);
