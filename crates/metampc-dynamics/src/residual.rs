@@ -7,30 +7,34 @@
 //!
 //! New weights are copied into the network's existing parameter vector ([`ResidualDynamics::set_weights`]):
 //! nothing is reallocated and nothing downstream (a solver holding this model) is rebuilt.
+//!
+//! The network computes in `T` (`f64` by default, or `f32`, torch's default dtype): states and
+//! inputs are rounded to `T` on the way in, and its outputs and Jacobians widened exactly to
+//! `f64` on the way out, so the MPC around it stays in `f64` whatever the network's dtype.
 
-use metampc_core::InvalidSetting;
+use metampc_core::{InvalidSetting, Real};
 use metampc_nn::{Mlp, Workspace};
 
 use crate::dynamics::{Dynamics, MechanicalSystem, batch_size};
 use crate::error::{DynamicsError, Result, check_len};
 
-/// A nominal model with an MLP residual on some rows of `f`.
+/// A nominal model with an MLP residual (computing in `T`) on some rows of `f`.
 #[derive(Clone, Debug)]
-pub struct ResidualDynamics<N> {
+pub struct ResidualDynamics<N, T: Real = f64> {
     nominal: N,
-    mlp: Mlp,
+    mlp: Mlp<T>,
     rows: Vec<usize>,
     enabled: bool,
-    ws: Workspace,
-    inputs: Vec<f64>,
-    outputs: Vec<f64>,
-    jacobians: Vec<f64>,
+    ws: Workspace<T>,
+    inputs: Vec<T>,
+    outputs: Vec<T>,
+    jacobians: Vec<T>,
 }
 
-impl<N: Dynamics> ResidualDynamics<N> {
+impl<N: Dynamics, T: Real> ResidualDynamics<N, T> {
     /// `nominal + S mlp` with the residual on `rows` of `f`. The network must take `n + m` inputs
     /// and have one output per row.
-    pub fn new(nominal: N, mlp: Mlp, rows: &[usize]) -> Result<Self> {
+    pub fn new(nominal: N, mlp: Mlp<T>, rows: &[usize]) -> Result<Self> {
         let (n, m) = (nominal.state_dim(), nominal.input_dim());
         let arch = mlp.architecture();
         if arch.input_dim() != n + m {
@@ -77,7 +81,7 @@ impl<N: Dynamics> ResidualDynamics<N> {
         &mut self.nominal
     }
     /// The residual network.
-    pub fn mlp(&self) -> &Mlp {
+    pub fn mlp(&self) -> &Mlp<T> {
         &self.mlp
     }
     /// Rows of `f` that receive the network's outputs.
@@ -86,7 +90,7 @@ impl<N: Dynamics> ResidualDynamics<N> {
     }
     /// Copies new weights into the network (length and finiteness checked; on error the old
     /// weights stay).
-    pub fn set_weights(&mut self, params: &[f64]) -> Result<()> {
+    pub fn set_weights(&mut self, params: &[T]) -> Result<()> {
         Ok(self.mlp.set_params(params)?)
     }
     /// Switches the residual off (the model is then the nominal one) or back on.
@@ -103,8 +107,9 @@ impl<N: Dynamics> ResidualDynamics<N> {
         let width = n + m;
         for b in 0..batch {
             let row = &mut self.inputs[b * width..(b + 1) * width];
-            row[..n].copy_from_slice(&xs[b * n..(b + 1) * n]);
-            row[n..].copy_from_slice(&us[b * m..(b + 1) * m]);
+            for (r, &v) in row.iter_mut().zip(xs[b * n..(b + 1) * n].iter().chain(&us[b * m..(b + 1) * m])) {
+                *r = T::from_f64(v);
+            }
         }
     }
 
@@ -112,21 +117,21 @@ impl<N: Dynamics> ResidualDynamics<N> {
         let (n, r) = (self.nominal.state_dim(), self.rows.len());
         for b in 0..batch {
             for (i, &row) in self.rows.iter().enumerate() {
-                xdots[b * n + row] += self.outputs[b * r + i];
+                xdots[b * n + row] += self.outputs[b * r + i].to_f64();
             }
         }
     }
 }
 
-impl<N: MechanicalSystem> ResidualDynamics<N> {
+impl<N: MechanicalSystem, T: Real> ResidualDynamics<N, T> {
     /// `nominal + [0; mlp(x, u)]`: the residual on the velocity (acceleration) rows.
-    pub fn on_velocity_rows(nominal: N, mlp: Mlp) -> Result<Self> {
+    pub fn on_velocity_rows(nominal: N, mlp: Mlp<T>) -> Result<Self> {
         let rows = nominal.velocity_rows().to_vec();
         Self::new(nominal, mlp, &rows)
     }
 }
 
-impl<N: Dynamics> Dynamics for ResidualDynamics<N> {
+impl<N: Dynamics, T: Real> Dynamics for ResidualDynamics<N, T> {
     fn state_dim(&self) -> usize {
         self.nominal.state_dim()
     }
@@ -142,9 +147,9 @@ impl<N: Dynamics> Dynamics for ResidualDynamics<N> {
             self.ws = self.mlp.workspace(batch);
         }
         if self.inputs.len() < batch * (n + m) {
-            self.inputs.resize(batch * (n + m), 0.0);
-            self.outputs.resize(batch * r, 0.0);
-            self.jacobians.resize(batch * r * (n + m), 0.0);
+            self.inputs.resize(batch * (n + m), T::ZERO);
+            self.outputs.resize(batch * r, T::ZERO);
+            self.jacobians.resize(batch * r * (n + m), T::ZERO);
         }
         self.nominal.reserve_batch(batch);
     }
@@ -209,11 +214,11 @@ impl<N: Dynamics> Dynamics for ResidualDynamics<N> {
                 let jac = &self.jacobians[(b * r + i) * width..(b * r + i + 1) * width];
                 let dx = &mut dfdxs[b * n * n + row * n..b * n * n + (row + 1) * n];
                 for (d, j) in dx.iter_mut().zip(&jac[..n]) {
-                    *d += j;
+                    *d += j.to_f64();
                 }
                 let du = &mut dfdus[b * n * m + row * m..b * n * m + (row + 1) * m];
                 for (d, j) in du.iter_mut().zip(&jac[n..]) {
-                    *d += j;
+                    *d += j.to_f64();
                 }
             }
         }

@@ -286,7 +286,7 @@ fn a_missing_or_failing_compiler_and_an_interruption_are_typed_errors() {
 fn the_compiled_model_is_a_nominal_model_for_the_residual_and_for_rk4() {
     let lib = build(&pendulum_source(), "residual");
     let model = open(&lib.path, CompiledModelSpec::new(2, 1, "pend").with_jacobian("pend_jac3")).unwrap();
-    let mlp = metampc_nn::Mlp::new(&[3, 8, 1], metampc_nn::Activation::Tanh, 4).unwrap();
+    let mlp = metampc_nn::Mlp::<f64>::new(&[3, 8, 1], metampc_nn::Activation::Tanh, 4).unwrap();
     let mut residual = ResidualDynamics::on_velocity_rows(model, mlp.clone()).unwrap();
     // The same residual on a pendulum implemented in Rust by a callable-free twin: the compiled
     // model's value and Jacobians, checked above, plus the network's; compared through RK4.

@@ -167,9 +167,9 @@ fn bad_parameters_and_shapes_are_errors() {
     assert!(VanDerPol::new(VanDerPolParams { mu: f64::INFINITY, with_input: false }).is_err());
     let mut cart = CartPole::new(CartPoleParams::default()).unwrap();
     assert!(matches!(cart.eval(&[0.0; 3], &[0.0], &mut [0.0; 4]), Err(DynamicsError::ShapeMismatch(_))));
-    let wrong_width = Mlp::new(&[4, 8, 2], Activation::Relu, 0).unwrap();
+    let wrong_width = Mlp::<f64>::new(&[4, 8, 2], Activation::Relu, 0).unwrap();
     assert!(ResidualDynamics::on_velocity_rows(cart.clone(), wrong_width).is_err());
-    let ok = Mlp::new(&[5, 8, 2], Activation::Relu, 0).unwrap();
+    let ok = Mlp::<f64>::new(&[5, 8, 2], Activation::Relu, 0).unwrap();
     assert!(ResidualDynamics::new(cart.clone(), ok.clone(), &[1, 1]).is_err());
     assert!(ResidualDynamics::new(cart, ok, &[1, 4]).is_err());
 }
