@@ -1,7 +1,8 @@
 //! RTI benchmarks: one `prepare()` + `feedback()` per iteration, N = 20, dt = 0.05, along a
 //! recorded closed-loop trajectory (the state changes every call, the warm start is the real one).
 //! Ids: `mpc/quadrotor_nominal_step`, `mpc/quadrotor_mlp_step` (residual [8, 64, 64, 64, 3]),
-//! `mpc/cartpole_mlp_step` ([5, 64, 64, 64, 2]), and
+//! `mpc/cartpole_mlp_step` ([5, 64, 64, 64, 2]), `mpc/quadrotor_mlp_step_f32` and
+//! `mpc/cartpole_mlp_step_f32` (the same residuals as float32 networks, the MPC still f64), and
 //! `mpc/cartpole_nominal_step` and `mpc/cartpole_casadi_step` (the same nominal cart-pole, built in
 //! and as CasADi's generated C compiled by `CompiledModel`, `tests/data/cartpole_casadi.c` of
 //! metampc-dynamics; needs `cc` or `$CC`),
@@ -21,6 +22,7 @@ use metampc::dynamics::{
 };
 use metampc::experiments::ocps;
 use metampc::mpc::{Ocp, QpForm, QpSettings, RtiSettings, RtiSolver, Timings};
+use metampc::nn::Dtype;
 use metampc::nn::simd::count_gemm_flops;
 use metampc::prelude::*;
 
@@ -71,7 +73,19 @@ fn median(v: &mut [f64]) -> f64 {
     v[v.len() / 2]
 }
 
-fn bench_solver<D: Dynamics>(c: &mut Criterion, id: &str, mut solver: RtiSolver<D>, states: &[Vec<f64>]) {
+fn bench_solver<D: Dynamics>(c: &mut Criterion, id: &str, solver: RtiSolver<D>, states: &[Vec<f64>]) {
+    bench_solver_in(c, id, solver, states, Dtype::Float64);
+}
+
+/// [`bench_solver`] for a model whose network computes in `network` (the peak it is held
+/// against: f32 has twice the lanes).
+fn bench_solver_in<D: Dynamics>(
+    c: &mut Criterion,
+    id: &str,
+    mut solver: RtiSolver<D>,
+    states: &[Vec<f64>],
+    network: Dtype,
+) {
     let m = solver.ocp().input_dim();
     let mut u = vec![0.0; m];
     // The network's products in one step (all in the linearization; none for a nominal model).
@@ -111,10 +125,14 @@ fn bench_solver<D: Dynamics>(c: &mut Criterion, id: &str, mut solver: RtiSolver<
     );
     if flops > 0 {
         let path = metampc::nn::simd::active_path();
-        let peak = metampc::nn::simd::peak_fma_gflops(path, 0.5).unwrap();
+        let peak = match network {
+            Dtype::Float64 => metampc::nn::simd::peak_fma_gflops_in::<f64>(path, 0.5),
+            Dtype::Float32 => metampc::nn::simd::peak_fma_gflops_in::<f32>(path, 0.5),
+        }
+        .unwrap();
         let gflops = flops as f64 / (median(&mut lin) * 1e3);
         println!(
-            "{id}: linearization [{path}]: {:.2} MFLOP of network products, {gflops:.1} GFLOP/s over the whole linearization = {:.0} % of the {peak:.1} GFLOP/s peak",
+            "{id}: linearization [{path}, {network}]: {:.2} MFLOP of network products, {gflops:.1} GFLOP/s over the whole linearization = {:.0} % of the {peak:.1} GFLOP/s peak",
             flops as f64 * 1e-6,
             100.0 * gflops / peak
         );
@@ -196,6 +214,18 @@ fn benches(c: &mut Criterion) {
     };
     let states = record(&mut with_mlp(), &mut Quadrotor::new(qp).unwrap(), &x0, 500);
     bench_solver(c, "mpc/quadrotor_mlp_step", with_mlp(), &states);
+    // The same weights rounded to float32, on the same recorded states.
+    let mlp32 = single_precision(&mlp);
+    let with_mlp32 = || {
+        let model =
+            ResidualDynamics::on_velocity_rows(Quadrotor::new(QuadrotorParams::nominal()).unwrap(), mlp32.clone())
+                .unwrap();
+        let mut s = RtiSolver::new(quadrotor_ocp(), model, RtiSettings::default()).unwrap();
+        s.set_constant_reference(&target, &[hover_nominal; 2]).unwrap();
+        s.initialize(&x0, &[hover_nominal; 2]).unwrap();
+        s
+    };
+    bench_solver_in(c, "mpc/quadrotor_mlp_step_f32", with_mlp32(), &states, Dtype::Float32);
 
     let cart_mlp = small_residual(&[5, 64, 64, 64, 2], 8);
     let cx0 = [1.2, 0.05, 0.15, -0.05];
@@ -212,6 +242,23 @@ fn benches(c: &mut Criterion) {
     // parameters here, as after adaptation.
     let states = record(&mut cart(), &mut CartPole::new(CartPoleParams::nominal()).unwrap(), &cx0, 500);
     bench_solver(c, "mpc/cartpole_mlp_step", cart(), &states);
+    let cart_mlp32 = single_precision(&cart_mlp);
+    let cart32 = || {
+        let model =
+            ResidualDynamics::on_velocity_rows(CartPole::new(CartPoleParams::nominal()).unwrap(), cart_mlp32.clone())
+                .unwrap();
+        let mut s = RtiSolver::new(cartpole_ocp(), model, RtiSettings::default()).unwrap();
+        s.set_constant_reference(&[0.0; 4], &[0.0]).unwrap();
+        s.initialize(&cx0, &[0.0]).unwrap();
+        s
+    };
+    bench_solver_in(c, "mpc/cartpole_mlp_step_f32", cart32(), &states, Dtype::Float32);
+}
+
+/// `mlp` as a float32 network (each weight rounded to nearest).
+fn single_precision(mlp: &Mlp) -> Mlp<f32> {
+    let params = mlp.params().iter().map(|&p| p as f32).collect();
+    Mlp::from_params(mlp.architecture().clone(), params).unwrap()
 }
 
 /// The nominal cart-pole, built in and compiled from CasADi's C, on the same recorded states:

@@ -91,7 +91,7 @@ fn rti_steps_on_the_compiled_cartpole_and_quadrotor_match_the_built_in_steps() {
 
 #[test]
 fn a_residual_network_on_the_compiled_nominal_model_steps_like_on_the_built_in_one() {
-    let mlp = Mlp::new(&[5, 16, 16, 2], Activation::Tanh, 3).unwrap();
+    let mlp = Mlp::<f64>::new(&[5, 16, 16, 2], Activation::Tanh, 3).unwrap();
     let cx0 = [1.2, 0.05, 0.15, -0.05];
     let cart = |model| {
         let mut s = RtiSolver::new(ocps::paper_cartpole().unwrap(), model, RtiSettings::default()).unwrap();

@@ -14,7 +14,7 @@ fn tmp(name: &str) -> std::path::PathBuf {
 
 #[test]
 fn the_neural_core_errors_have_their_kinds() {
-    let arch = Mlp::new(&[3], Activation::Tanh, 0).unwrap_err();
+    let arch = Mlp::<f64>::new(&[3], Activation::Tanh, 0).unwrap_err();
     assert_eq!(arch.kind(), ErrorKind::Configuration, "{arch}");
 
     let mlp = Mlp::new(&[2, 4, 1], Activation::Tanh, 0).unwrap();

@@ -47,7 +47,7 @@ fn rti_steps_with_an_mlp_inside_do_not_allocate() {
     let params = QuadrotorParams::nominal();
     let hover = params.hover_thrust();
     for form in [QpForm::Condensed, QpForm::Sparse, QpForm::Riccati] {
-        let mut mlp = Mlp::new(&[8, 64, 64, 64, 3], Activation::Relu, 1).unwrap();
+        let mut mlp = Mlp::<f64>::new(&[8, 64, 64, 64, 3], Activation::Relu, 1).unwrap();
         let arch = mlp.architecture().clone();
         for p in &mut mlp.params_mut()[arch.weight_range(arch.num_layers() - 1).start..] {
             *p *= 0.01;
