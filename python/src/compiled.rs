@@ -93,5 +93,6 @@ fn _c_compiler(py: Python<'_>, compiler: Option<String>) -> PyResult<(String, St
 pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     // Private: set as an attribute, so that it stays out of the module's `__all__`.
     m.setattr("_c_compiler", wrap_pyfunction!(_c_compiler, m)?)?;
+    crate::stub::add_types(m, &[("_c_compiler", "(compiler: str | None) -> tuple[str, str]")])?;
     Ok(())
 }

@@ -3,6 +3,8 @@
 //! exception of the tree rooted at `metampc.MetampcError`.
 
 #[macro_use]
+mod stub;
+#[macro_use]
 mod mirror;
 #[macro_use]
 mod value;

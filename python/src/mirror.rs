@@ -51,6 +51,8 @@ macro_rules! mirror_enum {
             }
         }
 
+        stub_class!($py, $name);
+
         impl $py {
             /// The member's name, as Python spells it (for reprs).
             #[allow(dead_code)]

@@ -52,6 +52,21 @@ fn time(t: f64) -> PyResult<f64> {
 
 #[pymethods]
 impl PyRecorder {
+    /// The stub's types of the members (see `crate::stub`).
+    #[classattr]
+    fn _stub_types() -> Vec<(&'static str, &'static str)> {
+        vec![
+            ("__new__", "(path: str | os.PathLike[str], metadata: Mapping[str, str] | None) -> Recorder"),
+            ("state", "(t: float, x: _ArrayLike) -> None"),
+            ("control", "(t: float, u: _ArrayLike, saturated: bool) -> None"),
+            ("reference", "(t: float, reference: _ArrayLike) -> None"),
+            ("prediction", "(t: float, states: _ArrayLike, inputs: _ArrayLike) -> None"),
+            ("close", "() -> None"),
+            ("path", "str"),
+            ("__enter__", "() -> Recorder"),
+            ("__exit__", "(_kind: object, _value: object, _traceback: object) -> bool"),
+        ]
+    }
     #[new]
     #[pyo3(signature = (path, metadata = None))]
     fn new(path: PathBuf, metadata: Option<BTreeMap<String, String>>) -> PyResult<Self> {

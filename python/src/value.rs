@@ -87,6 +87,8 @@ macro_rules! py_settings {
             }
         }
 
+        stub_class!($py, $name);
+
         impl $py {
             /// The fields, in the constructor's order.
             #[allow(dead_code)]
@@ -130,6 +132,12 @@ macro_rules! py_settings {
                 changes: Option<&Bound<'py, pyo3::types::PyDict>>,
             ) -> PyResult<Bound<'py, PyAny>> {
                 crate::convert::replaced(slf.as_any(), Self::FIELDS, changes)
+            }
+            /// The stub's types of the constructor, the fields and `replace` (see `crate::stub`).
+            #[classattr]
+            fn _stub_fields() -> crate::stub::Types {
+                use crate::stub::StubType;
+                crate::stub::fields($name, true, &[$( (stringify!($field), <$fty>::input(), <$fty>::output()) ),+])
             }
             fn __hash__(&self) -> u64 {
                 crate::value::hash(&self.inner)
@@ -190,6 +198,8 @@ macro_rules! py_report {
 
         py_report!(@from [$($rust)?] $py { $($field),+ });
 
+        stub_class!($py, $name);
+
         #[pymethods]
         impl $py {
             /// Rebuilds a pickled or copied report from its fields, in their order (see
@@ -198,6 +208,12 @@ macro_rules! py_report {
             #[allow(clippy::too_many_arguments)]
             fn _restore($( #[pyo3(from_py_with = crate::convert::arg::<$fty>)] $field: $fty, )+) -> Self {
                 Self { $($field),+ }
+            }
+            /// The stub's types of the fields (see `crate::stub`).
+            #[classattr]
+            fn _stub_fields() -> crate::stub::Types {
+                use crate::stub::StubType;
+                crate::stub::fields($name, false, &[$( (stringify!($field), <$fty>::input(), <$fty>::output()) ),+])
             }
             fn __hash__(&self) -> u64 {
                 crate::value::hash(self)

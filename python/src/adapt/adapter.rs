@@ -51,6 +51,26 @@ impl PyAdapter {
 
 #[pymethods]
 impl PyAdapter {
+    /// The stub's types of the members (see `crate::stub`).
+    #[classattr]
+    fn _stub_types() -> Vec<(&'static str, &'static str)> {
+        vec![
+            (
+                "__new__",
+                "(nominal: Dynamics, mlp: Mlp, dt: float, config: AdapterConfig | None, rows: Sequence[int] | None) -> Adapter",
+            ),
+            ("observe", "(x: _ArrayLike, u: _ArrayLike) -> AdaptationEvent"),
+            ("update_now", "() -> AdaptationEvent"),
+            ("poll", "() -> tuple[UpdateReport | None, _F64Array | None]"),
+            ("start_episode", "() -> None"),
+            ("wait_idle", "() -> None"),
+            ("stats", "AdapterStats"),
+            ("buffered_samples", "int"),
+            ("newest_samples", "(k: int) -> tuple[_F64Array, _F64Array]"),
+            ("time", "float"),
+            ("config", "AdapterConfig"),
+        ]
+    }
     #[new]
     #[pyo3(signature = (nominal, mlp, dt, config = None, rows = None))]
     fn new(

@@ -79,6 +79,28 @@ impl PyAdaptiveController {
 
 #[pymethods]
 impl PyAdaptiveController {
+    /// The stub's types of the members (see `crate::stub`).
+    #[classattr]
+    fn _stub_types() -> Vec<(&'static str, &'static str)> {
+        vec![
+            (
+                "__new__",
+                "(variant: Variant, ocp: Ocp, nominal: Dynamics, mlp: Mlp, adapter: AdapterConfig | None, settings: RtiSettings | None, control_period: float, nominal_fallback: bool) -> AdaptiveController",
+            ),
+            ("start_episode", "(x0: _ArrayLike, u_guess: _ArrayLike) -> None"),
+            ("step", "(x: _ArrayLike, out: _F64Array | None) -> _F64Array"),
+            ("last_report", "ControlReport | None"),
+            ("variant", "Variant"),
+            ("set_reference", "(x_ref: _ArrayLike, u_ref: _ArrayLike | None) -> None"),
+            ("predicted_states", "_F64Array"),
+            ("predicted_inputs", "_F64Array"),
+            ("weights", "_F64Array"),
+            ("mlp", "Mlp"),
+            ("adapter_stats", "AdapterStats | None"),
+            ("wait_idle", "() -> None"),
+            ("stop_adaptation", "() -> None"),
+        ]
+    }
     #[new]
     #[pyo3(signature = (variant, ocp, nominal, mlp, adapter = None, settings = None, control_period = 0.02,
         nominal_fallback = true))]

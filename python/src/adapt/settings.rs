@@ -50,6 +50,8 @@ pub struct PyUpdateSchedule {
     inner: UpdateSchedule,
 }
 
+stub_class!(PyUpdateSchedule, "UpdateSchedule");
+
 impl From<UpdateSchedule> for PyUpdateSchedule {
     fn from(inner: UpdateSchedule) -> Self {
         Self { inner }
@@ -70,6 +72,15 @@ impl crate::convert::FromPy for PyUpdateSchedule {
 
 #[pymethods]
 impl PyUpdateSchedule {
+    /// The stub's types of the members (see `crate::stub`).
+    #[classattr]
+    fn _stub_types() -> Vec<(&'static str, &'static str)> {
+        vec![
+            ("period", "(seconds: float) -> UpdateSchedule"),
+            ("every_step", "() -> UpdateSchedule"),
+            ("manual", "() -> UpdateSchedule"),
+        ]
+    }
     /// An update every `seconds` of controller time (observed steps times the control period),
     /// the first once that much time has passed.
     ///

@@ -45,6 +45,27 @@ pub struct PyDataset {
 
 #[pymethods]
 impl PyDataset {
+    /// The stub's types of the members (see `crate::stub`).
+    #[classattr]
+    fn _stub_types() -> Vec<(&'static str, &'static str)> {
+        vec![
+            (
+                "__new__",
+                "(system: str, tasks: Iterable[tuple[_ArrayLike, _ArrayLike]], descriptions: Sequence[str] | None) -> Dataset",
+            ),
+            ("load", "(path: str | os.PathLike[str]) -> Dataset"),
+            ("save", "(path: str | os.PathLike[str]) -> None"),
+            ("system", "str"),
+            ("input_dim", "int"),
+            ("target_dim", "int"),
+            ("__len__", "() -> int"),
+            ("total_samples", "int"),
+            ("task", "(i: int) -> tuple[_F64Array, _F64Array]"),
+            ("description", "(i: int) -> str"),
+            ("config", "str"),
+            ("fingerprint", "int"),
+        ]
+    }
     #[new]
     #[pyo3(signature = (system, tasks, descriptions = None))]
     fn new(system: String, tasks: &Bound<'_, PyAny>, descriptions: Option<Vec<String>>) -> PyResult<Self> {

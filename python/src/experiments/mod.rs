@@ -64,24 +64,27 @@ fn path_or(dir: Option<PathBuf>) -> PathBuf {
 pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<PyQuadrotorTask>()?;
     m.add_class::<PyDataset>()?;
-    m.add_function(wrap_pyfunction!(paper_config, m)?)?;
-    m.add_function(wrap_pyfunction!(run_paper, m)?)?;
-    m.add_function(wrap_pyfunction!(meta_init, m)?)?;
-    m.add_function(wrap_pyfunction!(meta_inits, m)?)?;
-    m.add_function(wrap_pyfunction!(run_vanderpol, m)?)?;
-    m.add_function(wrap_pyfunction!(run_cartpole, m)?)?;
-    m.add_function(wrap_pyfunction!(run_quadrotor, m)?)?;
-    m.add_function(wrap_pyfunction!(replay_trials, m)?)?;
-    m.add_function(wrap_pyfunction!(circle_reference, m)?)?;
-    m.add_function(wrap_pyfunction!(collect_cartpole_dataset, m)?)?;
-    m.add_function(wrap_pyfunction!(collect_quadrotor_dataset, m)?)?;
-    m.add_function(wrap_pyfunction!(collect_van_der_pol_dataset, m)?)?;
-    m.add_function(wrap_pyfunction!(meta_train, m)?)?;
-    m.add_function(wrap_pyfunction!(read_recording, m)?)?;
-    m.add_function(wrap_pyfunction!(run_ablations, m)?)?;
-    m.add_function(wrap_pyfunction!(study_experiments, m)?)?;
-    m.add_function(wrap_pyfunction!(experiment_init, m)?)?;
-    m.add_function(wrap_pyfunction!(training_key, m)?)?;
-    m.add_function(wrap_pyfunction!(run_experiment, m)?)?;
+    add_functions!(
+        m,
+        paper_config: "(preset: str) -> dict[str, Any]",
+        run_paper: "(config: _Config | None, cache_dir: str | os.PathLike[str] | None, progress: _Progress, output: str | os.PathLike[str] | None, every_step: bool, record_dir: str | os.PathLike[str] | None, preset: str) -> dict[str, Any]",
+        meta_init: "(system: str, config: _Config | None, cache_dir: str | os.PathLike[str] | None, progress: _Progress) -> tuple[Mlp, dict[str, Any]]",
+        meta_inits: "(config: _Config | None, cache_dir: str | os.PathLike[str] | None, progress: _Progress) -> dict[str, Any]",
+        run_vanderpol: "(meta_init: Mlp, config: _Config | None) -> dict[str, Any]",
+        run_cartpole: "(meta_init: Mlp, config: _Config | None, progress: _Progress, plant: Callable[..., Any] | None, nominal: Mapping[str, float] | None, ocp: Ocp | None) -> dict[str, Any]",
+        run_quadrotor: "(task: QuadrotorTask, meta_init: Mlp, config: _Config | None, progress: _Progress, plant: Callable[..., Any] | None, nominal: Mapping[str, float] | None, ocp: Ocp | None) -> dict[str, Any]",
+        replay_trials: "(experiment: str, meta_init: Mlp, records: Sequence[Mapping[str, Any]], config: _Config | None, controller: str, preset: str) -> list[dict[str, Any]]",
+        circle_reference: "(t: float) -> _F64Array",
+        collect_cartpole_dataset: "(config: _Config | None, tasks: Sequence[Mapping[str, float]] | None) -> Dataset",
+        collect_quadrotor_dataset: "(config: _Config | None, tasks: Sequence[Mapping[str, float]] | None) -> Dataset",
+        collect_van_der_pol_dataset: "(config: _Config | None) -> Dataset",
+        meta_train: "(name: str, dataset: Dataset, config: _Config | None, cache_dir: str | os.PathLike[str] | None, progress: _Progress) -> tuple[Mlp, dict[str, Any]]",
+        run_ablations: "(config: _Config | None, cache_dir: str | os.PathLike[str] | None, factors: Sequence[str] | None, progress: _Progress) -> dict[str, Any]",
+        study_experiments: "() -> list[str]",
+        experiment_init: "(experiment: str, config: _Config | None) -> str",
+        training_key: "(system: str, config: _Config | None) -> str",
+        run_experiment: "(experiment: str, meta_init: Mlp, config: _Config | None, progress: _Progress) -> dict[str, Any]",
+        read_recording: "(path: str | os.PathLike[str]) -> dict[str, list[dict[str, Any]]]",
+    );
     Ok(())
 }

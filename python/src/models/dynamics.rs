@@ -44,6 +44,17 @@ macro_rules! model_methods {
         #[pymethods]
         impl $py {
             $($extra)*
+            /// The stub's types of the shared members (see `crate::stub`).
+            #[classattr]
+            fn _stub_model() -> Vec<(&'static str, &'static str)> {
+                vec![
+                    ("state_dim", "int"),
+                    ("input_dim", "int"),
+                    ("__call__", "(x: _ArrayLike, u: _ArrayLike | None = None) -> _F64Array"),
+                    ("jacobians", "(x: _ArrayLike, u: _ArrayLike | None) -> tuple[_F64Array, _F64Array, _F64Array]"),
+                    ("rk4_step", "(x: _ArrayLike, u: _ArrayLike, dt: float, substeps: int) -> tuple[_F64Array, _F64Array, _F64Array]"),
+                ]
+            }
             /// State dimension.
             #[getter]
             fn state_dim(slf: &Bound<'_, Self>) -> PyResult<usize> {
@@ -124,6 +135,22 @@ macro_rules! model_methods {
 
 model_methods! {
     PyDynamics, jacobians "", callable "model", {
+    /// The stub's types of the members (see `crate::stub`).
+    #[classattr]
+    fn _stub_types() -> Vec<(&'static str, &'static str)> {
+        vec![
+            ("van_der_pol", "(mu: float, with_input: bool) -> Dynamics"),
+            ("cartpole", "(params: CartPoleParams | None) -> Dynamics"),
+            ("cartpole_nominal", "() -> Dynamics"),
+            ("quadrotor", "(params: QuadrotorParams | None) -> Dynamics"),
+            ("quadrotor_nominal", "() -> Dynamics"),
+            ("from_callable", "(f: Callable[[_F64Array, _F64Array], _ArrayLike], state_dim: int, input_dim: int, jacobian: Callable[[_F64Array, _F64Array], tuple[_ArrayLike, _ArrayLike]] | None, velocity_rows: Sequence[int] | None) -> Dynamics"),
+            ("from_casadi", "(f: Any, jacobians: bool, cache_dir: str | os.PathLike[str] | None, velocity_rows: Sequence[int] | None, compiler: str | None) -> Dynamics"),
+            ("from_library", "(path: str | os.PathLike[str], state_dim: int, input_dim: int, function: str, jacobian: str | None, velocity_rows: Sequence[int] | None, int_width: str) -> Dynamics"),
+            ("from_c", "(source: str | bytes, state_dim: int, input_dim: int, function: str, jacobian: str | None, velocity_rows: Sequence[int] | None, int_width: str, cache_dir: str | os.PathLike[str], compiler: str | None, name: str) -> Dynamics"),
+            ("velocity_rows", "list[int]"),
+        ]
+    }
     /// The Van der Pol oscillator, state `[x1, x2]`: `x1' = x2`, `x2' = mu (1 - x1^2) x2 - x1`
     /// (`+ u` with an input).
     ///
@@ -454,6 +481,17 @@ pub struct PyResidualDynamics {
 
 model_methods! {
     PyResidualDynamics, jacobians ", the network's through its input Jacobian", callable "nominal model", {
+    /// The stub's types of the members (see `crate::stub`).
+    #[classattr]
+    fn _stub_types() -> Vec<(&'static str, &'static str)> {
+        vec![
+            ("__new__", "(nominal: Dynamics, mlp: Mlp, rows: Sequence[int] | None) -> ResidualDynamics"),
+            ("set_weights", "(params: _ArrayLike) -> None"),
+            ("mlp", "Mlp"),
+            ("rows", "list[int]"),
+            ("residual_enabled", "mut bool"),
+        ]
+    }
     #[new]
     #[pyo3(signature = (nominal, mlp, rows = None))]
     fn new(

@@ -39,6 +39,13 @@ py_settings! {
                 p.cart_mass, p.pole_mass, p.half_length, p.gravity
             )
         };
+        /// The stub's types of the members (see `crate::stub`).
+        #[classattr]
+        fn _stub_types() -> Vec<(&'static str, &'static str)> {
+            vec![
+                ("nominal", "() -> CartPoleParams"),
+            ]
+        }
         /// The paper's nominal cart-pole: every parameter of the true system times 0.66.
         #[staticmethod]
         fn nominal() -> Self {
@@ -89,6 +96,13 @@ py_settings! {
                 p.mass, p.inertia, p.arm_length, p.gravity, p.thrust_min, p.thrust_max
             )
         };
+        /// The stub's types of the members (see `crate::stub`).
+        #[classattr]
+        fn _stub_types() -> Vec<(&'static str, &'static str)> {
+            vec![
+                ("nominal", "() -> QuadrotorParams"),
+            ]
+        }
         /// The paper's nominal quadrotor: mass times 0.66, inertia times 0.8.
         #[staticmethod]
         fn nominal() -> Self {

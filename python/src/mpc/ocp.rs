@@ -81,6 +81,28 @@ pub struct PyOcp {
 
 #[pymethods]
 impl PyOcp {
+    /// The stub's types of the members (see `crate::stub`).
+    #[classattr]
+    fn _stub_types() -> Vec<(&'static str, &'static str)> {
+        vec![
+            (
+                "__new__",
+                "(state_dim: int, input_dim: int, state_weight: _ArrayLike, input_weight: _ArrayLike, horizon: int, dt: float, rk4_substeps: int, terminal_weight: _ArrayLike | None, input_lower: _ArrayLike | None, input_upper: _ArrayLike | None, state_lower: _ArrayLike | None, state_upper: _ArrayLike | None, soft_state_lower: _ArrayLike | None, soft_state_upper: _ArrayLike | None, slack_linear: float, slack_quadratic: float) -> Ocp",
+            ),
+            ("paper_cartpole", "() -> Ocp"),
+            ("paper_quadrotor", "() -> Ocp"),
+            ("state_dim", "int"),
+            ("input_dim", "int"),
+            ("horizon", "int"),
+            ("dt", "float"),
+            ("rk4_substeps", "int"),
+            ("state_weight", "_F64Array"),
+            ("input_weight", "_F64Array"),
+            ("terminal_weight", "_F64Array"),
+            ("input_lower", "_F64Array"),
+            ("input_upper", "_F64Array"),
+        ]
+    }
     #[new]
     #[pyo3(signature = (state_dim, input_dim, state_weight, input_weight, *, horizon = 20, dt = 0.05,
         rk4_substeps = 1, terminal_weight = None, input_lower = None, input_upper = None, state_lower = None,

@@ -198,6 +198,13 @@ py_report! {
         s.cost,
         s.timings.total_us
     );
+    /// The stub's types of the members (see `crate::stub`).
+    #[classattr]
+    fn _stub_types() -> Vec<(&'static str, &'static str)> {
+        vec![
+            ("solved", "bool"),
+        ]
+    }
     /// Whether the plan is a fresh QP solution.
     #[getter]
     fn solved(&self) -> bool {

@@ -59,6 +59,15 @@ py_settings! {
                 py_bool(q.equilibrate)
             )
         };
+        /// The stub's types of the members (see `crate::stub`).
+        #[classattr]
+        fn _stub_types() -> Vec<(&'static str, &'static str)> {
+            vec![
+                ("real_time", "() -> QpSettings"),
+                ("accurate", "() -> QpSettings"),
+                ("validate", "() -> None"),
+            ]
+        }
         /// The real-time defaults: tolerance 1e-5, no iterative refinement, no equilibration.
         #[staticmethod]
         fn real_time() -> Self {
@@ -141,6 +150,13 @@ py_settings! {
             s.inner.sqp_max_iterations,
             s.inner.step_budget
         );
+        /// The stub's types of the members (see `crate::stub`).
+        #[classattr]
+        fn _stub_types() -> Vec<(&'static str, &'static str)> {
+            vec![
+                ("validate", "() -> None"),
+            ]
+        }
         /// Checks every setting.
         ///
         /// Raises:

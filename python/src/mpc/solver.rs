@@ -163,6 +163,36 @@ pub(crate) fn set_references<D: metampc::dynamics::Dynamics>(
 
 #[pymethods]
 impl PyRtiSolver {
+    /// The stub's types of the members (see `crate::stub`).
+    #[classattr]
+    fn _stub_types() -> Vec<(&'static str, &'static str)> {
+        vec![
+            (
+                "__new__",
+                "(ocp: Ocp, dynamics: Dynamics | ResidualDynamics, settings: RtiSettings | None, constraint: Callable[[_F64Array, _F64Array], tuple[_ArrayLike, _ArrayLike, _ArrayLike]] | None, constraint_dim: int | None) -> RtiSolver",
+            ),
+            ("ocp", "Ocp"),
+            ("qp_form", "QpForm"),
+            ("has_residual", "bool"),
+            ("prepare", "() -> None"),
+            ("feedback", "(x0: _ArrayLike, out: _F64Array | None) -> _F64Array"),
+            ("step", "(x0: _ArrayLike, out: _F64Array | None) -> _F64Array"),
+            ("solve", "(x0: _ArrayLike) -> SqpReport"),
+            ("initialize", "(x0: _ArrayLike, u: _ArrayLike) -> None"),
+            ("set_initial_guess", "(states: _ArrayLike, inputs: _ArrayLike) -> None"),
+            ("set_reference", "(x_ref: _ArrayLike, u_ref: _ArrayLike | None) -> None"),
+            ("state_reference", "_F64Array"),
+            ("input_reference", "_F64Array"),
+            ("predicted_states", "_F64Array"),
+            ("predicted_inputs", "_F64Array"),
+            ("slacks", "_F64Array"),
+            ("last_report", "StepReport | None"),
+            ("input_bound_multipliers", "() -> tuple[_F64Array, _F64Array]"),
+            ("set_weights", "(params: _ArrayLike) -> None"),
+            ("set_residual_enabled", "(on: bool) -> None"),
+            ("model_derivative", "(x: _ArrayLike, u: _ArrayLike) -> _F64Array"),
+        ]
+    }
     #[new]
     #[pyo3(signature = (ocp, dynamics, settings = None, constraint = None, constraint_dim = None))]
     fn new(

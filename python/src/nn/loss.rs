@@ -37,6 +37,17 @@ impl crate::convert::FromPy for PyLoss {
 
 #[pymethods]
 impl PyLoss {
+    /// The stub's types of the members (see `crate::stub`).
+    #[classattr]
+    fn _stub_types() -> Vec<(&'static str, &'static str)> {
+        vec![
+            ("mse", "() -> Loss"),
+            ("l1", "() -> Loss"),
+            ("huber", "(delta: float) -> Loss"),
+            ("name", "str"),
+            ("__call__", "(predictions: _ArrayLike, targets: _ArrayLike) -> float"),
+        ]
+    }
     /// Mean squared error.
     #[staticmethod]
     fn mse() -> Self {
@@ -100,5 +111,15 @@ pub(crate) fn loss_arg(obj: &Bound<'_, PyAny>) -> PyResult<Loss> {
         Some("l1") | Some("mae") => Ok(Loss::L1),
         Some("huber") => Ok(Loss::Huber { delta: 1.0 }),
         _ => Err(config_error("loss: expected a Loss or one of 'mse', 'l1', 'huber'")),
+    }
+}
+
+/// Where a loss is expected, its name is accepted too.
+impl crate::stub::StubType for PyLoss {
+    fn output() -> String {
+        "Loss".into()
+    }
+    fn input() -> String {
+        "_LossLike".into()
     }
 }

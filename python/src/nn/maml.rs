@@ -139,6 +139,27 @@ fn views(sets: &[SetArrays]) -> Vec<SupportQuery<'_>> {
 
 #[pymethods]
 impl PyMaml {
+    /// The stub's types of the members (see `crate::stub`).
+    #[classattr]
+    fn _stub_types() -> Vec<(&'static str, &'static str)> {
+        vec![
+            (
+                "__new__",
+                "(mlp: Mlp, inner_lr: float, inner_steps: int, order: MamlOrder | str | None, loss: _LossLike | None, support_size: int, query_size: int, tasks_per_batch: int, outer_lr: float, seed: int, threads: int, consecutive_episode_len: int | None) -> Maml",
+            ),
+            ("meta_step", "(mlp: Mlp, tasks: Iterable[tuple[_ArrayLike, _ArrayLike]]) -> MetaStepReport"),
+            (
+                "meta_step_with_sets",
+                "(mlp: Mlp, sets: Iterable[tuple[_ArrayLike, _ArrayLike, _ArrayLike, _ArrayLike]]) -> MetaStepReport",
+            ),
+            (
+                "meta_gradient",
+                "(params: _ArrayLike, sets: Iterable[tuple[_ArrayLike, _ArrayLike, _ArrayLike, _ArrayLike]]) -> tuple[float, _F64Array]",
+            ),
+            ("iteration", "int"),
+            ("reset", "() -> None"),
+        ]
+    }
     #[new]
     #[pyo3(signature = (
         mlp, inner_lr = 1e-2, inner_steps = 1, order = None, loss = None, support_size = 20, query_size = 20,

@@ -50,6 +50,45 @@ pub(crate) fn activation_arg(obj: &Bound<'_, PyAny>) -> PyResult<Activation> {
 
 #[pymethods]
 impl PyMlp {
+    /// The stub's types of the members (see `crate::stub`).
+    #[classattr]
+    fn _stub_types() -> Vec<(&'static str, &'static str)> {
+        vec![
+            ("__new__", "(layer_sizes: Sequence[int], activation: _ActivationLike | None, seed: int) -> Mlp"),
+            (
+                "from_params",
+                "(layer_sizes: Sequence[int], params: _ArrayLike, activation: _ActivationLike | None) -> Mlp",
+            ),
+            ("layer_sizes", "list[int]"),
+            ("activation", "Activation"),
+            ("num_params", "int"),
+            ("input_dim", "int"),
+            ("output_dim", "int"),
+            ("params", "_F64Array"),
+            ("set_params", "(params: _ArrayLike) -> None"),
+            ("state_dict", "() -> dict[str, _F64Array]"),
+            ("forward", "(x: _ArrayLike) -> _F64Array"),
+            ("__call__", "(x: _ArrayLike) -> _F64Array"),
+            ("backward", "(grad_output: _ArrayLike) -> tuple[_F64Array, _F64Array]"),
+            ("loss", "(x: _ArrayLike, y: _ArrayLike, loss: _LossLike | None) -> float"),
+            ("loss_and_gradient", "(x: _ArrayLike, y: _ArrayLike, loss: _LossLike | None) -> tuple[float, _F64Array]"),
+            (
+                "hessian_vector_product",
+                "(x: _ArrayLike, y: _ArrayLike, direction: _ArrayLike, loss: _LossLike | None) -> tuple[float, _F64Array]",
+            ),
+            ("input_jacobian", "(x: _ArrayLike) -> tuple[_F64Array, _F64Array]"),
+            (
+                "fit",
+                "(optimizer: Adam | Sgd, x: _ArrayLike, y: _ArrayLike, steps: int, loss: _LossLike | None) -> FitReport",
+            ),
+            ("save", "(path: str | os.PathLike[str]) -> None"),
+            ("load", "(path: str | os.PathLike[str]) -> Mlp"),
+            ("load_weights", "(path: str | os.PathLike[str]) -> None"),
+            ("copy", "() -> Mlp"),
+            ("__copy__", "() -> Mlp"),
+            ("__deepcopy__", "(_memo: Any) -> Mlp"),
+        ]
+    }
     #[new]
     #[pyo3(signature = (layer_sizes, activation = None, seed = 0))]
     fn new(

@@ -102,6 +102,21 @@ pub struct PyAdam {
 
 #[pymethods]
 impl PyAdam {
+    /// The stub's types of the members (see `crate::stub`).
+    #[classattr]
+    fn _stub_types() -> Vec<(&'static str, &'static str)> {
+        vec![
+            (
+                "__new__",
+                "(lr: float, betas: tuple[float, float], eps: float, weight_decay: float, decoupled_weight_decay: bool) -> Adam",
+            ),
+            ("step", "(params: Mlp | _F64Array, grads: _ArrayLike) -> None"),
+            ("reset", "() -> None"),
+            ("steps", "int"),
+            ("lr", "mut float"),
+            ("moments", "() -> tuple[_F64Array, _F64Array]"),
+        ]
+    }
     #[new]
     #[pyo3(signature = (lr = 1e-3, betas = (0.9, 0.999), eps = 1e-8, weight_decay = 0.0, decoupled_weight_decay = false))]
     fn new(
@@ -190,6 +205,16 @@ pub struct PySgd {
 
 #[pymethods]
 impl PySgd {
+    /// The stub's types of the members (see `crate::stub`).
+    #[classattr]
+    fn _stub_types() -> Vec<(&'static str, &'static str)> {
+        vec![
+            ("__new__", "(lr: float, momentum: float, dampening: float, weight_decay: float, nesterov: bool) -> Sgd"),
+            ("step", "(params: Mlp | _F64Array, grads: _ArrayLike) -> None"),
+            ("reset", "() -> None"),
+            ("lr", "mut float"),
+        ]
+    }
     #[new]
     #[pyo3(signature = (lr = 1e-3, momentum = 0.0, dampening = 0.0, weight_decay = 0.0, nesterov = false))]
     fn new(

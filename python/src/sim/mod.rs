@@ -21,8 +21,11 @@ pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<PyPlant>()?;
     m.add_class::<PyInitialStateDistribution>()?;
     m.add_class::<PyTrial>()?;
-    m.add_function(wrap_pyfunction!(cartpole_tasks, m)?)?;
-    m.add_function(wrap_pyfunction!(quadrotor_tasks, m)?)?;
-    m.add_function(wrap_pyfunction!(van_der_pol_tasks, m)?)?;
+    add_functions!(
+        m,
+        cartpole_tasks: "(count: int | None, seed: int) -> list[dict[str, float]]",
+        quadrotor_tasks: "(count: int | None, seed: int) -> list[dict[str, float]]",
+        van_der_pol_tasks: "(count: int | None, seed: int) -> list[float]",
+    );
     Ok(())
 }

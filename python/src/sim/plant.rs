@@ -43,6 +43,43 @@ fn settings_or_default(settings: Option<PyPlantSettings>) -> PlantSettings {
 
 #[pymethods]
 impl PyPlant {
+    /// The stub's types of the members (see `crate::stub`).
+    #[classattr]
+    fn _stub_types() -> Vec<(&'static str, &'static str)> {
+        vec![
+            (
+                "rapier_cartpole",
+                "(params: CartPoleParams | None, force_limit: float | None, cart_friction: float | None, pole_damping: float | None, settings: PlantSettings | None) -> Plant",
+            ),
+            ("rapier_quadrotor", "(params: QuadrotorParams | None, settings: PlantSettings | None) -> Plant"),
+            (
+                "analytic_cartpole",
+                "(params: CartPoleParams | None, force_limit: float | None, settings: PlantSettings | None) -> Plant",
+            ),
+            ("analytic_quadrotor", "(params: QuadrotorParams | None, settings: PlantSettings | None) -> Plant"),
+            ("van_der_pol", "(mu: float, settings: PlantSettings | None) -> Plant"),
+            (
+                "from_simulator",
+                "(simulator: Any, state_dim: int, input_lower: Sequence[float], input_upper: Sequence[float], settings: PlantSettings | None) -> Plant",
+            ),
+            (
+                "from_dynamics",
+                "(dynamics: Dynamics, input_lower: Sequence[float] | None, input_upper: Sequence[float] | None, settings: PlantSettings | None) -> Plant",
+            ),
+            ("state_dim", "int"),
+            ("input_dim", "int"),
+            ("input_bounds", "tuple[_F64Array, _F64Array]"),
+            ("settings", "PlantSettings"),
+            ("reset", "(x0: _ArrayLike) -> None"),
+            ("step", "(u: _ArrayLike) -> StepOutcome"),
+            ("rollout", "(inputs: _ArrayLike) -> _F64Array"),
+            ("state", "_F64Array"),
+            ("measure", "() -> _F64Array"),
+            ("time", "float"),
+            ("status", "StepOutcome"),
+            ("reseed_noise", "(seed: int) -> None"),
+        ]
+    }
     /// The cart-pole simulated by rapier2d, a prismatic-revolute multibody; state
     /// `[p, p', th, th']`, input the force on the cart (N). The defaults are the paper's true system
     /// with a 10 N force limit and no friction.

@@ -49,6 +49,13 @@ py_settings! {
                 p.control_rate, p.substeps, p.noise_std, p.noise_seed
             )
         };
+        /// The stub's types of the members (see `crate::stub`).
+        #[classattr]
+        fn _stub_types() -> Vec<(&'static str, &'static str)> {
+            vec![
+                ("control_period", "float"),
+            ]
+        }
         /// Control period in seconds.
         #[getter]
         fn control_period(&self) -> f64 {
@@ -92,6 +99,13 @@ py_report! {
         s.status.name(),
         py_opt(s.component)
     );
+    /// The stub's types of the members (see `crate::stub`).
+    #[classattr]
+    fn _stub_types() -> Vec<(&'static str, &'static str)> {
+        vec![
+            ("running", "bool"),
+        ]
+    }
     /// Whether the episode goes on.
     #[getter]
     fn running(&self) -> bool {

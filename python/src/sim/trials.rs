@@ -28,6 +28,21 @@ pub struct PyInitialStateDistribution {
 
 #[pymethods]
 impl PyInitialStateDistribution {
+    /// The stub's types of the members (see `crate::stub`).
+    #[classattr]
+    fn _stub_types() -> Vec<(&'static str, &'static str)> {
+        vec![
+            ("__new__", "(lower: Sequence[float], upper: Sequence[float]) -> InitialStateDistribution"),
+            ("cartpole_stabilization", "() -> InitialStateDistribution"),
+            ("quadrotor_stabilization", "() -> InitialStateDistribution"),
+            ("quadrotor_tracking", "() -> InitialStateDistribution"),
+            ("van_der_pol_training", "() -> InitialStateDistribution"),
+            ("van_der_pol_test", "() -> InitialStateDistribution"),
+            ("lower", "_F64Array"),
+            ("upper", "_F64Array"),
+            ("sample", "(seed: int) -> _F64Array"),
+        ]
+    }
     #[new]
     fn new(
         #[pyo3(from_py_with = crate::convert::reals)] lower: Vec<f64>,
@@ -118,6 +133,18 @@ pub struct PyTrial {
 
 #[pymethods]
 impl PyTrial {
+    /// The stub's types of the members (see `crate::stub`).
+    #[classattr]
+    fn _stub_types() -> Vec<(&'static str, &'static str)> {
+        vec![
+            ("__new__", "(seed: int) -> Trial"),
+            ("seed", "int"),
+            ("initial_state", "(distribution: InitialStateDistribution) -> _F64Array"),
+            ("noise_seed", "int"),
+            ("network_seed", "int"),
+            ("task_seed", "int"),
+        ]
+    }
     #[new]
     fn new(#[pyo3(from_py_with = crate::convert::seed)] seed: u64) -> Self {
         Self { inner: Trial::new(seed) }
