@@ -1,4 +1,5 @@
-"""Type stubs of the Rust extension module ``metampc._metampc``."""
+"""Type stubs of the Rust extension module ``metampc._metampc``, written by
+``python tools/stubgen.py`` from the module and the types in its Rust bindings: do not edit."""
 
 import os
 from collections.abc import Callable, Iterable, Mapping, Sequence
@@ -8,103 +9,114 @@ import numpy as np
 import numpy.typing as npt
 
 __version__: str
+
 __all__ = [
+    "__version__",
+    "BadInputError",
+    "ConfigurationError",
+    "SolverError",
+    "WeightsFileError",
+    "MetampcIOError",
+    "ConcurrentUseError",
+    "MetampcError",
     "Activation",
-    "CartPoleParams",
+    "MamlOrder",
+    "Loss",
+    "Mlp",
     "Adam",
-    "AdaptationEvent",
-    "Adapter",
+    "Sgd",
+    "Maml",
+    "FitReport",
+    "MetaStepReport",
+    "CartPoleParams",
+    "QuadrotorParams",
+    "Dynamics",
+    "ResidualDynamics",
+    "Recorder",
+    "SolverStatus",
+    "QpFailure",
+    "SqpStatus",
+    "QpForm",
+    "WarmStart",
+    "InitialPlan",
+    "Timings",
+    "StepReport",
+    "SqpReport",
+    "QpSettings",
+    "RtiSettings",
+    "Ocp",
+    "RtiSolver",
+    "PlantSettings",
+    "EpisodeStatus",
+    "StepOutcome",
+    "Plant",
+    "InitialStateDistribution",
+    "Trial",
+    "cartpole_tasks",
+    "quadrotor_tasks",
+    "van_der_pol_tasks",
+    "UpdateMode",
+    "LabelPairing",
+    "UpdateOutcome",
+    "Variant",
+    "UpdateSchedule",
     "AdamConfig",
     "AdapterConfig",
-    "AdapterStats",
-    "AdaptiveController",
-    "BadInputError",
-    "ConcurrentUseError",
-    "ConfigurationError",
-    "ControlReport",
-    "Dataset",
-    "Dynamics",
-    "EpisodeStatus",
-    "FitReport",
-    "InitialPlan",
-    "InitialStateDistribution",
-    "LabelPairing",
-    "Loss",
-    "Maml",
-    "MamlOrder",
-    "MetaStepReport",
-    "MetampcError",
-    "MetampcIOError",
-    "Mlp",
-    "ModelInUse",
-    "Ocp",
-    "Plant",
-    "PlantSettings",
-    "QpFailure",
-    "QpForm",
-    "QpSettings",
-    "QuadrotorParams",
-    "QuadrotorTask",
-    "ResidualDynamics",
-    "RtiSettings",
-    "RtiSolver",
-    "Sgd",
-    "SolverError",
-    "SolverStatus",
-    "SqpReport",
-    "SqpStatus",
-    "StepOutcome",
-    "StepReport",
-    "Timings",
-    "Trial",
-    "UpdateMode",
-    "UpdateOutcome",
     "UpdateReport",
-    "UpdateSchedule",
-    "Variant",
-    "WarmStart",
-    "WeightsFileError",
-    "__version__",
-    "cartpole_tasks",
+    "AdaptationEvent",
+    "AdapterStats",
+    "Adapter",
+    "ControlReport",
+    "ModelInUse",
+    "AdaptiveController",
+    "QuadrotorTask",
+    "Dataset",
+    "paper_config",
+    "run_paper",
+    "meta_init",
+    "meta_inits",
+    "run_vanderpol",
+    "run_cartpole",
+    "run_quadrotor",
+    "replay_trials",
     "circle_reference",
     "collect_cartpole_dataset",
     "collect_quadrotor_dataset",
     "collect_van_der_pol_dataset",
-    "meta_init",
-    "meta_inits",
     "meta_train",
-    "paper_config",
-    "quadrotor_tasks",
-    "read_recording",
-    "Recorder",
     "run_ablations",
     "study_experiments",
     "experiment_init",
     "training_key",
     "run_experiment",
-    "run_cartpole",
-    "replay_trials",
-    "run_paper",
-    "run_quadrotor",
-    "run_vanderpol",
-    "van_der_pol_tasks",
+    "read_recording",
 ]
 
 _ArrayLike = npt.ArrayLike
 _F64Array = npt.NDArray[np.float64]
+_LossLike = Loss | str
+_ActivationLike = Activation | str
+_Config = Mapping[str, Any]
+_Progress = bool | Callable[[str, int, int, dict[str, float]], object] | None
 
 class MetampcError(Exception):
     """Base of every metampc error."""
+
 class BadInputError(MetampcError, ValueError):
     """Input of the wrong shape, dtype or value."""
+
 class ConfigurationError(MetampcError, ValueError):
     """A setting out of its valid range."""
+
 class SolverError(MetampcError, RuntimeError):
     """A solve that could not produce a result."""
+
 class WeightsFileError(MetampcError, ValueError):
     """Weights that cannot be read or used."""
+
 class MetampcIOError(MetampcError, OSError):
     """A file-system failure."""
+
 class ConcurrentUseError(MetampcError, RuntimeError):
     """One object used from two threads at once: use one object per thread."""
 
@@ -164,41 +176,6 @@ class Loss:
     def name(self) -> str:
         """The loss's name."""
     def __call__(self, predictions: _ArrayLike, targets: _ArrayLike) -> float: ...
-
-_LossLike = Loss | str
-_ActivationLike = Activation | str
-
-@final
-class FitReport:
-    """What `Mlp.fit` did."""
-    @property
-    def loss_before(self) -> float:
-        """Loss before the first step."""
-    @property
-    def loss_after(self) -> float:
-        """Loss after the last step."""
-    @property
-    def steps(self) -> int:
-        """Steps taken."""
-
-@final
-class MetaStepReport:
-    """What one MAML meta-step did."""
-    @property
-    def iteration(self) -> int:
-        """Meta-iterations done, this one included."""
-    @property
-    def query_loss(self) -> float:
-        """Mean query loss after adaptation (the meta-objective before the step)."""
-    @property
-    def support_loss(self) -> float:
-        """Mean support loss before adaptation."""
-    @property
-    def grad_norm(self) -> float:
-        """Norm of the meta-gradient."""
-    @property
-    def tasks(self) -> int:
-        """Tasks in the meta-batch."""
 
 @final
 class Mlp:
@@ -328,7 +305,11 @@ class Mlp:
             ConfigurationError: If the loss is unknown.
         """
     def hessian_vector_product(
-        self, x: _ArrayLike, y: _ArrayLike, direction: _ArrayLike, loss: _LossLike | None = None
+        self,
+        x: _ArrayLike,
+        y: _ArrayLike,
+        direction: _ArrayLike,
+        loss: _LossLike | None = None,
     ) -> tuple[float, _F64Array]:
         """The exact Hessian-vector product of the loss with respect to the parameters (forward over
         reverse mode, no finite differences), what second-order MAML needs.
@@ -358,7 +339,14 @@ class Mlp:
         Raises:
             BadInputError: If `x` has the wrong length or dtype or is not finite.
         """
-    def fit(self, optimizer: Adam | Sgd, x: _ArrayLike, y: _ArrayLike, steps: int, loss: _LossLike | None = None) -> FitReport:
+    def fit(
+        self,
+        optimizer: Adam | Sgd,
+        x: _ArrayLike,
+        y: _ArrayLike,
+        steps: int,
+        loss: _LossLike | None = None,
+    ) -> FitReport:
         """Fine-tunes in place: `steps` full-batch steps of `optimizer` on `(x, y)`. The optimizer
         keeps its state (moments, step count) across calls.
 
@@ -413,7 +401,7 @@ class Mlp:
     def copy(self) -> Mlp:
         """An independent copy."""
     def __copy__(self) -> Mlp: ...
-    def __deepcopy__(self, memo: Any) -> Mlp: ...
+    def __deepcopy__(self, _memo: Any) -> Mlp: ...
 
 @final
 class Adam:
@@ -437,9 +425,9 @@ class Adam:
     """
     def __new__(
         cls,
-        lr: float = 1e-3,
+        lr: float = 0.001,
         betas: tuple[float, float] = ...,
-        eps: float = 1e-8,
+        eps: float = 1e-08,
         weight_decay: float = 0.0,
         decoupled_weight_decay: bool = False,
     ) -> Adam: ...
@@ -493,7 +481,12 @@ class Sgd:
         ConfigurationError: If a setting is out of its range.
     """
     def __new__(
-        cls, lr: float = 1e-3, momentum: float = 0.0, dampening: float = 0.0, weight_decay: float = 0.0, nesterov: bool = False
+        cls,
+        lr: float = 0.001,
+        momentum: float = 0.0,
+        dampening: float = 0.0,
+        weight_decay: float = 0.0,
+        nesterov: bool = False,
     ) -> Sgd: ...
     def step(self, params: Mlp | _F64Array, grads: _ArrayLike) -> None:
         """One SGD step, in place. A non-finite gradient is refused and nothing changes.
@@ -552,14 +545,14 @@ class Maml:
     def __new__(
         cls,
         mlp: Mlp,
-        inner_lr: float = 1e-2,
+        inner_lr: float = 0.01,
         inner_steps: int = 1,
         order: MamlOrder | str | None = None,
         loss: _LossLike | None = None,
         support_size: int = 20,
         query_size: int = 20,
         tasks_per_batch: int = 0,
-        outer_lr: float = 1e-3,
+        outer_lr: float = 0.001,
         seed: int = 0,
         threads: int = 0,
         consecutive_episode_len: int | None = None,
@@ -581,7 +574,9 @@ class Maml:
                 rows, or a value or the meta-gradient is not finite (the weights then stay).
         """
     def meta_step_with_sets(
-        self, mlp: Mlp, sets: Iterable[tuple[_ArrayLike, _ArrayLike, _ArrayLike, _ArrayLike]]
+        self,
+        mlp: Mlp,
+        sets: Iterable[tuple[_ArrayLike, _ArrayLike, _ArrayLike, _ArrayLike]],
     ) -> MetaStepReport:
         """One meta-iteration on the given support and query sets (no sampling); steps `mlp` in place.
 
@@ -598,7 +593,9 @@ class Maml:
                 meta-gradient is not finite (the weights then stay).
         """
     def meta_gradient(
-        self, params: _ArrayLike, sets: Iterable[tuple[_ArrayLike, _ArrayLike, _ArrayLike, _ArrayLike]]
+        self,
+        params: _ArrayLike,
+        sets: Iterable[tuple[_ArrayLike, _ArrayLike, _ArrayLike, _ArrayLike]],
     ) -> tuple[float, _F64Array]:
         """The meta-objective and its gradient at `params`, without a step (for checking against
         torch or finite differences).
@@ -619,7 +616,37 @@ class Maml:
     def reset(self) -> None:
         """Forgets the outer optimizer state and restarts the sampling."""
 
-# --- dynamics -------------------------------------------------------------------------------
+@final
+class FitReport:
+    """What `Mlp.fit` did."""
+    @property
+    def loss_before(self) -> float:
+        """Loss before the first step."""
+    @property
+    def loss_after(self) -> float:
+        """Loss after the last step."""
+    @property
+    def steps(self) -> int:
+        """Steps taken."""
+
+@final
+class MetaStepReport:
+    """What one MAML meta-step did."""
+    @property
+    def iteration(self) -> int:
+        """Meta-iterations done, this one included."""
+    @property
+    def query_loss(self) -> float:
+        """Mean query loss after adaptation (the meta-objective before the step)."""
+    @property
+    def support_loss(self) -> float:
+        """Mean support loss before adaptation."""
+    @property
+    def grad_norm(self) -> float:
+        """Norm of the meta-gradient."""
+    @property
+    def tasks(self) -> int:
+        """Tasks in the meta-batch."""
 
 @final
 class CartPoleParams:
@@ -644,9 +671,6 @@ class CartPoleParams:
         half_length: float | None = None,
         gravity: float | None = None,
     ) -> CartPoleParams: ...
-    @staticmethod
-    def nominal() -> CartPoleParams:
-        """The paper's nominal cart-pole: every parameter of the true system times 0.66."""
     @property
     def cart_mass(self) -> float:
         """Cart mass (kg)."""
@@ -669,6 +693,9 @@ class CartPoleParams:
             TypeError: If a name is not a field.
             ConfigurationError: If a new value is out of its range.
         """
+    @staticmethod
+    def nominal() -> CartPoleParams:
+        """The paper's nominal cart-pole: every parameter of the true system times 0.66."""
 
 @final
 class QuadrotorParams:
@@ -699,9 +726,6 @@ class QuadrotorParams:
         thrust_min: float | None = None,
         thrust_max: float | None = None,
     ) -> QuadrotorParams: ...
-    @staticmethod
-    def nominal() -> QuadrotorParams:
-        """The paper's nominal quadrotor: mass times 0.66, inertia times 0.8."""
     @property
     def mass(self) -> float:
         """Mass (kg)."""
@@ -730,6 +754,9 @@ class QuadrotorParams:
             TypeError: If a name is not a field.
             ConfigurationError: If a new value is out of its range.
         """
+    @staticmethod
+    def nominal() -> QuadrotorParams:
+        """The paper's nominal quadrotor: mass times 0.66, inertia times 0.8."""
 
 @final
 class Dynamics:
@@ -917,15 +944,15 @@ class Dynamics:
             ConfigurationError: If the source does not compile, or as in `from_library`.
         """
     @property
+    def velocity_rows(self) -> list[int]:
+        """Rows of `f` a residual network corrects by default (the accelerations)."""
+    @property
     def state_dim(self) -> int:
         """State dimension."""
     @property
     def input_dim(self) -> int:
         """Input dimension."""
-    @property
-    def velocity_rows(self) -> list[int]:
-        """Rows of `f` a residual network corrects by default (the accelerations)."""
-    def __call__(self, x: _ArrayLike, u: _ArrayLike | None = None) -> _F64Array: ...
+    def __call__(self, x: _ArrayLike, u: _ArrayLike | None=None) -> _F64Array: ...
     def jacobians(self, x: _ArrayLike, u: _ArrayLike | None = None) -> tuple[_F64Array, _F64Array, _F64Array]:
         """`f(x, u)` with its Jacobians.
 
@@ -940,7 +967,13 @@ class Dynamics:
             BadInputError: If a shape or dtype is wrong or a value is not finite.
             SolverError: If a Python callable model raised or returned the wrong shape.
         """
-    def rk4_step(self, x: _ArrayLike, u: _ArrayLike, dt: float, substeps: int = 1) -> tuple[_F64Array, _F64Array, _F64Array]:
+    def rk4_step(
+        self,
+        x: _ArrayLike,
+        u: _ArrayLike,
+        dt: float,
+        substeps: int = 1,
+    ) -> tuple[_F64Array, _F64Array, _F64Array]:
         """One interval of the integrator the MPC uses: `substeps` classical RK4 steps of `dt /
         substeps`, with the sensitivities of the discrete map.
 
@@ -1008,7 +1041,7 @@ class ResidualDynamics:
     @property
     def input_dim(self) -> int:
         """Input dimension."""
-    def __call__(self, x: _ArrayLike, u: _ArrayLike | None = None) -> _F64Array: ...
+    def __call__(self, x: _ArrayLike, u: _ArrayLike | None=None) -> _F64Array: ...
     def jacobians(self, x: _ArrayLike, u: _ArrayLike | None = None) -> tuple[_F64Array, _F64Array, _F64Array]:
         """`f(x, u)` with its Jacobians, the network's through its input Jacobian.
 
@@ -1023,7 +1056,13 @@ class ResidualDynamics:
             BadInputError: If a shape or dtype is wrong or a value is not finite.
             SolverError: If a Python callable nominal model raised or returned the wrong shape.
         """
-    def rk4_step(self, x: _ArrayLike, u: _ArrayLike, dt: float, substeps: int = 1) -> tuple[_F64Array, _F64Array, _F64Array]:
+    def rk4_step(
+        self,
+        x: _ArrayLike,
+        u: _ArrayLike,
+        dt: float,
+        substeps: int = 1,
+    ) -> tuple[_F64Array, _F64Array, _F64Array]:
         """One interval of the integrator the MPC uses: `substeps` classical RK4 steps of `dt /
         substeps`, with the sensitivities of the discrete map.
 
@@ -1042,7 +1081,83 @@ class ResidualDynamics:
             SolverError: If a Python callable nominal model raised or returned the wrong shape.
         """
 
-# --- MPC ------------------------------------------------------------------------------------
+@final
+class Recorder:
+    """An MCAP recording of a closed loop, as `run_paper(record_dir=...)` writes them (Foxglove reads
+    it; `read_recording` reads it back): channels `/plant/state`, `/control`, `/reference`,
+    `/mpc/prediction`, ... with JSON messages, stamped with the controller's time. Use it as a
+    context manager, or call `close()`; a recorder that is dropped is closed too.
+
+    Threads: one Recorder serves one thread at a time. Its long calls release the GIL, so another
+    thread calling it, or reading it, while such a call runs gets `ConcurrentUseError`; give each
+    thread its own Recorder, or put a lock around a shared one.
+
+    Arguments:
+        path: The `.mcap` file (created or truncated; missing directories are made).
+        metadata: Text pairs for the file's metadata record (e.g. system, variant, seed). Default
+            none.
+
+    Raises:
+        MetampcIOError: If the file cannot be created.
+    """
+    def __new__(cls, path: str | os.PathLike[str], metadata: Mapping[str, str] | None = None) -> Recorder: ...
+    def state(self, t: float, x: _ArrayLike) -> None:
+        """Records the true state at time `t` (s).
+
+        Arguments:
+            t: Time (s), >= 0.
+            x: The state, 1-D.
+
+        Raises:
+            BadInputError: If `t` or `x` is malformed, or the recording is closed.
+            MetampcIOError: If the file cannot be written.
+        """
+    def control(self, t: float, u: _ArrayLike, saturated: bool = False) -> None:
+        """Records the applied input at time `t` (s).
+
+        Arguments:
+            t: Time (s), >= 0.
+            u: The input, 1-D.
+            saturated: Whether it hit a bound. Default False.
+
+        Raises:
+            BadInputError: If `t` or `u` is malformed, or the recording is closed.
+            MetampcIOError: If the file cannot be written.
+        """
+    def reference(self, t: float, reference: _ArrayLike) -> None:
+        """Records the state reference (one state, or one per stage).
+
+        Arguments:
+            t: Time (s), >= 0.
+            reference: Shape `(n,)` or `(stages, n)`.
+
+        Raises:
+            BadInputError: If `t` or `reference` is malformed, or the recording is closed.
+            MetampcIOError: If the file cannot be written.
+        """
+    def prediction(self, t: float, states: _ArrayLike, inputs: _ArrayLike) -> None:
+        """Records the MPC's plan.
+
+        Arguments:
+            t: Time (s), >= 0.
+            states: Predicted states, shape `(N+1, n)`.
+            inputs: Planned inputs, shape `(N, m)`.
+
+        Raises:
+            BadInputError: If an argument is malformed, or the recording is closed.
+            MetampcIOError: If the file cannot be written.
+        """
+    def close(self) -> None:
+        """Finishes the file (summary and footer); later records raise. Closing twice is allowed.
+
+        Raises:
+            MetampcIOError: If the file cannot be written.
+        """
+    @property
+    def path(self) -> str:
+        """The file."""
+    def __enter__(self) -> Recorder: ...
+    def __exit__(self, _kind: object, _value: object, _traceback: object) -> bool: ...
 
 @final
 class SolverStatus:
@@ -1149,6 +1264,7 @@ class InitialPlan:
     HOLD: ClassVar[InitialPlan]
     ROLLOUT: ClassVar[InitialPlan]
     GUESS: ClassVar[InitialPlan]
+
 @final
 class Timings:
     """Wall-clock times of one control step, in microseconds."""
@@ -1259,6 +1375,15 @@ class QpSettings:
     Raises:
         ConfigurationError: If a setting is out of its range.
     """
+    def __new__(
+        cls,
+        *,
+        tolerance: float | None = None,
+        max_iterations: int | None = None,
+        iterative_refinement: bool | None = None,
+        time_limit: float | None = None,
+        equilibrate: bool | None = None,
+    ) -> QpSettings: ...
     @property
     def tolerance(self) -> float:
         """Feasibility and duality-gap tolerance (absolute and relative)."""
@@ -1277,15 +1402,16 @@ class QpSettings:
         Clarabel keeps the first QP's scaling across the in-place updates, where it goes
         stale). Fixed once a solver is built.
         """
-    def __new__(
-        cls,
-        *,
-        tolerance: float | None = None,
-        max_iterations: int | None = None,
-        iterative_refinement: bool | None = None,
-        time_limit: float | None = None,
-        equilibrate: bool | None = None,
-    ) -> QpSettings: ...
+    def replace(self, **changes: Any) -> QpSettings:
+        """A copy with the fields named in `changes` replaced, checked as the constructor checks.
+
+        Arguments:
+            changes: New values by field name, as the constructor's keyword arguments take them.
+
+        Raises:
+            TypeError: If a name is not a field.
+            ConfigurationError: If a new value is out of its range.
+        """
     @staticmethod
     def real_time() -> QpSettings:
         """The real-time defaults: tolerance 1e-5, no iterative refinement, no equilibration."""
@@ -1298,17 +1424,6 @@ class QpSettings:
         Raises:
             ConfigurationError: If a setting is out of its range.
         """
-    def replace(self, **changes: Any) -> QpSettings:
-        """A copy with the fields named in `changes` replaced, checked as the constructor checks.
-
-        Arguments:
-            changes: New values by field name, as the constructor's keyword arguments take them.
-
-        Raises:
-            TypeError: If a name is not a field.
-            ConfigurationError: If a new value is out of its range.
-        """
-
 
 @final
 class RtiSettings:
@@ -1334,6 +1449,18 @@ class RtiSettings:
         ConfigurationError: If a setting is out of its range, or `qp` and `offline_qp` differ in
             `equilibrate`.
     """
+    def __new__(
+        cls,
+        *,
+        qp: QpSettings | None = None,
+        offline_qp: QpSettings | None = None,
+        warm_start: WarmStart | None = None,
+        initial_plan: InitialPlan | None = None,
+        qp_form: QpForm | None = None,
+        sqp_tolerance: float | None = None,
+        sqp_max_iterations: int | None = None,
+        step_budget: float | None = None,
+    ) -> RtiSettings: ...
     @property
     def qp(self) -> QpSettings:
         """Settings of the real-time QPs."""
@@ -1358,24 +1485,6 @@ class RtiSettings:
     @property
     def step_budget(self) -> float:
         """Compute budget of one control step (s); `inf` for none."""
-    def __new__(
-        cls,
-        *,
-        qp: QpSettings | None = None,
-        offline_qp: QpSettings | None = None,
-        warm_start: WarmStart | None = None,
-        initial_plan: InitialPlan | None = None,
-        qp_form: QpForm | None = None,
-        sqp_tolerance: float | None = None,
-        sqp_max_iterations: int | None = None,
-        step_budget: float | None = None,
-    ) -> RtiSettings: ...
-    def validate(self) -> None:
-        """Checks every setting.
-
-        Raises:
-            ConfigurationError: If a setting is out of its range.
-        """
     def replace(self, **changes: Any) -> RtiSettings:
         """A copy with the fields named in `changes` replaced, checked as the constructor checks.
 
@@ -1386,7 +1495,12 @@ class RtiSettings:
             TypeError: If a name is not a field.
             ConfigurationError: If a new value is out of its range.
         """
+    def validate(self) -> None:
+        """Checks every setting.
 
+        Raises:
+            ConfigurationError: If a setting is out of its range.
+        """
 
 @final
 class Ocp:
@@ -1440,8 +1554,8 @@ class Ocp:
         state_upper: _ArrayLike | None = None,
         soft_state_lower: _ArrayLike | None = None,
         soft_state_upper: _ArrayLike | None = None,
-        slack_linear: float = 1e3,
-        slack_quadratic: float = 1e3,
+        slack_linear: float = 1000.0,
+        slack_quadratic: float = 1000.0,
     ) -> Ocp: ...
     @staticmethod
     def paper_cartpole() -> Ocp:
@@ -1682,8 +1796,6 @@ class RtiSolver:
             SolverError: If a Python callable model raised.
         """
 
-# --- plants and tasks -----------------------------------------------------------------------
-
 @final
 class PlantSettings:
     """Timing, noise and episode limits of a plant. Checked when a plant is built with them. A
@@ -1704,6 +1816,16 @@ class PlantSettings:
     Raises:
         TypeError: If an argument has the wrong type.
     """
+    def __new__(
+        cls,
+        *,
+        control_rate: float | None = None,
+        substeps: int | None = None,
+        noise_std: Sequence[float] | None = None,
+        noise_seed: int | None = None,
+        state_lower: Sequence[float] | None = None,
+        state_upper: Sequence[float] | None = None,
+    ) -> PlantSettings: ...
     @property
     def control_rate(self) -> float:
         """Control rate in Hz."""
@@ -1722,19 +1844,6 @@ class PlantSettings:
     @property
     def state_upper(self) -> list[float]:
         """Upper corner of the episode box."""
-    def __new__(
-        cls,
-        *,
-        control_rate: float | None = None,
-        substeps: int | None = None,
-        noise_std: Sequence[float] | None = None,
-        noise_seed: int | None = None,
-        state_lower: Sequence[float] | None = None,
-        state_upper: Sequence[float] | None = None,
-    ) -> PlantSettings: ...
-    @property
-    def control_period(self) -> float:
-        """Control period in seconds."""
     def replace(self, **changes: Any) -> PlantSettings:
         """A copy with the fields named in `changes` replaced, checked as the constructor checks.
 
@@ -1744,7 +1853,9 @@ class PlantSettings:
         Raises:
             TypeError: If a name is not a field, or a value has the wrong type.
         """
-
+    @property
+    def control_period(self) -> float:
+        """Control period in seconds."""
 
 @final
 class EpisodeStatus:
@@ -1830,7 +1941,10 @@ class Plant:
         """
     @staticmethod
     def analytic_cartpole(
-        *, params: CartPoleParams | None = None, force_limit: float | None = None, settings: PlantSettings | None = None
+        *,
+        params: CartPoleParams | None = None,
+        force_limit: float | None = None,
+        settings: PlantSettings | None = None,
     ) -> Plant:
         """The analytic twin of `rapier_cartpole`: the paper's cart-pole equations (no friction)
         integrated by RK4 at the physics rate. The tests check that the two agree.
@@ -2100,6 +2214,7 @@ def cartpole_tasks(count: int | None = None, seed: int = 0) -> list[dict[str, fl
     Raises:
         TypeError: If an argument is not an integer (OverflowError if negative).
     """
+
 def quadrotor_tasks(count: int | None = None, seed: int = 0) -> list[dict[str, float]]:
     """The quadrotor task family: the nominal mass and inertia scaled by ratios in [0.75, 2.0].
 
@@ -2115,6 +2230,7 @@ def quadrotor_tasks(count: int | None = None, seed: int = 0) -> list[dict[str, f
     Raises:
         TypeError: If an argument is not an integer (OverflowError if negative).
     """
+
 def van_der_pol_tasks(count: int | None = None, seed: int = 0) -> list[float]:
     """The Van der Pol task family.
 
@@ -2129,8 +2245,6 @@ def van_der_pol_tasks(count: int | None = None, seed: int = 0) -> list[float]:
     Raises:
         TypeError: If an argument is not an integer (OverflowError if negative).
     """
-
-# --- online adaptation ----------------------------------------------------------------------
 
 @final
 class UpdateMode:
@@ -2258,7 +2372,6 @@ class AdamConfig:
             ConfigurationError: If a new value is out of its range.
         """
 
-
 @final
 class AdapterConfig:
     """Settings of the online adapter. Unset arguments take the Rust defaults, the paper's
@@ -2345,7 +2458,6 @@ class AdapterConfig:
             ConfigurationError: If a new value is out of its range.
         """
 
-
 @final
 class UpdateReport:
     """One fine-tuning update."""
@@ -2428,7 +2540,12 @@ class Adapter:
             `state_dim + input_dim` inputs to `len(rows)` outputs.
     """
     def __new__(
-        cls, nominal: Dynamics, mlp: Mlp, dt: float, config: AdapterConfig | None = None, rows: Sequence[int] | None = None
+        cls,
+        nominal: Dynamics,
+        mlp: Mlp,
+        dt: float,
+        config: AdapterConfig | None = None,
+        rows: Sequence[int] | None = None,
     ) -> Adapter: ...
     def observe(self, x: _ArrayLike, u: _ArrayLike) -> AdaptationEvent:
         """Records that `u` was applied at the measured state `x`; runs (inline) or starts
@@ -2498,17 +2615,6 @@ class Adapter:
         """The settings."""
 
 @final
-class ModelInUse:
-    """Which model produced a control step's input (`ControlReport.model`).
-
-    Members:
-        LEARNED: The nominal model plus the residual network.
-        NOMINAL: The nominal model alone: the nominal variant, or a learned one that degraded
-            after its own model failed (until new weights arrive).
-    """
-    LEARNED: ClassVar[ModelInUse]
-    NOMINAL: ClassVar[ModelInUse]
-@final
 class ControlReport:
     """What one step of an `AdaptiveController` did."""
     @property
@@ -2523,6 +2629,19 @@ class ControlReport:
     @property
     def learned_failure(self) -> QpFailure | None:
         """Why the learned model's step failed, when this step degraded to the nominal model."""
+
+@final
+class ModelInUse:
+    """Which model produced a control step's input (`ControlReport.model`).
+
+    Members:
+        LEARNED: The nominal model plus the residual network.
+        NOMINAL: The nominal model alone: the nominal variant, or a learned one that degraded
+            after its own model failed (until new weights arrive).
+    """
+    LEARNED: ClassVar[ModelInUse]
+    NOMINAL: ClassVar[ModelInUse]
+
 @final
 class AdaptiveController:
     """The adaptive MPC of the paper: an RTI solver over `nominal + MLP residual` and an adapter
@@ -2634,8 +2753,6 @@ class AdaptiveController:
         a `SolverError` from a dead background worker).
         """
 
-# --- experiments ----------------------------------------------------------------------------
-
 @final
 class QuadrotorTask:
     """The quadrotor's two experiments, for `run_quadrotor`.
@@ -2669,7 +2786,10 @@ class Dataset:
         BadInputError: If there is no task, a task has no sample, or a shape or dtype is wrong.
     """
     def __new__(
-        cls, system: str, tasks: Iterable[tuple[_ArrayLike, _ArrayLike]], descriptions: Sequence[str] | None = None
+        cls,
+        system: str,
+        tasks: Iterable[tuple[_ArrayLike, _ArrayLike]],
+        descriptions: Sequence[str] | None = None,
     ) -> Dataset: ...
     @staticmethod
     def load(path: str | os.PathLike[str]) -> Dataset:
@@ -2735,10 +2855,6 @@ class Dataset:
     def fingerprint(self) -> int:
         """A hash of the dataset's contents, what the meta-training cache keys on."""
 
-_Config = Mapping[str, Any]
-# False, True (tqdm bars) or progress(stage, done, total, metrics); None: the function's default.
-_Progress = bool | Callable[[str, int, int, dict[str, float]], object] | None
-
 def paper_config(preset: str = "default") -> dict[str, Any]:
     """Every setting of the study (docs/protocol.md), the defaults of `run_paper`.
 
@@ -2756,6 +2872,7 @@ def paper_config(preset: str = "default") -> dict[str, Any]:
     Raises:
         ConfigurationError: If `preset` is unknown.
     """
+
 def run_paper(
     config: _Config | None = None,
     cache_dir: str | os.PathLike[str] | None = None,
@@ -2794,6 +2911,7 @@ def run_paper(
         MetampcIOError: If the cache, `output` or `record_dir` cannot be written.
         WeightsFileError: If a cached file is corrupted (delete it to retrain).
     """
+
 def meta_init(
     system: str,
     config: _Config | None = None,
@@ -2822,8 +2940,11 @@ def meta_init(
         MetampcIOError: If the cache cannot be read or written.
         WeightsFileError: If a cached file is corrupted.
     """
+
 def meta_inits(
-    config: _Config | None = None, cache_dir: str | os.PathLike[str] | None = None, progress: _Progress = None
+    config: _Config | None = None,
+    cache_dir: str | os.PathLike[str] | None = None,
+    progress: _Progress = None,
 ) -> dict[str, Any]:
     """The three meta-learned initializations of the study, each as `meta_init` gives it.
 
@@ -2841,6 +2962,7 @@ def meta_inits(
         MetampcIOError: If the cache cannot be read or written.
         WeightsFileError: If a cached file is corrupted.
     """
+
 def run_vanderpol(meta_init: Mlp, config: _Config | None = None) -> dict[str, Any]:
     """Experiment 1, Van der Pol prediction: every second, the nominal model and the nominal model
     plus a residual MLP (fresh, or the MetaMLP) fine-tuned on the previous second's samples
@@ -2857,6 +2979,7 @@ def run_vanderpol(meta_init: Mlp, config: _Config | None = None) -> dict[str, An
         ConfigurationError: If `config` has an unknown key or a value out of its range, or
             `meta_init` has the wrong architecture.
     """
+
 def run_cartpole(
     meta_init: Mlp,
     config: _Config | None = None,
@@ -2895,6 +3018,7 @@ def run_cartpole(
         SolverError: If a simulator raised (the message holds its traceback).
         MetampcIOError: If a recording cannot be written.
     """
+
 def run_quadrotor(
     task: QuadrotorTask,
     meta_init: Mlp,
@@ -2931,6 +3055,7 @@ def run_quadrotor(
         SolverError: If a simulator raised (the message holds its traceback).
         MetampcIOError: If a recording cannot be written.
     """
+
 def replay_trials(
     experiment: str,
     meta_init: Mlp,
@@ -2965,6 +3090,7 @@ def replay_trials(
         ConfigurationError: If a name is unknown, `config` has an unknown key or a value out of
             its range, or a record has the wrong shape or a non-finite value.
     """
+
 def circle_reference(t: float) -> _F64Array:
     """The circle reference of experiment 4: centre (0, 1), radius 0.5 m, period 15 s.
 
@@ -2977,7 +3103,11 @@ def circle_reference(t: float) -> _F64Array:
     Raises:
         TypeError: If `t` is not a number.
     """
-def collect_cartpole_dataset(config: _Config | None = None, tasks: Sequence[Mapping[str, float]] | None = None) -> Dataset:
+
+def collect_cartpole_dataset(
+    config: _Config | None = None,
+    tasks: Sequence[Mapping[str, float]] | None = None,
+) -> Dataset:
     """Collects cart-pole meta-training data: for each task, episodes of the rapier plant under
     the nominal MPC from random initial states, labelled as the online adapter labels.
 
@@ -2991,7 +3121,11 @@ def collect_cartpole_dataset(config: _Config | None = None, tasks: Sequence[Mapp
     Raises:
         ConfigurationError: If `config` or `tasks` has an unknown key or a value out of range.
     """
-def collect_quadrotor_dataset(config: _Config | None = None, tasks: Sequence[Mapping[str, float]] | None = None) -> Dataset:
+
+def collect_quadrotor_dataset(
+    config: _Config | None = None,
+    tasks: Sequence[Mapping[str, float]] | None = None,
+) -> Dataset:
     """Collects quadrotor meta-training data: for each task, stabilization episodes of the rapier
     plant under the nominal MPC from random initial states, labelled as online.
 
@@ -3005,6 +3139,7 @@ def collect_quadrotor_dataset(config: _Config | None = None, tasks: Sequence[Map
     Raises:
         ConfigurationError: If `config` or `tasks` has an unknown key or a value out of range.
     """
+
 def collect_van_der_pol_dataset(config: _Config | None = None) -> Dataset:
     """Collects the Van der Pol meta-training data: trajectories of each `mu` of the task family.
 
@@ -3017,6 +3152,7 @@ def collect_van_der_pol_dataset(config: _Config | None = None) -> Dataset:
     Raises:
         ConfigurationError: If `config` has an unknown key or a value out of its range.
     """
+
 def meta_train(
     name: str,
     dataset: Dataset,
@@ -3048,6 +3184,7 @@ def meta_train(
         MetampcIOError: If the cache cannot be read or written.
         WeightsFileError: If a cached weights file is corrupted.
     """
+
 def run_ablations(
     config: _Config | None = None,
     cache_dir: str | os.PathLike[str] | None = None,
@@ -3079,83 +3216,6 @@ def run_ablations(
             factor is unknown.
         MetampcIOError: If the cache cannot be read or written.
     """
-@final
-class Recorder:
-    """An MCAP recording of a closed loop, as `run_paper(record_dir=...)` writes them (Foxglove reads
-    it; `read_recording` reads it back): channels `/plant/state`, `/control`, `/reference`,
-    `/mpc/prediction`, ... with JSON messages, stamped with the controller's time. Use it as a
-    context manager, or call `close()`; a recorder that is dropped is closed too.
-
-    Threads: one Recorder serves one thread at a time. Its long calls release the GIL, so another
-    thread calling it, or reading it, while such a call runs gets `ConcurrentUseError`; give each
-    thread its own Recorder, or put a lock around a shared one.
-
-    Arguments:
-        path: The `.mcap` file (created or truncated; missing directories are made).
-        metadata: Text pairs for the file's metadata record (e.g. system, variant, seed). Default
-            none.
-
-    Raises:
-        MetampcIOError: If the file cannot be created.
-    """
-    def __new__(cls, path: str | os.PathLike[str], metadata: Mapping[str, str] | None = None) -> Recorder: ...
-    def state(self, t: float, x: _ArrayLike) -> None:
-        """Records the true state at time `t` (s).
-
-        Arguments:
-            t: Time (s), >= 0.
-            x: The state, 1-D.
-
-        Raises:
-            BadInputError: If `t` or `x` is malformed, or the recording is closed.
-            MetampcIOError: If the file cannot be written.
-        """
-    def control(self, t: float, u: _ArrayLike, saturated: bool = False) -> None:
-        """Records the applied input at time `t` (s).
-
-        Arguments:
-            t: Time (s), >= 0.
-            u: The input, 1-D.
-            saturated: Whether it hit a bound. Default False.
-
-        Raises:
-            BadInputError: If `t` or `u` is malformed, or the recording is closed.
-            MetampcIOError: If the file cannot be written.
-        """
-    def reference(self, t: float, reference: _ArrayLike) -> None:
-        """Records the state reference (one state, or one per stage).
-
-        Arguments:
-            t: Time (s), >= 0.
-            reference: Shape `(n,)` or `(stages, n)`.
-
-        Raises:
-            BadInputError: If `t` or `reference` is malformed, or the recording is closed.
-            MetampcIOError: If the file cannot be written.
-        """
-    def prediction(self, t: float, states: _ArrayLike, inputs: _ArrayLike) -> None:
-        """Records the MPC's plan.
-
-        Arguments:
-            t: Time (s), >= 0.
-            states: Predicted states, shape `(N+1, n)`.
-            inputs: Planned inputs, shape `(N, m)`.
-
-        Raises:
-            BadInputError: If an argument is malformed, or the recording is closed.
-            MetampcIOError: If the file cannot be written.
-        """
-    def close(self) -> None:
-        """Finishes the file (summary and footer); later records raise. Closing twice is allowed.
-
-        Raises:
-            MetampcIOError: If the file cannot be written.
-        """
-    @property
-    def path(self) -> str:
-        """The file."""
-    def __enter__(self) -> Recorder: ...
-    def __exit__(self, kind: object, value: object, traceback: object) -> bool: ...
 
 def study_experiments() -> list[str]:
     """The names of the study's four experiments, in the paper's order.
@@ -3163,6 +3223,7 @@ def study_experiments() -> list[str]:
     Returns:
         `["vanderpol", "cartpole", "quadrotor_stabilization", "quadrotor_tracking"]`.
     """
+
 def experiment_init(experiment: str, config: _Config | None = None) -> str:
     """The meta-learned initialization an experiment's MetaMLP starts from.
 
@@ -3179,6 +3240,7 @@ def experiment_init(experiment: str, config: _Config | None = None) -> str:
         ConfigurationError: If `experiment` is unknown, or `config` has an unknown key or a
             value out of its range.
     """
+
 def training_key(system: str, config: _Config | None = None) -> str:
     """A name of the training of one meta-learned initialization: equal for two configurations
     exactly when their data collection and MAML settings for it are equal.
@@ -3194,6 +3256,7 @@ def training_key(system: str, config: _Config | None = None) -> str:
         ConfigurationError: If `system` is unknown, or `config` has an unknown key or a value
             out of its range.
     """
+
 def run_experiment(
     experiment: str,
     meta_init: Mlp,
@@ -3217,6 +3280,7 @@ def run_experiment(
             out of its range, or `meta_init` has the wrong architecture.
         MetampcIOError: If a recording cannot be written.
     """
+
 def read_recording(path: str | os.PathLike[str]) -> dict[str, list[dict[str, Any]]]:
     """Reads an MCAP recording written with `run_paper(record_dir=...)`.
 
@@ -3230,4 +3294,5 @@ def read_recording(path: str | os.PathLike[str]) -> dict[str, list[dict[str, Any
     Raises:
         MetampcIOError: If the file cannot be read or is not a metampc recording.
     """
+
 def _c_compiler(compiler: str | None = None) -> tuple[str, str]: ...
