@@ -7,8 +7,10 @@ scripts/setup-python.sh
 export PYO3_PYTHON="$PWD/.venv/bin/python"
 cargo test --workspace --release
 .venv/bin/python -m pytest -q python/tests
-# The stubs against the built module, and the package's own type hints.
-(cd python && ../.venv/bin/python -m mypy.stubtest metampc._metampc \
+# The stub is the one generated from the built module, it agrees with the module, and the
+# package's own type hints check.
+(cd python && ../.venv/bin/python tools/stubgen.py --check \
+  && ../.venv/bin/python -m mypy.stubtest metampc._metampc \
   && ../.venv/bin/python -m mypy --strict metampc && ../.venv/bin/python -m mypy benches examples tools)
 # The portable (manylinux2014) wheel: its tag, and the same numbers as the development build.
 scripts/wheel.sh
