@@ -17,13 +17,13 @@ use std::hint::black_box;
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use metampc::dynamics::{
-    CartPole, CartPoleParams, CompileSettings, CompiledModel, CompiledModelSpec, Dynamics, Quadrotor, QuadrotorParams,
-    ResidualDynamics, Rk4,
+    CartPole, CartPoleParams, CompileSettings, CompiledModel, CompiledModelSpec, Dynamics, MechanicalSystem, Quadrotor,
+    QuadrotorParams, ResidualDynamics, Rk4,
 };
 use metampc::experiments::ocps;
 use metampc::mpc::{Ocp, QpForm, QpSettings, RtiSettings, RtiSolver, Timings};
-use metampc::nn::Dtype;
 use metampc::nn::simd::count_gemm_flops;
+use metampc::nn::{Dtype, Real};
 use metampc::prelude::*;
 
 fn quadrotor_ocp() -> Ocp {
@@ -203,56 +203,65 @@ fn benches(c: &mut Criterion) {
     bench_solver(c, "mpc/quadrotor_nominal_step_equilibrated", nominal_with(equilibrated), &states);
 
     let mlp = small_residual(&[8, 64, 64, 64, 3], 7);
-    let with_mlp = || {
-        let model =
-            ResidualDynamics::on_velocity_rows(Quadrotor::new(QuadrotorParams::nominal()).unwrap(), mlp.clone())
-                .unwrap();
-        let mut s = RtiSolver::new(quadrotor_ocp(), model, RtiSettings::default()).unwrap();
-        s.set_constant_reference(&target, &[hover_nominal; 2]).unwrap();
-        s.initialize(&x0, &[hover_nominal; 2]).unwrap();
-        s
+    let quadrotor = |mlp: &Mlp| {
+        learned_solver(
+            quadrotor_ocp(),
+            Quadrotor::new(QuadrotorParams::nominal()),
+            mlp,
+            &target,
+            &[hover_nominal; 2],
+            &x0,
+        )
     };
-    let states = record(&mut with_mlp(), &mut Quadrotor::new(qp).unwrap(), &x0, 500);
-    bench_solver(c, "mpc/quadrotor_mlp_step", with_mlp(), &states);
+    let states = record(&mut quadrotor(&mlp), &mut Quadrotor::new(qp).unwrap(), &x0, 500);
+    bench_solver(c, "mpc/quadrotor_mlp_step", quadrotor(&mlp), &states);
     // The same weights rounded to float32, on the same recorded states.
     let mlp32 = single_precision(&mlp);
-    let with_mlp32 = || {
-        let model =
-            ResidualDynamics::on_velocity_rows(Quadrotor::new(QuadrotorParams::nominal()).unwrap(), mlp32.clone())
-                .unwrap();
-        let mut s = RtiSolver::new(quadrotor_ocp(), model, RtiSettings::default()).unwrap();
-        s.set_constant_reference(&target, &[hover_nominal; 2]).unwrap();
-        s.initialize(&x0, &[hover_nominal; 2]).unwrap();
-        s
-    };
-    bench_solver_in(c, "mpc/quadrotor_mlp_step_f32", with_mlp32(), &states, Dtype::Float32);
+    let quadrotor32 = learned_solver(
+        quadrotor_ocp(),
+        Quadrotor::new(QuadrotorParams::nominal()),
+        &mlp32,
+        &target,
+        &[hover_nominal; 2],
+        &x0,
+    );
+    bench_solver_in(c, "mpc/quadrotor_mlp_step_f32", quadrotor32, &states, Dtype::Float32);
 
     let cart_mlp = small_residual(&[5, 64, 64, 64, 2], 8);
     let cx0 = [1.2, 0.05, 0.15, -0.05];
-    let cart = || {
-        let model =
-            ResidualDynamics::on_velocity_rows(CartPole::new(CartPoleParams::nominal()).unwrap(), cart_mlp.clone())
-                .unwrap();
-        let mut s = RtiSolver::new(cartpole_ocp(), model, RtiSettings::default()).unwrap();
-        s.set_constant_reference(&[0.0; 4], &[0.0]).unwrap();
-        s.initialize(&cx0, &[0.0]).unwrap();
-        s
+    let cart = |mlp: &Mlp| {
+        learned_solver(cartpole_ocp(), CartPole::new(CartPoleParams::nominal()), mlp, &[0.0; 4], &[0.0], &cx0)
     };
     // The nominal model is 0.66 x the plant, so the cart-pole runs against its own nominal
     // parameters here, as after adaptation.
-    let states = record(&mut cart(), &mut CartPole::new(CartPoleParams::nominal()).unwrap(), &cx0, 500);
-    bench_solver(c, "mpc/cartpole_mlp_step", cart(), &states);
-    let cart_mlp32 = single_precision(&cart_mlp);
-    let cart32 = || {
-        let model =
-            ResidualDynamics::on_velocity_rows(CartPole::new(CartPoleParams::nominal()).unwrap(), cart_mlp32.clone())
-                .unwrap();
-        let mut s = RtiSolver::new(cartpole_ocp(), model, RtiSettings::default()).unwrap();
-        s.set_constant_reference(&[0.0; 4], &[0.0]).unwrap();
-        s.initialize(&cx0, &[0.0]).unwrap();
-        s
-    };
-    bench_solver_in(c, "mpc/cartpole_mlp_step_f32", cart32(), &states, Dtype::Float32);
+    let states = record(&mut cart(&cart_mlp), &mut CartPole::new(CartPoleParams::nominal()).unwrap(), &cx0, 500);
+    bench_solver(c, "mpc/cartpole_mlp_step", cart(&cart_mlp), &states);
+    let cart32 = learned_solver(
+        cartpole_ocp(),
+        CartPole::new(CartPoleParams::nominal()),
+        &single_precision(&cart_mlp),
+        &[0.0; 4],
+        &[0.0],
+        &cx0,
+    );
+    bench_solver_in(c, "mpc/cartpole_mlp_step_f32", cart32, &states, Dtype::Float32);
+}
+
+/// The RTI solver of `ocp` on `nominal` plus `mlp` on its velocity rows, tracking the constant
+/// reference (`target`, `hover`) and initialized at `x0`.
+fn learned_solver<N: MechanicalSystem, T: Real, E: std::fmt::Debug>(
+    ocp: Ocp,
+    nominal: Result<N, E>,
+    mlp: &Mlp<T>,
+    target: &[f64],
+    hover: &[f64],
+    x0: &[f64],
+) -> RtiSolver<ResidualDynamics<N, T>> {
+    let model = ResidualDynamics::on_velocity_rows(nominal.unwrap(), mlp.clone()).unwrap();
+    let mut s = RtiSolver::new(ocp, model, RtiSettings::default()).unwrap();
+    s.set_constant_reference(target, hover).unwrap();
+    s.initialize(x0, hover).unwrap();
+    s
 }
 
 /// `mlp` as a float32 network (each weight rounded to nearest).
