@@ -1,19 +1,24 @@
 //! numpy <-> Rust conversion with the checks that make wrong input a `BadInputError` naming the
 //! expected and the actual shape or dtype.
 
-use numpy::{PyArray1, PyArrayDyn, PyArrayMethods, PyUntypedArray, PyUntypedArrayMethods};
+use numpy::{Element, PyArray1, PyArrayDyn, PyArrayMethods, PyUntypedArray, PyUntypedArrayMethods};
 use pyo3::exceptions::PyTypeError;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
 use crate::errors::bad_input;
 
-/// A row-major matrix copied out of a numpy array.
-pub(crate) struct Matrix {
-    pub data: Vec<f64>,
+/// A row-major matrix copied out of a numpy array (float64 unless said otherwise).
+pub(crate) struct Matrix<T = f64> {
+    pub data: Vec<T>,
     pub rows: usize,
     pub cols: usize,
 }
+
+/// The element types arrays are read and written in: `f64`, and `f32` for float32 networks.
+pub(crate) trait Float: metampc::nn::Real + Element {}
+
+impl<T: metampc::nn::Real + Element> Float for T {}
 
 fn shape_text(shape: &[usize]) -> String {
     match shape {
@@ -22,30 +27,31 @@ fn shape_text(shape: &[usize]) -> String {
     }
 }
 
-/// A float64 numpy array from `obj` (lists and tuples are converted; arrays of another dtype
-/// are refused rather than silently cast).
-fn float_array<'py>(obj: &Bound<'py, PyAny>, name: &str) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
-    if let Ok(array) = obj.cast::<PyArrayDyn<f64>>() {
+/// A numpy array of `T`'s dtype from `obj` (lists and tuples are converted; arrays of another
+/// dtype are refused rather than silently cast).
+fn float_array<'py, T: Float>(obj: &Bound<'py, PyAny>, name: &str) -> PyResult<Bound<'py, PyArrayDyn<T>>> {
+    let dtype = T::DTYPE.name();
+    if let Ok(array) = obj.cast::<PyArrayDyn<T>>() {
         return Ok(array.clone());
     }
     if let Ok(untyped) = obj.cast::<PyUntypedArray>() {
-        return Err(bad_input(format!("{name}: expected dtype float64, got {}", untyped.dtype())));
+        return Err(bad_input(format!("{name}: expected dtype {dtype}, got {}", untyped.dtype())));
     }
     let numpy = obj.py().import("numpy")?;
     let type_name = obj.get_type().name()?.to_string();
     if numpy.call_method1("iscomplexobj", (obj,)).and_then(|c| c.is_truthy()).unwrap_or(false) {
-        return Err(bad_input(format!("{name}: expected real float64 values, got complex values ({type_name})")));
+        return Err(bad_input(format!("{name}: expected real {dtype} values, got complex values ({type_name})")));
     }
     let converted = numpy
-        .call_method1("asarray", (obj, "float64"))
-        .map_err(|_| bad_input(format!("{name}: expected a float64 array, got {type_name}")))?;
-    converted.cast_into::<PyArrayDyn<f64>>().map_err(|_| bad_input(format!("{name}: expected a float64 array")))
+        .call_method1("asarray", (obj, dtype))
+        .map_err(|_| bad_input(format!("{name}: expected a {dtype} array, got {type_name}")))?;
+    converted.cast_into::<PyArrayDyn<T>>().map_err(|_| bad_input(format!("{name}: expected a {dtype} array")))
 }
 
 /// The entries in row-major order: one copy of the buffer when the array is C-contiguous (the
 /// element-by-element walk over a dynamic-dimension view cost 2.6 ns per entry, more than an
 /// Adam step on them), the walk otherwise (Fortran order, strided views).
-fn copy_out(array: &Bound<'_, PyArrayDyn<f64>>) -> PyResult<Vec<f64>> {
+fn copy_out<T: Float>(array: &Bound<'_, PyArrayDyn<T>>) -> PyResult<Vec<T>> {
     let readonly = array.try_readonly().map_err(|e| bad_input(e.to_string()))?;
     if readonly.is_c_contiguous() {
         if let Ok(slice) = readonly.as_slice() {
@@ -55,28 +61,28 @@ fn copy_out(array: &Bound<'_, PyArrayDyn<f64>>) -> PyResult<Vec<f64>> {
     Ok(readonly.as_array().iter().copied().collect())
 }
 
-/// A 2-D float64 array with `cols` columns if given.
-pub(crate) fn matrix(obj: &Bound<'_, PyAny>, name: &str, cols: Option<usize>) -> PyResult<Matrix> {
-    let array = float_array(obj, name)?;
+/// A 2-D array of `T`'s dtype with `cols` columns if given.
+pub(crate) fn matrix_of<T: Float>(obj: &Bound<'_, PyAny>, name: &str, cols: Option<usize>) -> PyResult<Matrix<T>> {
+    let array = float_array::<T>(obj, name)?;
     let shape = array.shape().to_vec();
     let expected = |c: Option<usize>| match c {
         Some(c) => format!("(n, {c})"),
         None => "(n, m)".to_string(),
     };
-    if shape.len() != 2 {
+    if shape.len() != 2 || cols.is_some_and(|c| shape[1] != c) {
         return Err(bad_input(format!("{name}: expected shape {}, got {}", expected(cols), shape_text(&shape))));
-    }
-    if let Some(c) = cols {
-        if shape[1] != c {
-            return Err(bad_input(format!("{name}: expected shape {}, got {}", expected(cols), shape_text(&shape))));
-        }
     }
     Ok(Matrix { data: copy_out(&array)?, rows: shape[0], cols: shape[1] })
 }
 
-/// A 1-D float64 array of length `len` if given.
-pub(crate) fn vector(obj: &Bound<'_, PyAny>, name: &str, len: Option<usize>) -> PyResult<Vec<f64>> {
-    let array = float_array(obj, name)?;
+/// A 2-D float64 array with `cols` columns if given.
+pub(crate) fn matrix(obj: &Bound<'_, PyAny>, name: &str, cols: Option<usize>) -> PyResult<Matrix> {
+    matrix_of(obj, name, cols)
+}
+
+/// A 1-D array of `T`'s dtype of length `len` if given.
+pub(crate) fn vector_of<T: Float>(obj: &Bound<'_, PyAny>, name: &str, len: Option<usize>) -> PyResult<Vec<T>> {
+    let array = float_array::<T>(obj, name)?;
     let shape = array.shape().to_vec();
     let expected = len.map_or_else(|| "(n,)".to_string(), |n| format!("({n},)"));
     if shape.len() != 1 || len.is_some_and(|n| n != shape[0]) {
@@ -85,8 +91,13 @@ pub(crate) fn vector(obj: &Bound<'_, PyAny>, name: &str, len: Option<usize>) -> 
     copy_out(&array)
 }
 
+/// A 1-D float64 array of length `len` if given.
+pub(crate) fn vector(obj: &Bound<'_, PyAny>, name: &str, len: Option<usize>) -> PyResult<Vec<f64>> {
+    vector_of(obj, name, len)
+}
+
 /// Requires `rows` rows (the batch of a companion array).
-pub(crate) fn expect_rows(m: &Matrix, name: &str, rows: usize) -> PyResult<()> {
+pub(crate) fn expect_rows<T>(m: &Matrix<T>, name: &str, rows: usize) -> PyResult<()> {
     if m.rows != rows {
         return Err(bad_input(format!("{name}: expected shape ({rows}, {}), got ({}, {})", m.cols, m.rows, m.cols)));
     }
@@ -94,12 +105,17 @@ pub(crate) fn expect_rows(m: &Matrix, name: &str, rows: usize) -> PyResult<()> {
 }
 
 /// A new 1-D array.
-pub(crate) fn to_vector<'py>(py: Python<'py>, data: Vec<f64>) -> Bound<'py, PyArray1<f64>> {
+pub(crate) fn to_vector<T: Element>(py: Python<'_>, data: Vec<T>) -> Bound<'_, PyArray1<T>> {
     PyArray1::from_vec(py, data)
 }
 
 /// A new 2-D array of `rows x cols` from row-major data.
-pub(crate) fn to_matrix<'py>(py: Python<'py>, data: Vec<f64>, rows: usize, cols: usize) -> PyResult<Bound<'py, PyAny>> {
+pub(crate) fn to_matrix<T: Element>(
+    py: Python<'_>,
+    data: Vec<T>,
+    rows: usize,
+    cols: usize,
+) -> PyResult<Bound<'_, PyAny>> {
     Ok(PyArray1::from_vec(py, data).reshape([rows, cols])?.into_any())
 }
 
@@ -138,8 +154,8 @@ pub(crate) fn finite(v: Vec<f64>, name: &str) -> PyResult<Vec<f64>> {
     }
 }
 
-/// Two float64 vectors returned together (an optimizer's moments, a box's bounds).
-pub(crate) type VectorPair<'py> = (Bound<'py, numpy::PyArray1<f64>>, Bound<'py, numpy::PyArray1<f64>>);
+/// Two vectors returned together (an optimizer's moments, a box's bounds), float64 by default.
+pub(crate) type VectorPair<'py, T = f64> = (Bound<'py, numpy::PyArray1<T>>, Bound<'py, numpy::PyArray1<T>>);
 
 /// The name of `obj`'s type when it is a complex number (Python's `complex`, a numpy complex
 /// scalar or a complex array), which must not reach a real parameter: numpy's conversion to
