@@ -20,6 +20,7 @@ __all__ = [
     "ConcurrentUseError",
     "MetampcError",
     "Activation",
+    "Dtype",
     "MamlOrder",
     "Loss",
     "Mlp",
@@ -94,8 +95,10 @@ __all__ = [
 
 _ArrayLike = npt.ArrayLike
 _F64Array = npt.NDArray[np.float64]
+_FloatArray = npt.NDArray[np.float32] | npt.NDArray[np.float64]
 _LossLike = Loss | str
 _ActivationLike = Activation | str
+_DtypeLike = Dtype | str
 _Config = Mapping[str, Any]
 _Progress = bool | Callable[[str, int, int, dict[str, float]], object] | None
 
@@ -135,6 +138,19 @@ class Activation:
     TANH: ClassVar[Activation]
     SILU: ClassVar[Activation]
     SOFTPLUS: ClassVar[Activation]
+
+@final
+class Dtype:
+    """The float type a network computes in. Where a dtype is expected, its name (`"float32"`,
+    `"float64"`) is accepted too.
+
+    Members:
+        FLOAT32: IEEE single precision, torch's default dtype: twice the numbers per vector
+            register. Its arrays are float32.
+        FLOAT64: IEEE double precision, the default and what the MPC computes in.
+    """
+    FLOAT32: ClassVar[Dtype]
+    FLOAT64: ClassVar[Dtype]
 
 @final
 class MamlOrder:
@@ -179,10 +195,15 @@ class Loss:
 
 @final
 class Mlp:
-    """A multilayer perceptron `Linear, act, ..., Linear` whose parameters are one flat float64
-    vector in the layout of torch's `nn.Sequential` state_dict (per layer the weight `(out, in)`
+    """A multilayer perceptron `Linear, act, ..., Linear` whose parameters are one flat vector in
+    the layout of torch's `nn.Sequential` state_dict (per layer the weight `(out, in)`
     row-major, then the bias), initialized like torch's `nn.Linear` (uniform in
     `+-1/sqrt(fan_in)`) from `seed`.
+
+    Dtype: float64 by default. A float32 network (`dtype="float32"`, torch's default dtype)
+    computes in float32: it takes float32 arrays (lists are converted to float32, arrays of the
+    other dtype refused) and returns float32 arrays; losses are Python floats either way. The
+    MPC, `ResidualDynamics` and the experiments take float64 networks only (`astype` converts).
 
     Threads: one Mlp serves one thread at a time. Its long calls release the GIL, so another
     thread calling it, or reading it, while such a call runs gets `ConcurrentUseError`; give each
@@ -194,23 +215,37 @@ class Mlp:
         activation: Hidden activation, an `Activation` or its name. Default `Activation.RELU`.
         seed: Seed of the initialization; equal seeds give equal weights on any machine.
             Default 0.
+        dtype: `Dtype.FLOAT32` or `Dtype.FLOAT64`, or its name. Default float64. A float32
+            network's weights are the float64 initialization rounded to float32.
 
     Raises:
         ConfigurationError: If `layer_sizes` has fewer than two entries or a zero, or the
-            activation is unknown.
+            activation or dtype is unknown.
     """
-    def __new__(cls, layer_sizes: Sequence[int], activation: _ActivationLike | None = None, seed: int = 0) -> Mlp: ...
+    def __new__(
+        cls,
+        layer_sizes: Sequence[int],
+        activation: _ActivationLike | None = None,
+        seed: int = 0,
+        dtype: _DtypeLike | None = None,
+    ) -> Mlp: ...
     @staticmethod
-    def from_params(layer_sizes: Sequence[int], params: _ArrayLike, activation: _ActivationLike | None = None) -> Mlp:
+    def from_params(
+        layer_sizes: Sequence[int],
+        params: _ArrayLike,
+        activation: _ActivationLike | None = None,
+        dtype: _DtypeLike | None = None,
+    ) -> Mlp:
         """An MLP with the given weights.
 
         Arguments:
             layer_sizes: Widths, input first, as for the constructor.
-            params: Flat float64 parameters, shape `(num_params,)`, in torch's state_dict order.
+            params: Flat parameters of `dtype`, shape `(num_params,)`, in torch's state_dict order.
             activation: Hidden activation, an `Activation` or its name. Default `Activation.RELU`.
+            dtype: The network's `Dtype` or its name, also that of `params`. Default float64.
 
         Raises:
-            ConfigurationError: If the architecture is invalid.
+            ConfigurationError: If the architecture is invalid, or the dtype unknown.
             BadInputError: If `params` has the wrong length or dtype or is not finite.
         """
     @property
@@ -219,6 +254,9 @@ class Mlp:
     @property
     def activation(self) -> Activation:
         """Hidden activation."""
+    @property
+    def dtype(self) -> Dtype:
+        """The float type of the weights, the arrays taken and the arrays returned."""
     @property
     def num_params(self) -> int:
         """Length of the parameter vector."""
@@ -229,40 +267,41 @@ class Mlp:
     def output_dim(self) -> int:
         """Output width."""
     @property
-    def params(self) -> _F64Array:
-        """A copy of the flat parameter vector."""
+    def params(self) -> _FloatArray:
+        """A copy of the flat parameter vector, in the network's dtype."""
     def set_params(self, params: _ArrayLike) -> None:
         """Copies new weights in place; on error the weights stay as they were.
 
         Arguments:
-            params: Flat float64 parameters, shape `(num_params,)`.
+            params: Flat parameters in the network's dtype, shape `(num_params,)`.
 
         Raises:
             BadInputError: If `params` has the wrong length or dtype or is not finite.
         """
-    def state_dict(self) -> dict[str, _F64Array]:
+    def state_dict(self) -> dict[str, _FloatArray]:
         """The parameters under torch's names, for `torch.nn.Sequential.load_state_dict` (after
         `torch.from_numpy`).
 
         Returns:
-            `{"0.weight": (out, in), "0.bias": (out,), "2.weight": ..., ...}`, copies of the weights.
+            `{"0.weight": (out, in), "0.bias": (out,), "2.weight": ..., ...}`, copies of the weights
+            in the network's dtype.
         """
-    def forward(self, x: _ArrayLike) -> _F64Array:
+    def forward(self, x: _ArrayLike) -> _FloatArray:
         """The network's outputs for a batch; also what calling the MLP does. Keeps what `backward`
         needs.
 
         Arguments:
-            x: Inputs, float64 of shape `(batch, input_dim)`.
+            x: Inputs of shape `(batch, input_dim)`, in the network's dtype.
 
         Returns:
-            The outputs, shape `(batch, output_dim)`.
+            The outputs, shape `(batch, output_dim)`, in the network's dtype.
 
         Raises:
-            BadInputError: If `x` is not a 2-D float64 array with `input_dim` columns, or is not
-                finite.
+            BadInputError: If `x` is not a 2-D array of the network's dtype with `input_dim`
+                columns, or is not finite.
         """
-    def __call__(self, x: _ArrayLike) -> _F64Array: ...
-    def backward(self, grad_output: _ArrayLike) -> tuple[_F64Array, _F64Array]:
+    def __call__(self, x: _ArrayLike) -> _FloatArray: ...
+    def backward(self, grad_output: _ArrayLike) -> tuple[_FloatArray, _FloatArray]:
         """Back-propagates through the last `forward`.
 
         Arguments:
@@ -283,13 +322,18 @@ class Mlp:
             loss: A `Loss` or its name. Default MSE.
 
         Returns:
-            The mean loss over the batch and the outputs.
+            The mean loss over the batch, as a Python float.
 
         Raises:
             BadInputError: If a shape or dtype is wrong, the batch is empty or a value is not finite.
             ConfigurationError: If the loss is unknown.
         """
-    def loss_and_gradient(self, x: _ArrayLike, y: _ArrayLike, loss: _LossLike | None = None) -> tuple[float, _F64Array]:
+    def loss_and_gradient(
+        self,
+        x: _ArrayLike,
+        y: _ArrayLike,
+        loss: _LossLike | None = None,
+    ) -> tuple[float, _FloatArray]:
         """The loss and its gradient with respect to the parameters.
 
         Arguments:
@@ -310,7 +354,7 @@ class Mlp:
         y: _ArrayLike,
         direction: _ArrayLike,
         loss: _LossLike | None = None,
-    ) -> tuple[float, _F64Array]:
+    ) -> tuple[float, _FloatArray]:
         """The exact Hessian-vector product of the loss with respect to the parameters (forward over
         reverse mode, no finite differences), what second-order MAML needs.
 
@@ -327,7 +371,7 @@ class Mlp:
             BadInputError: If a shape or dtype is wrong, the batch is empty or a value is not finite.
             ConfigurationError: If the loss is unknown.
         """
-    def input_jacobian(self, x: _ArrayLike) -> tuple[_F64Array, _F64Array]:
+    def input_jacobian(self, x: _ArrayLike) -> tuple[_FloatArray, _FloatArray]:
         """The output and input Jacobian of one sample, what the MPC's linearization uses.
 
         Arguments:
@@ -351,7 +395,8 @@ class Mlp:
         keeps its state (moments, step count) across calls.
 
         Arguments:
-            optimizer: An `Adam` or an `Sgd`.
+            optimizer: An `Adam` or an `Sgd`, whose state is in this network's dtype or not yet
+                made.
             x: Inputs, shape `(batch, input_dim)`.
             y: Targets, shape `(batch, output_dim)`.
             steps: Optimizer steps to take.
@@ -362,12 +407,27 @@ class Mlp:
 
         Raises:
             BadInputError: If a shape or dtype is wrong, a value is not finite, a gradient turns
-                non-finite (the weights are then those before that step) or `optimizer` is neither.
+                non-finite (the weights are then those before that step), `optimizer` is neither
+                or its state is of the other dtype.
             ConfigurationError: If the loss is unknown.
+        """
+    def astype(self, dtype: _DtypeLike) -> Mlp:
+        """A copy in another dtype: exact from float32 to float64, each weight rounded to the
+        nearest float32 the other way.
+
+        Arguments:
+            dtype: `Dtype.FLOAT32` or `Dtype.FLOAT64`, or its name.
+
+        Returns:
+            The converted copy (a copy even when the dtype is this network's).
+
+        Raises:
+            ConfigurationError: If the dtype is unknown.
+            BadInputError: If a float64 weight is beyond float32's range.
         """
     def save(self, path: str | os.PathLike[str]) -> None:
         """Saves the weights as a safetensors file: torch's state_dict names, the architecture in the
-        metadata (`safetensors.torch.load_file` reads it).
+        metadata (`safetensors.torch.load_file` reads it), tensors in the network's dtype.
 
         Arguments:
             path: The file to write.
@@ -376,19 +436,24 @@ class Mlp:
             MetampcIOError: If the file cannot be written.
         """
     @staticmethod
-    def load(path: str | os.PathLike[str]) -> Mlp:
+    def load(path: str | os.PathLike[str], dtype: _DtypeLike | None = None) -> Mlp:
         """Loads an MLP saved by `save`, architecture and weights.
 
         Arguments:
             path: A safetensors file written by `save`.
+            dtype: The loaded network's `Dtype` or its name, whatever the file's: float32 weights
+                load exactly into float64, float64 ones round to nearest into float32. Default
+                float64.
 
         Raises:
             MetampcIOError: If the file cannot be read.
             WeightsFileError: If it is not a metampc weights file, is corrupted or holds non-finite
                 weights.
+            ConfigurationError: If the dtype is unknown.
         """
     def load_weights(self, path: str | os.PathLike[str]) -> None:
-        """Loads the weights of a file written by `save` into this MLP; on error the weights stay.
+        """Loads the weights of a file written by `save` into this MLP, converted to its dtype; on
+        error the weights stay.
 
         Arguments:
             path: A safetensors file written by `save`.
@@ -399,7 +464,7 @@ class Mlp:
                 or holds non-finite weights.
         """
     def copy(self) -> Mlp:
-        """An independent copy."""
+        """An independent copy, of the same dtype."""
     def __copy__(self) -> Mlp: ...
     def __deepcopy__(self, _memo: Any) -> Mlp: ...
 
@@ -411,6 +476,10 @@ class Adam:
     Threads: one Adam serves one thread at a time. Its long calls release the GIL, so another
     thread calling it, or reading it, while such a call runs gets `ConcurrentUseError`; give each
     thread its own Adam, or put a lock around a shared one.
+
+    Dtype: the state is made by the first step, in the dtype of the network or array stepped
+    (float32 state for a float32 network, as torch's); stepping the other dtype needs `reset()`
+    first.
 
     Arguments:
         lr: Learning rate, >= 0. Default 1e-3.
@@ -431,20 +500,22 @@ class Adam:
         weight_decay: float = 0.0,
         decoupled_weight_decay: bool = False,
     ) -> Adam: ...
-    def step(self, params: Mlp | _F64Array, grads: _ArrayLike) -> None:
+    def step(self, params: Mlp | _FloatArray, grads: _ArrayLike) -> None:
         """One Adam step, in place. A non-finite gradient is refused and nothing changes (weights,
         moments and step count).
 
         Arguments:
-            params: An `Mlp`, or a writable contiguous 1-D float64 array.
-            grads: The gradient, float64 of the length of `params`.
+            params: An `Mlp`, or a writable contiguous 1-D float32 or float64 array. The first
+                step (after construction or `reset`) sets the dtype of the state; later steps
+                take that dtype only.
+            grads: The gradient, of the length and dtype of `params`.
 
         Raises:
             BadInputError: If `grads` has the wrong length or dtype or is not finite, `params` is
-                not writable, or the length differs from the previous step's.
+                not writable, or the length or dtype differs from the previous step's.
         """
     def reset(self) -> None:
-        """Forgets the moments and the step count."""
+        """Forgets the moments, the step count and their dtype."""
     @property
     def steps(self) -> int:
         """Steps taken since construction or reset."""
@@ -454,12 +525,12 @@ class Adam:
     @lr.setter
     def lr(self, value: float) -> None:
         """Learning rate."""
-    def moments(self) -> tuple[_F64Array, _F64Array]:
+    def moments(self) -> tuple[_FloatArray, _FloatArray]:
         """The moment estimates, as torch's `state["exp_avg"]` and `state["exp_avg_sq"]`.
 
         Returns:
-            `(exp_avg, exp_avg_sq)`, copies of the length of the parameters (empty before the first
-            step).
+            `(exp_avg, exp_avg_sq)`, copies of the length of the parameters in the dtype of what
+            was stepped (empty float64 arrays before the first step).
         """
 
 @final
@@ -469,6 +540,10 @@ class Sgd:
     Threads: one Sgd serves one thread at a time. Its long calls release the GIL, so another
     thread calling it, or reading it, while such a call runs gets `ConcurrentUseError`; give each
     thread its own Sgd, or put a lock around a shared one.
+
+    Dtype: the state is made by the first step, in the dtype of the network or array stepped
+    (float32 state for a float32 network, as torch's); stepping the other dtype needs `reset()`
+    first.
 
     Arguments:
         lr: Learning rate, >= 0. Default 1e-3.
@@ -488,19 +563,21 @@ class Sgd:
         weight_decay: float = 0.0,
         nesterov: bool = False,
     ) -> Sgd: ...
-    def step(self, params: Mlp | _F64Array, grads: _ArrayLike) -> None:
+    def step(self, params: Mlp | _FloatArray, grads: _ArrayLike) -> None:
         """One SGD step, in place. A non-finite gradient is refused and nothing changes.
 
         Arguments:
-            params: An `Mlp`, or a writable contiguous 1-D float64 array.
-            grads: The gradient, float64 of the length of `params`.
+            params: An `Mlp`, or a writable contiguous 1-D float32 or float64 array. The first
+                step (after construction or `reset`) sets the dtype of the state; later steps
+                take that dtype only.
+            grads: The gradient, of the length and dtype of `params`.
 
         Raises:
-            BadInputError: If `grads` has the wrong length or dtype or is not finite, or `params`
-                is not writable.
+            BadInputError: If `grads` has the wrong length or dtype or is not finite, `params` is
+                not writable, or its dtype differs from the previous step's.
         """
     def reset(self) -> None:
-        """Forgets the momentum buffer."""
+        """Forgets the momentum buffer and its dtype."""
     @property
     def lr(self) -> float:
         """Learning rate."""
@@ -520,8 +597,12 @@ class Maml:
     thread calling it, or reading it, while such a call runs gets `ConcurrentUseError`; give each
     thread its own Maml, or put a lock around a shared one.
 
+    Dtype: a Maml computes in the dtype of the `mlp` it is made with, and meta-trains networks
+    of that dtype only, on arrays of that dtype.
+
     Arguments:
-        mlp: A network of the architecture to meta-train (its weights are not read here).
+        mlp: A network of the architecture and dtype to meta-train (its weights are not read
+            here).
         inner_lr: The adaptation learning rate (alpha), >= 0. Default 1e-2.
         inner_steps: Adaptation steps per task, >= 1. Default 1.
         order: `MamlOrder` or its name. Default `MamlOrder.SECOND`.
@@ -562,7 +643,8 @@ class Maml:
         query sets of `support_size` and `query_size` rows; steps `mlp` in place.
 
         Arguments:
-            mlp: The network being meta-trained, of the architecture given at construction.
+            mlp: The network being meta-trained, of the architecture and dtype given at
+                construction.
             tasks: `[(x, y), ...]`, per task inputs `(rows, input_dim)` and targets
                 `(rows, output_dim)` with at least `support_size + query_size` rows.
 
@@ -581,7 +663,8 @@ class Maml:
         """One meta-iteration on the given support and query sets (no sampling); steps `mlp` in place.
 
         Arguments:
-            mlp: The network being meta-trained, of the architecture given at construction.
+            mlp: The network being meta-trained, of the architecture and dtype given at
+                construction.
             sets: `[(support_x, support_y, query_x, query_y), ...]`, one tuple per task, inputs
                 `(rows, input_dim)` and targets `(rows, output_dim)`.
 
@@ -596,16 +679,16 @@ class Maml:
         self,
         params: _ArrayLike,
         sets: Iterable[tuple[_ArrayLike, _ArrayLike, _ArrayLike, _ArrayLike]],
-    ) -> tuple[float, _F64Array]:
+    ) -> tuple[float, _FloatArray]:
         """The meta-objective and its gradient at `params`, without a step (for checking against
         torch or finite differences).
 
         Arguments:
-            params: Flat parameters, shape `(num_params,)`.
+            params: Flat parameters in the Maml's dtype, shape `(num_params,)`.
             sets: `[(support_x, support_y, query_x, query_y), ...]`, one tuple per task.
 
         Returns:
-            `(mean query loss after adaptation, its gradient (num_params,))`.
+            `(mean query loss after adaptation, its gradient (num_params,) in the Maml's dtype)`.
 
         Raises:
             BadInputError: If a shape or dtype is wrong or a value is not finite.
@@ -1005,13 +1088,15 @@ class ResidualDynamics:
 
     Arguments:
         nominal: The nominal model (copied in).
-        mlp: The residual network (copied in).
+        mlp: The residual network, a float64 `Mlp` (copied in).
         rows: Rows that receive the network's outputs, distinct and below `state_dim`. Default
             the nominal model's `velocity_rows`.
 
     Raises:
         ConfigurationError: If the network's input width is not `state_dim + input_dim`, its
             output width is not `len(rows)`, or a row repeats or is out of range.
+        BadInputError: If `mlp` is a float32 network (the MPC computes in float64; pass
+            `mlp.astype("float64")`).
     """
     def __new__(cls, nominal: Dynamics, mlp: Mlp, rows: Sequence[int] | None = None) -> ResidualDynamics: ...
     def set_weights(self, params: _ArrayLike) -> None:
@@ -2529,8 +2614,8 @@ class Adapter:
 
     Arguments:
         nominal: The nominal model (copied in).
-        mlp: The starting residual network, mapping `[x; u]` to `len(rows)` residuals (copied
-            in).
+        mlp: The starting residual network, a float64 `Mlp` mapping `[x; u]` to `len(rows)`
+            residuals (copied in).
         dt: The control period (s), the spacing of the observations, > 0.
         config: Settings. Default `AdapterConfig()`.
         rows: State rows the residual corrects. Default the nominal model's velocity rows.
@@ -2538,6 +2623,8 @@ class Adapter:
     Raises:
         ConfigurationError: If `dt` or a setting is out of its range, or `mlp` does not map
             `state_dim + input_dim` inputs to `len(rows)` outputs.
+        BadInputError: If `mlp` is a float32 network (the MPC computes in float64; pass
+            `mlp.astype("float64")`).
     """
     def __new__(
         cls,
@@ -2657,8 +2744,8 @@ class AdaptiveController:
             fresh `Mlp`) or `META_MLP` (give the meta-learned one).
         ocp: The problem (copied in).
         nominal: The nominal model (copied in).
-        mlp: The starting residual network, mapping `[x; u]` to the nominal model's velocity
-            rows (copied in).
+        mlp: The starting residual network, a float64 `Mlp` mapping `[x; u]` to the nominal
+            model's velocity rows (copied in).
         adapter: Adapter settings. Default `AdapterConfig()`.
         settings: Solver settings. Default `RtiSettings()`.
         control_period: Time between steps (s), > 0; the adapter's labels and schedule use it.
@@ -2671,6 +2758,8 @@ class AdaptiveController:
         ConfigurationError: If `control_period` or a setting is out of its range, or `mlp` or
             `nominal` does not fit the problem.
         SolverError: If the QP solver refuses the problem data.
+        BadInputError: If `mlp` is a float32 network (the MPC computes in float64; pass
+            `mlp.astype("float64")`).
     """
     def __new__(
         cls,
@@ -2969,13 +3058,15 @@ def run_vanderpol(meta_init: Mlp, config: _Config | None = None) -> dict[str, An
     predict the next second of the true oscillator; the error is each segment's RMSE.
 
     Arguments:
-        meta_init: The meta-learned network for the MetaMLP (e.g. `meta_init("vanderpol")[0]`).
+        meta_init: The meta-learned float64 network for the MetaMLP (e.g.
+            `meta_init("vanderpol")[0]`).
         config: Overrides of `paper_config()["vdp"]`. Default none.
 
     Returns:
         The experiment's results as a dict (per-model segment errors and trajectories).
 
     Raises:
+        BadInputError: If `meta_init` is a float32 network (pass `astype("float64")`).
         ConfigurationError: If `config` has an unknown key or a value out of its range, or
             `meta_init` has the wrong architecture.
     """
@@ -2994,7 +3085,7 @@ def run_cartpole(
     `plant`), one trial per seed.
 
     Arguments:
-        meta_init: The meta-learned network for the MetaMLP.
+        meta_init: The meta-learned float64 network for the MetaMLP.
         config: Overrides of `paper_config()["cartpole"]` (e.g. `{"trials": 10}`,
             `{"plant": "pybullet"}`). Default none.
         progress: `False` (the default here), `True` (tqdm bars) or a callable.
@@ -3011,6 +3102,7 @@ def run_cartpole(
         The experiment's results as a dict (per-controller trials and summaries).
 
     Raises:
+        BadInputError: If `meta_init` is a float32 network (pass `astype("float64")`).
         ConfigurationError: If `config` has an unknown key or a value out of its range, or
             `meta_init` has the wrong architecture, or `plant` is given with a
             `config["plant"]` other than `"rapier"`.
@@ -3035,7 +3127,7 @@ def run_quadrotor(
 
     Arguments:
         task: `QuadrotorTask.STABILIZE` or `QuadrotorTask.TRACK`.
-        meta_init: The meta-learned network for the MetaMLP.
+        meta_init: The meta-learned float64 network for the MetaMLP.
         config: Overrides of `paper_config()["quadrotor_stabilization"]` (or
             `["quadrotor_tracking"]`). Default none.
         progress: `False` (the default here), `True` (tqdm bars) or a callable.
@@ -3048,6 +3140,7 @@ def run_quadrotor(
         The experiment's results as a dict (per-controller trials and summaries).
 
     Raises:
+        BadInputError: If `meta_init` is a float32 network (pass `astype("float64")`).
         ConfigurationError: If `config` has an unknown key or a value out of its range, or
             `meta_init` has the wrong architecture, or `plant` is given with a
             `config["plant"]` other than `"rapier"`.
@@ -3071,7 +3164,8 @@ def replay_trials(
 
     Arguments:
         experiment: `"cartpole"`, `"quadrotor_stabilization"` or `"quadrotor_tracking"`.
-        meta_init: The meta-learned network for the MetaMLP (its shape matters for the others).
+        meta_init: The meta-learned float64 network for the MetaMLP (its shape matters for the
+            others).
         records: One dict per trial, `{"states": (K + 1, n), "inputs": (K, m)}` (lists or
             arrays); trial `i` has seed `config["first_seed"] + i`.
         config: The experiment's settings, overrides of `paper_config(preset)[experiment]`.
@@ -3087,6 +3181,7 @@ def replay_trials(
         `fallback_steps`, `control_period`.
 
     Raises:
+        BadInputError: If `meta_init` is a float32 network (pass `astype("float64")`).
         ConfigurationError: If a name is unknown, `config` has an unknown key or a value out of
             its range, or a record has the wrong shape or a non-finite value.
     """
@@ -3268,7 +3363,8 @@ def run_experiment(
 
     Arguments:
         experiment: One of `study_experiments()`.
-        meta_init: The meta-learned network for the MetaMLP (`meta_init(experiment_init(...))`).
+        meta_init: The meta-learned float64 network for the MetaMLP
+            (`meta_init(experiment_init(...))`).
         config: Overrides of `paper_config()` (the whole study's). Default none.
         progress: `False` (the default here), `True` (tqdm bars) or a callable.
 
@@ -3276,6 +3372,7 @@ def run_experiment(
         The experiment's results as a dict, as its own `run_*` function returns them.
 
     Raises:
+        BadInputError: If `meta_init` is a float32 network (pass `astype("float64")`).
         ConfigurationError: If `experiment` is unknown, `config` has an unknown key or a value
             out of its range, or `meta_init` has the wrong architecture.
         MetampcIOError: If a recording cannot be written.

@@ -4,7 +4,7 @@ travel through ``multiprocessing``, ``concurrent.futures.ProcessPoolExecutor`` a
 Registered with ``copyreg`` when ``metampc`` is imported (unpickling imports
 ``metampc._metampc``, hence ``metampc``, first). Every object is rebuilt through its public
 constructor from what its getters return, so a round trip is exact: floats are pickled bit for
-bit, an ``Mlp``'s parameters as its float64 array.
+bit, an ``Mlp``'s parameters as its array of its dtype (float64 or float32).
 
 - enums: the member of that name;
 - settings (``AdamConfig``, ``AdapterConfig``, ``QpSettings``, ``RtiSettings``,
@@ -12,7 +12,8 @@ bit, an ``Mlp``'s parameters as its float64 array.
   ``Trial``): the constructor, called with every
   parameter of its signature set to the getter of that name;
 - ``Loss``, ``UpdateSchedule``: their own ``__reduce__`` (the static constructor and its argument);
-- ``Mlp``: ``Mlp.from_params(layer_sizes, params, activation)``;
+- ``Mlp``: ``Mlp.from_params(layer_sizes, params, activation, dtype)`` (pickles made before the
+  dtype existed have no ``dtype``, and load as float64);
 - results (``FitReport``, ``MetaStepReport``, ``Timings``, ``StepReport``, ``SqpReport``,
   ``UpdateReport``, ``AdaptationEvent``, ``AdapterStats``, ``ControlReport``,
   ``StepOutcome``): their private ``_restore(*fields)``, the fields in its signature's order.
@@ -31,7 +32,7 @@ from typing import Any, Callable
 from metampc import _metampc as m
 
 ENUMS: tuple[type, ...] = (
-    m.Activation, m.MamlOrder, m.UpdateMode, m.LabelPairing, m.UpdateOutcome, m.Variant, m.ModelInUse,
+    m.Activation, m.Dtype, m.MamlOrder, m.UpdateMode, m.LabelPairing, m.UpdateOutcome, m.Variant, m.ModelInUse,
     m.QuadrotorTask, m.SolverStatus, m.QpFailure, m.SqpStatus, m.QpForm, m.WarmStart, m.InitialPlan,
     m.EpisodeStatus,
 )
@@ -45,8 +46,8 @@ def _construct(cls: type, kwargs: dict[str, Any]) -> Any:
     return cls(**kwargs)
 
 
-def _mlp(layer_sizes: list[int], params: Any, activation: Any) -> m.Mlp:
-    return m.Mlp.from_params(layer_sizes, params, activation)
+def _mlp(layer_sizes: list[int], params: Any, activation: Any, dtype: Any = None) -> m.Mlp:
+    return m.Mlp.from_params(layer_sizes, params, activation, dtype)
 
 
 def _reduce_enum(value: Any) -> tuple[Callable[..., Any], tuple[Any, ...]]:
@@ -69,7 +70,7 @@ def _reduce_result(value: Any) -> tuple[Callable[..., Any], tuple[Any, ...]]:
 
 
 def _reduce_mlp(value: m.Mlp) -> tuple[Callable[..., Any], tuple[Any, ...]]:
-    return _mlp, (value.layer_sizes, value.params, value.activation)
+    return _mlp, (value.layer_sizes, value.params, value.activation, value.dtype)
 
 
 def register() -> None:

@@ -57,7 +57,7 @@ def test_the_style_check_fails_on_an_undocumented_argument_or_section():
     tool = load_tool()
     text = tool.STUB.read_text()
     # Drop the documentation of Mlp.forward's only argument, and of Mlp.loss's errors.
-    no_arg = text.replace("            x: Inputs, float64 of shape `(batch, input_dim)`.\n", "", 1)
+    no_arg = text.replace("            x: Inputs of shape `(batch, input_dim)`, in the network's dtype.\n", "", 1)
     assert "Mlp.forward: `Arguments:` does not document x" in tool.style_problems(no_arg)
     head, sep, tail = text.partition("def loss(self")
     no_raises = head + sep + tail.replace("        Raises:\n", "        Notes:\n", 1)

@@ -48,8 +48,10 @@ import numpy.typing as npt
 # The stub's own names for the types the bindings' `_stub_*` entries use more than once.
 ALIASES = '''_ArrayLike = npt.ArrayLike
 _F64Array = npt.NDArray[np.float64]
+_FloatArray = npt.NDArray[np.float32] | npt.NDArray[np.float64]
 _LossLike = Loss | str
 _ActivationLike = Activation | str
+_DtypeLike = Dtype | str
 _Config = Mapping[str, Any]
 _Progress = bool | Callable[[str, int, int, dict[str, float]], object] | None
 '''

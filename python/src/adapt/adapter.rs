@@ -27,8 +27,8 @@ use crate::nn::PyMlp;
 ///
 /// Arguments:
 ///     nominal: The nominal model (copied in).
-///     mlp: The starting residual network, mapping `[x; u]` to `len(rows)` residuals (copied
-///         in).
+///     mlp: The starting residual network, a float64 `Mlp` mapping `[x; u]` to `len(rows)`
+///         residuals (copied in).
 ///     dt: The control period (s), the spacing of the observations, > 0.
 ///     config: Settings. Default `AdapterConfig()`.
 ///     rows: State rows the residual corrects. Default the nominal model's velocity rows.
@@ -36,6 +36,8 @@ use crate::nn::PyMlp;
 /// Raises:
 ///     ConfigurationError: If `dt` or a setting is out of its range, or `mlp` does not map
 ///         `state_dim + input_dim` inputs to `len(rows)` outputs.
+///     BadInputError: If `mlp` is a float32 network (the MPC computes in float64; pass
+///         `mlp.astype("float64")`).
 #[pyclass(module = "metampc._metampc", name = "Adapter")]
 pub struct PyAdapter {
     inner: Mutex<Adapter<Model>>,
@@ -88,7 +90,7 @@ impl PyAdapter {
         let rows = rows.unwrap_or_else(|| model.velocity_rows().to_vec());
         let (n, m) = (model.state_dim(), model.input_dim());
         let config = config.map_or_else(AdapterConfig::default, |c| c.inner);
-        let inner = Adapter::new(model, &rows, &mlp.inner, config, dt).map_err(adapt_error)?;
+        let inner = Adapter::new(model, &rows, mlp.float64()?, config, dt).map_err(adapt_error)?;
         Ok(Self { inner: Mutex::new(inner), n, m })
     }
     /// Records that `u` was applied at the measured state `x`; runs (inline) or starts

@@ -48,8 +48,8 @@ mirror_enum! {
 ///         fresh `Mlp`) or `META_MLP` (give the meta-learned one).
 ///     ocp: The problem (copied in).
 ///     nominal: The nominal model (copied in).
-///     mlp: The starting residual network, mapping `[x; u]` to the nominal model's velocity
-///         rows (copied in).
+///     mlp: The starting residual network, a float64 `Mlp` mapping `[x; u]` to the nominal
+///         model's velocity rows (copied in).
 ///     adapter: Adapter settings. Default `AdapterConfig()`.
 ///     settings: Solver settings. Default `RtiSettings()`.
 ///     control_period: Time between steps (s), > 0; the adapter's labels and schedule use it.
@@ -62,6 +62,8 @@ mirror_enum! {
 ///     ConfigurationError: If `control_period` or a setting is out of its range, or `mlp` or
 ///         `nominal` does not fit the problem.
 ///     SolverError: If the QP solver refuses the problem data.
+///     BadInputError: If `mlp` is a float32 network (the MPC computes in float64; pass
+///         `mlp.astype("float64")`).
 #[pyclass(module = "metampc._metampc", name = "AdaptiveController")]
 pub struct PyAdaptiveController {
     inner: Mutex<AdaptiveController<Model>>,
@@ -129,7 +131,7 @@ impl PyAdaptiveController {
             variant.into(),
             ocp.inner.clone(),
             nominal.model.clone(),
-            mlp.inner.clone(),
+            mlp.float64()?.clone(),
             settings,
         )
         .map_err(adapt_error)?;

@@ -214,13 +214,15 @@ pub(super) fn meta_inits<'py>(
 /// predict the next second of the true oscillator; the error is each segment's RMSE.
 ///
 /// Arguments:
-///     meta_init: The meta-learned network for the MetaMLP (e.g. `meta_init("vanderpol")[0]`).
+///     meta_init: The meta-learned float64 network for the MetaMLP (e.g.
+///         `meta_init("vanderpol")[0]`).
 ///     config: Overrides of `paper_config()["vdp"]`. Default none.
 ///
 /// Returns:
 ///     The experiment's results as a dict (per-model segment errors and trajectories).
 ///
 /// Raises:
+///     BadInputError: If `meta_init` is a float32 network (pass `astype("float64")`).
 ///     ConfigurationError: If `config` has an unknown key or a value out of its range, or
 ///         `meta_init` has the wrong architecture.
 #[pyfunction]
@@ -233,7 +235,7 @@ pub(super) fn run_vanderpol<'py>(
     let meta_init = crate::errors::shared(meta_init)?;
     let meta_init = &*meta_init;
     let config = configure(VanDerPolConfig::default(), config)?;
-    let mlp = meta_init.inner.clone();
+    let mlp = meta_init.float64()?.clone();
     let r = detach_interruptible(py, |stop| vanderpol::run_interruptible(&config, &mlp, stop))?
         .map_err(experiment_error)?;
     to_python(py, &r)

@@ -69,7 +69,8 @@ pub(super) fn training_key(system: &str, config: Option<&Bound<'_, PyAny>>) -> P
 ///
 /// Arguments:
 ///     experiment: One of `study_experiments()`.
-///     meta_init: The meta-learned network for the MetaMLP (`meta_init(experiment_init(...))`).
+///     meta_init: The meta-learned float64 network for the MetaMLP
+///         (`meta_init(experiment_init(...))`).
 ///     config: Overrides of `paper_config()` (the whole study's). Default none.
 ///     progress: `False` (the default here), `True` (tqdm bars) or a callable.
 ///
@@ -77,6 +78,7 @@ pub(super) fn training_key(system: &str, config: Option<&Bound<'_, PyAny>>) -> P
 ///     The experiment's results as a dict, as its own `run_*` function returns them.
 ///
 /// Raises:
+///     BadInputError: If `meta_init` is a float32 network (pass `astype("float64")`).
 ///     ConfigurationError: If `experiment` is unknown, `config` has an unknown key or a value
 ///         out of its range, or `meta_init` has the wrong architecture.
 ///     MetampcIOError: If a recording cannot be written.
@@ -91,7 +93,7 @@ pub(super) fn run_experiment<'py>(
 ) -> PyResult<Bound<'py, PyAny>> {
     let experiment = StudyExperiment::from_name(experiment).map_err(experiment_error)?;
     let config = configure(PaperConfig::default(), config)?;
-    let mlp = crate::errors::shared(meta_init)?.inner.clone();
+    let mlp = crate::errors::shared(meta_init)?.float64()?.clone();
     let progress = ProgressArg::new(py, progress, false)?;
     let sink = progress.sink();
     let r = detach_interruptible(py, |stop| {

@@ -98,7 +98,7 @@ fn run_robot<'py, R: systems::Robot>(
 /// `plant`), one trial per seed.
 ///
 /// Arguments:
-///     meta_init: The meta-learned network for the MetaMLP.
+///     meta_init: The meta-learned float64 network for the MetaMLP.
 ///     config: Overrides of `paper_config()["cartpole"]` (e.g. `{"trials": 10}`,
 ///         `{"plant": "pybullet"}`). Default none.
 ///     progress: `False` (the default here), `True` (tqdm bars) or a callable.
@@ -115,6 +115,7 @@ fn run_robot<'py, R: systems::Robot>(
 ///     The experiment's results as a dict (per-controller trials and summaries).
 ///
 /// Raises:
+///     BadInputError: If `meta_init` is a float32 network (pass `astype("float64")`).
 ///     ConfigurationError: If `config` has an unknown key or a value out of its range, or
 ///         `meta_init` has the wrong architecture, or `plant` is given with a
 ///         `config["plant"]` other than `"rapier"`.
@@ -136,7 +137,7 @@ pub(super) fn run_cartpole<'py>(
     let meta_init = &*meta_init;
     let config = configure(PaperConfig::default().cartpole, config)?;
     let robot = retargeted(CartPoleRobot, CartPoleParams::nominal(), nominal, ocp.as_deref())?;
-    run_robot(py, &robot, &config, &meta_init.inner, plant, progress)
+    run_robot(py, &robot, &config, meta_init.float64()?, plant, progress)
 }
 
 /// Experiments 3 and 4, quadrotor stabilization or circle tracking: the three controllers on
@@ -145,7 +146,7 @@ pub(super) fn run_cartpole<'py>(
 ///
 /// Arguments:
 ///     task: `QuadrotorTask.STABILIZE` or `QuadrotorTask.TRACK`.
-///     meta_init: The meta-learned network for the MetaMLP.
+///     meta_init: The meta-learned float64 network for the MetaMLP.
 ///     config: Overrides of `paper_config()["quadrotor_stabilization"]` (or
 ///         `["quadrotor_tracking"]`). Default none.
 ///     progress: `False` (the default here), `True` (tqdm bars) or a callable.
@@ -158,6 +159,7 @@ pub(super) fn run_cartpole<'py>(
 ///     The experiment's results as a dict (per-controller trials and summaries).
 ///
 /// Raises:
+///     BadInputError: If `meta_init` is a float32 network (pass `astype("float64")`).
 ///     ConfigurationError: If `config` has an unknown key or a value out of its range, or
 ///         `meta_init` has the wrong architecture, or `plant` is given with a
 ///         `config["plant"]` other than `"rapier"`.
@@ -186,7 +188,7 @@ pub(super) fn run_quadrotor<'py>(
     };
     let config = configure(base, config)?;
     let robot = retargeted(QuadrotorRobot { task }, QuadrotorParams::nominal(), nominal, ocp.as_deref())?;
-    run_robot(py, &robot, &config, &meta_init.inner, plant, progress)
+    run_robot(py, &robot, &config, meta_init.float64()?, plant, progress)
 }
 
 /// Replays recorded trials (another implementation's states and inputs) through one of our
@@ -196,7 +198,8 @@ pub(super) fn run_quadrotor<'py>(
 ///
 /// Arguments:
 ///     experiment: `"cartpole"`, `"quadrotor_stabilization"` or `"quadrotor_tracking"`.
-///     meta_init: The meta-learned network for the MetaMLP (its shape matters for the others).
+///     meta_init: The meta-learned float64 network for the MetaMLP (its shape matters for the
+///         others).
 ///     records: One dict per trial, `{"states": (K + 1, n), "inputs": (K, m)}` (lists or
 ///         arrays); trial `i` has seed `config["first_seed"] + i`.
 ///     config: The experiment's settings, overrides of `paper_config(preset)[experiment]`.
@@ -212,6 +215,7 @@ pub(super) fn run_quadrotor<'py>(
 ///     `fallback_steps`, `control_period`.
 ///
 /// Raises:
+///     BadInputError: If `meta_init` is a float32 network (pass `astype("float64")`).
 ///     ConfigurationError: If a name is unknown, `config` has an unknown key or a value out of
 ///         its range, or a record has the wrong shape or a non-finite value.
 #[pyfunction]
@@ -247,7 +251,7 @@ pub(super) fn replay_trials<'py>(
     let records: Vec<robots::RecordedTrial> = serde_json::from_value(from_python_arrays(records)?)
         .map_err(|e| config_error(format!("records: {e} (expected dicts of \"states\" and \"inputs\")")))?;
     let choice = robots::ControllerChoice { variant, every_step: false };
-    let mlp = meta_init.inner.clone();
+    let mlp = meta_init.float64()?.clone();
     let out = py
         .detach(|| match experiment {
             "cartpole" => robots::replay(&CartPoleRobot, &config, choice, &mlp, &records),

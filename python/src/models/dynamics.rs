@@ -467,13 +467,15 @@ fn rk4_of<'py, D: Dynamics + Send>(
 ///
 /// Arguments:
 ///     nominal: The nominal model (copied in).
-///     mlp: The residual network (copied in).
+///     mlp: The residual network, a float64 `Mlp` (copied in).
 ///     rows: Rows that receive the network's outputs, distinct and below `state_dim`. Default
 ///         the nominal model's `velocity_rows`.
 ///
 /// Raises:
 ///     ConfigurationError: If the network's input width is not `state_dim + input_dim`, its
 ///         output width is not `len(rows)`, or a row repeats or is out of range.
+///     BadInputError: If `mlp` is a float32 network (the MPC computes in float64; pass
+///         `mlp.astype("float64")`).
 #[pyclass(module = "metampc._metampc", name = "ResidualDynamics")]
 pub struct PyResidualDynamics {
     pub(crate) model: ResidualDynamics<Model>,
@@ -504,7 +506,7 @@ model_methods! {
         let mlp = crate::errors::shared(mlp)?;
         let mlp = &*mlp;
         let rows = rows.unwrap_or_else(|| nominal.model.velocity_rows().to_vec());
-        let model = ResidualDynamics::new(nominal.model.clone(), mlp.inner.clone(), &rows).map_err(dynamics_error)?;
+        let model = ResidualDynamics::new(nominal.model.clone(), mlp.float64()?.clone(), &rows).map_err(dynamics_error)?;
         Ok(Self { model })
     }
     /// Copies new weights into the network in place (no reallocation).

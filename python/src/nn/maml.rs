@@ -1,14 +1,14 @@
 //! `Maml`, its `MamlOrder` and `MetaStepReport`.
 
 use metampc::nn::{
-    self as nn, AdamConfig, Architecture, Maml, MamlConfig, MamlOrder, Samples, SupportQuery, TaskSplit,
+    self as nn, AdamConfig, Architecture, Dtype, Maml, MamlConfig, MamlOrder, Mlp, Samples, SupportQuery, TaskSplit,
 };
-use numpy::PyArray1;
 use pyo3::prelude::*;
 
+use super::dtype::{ByDtype, Mamls, NetReal, dispatch, with_dtype};
 use super::loss::loss_arg;
 use super::network::PyMlp;
-use crate::convert::{expect_rows, matrix, to_vector, vector};
+use crate::convert::{expect_rows, matrix_of, to_vector, vector_of};
 use crate::errors::detach;
 use crate::errors::{bad_input, config_error, nn_error};
 
@@ -69,8 +69,12 @@ py_report! {
 /// thread calling it, or reading it, while such a call runs gets `ConcurrentUseError`; give each
 /// thread its own Maml, or put a lock around a shared one.
 ///
+/// Dtype: a Maml computes in the dtype of the `mlp` it is made with, and meta-trains networks
+/// of that dtype only, on arrays of that dtype.
+///
 /// Arguments:
-///     mlp: A network of the architecture to meta-train (its weights are not read here).
+///     mlp: A network of the architecture and dtype to meta-train (its weights are not read
+///         here).
 ///     inner_lr: The adaptation learning rate (alpha), >= 0. Default 1e-2.
 ///     inner_steps: Adaptation steps per task, >= 1. Default 1.
 ///     order: `MamlOrder` or its name. Default `MamlOrder.SECOND`.
@@ -92,49 +96,119 @@ py_report! {
 ///     ConfigurationError: If a setting is out of its range or the order or loss is unknown.
 #[pyclass(module = "metampc._metampc", name = "Maml")]
 pub struct PyMaml {
-    inner: Maml,
+    inner: ByDtype<Mamls>,
     arch: Architecture,
 }
 
-type SetArrays = (Vec<f64>, Vec<f64>, Vec<f64>, Vec<f64>);
+type SetArrays<T> = (Vec<T>, Vec<T>, Vec<T>, Vec<T>);
 
-impl PyMaml {
-    fn sets(&self, sets: &Bound<'_, PyAny>) -> PyResult<Vec<SetArrays>> {
-        let (n_in, n_out) = (self.arch.input_dim(), self.arch.output_dim());
-        let mut out = Vec::new();
-        for (i, item) in sets.try_iter()?.enumerate() {
-            let item = item?;
-            let parts: Vec<Bound<'_, PyAny>> = item.try_iter()?.collect::<PyResult<_>>()?;
-            if parts.len() != 4 {
-                return Err(bad_input(format!("sets[{i}]: expected (support_x, support_y, query_x, query_y)")));
-            }
-            let sx = matrix(&parts[0], "support_x", Some(n_in))?;
-            let sy = matrix(&parts[1], "support_y", Some(n_out))?;
-            expect_rows(&sy, "support_y", sx.rows)?;
-            let qx = matrix(&parts[2], "query_x", Some(n_in))?;
-            let qy = matrix(&parts[3], "query_y", Some(n_out))?;
-            expect_rows(&qy, "query_y", qx.rows)?;
-            out.push((sx.data, sy.data, qx.data, qy.data));
-        }
-        Ok(out)
-    }
-
-    fn check(&self, mlp: &PyMlp) -> PyResult<()> {
-        if mlp.inner.architecture() != &self.arch {
-            return Err(bad_input(format!(
-                "mlp: expected architecture {}, got {}",
-                self.arch.describe(),
-                mlp.inner.architecture().describe()
-            )));
-        }
-        Ok(())
-    }
+/// The remedy for a Maml given a network or arrays of the other dtype.
+fn maml_fix(held: Dtype) -> String {
+    format!("meta-train a {held} network (mlp.astype(\"{held}\")), or make a Maml of the other dtype")
 }
 
-fn views(sets: &[SetArrays]) -> Vec<SupportQuery<'_>> {
+/// Requires `arch` to be `expected`, the meta-learner's.
+fn check(expected: &Architecture, arch: &Architecture) -> PyResult<()> {
+    if arch != expected {
+        return Err(bad_input(format!("mlp: expected architecture {}, got {}", expected.describe(), arch.describe())));
+    }
+    Ok(())
+}
+
+/// The Rust meta-learner in `T`, or the error that it is of the other dtype.
+fn typed<T: NetReal>(inner: &mut ByDtype<Mamls>) -> PyResult<&mut Maml<T>> {
+    inner.get_mut::<T>("this Maml", maml_fix)
+}
+
+/// `(support_x, support_y, query_x, query_y)` of each task, arrays of `T`.
+fn sets<T: NetReal>(arch: &Architecture, sets: &Bound<'_, PyAny>) -> PyResult<Vec<SetArrays<T>>> {
+    let (n_in, n_out) = (arch.input_dim(), arch.output_dim());
+    let mut out = Vec::new();
+    for (i, item) in sets.try_iter()?.enumerate() {
+        let item = item?;
+        let parts: Vec<Bound<'_, PyAny>> = item.try_iter()?.collect::<PyResult<_>>()?;
+        if parts.len() != 4 {
+            return Err(bad_input(format!("sets[{i}]: expected (support_x, support_y, query_x, query_y)")));
+        }
+        let sx = matrix_of::<T>(&parts[0], "support_x", Some(n_in))?;
+        let sy = matrix_of::<T>(&parts[1], "support_y", Some(n_out))?;
+        expect_rows(&sy, "support_y", sx.rows)?;
+        let qx = matrix_of::<T>(&parts[2], "query_x", Some(n_in))?;
+        let qy = matrix_of::<T>(&parts[3], "query_y", Some(n_out))?;
+        expect_rows(&qy, "query_y", qx.rows)?;
+        out.push((sx.data, sy.data, qx.data, qy.data));
+    }
+    Ok(out)
+}
+
+/// `(x, y)` of each task's pool, arrays of `T`.
+fn pools<T: NetReal>(arch: &Architecture, tasks: &Bound<'_, PyAny>) -> PyResult<Vec<(Vec<T>, Vec<T>)>> {
+    let (n_in, n_out) = (arch.input_dim(), arch.output_dim());
+    let mut pools = Vec::new();
+    for (i, item) in tasks.try_iter()?.enumerate() {
+        let item = item?;
+        let parts: Vec<Bound<'_, PyAny>> = item.try_iter()?.collect::<PyResult<_>>()?;
+        if parts.len() != 2 {
+            return Err(bad_input(format!("tasks[{i}]: expected (x, y)")));
+        }
+        let x = matrix_of::<T>(&parts[0], "task x", Some(n_in))?;
+        let y = matrix_of::<T>(&parts[1], "task y", Some(n_out))?;
+        expect_rows(&y, "task y", x.rows)?;
+        pools.push((x.data, y.data));
+    }
+    Ok(pools)
+}
+
+fn views<T>(sets: &[SetArrays<T>]) -> Vec<SupportQuery<'_, T>> {
     sets.iter()
         .map(|(sx, sy, qx, qy)| SupportQuery { support: Samples::new(sx, sy), query: Samples::new(qx, qy) })
         .collect()
+}
+
+/// The bodies of `Maml`'s methods, generic over the dtype (the network's, or the Maml's for
+/// `meta_gradient`); a network of the other dtype than the Maml's is refused before its arrays
+/// are read.
+fn meta_step<T: NetReal>(
+    inner: &mut ByDtype<Mamls>,
+    arch: &Architecture,
+    py: Python<'_>,
+    mlp: &mut Mlp<T>,
+    tasks: &Bound<'_, PyAny>,
+) -> PyResult<MetaStepReport> {
+    check(arch, mlp.architecture())?;
+    let maml = typed::<T>(inner)?;
+    let pools = pools::<T>(arch, tasks)?;
+    let samples: Vec<Samples<'_, T>> = pools.iter().map(|(x, y)| Samples::new(x, y)).collect();
+    Ok(detach(py, || maml.meta_step(mlp, &samples))?.map_err(nn_error)?.into())
+}
+
+fn meta_step_with_sets<T: NetReal>(
+    inner: &mut ByDtype<Mamls>,
+    arch: &Architecture,
+    py: Python<'_>,
+    mlp: &mut Mlp<T>,
+    sets_arg: &Bound<'_, PyAny>,
+) -> PyResult<MetaStepReport> {
+    check(arch, mlp.architecture())?;
+    let maml = typed::<T>(inner)?;
+    let data = sets::<T>(arch, sets_arg)?;
+    let sets = views(&data);
+    Ok(detach(py, || maml.meta_step_with_sets(mlp, &sets))?.map_err(nn_error)?.into())
+}
+
+fn meta_gradient<'py, T: NetReal>(
+    maml: &mut Maml<T>,
+    arch: &Architecture,
+    py: Python<'py>,
+    params: &Bound<'py, PyAny>,
+    sets_arg: &Bound<'py, PyAny>,
+) -> PyResult<(f64, Bound<'py, PyAny>)> {
+    let p = vector_of::<T>(params, "params", Some(arch.num_params()))?;
+    let data = sets::<T>(arch, sets_arg)?;
+    let sets = views(&data);
+    let mut grad = vec![T::ZERO; p.len()];
+    let value = detach(py, || maml.meta_gradient(&p, &sets, &mut grad))?.map_err(nn_error)?;
+    Ok((value, to_vector(py, grad).into_any()))
 }
 
 #[pymethods]
@@ -154,7 +228,7 @@ impl PyMaml {
             ),
             (
                 "meta_gradient",
-                "(params: _ArrayLike, sets: Iterable[tuple[_ArrayLike, _ArrayLike, _ArrayLike, _ArrayLike]]) -> tuple[float, _F64Array]",
+                "(params: _ArrayLike, sets: Iterable[tuple[_ArrayLike, _ArrayLike, _ArrayLike, _ArrayLike]]) -> tuple[float, _FloatArray]",
             ),
             ("iteration", "int"),
             ("reset", "() -> None"),
@@ -196,15 +270,17 @@ impl PyMaml {
             split: consecutive_episode_len
                 .map_or(TaskSplit::Random, |episode_len| TaskSplit::Consecutive { episode_len }),
         };
-        let arch = mlp.inner.architecture().clone();
-        Ok(Self { inner: Maml::new(&arch, config).map_err(nn_error)?, arch })
+        let arch = mlp.architecture().clone();
+        let inner = with_dtype!(mlp.net.dtype(), T => T::wrap(Maml::<T>::new(&arch, config).map_err(nn_error)?));
+        Ok(Self { inner, arch })
     }
 
     /// One meta-iteration on task pools: samples the meta-batch and, per task, disjoint support and
     /// query sets of `support_size` and `query_size` rows; steps `mlp` in place.
     ///
     /// Arguments:
-    ///     mlp: The network being meta-trained, of the architecture given at construction.
+    ///     mlp: The network being meta-trained, of the architecture and dtype given at
+    ///         construction.
     ///     tasks: `[(x, y), ...]`, per task inputs `(rows, input_dim)` and targets
     ///         `(rows, output_dim)` with at least `support_size + query_size` rows.
     ///
@@ -222,31 +298,16 @@ impl PyMaml {
     ) -> PyResult<MetaStepReport> {
         crate::errors::with_mut(slf, |this| -> PyResult<MetaStepReport> {
             let mut mlp = crate::errors::exclusive(mlp)?;
-            this.check(&mlp)?;
-            let (n_in, n_out) = (this.arch.input_dim(), this.arch.output_dim());
-            let mut pools = Vec::new();
-            for (i, item) in tasks.try_iter()?.enumerate() {
-                let item = item?;
-                let parts: Vec<Bound<'_, PyAny>> = item.try_iter()?.collect::<PyResult<_>>()?;
-                if parts.len() != 2 {
-                    return Err(bad_input(format!("tasks[{i}]: expected (x, y)")));
-                }
-                let x = matrix(&parts[0], "task x", Some(n_in))?;
-                let y = matrix(&parts[1], "task y", Some(n_out))?;
-                expect_rows(&y, "task y", x.rows)?;
-                pools.push((x.data, y.data));
-            }
-            let samples: Vec<Samples<'_>> = pools.iter().map(|(x, y)| Samples::new(x, y)).collect();
-            let inner = &mut this.inner;
-            let net = &mut mlp.inner;
-            Ok(detach(py, || inner.meta_step(net, &samples))?.map_err(nn_error)?.into())
+            let Self { inner, arch } = this;
+            dispatch!(&mut mlp.net, t => meta_step(inner, arch, py, &mut t.mlp, tasks))
         })
     }
 
     /// One meta-iteration on the given support and query sets (no sampling); steps `mlp` in place.
     ///
     /// Arguments:
-    ///     mlp: The network being meta-trained, of the architecture given at construction.
+    ///     mlp: The network being meta-trained, of the architecture and dtype given at
+    ///         construction.
     ///     sets: `[(support_x, support_y, query_x, query_y), ...]`, one tuple per task, inputs
     ///         `(rows, input_dim)` and targets `(rows, output_dim)`.
     ///
@@ -264,12 +325,8 @@ impl PyMaml {
     ) -> PyResult<MetaStepReport> {
         crate::errors::with_mut(slf, |this| -> PyResult<MetaStepReport> {
             let mut mlp = crate::errors::exclusive(mlp)?;
-            this.check(&mlp)?;
-            let data = this.sets(sets)?;
-            let sets = views(&data);
-            let inner = &mut this.inner;
-            let net = &mut mlp.inner;
-            Ok(detach(py, || inner.meta_step_with_sets(net, &sets))?.map_err(nn_error)?.into())
+            let Self { inner, arch } = this;
+            dispatch!(&mut mlp.net, t => meta_step_with_sets(inner, arch, py, &mut t.mlp, sets))
         })
     }
 
@@ -277,11 +334,11 @@ impl PyMaml {
     /// torch or finite differences).
     ///
     /// Arguments:
-    ///     params: Flat parameters, shape `(num_params,)`.
+    ///     params: Flat parameters in the Maml's dtype, shape `(num_params,)`.
     ///     sets: `[(support_x, support_y, query_x, query_y), ...]`, one tuple per task.
     ///
     /// Returns:
-    ///     `(mean query loss after adaptation, its gradient (num_params,))`.
+    ///     `(mean query loss after adaptation, its gradient (num_params,) in the Maml's dtype)`.
     ///
     /// Raises:
     ///     BadInputError: If a shape or dtype is wrong or a value is not finite.
@@ -290,26 +347,21 @@ impl PyMaml {
         py: Python<'py>,
         params: &Bound<'py, PyAny>,
         sets: &Bound<'py, PyAny>,
-    ) -> PyResult<(f64, Bound<'py, PyArray1<f64>>)> {
-        crate::errors::with_mut(slf, |this| -> PyResult<(f64, Bound<'py, PyArray1<f64>>)> {
-            let p = vector(params, "params", Some(this.arch.num_params()))?;
-            let data = this.sets(sets)?;
-            let sets = views(&data);
-            let mut grad = vec![0.0; p.len()];
-            let inner = &mut this.inner;
-            let value = detach(py, || inner.meta_gradient(&p, &sets, &mut grad))?.map_err(nn_error)?;
-            Ok((value, to_vector(py, grad)))
+    ) -> PyResult<(f64, Bound<'py, PyAny>)> {
+        crate::errors::with_mut(slf, |this| -> PyResult<(f64, Bound<'py, PyAny>)> {
+            let Self { inner, arch } = this;
+            dispatch!(inner, maml => meta_gradient(maml, arch, py, params, sets))
         })
     }
 
     /// Meta-iterations done.
     #[getter]
     fn iteration(slf: &Bound<'_, Self>) -> PyResult<u64> {
-        crate::errors::map_ref(slf, |this| -> u64 { this.inner.iteration() })
+        crate::errors::map_ref(slf, |this| -> u64 { dispatch!(&this.inner, maml => maml.iteration()) })
     }
 
     /// Forgets the outer optimizer state and restarts the sampling.
     fn reset(slf: &Bound<'_, Self>) -> PyResult<()> {
-        crate::errors::map_mut(slf, |this| this.inner.reset())
+        crate::errors::map_mut(slf, |this| dispatch!(&mut this.inner, maml => maml.reset()))
     }
 }

@@ -1,6 +1,7 @@
-//! Bindings of the neural core: `Mlp`, `Loss`, `Adam`, `Sgd`, `Maml` and their reports, one
-//! file per topic as in the Rust crate.
+//! Bindings of the neural core: `Mlp`, `Loss`, `Adam`, `Sgd`, `Maml`, `Dtype` and their reports,
+//! one file per topic as in the Rust crate.
 
+mod dtype;
 mod loss;
 mod maml;
 mod mlp;
@@ -18,6 +19,7 @@ pub(crate) use optim::{PyAdam, PyAdamConfig, PySgd};
 /// Registers the classes of this module.
 pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<PyActivation>()?;
+    m.add_class::<dtype::PyDtype>()?;
     m.add_class::<PyMamlOrder>()?;
     m.add_class::<PyLoss>()?;
     m.add_class::<PyMlp>()?;

@@ -1,42 +1,81 @@
 //! The optimizers `Adam` and `Sgd`, and `AdamConfig`, the settings of the adapter's Adam.
 
-use metampc::nn::{Adam, AdamConfig, Optimizer, Sgd, SgdConfig};
+use metampc::nn::{Adam, AdamConfig, Dtype, Optimizer, Sgd, SgdConfig};
 use numpy::{PyArray1, PyArrayMethods, PyReadwriteArray1};
 use pyo3::prelude::*;
 
+use super::dtype::{Adams, ByDtype, Family, NetReal, Sgds, claim, dispatch};
 use super::network::PyMlp;
-use crate::convert::{to_vector, vector};
+use crate::convert::{to_vector, vector_of};
 use crate::errors::{bad_input, nn_error};
 
-/// Runs `f` with the Rust optimizer behind a Python `Adam` or `Sgd`.
-pub(crate) fn with_optimizer<T>(
+/// An optimizer whose state is made in the dtype of the first network it steps.
+trait Typed {
+    /// The Rust optimizer in `T`, made if there is none yet.
+    fn optimizer<T: NetReal>(&mut self) -> PyResult<&mut (dyn Optimizer<T> + Send)>;
+}
+
+/// The remedy for an optimizer given a network of the other dtype.
+fn optimizer_fix(_held: Dtype) -> String {
+    "call reset() before stepping a network or array of the other dtype, or use one optimizer per dtype".into()
+}
+
+/// Runs `f` with the Rust optimizer in `T` behind a Python `Adam` or `Sgd`.
+pub(crate) fn with_optimizer<T: NetReal, R>(
     optimizer: &Bound<'_, PyAny>,
-    f: impl FnOnce(&mut (dyn Optimizer + Send)) -> PyResult<T>,
-) -> PyResult<T> {
+    f: impl FnOnce(&mut (dyn Optimizer<T> + Send)) -> PyResult<R>,
+) -> PyResult<R> {
     if let Ok(adam) = optimizer.cast::<PyAdam>() {
-        return f(&mut crate::errors::exclusive(adam)?.inner);
+        return f(crate::errors::exclusive(adam)?.optimizer::<T>()?);
     }
     if let Ok(sgd) = optimizer.cast::<PySgd>() {
-        return f(&mut crate::errors::exclusive(sgd)?.inner);
+        return f(crate::errors::exclusive(sgd)?.optimizer::<T>()?);
     }
     Err(bad_input(format!("optimizer: expected Adam or Sgd, got {}", optimizer.get_type().name()?)))
 }
 
-/// One optimizer step on an `Mlp` (in place) or a writable float64 vector (in place).
-fn step_target(optimizer: &mut dyn Optimizer, target: &Bound<'_, PyAny>, grads: &Bound<'_, PyAny>) -> PyResult<()> {
+/// One optimizer step on an `Mlp` (in place) or a writable float32 or float64 vector (in place),
+/// the gradient in the same dtype.
+fn step_target(optimizer: &mut impl Typed, target: &Bound<'_, PyAny>, grads: &Bound<'_, PyAny>) -> PyResult<()> {
     if let Ok(mlp) = target.cast::<PyMlp>() {
         let mut mlp = crate::errors::exclusive(mlp)?;
-        let g = vector(grads, "grads", Some(mlp.inner.architecture().num_params()))?;
-        return optimizer.step(mlp.inner.params_mut(), &g).map_err(nn_error);
+        return dispatch!(&mut mlp.net, t => step_params(optimizer, t.mlp.params_mut(), grads));
     }
-    let array = target
-        .cast::<PyArray1<f64>>()
-        .map_err(|_| bad_input("params: expected an Mlp or a 1-D float64 numpy array"))?;
-    let mut rw: PyReadwriteArray1<'_, f64> =
+    if let Ok(array) = target.cast::<PyArray1<f64>>() {
+        return step_array(optimizer, array, grads);
+    }
+    if let Ok(array) = target.cast::<PyArray1<f32>>() {
+        return step_array(optimizer, array, grads);
+    }
+    Err(bad_input("params: expected an Mlp or a 1-D float32 or float64 numpy array"))
+}
+
+fn step_array<T: NetReal>(
+    optimizer: &mut impl Typed,
+    array: &Bound<'_, PyArray1<T>>,
+    grads: &Bound<'_, PyAny>,
+) -> PyResult<()> {
+    let mut rw: PyReadwriteArray1<'_, T> =
         array.try_readwrite().map_err(|e| bad_input(format!("params: not writable ({e})")))?;
     let params = rw.as_slice_mut().map_err(|_| bad_input("params: must be contiguous"))?;
-    let g = vector(grads, "grads", Some(params.len()))?;
-    optimizer.step(params, &g).map_err(nn_error)
+    step_params(optimizer, params, grads)
+}
+
+fn step_params<T: NetReal>(optimizer: &mut impl Typed, params: &mut [T], grads: &Bound<'_, PyAny>) -> PyResult<()> {
+    let g = vector_of::<T>(grads, "grads", Some(params.len()))?;
+    optimizer.optimizer::<T>()?.step(params, &g).map_err(nn_error)
+}
+
+/// The learning rate of `config`, changed to `lr`, and of the state if there is one.
+fn set_lr<F: Family>(state: &mut Option<ByDtype<F>>, lr: f64) -> PyResult<()>
+where
+    F::Of<f64>: Optimizer<f64>,
+    F::Of<f32>: Optimizer<f32>,
+{
+    match state {
+        Some(s) => dispatch!(s, o => o.set_learning_rate(lr).map_err(nn_error)),
+        None => Ok(()),
+    }
 }
 
 py_settings! {
@@ -85,6 +124,10 @@ py_settings! {
 /// thread calling it, or reading it, while such a call runs gets `ConcurrentUseError`; give each
 /// thread its own Adam, or put a lock around a shared one.
 ///
+/// Dtype: the state is made by the first step, in the dtype of the network or array stepped
+/// (float32 state for a float32 network, as torch's); stepping the other dtype needs `reset()`
+/// first.
+///
 /// Arguments:
 ///     lr: Learning rate, >= 0. Default 1e-3.
 ///     betas: Decays of the first and second moment, each in [0, 1). Default (0.9, 0.999).
@@ -97,7 +140,22 @@ py_settings! {
 ///     ConfigurationError: If a setting is out of its range.
 #[pyclass(module = "metampc._metampc", name = "Adam")]
 pub struct PyAdam {
-    pub(crate) inner: Adam,
+    config: AdamConfig,
+    /// Made by the first step, in the dtype of what it steps; dropped by `reset`.
+    state: Option<ByDtype<Adams>>,
+}
+
+impl Typed for PyAdam {
+    fn optimizer<T: NetReal>(&mut self) -> PyResult<&mut (dyn Optimizer<T> + Send)> {
+        let config = self.config;
+        let adam = claim::<T, Adams>(
+            &mut self.state,
+            || Adam::<T>::new(config).map_err(nn_error),
+            "this Adam's state",
+            optimizer_fix,
+        )?;
+        Ok(adam)
+    }
 }
 
 #[pymethods]
@@ -110,11 +168,11 @@ impl PyAdam {
                 "__new__",
                 "(lr: float, betas: tuple[float, float], eps: float, weight_decay: float, decoupled_weight_decay: bool) -> Adam",
             ),
-            ("step", "(params: Mlp | _F64Array, grads: _ArrayLike) -> None"),
+            ("step", "(params: Mlp | _FloatArray, grads: _ArrayLike) -> None"),
             ("reset", "() -> None"),
             ("steps", "int"),
             ("lr", "mut float"),
-            ("moments", "() -> tuple[_F64Array, _F64Array]"),
+            ("moments", "() -> tuple[_FloatArray, _FloatArray]"),
         ]
     }
     #[new]
@@ -128,53 +186,72 @@ impl PyAdam {
     ) -> PyResult<Self> {
         let (beta1, beta2) = betas;
         let config = AdamConfig { lr, beta1, beta2, eps, weight_decay, decoupled_weight_decay };
-        Ok(Self { inner: Adam::new(config).map_err(nn_error)? })
+        config.validate().map_err(nn_error)?;
+        Ok(Self { config, state: None })
     }
     /// One Adam step, in place. A non-finite gradient is refused and nothing changes (weights,
     /// moments and step count).
     ///
     /// Arguments:
-    ///     params: An `Mlp`, or a writable contiguous 1-D float64 array.
-    ///     grads: The gradient, float64 of the length of `params`.
+    ///     params: An `Mlp`, or a writable contiguous 1-D float32 or float64 array. The first
+    ///         step (after construction or `reset`) sets the dtype of the state; later steps
+    ///         take that dtype only.
+    ///     grads: The gradient, of the length and dtype of `params`.
     ///
     /// Raises:
     ///     BadInputError: If `grads` has the wrong length or dtype or is not finite, `params` is
-    ///         not writable, or the length differs from the previous step's.
+    ///         not writable, or the length or dtype differs from the previous step's.
     fn step(slf: &Bound<'_, Self>, params: &Bound<'_, PyAny>, grads: &Bound<'_, PyAny>) -> PyResult<()> {
-        crate::errors::with_mut(slf, |this| -> PyResult<()> { step_target(&mut this.inner, params, grads) })
+        crate::errors::with_mut(slf, |this| -> PyResult<()> { step_target(this, params, grads) })
     }
-    /// Forgets the moments and the step count.
+    /// Forgets the moments, the step count and their dtype.
     fn reset(slf: &Bound<'_, Self>) -> PyResult<()> {
-        crate::errors::map_mut(slf, |this| this.inner.reset())
+        crate::errors::map_mut(slf, |this| this.state = None)
     }
     /// Steps taken since construction or reset.
     #[getter]
     fn steps(slf: &Bound<'_, Self>) -> PyResult<u64> {
-        crate::errors::map_ref(slf, |this| -> u64 { this.inner.steps() })
+        crate::errors::map_ref(slf, |this| -> u64 { this.state.as_ref().map_or(0, |s| dispatch!(s, a => a.steps())) })
     }
     /// Learning rate.
     #[getter]
     fn get_lr(slf: &Bound<'_, Self>) -> PyResult<f64> {
-        crate::errors::map_ref(slf, |this| -> f64 { this.inner.learning_rate() })
+        crate::errors::map_ref(slf, |this| -> f64 { this.config.lr })
     }
     #[setter]
     fn set_lr(slf: &Bound<'_, Self>, #[pyo3(from_py_with = crate::convert::real)] lr: f64) -> PyResult<()> {
-        crate::errors::with_mut(slf, |this| -> PyResult<()> { this.inner.set_learning_rate(lr).map_err(nn_error) })
+        crate::errors::with_mut(slf, |this| -> PyResult<()> {
+            let config = {
+                let mut c = this.config;
+                c.lr = lr;
+                c
+            };
+            config.validate().map_err(nn_error)?;
+            set_lr(&mut this.state, lr)?;
+            this.config = config;
+            Ok(())
+        })
     }
     /// The moment estimates, as torch's `state["exp_avg"]` and `state["exp_avg_sq"]`.
     ///
     /// Returns:
-    ///     `(exp_avg, exp_avg_sq)`, copies of the length of the parameters (empty before the first
-    ///     step).
-    fn moments<'py>(slf: &Bound<'_, Self>, py: Python<'py>) -> PyResult<crate::convert::VectorPair<'py>> {
-        crate::errors::map_ref(slf, |this| -> (Bound<'py, PyArray1<f64>>, Bound<'py, PyArray1<f64>>) {
-            let (m, v) = this.inner.moments();
-            (to_vector(py, m.to_vec()), to_vector(py, v.to_vec()))
+    ///     `(exp_avg, exp_avg_sq)`, copies of the length of the parameters in the dtype of what
+    ///     was stepped (empty float64 arrays before the first step).
+    fn moments<'py>(slf: &Bound<'_, Self>, py: Python<'py>) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyAny>)> {
+        crate::errors::map_ref(slf, |this| -> (Bound<'py, PyAny>, Bound<'py, PyAny>) {
+            let pair = |m: Bound<'py, PyAny>, v: Bound<'py, PyAny>| (m, v);
+            match &this.state {
+                Some(s) => dispatch!(s, a => {
+                    let (m, v) = a.moments();
+                    pair(to_vector(py, m.to_vec()).into_any(), to_vector(py, v.to_vec()).into_any())
+                }),
+                None => pair(to_vector::<f64>(py, vec![]).into_any(), to_vector::<f64>(py, vec![]).into_any()),
+            }
         })
     }
     fn __repr__(slf: &Bound<'_, Self>) -> PyResult<String> {
         crate::errors::map_ref(slf, |this| -> String {
-            let c = this.inner.config();
+            let c = &this.config;
             format!(
                 "Adam(lr={}, betas=({}, {}), eps={}, weight_decay={})",
                 c.lr, c.beta1, c.beta2, c.eps, c.weight_decay
@@ -189,6 +266,10 @@ impl PyAdam {
 /// thread calling it, or reading it, while such a call runs gets `ConcurrentUseError`; give each
 /// thread its own Sgd, or put a lock around a shared one.
 ///
+/// Dtype: the state is made by the first step, in the dtype of the network or array stepped
+/// (float32 state for a float32 network, as torch's); stepping the other dtype needs `reset()`
+/// first.
+///
 /// Arguments:
 ///     lr: Learning rate, >= 0. Default 1e-3.
 ///     momentum: Momentum factor, >= 0. Default 0.
@@ -200,7 +281,22 @@ impl PyAdam {
 ///     ConfigurationError: If a setting is out of its range.
 #[pyclass(module = "metampc._metampc", name = "Sgd")]
 pub struct PySgd {
-    pub(crate) inner: Sgd,
+    config: SgdConfig,
+    /// Made by the first step, in the dtype of what it steps; dropped by `reset`.
+    state: Option<ByDtype<Sgds>>,
+}
+
+impl Typed for PySgd {
+    fn optimizer<T: NetReal>(&mut self) -> PyResult<&mut (dyn Optimizer<T> + Send)> {
+        let config = self.config;
+        let sgd = claim::<T, Sgds>(
+            &mut self.state,
+            || Sgd::<T>::new(config).map_err(nn_error),
+            "this Sgd's state",
+            optimizer_fix,
+        )?;
+        Ok(sgd)
+    }
 }
 
 #[pymethods]
@@ -210,7 +306,7 @@ impl PySgd {
     fn _stub_types() -> Vec<(&'static str, &'static str)> {
         vec![
             ("__new__", "(lr: float, momentum: float, dampening: float, weight_decay: float, nesterov: bool) -> Sgd"),
-            ("step", "(params: Mlp | _F64Array, grads: _ArrayLike) -> None"),
+            ("step", "(params: Mlp | _FloatArray, grads: _ArrayLike) -> None"),
             ("reset", "() -> None"),
             ("lr", "mut float"),
         ]
@@ -225,36 +321,49 @@ impl PySgd {
         nesterov: bool,
     ) -> PyResult<Self> {
         let config = SgdConfig { lr, momentum, dampening, weight_decay, nesterov };
-        Ok(Self { inner: Sgd::new(config).map_err(nn_error)? })
+        config.validate().map_err(nn_error)?;
+        Ok(Self { config, state: None })
     }
     /// One SGD step, in place. A non-finite gradient is refused and nothing changes.
     ///
     /// Arguments:
-    ///     params: An `Mlp`, or a writable contiguous 1-D float64 array.
-    ///     grads: The gradient, float64 of the length of `params`.
+    ///     params: An `Mlp`, or a writable contiguous 1-D float32 or float64 array. The first
+    ///         step (after construction or `reset`) sets the dtype of the state; later steps
+    ///         take that dtype only.
+    ///     grads: The gradient, of the length and dtype of `params`.
     ///
     /// Raises:
-    ///     BadInputError: If `grads` has the wrong length or dtype or is not finite, or `params`
-    ///         is not writable.
+    ///     BadInputError: If `grads` has the wrong length or dtype or is not finite, `params` is
+    ///         not writable, or its dtype differs from the previous step's.
     fn step(slf: &Bound<'_, Self>, params: &Bound<'_, PyAny>, grads: &Bound<'_, PyAny>) -> PyResult<()> {
-        crate::errors::with_mut(slf, |this| -> PyResult<()> { step_target(&mut this.inner, params, grads) })
+        crate::errors::with_mut(slf, |this| -> PyResult<()> { step_target(this, params, grads) })
     }
-    /// Forgets the momentum buffer.
+    /// Forgets the momentum buffer and its dtype.
     fn reset(slf: &Bound<'_, Self>) -> PyResult<()> {
-        crate::errors::map_mut(slf, |this| this.inner.reset())
+        crate::errors::map_mut(slf, |this| this.state = None)
     }
     /// Learning rate.
     #[getter]
     fn get_lr(slf: &Bound<'_, Self>) -> PyResult<f64> {
-        crate::errors::map_ref(slf, |this| -> f64 { this.inner.learning_rate() })
+        crate::errors::map_ref(slf, |this| -> f64 { this.config.lr })
     }
     #[setter]
     fn set_lr(slf: &Bound<'_, Self>, #[pyo3(from_py_with = crate::convert::real)] lr: f64) -> PyResult<()> {
-        crate::errors::with_mut(slf, |this| -> PyResult<()> { this.inner.set_learning_rate(lr).map_err(nn_error) })
+        crate::errors::with_mut(slf, |this| -> PyResult<()> {
+            let config = {
+                let mut c = this.config;
+                c.lr = lr;
+                c
+            };
+            config.validate().map_err(nn_error)?;
+            set_lr(&mut this.state, lr)?;
+            this.config = config;
+            Ok(())
+        })
     }
     fn __repr__(slf: &Bound<'_, Self>) -> PyResult<String> {
         crate::errors::map_ref(slf, |this| -> String {
-            let c = this.inner.config();
+            let c = &this.config;
             format!("Sgd(lr={}, momentum={}, nesterov={})", c.lr, c.momentum, c.nesterov)
         })
     }
