@@ -1,7 +1,10 @@
 """PyTorch interop: an ``Mlp`` from a torch ``nn.Sequential``, its state_dict or a checkpoint file, and back.
 
 The parameter layouts are identical (metampc stores exactly the state_dict order), so the
-conversion is a copy, in float64. torch is imported lazily: metampc itself does not need it.
+conversion is a copy: into a float64 ``Mlp`` by default, or a float32 one with
+``dtype="float32"`` (a float32 model's weights then arrive unrounded: they are widened to
+float64, which is exact, and narrowed back by ``Mlp.astype``, also exact). torch is imported
+lazily: metampc itself does not need it.
 """
 
 from __future__ import annotations
@@ -11,7 +14,7 @@ from typing import TYPE_CHECKING, Any, Mapping
 
 import numpy as np
 
-from metampc._metampc import Activation, BadInputError, MetampcIOError, Mlp, WeightsFileError
+from metampc._metampc import Activation, BadInputError, Dtype, MetampcIOError, Mlp, WeightsFileError
 
 if TYPE_CHECKING:
     import torch
@@ -25,7 +28,10 @@ _CHECKPOINT_KEYS = ("model_state_dict", "state_dict", "model")
 
 
 def mlp_from_state_dict(
-    state_dict: Mapping[str, Any], activation: Activation | str = Activation.RELU, prefix: str | None = None
+    state_dict: Mapping[str, Any],
+    activation: Activation | str = Activation.RELU,
+    prefix: str | None = None,
+    dtype: Dtype | str | None = None,
 ) -> Mlp:
     """An ``Mlp`` from a state_dict of ``nn.Sequential(Linear, act, ..., Linear)``.
 
@@ -41,14 +47,16 @@ def mlp_from_state_dict(
         prefix: The module prefix of every key. Default: the common prefix of all keys when it
             is a run of ``module.`` (DataParallel), ``model.``, ``net.``, ``network.`` or
             ``mlp.`` (e.g. ``module.net.``), else none.
+        dtype: The ``Mlp``'s ``Dtype`` or its name. Default float64. float32 weights arrive
+            exactly in either; float64 ones round to nearest into float32.
 
     Returns:
-        The ``Mlp``, its weights converted to float64.
+        The ``Mlp``, its weights converted to ``dtype``.
 
     Raises:
         BadInputError: If a key does not fit (naming it), a layer is missing, or a tensor has
             the wrong shape (naming its key).
-        ConfigurationError: If ``activation`` is unknown.
+        ConfigurationError: If ``activation`` or ``dtype`` is unknown.
     """
     keys = [k for k in state_dict if isinstance(k, str)]
     if len(keys) != len(state_dict):
@@ -92,11 +100,15 @@ def mlp_from_state_dict(
             raise BadInputError(f"{entry['weight']}: expected shape ({w.shape[0]}, {sizes[-1]}), got {w.shape}")
         sizes.append(w.shape[0])
         params += [w.reshape(-1), b]
-    return Mlp.from_params(sizes, np.concatenate(params), activation)
+    mlp = Mlp.from_params(sizes, np.concatenate(params), activation)
+    return mlp if dtype is None else mlp.astype(dtype)
 
 
 def load_torch(
-    path: str | os.PathLike[str], activation: Activation | str = Activation.RELU, prefix: str | None = None
+    path: str | os.PathLike[str],
+    activation: Activation | str = Activation.RELU,
+    prefix: str | None = None,
+    dtype: Dtype | str | None = None,
 ) -> Mlp:
     """An ``Mlp`` from a ``.pt``/``.pth`` file saved by ``torch.save``. The file is read with
     ``weights_only=True``, so no code in it runs; torch is imported only here.
@@ -107,6 +119,8 @@ def load_torch(
         activation: The hidden activation the network used. Default ``Activation.RELU``.
         prefix: The module prefix of the keys, as for ``mlp_from_state_dict``. Default
             detected.
+        dtype: The ``Mlp``'s ``Dtype`` or its name, as for ``mlp_from_state_dict``. Default
+            float64.
 
     Returns:
         The ``Mlp``.
@@ -115,6 +129,7 @@ def load_torch(
         MetampcIOError: If there is no such file.
         WeightsFileError: If torch cannot read it, or it holds no state_dict.
         BadInputError: If the state_dict is not that of an ``nn.Sequential`` of Linear layers.
+        ConfigurationError: If ``activation`` or ``dtype`` is unknown.
     """
     import torch
 
@@ -132,7 +147,7 @@ def load_torch(
                 break
     if not isinstance(loaded, Mapping):
         raise WeightsFileError(f"{os.fspath(path)}: holds a {type(loaded).__name__}, not a state_dict")
-    return mlp_from_state_dict(loaded, activation, prefix)
+    return mlp_from_state_dict(loaded, activation, prefix, dtype)
 
 
 def _detect_prefix(keys: list[str]) -> str:
@@ -147,18 +162,21 @@ def _detect_prefix(keys: list[str]) -> str:
             return prefix
 
 
-def mlp_from_torch(model: "torch.nn.Module") -> Mlp:
+def mlp_from_torch(model: "torch.nn.Module", dtype: Dtype | str | None = None) -> Mlp:
     """An ``Mlp`` with the architecture and weights of a torch module.
 
     Arguments:
         model: An ``nn.Sequential(Linear, act, Linear, act, ..., Linear)`` with one activation
             type among ReLU, Tanh, SiLU and Softplus (torch's default beta and threshold).
+        dtype: The ``Mlp``'s ``Dtype`` or its name. Default float64 (whatever the model's
+            dtype). ``"float32"`` makes a float32 model's twin without rounding a weight.
 
     Returns:
-        The ``Mlp``, its weights converted to float64.
+        The ``Mlp``, its weights converted to ``dtype``.
 
     Raises:
         BadInputError: If ``model`` is not such a Sequential.
+        ConfigurationError: If ``dtype`` is unknown.
     """
     import torch
 
@@ -173,7 +191,7 @@ def mlp_from_torch(model: "torch.nn.Module") -> Mlp:
         if isinstance(m, torch.nn.Softplus) and (m.beta != 1 or m.threshold != 20):
             raise BadInputError("model: Softplus must have torch's defaults beta=1, threshold=20")
     activation = _ACTIVATION_OF_MODULE[activations.pop()] if activations else Activation.RELU
-    return mlp_from_state_dict(model.state_dict(), activation)
+    return mlp_from_state_dict(model.state_dict(), activation, dtype=dtype)
 
 
 def mlp_to_torch(mlp: Mlp, dtype: "torch.dtype | None" = None) -> "torch.nn.Sequential":
@@ -181,7 +199,8 @@ def mlp_to_torch(mlp: Mlp, dtype: "torch.dtype | None" = None) -> "torch.nn.Sequ
 
     Arguments:
         mlp: The network.
-        dtype: The module's dtype. Default ``torch.float64`` (bitwise the same weights).
+        dtype: The module's dtype. Default the network's, ``torch.float32`` for a float32
+            ``Mlp`` and ``torch.float64`` otherwise (bitwise the same weights either way).
 
     Returns:
         The module, on the CPU.
@@ -191,7 +210,7 @@ def mlp_to_torch(mlp: Mlp, dtype: "torch.dtype | None" = None) -> "torch.nn.Sequ
     """
     import torch
 
-    dtype = dtype or torch.float64
+    dtype = dtype or (torch.float32 if mlp.dtype == Dtype.FLOAT32 else torch.float64)
     if not (isinstance(dtype, torch.dtype) and dtype.is_floating_point):
         raise TypeError(f"dtype: expected a torch floating dtype, got {dtype!r}")
     sizes = mlp.layer_sizes
