@@ -1,9 +1,11 @@
 """Side-by-side: the four neural-core workloads in PyTorch and in metampc, in one process.
 
-Architecture [8, 64, 64, 64, 3], float64, one thread on both sides (torch.set_num_threads(1),
-metampc's MAML with threads=1). Prints median times and the ratio torch / metampc.
+Architecture [8, 64, 64, 64, 3], one thread on both sides (torch.set_num_threads(1), metampc's
+MAML with threads=1), in float32 (torch's default dtype against a float32 ``Mlp``) and in
+float64 (both in float64). Prints one table per dtype: median times and the ratio
+torch / metampc.
 
-    python python/benches/compare_torch.py [--repeats 200]
+    python python/benches/compare_torch.py [--repeats 200] [--dtype float32|float64|both]
 
 metampc is timed through its Python bindings, so its numbers include the call overhead and
 array conversion that a Python user pays (the criterion benches `cargo bench --bench nn` time the
@@ -36,32 +38,34 @@ def median_time(fn, repeats: int, warmup: int = 5) -> float:
     return statistics.median(samples)
 
 
-def torch_model(seed: int = 0) -> torch.nn.Sequential:
+TORCH_DTYPES = {"float32": torch.float32, "float64": torch.float64}
+
+
+def torch_model(dtype: torch.dtype, seed: int = 0) -> torch.nn.Sequential:
     torch.manual_seed(seed)
     layers: list[torch.nn.Module] = []
     for i in range(len(SIZES) - 1):
-        layers.append(torch.nn.Linear(SIZES[i], SIZES[i + 1], dtype=torch.float64))
+        layers.append(torch.nn.Linear(SIZES[i], SIZES[i + 1], dtype=dtype))
         if i + 2 < len(SIZES):
             layers.append(torch.nn.ReLU())
     return torch.nn.Sequential(*layers)
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--repeats", type=int, default=200)
-    args = parser.parse_args()
-    torch.set_num_threads(1)
+def compare(dtype: str, repeats: int) -> tuple[list[tuple[str, float, float]], bool]:
+    """The rows (workload, torch seconds, metampc seconds) in `dtype`, and whether torch's fused
+    Adam ran."""
     rng = np.random.default_rng(0)
-    model = torch_model()
-    mlp = mlp_from_torch(model)
-    x1 = rng.normal(size=(1, 8))
+    model = torch_model(TORCH_DTYPES[dtype])
+    mlp = mlp_from_torch(model, dtype=dtype)
+
+    def array(*shape: int) -> np.ndarray:
+        return rng.normal(size=shape).astype(dtype)
+
+    x1 = array(1, 8)
     x1t = torch.from_numpy(x1)
-    xs, ys = rng.normal(size=(20, 8)), rng.normal(size=(20, 3))
+    xs, ys = array(20, 8), array(20, 3)
     xst, yst = torch.from_numpy(xs), torch.from_numpy(ys)
-    sets = [
-        (rng.normal(size=(20, 8)), rng.normal(size=(20, 3)), rng.normal(size=(20, 8)), rng.normal(size=(20, 3)))
-        for _ in range(10)
-    ]
+    sets = [(array(20, 8), array(20, 3), array(20, 8), array(20, 3)) for _ in range(10)]
     sets_t = [tuple(torch.from_numpy(a) for a in s) for s in sets]
 
     rows = []
@@ -72,8 +76,8 @@ def main() -> None:
         rows.append((name, t_torch, t_ours))
 
     with torch.no_grad():
-        row("forward_1", lambda: model(x1t), lambda: mlp.forward(x1), args.repeats * 10)
-    row("jacobian_1", lambda: torch.func.jacrev(model)(x1t[0]), lambda: mlp.input_jacobian(x1[0]), args.repeats * 5)
+        row("forward_1", lambda: model(x1t), lambda: mlp.forward(x1), repeats * 10)
+    row("jacobian_1", lambda: torch.func.jacrev(model)(x1t[0]), lambda: mlp.input_jacobian(x1[0]), repeats * 5)
 
     base = [p.detach().clone() for p in model.parameters()]
     base_params = mlp.params
@@ -97,7 +101,7 @@ def main() -> None:
         torch_finetune(True)
     except (RuntimeError, TypeError):
         fused_ok = False
-    row("finetune_update", lambda: torch_finetune(fused_ok), ours_finetune, args.repeats // 4)
+    row("finetune_update", lambda: torch_finetune(fused_ok), ours_finetune, repeats // 4)
     names = [n for n, _ in model.named_parameters()]
     params = list(model.parameters())
     outer = torch.optim.Adam(params, lr=1e-3)
@@ -115,14 +119,25 @@ def main() -> None:
         outer.step()
 
     maml = metampc.Maml(mlp, inner_lr=1e-2, outer_lr=1e-3, threads=1)
-    row("maml_step", torch_maml, lambda: maml.meta_step_with_sets(mlp, sets), args.repeats // 4)
+    row("maml_step", torch_maml, lambda: maml.meta_step_with_sets(mlp, sets), repeats // 4)
+    return rows, fused_ok
 
-    print(f"torch {torch.__version__} (1 thread, float64) vs metampc {metampc.__version__}; medians")
-    print(f"{'workload':<18}{'torch':>14}{'metampc':>14}{'torch/metampc':>16}")
-    for name, t_torch, t_ours in rows:
-        print(f"{name:<18}{t_torch * 1e6:>11.1f} us{t_ours * 1e6:>11.1f} us{t_torch / t_ours:>15.1f}x")
-    if not fused_ok:
-        print("(torch's fused Adam is not available here; finetune_update used the default Adam)")
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--repeats", type=int, default=200)
+    parser.add_argument("--dtype", choices=["float32", "float64", "both"], default="both")
+    args = parser.parse_args()
+    torch.set_num_threads(1)
+    for dtype in ["float32", "float64"] if args.dtype == "both" else [args.dtype]:
+        rows, fused_ok = compare(dtype, args.repeats)
+        print(f"torch {torch.__version__} (1 thread, {dtype}) vs metampc {metampc.__version__} ({dtype} Mlp); medians")
+        print(f"{'workload':<18}{'torch':>14}{'metampc':>14}{'torch/metampc':>16}")
+        for name, t_torch, t_ours in rows:
+            print(f"{name:<18}{t_torch * 1e6:>11.1f} us{t_ours * 1e6:>11.1f} us{t_torch / t_ours:>15.1f}x")
+        if not fused_ok:
+            print("(torch's fused Adam is not available here; finetune_update used the default Adam)")
+        print()
 
 
 if __name__ == "__main__":
