@@ -12,10 +12,14 @@ use crate::convert::{matrix_of, to_matrix, to_vector, vector_of};
 use crate::errors::{bad_input, config_error, nn_error};
 use crate::errors::{detach, detach_interruptible};
 
-/// `Mlp.fit`s below this many parameter-sample-steps (about a millisecond) run on the calling
-/// thread: the worker thread that makes a longer fit stop on Ctrl-C would cost more than them,
-/// and users call such fits once per control step.
-const SHORT_FIT: usize = 1 << 20;
+/// `Mlp.fit`s below this many parameter-sample-steps (about 5 ms in float64, half that in
+/// float32; Ctrl-C is answered when they return, well within the 0.5 s promised) run on the
+/// calling thread: the worker thread that makes a longer fit stop on Ctrl-C costs more than
+/// such a fit on a busy machine (waking the waiting thread takes the scheduler's latency), and
+/// users call them once per control step. At 2^20 the paper's update (20 Adam steps on 20
+/// samples, 9 091 weights: 3.6e6) went to the worker, whose wake-up made its median 1.7 ms
+/// against 0.85 ms on the calling thread, on the shared 2-core machine under load.
+const SHORT_FIT: usize = 1 << 24;
 
 mirror_enum! {
     /// Hidden-layer activation of an `Mlp`. Where an activation is expected, its lower-case name
