@@ -1,8 +1,9 @@
 //! `Dtype`, and how one binding holds a value of either float type: [`ByDtype`] over a
-//! [`Family`] (`Typed<T>`, `Adam<T>`, `Sgd<T>`, `Maml<T>`), [`NetReal`] to reach the variant of a
-//! type parameter, and [`dispatch!`] to run one generic body on whichever variant is there.
+//! [`Family`] (`Typed<T>`, `Adam<T>`, `Sgd<T>`, `Maml<T>`, each declared beside its class),
+//! [`NetReal`] to reach the variant of a type parameter, [`dispatch!`] to run one generic body
+//! on whichever variant is there and [`with_dtype!`] to name the type of a `Dtype`.
 
-use metampc::nn::{Adam, Dtype, Maml, Sgd};
+use metampc::nn::Dtype;
 use pyo3::prelude::*;
 
 use crate::convert::Float;
@@ -121,29 +122,25 @@ pub(crate) trait NetReal: Float + sealed::Sealed {
     fn wrap<F: Family>(value: F::Of<Self>) -> ByDtype<F>;
 }
 
-impl NetReal for f64 {
-    fn get_mut<F: Family>(value: &mut ByDtype<F>) -> Option<&mut F::Of<f64>> {
-        match value {
-            ByDtype::F64(v) => Some(v),
-            ByDtype::F32(_) => None,
+/// `NetReal` for `$t`, held in the variant `$mine` (the other one being `$other`).
+macro_rules! net_real {
+    ($t:ty, $mine:ident, $other:ident) => {
+        impl NetReal for $t {
+            fn get_mut<F: Family>(value: &mut ByDtype<F>) -> Option<&mut F::Of<$t>> {
+                match value {
+                    ByDtype::$mine(v) => Some(v),
+                    ByDtype::$other(_) => None,
+                }
+            }
+            fn wrap<F: Family>(value: F::Of<$t>) -> ByDtype<F> {
+                ByDtype::$mine(value)
+            }
         }
-    }
-    fn wrap<F: Family>(value: F::Of<f64>) -> ByDtype<F> {
-        ByDtype::F64(value)
-    }
+    };
 }
 
-impl NetReal for f32 {
-    fn get_mut<F: Family>(value: &mut ByDtype<F>) -> Option<&mut F::Of<f32>> {
-        match value {
-            ByDtype::F32(v) => Some(v),
-            ByDtype::F64(_) => None,
-        }
-    }
-    fn wrap<F: Family>(value: F::Of<f32>) -> ByDtype<F> {
-        ByDtype::F32(value)
-    }
-}
+net_real!(f64, F64, F32);
+net_real!(f32, F32, F64);
 
 /// Runs `$body` generic over `$t`, the float type of `$dtype`.
 macro_rules! with_dtype {
@@ -161,21 +158,3 @@ macro_rules! with_dtype {
     };
 }
 pub(crate) use with_dtype;
-
-/// `Adam<T>`.
-pub(crate) struct Adams;
-impl Family for Adams {
-    type Of<T: Float> = Adam<T>;
-}
-
-/// `Sgd<T>`.
-pub(crate) struct Sgds;
-impl Family for Sgds {
-    type Of<T: Float> = Sgd<T>;
-}
-
-/// `Maml<T>`.
-pub(crate) struct Mamls;
-impl Family for Mamls {
-    type Of<T: Float> = Maml<T>;
-}

@@ -5,10 +5,10 @@ use metampc::nn::{
 };
 use pyo3::prelude::*;
 
-use super::dtype::{ByDtype, Mamls, NetReal, dispatch, with_dtype};
+use super::dtype::{ByDtype, Family, NetReal, dispatch, with_dtype};
 use super::loss::loss_arg;
 use super::network::PyMlp;
-use crate::convert::{expect_rows, matrix_of, to_vector, vector_of};
+use crate::convert::{Float, expect_rows, matrix_of, to_vector, vector_of};
 use crate::errors::detach;
 use crate::errors::{bad_input, config_error, nn_error};
 
@@ -100,7 +100,11 @@ pub struct PyMaml {
     arch: Architecture,
 }
 
-type SetArrays<T> = (Vec<T>, Vec<T>, Vec<T>, Vec<T>);
+/// `Maml<T>`: what a `Maml` holds.
+pub(crate) struct Mamls;
+impl Family for Mamls {
+    type Of<T: Float> = Maml<T>;
+}
 
 /// The remedy for a Maml given a network or arrays of the other dtype.
 fn maml_fix(held: Dtype) -> String {
@@ -120,48 +124,40 @@ fn typed<T: NetReal>(inner: &mut ByDtype<Mamls>) -> PyResult<&mut Maml<T>> {
     inner.get_mut::<T>("this Maml", maml_fix)
 }
 
-/// `(support_x, support_y, query_x, query_y)` of each task, arrays of `T`.
-fn sets<T: NetReal>(arch: &Architecture, sets: &Bound<'_, PyAny>) -> PyResult<Vec<SetArrays<T>>> {
-    let (n_in, n_out) = (arch.input_dim(), arch.output_dim());
+/// Each item of `items` (`what[i]`) as the arrays of `T` that `names` name, in pairs of inputs
+/// `(rows, input_dim)` and targets `(rows, output_dim)` with equal rows.
+fn task_arrays<T: NetReal>(
+    arch: &Architecture,
+    items: &Bound<'_, PyAny>,
+    what: &str,
+    names: &[&str],
+) -> PyResult<Vec<Vec<Vec<T>>>> {
     let mut out = Vec::new();
-    for (i, item) in sets.try_iter()?.enumerate() {
-        let item = item?;
-        let parts: Vec<Bound<'_, PyAny>> = item.try_iter()?.collect::<PyResult<_>>()?;
-        if parts.len() != 4 {
-            return Err(bad_input(format!("sets[{i}]: expected (support_x, support_y, query_x, query_y)")));
+    for (i, item) in items.try_iter()?.enumerate() {
+        let parts: Vec<Bound<'_, PyAny>> = item?.try_iter()?.collect::<PyResult<_>>()?;
+        if parts.len() != names.len() {
+            return Err(bad_input(format!("{what}[{i}]: expected ({})", names.join(", "))));
         }
-        let sx = matrix_of::<T>(&parts[0], "support_x", Some(n_in))?;
-        let sy = matrix_of::<T>(&parts[1], "support_y", Some(n_out))?;
-        expect_rows(&sy, "support_y", sx.rows)?;
-        let qx = matrix_of::<T>(&parts[2], "query_x", Some(n_in))?;
-        let qy = matrix_of::<T>(&parts[3], "query_y", Some(n_out))?;
-        expect_rows(&qy, "query_y", qx.rows)?;
-        out.push((sx.data, sy.data, qx.data, qy.data));
+        let mut arrays = Vec::with_capacity(names.len());
+        for (pair, names) in parts.chunks(2).zip(names.chunks(2)) {
+            let x = matrix_of::<T>(&pair[0], names[0], Some(arch.input_dim()))?;
+            let y = matrix_of::<T>(&pair[1], names[1], Some(arch.output_dim()))?;
+            expect_rows(&y, names[1], x.rows)?;
+            arrays.extend([x.data, y.data]);
+        }
+        out.push(arrays);
     }
     Ok(out)
 }
 
-/// `(x, y)` of each task's pool, arrays of `T`.
-fn pools<T: NetReal>(arch: &Architecture, tasks: &Bound<'_, PyAny>) -> PyResult<Vec<(Vec<T>, Vec<T>)>> {
-    let (n_in, n_out) = (arch.input_dim(), arch.output_dim());
-    let mut pools = Vec::new();
-    for (i, item) in tasks.try_iter()?.enumerate() {
-        let item = item?;
-        let parts: Vec<Bound<'_, PyAny>> = item.try_iter()?.collect::<PyResult<_>>()?;
-        if parts.len() != 2 {
-            return Err(bad_input(format!("tasks[{i}]: expected (x, y)")));
-        }
-        let x = matrix_of::<T>(&parts[0], "task x", Some(n_in))?;
-        let y = matrix_of::<T>(&parts[1], "task y", Some(n_out))?;
-        expect_rows(&y, "task y", x.rows)?;
-        pools.push((x.data, y.data));
-    }
-    Ok(pools)
+/// `(support_x, support_y, query_x, query_y)` of each task, arrays of `T`.
+fn sets<T: NetReal>(arch: &Architecture, sets: &Bound<'_, PyAny>) -> PyResult<Vec<Vec<Vec<T>>>> {
+    task_arrays(arch, sets, "sets", &["support_x", "support_y", "query_x", "query_y"])
 }
 
-fn views<T>(sets: &[SetArrays<T>]) -> Vec<SupportQuery<'_, T>> {
+fn views<T>(sets: &[Vec<Vec<T>>]) -> Vec<SupportQuery<'_, T>> {
     sets.iter()
-        .map(|(sx, sy, qx, qy)| SupportQuery { support: Samples::new(sx, sy), query: Samples::new(qx, qy) })
+        .map(|s| SupportQuery { support: Samples::new(&s[0], &s[1]), query: Samples::new(&s[2], &s[3]) })
         .collect()
 }
 
@@ -177,8 +173,8 @@ fn meta_step<T: NetReal>(
 ) -> PyResult<MetaStepReport> {
     check(arch, mlp.architecture())?;
     let maml = typed::<T>(inner)?;
-    let pools = pools::<T>(arch, tasks)?;
-    let samples: Vec<Samples<'_, T>> = pools.iter().map(|(x, y)| Samples::new(x, y)).collect();
+    let pools = task_arrays::<T>(arch, tasks, "tasks", &["task x", "task y"])?;
+    let samples: Vec<Samples<'_, T>> = pools.iter().map(|p| Samples::new(&p[0], &p[1])).collect();
     Ok(detach(py, || maml.meta_step(mlp, &samples))?.map_err(nn_error)?.into())
 }
 

@@ -1,6 +1,6 @@
 //! `Mlp`, its `Activation` and `FitReport`.
 
-use metampc::nn::{self as nn, Activation, Architecture, Dtype, FineTuner, Loss, Mlp, Samples};
+use metampc::nn::{self as nn, Activation, Architecture, Dtype, FineTuner, Loss, Mlp, Samples, Workspace};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyTuple};
 
@@ -105,6 +105,22 @@ impl<T: NetReal> Typed<T> {
         Ok(detach(py, || mlp.loss(ws, &xm.data, &ym.data, loss))?.map_err(nn_error)?.to_f64())
     }
 
+    /// The loss and a vector of the parameters' length that `pass` computes with it on `(x, y)`.
+    fn loss_and_vector<'py>(
+        &mut self,
+        py: Python<'py>,
+        x: &Bound<'py, PyAny>,
+        y: &Bound<'py, PyAny>,
+        pass: impl Send + FnOnce(&Mlp<T>, &mut Workspace<T>, &[T], &[T], &mut [T]) -> nn::Result<T>,
+    ) -> PyResult<(f64, Bound<'py, PyAny>)> {
+        let (xm, ym) = self.supervised(x, y)?;
+        self.ensure_capacity(xm.rows)?;
+        let mut out = vec![T::ZERO; self.mlp.architecture().num_params()];
+        let Self { mlp, ws } = self;
+        let value = detach(py, || pass(mlp, ws, &xm.data, &ym.data, &mut out))?.map_err(nn_error)?;
+        Ok((value.to_f64(), to_vector(py, out).into_any()))
+    }
+
     fn loss_and_gradient<'py>(
         &mut self,
         py: Python<'py>,
@@ -112,12 +128,7 @@ impl<T: NetReal> Typed<T> {
         y: &Bound<'py, PyAny>,
         loss: Loss,
     ) -> PyResult<(f64, Bound<'py, PyAny>)> {
-        let (xm, ym) = self.supervised(x, y)?;
-        self.ensure_capacity(xm.rows)?;
-        let mut grad = vec![T::ZERO; self.mlp.architecture().num_params()];
-        let Self { mlp, ws } = self;
-        let value = detach(py, || mlp.loss_and_gradient(ws, &xm.data, &ym.data, loss, &mut grad))?.map_err(nn_error)?;
-        Ok((value.to_f64(), to_vector(py, grad).into_any()))
+        self.loss_and_vector(py, x, y, |mlp, ws, x, y, grad| mlp.loss_and_gradient(ws, x, y, loss, grad))
     }
 
     fn hessian_vector_product<'py>(
@@ -128,15 +139,8 @@ impl<T: NetReal> Typed<T> {
         direction: &Bound<'py, PyAny>,
         loss: Loss,
     ) -> PyResult<(f64, Bound<'py, PyAny>)> {
-        let (xm, ym) = self.supervised(x, y)?;
-        let n_params = self.mlp.architecture().num_params();
-        let v = vector_of::<T>(direction, "direction", Some(n_params))?;
-        self.ensure_capacity(xm.rows)?;
-        let mut out = vec![T::ZERO; n_params];
-        let Self { mlp, ws } = self;
-        let value =
-            detach(py, || mlp.hessian_vector_product(ws, &xm.data, &ym.data, loss, &v, &mut out))?.map_err(nn_error)?;
-        Ok((value.to_f64(), to_vector(py, out).into_any()))
+        let v = vector_of::<T>(direction, "direction", Some(self.mlp.architecture().num_params()))?;
+        self.loss_and_vector(py, x, y, |mlp, ws, x, y, out| mlp.hessian_vector_product(ws, x, y, loss, &v, out))
     }
 
     fn input_jacobian<'py>(&mut self, py: Python<'py>, x: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyTuple>> {

@@ -4,20 +4,100 @@ use metampc::nn::{Adam, AdamConfig, Dtype, Optimizer, Sgd, SgdConfig};
 use numpy::{PyArray1, PyArrayMethods, PyReadwriteArray1};
 use pyo3::prelude::*;
 
-use super::dtype::{Adams, ByDtype, Family, NetReal, Sgds, claim, dispatch};
+use super::dtype::{ByDtype, Family, NetReal, claim, dispatch};
 use super::network::PyMlp;
-use crate::convert::{to_vector, vector_of};
+use crate::convert::{Float, to_vector, vector_of};
 use crate::errors::{bad_input, nn_error};
 
-/// An optimizer whose state is made in the dtype of the first network it steps.
-trait Typed {
-    /// The Rust optimizer in `T`, made if there is none yet.
-    fn optimizer<T: NetReal>(&mut self) -> PyResult<&mut (dyn Optimizer<T> + Send)>;
+/// An optimizer family of the core (`Adam<T>`, `Sgd<T>`) and its settings.
+pub(crate) trait OptimizerFamily: Family {
+    type Config: Copy;
+    /// The class's name, for errors.
+    const NAME: &'static str;
+    fn make<T: NetReal>(config: Self::Config) -> PyResult<Self::Of<T>>;
+    fn as_optimizer<T: NetReal>(value: &mut Self::Of<T>) -> &mut (dyn Optimizer<T> + Send);
+    fn lr(config: &Self::Config) -> f64;
+    fn with_lr(config: Self::Config, lr: f64) -> Self::Config;
+    fn validate(config: &Self::Config) -> PyResult<()>;
 }
 
-/// The remedy for an optimizer given a network of the other dtype.
-fn optimizer_fix(_held: Dtype) -> String {
-    "call reset() before stepping a network or array of the other dtype, or use one optimizer per dtype".into()
+/// The family `$family` of `$optimizer<T>`, set by `$config`.
+macro_rules! optimizer_family {
+    ($family:ident, $optimizer:ident, $config:ty) => {
+        pub(crate) struct $family;
+
+        impl Family for $family {
+            type Of<T: Float> = $optimizer<T>;
+        }
+
+        impl OptimizerFamily for $family {
+            type Config = $config;
+            const NAME: &'static str = stringify!($optimizer);
+            fn make<T: NetReal>(config: $config) -> PyResult<$optimizer<T>> {
+                $optimizer::new(config).map_err(nn_error)
+            }
+            fn as_optimizer<T: NetReal>(value: &mut $optimizer<T>) -> &mut (dyn Optimizer<T> + Send) {
+                value
+            }
+            fn lr(config: &$config) -> f64 {
+                config.lr
+            }
+            fn with_lr(config: $config, lr: f64) -> $config {
+                let mut config = config;
+                config.lr = lr;
+                config
+            }
+            fn validate(config: &$config) -> PyResult<()> {
+                config.validate().map_err(nn_error)
+            }
+        }
+    };
+}
+
+optimizer_family!(Adams, Adam, AdamConfig);
+optimizer_family!(Sgds, Sgd, SgdConfig);
+
+/// The settings of an `Adam` or `Sgd` and its state, made by the first step in the dtype of
+/// what it steps and dropped by `reset`.
+pub(crate) struct Lazy<F: OptimizerFamily> {
+    config: F::Config,
+    state: Option<ByDtype<F>>,
+}
+
+impl<F: OptimizerFamily> Lazy<F> {
+    fn new(config: F::Config) -> PyResult<Self> {
+        F::validate(&config)?;
+        Ok(Self { config, state: None })
+    }
+
+    /// The Rust optimizer in `T`, made if there is none yet.
+    fn optimizer<T: NetReal>(&mut self) -> PyResult<&mut (dyn Optimizer<T> + Send)> {
+        let config = self.config;
+        let what = format!("this {}'s state", F::NAME);
+        let fix = |_: Dtype| {
+            "call reset() before stepping a network or array of the other dtype, or use one optimizer per dtype".into()
+        };
+        Ok(F::as_optimizer(claim::<T, F>(&mut self.state, || F::make::<T>(config), &what, fix)?))
+    }
+
+    fn reset(&mut self) {
+        self.state = None;
+    }
+
+    fn lr(&self) -> f64 {
+        F::lr(&self.config)
+    }
+
+    /// The learning rate of the settings, and of the state if there is one.
+    fn set_lr(&mut self, lr: f64) -> PyResult<()> {
+        let config = F::with_lr(self.config, lr);
+        F::validate(&config)?;
+        if let Some(state) = &mut self.state {
+            dispatch!(state, o => F::as_optimizer(o).set_learning_rate(lr).map_err(nn_error))?;
+        }
+        self.config = config;
+        Ok(())
+    }
 }
 
 /// Runs `f` with the Rust optimizer in `T` behind a Python `Adam` or `Sgd`.
@@ -26,17 +106,21 @@ pub(crate) fn with_optimizer<T: NetReal, R>(
     f: impl FnOnce(&mut (dyn Optimizer<T> + Send)) -> PyResult<R>,
 ) -> PyResult<R> {
     if let Ok(adam) = optimizer.cast::<PyAdam>() {
-        return f(crate::errors::exclusive(adam)?.optimizer::<T>()?);
+        return f(crate::errors::exclusive(adam)?.inner.optimizer::<T>()?);
     }
     if let Ok(sgd) = optimizer.cast::<PySgd>() {
-        return f(crate::errors::exclusive(sgd)?.optimizer::<T>()?);
+        return f(crate::errors::exclusive(sgd)?.inner.optimizer::<T>()?);
     }
     Err(bad_input(format!("optimizer: expected Adam or Sgd, got {}", optimizer.get_type().name()?)))
 }
 
 /// One optimizer step on an `Mlp` (in place) or a writable float32 or float64 vector (in place),
 /// the gradient in the same dtype.
-fn step_target(optimizer: &mut impl Typed, target: &Bound<'_, PyAny>, grads: &Bound<'_, PyAny>) -> PyResult<()> {
+fn step_target<F: OptimizerFamily>(
+    optimizer: &mut Lazy<F>,
+    target: &Bound<'_, PyAny>,
+    grads: &Bound<'_, PyAny>,
+) -> PyResult<()> {
     if let Ok(mlp) = target.cast::<PyMlp>() {
         let mut mlp = crate::errors::exclusive(mlp)?;
         return dispatch!(&mut mlp.net, t => step_params(optimizer, t.mlp.params_mut(), grads));
@@ -50,8 +134,8 @@ fn step_target(optimizer: &mut impl Typed, target: &Bound<'_, PyAny>, grads: &Bo
     Err(bad_input("params: expected an Mlp or a 1-D float32 or float64 numpy array"))
 }
 
-fn step_array<T: NetReal>(
-    optimizer: &mut impl Typed,
+fn step_array<T: NetReal, F: OptimizerFamily>(
+    optimizer: &mut Lazy<F>,
     array: &Bound<'_, PyArray1<T>>,
     grads: &Bound<'_, PyAny>,
 ) -> PyResult<()> {
@@ -61,21 +145,13 @@ fn step_array<T: NetReal>(
     step_params(optimizer, params, grads)
 }
 
-fn step_params<T: NetReal>(optimizer: &mut impl Typed, params: &mut [T], grads: &Bound<'_, PyAny>) -> PyResult<()> {
+fn step_params<T: NetReal, F: OptimizerFamily>(
+    optimizer: &mut Lazy<F>,
+    params: &mut [T],
+    grads: &Bound<'_, PyAny>,
+) -> PyResult<()> {
     let g = vector_of::<T>(grads, "grads", Some(params.len()))?;
     optimizer.optimizer::<T>()?.step(params, &g).map_err(nn_error)
-}
-
-/// The learning rate of `config`, changed to `lr`, and of the state if there is one.
-fn set_lr<F: Family>(state: &mut Option<ByDtype<F>>, lr: f64) -> PyResult<()>
-where
-    F::Of<f64>: Optimizer<f64>,
-    F::Of<f32>: Optimizer<f32>,
-{
-    match state {
-        Some(s) => dispatch!(s, o => o.set_learning_rate(lr).map_err(nn_error)),
-        None => Ok(()),
-    }
 }
 
 py_settings! {
@@ -140,22 +216,7 @@ py_settings! {
 ///     ConfigurationError: If a setting is out of its range.
 #[pyclass(module = "metampc._metampc", name = "Adam")]
 pub struct PyAdam {
-    config: AdamConfig,
-    /// Made by the first step, in the dtype of what it steps; dropped by `reset`.
-    state: Option<ByDtype<Adams>>,
-}
-
-impl Typed for PyAdam {
-    fn optimizer<T: NetReal>(&mut self) -> PyResult<&mut (dyn Optimizer<T> + Send)> {
-        let config = self.config;
-        let adam = claim::<T, Adams>(
-            &mut self.state,
-            || Adam::<T>::new(config).map_err(nn_error),
-            "this Adam's state",
-            optimizer_fix,
-        )?;
-        Ok(adam)
-    }
+    inner: Lazy<Adams>,
 }
 
 #[pymethods]
@@ -186,8 +247,7 @@ impl PyAdam {
     ) -> PyResult<Self> {
         let (beta1, beta2) = betas;
         let config = AdamConfig { lr, beta1, beta2, eps, weight_decay, decoupled_weight_decay };
-        config.validate().map_err(nn_error)?;
-        Ok(Self { config, state: None })
+        Ok(Self { inner: Lazy::new(config)? })
     }
     /// One Adam step, in place. A non-finite gradient is refused and nothing changes (weights,
     /// moments and step count).
@@ -202,35 +262,27 @@ impl PyAdam {
     ///     BadInputError: If `grads` has the wrong length or dtype or is not finite, `params` is
     ///         not writable, or the length or dtype differs from the previous step's.
     fn step(slf: &Bound<'_, Self>, params: &Bound<'_, PyAny>, grads: &Bound<'_, PyAny>) -> PyResult<()> {
-        crate::errors::with_mut(slf, |this| -> PyResult<()> { step_target(this, params, grads) })
+        crate::errors::with_mut(slf, |this| -> PyResult<()> { step_target(&mut this.inner, params, grads) })
     }
     /// Forgets the moments, the step count and their dtype.
     fn reset(slf: &Bound<'_, Self>) -> PyResult<()> {
-        crate::errors::map_mut(slf, |this| this.state = None)
+        crate::errors::map_mut(slf, |this| this.inner.reset())
     }
     /// Steps taken since construction or reset.
     #[getter]
     fn steps(slf: &Bound<'_, Self>) -> PyResult<u64> {
-        crate::errors::map_ref(slf, |this| -> u64 { this.state.as_ref().map_or(0, |s| dispatch!(s, a => a.steps())) })
+        crate::errors::map_ref(slf, |this| -> u64 {
+            this.inner.state.as_ref().map_or(0, |s| dispatch!(s, a => a.steps()))
+        })
     }
     /// Learning rate.
     #[getter]
     fn get_lr(slf: &Bound<'_, Self>) -> PyResult<f64> {
-        crate::errors::map_ref(slf, |this| -> f64 { this.config.lr })
+        crate::errors::map_ref(slf, |this| -> f64 { this.inner.lr() })
     }
     #[setter]
     fn set_lr(slf: &Bound<'_, Self>, #[pyo3(from_py_with = crate::convert::real)] lr: f64) -> PyResult<()> {
-        crate::errors::with_mut(slf, |this| -> PyResult<()> {
-            let config = {
-                let mut c = this.config;
-                c.lr = lr;
-                c
-            };
-            config.validate().map_err(nn_error)?;
-            set_lr(&mut this.state, lr)?;
-            this.config = config;
-            Ok(())
-        })
+        crate::errors::with_mut(slf, |this| -> PyResult<()> { this.inner.set_lr(lr) })
     }
     /// The moment estimates, as torch's `state["exp_avg"]` and `state["exp_avg_sq"]`.
     ///
@@ -240,7 +292,7 @@ impl PyAdam {
     fn moments<'py>(slf: &Bound<'_, Self>, py: Python<'py>) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyAny>)> {
         crate::errors::map_ref(slf, |this| -> (Bound<'py, PyAny>, Bound<'py, PyAny>) {
             let pair = |m: Bound<'py, PyAny>, v: Bound<'py, PyAny>| (m, v);
-            match &this.state {
+            match &this.inner.state {
                 Some(s) => dispatch!(s, a => {
                     let (m, v) = a.moments();
                     pair(to_vector(py, m.to_vec()).into_any(), to_vector(py, v.to_vec()).into_any())
@@ -251,7 +303,7 @@ impl PyAdam {
     }
     fn __repr__(slf: &Bound<'_, Self>) -> PyResult<String> {
         crate::errors::map_ref(slf, |this| -> String {
-            let c = &this.config;
+            let c = &this.inner.config;
             format!(
                 "Adam(lr={}, betas=({}, {}), eps={}, weight_decay={})",
                 c.lr, c.beta1, c.beta2, c.eps, c.weight_decay
@@ -281,22 +333,7 @@ impl PyAdam {
 ///     ConfigurationError: If a setting is out of its range.
 #[pyclass(module = "metampc._metampc", name = "Sgd")]
 pub struct PySgd {
-    config: SgdConfig,
-    /// Made by the first step, in the dtype of what it steps; dropped by `reset`.
-    state: Option<ByDtype<Sgds>>,
-}
-
-impl Typed for PySgd {
-    fn optimizer<T: NetReal>(&mut self) -> PyResult<&mut (dyn Optimizer<T> + Send)> {
-        let config = self.config;
-        let sgd = claim::<T, Sgds>(
-            &mut self.state,
-            || Sgd::<T>::new(config).map_err(nn_error),
-            "this Sgd's state",
-            optimizer_fix,
-        )?;
-        Ok(sgd)
-    }
+    inner: Lazy<Sgds>,
 }
 
 #[pymethods]
@@ -321,8 +358,7 @@ impl PySgd {
         nesterov: bool,
     ) -> PyResult<Self> {
         let config = SgdConfig { lr, momentum, dampening, weight_decay, nesterov };
-        config.validate().map_err(nn_error)?;
-        Ok(Self { config, state: None })
+        Ok(Self { inner: Lazy::new(config)? })
     }
     /// One SGD step, in place. A non-finite gradient is refused and nothing changes.
     ///
@@ -336,34 +372,24 @@ impl PySgd {
     ///     BadInputError: If `grads` has the wrong length or dtype or is not finite, `params` is
     ///         not writable, or its dtype differs from the previous step's.
     fn step(slf: &Bound<'_, Self>, params: &Bound<'_, PyAny>, grads: &Bound<'_, PyAny>) -> PyResult<()> {
-        crate::errors::with_mut(slf, |this| -> PyResult<()> { step_target(this, params, grads) })
+        crate::errors::with_mut(slf, |this| -> PyResult<()> { step_target(&mut this.inner, params, grads) })
     }
     /// Forgets the momentum buffer and its dtype.
     fn reset(slf: &Bound<'_, Self>) -> PyResult<()> {
-        crate::errors::map_mut(slf, |this| this.state = None)
+        crate::errors::map_mut(slf, |this| this.inner.reset())
     }
     /// Learning rate.
     #[getter]
     fn get_lr(slf: &Bound<'_, Self>) -> PyResult<f64> {
-        crate::errors::map_ref(slf, |this| -> f64 { this.config.lr })
+        crate::errors::map_ref(slf, |this| -> f64 { this.inner.lr() })
     }
     #[setter]
     fn set_lr(slf: &Bound<'_, Self>, #[pyo3(from_py_with = crate::convert::real)] lr: f64) -> PyResult<()> {
-        crate::errors::with_mut(slf, |this| -> PyResult<()> {
-            let config = {
-                let mut c = this.config;
-                c.lr = lr;
-                c
-            };
-            config.validate().map_err(nn_error)?;
-            set_lr(&mut this.state, lr)?;
-            this.config = config;
-            Ok(())
-        })
+        crate::errors::with_mut(slf, |this| -> PyResult<()> { this.inner.set_lr(lr) })
     }
     fn __repr__(slf: &Bound<'_, Self>) -> PyResult<String> {
         crate::errors::map_ref(slf, |this| -> String {
-            let c = &this.config;
+            let c = &this.inner.config;
             format!("Sgd(lr={}, momentum={}, nesterov={})", c.lr, c.momentum, c.nesterov)
         })
     }
