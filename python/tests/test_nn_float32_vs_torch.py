@@ -27,8 +27,9 @@ criteria, each test printing its measured errors:
    largest float32 error against it must be at most K = 8 times torch's own (floored at
    u max|reference|, for a torch result that is exact by luck). Both are float32 evaluations of
    the same operations differing only in the order of the sums, so their errors are of one
-   size: on this machine the ratio is 0.5 to 2.5 across seeds and workloads; K = 8 leaves room
-   for another machine's torch kernels summing in another order. This one can fail: a bfloat16
+   size: on this machine the ratio is 0.5 to 2.5 across seeds and workloads (5 for the HVP's
+   loss, a mean of 60 squares that torch sums pairwise: 5 ulps); K = 8 leaves room for another
+   machine's torch kernels summing in another order. This one can fail: a bfloat16
    run (`test_the_criteria_catch_a_coarser_computation`) and a 1% wrong learning rate
    (`test_the_criteria_catch_a_wrong_learning_rate`) miss it by orders of magnitude.
 """
@@ -39,6 +40,8 @@ import torch
 
 import metampc
 from metampc.interop import mlp_from_torch, mlp_to_torch
+
+from torch_reference import torch_maml_step
 
 U = 2.0**-24
 C = 4.0
@@ -252,26 +255,6 @@ def test_the_criteria_catch_a_wrong_learning_rate(rng):
         check_accuracy("20 Adam steps, lr 1% off", ours, torch32, ref)
 
 
-def torch_maml(model, sets, inner_lr, outer_lr):
-    """One second-order MAML step (create_graph=True) with an Adam outer loop."""
-    params = list(model.parameters())
-    names = [n for n, _ in model.named_parameters()]
-    outer = torch.optim.Adam(params, lr=outer_lr)
-    outer.zero_grad()
-    losses = []
-    for sx, sy, qx, qy in sets:
-        out = torch.func.functional_call(model, dict(zip(names, params)), (sx,))
-        grads = torch.autograd.grad(torch.nn.functional.mse_loss(out, sy), params, create_graph=True)
-        fast = [p - inner_lr * g for p, g in zip(params, grads)]
-        out = torch.func.functional_call(model, dict(zip(names, fast)), (qx,))
-        losses.append(torch.nn.functional.mse_loss(out, qy))
-    meta = torch.stack(losses).mean()
-    meta.backward()
-    grad = flat(p.grad for p in params).clone()
-    outer.step()
-    return meta.item(), grad, flat(params).detach().clone()
-
-
 def test_second_order_maml_step(rng):
     model = torch_mlp(SIZES, "tanh", seed=6)
     mlp = mlp_from_torch(model, dtype="float32")
@@ -282,9 +265,11 @@ def test_second_order_maml_step(rng):
     assert grad.dtype == np.float32
     report = maml.meta_step_with_sets(mlp, sets)
     assert mlp.dtype == metampc.Dtype.FLOAT32 and mlp.params.dtype == np.float32
-    torch_sets = [tuple(torch.from_numpy(a) for a in s) for s in sets]
-    loss32, grad32, params32 = torch_maml(model, torch_sets, 1e-2, 1e-3)
-    loss64, grad64, params64 = torch_maml(reference, [tuple(a.double() for a in s) for s in torch_sets], 1e-2, 1e-3)
+    mse = torch.nn.functional.mse_loss
+    loss32, grad32 = torch_maml_step(model, sets, 1e-2, 1, 1e-3, True, mse)
+    sets64 = [tuple(a.astype(np.float64) for a in s) for s in sets]
+    loss64, grad64 = torch_maml_step(reference, sets64, 1e-2, 1, 1e-3, True, mse)
+    params32, params64 = flat(model.parameters()).detach(), flat(reference.parameters()).detach()
     check_accuracy("meta-objective", np.array(objective), np.array(loss32), np.array(loss64))
     assert report.query_loss == objective
     check_accuracy("meta-gradient", grad, grad32, grad64)

@@ -9,6 +9,7 @@ import metampc
 from metampc.interop import mlp_from_torch, mlp_to_torch
 
 from conftest import assert_torch_close
+from torch_reference import flat_grad, torch_maml_step
 
 torch.set_default_dtype(torch.float64)
 
@@ -24,10 +25,6 @@ def torch_mlp(sizes, activation="relu", seed=0):
         if i + 2 < len(sizes):
             layers.append(ACTIVATIONS[activation]())
     return torch.nn.Sequential(*layers)
-
-
-def flat_grad(model):
-    return torch.cat([p.grad.reshape(-1) for p in model.parameters()])
 
 
 def flat_params(model):
@@ -156,28 +153,6 @@ def test_fit_is_the_same_loop(rng):
     report = mlp.fit(metampc.Adam(lr=1e-3), x, y, steps=20)
     assert report.steps == 20 and report.loss_after < report.loss_before
     assert_torch_close(mlp.params, flat_params(model), "fit")
-
-
-def torch_maml_step(model, sets, inner_lr, inner_steps, outer_lr, second_order, loss_fn):
-    """The reference: functional MAML with create_graph=True (or plain first-order)."""
-    params = list(model.parameters())
-    names = [n for n, _ in model.named_parameters()]
-    outer = torch.optim.Adam(params, lr=outer_lr)
-    outer.zero_grad()
-    losses = []
-    for sx, sy, qx, qy in sets:
-        fast = params
-        for _ in range(inner_steps):
-            out = torch.func.functional_call(model, dict(zip(names, fast)), (torch.from_numpy(sx),))
-            grads = torch.autograd.grad(loss_fn(out, torch.from_numpy(sy)), fast, create_graph=second_order)
-            fast = [p - inner_lr * g for p, g in zip(fast, grads)]
-        out = torch.func.functional_call(model, dict(zip(names, fast)), (torch.from_numpy(qx),))
-        losses.append(loss_fn(out, torch.from_numpy(qy)))
-    meta_loss = torch.stack(losses).mean()
-    meta_loss.backward()
-    meta_grad = flat_grad(model).clone()
-    outer.step()
-    return meta_loss.item(), meta_grad
 
 
 @pytest.mark.parametrize("second_order", [True, False], ids=["second-order", "first-order"])
