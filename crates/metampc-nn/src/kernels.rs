@@ -805,6 +805,9 @@ mod tests {
         (c, magnitude)
     }
 
+    /// `A[i, p]` read through either layout.
+    type Entry<'a, T> = Box<dyn Fn(usize, usize) -> T + 'a>;
+
     fn normals<T: Real>(rng: &mut Rng, count: usize) -> Vec<T> {
         (0..count).map(|_| T::from_f64(rng.normal())).collect()
     }
@@ -818,7 +821,7 @@ mod tests {
             let a: Vec<T> = normals(&mut rng, m * k);
             let b: Vec<T> = normals(&mut rng, k * n);
             for layout in [Layout::RowMajor, Layout::ColMajor] {
-                let (view, at): (MatA<'_, T>, Box<dyn Fn(usize, usize) -> T>) = match layout {
+                let (view, at): (MatA<'_, T>, Entry<'_, T>) = match layout {
                     Layout::RowMajor => (MatA::rows(&a, k), Box::new(|i, p| a[i * k + p])),
                     Layout::ColMajor => (MatA::transposed(&a, m), Box::new(|i, p| a[p * m + i])),
                 };
