@@ -90,6 +90,8 @@ pub trait Real:
 
 /// The element type of a network's parameters and buffers.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(rename_all = "snake_case"))]
 pub enum Dtype {
     /// IEEE single precision, torch's default: twice the numbers per vector register.
     Float32,
@@ -117,6 +119,12 @@ impl Dtype {
             "float64" | "f64" => Some(Dtype::Float64),
             _ => None,
         }
+    }
+
+    /// Whether this is the default, [`Dtype::Float64`] (for settings that leave the default out
+    /// of their serialized form, so that it hashes as before the setting existed).
+    pub fn is_float64(&self) -> bool {
+        *self == Dtype::Float64
     }
 
     /// Bytes per number.

@@ -809,6 +809,9 @@ mod tests {
         (0..count).map(|_| T::from_f64(rng.normal())).collect()
     }
 
+    /// Entry `(i, p)` of the left operand, read in its layout.
+    type EntryOf<'a, T> = Box<dyn Fn(usize, usize) -> T + 'a>;
+
     fn gemm_matches_naive<T: Real>() {
         let mut rng = Rng::new(1);
         let u = T::EPSILON.to_f64() / 2.0;
@@ -818,7 +821,7 @@ mod tests {
             let a: Vec<T> = normals(&mut rng, m * k);
             let b: Vec<T> = normals(&mut rng, k * n);
             for layout in [Layout::RowMajor, Layout::ColMajor] {
-                let (view, at): (MatA<'_, T>, Box<dyn Fn(usize, usize) -> T>) = match layout {
+                let (view, at): (MatA<'_, T>, EntryOf<'_, T>) = match layout {
                     Layout::RowMajor => (MatA::rows(&a, k), Box::new(|i, p| a[i * k + p])),
                     Layout::ColMajor => (MatA::transposed(&a, m), Box::new(|i, p| a[p * m + i])),
                 };

@@ -859,6 +859,13 @@ impl<T: Real> Mlp<T> {
         self.params.copy_from_slice(params);
         Ok(())
     }
+    /// The same network computing in `U`: every parameter rounded to nearest (exact when
+    /// widening, and when narrowing weights that were `U` to begin with, so an `f32` network
+    /// survives a round trip through `f64`). A parameter beyond `U`'s range is
+    /// [`NnError::NonFinite`](crate::NnError::NonFinite), not an infinite weight.
+    pub fn to_dtype<U: Real>(&self) -> Result<Mlp<U>> {
+        Mlp::from_params(self.arch.clone(), self.params.iter().map(|&v| U::from_f64(v.to_f64())).collect())
+    }
     /// A workspace for batches of up to `capacity` samples.
     pub fn workspace(&self, capacity: usize) -> Workspace<T> {
         Workspace::new(&self.arch, capacity)

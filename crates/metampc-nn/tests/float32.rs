@@ -268,3 +268,22 @@ fn f32_maml_is_independent_of_the_thread_count() {
     assert_eq!(one, run(2));
     assert_eq!(one, run(3));
 }
+
+/// An `f32` network widened to `f64` and narrowed back is bit for bit itself (the widening is
+/// exact); narrowing an `f64` network rounds each weight to nearest; a weight beyond `f32`'s
+/// range is refused as non-finite instead of becoming an infinity.
+#[test]
+fn networks_convert_between_dtypes() {
+    let single = Mlp::<f32>::new(&SIZES, Activation::Tanh, 18).unwrap();
+    let widened = single.to_dtype::<f64>().unwrap();
+    assert!(widened.params().iter().zip(single.params()).all(|(&w, &s)| w == f64::from(s)));
+    assert_eq!(widened.to_dtype::<f32>().unwrap(), single);
+    let double = Mlp::<f64>::new(&SIZES, Activation::Tanh, 19).unwrap();
+    let narrowed = double.to_dtype::<f32>().unwrap();
+    assert!(narrowed.params().iter().zip(double.params()).all(|(&n, &d)| n == d as f32));
+    assert_eq!(double.to_dtype::<f64>().unwrap().params(), double.params());
+    let mut huge = double.clone();
+    huge.params_mut()[7] = 1e39;
+    let err = huge.to_dtype::<f32>().unwrap_err();
+    assert!(matches!(err, metampc_nn::NnError::NonFinite(_)), "{err}");
+}
