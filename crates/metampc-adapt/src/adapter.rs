@@ -15,11 +15,19 @@
 //! allocates. A worker that dies (a panic in training) is not hidden: the next
 //! [`Adapter::poll`], [`Adapter::observe`] or [`Adapter::wait_idle`] returns
 //! [`AdaptError::WorkerStopped`], and the weights handed over before stay the last good ones.
+//!
+//! The network, its master weights, Adam's moments and the fine-tuning all compute in `T`
+//! (`f64` by default, or `f32`). The samples stay `f64`, as the plant measures them: each update
+//! rounds its batch to `T` into buffers allocated once. A sample that `T` cannot hold (a
+//! coordinate beyond `f32::MAX`, about 3.4e38, becomes infinite) makes the update
+//! [`UpdateOutcome::RejectedNonFinite`] before any step is taken, so no infinity or NaN reaches
+//! the weights; for `f64` the rounding is the identity and the check never fires (the samples
+//! are finite on entry), so updates are bit for bit those of the `f64`-only adapter.
 
 use std::sync::{Arc, Condvar, Mutex};
 use std::thread::JoinHandle;
 
-use metampc_core::InvalidSetting;
+use metampc_core::{InvalidSetting, Real};
 use metampc_dynamics::Dynamics;
 use metampc_nn::{Adam, AdamConfig, Architecture, FineTuner, Loss, Mlp, Optimizer, Samples};
 
@@ -209,33 +217,51 @@ impl AdapterStats {
     }
 }
 
-/// The training state: master weights, Adam, and the backup a rejected update restores.
-struct Trainer {
+/// The training state: master weights, Adam, and the backup a rejected update restores, all in
+/// `T`, with the batch rounded to `T` in buffers of its own.
+struct Trainer<T: Real> {
     arch: Architecture,
-    params: Vec<f64>,
-    adam: Adam,
-    tuner: FineTuner,
-    backup_params: Vec<f64>,
-    backup_m: Vec<f64>,
-    backup_v: Vec<f64>,
+    params: Vec<T>,
+    adam: Adam<T>,
+    tuner: FineTuner<T>,
+    backup_params: Vec<T>,
+    backup_m: Vec<T>,
+    backup_v: Vec<T>,
     /// The best iterate of an update ([`AdapterConfig::keep_best_iterate`]; empty if off).
-    best: Vec<f64>,
+    best: Vec<T>,
+    /// The batch's inputs and targets rounded to `T` (`K` samples' worth, allocated once).
+    inputs: Vec<T>,
+    targets: Vec<T>,
     epochs: usize,
     max_loss_ratio: f64,
 }
 
-impl Trainer {
-    fn new(mlp: &Mlp, config: &AdapterConfig) -> Result<Self> {
-        let p = mlp.architecture().num_params();
+/// `source` rounded to `T` into the front of `store`; whether every value stayed finite (an
+/// `f64` beyond `T`'s range rounds to an infinity).
+fn round_into<T: Real>(source: &[f64], store: &mut [T]) -> bool {
+    let mut finite = true;
+    for (s, &v) in store.iter_mut().zip(source) {
+        *s = T::from_f64(v);
+        finite &= s.is_finite();
+    }
+    finite
+}
+
+impl<T: Real> Trainer<T> {
+    fn new(mlp: &Mlp<T>, config: &AdapterConfig) -> Result<Self> {
+        let arch = mlp.architecture();
+        let p = arch.num_params();
         Ok(Self {
-            arch: mlp.architecture().clone(),
+            arch: arch.clone(),
             params: mlp.params().to_vec(),
             adam: Adam::with_capacity(config.optimizer, p)?,
-            tuner: FineTuner::new(mlp.architecture(), config.batch_size, config.loss),
-            backup_params: vec![0.0; p],
+            tuner: FineTuner::new(arch, config.batch_size, config.loss),
+            backup_params: vec![T::ZERO; p],
             backup_m: Vec::with_capacity(p),
             backup_v: Vec::with_capacity(p),
-            best: if config.keep_best_iterate { vec![0.0; p] } else { Vec::new() },
+            best: if config.keep_best_iterate { vec![T::ZERO; p] } else { Vec::new() },
+            inputs: vec![T::ZERO; config.batch_size * arch.input_dim()],
+            targets: vec![T::ZERO; config.batch_size * arch.output_dim()],
             epochs: config.epochs,
             max_loss_ratio: config.max_loss_ratio,
         })
@@ -243,6 +269,20 @@ impl Trainer {
 
     fn update(&mut self, inputs: &[f64], targets: &[f64], time: f64) -> UpdateReport {
         let samples = inputs.len() / self.arch.input_dim();
+        let representable = round_into(inputs, &mut self.inputs[..inputs.len()])
+            & round_into(targets, &mut self.targets[..targets.len()]);
+        if !representable {
+            // Nothing was stepped: the weights and Adam's state are untouched.
+            let outcome = UpdateOutcome::RejectedNonFinite;
+            return UpdateReport {
+                loss_before: f64::NAN,
+                loss_after: f64::NAN,
+                samples,
+                epochs: self.epochs,
+                outcome,
+                time,
+            };
+        }
         self.backup_params.copy_from_slice(&self.params);
         let (m, v) = self.adam.moments();
         self.backup_m.clear();
@@ -250,7 +290,7 @@ impl Trainer {
         self.backup_v.clear();
         self.backup_v.extend_from_slice(v);
         let steps = self.adam.steps();
-        let batch = Samples::new(inputs, targets);
+        let batch = Samples::new(&self.inputs[..inputs.len()], &self.targets[..targets.len()]);
         let fit = if self.best.is_empty() {
             self.tuner.fit_params(&self.arch, &mut self.params, &mut self.adam, batch, self.epochs)
         } else {
@@ -278,8 +318,8 @@ impl Trainer {
     }
 }
 
-/// State shared with the background worker.
-struct Shared {
+/// State shared with the background worker (the batch in `f64`, the weights in `T`).
+struct Shared<T: Real> {
     job_ready: bool,
     busy: bool,
     job_inputs: Vec<f64>,
@@ -287,19 +327,19 @@ struct Shared {
     job_samples: usize,
     job_time: f64,
     result: Option<UpdateReport>,
-    result_params: Vec<f64>,
+    result_params: Vec<T>,
     shutdown: bool,
     /// Fault injection for tests: the worker panics in the middle of its next job.
     fail_next_job: bool,
 }
 
-struct Worker {
-    shared: Arc<(Mutex<Shared>, Condvar)>,
+struct Worker<T: Real> {
+    shared: Arc<(Mutex<Shared<T>>, Condvar)>,
     thread: Option<JoinHandle<()>>,
 }
 
-impl Worker {
-    fn spawn(mut trainer: Trainer, input_dim: usize, target_dim: usize, batch: usize) -> Self {
+impl<T: Real> Worker<T> {
+    fn spawn(mut trainer: Trainer<T>, input_dim: usize, target_dim: usize, batch: usize) -> Self {
         let p = trainer.params.len();
         let shared = Arc::new((
             Mutex::new(Shared {
@@ -310,7 +350,7 @@ impl Worker {
                 job_samples: 0,
                 job_time: 0.0,
                 result: None,
-                result_params: vec![0.0; p],
+                result_params: vec![T::ZERO; p],
                 shutdown: false,
                 fail_next_job: false,
             }),
@@ -363,7 +403,7 @@ impl Worker {
     }
 }
 
-impl Drop for Worker {
+impl<T: Real> Drop for Worker<T> {
     fn drop(&mut self) {
         if let Ok(mut s) = self.shared.0.lock() {
             s.shutdown = true;
@@ -375,9 +415,9 @@ impl Drop for Worker {
     }
 }
 
-enum Engine {
-    Inline(Box<Trainer>),
-    Background(Worker),
+enum Engine<T: Real> {
+    Inline(Box<Trainer<T>>),
+    Background(Worker<T>),
 }
 
 /// What the adapter did in one control step.
@@ -391,8 +431,8 @@ pub struct AdaptationEvent {
     pub update_started: bool,
 }
 
-/// The online adapter (see the module docs).
-pub struct Adapter<N: Dynamics> {
+/// The online adapter (see the module docs), fine-tuning a network that computes in `T`.
+pub struct Adapter<N: Dynamics, T: Real = f64> {
     config: AdapterConfig,
     labeler: Labeler<N>,
     buffer: SampleBuffer,
@@ -408,16 +448,25 @@ pub struct Adapter<N: Dynamics> {
     last_update_step: Option<u64>,
     /// Steps observed since the episode started.
     episode_steps: u64,
-    engine: Engine,
-    pending: Vec<f64>,
+    engine: Engine<T>,
+    pending: Vec<T>,
     has_pending: bool,
     stats: AdapterStats,
 }
 
 impl<N: Dynamics> Adapter<N> {
     /// An adapter that fine-tunes `mlp` (its initial weights) on residual labels of `nominal`'s
-    /// `rows`, for control periods of `dt` seconds.
+    /// `rows`, for control periods of `dt` seconds. An `f64` network; [`Adapter::new_as`] takes
+    /// one of either dtype (a separate name, so that `Adapter::new(.., &Mlp::new(..), ..)`
+    /// still infers `f64`).
     pub fn new(nominal: N, rows: &[usize], mlp: &Mlp, config: AdapterConfig, dt: f64) -> Result<Self> {
+        Self::new_as(nominal, rows, mlp, config, dt)
+    }
+}
+
+impl<N: Dynamics, T: Real> Adapter<N, T> {
+    /// [`Adapter::new`] for a network that computes in `T`; the fine-tuning runs in `T`.
+    pub fn new_as(nominal: N, rows: &[usize], mlp: &Mlp<T>, config: AdapterConfig, dt: f64) -> Result<Self> {
         config.validate()?;
         let (n, m) = (nominal.state_dim(), nominal.input_dim());
         let arch = mlp.architecture();
@@ -450,7 +499,7 @@ impl<N: Dynamics> Adapter<N> {
             last_update_step: None,
             episode_steps: 0,
             engine,
-            pending: vec![0.0; arch.num_params()],
+            pending: vec![T::ZERO; arch.num_params()],
             has_pending: false,
             stats: AdapterStats::default(),
             config,
@@ -501,7 +550,7 @@ impl<N: Dynamics> Adapter<N> {
     /// [`Adapter::observe`] when they run) and, if new weights were accepted, the weights to copy
     /// into the controller's model. Once the background worker has died and nothing it finished
     /// is left to hand over, [`AdaptError::WorkerStopped`].
-    pub fn poll(&mut self) -> Result<(Option<UpdateReport>, Option<&[f64]>)> {
+    pub fn poll(&mut self) -> Result<(Option<UpdateReport>, Option<&[T]>)> {
         let mut finished = None;
         let mut stopped = false;
         if let Engine::Background(worker) = &self.engine {

@@ -13,10 +13,17 @@
 //! it ran out of time ([`QpFailure::MaxTime`]: its budget, [`RtiSettings::step_budget`], or the
 //! QP's time limit) is not retried: it says nothing against the model, and the retry would
 //! have no time left.
+//!
+//! The residual network computes in `T` (`f64` by default, or `f32`): the solver's model and
+//! the adapter's trainer both hold it in `T`, and the adapter's weights go to the model without
+//! a conversion. The MPC stays `f64` ([`ResidualDynamics`] rounds states to `T` and widens the
+//! network's outputs and Jacobians exactly). A state beyond `T`'s range makes the network's
+//! output infinite, the learned model's linearization fails, and the step falls back to the
+//! nominal model as any failed learned step does.
 
 use std::time::Instant;
 
-use metampc_core::{Deadline, InvalidSetting};
+use metampc_core::{Deadline, InvalidSetting, Real};
 use metampc_dynamics::{MechanicalSystem, ResidualDynamics};
 use metampc_mpc::{Ocp, QpFailure, RtiSettings, RtiSolver, SolverStatus, StepReport};
 use metampc_nn::Mlp;
@@ -126,11 +133,11 @@ impl ControllerSettings {
     }
 }
 
-/// The adaptive controller (see the module docs).
-pub struct AdaptiveController<N: MechanicalSystem + Clone> {
+/// The adaptive controller (see the module docs), its residual network computing in `T`.
+pub struct AdaptiveController<N: MechanicalSystem + Clone, T: Real = f64> {
     variant: Variant,
-    solver: RtiSolver<ResidualDynamics<N>>,
-    adapter: Option<Adapter<N>>,
+    solver: RtiSolver<ResidualDynamics<N, T>>,
+    adapter: Option<Adapter<N, T>>,
     /// Degrade to the nominal model when the learned one fails.
     nominal_fallback: bool,
     /// Seconds between control steps.
@@ -145,13 +152,22 @@ impl<N: MechanicalSystem + Clone + 'static> AdaptiveController<N> {
     /// A controller of `variant` for `ocp` over `nominal`, whose residual network starts from
     /// `mlp` (a fresh initialization for [`Variant::Mlp`], the meta-learned one for
     /// [`Variant::MetaMlp`]; for [`Variant::Nominal`] only its shape matters and the residual is
-    /// off), with `settings` ([`ControllerSettings::default`] for the paper's).
+    /// off), with `settings` ([`ControllerSettings::default`] for the paper's). An `f64`
+    /// network; [`AdaptiveController::new_as`] takes one of either dtype.
     pub fn new(variant: Variant, ocp: Ocp, nominal: N, mlp: Mlp, settings: ControllerSettings) -> Result<Self> {
+        Self::new_as(variant, ocp, nominal, mlp, settings)
+    }
+}
+
+impl<N: MechanicalSystem + Clone + 'static, T: Real> AdaptiveController<N, T> {
+    /// [`AdaptiveController::new`] for a network that computes in `T`: the solver's model
+    /// evaluates it in `T`, and the adapter fine-tunes it in `T`.
+    pub fn new_as(variant: Variant, ocp: Ocp, nominal: N, mlp: Mlp<T>, settings: ControllerSettings) -> Result<Self> {
         settings.validate()?;
         let rows = nominal.velocity_rows().to_vec();
         let adapter = match variant {
             Variant::Nominal => None,
-            _ => Some(Adapter::new(nominal.clone(), &rows, &mlp, settings.adapter, settings.control_period)?),
+            _ => Some(Adapter::new_as(nominal.clone(), &rows, &mlp, settings.adapter, settings.control_period)?),
         };
         let mut model = ResidualDynamics::on_velocity_rows(nominal, mlp)?;
         model.set_residual_enabled(variant != Variant::Nominal);
@@ -197,19 +213,19 @@ impl<N: MechanicalSystem + Clone + 'static> AdaptiveController<N> {
         self.variant
     }
     /// The RTI solver (its plan, references and settings).
-    pub fn solver(&self) -> &RtiSolver<ResidualDynamics<N>> {
+    pub fn solver(&self) -> &RtiSolver<ResidualDynamics<N, T>> {
         &self.solver
     }
     /// The RTI solver, mutably (to set references or the initial guess).
-    pub fn solver_mut(&mut self) -> &mut RtiSolver<ResidualDynamics<N>> {
+    pub fn solver_mut(&mut self) -> &mut RtiSolver<ResidualDynamics<N, T>> {
         &mut self.solver
     }
     /// The adapter (none for the nominal variant).
-    pub fn adapter(&self) -> Option<&Adapter<N>> {
+    pub fn adapter(&self) -> Option<&Adapter<N, T>> {
         self.adapter.as_ref()
     }
     /// The adapter, mutably.
-    pub fn adapter_mut(&mut self) -> Option<&mut Adapter<N>> {
+    pub fn adapter_mut(&mut self) -> Option<&mut Adapter<N, T>> {
         self.adapter.as_mut()
     }
 

@@ -1,6 +1,6 @@
 //! The control loop does not allocate: after the first step (which builds the QP solver),
 //! `prepare()` and copying new weights into the residual network make no heap allocation, with
-//! a learned residual inside, a step budget set and in every QP form; `feedback()` makes none with the structured
+//! a learned residual inside (in `f64` or `f32`), a step budget set and in every QP form; `feedback()` makes none with the structured
 //! (Riccati) path and exactly one with Clarabel's forms, and it is Clarabel's: `DefaultSolver::solve` in clarabel 0.11 resets its timer tree (`Info::reset`
 //! clears the nested timer maps) and re-creates one small table per solve. The timers cannot be
 //! switched off (`solve` unwraps them), so the test pins that count rather than hiding it.
@@ -13,7 +13,7 @@ use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 
 use metampc_dynamics::{Quadrotor, QuadrotorParams, ResidualDynamics};
 use metampc_mpc::{QpForm, RtiSettings, RtiSolver};
-use metampc_nn::{Activation, Mlp};
+use metampc_nn::{Activation, Mlp, Real};
 use metampc_testing::*;
 
 struct Counting;
@@ -42,17 +42,24 @@ unsafe impl GlobalAlloc for Counting {
 #[global_allocator]
 static GLOBAL: Counting = Counting;
 
+/// With an `f64` network, and with an `f32` one (states rounded to `f32` and outputs widened in
+/// the model's own buffers); one test, since the counter is global.
 #[test]
 fn rti_steps_with_an_mlp_inside_do_not_allocate() {
+    steps_do_not_allocate::<f64>();
+    steps_do_not_allocate::<f32>();
+}
+
+fn steps_do_not_allocate<T: Real>() {
     let params = QuadrotorParams::nominal();
     let hover = params.hover_thrust();
     for form in [QpForm::Condensed, QpForm::Sparse, QpForm::Riccati] {
-        let mut mlp = Mlp::<f64>::new(&[8, 64, 64, 64, 3], Activation::Relu, 1).unwrap();
+        let mut mlp = Mlp::<T>::new(&[8, 64, 64, 64, 3], Activation::Relu, 1).unwrap();
         let arch = mlp.architecture().clone();
         for p in &mut mlp.params_mut()[arch.weight_range(arch.num_layers() - 1).start..] {
-            *p *= 0.01;
+            *p *= T::from_f64(0.01);
         }
-        let other = mlp.params().iter().map(|p| p * 0.5).collect::<Vec<_>>();
+        let other = mlp.params().iter().map(|&p| p * T::from_f64(0.5)).collect::<Vec<_>>();
         let model = ResidualDynamics::on_velocity_rows(Quadrotor::new(params).unwrap(), mlp).unwrap();
         // A step budget that never runs out: the clock reads of the deadline path allocate nothing.
         let settings = RtiSettings { qp_form: form, step_budget: 10.0, ..RtiSettings::default() };
@@ -78,9 +85,9 @@ fn rti_steps_with_an_mlp_inside_do_not_allocate() {
                 in_prepare += count(&mut || solver.dynamics_mut().set_weights(&other).unwrap());
             }
         }
-        assert_eq!(in_prepare, 0, "{form:?}: allocations in prepare() or a weight swap");
+        assert_eq!(in_prepare, 0, "{form:?}, {}: allocations in prepare() or a weight swap", T::DTYPE);
         if form == QpForm::Riccati {
-            assert_eq!(in_feedback, 0, "{form:?}: the structured path allocates in feedback()");
+            assert_eq!(in_feedback, 0, "{form:?}, {}: the structured path allocates in feedback()", T::DTYPE);
         } else {
             assert!(in_feedback <= 50, "{form:?}: {in_feedback} allocations in 50 feedback() calls");
         }
