@@ -2,7 +2,7 @@
 //! (cached), the four experiments with every controller, one table beside the paper's
 //! numbers, the paper's claims checked, and the results as JSON.
 //!
-//! `cargo run --release --example paper -- [--preset NAME] [--config FILE] [--every-step] [--record DIR] [--json PATH]`
+//! `cargo run --release --example paper -- [--preset NAME] [--config FILE] [--every-step] [--record DIR] [--json PATH] [--network-dtype float32]`
 //!
 //! `--preset authors` runs every choice of the authors' code together (docs/protocol.md, "The
 //! authors' preset"); `--preset authors_as_run` adds the weights carried between trials.
@@ -10,6 +10,10 @@
 //! Every protocol option (docs/protocol.md) is a field of `PaperConfig`: `--print-config` writes
 //! the defaults as JSON, and `--config FILE` runs with a file of that form (e.g. with
 //! `"label_pairing": "post_step"` in a robot experiment's `adaptation`).
+//!
+//! `--network-dtype float32` meta-trains and runs every network in `f32` (the MPC stays `f64`;
+//! the `f32` inits are cached under keys of their own, docs/decisions.md, "f32 networks in the
+//! closed loop").
 
 use std::path::PathBuf;
 use std::time::Instant;
@@ -17,6 +21,7 @@ use std::time::Instant;
 use clap::Parser;
 use metampc::experiments::paper::{self, PaperConfig};
 use metampc::experiments::progress::Bars;
+use metampc::nn::Dtype;
 
 #[derive(Parser, Debug)]
 #[command(about = "Reproduce the paper's four experiments")]
@@ -48,6 +53,13 @@ struct Args {
     /// The settings to start from: default, authors or authors_as_run (`--config` replaces them).
     #[arg(long, default_value = "default")]
     preset: String,
+    /// Every network (meta-training and the controllers) in this dtype: float64 or float32.
+    #[arg(long, value_parser = dtype)]
+    network_dtype: Option<Dtype>,
+}
+
+fn dtype(name: &str) -> Result<Dtype, String> {
+    Dtype::from_name(name).ok_or_else(|| format!("{name:?} is not float32 or float64"))
 }
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
@@ -70,6 +82,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     }
     if args.every_step {
         config = config.with_every_step();
+    }
+    if let Some(dtype) = args.network_dtype {
+        config = config.with_network_dtype(dtype);
     }
     if let Some(dir) = &args.record {
         config = config.with_recordings(dir);

@@ -1,5 +1,6 @@
 //! The same seeds give the same numbers on any thread count: an experiment table computed on
-//! one thread and on two is bitwise identical, meta-training included.
+//! one thread and on two is bitwise identical, meta-training included, with the networks in
+//! `f64` and in `f32`.
 
 use metampc::adapt::{AdapterConfig, UpdateSchedule};
 use metampc::experiments::dataset::{CollectionConfig, collect_robot};
@@ -7,10 +8,10 @@ use metampc::experiments::metatrain::{MetaTrainingConfig, meta_train};
 use metampc::experiments::progress::Quiet;
 use metampc::experiments::robots::{self, ControllerChoice, RobotExperimentConfig};
 use metampc::experiments::systems::CartPoleRobot;
-use metampc::nn::TaskSplit;
+use metampc::nn::{Dtype, TaskSplit};
 use metampc::sim::tasks::{TaskSampling, cartpole_tasks};
 
-fn run_on(threads: usize, cache: &std::path::Path) -> (Vec<u64>, String) {
+fn run_on(threads: usize, cache: &std::path::Path, network_dtype: Dtype) -> (Vec<u64>, String) {
     let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
     pool.install(|| {
         let tasks: Vec<_> = cartpole_tasks(TaskSampling::Grid).into_iter().take(4).collect();
@@ -39,8 +40,9 @@ fn run_on(threads: usize, cache: &std::path::Path) -> (Vec<u64>, String) {
             second_order: true,
             seed: 1,
             split: TaskSplit::Random,
+            network_dtype,
         };
-        let dir = cache.join(format!("threads-{threads}"));
+        let dir = cache.join(format!("threads-{threads}-{network_dtype}"));
         let trained = meta_train("determinism", &data, &meta, &dir, &Quiet).unwrap();
         let config = RobotExperimentConfig {
             trials: 4,
@@ -68,6 +70,7 @@ fn run_on(threads: usize, cache: &std::path::Path) -> (Vec<u64>, String) {
             carry_weights: Default::default(),
             stabilize_time: Default::default(),
             keep_trajectories: false,
+            network_dtype,
         };
         let r = robots::run(&CartPoleRobot, &config, &trained.mlp, &Quiet).unwrap();
         let mut bits: Vec<u64> = trained.mlp.params().iter().map(|v| v.to_bits()).collect();
@@ -91,9 +94,27 @@ fn run_on(threads: usize, cache: &std::path::Path) -> (Vec<u64>, String) {
 fn one_and_two_threads_give_the_same_bits() {
     let cache =
         std::path::PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join(format!("determinism-{}", std::process::id()));
-    let (a, ta) = run_on(1, &cache);
-    let (b, tb) = run_on(2, &cache);
+    let (a, ta) = run_on(1, &cache, Dtype::Float64);
+    let (b, tb) = run_on(2, &cache, Dtype::Float64);
     assert_eq!(ta, tb);
     assert!(a == b, "results differ between 1 and 2 threads");
+    let _ = std::fs::remove_dir_all(&cache);
+}
+
+/// The same with `f32` networks: meta-trained, fine-tuned and run in `f32`, bitwise the same on
+/// one thread and on two, and not the `f64` run's numbers (the `f32` path really ran).
+#[test]
+fn f32_networks_give_the_same_bits_on_one_and_two_threads() {
+    let cache =
+        std::path::PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join(format!("determinism-f32-{}", std::process::id()));
+    let (a, ta) = run_on(1, &cache, Dtype::Float32);
+    let (b, tb) = run_on(2, &cache, Dtype::Float32);
+    assert_eq!(ta, tb);
+    assert!(a == b, "f32 results differ between 1 and 2 threads");
+    // The weights (the first values) are f32 numbers widened, and not the f64 training's.
+    let p = 5 * 64 + 64 + 2 * (64 * 64 + 64) + 64 * 2 + 2;
+    assert!(a[..p].iter().all(|&bits| f64::from(f64::from_bits(bits) as f32) == f64::from_bits(bits)));
+    let (double, _) = run_on(2, &cache, Dtype::Float64);
+    assert_ne!(a[..p], double[..p]);
     let _ = std::fs::remove_dir_all(&cache);
 }

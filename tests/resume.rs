@@ -3,7 +3,8 @@
 //!
 //! The interruption is real: the test runs this test binary again as a child process doing the
 //! training (`child_meta_training`, a no-op unless the parent sets its environment variable),
-//! kills it once the first checkpoint is on disk, and resumes in this process.
+//! kills it once the first checkpoint is on disk, and resumes in this process. The same holds for
+//! a training in `f32`, whose checkpoints hold its state widened to `f64`.
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -12,15 +13,21 @@ use std::time::{Duration, Instant};
 use metampc::experiments::dataset::{Dataset, VanDerPolCollection, collect_van_der_pol};
 use metampc::experiments::metatrain::{MetaTrainingConfig, MetaTrainingOutcome, meta_train};
 use metampc::experiments::progress::Quiet;
-use metampc::nn::TaskSplit;
+use metampc::nn::{Dtype, TaskSplit};
 
 const CHILD_CACHE: &str = "METAMPC_RESUME_CHILD_CACHE";
+/// The dtype the child trains in (`float64` if unset).
+const CHILD_DTYPE: &str = "METAMPC_RESUME_CHILD_DTYPE";
 
 fn data() -> Dataset {
     collect_van_der_pol(&VanDerPolCollection { duration: 4.0, ..VanDerPolCollection::default() }).unwrap()
 }
 
 fn config() -> MetaTrainingConfig {
+    config_in(Dtype::Float64)
+}
+
+fn config_in(network_dtype: Dtype) -> MetaTrainingConfig {
     MetaTrainingConfig {
         layer_sizes: vec![2, 32, 32, 1],
         inner_lr: 1e-2,
@@ -32,11 +39,16 @@ fn config() -> MetaTrainingConfig {
         second_order: true,
         seed: 5,
         split: TaskSplit::Random,
+        network_dtype,
     }
 }
 
 fn train(cache: &Path) -> MetaTrainingOutcome {
-    meta_train("resume", &data(), &config(), cache, &Quiet).unwrap()
+    train_in(cache, Dtype::Float64)
+}
+
+fn train_in(cache: &Path, dtype: Dtype) -> MetaTrainingOutcome {
+    meta_train("resume", &data(), &config_in(dtype), cache, &Quiet).unwrap()
 }
 
 fn fresh_dir(name: &str) -> PathBuf {
@@ -58,15 +70,21 @@ fn checkpoint_in(dir: &Path) -> Option<PathBuf> {
 #[test]
 fn child_meta_training() {
     if let Ok(dir) = std::env::var(CHILD_CACHE) {
-        train(Path::new(&dir));
+        let dtype = std::env::var(CHILD_DTYPE).ok().and_then(|name| Dtype::from_name(&name));
+        train_in(Path::new(&dir), dtype.unwrap_or_default());
     }
 }
 
 /// Runs the training in a child process and kills it once its first checkpoint is on disk.
 fn interrupted_run(dir: &Path) -> PathBuf {
+    interrupted_run_in(dir, Dtype::Float64)
+}
+
+fn interrupted_run_in(dir: &Path, dtype: Dtype) -> PathBuf {
     let mut child = Command::new(std::env::current_exe().unwrap())
         .args(["--exact", "child_meta_training", "--nocapture", "--test-threads", "1"])
         .env(CHILD_CACHE, dir)
+        .env(CHILD_DTYPE, dtype.name())
         .spawn()
         .unwrap();
     let started = Instant::now();
@@ -95,6 +113,22 @@ fn an_interrupted_training_resumes_to_the_same_weights() {
     assert!(resumed.mlp.params() == whole.mlp.params(), "resumed from {from}: the weights differ");
     assert_eq!(resumed.final_meta_loss.to_bits(), whole.final_meta_loss.to_bits());
     assert!(checkpoint_in(&dir).is_none(), "the checkpoint is removed once the training is done");
+}
+
+#[test]
+fn an_interrupted_f32_training_resumes_to_the_same_weights() {
+    let whole = train_in(&fresh_dir("whole-f32"), Dtype::Float32);
+    let dir = fresh_dir("interrupted-f32");
+    interrupted_run_in(&dir, Dtype::Float32);
+    let resumed = train_in(&dir, Dtype::Float32);
+    let from = resumed.resumed_from.expect("the second run resumed from the checkpoint");
+    assert!(resumed.mlp.params() == whole.mlp.params(), "resumed from {from}: the weights differ");
+    assert_eq!(resumed.final_meta_loss.to_bits(), whole.final_meta_loss.to_bits());
+    // The weights are f32 numbers, stored as F32 tensors (4 bytes a weight, and a header).
+    assert!(whole.mlp.params().iter().all(|&w| f64::from(w as f32) == w));
+    let stored = std::fs::read(&whole.path).unwrap();
+    assert!(stored.len() < 8 * whole.mlp.params().len(), "{} bytes", stored.len());
+    assert_eq!(metampc::nn::io::from_bytes_as::<f32>(&stored).unwrap().0, whole.mlp.to_dtype::<f32>().unwrap());
 }
 
 #[test]

@@ -282,6 +282,12 @@ pub fn factors() -> Vec<Factor> {
             },
         },
         Factor {
+            name: "f32 networks",
+            description: "every network meta-trained, fine-tuned and evaluated in f32 (the MPC stays f64)",
+            experiments: all.clone(),
+            apply: |c| *c = c.clone().with_network_dtype(metampc_core::Dtype::Float32),
+        },
+        Factor {
             name: "seeds 1-20",
             description: "quadrotor trials on seeds 1-20 (the first reproduction's) instead of the authors' 31-50",
             experiments: quad,

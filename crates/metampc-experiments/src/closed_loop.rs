@@ -1,4 +1,7 @@
 //! One closed-loop episode: a plant, an adaptive controller, the reference, optional recording.
+//!
+//! The controller's residual network computes in `f64` or `f32` ([`build_controller_as`]); the
+//! MPC, the plant and every logged number stay `f64`.
 
 use std::collections::BTreeMap;
 use std::time::Instant;
@@ -6,8 +9,8 @@ use std::time::Instant;
 use metampc_adapt::{
     AdapterConfig, AdapterStats, AdaptiveController, ControllerSettings, ModelInUse, UpdateOutcome, Variant,
 };
-use metampc_core::InvalidSetting;
 use metampc_core::interrupt::{Interrupt, Never};
+use metampc_core::{InvalidSetting, Real};
 use metampc_mpc::{RtiSettings, SolverStatus};
 use metampc_nn::{Activation, Mlp};
 use metampc_record::{AdaptationMsg, Recorder, StatusMsg};
@@ -38,21 +41,32 @@ pub struct ControllerSpec<'a> {
     pub gravity: f64,
 }
 
-/// The adaptive controller of `spec` for `robot`.
+/// The adaptive controller of `spec` for `robot`, its network in `f64`.
 pub fn build_controller<R: Robot>(
     robot: &R,
     spec: &ControllerSpec<'_>,
     control_period: f64,
 ) -> Result<AdaptiveController<R::Model>> {
+    build_controller_as::<R, f64>(robot, spec, control_period)
+}
+
+/// The adaptive controller of `spec` for `robot`, its network computing in `T`: the meta-learned
+/// weights rounded to `T` (exact for weights trained in `T`), a fresh network initialized in `T`
+/// from the same seed.
+pub fn build_controller_as<R: Robot, T: Real>(
+    robot: &R,
+    spec: &ControllerSpec<'_>,
+    control_period: f64,
+) -> Result<AdaptiveController<R::Model, T>> {
     let mlp = match (spec.variant, spec.meta_init) {
-        (Variant::MetaMlp, Some(m)) => m.clone(),
+        (Variant::MetaMlp, Some(m)) => m.to_dtype::<T>()?,
         (Variant::MetaMlp, None) => {
             return Err(ExperimentError::from(InvalidSetting::new(
                 "meta_init",
                 "the MetaMLP variant needs meta-learned weights",
             )));
         }
-        _ => Mlp::new(&robot.mlp_sizes(), Activation::Relu, spec.network_seed)?,
+        _ => Mlp::<T>::new(&robot.mlp_sizes(), Activation::Relu, spec.network_seed)?,
     };
     let nominal = robot.model(&robot.with_gravity(robot.nominal_params(), spec.gravity))?;
     let mut ocp = robot.ocp()?;
@@ -60,7 +74,7 @@ pub fn build_controller<R: Robot>(
         ocp.scale_stage_weights(ocp.dt())?;
     }
     let settings = ControllerSettings { adapter: spec.adapter, rti: spec.rti, control_period, nominal_fallback: true };
-    Ok(AdaptiveController::new(spec.variant, ocp, nominal, mlp, settings)?)
+    Ok(AdaptiveController::new_as(spec.variant, ocp, nominal, mlp, settings)?)
 }
 
 /// What happened in one episode.
@@ -110,10 +124,10 @@ impl EpisodeLog {
 /// over the horizon at every step, as `protocol` adjusts it), recording to `recorder` if
 /// given. The plant's measurement is what the controller sees; the log holds the true states
 /// and the references as the robot gives them (the error is measured against the robot's).
-pub fn run_episode<R: Robot>(
+pub fn run_episode<R: Robot, T: Real>(
     robot: &R,
     protocol: &TrialProtocol,
-    controller: &mut AdaptiveController<R::Model>,
+    controller: &mut AdaptiveController<R::Model, T>,
     plant: &mut dyn Plant,
     x0: &[f64],
     duration: f64,
@@ -125,10 +139,10 @@ pub fn run_episode<R: Robot>(
 /// [`run_episode`], asking `interrupt` before every control step: once it is requested the
 /// episode stops with [`ExperimentError::Interrupted`].
 #[expect(clippy::too_many_arguments, reason = "the parts of one episode, each owned by a different caller")]
-pub fn run_episode_interruptible<R: Robot>(
+pub fn run_episode_interruptible<R: Robot, T: Real>(
     robot: &R,
     protocol: &TrialProtocol,
-    controller: &mut AdaptiveController<R::Model>,
+    controller: &mut AdaptiveController<R::Model, T>,
     plant: &mut dyn Plant,
     x0: &[f64],
     duration: f64,

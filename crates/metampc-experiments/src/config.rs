@@ -4,6 +4,7 @@
 use std::path::Path;
 
 use metampc_adapt::{AdapterConfig, LabelPairing, UpdateSchedule, Variant};
+use metampc_core::Dtype;
 use metampc_dynamics::QuadrotorParams;
 use metampc_mpc::{InitialPlan, RtiSettings, WarmStart};
 use metampc_nn::{AdamConfig, TaskSplit};
@@ -95,6 +96,7 @@ fn robot_config(trials: usize, first_seed: u64, duration: f64, adaptation: Adapt
         carry_weights: CarryWeights::Off,
         stabilize_time: StabilizeTime::FirstState,
         keep_trajectories: false,
+        network_dtype: Dtype::Float64,
     }
 }
 
@@ -125,6 +127,7 @@ impl Default for PaperConfig {
             second_order: true,
             seed: 0,
             split: TaskSplit::Random,
+            network_dtype: Dtype::Float64,
         };
         // The authors' tracking meta-training (Quadrotor_2D_Tracking/MetaLearning): the
         // stabilization one's with smaller learning rates.
@@ -142,6 +145,7 @@ impl Default for PaperConfig {
                 second_order: true,
                 seed: 0,
                 split: TaskSplit::Random,
+                network_dtype: Dtype::Float64,
             },
             vdp: VanDerPolConfig::default(),
             // Episodes end once the pole is beyond pi/2, as the authors' (fallen-pole samples
@@ -165,6 +169,7 @@ impl Default for PaperConfig {
                 second_order: true,
                 seed: 0,
                 split: TaskSplit::Random,
+                network_dtype: Dtype::Float64,
             },
             cartpole: robot_config(100, 1, 10.0, cart_adapt),
             quadrotor_data: CollectionConfig {
@@ -271,6 +276,19 @@ impl PaperConfig {
                 c.controllers.push(ControllerChoice { variant, every_step: true });
             }
         }
+        self
+    }
+    /// Every network of the study in `dtype`: the four meta-trainings and the learned
+    /// controllers of every experiment (the Van der Pol predictors' too). With
+    /// [`Dtype::Float64`], the default, this changes nothing.
+    pub fn with_network_dtype(mut self, dtype: Dtype) -> Self {
+        for meta in
+            [&mut self.vdp_meta, &mut self.cartpole_meta, &mut self.quadrotor_meta, &mut self.quadrotor_tracking_meta]
+        {
+            meta.network_dtype = dtype;
+        }
+        self.vdp.network_dtype = dtype;
+        self.robot_experiments_mut().into_iter().for_each(|r| r.network_dtype = dtype);
         self
     }
     /// Records the first trial of every controller of every robot experiment into `dir`.

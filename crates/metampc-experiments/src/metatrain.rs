@@ -13,13 +13,23 @@
 //! and the iteration, so that is the whole state of the run: an interrupted training started
 //! again resumes from its last checkpoint and ends bitwise equal to an uninterrupted one. A
 //! checkpoint of other inputs, or one that does not read back intact, is reported and ignored.
+//!
+//! The network can be meta-trained in `f32` ([`MetaTrainingConfig::network_dtype`]): the
+//! dataset is rounded to `f32` once, and the initialization, the MAML steps and the outer Adam
+//! all compute in `f32` from the same seed. The setting is left out of the configuration's JSON
+//! when it is `float64`, so the keys of `f64` trainings are those of before it existed, and an
+//! `f32` training never shares an entry with an `f64` one. The weights are stored as F32 tensors
+//! and handed out widened to `f64` ([`MetaTrainingOutcome::mlp`]), which is exact: an `f32`
+//! controller narrows them back to the same bits. Checkpoints hold the `f32` state widened
+//! likewise, so a resumed `f32` run also ends bitwise equal to an uninterrupted one.
 
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-use metampc_core::InvalidSetting;
+use metampc_core::Dtype as NetworkDtype;
 use metampc_core::files::fnv1a;
+use metampc_core::{InvalidSetting, Real};
 use metampc_nn::{Activation, AdamConfig, Loss, Maml, MamlConfig, MamlOrder, Mlp, Samples, TaskSplit, io};
 use safetensors::tensor::{Dtype, SafeTensors, TensorView};
 use serde::{Deserialize, Serialize};
@@ -57,6 +67,10 @@ pub struct MetaTrainingConfig {
     /// 500}}` for the quadrotor's 10 s episodes at 50 Hz).
     #[serde(default)]
     pub split: TaskSplit,
+    /// The dtype the network is meta-trained in: `"float64"` (the default; then left out of the
+    /// JSON, so the cache key is as before the setting existed) or `"float32"`.
+    #[serde(default, skip_serializing_if = "NetworkDtype::is_float64")]
+    pub network_dtype: NetworkDtype,
 }
 
 impl MetaTrainingConfig {
@@ -86,7 +100,7 @@ impl MetaTrainingConfig {
 /// The result of meta-training.
 #[derive(Clone, Debug)]
 pub struct MetaTrainingOutcome {
-    /// The meta-learned initialization.
+    /// The meta-learned initialization (an `f32` training's widened to `f64`, exactly).
     pub mlp: Mlp,
     /// Whether it came from the cache.
     pub cached: bool,
@@ -227,14 +241,36 @@ pub fn meta_train(
             ),
         )));
     }
-    let mut mlp = Mlp::new(&config.layer_sizes, Activation::Relu, config.seed)?;
+    match config.network_dtype {
+        NetworkDtype::Float64 => train::<f64>(name, dataset, config, key, path, cache_dir, progress),
+        NetworkDtype::Float32 => train::<f32>(name, dataset, config, key, path, cache_dir, progress),
+    }
+}
+
+/// `values` rounded to `T` (a copy for `f64`).
+fn rounded<T: Real>(values: &[f64]) -> Vec<T> {
+    values.iter().map(|&v| T::from_f64(v)).collect()
+}
+
+/// The training of [`meta_train`] in `T`, saved to `path` under `key`.
+fn train<T: Real>(
+    name: &str,
+    dataset: &Dataset,
+    config: &MetaTrainingConfig,
+    key: u64,
+    path: PathBuf,
+    cache_dir: &Path,
+    progress: &dyn Progress,
+) -> Result<MetaTrainingOutcome> {
+    let mut mlp = Mlp::<T>::new(&config.layer_sizes, Activation::Relu, config.seed)?;
     let mut maml = Maml::new(mlp.architecture(), config.maml())?;
-    let tasks: Vec<Samples<'_>> = dataset
+    let samples: Vec<(Vec<T>, Vec<T>)> = dataset
         .tasks
         .iter()
         .filter(|t| t.inputs.len() / dataset.input_dim >= 2 * config.k)
-        .map(|t| Samples::new(&t.inputs, &t.targets))
+        .map(|t| (rounded(&t.inputs), rounded(&t.targets)))
         .collect();
+    let tasks: Vec<Samples<'_, T>> = samples.iter().map(|(x, y)| Samples::new(x, y)).collect();
     if tasks.is_empty() {
         return Err(ExperimentError::Data(format!("no task of {name} has the {} samples MAML needs", 2 * config.k)));
     }
@@ -247,8 +283,8 @@ pub fn meta_train(
     if checkpoint.exists() {
         match Checkpoint::load(&checkpoint, key, &config.layer_sizes) {
             Ok(c) if c.iteration < config.iterations => {
-                mlp.set_params(&c.params)?;
-                maml.resume(c.iteration as u64, &c.exp_avg, &c.exp_avg_sq, c.adam_steps)?;
+                mlp.set_params(&rounded(&c.params))?;
+                maml.resume(c.iteration as u64, &rounded(&c.exp_avg), &rounded(&c.exp_avg_sq), c.adam_steps)?;
                 last_window = c.last_window;
                 resumed_from = Some(c.iteration);
                 progress.message(&format!(
@@ -279,11 +315,12 @@ pub fn meta_train(
             window = 0.0;
             if it < config.iterations {
                 let (exp_avg, exp_avg_sq) = maml.outer_optimizer().moments();
+                let widened = |v: &[T]| v.iter().map(|x| x.to_f64()).collect();
                 let state = Checkpoint {
                     iteration: it,
-                    params: mlp.params().to_vec(),
-                    exp_avg: exp_avg.to_vec(),
-                    exp_avg_sq: exp_avg_sq.to_vec(),
+                    params: widened(mlp.params()),
+                    exp_avg: widened(exp_avg),
+                    exp_avg_sq: widened(exp_avg_sq),
                     adam_steps: maml.outer_optimizer().steps(),
                     last_window,
                 };
@@ -302,6 +339,7 @@ pub fn meta_train(
     io::save_with_metadata(&mlp, &path, &meta)?;
     let _ = std::fs::remove_file(&checkpoint);
     progress.message(&format!("meta-training {name}: trained in {seconds:.1} s, saved {}", path.display()));
+    let mlp = mlp.to_dtype::<f64>()?;
     Ok(MetaTrainingOutcome { mlp, cached: false, path, final_meta_loss: last_window, seconds, resumed_from })
 }
 
@@ -338,6 +376,30 @@ mod tests {
             assert_ne!(other.cache_key(&dataset(0.5)).unwrap(), key, "{other:?}");
         }
         assert_ne!(config.cache_key(&dataset(0.25)).unwrap(), key, "another dataset, another key");
+    }
+
+    /// `float64` is left out of the JSON, so every `f64` key is the one of before the setting
+    /// existed; `float32` enters it, so `f32` inits never share a cache entry with `f64` ones.
+    #[test]
+    fn the_network_dtype_enters_the_key_only_when_it_is_not_the_default() {
+        let config = small_config();
+        let json = serde_json::to_string(&config).unwrap();
+        assert!(!json.contains("network_dtype"), "{json}");
+        let back: MetaTrainingConfig = serde_json::from_str(&json).unwrap();
+        assert_eq!(back.network_dtype, NetworkDtype::Float64);
+        let single = MetaTrainingConfig { network_dtype: NetworkDtype::Float32, ..config.clone() };
+        let json32 = serde_json::to_string(&single).unwrap();
+        assert!(json32.ends_with(r#","network_dtype":"float32"}"#), "{json32}");
+        assert_eq!(serde_json::from_str::<MetaTrainingConfig>(&json32).unwrap(), single);
+        assert_ne!(single.cache_key(&dataset(0.5)).unwrap(), config.cache_key(&dataset(0.5)).unwrap());
+
+        let study = crate::paper::PaperConfig::default();
+        let whole = serde_json::to_string(&study).unwrap();
+        assert!(!whole.contains("network_dtype"), "the default study's JSON is unchanged");
+        assert_eq!(study.clone().with_network_dtype(NetworkDtype::Float64), study);
+        let study32 = serde_json::to_string(&study.with_network_dtype(NetworkDtype::Float32)).unwrap();
+        // Four meta-trainings, the Van der Pol experiment and the three robot experiments.
+        assert_eq!(study32.matches(r#""network_dtype":"float32""#).count(), 8, "{study32}");
     }
 
     fn small_config() -> MetaTrainingConfig {

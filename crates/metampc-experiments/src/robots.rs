@@ -20,11 +20,17 @@
 //! metric) and a crash weighs in its mean as long as it lasts, neither dropped nor unbounded.
 //! Each controller reports the mean, the median and the crashes over its trials, and the error
 //! in the first second and after it (where the adaptation shows).
+//!
+//! The learned controllers' networks compute in `f64` or in `f32`
+//! ([`RobotExperimentConfig::network_dtype`]): the meta-learned initialization is rounded to
+//! the dtype, a fresh network is initialized in it from the trial's seed, and the online
+//! fine-tuning runs in it; the MPC, the plant and the scores are `f64` either way.
 
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicU64, Ordering};
 
 use metampc_adapt::{AdapterConfig, AdapterStats, UpdateSchedule, Variant};
+use metampc_core::{Dtype, Real};
 use metampc_mpc::{InitialPlan, RtiSettings};
 use metampc_nn::Mlp;
 use metampc_record::Recorder;
@@ -34,7 +40,7 @@ use serde::{Deserialize, Serialize};
 
 use metampc_adapt::AdaptiveController;
 
-use crate::closed_loop::{ControllerSpec, EpisodeLog, build_controller, run_episode_interruptible};
+use crate::closed_loop::{ControllerSpec, EpisodeLog, build_controller_as, run_episode_interruptible};
 pub use crate::closed_loop::{InitialStates, TrialProtocol};
 use crate::error::{Result, invalid};
 use crate::plants::{PlantFactory, PlantRequest};
@@ -191,6 +197,11 @@ pub struct RobotExperimentConfig {
     /// results hold the first trial's only).
     #[serde(default)]
     pub keep_trajectories: bool,
+    /// The dtype the learned controllers' networks compute and fine-tune in: `"float64"` (the
+    /// default; then left out of the JSON, which stays as before the setting existed) or
+    /// `"float32"`. The MPC stays `f64`.
+    #[serde(default, skip_serializing_if = "Dtype::is_float64")]
+    pub network_dtype: Dtype,
 }
 
 impl RobotExperimentConfig {
@@ -233,8 +244,8 @@ pub(crate) fn check_initial_iterate(iterate: &Option<Vec<f64>>, plan: InitialPla
 
 /// Sets the plan of `controller`'s next episode to `iterate` (zeros if none) at every node and
 /// zero inputs, when `plan` is [`InitialPlan::Guess`]; nothing otherwise.
-pub(crate) fn set_initial_iterate<N: metampc_dynamics::MechanicalSystem + Clone + 'static>(
-    controller: &mut metampc_adapt::AdaptiveController<N>,
+pub(crate) fn set_initial_iterate<N: metampc_dynamics::MechanicalSystem + Clone + 'static, T: Real>(
+    controller: &mut metampc_adapt::AdaptiveController<N, T>,
     plan: InitialPlan,
     iterate: &Option<Vec<f64>>,
 ) -> Result<()> {
@@ -427,31 +438,12 @@ pub fn run_with_plants<R: Robot>(
             seeds.into_iter().map(move |s| (c, s))
         })
         .collect();
-    // One trial of controller `c`, counted in the progress once it ends.
-    let trial = |c: usize, seed: u64, carry: &mut Carry<R::Model>| {
-        let log = run_trial_carrying(
-            robot,
-            config,
-            config.controllers[c],
-            seed,
-            meta_init,
-            plants,
-            carry,
-            progress.interrupt(),
-        );
-        report();
-        log
+    let jobs =
+        TrialJobs { robot, config, meta_init, plants, jobs: &jobs, report: &report, interrupt: progress.interrupt() };
+    let logs: Vec<TrialLogs> = match config.network_dtype {
+        Dtype::Float64 => jobs.run::<f64>(),
+        Dtype::Float32 => jobs.run::<f32>(),
     };
-    let logs: Vec<TrialLogs> = jobs
-        .par_iter()
-        .map(|&(c, seed)| match seed {
-            Some(seed) => vec![trial(c, seed, &mut Carry::Fresh)],
-            None => {
-                let mut carry = Carry::default();
-                (0..config.trials).map(|t| trial(c, config.first_seed + t as u64, &mut carry)).collect()
-            }
-        })
-        .collect();
     let logs: Vec<Result<(EpisodeLog, Option<PathBuf>)>> = logs.into_iter().flatten().collect();
     let mut logs = logs.into_iter();
     let full_length = |dt: f64| (config.duration / dt).round() as usize + 1;
@@ -512,6 +504,51 @@ pub fn run_with_plants<R: Robot>(
         });
     }
     Ok(RobotExperimentResult { system: system.into(), config: config.clone(), control_period, controllers })
+}
+
+/// The trial jobs of [`run_with_plants`]: `(controller, seed)`, a seed of none for a carried
+/// sequence of every trial.
+struct TrialJobs<'a, R: Robot> {
+    robot: &'a R,
+    config: &'a RobotExperimentConfig,
+    meta_init: &'a Mlp,
+    plants: Option<&'a dyn PlantFactory>,
+    jobs: &'a [(usize, Option<u64>)],
+    /// Counts a finished trial in the progress.
+    report: &'a (dyn Fn() + Sync),
+    interrupt: &'a dyn Interrupt,
+}
+
+impl<R: Robot> TrialJobs<'_, R> {
+    /// Every job in parallel, the networks computing in `T`; the logs in the jobs' order.
+    fn run<T: Real>(&self) -> Vec<TrialLogs> {
+        let config = self.config;
+        // One trial of controller `c`, counted in the progress once it ends.
+        let trial = |c: usize, seed: u64, carry: &mut Carry<R::Model, T>| {
+            let log = run_trial_carrying(
+                self.robot,
+                config,
+                config.controllers[c],
+                seed,
+                self.meta_init,
+                self.plants,
+                carry,
+                self.interrupt,
+            );
+            (self.report)();
+            log
+        };
+        self.jobs
+            .par_iter()
+            .map(|&(c, seed)| match seed {
+                Some(seed) => vec![trial(c, seed, &mut Carry::Fresh)],
+                None => {
+                    let mut carry = Carry::default();
+                    (0..config.trials).map(|t| trial(c, config.first_seed + t as u64, &mut carry)).collect()
+                }
+            })
+            .collect()
+    }
 }
 
 fn summarize<R: Robot>(
@@ -612,36 +649,59 @@ pub fn run_trial<R: Robot>(
     seed: u64,
     meta_init: &Mlp,
 ) -> Result<(EpisodeLog, Option<PathBuf>)> {
-    let named = crate::plants::backend(&config.plant)?;
-    run_trial_carrying(robot, config, choice, seed, meta_init, named.as_deref(), &mut Carry::Fresh, &Never)
+    let (named, fresh) = (crate::plants::backend(&config.plant)?, &Never);
+    match config.network_dtype {
+        Dtype::Float64 => run_trial_carrying::<R, f64>(
+            robot,
+            config,
+            choice,
+            seed,
+            meta_init,
+            named.as_deref(),
+            &mut Carry::Fresh,
+            fresh,
+        ),
+        Dtype::Float32 => run_trial_carrying::<R, f32>(
+            robot,
+            config,
+            choice,
+            seed,
+            meta_init,
+            named.as_deref(),
+            &mut Carry::Fresh,
+            fresh,
+        ),
+    }
 }
 
-/// What a trial hands to the next one of the same controller ([`CarryWeights`]).
+/// What a trial hands to the next one of the same controller ([`CarryWeights`]), its network
+/// in `T`.
 #[derive(Default)]
-pub enum Carry<N: metampc_dynamics::MechanicalSystem + Clone + 'static> {
+pub enum Carry<N: metampc_dynamics::MechanicalSystem + Clone + 'static, T: Real = f64> {
     /// Nothing: the trial starts afresh and hands nothing on.
     Fresh,
     /// Nothing yet: the first trial of a carried sequence.
     #[default]
     Start,
     /// The whole controller ([`CarryWeights::Full`]).
-    Controller(Box<AdaptiveController<N>>),
+    Controller(Box<AdaptiveController<N, T>>),
     /// The weights the MPC ended with ([`CarryWeights::UntilFirstUpdate`]).
-    Weights(Vec<f64>),
+    Weights(Vec<T>),
 }
 
 /// [`run_trial`] on a plant from `plants` (none: the built-in plant), taking over from the
 /// previous trial what `carry` holds (as `config.carry_weights` says) and leaving there what the
-/// next trial takes. `interrupt` is asked before every control step.
+/// next trial takes. `interrupt` is asked before every control step. The networks compute in
+/// `T` (the carried state's type), whatever `config.network_dtype` says.
 #[expect(clippy::too_many_arguments, reason = "the parts of one trial, each owned by a different caller")]
-pub fn run_trial_carrying<R: Robot>(
+pub fn run_trial_carrying<R: Robot, T: Real>(
     robot: &R,
     config: &RobotExperimentConfig,
     choice: ControllerChoice,
     seed: u64,
     meta_init: &Mlp,
     plants: Option<&dyn PlantFactory>,
-    carry: &mut Carry<R::Model>,
+    carry: &mut Carry<R::Model, T>,
     interrupt: &dyn Interrupt,
 ) -> Result<(EpisodeLog, Option<PathBuf>)> {
     // Before the setup too: a stopped run skips its remaining trials at once.
@@ -696,15 +756,15 @@ pub fn run_trial_carrying<R: Robot>(
             c
         }
         Carry::Weights(w) => {
-            let mut c = Box::new(build_controller(robot, &spec, dt)?);
+            let mut c = Box::new(build_controller_as::<R, T>(robot, &spec, dt)?);
             c.solver_mut().dynamics_mut().set_weights(&w)?;
             c
         }
         Carry::Fresh => {
             *carry = Carry::Fresh;
-            Box::new(build_controller(robot, &spec, dt)?)
+            Box::new(build_controller_as::<R, T>(robot, &spec, dt)?)
         }
-        Carry::Start => Box::new(build_controller(robot, &spec, dt)?),
+        Carry::Start => Box::new(build_controller_as::<R, T>(robot, &spec, dt)?),
     };
     controller.set_nominal_fallback(config.nominal_fallback);
     set_initial_iterate(&mut controller, config.mpc.initial_plan, &config.initial_iterate)?;
@@ -786,8 +846,23 @@ pub struct ReplayLog {
 /// learns from (so its labels are those of the record) and what moves to the next recorded
 /// state. Trials run in order, and carry weights as `config.carry_weights` says (replays of
 /// the authors' 100-trial loop carry weights trained on their own records). Trial `i` has seed
-/// `config.first_seed + i` (its fresh network, its noise-free plant).
+/// `config.first_seed + i` (its fresh network, its noise-free plant). The network computes in
+/// `config.network_dtype`.
 pub fn replay<R: Robot>(
+    robot: &R,
+    config: &RobotExperimentConfig,
+    choice: ControllerChoice,
+    meta_init: &Mlp,
+    records: &[RecordedTrial],
+) -> Result<Vec<ReplayLog>> {
+    match config.network_dtype {
+        Dtype::Float64 => replay_as::<R, f64>(robot, config, choice, meta_init, records),
+        Dtype::Float32 => replay_as::<R, f32>(robot, config, choice, meta_init, records),
+    }
+}
+
+/// [`replay`] with the network in `T`.
+fn replay_as<R: Robot, T: Real>(
     robot: &R,
     config: &RobotExperimentConfig,
     choice: ControllerChoice,
@@ -799,8 +874,8 @@ pub fn replay<R: Robot>(
     if records.len() > MAX_TRIALS {
         return Err(invalid("records", format!("{} trials, at most {MAX_TRIALS}", records.len())));
     }
-    let mut carried: Option<Vec<f64>> = None;
-    let mut carried_controller: Option<AdaptiveController<R::Model>> = None;
+    let mut carried: Option<Vec<T>> = None;
+    let mut carried_controller: Option<AdaptiveController<R::Model, T>> = None;
     let mut out = Vec::with_capacity(records.len());
     for (i, record) in records.iter().enumerate() {
         let k_steps = record.inputs.len();
@@ -836,7 +911,7 @@ pub fn replay<R: Robot>(
                 }
                 c
             }
-            _ => build_controller(robot, &spec, dt)?,
+            _ => build_controller_as::<R, T>(robot, &spec, dt)?,
         };
         if let (Some(w), CarryWeights::UntilFirstUpdate) = (&carried, config.carry_weights) {
             c.solver_mut().dynamics_mut().set_weights(w)?;

@@ -12,10 +12,13 @@
 //! Where the noise enters follows the authors' code by default: on the initial state of each
 //! prediction, with labels from the noise-free states; `label_noise_std` adds it to the labels'
 //! states as well (the paper's wording).
+//!
+//! The residual networks compute and fine-tune in `f64` or `f32` ([`VanDerPolConfig::network_dtype`]);
+//! the simulation and the predictions' integration stay `f64`.
 
 use metampc_adapt::{Adapter, AdapterConfig, UpdateSchedule, Variant};
-use metampc_core::Rng;
 use metampc_core::interrupt::{Interrupt, Never};
+use metampc_core::{Dtype, Real, Rng};
 use metampc_dynamics::{ResidualDynamics, Rk4, VanDerPol, VanDerPolParams};
 use metampc_nn::{Activation, AdamConfig, Mlp};
 use metampc_sim::tasks::Trial;
@@ -57,6 +60,10 @@ pub struct VanDerPolConfig {
     pub trials: usize,
     /// Seed of the first trial (trials use `first_seed..first_seed + trials`).
     pub first_seed: u64,
+    /// The dtype the residual networks compute and fine-tune in: `"float64"` (the default; then
+    /// left out of the JSON) or `"float32"`.
+    #[serde(default, skip_serializing_if = "Dtype::is_float64")]
+    pub network_dtype: Dtype,
 }
 
 impl Default for VanDerPolConfig {
@@ -76,6 +83,7 @@ impl Default for VanDerPolConfig {
             label_noise_std: 0.0,
             trials: 10,
             first_seed: 1,
+            network_dtype: Dtype::Float64,
         }
     }
 }
@@ -169,6 +177,20 @@ fn trial(
     meta_init: &Mlp,
     interrupt: &dyn Interrupt,
 ) -> Result<TrialOutcome> {
+    match config.network_dtype {
+        Dtype::Float64 => trial_as::<f64>(config, variant, seed, meta_init, interrupt),
+        Dtype::Float32 => trial_as::<f32>(config, variant, seed, meta_init, interrupt),
+    }
+}
+
+/// [`trial`] with the network in `T`.
+fn trial_as<T: Real>(
+    config: &VanDerPolConfig,
+    variant: Variant,
+    seed: u64,
+    meta_init: &Mlp,
+    interrupt: &dyn Interrupt,
+) -> Result<TrialOutcome> {
     interrupt.check()?;
     let trial = Trial::new(seed);
     let steps = (config.duration / config.dt).round() as usize;
@@ -182,8 +204,8 @@ fn trial(
         truth.push([plant.state()[0], plant.state()[1]]);
     }
     let mlp = match variant {
-        Variant::MetaMlp => meta_init.clone(),
-        _ => Mlp::new(&[2, 64, 64, 1], Activation::Relu, trial.network_seed())?,
+        Variant::MetaMlp => meta_init.to_dtype::<T>()?,
+        _ => Mlp::<T>::new(&[2, 64, 64, 1], Activation::Relu, trial.network_seed())?,
     };
     let epochs = if variant == Variant::MetaMlp { config.epochs_meta } else { config.epochs_mlp };
     let adapter_config = AdapterConfig {
@@ -198,7 +220,7 @@ fn trial(
     let nominal = model(config.mu_nominal)?;
     let mut adapter = match variant {
         Variant::Nominal => None,
-        _ => Some(Adapter::new(nominal.clone(), &[1], &mlp, adapter_config, config.dt)?),
+        _ => Some(Adapter::new_as(nominal.clone(), &[1], &mlp, adapter_config, config.dt)?),
     };
     let mut predictor = ResidualDynamics::new(nominal, mlp, &[1])?;
     predictor.set_residual_enabled(variant != Variant::Nominal);
