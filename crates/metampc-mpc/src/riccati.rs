@@ -34,11 +34,16 @@
 //! `dx_{k+1} = A_k dx_k + B_k du_k + r_dyn_k`, `pi+_{k+1} = P_{k+1} dx_{k+1} + p_{k+1}`. The
 //! cost is `O(N (n + m)^3)` flops with no sparse bookkeeping.
 //!
-//! **Start and scale.** Let `kappa = max_ij |H_ij|` over the Hessian blocks, the cost's scale
-//! (positive, since `R` is positive definite). The method starts cold and centred: `w = 0`,
-//! `s_j = max(b_j - c_j w_{v_j}, 1)`, `lambda_j = kappa / s_j`, so every product
-//! `s_j lambda_j` starts at `kappa` (HPIPM starts at `lambda = mu0 / s` too). Multiplying the
-//! objective by `c > 0` multiplies `kappa`, the multipliers and `mu` by `c` and leaves `w`, `s`,
+//! **Start and scale.** Let `kappa = max_ij |H_ij|` over the Hessian blocks, the cost's scale,
+//! and `rho = max_ij |(H_R)_ij|` the input Hessian's (both positive, since `R` is positive
+//! definite). The method starts cold and centred: `w = 0`, `s_j = max(b_j - c_j w_{v_j}, 1)`,
+//! `lambda_j = rho / s_j`, so every product `s_j lambda_j` starts at `rho` (HPIPM starts at
+//! `lambda = mu0 / s` too): the input bounds' multipliers live in the input weight's units.
+//! When that attempt fails or has not converged after 20 iterations, the method restarts from
+//! `lambda_j = kappa / s_j` with the rest of the iteration limit; that start is the robust one
+//! on the cart-pole with stage costs x dt (below), and the restart costs nothing on the QPs the
+//! first start solves (docs/decisions.md has the iteration counts). Multiplying the objective
+//! by `c > 0` multiplies `rho`, `kappa`, the multipliers and `mu` by `c` and leaves `w`, `s`,
 //! every step length and every test below unchanged: the iterates are the same for any scaling
 //! of the cost (up to rounding), which `tests/scale_invariance.rs` checks.
 //!
@@ -113,6 +118,9 @@ enum IpmFailure {
     NonFinite,
     MaxIterations,
     MaxTime,
+    /// The first attempt gave up for a restart from the other start (never leaves
+    /// `Ipm::solve_with_restart`).
+    Restart,
 }
 
 /// How the iteration stopped at a usable iterate.
@@ -141,8 +149,32 @@ impl<const W: usize> Kernel for IpmRun<'_, W> {
     type Output = IpmResult;
     #[inline(always)]
     fn run(self) -> IpmResult {
-        self.ipm.solve_inner(self.dx0, self.settings, self.deadline)
+        self.ipm.solve_with_restart(self.dx0, self.settings, self.deadline)
     }
+}
+
+/// Where the multipliers start, `lambda_j = scale / s_j` (module docs, "Start and scale").
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Start {
+    /// The input Hessian's scale, `max |H_R|`: the first attempt.
+    InputScale,
+    /// The whole cost's scale `kappa`: the restart.
+    CostScale,
+}
+
+/// The first attempt, from [`Start::InputScale`], gets at most this many iterations; the rest
+/// of the limit goes to the restart from [`Start::CostScale`] (docs/decisions.md, "The
+/// structured path starts in the input weight's units").
+const FIRST_START_ITERATIONS: u32 = 25;
+
+/// One attempt of the interior-point method.
+#[derive(Clone, Copy, Debug)]
+struct Attempt {
+    start: Start,
+    max_iterations: u32,
+    /// Whether to give up with [`IpmFailure::Restart`] instead of taking a centring step,
+    /// failing, or stopping at the limit.
+    restartable: bool,
 }
 
 /// A padded row: every matrix row and every stage vector of the method is one of these, its
@@ -187,6 +219,8 @@ struct Ipm<const W: usize> {
     rhs: Vec<f64>,
     /// The cost's scale `kappa`: the largest entry of the Hessian blocks (module docs).
     cost_scale: f64,
+    /// The input Hessian's scale, `max |H_R|` (positive: `R` is positive definite).
+    input_scale: f64,
     /// The residuals of the last iterate the solve tested.
     last_residuals: QpResiduals,
     /// Iterates: states (`N + 1` rows, `x_0` fixed), inputs, dynamics and bound multipliers, slacks.
@@ -219,9 +253,9 @@ struct Ipm<const W: usize> {
     g_mat: Vec<Row<W>>,
     p_vec: Vec<Row<W>>,
     k_ff: Vec<Row<W>>,
-    /// Scratch: `P A`, `P B` (`n` rows), `B^T P B` (`m` rows).
+    /// Scratch: `P A` (`n` rows), `B^T P`, `B^T P B` (`m` rows).
     pa: Vec<Row<W>>,
-    pb: Vec<Row<W>>,
+    btp: Vec<Row<W>>,
     bpb: Vec<Row<W>>,
     /// Newton step.
     dx: Vec<Row<W>>,
@@ -267,6 +301,7 @@ impl<const W: usize> Ipm<W> {
             hu: rows(horizon),
             rhs: z(nb),
             cost_scale: 1.0,
+            input_scale: 1.0,
             last_residuals: QpResiduals::default(),
             x: rows(horizon + 1),
             u: rows(horizon),
@@ -292,7 +327,7 @@ impl<const W: usize> Ipm<W> {
             p_vec: rows(horizon + 1),
             k_ff: rows(horizon),
             pa: rows(n),
-            pb: rows(n),
+            btp: rows(m),
             bpb: rows(m),
             dx: rows(horizon + 1),
             du: rows(horizon),
@@ -348,6 +383,7 @@ impl<const W: usize> Ipm<W> {
         rows(&mut self.hqn, &ocp.q_terminal, n, 2.0);
         // Positive, since R is positive definite.
         self.cost_scale = max_abs(self.hq.iter().chain(&self.hr).chain(&self.hqn).flatten());
+        self.input_scale = max_abs(self.hr.iter().flatten());
         for k in 0..=horizon {
             let w = if k == horizon { &self.hqn } else { &self.hq };
             for i in 0..n {
@@ -391,20 +427,53 @@ impl<const W: usize> Ipm<W> {
         run_on(active_path(), IpmRun { ipm: self, dx0, settings, deadline })
     }
 
+    /// The method from [`Start::InputScale`]; when that attempt leaves the central path's
+    /// neighbourhood (it would need a centring step), breaks down or has not converged after
+    /// [`FIRST_START_ITERATIONS`], again from [`Start::CostScale`] with what is left of the
+    /// iteration limit. The iteration count is that of both attempts. Without room for a restart
+    /// (a limit of at most [`FIRST_START_ITERATIONS`]) or when the two starts coincide, one
+    /// attempt from the input scale.
     #[inline(always)]
-    fn solve_inner(&mut self, dx0: &[f64], settings: &QpSettings, deadline: Deadline) -> IpmResult {
+    fn solve_with_restart(&mut self, dx0: &[f64], settings: &QpSettings, deadline: Deadline) -> IpmResult {
+        let limit = settings.max_iterations;
+        // The same start twice would give the same iterates.
+        let restartable = limit > FIRST_START_ITERATIONS && self.input_scale != self.cost_scale;
+        let first = Attempt {
+            start: Start::InputScale,
+            max_iterations: if restartable { FIRST_START_ITERATIONS } else { limit },
+            restartable,
+        };
+        let used = match self.solve_inner(dx0, settings, deadline, first) {
+            Err((IpmFailure::Restart, used)) => used,
+            done => return done,
+        };
+        let second = Attempt { start: Start::CostScale, max_iterations: limit - used, restartable: false };
+        match self.solve_inner(dx0, settings, deadline, second) {
+            Ok((stop, iterations)) => Ok((stop, used + iterations)),
+            Err((why, iterations)) => Err((why, used + iterations)),
+        }
+    }
+
+    /// One attempt of the method.
+    #[inline(always)]
+    fn solve_inner(&mut self, dx0: &[f64], settings: &QpSettings, deadline: Deadline, attempt: Attempt) -> IpmResult {
+        let Attempt { start, max_iterations, restartable } = attempt;
         let n = self.n;
         for row in self.x.iter_mut().chain(&mut self.u).chain(&mut self.pi) {
             *row = [0.0; W];
         }
         self.x[0][..n].copy_from_slice(dx0);
         // A centred start in the cost's units (module docs, "Start and scale"): every
-        // complementarity product `s_j lambda_j` starts at `kappa`.
+        // complementarity product `s_j lambda_j` starts at the same scale.
         let kappa = self.cost_scale;
+        let start_scale = match start {
+            Start::InputScale => self.input_scale,
+            Start::CostScale => kappa,
+        };
         for r in 0..self.bounds.len() {
             let slack = self.rhs[r] - self.bounds[r].sign * self.value(self.bounds[r].var);
             self.s[r] = slack.max(1.0);
-            self.lam[r] = kappa / self.s[r];
+            self.lam[r] = start_scale / self.s[r];
         }
         let tol = settings.tolerance;
         // An active bound with a multiplier `lambda` sits `mu / lambda` from its limit, so a
@@ -421,7 +490,8 @@ impl<const W: usize> Ipm<W> {
             let (stat, dyn_res, prim, mu) = self.residuals();
             self.last_residuals = QpResiduals { primal: dyn_res.max(prim), dual: stat, gap: mu / kappa };
             if !(stat.is_finite() && dyn_res.is_finite() && prim.is_finite() && mu.is_finite()) {
-                return Err((IpmFailure::NonFinite, iteration));
+                let why = if restartable { IpmFailure::Restart } else { IpmFailure::NonFinite };
+                return Err((why, iteration));
             }
             let converged = stat <= tol && dyn_res <= tol && prim <= tol;
             if converged && mu <= mu_tol {
@@ -431,8 +501,10 @@ impl<const W: usize> Ipm<W> {
             // tolerance, complementary to the tolerance.
             let acceptable =
                 stat <= acceptable_tol && dyn_res <= acceptable_tol && prim <= acceptable_tol && mu <= tol * kappa;
-            if iteration == settings.max_iterations {
-                return if acceptable {
+            if iteration == max_iterations {
+                return if restartable {
+                    Err((IpmFailure::Restart, iteration))
+                } else if acceptable {
                     Ok((IpmStop::Limit(QpLimit::Iterations), iteration))
                 } else {
                     Err((IpmFailure::MaxIterations, iteration))
@@ -450,6 +522,7 @@ impl<const W: usize> Ipm<W> {
                 return match (converged && mu <= tol * kappa, acceptable) {
                     (true, _) => Ok((IpmStop::Converged, iteration)),
                     (false, true) => Ok((IpmStop::Inaccurate, iteration)),
+                    (false, false) if restartable => Err((IpmFailure::Restart, iteration)),
                     (false, false) => Err((IpmFailure::NotPositiveDefinite, iteration)),
                 };
             }
@@ -476,6 +549,9 @@ impl<const W: usize> Ipm<W> {
             // complementarity stuck (module docs, "Centrality"): the step is shortened until
             // every product lies within a factor `1 / CENTRALITY` of their mean.
             let (mut alpha, centred) = self.centred_step();
+            if !centred && restartable {
+                return Err((IpmFailure::Restart, iteration));
+            }
             if !centred {
                 // No step along the corrector stays centred: the iterate has left the
                 // neighbourhood, and tiny steps would keep it there. Take a pure centring step
@@ -601,20 +677,23 @@ impl<const W: usize> Ipm<W> {
             let p_next = &tail[..n];
             let p_k = &mut head[k * n..(k + 1) * n];
             let (a, b) = (&self.a[k * n..(k + 1) * n], &self.b[k * n..(k + 1) * n]);
-            // PA = P A, PB = P B (P is symmetric: its rows are its columns).
+            let bt = &self.bt[k * m..(k + 1) * m];
+            // PA = P A, and B^T P from the rows of B^T (P is symmetric: its rows are its
+            // columns), which takes m rather than n row sums.
             mat_mul(p_next, a, n, n, &mut self.pa);
-            mat_mul(p_next, b, n, n, &mut self.pb);
-            // Hu = H_R + Sigma_u + B^T P B, G = B^T P A.
-            self.bpb[..m].copy_from_slice(&self.hr[..m]);
-            mat_tmul_add(b, &self.pb, n, m, &mut self.bpb);
+            mat_mul(bt, p_next, m, n, &mut self.btp);
+            // Hu = H_R + Sigma_u + (B^T P) B, G = (B^T P) A.
+            mat_mul(&self.btp, b, m, n, &mut self.bpb);
+            for (row, hr) in self.bpb[..m].iter_mut().zip(&self.hr) {
+                axpy(row, 1.0, hr);
+            }
             let chol = &mut self.chol[k * m * m..(k + 1) * m * m];
             for i in 0..m {
                 chol[i * m..(i + 1) * m].copy_from_slice(&self.bpb[i][..m]);
                 chol[i * m + i] += self.sig_u[k][i];
             }
             let g = &mut self.g_mat[k * m..(k + 1) * m];
-            g.fill([0.0; W]);
-            mat_tmul_add(b, &self.pa, n, m, g);
+            mat_mul(&self.btp, a, m, n, g);
             if !cholesky(chol, m) {
                 return false;
             }
@@ -987,7 +1066,8 @@ impl QpBackend for RiccatiQp {
                 let structured_failure = Some(match why {
                     IpmFailure::NotPositiveDefinite => QpFailure::NotPositiveDefinite,
                     IpmFailure::NonFinite => QpFailure::NonFiniteStep,
-                    IpmFailure::MaxIterations => QpFailure::MaxIterations,
+                    // A restart that is not taken is the iteration limit of the first attempt.
+                    IpmFailure::MaxIterations | IpmFailure::Restart => QpFailure::MaxIterations,
                     IpmFailure::MaxTime => QpFailure::MaxTime,
                 });
                 QpOutcome { iterations: riccati_iterations + outcome.iterations, structured_failure, ..outcome }
