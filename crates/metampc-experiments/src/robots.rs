@@ -649,28 +649,15 @@ pub fn run_trial<R: Robot>(
     seed: u64,
     meta_init: &Mlp,
 ) -> Result<(EpisodeLog, Option<PathBuf>)> {
-    let (named, fresh) = (crate::plants::backend(&config.plant)?, &Never);
+    let named = crate::plants::backend(&config.plant)?;
+    let backend = named.as_deref();
     match config.network_dtype {
-        Dtype::Float64 => run_trial_carrying::<R, f64>(
-            robot,
-            config,
-            choice,
-            seed,
-            meta_init,
-            named.as_deref(),
-            &mut Carry::Fresh,
-            fresh,
-        ),
-        Dtype::Float32 => run_trial_carrying::<R, f32>(
-            robot,
-            config,
-            choice,
-            seed,
-            meta_init,
-            named.as_deref(),
-            &mut Carry::Fresh,
-            fresh,
-        ),
+        Dtype::Float64 => {
+            run_trial_carrying::<R, f64>(robot, config, choice, seed, meta_init, backend, &mut Carry::Fresh, &Never)
+        }
+        Dtype::Float32 => {
+            run_trial_carrying::<R, f32>(robot, config, choice, seed, meta_init, backend, &mut Carry::Fresh, &Never)
+        }
     }
 }
 

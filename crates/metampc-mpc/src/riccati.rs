@@ -39,8 +39,9 @@
 //! definite). The method starts cold and centred: `w = 0`, `s_j = max(b_j - c_j w_{v_j}, 1)`,
 //! `lambda_j = rho / s_j`, so every product `s_j lambda_j` starts at `rho` (HPIPM starts at
 //! `lambda = mu0 / s` too): the input bounds' multipliers live in the input weight's units.
-//! When that attempt fails or has not converged after 20 iterations, the method restarts from
-//! `lambda_j = kappa / s_j` with the rest of the iteration limit; that start is the robust one
+//! When that attempt would need a centring step (below), breaks down or has not converged after
+//! 25 iterations, the method restarts from `lambda_j = kappa / s_j` with the rest of the
+//! iteration limit; that start is the robust one
 //! on the cart-pole with stage costs x dt (below), and the restart costs nothing on the QPs the
 //! first start solves (docs/decisions.md has the iteration counts). Multiplying the objective
 //! by `c > 0` multiplies `rho`, `kappa`, the multipliers and `mu` by `c` and leaves `w`, `s`,
@@ -153,24 +154,16 @@ impl<const W: usize> Kernel for IpmRun<'_, W> {
     }
 }
 
-/// Where the multipliers start, `lambda_j = scale / s_j` (module docs, "Start and scale").
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-enum Start {
-    /// The input Hessian's scale, `max |H_R|`: the first attempt.
-    InputScale,
-    /// The whole cost's scale `kappa`: the restart.
-    CostScale,
-}
-
-/// The first attempt, from [`Start::InputScale`], gets at most this many iterations; the rest
-/// of the limit goes to the restart from [`Start::CostScale`] (docs/decisions.md, "The
+/// The first attempt, from the input Hessian's scale, gets at most this many iterations; the
+/// rest of the limit goes to the restart from the cost's scale (docs/decisions.md, "The
 /// structured path starts in the input weight's units").
 const FIRST_START_ITERATIONS: u32 = 25;
 
 /// One attempt of the interior-point method.
 #[derive(Clone, Copy, Debug)]
 struct Attempt {
-    start: Start,
+    /// The multipliers start at `lambda_j = start_scale / s_j` (module docs, "Start and scale").
+    start_scale: f64,
     max_iterations: u32,
     /// Whether to give up with [`IpmFailure::Restart`] instead of taking a centring step,
     /// failing, or stopping at the limit.
@@ -427,9 +420,9 @@ impl<const W: usize> Ipm<W> {
         run_on(active_path(), IpmRun { ipm: self, dx0, settings, deadline })
     }
 
-    /// The method from [`Start::InputScale`]; when that attempt leaves the central path's
+    /// The method from the input Hessian's scale; when that attempt leaves the central path's
     /// neighbourhood (it would need a centring step), breaks down or has not converged after
-    /// [`FIRST_START_ITERATIONS`], again from [`Start::CostScale`] with what is left of the
+    /// [`FIRST_START_ITERATIONS`], again from the cost's scale with what is left of the
     /// iteration limit. The iteration count is that of both attempts. Without room for a restart
     /// (a limit of at most [`FIRST_START_ITERATIONS`]) or when the two starts coincide, one
     /// attempt from the input scale.
@@ -439,7 +432,7 @@ impl<const W: usize> Ipm<W> {
         // The same start twice would give the same iterates.
         let restartable = limit > FIRST_START_ITERATIONS && self.input_scale != self.cost_scale;
         let first = Attempt {
-            start: Start::InputScale,
+            start_scale: self.input_scale,
             max_iterations: if restartable { FIRST_START_ITERATIONS } else { limit },
             restartable,
         };
@@ -447,7 +440,7 @@ impl<const W: usize> Ipm<W> {
             Err((IpmFailure::Restart, used)) => used,
             done => return done,
         };
-        let second = Attempt { start: Start::CostScale, max_iterations: limit - used, restartable: false };
+        let second = Attempt { start_scale: self.cost_scale, max_iterations: limit - used, restartable: false };
         match self.solve_inner(dx0, settings, deadline, second) {
             Ok((stop, iterations)) => Ok((stop, used + iterations)),
             Err((why, iterations)) => Err((why, used + iterations)),
@@ -457,7 +450,7 @@ impl<const W: usize> Ipm<W> {
     /// One attempt of the method.
     #[inline(always)]
     fn solve_inner(&mut self, dx0: &[f64], settings: &QpSettings, deadline: Deadline, attempt: Attempt) -> IpmResult {
-        let Attempt { start, max_iterations, restartable } = attempt;
+        let Attempt { start_scale, max_iterations, restartable } = attempt;
         let n = self.n;
         for row in self.x.iter_mut().chain(&mut self.u).chain(&mut self.pi) {
             *row = [0.0; W];
@@ -466,10 +459,6 @@ impl<const W: usize> Ipm<W> {
         // A centred start in the cost's units (module docs, "Start and scale"): every
         // complementarity product `s_j lambda_j` starts at the same scale.
         let kappa = self.cost_scale;
-        let start_scale = match start {
-            Start::InputScale => self.input_scale,
-            Start::CostScale => kappa,
-        };
         for r in 0..self.bounds.len() {
             let slack = self.rhs[r] - self.bounds[r].sign * self.value(self.bounds[r].var);
             self.s[r] = slack.max(1.0);
