@@ -1,6 +1,6 @@
 //! Replays the cart-pole trials of the paper's configuration and writes every QP that the
 //! structured path could not solve (or that fell back) to a snapshot file: the source of the
-//! regression fixtures in `crates/metampc-mpc/tests/fixtures/`.
+//! regression fixtures in `crates/metampc-mpc/tests/integration/fixtures/`.
 //!
 //! `cargo run --release --example dump_failing_qps -- --variant nominal --scaled --out qps.txt`
 

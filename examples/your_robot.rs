@@ -14,7 +14,7 @@
 //! - An MCAP recording of one MetaMLP episode.
 //!
 //! The CasADi version of the model is the notebook's; loading CasADi's generated C in Rust is
-//! `CompiledModel::from_c_file` (see `tests/compiled_step.rs`).
+//! `CompiledModel::from_c_file` (see `tests/integration/compiled_step.rs`).
 //!
 //! `cargo run --release --example your_robot -- --tasks 40 --iterations 4000`
 

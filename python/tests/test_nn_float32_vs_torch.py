@@ -16,7 +16,7 @@ criteria, each test printing its measured errors:
    float32 pass lies within C N u M of the exact value: M the magnitude network's output, N the
    terms of the pass's sums over all layers (forward: the sum of fan_in + 1; a backward adds
    the fan_outs and the batch; a Hessian-vector product has twice a backward's), C = 4 for the
-   activations' own rounding (as crates/metampc-nn/tests/float32.rs, which holds metampc's
+   activations' own rounding (as crates/metampc-nn/tests/integration/float32.rs, which holds metampc's
    float32 to its float64 with that bound). Two float32 evaluations are then within
    2 C N u M of each other, entry by entry. This bound cannot fail spuriously, and it is loose:
    the measured errors are 1e-4 to 1e-7 of it (sums of random-sign terms cancel; the magnitude

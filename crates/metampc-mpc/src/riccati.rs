@@ -46,7 +46,7 @@
 //! first start solves (docs/decisions.md has the iteration counts). Multiplying the objective
 //! by `c > 0` multiplies `rho`, `kappa`, the multipliers and `mu` by `c` and leaves `w`, `s`,
 //! every step length and every test below unchanged: the iterates are the same for any scaling
-//! of the cost (up to rounding), which `tests/scale_invariance.rs` checks.
+//! of the cost (up to rounding), which `tests/integration/scale_invariance.rs` checks.
 //!
 //! **Centrality.** Mehrotra's step, the largest `alpha <= 1` with `s, lambda >= 0` times 0.995,
 //! keeps the iterate interior but not centred. On the cart-pole with stage costs x dt (an input

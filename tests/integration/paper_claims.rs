@@ -1,7 +1,7 @@
 //! The paper's claims on a few trials of each experiment (reduced meta-training), with the
 //! deviation our reproduction shows documented where it is.
 
-mod common;
+use crate::common;
 
 use metampc::experiments::paper::{self};
 use metampc::experiments::progress::Quiet;

@@ -1,7 +1,7 @@
 //! MAML: the exact meta-gradient against finite differences of the meta-objective, the
 //! first-order variant, several inner steps, and bitwise determinism across thread counts.
 
-mod common;
+use crate::common;
 
 use common::*;
 use metampc_core::Rng;

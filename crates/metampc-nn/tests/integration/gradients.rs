@@ -2,7 +2,7 @@
 //! activations and losses: parameter gradients, input gradients, the input Jacobian and
 //! Hessian-vector products. Also checks the forward pass against a naive reference.
 
-mod common;
+use crate::common;
 
 use common::*;
 use metampc_core::Rng;

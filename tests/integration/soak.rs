@@ -1,7 +1,7 @@
 //! Soak: one simulated hour of cart-pole control with the MetaMLP-style adapter updating at
 //! every control step (180 000 updates), checking that no value ever becomes non-finite and
 //! that memory stays flat. Ignored by default (about ten minutes):
-//! `cargo test --release --test soak -- --ignored --nocapture`.
+//! `cargo test --release --test integration soak -- --ignored --nocapture`.
 
 use metampc::adapt::{AdapterConfig, UpdateMode, UpdateSchedule, Variant};
 use metampc::experiments::closed_loop::{ControllerSpec, build_controller};

@@ -4,7 +4,7 @@
 //! with Clarabel solved to 1e-12, at the recorded real-time settings and at the accurate ones.
 //! QPs linearized along a plan that had blown up (`|A|` up to 1e21) are not here: no solver
 //! solves those in double precision, and the solver retries them from a held plan
-//! (`tests/cartpole_scaled.rs` in the workspace root covers that).
+//! (`tests/integration/cartpole_scaled.rs` in the workspace root covers that).
 //!
 //! A second file holds the 7 QPs (of 50 000) that the nominal cart-pole MPC with unscaled costs
 //! still handed to Clarabel after those fixes: the step stalled at `alpha ~ 1e-3` because no

@@ -82,7 +82,7 @@ fn interrupted_run(dir: &Path) -> PathBuf {
 
 fn interrupted_run_in(dir: &Path, dtype: Dtype) -> PathBuf {
     let mut child = Command::new(std::env::current_exe().unwrap())
-        .args(["--exact", "child_meta_training", "--nocapture", "--test-threads", "1"])
+        .args(["--exact", "resume::child_meta_training", "--nocapture", "--test-threads", "1"])
         .env(CHILD_CACHE, dir)
         .env(CHILD_DTYPE, dtype.name())
         .spawn()

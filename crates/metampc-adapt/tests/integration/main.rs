@@ -1,0 +1,10 @@
+//! The integration tests of this package, one module per feature, in one test binary: each
+//! binary links the whole stack again and instantiates its generics again, so one binary per
+//! file cost most of the release build (docs/decisions.md, "One test binary per package").
+
+mod adapter;
+mod float32;
+mod no_alloc;
+mod nominal_fallback;
+mod step_budget;
+mod worker_failure;
