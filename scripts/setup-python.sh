@@ -14,9 +14,7 @@ fi
 # auditwheel build and check the portable wheel (scripts/wheel.sh); mujoco and pybullet are the
 # users' simulators the plant backends are tested on (the `sim` extra); nbclient, nbformat and
 # ipykernel execute the tutorial notebook in the tests (python/examples/your_robot.ipynb).
-# --no-compile: the byte code of the modules a run imports is written when it first imports them
-# (saves about 40 s of a fresh install compiling all of torch's).
-.venv/bin/python -m pip install --no-compile --quiet --disable-pip-version-check \
+.venv/bin/python -m pip install --quiet --disable-pip-version-check \
   "maturin>=1.8,<2" pytest hypothesis numpy tqdm torch safetensors mypy types-tqdm gymnasium matplotlib casadi "ray[tune]" \
   ziglang auditwheel mujoco "gymnasium[mujoco]" pybullet nbclient nbformat ipykernel
 export VIRTUAL_ENV="$PWD/.venv" PATH="$PWD/.venv/bin:$PATH"
