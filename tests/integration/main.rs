@@ -2,10 +2,10 @@
 //! binary links the whole stack again and instantiates its generics again, so one binary per
 //! file cost most of the release build (docs/decisions.md, "One test binary per package").
 
-mod common;
 mod cache_keys;
 mod cartpole_scaled;
 mod claims;
+mod common;
 mod compiled_step;
 mod determinism;
 mod error_kinds;

@@ -4,8 +4,8 @@
 //! Tests that change process-wide state (a forced SIMD path, a counting allocator over every
 //! thread) or time calls stay binaries of their own next to this directory.
 
-mod common;
 mod bad_input;
+mod common;
 mod fine_tune;
 mod float32;
 mod gradients;
