@@ -445,7 +445,8 @@ fn row_panel<T: Real, const R: usize, const NR: usize>(
     last_columns::<T, R>(store, i0, j0, n, k, a, b, ldb, c, ldc);
 }
 
-/// Columns `j0..n` of a panel, fewer than a vector's width: scalar tiles 4, 2 and 1 wide.
+/// Columns `j0..n` of a panel, fewer than a vector's width: scalar tiles 8, 4, 2 and 1 wide.
+/// A vector holds up to 16 numbers (f32 on AVX-512), so up to 15 columns are left here.
 #[inline(always)]
 fn last_columns<T: Real, const R: usize>(
     store: Store<'_, T>,
@@ -459,6 +460,11 @@ fn last_columns<T: Real, const R: usize>(
     c: &mut [T],
     ldc: usize,
 ) {
+    debug_assert!(n - j0 < 16, "last_columns takes fewer than 16 columns, got {}", n - j0);
+    if n - j0 >= 8 {
+        tile::<T, R, 8>(store, i0, j0, k, a, b, ldb, c, ldc);
+        j0 += 8;
+    }
     if n - j0 >= 4 {
         tile::<T, R, 4>(store, i0, j0, k, a, b, ldb, c, ldc);
         j0 += 4;
@@ -815,9 +821,21 @@ mod tests {
     fn gemm_matches_naive<T: Real>() {
         let mut rng = Rng::new(1);
         let u = T::EPSILON.to_f64() / 2.0;
-        for &(m, n, k) in
-            &[(1, 1, 1), (3, 1, 5), (4, 8, 3), (5, 9, 7), (64, 20, 64), (3, 64, 64), (7, 13, 1), (2, 3, 0), (6, 35, 9)]
-        {
+        for &(m, n, k) in &[
+            (1, 1, 1),
+            (3, 1, 5),
+            (4, 8, 3),
+            (5, 9, 7),
+            (64, 20, 64),
+            (3, 64, 64),
+            (7, 13, 1),
+            (2, 3, 0),
+            (6, 35, 9),
+            (64, 8, 1),
+            (6, 15, 20),
+            (5, 31, 4),
+            (3, 79, 2),
+        ] {
             let a: Vec<T> = normals(&mut rng, m * k);
             let b: Vec<T> = normals(&mut rng, k * n);
             for layout in [Layout::RowMajor, Layout::ColMajor] {
