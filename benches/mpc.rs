@@ -194,12 +194,9 @@ fn benches(c: &mut Criterion) {
     let clarabel = RtiSettings { qp_form: QpForm::Sparse, ..RtiSettings::default() };
     bench_solver(c, "mpc/quadrotor_nominal_step_clarabel", nominal_with(clarabel), &states);
     // Clarabel with its equilibration, computed from the first QP (see `QpSettings`).
-    let equilibrated = RtiSettings {
-        qp: QpSettings { equilibrate: true, ..QpSettings::real_time() },
-        offline_qp: QpSettings { equilibrate: true, ..QpSettings::accurate() },
-        qp_form: QpForm::Sparse,
-        ..RtiSettings::default()
-    };
+    let mut equilibrated = clarabel;
+    equilibrated.qp.clarabel.equilibrate = true;
+    equilibrated.offline_qp.clarabel.equilibrate = true;
     bench_solver(c, "mpc/quadrotor_nominal_step_equilibrated", nominal_with(equilibrated), &states);
 
     let mlp = small_residual(&[8, 64, 64, 64, 3], 7);

@@ -6,17 +6,17 @@ Registered with ``copyreg`` when ``metampc`` is imported (unpickling imports
 constructor from what its getters return, so a round trip is exact: floats are pickled bit for
 bit, an ``Mlp``'s parameters as its array of its dtype (float64 or float32).
 
-- enums: the member of that name;
-- settings (``AdamConfig``, ``AdapterConfig``, ``QpSettings``, ``RtiSettings``,
-  ``PlantSettings``, ``CartPoleParams``, ``QuadrotorParams``, ``InitialStateDistribution``,
-  ``Trial``): the constructor, called with every
-  parameter of its signature set to the getter of that name;
+- enums (a class whose members are its own class attributes): the member of that name;
+- settings (every class with ``replace``, and ``InitialStateDistribution`` and ``Trial``): the
+  constructor, called with every parameter of its signature set to the getter of that name;
 - ``Loss``, ``UpdateSchedule``: their own ``__reduce__`` (the static constructor and its argument);
 - ``Mlp``: ``Mlp.from_params(layer_sizes, params, activation, dtype)`` (pickles made before the
   dtype existed have no ``dtype``, and load as float64);
-- results (``FitReport``, ``MetaStepReport``, ``Timings``, ``StepReport``, ``SqpReport``,
-  ``UpdateReport``, ``AdaptationEvent``, ``AdapterStats``, ``ControlReport``,
-  ``StepOutcome``): their private ``_restore(*fields)``, the fields in its signature's order.
+- results (every class with a private ``_restore(*fields)``, which the report macro gives):
+  ``_restore``, the fields in its signature's order.
+
+The three tables are read off the extension, so a new class of one of these kinds pickles
+without being listed here.
 
 Objects holding a solver, a worker thread or a file (``RtiSolver``, ``Adapter``,
 ``AdaptiveController``, ``Plant``, ``Recorder``, ...) are not picklable: build them in the
@@ -31,15 +31,12 @@ from typing import Any, Callable
 
 from metampc import _metampc as m
 
-ENUMS: tuple[type, ...] = (
-    m.Activation, m.Dtype, m.MamlOrder, m.UpdateMode, m.LabelPairing, m.UpdateOutcome, m.Variant, m.ModelInUse,
-    m.QuadrotorTask, m.SolverStatus, m.QpFailure, m.SqpStatus, m.QpForm, m.WarmStart, m.InitialPlan,
-    m.EpisodeStatus,
+_CLASSES = [c for c in vars(m).values() if isinstance(c, type) and c.__module__ == "metampc._metampc"]
+ENUMS: tuple[type, ...] = tuple(
+    c for c in _CLASSES if any(isinstance(v, c) for k, v in vars(c).items() if not k.startswith("_"))
 )
-SETTINGS: tuple[type, ...] = (m.AdamConfig, m.AdapterConfig, m.QpSettings, m.RtiSettings, m.PlantSettings,
-            m.CartPoleParams, m.QuadrotorParams, m.InitialStateDistribution, m.Trial)
-RESULTS: tuple[type, ...] = (m.FitReport, m.MetaStepReport, m.Timings, m.StepReport, m.SqpReport, m.UpdateReport,
-           m.AdaptationEvent, m.AdapterStats, m.ControlReport, m.StepOutcome)
+SETTINGS: tuple[type, ...] = tuple(c for c in _CLASSES if hasattr(c, "replace")) + (m.InitialStateDistribution, m.Trial)
+RESULTS: tuple[type, ...] = tuple(c for c in _CLASSES if hasattr(c, "_restore"))
 
 
 def _construct(cls: type, kwargs: dict[str, Any]) -> Any:

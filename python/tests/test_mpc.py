@@ -189,16 +189,18 @@ def test_settings_and_bad_input():
     assert cartpole_solver().qp_form == metampc.QpForm.RICCATI
     s = metampc.RtiSettings(qp_form=metampc.QpForm.RICCATI)
     assert cartpole_solver(settings=s).qp_form == metampc.QpForm.RICCATI
-    assert not metampc.RtiSettings().qp.equilibrate
+    assert not metampc.RtiSettings().qp.clarabel.equilibrate
+    assert metampc.QpSettings.accurate().clarabel.iterative_refinement
     # Unset settings are the Rust defaults, nested as in Rust.
     d = metampc.RtiSettings()
     assert d.qp.tolerance == metampc.QpSettings.real_time().tolerance == metampc.QpSettings().tolerance
     assert d.offline_qp.tolerance == metampc.QpSettings.accurate().tolerance
     assert d.warm_start == metampc.WarmStart.SHIFT and d.qp_form == metampc.QpForm.AUTO
+    equilibrated = metampc.ClarabelSettings(equilibrate=True)
     with pytest.raises(metampc.ConfigurationError, match="equilibrate"):
-        metampc.RtiSettings(qp=metampc.QpSettings(equilibrate=True), offline_qp=metampc.QpSettings.accurate())
+        metampc.RtiSettings(qp=metampc.QpSettings(clarabel=equilibrated), offline_qp=metampc.QpSettings.accurate())
     # Solved tightly, the scaled and the unscaled QP give the same step.
-    scaled = cartpole_solver(settings=metampc.RtiSettings(qp=metampc.QpSettings(tolerance=1e-10, equilibrate=True)))
+    scaled = cartpole_solver(settings=metampc.RtiSettings(qp=metampc.QpSettings(tolerance=1e-10, clarabel=equilibrated)))
     plain = cartpole_solver(settings=metampc.RtiSettings(qp=metampc.QpSettings(tolerance=1e-10)))
     np.testing.assert_allclose(scaled.step(X0), plain.step(X0), rtol=0, atol=1e-8)
     assert scaled.last_report.solved and plain.last_report.solved

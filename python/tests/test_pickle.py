@@ -48,8 +48,8 @@ def trained_mlp():
 
 
 def settings():
-    qp = metampc.QpSettings(tolerance=1.234567891e-6, max_iterations=77, iterative_refinement=True,
-                            time_limit=0.0123, equilibrate=True)
+    clarabel = metampc.ClarabelSettings(iterative_refinement=True, equilibrate=True)
+    qp = metampc.QpSettings(tolerance=1.234567891e-6, max_iterations=77, time_limit=0.0123, clarabel=clarabel)
     return [
         metampc.AdamConfig(lr=3.3e-4, betas=(0.8, 0.987654321), eps=1e-7, weight_decay=0.01,
                            decoupled_weight_decay=True),
@@ -58,6 +58,7 @@ def settings():
                               loss=metampc.Loss.huber(0.37), mode=metampc.UpdateMode.BACKGROUND,
                               max_loss_ratio=float("inf"), aligned_to_period=True, keep_best_iterate=True,
                               label_pairing=metampc.LabelPairing.POST_STEP),
+        clarabel,
         qp,
         metampc.RtiSettings(qp=qp, offline_qp=qp, warm_start=metampc.WarmStart.KEEP,
                             initial_plan=metampc.InitialPlan.ROLLOUT, qp_form=metampc.QpForm.SPARSE,

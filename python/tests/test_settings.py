@@ -6,7 +6,8 @@ import pytest
 import metampc
 
 SETTINGS = [
-    (metampc.QpSettings, {"tolerance": 1e-8, "max_iterations": 7}, {"tolerance": -1.0}),
+    (metampc.ClarabelSettings, {"equilibrate": True}, None),
+    (metampc.QpSettings, {"tolerance": 1e-8, "clarabel": metampc.ClarabelSettings(equilibrate=True)}, {"tolerance": -1.0}),
     (metampc.RtiSettings, {"sqp_max_iterations": 3, "warm_start": metampc.WarmStart.KEEP}, {"sqp_tolerance": 0.0}),
     (metampc.AdamConfig, {"lr": 5e-4, "betas": (0.8, 0.99)}, {"eps": 0.0}),
     (metampc.AdapterConfig, {"epochs": 3, "mode": metampc.UpdateMode.BACKGROUND}, {"batch_size": 0}),

@@ -23,7 +23,7 @@ mod sparse;
 
 pub use error::{MpcError, Result};
 pub use ocp::{Ocp, OcpBuilder, PathConstraint, SlackPenalty, SoftStateBox, StateBox, diag};
-pub use qp::{QpFailure, QpForm, QpLimit, QpResiduals, QpSettings};
+pub use qp::{ClarabelSettings, QpFailure, QpForm, QpLimit, QpResiduals, QpSettings};
 pub use report::{SolverStatus, SqpReport, SqpStatus, StepReport, Timings};
 pub use rti::{InitialPlan, RtiSettings, RtiSolver, WarmStart};
 pub use snapshot::{QpSnapshot, QpSolution};

@@ -137,7 +137,7 @@ pub(crate) fn structured_supports(ocp: &Ocp, path_dim: usize) -> bool {
     ocp.soft_box.is_none() && path_dim == 0 && ocp.n.max(ocp.m) <= STRUCTURED_MAX_WIDTH
 }
 
-/// Settings of the QP solver.
+/// Settings of the QP solver, read by every backend.
 #[derive(Clone, Copy, Debug, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct QpSettings {
@@ -145,15 +145,21 @@ pub struct QpSettings {
     pub tolerance: f64,
     /// Interior-point iteration limit.
     pub max_iterations: u32,
-    /// Iterative refinement of Clarabel's KKT solves (more accurate, slower): the sparse and
-    /// condensed forms, and the Riccati path's hand-off to Clarabel. The Riccati method itself
-    /// does not refine.
-    pub iterative_refinement: bool,
     /// Time limit of one QP solve in seconds (`f64::INFINITY` for none).
     #[cfg_attr(feature = "serde", serde(with = "infinite_as_null"))]
     pub time_limit: f64,
-    /// Ruiz equilibration of Clarabel's QP data (off by default; the Riccati method itself does
-    /// not scale, its hand-off to Clarabel does). Clarabel computes the scaling once,
+    /// What only Clarabel reads.
+    pub clarabel: ClarabelSettings,
+}
+
+/// The QP settings only Clarabel reads: its sparse and condensed forms, and the Riccati path's
+/// hand-off to it. The Riccati method itself neither refines nor scales.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+pub struct ClarabelSettings {
+    /// Iterative refinement of the KKT solves (more accurate, slower).
+    pub iterative_refinement: bool,
+    /// Ruiz equilibration of the QP data (off by default). Clarabel computes the scaling once,
     /// from the first QP, and keeps it across the in-place updates, where it goes stale and
     /// costs interior-point iterations; the solution then also depends on the first QP the
     /// solver saw. Off, the condensed form of a badly scaled problem can fail numerically, which
@@ -169,9 +175,8 @@ impl QpSettings {
         Self {
             tolerance: 1e-5,
             max_iterations: 50,
-            iterative_refinement: false,
             time_limit: f64::INFINITY,
-            equilibrate: false,
+            clarabel: ClarabelSettings { iterative_refinement: false, equilibrate: false },
         }
     }
     /// For offline SQP to convergence: tolerance 1e-10 with iterative refinement (unscaled like
@@ -180,9 +185,8 @@ impl QpSettings {
         Self {
             tolerance: 1e-10,
             max_iterations: 100,
-            iterative_refinement: true,
             time_limit: f64::INFINITY,
-            equilibrate: false,
+            clarabel: ClarabelSettings { iterative_refinement: true, equilibrate: false },
         }
     }
     /// Checks every setting.
@@ -205,7 +209,7 @@ impl QpSettings {
     /// `self` in the same solver only if it keeps equilibration as it is (Clarabel computes its
     /// scaling when it is built). `why` is the error's message.
     pub(crate) fn check_same_fixed(&self, next: &QpSettings, why: &str) -> Result<()> {
-        if next.equilibrate != self.equilibrate {
+        if next.clarabel.equilibrate != self.clarabel.equilibrate {
             return Err(MpcError::from(InvalidSetting::new("qp equilibrate", why)));
         }
         Ok(())
@@ -229,8 +233,8 @@ impl QpSettings {
             tol_ktratio: self.tolerance.min(1e-6),
             tol_infeas_abs: self.tolerance,
             tol_infeas_rel: self.tolerance,
-            iterative_refinement_enable: self.iterative_refinement,
-            equilibrate_enable: self.equilibrate,
+            iterative_refinement_enable: self.clarabel.iterative_refinement,
+            equilibrate_enable: self.clarabel.equilibrate,
             ..DefaultSettings::default()
         }
     }

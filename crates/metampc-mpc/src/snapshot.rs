@@ -16,7 +16,7 @@ use metampc_core::files::fnv1a;
 
 use crate::error::{MpcError, Result};
 use crate::ocp::{Ocp, StateBox};
-use crate::qp::{Linearization, QpBackend, QpFailure, QpForm, QpSettings};
+use crate::qp::{ClarabelSettings, Linearization, QpBackend, QpFailure, QpForm, QpSettings};
 use crate::report::{SolverStatus, step_status};
 use crate::riccati::RiccatiQp;
 use crate::{condensed::CondensedQp, sparse::SparseQp};
@@ -172,9 +172,9 @@ impl QpSnapshot {
             &[
                 s.tolerance,
                 f64::from(s.max_iterations),
-                f64::from(u8::from(s.iterative_refinement)),
+                f64::from(u8::from(s.clarabel.iterative_refinement)),
                 s.time_limit,
-                f64::from(u8::from(s.equilibrate)),
+                f64::from(u8::from(s.clarabel.equilibrate)),
             ],
         );
         line("q", &o.q);
@@ -267,9 +267,8 @@ impl QpSnapshot {
             let settings = QpSettings {
                 tolerance,
                 max_iterations: u32::try_from(size(max_iterations)?).map_err(|_| bad("max_iterations"))?,
-                iterative_refinement: refinement != 0.0,
                 time_limit,
-                equilibrate: equilibrate != 0.0,
+                clarabel: ClarabelSettings { iterative_refinement: refinement != 0.0, equilibrate: equilibrate != 0.0 },
             };
             let (q, r, q_terminal) = (field("q")?, field("r")?, field("q_terminal")?);
             let (u_min, u_max) = (field("u_min")?, field("u_max")?);

@@ -11,7 +11,7 @@ use pyo3::prelude::*;
 pub(crate) use ocp::PyOcp;
 pub(crate) use report::{PyInitialPlan, PyQpFailure, PyQpForm, PySolverStatus, PySqpStatus, PyStepReport, PyWarmStart};
 pub(crate) use report::{PySqpReport, PyTimings};
-pub(crate) use settings::{PyQpSettings, PyRtiSettings};
+pub(crate) use settings::{PyClarabelSettings, PyQpSettings, PyRtiSettings};
 pub(crate) use solver::{PyRtiSolver, set_references};
 
 /// Registers the classes of this module.
@@ -25,6 +25,7 @@ pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<PyTimings>()?;
     m.add_class::<PyStepReport>()?;
     m.add_class::<PySqpReport>()?;
+    m.add_class::<PyClarabelSettings>()?;
     m.add_class::<PyQpSettings>()?;
     m.add_class::<PyRtiSettings>()?;
     m.add_class::<PyOcp>()?;

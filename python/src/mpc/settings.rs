@@ -1,11 +1,42 @@
 //! `QpSettings` and `RtiSettings`.
 
-use metampc::mpc::{QpSettings, RtiSettings};
+use metampc::mpc::{ClarabelSettings, QpSettings, RtiSettings};
 use pyo3::prelude::*;
 
 use super::report::{PyInitialPlan, PyQpForm, PyWarmStart};
 use crate::convert::py_bool;
 use crate::errors::mpc_error;
+
+py_settings! {
+    /// The QP settings only Clarabel reads: its sparse and condensed forms, and the Riccati
+    /// path's hand-off to it (the Riccati method itself neither refines nor scales). A value:
+    /// its fields are read-only, and `replace(**changes)` returns a checked copy.
+    ///
+    /// Arguments:
+    ///     iterative_refinement: Refine the KKT solves (more accurate, slower). Default False
+    ///         (`QpSettings.accurate()` turns it on).
+    ///     equilibrate: Ruiz equilibration of the QP data. Default False: Clarabel keeps the
+    ///         first QP's scaling across the in-place updates, where it goes stale. Fixed once a
+    ///         solver is built.
+    ///
+    /// Raises:
+    ///     TypeError: If a value is not a bool.
+    #[derive(Copy, Default)]
+    "ClarabelSettings": PyClarabelSettings(ClarabelSettings) {
+        default: ClarabelSettings::default(),
+        fields {
+            /// Iterative refinement of the KKT solves.
+            iterative_refinement: bool,
+            /// Ruiz equilibration of the QP data, fixed once a solver is built.
+            equilibrate: bool,
+        }
+        repr(s) format!(
+            "ClarabelSettings(iterative_refinement={}, equilibrate={})",
+            py_bool(s.inner.iterative_refinement),
+            py_bool(s.inner.equilibrate)
+        );
+    }
+}
 
 py_settings! {
     /// Settings of the QP of a control step, on every QP form (the Riccati path and Clarabel's).
@@ -18,15 +49,9 @@ py_settings! {
     ///     tolerance: Feasibility and duality-gap tolerance (absolute and relative), > 0. Default
     ///         1e-5.
     ///     max_iterations: Interior-point iteration limit, >= 1. Default 50.
-    ///     iterative_refinement: Refine Clarabel's KKT solves (more accurate, slower): the sparse
-    ///         and condensed forms and the Riccati path's hand-off to Clarabel; the Riccati
-    ///         method itself does not refine. Default False.
     ///     time_limit: Time limit of one solve (s), > 0, `inf` for none, on every form and across
     ///         the Riccati path's hand-off to Clarabel. Default `inf`.
-    ///     equilibrate: Ruiz equilibration of Clarabel's forms and of the Riccati path's hand-off
-    ///         to Clarabel (the Riccati method itself does not scale).
-    ///         Default False: Clarabel keeps the first QP's scaling across the in-place updates,
-    ///         where it goes stale. Fixed once a solver is built.
+    ///     clarabel: What only Clarabel reads. Default `ClarabelSettings()`.
     ///
     /// Raises:
     ///     ConfigurationError: If a setting is out of its range.
@@ -39,26 +64,18 @@ py_settings! {
             tolerance: f64,
             /// Interior-point iteration limit.
             max_iterations: u32,
-            /// Iterative refinement of Clarabel's KKT solves (not of the Riccati method's).
-            iterative_refinement: bool,
             /// Time limit of one solve in seconds (`inf` for none).
             time_limit: f64,
-            /// Ruiz equilibration of Clarabel's QPs, not of the Riccati method's (off by default:
-            /// Clarabel keeps the first QP's scaling across the in-place updates, where it goes
-            /// stale). Fixed once a solver is built.
-            equilibrate: bool,
+            /// What only Clarabel reads.
+            clarabel: PyClarabelSettings,
         }
-        repr(s) {
-            let q = &s.inner;
-            format!(
-                "QpSettings(tolerance={:e}, max_iterations={}, iterative_refinement={}, time_limit={}, equilibrate={})",
-                q.tolerance,
-                q.max_iterations,
-                py_bool(q.iterative_refinement),
-                q.time_limit,
-                py_bool(q.equilibrate)
-            )
-        };
+        repr(s) format!(
+            "QpSettings(tolerance={:e}, max_iterations={}, time_limit={}, clarabel={})",
+            s.inner.tolerance,
+            s.inner.max_iterations,
+            s.inner.time_limit,
+            s.clarabel().__repr__()
+        );
         /// The stub's types of the members (see `crate::stub`).
         #[classattr]
         fn _stub_types() -> Vec<(&'static str, &'static str)> {
@@ -95,7 +112,7 @@ py_settings! {
     /// Arguments:
     ///     qp: Settings of the real-time QP of each control step. Default `QpSettings.real_time()`.
     ///     offline_qp: Settings of the QPs of `RtiSolver.solve`. Default `QpSettings.accurate()`
-    ///         with the equilibration of `qp` (one Clarabel solver serves both).
+    ///         with the `clarabel.equilibrate` of `qp` (one Clarabel solver serves both).
     ///     warm_start: How the next linearization point comes from the last plan. Default
     ///         `WarmStart.SHIFT`.
     ///     initial_plan: How the first plan of an episode is built. Default `InitialPlan.HOLD`.
@@ -109,7 +126,7 @@ py_settings! {
     ///
     /// Raises:
     ///     ConfigurationError: If a setting is out of its range, or `qp` and `offline_qp` differ in
-    ///         `equilibrate`.
+    ///         `clarabel.equilibrate`.
     #[derive(Copy, Default)]
     "RtiSettings": PyRtiSettings(RtiSettings) {
         default: RtiSettings::default(),
@@ -117,7 +134,7 @@ py_settings! {
         // One Clarabel solver serves both QPs: equilibration set on one applies to both.
         finish(inner) {
             if offline_qp.is_none() {
-                inner.offline_qp.equilibrate = inner.qp.equilibrate;
+                inner.offline_qp.clarabel.equilibrate = inner.qp.clarabel.equilibrate;
             }
         }
         fields {

@@ -30,6 +30,8 @@ fn bad_settings_are_errors() {
         other => panic!("expected InvalidSetting, got {other:?}"),
     };
     let rt = QpSettings::real_time();
+    let mut scaled = rt;
+    scaled.clarabel.equilibrate = true;
     assert_eq!(bad(RtiSettings { qp: QpSettings { tolerance: 0.0, ..rt }, ..RtiSettings::default() }), "qp tolerance");
     assert_eq!(
         bad(RtiSettings { qp: QpSettings { max_iterations: 0, ..rt }, ..RtiSettings::default() }),
@@ -37,15 +39,12 @@ fn bad_settings_are_errors() {
     );
     assert_eq!(bad(RtiSettings { sqp_tolerance: f64::NAN, ..RtiSettings::default() }), "sqp_tolerance");
     // One Clarabel solver serves the real-time and the offline QPs; its scaling is fixed when built.
-    assert_eq!(
-        bad(RtiSettings { qp: QpSettings { equilibrate: true, ..rt }, ..RtiSettings::default() }),
-        "qp equilibrate"
-    );
+    assert_eq!(bad(RtiSettings { qp: scaled, ..RtiSettings::default() }), "qp equilibrate");
     let params = metampc_dynamics::QuadrotorParams::default();
     let err = metampc_mpc::RtiSolver::new(
         quadrotor_ocp(&params),
         metampc_dynamics::Quadrotor::new(params).unwrap(),
-        RtiSettings { qp: QpSettings { equilibrate: true, ..rt }, ..RtiSettings::default() },
+        RtiSettings { qp: scaled, ..RtiSettings::default() },
     )
     .err()
     .expect("mismatched equilibration must be refused");
@@ -54,11 +53,9 @@ fn bad_settings_are_errors() {
 
 #[test]
 fn equilibrated_and_unscaled_qps_reach_the_same_solution() {
-    let equilibrated = RtiSettings {
-        qp: QpSettings { equilibrate: true, ..QpSettings::real_time() },
-        offline_qp: QpSettings { equilibrate: true, ..QpSettings::accurate() },
-        ..RtiSettings::default()
-    };
+    let mut equilibrated = RtiSettings::default();
+    equilibrated.qp.clarabel.equilibrate = true;
+    equilibrated.offline_qp.clarabel.equilibrate = true;
     let x0 = [0.8, 0.05, 0.6, -0.05, 0.15, 0.0]; // the KKT test's state
     let mut plans = Vec::new();
     for settings in [RtiSettings::default(), equilibrated] {
