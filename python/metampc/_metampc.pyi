@@ -43,6 +43,7 @@ __all__ = [
     "Timings",
     "StepReport",
     "SqpReport",
+    "ClarabelSettings",
     "QpSettings",
     "RtiSettings",
     "Ocp",
@@ -158,8 +159,8 @@ class MamlOrder:
     accepted too.
 
     Members:
-        SECOND: Exact: differentiates through the inner gradient steps (Hessian-vector
-            products). The default.
+        SECOND: Exact: differentiates through the inner gradient steps (Hessian-vector products).
+            The default.
         FIRST: First-order MAML: the query gradient at the adapted weights, about half the cost.
     """
     SECOND: ClassVar[MamlOrder]
@@ -473,13 +474,13 @@ class Adam:
     """Adam with the exact semantics of `torch.optim.Adam` (and of `AdamW` with
     `decoupled_weight_decay=True`): same update, same bias correction, same results to rounding.
 
-    Threads: one Adam serves one thread at a time. Its long calls release the GIL, so another
-    thread calling it, or reading it, while such a call runs gets `ConcurrentUseError`; give each
-    thread its own Adam, or put a lock around a shared one.
+     Threads: one Adam serves one thread at a time. Its long calls release the GIL, so
+    another thread calling it, or reading it, while such a call runs gets
+     `ConcurrentUseError`; give each thread its own Adam, or put a lock around a shared one.
 
     Dtype: the state is made by the first step, in the dtype of the network or array stepped
-    (float32 state for a float32 network, as torch's); stepping the other dtype needs `reset()`
-    first.
+    (float32 state for a float32 network, as torch's); stepping the other dtype needs
+    `reset()` first.
 
     Arguments:
         lr: Learning rate, >= 0. Default 1e-3.
@@ -492,17 +493,8 @@ class Adam:
     Raises:
         ConfigurationError: If a setting is out of its range.
     """
-    def __new__(
-        cls,
-        lr: float = 0.001,
-        betas: tuple[float, float] = ...,
-        eps: float = 1e-08,
-        weight_decay: float = 0.0,
-        decoupled_weight_decay: bool = False,
-    ) -> Adam: ...
     def step(self, params: Mlp | _FloatArray, grads: _ArrayLike) -> None:
-        """One Adam step, in place. A non-finite gradient is refused and nothing changes (weights,
-        moments and step count).
+        """One Adam step, in place. A non-finite gradient is refused and nothing changes.
 
         Arguments:
             params: An `Mlp`, or a writable contiguous 1-D float32 or float64 array. The first
@@ -512,19 +504,27 @@ class Adam:
 
         Raises:
             BadInputError: If `grads` has the wrong length or dtype or is not finite, `params` is
-                not writable, or the length or dtype differs from the previous step's.
+                 not writable, or the length or dtype differs from the previous step's.
         """
     def reset(self) -> None:
         """Forgets the moments, the step count and their dtype."""
-    @property
-    def steps(self) -> int:
-        """Steps taken since construction or reset."""
     @property
     def lr(self) -> float:
         """Learning rate."""
     @lr.setter
     def lr(self, value: float) -> None:
         """Learning rate."""
+    def __new__(
+        cls,
+        lr: float = 0.001,
+        betas: tuple[float, float] = ...,
+        eps: float = 1e-08,
+        weight_decay: float = 0.0,
+        decoupled_weight_decay: bool = False,
+    ) -> Adam: ...
+    @property
+    def steps(self) -> int:
+        """Steps taken since construction or reset."""
     def moments(self) -> tuple[_FloatArray, _FloatArray]:
         """The moment estimates, as torch's `state["exp_avg"]` and `state["exp_avg_sq"]`.
 
@@ -537,13 +537,13 @@ class Adam:
 class Sgd:
     """Stochastic gradient descent with the exact semantics of `torch.optim.SGD`.
 
-    Threads: one Sgd serves one thread at a time. Its long calls release the GIL, so another
-    thread calling it, or reading it, while such a call runs gets `ConcurrentUseError`; give each
-    thread its own Sgd, or put a lock around a shared one.
+     Threads: one Sgd serves one thread at a time. Its long calls release the GIL, so
+    another thread calling it, or reading it, while such a call runs gets
+     `ConcurrentUseError`; give each thread its own Sgd, or put a lock around a shared one.
 
     Dtype: the state is made by the first step, in the dtype of the network or array stepped
-    (float32 state for a float32 network, as torch's); stepping the other dtype needs `reset()`
-    first.
+    (float32 state for a float32 network, as torch's); stepping the other dtype needs
+    `reset()` first.
 
     Arguments:
         lr: Learning rate, >= 0. Default 1e-3.
@@ -555,16 +555,8 @@ class Sgd:
     Raises:
         ConfigurationError: If a setting is out of its range.
     """
-    def __new__(
-        cls,
-        lr: float = 0.001,
-        momentum: float = 0.0,
-        dampening: float = 0.0,
-        weight_decay: float = 0.0,
-        nesterov: bool = False,
-    ) -> Sgd: ...
     def step(self, params: Mlp | _FloatArray, grads: _ArrayLike) -> None:
-        """One SGD step, in place. A non-finite gradient is refused and nothing changes.
+        """One Sgd step, in place. A non-finite gradient is refused and nothing changes.
 
         Arguments:
             params: An `Mlp`, or a writable contiguous 1-D float32 or float64 array. The first
@@ -574,7 +566,7 @@ class Sgd:
 
         Raises:
             BadInputError: If `grads` has the wrong length or dtype or is not finite, `params` is
-                not writable, or its dtype differs from the previous step's.
+                 not writable, or its dtype differs from the previous step's.
         """
     def reset(self) -> None:
         """Forgets the momentum buffer and its dtype."""
@@ -584,6 +576,14 @@ class Sgd:
     @lr.setter
     def lr(self, value: float) -> None:
         """Learning rate."""
+    def __new__(
+        cls,
+        lr: float = 0.001,
+        momentum: float = 0.0,
+        dampening: float = 0.0,
+        weight_decay: float = 0.0,
+        nesterov: bool = False,
+    ) -> Sgd: ...
 
 @final
 class Maml:
@@ -1307,13 +1307,13 @@ class QpForm:
     """How the QP of a control step is posed (`RtiSettings.qp_form`).
 
     Members:
-        AUTO: RICCATI for problems with input and hard state boxes only, else the Clarabel form
-            with the smaller estimated factorization cost, chosen at construction. The default.
-        CONDENSED: States eliminated: `N m` variables and a dense Hessian; best for short
-            horizons and few inputs.
+        AUTO: RICCATI for problems with input and hard state boxes only, else the Clarabel form with
+            the smaller estimated factorization cost, chosen at construction. The default.
+        CONDENSED: States eliminated: `N m` variables and a dense Hessian; best for short horizons
+            and few inputs.
         SPARSE: States and inputs as variables with a banded KKT system; best for long horizons.
-        RICCATI: The sparse QP solved by a Riccati-recursion interior-point method, with Clarabel
-            as its fallback; boxes only (a soft box or path constraints raise ConfigurationError).
+        RICCATI: The sparse QP solved by a Riccati-recursion interior-point method, with Clarabel as
+            its fallback; boxes only (a soft box or path constraints raise ConfigurationError).
     """
     AUTO: ClassVar[QpForm]
     CONDENSED: ClassVar[QpForm]
@@ -1338,13 +1338,13 @@ class InitialPlan:
     `RtiSolver.initialize` and `AdaptiveController.start_episode`).
 
     Members:
-        HOLD: The measured state at every stage, the input guess at every input (what acados
-            does at creation). A wrong model cannot spoil it. The default.
-        ROLLOUT: The model simulated from the measured state under the input guess; right when
-            the model is trusted over the horizon. From an unadapted learned model it can start
-            the controller in a bad local solution (docs/decisions.md, "The initial plan").
-        GUESS: The plan last set by `RtiSolver.set_initial_guess` (zeros at construction),
-            whatever the measured state: acados' iterate at creation (the authors' preset).
+        HOLD: The measured state at every stage, the input guess at every input (what acados does at
+            creation). A wrong model cannot spoil it. The default.
+        ROLLOUT: The model simulated from the measured state under the input guess; right when the
+            model is trusted over the horizon. From an unadapted learned model it can start the
+            controller in a bad local solution (docs/decisions.md, "The initial plan").
+        GUESS: The plan last set by `RtiSolver.set_initial_guess` (zeros at construction), whatever
+            the measured state: acados' iterate at creation (the authors' preset).
     """
     HOLD: ClassVar[InitialPlan]
     ROLLOUT: ClassVar[InitialPlan]
@@ -1436,6 +1436,44 @@ class SqpReport:
         """Cost of the final plan."""
 
 @final
+class ClarabelSettings:
+    """The QP settings only Clarabel reads: its sparse and condensed forms, and the Riccati
+    path's hand-off to it (the Riccati method itself neither refines nor scales). A value:
+    its fields are read-only, and `replace(**changes)` returns a checked copy.
+
+    Arguments:
+        iterative_refinement: Refine the KKT solves (more accurate, slower). Default False
+            (`QpSettings.accurate()` turns it on).
+        equilibrate: Ruiz equilibration of the QP data. Default False: Clarabel keeps the
+            first QP's scaling across the in-place updates, where it goes stale. Fixed once a
+            solver is built.
+
+    Raises:
+        TypeError: If a value is not a bool.
+    """
+    def __new__(
+        cls,
+        *,
+        iterative_refinement: bool | None = None,
+        equilibrate: bool | None = None,
+    ) -> ClarabelSettings: ...
+    @property
+    def iterative_refinement(self) -> bool:
+        """Iterative refinement of the KKT solves."""
+    @property
+    def equilibrate(self) -> bool:
+        """Ruiz equilibration of the QP data, fixed once a solver is built."""
+    def replace(self, **changes: Any) -> ClarabelSettings:
+        """A copy with the fields named in `changes` replaced, checked as the constructor checks.
+
+        Arguments:
+            changes: New values by field name, as the constructor's keyword arguments take them.
+
+        Raises:
+            TypeError: If a name is not a field, or a value has the wrong type.
+        """
+
+@final
 class QpSettings:
     """Settings of the QP of a control step, on every QP form (the Riccati path and Clarabel's).
     Unset arguments take the real-time defaults
@@ -1447,15 +1485,9 @@ class QpSettings:
         tolerance: Feasibility and duality-gap tolerance (absolute and relative), > 0. Default
             1e-5.
         max_iterations: Interior-point iteration limit, >= 1. Default 50.
-        iterative_refinement: Refine Clarabel's KKT solves (more accurate, slower): the sparse
-            and condensed forms and the Riccati path's hand-off to Clarabel; the Riccati
-            method itself does not refine. Default False.
         time_limit: Time limit of one solve (s), > 0, `inf` for none, on every form and across
             the Riccati path's hand-off to Clarabel. Default `inf`.
-        equilibrate: Ruiz equilibration of Clarabel's forms and of the Riccati path's hand-off
-            to Clarabel (the Riccati method itself does not scale).
-            Default False: Clarabel keeps the first QP's scaling across the in-place updates,
-            where it goes stale. Fixed once a solver is built.
+        clarabel: What only Clarabel reads. Default `ClarabelSettings()`.
 
     Raises:
         ConfigurationError: If a setting is out of its range.
@@ -1465,9 +1497,8 @@ class QpSettings:
         *,
         tolerance: float | None = None,
         max_iterations: int | None = None,
-        iterative_refinement: bool | None = None,
         time_limit: float | None = None,
-        equilibrate: bool | None = None,
+        clarabel: ClarabelSettings | None = None,
     ) -> QpSettings: ...
     @property
     def tolerance(self) -> float:
@@ -1476,17 +1507,11 @@ class QpSettings:
     def max_iterations(self) -> int:
         """Interior-point iteration limit."""
     @property
-    def iterative_refinement(self) -> bool:
-        """Iterative refinement of Clarabel's KKT solves (not of the Riccati method's)."""
-    @property
     def time_limit(self) -> float:
         """Time limit of one solve in seconds (`inf` for none)."""
     @property
-    def equilibrate(self) -> bool:
-        """Ruiz equilibration of Clarabel's QPs, not of the Riccati method's (off by default:
-        Clarabel keeps the first QP's scaling across the in-place updates, where it goes
-        stale). Fixed once a solver is built.
-        """
+    def clarabel(self) -> ClarabelSettings:
+        """What only Clarabel reads."""
     def replace(self, **changes: Any) -> QpSettings:
         """A copy with the fields named in `changes` replaced, checked as the constructor checks.
 
@@ -1518,7 +1543,7 @@ class RtiSettings:
     Arguments:
         qp: Settings of the real-time QP of each control step. Default `QpSettings.real_time()`.
         offline_qp: Settings of the QPs of `RtiSolver.solve`. Default `QpSettings.accurate()`
-            with the equilibration of `qp` (one Clarabel solver serves both).
+            with the `clarabel.equilibrate` of `qp` (one Clarabel solver serves both).
         warm_start: How the next linearization point comes from the last plan. Default
             `WarmStart.SHIFT`.
         initial_plan: How the first plan of an episode is built. Default `InitialPlan.HOLD`.
@@ -1532,7 +1557,7 @@ class RtiSettings:
 
     Raises:
         ConfigurationError: If a setting is out of its range, or `qp` and `offline_qp` differ in
-            `equilibrate`.
+            `clarabel.equilibrate`.
     """
     def __new__(
         cls,
@@ -2338,8 +2363,8 @@ class UpdateMode:
     Members:
         INLINE: Inside the control step that triggers it: deterministic, and the step takes the
             update's time. The default.
-        BACKGROUND: On a worker thread while control continues; the new weights reach the
-            controller at the start of a later step.
+        BACKGROUND: On a worker thread while control continues; the new weights reach the controller
+            at the start of a later step.
     """
     INLINE: ClassVar[UpdateMode]
     BACKGROUND: ClassVar[UpdateMode]
@@ -2349,8 +2374,8 @@ class LabelPairing:
     """Which state an online sample pairs its residual label with (`AdapterConfig.label_pairing`).
 
     Members:
-        PRE_STEP: The state the input was applied at, `([x_k; u_k], label_k)`, as the model is
-            used. The default.
+        PRE_STEP: The state the input was applied at, `([x_k; u_k], label_k)`, as the model is used.
+            The default.
         POST_STEP: The measured successor, `([x_{k+1}; u_k], label)`, with the label's nominal
             acceleration also taken at `x_{k+1}`, as the authors' online code does.
     """
@@ -2723,8 +2748,8 @@ class ModelInUse:
 
     Members:
         LEARNED: The nominal model plus the residual network.
-        NOMINAL: The nominal model alone: the nominal variant, or a learned one that degraded
-            after its own model failed (until new weights arrive).
+        NOMINAL: The nominal model alone: the nominal variant, or a learned one that degraded after
+            its own model failed (until new weights arrive).
     """
     LEARNED: ClassVar[ModelInUse]
     NOMINAL: ClassVar[ModelInUse]
@@ -2848,8 +2873,8 @@ class QuadrotorTask:
 
     Members:
         STABILIZE: Hold `[0, 0, 1, 0, 0, 0]` (experiment 3).
-        TRACK: Follow the circle of centre (0, 1) and radius 0.5 m with a period of 15 s
-            (experiment 4, `circle_reference`).
+        TRACK: Follow the circle of centre (0, 1) and radius 0.5 m with a period of 15 s (experiment
+            4, `circle_reference`).
     """
     STABILIZE: ClassVar[QuadrotorTask]
     TRACK: ClassVar[QuadrotorTask]

@@ -19,7 +19,8 @@ fn int_width(name: &str) -> PyResult<IntWidth> {
     }
 }
 
-fn spec(
+/// The model's description, as `Dynamics.from_library` and `Dynamics.from_c` take it.
+pub(crate) fn spec(
     state_dim: usize,
     input_dim: usize,
     function: String,
@@ -31,33 +32,19 @@ fn spec(
 }
 
 /// `Dynamics.from_library`: see its docs in `models.rs`.
-#[expect(clippy::too_many_arguments, reason = "the keyword arguments of the Python signature")]
-pub(crate) fn from_library(
-    py: Python<'_>,
-    path: PathBuf,
-    state_dim: usize,
-    input_dim: usize,
-    function: String,
-    jacobian: Option<String>,
-    velocity_rows: Option<Vec<usize>>,
-    width: &str,
-) -> PyResult<CompiledModel> {
-    let spec = spec(state_dim, input_dim, function, jacobian, velocity_rows, width)?;
-    py.detach(|| CompiledModel::open(&path, &spec)).map_err(dynamics_error)
+pub(crate) fn from_library(py: Python<'_>, path: PathBuf, spec: &CompiledModelSpec) -> PyResult<CompiledModel> {
+    py.detach(|| CompiledModel::open(&path, spec)).map_err(dynamics_error)
 }
 
 /// `Dynamics.from_c`: see its docs in `models.rs`. The compiler polls for Ctrl-C; an
 /// interruption re-raises the `KeyboardInterrupt`.
 pub(crate) fn from_c(
     py: Python<'_>,
-    source: Vec<u8>,
-    name: &str,
-    spec_args: (usize, usize, String, Option<String>, Option<Vec<usize>>, &str),
+    (source, name): (Vec<u8>, &str),
+    spec: &CompiledModelSpec,
     cache_dir: PathBuf,
     compiler: Option<String>,
 ) -> PyResult<CompiledModel> {
-    let (n, m, function, jacobian, rows, width) = spec_args;
-    let spec = spec(n, m, function, jacobian, rows, width)?;
     let settings = CompileSettings { compiler, ..CompileSettings::new(cache_dir) };
     let signal: Mutex<Option<PyErr>> = Mutex::new(None);
     let interrupted = || {
@@ -76,7 +63,7 @@ pub(crate) fn from_c(
         return Err(e);
     }
     let built = built.map_err(dynamics_error)?;
-    py.detach(|| CompiledModel::open(&built.path, &spec)).map_err(dynamics_error)
+    from_library(py, built.path, spec)
 }
 
 /// The C compiler `compiler` names (`None`: `$CC`, else `cc`) and what its `--version` says;

@@ -326,7 +326,7 @@ impl<A: FromPy, B: FromPy> FromPy for (A, B) {
 }
 
 /// The `out=` array of a step's input (`m` entries), or a new one of zeros.
-pub(crate) fn out_vector<'py>(
+fn out_vector<'py>(
     py: Python<'py>,
     out: Option<Bound<'py, PyArray1<f64>>>,
     m: usize,
@@ -338,12 +338,21 @@ pub(crate) fn out_vector<'py>(
     }
 }
 
-/// Runs `f` on a writable, contiguous view of an `out=` array.
-pub(crate) fn with_out_slice<T>(
-    array: &Bound<'_, PyArray1<f64>>,
-    f: impl FnOnce(&mut [f64]) -> PyResult<T>,
-) -> PyResult<T> {
+/// A step that computes an input from a state: `x` checked as the state `name` of `n` values,
+/// `out` as an array of `m` (or a new one), then `f(x, u)` on a writable view of it. Returns the
+/// array and what `f` returned.
+pub(crate) fn input_step<'py, T>(
+    py: Python<'py>,
+    (x, name, n): (&Bound<'py, PyAny>, &str, usize),
+    out: Option<Bound<'py, PyArray1<f64>>>,
+    m: usize,
+    f: impl FnOnce(&[f64], &mut [f64]) -> PyResult<T>,
+) -> PyResult<(Bound<'py, PyArray1<f64>>, T)> {
+    let x = vector(x, name, Some(n))?;
+    let array = out_vector(py, out, m)?;
     let mut rw = array.try_readwrite().map_err(|e| bad_input(format!("out: {e}")))?;
     let u = rw.as_slice_mut().map_err(|_| bad_input("out: expected a contiguous array"))?;
-    f(u)
+    let value = f(&x, u)?;
+    drop(rw);
+    Ok((array, value))
 }

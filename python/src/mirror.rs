@@ -3,17 +3,20 @@
 //! each conversion is an exhaustive match, and a Rust variant without a Python member does not
 //! compile. Enums whose Rust side carries data (`SolverStatus`, `SqpStatus`, `EpisodeStatus`)
 //! are mirrored as tags: the same class without the conversions, which their reports write.
+//! Each member's doc comment is written once, on the member: the class's `Members:` section is
+//! made from them, so a member cannot go undocumented.
 
 /// `"Name": PyName <=> RustName { MEMBER = Variant, ... }`, or `"Name": PyName { MEMBER, ... }`
-/// for a tag; doc comments on the enum and its members go through to Python.
+/// for a tag. The enum's doc comment goes through to Python, followed by a `Members:` section
+/// of the members' doc comments (each member needs one).
 macro_rules! mirror_enum {
     (
-        $(#[$meta:meta])*
+        $(#[doc = $doc:literal])*
         $name:literal: $py:ident <=> $rust:ident {
-            $( $(#[$member_meta:meta])* $member:ident = $variant:ident, )+
+            $( #[doc = $first:literal] $(#[doc = $rest:literal])* $member:ident = $variant:ident, )+
         }
     ) => {
-        mirror_enum! { $(#[$meta])* $name: $py { $( $(#[$member_meta])* $member, )+ } }
+        mirror_enum! { $(#[doc = $doc])* $name: $py { $( #[doc = $first] $(#[doc = $rest])* $member, )+ } }
 
         impl From<$py> for $rust {
             fn from(value: $py) -> Self {
@@ -32,26 +35,27 @@ macro_rules! mirror_enum {
         }
     };
     (
-        $(#[$meta:meta])*
+        $(#[doc = $doc:literal])*
         $name:literal: $py:ident {
-            $( $(#[$member_meta:meta])* $member:ident, )+
+            $( #[doc = $first:literal] $(#[doc = $rest:literal])* $member:ident, )+
         }
     ) => {
-        $(#[$meta])*
+        $(#[doc = $doc])*
+        #[doc = ""]
+        #[doc = " Members:"]
+        // pyo3 strips the one space after `///` from literal lines only: these carry their indent.
+        $(
+            #[doc = concat!("    ", stringify!($member), ":", $first)]
+            $( #[doc = concat!("       ", $rest)] )*
+        )+
         #[allow(clippy::upper_case_acronyms, non_camel_case_types)]
         #[pyclass(module = "metampc._metampc", name = $name, eq, eq_int, hash, frozen, from_py_object)]
         #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
         pub enum $py {
-            $( $(#[$member_meta])* $member, )+
+            $( #[doc = $first] $(#[doc = $rest])* $member, )+
         }
 
-        impl crate::convert::FromPy for $py {
-            fn from_py(obj: &Bound<'_, PyAny>) -> PyResult<Self> {
-                obj.extract::<Self>().map_err(Into::into)
-            }
-        }
-
-        stub_class!($py, $name);
+        argument_class!($py, $name);
 
         impl $py {
             /// The member's name, as Python spells it (for reprs).

@@ -72,6 +72,19 @@ macro_rules! stub_class {
     };
 }
 
+/// A class that arguments take by value: `FromPy` by extraction, and the stub name `$name`.
+macro_rules! argument_class {
+    ($py:ty, $name:expr) => {
+        impl crate::convert::FromPy for $py {
+            fn from_py(obj: &Bound<'_, PyAny>) -> PyResult<Self> {
+                obj.extract::<Self>().map_err(Into::into)
+            }
+        }
+
+        stub_class!($py, $name);
+    };
+}
+
 /// The `_stub_fields` of a value class: the keyword constructor's types, when it has one,
 /// then each field's.
 pub(crate) fn fields(class: &str, constructor: bool, fields: &[(&'static str, String, String)]) -> Types {

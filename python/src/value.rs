@@ -81,13 +81,7 @@ macro_rules! py_settings {
             }
         }
 
-        impl crate::convert::FromPy for $py {
-            fn from_py(obj: &Bound<'_, PyAny>) -> PyResult<Self> {
-                obj.extract::<Self>().map_err(Into::into)
-            }
-        }
-
-        stub_class!($py, $name);
+        argument_class!($py, $name);
 
         impl $py {
             /// The fields, in the constructor's order.
@@ -190,15 +184,9 @@ macro_rules! py_report {
             $( $(#[$fmeta])* pub $field: $fty, )+
         }
 
-        impl crate::convert::FromPy for $py {
-            fn from_py(obj: &Bound<'_, PyAny>) -> PyResult<Self> {
-                obj.extract::<Self>().map_err(Into::into)
-            }
-        }
+        argument_class!($py, $name);
 
         py_report!(@from [$($rust)?] $py { $($field),+ });
-
-        stub_class!($py, $name);
 
         #[pymethods]
         impl $py {

@@ -12,7 +12,7 @@ use super::settings::PyAdapterConfig;
 use crate::convert::{to_matrix, to_vector, vector};
 use crate::errors::adapt_error;
 use crate::errors::detach;
-use crate::models::{Model, PyDynamics};
+use crate::models::{Model, PyDynamics, nominal_and_network};
 use crate::nn::PyMlp;
 
 /// The online adapter on its own. It labels each `(x_k, u_k)` with the backward-difference
@@ -82,15 +82,11 @@ impl PyAdapter {
         config: Option<PyAdapterConfig>,
         #[pyo3(from_py_with = crate::convert::counts_or_none)] rows: Option<Vec<usize>>,
     ) -> PyResult<Self> {
-        let nominal = crate::errors::shared(nominal)?;
-        let nominal = &*nominal;
-        let mlp = crate::errors::shared(mlp)?;
-        let mlp = &*mlp;
-        let model = nominal.model.clone();
+        let (model, network) = nominal_and_network(nominal, mlp)?;
         let rows = rows.unwrap_or_else(|| model.velocity_rows().to_vec());
         let (n, m) = (model.state_dim(), model.input_dim());
         let config = config.map_or_else(AdapterConfig::default, |c| c.inner);
-        let inner = Adapter::new(model, &rows, mlp.float64()?, config, dt).map_err(adapt_error)?;
+        let inner = Adapter::new(model, &rows, &network, config, dt).map_err(adapt_error)?;
         Ok(Self { inner: Mutex::new(inner), n, m })
     }
     /// Records that `u` was applied at the measured state `x`; runs (inline) or starts

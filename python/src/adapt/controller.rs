@@ -14,19 +14,14 @@ use super::settings::PyAdapterConfig;
 use crate::convert::{to_matrix, to_vector, vector};
 use crate::errors::adapt_error;
 use crate::errors::detach;
-use crate::models::{Model, PyDynamics};
+use crate::models::{Model, PyDynamics, nominal_and_network};
 use crate::mpc::{PyOcp, PyRtiSettings};
 use crate::nn::PyMlp;
 
 mirror_enum! {
     /// The three controllers the paper compares.
-    ///
-    /// Members:
-    ///     NOMINAL: Nominal MPC: no residual, no adaptation.
-    ///     MLP: Nominal plus a freshly initialized MLP, fine-tuned online.
-    ///     META_MLP: Nominal plus the meta-learned MLP, fine-tuned online (the method).
     "Variant": PyVariant <=> Variant {
-        /// Nominal MPC, no residual, no adaptation.
+        /// Nominal MPC: no residual, no adaptation.
         NOMINAL = Nominal,
         /// Nominal plus a freshly initialized MLP, fine-tuned online.
         MLP = Mlp,
@@ -117,24 +112,15 @@ impl PyAdaptiveController {
         #[pyo3(from_py_with = crate::convert::real)] control_period: f64,
         nominal_fallback: bool,
     ) -> PyResult<Self> {
-        let nominal = crate::errors::shared(nominal)?;
-        let nominal = &*nominal;
-        let mlp = crate::errors::shared(mlp)?;
-        let mlp = &*mlp;
+        let (nominal, network) = nominal_and_network(nominal, mlp)?;
         let settings = ControllerSettings {
             adapter: adapter.map_or_else(AdapterConfig::default, |c| c.inner),
             rti: settings.unwrap_or_default().inner,
             control_period,
             nominal_fallback,
         };
-        let inner = AdaptiveController::new(
-            variant.into(),
-            ocp.inner.clone(),
-            nominal.model.clone(),
-            mlp.float64()?.clone(),
-            settings,
-        )
-        .map_err(adapt_error)?;
+        let inner = AdaptiveController::new(variant.into(), ocp.inner.clone(), nominal, network, settings)
+            .map_err(adapt_error)?;
         let (n, m, horizon) = (ocp.inner.state_dim(), ocp.inner.input_dim(), ocp.inner.horizon());
         Ok(Self { inner: Mutex::new(inner), n, m, horizon, last: None })
     }
@@ -176,12 +162,10 @@ impl PyAdaptiveController {
         out: Option<Bound<'py, PyArray1<f64>>>,
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
         crate::errors::with_mut(slf, |this| -> PyResult<Bound<'py, PyArray1<f64>>> {
-            let xv = vector(x, "x", Some(this.n))?;
-            let array = crate::convert::out_vector(py, out, this.m)?;
+            let (n, m) = (this.n, this.m);
             let controller = this.controller();
-            let report = crate::convert::with_out_slice(&array, |u| {
-                detach(py, || controller.step(&xv, u))?.map_err(adapt_error)
-            })?;
+            let step = |x: &[f64], u: &mut [f64]| detach(py, || controller.step(x, u))?.map_err(adapt_error);
+            let (array, report) = crate::convert::input_step(py, (x, "x", n), out, m, step)?;
             this.last = Some(PyControlReport {
                 mpc: report.mpc.into(),
                 adaptation: report.adaptation.into(),

@@ -12,18 +12,13 @@ use crate::mpc::{PyQpFailure, PyStepReport};
 
 mirror_enum! {
     /// How an update ended (`UpdateReport.outcome`).
-    ///
-    /// Members:
-    ///     ACCEPTED: The new weights were kept.
-    ///     REJECTED_NON_FINITE: A loss or gradient was not finite; the last good weights were kept.
-    ///     REJECTED_WORSE: The batch loss grew by more than `max_loss_ratio`; the last good weights
-    ///         were kept.
     "UpdateOutcome": PyUpdateOutcome <=> UpdateOutcome {
         /// The new weights were kept.
         ACCEPTED = Accepted,
         /// A loss or gradient was not finite; the last good weights were kept.
         REJECTED_NON_FINITE = RejectedNonFinite,
-        /// The batch loss grew by more than `max_loss_ratio`; the last good weights were kept.
+        /// The batch loss grew by more than `max_loss_ratio`; the last good weights
+        /// were kept.
         REJECTED_WORSE = RejectedWorse,
     }
 }
@@ -101,15 +96,11 @@ py_report! {
 
 mirror_enum! {
     /// Which model produced a control step's input (`ControlReport.model`).
-    ///
-    /// Members:
-    ///     LEARNED: The nominal model plus the residual network.
-    ///     NOMINAL: The nominal model alone: the nominal variant, or a learned one that degraded
-    ///         after its own model failed (until new weights arrive).
     "ModelInUse": PyModelInUse <=> ModelInUse {
-        /// The learned model.
+        /// The nominal model plus the residual network.
         LEARNED = Learned,
-        /// The nominal model.
+        /// The nominal model alone: the nominal variant, or a learned one that degraded after
+        /// its own model failed (until new weights arrive).
         NOMINAL = Nominal,
     }
 }

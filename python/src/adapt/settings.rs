@@ -12,32 +12,24 @@ use crate::nn::{PyAdamConfig, PyLoss};
 
 mirror_enum! {
     /// Where the adapter's updates run (`AdapterConfig.mode`).
-    ///
-    /// Members:
-    ///     INLINE: Inside the control step that triggers it: deterministic, and the step takes the
-    ///         update's time. The default.
-    ///     BACKGROUND: On a worker thread while control continues; the new weights reach the
-    ///         controller at the start of a later step.
     "UpdateMode": PyUpdateMode <=> UpdateMode {
-        /// Inside the control step that triggers it (deterministic).
+        /// Inside the control step that triggers it: deterministic, and the step takes the
+        /// update's time. The default.
         INLINE = Inline,
-        /// On a worker thread while control continues.
+        /// On a worker thread while control continues; the new weights reach the controller
+        /// at the start of a later step.
         BACKGROUND = Background,
     }
 }
 
 mirror_enum! {
     /// Which state an online sample pairs its residual label with (`AdapterConfig.label_pairing`).
-    ///
-    /// Members:
-    ///     PRE_STEP: The state the input was applied at, `([x_k; u_k], label_k)`, as the model is
-    ///         used. The default.
-    ///     POST_STEP: The measured successor, `([x_{k+1}; u_k], label)`, with the label's nominal
-    ///         acceleration also taken at `x_{k+1}`, as the authors' online code does.
     "LabelPairing": PyLabelPairing <=> LabelPairing {
-        /// The state the input was applied at.
+        /// The state the input was applied at, `([x_k; u_k], label_k)`, as the model is used.
+        /// The default.
         PRE_STEP = PreStep,
-        /// The measured successor.
+        /// The measured successor, `([x_{k+1}; u_k], label)`, with the label's nominal
+        /// acceleration also taken at `x_{k+1}`, as the authors' online code does.
         POST_STEP = PostStep,
     }
 }
@@ -50,7 +42,7 @@ pub struct PyUpdateSchedule {
     inner: UpdateSchedule,
 }
 
-stub_class!(PyUpdateSchedule, "UpdateSchedule");
+argument_class!(PyUpdateSchedule, "UpdateSchedule");
 
 impl From<UpdateSchedule> for PyUpdateSchedule {
     fn from(inner: UpdateSchedule) -> Self {
@@ -61,12 +53,6 @@ impl From<UpdateSchedule> for PyUpdateSchedule {
 impl From<PyUpdateSchedule> for UpdateSchedule {
     fn from(value: PyUpdateSchedule) -> Self {
         value.inner
-    }
-}
-
-impl crate::convert::FromPy for PyUpdateSchedule {
-    fn from_py(obj: &Bound<'_, PyAny>) -> PyResult<Self> {
-        obj.extract::<Self>().map_err(Into::into)
     }
 }
 

@@ -2,12 +2,11 @@
 
 use std::path::PathBuf;
 
-use metampc::dynamics::{CartPoleParams, QuadrotorParams};
 use metampc::experiments::dataset::{self, CollectionConfig, Dataset, TaskSamples, VanDerPolCollection};
 use metampc::experiments::metatrain::{self, MetaTrainingConfig};
 use metampc::experiments::paper::PaperConfig;
 use metampc::experiments::progress::{Interruptible, Quiet};
-use metampc::experiments::systems::{CartPoleRobot, QuadrotorRobot, QuadrotorTask};
+use metampc::experiments::systems::{CartPoleRobot, QuadrotorRobot, QuadrotorTask, Robot};
 use metampc::sim::tasks::{self, TaskSampling};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyTuple};
@@ -229,6 +228,27 @@ fn params_from<T: Serialize + DeserializeOwned>(list: Option<&Bound<'_, PyAny>>)
     }
 }
 
+/// A robot's data collection on `tasks` (Python dicts, or `grid` when None) under the
+/// overrides `config` of `defaults`, with the GIL released and Ctrl-C answered.
+fn collect_robot<R: Robot>(
+    py: Python<'_>,
+    robot: &R,
+    (defaults, config): (CollectionConfig, Option<&Bound<'_, PyAny>>),
+    tasks: Option<&Bound<'_, PyAny>>,
+    grid: fn(TaskSampling) -> Vec<R::Params>,
+) -> PyResult<PyDataset>
+where
+    R::Params: DeserializeOwned,
+{
+    let config: CollectionConfig = configure(defaults, config)?;
+    let tasks = params_from(tasks)?.unwrap_or_else(|| grid(TaskSampling::Grid));
+    let inner = detach_interruptible(py, |stop| {
+        dataset::collect_robot(robot, &tasks, &config, &Interruptible { progress: &Quiet, interrupt: stop })
+    })?
+    .map_err(experiment_error)?;
+    Ok(PyDataset { inner })
+}
+
 /// Collects cart-pole meta-training data: for each task, episodes of the rapier plant under
 /// the nominal MPC from random initial states, labelled as the online adapter labels.
 ///
@@ -248,13 +268,8 @@ pub(super) fn collect_cartpole_dataset(
     config: Option<&Bound<'_, PyAny>>,
     tasks: Option<&Bound<'_, PyAny>>,
 ) -> PyResult<PyDataset> {
-    let config: CollectionConfig = configure(PaperConfig::default().cartpole_data, config)?;
-    let tasks: Vec<CartPoleParams> = params_from(tasks)?.unwrap_or_else(|| tasks::cartpole_tasks(TaskSampling::Grid));
-    let d = detach_interruptible(py, |stop| {
-        dataset::collect_robot(&CartPoleRobot, &tasks, &config, &Interruptible { progress: &Quiet, interrupt: stop })
-    })?
-    .map_err(experiment_error)?;
-    Ok(PyDataset { inner: d })
+    let config = (PaperConfig::default().cartpole_data, config);
+    collect_robot(py, &CartPoleRobot, config, tasks, tasks::cartpole_tasks)
 }
 
 /// Collects quadrotor meta-training data: for each task, stabilization episodes of the rapier
@@ -276,14 +291,9 @@ pub(super) fn collect_quadrotor_dataset(
     config: Option<&Bound<'_, PyAny>>,
     tasks: Option<&Bound<'_, PyAny>>,
 ) -> PyResult<PyDataset> {
-    let config: CollectionConfig = configure(PaperConfig::default().quadrotor_data, config)?;
-    let tasks: Vec<QuadrotorParams> = params_from(tasks)?.unwrap_or_else(|| tasks::quadrotor_tasks(TaskSampling::Grid));
     let robot = QuadrotorRobot { task: QuadrotorTask::Stabilize };
-    let d = detach_interruptible(py, |stop| {
-        dataset::collect_robot(&robot, &tasks, &config, &Interruptible { progress: &Quiet, interrupt: stop })
-    })?
-    .map_err(experiment_error)?;
-    Ok(PyDataset { inner: d })
+    let config = (PaperConfig::default().quadrotor_data, config);
+    collect_robot(py, &robot, config, tasks, tasks::quadrotor_tasks)
 }
 
 /// Collects the Van der Pol meta-training data: trajectories of each `mu` of the task family.

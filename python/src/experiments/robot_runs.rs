@@ -28,15 +28,11 @@ use metampc::experiments::plants::{PlantFactory, Retargeted};
 
 mirror_enum! {
     /// The quadrotor's two experiments, for `run_quadrotor`.
-    ///
-    /// Members:
-    ///     STABILIZE: Hold `[0, 0, 1, 0, 0, 0]` (experiment 3).
-    ///     TRACK: Follow the circle of centre (0, 1) and radius 0.5 m with a period of 15 s
-    ///         (experiment 4, `circle_reference`).
     "QuadrotorTask": PyQuadrotorTask <=> QuadrotorTask {
         /// Hold `[0, 0, 1, 0, 0, 0]` (experiment 3).
         STABILIZE = Stabilize,
-        /// Follow the circle of centre (0, 1), radius 0.5 m, period 15 s (experiment 4).
+        /// Follow the circle of centre (0, 1) and radius 0.5 m with a period of 15 s (experiment
+        /// 4, `circle_reference`).
         TRACK = Track,
     }
 }

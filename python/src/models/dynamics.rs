@@ -29,6 +29,17 @@ pub struct PyDynamics {
     pub(crate) model: Model,
 }
 
+/// The nominal model and the float64 network of a learned model, copied out of their Python
+/// objects (what `ResidualDynamics`, `Adapter` and `AdaptiveController` are built from).
+pub(crate) fn nominal_and_network(
+    nominal: &Bound<'_, PyDynamics>,
+    mlp: &Bound<'_, PyMlp>,
+) -> PyResult<(Model, metampc::nn::Mlp)> {
+    let model = crate::errors::shared(nominal)?.model.clone();
+    let network = crate::errors::shared(mlp)?.float64()?.clone();
+    Ok((model, network))
+}
+
 impl PyDynamics {
     fn compiled(model: metampc::dynamics::CompiledModel) -> Self {
         Self { model: Model::Compiled(Box::new(model)) }
@@ -178,13 +189,13 @@ model_methods! {
     #[staticmethod]
     #[pyo3(signature = (params = None))]
     fn cartpole(params: Option<PyCartPoleParams>) -> PyResult<Self> {
-        let params = params.map_or_else(CartPoleParams::default, |p| p.inner);
-        Ok(Self { model: Model::CartPole(CartPole::new(params).map_err(dynamics_error)?) })
+        let model = CartPole::new(params.map_or_else(CartPoleParams::default, |p| p.inner)).map_err(dynamics_error)?;
+        Ok(Self { model: Model::CartPole(model) })
     }
     /// The paper's nominal cart-pole (every parameter times 0.66).
     #[staticmethod]
     fn cartpole_nominal() -> PyResult<Self> {
-        Ok(Self { model: Model::CartPole(CartPole::new(CartPoleParams::nominal()).map_err(dynamics_error)?) })
+        Self::cartpole(Some(CartPoleParams::nominal().into()))
     }
     /// The planar quadrotor: state `[x, x', z, z', th, th']` (horizontal and vertical position m,
     /// their velocities, pitch rad, its rate), inputs the two rotor thrusts `[T1, T2]` (N).
@@ -198,13 +209,13 @@ model_methods! {
     #[staticmethod]
     #[pyo3(signature = (params = None))]
     fn quadrotor(params: Option<PyQuadrotorParams>) -> PyResult<Self> {
-        let params = params.map_or_else(QuadrotorParams::default, |p| p.inner);
-        Ok(Self { model: Model::Quadrotor(Quadrotor::new(params).map_err(dynamics_error)?) })
+        let model = Quadrotor::new(params.map_or_else(QuadrotorParams::default, |p| p.inner)).map_err(dynamics_error)?;
+        Ok(Self { model: Model::Quadrotor(model) })
     }
     /// The paper's nominal quadrotor (mass times 0.66, inertia times 0.8).
     #[staticmethod]
     fn quadrotor_nominal() -> PyResult<Self> {
-        Ok(Self { model: Model::Quadrotor(Quadrotor::new(QuadrotorParams::nominal()).map_err(dynamics_error)?) })
+        Self::quadrotor(Some(QuadrotorParams::nominal().into()))
     }
     /// Your own model from Python callables. Without a Jacobian, each linearization costs
     /// `2 (n + m) + 1` calls of `f` (central differences). Python callables run with the GIL held
@@ -324,7 +335,8 @@ model_methods! {
         #[pyo3(from_py_with = crate::convert::counts_or_none)] velocity_rows: Option<Vec<usize>>,
         int_width: &str,
     ) -> PyResult<Self> {
-        crate::compiled::from_library(py, path, state_dim, input_dim, function, jacobian, velocity_rows, int_width)
+        let spec = crate::compiled::spec(state_dim, input_dim, function, jacobian, velocity_rows, int_width)?;
+        crate::compiled::from_library(py, path, &spec)
             .map(Self::compiled)
     }
     /// A model from C source of CasADi's generated-code convention, compiled with the system C
@@ -370,8 +382,8 @@ model_methods! {
             Ok(text) => text.into_bytes(),
             Err(_) => source.extract::<Vec<u8>>().map_err(|_| bad_input("source: expected str or bytes"))?,
         };
-        let spec = (state_dim, input_dim, function, jacobian, velocity_rows, int_width);
-        crate::compiled::from_c(py, bytes, name, spec, cache_dir, compiler).map(Self::compiled)
+        let spec = crate::compiled::spec(state_dim, input_dim, function, jacobian, velocity_rows, int_width)?;
+        crate::compiled::from_c(py, (bytes, name), &spec, cache_dir, compiler).map(Self::compiled)
     }
 
     /// Rows of `f` a residual network corrects by default (the accelerations).
@@ -501,12 +513,9 @@ model_methods! {
         mlp: &Bound<'_, PyMlp>,
         #[pyo3(from_py_with = crate::convert::counts_or_none)] rows: Option<Vec<usize>>,
     ) -> PyResult<Self> {
-        let nominal = crate::errors::shared(nominal)?;
-        let nominal = &*nominal;
-        let mlp = crate::errors::shared(mlp)?;
-        let mlp = &*mlp;
-        let rows = rows.unwrap_or_else(|| nominal.model.velocity_rows().to_vec());
-        let model = ResidualDynamics::new(nominal.model.clone(), mlp.float64()?.clone(), &rows).map_err(dynamics_error)?;
+        let (nominal, network) = nominal_and_network(nominal, mlp)?;
+        let rows = rows.unwrap_or_else(|| nominal.velocity_rows().to_vec());
+        let model = ResidualDynamics::new(nominal, network, &rows).map_err(dynamics_error)?;
         Ok(Self { model })
     }
     /// Copies new weights into the network in place (no reallocation).

@@ -11,7 +11,7 @@ mod dynamics;
 mod params;
 
 pub(crate) use callable::CallableModel;
-pub(crate) use dynamics::{PyDynamics, PyResidualDynamics};
+pub(crate) use dynamics::{PyDynamics, PyResidualDynamics, nominal_and_network};
 pub(crate) use params::{PyCartPoleParams, PyQuadrotorParams};
 
 /// Every model the Python side can build.

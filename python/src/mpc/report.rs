@@ -8,22 +8,16 @@ use pyo3::prelude::*;
 
 mirror_enum! {
     /// Outcome class of a control step (`StepReport.status`).
-    ///
-    /// Members:
-    ///     SOLVED: The QP was solved to tolerance.
-    ///     SOLVED_INACCURATE: The QP was solved to reduced accuracy; its step was taken.
-    ///     ACCEPTABLE: A limit stopped the QP at an iterate within the acceptable tolerance; its step
-    ///         was taken, and `StepReport.failure` names the limit (`MAX_ITERATIONS`, `MAX_TIME`).
-    ///     FALLBACK: No usable QP step: the shifted previous plan, inputs clamped to their box, was
-    ///         returned; `StepReport.failure` says why.
     "SolverStatus": PySolverStatus {
         /// The QP was solved to tolerance.
         SOLVED,
-        /// The QP was solved to reduced accuracy; the step was taken.
+        /// The QP was solved to reduced accuracy; its step was taken.
         SOLVED_INACCURATE,
-        /// A limit stopped the QP at an acceptable iterate; the step was taken.
+        /// A limit stopped the QP at an iterate within the acceptable tolerance; its step
+        /// was taken, and `StepReport.failure` names the limit (`MAX_ITERATIONS`, `MAX_TIME`).
         ACCEPTABLE,
-        /// No usable QP step: the shifted previous plan (inputs clamped) was returned.
+        /// No usable QP step: the shifted previous plan, inputs clamped to their box, was
+        /// returned; `StepReport.failure` says why.
         FALLBACK,
     }
 }
@@ -31,19 +25,6 @@ mirror_enum! {
 mirror_enum! {
     /// Why a control step fell back (`StepReport.failure`) or `solve` stopped
     /// (`SqpReport.failure`).
-    ///
-    /// Members:
-    ///     PRIMAL_INFEASIBLE: The linearized constraints have no solution.
-    ///     DUAL_INFEASIBLE: The QP is unbounded below.
-    ///     MAX_ITERATIONS: The interior-point iteration limit was reached.
-    ///     MAX_TIME: The time limit was reached.
-    ///     NUMERICAL: Clarabel stopped on a numerical error.
-    ///     NOT_POSITIVE_DEFINITE: The structured path's Riccati factorization met a matrix that is not
-    ///         numerically positive definite.
-    ///     NON_FINITE_STEP: The step contained a NaN or infinity.
-    ///     LINEARIZATION_FAILED: The dynamics or constraints could not be linearized (an error or a
-    ///         non-finite value along the plan).
-    ///     NOT_PREPARED: `feedback` was called without a successful `prepare`.
     "QpFailure": PyQpFailure <=> QpFailure {
         /// The linearized constraints have no solution.
         PRIMAL_INFEASIBLE = PrimalInfeasible,
@@ -55,11 +36,13 @@ mirror_enum! {
         MAX_TIME = MaxTime,
         /// Clarabel stopped on a numerical error.
         NUMERICAL = Numerical,
-        /// The Riccati factorization met a matrix that is not positive definite.
+        /// The structured path's Riccati factorization met a matrix that is not
+        /// numerically positive definite.
         NOT_POSITIVE_DEFINITE = NotPositiveDefinite,
         /// The step contained a NaN or infinity.
         NON_FINITE_STEP = NonFiniteStep,
-        /// The dynamics or constraints could not be linearized.
+        /// The dynamics or constraints could not be linearized (an error or a
+        /// non-finite value along the plan).
         LINEARIZATION_FAILED = LinearizationFailed,
         /// `feedback` was called without a successful `prepare`.
         NOT_PREPARED = NotPrepared,
@@ -68,15 +51,10 @@ mirror_enum! {
 
 mirror_enum! {
     /// Why `RtiSolver.solve` stopped (`SqpReport.status`).
-    ///
-    /// Members:
-    ///     CONVERGED: The step's infinity norm fell below `sqp_tolerance`.
-    ///     MAX_ITERATIONS: `sqp_max_iterations` was reached first.
-    ///     QP_FAILED: A QP failed; the iterate before it is kept.
     "SqpStatus": PySqpStatus {
-        /// The step fell below the tolerance.
+        /// The step's infinity norm fell below `sqp_tolerance`.
         CONVERGED,
-        /// The iteration limit was reached first.
+        /// `sqp_max_iterations` was reached first.
         MAX_ITERATIONS,
         /// A QP failed; the iterate before it is kept.
         QP_FAILED,
@@ -85,38 +63,28 @@ mirror_enum! {
 
 mirror_enum! {
     /// How the QP of a control step is posed (`RtiSettings.qp_form`).
-    ///
-    /// Members:
-    ///     AUTO: RICCATI for problems with input and hard state boxes only, else the Clarabel form
-    ///         with the smaller estimated factorization cost, chosen at construction. The default.
-    ///     CONDENSED: States eliminated: `N m` variables and a dense Hessian; best for short
-    ///         horizons and few inputs.
-    ///     SPARSE: States and inputs as variables with a banded KKT system; best for long horizons.
-    ///     RICCATI: The sparse QP solved by a Riccati-recursion interior-point method, with Clarabel
-    ///         as its fallback; boxes only (a soft box or path constraints raise ConfigurationError).
     "QpForm": PyQpForm <=> QpForm {
-        /// The form with the smaller estimated factorization cost.
+        /// RICCATI for problems with input and hard state boxes only, else the Clarabel form with
+        /// the smaller estimated factorization cost, chosen at construction. The default.
         AUTO = Auto,
-        /// States eliminated: `N m` variables, dense Hessian.
+        /// States eliminated: `N m` variables and a dense Hessian; best for short horizons
+        /// and few inputs.
         CONDENSED = Condensed,
-        /// States and inputs as variables, banded KKT system.
+        /// States and inputs as variables with a banded KKT system; best for long horizons.
         SPARSE = Sparse,
-        /// The sparse QP by a Riccati interior-point method (boxes only).
+        /// The sparse QP solved by a Riccati-recursion interior-point method, with Clarabel as
+        /// its fallback; boxes only (a soft box or path constraints raise ConfigurationError).
         RICCATI = Riccati,
     }
 }
 
 mirror_enum! {
     /// How the next linearization point comes from the last solution (`RtiSettings.warm_start`).
-    ///
-    /// Members:
-    ///     SHIFT: Shift the plan by one stage, repeating the last stage (receding horizon). The
-    ///         default.
-    ///     KEEP: Keep the plan as it is (RTI iterated on a fixed problem).
     "WarmStart": PyWarmStart <=> WarmStart {
-        /// Shift by one stage, repeating the last (receding horizon).
+        /// Shift the plan by one stage, repeating the last stage (receding horizon). The
+        /// default.
         SHIFT = Shift,
-        /// Keep the solution as it is (RTI iterated on a fixed problem).
+        /// Keep the plan as it is (RTI iterated on a fixed problem).
         KEEP = Keep,
     }
 }
@@ -124,21 +92,16 @@ mirror_enum! {
 mirror_enum! {
     /// How the first plan of an episode is built (`RtiSettings.initial_plan`, used by
     /// `RtiSolver.initialize` and `AdaptiveController.start_episode`).
-    ///
-    /// Members:
-    ///     HOLD: The measured state at every stage, the input guess at every input (what acados
-    ///         does at creation). A wrong model cannot spoil it. The default.
-    ///     ROLLOUT: The model simulated from the measured state under the input guess; right when
-    ///         the model is trusted over the horizon. From an unadapted learned model it can start
-    ///         the controller in a bad local solution (docs/decisions.md, "The initial plan").
-    ///     GUESS: The plan last set by `RtiSolver.set_initial_guess` (zeros at construction),
-    ///         whatever the measured state: acados' iterate at creation (the authors' preset).
     "InitialPlan": PyInitialPlan <=> InitialPlan {
-        /// The measured state at every stage.
+        /// The measured state at every stage, the input guess at every input (what acados does at
+        /// creation). A wrong model cannot spoil it. The default.
         HOLD = Hold,
-        /// The model simulated under the input guess.
+        /// The model simulated from the measured state under the input guess; right when the
+        /// model is trusted over the horizon. From an unadapted learned model it can start the
+        /// controller in a bad local solution (docs/decisions.md, "The initial plan").
         ROLLOUT = Rollout,
-        /// The plan of `set_initial_guess`.
+        /// The plan last set by `RtiSolver.set_initial_guess` (zeros at construction), whatever
+        /// the measured state: acados' iterate at creation (the authors' preset).
         GUESS = Guess,
     }
 }

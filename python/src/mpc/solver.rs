@@ -106,16 +106,19 @@ impl PyRtiSolver {
             to_matrix(py, data(this.solver()), rows, cols)
         })
     }
-    /// `out` checked to hold `m` values, or a new array.
-    /// Runs `f` with the GIL released on the solver and a writable view of `array`.
-    fn with_input<'py, T: Send>(
+    /// `f(solver, x0, u)` with the GIL released, on the checked `x0` and `out` (see
+    /// [`crate::convert::input_step`]); returns the input written.
+    fn input_step<'py, T: Send>(
         &mut self,
         py: Python<'py>,
-        array: &Bound<'py, PyArray1<f64>>,
-        f: impl FnOnce(&mut RtiSolver<SolverModel>, &mut [f64]) -> mpc::Result<T> + Send,
-    ) -> PyResult<T> {
+        x0: &Bound<'py, PyAny>,
+        out: Option<Bound<'py, PyArray1<f64>>>,
+        f: impl FnOnce(&mut RtiSolver<SolverModel>, &[f64], &mut [f64]) -> mpc::Result<T> + Send,
+    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        let (n, m) = (self.n, self.m);
         let solver = self.solver();
-        crate::convert::with_out_slice(array, |u| detach(py, || f(solver, u))?.map_err(mpc_error))
+        let step = |x: &[f64], u: &mut [f64]| detach(py, || f(solver, x, u))?.map_err(mpc_error);
+        Ok(crate::convert::input_step(py, (x0, "x0", n), out, m, step)?.0)
     }
 }
 
@@ -267,12 +270,7 @@ impl PyRtiSolver {
         x0: &Bound<'py, PyAny>,
         out: Option<Bound<'py, PyArray1<f64>>>,
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
-        crate::errors::with_mut(slf, |this| -> PyResult<Bound<'py, PyArray1<f64>>> {
-            let x = vector(x0, "x0", Some(this.n))?;
-            let array = crate::convert::out_vector(py, out, this.m)?;
-            this.with_input(py, &array, |solver, u| solver.feedback(&x, u))?;
-            Ok(array)
-        })
+        crate::errors::with_mut(slf, |this| this.input_step(py, x0, out, |solver, x, u| solver.feedback(x, u)))
     }
     /// One control step, `prepare()` then `feedback(x0)`. A failed preparation is reported as a
     /// fallback in `last_report`, not raised.
@@ -293,12 +291,7 @@ impl PyRtiSolver {
         x0: &Bound<'py, PyAny>,
         out: Option<Bound<'py, PyArray1<f64>>>,
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
-        crate::errors::with_mut(slf, |this| -> PyResult<Bound<'py, PyArray1<f64>>> {
-            let x = vector(x0, "x0", Some(this.n))?;
-            let array = crate::convert::out_vector(py, out, this.m)?;
-            this.with_input(py, &array, |solver, u| solver.step(&x, u))?;
-            Ok(array)
-        })
+        crate::errors::with_mut(slf, |this| this.input_step(py, x0, out, |solver, x, u| solver.step(x, u)))
     }
     /// Gauss-Newton SQP to convergence from `x0`, with the offline QP settings (for offline use,
     /// e.g. a reference solution). The plan is left in `predicted_states` / `predicted_inputs`.

@@ -12,15 +12,11 @@ use crate::errors::{bad_input, config_error};
 mirror_enum! {
     /// The float type a network computes in. Where a dtype is expected, its name (`"float32"`,
     /// `"float64"`) is accepted too.
-    ///
-    /// Members:
-    ///     FLOAT32: IEEE single precision, torch's default dtype: twice the numbers per vector
-    ///         register. Its arrays are float32.
-    ///     FLOAT64: IEEE double precision, the default and what the MPC computes in.
     "Dtype": PyDtype <=> Dtype {
-        /// IEEE single precision.
+        /// IEEE single precision, torch's default dtype: twice the numbers per vector
+        /// register. Its arrays are float32.
         FLOAT32 = Float32,
-        /// IEEE double precision.
+        /// IEEE double precision, the default and what the MPC computes in.
         FLOAT64 = Float64,
     }
 }

@@ -15,15 +15,11 @@ use crate::errors::{bad_input, config_error, nn_error};
 mirror_enum! {
     /// Order of the MAML meta-gradient. Where an order is expected, `"second"` or `"first"` is
     /// accepted too.
-    ///
-    /// Members:
-    ///     SECOND: Exact: differentiates through the inner gradient steps (Hessian-vector
-    ///         products). The default.
-    ///     FIRST: First-order MAML: the query gradient at the adapted weights, about half the cost.
     "MamlOrder": PyMamlOrder <=> MamlOrder {
-        /// Exact: differentiates through the inner gradient (Hessian-vector products).
+        /// Exact: differentiates through the inner gradient steps (Hessian-vector products).
+        /// The default.
         SECOND = Second,
-        /// First-order approximation.
+        /// First-order MAML: the query gradient at the adapted weights, about half the cost.
         FIRST = First,
     }
 }

@@ -24,20 +24,14 @@ const SHORT_FIT: usize = 1 << 24;
 mirror_enum! {
     /// Hidden-layer activation of an `Mlp`. Where an activation is expected, its lower-case name
     /// (`"relu"`, `"tanh"`, `"silu"`, `"softplus"`) is accepted too.
-    ///
-    /// Members:
-    ///     RELU: `max(z, 0)`, the default.
-    ///     TANH: `tanh(z)`.
-    ///     SILU: `z * sigmoid(z)`.
-    ///     SOFTPLUS: `ln(1 + e^z)`.
     "Activation": PyActivation <=> Activation {
-        /// max(z, 0).
+        /// `max(z, 0)`, the default.
         RELU = Relu,
-        /// tanh(z).
+        /// `tanh(z)`.
         TANH = Tanh,
-        /// z * sigmoid(z).
+        /// `z * sigmoid(z)`.
         SILU = Silu,
-        /// ln(1 + e^z).
+        /// `ln(1 + e^z)`.
         SOFTPLUS = Softplus,
     }
 }

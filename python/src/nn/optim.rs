@@ -193,204 +193,188 @@ py_settings! {
     }
 }
 
-/// Adam with the exact semantics of `torch.optim.Adam` (and of `AdamW` with
-/// `decoupled_weight_decay=True`): same update, same bias correction, same results to rounding.
-///
-/// Threads: one Adam serves one thread at a time. Its long calls release the GIL, so another
-/// thread calling it, or reading it, while such a call runs gets `ConcurrentUseError`; give each
-/// thread its own Adam, or put a lock around a shared one.
-///
-/// Dtype: the state is made by the first step, in the dtype of the network or array stepped
-/// (float32 state for a float32 network, as torch's); stepping the other dtype needs `reset()`
-/// first.
-///
-/// Arguments:
-///     lr: Learning rate, >= 0. Default 1e-3.
-///     betas: Decays of the first and second moment, each in [0, 1). Default (0.9, 0.999).
-///     eps: Added to the denominator, > 0. Default 1e-8.
-///     weight_decay: L2 penalty, >= 0. Default 0.
-///     decoupled_weight_decay: Decay the weights directly (AdamW) instead of adding to the
-///         gradient. Default False.
-///
-/// Raises:
-///     ConfigurationError: If a setting is out of its range.
-#[pyclass(module = "metampc._metampc", name = "Adam")]
-pub struct PyAdam {
-    inner: Lazy<Adams>,
+/// An optimizer class over `Lazy<$family>`: its docs (the summary, the rules every optimizer
+/// shares, then the arguments) and the methods every optimizer has (`step`, `reset`, `lr`),
+/// with the class's own (`$extra`). `$forgets` ends the docs of `reset`; `$differs` says what
+/// a later step may not change.
+macro_rules! optimizer_class {
+    (
+        $(#[doc = $summary:literal])*
+        $name:literal: $py:ident($family:ident) {
+            arguments { $(#[doc = $args:literal])* }
+            reset forgets $forgets:literal,
+            step refuses $differs:literal,
+            stub [$($stub:expr),* $(,)?]
+            $($extra:tt)*
+        }
+    ) => {
+        $(#[doc = $summary])*
+        ///
+        #[doc = concat!(" Threads: one ", $name, " serves one thread at a time. Its long calls release the GIL, so")]
+        /// another thread calling it, or reading it, while such a call runs gets
+        #[doc = concat!(" `ConcurrentUseError`; give each thread its own ", $name, ", or put a lock around a shared one.")]
+        ///
+        /// Dtype: the state is made by the first step, in the dtype of the network or array stepped
+        /// (float32 state for a float32 network, as torch's); stepping the other dtype needs
+        /// `reset()` first.
+        ///
+        /// Arguments:
+        $(#[doc = $args])*
+        ///
+        /// Raises:
+        ///     ConfigurationError: If a setting is out of its range.
+        #[pyclass(module = "metampc._metampc", name = $name)]
+        pub struct $py {
+            inner: Lazy<$family>,
+        }
+
+        #[pymethods]
+        impl $py {
+            /// The stub's types of the members (see `crate::stub`).
+            #[classattr]
+            fn _stub_types() -> Vec<(&'static str, &'static str)> {
+                vec![
+                    ("step", "(params: Mlp | _FloatArray, grads: _ArrayLike) -> None"),
+                    ("reset", "() -> None"),
+                    ("lr", "mut float"),
+                    $($stub),*
+                ]
+            }
+            #[doc = concat!(" One ", $name, " step, in place. A non-finite gradient is refused and nothing changes.")]
+            ///
+            /// Arguments:
+            ///     params: An `Mlp`, or a writable contiguous 1-D float32 or float64 array. The first
+            ///         step (after construction or `reset`) sets the dtype of the state; later steps
+            ///         take that dtype only.
+            ///     grads: The gradient, of the length and dtype of `params`.
+            ///
+            /// Raises:
+            ///     BadInputError: If `grads` has the wrong length or dtype or is not finite, `params` is
+            #[doc = concat!("         not writable, or ", $differs, " differs from the previous step's.")]
+            fn step(slf: &Bound<'_, Self>, params: &Bound<'_, PyAny>, grads: &Bound<'_, PyAny>) -> PyResult<()> {
+                crate::errors::with_mut(slf, |this| -> PyResult<()> { step_target(&mut this.inner, params, grads) })
+            }
+            #[doc = concat!(" Forgets ", $forgets, ".")]
+            fn reset(slf: &Bound<'_, Self>) -> PyResult<()> {
+                crate::errors::map_mut(slf, |this| this.inner.reset())
+            }
+            /// Learning rate.
+            #[getter]
+            fn get_lr(slf: &Bound<'_, Self>) -> PyResult<f64> {
+                crate::errors::map_ref(slf, |this| -> f64 { this.inner.lr() })
+            }
+            #[setter]
+            fn set_lr(slf: &Bound<'_, Self>, #[pyo3(from_py_with = crate::convert::real)] lr: f64) -> PyResult<()> {
+                crate::errors::with_mut(slf, |this| -> PyResult<()> { this.inner.set_lr(lr) })
+            }
+            $($extra)*
+        }
+    };
 }
 
-#[pymethods]
-impl PyAdam {
-    /// The stub's types of the members (see `crate::stub`).
-    #[classattr]
-    fn _stub_types() -> Vec<(&'static str, &'static str)> {
-        vec![
+optimizer_class! {
+    /// Adam with the exact semantics of `torch.optim.Adam` (and of `AdamW` with
+    /// `decoupled_weight_decay=True`): same update, same bias correction, same results to rounding.
+    "Adam": PyAdam(Adams) {
+        arguments {
+            ///     lr: Learning rate, >= 0. Default 1e-3.
+            ///     betas: Decays of the first and second moment, each in [0, 1). Default (0.9, 0.999).
+            ///     eps: Added to the denominator, > 0. Default 1e-8.
+            ///     weight_decay: L2 penalty, >= 0. Default 0.
+            ///     decoupled_weight_decay: Decay the weights directly (AdamW) instead of adding to the
+            ///         gradient. Default False.
+        }
+        reset forgets "the moments, the step count and their dtype",
+        step refuses "the length or dtype",
+        stub [
             (
                 "__new__",
                 "(lr: float, betas: tuple[float, float], eps: float, weight_decay: float, decoupled_weight_decay: bool) -> Adam",
             ),
-            ("step", "(params: Mlp | _FloatArray, grads: _ArrayLike) -> None"),
-            ("reset", "() -> None"),
             ("steps", "int"),
-            ("lr", "mut float"),
             ("moments", "() -> tuple[_FloatArray, _FloatArray]"),
         ]
-    }
-    #[new]
-    #[pyo3(signature = (lr = 1e-3, betas = (0.9, 0.999), eps = 1e-8, weight_decay = 0.0, decoupled_weight_decay = false))]
-    fn new(
-        #[pyo3(from_py_with = crate::convert::real)] lr: f64,
-        #[pyo3(from_py_with = crate::convert::arg::<(f64, f64)>)] betas: (f64, f64),
-        #[pyo3(from_py_with = crate::convert::real)] eps: f64,
-        #[pyo3(from_py_with = crate::convert::real)] weight_decay: f64,
-        decoupled_weight_decay: bool,
-    ) -> PyResult<Self> {
-        let (beta1, beta2) = betas;
-        let config = AdamConfig { lr, beta1, beta2, eps, weight_decay, decoupled_weight_decay };
-        Ok(Self { inner: Lazy::new(config)? })
-    }
-    /// One Adam step, in place. A non-finite gradient is refused and nothing changes (weights,
-    /// moments and step count).
-    ///
-    /// Arguments:
-    ///     params: An `Mlp`, or a writable contiguous 1-D float32 or float64 array. The first
-    ///         step (after construction or `reset`) sets the dtype of the state; later steps
-    ///         take that dtype only.
-    ///     grads: The gradient, of the length and dtype of `params`.
-    ///
-    /// Raises:
-    ///     BadInputError: If `grads` has the wrong length or dtype or is not finite, `params` is
-    ///         not writable, or the length or dtype differs from the previous step's.
-    fn step(slf: &Bound<'_, Self>, params: &Bound<'_, PyAny>, grads: &Bound<'_, PyAny>) -> PyResult<()> {
-        crate::errors::with_mut(slf, |this| -> PyResult<()> { step_target(&mut this.inner, params, grads) })
-    }
-    /// Forgets the moments, the step count and their dtype.
-    fn reset(slf: &Bound<'_, Self>) -> PyResult<()> {
-        crate::errors::map_mut(slf, |this| this.inner.reset())
-    }
-    /// Steps taken since construction or reset.
-    #[getter]
-    fn steps(slf: &Bound<'_, Self>) -> PyResult<u64> {
-        crate::errors::map_ref(slf, |this| -> u64 {
-            this.inner.state.as_ref().map_or(0, |s| dispatch!(s, a => a.steps()))
-        })
-    }
-    /// Learning rate.
-    #[getter]
-    fn get_lr(slf: &Bound<'_, Self>) -> PyResult<f64> {
-        crate::errors::map_ref(slf, |this| -> f64 { this.inner.lr() })
-    }
-    #[setter]
-    fn set_lr(slf: &Bound<'_, Self>, #[pyo3(from_py_with = crate::convert::real)] lr: f64) -> PyResult<()> {
-        crate::errors::with_mut(slf, |this| -> PyResult<()> { this.inner.set_lr(lr) })
-    }
-    /// The moment estimates, as torch's `state["exp_avg"]` and `state["exp_avg_sq"]`.
-    ///
-    /// Returns:
-    ///     `(exp_avg, exp_avg_sq)`, copies of the length of the parameters in the dtype of what
-    ///     was stepped (empty float64 arrays before the first step).
-    fn moments<'py>(slf: &Bound<'_, Self>, py: Python<'py>) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyAny>)> {
-        crate::errors::map_ref(slf, |this| -> (Bound<'py, PyAny>, Bound<'py, PyAny>) {
-            let pair = |m: Bound<'py, PyAny>, v: Bound<'py, PyAny>| (m, v);
-            match &this.inner.state {
-                Some(s) => dispatch!(s, a => {
-                    let (m, v) = a.moments();
-                    pair(to_vector(py, m.to_vec()).into_any(), to_vector(py, v.to_vec()).into_any())
-                }),
-                None => pair(to_vector::<f64>(py, vec![]).into_any(), to_vector::<f64>(py, vec![]).into_any()),
-            }
-        })
-    }
-    fn __repr__(slf: &Bound<'_, Self>) -> PyResult<String> {
-        crate::errors::map_ref(slf, |this| -> String {
-            let c = &this.inner.config;
-            format!(
-                "Adam(lr={}, betas=({}, {}), eps={}, weight_decay={})",
-                c.lr, c.beta1, c.beta2, c.eps, c.weight_decay
-            )
-        })
+        #[new]
+        #[pyo3(signature = (lr = 1e-3, betas = (0.9, 0.999), eps = 1e-8, weight_decay = 0.0, decoupled_weight_decay = false))]
+        fn new(
+            #[pyo3(from_py_with = crate::convert::real)] lr: f64,
+            #[pyo3(from_py_with = crate::convert::arg::<(f64, f64)>)] betas: (f64, f64),
+            #[pyo3(from_py_with = crate::convert::real)] eps: f64,
+            #[pyo3(from_py_with = crate::convert::real)] weight_decay: f64,
+            decoupled_weight_decay: bool,
+        ) -> PyResult<Self> {
+            let (beta1, beta2) = betas;
+            let config = AdamConfig { lr, beta1, beta2, eps, weight_decay, decoupled_weight_decay };
+            Ok(Self { inner: Lazy::new(config)? })
+        }
+        /// Steps taken since construction or reset.
+        #[getter]
+        fn steps(slf: &Bound<'_, Self>) -> PyResult<u64> {
+            crate::errors::map_ref(slf, |this| -> u64 {
+                this.inner.state.as_ref().map_or(0, |s| dispatch!(s, a => a.steps()))
+            })
+        }
+        /// The moment estimates, as torch's `state["exp_avg"]` and `state["exp_avg_sq"]`.
+        ///
+        /// Returns:
+        ///     `(exp_avg, exp_avg_sq)`, copies of the length of the parameters in the dtype of what
+        ///     was stepped (empty float64 arrays before the first step).
+        fn moments<'py>(slf: &Bound<'_, Self>, py: Python<'py>) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyAny>)> {
+            crate::errors::map_ref(slf, |this| -> (Bound<'py, PyAny>, Bound<'py, PyAny>) {
+                let pair = |m: Bound<'py, PyAny>, v: Bound<'py, PyAny>| (m, v);
+                match &this.inner.state {
+                    Some(s) => dispatch!(s, a => {
+                        let (m, v) = a.moments();
+                        pair(to_vector(py, m.to_vec()).into_any(), to_vector(py, v.to_vec()).into_any())
+                    }),
+                    None => pair(to_vector::<f64>(py, vec![]).into_any(), to_vector::<f64>(py, vec![]).into_any()),
+                }
+            })
+        }
+        fn __repr__(slf: &Bound<'_, Self>) -> PyResult<String> {
+            crate::errors::map_ref(slf, |this| -> String {
+                let c = &this.inner.config;
+                format!(
+                    "Adam(lr={}, betas=({}, {}), eps={}, weight_decay={})",
+                    c.lr, c.beta1, c.beta2, c.eps, c.weight_decay
+                )
+            })
+        }
     }
 }
 
-/// Stochastic gradient descent with the exact semantics of `torch.optim.SGD`.
-///
-/// Threads: one Sgd serves one thread at a time. Its long calls release the GIL, so another
-/// thread calling it, or reading it, while such a call runs gets `ConcurrentUseError`; give each
-/// thread its own Sgd, or put a lock around a shared one.
-///
-/// Dtype: the state is made by the first step, in the dtype of the network or array stepped
-/// (float32 state for a float32 network, as torch's); stepping the other dtype needs `reset()`
-/// first.
-///
-/// Arguments:
-///     lr: Learning rate, >= 0. Default 1e-3.
-///     momentum: Momentum factor, >= 0. Default 0.
-///     dampening: Dampening of the momentum, >= 0. Default 0.
-///     weight_decay: L2 penalty, >= 0. Default 0.
-///     nesterov: Nesterov momentum (needs momentum > 0 and dampening 0). Default False.
-///
-/// Raises:
-///     ConfigurationError: If a setting is out of its range.
-#[pyclass(module = "metampc._metampc", name = "Sgd")]
-pub struct PySgd {
-    inner: Lazy<Sgds>,
-}
-
-#[pymethods]
-impl PySgd {
-    /// The stub's types of the members (see `crate::stub`).
-    #[classattr]
-    fn _stub_types() -> Vec<(&'static str, &'static str)> {
-        vec![
+optimizer_class! {
+    /// Stochastic gradient descent with the exact semantics of `torch.optim.SGD`.
+    "Sgd": PySgd(Sgds) {
+        arguments {
+            ///     lr: Learning rate, >= 0. Default 1e-3.
+            ///     momentum: Momentum factor, >= 0. Default 0.
+            ///     dampening: Dampening of the momentum, >= 0. Default 0.
+            ///     weight_decay: L2 penalty, >= 0. Default 0.
+            ///     nesterov: Nesterov momentum (needs momentum > 0 and dampening 0). Default False.
+        }
+        reset forgets "the momentum buffer and its dtype",
+        step refuses "its dtype",
+        stub [
             ("__new__", "(lr: float, momentum: float, dampening: float, weight_decay: float, nesterov: bool) -> Sgd"),
-            ("step", "(params: Mlp | _FloatArray, grads: _ArrayLike) -> None"),
-            ("reset", "() -> None"),
-            ("lr", "mut float"),
         ]
-    }
-    #[new]
-    #[pyo3(signature = (lr = 1e-3, momentum = 0.0, dampening = 0.0, weight_decay = 0.0, nesterov = false))]
-    fn new(
-        #[pyo3(from_py_with = crate::convert::real)] lr: f64,
-        #[pyo3(from_py_with = crate::convert::real)] momentum: f64,
-        #[pyo3(from_py_with = crate::convert::real)] dampening: f64,
-        #[pyo3(from_py_with = crate::convert::real)] weight_decay: f64,
-        nesterov: bool,
-    ) -> PyResult<Self> {
-        let config = SgdConfig { lr, momentum, dampening, weight_decay, nesterov };
-        Ok(Self { inner: Lazy::new(config)? })
-    }
-    /// One SGD step, in place. A non-finite gradient is refused and nothing changes.
-    ///
-    /// Arguments:
-    ///     params: An `Mlp`, or a writable contiguous 1-D float32 or float64 array. The first
-    ///         step (after construction or `reset`) sets the dtype of the state; later steps
-    ///         take that dtype only.
-    ///     grads: The gradient, of the length and dtype of `params`.
-    ///
-    /// Raises:
-    ///     BadInputError: If `grads` has the wrong length or dtype or is not finite, `params` is
-    ///         not writable, or its dtype differs from the previous step's.
-    fn step(slf: &Bound<'_, Self>, params: &Bound<'_, PyAny>, grads: &Bound<'_, PyAny>) -> PyResult<()> {
-        crate::errors::with_mut(slf, |this| -> PyResult<()> { step_target(&mut this.inner, params, grads) })
-    }
-    /// Forgets the momentum buffer and its dtype.
-    fn reset(slf: &Bound<'_, Self>) -> PyResult<()> {
-        crate::errors::map_mut(slf, |this| this.inner.reset())
-    }
-    /// Learning rate.
-    #[getter]
-    fn get_lr(slf: &Bound<'_, Self>) -> PyResult<f64> {
-        crate::errors::map_ref(slf, |this| -> f64 { this.inner.lr() })
-    }
-    #[setter]
-    fn set_lr(slf: &Bound<'_, Self>, #[pyo3(from_py_with = crate::convert::real)] lr: f64) -> PyResult<()> {
-        crate::errors::with_mut(slf, |this| -> PyResult<()> { this.inner.set_lr(lr) })
-    }
-    fn __repr__(slf: &Bound<'_, Self>) -> PyResult<String> {
-        crate::errors::map_ref(slf, |this| -> String {
-            let c = &this.inner.config;
-            format!("Sgd(lr={}, momentum={}, nesterov={})", c.lr, c.momentum, c.nesterov)
-        })
+        #[new]
+        #[pyo3(signature = (lr = 1e-3, momentum = 0.0, dampening = 0.0, weight_decay = 0.0, nesterov = false))]
+        fn new(
+            #[pyo3(from_py_with = crate::convert::real)] lr: f64,
+            #[pyo3(from_py_with = crate::convert::real)] momentum: f64,
+            #[pyo3(from_py_with = crate::convert::real)] dampening: f64,
+            #[pyo3(from_py_with = crate::convert::real)] weight_decay: f64,
+            nesterov: bool,
+        ) -> PyResult<Self> {
+            let config = SgdConfig { lr, momentum, dampening, weight_decay, nesterov };
+            Ok(Self { inner: Lazy::new(config)? })
+        }
+        fn __repr__(slf: &Bound<'_, Self>) -> PyResult<String> {
+            crate::errors::map_ref(slf, |this| -> String {
+                let c = &this.inner.config;
+                format!("Sgd(lr={}, momentum={}, nesterov={})", c.lr, c.momentum, c.nesterov)
+            })
+        }
     }
 }

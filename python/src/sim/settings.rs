@@ -66,17 +66,12 @@ py_settings! {
 
 mirror_enum! {
     /// Why an episode ended (`StepOutcome.status`, `Plant.status`).
-    ///
-    /// Members:
-    ///     RUNNING: The episode goes on.
-    ///     NON_FINITE: A state component became NaN or infinite.
-    ///     OUT_OF_BOUNDS: A state component left the episode box of `PlantSettings`.
     "EpisodeStatus": PyEpisodeStatus {
-        /// Still running.
+        /// The episode goes on.
         RUNNING,
         /// A state component became NaN or infinite.
         NON_FINITE,
-        /// A state component left the episode box.
+        /// A state component left the episode box of `PlantSettings`.
         OUT_OF_BOUNDS,
     }
 }
