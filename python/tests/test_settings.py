@@ -1,6 +1,8 @@
 """Every settings class is a value: its fields are read-only, and `replace(**changes)` returns a
 copy with some fields changed, checked by the constructor (one rule, stated in the README)."""
 
+import copy
+
 import pytest
 
 import metampc
@@ -61,3 +63,15 @@ def test_nested_settings_are_replaced_whole():
     tighter = rti.replace(qp=rti.qp.replace(tolerance=1e-8))
     assert tighter.qp.tolerance == 1e-8
     assert rti.qp.tolerance == metampc.QpSettings.real_time().tolerance
+
+
+def test_trials_and_distributions_compare_and_hash_by_value():
+    """Like the settings classes: equal values are equal and hash alike (they compared by identity)."""
+    box = metampc.InitialStateDistribution([0.0, -1.0], [1.0, 1.0])
+    same = metampc.InitialStateDistribution([0.0, -1.0], [1.0, 1.0])
+    assert box == same and hash(box) == hash(same)
+    assert box != metampc.InitialStateDistribution([0.0, -1.0], [1.0, 2.0])
+    assert metampc.InitialStateDistribution.cartpole_stabilization() == metampc.InitialStateDistribution.cartpole_stabilization()
+    assert metampc.Trial(3) == metampc.Trial(3) != metampc.Trial(4)
+    assert len({metampc.Trial(3), metampc.Trial(3), metampc.Trial(4)}) == 2
+    assert copy.deepcopy(box) == box and copy.copy(metampc.Trial(2**63 + 5)) == metampc.Trial(2**63 + 5)

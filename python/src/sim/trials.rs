@@ -2,6 +2,7 @@
 
 use metampc::sim::tasks::{self, InitialStateDistribution, TaskSampling, Trial};
 use numpy::PyArray1;
+use pyo3::PyClassInitializer;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
@@ -20,8 +21,8 @@ use crate::models::{PyCartPoleParams, PyQuadrotorParams};
 /// Raises:
 ///     BadInputError: If the two corners differ in length.
 ///     ConfigurationError: If a value is not finite or a lower value exceeds its upper.
-#[pyclass(module = "metampc._metampc", name = "InitialStateDistribution", frozen, from_py_object)]
-#[derive(Clone)]
+#[pyclass(module = "metampc._metampc", name = "InitialStateDistribution", frozen, eq, from_py_object)]
+#[derive(Clone, PartialEq)]
 pub struct PyInitialStateDistribution {
     pub(crate) inner: InitialStateDistribution,
 }
@@ -111,6 +112,9 @@ impl PyInitialStateDistribution {
     ) -> Bound<'py, PyArray1<f64>> {
         to_vector(py, Trial::new(seed).initial_state(&self.inner))
     }
+    fn __hash__(&self) -> u64 {
+        crate::value::hash(&self.inner)
+    }
     fn __repr__(&self) -> String {
         format!("InitialStateDistribution(lower={:?}, upper={:?})", self.inner.lower, self.inner.upper)
     }
@@ -125,8 +129,8 @@ impl PyInitialStateDistribution {
 ///
 /// Raises:
 ///     TypeError: If `seed` is not an integer (OverflowError if negative).
-#[pyclass(module = "metampc._metampc", name = "Trial", frozen, from_py_object)]
-#[derive(Clone, Copy)]
+#[pyclass(module = "metampc._metampc", name = "Trial", frozen, eq, hash, from_py_object)]
+#[derive(Clone, Copy, PartialEq, Eq, Hash)]
 pub struct PyTrial {
     inner: Trial,
 }
@@ -198,6 +202,14 @@ fn sampling(count: Option<usize>, seed: u64) -> TaskSampling {
     }
 }
 
+/// Each task's parameters as the keyword dict of its params class `P` (fields `fields`).
+fn task_dicts<'py, P, R>(py: Python<'py>, tasks: Vec<R>, fields: &[&str]) -> PyResult<Vec<Bound<'py, PyDict>>>
+where
+    P: pyo3::PyClass + From<R> + Into<PyClassInitializer<P>>,
+{
+    tasks.into_iter().map(|task| field_dict(Bound::new(py, P::from(task))?.as_any(), fields)).collect()
+}
+
 /// The cart-pole task family: the nominal parameters (the true ones times 0.66) scaled by a
 /// ratio in [0.75, 2.0].
 ///
@@ -219,11 +231,7 @@ pub(super) fn cartpole_tasks(
     #[pyo3(from_py_with = crate::convert::count_or_none)] count: Option<usize>,
     #[pyo3(from_py_with = crate::convert::seed)] seed: u64,
 ) -> PyResult<Vec<Bound<'_, PyDict>>> {
-    let params = tasks::cartpole_tasks(sampling(count, seed));
-    params
-        .into_iter()
-        .map(|p| field_dict(Bound::new(py, PyCartPoleParams::from(p))?.as_any(), PyCartPoleParams::FIELDS))
-        .collect()
+    task_dicts::<PyCartPoleParams, _>(py, tasks::cartpole_tasks(sampling(count, seed)), PyCartPoleParams::FIELDS)
 }
 
 /// The quadrotor task family: the nominal mass and inertia scaled by ratios in [0.75, 2.0].
@@ -246,11 +254,7 @@ pub(super) fn quadrotor_tasks(
     #[pyo3(from_py_with = crate::convert::count_or_none)] count: Option<usize>,
     #[pyo3(from_py_with = crate::convert::seed)] seed: u64,
 ) -> PyResult<Vec<Bound<'_, PyDict>>> {
-    let params = tasks::quadrotor_tasks(sampling(count, seed));
-    params
-        .into_iter()
-        .map(|p| field_dict(Bound::new(py, PyQuadrotorParams::from(p))?.as_any(), PyQuadrotorParams::FIELDS))
-        .collect()
+    task_dicts::<PyQuadrotorParams, _>(py, tasks::quadrotor_tasks(sampling(count, seed)), PyQuadrotorParams::FIELDS)
 }
 
 /// The Van der Pol task family.
