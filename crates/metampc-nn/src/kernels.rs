@@ -659,19 +659,34 @@ pub(crate) fn transpose<T: Real>(src: &[T], rows: usize, cols: usize, dst: &mut 
     transpose_on(active_path(), src, rows, cols, dst);
 }
 
-/// [`transpose`] on a given path: the vector paths transpose 4 x 4 blocks in registers with
-/// AVX shuffles (four loads, eight shuffles and four stores per sixteen entries, where the
-/// scalar form is bound by sixteen stores); the baseline and the edges move entries one by one.
-/// A transpose moves values without arithmetic, so every path gives the same result.
+/// [`transpose`] on a given path: the vector paths transpose 4 x 4 blocks in registers (AVX
+/// shuffles of four f64 rows, SSE shuffles of four f32 rows: four loads, eight shuffles and four
+/// stores per sixteen entries, where the scalar form is bound by sixteen stores); the baseline
+/// and the edges move entries one by one. A transpose moves values without arithmetic, so every
+/// path gives the same result.
 pub(crate) fn transpose_on<T: Real>(path: SimdPath, src: &[T], rows: usize, cols: usize, dst: &mut [T]) {
     #[cfg(any(target_arch = "x86", target_arch = "x86_64"))]
     if path != SimdPath::Baseline
-        && T::DTYPE == Dtype::Float64
         && let Some(simd) = pulp::x86::V3::try_new()
     {
-        // `T` is `f64` here, so the casts reinterpret nothing.
-        let (src, dst) = (pulp::bytemuck::cast_slice(src), pulp::bytemuck::cast_slice_mut(dst));
-        return simd.vectorize(avx_transpose::Blocks { simd, src, rows, cols, dst });
+        // `T` is the type its dtype names, so the casts reinterpret nothing.
+        use pulp::bytemuck::{cast_slice, cast_slice_mut};
+        return match T::DTYPE {
+            Dtype::Float64 => simd.vectorize(avx_transpose::Blocks::<f64> {
+                simd,
+                src: cast_slice(src),
+                rows,
+                cols,
+                dst: cast_slice_mut(dst),
+            }),
+            Dtype::Float32 => simd.vectorize(avx_transpose::Blocks::<f32> {
+                simd,
+                src: cast_slice(src),
+                rows,
+                cols,
+                dst: cast_slice_mut(dst),
+            }),
+        };
     }
     run_on(path, Transpose { src, rows, cols, dst });
 }
@@ -679,70 +694,105 @@ pub(crate) fn transpose_on<T: Real>(path: SimdPath, src: &[T], rows: usize, cols
 #[cfg(any(target_arch = "x86", target_arch = "x86_64"))]
 mod avx_transpose {
     #[cfg(target_arch = "x86")]
-    use std::arch::x86::__m256d;
+    use std::arch::x86::{__m128, __m256d};
     #[cfg(target_arch = "x86_64")]
-    use std::arch::x86_64::__m256d;
+    use std::arch::x86_64::{__m128, __m256d};
 
     use pulp::cast;
     use pulp::x86::V3;
 
-    /// [`super::transpose_on`]'s vector form, for `V3::vectorize` (AVX2 and AVX-512 CPUs).
-    pub(super) struct Blocks<'a, 'b> {
-        pub simd: V3,
-        pub src: &'a [f64],
-        pub rows: usize,
-        pub cols: usize,
-        pub dst: &'b mut [f64],
+    /// An element type whose 4 x 4 blocks transpose in registers.
+    pub(super) trait Block4: Copy + pulp::bytemuck::Pod {
+        /// Rows `[a, b, c, d]` in, columns out.
+        fn transpose_4x4(simd: V3, rows: [[Self; 4]; 4]) -> [[Self; 4]; 4];
     }
 
-    impl pulp::NullaryFnOnce for Blocks<'_, '_> {
+    impl Block4 for f64 {
+        /// Two unpacks pair the entries of two rows, two lane permutes join the halves.
+        #[inline(always)]
+        fn transpose_4x4(simd: V3, rows: [[f64; 4]; 4]) -> [[f64; 4]; 4] {
+            let [a, b, c, d] = rows.map(cast::<[f64; 4], __m256d>);
+            let avx = simd.avx;
+            let ab_even = avx._mm256_unpacklo_pd(a, b); // a0 b0 a2 b2
+            let ab_odd = avx._mm256_unpackhi_pd(a, b); // a1 b1 a3 b3
+            let cd_even = avx._mm256_unpacklo_pd(c, d); // c0 d0 c2 d2
+            let cd_odd = avx._mm256_unpackhi_pd(c, d); // c1 d1 c3 d3
+            [
+                avx._mm256_permute2f128_pd::<0x20>(ab_even, cd_even), // a0 b0 c0 d0
+                avx._mm256_permute2f128_pd::<0x20>(ab_odd, cd_odd),   // a1 b1 c1 d1
+                avx._mm256_permute2f128_pd::<0x31>(ab_even, cd_even), // a2 b2 c2 d2
+                avx._mm256_permute2f128_pd::<0x31>(ab_odd, cd_odd),   // a3 b3 c3 d3
+            ]
+            .map(cast)
+        }
+    }
+
+    impl Block4 for f32 {
+        /// Two unpacks interleave pairs of rows, two moves join their halves (`_MM_TRANSPOSE4_PS`).
+        #[inline(always)]
+        fn transpose_4x4(simd: V3, rows: [[f32; 4]; 4]) -> [[f32; 4]; 4] {
+            let [a, b, c, d] = rows.map(cast::<[f32; 4], __m128>);
+            let sse = simd.sse;
+            let ab_low = sse._mm_unpacklo_ps(a, b); // a0 b0 a1 b1
+            let ab_high = sse._mm_unpackhi_ps(a, b); // a2 b2 a3 b3
+            let cd_low = sse._mm_unpacklo_ps(c, d); // c0 d0 c1 d1
+            let cd_high = sse._mm_unpackhi_ps(c, d); // c2 d2 c3 d3
+            [
+                sse._mm_movelh_ps(ab_low, cd_low),   // a0 b0 c0 d0
+                sse._mm_movehl_ps(cd_low, ab_low),   // a1 b1 c1 d1
+                sse._mm_movelh_ps(ab_high, cd_high), // a2 b2 c2 d2
+                sse._mm_movehl_ps(cd_high, ab_high), // a3 b3 c3 d3
+            ]
+            .map(cast)
+        }
+    }
+
+    /// [`super::transpose_on`]'s vector form, for `V3::vectorize` (AVX2 and AVX-512 CPUs).
+    pub(super) struct Blocks<'a, 'b, E> {
+        pub simd: V3,
+        pub src: &'a [E],
+        pub rows: usize,
+        pub cols: usize,
+        pub dst: &'b mut [E],
+    }
+
+    impl<E: Block4> pulp::NullaryFnOnce for Blocks<'_, '_, E> {
         type Output = ();
         #[inline(always)]
         fn call(self) {
             let Blocks { simd, src, rows, cols, dst } = self;
+            if rows == 0 || cols == 0 {
+                return;
+            }
             let (src, dst) = (&src[..rows * cols], &mut dst[..rows * cols]);
-            let (full_rows, full_cols) = (rows - rows % 4, cols - cols % 4);
-            for i0 in (0..full_rows).step_by(4) {
-                for j0 in (0..full_cols).step_by(4) {
-                    let block: [__m256d; 4] = std::array::from_fn(|r| {
-                        let row: &[f64; 4] = src[(i0 + r) * cols + j0..][..4].try_into().expect("four entries");
-                        cast::<[f64; 4], __m256d>(*row)
+            let full_cols = cols - cols % 4;
+            // Four source rows at a time, walked as slices and chunks: a block costs no bounds
+            // check but its four stores' (indexing each entry, the checks outweighed the
+            // shuffles on the network's small matrices).
+            for (b, four_rows) in src.chunks_exact(4 * cols).enumerate() {
+                let i0 = 4 * b;
+                let r: [&[E]; 4] = std::array::from_fn(|q| &four_rows[q * cols..(q + 1) * cols]);
+                let mut quads = r.map(|row| row[..full_cols].chunks_exact(4));
+                for out in dst[..full_cols * rows].chunks_exact_mut(4 * rows) {
+                    let block: [[E; 4]; 4] = std::array::from_fn(|q| {
+                        quads[q].next().expect("a block per four columns").try_into().expect("four entries")
                     });
-                    let out = transpose_4x4(simd, block);
-                    for (q, column) in out.into_iter().enumerate() {
-                        let v: [f64; 4] = cast(column);
-                        dst[(j0 + q) * rows + i0..][..4].copy_from_slice(&v);
+                    for (q, column) in E::transpose_4x4(simd, block).into_iter().enumerate() {
+                        out[q * rows + i0..][..4].copy_from_slice(&column);
                     }
                 }
                 for j in full_cols..cols {
-                    for r in 0..4 {
-                        dst[j * rows + i0 + r] = src[(i0 + r) * cols + j];
+                    for (q, row) in r.iter().enumerate() {
+                        dst[j * rows + i0 + q] = row[j];
                     }
                 }
             }
-            for i in full_rows..rows {
-                for j in 0..cols {
-                    dst[j * rows + i] = src[i * cols + j];
+            for i in rows - rows % 4..rows {
+                for (j, &v) in src[i * cols..(i + 1) * cols].iter().enumerate() {
+                    dst[j * rows + i] = v;
                 }
             }
         }
-    }
-
-    /// Rows `a, b, c, d` in, columns out: two unpacks pair the entries of two rows, two lane
-    /// permutes join the halves.
-    #[inline(always)]
-    fn transpose_4x4(simd: V3, [a, b, c, d]: [__m256d; 4]) -> [__m256d; 4] {
-        let avx = simd.avx;
-        let ab_even = avx._mm256_unpacklo_pd(a, b); // a0 b0 a2 b2
-        let ab_odd = avx._mm256_unpackhi_pd(a, b); // a1 b1 a3 b3
-        let cd_even = avx._mm256_unpacklo_pd(c, d); // c0 d0 c2 d2
-        let cd_odd = avx._mm256_unpackhi_pd(c, d); // c1 d1 c3 d3
-        [
-            avx._mm256_permute2f128_pd::<0x20>(ab_even, cd_even), // a0 b0 c0 d0
-            avx._mm256_permute2f128_pd::<0x20>(ab_odd, cd_odd),   // a1 b1 c1 d1
-            avx._mm256_permute2f128_pd::<0x31>(ab_even, cd_even), // a2 b2 c2 d2
-            avx._mm256_permute2f128_pd::<0x31>(ab_odd, cd_odd),   // a3 b3 c3 d3
-        ]
     }
 }
 

@@ -31,6 +31,7 @@ use crate::finetune::Samples;
 use crate::loss::Loss;
 use crate::mlp::{Architecture, Mlp, Workspace};
 use crate::optim::{Adam, AdamConfig, Optimizer};
+use crate::simd::{Kernel, active_path, run_on};
 
 /// One task's explicit support and query sets.
 #[derive(Clone, Copy, Debug)]
@@ -298,9 +299,8 @@ impl<T: Real> TaskState<T> {
             if j == 0 {
                 self.support_loss = loss;
             }
-            for ((nx, &c), &g) in next[..p].iter_mut().zip(current).zip(&self.scratch) {
-                *nx = c - inner_lr * g;
-            }
+            let step = Descend { out: &mut next[..p], base: Some(current), direction: &self.scratch, lr: inner_lr };
+            run_on(active_path(), step);
         }
         let adapted = &self.trajectory[(steps - 1) * p..];
         self.query_loss = arch.loss_and_gradient_unchecked(
@@ -338,9 +338,71 @@ impl<T: Real> TaskState<T> {
                 &self.grad,
                 &mut self.scratch,
             );
-            for (l, &h) in self.grad.iter_mut().zip(&self.scratch) {
-                *l -= inner_lr * h;
+            run_on(active_path(), Descend { out: &mut self.grad, base: None, direction: &self.scratch, lr: inner_lr });
+        }
+    }
+}
+
+/// `out = base - lr direction` entry by entry (`base` is `out` itself when `None`): the inner
+/// step and the backward sweep's correction. The element-wise passes over the weights run on the
+/// active instruction set (in baseline code they took about a tenth of a float32 MAML step on
+/// AVX-512); each entry is one multiply and one subtract, as in scalar code, so the bits are the
+/// same on every path.
+struct Descend<'a, T> {
+    out: &'a mut [T],
+    base: Option<&'a [T]>,
+    direction: &'a [T],
+    lr: T,
+}
+
+impl<T: Real> Kernel for Descend<'_, T> {
+    type Output = ();
+    #[inline(always)]
+    fn run(self) {
+        let Self { out, base, direction, lr } = self;
+        match base {
+            Some(base) => {
+                for ((o, &b), &d) in out.iter_mut().zip(base).zip(direction) {
+                    *o = b - lr * d;
+                }
             }
+            None => {
+                for (o, &d) in out.iter_mut().zip(direction) {
+                    *o -= lr * d;
+                }
+            }
+        }
+    }
+}
+
+/// `sum += term` entry by entry (the meta-gradient's sum over tasks, in task order).
+struct Accumulate<'a, T> {
+    sum: &'a mut [T],
+    term: &'a [T],
+}
+
+impl<T: Real> Kernel for Accumulate<'_, T> {
+    type Output = ();
+    #[inline(always)]
+    fn run(self) {
+        for (s, &t) in self.sum.iter_mut().zip(self.term) {
+            *s += t;
+        }
+    }
+}
+
+/// `values *= factor` entry by entry.
+struct Scale<'a, T> {
+    values: &'a mut [T],
+    factor: T,
+}
+
+impl<T: Real> Kernel for Scale<'_, T> {
+    type Output = ();
+    #[inline(always)]
+    fn run(self) {
+        for v in self.values.iter_mut() {
+            *v *= self.factor;
         }
     }
 }
@@ -626,15 +688,11 @@ impl<T: Real> Maml<T> {
         self.meta_grad.fill(T::ZERO);
         let (mut query, mut support) = (0.0, 0.0);
         for slot in &self.slots[..count] {
-            for (m, &g) in self.meta_grad.iter_mut().zip(&slot.state.grad) {
-                *m += g;
-            }
+            run_on(active_path(), Accumulate { sum: &mut self.meta_grad, term: &slot.state.grad });
             query += slot.state.query_loss.to_f64();
             support += slot.state.support_loss.to_f64();
         }
-        for m in &mut self.meta_grad {
-            *m *= scale_t;
-        }
+        run_on(active_path(), Scale { values: &mut self.meta_grad, factor: scale_t });
         (query * scale, support * scale)
     }
 

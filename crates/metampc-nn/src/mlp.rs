@@ -33,6 +33,7 @@ use crate::activation::Activation;
 use crate::error::{NnError, Result, Shape, check_finite};
 use crate::kernels::{MatA, gemm, gemm_bias, transpose};
 use crate::loss::Loss;
+use crate::simd::{Kernel, active_path, run_on};
 
 /// Offsets of one layer's weight and bias inside the flat parameter vector.
 #[derive(Clone, Debug, PartialEq, Eq)]
@@ -717,15 +718,33 @@ impl Architecture {
     }
 }
 
-/// `out = sum over rows of m` (`m` row-major with rows of `width`), rows added in order.
+/// `out = sum over rows of m` (`m` row-major with rows of `width`), rows added in order: the
+/// bias gradients. On the active instruction set, across the columns, so each column's sum
+/// runs in the same order on every path.
 fn column_sums<T: Real>(m: &[T], width: usize, out: &mut [T]) {
-    let mut rows = m.chunks_exact(width);
-    if let Some(first) = rows.next() {
-        out.copy_from_slice(first);
-    }
-    for row in rows {
-        for (o, &v) in out.iter_mut().zip(row) {
-            *o += v;
+    run_on(active_path(), ColumnSums { m, width, out });
+}
+
+/// [`column_sums`] as a [`Kernel`].
+struct ColumnSums<'a, 'b, T> {
+    m: &'a [T],
+    width: usize,
+    out: &'b mut [T],
+}
+
+impl<T: Real> Kernel for ColumnSums<'_, '_, T> {
+    type Output = ();
+    #[inline(always)]
+    fn run(self) {
+        let Self { m, width, out } = self;
+        let mut rows = m.chunks_exact(width);
+        if let Some(first) = rows.next() {
+            out.copy_from_slice(first);
+        }
+        for row in rows {
+            for (o, &v) in out.iter_mut().zip(row) {
+                *o += v;
+            }
         }
     }
 }

@@ -42,7 +42,9 @@ pub trait Optimizer<T: Real = f64> {
     fn set_learning_rate(&mut self, lr: f64) -> Result<()>;
 }
 
-fn check_step<T: Real>(params: &[T], grads: &[T], state_len: Option<usize>) -> Result<()> {
+/// Checks the shapes and that both are finite; returns `(max |params|, max |grads|)`, read in
+/// the same passes as the checks.
+fn check_step<T: Real>(params: &[T], grads: &[T], state_len: Option<usize>) -> Result<(f64, f64)> {
     if grads.len() != params.len() {
         return Err(NnError::ShapeMismatch {
             what: "gradient",
@@ -59,26 +61,74 @@ fn check_step<T: Real>(params: &[T], grads: &[T], state_len: Option<usize>) -> R
             });
         }
     }
-    if !all_finite(grads) {
+    let Some(g_max) = finite_max_abs(grads) else {
         let index = grads.iter().position(|g| !g.is_finite()).unwrap_or(0);
         return Err(NnError::NonFiniteGradient { index });
-    }
-    check_finite("parameters", params)
+    };
+    let p_max = match finite_max_abs(params) {
+        Some(p_max) => p_max,
+        None => {
+            check_finite("parameters", params)?;
+            max_abs(params)
+        }
+    };
+    Ok((p_max, g_max))
 }
 
-/// The largest `|x|` (NaN ignored: the callers checked finiteness).
+/// The largest `|x|` (NaN ignored: the callers checked finiteness). Compiled for the active
+/// instruction set: Adam takes four of these per step, which in scalar code cost about a tenth of
+/// a fine-tuning update (9 091 weights, K = 20, float32 on AVX-512).
 fn max_abs<T: Real>(values: &[T]) -> f64 {
-    const LANES: usize = 8;
-    let mut acc = [T::ZERO; LANES];
+    run_on(active_path(), MaxAbs(values))
+}
+
+/// [`max_abs`] as a [`Kernel`]: 16 running maxima, one vector's worth on AVX-512 in `f32`.
+struct MaxAbs<'a, T>(&'a [T]);
+
+impl<T: Real> Kernel for MaxAbs<'_, T> {
+    type Output = f64;
+    #[inline(always)]
+    fn run(self) -> f64 {
+        fold_max_abs(self.0).0
+    }
+}
+
+/// The largest `|x|`, or `None` if an entry is not finite: [`max_abs`] and the finiteness check
+/// of a step in one pass.
+fn finite_max_abs<T: Real>(values: &[T]) -> Option<f64> {
+    run_on(active_path(), FiniteMaxAbs(values))
+}
+
+struct FiniteMaxAbs<'a, T>(&'a [T]);
+
+impl<T: Real> Kernel for FiniteMaxAbs<'_, T> {
+    type Output = Option<f64>;
+    #[inline(always)]
+    fn run(self) -> Option<f64> {
+        let (max, finite) = fold_max_abs(self.0);
+        finite.then_some(max)
+    }
+}
+
+/// `(max |x|, every x finite)` with sixteen running maxima and sixteen sums of `x * 0` (zero
+/// for every finite `x`, NaN from an infinite or NaN one), so that neither waits on a latency.
+#[inline(always)]
+fn fold_max_abs<T: Real>(values: &[T]) -> (f64, bool) {
+    const LANES: usize = 16;
+    let mut max = [T::ZERO; LANES];
+    let mut zeros = [T::ZERO; LANES];
     let chunks = values.chunks_exact(LANES);
     let tail = chunks.remainder();
     for chunk in chunks {
         for j in 0..LANES {
             let a = chunk[j].abs();
-            acc[j] = if a > acc[j] { a } else { acc[j] };
+            max[j] = if a > max[j] { a } else { max[j] };
+            zeros[j] += chunk[j] * T::ZERO;
         }
     }
-    acc.iter().chain(tail).fold(0.0f64, |m, &v| if v.abs().to_f64() > m { v.abs().to_f64() } else { m })
+    let finite = zeros.iter().chain(tail).all(|v| v.is_finite());
+    let max = max.iter().chain(tail).fold(0.0f64, |m, &v| if v.abs().to_f64() > m { v.abs().to_f64() } else { m });
+    (max, finite)
 }
 
 /// Below this every bound is safely finite in `T` (products of two such stay below `T::MAX`:
@@ -179,10 +229,9 @@ impl<T: Real> Sgd<T> {
 
 impl<T: Real> Optimizer<T> for Sgd<T> {
     fn step(&mut self, params: &mut [T], grads: &[T]) -> Result<()> {
-        check_step(params, grads, self.has_buffer.then_some(self.buffer.len()))?;
+        let (p_max, g_max) = check_step(params, grads, self.has_buffer.then_some(self.buffer.len()))?;
         let SgdConfig { lr, momentum, dampening, weight_decay, .. } = self.config;
-        let p_max = max_abs(params);
-        let d = max_abs(grads) + weight_decay * p_max;
+        let d = g_max + weight_decay * p_max;
         let b = momentum * self.buffer_bound + (1.0 - dampening).abs() * d;
         let bound = p_max + lr * (d + momentum * b);
         if d.max(b).max(bound) < safe_bound::<T>() {
@@ -416,7 +465,7 @@ impl<T: Real> Adam<T> {
 
 impl<T: Real> Optimizer<T> for Adam<T> {
     fn step(&mut self, params: &mut [T], grads: &[T]) -> Result<()> {
-        check_step(params, grads, (self.steps > 0).then_some(self.exp_avg.len()))?;
+        let (p_max, g_max) = check_step(params, grads, (self.steps > 0).then_some(self.exp_avg.len()))?;
         if self.steps == 0 {
             self.exp_avg.clear();
             self.exp_avg.resize(params.len(), T::ZERO);
@@ -426,8 +475,7 @@ impl<T: Real> Optimizer<T> for Adam<T> {
         }
         let AdamConfig { lr, beta1, eps, weight_decay, .. } = self.config;
         let t = (self.steps + 1) as f64;
-        let p_max = max_abs(params);
-        let g = max_abs(grads) + weight_decay * p_max;
+        let g = g_max + weight_decay * p_max;
         let m = self.moment_bounds.0.max(g);
         let v = self.moment_bounds.1.max(g * g);
         // |step| <= (lr / (1 - beta1^t)) |m| / eps; AdamW also scales p by |1 - lr wd|.
