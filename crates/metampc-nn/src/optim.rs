@@ -26,7 +26,7 @@
 
 use crate::error::{NnError, Result, Shape, all_finite, check_finite};
 use crate::simd::{Kernel, active_path, run_on};
-use metampc_core::{Dtype, InvalidSetting, Real};
+use metampc_core::{Dtype, InvalidSetting, NonFinite, Real};
 
 /// An optimizer updating a flat parameter vector of `T` in place. The settings are `f64`; each
 /// step rounds the constants it derives from them to `T` once, as torch does with its Python
@@ -65,70 +65,52 @@ fn check_step<T: Real>(params: &[T], grads: &[T], state_len: Option<usize>) -> R
         let index = grads.iter().position(|g| !g.is_finite()).unwrap_or(0);
         return Err(NnError::NonFiniteGradient { index });
     };
-    let p_max = match finite_max_abs(params) {
-        Some(p_max) => p_max,
-        None => {
-            check_finite("parameters", params)?;
-            max_abs(params)
-        }
+    let Some(p_max) = finite_max_abs(params) else {
+        let index = params.iter().position(|v| !v.is_finite()).unwrap_or(0);
+        return Err(NnError::from(NonFinite { what: "parameters", index }));
     };
     Ok((p_max, g_max))
 }
 
-/// The largest `|x|` (NaN ignored: the callers checked finiteness). Compiled for the active
-/// instruction set: Adam takes four of these per step, which in scalar code cost about a tenth of
-/// a fine-tuning update (9 091 weights, K = 20, float32 on AVX-512).
+/// The largest `|x|` of values known to be finite (infinite otherwise, the bound that sends a
+/// step down the checked path): the moment and buffer bounds after a checked step or a restore.
 fn max_abs<T: Real>(values: &[T]) -> f64 {
-    run_on(active_path(), MaxAbs(values))
+    finite_max_abs(values).unwrap_or(f64::INFINITY)
 }
 
-/// [`max_abs`] as a [`Kernel`]: 16 running maxima, one vector's worth on AVX-512 in `f32`.
-struct MaxAbs<'a, T>(&'a [T]);
-
-impl<T: Real> Kernel for MaxAbs<'_, T> {
-    type Output = f64;
-    #[inline(always)]
-    fn run(self) -> f64 {
-        fold_max_abs(self.0).0
-    }
-}
-
-/// The largest `|x|`, or `None` if an entry is not finite: [`max_abs`] and the finiteness check
-/// of a step in one pass.
+/// The largest `|x|`, or `None` if an entry is not finite: a step's finiteness check and its
+/// bound in one pass, on the active instruction set (as two scalar passes each over params and
+/// grads, they took about a tenth of a float32 fine-tuning update on AVX-512).
 fn finite_max_abs<T: Real>(values: &[T]) -> Option<f64> {
     run_on(active_path(), FiniteMaxAbs(values))
 }
 
+/// [`finite_max_abs`] as a [`Kernel`]: sixteen running maxima and sixteen sums of `x * 0` (zero
+/// for every finite `x`, NaN from an infinite or NaN one), so that neither waits on a latency;
+/// one vector's worth on AVX-512 in `f32`.
 struct FiniteMaxAbs<'a, T>(&'a [T]);
 
 impl<T: Real> Kernel for FiniteMaxAbs<'_, T> {
     type Output = Option<f64>;
     #[inline(always)]
     fn run(self) -> Option<f64> {
-        let (max, finite) = fold_max_abs(self.0);
-        finite.then_some(max)
-    }
-}
-
-/// `(max |x|, every x finite)` with sixteen running maxima and sixteen sums of `x * 0` (zero
-/// for every finite `x`, NaN from an infinite or NaN one), so that neither waits on a latency.
-#[inline(always)]
-fn fold_max_abs<T: Real>(values: &[T]) -> (f64, bool) {
-    const LANES: usize = 16;
-    let mut max = [T::ZERO; LANES];
-    let mut zeros = [T::ZERO; LANES];
-    let chunks = values.chunks_exact(LANES);
-    let tail = chunks.remainder();
-    for chunk in chunks {
-        for j in 0..LANES {
-            let a = chunk[j].abs();
-            max[j] = if a > max[j] { a } else { max[j] };
-            zeros[j] += chunk[j] * T::ZERO;
+        const LANES: usize = 16;
+        let mut max = [T::ZERO; LANES];
+        let mut zeros = [T::ZERO; LANES];
+        let chunks = self.0.chunks_exact(LANES);
+        let tail = chunks.remainder();
+        for chunk in chunks {
+            for j in 0..LANES {
+                let a = chunk[j].abs();
+                max[j] = if a > max[j] { a } else { max[j] };
+                zeros[j] += chunk[j] * T::ZERO;
+            }
         }
+        if !zeros.iter().chain(tail).all(|v| v.is_finite()) {
+            return None;
+        }
+        Some(max.iter().chain(tail).fold(0.0f64, |m, &v| m.max(v.abs().to_f64())))
     }
-    let finite = zeros.iter().chain(tail).all(|v| v.is_finite());
-    let max = max.iter().chain(tail).fold(0.0f64, |m, &v| if v.abs().to_f64() > m { v.abs().to_f64() } else { m });
-    (max, finite)
 }
 
 /// Below this every bound is safely finite in `T` (products of two such stay below `T::MAX`:
