@@ -14,7 +14,7 @@ use crate::dataset::{Dataset, cached_dataset, collect_robot, collect_robot_tasks
 use crate::error::Result;
 use crate::metatrain::{MetaTrainingConfig, meta_train};
 use crate::progress::Progress;
-use crate::robots;
+use crate::robots::{self, RobotExperimentResult};
 use crate::systems::{CartPoleRobot, QuadrotorRobot, QuadrotorTask};
 use crate::vanderpol;
 
@@ -159,46 +159,114 @@ pub fn meta_inits(config: &PaperConfig, cache_dir: &Path, progress: &dyn Progres
     Ok(MetaInits { vanderpol, cartpole, quadrotor, quadrotor_tracking, summaries, timings })
 }
 
+/// A result with the wall time it took.
+type Timed<T> = Result<(T, f64)>;
+
+fn timed<T>(work: impl FnOnce() -> Result<T>) -> Timed<T> {
+    let clock = Instant::now();
+    work().map(|r| (r, clock.elapsed().as_secs_f64()))
+}
+
 /// Runs the whole study.
+///
+/// Each system's experiment starts as soon as its own initialization is ready, while the
+/// others still train, so the study takes as long as its longest chain (the quadrotor's) and
+/// the cores stay busy, instead of all the inits followed by all the experiments. As in
+/// [`meta_inits`], every result is the same as in sequence. `timings` holds each phase's own
+/// wall time (while sharing the cores), `total_seconds` the whole.
 pub fn run(config: &PaperConfig, cache_dir: &Path, progress: &dyn Progress) -> Result<PaperResults> {
+    config.validate()?;
     let started = Instant::now();
-    let inits = meta_inits(config, cache_dir, progress)?;
-    let mut timings = inits.timings.clone();
-    let phase = |name: &str, timings: &mut Vec<(String, f64)>, clock: Instant| {
-        let s = clock.elapsed().as_secs_f64();
-        progress.message(&format!("{name}: {s:.1} s"));
-        timings.push((name.to_string(), s));
+    // An experiment on its init, timed and announced.
+    let experiment =
+        |name: &str, work: &(dyn Fn() -> Result<RobotExperimentResult> + Sync)| -> Timed<RobotExperimentResult> {
+            let (result, seconds) = timed(work)?;
+            progress.message(&format!("{name}: {seconds:.1} s"));
+            Ok((result, seconds))
+        };
+    let stabilize = |init: &Mlp| {
+        let robot = QuadrotorRobot { task: QuadrotorTask::Stabilize };
+        experiment("experiment 3 (quadrotor stabilization)", &|| {
+            robots::run(&robot, &config.quadrotor_stabilization, init, progress)
+        })
     };
-    let clock = Instant::now();
-    let vdp = vanderpol::run_interruptible(&config.vdp, &inits.vanderpol, progress.interrupt())?;
-    phase("experiment 1 (Van der Pol)", &mut timings, clock);
-    let clock = Instant::now();
-    let cart = robots::run(&CartPoleRobot, &config.cartpole, &inits.cartpole, progress)?;
-    phase("experiment 2 (cart-pole)", &mut timings, clock);
-    let clock = Instant::now();
-    let stab = robots::run(
-        &QuadrotorRobot { task: QuadrotorTask::Stabilize },
-        &config.quadrotor_stabilization,
-        &inits.quadrotor,
-        progress,
-    )?;
-    phase("experiment 3 (quadrotor stabilization)", &mut timings, clock);
-    let clock = Instant::now();
-    let track = robots::run(
-        &QuadrotorRobot { task: QuadrotorTask::Track },
-        &config.quadrotor_tracking,
-        inits.quadrotor_tracking.as_ref().unwrap_or(&inits.quadrotor),
-        progress,
-    )?;
-    phase("experiment 4 (quadrotor tracking)", &mut timings, clock);
-    let claims = claims(&vdp, &cart, &stab, &track);
+    let track = |init: &Mlp| {
+        let robot = QuadrotorRobot { task: QuadrotorTask::Track };
+        experiment("experiment 4 (quadrotor tracking)", &|| {
+            robots::run(&robot, &config.quadrotor_tracking, init, progress)
+        })
+    };
+    let vanderpol_chain = || -> Result<_> {
+        let init = timed(|| vanderpol_init(config, cache_dir, progress))?;
+        let (result, seconds) = timed(|| vanderpol::run_interruptible(&config.vdp, &init.0.0, progress.interrupt()))?;
+        progress.message(&format!("experiment 1 (Van der Pol): {seconds:.1} s"));
+        Ok((init, (result, seconds)))
+    };
+    let cartpole_chain = || -> Result<_> {
+        let init = timed(|| cartpole_init(config, cache_dir, progress))?;
+        let result = experiment("experiment 2 (cart-pole)", &|| {
+            robots::run(&CartPoleRobot, &config.cartpole, &init.0.0, progress)
+        })?;
+        Ok((init, result))
+    };
+    // The quadrotor's init and both of its experiments; with its own tracking init, the
+    // tracking chain runs beside the stabilization one.
+    let quadrotor_chain = || -> Result<_> {
+        match config.tracking_init {
+            TrackingInit::Own => {
+                let (stab, tracking) = rayon::join(
+                    || -> Result<_> {
+                        let init = timed(|| quadrotor_init(config, cache_dir, progress))?;
+                        let result = stabilize(&init.0.0)?;
+                        Ok((init, result))
+                    },
+                    || -> Result<_> {
+                        let init = timed(|| quadrotor_tracking_init(config, cache_dir, progress))?;
+                        let result = track(&init.0.0)?;
+                        Ok((init, result))
+                    },
+                );
+                let ((init, stab), (tracking_init, tracking)) = (stab?, tracking?);
+                Ok((init, stab, Some(tracking_init), tracking))
+            }
+            TrackingInit::Stabilization => {
+                let init = timed(|| quadrotor_init(config, cache_dir, progress))?;
+                let (stab, tracking) = rayon::join(|| stabilize(&init.0.0), || track(&init.0.0));
+                Ok((init, stab?, None, tracking?))
+            }
+        }
+    };
+    let ((vanderpol, cartpole), quadrotor) =
+        rayon::join(|| rayon::join(vanderpol_chain, cartpole_chain), quadrotor_chain);
+    let ((vdp_init, vdp), (cart_init, cart)) = (vanderpol?, cartpole?);
+    let (quad_init, stab, tracking_init, tracking) = quadrotor?;
+
+    let mut meta = Vec::new();
+    let mut timings = Vec::new();
+    let inits = [
+        ("vanderpol", Some(vdp_init)),
+        ("cartpole", Some(cart_init)),
+        ("quadrotor", Some(quad_init)),
+        ("quadrotor_tracking", tracking_init),
+    ];
+    for (name, init) in inits {
+        if let Some(((_, summary), seconds)) = init {
+            meta.push((name.to_string(), summary));
+            timings.push((format!("{} data + meta-training", name.replace('_', " ")), seconds));
+        }
+    }
+    timings.push(("experiment 1 (Van der Pol)".to_string(), vdp.1));
+    timings.push(("experiment 2 (cart-pole)".to_string(), cart.1));
+    timings.push(("experiment 3 (quadrotor stabilization)".to_string(), stab.1));
+    timings.push(("experiment 4 (quadrotor tracking)".to_string(), tracking.1));
+    let claims = claims(&vdp.0, &cart.0, &stab.0, &tracking.0);
     Ok(PaperResults {
         config: config.clone(),
-        meta: inits.summaries,
-        vanderpol: vdp,
-        cartpole: cart,
-        quadrotor_stabilization: stab,
-        quadrotor_tracking: track,
+        meta,
+        vanderpol: vdp.0,
+        cartpole: cart.0,
+        quadrotor_stabilization: stab.0,
+        quadrotor_tracking: tracking.0,
         claims,
         timings,
         total_seconds: started.elapsed().as_secs_f64(),
