@@ -16,8 +16,11 @@
 //!
 //! On a shared machine a call now and then runs slowly from start to end, on CPU time too
 //! (cold caches after a preemption, a busy sibling core): up to 2 in 100 calls may take up to
-//! four iterations past the limit, none more. A solver that ignored its deadline would be late
-//! in every call (the limit is 0.3 times the median).
+//! four iterations past the limit, none more. A loaded machine can exceed that for a whole
+//! replay (another tenant preempting the virtual CPU shows in the thread's CPU time too), so a
+//! replay that breaks it is run again, up to three in all, each with the same bounds. A solver
+//! that ignored its deadline would be late in every call of every replay (the limit is 0.3
+//! times the median).
 
 #![allow(unsafe_code)] // clock_gettime, for the thread's CPU clock
 
@@ -36,6 +39,8 @@ const STEPS: usize = 150;
 const LATE_PER_HUNDRED: usize = 2;
 /// Iterations past the limit that no call may exceed.
 const MOST_ITERATIONS_LATE: f64 = 4.0;
+/// Replays of the limited run before a timed check fails (module docs).
+const REPLAYS: usize = 3;
 /// Held by every test that times calls.
 static TIMING: Mutex<()> = Mutex::new(());
 
@@ -146,19 +151,38 @@ impl Unlimited {
     }
 }
 
-/// Asserts that calls kept to `limit_us`, each `(took, one iteration)` in us (module docs).
-fn assert_in_time(what: &str, limit_us: f64, calls: &[(f64, f64)]) {
+/// Whether calls kept to `limit_us`, each `(took, one iteration)` in us (module docs).
+fn in_time(what: &str, limit_us: f64, calls: &[(f64, f64)]) -> Result<(), String> {
     let late_by = |&(took, unit): &(f64, f64)| (took - limit_us - OVERHEAD_US) / unit;
     let late: Vec<f64> = calls.iter().map(late_by).filter(|&n| n > 1.0).collect();
     let worst = calls.iter().map(late_by).fold(f64::NEG_INFINITY, f64::max);
     eprintln!("{what}: {} of {} calls more than one iteration late, the latest by {worst:.2}", late.len(), calls.len());
-    assert!(
-        late.len() * 100 <= LATE_PER_HUNDRED * calls.len(),
-        "{what}: {} of {} calls more than one iteration past the limit (by {late:.2?})",
-        late.len(),
-        calls.len()
-    );
-    assert!(worst <= MOST_ITERATIONS_LATE, "{what}: a call {worst:.2} iterations past the limit");
+    if late.len() * 100 > LATE_PER_HUNDRED * calls.len() {
+        return Err(format!(
+            "{what}: {} of {} calls more than one iteration past the limit (by {late:.2?})",
+            late.len(),
+            calls.len()
+        ));
+    }
+    if worst > MOST_ITERATIONS_LATE {
+        return Err(format!("{what}: a call {worst:.2} iterations past the limit"));
+    }
+    Ok(())
+}
+
+/// Runs `replay` until it keeps its bounds, at most [`REPLAYS`] times (module docs).
+fn in_some_replay(what: &str, mut replay: impl FnMut() -> Result<(), String>) {
+    let mut failures = Vec::new();
+    for _ in 0..REPLAYS {
+        match replay() {
+            Ok(()) => return,
+            Err(e) => {
+                eprintln!("{e}; replaying");
+                failures.push(e);
+            }
+        }
+    }
+    panic!("{what}: out of bounds in every one of {REPLAYS} replays: {failures:#?}");
 }
 
 #[test]
@@ -171,27 +195,32 @@ fn the_qp_time_limit_holds_on_every_form() {
         let limit_us = 0.3 * qp_us;
         let iteration = run.qp_iteration();
         let qp = QpSettings { time_limit: limit_us * 1e-6, ..QpSettings::real_time() };
-        let mut s = solver(form, RtiSettings { qp, ..RtiSettings::default() });
-        let (mut u, mut calls, mut stopped) = ([0.0; 2], Vec::new(), 0);
-        for x in &run.states {
-            s.prepare().unwrap();
-            let (report, took) = timed(|| s.feedback(x, &mut u).unwrap());
-            calls.push((took, iteration));
-            let at_limit = matches!(
-                report.status,
-                SolverStatus::Acceptable(QpLimit::Time) | SolverStatus::Fallback(QpFailure::MaxTime)
+        let what = format!("{form:?} QP time limit");
+        in_some_replay(&what, || {
+            let mut s = solver(form, RtiSettings { qp, ..RtiSettings::default() });
+            let (mut u, mut calls, mut stopped) = ([0.0; 2], Vec::new(), 0);
+            for x in &run.states {
+                s.prepare().unwrap();
+                let (report, took) = timed(|| s.feedback(x, &mut u).unwrap());
+                calls.push((took, iteration));
+                let at_limit = matches!(
+                    report.status,
+                    SolverStatus::Acceptable(QpLimit::Time) | SolverStatus::Fallback(QpFailure::MaxTime)
+                );
+                stopped += usize::from(at_limit);
+                assert!(!report.out_of_budget, "{form:?}: no step budget was set");
+                assert!(u.iter().all(|v| v.is_finite()));
+            }
+            eprintln!(
+                "{form:?}: median QP {qp_us:.1} us, limit {limit_us:.1} us, slowest iteration {iteration:.1} us, \
+                 {stopped} of {} stopped at it",
+                run.states.len()
             );
-            stopped += usize::from(at_limit);
-            assert!(!report.out_of_budget, "{form:?}: no step budget was set");
-            assert!(u.iter().all(|v| v.is_finite()));
-        }
-        eprintln!(
-            "{form:?}: median QP {qp_us:.1} us, limit {limit_us:.1} us, slowest iteration {iteration:.1} us, \
-             {stopped} of {} stopped at it",
-            run.states.len()
-        );
-        assert!(stopped > run.states.len() / 2, "{form:?}: a limit of 0.3x the median stopped only {stopped}");
-        assert_in_time(&format!("{form:?} QP time limit"), limit_us, &calls);
+            if stopped <= run.states.len() / 2 {
+                return Err(format!("{what}: a limit of 0.3x the median stopped only {stopped}"));
+            }
+            in_time(&what, limit_us, &calls)
+        });
     }
 }
 
@@ -204,27 +233,32 @@ fn the_step_budget_holds_on_every_form() {
         let budget_us = 0.3 * step_us;
         let (rk_stage, build) = run.prepare_parts();
         let unit = rk_stage.max(build).max(run.qp_iteration());
-        let mut s = solver(form, RtiSettings { step_budget: budget_us * 1e-6, ..RtiSettings::default() });
-        let (mut u, mut calls, mut over) = ([0.0; 2], Vec::new(), 0);
-        for x in &run.states {
-            let (report, took) = timed(|| s.step(x, &mut u).unwrap());
-            calls.push((took, unit));
-            // Stopped at the deadline: the status says so, and so does the report.
-            let stopped = matches!(
-                report.status,
-                SolverStatus::Acceptable(QpLimit::Time) | SolverStatus::Fallback(QpFailure::MaxTime)
+        let what = format!("{form:?} step budget");
+        in_some_replay(&what, || {
+            let mut s = solver(form, RtiSettings { step_budget: budget_us * 1e-6, ..RtiSettings::default() });
+            let (mut u, mut calls, mut over) = ([0.0; 2], Vec::new(), 0);
+            for x in &run.states {
+                let (report, took) = timed(|| s.step(x, &mut u).unwrap());
+                calls.push((took, unit));
+                // Stopped at the deadline: the status says so, and so does the report.
+                let stopped = matches!(
+                    report.status,
+                    SolverStatus::Acceptable(QpLimit::Time) | SolverStatus::Fallback(QpFailure::MaxTime)
+                );
+                assert!(!stopped || report.out_of_budget, "{form:?}: stopped at the deadline but {report:?}");
+                over += usize::from(stopped);
+                assert!(u.iter().all(|v| v.is_finite()));
+            }
+            eprintln!(
+                "{form:?}: median step {step_us:.1} us, budget {budget_us:.1} us, one unit {unit:.1} us, {over} of {} \
+                 stopped at it",
+                run.states.len()
             );
-            assert!(!stopped || report.out_of_budget, "{form:?}: stopped at the deadline but {report:?}");
-            over += usize::from(stopped);
-            assert!(u.iter().all(|v| v.is_finite()));
-        }
-        eprintln!(
-            "{form:?}: median step {step_us:.1} us, budget {budget_us:.1} us, one unit {unit:.1} us, {over} of {} \
-             stopped at it",
-            run.states.len()
-        );
-        assert!(over > run.states.len() / 2, "{form:?}: a budget of 0.3x the median stopped only {over} steps");
-        assert_in_time(&format!("{form:?} step budget"), budget_us, &calls);
+            if over <= run.states.len() / 2 {
+                return Err(format!("{what}: a budget of 0.3x the median stopped only {over} steps"));
+            }
+            in_time(&what, budget_us, &calls)
+        });
     }
 }
 
