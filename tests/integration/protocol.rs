@@ -137,14 +137,25 @@ fn a_data_episode_ends_where_its_state_leaves_the_band() {
         mpc: Default::default(),
     };
     let full = collect_robot_tasks(&robot, &tasks, &config(None), &Quiet).unwrap();
-    let cut = collect_robot_tasks(&robot, &tasks, &config(Some(StateLimit { index: 0, limit: 1.2 })), &Quiet).unwrap();
+    let band = StateLimit { index: 0, limit: 1.2, keep_crossing_step: false };
+    let cut = collect_robot_tasks(&robot, &tasks, &config(Some(band)), &Quiet).unwrap();
     let (n_full, n_cut) = (full.samples(0), cut.samples(0));
     assert_eq!(n_full, 2 * 200, "two 4-s episodes at 50 Hz, every step a sample");
     assert!(n_cut < n_full / 2, "{n_cut} of {n_full}");
     // No kept sample's next state is beyond the band, so every kept state is within it too.
     assert!(cut.tasks[0].inputs.chunks(8).all(|row| row[0].abs() <= 1.2));
     assert!(full.tasks[0].inputs.chunks(8).any(|row| row[0] > 1.2));
-    assert_eq!(StateLimit::fallen_pole(), StateLimit { index: 2, limit: std::f64::consts::FRAC_PI_2 });
+    // Keeping the crossing step adds one sample to each episode (both cross on the way), whose
+    // state is still within the band; the other samples are those of `cut`, in order.
+    let band = StateLimit { keep_crossing_step: true, ..band };
+    let kept = collect_robot_tasks(&robot, &tasks, &config(Some(band)), &Quiet).unwrap();
+    assert_eq!(kept.samples(0), n_cut + 2, "one more sample per crossing episode");
+    assert!(kept.tasks[0].inputs.chunks(8).all(|row| row[0].abs() <= 1.2));
+    let mut cut_rows = cut.tasks[0].inputs.chunks(8).peekable();
+    let extra = kept.tasks[0].inputs.chunks(8).filter(|row| cut_rows.next_if_eq(row).is_none()).count();
+    assert_eq!((extra, cut_rows.next()), (2, None), "cut's samples, in order, and two more");
+    let fallen = StateLimit { index: 2, limit: std::f64::consts::FRAC_PI_2, keep_crossing_step: false };
+    assert_eq!(StateLimit::fallen_pole(), fallen);
 }
 
 /// The experiments' `gravity` (the authors' PyBullet scene uses 9.8) reaches the plant, whose

@@ -213,7 +213,8 @@ impl PaperConfig {
     /// - their input references (zero); their tracking protocol and their own tracking
     ///   initialization, meta-trained on 15-s episodes;
     /// - their time to stabilize ([`StabilizeTime::Authors`]);
-    /// - the data for meta-training collected by the same MPC and plant as the experiments.
+    /// - the data for meta-training collected by the same MPC and plant as the experiments,
+    ///   a cart-pole episode keeping the step whose pole crosses pi/2.
     ///
     /// Trials start fresh, as the paper describes; [`PaperConfig::authors_as_run`] carries the
     /// weights as their code most likely did.
@@ -238,6 +239,7 @@ impl PaperConfig {
         c.tracking_init = TrackingInit::Own;
         c.quadrotor_tracking_data.duration = 15.0;
         c.cartpole_data.mpc = CollectionMpc::of(&c.cartpole);
+        c.cartpole_data.end_beyond = Some(StateLimit { keep_crossing_step: true, ..StateLimit::fallen_pole() });
         c.quadrotor_data.mpc = CollectionMpc::of(&c.quadrotor_stabilization);
         c.quadrotor_tracking_data.mpc = CollectionMpc::of(&c.quadrotor_tracking);
         c

@@ -332,12 +332,17 @@ pub struct StateLimit {
     pub index: usize,
     /// Its largest magnitude.
     pub limit: f64,
+    /// Keep the sample of the step that leaves the band, whose next state is beyond it (the
+    /// authors append each sample before they check; the `authors` preset does the same).
+    /// Default: the episode ends without it.
+    #[serde(default)]
+    pub keep_crossing_step: bool,
 }
 
 impl StateLimit {
-    /// The authors' cart-pole data: the pole angle beyond pi/2.
+    /// The authors' cart-pole data: the pole angle beyond pi/2 (the crossing step dropped).
     pub fn fallen_pole() -> Self {
-        Self { index: 2, limit: std::f64::consts::FRAC_PI_2 }
+        Self { index: 2, limit: std::f64::consts::FRAC_PI_2, keep_crossing_step: false }
     }
 }
 
@@ -478,7 +483,8 @@ fn episode_samples<R: Robot>(
             break;
         }
         plant.measure(&mut y_next)?;
-        if end_beyond.is_some_and(|b| y_next[b.index].abs() > b.limit) {
+        let crossed = end_beyond.filter(|b| y_next[b.index].abs() > b.limit);
+        if crossed.is_some_and(|b| !b.keep_crossing_step) {
             break;
         }
         labeler.label(&y, &u, &y_next, &mut label)?;
@@ -486,6 +492,9 @@ fn episode_samples<R: Robot>(
             inputs.extend_from_slice(&y);
             inputs.extend_from_slice(&u);
             targets.extend_from_slice(&label);
+        }
+        if crossed.is_some() {
+            break;
         }
         y.copy_from_slice(&y_next);
     }

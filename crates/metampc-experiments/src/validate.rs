@@ -348,7 +348,7 @@ mod tests {
             assert!(r.is_err(), "{what} accepted");
         }
         let mut c = p.cartpole_data.clone();
-        c.end_beyond = Some(crate::dataset::StateLimit { index: 99, limit: 1.0 });
+        c.end_beyond = Some(crate::dataset::StateLimit { index: 99, limit: 1.0, keep_crossing_step: false });
         assert!(c.validate(4).is_err());
         let mut r = p.cartpole.clone();
         r.mpc.qp.tolerance = 1e308;
