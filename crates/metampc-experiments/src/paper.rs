@@ -14,7 +14,7 @@ use crate::dataset::{Dataset, cached_dataset, collect_robot, collect_robot_tasks
 use crate::error::Result;
 use crate::metatrain::{MetaTrainingConfig, meta_train};
 use crate::progress::Progress;
-use crate::robots::{self, RobotExperimentResult};
+use crate::robots;
 use crate::systems::{CartPoleRobot, QuadrotorRobot, QuadrotorTask};
 use crate::vanderpol;
 
@@ -106,6 +106,44 @@ pub fn quadrotor_tracking_init(
     })
 }
 
+/// A result with the wall time it took.
+type Timed<T> = Result<(T, f64)>;
+
+/// A system's initialization with the wall time it took.
+type TimedInit = ((Mlp, MetaSummary), f64);
+
+fn timed<T>(work: impl FnOnce() -> Result<T>) -> Timed<T> {
+    let clock = Instant::now();
+    work().map(|r| (r, clock.elapsed().as_secs_f64()))
+}
+
+/// [`timed`], the time announced as `name`'s.
+fn announced<T>(progress: &dyn Progress, name: &str, work: impl FnOnce() -> Result<T>) -> Timed<T> {
+    let (result, seconds) = timed(work)?;
+    progress.message(&format!("{name}: {seconds:.1} s"));
+    Ok((result, seconds))
+}
+
+/// Enters `system`'s init in `summaries` and `timings`; returns its network.
+fn record(
+    system: &str,
+    ((mlp, summary), seconds): TimedInit,
+    summaries: &mut Vec<(String, MetaSummary)>,
+    timings: &mut Vec<(String, f64)>,
+) -> Mlp {
+    summaries.push((system.to_string(), summary));
+    timings.push((format!("{} data + meta-training", system.replace('_', " ")), seconds));
+    mlp
+}
+
+/// The experiments' names in `timings` and in the progress messages.
+const EXPERIMENTS: [&str; 4] = [
+    "experiment 1 (Van der Pol)",
+    "experiment 2 (cart-pole)",
+    "experiment 3 (quadrotor stabilization)",
+    "experiment 4 (quadrotor tracking)",
+];
+
 /// Collects the data and meta-trains the three systems (each step cached in `cache_dir`).
 ///
 /// The systems are independent, so they are trained side by side: one system's meta-batches
@@ -115,56 +153,34 @@ pub fn quadrotor_tracking_init(
 /// whole (less than their sum).
 pub fn meta_inits(config: &PaperConfig, cache_dir: &Path, progress: &dyn Progress) -> Result<MetaInits> {
     config.validate()?;
-    type Timed = Result<((Mlp, MetaSummary), f64)>;
-    let timed = |init: &(dyn Fn() -> Result<(Mlp, MetaSummary)> + Sync)| -> Timed {
-        let clock = Instant::now();
-        init().map(|r| (r, clock.elapsed().as_secs_f64()))
-    };
     let clock = Instant::now();
     let ((vanderpol, cartpole), (quadrotor, tracking)) = rayon::join(
         || {
             rayon::join(
-                || timed(&|| vanderpol_init(config, cache_dir, progress)),
-                || timed(&|| cartpole_init(config, cache_dir, progress)),
+                || timed(|| vanderpol_init(config, cache_dir, progress)),
+                || timed(|| cartpole_init(config, cache_dir, progress)),
             )
         },
         || {
             rayon::join(
-                || timed(&|| quadrotor_init(config, cache_dir, progress)),
+                || timed(|| quadrotor_init(config, cache_dir, progress)),
                 || match config.tracking_init {
                     TrackingInit::Stabilization => None,
-                    TrackingInit::Own => Some(timed(&|| quadrotor_tracking_init(config, cache_dir, progress))),
+                    TrackingInit::Own => Some(timed(|| quadrotor_tracking_init(config, cache_dir, progress))),
                 },
             )
         },
     );
     let total = clock.elapsed().as_secs_f64();
-    let mut timings = Vec::new();
-    let mut summaries = Vec::new();
-    let mut take = |name: &str, timing: &str, result: Timed| -> Result<Mlp> {
-        let ((mlp, summary), seconds) = result?;
-        summaries.push((name.to_string(), summary));
-        timings.push((timing.to_string(), seconds));
-        Ok(mlp)
-    };
-    let vanderpol = take("vanderpol", "vanderpol data + meta-training", vanderpol)?;
-    let cartpole = take("cartpole", "cartpole data + meta-training", cartpole)?;
-    let quadrotor = take("quadrotor", "quadrotor data + meta-training", quadrotor)?;
-    let quadrotor_tracking = match tracking {
-        Some(result) => Some(take("quadrotor_tracking", "quadrotor tracking data + meta-training", result)?),
-        None => None,
-    };
+    let (mut summaries, mut timings) = (Vec::new(), Vec::new());
+    let vanderpol = record("vanderpol", vanderpol?, &mut summaries, &mut timings);
+    let cartpole = record("cartpole", cartpole?, &mut summaries, &mut timings);
+    let quadrotor = record("quadrotor", quadrotor?, &mut summaries, &mut timings);
+    let quadrotor_tracking =
+        tracking.transpose()?.map(|init| record("quadrotor_tracking", init, &mut summaries, &mut timings));
     timings.push(("meta-learned initializations".to_string(), total));
     progress.message(&format!("meta-learned initializations: {total:.1} s (the systems side by side)"));
     Ok(MetaInits { vanderpol, cartpole, quadrotor, quadrotor_tracking, summaries, timings })
-}
-
-/// A result with the wall time it took.
-type Timed<T> = Result<(T, f64)>;
-
-fn timed<T>(work: impl FnOnce() -> Result<T>) -> Timed<T> {
-    let clock = Instant::now();
-    work().map(|r| (r, clock.elapsed().as_secs_f64()))
 }
 
 /// Runs the whole study.
@@ -177,36 +193,26 @@ fn timed<T>(work: impl FnOnce() -> Result<T>) -> Timed<T> {
 pub fn run(config: &PaperConfig, cache_dir: &Path, progress: &dyn Progress) -> Result<PaperResults> {
     config.validate()?;
     let started = Instant::now();
-    // An experiment on its init, timed and announced.
-    let experiment =
-        |name: &str, work: &(dyn Fn() -> Result<RobotExperimentResult> + Sync)| -> Timed<RobotExperimentResult> {
-            let (result, seconds) = timed(work)?;
-            progress.message(&format!("{name}: {seconds:.1} s"));
-            Ok((result, seconds))
-        };
+    let [vdp_name, cart_name, stab_name, track_name] = EXPERIMENTS;
     let stabilize = |init: &Mlp| {
         let robot = QuadrotorRobot { task: QuadrotorTask::Stabilize };
-        experiment("experiment 3 (quadrotor stabilization)", &|| {
-            robots::run(&robot, &config.quadrotor_stabilization, init, progress)
-        })
+        announced(progress, stab_name, || robots::run(&robot, &config.quadrotor_stabilization, init, progress))
     };
     let track = |init: &Mlp| {
         let robot = QuadrotorRobot { task: QuadrotorTask::Track };
-        experiment("experiment 4 (quadrotor tracking)", &|| {
-            robots::run(&robot, &config.quadrotor_tracking, init, progress)
-        })
+        announced(progress, track_name, || robots::run(&robot, &config.quadrotor_tracking, init, progress))
     };
     let vanderpol_chain = || -> Result<_> {
         let init = timed(|| vanderpol_init(config, cache_dir, progress))?;
-        let (result, seconds) = timed(|| vanderpol::run_interruptible(&config.vdp, &init.0.0, progress.interrupt()))?;
-        progress.message(&format!("experiment 1 (Van der Pol): {seconds:.1} s"));
-        Ok((init, (result, seconds)))
+        let result = announced(progress, vdp_name, || {
+            vanderpol::run_interruptible(&config.vdp, &init.0.0, progress.interrupt())
+        })?;
+        Ok((init, result))
     };
     let cartpole_chain = || -> Result<_> {
         let init = timed(|| cartpole_init(config, cache_dir, progress))?;
-        let result = experiment("experiment 2 (cart-pole)", &|| {
-            robots::run(&CartPoleRobot, &config.cartpole, &init.0.0, progress)
-        })?;
+        let result =
+            announced(progress, cart_name, || robots::run(&CartPoleRobot, &config.cartpole, &init.0.0, progress))?;
         Ok((init, result))
     };
     // The quadrotor's init and both of its experiments; with its own tracking init, the
@@ -241,24 +247,14 @@ pub fn run(config: &PaperConfig, cache_dir: &Path, progress: &dyn Progress) -> R
     let ((vdp_init, vdp), (cart_init, cart)) = (vanderpol?, cartpole?);
     let (quad_init, stab, tracking_init, tracking) = quadrotor?;
 
-    let mut meta = Vec::new();
-    let mut timings = Vec::new();
-    let inits = [
-        ("vanderpol", Some(vdp_init)),
-        ("cartpole", Some(cart_init)),
-        ("quadrotor", Some(quad_init)),
-        ("quadrotor_tracking", tracking_init),
-    ];
-    for (name, init) in inits {
-        if let Some(((_, summary), seconds)) = init {
-            meta.push((name.to_string(), summary));
-            timings.push((format!("{} data + meta-training", name.replace('_', " ")), seconds));
-        }
+    let (mut meta, mut timings) = (Vec::new(), Vec::new());
+    record("vanderpol", vdp_init, &mut meta, &mut timings);
+    record("cartpole", cart_init, &mut meta, &mut timings);
+    record("quadrotor", quad_init, &mut meta, &mut timings);
+    if let Some(init) = tracking_init {
+        record("quadrotor_tracking", init, &mut meta, &mut timings);
     }
-    timings.push(("experiment 1 (Van der Pol)".to_string(), vdp.1));
-    timings.push(("experiment 2 (cart-pole)".to_string(), cart.1));
-    timings.push(("experiment 3 (quadrotor stabilization)".to_string(), stab.1));
-    timings.push(("experiment 4 (quadrotor tracking)".to_string(), tracking.1));
+    timings.extend(EXPERIMENTS.iter().map(|name| name.to_string()).zip([vdp.1, cart.1, stab.1, tracking.1]));
     let claims = claims(&vdp.0, &cart.0, &stab.0, &tracking.0);
     Ok(PaperResults {
         config: config.clone(),
