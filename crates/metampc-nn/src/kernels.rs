@@ -669,23 +669,9 @@ pub(crate) fn transpose_on<T: Real>(path: SimdPath, src: &[T], rows: usize, cols
     if path != SimdPath::Baseline
         && let Some(simd) = pulp::x86::V3::try_new()
     {
-        // `T` is the type its dtype names, so the casts reinterpret nothing.
-        use pulp::bytemuck::{cast_slice, cast_slice_mut};
         return match T::DTYPE {
-            Dtype::Float64 => simd.vectorize(avx_transpose::Blocks::<f64> {
-                simd,
-                src: cast_slice(src),
-                rows,
-                cols,
-                dst: cast_slice_mut(dst),
-            }),
-            Dtype::Float32 => simd.vectorize(avx_transpose::Blocks::<f32> {
-                simd,
-                src: cast_slice(src),
-                rows,
-                cols,
-                dst: cast_slice_mut(dst),
-            }),
+            Dtype::Float64 => avx_transpose::blocks::<T, f64>(simd, src, rows, cols, dst),
+            Dtype::Float32 => avx_transpose::blocks::<T, f32>(simd, src, rows, cols, dst),
         };
     }
     run_on(path, Transpose { src, rows, cols, dst });
@@ -747,13 +733,26 @@ mod avx_transpose {
         }
     }
 
+    /// [`Blocks`] on `T`'s slices, `E` the type `T::DTYPE` names (so the casts reinterpret
+    /// nothing).
+    pub(super) fn blocks<T: metampc_core::Real, E: Block4>(
+        simd: V3,
+        src: &[T],
+        rows: usize,
+        cols: usize,
+        dst: &mut [T],
+    ) {
+        use pulp::bytemuck::{cast_slice, cast_slice_mut};
+        simd.vectorize(Blocks::<E> { simd, src: cast_slice(src), rows, cols, dst: cast_slice_mut(dst) });
+    }
+
     /// [`super::transpose_on`]'s vector form, for `V3::vectorize` (AVX2 and AVX-512 CPUs).
-    pub(super) struct Blocks<'a, 'b, E> {
-        pub simd: V3,
-        pub src: &'a [E],
-        pub rows: usize,
-        pub cols: usize,
-        pub dst: &'b mut [E],
+    struct Blocks<'a, 'b, E> {
+        simd: V3,
+        src: &'a [E],
+        rows: usize,
+        cols: usize,
+        dst: &'b mut [E],
     }
 
     impl<E: Block4> pulp::NullaryFnOnce for Blocks<'_, '_, E> {
